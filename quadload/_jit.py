@@ -1,0 +1,60 @@
+"""The one place that decides whether kernels are compiled with numba.
+
+``kernel`` compiles a function with ``numba.njit(cache=True)``; the plain Python function stays
+available as ``.py_func`` so the same source serves numpy-vectorised public functions. Set the
+environment variable ``QUADLOAD_NO_JIT=1`` to run everything as plain Python (slow; for
+debugging and coverage).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+
+def _source_digest() -> str:
+    """Hash of every module of the package: numba's cache only tracks the file a kernel is
+    defined in, not the kernels it calls from other files, so the cache folder is keyed on all."""
+    h = hashlib.sha256()
+    for f in sorted(Path(__file__).parent.glob("*.py")):
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+if "NUMBA_CACHE_DIR" not in os.environ:
+    _base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    os.environ["NUMBA_CACHE_DIR"] = os.path.join(_base, "quadload", "numba-" + _source_digest())
+
+try:  # pragma: no cover - exercised implicitly
+    if os.environ.get("QUADLOAD_NO_JIT", "") not in ("", "0"):
+        raise ImportError
+    import numba
+
+    numba.config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover
+    numba = None
+    HAVE_NUMBA = False
+
+
+def kernel(fn=None, *, parallel: bool = False):
+    """Decorator: compile ``fn`` with numba when available, else return it unchanged."""
+
+    def wrap(f):
+        if HAVE_NUMBA:
+            return numba.njit(cache=True, parallel=parallel, error_model="numpy")(f)
+        f.py_func = f
+        return f
+
+    return wrap(fn) if fn is not None else wrap
+
+
+def prange(*args):
+    """``numba.prange`` inside compiled kernels, ``range`` otherwise."""
+    return range(*args)
+
+
+if HAVE_NUMBA:
+    prange = numba.prange  # noqa: F811

@@ -1,0 +1,49 @@
+"""Atomic file output: every file the toolkit writes goes to a temporary name, then is renamed."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+
+__all__ = ["atomic_path", "ensure_writable_dir"]
+
+
+def ensure_writable_dir(path) -> Path:
+    """Create ``path`` (a directory) if needed; raise ``OSError`` naming it if not writable."""
+    p = Path(path)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OSError(f"output folder {str(p)!r} cannot be created: {exc.strerror}") from None
+    if not os.access(p, os.W_OK):
+        raise OSError(f"output folder {str(p)!r} is not writable")
+    return p
+
+
+@contextlib.contextmanager
+def atomic_path(path, suffix: str | None = None):
+    """Yield a temporary path beside ``path``; rename it onto ``path`` only if the block succeeds.
+
+    Examples
+    --------
+    >>> import numpy as np, tempfile, os
+    >>> d = tempfile.mkdtemp()
+    >>> with atomic_path(os.path.join(d, "a.npy")) as tmp:
+    ...     np.save(tmp, np.zeros(2))
+    >>> os.path.exists(os.path.join(d, "a.npy"))
+    True
+    """
+    target = Path(path)
+    ensure_writable_dir(target.parent if str(target.parent) else ".")
+    sfx = target.suffix if suffix is None else suffix
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=f".tmp{sfx}", dir=target.parent)
+    os.close(fd)
+    try:
+        yield tmp
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise

@@ -1,0 +1,308 @@
+"""Parameters of the plant, the wind and the controller, with the paper's defaults.
+
+Every dataclass is frozen and validates itself on construction: a bad value raises
+``ValueError`` naming the field, the value and the valid range, before any work starts.
+All quantities are SI (kg, m, s, rad, N).
+
+Defaults come from the paper's Tables 1-3; the choices the paper leaves open are listed in
+``ASSUMPTIONS`` with the value used, and each is a field that can be changed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields, replace
+
+import numpy as np
+
+__all__ = ["PlantParams", "WindParams", "Gains", "ASSUMPTIONS", "check_positive", "check_range"]
+
+
+def _finite(name: str, value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}={value!r} is not a number; valid range: finite real") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{name}={value!r} is not finite; valid range: finite real")
+    return v
+
+
+def check_positive(name: str, value, *, allow_zero: bool = False) -> float:
+    """Return ``float(value)`` or raise ``ValueError`` naming ``name`` if not (strictly) positive."""
+    v = _finite(name, value)
+    if v < 0 or (v == 0 and not allow_zero):
+        rng = "[0, inf)" if allow_zero else "(0, inf)"
+        raise ValueError(f"{name}={value!r} is out of range; valid range: {rng}")
+    return v
+
+
+def check_range(name: str, value, lo: float, hi: float, *, lo_open=False, hi_open=False) -> float:
+    """Return ``float(value)`` or raise ``ValueError`` if outside the interval [lo, hi]."""
+    v = _finite(name, value)
+    bad = (v < lo or (lo_open and v == lo)) or (v > hi or (hi_open and v == hi))
+    if bad:
+        rng = f"{'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}"
+        raise ValueError(f"{name}={value!r} is out of range; valid range: {rng}")
+    return v
+
+
+def _vector(name: str, value, n: int, *, positive=True, allow_zero=False) -> tuple:
+    try:
+        arr = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}={value!r} is not a vector of {n} numbers") from None
+    if arr.size != n:
+        raise ValueError(f"{name}={value!r} has {arr.size} entries; it needs exactly {n}")
+    out = []
+    for i, v in enumerate(arr):
+        if positive:
+            out.append(check_positive(f"{name}[{i}]", v, allow_zero=allow_zero))
+        else:
+            out.append(_finite(f"{name}[{i}]", v))
+    return tuple(out)
+
+
+class _Validated:
+    """Mixin: ``replace`` and ``to_dict`` for frozen, validated dataclasses."""
+
+    def replace(self, **changes):
+        names = {f.name for f in fields(self)}
+        for k in changes:
+            if k not in names:
+                raise ValueError(f"unknown field {k!r} for {type(self).__name__}; "
+                                 f"valid fields: {sorted(names)}")
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
+
+    @classmethod
+    def from_dict(cls, data: dict, *, source: str = "") -> "_Validated":
+        names = {f.name for f in fields(cls)}
+        where = f" in {source}" if source else ""
+        unknown = set(data) - names
+        if unknown:
+            raise ValueError(f"unknown field(s) {sorted(unknown)} for {cls.__name__}{where}; "
+                             f"valid fields: {sorted(names)}")
+        try:
+            return cls(**data)
+        except ValueError as exc:
+            raise ValueError(f"{cls.__name__}{where}: {exc}") from None
+
+
+@dataclass(frozen=True)
+class PlantParams(_Validated):
+    """Physical parameters of the quadrotor and payload (paper Table 1).
+
+    Parameters
+    ----------
+    m_q : float
+        Quadrotor mass m_Q [kg]. Table 1: 1.8.
+    m_l : float
+        Payload mass m_L [kg]. Table 1 omits it; 1.5 kg is the first payload of Scenario 2 and
+        is used for Scenario 1 (assumption A1).
+    l : float
+        Cable length [m]. Table 1: 1.5.
+    g : float
+        Gravitational acceleration [m/s^2]. Table 1: 9.81.
+    inertia : tuple of 3 float
+        Principal moments of inertia (I_x, I_y, I_z) [kg m^2]. Table 1: 0.03 each.
+
+    Examples
+    --------
+    >>> PlantParams().m_total
+    3.3
+    """
+
+    m_q: float = 1.8
+    m_l: float = 1.5
+    l: float = 1.5
+    g: float = 9.81
+    inertia: tuple = (3e-2, 3e-2, 3e-2)
+
+    def __post_init__(self):
+        object.__setattr__(self, "m_q", check_positive("m_q", self.m_q))
+        object.__setattr__(self, "m_l", check_positive("m_l", self.m_l))
+        object.__setattr__(self, "l", check_positive("l", self.l))
+        object.__setattr__(self, "g", check_positive("g", self.g))
+        object.__setattr__(self, "inertia", _vector("inertia", self.inertia, 3))
+
+    @property
+    def m_total(self) -> float:
+        """m_Q + m_L [kg]."""
+        return self.m_q + self.m_l
+
+    def swing_frequency(self) -> float:
+        """Hover swing natural frequency sqrt(g (m_Q + m_L) / (m_Q l)) [rad/s] (ERRATA)."""
+        return math.sqrt(self.g * self.m_total / (self.m_q * self.l))
+
+
+SPECTRUM_FORMS = ("paper", "exact")
+SCALE_CONVENTIONS = ("mil-hdbk-1797", "mil-f-8785c")
+DRAG_FORMS = ("signed", "literal")
+LOW_ALTITUDE_RULES = ("clamp", "extrapolate", "error")
+
+
+@dataclass(frozen=True)
+class WindParams(_Validated):
+    """Dryden wind and drag parameters (paper Section 2.2, Table 2).
+
+    Parameters
+    ----------
+    w20 : float
+        Wind speed u_0 at 20 ft (6.096 m) [m/s]. Paper: 10.
+    altitude : float
+        Altitude h at which intensities and scale lengths are evaluated [m]. The paper does not
+        say; default 4 m, the mean altitude of the Section 5 helix (assumption A3).
+    airspeed : float or None
+        Airspeed V in the Dryden filters [m/s]. ``None`` (default) uses the wind speed ``w20``:
+        frozen turbulence advected past a slow vehicle (assumption A4).
+    span : float
+        Quadrotor span r (the standards' wingspan b) for the p, q, r gusts [m]. Default 0.45 m,
+        a 450 mm frame (assumption A5).
+    form : {"exact", "paper"}
+        ``"exact"``: the true spectral factors (second order for v, w). ``"paper"``: the
+        first-order filters printed in Eq. (8).
+    scales : {"mil-hdbk-1797", "mil-f-8785c"}
+        Scale-length convention. The paper prints MIL-HDBK-1797 lengths.
+    mean_wind : float
+        Mean wind speed added to the turbulence along ``direction`` [m/s]. Default 0: the paper
+        shows turbulence only (assumption A6).
+    direction : float
+        Heading of the along-wind axis u in the inertial x-y plane [rad]. Default 0 (u along x).
+    drag_xi : tuple of 3 float
+        Translational drag coefficients lambda_1i [N s^2/m^2]. Table 2: 0.4 each.
+    drag_eta : tuple of 3 float
+        Attitude torque coefficients [N m s^2/rad^2]. Table 2 (eta row): (0.1, 0.2, 0.1).
+    drag_sigma : tuple of 2 float
+        Swing generalised-force coefficients [N m s/m]. Table 2 (sigma row): (0.0025, 0.0025).
+    drag_form : {"signed", "literal"}
+        ``"signed"`` (default): F = lambda V |V|, keeping the wind's sign. ``"literal"``: the
+        printed F = lambda V^2, always positive (Eq. 9, ERRATA).
+    low_altitude : {"clamp", "extrapolate", "error"}
+        Rule below 10 ft, where the standards' figures start: evaluate at 10 ft (default), use
+        the formulas as they are, or refuse.
+    """
+
+    w20: float = 10.0
+    altitude: float = 4.0
+    airspeed: float | None = None
+    span: float = 0.45
+    form: str = "exact"
+    scales: str = "mil-hdbk-1797"
+    mean_wind: float = 0.0
+    direction: float = 0.0
+    drag_xi: tuple = (0.4, 0.4, 0.4)
+    drag_eta: tuple = (0.1, 0.2, 0.1)
+    drag_sigma: tuple = (0.0025, 0.0025)
+    drag_form: str = "signed"
+    low_altitude: str = "clamp"
+
+    def __post_init__(self):
+        s = object.__setattr__
+        s(self, "w20", check_positive("w20", self.w20, allow_zero=True))
+        s(self, "altitude", check_positive("altitude", self.altitude))
+        if self.airspeed is not None:
+            s(self, "airspeed", check_positive("airspeed", self.airspeed))
+        elif self.w20 == 0:
+            pass  # no turbulence at all; the filters are not needed
+        s(self, "span", check_positive("span", self.span))
+        for name, allowed in (("form", SPECTRUM_FORMS), ("scales", SCALE_CONVENTIONS),
+                              ("drag_form", DRAG_FORMS), ("low_altitude", LOW_ALTITUDE_RULES)):
+            val = getattr(self, name)
+            if val not in allowed:
+                raise ValueError(f"{name}={val!r} is not valid; valid values: {list(allowed)}")
+        s(self, "mean_wind", check_positive("mean_wind", self.mean_wind, allow_zero=True))
+        s(self, "direction", _finite("direction", self.direction))
+        s(self, "drag_xi", _vector("drag_xi", self.drag_xi, 3, allow_zero=True))
+        s(self, "drag_eta", _vector("drag_eta", self.drag_eta, 3, allow_zero=True))
+        s(self, "drag_sigma", _vector("drag_sigma", self.drag_sigma, 2, allow_zero=True))
+
+    @property
+    def airspeed_used(self) -> float:
+        """The airspeed V the filters use [m/s]: ``airspeed`` or, if None, ``w20``."""
+        v = self.airspeed if self.airspeed is not None else self.w20
+        if v <= 0:
+            raise ValueError(f"airspeed={v!r} is out of range; valid range: (0, inf) "
+                             "(set airspeed, or a positive w20)")
+        return v
+
+
+@dataclass(frozen=True)
+class Gains(_Validated):
+    """Controller and observer gains (paper Table 3), one entry per axis.
+
+    Parameters
+    ----------
+    c1, k1 : tuple of 3 float
+        Position backstepping gains (x, y, z). Table 3: c1 = (1, 1, 2), k1 = (1, 1, 2).
+    c2, k2 : tuple of 3 float
+        Attitude backstepping gains (phi, theta, psi). Table 3: c2 = (2, 2, 1), k2 = (2, 2, 1)
+        (Table 3 prints the attitude k's as "k_11.." : an OCR slip for k_21..).
+    k3, k4 : tuple of 3 float
+        Disturbance observer gains, Eq. (15), (16). Table 3: k3 = 20, k4 = 7 on each axis.
+    gamma1, gamma2 : float
+        Adaptive mass law gains, Eq. (13). Table 3: 0.3, 0.5. gamma2 = 0 removes the
+        convergence term.
+    """
+
+    c1: tuple = (1.0, 1.0, 2.0)
+    k1: tuple = (1.0, 1.0, 2.0)
+    c2: tuple = (2.0, 2.0, 1.0)
+    k2: tuple = (2.0, 2.0, 1.0)
+    k3: tuple = (20.0, 20.0, 20.0)
+    k4: tuple = (7.0, 7.0, 7.0)
+    gamma1: float = 0.3
+    gamma2: float = 0.5
+
+    def __post_init__(self):
+        for name in ("c1", "k1", "c2", "k2", "k3", "k4"):
+            object.__setattr__(self, name, _vector(name, getattr(self, name), 3))
+        object.__setattr__(self, "gamma1", check_positive("gamma1", self.gamma1))
+        object.__setattr__(self, "gamma2", check_positive("gamma2", self.gamma2, allow_zero=True))
+
+    def as_vector(self) -> np.ndarray:
+        """The 20 gains as one array: c1, k1, c2, k2, k3, k4 (3 each), gamma1, gamma2."""
+        return np.array([*self.c1, *self.k1, *self.c2, *self.k2, *self.k3, *self.k4,
+                         self.gamma1, self.gamma2])
+
+    @classmethod
+    def from_vector(cls, v) -> "Gains":
+        v = np.asarray(v, dtype=float)
+        if v.shape != (20,):
+            raise ValueError(f"gain vector has shape {v.shape}; it needs (20,)")
+        return cls(c1=v[0:3], k1=v[3:6], c2=v[6:9], k2=v[9:12], k3=v[12:15], k4=v[15:18],
+                   gamma1=v[18], gamma2=v[19])
+
+
+@dataclass(frozen=True)
+class Assumption:
+    key: str
+    text: str
+    value: str
+
+
+ASSUMPTIONS: tuple[Assumption, ...] = (
+    Assumption("A1", "Payload mass in Scenario 1 (Table 1 omits m_L)", "1.5 kg"),
+    Assumption("A2", "Attitude model: Eq. (6), eta_ddot = I^-1 (tau - eta_dot x I eta_dot) + d",
+               "Euler-angle rates used as body rates, as the paper does"),
+    Assumption("A3", "Altitude for the Dryden intensities and scales", "4 m (mean of the helix)"),
+    Assumption("A4", "Airspeed V in the Dryden filters", "V = w20 (frozen turbulence)"),
+    Assumption("A5", "Span r for the p, q, r gusts", "0.45 m"),
+    Assumption("A6", "Mean wind added to the turbulence", "none (turbulence only)"),
+    Assumption("A7", "Drag map Eq. (9)", "sign-preserving lambda V|V|; swing terms take the "
+               "sign of the horizontal wind in the swing plane"),
+    Assumption("A8", "Algebraic loop a <- sigma_ddot <- U", "sigma_ddot predicted by the swing "
+               "equation of Eq. (6) from the commanded acceleration (exact for the nominal model)"),
+    Assumption("A9", "eta_d_dot, eta_d_ddot of the extracted phi_d, theta_d",
+               "second-order command filter, wn = 40 rad/s, zeta = 1"),
+    Assumption("A10", "Integration", "fixed-step RK4, dt = 1e-3 s, control and wind held over "
+               "each step (zero-order hold)"),
+    Assumption("A11", "Adaptive disturbance observer gains delta_1, delta_2 (Scenario 1)",
+               "delta_1 = delta_2 = 10 on each axis"),
+    Assumption("A12", "SMC baseline (Scenario 3)", "sliding surface e_2 of Eq. (10)-(11), "
+               "nominal payload 1.5 kg, switching gain 1 m/s^2 (1 rad/s^2), boundary layer 0.1"),
+    Assumption("A13", "U_bar in the mass law Eq. (13)", "as printed"),
+    Assumption("A14", "Initial payload-mass estimate", "the true initial payload mass"),
+)
