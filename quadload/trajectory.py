@@ -1,0 +1,120 @@
+"""Reference trajectories with analytic derivatives, and payload-mass schedules.
+
+The paper's Section 5 reference is the helix ``xi_d = [sin t, cos t, 2 + 0.1 t]`` m with
+``psi_d = 2`` rad. :class:`Helix` generalises it (radius, rate, climb, yaw); radius 0 and climb 0
+give a hover point. A reference is packed into a float array for the compiled simulator and
+evaluated by :func:`helix_reference`, the one implementation used everywhere.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._jit import kernel
+from .params import _Validated, _finite, check_positive
+
+__all__ = ["Helix", "MassSchedule", "helix_reference", "REF_SIZE"]
+
+REF_SIZE = 12  # xi_d(3), xi_d_dot(3), xi_d_ddot(3), psi_d, psi_d_dot, psi_d_ddot
+
+
+@dataclass(frozen=True)
+class Helix(_Validated):
+    """``xi_d = [r sin(w t), r cos(w t), z0 + vz t]``, ``psi_d`` constant.
+
+    Parameters
+    ----------
+    radius : float
+        Helix radius r [m], >= 0. Paper: 1.
+    rate : float
+        Angular rate w [rad/s]. Paper: 1.
+    z0 : float
+        Initial altitude [m]. Paper: 2.
+    climb : float
+        Climb rate vz [m/s]. Paper: 0.1.
+    psi : float
+        Desired yaw psi_d [rad]. Paper: 2.
+    """
+
+    radius: float = 1.0
+    rate: float = 1.0
+    z0: float = 2.0
+    climb: float = 0.1
+    psi: float = 2.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "radius", check_positive("radius", self.radius, allow_zero=True))
+        for name in ("rate", "z0", "climb", "psi"):
+            object.__setattr__(self, name, _finite(name, getattr(self, name)))
+
+    def pack(self) -> np.ndarray:
+        return np.array([self.radius, self.rate, self.z0, self.climb, self.psi])
+
+    def evaluate(self, t) -> np.ndarray:
+        """Reference at times ``t``: array (..., 12) = xi_d, xi_d_dot, xi_d_ddot, psi_d, rates."""
+        t = np.asarray(t, dtype=float)
+        out = np.empty(t.shape + (REF_SIZE,))
+        flat_t = t.reshape(-1)
+        flat = out.reshape(-1, REF_SIZE)
+        p = self.pack()
+        for i, ti in enumerate(flat_t):
+            helix_reference(ti, p, flat[i])
+        return out
+
+    def altitude_range(self, t_final: float):
+        return (self.z0, self.z0 + self.climb * t_final)
+
+
+@kernel
+def helix_reference(t, p, out):
+    """Fill ``out`` (12,) with the helix reference and its analytic derivatives at time t."""
+    r, w, z0, vz, psi = p[0], p[1], p[2], p[3], p[4]
+    s = np.sin(w * t)
+    c = np.cos(w * t)
+    out[0] = r * s
+    out[1] = r * c
+    out[2] = z0 + vz * t
+    out[3] = r * w * c
+    out[4] = -r * w * s
+    out[5] = vz
+    out[6] = -r * w * w * s
+    out[7] = -r * w * w * c
+    out[8] = 0.0
+    out[9] = psi
+    out[10] = 0.0
+    out[11] = 0.0
+
+
+@dataclass(frozen=True)
+class MassSchedule(_Validated):
+    """Piecewise-constant payload mass: ``masses[j]`` from ``times[j]`` on (times[0] = 0).
+
+    Scenario 2 of the paper: ``MassSchedule(times=(0, 10, 20), masses=(1.5, 1.0, 0.5))``.
+    """
+
+    times: tuple = (0.0,)
+    masses: tuple = (1.5,)
+
+    def __post_init__(self):
+        t = tuple(_finite(f"times[{i}]", v) for i, v in enumerate(np.atleast_1d(self.times)))
+        m = tuple(check_positive(f"masses[{i}]", v) for i, v in
+                  enumerate(np.atleast_1d(self.masses)))
+        if len(t) != len(m) or not t:
+            raise ValueError(f"times has {len(t)} entries and masses {len(m)}; they must match "
+                             "and be non-empty")
+        if t[0] != 0.0:
+            raise ValueError(f"times[0]={t[0]!r} must be 0 (the schedule starts at t = 0)")
+        if any(b <= a for a, b in zip(t, t[1:])):
+            raise ValueError(f"times={t!r} must be strictly increasing")
+        object.__setattr__(self, "times", t)
+        object.__setattr__(self, "masses", m)
+
+    def at(self, t) -> np.ndarray:
+        idx = np.searchsorted(np.asarray(self.times), np.asarray(t, float), side="right") - 1
+        return np.asarray(self.masses)[idx]
+
+    @property
+    def switch_times(self) -> tuple:
+        return self.times[1:]
