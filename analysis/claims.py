@@ -138,10 +138,11 @@ def check_claims(run: ScenarioRun) -> list:
         claims.append({"claim": "SMC fails to follow the trajectory when the payload changes, "
                                 "while the designed controller and ADOA track it (Fig. 9)",
                        "holds": _verdict(int(smc_fails) + int(others_track), 2),
-                       "evidence": "largest max position error over the window: " + ", ".join(
-                           f"{c} {_fmt(v)} m" for c, v in track.items())
-                           + f" (tracking threshold {TRACK_TOL_M} m); diverged runs: " + ", ".join(
-                           f"{c} {_diverged(run, c)}/{nseed}" for c in ("designed", "adoa", "smc"))})
+                       "evidence": "largest max position error over the window: "
+                       + ", ".join(f"{c} {_fmt(v)} m" for c, v in track.items())
+                       + f" (tracking threshold {TRACK_TOL_M} m); diverged runs: "
+                       + ", ".join(f"{c} {_diverged(run, c)}/{nseed}"
+                                   for c in ("designed", "adoa", "smc"))})
         ok, tot, ev = _beats(run, "designed", ["adoa", "smc"])
         claims.append({"claim": "The designed controller tracks better than ADOA and SMC (Fig. 10)",
                        "holds": _verdict(ok, tot), "evidence": f"{ok}/{tot} won; {ev}"})

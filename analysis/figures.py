@@ -11,7 +11,6 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 
 from quadload.io import atomic_path, ensure_writable_dir  # noqa: E402
 from quadload.scenarios import ScenarioRun  # noqa: E402
@@ -183,7 +182,7 @@ def fig_estimates(run: ScenarioRun, name="designed",
     for k, lab in enumerate("xyz"):
         axs[k].plot(t, d[:, k], color="k", lw=0.7, label=f"d_{lab} (wind)")
         axs[k].plot(t, dh[:, k], color=COLORS[name], lw=0.8, label=f"d_hat_{lab}")
-        axs[k].set_ylabel(f"[m/s^2]")
+        axs[k].set_ylabel("[m/s^2]")
         axs[k].legend(fontsize=7, ncol=2)
         axs[k].grid(alpha=0.3)
     axs[3].plot(t, ml[:, 0], color="k", lw=1, label="m_L")

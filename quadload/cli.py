@@ -186,7 +186,7 @@ def cmd_theorem(args) -> int:
 
 
 def cmd_tune(args) -> int:
-    from analysis.tuning import tune_summary, load_limits
+    from analysis.tuning import load_limits, tune_summary
 
     limits = load_limits(args.limits)
     out = tune_summary(limits, t_final=args.t_final)

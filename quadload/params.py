@@ -29,7 +29,7 @@ def _finite(name: str, value) -> float:
 
 
 def check_positive(name: str, value, *, allow_zero: bool = False) -> float:
-    """Return ``float(value)`` or raise ``ValueError`` naming ``name`` if not (strictly) positive."""
+    """``float(value)``, or ``ValueError`` naming ``name`` if it is not (strictly) positive."""
     v = _finite(name, value)
     if v < 0 or (v == 0 and not allow_zero):
         rng = "[0, inf)" if allow_zero else "(0, inf)"
@@ -297,12 +297,20 @@ ASSUMPTIONS: tuple[Assumption, ...] = (
                "equation of Eq. (6) from the commanded acceleration (exact for the nominal model)"),
     Assumption("A9", "eta_d_dot, eta_d_ddot of the extracted phi_d, theta_d",
                "second-order command filter, wn = 40 rad/s, zeta = 1"),
-    Assumption("A10", "Integration", "fixed-step RK4, dt = 1e-3 s, control and wind held over "
-               "each step (zero-order hold)"),
+    Assumption("A10", "Integration", "fixed-step RK4, dt = 1e-3 s, over plant + controller + "
+               "observer + command-filter states as one ODE; wind force and payload mass held "
+               "over each step"),
     Assumption("A11", "Adaptive disturbance observer gains delta_1, delta_2 (Scenario 1)",
                "delta_1 = delta_2 = 10 on each axis"),
     Assumption("A12", "SMC baseline (Scenario 3)", "sliding surface e_2 of Eq. (10)-(11), "
                "nominal payload 1.5 kg, switching gain 1 m/s^2 (1 rad/s^2), boundary layer 0.1"),
     Assumption("A13", "U_bar in the mass law Eq. (13)", "as printed"),
     Assumption("A14", "Initial payload-mass estimate", "the true initial payload mass"),
+    Assumption("A15", "How U reaches the translation", "scenarios: 'commanded', U drives xi "
+               "directly as Eq. (6) reads; 'body' (|U| R(eta) e3) is reported as a check"),
+    Assumption("A16", "Yaw used to extract phi_d, theta_d", "the vehicle's yaw psi"),
+    Assumption("A17", "Observers in Scenario 2", "both mass laws run with the designed "
+               "observers Eq. (15)-(16)"),
+    Assumption("A18", "Dryden spectra convention", "two-sided densities in rad/s; Phi_p halved "
+               "to 0.2 (the paper prints the one-sided 0.4)"),
 )

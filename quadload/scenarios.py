@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .controllers import ControllerConfig, make_controller, REGISTRY
+from .controllers import REGISTRY, make_controller
 from .params import Gains, PlantParams, WindParams
-from .simulate import SimResult, THRUST_MODELS, simulate
+from .simulate import THRUST_MODELS, SimResult, simulate
 from .trajectory import Helix, MassSchedule
 
 __all__ = ["Scenario", "load_scenario", "builtin_scenario", "run_scenario", "ScenarioRun",

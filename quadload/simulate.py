@@ -29,7 +29,7 @@ from .dynamics import attitude_accel, plant_accel
 from .io import atomic_path
 from .params import PlantParams, WindParams, check_positive
 from .trajectory import REF_SIZE, Helix, MassSchedule, helix_reference
-from .wind import WindStream, discretise, drag_force
+from .wind import WindStream, discretise, drag_force, wind_step
 
 __all__ = ["simulate", "SimResult", "LOG", "METRICS", "STATUS", "STATE_SIZE"]
 
@@ -254,14 +254,7 @@ def _advance(S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean,
                 break
             for i in range(n):
                 s[i] = tmp[i]
-            nz = noise[b, k - k0]
-            for i in range(nx):
-                acc = 0.0
-                for j in range(nx):
-                    acc += Ad[i, j] * x[j] + Ld[i, j] * nz[j]
-                xn[i] = acc
-            for i in range(nx):
-                x[i] = xn[i]
+            wind_step(Ad, Ld, x, noise[b, k - k0], xn)
 
 
 @dataclass

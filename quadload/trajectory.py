@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._jit import kernel
-from .params import _Validated, _finite, check_positive
+from .params import _finite, _Validated, check_positive
 
 __all__ = ["Helix", "MassSchedule", "helix_reference", "REF_SIZE"]
 

@@ -380,15 +380,37 @@ def generate(wind: WindParams, n: int, dt: float, seed=0, *, batch: int | None =
         raise ValueError(f"n={n!r} is out of range; valid range: integers >= 1")
     dw = discretise(wind, dt, form)
     seeds = _seed_list(seed, batch)
-    streams = [WindStream(dw, s) for s in seeds]
-    x = np.stack([st.x for st in streams])
     out = np.empty((len(seeds), int(n), 6))
-    noise = np.stack([st.noise(int(n)) for st in streams])  # (b, n, nx)
-    for k in range(int(n)):
-        out[:, k, :] = x @ dw.C.T
-        x = x @ dw.Ad.T + noise[:, k, :] @ dw.Ld.T
+    for b, s in enumerate(seeds):
+        st = WindStream(dw, s)
+        _filter_series(dw.Ad, dw.Ld, dw.C, st.x.copy(), st.noise(int(n)), out[b])
     out += dw.y_mean
     return out[0] if batch is None else out
+
+
+@kernel
+def wind_step(Ad, Ld, x, nz, xn):
+    """Exact discrete update of the filter state: ``x <- Ad x + Ld n`` (``xn`` is scratch)."""
+    nx = x.shape[0]
+    for i in range(nx):
+        acc = 0.0
+        for j in range(nx):
+            acc += Ad[i, j] * x[j] + Ld[i, j] * nz[j]
+        xn[i] = acc
+    for i in range(nx):
+        x[i] = xn[i]
+
+
+@kernel
+def _filter_series(Ad, Ld, C, x, noise, out):
+    xn = np.empty(x.shape[0])
+    for k in range(out.shape[0]):
+        for i in range(out.shape[1]):
+            acc = 0.0
+            for j in range(x.shape[0]):
+                acc += C[i, j] * x[j]
+            out[k, i] = acc
+        wind_step(Ad, Ld, x, noise[k], xn)
 
 
 def _seed_list(seed, batch):
@@ -470,7 +492,7 @@ def to_inertial(gust, direction):
 
 
 def wind_force(gust, wind: WindParams):
-    """Generalised wind force F_w (..., 8) of Eq. (9) for gust samples (..., 6) in the wind frame."""
+    """Generalised wind force F_w (..., 8) of Eq. (9) for gusts (..., 6) in the wind frame."""
     v = to_inertial(gust, wind.direction)
     lx, le, ls = (np.asarray(wind.drag_xi), np.asarray(wind.drag_eta),
                   np.asarray(wind.drag_sigma))

@@ -26,7 +26,7 @@ def lagrange():
     qds = sp.symbols("xd yd zd ad bd")
     qdds = sp.symbols("xdd ydd zdd add bdd")
     subs = {}
-    for f, s0, s1, s2 in zip(q, qs, qds, qdds):
+    for f, s1, s2 in zip(q, qds, qdds):
         subs[f.diff(t, 2)] = s2
         subs[f.diff(t)] = s1
     for f, s0 in zip(q, qs):

@@ -1,0 +1,118 @@
+"""The paper's controller and observers: extraction, tracking, observer convergence, mass law."""
+
+import math
+
+import numpy as np
+import pytest
+
+from quadload.controllers import (
+    N_AUX,
+    N_CTRL_STATES,
+    control_law,
+    desired_attitude,
+    make_controller,
+)
+from quadload.observers import mass_law_rate
+from quadload.params import PlantParams, WindParams
+from quadload.simulate import simulate
+from quadload.trajectory import Helix, MassSchedule
+
+
+def _rot(phi, theta, psi):
+    cf, sf, ct, st, cp, sp = (math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta),
+                              math.cos(psi), math.sin(psi))
+    Rz = np.array([[cp, -sp, 0], [sp, cp, 0], [0, 0, 1]])
+    Ry = np.array([[ct, 0, st], [0, 1, 0], [-st, 0, ct]])
+    Rx = np.array([[1, 0, 0], [0, cf, -sf], [0, sf, cf]])
+    return Rz @ Ry @ Rx
+
+
+def test_attitude_extraction_inverts_thrust(rng):
+    for _ in range(500):
+        U = rng.normal(0, 10, 3)
+        U[2] = abs(U[2]) + 1e-3
+        psi = rng.uniform(-math.pi, math.pi)
+        phi, theta = desired_attitude(U[0], U[1], U[2], psi)
+        T = np.linalg.norm(U)
+        np.testing.assert_allclose(T * _rot(phi, theta, psi) @ [0, 0, 1], U, atol=1e-12 * T)
+    assert desired_attitude(0.0, 0.0, 0.0, 1.0) == (0.0, 0.0)
+
+
+def test_no_wind_known_mass_tracking_error_decays():
+    plant = PlantParams()
+    ctrl = make_controller("designed", mass_law="fixed", nominal_mass=plant.m_l)
+    r = simulate(ctrl, plant=plant, t_final=25.0, log_every=10)
+    assert r.status[0] == 1
+    e = np.abs(r.series("e_xi1")[0])
+    t = r.t
+    assert e[t >= 20].max() < 1e-3
+    assert e[(t > 1) & (t < 2)].max() > 10 * e[t >= 20].max()  # it decays, from a real error
+
+
+def test_constant_disturbance_estimated_at_the_observer_rate():
+    # a light payload: its swing would otherwise add its own reaction to what the observer sees
+    plant = PlantParams(m_l=1e-3)
+    # a mean wind alone makes a constant force lambda V|V| along x (no turbulence)
+    wind = WindParams(w20=0.0, mean_wind=2.0, airspeed=1.0)
+    ref = Helix(radius=0.0, rate=0.0, z0=0.0, climb=0.0, psi=0.0)
+    ctrl = make_controller("designed", mass_law="fixed", nominal_mass=plant.m_l)
+    r = simulate(ctrl, plant=plant, wind=wind, reference=ref, t_final=1.0, log_every=1)
+    d_true = 0.4 * 2.0**2 / plant.m_total
+    k3 = ctrl.gains.k3[0]
+    dh = r.series("d_hat_xi")[0, :, 0]
+    t = r.t
+    # d_hat_dot = k3 (d - d_hat): d_hat = d (1 - exp(-k3 t)) for an exact model
+    i1 = np.searchsorted(t, 1 / k3)
+    assert dh[i1] / d_true == pytest.approx(1 - math.exp(-1), abs=0.03)
+    assert abs(dh[t >= 5 / k3] - d_true).max() < 0.02 * d_true
+    assert np.all(np.abs(r.series("e_xi1")[0][t >= 0.5]) < 0.05)
+
+
+def test_mass_law_without_gamma2_is_the_law_without_convergence_term(rng):
+    for _ in range(50):
+        m, e2w, ww, g1 = rng.uniform(0, 3), rng.normal(), rng.uniform(0, 200), rng.uniform(0, 1)
+        assert mass_law_rate(m, e2w, ww, g1, 0.0) == g1 * e2w
+    plant = PlantParams()
+    a = make_controller("without_convergence")
+    b = make_controller("with_convergence", gains=a.gains.replace(gamma2=0.0))
+    assert np.array_equal(a.pack(plant), b.pack(plant))
+    sched = MassSchedule(times=(0.0, 1.0), masses=(1.5, 0.5))
+    ra = simulate(a, plant=plant, t_final=2.0, mass_schedule=sched)
+    rb = simulate(b, plant=plant, t_final=2.0, mass_schedule=sched)
+    assert np.array_equal(ra.logs, rb.logs, equal_nan=True)
+
+
+def test_control_law_is_callable_from_python_and_finite():
+    plant = PlantParams()
+    for name in ("designed", "ado", "none", "adoa", "smc", "with_convergence"):
+        c = make_controller(name)
+        P = c.pack(plant)
+        xc = c.initial_state(np.zeros(8), np.zeros(8), plant, plant.m_l)
+        ref = Helix().evaluate(0.0)
+        dxc, aux = np.zeros(N_CTRL_STATES), np.zeros(N_AUX)
+        control_law(np.zeros(8), np.zeros(8), xc, ref, P, dxc, aux)
+        assert np.all(np.isfinite(dxc)) and np.all(np.isfinite(aux))
+        assert aux[2] > 0  # thrust up towards the reference above
+
+
+def test_thrust_and_tilt_limits_bind_and_are_counted():
+    c = make_controller("designed", thrust_max=35.0, tilt_max=0.1)
+    r = simulate(c, t_final=3.0)
+    th = np.linalg.norm(r.series("thrust")[0], axis=1)
+    assert np.nanmax(th) <= 35.0 + 1e-9
+    sat = r.metric("saturated_steps")[0]
+    assert sat[0] > 0 and sat[1] > 0
+    unl = simulate(make_controller("designed"), t_final=3.0)
+    assert unl.metric("saturated_steps")[0].sum() == 0
+
+
+@pytest.mark.parametrize("kw,field", [(dict(thrust_max=0.0), "thrust_max"),
+                                      (dict(tilt_max=2.0), "tilt_max"),
+                                      (dict(observer="kalman"), "observer"),
+                                      (dict(filter_wn=-1.0), "filter_wn"),
+                                      (dict(delta1=(1, 2)), "delta1")])
+def test_bad_controller_config_named(kw, field):
+    with pytest.raises(ValueError, match=field):
+        make_controller("designed", **kw)
+    with pytest.raises(ValueError, match="controller"):
+        make_controller("pid")
