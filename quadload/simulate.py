@@ -360,7 +360,7 @@ def _as_list(x, n):
 
 def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams | None = None,
              reference: Helix | None = None, t_final: float = 40.0, dt: float = 1e-3,
-             seeds=0, mass_schedule=None, q0=None, qd0=None, log_every: int = 10,
+             seeds=0, mass_schedule=None, q0=None, qd0=None, xc0=None, log_every: int = 10,
              window=(10.0, 40.0), angle_limit: float = math.pi / 2, chunk_steps: int = 4000,
              labels=None, progress=None, thrust_model: str = "commanded") -> SimResult:
     """Simulate a batch of closed-loop runs.
@@ -383,6 +383,8 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         Payload mass over time per run.
     q0, qd0 : array (8,) or (batch, 8), optional
         Initial state; default zero (the paper's).
+    xc0 : array (11,) or (batch, 11), optional
+        Initial controller state; default each controller's ``initial_state``.
     log_every : int
         Log every ``log_every`` steps.
     window : (float, float)
@@ -446,6 +448,8 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
     S[:, 8:16] = qd0a
     for b, c in enumerate(ctrl_list):
         S[b, 16:] = c.initial_state(q0a[b], qd0a[b], plant, sched_list[b].masses[0])
+    if xc0 is not None:
+        S[:, 16:] = np.broadcast_to(np.asarray(xc0, float), (B, N_CTRL_STATES))
     P = np.stack([c.pack(plant) for c in ctrl_list])
     traj = np.tile(reference.pack(), (B, 1))
     if thrust_model not in THRUST_MODELS:

@@ -1,0 +1,422 @@
+"""Linearised loop analysis with python-control: the plant, the controller and the closed loop as
+``control.NonlinearIOSystem`` objects with named signals, built on the toolkit's own kernels
+(:func:`quadload.dynamics.forward_dynamics`, :func:`quadload.controllers.control_law`), their
+linearisation at hover and along the helix, poles, swing damping, loop margins at the actuators,
+sensitivities and the wind-to-error transfer.
+
+Conventions: loops are broken at one plant input channel at a time (the other five closed);
+``L_i = -w/v`` for an injection v at the plant input i and the controller's output w on that
+channel, so the loop closes as ``1 + L_i = 0`` (negative feedback). Margins come from
+``control.stability_margins`` and are cross-checked by ``control.disk_margins`` and by the
+minimum of |1 + L| on a dense grid.
+"""
+
+from __future__ import annotations
+
+import math
+
+import control
+import numpy as np
+from scipy import optimize
+
+from quadload.controllers import N_AUX, N_CTRL_STATES, ControllerConfig, control_law
+from quadload.dynamics import forward_dynamics
+from quadload.params import Gains, PlantParams
+from quadload.simulate import STATE_SIZE, THRUST_MODELS, applied_thrust, closed_loop_rhs
+from quadload.trajectory import REF_SIZE, Helix, MassSchedule, helix_reference
+
+__all__ = ["Q_NAMES", "plant_iosys", "controller_iosys", "interconnected_loop",
+           "closed_loop_iosys", "hover_reference", "equilibrium", "linearize_loop",
+           "loop_transfer", "margins", "modes", "loops_summary", "print_summary"]
+
+Q_NAMES = ["x", "y", "z", "alpha", "beta", "phi", "theta", "psi"]
+QD_NAMES = [n + "_dot" for n in Q_NAMES]
+U_NAMES = ["U_x", "U_y", "U_z", "tau_phi", "tau_theta", "tau_psi"]
+F_NAMES = ["F_x", "F_y", "F_z", "F_alpha", "F_beta", "tau_w_phi", "tau_w_theta", "tau_w_psi"]
+XC_NAMES = ["m_hat", "obs_x", "obs_y", "obs_z", "obs_phi", "obs_theta", "obs_psi",
+            "phi_f", "phi_f_dot", "theta_f", "theta_f_dot"]
+
+
+def hover_reference(z0: float = 2.0, psi: float = 2.0) -> Helix:
+    """A constant reference: hover at altitude ``z0`` with yaw ``psi``."""
+    return Helix(radius=0.0, rate=0.0, z0=z0, climb=0.0, psi=psi)
+
+
+def plant_iosys(plant: PlantParams, thrust_model: str = "commanded", mass_schedule=None,
+                name: str = "plant") -> control.NonlinearIOSystem:
+    """The plant, Eq. (5)/(6): inputs U (inertial thrust), tau, F_w; outputs q and q_dot."""
+    body = THRUST_MODELS[thrust_model] == 0
+
+    def upd(t, x, u, params):
+        p = plant if mass_schedule is None else plant.replace(m_l=float(mass_schedule.at(t)))
+        q, qd = x[:8], x[8:]
+        U = u[:3]
+        if body:
+            U = np.array(applied_thrust(u[0], u[1], u[2], q[5], q[6], q[7]))
+        return np.concatenate([qd, forward_dynamics(q, qd, U, u[3:6], u[6:14], p)])
+
+    return control.nlsys(upd, lambda t, x, u, params: x, inputs=U_NAMES + F_NAMES,
+                         outputs=Q_NAMES + QD_NAMES, states=Q_NAMES + QD_NAMES, name=name)
+
+
+def controller_iosys(ctrl: ControllerConfig, plant: PlantParams, reference: Helix,
+                     name: str = "controller") -> control.NonlinearIOSystem:
+    """The controller of Eq. (10)-(18) with its observers, mass law and command filter."""
+    P = ctrl.pack(plant)
+    tp = reference.pack()
+
+    def _eval(t, x, u):
+        ref = np.empty(REF_SIZE)
+        helix_reference(float(t), tp, ref)
+        dxc = np.empty(N_CTRL_STATES)
+        aux = np.empty(N_AUX)
+        uu = np.ascontiguousarray(u, dtype=float)
+        control_law(uu[:8].copy(), uu[8:16].copy(), np.ascontiguousarray(x, dtype=float), ref,
+                    P, dxc, aux)
+        return dxc, aux
+
+    return control.nlsys(lambda t, x, u, p: _eval(t, x, u)[0],
+                         lambda t, x, u, p: _eval(t, x, u)[1][:6],
+                         inputs=Q_NAMES + QD_NAMES, outputs=U_NAMES, states=XC_NAMES, name=name)
+
+
+def interconnected_loop(ctrl: ControllerConfig, plant: PlantParams, reference: Helix,
+                        thrust_model: str = "commanded", mass_schedule=None):
+    """Plant and controller joined by signal name with ``control.interconnect``; input F_w,
+    outputs q (and the thrust/torque commands)."""
+    P = plant_iosys(plant, thrust_model, mass_schedule)
+    K = controller_iosys(ctrl, plant, reference)
+    return control.interconnect([P, K], inplist=F_NAMES, outlist=Q_NAMES + U_NAMES,
+                                name="closed_loop")
+
+
+def closed_loop_iosys(ctrl: ControllerConfig, plant: PlantParams, reference: Helix,
+                      mass_schedule: MassSchedule | None = None, thrust_model="commanded"):
+    """The closed loop as one ``NonlinearIOSystem`` around the simulator's compiled right-hand
+    side (the same equations as :func:`interconnected_loop`, one callback per evaluation)."""
+    P = ctrl.pack(plant)
+    tp = reference.pack()
+    pp = np.array([plant.m_q, plant.l, plant.g, *plant.inertia, THRUST_MODELS[thrust_model]])
+    ref = np.empty(REF_SIZE)
+    aux = np.empty(N_AUX)
+
+    def upd(t, x, u, params):
+        ds = np.empty(STATE_SIZE)
+        fw = np.zeros(8)
+        fw[:] = u
+        ml = plant.m_l if mass_schedule is None else float(mass_schedule.at(t))
+        closed_loop_rhs(float(t), np.ascontiguousarray(x, dtype=float), ml, fw, P, tp, pp, ref,
+                        ds, aux)
+        return ds
+
+    return control.nlsys(upd, lambda t, x, u, p: x[:8], inputs=F_NAMES, outputs=Q_NAMES,
+                         states=Q_NAMES + QD_NAMES + XC_NAMES, name="closed_loop_compiled")
+
+
+def equilibrium(ctrl: ControllerConfig, plant: PlantParams, reference: Helix,
+                thrust_model="commanded") -> np.ndarray:
+    """Closed-loop equilibrium at a constant (hover) reference: load straight down, observer and
+    mass-law states at their fixed point (found by a root solve of the compiled loop)."""
+    P = ctrl.pack(plant)
+    tp = reference.pack()
+    pp = np.array([plant.m_q, plant.l, plant.g, *plant.inertia, THRUST_MODELS[thrust_model]])
+    ref = np.empty(REF_SIZE)
+    aux = np.empty(N_AUX)
+    fw = np.zeros(8)
+    g = plant.g
+    x0 = np.zeros(STATE_SIZE)
+    x0[2] = reference.z0
+    x0[7] = reference.psi
+    # guess: with the convergence term the mass estimate settles at 0 and the observer carries
+    # the payload's weight; with a fixed or gradient law, at the nominal/true mass
+    mh = 0.0 if (ctrl.mass_law == "convergence") else (
+        ctrl.nominal_mass if ctrl.mass_law == "fixed" else plant.m_l)
+    dz = g - plant.m_total * g / (plant.m_q + mh)
+    x0[16] = mh
+    if ctrl.observer in ("ndo", "ado"):
+        x0[19] = dz
+
+    def f(x):
+        ds = np.empty(STATE_SIZE)
+        closed_loop_rhs(0.0, x, plant.m_l, fw, P, tp, pp, ref, ds, aux)
+        return ds
+
+    sol = optimize.root(f, x0, method="hybr", tol=1e-13)
+    if not sol.success or np.max(np.abs(f(sol.x))) > 1e-8:
+        raise RuntimeError(f"no closed-loop equilibrium found near hover: {sol.message}")
+    return sol.x
+
+
+def linearize_loop(ctrl, plant, reference, xeq, t=0.0, thrust_model="commanded"):
+    """Linearise the interconnected loop at ``xeq``; returns (closed-loop StateSpace from F_w to
+    q and commands, plant StateSpace, controller StateSpace) with signal names kept."""
+    cl = interconnected_loop(ctrl, plant, reference, thrust_model)
+    lin = control.linearize(cl, xeq, np.zeros(8), t=t, copy_names=True)
+    Pn = plant_iosys(plant, thrust_model)
+    Kn = controller_iosys(ctrl, plant, reference)
+    # the plant input at the equilibrium is the controller's output there
+    u_eq = Kn.output(t, xeq[16:], xeq[:16])
+    Pl = control.linearize(Pn, xeq[:16], np.concatenate([u_eq, np.zeros(8)]), t=t,
+                           copy_names=True)
+    Kl = control.linearize(Kn, xeq[16:], xeq[:16], t=t, copy_names=True)
+    return lin, Pl, Kl
+
+
+def loop_transfer(Pl: control.StateSpace, Kl: control.StateSpace, channel: int):
+    """``L_i`` broken at plant input ``channel`` (0-5: U_x, U_y, U_z, tau_phi, tau_theta,
+    tau_psi) with the other channels closed; negative-feedback convention."""
+    Ap, Bp, Cp = Pl.A, Pl.B[:, :6], Pl.C
+    Ak, Bk, Ck, Dk = Kl.A, Kl.B, Kl.C, Kl.D
+    e = np.zeros((6, 1))
+    e[channel, 0] = 1.0
+    S = np.eye(6) - e @ e.T
+    A = np.block([[Ap + Bp @ S @ Dk @ Cp, Bp @ S @ Ck], [Bk @ Cp, Ak]])
+    B = np.vstack([Bp @ e, np.zeros((Ak.shape[0], 1))])
+    C = np.hstack([e.T @ Dk @ Cp, e.T @ Ck])
+    return control.ss(A, B, -C, 0.0, name=f"L_{U_NAMES[channel]}")
+
+
+def margins(L, omega=None) -> dict:
+    """Gain, phase, delay and disk margins of a SISO loop, with a dense-grid check.
+
+    ``gain_db`` and ``phase_deg`` come from ``control.stability_margins``; ``min_abs_1_plus_L``
+    is the minimum of |1 + L(j w)| over the grid (the vector margin), and ``disk`` the balanced
+    disk margin of ``control.disk_margins``. A margin that does not exist (no crossover) is
+    reported as ``inf``; ``note`` says what a degenerate case means.
+    """
+    omega = np.logspace(-3, 4, 20000) if omega is None else np.asarray(omega)
+    gm, pm, sm, wpc, wgc, wms = control.stability_margins(L, returnall=False)
+    resp = np.asarray(control.frequency_response(L, omega).complex).reshape(-1)
+    vm = float(np.min(np.abs(1 + resp)))
+    dm, dgm, dpm = control.disk_margins(L, omega, skew=0.0)
+    gain_db = 20 * math.log10(gm) if (gm is not None and np.isfinite(gm) and gm > 0) else math.inf
+    delay = (math.radians(pm) / wgc) if (np.isfinite(pm) and wgc and np.isfinite(wgc)
+                                        and wgc > 0) else math.inf
+    poles = L.poles()
+    note = ""
+    if np.any(np.abs(poles.real) < 1e-7 * (1 + np.abs(poles))):
+        note = ("open-loop poles on the imaginary axis (undamped swing or integrator): "
+                "|L| is unbounded there, so crossover-based margins are taken away from it; "
+                "the disk and vector margins are the robust figures")
+    return {"gain_db": float(gain_db), "phase_deg": float(pm) if np.isfinite(pm) else math.inf,
+            "delay_s": float(delay), "crossover_rad_s": float(wgc) if np.isfinite(wgc) else None,
+            "phase_crossover_rad_s": float(wpc) if np.isfinite(wpc) else None,
+            "min_abs_1_plus_L": vm,
+            "disk": {"alpha": float(dm), "gain_db": float(20 * math.log10(dgm))
+                     if np.isfinite(dgm) and dgm > 0 else math.inf,
+                     "phase_deg": float(dpm)},
+            "note": note}
+
+
+def modes(A, state_names, swing=("alpha", "beta")) -> list:
+    """Eigenvalues with natural frequency, damping and the states that dominate them.
+
+    ``swing_participation`` is the share of the swing angles in the mode's plant-angle part
+    (positions, swing and attitude angles), which identifies the payload swing mode.
+    """
+    lam, V = np.linalg.eig(A)
+    out = []
+    idx = [state_names.index(s) for s in swing if s in state_names]
+    plant_idx = [state_names.index(s) for s in Q_NAMES if s in state_names]
+    for k in np.argsort(lam.real)[::-1]:
+        lk = lam[k]
+        v = np.abs(V[:, k])
+        v = v / (v.max() or 1.0)
+        wn = float(abs(lk))
+        zeta = float(-lk.real / wn) if wn > 0 else 1.0
+        dom = [state_names[i] for i in np.argsort(v)[::-1][:3]]
+        vp = v[plant_idx]
+        share = float(np.linalg.norm(v[idx]) / (np.linalg.norm(vp) or 1.0)) if idx else 0.0
+        out.append({"re": float(lk.real), "im": float(lk.imag), "wn_rad_s": wn, "zeta": zeta,
+                    "dominant_states": dom, "swing_participation": share})
+    return out
+
+
+def _swing_mode(mode_list):
+    cand = [m for m in mode_list if m["im"] > 0]
+    if not cand:
+        return None
+    return max(cand, key=lambda m: m["swing_participation"])
+
+
+def open_loop_hover(plant: PlantParams):
+    """Open-loop plant linearised at hover (U = (m_Q + m_L) g e3): StateSpace 16 states."""
+    P = plant_iosys(plant)
+    u = np.zeros(14)
+    u[2] = plant.m_total * plant.g
+    x = np.zeros(16)
+    return control.linearize(P, x, u, copy_names=True)
+
+
+def wind_to_error(lin, omega):
+    """|transfer| from the wind forces F_x, F_y, F_z to the position errors, per axis."""
+    out = {}
+    for i, ax in enumerate("xyz"):
+        sub = lin[i, i]  # output q_i from input F_i (error = -q_i at a constant reference)
+        out[ax] = np.abs(np.asarray(control.frequency_response(sub, omega).complex)).reshape(-1)
+    return out
+
+
+def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, at="hover",
+                  plot_dir=None, controller: str = "designed", times=(10.0, 20.0, 30.0),
+                  omega=None) -> dict:
+    """Everything ``quadload loops --json`` reports, at hover or at points along the helix."""
+    from quadload.controllers import make_controller
+
+    gains = gains or Gains()
+    plant = plant or PlantParams()
+    ctrl = make_controller(controller, gains=gains)
+    omega = np.logspace(-2, 3, 600) if omega is None else omega
+    ol = open_loop_hover(plant)
+    ol_modes = modes(ol.A, Q_NAMES + QD_NAMES)
+    points = []
+    if at == "hover":
+        ref = hover_reference()
+        points.append(("hover", 0.0, ref, equilibrium(ctrl, plant, ref)))
+    elif at == "helix":
+        from quadload.simulate import simulate
+
+        ref = Helix()
+        r = simulate(ctrl, plant=plant, reference=ref, t_final=max(times), log_every=1)
+        for tk in times:
+            k = int(round(tk / r.dt))
+            xs = _state_at(ctrl, plant, ref, r, tk)
+            points.append((f"helix t={tk:g} s", tk, ref, xs))
+    else:
+        raise ValueError(f"at={at!r} is not valid; valid values: ['hover', 'helix']")
+    out = {"at": at, "controller": controller, "gains": gains.to_dict(),
+           "open_loop_poles": [[m["re"], m["im"]] for m in ol_modes],
+           "points": []}
+    for label, tk, ref, xeq in points:
+        lin, Pl, Kl = linearize_loop(ctrl, plant, ref, xeq, t=tk)
+        names = Q_NAMES + QD_NAMES + XC_NAMES
+        cl_modes = modes(lin.A, names)
+        sw = _swing_mode(cl_modes)
+        mg = {}
+        for ch in range(6):
+            mg[U_NAMES[ch]] = margins(loop_transfer(Pl, Kl, ch))
+        stable = bool(np.all(lin.poles().real < -1e-9))
+        pt = {"label": label, "t": tk, "closed_loop_poles": [[m["re"], m["im"]] for m in cl_modes],
+              "modes": cl_modes,
+              "swing_mode": {"open_loop_rad_s": plant.swing_frequency(),
+                             "closed_loop_rad_s": sw["wn_rad_s"] if sw else None,
+                             "closed_loop_damping": sw["zeta"] if sw else None,
+                             "closed_loop_pole": [sw["re"], sw["im"]] if sw else None},
+              "margins": mg, "stable": stable,
+              "max_real_pole": float(lin.poles().real.max()),
+              "equilibrium": {"m_hat": float(xeq[16]), "d_hat_z": float(xeq[19])}}
+        out["points"].append(pt)
+    first = out["points"][0]
+    out.update({k: first[k] for k in ("closed_loop_poles", "swing_mode", "margins", "stable")})
+    out["stable"] = all(p["stable"] for p in out["points"])
+    if at == "hover":
+        nctrl = make_controller("none", gains=gains)
+        ref = hover_reference()
+        lin_d = linearize_loop(ctrl, plant, ref, points[0][3])[0]
+        lin_n = linearize_loop(nctrl, plant, ref, equilibrium(nctrl, plant, ref))[0]
+        wd, wn_ = wind_to_error(lin_d, omega), wind_to_error(lin_n, omega)
+        out["wind_to_error"] = {
+            "omega_rad_s": omega.tolist(),
+            "with_observer": {k: v.tolist() for k, v in wd.items()},
+            "without_observer": {k: v.tolist() for k, v in wn_.items()},
+            "dc_gain_m_per_N": {"with_observer": {k: float(v[0]) for k, v in wd.items()},
+                                "without_observer": {k: float(v[0]) for k, v in wn_.items()}}}
+        out["observer_vs_loop"] = {
+            "observer_bandwidth_xi_rad_s": list(gains.k3),
+            "observer_bandwidth_eta_rad_s": list(gains.k4),
+            "position_loop_wn_rad_s": [math.sqrt(c * k + 1) for c, k in zip(gains.c1, gains.k1)],
+            "attitude_loop_wn_rad_s": [math.sqrt(c * k + 1) for c, k in zip(gains.c2, gains.k2)]}
+        if plot_dir:
+            out["plots"] = plot_loops(Pl, Kl, lin_d, lin_n, omega, plot_dir)
+    return out
+
+
+def _state_at(ctrl, plant, ref, r, tk):
+    """The simulated state at time tk (logged every step)."""
+    k = int(np.argmin(np.abs(r.t - tk)))
+    x = np.empty(STATE_SIZE)
+    x[:16] = r.logs[0, k, :16]
+    # controller states are not logged directly: rebuild from the logged estimates
+    from quadload.simulate import LOG
+
+    x[16] = r.logs[0, k, LOG["m_hat"]][0]
+    dh = r.logs[0, k, LOG["d_hat_xi"]]
+    he = r.logs[0, k, LOG["d_hat_eta"]]
+    k3 = np.asarray(ctrl.gains.k3)
+    k4 = np.asarray(ctrl.gains.k4)
+    x[17:20] = dh - k3 * x[8:11] if ctrl.observer == "ndo" else dh
+    x[20:23] = he - k4 * x[13:16] if ctrl.observer == "ndo" else he
+    att = r.logs[0, k, LOG["attitude_ref"]]
+    x[23] = att[0]
+    x[25] = att[1]
+    # the filter rates are the derivative of the filtered attitude: central difference
+    kk = max(1, min(k, r.t.size - 2))
+    d = (r.logs[0, kk + 1, LOG["attitude_ref"]] - r.logs[0, kk - 1, LOG["attitude_ref"]]) / (
+        r.t[kk + 1] - r.t[kk - 1])
+    x[24] = d[0]
+    x[26] = d[1]
+    return x
+
+
+def plot_loops(Pl, Kl, lin_d, lin_n, omega, plot_dir):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from analysis.figures import save_figure
+    from quadload.io import ensure_writable_dir
+
+    d = ensure_writable_dir(plot_dir)
+    files = []
+    fig, axs = plt.subplots(2, 3, figsize=(11, 6), constrained_layout=True)
+    for ch, a in zip(range(6), axs.flat):
+        L = loop_transfer(Pl, Kl, ch)
+        r = np.asarray(control.frequency_response(L, omega).complex).reshape(-1)
+        S = 1 / (1 + r)
+        T = r / (1 + r)
+        a.loglog(omega, np.abs(r), label="|L|")
+        a.loglog(omega, np.abs(S), label="|S|")
+        a.loglog(omega, np.abs(T), label="|T|")
+        a.axhline(1, color="0.7", lw=0.7)
+        a.set_title(f"loop broken at {U_NAMES[ch]}")
+        a.set_xlabel("omega [rad/s]")
+        a.grid(alpha=0.3, which="both")
+    axs[0, 0].legend(fontsize=8)
+    files.append(save_figure(fig, d / "loops_sensitivity.png"))
+    fig, axs = plt.subplots(1, 3, figsize=(11, 3.5), constrained_layout=True)
+    wd, wn_ = wind_to_error(lin_d, omega), wind_to_error(lin_n, omega)
+    for a, ax in zip(axs, "xyz"):
+        a.loglog(omega, wd[ax], color="#1f77b4", label="with observer (designed)")
+        a.loglog(omega, wn_[ax], color="#7f7f7f", label="without observer")
+        a.set_title(f"F_{ax} -> e_{ax}")
+        a.set_xlabel("omega [rad/s]")
+        a.set_ylabel("|e / F| [m/N]")
+        a.grid(alpha=0.3, which="both")
+    axs[0].legend(fontsize=8)
+    files.append(save_figure(fig, d / "loops_wind_to_error.png"))
+    fig, a = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
+    p = lin_d.poles()
+    a.plot(p.real, p.imag, "x", color="#1f77b4", label="closed loop (designed)")
+    a.axvline(0, color="k", lw=0.6)
+    a.set_xlabel("Re [1/s]")
+    a.set_ylabel("Im [rad/s]")
+    a.set_xscale("symlog", linthresh=1)
+    a.grid(alpha=0.3)
+    a.legend(fontsize=8)
+    files.append(save_figure(fig, d / "loops_poles.png"))
+    return files
+
+
+def print_summary(out) -> None:
+    print(f"Loop analysis ({out['controller']}, at {out['at']}): stable = {out['stable']}")
+    for pt in out["points"]:
+        sw = pt["swing_mode"]
+        print(f"  {pt['label']}: max Re(pole) = {pt['max_real_pole']:.4g} 1/s; swing mode "
+              f"{sw['closed_loop_rad_s']:.4g} rad/s, damping {sw['closed_loop_damping']:.4g} "
+              f"(open loop {sw['open_loop_rad_s']:.4g} rad/s)")
+        print(f"    {'channel':<10}{'GM [dB]':>9}{'PM [deg]':>10}{'delay [s]':>11}"
+              f"{'min|1+L|':>10}{'disk a':>8}")
+        for ch, m in pt["margins"].items():
+            print(f"    {ch:<10}{m['gain_db']:9.2f}{m['phase_deg']:10.2f}{m['delay_s']:11.4g}"
+                  f"{m['min_abs_1_plus_L']:10.3f}{m['disk']['alpha']:8.3f}")

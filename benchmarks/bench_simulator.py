@@ -1,0 +1,220 @@
+"""Simulator speed, measured against baselines in the same process (not part of the tests).
+
+Usage::
+
+    python benchmarks/bench_simulator.py [--quick] [--json FILE] [--skip-iosys] [--sizes 1 16 256]
+
+Sections:
+
+* open loop (issue 2): 40 s at dt = 1e-3 with a swinging payload under hover thrust, one run
+  and a batch of 256, against ``scipy.integrate.solve_ivp`` (RK45, rtol = 1e-9) on the same
+  right-hand side (the compiled ``closed_loop_rhs`` called through Python);
+* closed loop (issue 8): Scenario 3 without wind randomness differences (wind off, payload
+  schedule on) for one run against ``solve_ivp`` and python-control's
+  ``input_output_response`` on the I/O system of :mod:`analysis.loops` (same equations);
+* batch throughput of Scenario 3 with wind for 1, 16, 256, 1024 runs (simulated s per wall s),
+  each size in a fresh subprocess for its peak memory (max RSS);
+* cold start: first call in a fresh process with an empty numba cache vs a warm cache.
+
+Every ratio is measured in this run; nothing is compared with a stored number.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+
+from quadload.controllers import make_controller  # noqa: E402
+from quadload.params import PlantParams, WindParams  # noqa: E402
+from quadload.simulate import STATE_SIZE, closed_loop_rhs, simulate  # noqa: E402
+from quadload.trajectory import REF_SIZE, Helix, MassSchedule  # noqa: E402
+
+PLANT = PlantParams()
+Q0 = np.array([0, 0, 0, 0.5, -0.3, 0, 0, 0.0])
+QD0 = np.array([0, 0, 0, 0.4, 0.2, 0, 0, 0.0])
+
+
+def _rhs_for(ctrl, plant=PLANT, reference=None, m_l=None, fw=None):
+    """A Python callable f(t, s) around the compiled closed-loop right-hand side."""
+    reference = reference or Helix()
+    P = ctrl.pack(plant)
+    traj = reference.pack()
+    plant_p = np.array([plant.m_q, plant.l, plant.g, *plant.inertia, 1.0])
+    fw = np.zeros(8) if fw is None else fw
+    ref = np.empty(REF_SIZE)
+    aux = np.empty(35)
+    sched = m_l or (lambda t: plant.m_l)
+
+    def f(t, s):
+        ds = np.empty(STATE_SIZE)
+        closed_loop_rhs(t, np.ascontiguousarray(s), sched(t), fw, P, traj, plant_p, ref, ds, aux)
+        return ds
+
+    return f
+
+
+def timed(fn, repeat=3):
+    best = np.inf
+    out = None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def open_loop(t_final=40.0, dt=1e-3, batch=256):
+    from scipy.integrate import solve_ivp
+
+    ctrl = make_controller("open_loop", open_loop_thrust=(0, 0, PLANT.m_total * PLANT.g))
+    kw = dict(plant=PLANT, t_final=t_final, dt=dt, q0=Q0, qd0=QD0, log_every=1000)
+    simulate(ctrl, **{**kw, "t_final": 0.01})  # compile (or load the cache) outside the timing
+    t1, r1 = timed(lambda: simulate(ctrl, **kw))
+    tb, rb = timed(lambda: simulate([ctrl] * batch, **kw), repeat=1)
+    f = _rhs_for(ctrl)
+    s0 = np.zeros(STATE_SIZE)
+    s0[:8], s0[8:16] = Q0, QD0
+    ti, sol = timed(lambda: solve_ivp(f, (0, t_final), s0, method="RK45", rtol=1e-9,
+                                      atol=1e-12), repeat=1)
+    diff = np.abs(r1.last_state[0, :16] - sol.y[:16, -1]).max()
+    return {"t_final_s": t_final, "dt_s": dt,
+            "toolkit_one_run_s": t1, "toolkit_batch_s": tb, "batch": batch,
+            "solve_ivp_rk45_s": ti, "solve_ivp_nfev": int(sol.nfev),
+            "ratio_solve_ivp_over_toolkit_one_run": ti / t1,
+            "ratio_solve_ivp_x_batch_over_toolkit_batch": ti * batch / tb,
+            "final_state_max_abs_diff": float(diff)}
+
+
+def closed_loop_single(t_final=40.0, dt=1e-3, iosys=True):
+    """Scenario 3 dynamics without wind (both integrators see the same deterministic loop)."""
+    from scipy.integrate import solve_ivp
+
+    sched = MassSchedule(times=(0.0, 10.0, 20.0), masses=(1.5, 1.0, 0.5))
+    ctrl = make_controller("designed")
+    kw = dict(plant=PLANT, t_final=t_final, dt=dt, mass_schedule=sched, log_every=10)
+    simulate(ctrl, **{**kw, "t_final": 0.01})
+    t1, r1 = timed(lambda: simulate(ctrl, **kw))
+    f = _rhs_for(ctrl, m_l=lambda t: float(sched.at(t)))
+    s0 = np.zeros(STATE_SIZE)
+    s0[16:] = ctrl.initial_state(np.zeros(8), np.zeros(8), PLANT, 1.5)
+    t_eval = r1.t
+    ti, sol = timed(lambda: solve_ivp(f, (0, t_final), s0, method="RK45", rtol=1e-9,
+                                      atol=1e-12, t_eval=t_eval), repeat=1)
+    q_tk = r1.series("q")[0, :, :3]
+    out = {"t_final_s": t_final, "toolkit_one_run_s": t1, "solve_ivp_rk45_s": ti,
+           "ratio_solve_ivp_over_toolkit": ti / t1,
+           "max_position_diff_vs_solve_ivp_m": float(np.abs(q_tk - sol.y[:3].T).max())}
+    if iosys:
+        import control
+
+        from analysis.loops import closed_loop_iosys
+
+        sys_ = closed_loop_iosys(ctrl, PLANT, reference=Helix(), mass_schedule=sched)
+        T = np.arange(0, t_final + dt / 2, dt)
+        tio, resp = timed(lambda: control.input_output_response(
+            sys_, T, 0.0, X0=s0, solve_ivp_method="RK45",
+            solve_ivp_kwargs={"rtol": 1e-9, "atol": 1e-12}), repeat=1)
+        qi = np.asarray(resp.states)[:3, ::10].T
+        out.update({"input_output_response_s": tio,
+                    "ratio_input_output_response_over_toolkit": tio / t1,
+                    "max_position_diff_vs_input_output_response_m":
+                        float(np.abs(q_tk - qi[: len(q_tk)]).max())})
+    return out
+
+
+_CHILD = r"""
+import json, resource, sys, time
+sys.path.insert(0, {root!r})
+from quadload.scenarios import builtin_scenario, run_scenario
+from quadload.simulate import simulate
+sc = builtin_scenario(3)
+n = {n}
+c = sc.controllers["designed"]
+kw = dict(plant=sc.plant, wind=sc.wind, mass_schedule=sc.mass_schedule, t_final={t_final},
+          dt=sc.dt, log_every=100, window=sc.window)
+t0 = time.perf_counter(); simulate(c, **{{**kw, "t_final": 0.01}}); cold = time.perf_counter() - t0
+t0 = time.perf_counter()
+r = simulate([c] * n, seeds=list(range(n)), **kw)
+wall = time.perf_counter() - t0
+rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+print(json.dumps({{"n": n, "wall_s": wall, "first_call_s": cold,
+                  "sim_s_per_wall_s": n * {t_final} / wall, "peak_rss_MiB": rss,
+                  "finished": int((r.status == 1).sum())}}))
+"""
+
+
+def batch_throughput(sizes, t_final=40.0, env=None):
+    rows = []
+    root = os.path.dirname(HERE)
+    for n in sizes:
+        code = _CHILD.format(root=root, n=n, t_final=t_final)
+        p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           env=env or os.environ.copy(), check=True)
+        rows.append(json.loads(p.stdout.strip().splitlines()[-1]))
+    return rows
+
+
+def cold_start():
+    """First call in a fresh process: empty numba cache vs warm cache."""
+    root = os.path.dirname(HERE)
+    code = ("import sys,time; sys.path.insert(0, %r); t0=time.perf_counter();"
+            "from quadload.simulate import simulate; from quadload.controllers import "
+            "make_controller; t1=time.perf_counter(); simulate(make_controller('designed'),"
+            " t_final=0.01); t2=time.perf_counter(); print(t1-t0, t2-t1)" % root)
+    out = {}
+    with tempfile.TemporaryDirectory() as d:
+        env = {**os.environ, "NUMBA_CACHE_DIR": d}
+        for label in ("empty_cache", "warm_cache"):
+            p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                               env=env, check=True)
+            imp, first = map(float, p.stdout.split())
+            out[label] = {"import_s": imp, "first_call_s": first}
+    code2 = "import sys,time; sys.path.insert(0, %r); t0=time.perf_counter(); import quadload;" \
+            " print(time.perf_counter()-t0)" % root
+    p = subprocess.run([sys.executable, "-c", code2], capture_output=True, text=True, check=True)
+    out["import_quadload_s"] = float(p.stdout)
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="shorter horizons and smaller batches")
+    ap.add_argument("--skip-iosys", action="store_true", help="skip input_output_response")
+    ap.add_argument("--sizes", type=int, nargs="+", default=None)
+    ap.add_argument("--sections", nargs="+",
+                    default=["open_loop", "closed_loop", "batch", "cold_start"])
+    ap.add_argument("--json", default=None, help="write the figures to this JSON file")
+    a = ap.parse_args(argv)
+    tf = 10.0 if a.quick else 40.0
+    res = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}}
+    if "open_loop" in a.sections:
+        res["open_loop"] = open_loop(t_final=tf, batch=64 if a.quick else 256)
+        print(json.dumps({"open_loop": res["open_loop"]}, indent=1), flush=True)
+    if "closed_loop" in a.sections:
+        res["closed_loop"] = closed_loop_single(t_final=tf, iosys=not a.skip_iosys)
+        print(json.dumps({"closed_loop": res["closed_loop"]}, indent=1), flush=True)
+    if "batch" in a.sections:
+        sizes = a.sizes or ([1, 16, 64] if a.quick else [1, 16, 256, 1024])
+        res["batch"] = batch_throughput(sizes, t_final=tf)
+        print(json.dumps({"batch": res["batch"]}, indent=1), flush=True)
+    if "cold_start" in a.sections:
+        res["cold_start"] = cold_start()
+        print(json.dumps({"cold_start": res["cold_start"]}, indent=1), flush=True)
+    if a.json:
+        with open(a.json, "w") as fh:
+            json.dump(res, fh, indent=1)
+    return res
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,170 @@
+"""Loop analysis: linearisation against closed forms and finite differences, stability,
+margins of a textbook loop through the same code path, linear vs nonlinear response."""
+
+import math
+
+import control
+import numpy as np
+import pytest
+
+from analysis.loops import (closed_loop_iosys, equilibrium, hover_reference, interconnected_loop,
+                            loop_transfer, loops_summary, margins, open_loop_hover, plant_iosys)
+from quadload.controllers import make_controller
+from quadload.dynamics import forward_dynamics
+from quadload.params import Gains, PlantParams, WindParams
+from quadload.simulate import simulate
+
+PLANT = PlantParams()
+
+
+def test_open_loop_hover_linearisation_closed_form():
+    lin = open_loop_hover(PLANT)
+    lam = np.linalg.eigvals(lin.A)
+    wn = math.sqrt(PLANT.g * PLANT.m_total / (PLANT.m_q * PLANT.l))
+    osc = np.sort(lam[np.abs(lam) > 1e-3].imag)
+    np.testing.assert_allclose(osc, [-wn, -wn, wn, wn], atol=1e-6)
+    assert np.sum(np.abs(lam) < 1e-6) == 12  # six double integrators
+    B = lin.B
+    # instantaneous response: a horizontal force moves the quadrotor alone (the cable cannot
+    # push), a vertical one moves both; the swing reacts with -1/(m_Q l)
+    assert B[8 + 0, 0] == pytest.approx(1 / PLANT.m_q, rel=1e-6)
+    assert B[8 + 1, 1] == pytest.approx(1 / PLANT.m_q, rel=1e-6)
+    assert B[8 + 2, 2] == pytest.approx(1 / PLANT.m_total, rel=1e-6)
+    assert B[8 + 4, 0] == pytest.approx(-1 / (PLANT.m_q * PLANT.l), rel=1e-6)
+    assert B[8 + 5, 3] == pytest.approx(1 / PLANT.inertia[0], rel=1e-6)
+
+
+def test_python_control_linearisation_matches_finite_differences(rng):
+    P = plant_iosys(PLANT)
+    x = np.concatenate([rng.uniform(-0.5, 0.5, 8), rng.normal(0, 0.5, 8)])
+    u = np.concatenate([rng.normal(0, 5, 3) + [0, 0, 30], rng.normal(0, 0.1, 3),
+                        rng.normal(0, 0.5, 8)])
+    lin = control.linearize(P, x, u, copy_names=True)
+
+    def f(xx, uu):
+        return np.concatenate([xx[8:], forward_dynamics(xx[:8], xx[8:], uu[:3], uu[3:6],
+                                                        uu[6:], PLANT)])
+
+    h = 1e-6
+    Jx = np.column_stack([(f(x + h * e, u) - f(x - h * e, u)) / (2 * h) for e in np.eye(16)])
+    Ju = np.column_stack([(f(x, u + h * e) - f(x, u - h * e)) / (2 * h) for e in np.eye(14)])
+    # python-control differences forward, these centrally: agreement to the forward error
+    np.testing.assert_allclose(lin.A, Jx, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(lin.B, Ju, rtol=1e-5, atol=1e-5)
+    assert lin.state_labels[3] == "alpha" and lin.input_labels[0] == "U_x"
+
+
+def test_interconnect_and_compiled_loop_agree(rng):
+    ctrl = make_controller("designed")
+    ref = hover_reference()
+    a = interconnected_loop(ctrl, PLANT, ref)
+    b = closed_loop_iosys(ctrl, PLANT, ref)
+    for _ in range(5):
+        x = equilibrium(ctrl, PLANT, ref) + rng.normal(0, 0.05, 27)
+        u = rng.normal(0, 0.1, 8)
+        np.testing.assert_allclose(a.dynamics(0.3, x, u), b.dynamics(0.3, x, u), rtol=1e-10,
+                                   atol=1e-10)
+
+
+@pytest.fixture(scope="module")
+def hover_summary():
+    return loops_summary(omega=np.logspace(-2, 3, 200))
+
+
+def test_paper_gains_closed_loop_stable_at_hover(hover_summary):
+    s = hover_summary
+    assert s["stable"] is True
+    assert max(p[0] for p in s["closed_loop_poles"]) < 0
+    sw = s["swing_mode"]
+    assert sw["open_loop_rad_s"] == pytest.approx(3.4627, abs=1e-4)
+    assert 0 < sw["closed_loop_damping"] < 1 and sw["closed_loop_rad_s"] > 0
+    assert set(s["margins"]) == {"U_x", "U_y", "U_z", "tau_phi", "tau_theta", "tau_psi"}
+    for m in s["margins"].values():
+        assert m["min_abs_1_plus_L"] > 0 and m["disk"]["alpha"] > 0
+    dc = s["wind_to_error"]["dc_gain_m_per_N"]
+    assert dc["with_observer"]["x"] < 0.01 * dc["without_observer"]["x"]
+
+    # without an observer and with the true mass, statically W_x = (1 + c k) e_1 and the
+    # predicted sigma_ddot from the commanded acceleration gives m_L l a_1 = -m_L (1 + c k) e_1,
+    # so U_x = m_Q (1 + c k) e_1 balances F: e_1 = F / (m_Q (1 + c_1 k_1)) (x and y); in z the
+    # cable is rigid and a_3 = 0: e_1 = F / ((m_Q + m_L)(1 + c k))
+    ctrl = make_controller("none", mass_law="fixed", nominal_mass=PLANT.m_l)
+    ref = hover_reference()
+    lin = control.linearize(closed_loop_iosys(ctrl, PLANT, ref),
+                            equilibrium(ctrl, PLANT, ref), np.zeros(8))
+    for i, (c, k) in enumerate(zip(Gains().c1, Gains().k1)):
+        # (the unused controller states add poles at 0 that do not reach this channel)
+        dcg = abs(np.asarray(control.frequency_response(lin[i, i], [1e-7]).complex).item())
+        m = PLANT.m_q if i < 2 else PLANT.m_total
+        assert dcg == pytest.approx(1 / (m * (1 + c * k)), rel=1e-6)
+
+
+def test_constructed_unstable_gains_reported_and_confirmed_by_simulation():
+    # the law cancels the payload's reaction, so the swing is left nearly undamped and only the
+    # observer's lag acts on it; a stiffer position loop turns that lag into negative damping
+    g = Gains(c1=(5, 5, 5), k1=(5, 5, 5))
+    ctrl = make_controller("designed", gains=g)
+    ref = hover_reference()
+    xeq = equilibrium(ctrl, PLANT, ref)
+    lin = control.linearize(closed_loop_iosys(ctrl, PLANT, ref), xeq, np.zeros(8))
+    lam = lin.poles()
+    assert lam.real.max() > 0
+    s = loops_summary(gains=g, omega=np.logspace(-1, 2, 50))
+    assert s["stable"] is False
+    # the nonlinear loop started next to the equilibrium swings away from it at the growth
+    # rate of the unstable pole
+    x0 = xeq.copy()
+    x0[3] += 1e-4
+    r = simulate(ctrl, plant=PLANT, reference=ref, t_final=260.0, q0=x0[:8], qd0=x0[8:16],
+                 xc0=x0[16:], log_every=20)
+    a = r.series("q")[0, :, 3]
+    t = r.t
+    env = [np.abs(a[(t >= t0) & (t < t0 + 10)]).max() for t0 in (50.0, 250.0)]
+    assert env[1] / env[0] == pytest.approx(math.exp(lam.real.max() * 200.0), rel=0.25)
+
+
+def test_margins_of_a_textbook_loop_through_the_same_code_path():
+    k = 4.0
+    # six decoupled channels P_i = 1/(s+1)^3 and a static controller -k I: L_i = k/(s+1)^3
+    G = control.tf([1], [1, 3, 3, 1])
+    Gs = control.ss(G)
+    A = np.kron(np.eye(6), Gs.A)
+    B = np.kron(np.eye(6), Gs.B)
+    C = np.kron(np.eye(6), Gs.C)
+    P = control.ss(A, np.hstack([B, np.zeros((18, 8))]), C, 0)
+    K = control.ss(np.zeros((0, 0)), np.zeros((0, 6)), np.zeros((6, 0)), -k * np.eye(6))
+    L = loop_transfer(P, K, 2)
+    m = margins(L)
+    wc = math.sqrt(k ** (2 / 3) - 1)
+    pm = 180 - 3 * math.degrees(math.atan(wc))
+    assert m["gain_db"] == pytest.approx(20 * math.log10(8 / k), abs=1e-3)
+    assert m["phase_crossover_rad_s"] == pytest.approx(math.sqrt(3), rel=1e-4)
+    assert m["phase_deg"] == pytest.approx(pm, abs=1e-3)
+    assert m["crossover_rad_s"] == pytest.approx(wc, rel=1e-4)
+    assert m["delay_s"] == pytest.approx(math.radians(pm) / wc, rel=1e-4)
+    # vector margin: min over w of |1 + k/(1 + jw)^3|, by brute force
+    w = np.logspace(-3, 4, 200001)
+    vm = np.min(np.abs(1 + k / (1 + 1j * w) ** 3))
+    assert m["min_abs_1_plus_L"] == pytest.approx(vm, rel=1e-3)
+
+
+def test_linear_response_matches_nonlinear_for_a_small_step():
+    ctrl = make_controller("designed")
+    ref = hover_reference()
+    xeq = equilibrium(ctrl, PLANT, ref)
+    V = 0.35  # mean wind: constant F_x = 0.4 V^2 = 0.049 N and F_beta = 0.0025 V
+    wind = WindParams(w20=0.0, mean_wind=V, airspeed=1.0)
+    T = 10.0
+    r = simulate(ctrl, plant=PLANT, wind=wind, reference=ref, t_final=T, q0=xeq[:8],
+                 qd0=xeq[8:16], xc0=xeq[16:], log_every=10)
+    lin = control.linearize(closed_loop_iosys(ctrl, PLANT, ref), xeq, np.zeros(8))
+    u = np.zeros((8, r.t.size))
+    u[0] = 0.4 * V * V
+    u[4] = 0.0025 * V
+    resp = control.forced_response(lin, r.t, u)
+    y_lin = np.asarray(resp.outputs)
+    y_nl = (r.series("q")[0] - xeq[:8]).T
+    for i in (0, 4):  # x and beta
+        peak = np.abs(y_nl[i]).max()
+        assert peak > 0
+        assert np.abs(y_lin[i] - y_nl[i]).max() < 0.02 * peak
