@@ -279,7 +279,7 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
         ref = Helix()
         r = simulate(ctrl, plant=plant, reference=ref, t_final=max(times), log_every=1)
         for tk in times:
-            k = int(round(tk / r.dt))
+            int(round(tk / r.dt))
             xs = _state_at(ctrl, plant, ref, r, tk)
             points.append((f"helix t={tk:g} s", tk, ref, xs))
     else:

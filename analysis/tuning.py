@@ -1,0 +1,495 @@
+"""Gain search minimising Theorem 1's bound 2b/a (cvxpy), and a tighter certified bound from
+invariant-ellipsoid LMIs (cvxpy SDP), compared on re-simulated runs.
+
+The gain search
+---------------
+With K and E fixed (taken from a reference run), ``b = beta0 + beta1 gamma`` is affine in
+``gamma = gamma2/gamma1`` and ``a`` is the minimum of affine terms, so ``2b/a`` is a
+linear-fractional objective over a polyhedron: quasiconvex. It is solved exactly as one LP by the
+Charnes-Cooper transform (HiGHS), and cross-checked by cvxpy's DQCP bisection (``qcp=True``) on
+the epigraph form ``s <= each term of a`` (the form cvxpy accepts). Limits (defaults, each
+overridable from a TOML file):
+
+* ``c1, k1 <= 2``: position loop natural frequency sqrt(c k + 1) <= 2.2 rad/s, below the swing
+  frequency (3.46 rad/s open loop) and within a tilt budget (the commanded acceleration
+  (1 + c k) e1 stays below g for a 2 m error); the loop analysis shows that stiffer position
+  loops push the nearly undamped swing mode into the right half plane;
+* ``c2, k2 <= 10``: attitude bandwidth about 10 rad/s (torque budget, motor lag);
+* ``k3, k4 <= 40``: observer noise bandwidth (the observers differentiate velocity);
+* ``gamma <= 5`` with ``gamma1`` fixed at the paper's 0.3: adaptation chattering (Remark 3);
+* time-scale separation ``min(c2, k2 of roll, pitch) >= rho * max(c1, k1 of x, y)`` (rho = 2);
+* every gain >= ``floor`` = 0.1 and each condition of Theorem 1 with a margin of 1e-3.
+
+The LMI bound
+-------------
+Per axis the error dynamics of the proof are linear: ``x = (e1, e2, d_tilde)``,
+``e1' = -c e1 + e2``, ``e2' = -e1 - k e2 - d_tilde + w_m``, ``d_tilde' = -k_o d_tilde + d_dot
++ w_m`` with ``|d_dot| <= E`` and the mass-coupling input ``|w_m| <= W`` (zero on attitude axes).
+If ``P > 0`` and ``[[A'P + PA + alpha P, PB], [B'P, -alpha diag(mu)]] <= 0`` with
+``sum(mu) = 1`` (inputs normalised to |w_j| <= 1), the ellipsoid ``x'Px <= 1`` is invariant and
+attracts every trajectory, so ultimately ``|x|^2 <= 1/lambda_min(P)``; maximising
+``lambda_min(P)`` over P, mu and a line search on alpha gives the bound. Added over the six axes
+(plus the mass-error term of e) it bounds the same quantity e as 2b/a.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+import warnings
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import cvxpy as cp
+import numpy as np
+
+from quadload.params import Gains, PlantParams
+
+from .lyapunov import bound_constants, conditions, theorem_M
+
+__all__ = ["Limits", "load_limits", "search_gains", "bound_of", "lmi_axis_bound",
+           "lmi_bound", "tune_summary", "print_summary", "InfeasibleLimits"]
+
+
+class InfeasibleLimits(ValueError):
+    """The limits exclude every gain set that satisfies Theorem 1."""
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Practical limits of the gain search (see the module docstring for the defaults' reasons).
+
+    ``extra`` holds user constraints as strings ``"lhs <= rhs"`` over the variable names
+    c1_0..c1_2, k1_*, c2_*, k2_*, k3_*, k4_*, gamma, each side a sum of ``coef*name`` or numbers.
+    """
+
+    c1_max: float = 2.0
+    k1_max: float = 2.0
+    c2_max: float = 10.0
+    k2_max: float = 10.0
+    k3_max: float = 40.0
+    k4_max: float = 40.0
+    gamma_max: float = 5.0
+    gamma1: float = 0.3
+    floor: float = 0.1
+    separation: float = 2.0
+    condition_margin: float = 1e-3
+    K_min: float | None = None
+    K_max: float | None = None
+    E_xi: float | None = None
+    E_eta: float | None = None
+    m_l: float = 1.5
+    extra: tuple = field(default_factory=tuple)
+
+    def __post_init__(self):
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name == "extra" or v is None:
+                continue
+            if not (isinstance(v, (int, float)) and math.isfinite(v)):
+                raise ValueError(f"limits.{f.name}={v!r} is not a finite number")
+            if f.name != "condition_margin" and v <= 0 and f.name != "separation":
+                raise ValueError(f"limits.{f.name}={v!r} is out of range; valid range: (0, inf)")
+            if f.name in ("separation", "condition_margin") and v < 0:
+                raise ValueError(f"limits.{f.name}={v!r} is out of range; valid range: [0, inf)")
+
+
+def load_limits(path) -> Limits:
+    if path is None:
+        return Limits()
+    try:
+        data = tomllib.loads(Path(path).read_text())
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read limits file ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path}: not valid TOML ({exc})") from None
+    data = data.get("limits", data)
+    names = {f.name for f in fields(Limits)}
+    bad = set(data) - names
+    if bad:
+        raise ValueError(f"{path}: unknown limit(s) {sorted(bad)}; valid: {sorted(names)}")
+    if "extra" in data:
+        data["extra"] = tuple(data["extra"])
+    try:
+        return Limits(**data)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+
+
+_GROUPS = ("c1", "k1", "c2", "k2", "k3", "k4")
+
+
+def _names():
+    return [f"{g}_{i}" for g in _GROUPS for i in range(3)] + ["gamma"]
+
+
+def _parse_side(expr: str, idx: dict):
+    vec = np.zeros(len(idx))
+    const = 0.0
+    for term in expr.replace("-", "+-").split("+"):
+        term = term.strip()
+        if not term:
+            continue
+        if "*" in term:
+            c, n = term.split("*")
+            c, n = float(c), n.strip()
+        else:
+            try:
+                const += float(term)
+                continue
+            except ValueError:
+                c, n = 1.0, term
+                if n.startswith("-"):
+                    c, n = -1.0, n[1:]
+        if n not in idx:
+            raise ValueError(f"limits.extra: unknown variable {n!r}; valid: {sorted(idx)}")
+        vec[idx[n]] += c
+    return vec, const
+
+
+def _constraints(lim: Limits, M: float, K_min: float):
+    """Rows (G, h, label) of G x <= h over x = [gains(18), gamma] and a-terms (row, const)."""
+    names = _names()
+    idx = {n: i for i, n in enumerate(names)}
+    rows = []
+
+    def add(vec, h, label):
+        rows.append((vec, h, label))
+
+    eps = lim.condition_margin
+    for g in _GROUPS:
+        ub = getattr(lim, f"{g}_max")
+        lb = {"k1": 0.5 + eps, "k2": 0.5 + eps, "k3": M + eps, "k4": 1.0 + eps}.get(g, lim.floor)
+        lb = max(lb, lim.floor)
+        for i in range(3):
+            v = np.zeros(len(names))
+            v[idx[f"{g}_{i}"]] = 1.0
+            add(v, ub, f"{g}[{i}] <= {g}_max = {ub:g} (limit)")
+            add(-v, -lb, f"{g}[{i}] >= {lb:.6g} "
+                         f"({'Theorem 1' if g in ('k1', 'k2', 'k3', 'k4') else 'floor'})")
+    v = np.zeros(len(names))
+    v[idx["gamma"]] = 1.0
+    add(v, lim.gamma_max, f"gamma <= gamma_max = {lim.gamma_max:g} (limit)")
+    add(-v, -(1.0 + eps), "gamma >= 1 (Theorem 1)")
+    if lim.separation > 0:
+        for slow in ("c1", "k1"):
+            for i in range(2):
+                for fast in ("c2", "k2"):
+                    for j in range(2):
+                        v = np.zeros(len(names))
+                        v[idx[f"{slow}_{i}"]] = lim.separation
+                        v[idx[f"{fast}_{j}"]] = -1.0
+                        add(v, 0.0, f"{fast}[{j}] >= {lim.separation:g} {slow}[{i}] "
+                                    "(time-scale separation)")
+    for k, e in enumerate(lim.extra):
+        if "<=" not in e:
+            raise ValueError(f"limits.extra[{k}]={e!r} must read 'lhs <= rhs'")
+        lhs, rhs = e.split("<=")
+        vl, cl = _parse_side(lhs, idx)
+        vr, cr = _parse_side(rhs, idx)
+        add(vl - vr, cr - cl, f"{e} (user)")
+    # terms of a: a <= term_j(x) = t_j . x + d_j
+    terms = []
+    for g, off in (("c1", 0.0), ("c2", 0.0), ("k1", -0.5), ("k2", -0.5), ("k3", -M),
+                   ("k4", -1.0)):
+        for i in range(3):
+            v = np.zeros(len(names))
+            v[idx[f"{g}_{i}"]] = 1.0
+            terms.append((v, off))
+    v = np.zeros(len(names))
+    v[idx["gamma"]] = K_min / 2.0
+    terms.append((v, -K_min / 2.0))
+    return names, rows, terms
+
+
+def _solve_lp(beta0, beta1, rows, terms, n):
+    """Charnes-Cooper LP of min (beta0 + beta1 gamma)/s s.t. s <= terms, G x <= h."""
+    y = cp.Variable(n)
+    ys = cp.Variable()
+    tau = cp.Variable(nonneg=True)
+    G = np.array([r[0] for r in rows])
+    h = np.array([r[1] for r in rows])
+    T = np.array([t[0] for t in terms])
+    d = np.array([t[1] for t in terms])
+    cons = [G @ y <= h * tau, ys <= T @ y + d * tau, ys == 1, tau >= 0]
+    prob = cp.Problem(cp.Minimize(beta0 * tau + beta1 * y[-1]), cons)
+    prob.solve(solver=cp.HIGHS)
+    return prob, y, tau, cons
+
+
+def _solve_dqcp(beta0, beta1, rows, terms, n):
+    x = cp.Variable(n)
+    s = cp.Variable(pos=True)
+    G = np.array([r[0] for r in rows])
+    h = np.array([r[1] for r in rows])
+    T = np.array([t[0] for t in terms])
+    d = np.array([t[1] for t in terms])
+    obj = 2 * (beta0 + beta1 * x[-1]) / s
+    prob = cp.Problem(cp.Minimize(obj), [G @ x <= h, s <= T @ x + d, s >= 1e-6])
+    with warnings.catch_warnings():  # bisection reports its infeasible probes as warnings
+        warnings.simplefilter("ignore")
+        prob.solve(qcp=True, solver=cp.CLARABEL, low=0.0, high=1e3 * 2 * (beta0 + beta1 * 1e3))
+    return prob, x
+
+
+def _binding(rows, x, tol=1e-7):
+    return [lab for (v, h, lab) in rows if abs(v @ x - h) <= tol * max(1.0, abs(h))]
+
+
+def _diagnose_infeasible(rows, terms, n):
+    """Groups of constraints whose removal restores feasibility, and direct bound conflicts."""
+    msgs = []
+    lab = [r[2] for r in rows]
+    # direct conflicts: an upper and a lower bound on the same variable
+    for i in range(n):
+        ub = [(h, l) for (v, h, l) in rows if v[i] > 0 and np.count_nonzero(v) == 1]
+        lb = [(-h, l) for (v, h, l) in rows if v[i] < 0 and np.count_nonzero(v) == 1]
+        for hu, lu in ub:
+            for hl, ll in lb:
+                if hl > hu:
+                    msgs.append(f"{ll} conflicts with {lu}")
+    if msgs:
+        return msgs
+    kinds = sorted({l.split("(")[-1].rstrip(")") for l in lab})
+    for kind in kinds:
+        keep = [r for r in rows if not r[2].endswith(f"({kind})")]
+        x = cp.Variable(n)
+        G = np.array([r[0] for r in keep])
+        h = np.array([r[1] for r in keep])
+        p = cp.Problem(cp.Minimize(0), [G @ x <= h])
+        p.solve(solver=cp.HIGHS)
+        if p.status == "optimal":
+            msgs.append(f"the '{kind}' constraints cannot all hold with the others")
+    return msgs or ["the constraints are jointly infeasible"]
+
+
+def search_gains(lim: Limits, plant: PlantParams, K_min: float, K_max: float, E_xi: float,
+                 E_eta: float) -> dict:
+    """Minimise 2b/a over the gains under ``lim``; exact LP plus a DQCP cross-check.
+
+    Returns the gains, the bound, the solver, status, the DQCP bound and their gap, and the
+    binding constraints. Raises :class:`InfeasibleLimits` naming the conflicting constraints.
+    """
+    M = theorem_M(plant, lim.m_l)
+    names, rows, terms = _constraints(lim, M, K_min)
+    n = len(names)
+    beta0 = E_xi**2 / 2 + E_eta**2 / 2
+    beta1 = K_max * lim.m_l**2 / 2
+    scale = max(beta0, beta1, 1e-300)  # the objective is homogeneous in (beta0, beta1)
+    prob, y, tau, _ = _solve_lp(beta0 / scale, beta1 / scale, rows, terms, n)
+    if prob.status in ("infeasible", "infeasible_inaccurate"):
+        raise InfeasibleLimits("no gains satisfy Theorem 1 within the limits: "
+                               + "; ".join(_diagnose_infeasible(rows, terms, n)))
+    if prob.status not in ("optimal", "optimal_inaccurate"):
+        raise RuntimeError(f"gain search failed: solver status {prob.status}")
+    x = np.asarray(y.value) / float(tau.value)
+    bound_lp = 2 * prob.value * scale
+    # DQCP cross-check (bisection on the quasiconvex form)
+    try:
+        pq, xq = _solve_dqcp(beta0 / scale, beta1 / scale, rows, terms, n)
+        bound_q = float(pq.value) * scale
+        status_q = pq.status
+    except cp.error.SolverError as exc:  # pragma: no cover
+        bound_q, status_q = math.nan, f"error: {exc}"
+    v = {nm: x[i] for i, nm in enumerate(names)}
+    gains = Gains(c1=[v[f"c1_{i}"] for i in range(3)], k1=[v[f"k1_{i}"] for i in range(3)],
+                  c2=[v[f"c2_{i}"] for i in range(3)], k2=[v[f"k2_{i}"] for i in range(3)],
+                  k3=[v[f"k3_{i}"] for i in range(3)], k4=[v[f"k4_{i}"] for i in range(3)],
+                  gamma1=lim.gamma1, gamma2=lim.gamma1 * v["gamma"])
+    check = bound_constants(gains, plant.replace(m_l=lim.m_l), K_min, K_max, E_xi, E_eta)
+    slack = min(h - vec @ x for vec, h, _ in rows)
+    return {"gains": gains, "bound": bound_lp, "bound_substituted": check["bound"],
+            "a": check["a"], "b": check["b"], "solver": "HIGHS (Charnes-Cooper LP)",
+            "status": prob.status, "dqcp_bound": bound_q, "dqcp_status": status_q,
+            "dqcp_solver": "CLARABEL (cvxpy qcp bisection)",
+            "gap": abs(bound_q - bound_lp) / bound_lp if math.isfinite(bound_q) else math.nan,
+            "min_slack": float(slack), "binding": _binding(rows, x)}
+
+
+def bound_of(gains: Gains, plant: PlantParams, K_min, K_max, E_xi, E_eta, m_l) -> float:
+    return bound_constants(gains, plant.replace(m_l=m_l), K_min, K_max, E_xi, E_eta)["bound"]
+
+
+def lmi_axis_bound(c: float, k: float, ko: float, E: float, W: float = 0.0,
+                   alphas=None) -> dict:
+    """Invariant-ellipsoid bound on |(e1, e2, d_tilde)|^2 for one axis (see module docstring).
+
+    Returns ``{"bound", "alpha", "P", "eig_check"}``; ``eig_check`` is the largest eigenvalue of
+    the LMI matrix at the solution (must be <= ~0) and ``lambda_min(P)``.
+    """
+    A = np.array([[-c, 1.0, 0.0], [-1.0, -k, -1.0], [0.0, 0.0, -ko]])
+    cols = []
+    if E > 0:
+        cols.append([0.0, 0.0, E])
+    if W > 0:
+        cols.append([0.0, W, W])
+    if not cols:
+        return {"bound": 0.0, "alpha": None, "P": None, "eig_check": None}
+    B = np.array(cols).T
+    # inputs scaled to |w| <= 1 by their largest bound: x scales with it, the bound with its square
+    sc = float(np.abs(B).max())
+    B = B / sc
+    nw = B.shape[1]
+    alphas = np.logspace(-3, math.log10(2 * max(c, k, ko)), 40) if alphas is None else alphas
+    best = None
+    for al in alphas:
+        P = cp.Variable((3, 3), symmetric=True)
+        mu = cp.Variable(nw, nonneg=True)
+        t = cp.Variable()
+        Mx = cp.bmat([[A.T @ P + P @ A + al * P, P @ B], [B.T @ P, -al * cp.diag(mu)]])
+        cons = [0.5 * (Mx + Mx.T) << 0, P >> t * np.eye(3), cp.sum(mu) == 1, t >= 0]
+        prob = cp.Problem(cp.Maximize(t), cons)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                prob.solve(solver=cp.CLARABEL)
+            except cp.error.SolverError:
+                continue
+        if prob.status not in ("optimal", "optimal_inaccurate") or t.value is None:
+            continue
+        Pv, muv = P.value, mu.value
+        Mv = np.block([[A.T @ Pv + Pv @ A + al * Pv, Pv @ B], [B.T @ Pv, -al * np.diag(muv)]])
+        lam_p = float(np.linalg.eigvalsh(0.5 * (Pv + Pv.T)).min())
+        # keep only certificates that hold when substituted back (LMI <= 0, P > 0, sum mu <= 1)
+        if (np.linalg.eigvalsh(0.5 * (Mv + Mv.T)).max() > 1e-9 * max(1.0, np.abs(Mv).max())
+                or lam_p <= 0 or muv.sum() > 1 + 1e-9):
+            continue
+        if best is None or lam_p > best[0]:
+            best = (lam_p, al, Pv, muv)
+    if best is None:
+        return {"bound": math.inf, "alpha": None, "P": None, "eig_check": None}
+    tval, al, Pv, muv = best
+    Mv = np.block([[A.T @ Pv + Pv @ A + al * Pv, Pv @ B], [B.T @ Pv, -al * np.diag(muv)]])
+    lam_min = float(np.linalg.eigvalsh(Pv).min())
+    return {"bound": sc**2 / lam_min, "alpha": float(al), "P": Pv.tolist(),
+            "eig_check": {"lmi_max_eig": float(np.linalg.eigvalsh(0.5 * (Mv + Mv.T)).max()),
+                          "lambda_min_P": lam_min}}
+
+
+def lmi_bound(gains: Gains, E_xi_axes, E_eta_axes, W_axes=(0.0, 0.0, 0.0), m_tilde_max=0.0,
+              m_total=3.3) -> dict:
+    """Sum of the per-axis LMI bounds over x, y, z, phi, theta, psi, plus the mass term of e.
+
+    ``E_*_axes``: per-axis bounds of |d_dot|; ``W_axes``: per-axis bounds of the mass-coupling
+    input m_tilde (U_bar + l a)_i / (m_Q + m_L); ``m_tilde_max``: bound of |m_tilde|.
+    """
+    axes = []
+    for i in range(3):
+        axes.append(lmi_axis_bound(gains.c1[i], gains.k1[i], gains.k3[i], E_xi_axes[i],
+                                   W_axes[i]))
+    for i in range(3):
+        axes.append(lmi_axis_bound(gains.c2[i], gains.k2[i], gains.k4[i], E_eta_axes[i], 0.0))
+    mass_term = m_tilde_max**2 / (gains.gamma1 * m_total)
+    total = sum(a["bound"] for a in axes) + mass_term
+    return {"bound": total, "axes": [a["bound"] for a in axes], "mass_term": mass_term,
+            "alphas": [a["alpha"] for a in axes],
+            "checks": [a["eig_check"] for a in axes], "solver": "CLARABEL (SDP)"}
+
+
+def _axis_rate_bounds(res, i, plant, dt):
+    """Per-axis sup |d_dot| of the run's wind and of the lumped observer input."""
+    rows = res.valid_rows(i)
+    fw = res.series("wind_force")[i, :rows]
+    m = plant.m_q + res.series("m_l")[i, :rows, 0]
+    d_xi = fw[:, :3] / m[:, None]
+    d_eta = fw[:, 5:8] / np.asarray(plant.inertia)
+    h = res.t[1] - res.t[0]
+    return (np.abs(np.diff(d_xi, axis=0)).max(axis=0) / h,
+            np.abs(np.diff(d_eta, axis=0)).max(axis=0) / h)
+
+
+def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: int = 1) -> dict:
+    """Everything ``quadload tune --json`` reports: the searched gains, the bounds (paper's and
+    LMI) for the paper's and the tuned gains, and Scenario 3 re-simulated with both."""
+    from quadload.scenarios import builtin_scenario, controller_summary, run_scenario
+
+    from .lyapunov import K_series, disturbance_rate_bounds, error_series
+
+    lim = lim or Limits()
+    sc = builtin_scenario(3).with_overrides(seed=seed)
+    plant = sc.plant
+    paper = Gains()
+
+    def run_with(g):
+        s = sc.with_overrides(controllers={"designed": sc.controllers["designed"].replace(
+            gains=g)})
+        return run_scenario(s, t_final=t_final)
+
+    run_p = run_with(paper)
+    Ks = K_series(run_p.result, 0, plant)
+    tf = run_p.result.meta["t_final"]
+    E = disturbance_rate_bounds(sc.wind, plant, sc.dt, tf, seed,
+                                m_l_min=min(sc.mass_schedule.masses))
+    K_min = lim.K_min if lim.K_min is not None else float(Ks.min())
+    K_max = lim.K_max if lim.K_max is not None else float(Ks.max())
+    E_xi = lim.E_xi if lim.E_xi is not None else E["xi"]
+    E_eta = lim.E_eta if lim.E_eta is not None else E["eta"]
+    lim = Limits(**{**{f.name: getattr(lim, f.name) for f in fields(Limits)},
+                    "m_l": max(sc.mass_schedule.masses)})
+    found = search_gains(lim, plant, K_min, K_max, E_xi, E_eta)
+    tuned = found["gains"]
+    run_t = run_with(tuned)
+    import control
+
+    from .loops import closed_loop_iosys, equilibrium, hover_reference
+
+    def hover_max_re(g):
+        c = sc.controllers["designed"].replace(gains=g)
+        ref = hover_reference()
+        xe = equilibrium(c, plant, ref)
+        return float(control.linearize(closed_loop_iosys(c, plant, ref), xe,
+                                       np.zeros(8)).poles().real.max())
+
+    def sim_stats(run):
+        s = controller_summary(run, 0)
+        es = error_series(run.result, 0, plant, run.scenario.controllers["designed"].gains)
+        win = es["t"] >= run.result.window[0]
+        return {"status": s["status"], "max_abs_error": s["max_abs_error"],
+                "max_swing_rad": s["max_swing_rad"], "effort": s["effort"],
+                "peak_e_window": float(es["e"][win].max()) if win.any() else math.nan}
+
+    sp, st = sim_stats(run_p), sim_stats(run_t)
+    # LMI inputs: per-axis wind-rate bounds of the run and the mass coupling bound
+    exi, eeta = _axis_rate_bounds(run_p.result, 0, plant, sc.dt)
+    mt = np.abs(run_p.result.series("m_l")[0, :, 0] - run_p.result.series("m_hat")[0, :, 0])
+    mt_max = float(np.nanmax(mt))
+    W = mt_max * math.sqrt(K_max / (plant.m_q + min(sc.mass_schedule.masses)))
+    lmi_p = lmi_bound(paper, exi, eeta, (W,) * 3, mt_max, plant.m_q + lim.m_l)
+    lmi_t = lmi_bound(tuned, exi, eeta, (W,) * 3, mt_max, plant.m_q + lim.m_l)
+    b_paper = bound_of(paper, plant, K_min, K_max, E_xi, E_eta, lim.m_l)
+    return {
+        "gains": tuned.to_dict(),
+        "conditions_satisfied": all(c["holds"] for c in conditions(tuned, plant, lim.m_l)),
+        "bound_paper": b_paper, "bound_tuned": found["bound"],
+        "bound_tuned_substituted": found["bound_substituted"],
+        "lmi_bound_paper": lmi_p["bound"], "lmi_bound_tuned": lmi_t["bound"],
+        "lmi_detail": {"paper": lmi_p, "tuned": lmi_t,
+                       "inputs": {"E_xi_axes": exi.tolist(), "E_eta_axes": eeta.tolist(),
+                                  "W_mass": W, "m_tilde_max": mt_max}},
+        "simulated_peak_error_paper": sp["peak_e_window"],
+        "simulated_peak_error_tuned": st["peak_e_window"],
+        "simulation": {"paper": sp, "tuned": st, "t_final_s": tf, "seed": seed},
+        "hover_linear_max_real_pole": {"paper": hover_max_re(paper), "tuned": hover_max_re(tuned),
+                                       "note": "Theorem 1 ignores the swing; the linearised "
+                                               "loop says whether the swing mode stays damped"},
+        "solver": found["solver"], "status": found["status"],
+        "dqcp_check": {"bound": found["dqcp_bound"], "status": found["dqcp_status"],
+                       "solver": found["dqcp_solver"], "relative_gap": found["gap"]},
+        "min_constraint_slack": found["min_slack"], "binding_constraints": found["binding"],
+        "K": {"min": K_min, "max": K_max}, "E": {"xi": E_xi, "eta": E_eta, "dt_s": sc.dt},
+        "limits": {f.name: getattr(lim, f.name) for f in fields(Limits)},
+    }
+
+
+def print_summary(out) -> None:
+    print(f"Gain search ({out['solver']}): status {out['status']}, DQCP check "
+          f"{out['dqcp_check']['bound']:.6g} (gap {out['dqcp_check']['relative_gap']:.2e})")
+    g = out["gains"]
+    for k in ("c1", "k1", "c2", "k2", "k3", "k4"):
+        print(f"  {k} = {[round(v, 4) for v in g[k]]}")
+    print(f"  gamma1 = {g['gamma1']:.4g}, gamma2 = {g['gamma2']:.4g}")
+    print(f"  2b/a: paper {out['bound_paper']:.6g}, tuned {out['bound_tuned']:.6g}")
+    print(f"  LMI bound: paper {out['lmi_bound_paper']:.6g}, tuned {out['lmi_bound_tuned']:.6g}")
+    print(f"  simulated peak e (window): paper {out['simulated_peak_error_paper']:.6g}, tuned "
+          f"{out['simulated_peak_error_tuned']:.6g}")
+    print("  binding: " + "; ".join(out["binding_constraints"][:8]))

@@ -1,0 +1,76 @@
+"""Theorem 1: conditions, constants against hand values, and the bound along a run."""
+
+import math
+
+import numpy as np
+import pytest
+
+from analysis.lyapunov import (bound_constants, conditions, disturbance_rate_bounds,
+                               empirical_check, theorem_M, theorem_summary)
+from quadload.params import Gains, PlantParams, WindParams
+
+PLANT = PlantParams()
+
+
+def test_paper_gains_satisfy_every_condition():
+    cs = conditions(Gains(), PLANT)
+    assert len(cs) == 13 and all(c["holds"] for c in cs)
+    assert theorem_M(PLANT) == pytest.approx(1 + 1 / 6.6)
+
+
+@pytest.mark.parametrize("change,name", [
+    (dict(k1=(0.4, 1, 2)), "k1[0]"), (dict(k2=(2, 2, 0.5)), "k2[2]"),
+    (dict(k3=(20, 1.1, 20)), "k3[1]"), (dict(k4=(0.9, 7, 7)), "k4[0]"),
+    (dict(gamma2=0.2), "gamma"),
+])
+def test_each_violated_condition_is_named(change, name):
+    cs = conditions(Gains(**change), PLANT)
+    failed = [c["name"] for c in cs if not c["holds"]]
+    assert len(failed) == 1 and failed[0].startswith(name)
+    bad = [c for c in cs if not c["holds"]][0]
+    assert bad["margin"] <= 0
+
+
+def test_a_b_bound_by_hand():
+    # M = 1 + 1/(2*3.3) = 1.151515...; terms: c 1, 1; k1 - 1/2 = 0.5; k2 - 1/2 = 0.5;
+    # k3 - M = 18.85; k4 - 1 = 6; K_min (gamma - 1)/2 = 20 (2/3)/2 = 6.667 -> a = 0.5
+    # b = 40 (5/3) 1.5^2 / 2 + 3^2/2 + 4^2/2 = 75 + 4.5 + 8 = 87.5; 2b/a = 350
+    c = bound_constants(Gains(), PLANT, K_min=20.0, K_max=40.0, E_xi=3.0, E_eta=4.0)
+    assert c["a"] == pytest.approx(0.5) and c["b"] == pytest.approx(87.5)
+    assert c["bound"] == pytest.approx(350.0) and c["V_bound"] == pytest.approx(175.0)
+    # gamma = 1.05: the K term 10 * 0.05 / 2 = 0.25 limits a; b = 12 * 1.05 * 2.25/2 + 0 + 0.5
+    g = Gains(k1=(2, 2, 2), gamma1=0.4, gamma2=0.42)
+    c = bound_constants(g, PLANT, K_min=10.0, K_max=12.0, E_xi=0.0, E_eta=1.0)
+    assert c["a_limited_by"] == "K (gamma - 1)/2" and c["a"] == pytest.approx(0.25)
+    assert c["b"] == pytest.approx(12 * 1.05 * 2.25 / 2 + 0.5)
+    assert c["bound"] == pytest.approx(2 * c["b"] / 0.25)
+    bad = bound_constants(Gains(k1=(0.4, 1, 1)), PLANT, 20.0, 40.0, 1.0, 1.0)
+    assert bad["a"] < 0 and math.isinf(bad["bound"])
+
+
+def test_disturbance_rate_bound_grows_as_the_step_shrinks():
+    E = disturbance_rate_bounds(WindParams(), PLANT, 1e-3, 20.0, seed=3, factors=(1, 10, 100))
+    steps = sorted(E["by_step"], key=float)
+    vals = [E["by_step"][s]["xi"] for s in steps]
+    assert vals[0] > vals[1] > vals[2]  # finer step, larger sup |d_dot|
+    # white-noise driven: increments ~ sqrt(dt), so sup|d_dot| ~ dt^-1/2 (within a factor 2)
+    assert 10 ** 0.5 / 2 < vals[0] / vals[1] < 2 * 10 ** 0.5
+
+
+def test_empirical_check():
+    t = np.linspace(0, 10, 11)
+    e = np.array([9, 8, 7, 6, 2, 1, 1, 3, 1, 1, 1.0])
+    r = empirical_check(t, e, 2.5)
+    assert r["t_prime"] == 8.0 and r["max_e_after_t_prime"] == 1.0
+    assert empirical_check(t, e[::-1], 2.5)["t_prime"] is None
+
+
+def test_theorem_summary_on_a_short_run():
+    out = theorem_summary(t_final=3.0)
+    assert out["satisfied"] is True
+    assert set(out) >= {"satisfied", "conditions", "a", "b", "bound", "K", "E", "empirical"}
+    assert out["K"]["min"] <= out["K"]["max"]
+    assert out["bound"] == pytest.approx(2 * out["b"] / out["a"])
+    emp = out["empirical"]
+    assert set(emp) >= {"max_e_after_t_prime", "t_prime"}
+    assert out["E"]["xi"] > 0 and out["E"]["eta"] > 0
