@@ -35,7 +35,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 
 from quadload.controllers import make_controller  # noqa: E402
-from quadload.params import PlantParams, WindParams  # noqa: E402
+from quadload.params import PlantParams  # noqa: E402
 from quadload.simulate import STATE_SIZE, closed_loop_rhs, simulate  # noqa: E402
 from quadload.trajectory import REF_SIZE, Helix, MassSchedule  # noqa: E402
 

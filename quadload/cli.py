@@ -216,8 +216,8 @@ def cmd_report(args) -> int:
     from analysis.report import build_report
 
     t0 = time.perf_counter()
-    path = build_report(out=args.out, quick=args.quick, seed=args.seed, runs=args.runs,
-                        config=args.config, log=lambda m: print(m, file=sys.stderr))
+    path, _ = build_report(out=args.out, quick=args.quick, seed=args.seed, runs=args.runs,
+                           config=args.config, log=lambda m: print(m, file=sys.stderr))
     print(f"wrote {path} in {time.perf_counter() - t0:.1f} s")
     return 0
 

@@ -7,8 +7,17 @@ import control
 import numpy as np
 import pytest
 
-from analysis.loops import (closed_loop_iosys, equilibrium, hover_reference, interconnected_loop,
-                            loop_transfer, loops_summary, margins, open_loop_hover, plant_iosys)
+from analysis.loops import (
+    closed_loop_iosys,
+    equilibrium,
+    hover_reference,
+    interconnected_loop,
+    loop_transfer,
+    loops_summary,
+    margins,
+    open_loop_hover,
+    plant_iosys,
+)
 from quadload.controllers import make_controller
 from quadload.dynamics import forward_dynamics
 from quadload.params import Gains, PlantParams, WindParams

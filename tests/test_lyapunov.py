@@ -5,8 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from analysis.lyapunov import (bound_constants, conditions, disturbance_rate_bounds,
-                               empirical_check, theorem_M, theorem_summary)
+from analysis.lyapunov import (
+    bound_constants,
+    conditions,
+    disturbance_rate_bounds,
+    empirical_check,
+    theorem_M,
+    theorem_summary,
+)
 from quadload.params import Gains, PlantParams, WindParams
 
 PLANT = PlantParams()

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from analysis.lyapunov import bound_constants, error_series
-from analysis.tuning import (InfeasibleLimits, Limits, lmi_axis_bound, lmi_bound, search_gains)
+from analysis.tuning import InfeasibleLimits, Limits, lmi_axis_bound, lmi_bound, search_gains
 from quadload.controllers import make_controller
 from quadload.params import Gains, PlantParams, WindParams
 from quadload.simulate import simulate
