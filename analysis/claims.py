@@ -63,6 +63,15 @@ def _diverged(run, name):
     return int(sum(run.result.status[i] != 1 for i in run.runs_of(name)))
 
 
+def _divergence_times(run, name):
+    t = [run.result.t_end[i] for i in run.runs_of(name) if run.result.status[i] != 1]
+    if not t:
+        return ""
+    sw = run.scenario.mass_schedule.switch_times
+    return (f"; {name} diverges at t = {np.median(t):.1f} s (median; payload switches at "
+            + ", ".join(f"{s:g}" for s in sw) + " s)")
+
+
 def _fmt(v):
     return "diverged" if not np.isfinite(v) else f"{v:.4g}"
 
@@ -139,10 +148,12 @@ def check_claims(run: ScenarioRun) -> list:
                                 "while the designed controller and ADOA track it (Fig. 9)",
                        "holds": _verdict(int(smc_fails) + int(others_track), 2),
                        "evidence": "largest max position error over the window: "
-                       + ", ".join(f"{c} {_fmt(v)} m" for c, v in track.items())
+                       + ", ".join(f"{c} {_fmt(v)}" + (" m" if np.isfinite(v) else "")
+                                   for c, v in track.items())
                        + f" (tracking threshold {TRACK_TOL_M} m); diverged runs: "
                        + ", ".join(f"{c} {_diverged(run, c)}/{nseed}"
-                                   for c in ("designed", "adoa", "smc"))})
+                                   for c in ("designed", "adoa", "smc"))
+                       + _divergence_times(run, "smc")})
         ok, tot, ev = _beats(run, "designed", ["adoa", "smc"])
         claims.append({"claim": "The designed controller tracks better than ADOA and SMC (Fig. 10)",
                        "holds": _verdict(ok, tot), "evidence": f"{ok}/{tot} won; {ev}"})

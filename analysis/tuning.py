@@ -34,7 +34,9 @@ attracts every trajectory, so ultimately ``|x|^2 <= 1/lambda_min(P)``; maximisin
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
 import tomllib
 import warnings
 from dataclasses import dataclass, field, fields
@@ -202,6 +204,27 @@ def _constraints(lim: Limits, M: float, K_min: float):
     return names, rows, terms
 
 
+@contextlib.contextmanager
+def _stdout_to_stderr():
+    """HiGHS prints its banner on the C stdout: keep it off ours (``--json`` must stay JSON)."""
+    import sys
+
+    sys.stdout.flush()
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # captured stdout (tests): nothing to guard
+        yield
+        return
+    saved = os.dup(fd)
+    try:
+        os.dup2(sys.stderr.fileno(), fd)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, fd)
+        os.close(saved)
+
+
 def _solve_lp(beta0, beta1, rows, terms, n):
     """Charnes-Cooper LP of min (beta0 + beta1 gamma)/s s.t. s <= terms, G x <= h."""
     y = cp.Variable(n)
@@ -213,7 +236,8 @@ def _solve_lp(beta0, beta1, rows, terms, n):
     d = np.array([t[1] for t in terms])
     cons = [G @ y <= h * tau, ys <= T @ y + d * tau, ys == 1, tau >= 0]
     prob = cp.Problem(cp.Minimize(beta0 * tau + beta1 * y[-1]), cons)
-    prob.solve(solver=cp.HIGHS)
+    with _stdout_to_stderr():
+        prob.solve(solver=cp.HIGHS, output_flag=False)
     return prob, y, tau, cons
 
 
@@ -257,7 +281,8 @@ def _diagnose_infeasible(rows, terms, n):
         G = np.array([r[0] for r in keep])
         h = np.array([r[1] for r in keep])
         p = cp.Problem(cp.Minimize(0), [G @ x <= h])
-        p.solve(solver=cp.HIGHS)
+        with _stdout_to_stderr():
+            p.solve(solver=cp.HIGHS, output_flag=False)
         if p.status == "optimal":
             msgs.append(f"the '{kind}' constraints cannot all hold with the others")
     return msgs or ["the constraints are jointly infeasible"]

@@ -1,0 +1,276 @@
+"""Monte Carlo batches over wind seeds, payload masses and gain sets; statistics; local or Dask.
+
+Run ``i`` of a study with base seed ``s`` is fully determined by ``(s, i)``: its wind seed is
+``s + i``, and its payload and gain perturbations are drawn from
+``default_rng([s, i, 1])`` and ``default_rng([s, i, 2])``. So a result does not depend on the
+chunking, the number of workers or the executor, and any run can be replayed from its index.
+
+Runs are executed in chunks (one compiled batch per chunk, parallel over the machine's cores
+inside the kernel). With ``out`` the accumulated results are written atomically after each chunk
+and a later call with the same study resumes from the chunks already done. With a scheduler
+address the chunks go to an existing Dask ``distributed`` cluster (optional dependency).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from quadload.io import atomic_path
+from quadload.simulate import METRICS, N_METRICS, simulate
+
+__all__ = ["Study", "run_chunk", "run_study", "statistics", "montecarlo_cli", "print_summary"]
+
+VARY = ("wind", "mass", "gains")
+
+
+@dataclass(frozen=True)
+class Study:
+    """A Monte Carlo study: ``runs`` runs of ``controller`` on ``scenario``.
+
+    Parameters
+    ----------
+    scenario : int
+        1, 2 or 3.
+    controller : str
+        A controller of the scenario.
+    runs : int
+        Number of runs.
+    vary : tuple of str
+        Subset of ("wind", "mass", "gains"): wind seeds (else all runs use ``seed``), payload
+        masses scaled by ``U(1 - mass_spread, 1 + mass_spread)``, gains scaled one by one by
+        ``exp(N(0, gains_spread))``.
+    seed : int
+        Base seed.
+    t_final : float or None
+        Horizon (None: the scenario's).
+    """
+
+    scenario: int = 3
+    controller: str = "designed"
+    runs: int = 100
+    vary: tuple = ("wind",)
+    seed: int = 1
+    t_final: float | None = None
+    mass_spread: float = 0.3
+    gains_spread: float = 0.2
+
+    def __post_init__(self):
+        if self.scenario not in (1, 2, 3):
+            raise ValueError(f"scenario={self.scenario!r} is not valid; valid values: [1, 2, 3]")
+        if int(self.runs) != self.runs or self.runs < 1:
+            raise ValueError(f"runs={self.runs!r} is out of range; valid range: integers >= 1")
+        bad = set(self.vary) - set(VARY)
+        if bad:
+            raise ValueError(f"vary={sorted(bad)} is not valid; valid values: {list(VARY)}")
+        if not 0 <= self.mass_spread < 1:
+            raise ValueError(f"mass_spread={self.mass_spread!r} is out of range; valid: [0, 1)")
+        if self.t_final is not None and not self.t_final > 0:
+            raise ValueError(f"t_final={self.t_final!r} is out of range; valid range: (0, inf)")
+
+    def key(self) -> str:
+        d = asdict(self)
+        d["vary"] = sorted(d["vary"])
+        return json.dumps(d, sort_keys=True)
+
+
+def _run_setup(study: Study, sc, i: int):
+    """Wind seed, payload schedule, controller and perturbation factors of run ``i``."""
+    from quadload.trajectory import MassSchedule
+
+    seed = study.seed + i if "wind" in study.vary else study.seed
+    mass_scale = 1.0
+    ctrl = sc.controllers[study.controller]
+    gain_scale = np.ones(20)
+    if "mass" in study.vary:
+        mass_scale = float(np.random.default_rng([study.seed, i, 1]).uniform(
+            1 - study.mass_spread, 1 + study.mass_spread))
+    if "gains" in study.vary:
+        gain_scale = np.exp(np.random.default_rng([study.seed, i, 2]).normal(
+            0, study.gains_spread, 20))
+        from quadload.params import Gains
+
+        g = Gains.from_vector(ctrl.gains.as_vector() * gain_scale)
+        ctrl = ctrl.replace(gains=g)
+    sched = MassSchedule(times=sc.mass_schedule.times,
+                         masses=tuple(m * mass_scale for m in sc.mass_schedule.masses))
+    return seed, sched, ctrl, mass_scale, gain_scale
+
+
+def run_chunk(study: Study, indices) -> dict:
+    """Simulate runs ``indices`` of ``study`` in one batch; plain arrays out (picklable)."""
+    from quadload.scenarios import builtin_scenario
+
+    sc = builtin_scenario(study.scenario)
+    if study.controller not in sc.controllers:
+        raise ValueError(f"controller={study.controller!r} is not in scenario {study.scenario}; "
+                         f"valid: {sorted(sc.controllers)}")
+    idx = [int(i) for i in indices]
+    setups = [_run_setup(study, sc, i) for i in idx]
+    tf = sc.t_final if study.t_final is None else study.t_final
+    win = (min(sc.window[0], tf), min(sc.window[1], tf))
+    res = simulate([s[2] for s in setups], plant=sc.plant, wind=sc.wind, reference=sc.reference,
+                   t_final=tf, dt=sc.dt, seeds=[s[0] for s in setups],
+                   mass_schedule=[s[1] for s in setups], log_every=max(1, int(round(tf / sc.dt))),
+                   window=win, thrust_model=sc.thrust_model)
+    return {"indices": np.array(idx), "metrics": res.metrics, "status": res.status,
+            "t_end": res.t_end, "seeds": np.array([s[0] for s in setups]),
+            "mass_scale": np.array([s[3] for s in setups]),
+            "gain_scale": np.stack([s[4] for s in setups])}
+
+
+def _empty(study: Study) -> dict:
+    n = study.runs
+    return {"metrics": np.full((n, N_METRICS), np.nan), "status": np.zeros(n, dtype=np.int64),
+            "t_end": np.full(n, np.nan), "seeds": np.zeros(n, dtype=np.int64),
+            "mass_scale": np.ones(n), "gain_scale": np.ones((n, 20)),
+            "done": np.zeros(n, dtype=bool)}
+
+
+def _save(path, study, acc):
+    with atomic_path(path, suffix=".npz") as tmp:
+        np.savez(tmp, study=np.array(study.key()), **acc)
+
+
+def _load(path, study):
+    p = Path(path)
+    if not p.exists():
+        return None
+    with np.load(p, allow_pickle=False) as d:
+        if str(d["study"]) != study.key():
+            raise ValueError(f"{p} holds a different study; choose another --out or delete it")
+        return {k: d[k].copy() for k in d.files if k != "study"}
+
+
+def run_study(study: Study, *, chunk: int = 64, workers: int | None = None,
+              scheduler: str | None = None, out=None, progress=None, _stop_after=None) -> dict:
+    """Run (or resume) a study; returns the per-run arrays (see :func:`run_chunk`).
+
+    ``workers`` sets the number of compute threads of the local kernel; ``scheduler`` sends the
+    chunks to a Dask distributed cluster at that address instead.
+    """
+    if int(chunk) != chunk or chunk < 1:
+        raise ValueError(f"chunk={chunk!r} is out of range; valid range: integers >= 1")
+    acc = (_load(out, study) if out else None) or _empty(study)
+    todo = [i for i in range(study.runs) if not acc["done"][i]]
+    chunks = [todo[k:k + chunk] for k in range(0, len(todo), chunk)]
+    done0 = int(acc["done"].sum())
+    t0 = time.perf_counter()
+
+    def absorb(r, n_chunks_done):
+        ii = r["indices"]
+        for k in ("metrics", "status", "t_end", "seeds", "mass_scale", "gain_scale"):
+            acc[k][ii] = r[k]
+        acc["done"][ii] = True
+        if out:
+            _save(out, study, acc)
+        if progress:
+            progress(int(acc["done"].sum()), study.runs)
+        if _stop_after is not None and n_chunks_done >= _stop_after:
+            raise KeyboardInterrupt("stopped on request")
+
+    if scheduler:
+        try:
+            from distributed import Client, as_completed
+        except ImportError as exc:  # pragma: no cover
+            raise ValueError("--scheduler needs the optional dependency: pip install "
+                             "'quadload[distributed]'") from exc
+        with Client(scheduler, timeout="20s") as client:
+            futs = [client.submit(run_chunk, study, c, pure=False) for c in chunks]
+            for n, f in enumerate(as_completed(futs), 1):
+                absorb(f.result(), n)
+    else:
+        if workers:
+            import numba
+
+            numba.set_num_threads(min(int(workers), numba.config.NUMBA_NUM_THREADS))
+        for n, c in enumerate(chunks, 1):
+            absorb(run_chunk(study, c), n)
+    acc["wall_s"] = time.perf_counter() - t0
+    acc["resumed_from"] = done0
+    return acc
+
+
+def statistics(study: Study, acc: dict) -> dict:
+    """Median, 5/95 % percentiles, failure rate and the worst run (replayable) of a study."""
+    done = acc["done"]
+    ok = done & (acc["status"] == 1)
+    m = acc["metrics"]
+    ax = ("x", "y", "z", "psi")
+    out = {"runs": int(study.runs), "completed": int(done.sum()),
+           "failures": int((done & (acc["status"] != 1)).sum()),
+           "failure_rate": float((done & (acc["status"] != 1)).sum() / max(done.sum(), 1))}
+
+    def pct(v):
+        v = v[np.isfinite(v)]
+        if v.size == 0:
+            return None
+        return {"median": float(np.median(v)), "p5": float(np.percentile(v, 5)),
+                "p95": float(np.percentile(v, 95)), "max": float(v.max())}
+
+    mx = m[:, METRICS["max_abs_error"]]
+    n = np.maximum(m[:, METRICS["n_window"]][:, 0], 1)
+    rms = np.sqrt(m[:, METRICS["sum_sq_error"]] / n[:, None])
+    sw = m[:, METRICS["max_swing"]]
+    out["max_abs_error"] = {a: pct(mx[ok, j]) for j, a in enumerate(ax)}
+    out["rms_error"] = {a: pct(rms[ok, j]) for j, a in enumerate(ax)}
+    out["max_swing_rad"] = {a: pct(sw[ok, j]) for j, a in enumerate(("alpha", "beta"))}
+    # worst case: a diverged run first (earliest), else the largest position error
+    cand = np.nonzero(done)[0]
+    if cand.size:
+        fail = cand[acc["status"][cand] != 1]
+        if fail.size:
+            w = int(fail[np.argmin(acc["t_end"][fail])])
+        else:
+            w = int(cand[np.argmax(np.max(mx[cand, :3], axis=1))])
+        out["worst"] = {"index": w, "wind_seed": int(acc["seeds"][w]),
+                        "mass_scale": float(acc["mass_scale"][w]),
+                        "status": "finished" if acc["status"][w] == 1 else "diverged",
+                        "t_end_s": float(acc["t_end"][w]),
+                        "max_abs_error": dict(zip(ax, map(float, mx[w]))),
+                        "replay": f"quadload montecarlo --scenario {study.scenario} --controller "
+                                  f"{study.controller} --vary {','.join(sorted(study.vary))} "
+                                  f"--seed {study.seed} --runs {w + 1} (run index {w})"
+                                  + (f"; wind only: quadload scenario {study.scenario} --seed "
+                                     f"{int(acc['seeds'][w])}" if set(study.vary) == {"wind"}
+                                     else "")}
+    return out
+
+
+def montecarlo_cli(args, progress) -> dict:
+    vary = tuple(v.strip() for v in args.vary.split(",") if v.strip())
+    study = Study(scenario=args.scenario, controller=args.controller, runs=args.runs, vary=vary,
+                  seed=args.seed, t_final=args.t_final)
+    acc = run_study(study, chunk=args.chunk, workers=args.workers, scheduler=args.scheduler,
+                    out=args.out, progress=progress)
+    st = statistics(study, acc)
+    tf = study.t_final or 40.0
+    st.update({"study": json.loads(study.key()), "wall_s": acc["wall_s"],
+               "resumed_from_runs": acc["resumed_from"],
+               "simulated_s_per_wall_s": (st["completed"] - acc["resumed_from"]) * tf
+               / max(acc["wall_s"], 1e-9),
+               "executor": f"dask {args.scheduler}" if args.scheduler else "local"})
+    if args.out:
+        st["out"] = args.out
+    return st
+
+
+def print_summary(st) -> None:
+    s = st["study"]
+    print(f"Monte Carlo: scenario {s['scenario']}, {s['controller']}, vary {s['vary']}, "
+          f"{st['completed']}/{st['runs']} runs ({st['executor']}, {st['wall_s']:.1f} s, "
+          f"{st['simulated_s_per_wall_s']:.0f} simulated s per s)")
+    print(f"  failures: {st['failures']} ({100 * st['failure_rate']:.1f} %)")
+    for a, v in st["max_abs_error"].items():
+        if v:
+            print(f"  max |e_{a}|: median {v['median']:.4g}, 5-95 % [{v['p5']:.4g}, "
+                  f"{v['p95']:.4g}], max {v['max']:.4g}")
+    if "worst" in st:
+        print(f"  worst: {st['worst']['status']} run {st['worst']['index']}, "
+              f"replay: {st['worst']['replay']}")
+    _ = math
