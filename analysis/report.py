@@ -458,7 +458,8 @@ def _pages(doc, plant, wind, gains, model, windres, scen, th, tu, lp, Pl, Kl, se
            timings):
     js = {n: scen[n]["json"] for n in (1, 2, 3)}
     # ---------------------------------------------------------------- summary
-    blocks = [("p", f"quadload {__version__}, generated {_dt.datetime.now().isoformat(sep=' ', timespec='minutes')}"
+    now = _dt.datetime.now().isoformat(sep=" ", timespec="minutes")
+    blocks = [("p", f"quadload {__version__}, generated {now}"
                     f", git commit {_git_commit()}. Paper: R. Wang, J. Shen, H. Qiu, B. Zhu, "
                     "'Adaptive control of quadrotor suspended load systems with variable payload "
                     f"and wind disturbances'. Base seed {seed}, {runs} wind seeds per scenario"

@@ -125,10 +125,23 @@ def closed_loop_single(t_final=40.0, dt=1e-3, iosys=True):
             sys_, T, 0.0, X0=s0, solve_ivp_method="RK45",
             solve_ivp_kwargs={"rtol": 1e-9, "atol": 1e-12}), repeat=1)
         qi = np.asarray(resp.states)[:3, ::10].T
-        out.update({"input_output_response_s": tio,
-                    "ratio_input_output_response_over_toolkit": tio / t1,
-                    "max_position_diff_vs_input_output_response_m":
+        out.update({"input_output_response_compiled_rhs_s": tio,
+                    "ratio_input_output_response_compiled_rhs_over_toolkit": tio / t1,
+                    "max_position_diff_vs_input_output_response_compiled_rhs_m":
                         float(np.abs(q_tk - qi[: len(q_tk)]).max())})
+        # the loop as a python-control user builds it: plant and controller I/O systems joined
+        # by interconnect (the loop-analysis systems), RK45 at the same tolerances
+        from analysis.loops import interconnected_loop
+
+        cl = interconnected_loop(ctrl, PLANT, Helix(), mass_schedule=sched)
+        tic, resp2 = timed(lambda: control.input_output_response(
+            cl, T, 0.0, X0=s0, solve_ivp_method="RK45",
+            solve_ivp_kwargs={"rtol": 1e-9, "atol": 1e-12}), repeat=1)
+        q2 = np.asarray(resp2.states)[:3, ::10].T
+        out.update({"input_output_response_interconnect_s": tic,
+                    "ratio_input_output_response_interconnect_over_toolkit": tic / t1,
+                    "max_position_diff_vs_input_output_response_interconnect_m":
+                        float(np.abs(q_tk - q2[: len(q_tk)]).max())})
     return out
 
 

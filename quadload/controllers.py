@@ -416,7 +416,8 @@ def control_law(q, qd, xc, ref, P, dxc, aux):
     td = qd[6]
     sd = qd[7]
     e_psi = psi_d - q[7]
-    e_psi = np.arctan2(np.sin(e_psi), np.cos(e_psi))
+    if e_psi > np.pi or e_psi < -np.pi:  # wrap to [-pi, pi)
+        e_psi = (e_psi + np.pi) % (2.0 * np.pi) - np.pi
     f1 = phi_f - q[5]
     f2 = th_f - q[6]
     g1 = phi_fd - pd + P[6] * f1
