@@ -14,7 +14,8 @@ Sections:
   ``input_output_response`` on the I/O system of :mod:`analysis.loops` (same equations);
 * batch throughput of Scenario 3 with wind for 1, 16, 256, 1024 runs (simulated s per wall s),
   each size in a fresh subprocess for its peak memory (max RSS);
-* cold start: first call in a fresh process with an empty numba cache vs a warm cache.
+* cold start: first call in a fresh process with an empty numba cache vs a warm cache;
+* the default ``quadload report``: total and per-stage wall time.
 
 Every ratio is measured in this run; nothing is compared with a stored number.
 """
@@ -199,13 +200,30 @@ def cold_start():
     return out
 
 
+def report_timing(quick=False):
+    """``quadload report`` (default, or --quick) in a subprocess: total and per-stage times."""
+    import re
+
+    with tempfile.TemporaryDirectory() as d:
+        cmd = [sys.executable, "-m", "quadload.cli", "report", "--out", os.path.join(d, "r.pdf")]
+        if quick:
+            cmd.append("--quick")
+        t0 = time.perf_counter()
+        p = subprocess.run(cmd, capture_output=True, text=True, check=True,
+                           cwd=os.path.dirname(HERE))
+        total = time.perf_counter() - t0
+    stages = {m.group(1): float(m.group(2)) for m in
+              re.finditer(r"\] (\w+) done in ([0-9.]+) s", p.stderr)}
+    return {"total_s": total, "stages_s": stages, "quick": quick}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter horizons and smaller batches")
     ap.add_argument("--skip-iosys", action="store_true", help="skip input_output_response")
     ap.add_argument("--sizes", type=int, nargs="+", default=None)
     ap.add_argument("--sections", nargs="+",
-                    default=["open_loop", "closed_loop", "batch", "cold_start"])
+                    default=["open_loop", "closed_loop", "batch", "cold_start", "report"])
     ap.add_argument("--json", default=None, help="write the figures to this JSON file")
     a = ap.parse_args(argv)
     tf = 10.0 if a.quick else 40.0
@@ -223,6 +241,9 @@ def main(argv=None):
     if "cold_start" in a.sections:
         res["cold_start"] = cold_start()
         print(json.dumps({"cold_start": res["cold_start"]}, indent=1), flush=True)
+    if "report" in a.sections:
+        res["report"] = report_timing(quick=a.quick)
+        print(json.dumps({"report": res["report"]}, indent=1), flush=True)
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(res, fh, indent=1)

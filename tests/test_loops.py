@@ -177,3 +177,17 @@ def test_linear_response_matches_nonlinear_for_a_small_step():
         peak = np.abs(y_nl[i]).max()
         assert peak > 0
         assert np.abs(y_lin[i] - y_nl[i]).max() < 0.02 * peak
+
+
+def test_cli_loops_json(capsys, tmp_path):
+    import json
+
+    from quadload.cli import main
+
+    assert main(["loops", "--json", "--plot", str(tmp_path)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out) >= {"open_loop_poles", "closed_loop_poles", "swing_mode", "margins", "stable"}
+    assert set(out["swing_mode"]) >= {"open_loop_rad_s", "closed_loop_rad_s",
+                                      "closed_loop_damping"}
+    assert set(out["margins"]["U_x"]) >= {"gain_db", "phase_deg", "delay_s"}
+    assert len(list(tmp_path.glob("*.png"))) == 3

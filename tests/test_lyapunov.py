@@ -80,3 +80,21 @@ def test_theorem_summary_on_a_short_run():
     emp = out["empirical"]
     assert set(emp) >= {"max_e_after_t_prime", "t_prime"}
     assert out["E"]["xi"] > 0 and out["E"]["eta"] > 0
+
+
+def test_cli_theorem_strict_with_a_violating_gains_file(tmp_path, capsys):
+    import json
+
+    from quadload.cli import main
+
+    f = tmp_path / "g.toml"
+    f.write_text("[gains]\nk1 = [0.4, 1.0, 2.0]\n")
+    assert main(["theorem", "--gains", str(f), "--t-final", "2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["satisfied"] is False
+    assert [c["name"] for c in out["conditions"] if not c["holds"]] == ["k1[0] > 0.5"]
+    assert main(["theorem", "--gains", str(f), "--t-final", "2", "--strict"]) == 1
+    capsys.readouterr()
+    f.write_text("[gains]\nk1 = [-1.0, 1.0, 2.0]\n")
+    assert main(["theorem", "--gains", str(f), "--t-final", "2"]) == 2
+    assert "k1[0]" in capsys.readouterr().err

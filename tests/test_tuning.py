@@ -112,3 +112,22 @@ def test_lmi_bound_holds_on_a_run_that_meets_its_assumptions():
     paper = bound_constants(ctrl.gains, plant, 1.0, 1.0, float(np.linalg.norm(dxi)),
                             float(np.linalg.norm(deta)))
     assert lmi["bound"] <= paper["bound"]
+
+
+def test_cli_tune_json_and_infeasible_limits(tmp_path, capsys):
+    import json
+
+    from quadload.cli import main
+
+    assert main(["tune", "--t-final", "3", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for k in ("gains", "conditions_satisfied", "bound_paper", "bound_tuned", "lmi_bound_paper",
+              "lmi_bound_tuned", "simulated_peak_error_paper", "simulated_peak_error_tuned",
+              "solver", "status"):
+        assert k in out, k
+    assert out["conditions_satisfied"] is True and out["bound_tuned"] <= out["bound_paper"]
+    f = tmp_path / "lim.toml"
+    f.write_text("[limits]\nk4_max = 0.9\n")
+    assert main(["tune", "--limits", str(f), "--json"]) == 2
+    err = capsys.readouterr().err
+    assert "k4[0]" in err and "conflicts" in err

@@ -197,3 +197,17 @@ def test_wind_summary_json_shape():
     assert set(out["psd"]) == {"omega", "u", "v", "w", "p", "q", "r"}
     assert out["filter_mismatch"]["v"]["variance_ratio"] == pytest.approx(math.sqrt(3) / 2)
     assert set(out["samples"]["std"]) == set("uvwpqr") and out["samples"]["n"] == 1000
+
+
+def test_cli_wind_samples_and_plot(tmp_path, capsys):
+    import json
+
+    from quadload.cli import main
+
+    png = tmp_path / "w.png"
+    assert main(["wind", "--altitude", "5", "--w20", "10", "--samples", "2000", "--dt", "0.01",
+                 "--seed", "3", "--plot", str(png), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["samples"]["n"] == 2000 and out["samples"]["seed"] == 3
+    assert png.stat().st_size > 10000
+    assert main(["wind", "--altitude", "5", "--w20", "10", "--samples", "10"]) == 2
