@@ -24,7 +24,7 @@ import numpy as np  # noqa: E402
 from matplotlib.backends.backend_pdf import PdfPages  # noqa: E402
 
 from quadload import __version__  # noqa: E402
-from quadload.io import atomic_path, ensure_writable_dir  # noqa: E402
+from quadload.io import atomic_path, ensure_writable_dir, read_toml  # noqa: E402
 from quadload.params import ASSUMPTIONS, Gains, PlantParams, WindParams  # noqa: E402
 
 from .claims import PAPER, check_claims, scenario_json  # noqa: E402
@@ -359,20 +359,13 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
         The PDF's path and the stage results the pages were made from (``_results`` takes such
         a dict back to re-render without recomputing, for tests).
     """
-    import tomllib
-
     out = Path(out)
     if out.suffix.lower() != ".pdf":
         raise ValueError(f"out={str(out)!r} must end in .pdf")
     ensure_writable_dir(out.parent if str(out.parent) else ".")
     cfg = {}
     if config:
-        try:
-            cfg = tomllib.loads(Path(config).read_text())
-        except OSError as exc:
-            raise ValueError(f"{config}: cannot read config ({exc.strerror})") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ValueError(f"{config}: not valid TOML ({exc})") from None
+        cfg = read_toml(config, "config")
         bad = set(cfg) - {"plant", "wind", "gains"}
         if bad:
             raise ValueError(f"{config}: unknown table(s) {sorted(bad)}; valid: plant, wind, "

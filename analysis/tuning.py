@@ -37,14 +37,13 @@ from __future__ import annotations
 import contextlib
 import math
 import os
-import tomllib
 import warnings
 from dataclasses import dataclass, field, fields
-from pathlib import Path
 
 import cvxpy as cp
 import numpy as np
 
+from quadload.io import read_toml
 from quadload.params import Gains, PlantParams
 
 from .lyapunov import bound_constants, conditions, theorem_M
@@ -99,12 +98,7 @@ class Limits:
 def load_limits(path) -> Limits:
     if path is None:
         return Limits()
-    try:
-        data = tomllib.loads(Path(path).read_text())
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read limits file ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{path}: not valid TOML ({exc})") from None
+    data = read_toml(path, "limits file")
     data = data.get("limits", data)
     names = {f.name for f in fields(Limits)}
     bad = set(data) - names

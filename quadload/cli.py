@@ -227,14 +227,9 @@ def _load_gains(path):
 
     if path is None:
         return Gains()
-    import tomllib
+    from quadload.io import read_toml
 
-    try:
-        data = tomllib.loads(Path(path).read_text())
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read gains file ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{path}: not valid TOML ({exc})") from None
+    data = read_toml(path, "gains file")
     data = data.get("gains", data)
     return Gains.from_dict(data, source=str(path))
 

@@ -7,7 +7,21 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["atomic_path", "ensure_writable_dir"]
+__all__ = ["atomic_path", "ensure_writable_dir", "read_toml"]
+
+
+def read_toml(path, what: str = "file") -> dict:
+    """Parse a TOML file; ``ValueError`` naming the file if it cannot be read or parsed."""
+    import tomllib
+
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read {what} ({exc.strerror})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path}: not valid TOML ({exc})") from None
 
 
 def ensure_writable_dir(path) -> Path:

@@ -155,16 +155,9 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
 
 def load_scenario(path) -> Scenario:
     """Load and validate a scenario TOML file; errors name the field and the file."""
-    p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise ValueError(f"{p}: cannot read scenario file ({exc.strerror})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{p}: not valid TOML ({exc})") from None
-    return scenario_from_dict(data, source=str(p))
+    from .io import read_toml
+
+    return scenario_from_dict(read_toml(path, "scenario file"), source=str(Path(path)))
 
 
 def builtin_scenario(number: int) -> Scenario:
