@@ -19,7 +19,7 @@ import control
 import numpy as np
 from scipy import optimize
 
-from quadload.controllers import N_AUX, N_CTRL_STATES, ControllerConfig, control_law
+from quadload.controllers import N_AUX, ControllerConfig, control_law
 from quadload.dynamics import forward_dynamics
 from quadload.params import Gains, PlantParams
 from quadload.simulate import STATE_SIZE, THRUST_MODELS, applied_thrust, closed_loop_rhs
@@ -68,12 +68,11 @@ def controller_iosys(ctrl: ControllerConfig, plant: PlantParams, reference: Heli
     def _eval(t, x, u):
         ref = np.empty(REF_SIZE)
         helix_reference(float(t), tp, ref)
-        dxc = np.empty(N_CTRL_STATES)
+        s = np.concatenate([np.asarray(u, dtype=float)[:16], np.asarray(x, dtype=float)])
+        ds = np.empty(STATE_SIZE)
         aux = np.empty(N_AUX)
-        uu = np.ascontiguousarray(u, dtype=float)
-        control_law(uu[:8].copy(), uu[8:16].copy(), np.ascontiguousarray(x, dtype=float), ref,
-                    P, dxc, aux)
-        return dxc, aux
+        control_law(s, ref, P, ds, aux)
+        return ds[16:], aux
 
     return control.nlsys(lambda t, x, u, p: _eval(t, x, u)[0],
                          lambda t, x, u, p: _eval(t, x, u)[1][:6],

@@ -4,10 +4,12 @@ Interface
 ---------
 A controller is a :class:`ControllerConfig`. :meth:`ControllerConfig.pack` turns it (with the
 plant's known parameters) into a float vector ``P``; the compiled kernel :func:`control_law`
-reads ``P`` and, for the state ``(q, qd)``, its own state ``xc`` (``N_CTRL_STATES`` values) and the
-reference (12 values, :mod:`quadload.trajectory`), writes the controller state rate and the
-auxiliary outputs (thrust, torque, estimates; layout ``AUX``). Every controller, the paper's and
-the baselines, uses this one kernel; a scenario names a controller by a string of ``REGISTRY``.
+reads ``P``, the closed-loop state ``s = [q (8), qd (8), xc (N_CTRL_STATES)]`` and the reference
+(12 values, :mod:`quadload.trajectory`), and writes the controller-state rates ``ds[16:]`` and
+the auxiliary outputs (thrust, torque, estimates; layout ``AUX``). The whole state is passed,
+not slices of it, because every array view costs a reference count in the compiled loop.
+Every controller, the paper's and the baselines, uses this one kernel; a scenario names a
+controller by a string of ``REGISTRY``.
 
 Controller state ``xc``: ``[m_hat, obs_xi(3), obs_eta(3), phi_f, phi_f_dot, theta_f,
 theta_f_dot]``. ``obs_*`` is the NDO internal state ``z`` (Eq. 15/16) or the adaptive observer's
@@ -268,8 +270,9 @@ def _sat(x):
 
 
 @kernel
-def control_law(q, qd, xc, ref, P, dxc, aux):
-    """One evaluation of the controller: writes ``dxc`` (11,) and ``aux`` (N_AUX,).
+def control_law(s, ref, P, ds, aux):
+    """One evaluation of the controller on the closed-loop state ``s = [q, qd, xc]`` (27,):
+    writes the controller-state rates into ``ds[16:27]`` and ``aux`` (N_AUX,).
 
     Position law Eq. (10), (18): ``U = (m_Q + m_hat) W + m_hat l a`` with
     ``W = xi_d_ddot + (c1 + k1) e2 + e1 - c1^2 e1 + g e3 - d_hat`` (c1 diagonal, so c1^T c1 =
@@ -286,7 +289,7 @@ def control_law(q, qd, xc, ref, P, dxc, aux):
     iz = P[46]
     if law == 2:  # open loop: constant inputs stored in P[20:26] by pack()
         for i in range(N_CTRL_STATES):
-            dxc[i] = 0.0
+            ds[16 + i] = 0.0
         for i in range(N_AUX):
             aux[i] = 0.0
         for i in range(3):
@@ -295,32 +298,32 @@ def control_law(q, qd, xc, ref, P, dxc, aux):
         return
     obs = int(P[27])
     fixed_mass = P[28] > 0.5
-    m_hat = P[48] if fixed_mass else xc[0]
+    m_hat = P[48] if fixed_mass else s[16]
     smc = law == 1
     cross = 0.0 if smc else 1.0
 
-    sa = np.sin(q[3])
-    ca = np.cos(q[3])
-    sb = np.sin(q[4])
-    cb = np.cos(q[4])
-    ad = qd[3]
-    bd = qd[4]
+    sa = np.sin(s[3])
+    ca = np.cos(s[3])
+    sb = np.sin(s[4])
+    cb = np.cos(s[4])
+    ad = s[11]
+    bd = s[12]
 
     # --- position errors (Eq. 10), disturbance estimate, commanded acceleration
-    e1x = ref[0] - q[0]
-    e1y = ref[1] - q[1]
-    e1z = ref[2] - q[2]
-    e2x = ref[3] - qd[0] + P[0] * e1x
-    e2y = ref[4] - qd[1] + P[1] * e1y
-    e2z = ref[5] - qd[2] + P[2] * e1z
+    e1x = ref[0] - s[0]
+    e1y = ref[1] - s[1]
+    e1z = ref[2] - s[2]
+    e2x = ref[3] - s[8] + P[0] * e1x
+    e2y = ref[4] - s[9] + P[1] * e1y
+    e2z = ref[5] - s[10] + P[2] * e1z
     if obs == 1:
-        dx = ndo_estimate(xc[1], P[12], qd[0])
-        dy = ndo_estimate(xc[2], P[13], qd[1])
-        dz = ndo_estimate(xc[3], P[14], qd[2])
+        dx = ndo_estimate(s[17], P[12], s[8])
+        dy = ndo_estimate(s[18], P[13], s[9])
+        dz = ndo_estimate(s[19], P[14], s[10])
     elif obs == 2:
-        dx = xc[1]
-        dy = xc[2]
-        dz = xc[3]
+        dx = s[17]
+        dy = s[18]
+        dz = s[19]
     else:
         dx = 0.0
         dy = 0.0
@@ -348,18 +351,18 @@ def control_law(q, qd, xc, ref, P, dxc, aux):
     sat_tilt = 0.0
     tmag = np.sqrt(ux * ux + uy * uy + uz * uz)
     if tmag > P[39]:
-        s = P[39] / tmag
-        ux *= s
-        uy *= s
-        uz *= s
+        fac = P[39] / tmag
+        ux *= fac
+        uy *= fac
+        uz *= fac
         sat_t = 1.0
     if P[40] < 0.5 * np.pi:
         uh = np.sqrt(ux * ux + uy * uy)
         uh_max = max(uz, 0.0) * np.tan(P[40])
         if uh > uh_max:
-            s = uh_max / uh
-            ux *= s
-            uy *= s
+            fac = uh_max / uh
+            ux *= fac
+            uy *= fac
             sat_tilt = 1.0
 
     # --- mass law (Eq. 13)
@@ -373,64 +376,64 @@ def control_law(q, qd, xc, ref, P, dxc, aux):
     vy = by + l * a2
     vz = bz + l * a3
     if fixed_mass:
-        dxc[0] = 0.0
+        ds[16] = 0.0
     else:
-        dxc[0] = mass_law_rate(m_hat, e2x * vx + e2y * vy + e2z * vz, vx * vx + vy * vy + vz * vz,
+        ds[16] = mass_law_rate(m_hat, e2x * vx + e2y * vy + e2z * vz, vx * vx + vy * vy + vz * vz,
                                P[18], P[19])
 
     # --- position observer (Eq. 15 or adaptive)
     inv_m = 1.0 / (mq + m_hat)
     if obs == 1:
-        dxc[1] = ndo_rate(xc[1], P[12], qd[0], (ux - m_hat * l * a1) * inv_m)
-        dxc[2] = ndo_rate(xc[2], P[13], qd[1], (uy - m_hat * l * a2) * inv_m)
-        dxc[3] = ndo_rate(xc[3], P[14], qd[2], (uz - m_hat * l * a3) * inv_m - g)
+        ds[17] = ndo_rate(s[17], P[12], s[8], (ux - m_hat * l * a1) * inv_m)
+        ds[18] = ndo_rate(s[18], P[13], s[9], (uy - m_hat * l * a2) * inv_m)
+        ds[19] = ndo_rate(s[19], P[14], s[10], (uz - m_hat * l * a3) * inv_m - g)
     elif obs == 2:
-        dxc[1] = ado_rate(P[20], e2x)
-        dxc[2] = ado_rate(P[21], e2y)
-        dxc[3] = ado_rate(P[22], e2z)
+        ds[17] = ado_rate(P[20], e2x)
+        ds[18] = ado_rate(P[21], e2y)
+        ds[19] = ado_rate(P[22], e2z)
     else:
-        dxc[1] = 0.0
-        dxc[2] = 0.0
-        dxc[3] = 0.0
+        ds[17] = 0.0
+        ds[18] = 0.0
+        ds[19] = 0.0
 
     # --- desired attitude and command filter
     psi_d = ref[9]
     # the tilt is extracted with the yaw the vehicle has, so that T R(phi_d, theta_d, psi) e3 = U
     # holds for the vehicle as it is; with psi_d it fails by the yaw error (P[49] = 1 selects it)
-    phi_c, theta_c = desired_attitude(ux, uy, uz, psi_d if P[49] > 0.5 else q[7])
+    phi_c, theta_c = desired_attitude(ux, uy, uz, psi_d if P[49] > 0.5 else s[7])
     wn = P[37]
     zeta = P[38]
-    phi_f = xc[7]
-    phi_fd = xc[8]
-    th_f = xc[9]
-    th_fd = xc[10]
+    phi_f = s[23]
+    phi_fd = s[24]
+    th_f = s[25]
+    th_fd = s[26]
     phi_fdd = wn * wn * (phi_c - phi_f) - 2.0 * zeta * wn * phi_fd
     th_fdd = wn * wn * (theta_c - th_f) - 2.0 * zeta * wn * th_fd
-    dxc[7] = phi_fd
-    dxc[8] = phi_fdd
-    dxc[9] = th_fd
-    dxc[10] = th_fdd
+    ds[23] = phi_fd
+    ds[24] = phi_fdd
+    ds[25] = th_fd
+    ds[26] = th_fdd
 
     # --- attitude errors (Eq. 11) and law
-    pd = qd[5]
-    td = qd[6]
-    sd = qd[7]
-    e_psi = psi_d - q[7]
+    pd = s[13]
+    td = s[14]
+    sd = s[15]
+    e_psi = psi_d - s[7]
     if e_psi > np.pi or e_psi < -np.pi:  # wrap to [-pi, pi)
         e_psi = (e_psi + np.pi) % (2.0 * np.pi) - np.pi
-    f1 = phi_f - q[5]
-    f2 = th_f - q[6]
+    f1 = phi_f - s[5]
+    f2 = th_f - s[6]
     g1 = phi_fd - pd + P[6] * f1
     g2 = th_fd - td + P[7] * f2
     g3 = ref[10] - sd + P[8] * e_psi
     if obs == 1:
-        hx = ndo_estimate(xc[4], P[15], pd)
-        hy = ndo_estimate(xc[5], P[16], td)
-        hz = ndo_estimate(xc[6], P[17], sd)
+        hx = ndo_estimate(s[20], P[15], pd)
+        hy = ndo_estimate(s[21], P[16], td)
+        hz = ndo_estimate(s[22], P[17], sd)
     elif obs == 2:
-        hx = xc[4]
-        hy = xc[5]
-        hz = xc[6]
+        hx = s[20]
+        hy = s[21]
+        hz = s[22]
     else:
         hx = 0.0
         hy = 0.0
@@ -452,17 +455,17 @@ def control_law(q, qd, xc, ref, P, dxc, aux):
 
     # --- attitude observer (Eq. 16 or adaptive)
     if obs == 1:
-        dxc[4] = ndo_rate(xc[4], P[15], pd, (tx - cx) / ix)
-        dxc[5] = ndo_rate(xc[5], P[16], td, (ty - cy) / iy)
-        dxc[6] = ndo_rate(xc[6], P[17], sd, (tz - cz) / iz)
+        ds[20] = ndo_rate(s[20], P[15], pd, (tx - cx) / ix)
+        ds[21] = ndo_rate(s[21], P[16], td, (ty - cy) / iy)
+        ds[22] = ndo_rate(s[22], P[17], sd, (tz - cz) / iz)
     elif obs == 2:
-        dxc[4] = ado_rate(P[23], g1)
-        dxc[5] = ado_rate(P[24], g2)
-        dxc[6] = ado_rate(P[25], g3)
+        ds[20] = ado_rate(P[23], g1)
+        ds[21] = ado_rate(P[24], g2)
+        ds[22] = ado_rate(P[25], g3)
     else:
-        dxc[4] = 0.0
-        dxc[5] = 0.0
-        dxc[6] = 0.0
+        ds[20] = 0.0
+        ds[21] = 0.0
+        ds[22] = 0.0
 
     aux[0] = ux
     aux[1] = uy

@@ -90,7 +90,7 @@ def closed_loop_rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
     true plant (the controller's model sits in ``P``); thrust_model 0 is "body", 1 "commanded".
     """
     helix_reference(t, traj, ref)
-    control_law(s[0:8], s[8:16], s[16:], ref, P, ds[16:], aux)
+    control_law(s, ref, P, ds, aux)
     if plant_p[6] > 0.5:  # "commanded": U drives xi directly, as Eq. (6) reads
         ux, uy, uz = aux[0], aux[1], aux[2]
     else:  # "body": the thrust points along the body z axis
@@ -171,6 +171,10 @@ def _advance(S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean,
         gust = np.zeros(6)
         xn = np.empty(nx)
         m = metrics[b]
+        Pb = P[b]
+        tb = traj[b]
+        pb = plant_p[b]
+        nb = noise[b]
         for k in range(k0, min(k0 + nsteps, n_total + 1)):
             t = k * dt
             m_l = sched_m[b, 0]
@@ -191,7 +195,7 @@ def _advance(S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean,
             for i in range(8):
                 fw[i] = f[i]
             if k == n_total:  # final state: log it and stop
-                closed_loop_rhs(t, s, m_l, fw, P[b], traj[b], plant_p[b], ref, k1, aux)
+                closed_loop_rhs(t, s, m_l, fw, Pb, tb, pb, ref, k1, aux)
                 if k % log_every == 0:
                     _log_row(logs[b, k // log_every], s, aux, m_l, fw, gust, ref)
                 status[b] = 1
@@ -199,11 +203,10 @@ def _advance(S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean,
                 for i in range(n):
                     last_good[b, i] = s[i]
                 break
-            rk4_step(t, s, dt, m_l, fw, P[b], traj[b], plant_p[b], ref, k1, k2, k3, k4, tmp,
-                     aux, aux_tmp)
+            rk4_step(t, s, dt, m_l, fw, Pb, tb, pb, ref, k1, k2, k3, k4, tmp, aux, aux_tmp)
             # stage-1 quantities are those at time t: log and accumulate them
             if k % log_every == 0:
-                helix_reference(t, traj[b], ref)
+                helix_reference(t, tb, ref)
                 _log_row(logs[b, k // log_every], s, aux, m_l, fw, gust, ref)
             ex = abs(aux[23])
             ey = abs(aux[24])
@@ -254,7 +257,7 @@ def _advance(S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean,
                 break
             for i in range(n):
                 s[i] = tmp[i]
-            wind_step(Ad, Ld, x, noise[b, k - k0], xn)
+            wind_step(Ad, Ld, x, nb[k - k0], xn)
 
 
 @dataclass

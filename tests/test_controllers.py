@@ -89,9 +89,10 @@ def test_control_law_is_callable_from_python_and_finite():
         P = c.pack(plant)
         xc = c.initial_state(np.zeros(8), np.zeros(8), plant, plant.m_l)
         ref = Helix().evaluate(0.0)
-        dxc, aux = np.zeros(N_CTRL_STATES), np.zeros(N_AUX)
-        control_law(np.zeros(8), np.zeros(8), xc, ref, P, dxc, aux)
-        assert np.all(np.isfinite(dxc)) and np.all(np.isfinite(aux))
+        s = np.concatenate([np.zeros(16), xc])
+        ds, aux = np.zeros(16 + N_CTRL_STATES), np.zeros(N_AUX)
+        control_law(s, ref, P, ds, aux)
+        assert np.all(np.isfinite(ds[16:])) and np.all(np.isfinite(aux))
         assert aux[2] > 0  # thrust up towards the reference above
 
 
