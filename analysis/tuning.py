@@ -199,8 +199,9 @@ def _constraints(lim: Limits, M: float, K_min: float):
 
 
 @contextlib.contextmanager
-def _stdout_to_stderr():
-    """HiGHS prints its banner on the C stdout: keep it off ours (``--json`` must stay JSON)."""
+def _quiet_stdout():
+    """HiGHS prints a banner on the C stdout: send it to the null device (``--json`` must stay
+    JSON and the progress bar readable)."""
     import sys
 
     sys.stdout.flush()
@@ -210,13 +211,15 @@ def _stdout_to_stderr():
         yield
         return
     saved = os.dup(fd)
+    null = os.open(os.devnull, os.O_WRONLY)
     try:
-        os.dup2(sys.stderr.fileno(), fd)
+        os.dup2(null, fd)
         yield
     finally:
         sys.stdout.flush()
         os.dup2(saved, fd)
         os.close(saved)
+        os.close(null)
 
 
 def _solve_lp(beta0, beta1, rows, terms, n):
@@ -230,7 +233,7 @@ def _solve_lp(beta0, beta1, rows, terms, n):
     d = np.array([t[1] for t in terms])
     cons = [G @ y <= h * tau, ys <= T @ y + d * tau, ys == 1, tau >= 0]
     prob = cp.Problem(cp.Minimize(beta0 * tau + beta1 * y[-1]), cons)
-    with _stdout_to_stderr():
+    with _quiet_stdout():
         prob.solve(solver=cp.HIGHS, output_flag=False)
     return prob, y, tau, cons
 
@@ -275,7 +278,7 @@ def _diagnose_infeasible(rows, terms, n):
         G = np.array([r[0] for r in keep])
         h = np.array([r[1] for r in keep])
         p = cp.Problem(cp.Minimize(0), [G @ x <= h])
-        with _stdout_to_stderr():
+        with _quiet_stdout():
             p.solve(solver=cp.HIGHS, output_flag=False)
         if p.status == "optimal":
             msgs.append(f"the '{kind}' constraints cannot all hold with the others")

@@ -213,11 +213,29 @@ def cmd_montecarlo(args) -> int:
 
 
 def cmd_report(args) -> int:
+    import re
+
     from analysis.report import build_report
 
     t0 = time.perf_counter()
+    tty = sys.stderr.isatty()
+
+    def log(msg):
+        m = re.match(r"\[(\d+)/(\d+)\] (\w+) (.*)", msg)
+        if tty and m:  # a bar on a terminal: stages done out of all, with the elapsed time
+            i, n = int(m.group(1)), int(m.group(2))
+            done = i if m.group(4).startswith("done") else i - 1
+            bar = "#" * int(30 * done / n)
+            sys.stderr.write(f"\rreport [{bar:<30}] {done}/{n} {m.group(3):<10} "
+                             f"{time.perf_counter() - t0:6.1f} s")
+            if done == n:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+        elif not tty:
+            print(msg, file=sys.stderr)
+
     path, _ = build_report(out=args.out, quick=args.quick, seed=args.seed, runs=args.runs,
-                           config=args.config, log=lambda m: print(m, file=sys.stderr))
+                           config=args.config, log=log)
     print(f"wrote {path} in {time.perf_counter() - t0:.1f} s")
     return 0
 
