@@ -63,6 +63,29 @@ def _diverged(run, name):
     return int(sum(run.result.status[i] != 1 for i in run.runs_of(name)))
 
 
+def _mass_law_why(run) -> str:
+    """Why the estimate goes where it goes: the leakage rate and the estimate at the end."""
+    r = run.result
+    i = run.index("with_convergence")
+    rows = r.valid_rows(i)
+    w2 = np.sum(r.series("ubar_la")[i, :rows] ** 2, axis=1)
+    g2 = run.scenario.controllers["with_convergence"].gains.gamma2
+    mh = r.series("m_hat")[i, rows - 1, 0]
+    dz = r.series("d_hat_xi")[i, rows - 1, 2]
+    out = (f". Why: the convergence term -gamma2 m_hat |U_bar + l a|^2 is a leakage of rate "
+           f"gamma2 |U_bar + l a|^2 = {g2 * float(np.median(w2)):.3g} 1/s (median) that pulls "
+           f"m_hat towards gamma1 e2.(U_bar + l a)/(gamma2 |U_bar + l a|^2), which vanishes as "
+           f"the tracking error does; m_hat ends at {mh:.3g} kg while the observer carries the "
+           f"payload's weight (d_hat_z = {dz:.3g} m/s^2)")
+    if "without_convergence" in run.names:
+        j = run.index("without_convergence")
+        rows_j = r.valid_rows(j)
+        peak = float(np.nanmax(r.series("m_hat")[j, :rows_j, 0]))
+        out += (f"; without the term the estimate is a pure integrator of e2.(U_bar + l a), "
+                f"which the start 2 m below the reference drives to {peak:.3g} kg")
+    return out
+
+
 def _divergence_times(run, name):
     t = [run.result.t_end[i] for i in run.runs_of(name) if run.result.status[i] != 1]
     if not t:
@@ -135,7 +158,8 @@ def check_claims(run: ScenarioRun) -> list:
                                    f"{_fmt(np.median(fin_wo))} kg"
                                    + (f" ({_diverged(run, 'without_convergence')} run(s) "
                                       "without the term diverged)"
-                                      if _diverged(run, "without_convergence") else "")})
+                                      if _diverged(run, "without_convergence") else "")
+                                   + _mass_law_why(run)})
         ok, tot, ev = _beats(run, "with_convergence", ["without_convergence"], axes=("z",))
         claims.append({"claim": "The convergence term lowers the altitude tracking error (Fig. 7)",
                        "holds": _verdict(ok, tot), "evidence": f"max |e_z| ({tag}): {ev}"})
