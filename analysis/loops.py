@@ -278,8 +278,7 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
         ref = Helix()
         r = simulate(ctrl, plant=plant, reference=ref, t_final=max(times), log_every=1)
         for tk in times:
-            int(round(tk / r.dt))
-            xs = _state_at(ctrl, plant, ref, r, tk)
+            xs = _state_at(r, tk)
             points.append((f"helix t={tk:g} s", tk, ref, xs))
     else:
         raise ValueError(f"at={at!r} is not valid; valid values: ['hover', 'helix']")
@@ -330,31 +329,12 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
     return out
 
 
-def _state_at(ctrl, plant, ref, r, tk):
-    """The simulated state at time tk (logged every step)."""
-    k = int(np.argmin(np.abs(r.t - tk)))
-    x = np.empty(STATE_SIZE)
-    x[:16] = r.logs[0, k, :16]
-    # controller states are not logged directly: rebuild from the logged estimates
+def _state_at(r, tk):
+    """The full closed-loop state (plant and controller) logged at time tk."""
     from quadload.simulate import LOG
 
-    x[16] = r.logs[0, k, LOG["m_hat"]][0]
-    dh = r.logs[0, k, LOG["d_hat_xi"]]
-    he = r.logs[0, k, LOG["d_hat_eta"]]
-    k3 = np.asarray(ctrl.gains.k3)
-    k4 = np.asarray(ctrl.gains.k4)
-    x[17:20] = dh - k3 * x[8:11] if ctrl.observer == "ndo" else dh
-    x[20:23] = he - k4 * x[13:16] if ctrl.observer == "ndo" else he
-    att = r.logs[0, k, LOG["attitude_ref"]]
-    x[23] = att[0]
-    x[25] = att[1]
-    # the filter rates are the derivative of the filtered attitude: central difference
-    kk = max(1, min(k, r.t.size - 2))
-    d = (r.logs[0, kk + 1, LOG["attitude_ref"]] - r.logs[0, kk - 1, LOG["attitude_ref"]]) / (
-        r.t[kk + 1] - r.t[kk - 1])
-    x[24] = d[0]
-    x[26] = d[1]
-    return x
+    k = int(np.argmin(np.abs(r.t - tk)))
+    return np.concatenate([r.logs[0, k, :16], r.logs[0, k, LOG["xc"]]])
 
 
 def plot_loops(Pl, Kl, lin_d, lin_n, omega, plot_dir):

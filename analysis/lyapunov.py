@@ -118,8 +118,6 @@ def disturbance_rate_bounds(wind: WindParams | None, plant: PlantParams, dt: flo
         return {"xi": 0.0, "eta": 0.0, "by_step": {}}
     n = int(round(t_final / dt)) + 1
     gust = generate(wind, n, dt, seed)
-    from quadload.wind import to_inertial  # noqa: F401  (the drag map rotates internally)
-
     fw = wind_force(gust, wind)
     m = plant.m_q + (plant.m_l if m_l_min is None else m_l_min)
     d_xi = fw[:, :3] / m

@@ -14,7 +14,6 @@ address the chunks go to an existing Dask ``distributed`` cluster (optional depe
 from __future__ import annotations
 
 import json
-import math
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -273,4 +272,3 @@ def print_summary(st) -> None:
     if "worst" in st:
         print(f"  worst: {st['worst']['status']} run {st['worst']['index']}, "
               f"replay: {st['worst']['replay']}")
-    _ = math

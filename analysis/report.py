@@ -28,7 +28,7 @@ from quadload.io import atomic_path, ensure_writable_dir, read_toml  # noqa: E40
 from quadload.params import ASSUMPTIONS, Gains, PlantParams, WindParams  # noqa: E402
 
 from .claims import PAPER, check_claims, scenario_json  # noqa: E402
-from .figures import COLORS, LABELS, figure_functions  # noqa: E402
+from .figures import COLORS, figure_functions  # noqa: E402
 
 __all__ = ["build_report", "ERRATA_APPLIED", "SECTIONS"]
 
@@ -714,4 +714,3 @@ def _pages(doc, plant, wind, gains, model, windres, scen, th, tu, lp, Pl, Kl, se
                "transfer from wind force to position error with and without the observer.")
     doc.figure(fig_sensitivity(Pl, Kl), "Loop transfer, sensitivity and complementary "
                "sensitivity with the loop broken at each actuator channel.")
-    _ = LABELS

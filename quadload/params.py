@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass, fields, replace
 
 import numpy as np
 
-__all__ = ["PlantParams", "WindParams", "Gains", "ASSUMPTIONS", "check_positive", "check_range"]
+__all__ = ["PlantParams", "WindParams", "Gains", "ASSUMPTIONS", "check_positive"]
 
 
 def _finite(name: str, value) -> float:
@@ -33,16 +33,6 @@ def check_positive(name: str, value, *, allow_zero: bool = False) -> float:
     v = _finite(name, value)
     if v < 0 or (v == 0 and not allow_zero):
         rng = "[0, inf)" if allow_zero else "(0, inf)"
-        raise ValueError(f"{name}={value!r} is out of range; valid range: {rng}")
-    return v
-
-
-def check_range(name: str, value, lo: float, hi: float, *, lo_open=False, hi_open=False) -> float:
-    """Return ``float(value)`` or raise ``ValueError`` if outside the interval [lo, hi]."""
-    v = _finite(name, value)
-    bad = (v < lo or (lo_open and v == lo)) or (v > hi or (hi_open and v == hi))
-    if bad:
-        rng = f"{'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}"
         raise ValueError(f"{name}={value!r} is out of range; valid range: {rng}")
     return v
 

@@ -44,7 +44,8 @@ LOG["m_l"] = slice(_o, _o + 1)
 LOG["wind_force"] = slice(_o + 1, _o + 9)
 LOG["gust"] = slice(_o + 9, _o + 15)  # inertial V_x, V_y, V_z [m/s], p, q, r [rad/s]
 LOG["reference"] = slice(_o + 15, _o + 15 + REF_SIZE)
-LOG_WIDTH = _o + 15 + REF_SIZE
+LOG["xc"] = slice(_o + 15 + REF_SIZE, _o + 15 + REF_SIZE + N_CTRL_STATES)  # controller state
+LOG_WIDTH = _o + 15 + REF_SIZE + N_CTRL_STATES
 
 METRICS = {
     "max_abs_error": slice(0, 4),  # x, y, z, psi over the window
@@ -144,6 +145,9 @@ def _log_row(row, s, aux, m_l, fw, gust, ref):
         row[o + 9 + i] = gust[i]
     for i in range(ref.shape[0]):
         row[o + 15 + i] = ref[i]
+    o2 = o + 15 + ref.shape[0]
+    for i in range(s.shape[0] - 16):
+        row[o2 + i] = s[16 + i]
 
 
 @kernel(parallel=True)
