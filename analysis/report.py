@@ -104,8 +104,12 @@ class Doc:
                 lines += [("p", ln) for ln in textwrap.wrap(content, 100)] + [("p", "")]
             elif kind == "h":
                 lines += [("h", content)]
-            else:
-                lines += [("mono", ln) for ln in content] + [("p", "")]
+            else:  # preformatted: keep columns, wrap what would run off the page
+                for ln in content:
+                    parts = textwrap.wrap(ln, 118, subsequent_indent="      ",
+                                          drop_whitespace=False) if len(ln) > 118 else [ln]
+                    lines += [("mono", part) for part in parts]
+                lines += [("p", "")]
         per_page = 62
         chunks = [lines[i:i + per_page] for i in range(0, len(lines), per_page)] or [lines]
         for ci, chunk in enumerate(chunks):
