@@ -90,3 +90,33 @@ def test_outputs_written_atomically(tmp_path):
 def test_bad_simulation_input_is_named(kw, field):
     with pytest.raises(ValueError, match=field):
         simulate(make_controller("designed"), **kw)
+
+
+def test_compiled_kernels_agree_with_their_python_source(tmp_path):
+    """The same source run as plain Python (QUADLOAD_NO_JIT=1) gives the compiled numbers."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numpy as np\n"
+        "from quadload.simulate import simulate\n"
+        "from quadload.controllers import make_controller\n"
+        "from quadload.params import WindParams\n"
+        "from quadload.trajectory import MassSchedule\n"
+        "r = simulate([make_controller('designed'), make_controller('smc'),\n"
+        "              make_controller('ado')], wind=WindParams(), seeds=[3, 4, 5],\n"
+        "             t_final=0.2, log_every=5,\n"
+        "             mass_schedule=MassSchedule(times=(0.0, 0.1), masses=(1.5, 1.0)))\n"
+        "np.save(sys.argv[1], np.concatenate([r.logs.ravel(), r.metrics.ravel()]))\n")
+    out = {}
+    for mode in ("0", "1"):
+        path = tmp_path / f"r{mode}.npy"
+        env = {**os.environ, "QUADLOAD_NO_JIT": mode}
+        subprocess.run([sys.executable, "-c", code, str(path)], check=True, env=env)
+        out[mode] = np.load(path)
+    a, b = out["0"], out["1"]
+    fin = np.isfinite(a)
+    assert np.array_equal(fin, np.isfinite(b))
+    # libm and numpy's transcendental functions may differ in the last bit
+    assert np.max(np.abs(a[fin] - b[fin]) / (1 + np.abs(a[fin]))) < 1e-12
