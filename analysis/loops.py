@@ -258,8 +258,12 @@ def wind_to_error(lin, omega):
 
 def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, at="hover",
                   plot_dir=None, controller: str = "designed", times=(10.0, 20.0, 30.0),
-                  omega=None) -> dict:
-    """Everything ``quadload loops --json`` reports, at hover or at points along the helix."""
+                  omega=None, return_systems: bool = False):
+    """Everything ``quadload loops --json`` reports, at hover or at points along the helix.
+
+    With ``return_systems`` also the linearised closed loop, plant and controller of the first
+    point, ``(summary, (lin, Pl, Kl))``, so a caller need not linearise again.
+    """
     from quadload.controllers import make_controller
 
     gains = gains or Gains()
@@ -285,8 +289,10 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
     out = {"at": at, "controller": controller, "gains": gains.to_dict(),
            "open_loop_poles": [[m["re"], m["im"]] for m in ol_modes],
            "points": []}
+    systems = None
     for label, tk, ref, xeq in points:
         lin, Pl, Kl = linearize_loop(ctrl, plant, ref, xeq, t=tk)
+        systems = systems or (lin, Pl, Kl)
         names = Q_NAMES + QD_NAMES + XC_NAMES
         cl_modes = modes(lin.A, names)
         sw = _swing_mode(cl_modes)
@@ -310,7 +316,7 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
     if at == "hover":
         nctrl = make_controller("none", gains=gains)
         ref = hover_reference()
-        lin_d = linearize_loop(ctrl, plant, ref, points[0][3])[0]
+        lin_d, Pl, Kl = systems
         lin_n = linearize_loop(nctrl, plant, ref, equilibrium(nctrl, plant, ref))[0]
         wd, wn_ = wind_to_error(lin_d, omega), wind_to_error(lin_n, omega)
         out["wind_to_error"] = {
@@ -326,7 +332,7 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
             "attitude_loop_wn_rad_s": [math.sqrt(c * k + 1) for c, k in zip(gains.c2, gains.k2)]}
         if plot_dir:
             out["plots"] = plot_loops(Pl, Kl, lin_d, lin_n, omega, plot_dir)
-    return out
+    return (out, systems) if return_systems else out
 
 
 def _state_at(r, tk):

@@ -406,7 +406,7 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
     windres = stage("wind", lambda: stage_wind(wind, quick))
     scen = stage("scenarios", lambda: stage_scenarios(cfg, seed, runs, t_final, log))
 
-    from .loops import equilibrium, hover_reference, linearize_loop, loops_summary
+    from .loops import loops_summary
     from .lyapunov import theorem_summary
     from .tuning import Limits, tune_summary
 
@@ -415,12 +415,7 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
     tu = stage("tuning", lambda: tune_summary(Limits(), t_final=t_final, seed=seed))
 
     def _loops():
-        lp = loops_summary(gains=gains, plant=plant)
-        from quadload.controllers import make_controller
-
-        c = make_controller("designed", gains=gains)
-        ref = hover_reference()
-        _, Pl, Kl = linearize_loop(c, plant, ref, equilibrium(c, plant, ref))
+        lp, (_, Pl, Kl) = loops_summary(gains=gains, plant=plant, return_systems=True)
         return lp, Pl, Kl
 
     lp, Pl, Kl = stage("loops", _loops)
