@@ -113,9 +113,11 @@ def error_series(res: SimResult, i: int, plant: PlantParams, gains: Gains) -> di
 def disturbance_rate_bounds(wind: WindParams | None, plant: PlantParams, dt: float, t_final: float,
                             seed: int, m_l_min: float | None = None, factors=(1, 10, 100)) -> dict:
     """sup |d_dot| of the run's wind (same seed, same draws as the simulator) at step dt and at
-    coarser steps (the series subsampled by ``factors``): E_xi, E_eta [per s^3, rad/s^3]."""
+    coarser steps (the series subsampled by ``factors``): E_xi, E_eta [per s^3, rad/s^3], the
+    norms Theorem 1 uses, and ``xi_axes``/``eta_axes``, the per-axis bounds the LMIs use."""
     if wind is None or (wind.w20 == 0 and wind.mean_wind == 0):
-        return {"xi": 0.0, "eta": 0.0, "by_step": {}}
+        return {"xi": 0.0, "eta": 0.0, "xi_axes": np.zeros(3), "eta_axes": np.zeros(3),
+                "by_step": {}}
     n = int(round(t_final / dt)) + 1
     gust = generate(wind, n, dt, seed)
     fw = wind_force(gust, wind)
@@ -130,6 +132,8 @@ def disturbance_rate_bounds(wind: WindParams | None, plant: PlantParams, dt: flo
         by[f"{h:g}"] = {"xi": float(ex), "eta": float(ee)}
     first = by[f"{dt:g}"]
     return {"xi": first["xi"], "eta": first["eta"], "by_step": by,
+            "xi_axes": np.abs(np.diff(d_xi, axis=0)).max(axis=0) / dt,
+            "eta_axes": np.abs(np.diff(d_eta, axis=0)).max(axis=0) / dt,
             "note": "white-noise-driven filters: sup|d_dot| grows like dt^(-1/2); "
                     "the bound is only meaningful at a stated step"}
 
@@ -182,6 +186,8 @@ def theorem_summary(gains: Gains | None = None, scenario: int = 3, t_final: floa
         "K": {"min": float(Ks.min()), "max": float(Ks.max()),
               "source": f"scenario {scenario} run, designed controller, seed {run.seeds[0]}"},
         "E": {"xi": E["xi"], "eta": E["eta"], "by_step": E["by_step"],
+              "xi_axes": [float(v) for v in E["xi_axes"]],
+              "eta_axes": [float(v) for v in E["eta_axes"]],
               "note": E.get("note", ""), "dt_s": sc.dt},
         "m_l_used_in_b": max(masses),
         "empirical": {**emp, "bound": consts["bound"],

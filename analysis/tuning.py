@@ -408,18 +408,6 @@ def lmi_bound(gains: Gains, E_xi_axes, E_eta_axes, W_axes=(0.0, 0.0, 0.0), m_til
             "checks": [a["eig_check"] for a in axes], "solver": "CLARABEL (SDP)"}
 
 
-def _axis_rate_bounds(res, i, plant, dt):
-    """Per-axis sup |d_dot| of the run's wind and of the lumped observer input."""
-    rows = res.valid_rows(i)
-    fw = res.series("wind_force")[i, :rows]
-    m = plant.m_q + res.series("m_l")[i, :rows, 0]
-    d_xi = fw[:, :3] / m[:, None]
-    d_eta = fw[:, 5:8] / np.asarray(plant.inertia)
-    h = res.t[1] - res.t[0]
-    return (np.abs(np.diff(d_xi, axis=0)).max(axis=0) / h,
-            np.abs(np.diff(d_eta, axis=0)).max(axis=0) / h)
-
-
 def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: int = 1) -> dict:
     """Everything ``quadload tune --json`` reports: the searched gains, the bounds (paper's and
     LMI) for the paper's and the tuned gains, and Scenario 3 re-simulated with both."""
@@ -471,8 +459,9 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
                 "peak_e_window": float(es["e"][win].max()) if win.any() else math.nan}
 
     sp, st = sim_stats(run_p), sim_stats(run_t)
-    # LMI inputs: per-axis wind-rate bounds of the run and the mass coupling bound
-    exi, eeta = _axis_rate_bounds(run_p.result, 0, plant, sc.dt)
+    # LMI inputs: per-axis wind-rate bounds at the run's step (the same draws as E) and the
+    # mass-coupling bound
+    exi, eeta = E["xi_axes"], E["eta_axes"]
     mt = np.abs(run_p.result.series("m_l")[0, :, 0] - run_p.result.series("m_hat")[0, :, 0])
     mt_max = float(np.nanmax(mt))
     W = mt_max * math.sqrt(K_max / (plant.m_q + min(sc.mass_schedule.masses)))
