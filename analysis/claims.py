@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadload.scenarios import ScenarioRun, controller_summary
+from quadload.scenarios import ScenarioRun
 
 __all__ = ["PAPER", "scenario_json", "check_claims", "summaries"]
 
@@ -32,7 +32,7 @@ def summaries(run: ScenarioRun) -> dict:
     out = {}
     for name in run.names:
         idx = run.runs_of(name)
-        sums = [controller_summary(run, i) for i in idx]
+        sums = [run.summary(i) for i in idx]
         entry = dict(sums[0])
         entry["seed"] = run.seeds[0]
         if len(idx) > 1:
@@ -54,7 +54,7 @@ def summaries(run: ScenarioRun) -> dict:
 def _med(run: ScenarioRun, name: str, key: str, ax: str) -> float:
     vals = []
     for i in run.runs_of(name):
-        s = controller_summary(run, i)
+        s = run.summary(i)
         vals.append(s[key][ax] if s["status"] == "finished" else np.inf)
     return float(np.median(vals))
 
@@ -144,9 +144,9 @@ def check_claims(run: ScenarioRun) -> list:
                                        f"{ax} {_fmt(dd[i])} vs {_fmt(dd[3 + i])}"
                                        for i, ax in enumerate("xyz"))})
     if n == 2 and {"with_convergence", "without_convergence"} <= names:
-        fin = [controller_summary(run, i)["mass_estimate_error"]["final"]
+        fin = [run.summary(i)["mass_estimate_error"]["final"]
                for i in run.runs_of("with_convergence")]
-        fin_wo = [controller_summary(run, i)["mass_estimate_error"]["final"]
+        fin_wo = [run.summary(i)["mass_estimate_error"]["final"]
                   for i in run.runs_of("without_convergence")]
         m_end = run.scenario.mass_schedule.masses[-1]
         ok = float(np.median(fin)) < 0.05 * m_end

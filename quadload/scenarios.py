@@ -176,6 +176,13 @@ class ScenarioRun:
     result: SimResult
     names: list
     seeds: list
+    _summaries: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def summary(self, i: int) -> dict:
+        """:func:`controller_summary` of run ``i``, computed once (the result does not change)."""
+        if i not in self._summaries:
+            self._summaries[i] = controller_summary(self, i)
+        return self._summaries[i]
 
     def index(self, name: str, seed_index: int = 0) -> int:
         return self.names.index(name) * len(self.seeds) + seed_index
