@@ -397,7 +397,9 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
         if name in results:
             r = results[name]
         else:
-            r = results[name] = fn()
+            r = fn()
+            if name != "write":  # the stage results, not the file, are what can be reused
+                results[name] = r
         timings[name] = time.perf_counter() - t
         log(f"[{i}/{len(stages)}] {name} done in {timings[name]:.1f} s")
         return r
@@ -435,9 +437,7 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
                     raise RuntimeError("injected failure while writing pages")
         return out
 
-    results.pop("write", None)
     stage("write", _write)
-    results.pop("write", None)
     log(f"report written to {out} in {time.perf_counter() - T0:.1f} s")
     return out, results
 

@@ -70,8 +70,6 @@ def _clean(o):
 
 
 def emit_json(obj) -> None:
-    import numpy as np  # noqa: F401
-
     text = json.dumps(_clean(json.loads(json.dumps(obj, default=_json_default))), indent=2)
     print(text)
 

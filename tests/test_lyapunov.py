@@ -76,7 +76,14 @@ def test_theorem_summary_on_a_short_run():
     assert out["satisfied"] is True
     assert set(out) >= {"satisfied", "conditions", "a", "b", "bound", "K", "E", "empirical"}
     assert out["K"]["min"] <= out["K"]["max"]
-    assert out["bound"] == pytest.approx(2 * out["b"] / out["a"])
+    # Table 3: the smallest of c1, c2, k1 - 1/2, k2 - 1/2, k3 - M, k4 - 1 is k1 - 1/2 = 0.5, and
+    # K_min (gamma - 1)/2 = K_min / 3 exceeds it for K near g^2 / (m_Q + m_L) = 29
+    assert out["K"]["min"] / 3 > 0.5
+    assert out["a"] == pytest.approx(0.5) and out["a_limited_by"] == "k1 - 1/2"
+    # b = K_max gamma m_L^2 / 2 + (E_xi^2 + E_eta^2) / 2 with m_L = 1.5 kg (largest payload)
+    e2 = out["E"]["xi"] ** 2 + out["E"]["eta"] ** 2
+    b = out["K"]["max"] * (0.5 / 0.3) * 1.5**2 / 2 + e2 / 2
+    assert out["b"] == pytest.approx(b, rel=1e-12)
     emp = out["empirical"]
     assert set(emp) >= {"max_e_after_t_prime", "t_prime"}
     assert out["E"]["xi"] > 0 and out["E"]["eta"] > 0
