@@ -118,31 +118,24 @@ def closed_loop_single(t_final=40.0, dt=1e-3, iosys=True):
     if iosys:
         import control
 
-        from analysis.loops import closed_loop_iosys
+        from analysis.loops import closed_loop_iosys, interconnected_loop
 
-        sys_ = closed_loop_iosys(ctrl, PLANT, reference=Helix(), mass_schedule=sched)
         T = np.arange(0, t_final + dt / 2, dt)
-        tio, resp = timed(lambda: control.input_output_response(
-            sys_, T, 0.0, X0=s0, solve_ivp_method="RK45",
-            solve_ivp_kwargs={"rtol": 1e-9, "atol": 1e-12}), repeat=1)
-        qi = np.asarray(resp.states)[:3, ::10].T
-        out.update({"input_output_response_compiled_rhs_s": tio,
-                    "ratio_input_output_response_compiled_rhs_over_toolkit": tio / t1,
-                    "max_position_diff_vs_input_output_response_compiled_rhs_m":
-                        float(np.abs(q_tk - qi[: len(q_tk)]).max())})
-        # the loop as a python-control user builds it: plant and controller I/O systems joined
-        # by interconnect (the loop-analysis systems), RK45 at the same tolerances
-        from analysis.loops import interconnected_loop
-
-        cl = interconnected_loop(ctrl, PLANT, Helix(), mass_schedule=sched)
-        tic, resp2 = timed(lambda: control.input_output_response(
-            cl, T, 0.0, X0=s0, solve_ivp_method="RK45",
-            solve_ivp_kwargs={"rtol": 1e-9, "atol": 1e-12}), repeat=1)
-        q2 = np.asarray(resp2.states)[:3, ::10].T
-        out.update({"input_output_response_interconnect_s": tic,
-                    "ratio_input_output_response_interconnect_over_toolkit": tic / t1,
-                    "max_position_diff_vs_input_output_response_interconnect_m":
-                        float(np.abs(q_tk - q2[: len(q_tk)]).max())})
+        # one callback around the compiled right-hand side, and the loop as a python-control
+        # user builds it (plant and controller I/O systems joined by interconnect); RK45 at the
+        # same tolerances for both
+        for tag, sys_ in (("compiled_rhs", closed_loop_iosys(ctrl, PLANT, reference=Helix(),
+                                                             mass_schedule=sched)),
+                          ("interconnect", interconnected_loop(ctrl, PLANT, Helix(),
+                                                               mass_schedule=sched))):
+            tio, resp = timed(lambda s=sys_: control.input_output_response(
+                s, T, 0.0, X0=s0, solve_ivp_method="RK45",
+                solve_ivp_kwargs={"rtol": 1e-9, "atol": 1e-12}), repeat=1)
+            qi = np.asarray(resp.states)[:3, ::10].T
+            out.update({f"input_output_response_{tag}_s": tio,
+                        f"ratio_input_output_response_{tag}_over_toolkit": tio / t1,
+                        f"max_position_diff_vs_input_output_response_{tag}_m":
+                            float(np.abs(q_tk - qi[: len(q_tk)]).max())})
     return out
 
 
