@@ -36,7 +36,7 @@ import numpy as np
 
 from ._jit import kernel
 from .dynamics import payload_accel, swing_accel
-from .observers import ado_rate, mass_law_rate, ndo_estimate, ndo_rate
+from .observers import ado_rate, mass_error_estimate, mass_law_rate, ndo_estimate, ndo_rate
 from .params import Gains, PlantParams, _Validated, _vector, check_positive
 
 __all__ = [
@@ -68,11 +68,12 @@ AUX = {
     "e_eta2": slice(32, 35),
 }
 N_AUX = 35
-N_PARAMS = 50
+N_PARAMS = 52
 
 LAWS = {"backstepping": 0, "smc": 1, "open_loop": 2}
 OBSERVERS = {"none": 0, "ndo": 1, "ado": 2}
-MASS_LAWS = {"convergence": 0, "no_convergence": 1, "fixed": 2}
+MASS_LAWS = {"convergence": 0, "no_convergence": 1, "fixed": 2, "composite": 3, "prior": 4}
+_MASS_REF = {"composite": 1, "prior": 2}  # P[50]: which leakage target (0: the literal 0)
 UBAR_FORMS = {"printed": 0, "proof": 1}
 EXTRACTION_YAW = {"actual": 0, "desired": 1}
 
@@ -87,8 +88,22 @@ class ControllerConfig(_Validated):
         Position/attitude law: Eq. (18); the SMC baseline; or constant inputs (tests).
     observer : {"ndo", "ado", "none"}
         Eq. (15)-(16); Scenario 1's adaptive observer ``d_hat_dot = -delta e_2``; none.
-    mass_law : {"convergence", "no_convergence", "fixed"}
-        Eq. (13) with gamma2; with gamma2 = 0; or a fixed nominal mass.
+    mass_law : {"convergence", "no_convergence", "fixed", "composite", "prior"}
+        Eq. (13) with gamma2 (the literal law, default); with gamma2 = 0; a fixed nominal mass;
+        or one of the toolkit's variants, which are NOT the paper's law: Eq. (13)'s convergence
+        term ``-gamma2 m_hat |v|^2`` (``v = U_bar + l a``) is a leakage towards 0, which with an
+        observer that carries the payload weight drives m_hat to 0. The variants leak towards a
+        reference instead, ``m_hat_dot = gamma1 e_xi2 . v - gamma2 (m_hat - m_ref) |v|^2``:
+
+        * ``"composite"``: ``m_ref = m_hat + m_tilde_hat``, so the term is
+          ``+gamma2 m_tilde_hat |v|^2`` with ``m_tilde_hat = -(m_Q + m_hat) d_hat . (W + l a) /
+          |W + l a|^2`` read off the Eq. (15) observer
+          (:func:`quadload.observers.mass_error_estimate`; with no wind d_hat settles at
+          ``-m_tilde (W + l a)/(m_Q + m_L)``). With ``observer="none"`` an Eq. (15) observer
+          (gain k3) runs for the mass law alone, its estimate not fed to U; ``"ado"`` is refused
+          (its slow estimate makes the loop diverge). Wind along ``W + l a`` biases it.
+        * ``"prior"``: ``m_ref = m_prior``, the textbook sigma-modification: bounded estimates,
+          but biased towards the prior whenever the excitation is weak.
     gains : Gains
     delta1, delta2 : tuple of 3 float
         Adaptive observer gains (Scenario 1; paper silent). Default 10 per axis.
@@ -98,6 +113,8 @@ class ControllerConfig(_Validated):
         SMC boundary layers [m/s], [rad/s]. Default 0.1.
     nominal_mass : float
         Payload mass used by ``mass_law="fixed"`` [kg]. Default 1.5.
+    m_prior : float
+        Prior payload mass of ``mass_law="prior"`` [kg]. Default 1.5 (Table 1's payload).
     m_hat0 : float or None
         Initial payload-mass estimate [kg]; ``None`` uses the plant's initial payload mass.
     filter_wn, filter_zeta : float
@@ -127,6 +144,7 @@ class ControllerConfig(_Validated):
     smc_eps1: float = 0.1
     smc_eps2: float = 0.1
     nominal_mass: float = 1.5
+    m_prior: float = 1.5
     m_hat0: float | None = None
     filter_wn: float = 40.0
     filter_zeta: float = 1.0
@@ -143,6 +161,10 @@ class ControllerConfig(_Validated):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name}={getattr(self, name)!r} is not valid; valid values: "
                                  f"{sorted(allowed)}")
+        if self.mass_law == "composite" and self.observer == "ado":
+            raise ValueError("mass_law='composite' needs observer 'ndo' or 'none' (the adaptive "
+                             "observer's slow estimate makes the composite loop unstable); "
+                             f"got observer={self.observer!r}")
         if not isinstance(self.gains, Gains):
             if isinstance(self.gains, dict):
                 object.__setattr__(self, "gains", Gains.from_dict(self.gains))
@@ -155,6 +177,7 @@ class ControllerConfig(_Validated):
         s(self, "smc_eps2", check_positive("smc_eps2", self.smc_eps2))
         s(self, "nominal_mass", check_positive("nominal_mass", self.nominal_mass,
                                                allow_zero=True))
+        s(self, "m_prior", check_positive("m_prior", self.m_prior, allow_zero=True))
         if self.m_hat0 is not None:
             s(self, "m_hat0", check_positive("m_hat0", self.m_hat0, allow_zero=True))
         s(self, "filter_wn", check_positive("filter_wn", self.filter_wn))
@@ -181,7 +204,7 @@ class ControllerConfig(_Validated):
         P[0:3], P[3:6], P[6:9], P[9:12] = g.c1, g.k1, g.c2, g.k2
         P[12:15], P[15:18] = g.k3, g.k4
         P[18] = g.gamma1
-        P[19] = g.gamma2 if self.mass_law == "convergence" else 0.0
+        P[19] = g.gamma2 if self.mass_law in ("convergence", "composite", "prior") else 0.0
         P[20:23], P[23:26] = self.delta1, self.delta2
         P[26] = LAWS[self.law]
         P[27] = OBSERVERS[self.observer]
@@ -195,6 +218,8 @@ class ControllerConfig(_Validated):
         P[47] = UBAR_FORMS[self.ubar_form]
         P[48] = self.nominal_mass
         P[49] = EXTRACTION_YAW[self.extraction_yaw]
+        P[50] = _MASS_REF.get(self.mass_law, 0)
+        P[51] = self.m_prior
         if self.law == "open_loop":  # the open-loop inputs take the adaptive-observer slots
             P[20:23], P[23:26] = self.open_loop_thrust, self.open_loop_torque
         return P
@@ -204,7 +229,8 @@ class ControllerConfig(_Validated):
         xc = np.zeros(N_CTRL_STATES)
         xc[0] = (m_l0 if self.m_hat0 is None else self.m_hat0) if self.mass_law != "fixed" \
             else self.nominal_mass
-        if self.observer == "ndo":  # d_hat(0) = z(0) + k v(0) = 0
+        if self.observer == "ndo" or (self.observer == "none" and self.mass_law == "composite"):
+            # d_hat(0) = z(0) + k v(0) = 0
             xc[1:4] = -np.asarray(self.gains.k3) * np.asarray(qd0[0:3])
             xc[4:7] = -np.asarray(self.gains.k4) * np.asarray(qd0[5:8])
         return xc
@@ -375,11 +401,29 @@ def control_law(s, ref, P, ds, aux):
     vx = bx + l * a1
     vy = by + l * a2
     vz = bz + l * a3
+    mass_ref = int(P[50])
     if fixed_mass:
         ds[16] = 0.0
-    else:
+    elif mass_ref == 0:
         ds[16] = mass_law_rate(m_hat, e2x * vx + e2y * vy + e2z * vz, vx * vx + vy * vy + vz * vz,
                                P[18], P[19])
+    else:  # the toolkit's variants: leakage towards m_ref (see ControllerConfig.mass_law)
+        if mass_ref == 1:  # composite: m_ref = m_hat + m_tilde_hat from the Eq. (15) observer
+            if obs == 0:  # an observer for the mass law alone (not in U)
+                nx = ndo_estimate(s[17], P[12], s[8])
+                ny = ndo_estimate(s[18], P[13], s[9])
+                nz = ndo_estimate(s[19], P[14], s[10])
+            else:
+                nx, ny, nz = dx, dy, dz
+            w1 = wx + l * a1
+            w2 = wy + l * a2
+            w3 = wz + l * a3
+            m_ref = m_hat + mass_error_estimate(mq + m_hat, nx * w1 + ny * w2 + nz * w3,
+                                                w1 * w1 + w2 * w2 + w3 * w3)
+        else:  # prior
+            m_ref = P[51]
+        ds[16] = mass_law_rate(m_hat - m_ref, e2x * vx + e2y * vy + e2z * vz,
+                               vx * vx + vy * vy + vz * vz, P[18], P[19])
 
     # --- position observer (Eq. 15 or adaptive)
     inv_m = 1.0 / (mq + m_hat)
@@ -391,6 +435,10 @@ def control_law(s, ref, P, ds, aux):
         ds[17] = ado_rate(P[20], e2x)
         ds[18] = ado_rate(P[21], e2y)
         ds[19] = ado_rate(P[22], e2z)
+    elif mass_ref == 1 and not fixed_mass:  # composite mass law's own Eq. (15) observer
+        ds[17] = ndo_rate(s[17], P[12], s[8], (ux - m_hat * l * a1) * inv_m)
+        ds[18] = ndo_rate(s[18], P[13], s[9], (uy - m_hat * l * a2) * inv_m)
+        ds[19] = ndo_rate(s[19], P[14], s[10], (uz - m_hat * l * a3) * inv_m - g)
     else:
         ds[17] = 0.0
         ds[18] = 0.0

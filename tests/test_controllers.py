@@ -12,7 +12,7 @@ from quadload.controllers import (
     desired_attitude,
     make_controller,
 )
-from quadload.observers import mass_law_rate
+from quadload.observers import mass_error_estimate, mass_law_rate
 from quadload.params import PlantParams, WindParams
 from quadload.simulate import simulate
 from quadload.trajectory import Helix, MassSchedule
@@ -117,3 +117,53 @@ def test_bad_controller_config_named(kw, field):
         make_controller("designed", **kw)
     with pytest.raises(ValueError, match="controller"):
         make_controller("pid")
+
+
+def test_observer_carries_the_mass_error_as_the_composite_law_assumes():
+    # the premise of mass_law="composite": with no wind and a wrong fixed mass m_hat, the hover
+    # thrust U_z = (m_Q + m_hat)(g - d_hat_z) must carry the true weight (m_Q + m_L) g, so
+    # d_hat_z = g - (m_Q + m_L) g/(m_Q + m_hat) = -m_tilde g/(m_Q + m_hat): a force balance,
+    # independent of the code, and d_hat = -m_tilde (W + l a)/(m_Q + m_L) with W_z = g - d_hat_z
+    plant = PlantParams()
+    hover = Helix(radius=0.0, rate=0.0, z0=0.0, climb=0.0, psi=0.0)
+    m_wrong = 1.0
+    ctrl = make_controller("designed", mass_law="fixed", nominal_mass=m_wrong)
+    r = simulate(ctrl, plant=plant, reference=hover, t_final=3.0)
+    dz = r.series("d_hat_xi")[0, -1, 2]
+    m_tilde = plant.m_l - m_wrong
+    assert dz == pytest.approx(plant.g - plant.m_total * plant.g / (plant.m_q + m_wrong), rel=1e-3)
+    w = plant.g - dz
+    assert dz == pytest.approx(-m_tilde * w / plant.m_total, rel=1e-3)
+    est = mass_error_estimate(plant.m_q + m_wrong, dz * w, w * w)
+    assert est == pytest.approx(m_tilde * (plant.m_q + m_wrong) / plant.m_total, rel=1e-3)
+
+
+@pytest.mark.parametrize("name", ["designed", "none"])
+def test_composite_mass_law_converges_to_the_true_mass_from_a_wrong_start(name):
+    # no wind, m_hat(0) = 0.5 kg against 1.5 kg, then the payload drops to 1.0 and 0.5 kg (Fig. 6)
+    plant = PlantParams()
+    sched = MassSchedule(times=(0.0, 4.0, 8.0), masses=(1.5, 1.0, 0.5))
+    ctrl = make_controller(name, mass_law="composite", m_hat0=0.5)
+    r = simulate(ctrl, plant=plant, t_final=12.0, mass_schedule=sched)
+    assert r.status[0] == 1
+    t, mh = r.t, r.series("m_hat")[0, :, 0]
+    for t_after, m_true in ((2.0, 1.5), (6.0, 1.0), (10.0, 0.5)):
+        sel = (t >= t_after) & (t < t_after + 2.0)
+        assert np.abs(mh[sel] - m_true).max() < 0.01 * m_true, (t_after, m_true)
+    # against the literal law, which from the same start leaks towards 0 (Eq. 13's gamma2 term)
+    lit = simulate(make_controller(name, m_hat0=0.5), plant=plant, t_final=3.0)
+    assert abs(lit.series("m_hat")[0, -1, 0]) < 0.1 * plant.m_l
+
+
+def test_prior_mass_law_converges_to_the_prior():
+    # sigma-modification towards m_prior: with the observer absorbing the rest, e_xi2 -> 0 and the
+    # law's equilibrium is m_hat = m_prior, whatever the true mass (1.5 kg) and the start (0.5 kg)
+    plant = PlantParams()
+    ctrl = make_controller("designed", mass_law="prior", m_prior=1.1, m_hat0=0.5)
+    r = simulate(ctrl, plant=plant, t_final=6.0)
+    assert r.status[0] == 1
+    assert r.series("m_hat")[0, -1, 0] == pytest.approx(1.1, abs=1e-3)
+    with pytest.raises(ValueError, match="m_prior"):
+        make_controller("designed", mass_law="prior", m_prior=-1.0)
+    with pytest.raises(ValueError, match="composite"):
+        make_controller("ado", mass_law="composite")
