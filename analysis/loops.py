@@ -27,7 +27,8 @@ from quadload.trajectory import REF_SIZE, Helix, MassSchedule, helix_reference
 
 __all__ = ["Q_NAMES", "plant_iosys", "controller_iosys", "interconnected_loop",
            "closed_loop_iosys", "hover_reference", "equilibrium", "linearize_loop",
-           "loop_transfer", "margins", "modes", "loops_summary", "print_summary"]
+           "loop_transfer", "margins", "modes", "participation_factors", "loops_summary",
+           "print_summary"]
 
 Q_NAMES = ["x", "y", "z", "alpha", "beta", "phi", "theta", "psi"]
 QD_NAMES = [n + "_dot" for n in Q_NAMES]
@@ -175,57 +176,157 @@ def loop_transfer(Pl: control.StateSpace, Kl: control.StateSpace, channel: int):
     return control.ss(A, B, -C, 0.0, name=f"L_{U_NAMES[channel]}")
 
 
-def margins(L, omega=None) -> dict:
-    """Gain, phase, delay and disk margins of a SISO loop, with a dense-grid check.
+def siso_response(L, omega, chunk: int = 1000) -> np.ndarray:
+    """L(j w) = C (j w I - A)^-1 B + D of a SISO system on the grid ``omega``, with the
+    solves batched over frequencies (the same numbers as ``control.frequency_response``, which
+    solves one frequency at a time)."""
+    omega = np.asarray(omega, dtype=float).reshape(-1)
+    ss = control.ss(L)
+    D = complex(np.asarray(ss.D).item())
+    if ss.nstates == 0:
+        return np.full(omega.shape, D)
+    A, B, C = (np.asarray(x, dtype=float) for x in (ss.A, ss.B, ss.C))
+    eye = np.eye(A.shape[0])
+    out = np.empty(omega.size, dtype=complex)
+    for k in range(0, omega.size, chunk):
+        w = omega[k:k + chunk]
+        M = 1j * w[:, None, None] * eye[None] - A[None]
+        x = np.linalg.solve(M, np.broadcast_to(B.astype(complex), (w.size,) + B.shape))
+        out[k:k + chunk] = (C @ x)[:, 0, 0] + D
+    return out
 
-    ``gain_db`` and ``phase_deg`` come from ``control.stability_margins``; ``min_abs_1_plus_L``
-    is the minimum of |1 + L(j w)| over the grid (the vector margin), and ``disk`` the balanced
-    disk margin of ``control.disk_margins``. A margin that does not exist (no crossover) is
-    reported as ``inf``; ``note`` says what a degenerate case means.
+
+def disk_margin(resp) -> tuple:
+    """Balanced (skew 0) disk margin from a frequency response: ``alpha = 1/max |S - 1/2|``
+    with ``S = 1/(1 + L)`` (Seiler, Packard, Gahinet 2020, Eq. 9 at sigma = 0), its gain margin
+    ``20 log10((2 + alpha)/(2 - alpha))`` dB (inf for alpha >= 2) and phase margin
+    ``2 atan(alpha/2)`` deg; the same figures as ``control.disk_margins(L, omega, skew=0)``."""
+    S = 1.0 / (1.0 + np.asarray(resp))
+    alpha = float(1.0 / np.max(np.abs(S - 0.5)))
+    gdb = 20 * math.log10((2 + alpha) / (2 - alpha)) if alpha < 2 else math.inf
+    return alpha, gdb, math.degrees(2 * math.atan(alpha / 2))
+
+
+def _delay_at(L, w: float) -> float:
+    """Smallest delay tau >= 0 that puts L(j w) e^{-j w tau} on -1 at a gain crossover w:
+    ``tau = ((arg L(j w) + pi) mod 2 pi) / w``."""
+    r = complex(np.asarray(control.frequency_response(L, [w]).complex).reshape(-1)[0])
+    return float(((np.angle(r) + math.pi) % (2 * math.pi)) / w)
+
+
+def margins(L, omega=None) -> dict:
+    """Gain, phase, delay and disk margins of a SISO loop ``L`` (closed as ``1 + L = 0``).
+
+    * ``delay_s`` is the minimum over *all* gain crossovers w_c (|L(j w_c)| = 1, from
+      ``control.stability_margins(..., returnall=True)``) of ``((arg L + pi) mod 2 pi) / w_c``,
+      the smallest pure delay that brings the Nyquist curve onto -1. The crossover with the
+      smallest phase margin need not be the binding one: a crossover at a higher frequency with a
+      larger phase margin can give a smaller delay margin (U_x at hover: 0.067 s at 22 rad/s,
+      against 0.297 s at 2.4 rad/s). ``delay_crossover_rad_s`` names the binding crossover.
+    * ``gain_lower_db`` (<= 0) and ``gain_upper_db`` (>= 0): the gain reduction and increase
+      that destabilise the loop (the phase crossovers with |L| > 1 and |L| < 1), ``-inf``/``inf``
+      when there is none. ``gain_db`` is the one of the two nearest 0 dB, ``gain_kind`` says which.
+    * ``phase_deg``: the smallest phase change, lag or lead, that puts a gain crossover on -1
+      (``|PM|`` wrapped to [0, 180] deg, minimum over the crossovers).
+    * ``disk``: balanced (skew 0) disk margin (:func:`disk_margin`, the figures of
+      ``control.disk_margins``, which returns the gain margin already in dB:
+      ``20 log10((2 + alpha)/(2 - alpha))``; it is not converted again).
+    * ``min_abs_1_plus_L``: the vector margin min |1 + L(j w)| on the grid ``omega``.
+
+    A margin that does not exist (no crossover) is ``inf``; ``note`` explains degenerate cases.
+
+    Example
+    -------
+    >>> import control
+    >>> m = margins(control.tf([4], [1, 3, 3, 1]))
+    >>> round(m["disk"]["gain_db"], 2)
+    3.32
     """
     omega = np.logspace(-3, 4, 20000) if omega is None else np.asarray(omega)
-    gm, pm, sm, wpc, wgc, wms = control.stability_margins(L, returnall=False)
-    resp = np.asarray(control.frequency_response(L, omega).complex).reshape(-1)
+    gms, pms, _, wpcs, wgcs, _ = (np.atleast_1d(np.asarray(v, dtype=float))
+                                  for v in control.stability_margins(L, returnall=True))
+    resp = siso_response(L, omega)
     vm = float(np.min(np.abs(1 + resp)))
-    dm, dgm, dpm = control.disk_margins(L, omega, skew=0.0)
-    gain_db = 20 * math.log10(gm) if (gm is not None and np.isfinite(gm) and gm > 0) else math.inf
-    delay = (math.radians(pm) / wgc) if (np.isfinite(pm) and wgc and np.isfinite(wgc)
-                                        and wgc > 0) else math.inf
+    dm, dgm_db, dpm = disk_margin(resp)
+    ok = np.isfinite(gms) & (gms > 0)
+    low = gms[ok & (gms < 1)]
+    up = gms[ok & (gms > 1)]
+    g_low = 20 * math.log10(low.max()) if low.size else -math.inf
+    g_up = 20 * math.log10(up.min()) if up.size else math.inf
+    kind = "lower" if -g_low <= g_up else "upper"
+    gain_db = g_low if kind == "lower" else g_up
+    wpc = None
+    if np.isfinite(gain_db):
+        target = 10 ** (gain_db / 20)
+        wpc = float(wpcs[ok][int(np.argmin(np.abs(gms[ok] - target)))])
+    wg = wgcs[np.isfinite(wgcs) & (wgcs > 0)]
+    delays = [_delay_at(L, float(w)) for w in wg]
+    if delays:
+        kd = int(np.argmin(delays))
+        delay, w_delay = delays[kd], float(wg[kd])
+        # the phase change (lag or lead) that reaches -1 at each crossover, wrapped to [0, 180]
+        pm_all = np.abs((pms[np.isfinite(wgcs) & (wgcs > 0)] + 180.0) % 360.0 - 180.0)
+        kp = int(np.argmin(pm_all))
+        pm, wgc = float(pm_all[kp]), float(wg[kp])
+    else:
+        delay, w_delay, pm, wgc = math.inf, None, math.inf, None
     poles = L.poles()
     note = ""
-    if np.any(np.abs(poles.real) < 1e-7 * (1 + np.abs(poles))):
+    if np.max(np.abs(resp)) < 1e-12:
+        note = ("this channel does not reach the plant (L = 0): with the body thrust model the "
+                "horizontal components of U enter only through |U|, to second order at hover")
+    elif np.any(np.abs(poles.real) < 1e-7 * (1 + np.abs(poles))):
         note = ("open-loop poles on the imaginary axis (undamped swing or integrator): "
                 "|L| is unbounded there, so crossover-based margins are taken away from it; "
                 "the disk and vector margins are the robust figures")
-    return {"gain_db": float(gain_db), "phase_deg": float(pm) if np.isfinite(pm) else math.inf,
-            "delay_s": float(delay), "crossover_rad_s": float(wgc) if np.isfinite(wgc) else None,
-            "phase_crossover_rad_s": float(wpc) if np.isfinite(wpc) else None,
+    return {"gain_db": float(gain_db), "gain_kind": kind,
+            "gain_lower_db": float(g_low), "gain_upper_db": float(g_up),
+            "phase_deg": pm, "delay_s": float(delay), "crossover_rad_s": wgc,
+            "delay_crossover_rad_s": w_delay,
+            "gain_crossovers_rad_s": [float(w) for w in wg],
+            "delays_at_crossovers_s": [float(d) for d in delays],
+            "phase_crossover_rad_s": wpc,
             "min_abs_1_plus_L": vm,
-            "disk": {"alpha": float(dm), "gain_db": float(20 * math.log10(dgm))
-                     if np.isfinite(dgm) and dgm > 0 else math.inf,
+            "disk": {"alpha": float(dm),
+                     "gain_db": float(dgm_db) if np.isfinite(dgm_db) else math.inf,
                      "phase_deg": float(dpm)},
             "note": note}
 
 
-def modes(A, state_names, swing=("alpha", "beta")) -> list:
-    """Eigenvalues with natural frequency, damping and the states that dominate them.
+SWING_STATES = ("alpha", "beta", "alpha_dot", "beta_dot")
 
-    ``swing_participation`` is the share of the swing angles in the mode's plant-angle part
-    (positions, swing and attitude angles), which identifies the payload swing mode.
+
+def participation_factors(A) -> tuple:
+    """Eigenvalues and scaled participation factors of ``A``.
+
+    ``p[i, k] = |w_k[i] v_k[i]|`` with v_k the right and w_k the left eigenvector of mode k
+    (``W = V^-1``, so ``sum_i w_k[i] v_k[i] = 1``), scaled so each mode's column sums to 1.
+    Unlike eigenvector magnitudes, participation factors do not depend on the units of the states
+    (Perez-Arriaga, Verghese, Schweppe 1982).
     """
     lam, V = np.linalg.eig(A)
+    W = np.linalg.inv(V)
+    p = np.abs(V * W.T)
+    p = p / np.maximum(p.sum(axis=0, keepdims=True), 1e-300)
+    return lam, p
+
+
+def modes(A, state_names, swing=SWING_STATES) -> list:
+    """Eigenvalues with natural frequency, damping and the states that participate most.
+
+    ``swing_participation`` is the sum of the scaled participation factors
+    (:func:`participation_factors`) of the swing angles and their rates: the share of the mode
+    that lives in the payload swing (1 = pure swing).
+    """
+    lam, p = participation_factors(A)
     out = []
     idx = [state_names.index(s) for s in swing if s in state_names]
-    plant_idx = [state_names.index(s) for s in Q_NAMES if s in state_names]
     for k in np.argsort(lam.real)[::-1]:
         lk = lam[k]
-        v = np.abs(V[:, k])
-        v = v / (v.max() or 1.0)
         wn = float(abs(lk))
         zeta = float(-lk.real / wn) if wn > 0 else 1.0
-        dom = [state_names[i] for i in np.argsort(v)[::-1][:3]]
-        vp = v[plant_idx]
-        share = float(np.linalg.norm(v[idx]) / (np.linalg.norm(vp) or 1.0)) if idx else 0.0
+        dom = [state_names[i] for i in np.argsort(p[:, k])[::-1][:3]]
+        share = float(p[idx, k].sum()) if idx else 0.0
         out.append({"re": float(lk.real), "im": float(lk.imag), "wn_rad_s": wn, "zeta": zeta,
                     "dominant_states": dom, "swing_participation": share})
     return out
@@ -258,8 +359,15 @@ def wind_to_error(lin, omega):
 
 def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, at="hover",
                   plot_dir=None, controller: str = "designed", times=(10.0, 20.0, 30.0),
-                  omega=None, return_systems: bool = False):
+                  omega=None, return_systems: bool = False, thrust_model: str = "commanded"):
     """Everything ``quadload loops --json`` reports, at hover or at points along the helix.
+
+    ``thrust_model``: ``"commanded"`` (the plant receives the inertial vector U, as the paper's
+    analysis assumes) or ``"body"`` (the rotors push along the body z axis with |U|, so the
+    attitude loop sits inside the translational one). Along the helix the loop is linearised at
+    the logged state of a nominal run at each time: a *frozen-time* linearisation of a
+    time-varying loop, whose poles and margins describe the loop frozen at that instant; they
+    do not certify the time-varying loop (slowly varying, it is only heuristic).
 
     With ``return_systems`` also the linearised closed loop, plant and controller of the first
     point, ``(summary, (lin, Pl, Kl))``, so a caller need not linearise again.
@@ -275,23 +383,28 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
     points = []
     if at == "hover":
         ref = hover_reference()
-        points.append(("hover", 0.0, ref, equilibrium(ctrl, plant, ref)))
+        points.append(("hover", 0.0, ref, equilibrium(ctrl, plant, ref, thrust_model)))
     elif at == "helix":
         from quadload.simulate import simulate
 
         ref = Helix()
-        r = simulate(ctrl, plant=plant, reference=ref, t_final=max(times), log_every=1)
+        r = simulate(ctrl, plant=plant, reference=ref, t_final=max(times), log_every=1,
+                     thrust_model=thrust_model)
         for tk in times:
             xs = _state_at(r, tk)
-            points.append((f"helix t={tk:g} s", tk, ref, xs))
+            points.append((f"helix t={tk:g} s (frozen-time)", tk, ref, xs))
     else:
         raise ValueError(f"at={at!r} is not valid; valid values: ['hover', 'helix']")
     out = {"at": at, "controller": controller, "gains": gains.to_dict(),
+           "thrust_model": thrust_model,
+           "linearisation": "equilibrium (time-invariant)" if at == "hover" else
+           "frozen-time: the time-varying loop linearised about the nominal run and frozen at "
+           "each t; poles/margins do not certify the time-varying loop",
            "open_loop_poles": [[m["re"], m["im"]] for m in ol_modes],
            "points": []}
     systems = None
     for label, tk, ref, xeq in points:
-        lin, Pl, Kl = linearize_loop(ctrl, plant, ref, xeq, t=tk)
+        lin, Pl, Kl = linearize_loop(ctrl, plant, ref, xeq, t=tk, thrust_model=thrust_model)
         systems = systems or (lin, Pl, Kl)
         names = Q_NAMES + QD_NAMES + XC_NAMES
         cl_modes = modes(lin.A, names)
@@ -300,12 +413,16 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
         for ch in range(6):
             mg[U_NAMES[ch]] = margins(loop_transfer(Pl, Kl, ch))
         stable = bool(np.all(lin.poles().real < -1e-9))
-        pt = {"label": label, "t": tk, "closed_loop_poles": [[m["re"], m["im"]] for m in cl_modes],
+        pt = {"label": label, "t": tk, "frozen_time": at != "hover",
+              "closed_loop_poles": [[m["re"], m["im"]] for m in cl_modes],
               "modes": cl_modes,
               "swing_mode": {"open_loop_rad_s": plant.swing_frequency(),
                              "closed_loop_rad_s": sw["wn_rad_s"] if sw else None,
                              "closed_loop_damping": sw["zeta"] if sw else None,
-                             "closed_loop_pole": [sw["re"], sw["im"]] if sw else None},
+                             "closed_loop_pole": [sw["re"], sw["im"]] if sw else None,
+                             "swing_participation": sw["swing_participation"] if sw else None,
+                             "identified_by": "largest scaled participation factor of "
+                                              "(alpha, beta, alpha_dot, beta_dot)"},
               "margins": mg, "stable": stable,
               "max_real_pole": float(lin.poles().real.max()),
               "equilibrium": {"m_hat": float(xeq[16]), "d_hat_z": float(xeq[19])}}
@@ -317,7 +434,8 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
         nctrl = make_controller("none", gains=gains)
         ref = hover_reference()
         lin_d, Pl, Kl = systems
-        lin_n = linearize_loop(nctrl, plant, ref, equilibrium(nctrl, plant, ref))[0]
+        lin_n = linearize_loop(nctrl, plant, ref, equilibrium(nctrl, plant, ref, thrust_model),
+                               thrust_model=thrust_model)[0]
         wd, wn_ = wind_to_error(lin_d, omega), wind_to_error(lin_n, omega)
         out["wind_to_error"] = {
             "omega_rad_s": omega.tolist(),
@@ -393,15 +511,37 @@ def plot_loops(Pl, Kl, lin_d, lin_n, omega, plot_dir):
     return files
 
 
+def margin_table(out) -> list:
+    """The margin table of :func:`loops_summary`'s first point as text lines (report, CLI)."""
+    lines = [f"{'channel':<11}{'GM- [dB]':>9}{'GM+ [dB]':>9}{'PM [deg]':>9}{'delay [s]':>10}"
+             f"{'at [rad/s]':>11}{'min|1+L|':>9}{'disk a':>8}{'disk GM':>9}{'disk PM':>8}"]
+    for ch, m in out["margins"].items():
+        wd = m["delay_crossover_rad_s"]
+        lines.append(f"{ch:<11}{m['gain_lower_db']:9.2f}{m['gain_upper_db']:9.2f}"
+                     f"{m['phase_deg']:9.2f}{m['delay_s']:10.4g}"
+                     f"{(f'{wd:.4g}' if wd else '-'):>11}{m['min_abs_1_plus_L']:9.3f}"
+                     f"{m['disk']['alpha']:8.3f}{m['disk']['gain_db']:9.2f}"
+                     f"{m['disk']['phase_deg']:8.2f}")
+    lines.append("GM-: gain reduction (lower margin) and GM+: gain increase (upper margin) that "
+                 "destabilise; delay: minimum over all gain crossovers (binding one 'at'); "
+                 "disk GM in dB as control.disk_margins returns it")
+    return lines
+
+
 def print_summary(out) -> None:
-    print(f"Loop analysis ({out['controller']}, at {out['at']}): stable = {out['stable']}")
+    print(f"Loop analysis ({out['controller']}, at {out['at']}, thrust model "
+          f"{out.get('thrust_model', 'commanded')}): stable = {out['stable']}")
+    if out["at"] != "hover":
+        print(f"  ({out['linearisation']})")
     for pt in out["points"]:
         sw = pt["swing_mode"]
         print(f"  {pt['label']}: max Re(pole) = {pt['max_real_pole']:.4g} 1/s; swing mode "
               f"{sw['closed_loop_rad_s']:.4g} rad/s, damping {sw['closed_loop_damping']:.4g} "
               f"(open loop {sw['open_loop_rad_s']:.4g} rad/s)")
-        print(f"    {'channel':<10}{'GM [dB]':>9}{'PM [deg]':>10}{'delay [s]':>11}"
-              f"{'min|1+L|':>10}{'disk a':>8}")
+        print(f"    {'channel':<10}{'GM- [dB]':>9}{'GM+ [dB]':>9}{'PM [deg]':>10}{'delay [s]':>11}"
+              f"{'min|1+L|':>10}{'disk a':>8}{'disk GM [dB]':>13}")
         for ch, m in pt["margins"].items():
-            print(f"    {ch:<10}{m['gain_db']:9.2f}{m['phase_deg']:10.2f}{m['delay_s']:11.4g}"
-                  f"{m['min_abs_1_plus_L']:10.3f}{m['disk']['alpha']:8.3f}")
+            print(f"    {ch:<10}{m['gain_lower_db']:9.2f}{m['gain_upper_db']:9.2f}"
+                  f"{m['phase_deg']:10.2f}{m['delay_s']:11.4g}"
+                  f"{m['min_abs_1_plus_L']:10.3f}{m['disk']['alpha']:8.3f}"
+                  f"{m['disk']['gain_db']:13.2f}")

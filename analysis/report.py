@@ -676,6 +676,8 @@ def _pages(doc, plant, wind, gains, model, windres, scen, th, tu, lp, Pl, Kl, se
                "peak of e over the window, for the paper's and the tuned gains.")
 
     # ---------------------------------------------------------------- loops
+    from .loops import margin_table
+
     pt = lp["points"][0]
     sw = lp["swing_mode"]
     lines = [f"closed loop at hover stable: {lp['stable']} (max Re(pole) = "
@@ -683,14 +685,9 @@ def _pages(doc, plant, wind, gains, model, windres, scen, th, tu, lp, Pl, Kl, se
              f" kg, d_hat_z = {_g(pt['equilibrium']['d_hat_z'])} m/s^2",
              f"swing mode: open loop {_g(sw['open_loop_rad_s'])} rad/s (undamped); closed loop "
              f"{_g(sw['closed_loop_rad_s'])} rad/s, damping ratio "
-             f"{_g(sw['closed_loop_damping'])}", "",
-             f"{'channel':<11}{'GM [dB]':>9}{'PM [deg]':>10}{'delay [s]':>11}{'wc [rad/s]':>12}"
-             f"{'min|1+L|':>10}{'disk alpha':>12}{'disk GM [dB]':>14}{'disk PM':>9}"]
-    for ch, m in lp["margins"].items():
-        lines.append(f"{ch:<11}{m['gain_db']:9.2f}{m['phase_deg']:10.2f}{m['delay_s']:11.4g}"
-                     f"{_g(m['crossover_rad_s']):>12}{m['min_abs_1_plus_L']:10.3f}"
-                     f"{m['disk']['alpha']:12.3f}{m['disk']['gain_db']:14.2f}"
-                     f"{m['disk']['phase_deg']:9.2f}")
+             f"{_g(sw['closed_loop_damping'])} (identified by participation factors)",
+             f"thrust model: {lp.get('thrust_model', 'commanded')}; "
+             f"{lp.get('linearisation', '')}", ""] + margin_table(lp)
     dc = lp["wind_to_error"]["dc_gain_m_per_N"]
     lines += ["", "static wind-force to position-error gain [m/N]: with observer " +
               ", ".join(f"{k} {_g(v, 3)}" for k, v in dc["with_observer"].items()) +

@@ -159,7 +159,8 @@ def cmd_loops(args) -> int:
     from analysis.loops import loops_summary
 
     gains = _load_gains(args.gains)
-    out = loops_summary(gains=gains, at=args.at, plot_dir=args.plot)
+    out = loops_summary(gains=gains, at=args.at, plot_dir=args.plot,
+                        thrust_model=args.thrust_model)
     if args.json:
         emit_json(out)
     else:
@@ -334,7 +335,10 @@ def build_parser() -> argparse.ArgumentParser:
     lo = sub.add_parser("loops", help="linearised loop analysis (poles, margins, sensitivity)")
     lo.add_argument("--gains", default=None, help="TOML file with a [gains] table")
     lo.add_argument("--at", choices=["hover", "helix"], default="hover",
-                    help="operating point(s) of the linearisation")
+                    help="operating point(s) of the linearisation (helix: frozen-time)")
+    lo.add_argument("--thrust-model", choices=["commanded", "body"], default="commanded",
+                    help="plant thrust: the commanded inertial vector U (the paper's analysis) "
+                         "or |U| along the body z axis (physical)")
     lo.add_argument("--plot", default=None, help="folder for Bode/pole plots (PNG)")
     lo.add_argument("--json", action="store_true", help="machine-readable output")
     lo.set_defaults(func=cmd_loops)

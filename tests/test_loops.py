@@ -191,3 +191,113 @@ def test_cli_loops_json(capsys, tmp_path):
                                       "closed_loop_damping"}
     assert set(out["margins"]["U_x"]) >= {"gain_db", "phase_deg", "delay_s"}
     assert len(list(tmp_path.glob("*.png"))) == 3
+
+
+# ------------------------------------------------------------------ margins checked by closing
+# the loop through the perturbation they claim to tolerate (issue 11)
+def _closed_loop_stable(L) -> bool:
+    return bool(np.all(control.feedback(L, 1).poles().real < 0))
+
+
+@pytest.fixture(scope="module")
+def hover_Ux():
+    _, (lin, Pl, Kl) = loops_summary(omega=np.logspace(-2, 3, 50), return_systems=True)
+    L = loop_transfer(Pl, Kl, 0)
+    return L, margins(L)
+
+
+def test_delay_margin_is_the_minimum_over_all_gain_crossovers(hover_Ux):
+    L, m = hover_Ux
+    assert len(m["gain_crossovers_rad_s"]) >= 3
+    # the binding crossover is not the one with the smallest phase margin
+    assert m["delay_s"] == pytest.approx(min(m["delays_at_crossovers_s"]))
+    assert m["delay_s"] < 0.1
+    for f, stable in ((0.95, True), (1.05, False)):
+        num, den = control.pade(f * m["delay_s"], 10)
+        assert _closed_loop_stable(L * control.tf(num, den)) is stable, f
+
+
+def test_lower_gain_margin_by_scaling_the_loop(hover_Ux):
+    L, m = hover_Ux
+    assert m["gain_lower_db"] < 0 and m["gain_kind"] == "lower"
+    assert m["gain_lower_db"] == pytest.approx(-20.6, abs=0.1)
+    k = 10 ** (m["gain_lower_db"] / 20)
+    assert _closed_loop_stable(L * (1.05 * k)) and not _closed_loop_stable(L * (0.95 * k))
+    assert _closed_loop_stable(L)
+
+
+def test_disk_margin_closed_form_textbook_loop():
+    L = control.tf([4], [1, 3, 3, 1])
+    m = margins(L)
+    # balanced disk margin alpha = 1/max_w |S - 1/2| (Seiler, Packard, Gahinet 2020, skew 0)
+    w = np.logspace(-3, 3, 200001)
+    S = 1 / (1 + 4 / (1 + 1j * w) ** 3)
+    alpha = 1 / np.max(np.abs(S - 0.5))
+    assert m["disk"]["alpha"] == pytest.approx(alpha, rel=1e-3)
+    assert m["disk"]["gain_db"] == pytest.approx(3.32, abs=0.005)
+    a = m["disk"]["alpha"]
+    assert m["disk"]["gain_db"] == pytest.approx(20 * math.log10((2 + a) / (2 - a)), rel=1e-6)
+    assert m["gain_upper_db"] == pytest.approx(20 * math.log10(2), abs=1e-6)
+    assert m["gain_lower_db"] == -math.inf and m["gain_kind"] == "upper"
+    # closing through the disk's gain perturbation (1 + a/2)/(1 - a/2) just inside: stable
+    assert _closed_loop_stable(L * (0.99 * (2 + a) / (2 - a)))
+
+
+def test_hover_disk_gain_margin_in_db_once(hover_Ux):
+    L, m = hover_Ux
+    a = m["disk"]["alpha"]
+    assert m["disk"]["gain_db"] == pytest.approx(20 * math.log10((2 + a) / (2 - a)), rel=1e-6)
+    assert m["disk"]["gain_db"] == pytest.approx(6.88, abs=0.02)
+    # python-control's own disk margin (which returns dB) on a coarser grid agrees
+    dm, dgm, dpm = control.disk_margins(L, np.logspace(-2, 3, 3000), skew=0.0)
+    assert m["disk"]["alpha"] == pytest.approx(dm, rel=2e-3)
+    assert m["disk"]["gain_db"] == pytest.approx(dgm, rel=2e-3)
+
+
+def test_loop_breaking_on_a_coupled_plant_with_dynamic_controller(rng):
+    # a random coupled 6-input plant and a dynamic 6x6 controller; L_i against the closed form
+    # L_i = -e_i' (I - K P S)^-1 K P e_i (u = S w + e_i v, w = K y) and its closed loop against
+    # control.feedback of the whole loop (positive feedback, u = K y)
+    n, nk = 5, 3
+    P = control.ss(rng.normal(size=(n, n)) - 3 * np.eye(n),
+                   np.hstack([rng.normal(size=(n, 6)), np.zeros((n, 8))]), rng.normal(size=(4, n)),
+                   0)
+    K = control.ss(-2 * np.eye(nk) + 0.3 * rng.normal(size=(nk, nk)), rng.normal(size=(nk, 4)),
+                   0.5 * rng.normal(size=(6, nk)), 0.2 * rng.normal(size=(6, 4)))
+    P6 = P[:, :6]
+    for ch in (0, 3):
+        L = loop_transfer(P, K, ch)
+        e = np.zeros((6, 1))
+        e[ch] = 1
+        S = np.eye(6) - e @ e.T
+        for w in (0.1, 1.0, 7.0):
+            Pj = np.asarray(P6(1j * w))
+            Kj = np.asarray(K(1j * w))
+            ref = -(e.T @ np.linalg.solve(np.eye(6) - Kj @ Pj @ S, Kj @ Pj @ e)).item()
+            assert complex(np.asarray(L(1j * w)).item()) == pytest.approx(ref, rel=1e-8)
+        whole = control.feedback(P6, K, sign=1)
+        np.testing.assert_allclose(np.sort_complex(control.feedback(L, 1).poles()),
+                                   np.sort_complex(whole.poles()), rtol=1e-6, atol=1e-8)
+
+
+def test_swing_mode_by_participation_factors():
+    from analysis.loops import participation_factors
+
+    # participation factors of a diagonalisable A in a scaled basis are unchanged by the scaling
+    A = np.array([[0.0, 1.0, 0, 0], [-12.0, -0.2, 3.0, 0], [0, 0, 0, 1.0], [1.0, 0, -50.0, -5.0]])
+    T = np.diag([1.0, 1.0, 1e3, 1e3])
+    lam1, p1 = participation_factors(A)
+    lam2, p2 = participation_factors(T @ A @ np.linalg.inv(T))
+    o1, o2 = np.argsort(lam1), np.argsort(lam2)
+    np.testing.assert_allclose(p1[:, o1], p2[:, o2], atol=1e-9)
+    np.testing.assert_allclose(p1.sum(axis=0), 1.0)
+
+
+def test_body_thrust_model_loops_and_frozen_time_labels(hover_summary):
+    s = loops_summary(omega=np.logspace(-1, 2, 40), thrust_model="body")
+    assert s["thrust_model"] == "body" and s["stable"]
+    # the horizontal components of U reach the plant only through |U|: at hover L = 0
+    assert "does not reach the plant" in s["margins"]["U_x"]["note"]
+    # the attitude loop carries the translational one: its margins shrink against commanded
+    assert (s["margins"]["tau_phi"]["disk"]["alpha"]
+            < hover_summary["margins"]["tau_phi"]["disk"]["alpha"])
