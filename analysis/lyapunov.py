@@ -1,5 +1,52 @@
 """Theorem 1 of the paper: the gain conditions, the constants a and b, the ultimate bound 2b/a,
-and the error e(t) and V(t) of a simulated run against them.
+and the error e(t) and V(t) of a simulated run against them, in two readings.
+
+Reading ``printed``: the paper's conditions, a, b and 2b/a exactly as printed (with the squared
+mass term in e and K bounded below in a, above in b; see below).
+
+Reading ``corrected`` (derivation)
+----------------------------------
+Write m = m_Q + m_L, W the bracket of Eq. (18) (it contains ``g e3 - d_hat``), a the predicted
+payload acceleration and ``phi = W + l a`` (the regressor the proof needs). With U of Eq. (18),
+``U - m_L l a = m W - m_tilde phi`` and the model ``m xi_ddot = U - m_L l a - m g e3 + m d``
+give ``xi_ddot = W - g e3 + d - m_tilde phi/m``. Hence
+
+* ``e_xi1' = e_xi2 - c1 e_xi1``, ``e_xi2' = -e_xi1 - k1 e_xi2 - d_tilde + m_tilde phi/m``;
+* the observer (15) gives ``d_hat' = k3 (xi_ddot - W + g e3 - d_hat)``, so
+  ``d_tilde' = d_dot - k3 d_tilde + k3 m_tilde phi/m``  (the paper drops this k3);
+* the mass law (13) with U_bar + l a = phi:
+  ``m_tilde' = -gamma1 e_xi2' phi + gamma2 m_hat |phi|^2``.
+
+With V as in the paper (the m_tilde term weighted ``1/(2 gamma1 m)``) the ``e_xi2' m_tilde phi/m``
+terms cancel only if the mass law's regressor is phi (``ubar_form = "proof"``); with the printed
+U_bar they do not (the residual ``m_tilde e_xi2' (phi - U_bar_printed - l a)/m`` is not bounded
+by the proof). What is left is
+``V' = -c|e1|^2 - k1|e2|^2 - e2'd_tilde + d_tilde'd_dot - d_tilde'k3 d_tilde
++ sum_i k3i m_tilde d_tilde_i phi_i/m + gamma K m_tilde m_hat + (attitude terms)``, K = |phi|^2/m.
+Young's inequality with a free weight rho in (0, 2):
+``k3i m_tilde d_i phi_i/m <= (rho k3i/2) d_i^2 + k3i m_tilde^2 phi_i^2 /(2 rho m^2)``, and
+``-e2'd <= (|e2|^2 + |d|^2)/2``, ``d'd_dot <= (|d|^2 + E^2)/2``,
+``m_tilde m_hat <= (m_L^2 - m_tilde^2)/2``, so
+
+``V' <= -c1|e1|^2 - (k1 - 1/2)|e2|^2 - sum_i (k3i (1 - rho/2) - 1) d_i^2
+- (K/2)(gamma - k3max/(rho m)) m_tilde^2 + (attitude as printed) + gamma K m_L^2/2
++ E_xi^2/2 + E_eta^2/2``.
+
+Against ``e = |e1|^2 + ... + m_tilde^2/(gamma1 m) + |d|^2`` this is ``V' <= -a e + b`` with
+
+``a = min{c1i, c2i, k1i - 1/2, k2i - 1/2, k3i (1 - rho/2) - 1, k4i - 1,
+gamma1 |phi|^2_min (gamma - k3max/(rho m_min))/2}``,
+``b = gamma K_max m_L,max^2/2 + E_xi^2/2 + E_eta^2/2``.
+
+The mass term of a carries the factor ``gamma1 m`` (the printed ``K (gamma - 1)/2`` lacks it) and
+is worst at the lightest payload (m_min), b at the heaviest. Some rho in (0, 2) makes both the
+d_tilde and the m_tilde terms positive iff ``k3i > 1`` and
+``gamma > k3max / (2 m_min (1 - 1/k3min))``; rho is then chosen to maximise a. With Table 3
+(k3 = 20, m_min = 2.3 kg) the threshold is 4.6 > gamma = 1.67: **the paper's gains do not
+satisfy the corrected conditions**. ``V' <= -a e + b = -2 a V + b`` gives
+``V(t) <= b/(2a) + (V(0) - b/(2a)) e^(-2at)``: e tends to b/a and ``e(t) <= 2b/a`` after a finite
+t' (the paper's statement, kept). A payload that changes makes m_tilde jump: the bound applies
+between the jumps.
 
 ERRATA: the error of Theorem 1 contains ``m_tilde^2 / (gamma_1 (m_Q + m_L))`` (the square, as V
 requires), and K = (U_bar + l a)^T (U_bar + l a) / (m_Q + m_L) varies along a run: ``a`` takes the
@@ -22,7 +69,45 @@ from quadload.simulate import SimResult
 from quadload.wind import generate, wind_force
 
 __all__ = ["theorem_M", "conditions", "bound_constants", "K_series", "error_series",
-           "disturbance_rate_bounds", "empirical_check", "theorem_summary", "print_summary"]
+           "disturbance_rate_bounds", "empirical_check", "theorem_summary", "print_summary",
+           "true_regressor", "corrected_conditions", "corrected_constants", "assumption4",
+           "relative_degrees", "THEOREM_ERRATA"]
+
+#: Corrections to Theorem 1 and its proof (printed on the report's errata page).
+THEOREM_ERRATA = [
+    {"where": "Proof of Theorem 1, d_tilde_xi dynamics after Eq. (18)",
+     "printed": "d_tilde' = d_dot - k3 d_tilde + m_tilde (U_bar + l a)/(m_Q + m_L)",
+     "corrected": "d_tilde' = d_dot - k3 d_tilde + k3 m_tilde (W + l a)/(m_Q + m_L)",
+     "reason": "Eq. (15) gives d_hat' = k3 (xi_ddot - model acceleration - d_hat); the mass "
+               "error enters the acceleration with 1/(m_Q + m_L) and is then multiplied by k3"},
+    {"where": "Eq. (13), U_bar, used in the proof",
+     "printed": "U_bar = xi_d_ddot + k1 e2 + c1 (e2 + c1 e1) + g e3",
+     "corrected": "the regressor is W + l a, W the bracket of Eq. (18) (with e1 - c1^2 e1 and "
+                  "- d_hat)",
+     "reason": "the cancellation of the e_xi2 m_tilde terms in V' needs the mass law's "
+               "regressor to be the one in the error dynamics"},
+    {"where": "Theorem 1, a (mass term)",
+     "printed": "K (gamma - 1)/2",
+     "corrected": "gamma1 |W + l a|^2_min (gamma - k3max/(rho m_min))/2",
+     "reason": "e weights m_tilde^2 by 1/(gamma1 (m_Q + m_L)); the k3 of the observer error "
+               "enters Young's inequality (rho in (0, 2) free)"},
+    {"where": "Theorem 1, condition on k3",
+     "printed": "k3i > M = 1 + 1/(2 (m_Q + m_L))",
+     "corrected": "k3i > 1 and gamma > k3max/(2 m_min (1 - 1/k3min)); a-term "
+                  "k3i (1 - rho/2) - 1",
+     "reason": "Young's inequality on k3 m_tilde d_tilde' phi/m; m_min = m_Q + lightest payload "
+               "is the worst case"},
+    {"where": "Theorem 1, b",
+     "printed": "K gamma m_L^2/2 + E_xi^2/2 + E_eta^2/2",
+     "corrected": "gamma K_max m_L,max^2/2 + E_xi^2/2 + E_eta^2/2",
+     "reason": "K varies along the run and m_L along the schedule: the largest of each"},
+    {"where": "Assumption 4",
+     "printed": "|d_dot| <= E",
+     "corrected": "fails for the Dryden filters (relative degree 1): d is continuous but "
+                  "nowhere differentiable; the theorem is not applicable to that wind",
+     "reason": "white noise through a filter of relative degree 1 has no derivative; the "
+               "finite-difference E grows like dt^-1/2"},
+]
 
 
 def theorem_M(plant: PlantParams, m_l: float | None = None) -> float:
@@ -77,6 +162,134 @@ def bound_constants(gains: Gains, plant: PlantParams, K_min: float, K_max: float
     return {"a": a, "b": b, "bound": (2 * b / a) if a > 0 else math.inf,
             "V_bound": (b / a) if a > 0 else math.inf, "a_terms": terms, "a_limited_by": limiting,
             "M": M, "gamma": gam}
+
+
+def corrected_conditions(gains: Gains, m_min: float) -> list:
+    """Conditions of the corrected reading (module docstring), each with value, threshold, holds.
+
+    ``m_min`` is the smallest total mass m_Q + m_L of the schedule [kg].
+    """
+    out = []
+    for name, vals, thr in (("c1", gains.c1, 0.0), ("c2", gains.c2, 0.0), ("k1", gains.k1, 0.5),
+                            ("k2", gains.k2, 0.5), ("k3", gains.k3, 1.0), ("k4", gains.k4, 1.0)):
+        for i, v in enumerate(vals):
+            out.append({"name": f"{name}[{i}] > {thr:g}", "value": v, "threshold": thr,
+                        "holds": bool(v > thr), "margin": v - thr})
+    gam = gains.gamma2 / gains.gamma1
+    k3min, k3max = min(gains.k3), max(gains.k3)
+    thr = k3max / (2 * m_min * (1 - 1 / k3min)) if k3min > 1 else math.inf
+    out.append({"name": "gamma > k3max/(2 m_min (1 - 1/k3min))", "value": gam, "threshold": thr,
+                "holds": bool(gam > thr), "margin": gam - thr})
+    return out
+
+
+def corrected_constants(gains: Gains, phi2_min: float, phi2_max: float, m_min: float,
+                        m_max: float, m_l_max: float, E_xi: float, E_eta: float,
+                        n_rho: int = 4001) -> dict:
+    """a, b and 2b/a of the corrected reading (module docstring).
+
+    Parameters
+    ----------
+    gains : Gains
+    phi2_min, phi2_max : float
+        Bounds of |W + l a|^2 over the run [m^2/s^4].
+    m_min, m_max : float
+        Smallest and largest total mass m_Q + m_L over the schedule [kg].
+    m_l_max : float
+        Heaviest payload [kg] (enters b).
+    E_xi, E_eta : float
+        Bounds of |d_xi_dot| [m/s^3], |d_eta_dot| [rad/s^3].
+
+    Returns
+    -------
+    dict
+        ``a, b, bound`` (2b/a, ``inf`` when a <= 0), ``a_terms``, ``a_limited_by``, ``rho``
+        (Young weight maximising a on a grid of (0, 2)), ``K_max`` = phi2_max/m_min.
+
+    Example
+    -------
+    >>> c = corrected_constants(Gains(), 90.0, 110.0, 2.3, 3.3, 1.5, 0.0, 0.0)
+    >>> c["a"] < 0  # Table 3's gamma is below the corrected threshold
+    True
+    """
+    gam = gains.gamma2 / gains.gamma1
+    k3 = np.asarray(gains.k3, float)
+    K_max = phi2_max / m_min
+    fixed = {"c1": min(gains.c1), "c2": min(gains.c2), "k1 - 1/2": min(gains.k1) - 0.5,
+             "k2 - 1/2": min(gains.k2) - 0.5, "k4 - 1": min(gains.k4) - 1.0}
+    rho = np.linspace(0.0, 2.0, n_rho)[1:-1]
+    t_d = k3.min() * (1 - rho / 2) - 1
+    t_m = gains.gamma1 * phi2_min * (gam - k3.max() / (rho * m_min)) / 2
+    a_rho = np.minimum(np.minimum(t_d, t_m), min(fixed.values()))
+    j = int(np.argmax(a_rho))
+    terms = {**fixed, "k3 (1 - rho/2) - 1": float(t_d[j]),
+             "gamma1 |phi|^2_min (gamma - k3max/(rho m_min))/2": float(t_m[j])}
+    a = min(terms.values())
+    b = gam * K_max * m_l_max**2 / 2 + E_xi**2 / 2 + E_eta**2 / 2
+    return {"a": a, "b": b, "bound": (2 * b / a) if a > 0 else math.inf,
+            "V_bound": (b / a) if a > 0 else math.inf, "a_terms": terms,
+            "a_limited_by": min(terms, key=terms.get), "rho": float(rho[j]), "gamma": gam,
+            "K_max": K_max, "m_min": m_min, "m_max": m_max}
+
+
+def true_regressor(res: SimResult, i: int, ctrl) -> np.ndarray:
+    """phi = W + l a along run i (N, 3), the regressor of the corrected error model.
+
+    The simulator logs ``ubar_la`` = (the controller's U_bar) + l a. With ``ubar_form =
+    "proof"`` that is phi; with the printed U_bar, ``W - U_bar = (1 - 2 c1^2) e1 - d_hat``
+    (compare Eq. (18) with Eq. (13)), so ``phi = ubar_la + (1 - 2 c1^2) e1 - d_hat``.
+    """
+    rows = res.valid_rows(i)
+    v = res.series("ubar_la")[i, :rows]
+    if ctrl.ubar_form == "proof":
+        return v.copy()
+    c = np.asarray(ctrl.gains.c1, float)
+    cross = 0.0 if ctrl.law == "smc" else 1.0
+    return (v + (cross - 2 * c**2) * res.series("e_xi1")[i, :rows]
+            - res.series("d_hat_xi")[i, :rows])
+
+
+def relative_degrees(wind: WindParams) -> dict:
+    """Relative degree (den order - num order) of each Dryden filter of Eq. (8) in use."""
+    from quadload.wind import filter_coefficients
+
+    co = filter_coefficients(wind)
+    out = {}
+    for k in ("u", "v", "w", "p", "q", "r"):
+        num, den = (np.trim_zeros(np.asarray(x, float), "f") for x in co[k])
+        out[k] = int(len(den) - len(num))
+    return out
+
+
+def assumption4(wind: WindParams | None, tau: float | None = None) -> dict:
+    """Assumption 4 (|d_dot| <= E) checked from the disturbance model, not assumed.
+
+    * no wind, or a constant mean wind: d is constant, holds with E = 0;
+    * Dryden turbulence: white noise through the Eq. (8) filters. A filter of relative degree 1
+      gives a gust that is continuous but nowhere differentiable (its "derivative" has a white-
+      noise part), and the drag map of Eq. (9) is C^1, so d has no derivative: fails.
+      With relative degree >= 2 (e.g. an extra roll-off ``1/(tau s + 1)``, ``tau`` given), d is
+      C^1 and d_dot is a stationary Gaussian process: bounded on a finite horizon with
+      probability one, but by no deterministic E: holds only "in probability" (E a quantile).
+
+    Returns ``{"holds": bool, "why": str, "relative_degrees": {...}}``.
+    """
+    if wind is None or wind.w20 == 0:
+        return {"holds": True, "in_probability": False, "relative_degrees": {},
+                "why": "no turbulence: d is constant (mean wind or none), d_dot = 0, E = 0"}
+    rd = relative_degrees(wind)
+    extra = 1 if tau is not None and tau > 0 else 0
+    rmin = min(rd.values()) + extra
+    if rmin < 2:
+        bad = sorted(k for k, v in rd.items() if v + extra < 2)
+        return {"holds": False, "in_probability": False, "relative_degrees": rd,
+                "why": f"Dryden filters {bad} have relative degree 1: the gusts (and d, through "
+                       "the C^1 drag map of Eq. 9) are continuous but nowhere differentiable, "
+                       "so no E bounds |d_dot|; a finite-difference E grows like dt^-1/2"}
+    return {"holds": True, "in_probability": True, "relative_degrees": rd,
+            "why": f"with the extra roll-off (tau = {tau:g} s) every filter has relative degree "
+                   ">= 2: d is C^1, d_dot Gaussian; E is a high quantile of sup|d_dot| on the "
+                   "horizon, not a deterministic bound"}
 
 
 def K_series(res: SimResult, i: int, plant: PlantParams) -> np.ndarray:
@@ -138,78 +351,198 @@ def disturbance_rate_bounds(wind: WindParams | None, plant: PlantParams, dt: flo
                     "the bound is only meaningful at a stated step"}
 
 
-def empirical_check(t, e, bound) -> dict:
-    """The first time t' after which e(t) stays at or below the bound, and max e after it."""
-    above = np.nonzero(e > bound)[0]
+def empirical_check(t, e, bound, status: str | None = None, t_end: float | None = None) -> dict:
+    """The first time t' after which e(t) stays at or below the bound, and max e after it.
+
+    A diverged run (``status`` not "finished") makes no bound claim at all: the result is
+    ``{"status": "diverged", "t": t_end, "reason": status, "t_prime": None, ...}`` and
+    ``text`` reads "diverged at t (reason)".
+    """
+    if status is not None and status != "finished":
+        return {"status": "diverged", "t": t_end, "reason": status, "t_prime": None,
+                "max_e_after_t_prime": None, "holds_at_end": None, "max_e": None,
+                "text": f"diverged at t = {t_end:.4g} s ({status})"}
+    e = np.asarray(e, float)
+    above = np.nonzero(~(e <= bound))[0]
+    base = {"status": "finished", "t": None, "reason": None}
     if above.size == 0:
         k = 0
     elif above[-1] == e.size - 1:
-        return {"t_prime": None, "max_e_after_t_prime": None, "holds_at_end": False,
-                "max_e": float(e.max())}
+        return {**base, "t_prime": None, "max_e_after_t_prime": None, "holds_at_end": False,
+                "max_e": float(e.max()), "text": f"e exceeds the bound {bound:.4g} at the end"}
     else:
         k = above[-1] + 1
-    return {"t_prime": float(t[k]), "max_e_after_t_prime": float(e[k:].max()),
-            "holds_at_end": True, "max_e": float(e.max())}
+    return {**base, "t_prime": float(t[k]), "max_e_after_t_prime": float(e[k:].max()),
+            "holds_at_end": True, "max_e": float(e.max()),
+            "text": f"e <= {bound:.4g} from t' = {float(t[k]):.4g} s on"}
 
 
-def theorem_summary(gains: Gains | None = None, scenario: int = 3, t_final: float | None = None,
-                    seed: int | None = None, run=None) -> dict:
-    """Everything ``quadload theorem --json`` reports: conditions, a, b, 2b/a with K and E
-    taken from a run of ``scenario`` (designed controller) with ``gains``."""
-    from quadload.scenarios import builtin_scenario, run_scenario
+def _verdict(assume4: dict, reading: dict, emp: dict, n_seeds: int = 1) -> str:
+    if not assume4["holds"]:
+        return "not applicable (Assumption 4 fails: " + assume4["why"].split(":")[0] + ")"
+    if not reading["satisfied"]:
+        bad = [c["name"] for c in reading["conditions"] if not c["holds"]]
+        return "not applicable (conditions fail: " + ", ".join(bad) + ")"
+    if emp["status"] != "finished":
+        return f"contradicted: {emp['text']}"
+    if emp["t_prime"] is None:
+        return f"does not hold on this run ({n_seeds} seed)"
+    return f"holds on this run ({n_seeds} seed)"
 
-    gains = gains or Gains()
-    sc = builtin_scenario(scenario)
-    name = "designed" if "designed" in sc.controllers else list(sc.controllers)[0]
-    sc = sc.with_overrides(controllers={name: sc.controllers[name].replace(gains=gains)})
+
+def _scenario_of(scenario):
+    from quadload.scenarios import Scenario, builtin_scenario, load_scenario
+
+    if isinstance(scenario, Scenario):
+        return scenario, f"scenario {scenario.number}" if hasattr(scenario, "number") else ""
+    if isinstance(scenario, (int, np.integer)):
+        return builtin_scenario(int(scenario)), f"scenario {int(scenario)}"
+    return load_scenario(scenario), f"config {scenario}"
+
+
+def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | None = None,
+                    seed: int | None = None, run=None, lmi: bool = False,
+                    controller: str | None = None) -> dict:
+    """Everything ``quadload theorem --json`` reports for one run of ``scenario`` (a number, a
+    Scenario, or a scenario TOML path) with the designed controller (or ``controller``).
+
+    Returns Theorem 1 in two readings, ``printed`` and ``corrected`` (module docstring), each
+    with ``conditions``, ``satisfied``, ``a``, ``b``, ``bound``; ``assumptions["4"]`` checked
+    from the wind model; the run's ``empirical`` check ("diverged at t (reason)" for a diverged
+    run); ``verdict`` per reading; with ``lmi`` the invariant-ellipsoid bound of
+    :func:`analysis.bounds.lmi_check` on the same run. The top-level ``conditions``, ``a``,
+    ``b``, ``bound`` repeat the printed reading.
+    """
+    from quadload.scenarios import run_scenario
+
+    sc, label = _scenario_of(scenario)
+    names = list(sc.controllers)
+    name = controller or ("designed" if "designed" in names else names[0])
+    if name not in sc.controllers:
+        raise ValueError(f"controller={name!r} is not in the scenario; valid: {names}")
+    if gains is not None:
+        sc = sc.with_overrides(controllers={name: sc.controllers[name].replace(gains=gains)})
+    else:
+        gains = sc.controllers[name].gains
+    sc = sc.with_overrides(controllers={name: sc.controllers[name]})
     if seed is not None:
         sc = sc.with_overrides(seed=seed)
     if run is None:
         run = run_scenario(sc, t_final=t_final)
+    ctrl = sc.controllers[name]
     res = run.result
+    idx = run.names.index(name) * len(run.seeds) if name in run.names else 0
     plant = sc.plant
     masses = sc.mass_schedule.masses
-    conds = conditions(gains, plant, m_l_max=min(masses))
-    Ks = K_series(res, 0, plant)
+    m_min, m_max = plant.m_q + min(masses), plant.m_q + max(masses)
     tf = res.meta["t_final"]
+    from quadload.simulate import STATUS
+
+    status = STATUS[int(res.status[idx])]
+    A4 = assumption4(sc.wind)
     E = disturbance_rate_bounds(sc.wind, plant, sc.dt, tf, run.seeds[0], m_l_min=min(masses))
-    consts = bound_constants(gains, plant, float(Ks.min()), float(Ks.max()), E["xi"], E["eta"],
-                             m_l=max(masses))
-    es = error_series(res, 0, plant, gains)
-    emp = empirical_check(es["t"], es["e"], consts["bound"])
-    return {
-        "satisfied": all(c["holds"] for c in conds),
+    es = error_series(res, idx, plant, gains)
+    ok = np.isfinite(es["e"])
+    # printed reading
+    conds = conditions(gains, plant, m_l_max=min(masses))
+    Ks = K_series(res, idx, plant)
+    Ks = Ks[np.isfinite(Ks)]
+    K_min, K_max = (float(Ks.min()), float(Ks.max())) if Ks.size else (math.nan, math.nan)
+    consts = bound_constants(gains, plant, K_min, K_max, E["xi"], E["eta"], m_l=max(masses))
+    emp = empirical_check(es["t"][ok], es["e"][ok], consts["bound"], status, float(res.t_end[idx]))
+    printed = {"conditions": conds, "satisfied": all(c["holds"] for c in conds),
+               "a": consts["a"], "b": consts["b"], "bound": consts["bound"],
+               "a_terms": consts["a_terms"], "a_limited_by": consts["a_limited_by"],
+               "M": consts["M"], "K": {"min": K_min, "max": K_max},
+               "regressor": "logged U_bar + l a (the controller's ubar_form)"}
+    printed["verdict"] = _verdict(A4, printed, emp)
+    # corrected reading
+    phi = true_regressor(res, idx, ctrl)
+    p2 = np.sum(phi**2, axis=1)
+    p2 = p2[np.isfinite(p2)]
+    p2min, p2max = (float(p2.min()), float(p2.max())) if p2.size else (math.nan, math.nan)
+    cc = corrected_conditions(gains, m_min)
+    cons_c = corrected_constants(gains, p2min, p2max, m_min, m_max, max(masses), E["xi"],
+                                 E["eta"])
+    emp_c = empirical_check(es["t"][ok], es["e"][ok], cons_c["bound"], status,
+                            float(res.t_end[idx]))
+    corrected = {"conditions": cc, "satisfied": all(c["holds"] for c in cc),
+                 "a": cons_c["a"], "b": cons_c["b"], "bound": cons_c["bound"],
+                 "a_terms": cons_c["a_terms"], "a_limited_by": cons_c["a_limited_by"],
+                 "rho": cons_c["rho"], "phi2": {"min": p2min, "max": p2max},
+                 "K_max": cons_c["K_max"], "m_min_kg": m_min, "m_l_max_kg": max(masses),
+                 "regressor": "W + l a (bracket of Eq. 18), recomputed from the logged series",
+                 "empirical": emp_c}
+    corrected["verdict"] = _verdict(A4, corrected, emp_c)
+    corrected["paper_gains_satisfy"] = all(
+        c["holds"] for c in corrected_conditions(Gains(), m_min))
+    out = {
+        "run": {"source": label, "controller": name, "seed": run.seeds[0], "t_final_s": tf,
+                "status": status, "t_end_s": float(res.t_end[idx]), "dt_s": sc.dt,
+                "n_seeds": 1},
+        "assumptions": {"4": A4},
+        "printed": printed, "corrected": corrected,
+        "verdict": {"printed": printed["verdict"], "corrected": corrected["verdict"]},
+        "satisfied": printed["satisfied"],
         "conditions": conds,
         "a": consts["a"], "b": consts["b"], "bound": consts["bound"],
         "V_bound": consts["V_bound"], "a_limited_by": consts["a_limited_by"],
         "a_terms": consts["a_terms"], "M": consts["M"], "gamma": consts["gamma"],
-        "K": {"min": float(Ks.min()), "max": float(Ks.max()),
-              "source": f"scenario {scenario} run, designed controller, seed {run.seeds[0]}"},
+        "K": {"min": K_min, "max": K_max,
+              "source": f"{label} run, {name} controller, seed {run.seeds[0]}"},
         "E": {"xi": E["xi"], "eta": E["eta"], "by_step": E["by_step"],
               "xi_axes": [float(v) for v in E["xi_axes"]],
               "eta_axes": [float(v) for v in E["eta_axes"]],
-              "note": E.get("note", ""), "dt_s": sc.dt},
+              "note": E.get("note", ""), "dt_s": sc.dt,
+              "meaningful": A4["holds"]},
         "m_l_used_in_b": max(masses),
-        "empirical": {**emp, "bound": consts["bound"],
-                      "status": res.reason(0)},
+        "empirical": {**emp, "bound": consts["bound"] if emp["status"] == "finished" else None},
         "series": {"t": es["t"][::10].tolist(), "e": es["e"][::10].tolist()},
         "gains": gains.to_dict(),
     }
+    if emp["status"] != "finished":
+        # K, W and E of a diverged run are not bounds of anything: no bound claim, null numbers
+        for rd in (out["printed"], out["corrected"], out):
+            rd.update(a=None, b=None, bound=None)
+        out["V_bound"] = None
+    if lmi:
+        from .bounds import lmi_check
+
+        out["lmi"] = lmi_check(run, idx, ctrl, plant)
+    return out
+
+
+def _f(x, fmt=".4g"):
+    return "null" if x is None else format(x, fmt)
 
 
 def print_summary(out) -> None:
-    print(f"Theorem 1: conditions {'satisfied' if out['satisfied'] else 'NOT satisfied'}")
-    for c in out["conditions"]:
-        print(f"  [{'ok' if c['holds'] else 'FAIL'}] {c['name']:<28} value {c['value']:.4g}  "
-              f"margin {c['margin']:+.4g}")
-    print(f"  K in [{out['K']['min']:.4g}, {out['K']['max']:.4g}] (from {out['K']['source']})")
+    r = out["run"]
+    print(f"Theorem 1 on {r['source']} ({r['controller']}, seed {r['seed']}): run {r['status']}")
+    a4 = out["assumptions"]["4"]
+    print(f"  Assumption 4 {'holds' if a4['holds'] else 'FAILS'}: {a4['why']}")
+    for key in ("printed", "corrected"):
+        rd = out[key]
+        print(f"  [{key}] conditions {'satisfied' if rd['satisfied'] else 'NOT satisfied'}; "
+              f"a = {_f(rd['a'])} (limited by {rd['a_limited_by']}), b = {_f(rd['b'])}, "
+              f"2b/a = {_f(rd['bound'])}")
+        for c in rd["conditions"]:
+            if not c["holds"]:
+                print(f"      FAIL {c['name']}: value {c['value']:.4g}, threshold "
+                      f"{c['threshold']:.4g}")
+        print(f"      verdict: {rd['verdict']}")
     print(f"  E_xi = {out['E']['xi']:.4g}, E_eta = {out['E']['eta']:.4g} at dt = "
           f"{out['E']['dt_s']:g} s ({out['E']['note']})")
-    print(f"  a = {out['a']:.4g} (limited by {out['a_limited_by']}), b = {out['b']:.4g}, "
-          f"2b/a = {out['bound']:.4g}")
     emp = out["empirical"]
-    if emp["t_prime"] is None:
-        print(f"  e(t) exceeds 2b/a at the end of the run (max e = {emp['max_e']:.4g})")
+    if emp["status"] != "finished":
+        print(f"  run {emp['text']}: no bound claim")
+    elif emp["t_prime"] is None:
+        print(f"  e(t) exceeds the printed 2b/a at the end of the run (max e = {emp['max_e']:.4g})")
     else:
-        print(f"  e(t) <= 2b/a from t' = {emp['t_prime']:.3g} s on; max e after t' = "
+        print(f"  e(t) <= printed 2b/a from t' = {emp['t_prime']:.3g} s on; max e after t' = "
               f"{emp['max_e_after_t_prime']:.4g} (max e overall {emp['max_e']:.4g})")
+    if "lmi" in out:
+        lm = out["lmi"]
+        print(f"  LMI bound ({lm['status']}): holds = {lm['holds']}")
+        for ax, v in lm["axes"].items():
+            print(f"      {ax}: bound {v['bound']:.4g}, simulated peak {v['simulated_peak']:.4g}")

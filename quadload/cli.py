@@ -173,8 +173,14 @@ def cmd_loops(args) -> int:
 def cmd_theorem(args) -> int:
     from analysis.lyapunov import theorem_summary
 
-    gains = _load_gains(args.gains)
-    out = theorem_summary(gains=gains, scenario=args.scenario, t_final=args.t_final)
+    gains = _load_gains(args.gains) if args.gains is not None else None
+    if args.config is not None:
+        from quadload.scenarios import load_scenario
+
+        scenario = load_scenario(args.config)  # validated before any run starts
+    else:
+        scenario = args.scenario
+    out = theorem_summary(gains=gains, scenario=scenario, t_final=args.t_final, lmi=True)
     if args.json:
         emit_json(out)
     else:
@@ -345,8 +351,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     th = sub.add_parser("theorem", help="check Theorem 1's conditions and bound on a run")
     th.add_argument("--gains", default=None, help="TOML file with a [gains] table")
-    th.add_argument("--scenario", type=int, choices=[1, 2, 3], default=3,
-                    help="scenario whose run supplies K and E (default 3)")
+    th_src = th.add_mutually_exclusive_group()
+    th_src.add_argument("--scenario", type=int, choices=[1, 2, 3], default=3,
+                        help="built-in scenario whose run is checked (default 3)")
+    th_src.add_argument("--config", default=None,
+                        help="scenario TOML file whose run is checked (instead of --scenario)")
     th.add_argument("--t-final", type=_positive_float("t_final"), default=None,
                     help="shorten the run [s]")
     th.add_argument("--strict", action="store_true", help="exit 1 if a condition fails")

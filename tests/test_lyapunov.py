@@ -1,6 +1,7 @@
 """Theorem 1: conditions, constants against hand values, and the bound along a run."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -105,3 +106,93 @@ def test_cli_theorem_strict_with_a_violating_gains_file(tmp_path, capsys):
     f.write_text("[gains]\nk1 = [-1.0, 1.0, 2.0]\n")
     assert main(["theorem", "--gains", str(f), "--t-final", "2"]) == 2
     assert "k1[0]" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ issue 11: two readings,
+# Assumption 4 checked, diverged runs
+def test_assumption4_fails_for_dryden_by_relative_degree():
+    from analysis.lyapunov import assumption4, relative_degrees
+    from quadload.wind import filter_coefficients
+
+    for form in ("exact", "paper"):
+        w = WindParams(form=form)
+        rd = relative_degrees(w)
+        # independent: the high-frequency slope of |G(j w)| is -20 dB/decade per degree
+        co = filter_coefficients(w)
+        for k, r in rd.items():
+            num, den = co[k]
+            g = [abs(np.polyval(num, 1j * x) / np.polyval(den, 1j * x)) for x in (1e5, 1e6)]
+            assert math.log10(g[1] / g[0]) == pytest.approx(-r, abs=1e-3), (form, k)
+        assert min(rd.values()) == 1
+        a4 = assumption4(w)
+        assert a4["holds"] is False and "relative degree 1" in a4["why"]
+    assert assumption4(None)["holds"] is True
+    assert assumption4(WindParams(w20=0.0, mean_wind=3.0, airspeed=3.0))["holds"] is True
+    smooth = assumption4(WindParams(), tau=0.1)
+    assert smooth["holds"] is True and smooth["in_probability"] is True
+
+
+def test_corrected_conditions_and_constants_by_hand():
+    from analysis.lyapunov import corrected_conditions, corrected_constants
+
+    # Table 3 with the lightest payload 0.5 kg: m_min = 2.3 kg; threshold on gamma
+    # k3max / (2 m_min (1 - 1/k3min)) = 20 / (4.6 * 0.95) = 4.5767; gamma = 5/3 fails
+    cs = corrected_conditions(Gains(), 2.3)
+    bad = [c for c in cs if not c["holds"]]
+    assert len(bad) == 1 and bad[0]["name"].startswith("gamma")
+    assert bad[0]["threshold"] == pytest.approx(20 / (4.6 * 0.95), rel=1e-12)
+    # stiff loops (fixed terms >= 4.5), gamma = 5: a = max over rho of min(19 - 10 rho,
+    # 0.3 * 90 * (5 - 20/(2.3 rho))/2): equal where 10 rho^2 + 48.5 rho - 20 * 13.5/2.3 = 0
+    g = Gains(c1=(5, 5, 5), k1=(5, 5, 5), c2=(5, 5, 5), k2=(5, 5, 5), k3=(20, 20, 20),
+              k4=(10, 10, 10), gamma1=0.3, gamma2=1.5)
+    assert all(c["holds"] for c in corrected_conditions(g, 2.3))
+    rho = (-48.5 + math.sqrt(48.5**2 + 40 * 270 / 2.3)) / 20
+    c = corrected_constants(g, 90.0, 120.0, 2.3, 3.3, 1.5, 2.0, 3.0, n_rho=200001)
+    assert c["rho"] == pytest.approx(rho, abs=1e-4)
+    assert c["a"] == pytest.approx(19 - 10 * rho, abs=1e-3)
+    # b = gamma K_max m_L,max^2 / 2 + E^2/2 with K_max = 120 / 2.3 (lightest total mass)
+    assert c["b"] == pytest.approx(5 * (120 / 2.3) * 1.5**2 / 2 + 2.0 + 4.5, rel=1e-12)
+    assert c["bound"] == pytest.approx(2 * c["b"] / c["a"])
+
+
+def test_theorem_not_applicable_with_dryden_wind_both_readings():
+    out = theorem_summary(t_final=2.0)
+    assert out["assumptions"]["4"]["holds"] is False
+    for key in ("printed", "corrected"):
+        rd = out[key]
+        assert set(rd) >= {"conditions", "satisfied", "a", "b", "bound", "verdict"}
+        assert rd["verdict"].startswith("not applicable")
+        assert "holds" not in rd["verdict"].split("(")[0]
+    assert out["printed"]["satisfied"] is True
+    assert out["corrected"]["satisfied"] is False
+    assert out["corrected"]["paper_gains_satisfy"] is False
+
+
+def test_theorem_on_a_diverged_run_makes_no_bound_claim():
+    g = Gains(k3=(1e9,) * 3, k4=(1e9,) * 3)
+    out = theorem_summary(gains=g, scenario=2, t_final=1.0)
+    emp = out["empirical"]
+    assert emp["status"] == "diverged" and emp["t"] < 1.0
+    assert emp["text"].startswith("diverged at t = ") and emp["reason"].startswith("diverged")
+    assert out["bound"] is None and out["printed"]["bound"] is None
+    # the printed conditions hold (k3 > M), but the run diverged: the verdict says so
+    assert out["printed"]["satisfied"] is True
+    assert out["printed"]["verdict"].startswith("contradicted: diverged at t")
+
+
+def test_cli_theorem_config_file_reports_lmi(capsys, tmp_path):
+    import json
+
+    from quadload.cli import main
+
+    src = Path(__file__).parents[1] / "quadload" / "scenario_data" / "scenario2.toml"
+    assert main(["theorem", "--config", str(src), "--t-final", "12", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    lm = out["lmi"]
+    assert lm["holds"] is True
+    assert set(lm["axes"]) == {"x", "y", "z", "phi", "theta", "psi"}
+    for v in lm["axes"].values():
+        assert v["bound"] * (1 + 1e-9) + 1e-20 >= v["simulated_peak"]  # (round-off of 0)
+    assert out["assumptions"]["4"]["holds"] is True
+    assert main(["theorem", "--config", str(tmp_path / "missing.toml")]) == 2
+    assert "missing.toml" in capsys.readouterr().err

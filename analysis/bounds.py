@@ -1,0 +1,263 @@
+"""Invariant-ellipsoid (LMI) bound on the corrected per-axis error model, applied to a run.
+
+Error model (derived in :mod:`analysis.lyapunov`, module docstring; checked against simulation
+in ``tests/test_bounds.py``). Per translational axis i, with ``x = (e1, e2, d_tilde)``,
+``m = m_Q + m_L`` and ``phi = W + l a`` (the bracket of Eq. 18 plus l a):
+
+``e1' = -c1 e1 + e2``, ``e2' = -e1 - k1 e2 - d_tilde + w_m``,
+``d_tilde' = -k3 d_tilde + d_dot + k3 w_m``,   ``w_m = m_tilde phi_i / m``,
+
+and per attitude axis (no mass input) ``x = (e1, e2, d_tilde_eta)`` with c2, k2, k4. So
+``x' = A x + B w``, ``w = (d_dot, w_m)``, ``|w_j| <= w_j,max``.
+
+Certificate. Scale the inputs to ``|v_j| <= 1`` (``B_s = B diag(w_max)``). If P > 0, alpha > 0
+and mu_j >= 0 with ``sum mu_j = 1`` satisfy
+
+``[[A'P + PA + alpha P, P B_s], [B_s'P, -alpha diag(mu)]] <= 0``            (LMI)
+
+then for V = x'Px, ``V' = [x; v]' [[A'P + PA, P B_s], [B_s'P, 0]] [x; v]
+<= -alpha V + alpha sum mu_j v_j^2 <= -alpha (V - 1)``, so
+``V(t) <= 1 + (V(0) - 1)_+ e^(-alpha t)`` and ``|x(t)|^2 <= V(t)/lambda_min(P)``: the
+ellipsoid x'Px <= 1 is invariant and attracts every trajectory. ``lambda_min(P)`` is maximised
+by an SDP at each alpha of a grid (cvxpy, CLARABEL); the certificate is re-checked by
+eigenvalues after substitution. The bound is *certified* only for inputs within the stated
+bounds; here they are taken from the run it is applied to (after-the-fact): ``d_dot`` from the
+run's own wind draws at its step (per-axis sup of the increments over dt; with white-noise-
+driven filters this is a property of the step, not of the wind) and ``w_m`` from the logged
+m_tilde and the recomputed phi.
+
+Reachable peak (tightness). For ``|w_j| <= w_j,max`` the largest reachable |x_k| is exactly
+``sum_j w_j,max ||e_k' e^(At) b_j||_1`` (the L1 norm of the impulse response, attained by
+w_j = w_max sign(...) of the time-reversed response), so
+``max_k (that)^2 <= sup |x|^2 <= LMI bound``: :func:`reachable_peak` computes the left side.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import cvxpy as cp
+import numpy as np
+from scipy import linalg
+
+__all__ = ["axis_system", "lmi_ellipsoid", "reachable_peak", "lmi_check", "axis_states"]
+
+XI_AXES = ("x", "y", "z")
+ETA_AXES = ("phi", "theta", "psi")
+
+
+def axis_system(c: float, k: float, ko: float, mass_input: bool = True):
+    """(A, B) of one axis of the corrected error model; B columns ``(d_dot, w_m)`` or
+    ``(d_dot,)`` without the mass input (attitude axes).
+
+    Example
+    -------
+    >>> A, B = axis_system(1.0, 1.0, 20.0)
+    >>> B[:, 1].tolist()
+    [0.0, 1.0, 20.0]
+    """
+    A = np.array([[-c, 1.0, 0.0], [-1.0, -k, -1.0], [0.0, 0.0, -ko]])
+    cols = [[0.0, 0.0, 1.0]] + ([[0.0, 1.0, ko]] if mass_input else [])
+    return A, np.array(cols).T
+
+
+def lmi_ellipsoid(A, B, w_max, alphas=None) -> dict:
+    """Best invariant ellipsoid for ``x' = A x + B w``, ``|w_j| <= w_max[j]`` (module docstring).
+
+    Returns
+    -------
+    dict
+        ``bound`` (ultimate bound on |x|^2, 1/lambda_min(P) in the unscaled units), ``P``
+        (scaled so that the ellipsoid is x'Px <= 1 in the original units), ``alpha``,
+        ``lmi_max_eig`` (<= ~0 after substitution). ``bound = 0`` without inputs.
+    """
+    A = np.asarray(A, float)
+    w_max = np.asarray(w_max, float)
+    keep = w_max > 0
+    if not keep.any():
+        return {"bound": 0.0, "P": None, "alpha": None, "lmi_max_eig": None}
+    Bs = np.asarray(B, float)[:, keep] * w_max[keep]
+    sc = float(np.abs(Bs).max())
+    Bn = Bs / sc  # x scales with sc: solve for x/sc, scale back
+    n, nw = A.shape[0], Bn.shape[1]
+    lam_A = np.linalg.eigvals(A).real
+    if lam_A.max() >= 0:
+        return {"bound": math.inf, "P": None, "alpha": None, "lmi_max_eig": None}
+    amax = 2 * float(-lam_A.max())
+    alphas = np.geomspace(1e-3 * amax, 0.999 * amax, 30) if alphas is None else alphas
+    best = None
+    # one parametrised problem (DPP): compiled once, re-solved for each alpha of the grid
+    P = cp.Variable((n, n), symmetric=True)
+    mu = cp.Variable(nw, nonneg=True)
+    t = cp.Variable()
+    alp = cp.Parameter(nonneg=True)
+    aP = cp.Variable((n, n), symmetric=True)  # alpha P, tied to P by an affine-in-P equality
+    Mx = cp.bmat([[A.T @ P + P @ A + aP, P @ Bn], [Bn.T @ P, -cp.diag(alp * mu)]])
+    prob = cp.Problem(cp.Maximize(t), [0.5 * (Mx + Mx.T) << 0, P >> t * np.eye(n),
+                                       cp.sum(mu) == 1, aP == alp * P])
+    for al in alphas:
+        alp.value = float(al)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                prob.solve(solver=cp.CLARABEL)
+            except cp.error.SolverError:
+                continue
+        if prob.status not in ("optimal", "optimal_inaccurate") or P.value is None:
+            continue
+        Pv = 0.5 * (P.value + P.value.T)
+        muv = np.maximum(mu.value, 0.0)
+        # substitute back: keep only certificates that hold as numbers
+        Mv = np.block([[A.T @ Pv + Pv @ A + al * Pv, Pv @ Bn], [Bn.T @ Pv, -al * np.diag(muv)]])
+        lmax = float(np.linalg.eigvalsh(0.5 * (Mv + Mv.T)).max())
+        lam_p = float(np.linalg.eigvalsh(Pv).min())
+        if lam_p <= 0 or muv.sum() > 1 + 1e-7 or lmax > 1e-7 * max(1.0, np.abs(Mv).max()):
+            continue
+        if best is None or lam_p > best[0]:
+            best = (lam_p, float(al), Pv, lmax)
+    if best is None:
+        return {"bound": math.inf, "P": None, "alpha": None, "lmi_max_eig": None}
+    lam_p, al, Pv, lmax = best
+    # certificate slack: the LMI holds to lmax; absorb it by a relative margin on the bound
+    margin = 1.0 + 1e-6
+    return {"bound": margin * sc**2 / lam_p, "P": (Pv / sc**2).tolist(), "alpha": al,
+            "lmi_max_eig": lmax}
+
+
+def reachable_peak(A, B, w_max, t_max: float | None = None, n: int = 4001,
+                   n_dir: int = 64, seed: int = 0) -> float:
+    """``max_c (sum_j w_j ||c' e^(At) b_j||_1)^2`` over unit directions c (the coordinate axes
+    and ``n_dir`` seeded random ones): the square of the largest reachable c'x under
+    ``|w_j| <= w_max[j]`` from x(0) = 0, hence a lower bound of sup |x|^2 and of any valid bound
+    on it; by trapezoidal quadrature of the impulse response on [0, t_max]."""
+    A = np.asarray(A, float)
+    B = np.asarray(B, float) * np.asarray(w_max, float)
+    decay = -np.linalg.eigvals(A).real.max()
+    t_max = 40.0 / decay if t_max is None else t_max
+    t = np.linspace(0.0, t_max, n)
+    h = t[1] - t[0]
+    Phi = linalg.expm(A * h)
+    X = np.empty((n,) + B.shape)
+    X[0] = B
+    for i in range(1, n):
+        X[i] = Phi @ X[i - 1]
+    dirs = np.random.default_rng(seed).normal(size=(n_dir, A.shape[0]))
+    dirs = np.vstack([np.eye(A.shape[0]), dirs / np.linalg.norm(dirs, axis=1, keepdims=True)])
+    w = np.full(n, h)
+    w[0] = w[-1] = h / 2
+    resp = np.abs(np.einsum("dk,tkj->tdj", dirs, X))  # (n, n_dir, n_inputs)
+    l1 = np.tensordot(w, resp, axes=(0, 0)).sum(axis=1)
+    return float(np.max(l1) ** 2)
+
+
+def axis_states(res, i: int, plant, ctrl) -> dict:
+    """Per axis the error-model state ``x(t) = (e1, e2, d_tilde)`` (N, 3) of run i, and the mass
+    input ``w_m(t) = m_tilde phi_i/m`` (N,) of the translational axes."""
+    from .lyapunov import true_regressor
+
+    rows = res.valid_rows(i)
+    s = lambda n: res.series(n)[i, :rows]  # noqa: E731
+    m_l = s("m_l")[:, 0]
+    m = plant.m_q + m_l
+    fw = s("wind_force")
+    d_xi = fw[:, :3] / m[:, None]
+    d_eta = fw[:, 5:8] / np.asarray(plant.inertia)
+    dt_xi = d_xi - s("d_hat_xi")
+    dt_eta = d_eta - s("d_hat_eta")
+    phi = true_regressor(res, i, ctrl)
+    mt = m_l - s("m_hat")[:, 0]
+    out = {}
+    for j, ax in enumerate(XI_AXES):
+        out[ax] = {"x": np.column_stack([s("e_xi1")[:, j], s("e_xi2")[:, j], dt_xi[:, j]]),
+                   "w_m": mt * phi[:, j] / m}
+    for j, ax in enumerate(ETA_AXES):
+        out[ax] = {"x": np.column_stack([s("e_eta1")[:, j], s("e_eta2")[:, j], dt_eta[:, j]]),
+                   "w_m": None}
+    return {"t": res.t[:rows], "axes": out}
+
+
+def _rate_bounds(run, i: int, plant) -> tuple:
+    """Per-axis sup |d_dot| of run i at its step: the same wind draws as the simulator (seed,
+    dt) and d = F_w/(m_Q + m_L(t)) with the schedule's masses."""
+    from quadload.wind import generate, wind_force
+
+    sc = run.scenario
+    res = run.result
+    if sc.wind is None or (sc.wind.w20 == 0 and sc.wind.mean_wind == 0):
+        return np.zeros(3), np.zeros(3)
+    n = int(round(res.meta["t_final"] / sc.dt)) + 1
+    t = np.arange(n) * sc.dt
+    fw = wind_force(generate(sc.wind, n, sc.dt, res.seeds[i]), sc.wind)
+    m = plant.m_q + sc.mass_schedule.at(t)
+    d_xi = fw[:, :3] / m[:, None]
+    d_eta = fw[:, 5:8] / np.asarray(plant.inertia)
+    return (np.abs(np.diff(d_xi, axis=0)).max(axis=0) / sc.dt,
+            np.abs(np.diff(d_eta, axis=0)).max(axis=0) / sc.dt)
+
+
+def lmi_check(run, i: int, ctrl, plant, E_xi=None, E_eta=None, W=None) -> dict:
+    """The LMI bound of each axis against the simulated peak of the same quantity |x|^2.
+
+    Inputs default to the run's own (after-the-fact): ``E_xi``/``E_eta`` per axis from
+    :func:`_rate_bounds`, ``W`` per translational axis = sup_t |w_m(t)|. ``simulated_peak`` is
+    max_t |x(t)|^2 over the run. The bound at time t is the ultimate bound times
+    ``1 + (V(0) - 1)_+ e^(-alpha t)`` (the transient of an initial state outside the ellipsoid;
+    without inputs the Lyapunov decay of x(0)); ``holds`` asks |x(t)|^2 <= that at every logged
+    t; ``bound`` is its largest value over the run, ``ultimate_bound`` its limit.
+    """
+    from quadload.simulate import STATUS
+
+    res = run.result
+    if int(res.status[i]) != 1:
+        return {"holds": None, "status": f"diverged at t = {res.t_end[i]:.4g} s "
+                                         f"({STATUS[int(res.status[i])]})", "axes": {}}
+    st = axis_states(res, i, plant, ctrl)
+    if E_xi is None or E_eta is None:
+        exi, eeta = _rate_bounds(run, i, plant)
+        E_xi = exi if E_xi is None else E_xi
+        E_eta = eeta if E_eta is None else E_eta
+    g = ctrl.gains
+    t = st["t"]
+    axes = {}
+    for j, ax in enumerate(XI_AXES + ETA_AXES):
+        a = st["axes"][ax]
+        if j < 3:
+            Wj = float(np.nanmax(np.abs(a["w_m"]))) if W is None else float(W[j])
+            A, B = axis_system(g.c1[j], g.k1[j], g.k3[j], True)
+            wmax = [float(E_xi[j]), Wj]
+        else:
+            jj = j - 3
+            A, B = axis_system(g.c2[jj], g.k2[jj], g.k4[jj], False)
+            wmax = [float(E_eta[jj])]
+        cert = lmi_ellipsoid(A, B, wmax)
+        x = a["x"]
+        x2 = np.sum(x**2, axis=1)
+        peak = float(np.nanmax(x2))
+        if cert["P"] is None and cert["bound"] == 0.0:
+            # no input: x decays; Lyapunov A'P + PA = -I gives V' <= -V/lambda_max(P), so
+            # |x(t)|^2 <= (x0'P x0/lambda_min(P)) e^(-t/lambda_max(P))
+            Pl = linalg.solve_continuous_lyapunov(A.T, -np.eye(3))
+            lp = np.linalg.eigvalsh(Pl)
+            v0 = float(x[0] @ Pl @ x[0])
+            env = v0 / lp[0] * np.exp(-(t - t[0]) / lp[-1])
+            holds = bool(np.all(x2 <= env * (1 + 1e-6) + 1e-12))
+        elif cert["P"] is None:
+            holds, env, v0 = False, None, None
+        else:
+            Pm = np.asarray(cert["P"])
+            v0 = float(x[0] @ Pm @ x[0])
+            env = cert["bound"] * (1 + max(v0 - 1, 0.0) * np.exp(-cert["alpha"] * (t - t[0])))
+            holds = bool(np.all(x2 <= env * (1 + 1e-9) + 1e-15))
+        bound_run = float(np.max(env)) if env is not None else math.inf
+        axes[ax] = {"bound": bound_run, "ultimate_bound": cert["bound"],
+                    "simulated_peak": peak,
+                    "holds": bool(holds and peak <= bound_run * (1 + 1e-9) + 1e-12),
+                    "inputs": {"d_dot_max": wmax[0], **({"w_m_max": wmax[1]} if j < 3 else {})},
+                    "V0": v0, "alpha": cert["alpha"],
+                    "reachable_peak": reachable_peak(A, B, wmax) if cert["P"] is not None
+                    else 0.0}
+    return {"holds": all(v["holds"] for v in axes.values()), "status": "finished",
+            "quantity": "|(e1, e2, d_tilde)|^2 per axis (the axis's part of Theorem 1's e)",
+            "certified_for": "inputs within the stated per-axis bounds (taken from this run)",
+            "axes": axes}

@@ -1,0 +1,124 @@
+"""The corrected error model and the LMI bound built on it, against simulation (issue 11).
+
+Each test checks against an independent fact: the numerically differentiated observer error of a
+simulated run, the exact reachable peak of the impulse response (L1 norm), a scalar closed form,
+and simulated runs built to stress the bound."""
+
+
+import numpy as np
+import pytest
+
+from analysis.bounds import axis_system, lmi_check, lmi_ellipsoid, reachable_peak
+from analysis.loops import hover_reference
+from analysis.lyapunov import true_regressor
+from quadload.controllers import make_controller
+from quadload.params import Gains, PlantParams
+from quadload.scenarios import builtin_scenario, run_scenario
+
+PLANT = PlantParams()
+
+
+def _hover_run(ctrl, wind=None, t_final=6.0, log_every=1, seed=3):
+    """A hover run wrapped as a ScenarioRun (so lmi_check finds its wind draws and masses)."""
+    sc = builtin_scenario(1)
+    sc = sc.with_overrides(controllers={"c": ctrl}, wind=wind, reference=hover_reference(),
+                           seed=seed, t_final=t_final, log_every=log_every)
+    return run_scenario(sc)
+
+
+@pytest.fixture(scope="module")
+def wrong_mass_hover():
+    # hover, no wind, the mass estimate starts at 0.5 kg for a 1.5 kg payload
+    return _hover_run(make_controller("designed", m_hat0=0.5))
+
+
+def test_observer_error_equation_corrected_fits_paper_does_not(wrong_mass_hover):
+    run = wrong_mass_hover
+    r, ctrl = run.result, run.scenario.controllers["c"]
+    m = PLANT.m_q + r.series("m_l")[0, :, 0]
+    d_tilde = r.series("wind_force")[0, :, :3] / m[:, None] - r.series("d_hat_xi")[0]
+    m_tilde = r.series("m_l")[0, :, 0] - r.series("m_hat")[0, :, 0]
+    k3 = np.asarray(ctrl.gains.k3)
+    rate = np.gradient(d_tilde, r.t, axis=0)[5:-5, 2]
+    phi = true_regressor(r, 0, ctrl)
+    corrected = (-k3 * d_tilde + k3 * m_tilde[:, None] * phi / m[:, None])[5:-5, 2]
+    paper = (-k3 * d_tilde + m_tilde[:, None] * r.series("ubar_la")[0] / m[:, None])[5:-5, 2]
+    scale = np.abs(rate).max()
+    assert scale > 1.0
+    assert np.abs(rate - corrected).max() < 3e-3 * scale  # central differences, dt = 1 ms
+    assert np.abs(rate - paper).max() > 0.5 * scale
+
+
+def test_lmi_bound_holds_with_wrong_initial_mass_and_the_old_model_does_not(wrong_mass_hover):
+    run = wrong_mass_hover
+    ctrl = run.scenario.controllers["c"]
+    out = lmi_check(run, 0, ctrl, PLANT)
+    z = out["axes"]["z"]
+    # the mass coupling alone drives the bound (no wind)
+    assert z["inputs"]["d_dot_max"] == 0.0 and z["inputs"]["w_m_max"] > 1.0
+    assert out["holds"] and z["bound"] >= z["simulated_peak"] > 0
+    # ... and it is tight: the simulated peak reaches a fair share of the bound
+    assert z["simulated_peak"] > 0.2 * z["bound"]
+    # the old model (mass input with gain 1 into d_tilde) certifies far less than what happens
+    g = ctrl.gains
+    A, _ = axis_system(g.c1[2], g.k1[2], g.k3[2])
+    old = lmi_ellipsoid(A, np.array([[0.0, 0.0], [0.0, 1.0], [1.0, 1.0]]),
+                        [0.0, z["inputs"]["w_m_max"]])
+    assert old["bound"] < 0.2 * z["simulated_peak"]
+
+
+def test_lmi_bound_holds_on_scenario2_payload_schedule():
+    sc = builtin_scenario(2)
+    run = run_scenario(sc.with_overrides(controllers={"designed": sc.controllers[
+        "with_convergence"]}), t_final=24.0)
+    out = lmi_check(run, 0, run.scenario.controllers["designed"], sc.plant)
+    assert out["holds"]
+    for ax in ("x", "y", "z"):
+        a = out["axes"][ax]
+        assert a["bound"] >= a["simulated_peak"] > 0, ax
+
+
+@pytest.mark.parametrize("gains", ["paper", 11, 12])
+def test_lmi_bound_holds_with_wind_and_random_gains(gains):
+    if gains == "paper":
+        g = Gains()
+    else:
+        rng = np.random.default_rng(gains)
+        g = Gains(c1=rng.uniform(0.8, 1.5, 3), k1=rng.uniform(0.8, 1.5, 3),
+                  c2=rng.uniform(2, 5, 3), k2=rng.uniform(2, 5, 3), k3=rng.uniform(5, 30, 3),
+                  k4=rng.uniform(3, 15, 3), gamma1=0.3, gamma2=0.5)
+    sc = builtin_scenario(3)
+    sc = sc.with_overrides(controllers={"designed": sc.controllers["designed"].replace(
+        gains=g, m_hat0=1.0)}, seed=5)
+    run = run_scenario(sc, t_final=6.0)
+    out = lmi_check(run, 0, run.scenario.controllers["designed"], sc.plant)
+    assert out["status"] == "finished"
+    for ax, a in out["axes"].items():
+        assert a["bound"] >= a["simulated_peak"] > 0, ax
+        assert a["holds"], ax
+
+
+def test_lmi_scalar_closed_form():
+    # x' = -a x + w, |w| <= W: the invariant interval |x| <= W/a, so the bound is (W/a)^2
+    a, W = 2.0, 3.0
+    r = lmi_ellipsoid(np.array([[-a]]), np.array([[1.0]]), [W],
+                      alphas=np.linspace(0.5, 3.5, 61))
+    assert r["bound"] == pytest.approx((W / a) ** 2, rel=1e-4)
+    assert reachable_peak(np.array([[-a]]), np.array([[1.0]]), [W]) == pytest.approx(
+        (W / a) ** 2, rel=1e-3)
+
+
+def test_lmi_bound_against_the_reachable_peak_sound_and_tight():
+    # one input (attitude axis, k4 = 7): sup|x|^2 >= reachable peak; the bound must lie above
+    # it and within a factor well below 2 (so a bound 2x too small fails)
+    A, B = axis_system(2.0, 2.0, 7.0, mass_input=False)
+    lmi = lmi_ellipsoid(A, B, [100.0])["bound"]
+    reach = reachable_peak(A, B, [100.0])
+    assert reach <= lmi <= 1.6 * reach
+    # the mass input (translational z of Table 3): sound, and scales with W^2
+    A, B = axis_system(2.0, 2.0, 20.0)
+    b1 = lmi_ellipsoid(A, B[:, 1:], [3.0])["bound"]
+    b2 = lmi_ellipsoid(A, B[:, 1:], [6.0])["bound"]
+    assert b2 == pytest.approx(4 * b1, rel=1e-3)
+    reach = reachable_peak(A, B[:, 1:], [3.0])
+    assert reach <= b1 <= 3.0 * reach  # two-sided ellipsoid around an elongated reachable set
