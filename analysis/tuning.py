@@ -22,9 +22,13 @@ overridable from a TOML file):
 
 The LMI bound
 -------------
-Per axis the error dynamics of the proof are linear: ``x = (e1, e2, d_tilde)``,
-``e1' = -c e1 + e2``, ``e2' = -e1 - k e2 - d_tilde + w_m``, ``d_tilde' = -k_o d_tilde + d_dot
-+ w_m`` with ``|d_dot| <= E`` and the mass-coupling input ``|w_m| <= W`` (zero on attitude axes).
+Per axis the corrected error dynamics (:mod:`analysis.bounds`, derived in
+:mod:`analysis.lyapunov`) are linear: ``x = (e1, e2, d_tilde)``, ``e1' = -c e1 + e2``,
+``e2' = -e1 - k e2 - d_tilde + w_m``, ``d_tilde' = -k_o d_tilde + d_dot + k_o w_m`` with
+``|d_dot| <= E`` and the mass-coupling input ``w_m = m_tilde (W + l a)_i/(m_Q + m_L)``,
+``|w_m| <= W`` (zero on attitude axes). Earlier versions fed w_m into d_tilde' with gain 1 and
+took the printed U_bar as regressor; on a hover run with a wrong initial mass estimate the
+simulated error then exceeded that "certified" bound (ERRATA page).
 If ``P > 0`` and ``[[A'P + PA + alpha P, PB], [B'P, -alpha diag(mu)]] <= 0`` with
 ``sum(mu) = 1`` (inputs normalised to |w_j| <= 1), the ellipsoid ``x'Px <= 1`` is invariant and
 attracts every trajectory, so ultimately ``|x|^2 <= 1/lambda_min(P)``; maximising
@@ -285,12 +289,49 @@ def _diagnose_infeasible(rows, terms, n):
     return msgs or ["the constraints are jointly infeasible"]
 
 
+def _secondary(rows, terms, n, beta0, beta1, bound, lim, rel_tol=1e-9):
+    """Among the gains whose 2b/a is within ``rel_tol`` of the optimum ``bound``, the one of
+    least normalised gain norm ``sum_j x_j / x_j,max`` (an LP: with s <= every a-term,
+    ``2 (beta0 + beta1 gamma) <= bound (1 + rel_tol) s`` is linear). Returns x or None."""
+    x = cp.Variable(n)
+    s = cp.Variable()
+    G = np.array([r[0] for r in rows])
+    h = np.array([r[1] for r in rows])
+    T = np.array([t[0] for t in terms])
+    d = np.array([t[1] for t in terms])
+    scale = np.array([getattr(lim, f"{g}_max") for g in _GROUPS for _ in range(3)]
+                     + [lim.gamma_max])
+    prob = cp.Problem(cp.Minimize(cp.sum(x / scale)),
+                      [G @ x <= h, s <= T @ x + d,
+                       2 * (beta0 + beta1 * x[-1]) <= bound * (1 + rel_tol) * s])
+    with _quiet_stdout():
+        prob.solve(solver=cp.HIGHS, output_flag=False)
+    if prob.status not in ("optimal", "optimal_inaccurate"):
+        return None
+    return np.asarray(x.value)
+
+
+def _gains_of(x, names, gamma1):
+    v = {nm: x[i] for i, nm in enumerate(names)}
+    return Gains(c1=[v[f"c1_{i}"] for i in range(3)], k1=[v[f"k1_{i}"] for i in range(3)],
+                 c2=[v[f"c2_{i}"] for i in range(3)], k2=[v[f"k2_{i}"] for i in range(3)],
+                 k3=[v[f"k3_{i}"] for i in range(3)], k4=[v[f"k4_{i}"] for i in range(3)],
+                 gamma1=gamma1, gamma2=gamma1 * v["gamma"])
+
+
 def search_gains(lim: Limits, plant: PlantParams, K_min: float, K_max: float, E_xi: float,
-                 E_eta: float) -> dict:
+                 E_eta: float, secondary: str = "min_gain_norm") -> dict:
     """Minimise 2b/a over the gains under ``lim``; exact LP plus a DQCP cross-check.
 
-    Returns the gains, the bound, the solver, status, the DQCP bound and their gap, and the
-    binding constraints. Raises :class:`InfeasibleLimits` naming the conflicting constraints.
+    The optimum of 2b/a is not unique (E^2 dominates b and most gains do not enter the limiting
+    term of a), so with ``secondary = "min_gain_norm"`` (default) a second LP picks, among the
+    gains within 1e-9 of the optimal bound, the one of least normalised gain norm
+    ``sum_j x_j/x_j,max``: the least aggressive gains with the same certificate, instead of a
+    corner of the limit box. ``secondary = None`` keeps the first LP's vertex (``primary``).
+
+    Returns the gains, the bound, the solver, status, the DQCP bound and their gap, every
+    binding constraint of the returned gains, and ``primary_gains``. Raises
+    :class:`InfeasibleLimits` naming the conflicting constraints.
     """
     M = theorem_M(plant, lim.m_l)
     names, rows, terms = _constraints(lim, M, K_min)
@@ -313,19 +354,29 @@ def search_gains(lim: Limits, plant: PlantParams, K_min: float, K_max: float, E_
         status_q = pq.status
     except cp.error.SolverError as exc:  # pragma: no cover
         bound_q, status_q = math.nan, f"error: {exc}"
-    v = {nm: x[i] for i, nm in enumerate(names)}
-    gains = Gains(c1=[v[f"c1_{i}"] for i in range(3)], k1=[v[f"k1_{i}"] for i in range(3)],
-                  c2=[v[f"c2_{i}"] for i in range(3)], k2=[v[f"k2_{i}"] for i in range(3)],
-                  k3=[v[f"k3_{i}"] for i in range(3)], k4=[v[f"k4_{i}"] for i in range(3)],
-                  gamma1=lim.gamma1, gamma2=lim.gamma1 * v["gamma"])
+    primary = _gains_of(x, names, lim.gamma1)
+    if secondary == "min_gain_norm":
+        x2 = _secondary(rows, terms, n, beta0, beta1, bound_lp, lim)
+        if x2 is not None:
+            x = x2
+    elif secondary is not None:
+        raise ValueError(f"secondary={secondary!r} is not valid; valid values: "
+                         "['min_gain_norm', None]")
+    gains = _gains_of(x, names, lim.gamma1)
     check = bound_constants(gains, plant.replace(m_l=lim.m_l), K_min, K_max, E_xi, E_eta)
     slack = min(h - vec @ x for vec, h, _ in rows)
+    a_binding = [k for k, v in check["a_terms"].items() if abs(v - check["a"]) <= 1e-7 * max(
+        1.0, abs(check["a"]))]
     return {"gains": gains, "bound": bound_lp, "bound_substituted": check["bound"],
             "a": check["a"], "b": check["b"], "solver": "HIGHS (Charnes-Cooper LP)",
             "status": prob.status, "dqcp_bound": bound_q, "dqcp_status": status_q,
             "dqcp_solver": "CLARABEL (cvxpy qcp bisection)",
             "gap": abs(bound_q - bound_lp) / bound_lp if math.isfinite(bound_q) else math.nan,
-            "min_slack": float(slack), "binding": _binding(rows, x)}
+            "min_slack": float(slack), "binding": _binding(rows, x), "a_binding": a_binding,
+            "primary_gains": primary,
+            "secondary_objective": ("minimum normalised gain norm sum(x/x_max) among the "
+                                    "gains within 1e-9 of the optimal 2b/a")
+            if secondary else None}
 
 
 def bound_of(gains: Gains, plant: PlantParams, K_min, K_max, E_xi, E_eta, m_l) -> float:
@@ -334,58 +385,19 @@ def bound_of(gains: Gains, plant: PlantParams, K_min, K_max, E_xi, E_eta, m_l) -
 
 def lmi_axis_bound(c: float, k: float, ko: float, E: float, W: float = 0.0,
                    alphas=None) -> dict:
-    """Invariant-ellipsoid bound on |(e1, e2, d_tilde)|^2 for one axis (see module docstring).
+    """Invariant-ellipsoid bound on |(e1, e2, d_tilde)|^2 for one axis of the corrected error
+    model (:mod:`analysis.bounds`: the mass input enters e2' with gain 1 and d_tilde' with gain
+    k_o). Returns ``{"bound", "alpha", "P", "eig_check"}``; ``eig_check`` holds the largest
+    eigenvalue of the LMI matrix at the solution (<= ~0) and ``lambda_min(P)``."""
+    from .bounds import axis_system, lmi_ellipsoid
 
-    Returns ``{"bound", "alpha", "P", "eig_check"}``; ``eig_check`` is the largest eigenvalue of
-    the LMI matrix at the solution (must be <= ~0) and ``lambda_min(P)``.
-    """
-    A = np.array([[-c, 1.0, 0.0], [-1.0, -k, -1.0], [0.0, 0.0, -ko]])
-    cols = []
-    if E > 0:
-        cols.append([0.0, 0.0, E])
-    if W > 0:
-        cols.append([0.0, W, W])
-    if not cols:
-        return {"bound": 0.0, "alpha": None, "P": None, "eig_check": None}
-    B = np.array(cols).T
-    # inputs scaled to |w| <= 1 by their largest bound: x scales with it, the bound with its square
-    sc = float(np.abs(B).max())
-    B = B / sc
-    nw = B.shape[1]
-    alphas = np.logspace(-3, math.log10(2 * max(c, k, ko)), 40) if alphas is None else alphas
-    best = None
-    for al in alphas:
-        P = cp.Variable((3, 3), symmetric=True)
-        mu = cp.Variable(nw, nonneg=True)
-        t = cp.Variable()
-        Mx = cp.bmat([[A.T @ P + P @ A + al * P, P @ B], [B.T @ P, -al * cp.diag(mu)]])
-        cons = [0.5 * (Mx + Mx.T) << 0, P >> t * np.eye(3), cp.sum(mu) == 1, t >= 0]
-        prob = cp.Problem(cp.Maximize(t), cons)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            try:
-                prob.solve(solver=cp.CLARABEL)
-            except cp.error.SolverError:
-                continue
-        if prob.status not in ("optimal", "optimal_inaccurate") or t.value is None:
-            continue
-        Pv, muv = P.value, mu.value
-        Mv = np.block([[A.T @ Pv + Pv @ A + al * Pv, Pv @ B], [B.T @ Pv, -al * np.diag(muv)]])
-        lam_p = float(np.linalg.eigvalsh(0.5 * (Pv + Pv.T)).min())
-        # keep only certificates that hold when substituted back (LMI <= 0, P > 0, sum mu <= 1)
-        if (np.linalg.eigvalsh(0.5 * (Mv + Mv.T)).max() > 1e-9 * max(1.0, np.abs(Mv).max())
-                or lam_p <= 0 or muv.sum() > 1 + 1e-9):
-            continue
-        if best is None or lam_p > best[0]:
-            best = (lam_p, al, Pv, muv)
-    if best is None:
-        return {"bound": math.inf, "alpha": None, "P": None, "eig_check": None}
-    tval, al, Pv, muv = best
-    Mv = np.block([[A.T @ Pv + Pv @ A + al * Pv, Pv @ B], [B.T @ Pv, -al * np.diag(muv)]])
-    lam_min = float(np.linalg.eigvalsh(Pv).min())
-    return {"bound": sc**2 / lam_min, "alpha": float(al), "P": Pv.tolist(),
-            "eig_check": {"lmi_max_eig": float(np.linalg.eigvalsh(0.5 * (Mv + Mv.T)).max()),
-                          "lambda_min_P": lam_min}}
+    A, B = axis_system(c, k, ko, mass_input=True)
+    r = lmi_ellipsoid(A, B, [E, W], alphas=alphas)
+    chk = None
+    if r["P"] is not None:
+        chk = {"lmi_max_eig": r["lmi_max_eig"],
+               "lambda_min_P": float(np.linalg.eigvalsh(np.asarray(r["P"])).min())}
+    return {"bound": r["bound"], "alpha": r["alpha"], "P": r["P"], "eig_check": chk}
 
 
 def lmi_bound(gains: Gains, E_xi_axes, E_eta_axes, W_axes=(0.0, 0.0, 0.0), m_tilde_max=0.0,
@@ -393,7 +405,8 @@ def lmi_bound(gains: Gains, E_xi_axes, E_eta_axes, W_axes=(0.0, 0.0, 0.0), m_til
     """Sum of the per-axis LMI bounds over x, y, z, phi, theta, psi, plus the mass term of e.
 
     ``E_*_axes``: per-axis bounds of |d_dot|; ``W_axes``: per-axis bounds of the mass-coupling
-    input m_tilde (U_bar + l a)_i / (m_Q + m_L); ``m_tilde_max``: bound of |m_tilde|.
+    input m_tilde (W + l a)_i / (m_Q + m_L) (corrected model, :mod:`analysis.bounds`);
+    ``m_tilde_max``: bound of |m_tilde|.
     """
     axes = []
     for i in range(3):
@@ -408,16 +421,71 @@ def lmi_bound(gains: Gains, E_xi_axes, E_eta_axes, W_axes=(0.0, 0.0, 0.0), m_til
             "checks": [a["eig_check"] for a in axes], "solver": "CLARABEL (SDP)"}
 
 
+def _hover_swing(ctrl, plant):
+    """Max real part of the hover closed-loop poles and the swing mode's damping ratio."""
+    import control
+
+    from .loops import (
+        Q_NAMES,
+        QD_NAMES,
+        XC_NAMES,
+        _swing_mode,
+        closed_loop_iosys,
+        equilibrium,
+        hover_reference,
+        modes,
+    )
+
+    ref = hover_reference()
+    xe = equilibrium(ctrl, plant, ref)
+    A = control.linearize(closed_loop_iosys(ctrl, plant, ref), xe, np.zeros(8)).A
+    md = modes(A, Q_NAMES + QD_NAMES + XC_NAMES)
+    sw = _swing_mode(md)
+    return {"max_real_pole": float(max(m["re"] for m in md)),
+            "swing_damping": sw["zeta"] if sw else None,
+            "swing_rad_s": sw["wn_rad_s"] if sw else None}
+
+
+def _run_inputs(run, plant, masses, seed, sc):
+    """K (printed regressor), E (at the run's step) and the LMI check of one run."""
+    from .bounds import lmi_check
+    from .lyapunov import K_series, disturbance_rate_bounds
+
+    Ks = K_series(run.result, 0, plant)
+    Ks = Ks[np.isfinite(Ks)]
+    E = disturbance_rate_bounds(sc.wind, plant, sc.dt, run.result.meta["t_final"], seed,
+                                m_l_min=min(masses))
+    ctrl = run.scenario.controllers["designed"]
+    lm = lmi_check(run, 0, ctrl, plant)
+    return {"K_min": float(Ks.min()), "K_max": float(Ks.max()), "E": E, "lmi": lm}
+
+
+def _lmi_total(lm, run, plant, gamma1):
+    """Sum of the per-axis LMI bounds plus the mass term sup m_tilde^2/(gamma1 m_min) of e."""
+    if not lm["axes"]:
+        return math.nan
+    r = run.result
+    mt = np.nanmax(np.abs(r.series("m_l")[0, :, 0] - r.series("m_hat")[0, :, 0]))
+    m_min = plant.m_q + float(np.nanmin(r.series("m_l")[0, :, 0]))
+    return float(sum(a["bound"] for a in lm["axes"].values()) + mt**2 / (gamma1 * m_min))
+
+
 def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: int = 1) -> dict:
     """Everything ``quadload tune --json`` reports: the searched gains, the bounds (paper's and
-    LMI) for the paper's and the tuned gains, and Scenario 3 re-simulated with both."""
+    LMI) for the paper's and the tuned gains, and Scenario 3 re-simulated with both.
+
+    K and E for the search come from the paper gains' run (before the fact); the tuned gains'
+    own run then supplies K, E, W and m_tilde again, and 2b/a and the LMI bound are recomputed
+    on it (``after_the_fact``: bounds of that run, not a priori guarantees).
+    """
     from quadload.scenarios import builtin_scenario, controller_summary, run_scenario
 
-    from .lyapunov import K_series, disturbance_rate_bounds, error_series
+    from .lyapunov import assumption4, corrected_conditions, error_series
 
     lim = lim or Limits()
     sc = builtin_scenario(3).with_overrides(seed=seed)
     plant = sc.plant
+    masses = sc.mass_schedule.masses
     paper = Gains()
 
     def run_with(g):
@@ -426,67 +494,77 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
         return run_scenario(s, t_final=t_final)
 
     run_p = run_with(paper)
-    Ks = K_series(run_p.result, 0, plant)
+    inp_p = _run_inputs(run_p, plant, masses, seed, sc)
     tf = run_p.result.meta["t_final"]
-    E = disturbance_rate_bounds(sc.wind, plant, sc.dt, tf, seed,
-                                m_l_min=min(sc.mass_schedule.masses))
-    K_min = lim.K_min if lim.K_min is not None else float(Ks.min())
-    K_max = lim.K_max if lim.K_max is not None else float(Ks.max())
+    E = inp_p["E"]
+    K_min = lim.K_min if lim.K_min is not None else inp_p["K_min"]
+    K_max = lim.K_max if lim.K_max is not None else inp_p["K_max"]
     E_xi = lim.E_xi if lim.E_xi is not None else E["xi"]
     E_eta = lim.E_eta if lim.E_eta is not None else E["eta"]
     lim = Limits(**{**{f.name: getattr(lim, f.name) for f in fields(Limits)},
-                    "m_l": max(sc.mass_schedule.masses)})
+                    "m_l": max(masses)})
     found = search_gains(lim, plant, K_min, K_max, E_xi, E_eta)
     tuned = found["gains"]
     run_t = run_with(tuned)
-    import control
-
-    from .loops import closed_loop_iosys, equilibrium, hover_reference
-
-    def hover_max_re(g):
-        c = sc.controllers["designed"].replace(gains=g)
-        ref = hover_reference()
-        xe = equilibrium(c, plant, ref)
-        return float(control.linearize(closed_loop_iosys(c, plant, ref), xe,
-                                       np.zeros(8)).poles().real.max())
+    inp_t = _run_inputs(run_t, plant, masses, seed, sc)
+    after = bound_constants(tuned, plant.replace(m_l=lim.m_l), inp_t["K_min"], inp_t["K_max"],
+                            inp_t["E"]["xi"], inp_t["E"]["eta"])
 
     def sim_stats(run):
         s = controller_summary(run, 0)
         es = error_series(run.result, 0, plant, run.scenario.controllers["designed"].gains)
         win = es["t"] >= run.result.window[0]
-        return {"status": s["status"], "max_abs_error": s["max_abs_error"],
-                "max_swing_rad": s["max_swing_rad"], "effort": s["effort"],
-                "peak_e_window": float(es["e"][win].max()) if win.any() else math.nan}
+        ok = s["status"] == "finished"
+        return {"status": s["status"], "reason": s["reason"], "t_end_s": s["t_end_s"],
+                "max_abs_error": s["max_abs_error"] if ok else None,
+                "max_swing_rad": s["max_swing_rad"] if ok else None,
+                "effort": s["effort"] if ok else None,
+                "peak_e_window": float(es["e"][win].max()) if (ok and win.any()) else None}
 
     sp, st = sim_stats(run_p), sim_stats(run_t)
-    # LMI inputs: per-axis wind-rate bounds at the run's step (the same draws as E) and the
-    # mass-coupling bound
-    exi, eeta = E["xi_axes"], E["eta_axes"]
-    mt = np.abs(run_p.result.series("m_l")[0, :, 0] - run_p.result.series("m_hat")[0, :, 0])
-    mt_max = float(np.nanmax(mt))
-    W = mt_max * math.sqrt(K_max / (plant.m_q + min(sc.mass_schedule.masses)))
-    lmi_p = lmi_bound(paper, exi, eeta, (W,) * 3, mt_max, plant.m_q + lim.m_l)
-    lmi_t = lmi_bound(tuned, exi, eeta, (W,) * 3, mt_max, plant.m_q + lim.m_l)
+    ctrl_d = sc.controllers["designed"]
+    hv = {"paper": _hover_swing(ctrl_d.replace(gains=paper), plant),
+          "tuned": _hover_swing(ctrl_d.replace(gains=tuned), plant),
+          "primary_vertex": _hover_swing(ctrl_d.replace(gains=found["primary_gains"]), plant)}
+    lmi_p = _lmi_total(inp_p["lmi"], run_p, plant, paper.gamma1)
+    lmi_t = _lmi_total(inp_t["lmi"], run_t, plant, tuned.gamma1)
     b_paper = bound_of(paper, plant, K_min, K_max, E_xi, E_eta, lim.m_l)
+    m_min = plant.m_q + min(masses)
+    a4 = assumption4(sc.wind)
     return {
         "gains": tuned.to_dict(),
+        "primary_gains": found["primary_gains"].to_dict(),
+        "secondary_objective": found["secondary_objective"],
+        "objective": "printed 2b/a of Theorem 1 (K, E from the paper gains' Scenario 3 run)",
+        "assumption_4": a4,
         "conditions_satisfied": all(c["holds"] for c in conditions(tuned, plant, lim.m_l)),
+        "corrected_conditions_satisfied": all(c["holds"] for c in
+                                              corrected_conditions(tuned, m_min)),
         "bound_paper": b_paper, "bound_tuned": found["bound"],
         "bound_tuned_substituted": found["bound_substituted"],
-        "lmi_bound_paper": lmi_p["bound"], "lmi_bound_tuned": lmi_t["bound"],
-        "lmi_detail": {"paper": lmi_p, "tuned": lmi_t,
-                       "inputs": {"E_xi_axes": exi.tolist(), "E_eta_axes": eeta.tolist(),
-                                  "W_mass": W, "m_tilde_max": mt_max}},
+        "after_the_fact": {
+            "note": "K, E, W and m_tilde recomputed on the tuned gains' own run: bounds of that "
+                    "run, after the fact",
+            "K": {"min": inp_t["K_min"], "max": inp_t["K_max"]},
+            "E": {"xi": inp_t["E"]["xi"], "eta": inp_t["E"]["eta"]},
+            "a": after["a"], "b": after["b"], "bound": after["bound"],
+            "lmi": inp_t["lmi"]},
+        "lmi_bound_paper": lmi_p, "lmi_bound_tuned": lmi_t,
+        "lmi_detail": {"paper": inp_p["lmi"], "tuned": inp_t["lmi"],
+                       "note": "each run's LMI bound with that run's own inputs (corrected "
+                               "error model, analysis.bounds); totals add the mass term"},
         "simulated_peak_error_paper": sp["peak_e_window"],
         "simulated_peak_error_tuned": st["peak_e_window"],
-        "simulation": {"paper": sp, "tuned": st, "t_final_s": tf, "seed": seed},
-        "hover_linear_max_real_pole": {"paper": hover_max_re(paper), "tuned": hover_max_re(tuned),
-                                       "note": "Theorem 1 ignores the swing; the linearised "
-                                               "loop says whether the swing mode stays damped"},
+        "simulation": {"paper": sp, "tuned": st, "t_final_s": tf, "seed": seed, "n_seeds": 1},
+        "hover_linear_max_real_pole": {k: v["max_real_pole"] for k, v in hv.items()} | {
+            "note": "Theorem 1 ignores the swing; the linearised loop says whether the swing "
+                    "mode stays damped"},
+        "hover_swing_damping": {k: v["swing_damping"] for k, v in hv.items()},
         "solver": found["solver"], "status": found["status"],
         "dqcp_check": {"bound": found["dqcp_bound"], "status": found["dqcp_status"],
                        "solver": found["dqcp_solver"], "relative_gap": found["gap"]},
         "min_constraint_slack": found["min_slack"], "binding_constraints": found["binding"],
+        "binding_a_terms": found["a_binding"],
         "K": {"min": K_min, "max": K_max}, "E": {"xi": E_xi, "eta": E_eta, "dt_s": sc.dt},
         "limits": {f.name: getattr(lim, f.name) for f in fields(Limits)},
     }
@@ -503,4 +581,11 @@ def print_summary(out) -> None:
     print(f"  LMI bound: paper {out['lmi_bound_paper']:.6g}, tuned {out['lmi_bound_tuned']:.6g}")
     print(f"  simulated peak e (window): paper {out['simulated_peak_error_paper']:.6g}, tuned "
           f"{out['simulated_peak_error_tuned']:.6g}")
-    print("  binding: " + "; ".join(out["binding_constraints"][:8]))
+    print(f"  secondary objective: {out['secondary_objective']}")
+    print(f"  after the fact (tuned run's own K, E): 2b/a = {out['after_the_fact']['bound']:.6g}")
+    hs = out["hover_swing_damping"]
+    print(f"  hover swing damping: paper {hs['paper']:.4g}, tuned {hs['tuned']:.4g}, LP vertex "
+          f"{hs['primary_vertex']:.4g}")
+    print(f"  binding ({len(out['binding_constraints'])}): "
+          + "; ".join(out["binding_constraints"]))
+    print(f"  a limited by: {', '.join(out['binding_a_terms'])}")

@@ -131,3 +131,24 @@ def test_cli_tune_json_and_infeasible_limits(tmp_path, capsys):
     assert main(["tune", "--limits", str(f), "--json"]) == 2
     err = capsys.readouterr().err
     assert "k4[0]" in err and "conflicts" in err
+
+
+def test_secondary_objective_keeps_the_bound_and_lowers_the_gain_norm():
+    lim = Limits()
+    sec = search_gains(lim, PLANT, **KW)
+    pri = search_gains(lim, PLANT, secondary=None, **KW)
+    assert sec["bound_substituted"] == pytest.approx(pri["bound"], rel=1e-7)
+
+    def norm(g):
+        return sum(sum(getattr(g, k)) / getattr(lim, f"{k}_max")
+                   for k in ("c1", "k1", "c2", "k2", "k3", "k4")) + g.gamma2 / g.gamma1 / 5.0
+
+    assert norm(sec["gains"]) < 0.7 * norm(pri["gains"])
+    # every limit the vertex sits on is listed, however many (the old list stopped at 12)
+    g = pri["gains"]
+    at_limit = [f"{k}[{i}] <= {k}_max" for k in ("c1", "k1", "c2", "k2", "k3", "k4")
+                for i, v in enumerate(getattr(g, k)) if abs(v - getattr(lim, f"{k}_max")) < 1e-7]
+    assert len(at_limit) > 12
+    for lab in at_limit:
+        assert any(b.startswith(lab) for b in pri["binding"]), lab
+    assert len(pri["binding"]) >= len(at_limit)
