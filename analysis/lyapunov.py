@@ -507,8 +507,10 @@ def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | Non
         out["V_bound"] = None
     if lmi:
         from .bounds import lmi_check
+        from .dtfree import dt_free_summary
 
         out["lmi"] = lmi_check(run, idx, ctrl, plant)
+        out["dt_free"] = dt_free_summary(run, idx, ctrl, plant)
     return out
 
 

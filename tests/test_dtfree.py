@@ -1,0 +1,127 @@
+"""dt-free bounds (issue 11): closed forms, sample means over seeds, and independence of dt."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy import linalg
+
+from analysis.bounds import axis_states
+from analysis.dtfree import (
+    _wind_model,
+    mean_square_bound,
+    peak_to_peak_axis,
+    peak_to_peak_bound,
+    smoothed_rate_bound,
+)
+from quadload.params import PlantParams, WindParams
+from quadload.scenarios import builtin_scenario, run_scenario
+
+PLANT = PlantParams()
+
+
+def test_observer_error_peak_gain_is_two():
+    # d_tilde = s/(s + k) d: impulse response delta - k e^(-kt), L1 norm 1 + 1 = 2
+    for k in (3.0, 20.0):
+        b = peak_to_peak_axis(1.0, 1.0, k, 1.0)
+        assert b["d_tilde_gain"] == pytest.approx(2.0, rel=2e-3)
+    # the gain is reached: integrate d_hat' = k (d - d_hat) (Euler, independent of the code
+    # above) for d = -1 then +1; just after the flip d_tilde = d - d_hat = 2 - O(dt)
+    k, dt = 5.0, 1e-4
+    d_hat, peak = -1.0, 0.0
+    for j in range(40000):
+        d = -1.0 if j < 20000 else 1.0
+        peak = max(peak, abs(d - d_hat))
+        d_hat += dt * k * (d - d_hat)
+    assert peak == pytest.approx(2.0, abs=1e-3)
+
+
+@pytest.fixture(scope="module")
+def wind_runs():
+    sc = builtin_scenario(1)
+    sc = sc.with_overrides(controllers={"designed": sc.controllers["designed"]})
+    return run_scenario(sc, runs=12, t_final=6.0)
+
+
+def test_peak_to_peak_bound_holds_on_wind_runs(wind_runs):
+    run = wind_runs
+    ctrl = run.scenario.controllers["designed"]
+    for i in (0, 5):
+        out = peak_to_peak_bound(run, i, ctrl, run.scenario.plant)
+        assert out["holds"]
+        for ax, v in out["axes"].items():
+            assert v["bound"] >= v["simulated_peak"] > 0, ax
+            assert v["d_tilde_peak_bound"] >= v["d_tilde_simulated_peak"], ax
+
+
+def test_mean_square_bound_above_the_sample_mean_over_seeds(wind_runs):
+    run = wind_runs
+    sc = run.scenario
+    ctrl = sc.controllers["designed"]
+    n = len(run.seeds)
+    states = [axis_states(run.result, i, sc.plant, ctrl) for i in range(n)]
+    W = [max(float(np.nanmax(np.abs(s["axes"][ax]["w_m"]))) for s in states) for ax in "xyz"]
+    ms = mean_square_bound(ctrl.gains, sc.wind, sc.plant, sc.plant.m_total, W=W)
+    t = states[0]["t"]
+    for ax, b in ms.items():
+        x2 = np.mean([np.sum(s["axes"][ax]["x"] ** 2, axis=1) for s in states], axis=0)
+        x20 = x2[0]
+        env = b["bound"] + max(x20 - b["bound"], 0.0) * np.exp(-b["alpha"] * t)
+        assert np.all(x2 <= env), ax
+        assert b["bound"] < math.inf
+
+
+def _fd_rate_std(wind, tau, dt, n=40000, seed=2):
+    """Std of finite-difference rates of the (smoothed) x gust from exact discretisation."""
+    A, Bn, C = _wind_model(wind, tau)
+    k = A.shape[0]
+    M = np.zeros((2 * k, 2 * k))
+    M[:k, :k] = -A
+    M[:k, k:] = Bn @ Bn.T
+    M[k:, k:] = A.T
+    F = linalg.expm(M * dt)
+    Ad = F[k:, k:].T
+    Qd = Ad @ F[:k, k:]
+    lam, vec = np.linalg.eigh(0.5 * (Qd + Qd.T))
+    Ld = vec * np.sqrt(np.clip(lam, 0, None))
+    S = linalg.solve_continuous_lyapunov(A, -Bn @ Bn.T)
+    lam, vec = np.linalg.eigh(0.5 * (S + S.T))
+    x = (vec * np.sqrt(np.clip(lam, 0, None))) @ np.random.default_rng(seed).normal(size=k)
+    nz = np.random.default_rng(seed + 1).normal(size=(n, k))
+    g = np.empty(n)
+    for i in range(n):
+        g[i] = C[0] @ x
+        x = Ad @ x + Ld @ nz[i]
+    return float(np.std(np.diff(g)) / dt)
+
+
+def test_smoothed_wind_rate_does_not_depend_on_dt():
+    w = WindParams()
+    tau = w.span / w.airspeed_used
+    raw = [_fd_rate_std(w, None, dt) for dt in (2e-3, 1e-3)]
+    smooth = [_fd_rate_std(w, tau, dt) for dt in (2e-3, 1e-3)]
+    # white-noise driven: the finite-difference rate grows like dt^-1/2 ...
+    assert raw[1] / raw[0] == pytest.approx(math.sqrt(2), rel=0.1)
+    # ... smoothed: it converges, to the model's standard deviation of g_s' (no dt in it)
+    assert smooth[1] / smooth[0] == pytest.approx(1.0, abs=0.05)
+    A, Bn, C = _wind_model(w, tau)
+    S = linalg.solve_continuous_lyapunov(A, -Bn @ Bn.T)
+    std_model = math.sqrt((C @ A @ S @ A.T @ C.T)[0, 0])
+    assert smooth[1] == pytest.approx(std_model, rel=0.1)
+    E = smoothed_rate_bound(w, PLANT, PLANT.m_total)
+    assert E["tau_s"] == pytest.approx(0.045) and E["E_xi"] > 0
+    assert smoothed_rate_bound(w, PLANT, PLANT.m_total)["E_xi"] == E["E_xi"]  # seeded
+
+
+def test_cli_theorem_json_has_dt_free_bounds(capsys):
+    import json
+
+    from quadload.cli import main
+
+    assert main(["theorem", "--scenario", "3", "--t-final", "4", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    d = out["dt_free"]
+    assert d["peak_to_peak"]["holds"] is True
+    for v in d["mean_square"]["axes"].values():
+        assert v["bound"] >= v["simulated_time_mean"]
+    assert d["smoothed_wind"]["tau_s"] == pytest.approx(0.045)
