@@ -548,3 +548,63 @@ def print_summary(out) -> None:
         print(f"  LMI bound ({lm['status']}): holds = {lm['holds']}")
         for ax, v in lm["axes"].items():
             print(f"      {ax}: bound {v['bound']:.4g}, simulated peak {v['simulated_peak']:.4g}")
+
+
+def errata_lines() -> list:
+    """The corrections of Theorem 1 as report lines (errata page)."""
+    return [f"{e['where']}: printed {e['printed']} -> {e['corrected']} ({e['reason']})"
+            for e in THEOREM_ERRATA]
+
+
+def report_lines(out) -> list:
+    """The Theorem 1 page of the report as text lines (both readings, Assumption 4, the
+    empirical check, the LMI and the dt-free bounds beside simulation)."""
+    r = out["run"]
+    a4 = out["assumptions"]["4"]
+    L = [f"run: {r['source']}, {r['controller']} controller, seed {r['seed']} "
+         f"({r['n_seeds']} seed), {r['status']}",
+         f"Assumption 4 (|d_dot| <= E): {'holds' if a4['holds'] else 'FAILS'} -- {a4['why']}",
+         ""]
+    for key, title in (("printed", "As printed"), ("corrected", "Corrected (derivation in "
+                                                              "analysis/lyapunov.py)")):
+        rd = out[key]
+        L.append(f"{title}: conditions {'satisfied' if rd['satisfied'] else 'NOT satisfied'}; "
+                 f"a = {_f(rd['a'])} (limited by {rd['a_limited_by']}), b = {_f(rd['b'])}, "
+                 f"2b/a = {_f(rd['bound'])}")
+        for c in rd["conditions"]:
+            if not c["holds"] or c["name"].startswith(("gamma", "k3[0]")):
+                L.append(f"    [{'ok' if c['holds'] else 'FAIL'}] {c['name']}: value "
+                         f"{c['value']:.4g}, threshold {c['threshold']:.4g}")
+        L.append(f"    verdict: {rd['verdict']}")
+    L.append(f"Table 3's gains satisfy the corrected conditions: "
+             f"{'yes' if out['corrected']['paper_gains_satisfy'] else 'no'}")
+    emp = out["empirical"]
+    L.append(f"empirical (printed 2b/a): {emp['text']}")
+    E = out["E"]
+    L.append(f"finite-difference E at dt = {E['dt_s']:g} s: E_xi {_f(E['xi'])}, E_eta "
+             f"{_f(E['eta'])} (" + ", ".join(f"{s} s: {_f(v['xi'], '.3g')}/{_f(v['eta'], '.3g')}"
+                                            for s, v in E["by_step"].items()) + ")")
+    if "lmi" in out and out["lmi"]["axes"]:
+        lm = out["lmi"]
+        L += ["", f"LMI bound on |(e1, e2, d_tilde)|^2 per axis, corrected error model, inputs "
+                  f"from this run: holds = {lm['holds']}",
+              f"    {'axis':<7}{'bound':>12}{'simulated peak':>16}{'reachable peak':>16}"]
+        for ax, v in lm["axes"].items():
+            L.append(f"    {ax:<7}{v['bound']:12.4g}{v['simulated_peak']:16.4g}"
+                     f"{v['reachable_peak']:16.4g}")
+    d = out.get("dt_free")
+    if d and d.get("peak_to_peak"):
+        L += ["", "dt-free bounds (analysis/dtfree.py), per axis, beside simulation:",
+              f"    {'axis':<7}{'peak-to-peak':>13}{'sim peak':>11}{'mean-square':>13}"
+              f"{'sim mean':>11}"]
+        ms = (d.get("mean_square") or {}).get("axes", {})
+        for ax, v in d["peak_to_peak"]["axes"].items():
+            m = ms.get(ax)
+            L.append(f"    {ax:<7}{v['bound']:13.4g}{v['simulated_peak']:11.4g}"
+                     + (f"{m['bound']:13.4g}{_f(m['simulated_time_mean']):>11}" if m else ""))
+        sw = d.get("smoothed_wind")
+        if sw:
+            L.append(f"    smoothed wind (tau = {sw['tau_s']:.3g} s): E_xi {sw['E_xi']:.4g}, "
+                     f"E_eta {sw['E_eta']:.4g} (model property, dt-free); corrected 2b/a "
+                     f"with it {_f(sw['corrected_bound'])}")
+    return L

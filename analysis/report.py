@@ -57,6 +57,12 @@ ERRATA_APPLIED = [
 ]
 
 
+def _theorem_errata() -> list:
+    from .lyapunov import errata_lines
+
+    return errata_lines()
+
+
 class Doc:
     """Pages of the report (matplotlib figures) written to one PdfPages."""
 
@@ -250,7 +256,10 @@ def fig_theorem(th):
     t = np.asarray(th["series"]["t"])
     e = np.asarray(th["series"]["e"])
     ax.semilogy(t, e, color=COLORS["designed"], lw=0.9, label="e(t), designed, Scenario 3")
-    ax.axhline(th["bound"], color="#d62728", ls="--", label=f"2b/a = {_g(th['bound'])}")
+    if th["bound"] is not None and math.isfinite(th["bound"]):
+        ax.axhline(th["bound"], color="#d62728", ls="--",
+                   label=f"printed 2b/a = {_g(th['bound'])} (not applicable: Assumption 4 "
+                   f"{'holds' if th['assumptions']['4']['holds'] else 'fails'})")
     ax.set_xlabel("time t [s]")
     ax.set_ylabel("e(t) [mixed units, as in Theorem 1]")
     ax.grid(alpha=0.3, which="both")
@@ -264,6 +273,7 @@ def fig_bounds(tu):
     labels = ["2b/a", "LMI bound", "simulated peak e"]
     p = [tu["bound_paper"], tu["lmi_bound_paper"], tu["simulated_peak_error_paper"]]
     q = [tu["bound_tuned"], tu["lmi_bound_tuned"], tu["simulated_peak_error_tuned"]]
+    p, q = ([math.nan if v is None else v for v in x] for x in (p, q))
     x = np.arange(3)
     ax.bar(x - 0.2, p, 0.4, label="paper gains (Table 3)", color=COLORS["designed"])
     ax.bar(x + 0.2, q, 0.4, label="tuned gains", color=COLORS["smc"])
@@ -413,7 +423,7 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
     from .tuning import Limits, tune_summary
 
     th = stage("theorem", lambda: theorem_summary(gains=gains, scenario=3, seed=seed,
-                                                  run=None, t_final=t_final))
+                                                  run=None, t_final=t_final, lmi=True))
     tu = stage("tuning", lambda: tune_summary(Limits(), t_final=t_final, seed=seed))
 
     def _loops():
@@ -468,13 +478,11 @@ def _pages(doc, plant, wind, gains, model, windres, scen, th, tu, lp, Pl, Kl, se
             lines.append("      " + ln)
         for ln in textwrap.wrap("evidence: " + c["evidence"], 95):
             lines.append("      " + ln)
-    bound_holds = th["empirical"]["t_prime"] is not None
-    lines.append(f"T1  {'HOLDS' if bound_holds else 'DOES NOT HOLD':<14} Theorem 1: e(t) <= 2b/a "
-                 "after some t'")
-    t1 = (f"2b/a = {_g(th['bound'])} against max e = {_g(th['empirical']['max_e'])} on Scenario "
-          f"3 (seed {seed}); the bound is dominated by E_eta = {_g(th['E']['eta'])} at dt = "
-          f"{th['E']['dt_s']:g} s. Gain conditions with the paper's gains: "
-          f"{'satisfied' if th['satisfied'] else 'NOT satisfied'}. The theorem ignores the swing;"
+    vp, vc = th["verdict"]["printed"], th["verdict"]["corrected"]
+    lines.append(f"T1  {vp.split(' (')[0].upper():<14} Theorem 1 as printed; corrected "
+                 f"reading: {vc.split(' (')[0]}")
+    t1 = (f"printed: {vp}; corrected: {vc}. Empirical check on Scenario 3 (seed {seed}, "
+          f"1 seed): {th['empirical']['text']}. The theorem ignores the swing;"
           f" the linearised hover loop has max Re(pole) = "
           f"{_g(lp['points'][0]['max_real_pole'])} 1/s and swing damping ratio "
           f"{_g(lp['swing_mode']['closed_loop_damping'])}.")
@@ -510,6 +518,8 @@ def _pages(doc, plant, wind, gains, model, windres, scen, th, tu, lp, Pl, Kl, se
               "equations of Eq. (1)-(3) at 120 random states and parameter sets (relative error "
               "< 1e-10), by energy conservation, and by the hover swing frequency."),
         ("h", "Corrections applied (ERRATA.md)"), ("mono", [f"- {e}" for e in ERRATA_APPLIED]),
+        ("h", "Theorem 1 corrections (analysis/lyapunov.py)"),
+        ("mono", [f"- {e}" for e in _theorem_errata()]),
         ("h", "Checks in this run"),
         ("mono", [f"relative drift of E - U.xi over 10 s (RK4, dt = 1 ms): "
                   f"{model['max_drift']:.3e}",
@@ -615,38 +625,27 @@ def _pages(doc, plant, wind, gains, model, windres, scen, th, tu, lp, Pl, Kl, se
                        f"(paper-equivalent figure), seed {run.seeds[0]}.")
 
     # ---------------------------------------------------------------- theorem 1
-    cl = [f"[{'ok' if c['holds'] else 'FAIL'}] {c['name']:<28} value {c['value']:<8.4g} "
-          f"margin {c['margin']:+.4g}" for c in th["conditions"]]
-    by = th["E"]["by_step"]
-    lines = [f"K = |U_bar + l a|^2/(m_Q + m_L) over the run: min {_g(th['K']['min'])}, max "
-             f"{_g(th['K']['max'])} ({th['K']['source']})",
-             f"E_xi = sup|d_xi_dot| = {_g(th['E']['xi'])}, E_eta = {_g(th['E']['eta'])} at dt = "
-             f"{th['E']['dt_s']:g} s; at coarser steps: " + ", ".join(
-                 f"{s} s: {_g(v['xi'], 3)}/{_g(v['eta'], 3)}" for s, v in by.items()),
-             f"a = {_g(th['a'])} (limited by {th['a_limited_by']}), b = {_g(th['b'])}, "
-             f"2b/a = {_g(th['bound'])}, b/a (on V) = {_g(th['V_bound'])}",
-             f"empirical: max e = {_g(th['empirical']['max_e'])}; e <= 2b/a from t' = "
-             f"{_g(th['empirical']['t_prime'])} s"]
+    from .lyapunov import report_lines as theorem_lines
+
     doc.text("Theorem 1", [
-        ("p", "Conditions of Theorem 1 with the paper's gains, the constants a and b with K "
-              "bounded below (in a) and above (in b) over the run, and E from the run's own "
-              "wind draws. Because the Dryden filters are driven by white noise, d has no "
-              "bounded derivative in continuous time: E grows like dt^(-1/2), which makes 2b/a "
-              "as large as shown; it bounds e but says little about the tracking error."),
-        ("mono", cl), ("mono", lines)], section="Theorem 1")
+        ("p", "Theorem 1 in two readings: as printed, and corrected (the observer-error "
+              "equation carries k3, the mass law needs the regressor W + l a, the mass term of "
+              "a the factor gamma1 (m_Q + m_L), M at the lightest payload, m_L^2 at the "
+              "heaviest). Assumption 4 is checked from the wind model: with the Dryden "
+              "filters it fails, so the theorem is not applicable to that wind whatever the "
+              "figures. The LMI and the dt-free bounds are shown beside the simulated values "
+              "they bound."),
+        ("mono", theorem_lines(th))], section="Theorem 1")
     doc.figure(fig_theorem(th), "e(t) of Theorem 1 (with the squared mass-error term) along "
                "Scenario 3, designed controller, against 2b/a.")
 
     # ---------------------------------------------------------------- tuning
-    g = tu["gains"]
+    from .tuning import report_lines as tuning_lines
+
     lines = [f"solver {tu['solver']}: status {tu['status']}; DQCP bisection check "
              f"{_g(tu['dqcp_check']['bound'], 8)} (relative gap "
              f"{_g(tu['dqcp_check']['relative_gap'], 2)}); min constraint slack "
-             f"{_g(tu['min_constraint_slack'], 3)}",
-             "tuned gains: " + ", ".join(f"{k} = {[round(v, 3) for v in g[k]]}" for k in
-                                         ("c1", "k1", "c2", "k2", "k3", "k4")),
-             f"             gamma1 = {g['gamma1']:.4g}, gamma2 = {g['gamma2']:.4g}",
-             "binding constraints:"] + ["  " + b for b in tu["binding_constraints"][:12]]
+             f"{_g(tu['min_constraint_slack'], 3)}"] + tuning_lines(tu)
     sp, st = tu["simulation"]["paper"], tu["simulation"]["tuned"]
     lines += ["", f"{'':<26}{'paper gains':>18}{'tuned gains':>18}",
               f"{'2b/a':<26}{_g(tu['bound_paper']):>18}{_g(tu['bound_tuned']):>18}",
@@ -655,14 +654,17 @@ def _pages(doc, plant, wind, gains, model, windres, scen, th, tu, lp, Pl, Kl, se
               f"{'simulated peak e':<26}{_g(tu['simulated_peak_error_paper']):>18}"
               f"{_g(tu['simulated_peak_error_tuned']):>18}"]
     for ax in ("x", "y", "z"):
-        lines.append(f"{'max |e_' + ax + '| [m]':<26}{_g(sp['max_abs_error'][ax]):>18}"
-                     f"{_g(st['max_abs_error'][ax]):>18}")
+        lines.append(f"{'max |e_' + ax + '| [m]':<26}{_g((sp['max_abs_error'] or {}).get(ax)):>18}"
+                     f"{_g((st['max_abs_error'] or {}).get(ax)):>18}")
     for key, lab in (("thrust_rms_N", "thrust rms [N]"), ("thrust_peak_N", "thrust peak [N]"),
                      ("torque_rms_Nm", "torque rms [Nm]"), ("torque_peak_Nm",
                                                             "torque peak [Nm]")):
-        lines.append(f"{lab:<26}{_g(sp['effort'][key]):>18}{_g(st['effort'][key]):>18}")
-    lines.append(f"{'max swing [rad]':<26}{_g(max(sp['max_swing_rad'].values())):>18}"
-                 f"{_g(max(st['max_swing_rad'].values())):>18}")
+        lines.append(f"{lab:<26}{_g((sp['effort'] or {}).get(key)):>18}"
+                     f"{_g((st['effort'] or {}).get(key)):>18}")
+    sw_p, sw_t = (max(x["max_swing_rad"].values()) if x["max_swing_rad"] else None
+                  for x in (sp, st))
+    lines.append(f"{'max swing [rad]':<26}{_g(sw_p):>18}{_g(sw_t):>18}")
+    lines.append(f"{'run status':<26}{sp['status']:>18}{st['status']:>18}")
     hv = tu["hover_linear_max_real_pole"]
     lines.append(f"{'hover max Re(pole) [1/s]':<26}{_g(hv['paper']):>18}{_g(hv['tuned']):>18}")
     doc.text("Gain tuning", [

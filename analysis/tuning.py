@@ -589,3 +589,26 @@ def print_summary(out) -> None:
     print(f"  binding ({len(out['binding_constraints'])}): "
           + "; ".join(out["binding_constraints"]))
     print(f"  a limited by: {', '.join(out['binding_a_terms'])}")
+
+
+def report_lines(tu) -> list:
+    """The gain-tuning page of the report as text lines."""
+    g = tu["gains"]
+    af = tu["after_the_fact"]
+    hs = tu["hover_swing_damping"]
+    L = [f"objective: {tu['objective']}; Assumption 4 "
+         f"{'holds' if tu['assumption_4']['holds'] else 'fails'} for this wind, so the "
+         "objective is a figure of merit at dt, not a guarantee",
+         f"secondary objective: {tu['secondary_objective']}",
+         "tuned gains: " + ", ".join(f"{k} = {[round(v, 3) for v in g[k]]}" for k in
+                                     ("c1", "k1", "c2", "k2", "k3", "k4")),
+         f"             gamma1 = {g['gamma1']:.4g}, gamma2 = {g['gamma2']:.4g}",
+         f"corrected conditions satisfied by the tuned gains: "
+         f"{tu['corrected_conditions_satisfied']}",
+         f"hover swing damping ratio: paper {hs['paper']:.3g}, tuned {hs['tuned']:.3g}, first "
+         f"LP vertex {hs['primary_vertex']:.3g}",
+         f"after the fact (tuned run's own K, E): 2b/a = {af['bound']:.4g}",
+         f"a limited by: {', '.join(tu['binding_a_terms'])}",
+         f"binding constraints ({len(tu['binding_constraints'])}):"]
+    L += ["  " + b for b in tu["binding_constraints"]]
+    return L
