@@ -180,6 +180,21 @@ def cmd_theorem(args) -> int:
         scenario = load_scenario(args.config)  # validated before any run starts
     else:
         scenario = args.scenario
+    if args.strict:
+        # the conditions depend on the gains and the payloads only: refuse before any run
+        from analysis.lyapunov import _scenario_of, conditions
+
+        sc, _ = _scenario_of(scenario)
+        name = "designed" if "designed" in sc.controllers else list(sc.controllers)[0]
+        g = gains or sc.controllers[name].gains
+        bad = [c for c in conditions(g, sc.plant, min(sc.mass_schedule.masses))
+               if not c["holds"]]
+        if bad:
+            c = bad[0]
+            print(f"quadload theorem: Theorem 1 condition {c['name']} fails: value "
+                  f"{c['value']:.6g}, threshold {c['threshold']:.6g}"
+                  + (f" (and {len(bad) - 1} more)" if len(bad) > 1 else ""), file=sys.stderr)
+            return 1
     out = theorem_summary(gains=gains, scenario=scenario, t_final=args.t_final, lmi=True)
     if args.json:
         emit_json(out)
@@ -358,7 +373,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="scenario TOML file whose run is checked (instead of --scenario)")
     th.add_argument("--t-final", type=_positive_float("t_final"), default=None,
                     help="shorten the run [s]")
-    th.add_argument("--strict", action="store_true", help="exit 1 if a condition fails")
+    th.add_argument("--strict", action="store_true",
+                    help="exit 1, before any run, if a printed condition of Theorem 1 fails "
+                         "(one line on stderr naming it)")
     th.add_argument("--json", action="store_true", help="machine-readable output")
     th.set_defaults(func=cmd_theorem)
 

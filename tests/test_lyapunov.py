@@ -102,7 +102,8 @@ def test_cli_theorem_strict_with_a_violating_gains_file(tmp_path, capsys):
     assert out["satisfied"] is False
     assert [c["name"] for c in out["conditions"] if not c["holds"]] == ["k1[0] > 0.5"]
     assert main(["theorem", "--gains", str(f), "--t-final", "2", "--strict"]) == 1
-    capsys.readouterr()
+    cap = capsys.readouterr()
+    assert cap.out == "" and cap.err.count("\n") == 1 and "k1[0] > 0.5" in cap.err
     f.write_text("[gains]\nk1 = [-1.0, 1.0, 2.0]\n")
     assert main(["theorem", "--gains", str(f), "--t-final", "2"]) == 2
     assert "k1[0]" in capsys.readouterr().err
@@ -196,3 +197,48 @@ def test_cli_theorem_config_file_reports_lmi(capsys, tmp_path):
     assert out["assumptions"]["4"]["holds"] is True
     assert main(["theorem", "--config", str(tmp_path / "missing.toml")]) == 2
     assert "missing.toml" in capsys.readouterr().err
+
+
+def test_K_at_hover_against_its_closed_form():
+    from analysis.loops import equilibrium, hover_reference
+    from analysis.lyapunov import K_series, true_regressor
+    from quadload.controllers import make_controller
+    from quadload.simulate import simulate
+
+    ref = hover_reference()
+    for law, phi_z in (("fixed", PLANT.g),
+                       # convergence law: m_hat settles at 0 and d_hat_z carries the weight,
+                       # U_z = m_Q (g - d_hat_z) = (m_Q + m_L) g, so W_z = g - d_hat_z
+                       ("convergence", PLANT.m_total * PLANT.g / PLANT.m_q)):
+        ctrl = make_controller("designed", mass_law=law, nominal_mass=PLANT.m_l)
+        xe = equilibrium(ctrl, PLANT, ref)
+        r = simulate(ctrl, plant=PLANT, reference=ref, t_final=0.5, q0=xe[:8], qd0=xe[8:16],
+                     xc0=xe[16:], log_every=10)
+        phi = true_regressor(r, 0, ctrl)
+        np.testing.assert_allclose(phi[:, 2], phi_z, rtol=1e-6)
+        np.testing.assert_allclose(phi[:, :2], 0.0, atol=1e-6)
+        K_true = np.sum(phi**2, axis=1) / PLANT.m_total
+        np.testing.assert_allclose(K_true, phi_z**2 / PLANT.m_total, rtol=1e-6)
+        # the printed U_bar lacks - d_hat: K from it is g^2/(m_Q + m_L) in both cases
+        np.testing.assert_allclose(K_series(r, 0, PLANT), PLANT.g**2 / PLANT.m_total, rtol=1e-6)
+
+
+def test_rate_bounds_recomputed_from_the_logged_wind_force():
+    from analysis.bounds import _rate_bounds
+    from quadload.scenarios import builtin_scenario, run_scenario
+
+    sc = builtin_scenario(1)
+    sc = sc.with_overrides(controllers={"designed": sc.controllers["designed"]}, seed=7,
+                           log_every=1)
+    run = run_scenario(sc, t_final=1.0)
+    fw = run.result.series("wind_force")[0]
+    m = PLANT.m_q + run.result.series("m_l")[0, :, 0]
+    dxi = np.abs(np.diff(fw[:, :3] / m[:, None], axis=0)).max(axis=0) / sc.dt  # [m/s^3]
+    deta = np.abs(np.diff(fw[:, 5:8] / np.array(PLANT.inertia), axis=0)).max(axis=0) / sc.dt
+    exi, eeta = _rate_bounds(run, 0, PLANT)
+    np.testing.assert_allclose(exi, dxi, rtol=1e-9)
+    np.testing.assert_allclose(eeta, deta, rtol=1e-9)
+    E = disturbance_rate_bounds(sc.wind, PLANT, sc.dt, 1.0, seed=7)
+    np.testing.assert_allclose(E["xi_axes"], dxi, rtol=1e-9)
+    assert E["xi"] == pytest.approx(np.linalg.norm(np.diff(fw[:, :3] / m[:, None], axis=0),
+                                                   axis=1).max() / sc.dt, rel=1e-9)
