@@ -159,7 +159,8 @@ def cmd_loops(args) -> int:
     from analysis.loops import loops_summary
 
     gains = _load_gains(args.gains)
-    out = loops_summary(gains=gains, at=args.at, plot_dir=args.plot)
+    out = loops_summary(gains=gains, at=args.at, plot_dir=args.plot,
+                        thrust_model=args.thrust_model)
     if args.json:
         emit_json(out)
     else:
@@ -172,8 +173,29 @@ def cmd_loops(args) -> int:
 def cmd_theorem(args) -> int:
     from analysis.lyapunov import theorem_summary
 
-    gains = _load_gains(args.gains)
-    out = theorem_summary(gains=gains, scenario=args.scenario, t_final=args.t_final)
+    gains = _load_gains(args.gains) if args.gains is not None else None
+    if args.config is not None:
+        from quadload.scenarios import load_scenario
+
+        scenario = load_scenario(args.config)  # validated before any run starts
+    else:
+        scenario = args.scenario
+    if args.strict:
+        # the conditions depend on the gains and the payloads only: refuse before any run
+        from analysis.lyapunov import _scenario_of, conditions
+
+        sc, _ = _scenario_of(scenario)
+        name = "designed" if "designed" in sc.controllers else list(sc.controllers)[0]
+        g = gains or sc.controllers[name].gains
+        bad = [c for c in conditions(g, sc.plant, min(sc.mass_schedule.masses))
+               if not c["holds"]]
+        if bad:
+            c = bad[0]
+            print(f"quadload theorem: Theorem 1 condition {c['name']} fails: value "
+                  f"{c['value']:.6g}, threshold {c['threshold']:.6g}"
+                  + (f" (and {len(bad) - 1} more)" if len(bad) > 1 else ""), file=sys.stderr)
+            return 1
+    out = theorem_summary(gains=gains, scenario=scenario, t_final=args.t_final, lmi=True)
     if args.json:
         emit_json(out)
     else:
@@ -334,18 +356,26 @@ def build_parser() -> argparse.ArgumentParser:
     lo = sub.add_parser("loops", help="linearised loop analysis (poles, margins, sensitivity)")
     lo.add_argument("--gains", default=None, help="TOML file with a [gains] table")
     lo.add_argument("--at", choices=["hover", "helix"], default="hover",
-                    help="operating point(s) of the linearisation")
+                    help="operating point(s) of the linearisation (helix: frozen-time)")
+    lo.add_argument("--thrust-model", choices=["commanded", "body"], default="commanded",
+                    help="plant thrust: the commanded inertial vector U (the paper's analysis) "
+                         "or |U| along the body z axis (physical)")
     lo.add_argument("--plot", default=None, help="folder for Bode/pole plots (PNG)")
     lo.add_argument("--json", action="store_true", help="machine-readable output")
     lo.set_defaults(func=cmd_loops)
 
     th = sub.add_parser("theorem", help="check Theorem 1's conditions and bound on a run")
     th.add_argument("--gains", default=None, help="TOML file with a [gains] table")
-    th.add_argument("--scenario", type=int, choices=[1, 2, 3], default=3,
-                    help="scenario whose run supplies K and E (default 3)")
+    th_src = th.add_mutually_exclusive_group()
+    th_src.add_argument("--scenario", type=int, choices=[1, 2, 3], default=3,
+                        help="built-in scenario whose run is checked (default 3)")
+    th_src.add_argument("--config", default=None,
+                        help="scenario TOML file whose run is checked (instead of --scenario)")
     th.add_argument("--t-final", type=_positive_float("t_final"), default=None,
                     help="shorten the run [s]")
-    th.add_argument("--strict", action="store_true", help="exit 1 if a condition fails")
+    th.add_argument("--strict", action="store_true",
+                    help="exit 1, before any run, if a printed condition of Theorem 1 fails "
+                         "(one line on stderr naming it)")
     th.add_argument("--json", action="store_true", help="machine-readable output")
     th.set_defaults(func=cmd_theorem)
 
