@@ -132,6 +132,7 @@ SPECTRUM_FORMS = ("paper", "exact")
 SCALE_CONVENTIONS = ("mil-hdbk-1797", "mil-f-8785c")
 DRAG_FORMS = ("signed", "literal")
 LOW_ALTITUDE_RULES = ("clamp", "extrapolate", "error")
+RATE_FORMS = ("standards", "printed")
 
 
 @dataclass(frozen=True)
@@ -173,6 +174,11 @@ class WindParams(_Validated):
     low_altitude : {"clamp", "extrapolate", "error"}
         Rule below 10 ft, where the standards' figures start: evaluate at 10 ft (default), use
         the formulas as they are, or refuse.
+    rate_form : {"standards", "printed"}
+        Stage that turns G_w, G_v into the gust rates q, r (Eq. 8). ``"standards"`` (default):
+        ``(s/V)/(T s + 1)``, which gives the (omega/V)^2 of Eq. (7) (ERRATA).
+        ``"printed"``: ``K/(T s + 1)``, ``K = 1/V``, as Eq. (8) prints it (no s); it does not
+        match Eq. (7) and makes r several times smaller (assumption A19).
     """
 
     w20: float = 10.0
@@ -188,6 +194,7 @@ class WindParams(_Validated):
     drag_sigma: tuple = (0.0025, 0.0025)
     drag_form: str = "signed"
     low_altitude: str = "clamp"
+    rate_form: str = "standards"
 
     def __post_init__(self):
         s = object.__setattr__
@@ -199,7 +206,8 @@ class WindParams(_Validated):
             pass  # no turbulence at all; the filters are not needed
         s(self, "span", check_positive("span", self.span))
         for name, allowed in (("form", SPECTRUM_FORMS), ("scales", SCALE_CONVENTIONS),
-                              ("drag_form", DRAG_FORMS), ("low_altitude", LOW_ALTITUDE_RULES)):
+                              ("drag_form", DRAG_FORMS), ("low_altitude", LOW_ALTITUDE_RULES),
+                              ("rate_form", RATE_FORMS)):
             val = getattr(self, name)
             if val not in allowed:
                 raise ValueError(f"{name}={val!r} is not valid; valid values: {list(allowed)}")
@@ -303,4 +311,7 @@ ASSUMPTIONS: tuple[Assumption, ...] = (
                "observers Eq. (15)-(16)"),
     Assumption("A18", "Dryden spectra convention", "two-sided densities in rad/s; Phi_p halved "
                "to 0.2 (the paper prints the one-sided 0.4)"),
+    Assumption("A19", "Rate stage of G_q, G_r in Eq. (8)", "the standards' (s/V)/(T s + 1) "
+               "(matches Eq. 7); the printed K_q/(T_q s + 1) without s is [wind] rate_form = "
+               "'printed' (readings 'printed', 'printed+composite')"),
 )

@@ -191,14 +191,21 @@ def filter_coefficients(wind: WindParams, form: str | None = None):
         ``None`` uses ``wind.form``. ``"paper"``: first-order u, v, w as printed;
         ``"exact"``: second-order spectral factors for v and w,
         ``sigma sqrt(L/(pi V)) (1 + 2 sqrt(3) L s/V) / (1 + 2 L s/V)^2``. In both forms
-        ``G_p = K_p/(T_p s + 1)``, ``G_q = (s/V)/(T_q s + 1) G_w``, ``G_r = (s/V)/(T_r s + 1) G_v``
-        with ``T_q = 4r/(pi V)`` and ``T_r = 3r/(pi V)`` (ERRATA: the printed G_q, G_r lack s).
+        ``G_p = K_p/(T_p s + 1)``, ``G_q = S_q(s) G_w``, ``G_r = S_r(s) G_v`` with
+        ``T_q = 4r/(pi V)`` and ``T_r = 3r/(pi V)``. The rate stage ``S`` follows
+        ``wind.rate_form``: ``"standards"`` ``(s/V)/(T s + 1)`` (ERRATA: it gives Eq. 7's
+        (omega/V)^2), ``"printed"`` ``(1/V)/(T s + 1)``, Eq. (8) as printed (no s).
 
     Returns
     -------
     dict
-        ``{component: (num, den)}`` plus ``"stage_q"`` and ``"stage_r"``, the (s/V)/(T s + 1)
-        stages that turn G_w, G_v into G_q, G_r.
+        ``{component: (num, den)}`` plus ``"stage_q"`` and ``"stage_r"``, the rate stages that
+        turn G_w, G_v into G_q, G_r.
+
+    Example
+    -------
+    >>> filter_coefficients(WindParams(rate_form="printed"))["stage_r"][0]
+    array([0.1])
     """
     form = wind.form if form is None else form
     if form not in ("exact", "paper"):
@@ -226,8 +233,9 @@ def filter_coefficients(wind: WindParams, form: str | None = None):
     kp = sw * math.sqrt(0.2 / (lw * V) * (math.pi * lw / (2 * r)) ** (1 / 3))
     out["p"] = first(kp, 4 * r / (math.pi * V))
     tq, tr = 4 * r / (math.pi * V), 3 * r / (math.pi * V)
-    out["stage_q"] = (np.array([1.0 / V, 0.0]), np.array([tq, 1.0]))
-    out["stage_r"] = (np.array([1.0 / V, 0.0]), np.array([tr, 1.0]))
+    num = np.array([1.0 / V, 0.0]) if wind.rate_form == "standards" else np.array([1.0 / V])
+    out["stage_q"] = (num, np.array([tq, 1.0]))
+    out["stage_r"] = (num.copy(), np.array([tr, 1.0]))
     out["q"] = (np.polymul(out["stage_q"][0], out["w"][0]), np.polymul(out["stage_q"][1],
                                                                       out["w"][1]))
     out["r"] = (np.polymul(out["stage_r"][0], out["v"][0]), np.polymul(out["stage_r"][1],
@@ -277,16 +285,21 @@ def _combined_state_space(wind: WindParams, form: str | None = None):
         C[j, i:i + n] = Ck[0]
         off[k] = slice(i, i + n)
         i += n
-    # q = stage_q(G_w n_w), r = stage_r(G_v n_v); stage (s/V)/(T s + 1) has state x' = (y - x)/T
-    # and output (y - x)/(V T).
+    # q = stage_q(G_w n_w), r = stage_r(G_v n_v); a stage with denominator T s + 1 has state
+    # x' = (y - x)/T; the standards' (s/V)/(T s + 1) outputs (y - x)/(V T), the printed
+    # (1/V)/(T s + 1) outputs x/V.
     for row, comp, src in ((4, "q", "w"), (5, "r", "v")):
-        T = co["stage_" + comp][1][0]
-        V = 1.0 / co["stage_" + comp][0][0]
+        num, den = co["stage_" + comp]
+        T = den[0]
+        V = 1.0 / num[0]
         Cy = C[{"w": 2, "v": 1}[src]]
         A[i, :] += Cy / T
         A[i, i] += -1.0 / T
-        C[row, :] = Cy / (V * T)
-        C[row, i] += -1.0 / (V * T)
+        if len(num) == 2:  # standards: s/V
+            C[row, :] = Cy / (V * T)
+            C[row, i] += -1.0 / (V * T)
+        else:  # printed: 1/V
+            C[row, i] = 1.0 / V
         i += 1
     return A, B, C
 

@@ -211,3 +211,52 @@ def test_cli_wind_samples_and_plot(tmp_path, capsys):
     assert out["samples"]["n"] == 2000 and out["samples"]["seed"] == 3
     assert png.stat().st_size > 10000
     assert main(["wind", "--altitude", "5", "--w20", "10", "--samples", "10"]) == 2
+
+
+def _printed_rate_variances(wp):
+    """sigma_q^2, sigma_r^2 of Eq. (8) as printed, G_r = (1/V)/(T_r s + 1) G_v, written by hand.
+
+    First-order v, w (form "paper"): int K^2/V^2 / ((1 + T_r^2 w^2)(1 + T_v^2 w^2)) dw over the
+    real line is K^2 pi / (V^2 (T_r + T_v)). Second-order v, w (form "exact"): the two-sided
+    integral of Phi_v(w) / (V^2 (1 + T_r^2 w^2)) with Phi_v the Dryden spectrum (1797 lengths).
+    """
+    from scipy.integrate import quad
+
+    V, r = wp.airspeed_used, wp.span
+    _, sv, sw = turbulence_intensities(wp.altitude, wp.w20)
+    _, Lv, Lw = turbulence_scales(wp.altitude)
+    Tq, Tr = 4 * r / (math.pi * V), 3 * r / (math.pi * V)
+    out = []
+    for s, L, T in ((sw, Lw, Tq), (sv, Lv, Tr)):
+        if wp.form == "paper":
+            K2 = s**2 * L / (math.pi * V)
+            out.append(K2 * math.pi / (V**2 * (T + 2 * L / (math.sqrt(3) * V))))
+        else:
+            def f(w, s=s, L=L, T=T):
+                x = (L * w / V) ** 2
+                return s**2 * L / (math.pi * V) * (1 + 12 * x) / (1 + 4 * x) ** 2 / (
+                    V**2 * (1 + (T * w) ** 2))
+            out.append(2 * quad(f, 0, np.inf, limit=200)[0])
+    return out
+
+
+@pytest.mark.parametrize("form", ["paper", "exact"])
+def test_printed_rate_stage_sigma_r_matches_the_printed_filter_variance(form):
+    wp = WindParams(form=form, rate_form="printed")
+    var_q, var_r = _printed_rate_variances(wp)
+    dt, n, batch = 1e-2, 2**15, 8
+    x = generate(wp, n, dt, seed=3, batch=batch)
+    band = sample_variance_band(wp, dt, n, batch=batch, z=4.0)  # only its width is used
+    for i, k, want in ((4, "q", var_q), (5, "r", var_r)):
+        v = x[:, :, i].var(axis=1).mean()
+        sd = band[k]["sd_of_sample_variance"]
+        assert abs(v - want) < 4 * sd, (k, v, want, sd)
+        assert band[k]["variance"] == pytest.approx(want, rel=1e-6)  # the discretised filter
+    # and it is the smaller reading: the standards' stage carries (omega/V)^2 instead
+    std = WindParams(form=form)
+    assert sample_variance_band(std, dt, 10)["r"]["variance"] > 5 * var_r
+    # u, v, w, p do not depend on the rate stage
+    a, b = generate(wp, 500, dt, seed=1), generate(std, 500, dt, seed=1)
+    np.testing.assert_array_equal(a[:, :4], b[:, :4])
+    with pytest.raises(ValueError, match="rate_form"):
+        WindParams(rate_form="with_s")
