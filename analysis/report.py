@@ -443,7 +443,8 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
 
 
 def _verdict_mark(h):
-    return {"holds": "HOLDS", "partly": "PARTLY", "does not hold": "DOES NOT HOLD"}[h]
+    return {"holds": "HOLDS", "partly": "PARTLY", "does not hold": "DOES NOT HOLD",
+            "comparator diverged": "COMPARATOR DIVERGED"}[h]
 
 
 def _pages(doc, plant, wind, gains, model, windres, scen, th, tu, lp, Pl, Kl, seed, runs, quick,
