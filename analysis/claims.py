@@ -30,8 +30,8 @@ import numpy as np
 
 from quadload.scenarios import ScenarioRun
 
-__all__ = ["PAPER", "RunSet", "runset", "compare_part", "condition_part", "verdict",
-           "scenario_json", "check_claims", "claims_from_runsets", "summaries", "stat",
+__all__ = ["PAPER", "RunSet", "runset", "scenario_info", "compare_part", "condition_part",
+           "verdict", "scenario_json", "check_claims", "claims_from_runsets", "summaries", "stat",
            "VERDICTS", "TRACK_TOL_M"]
 
 # Table 4 of the paper: maximum tracking errors of Scenario 1 (m, m, m, rad)
@@ -82,18 +82,24 @@ def runset(run: ScenarioRun, names=None, label: str = "") -> RunSet:
     """The :class:`RunSet` of ``run`` (optionally only the controllers ``names``)."""
     sc = run.scenario
     out = {}
-    for n in (names or run.names):
+    for n in (run.names if names is None else names):
         out[n] = []
         for i in run.runs_of(n):
             s = dict(run.summary(i))
             s["extra"] = _extra(run, i)
             s["gamma2"] = sc.controllers[n].gains.gamma2
+            s["mass_law"] = sc.controllers[n].mass_law
             out[n].append(s)
-    return RunSet(seeds=list(run.seeds), runs=out, info={
-        "number": sc.number, "window": tuple(run.result.window),
-        "switch_times": list(sc.mass_schedule.switch_times),
-        "masses": list(sc.mass_schedule.masses), "wind": sc.wind is not None,
-        "m_q": sc.plant.m_q, "g": sc.plant.g, "label": label})
+    return RunSet(seeds=list(run.seeds), runs=out,
+                  info=scenario_info(sc, tuple(run.result.window), label))
+
+
+def scenario_info(sc, window, label: str = "") -> dict:
+    """The scenario facts a :class:`RunSet` carries (see its ``info``)."""
+    return {"number": sc.number, "window": tuple(window),
+            "switch_times": list(sc.mass_schedule.switch_times),
+            "masses": list(sc.mass_schedule.masses), "wind": sc.wind is not None,
+            "m_q": sc.plant.m_q, "g": sc.plant.g, "label": label}
 
 
 # ----------------------------------------------------------------------------- statistics
@@ -214,7 +220,9 @@ def verdict(parts, seeds) -> dict:
         won = sum(p["outcome"] == "won" for p in kept)
         v = "holds" if won == len(kept) else ("partly" if won else "does not hold")
     n = len(seeds)
-    per_seed = [_seed_verdict([p["per_seed"][k] for p in parts]) for k in range(n)]
+    # a part decided on fewer seeds (a control run with fewer seeds) is silent on the rest
+    per_seed = [_seed_verdict([p["per_seed"][k] for p in parts if k < len(p["per_seed"])])
+                for k in range(n)]
     decided = [x for x in per_seed if x is not None]
     cdiv = [c for p in parts for c in p["comparator_diverged"]]
     return {"holds": v, "seeds": n,
@@ -282,6 +290,15 @@ def _beats(rs, a, others, axes, unit_of=lambda ax: " rad" if ax == "psi" else " 
                          unit_of(ax)) for ax in axes for b in others]
 
 
+def _share(rs, nw, name, axes) -> str:
+    cells = []
+    for ax in axes:
+        w, n = _med(rs, name, _err(ax)), _med(nw, name, _err(ax))
+        cells.append(f"{ax} n/a" if w is None or n is None or w <= 0 else
+                     f"{ax} {_g(n)}/{_g(w)} = {100 * n / w:.0f} %")
+    return f"{name} " + ", ".join(cells)
+
+
 def _claims_s1(rs: RunSet, ctl: dict, tag: str) -> list:
     out = []
     nw, mf = ctl.get("no_wind"), ctl.get("mass_fixed")
@@ -299,11 +316,9 @@ def _claims_s1(rs: RunSet, ctl: dict, tag: str) -> list:
                                                     if k in ctl], tag=tag))
     why = ""
     if nw is not None and nw.has("ado", "none"):
-        why = ("control 'no_wind': without wind, ado " + ", ".join(
-            f"{ax} {_g(_med(nw, 'ado', _err(ax)))}" for ax in "xyz") + " vs none " + ", ".join(
-            f"{ax} {_g(_med(nw, 'none', _err(ax)))}" for ax in "xyz") +
-            " m: what remains of the gap without wind is the mass law's and the start's, not "
-            "the wind's")
+        why = "control 'no_wind': the share of each error that remains without wind: " + \
+            "; ".join(_share(rs, nw, c, "xyz") for c in ("ado", "none")) + \
+            " (a share near or above 100 % is the controller's own transient, not wind)"
     out.append(_claim("s1_observer_helps", "With a disturbance observer the tracking errors are "
                       "markedly lower than without (Section 5.1)",
                       _beats(rs, "ado", ["none"], "xyz"), rs.seeds, why=why,
@@ -313,9 +328,11 @@ def _claims_s1(rs: RunSet, ctl: dict, tag: str) -> list:
     dz = stat(rs.runs["designed"], _dist("z"))["median"]
     mq, g = rs.info.get("m_q", 1.8), rs.info.get("g", 9.81)
     m0 = rs.info.get("masses", [1.5])[0]
-    corr = (f"the z row is left out: its 'estimation error' ({_g(dz)} m/s^2 for the designed "
-            f"observer) is the payload weight the observer carries once m_hat has leaked to 0, "
-            f"m_L g/m_Q = {m0 * g / mq:.4g} m/s^2, not wind")
+    law = rs.runs["designed"][0].get("mass_law", "convergence")
+    corr = (f"the z row is left out: with the literal Eq. (13) m_hat leaks to 0 and the z "
+            f"'estimation error' is the payload weight the observer carries, m_L g/m_Q = "
+            f"{m0 * g / mq:.4g} m/s^2, not wind; here (designed, mass_law = {law}) it is "
+            f"{_g(dz)} m/s^2")
     why = ""
     if mf is not None and mf.has("designed"):
         why = (f"control 'mass_fixed': with m_hat fixed at the true payload the designed z "
@@ -336,11 +353,15 @@ def _claims_s2(rs: RunSet, ctl: dict, tag: str) -> list:
     s0 = rs.runs["with_convergence"][0]
     ex = s0.get("extra", {})
     why = ""
-    if ex:
+    law = s0.get("mass_law", "convergence")
+    if ex and law == "convergence":
         why = (f"the convergence term -gamma2 m_hat |U_bar + l a|^2 is a leakage of rate "
                f"gamma2 |U_bar + l a|^2 = {s0['gamma2'] * ex['ubar_la_sq_median']:.3g} 1/s "
                f"towards 0; m_hat ends at {ex['m_hat_end']:.3g} kg while the observer carries "
                f"the payload's weight (d_hat_z = {ex['d_hat_z_end']:.3g} m/s^2)")
+    elif ex:
+        why = (f"mass_law = {law} (the toolkit's variant, NOT the paper's Eq. 13): m_hat ends "
+               f"at {ex['m_hat_end']:.3g} kg, d_hat_z at {ex['d_hat_z_end']:.3g} m/s^2")
     if off is not None and off.has("with_convergence"):
         why += (f"; control 'observer_off' (no Eq. 15 observer): final mass error "
                 f"{_g(_med(off, 'with_convergence', _mass_final), ' kg')} with the term, "
@@ -377,12 +398,11 @@ def _claims_s3(rs: RunSet, ctl: dict, tag: str) -> list:
                                     " m"))
     why = ""
     if const is not None and const.has("smc"):
-        n = len(const.runs["smc"])
-        # the payload change is the cause only if SMC tracks without it (per seed, same wind)
+        # the payload change is the cause only if SMC tracks without it (same wind seeds)
         cp = condition_part(f"smc tracks with a constant payload (control "
                             f"'smc_constant_payload', max position error <= {tol:g} m)", "smc",
                             const.runs["smc"], _pos_err, lambda v: v <= tol, False,
-                            const.seeds[:n], " m")
+                            const.seeds, " m")
         parts.append(cp)
         st = cp["stats"]["smc"]
         why = (f"control 'smc_constant_payload' (payload {rs.info.get('masses', [1.5])[0]:g} kg "

@@ -34,7 +34,8 @@ __all__ = ["build_report", "ERRATA_APPLIED", "SECTIONS"]
 
 PAGE = (8.27, 11.69)
 SECTIONS = ("Summary of the paper's claims", "Parameters and assumptions", "Model",
-            "Dryden wind", "Scenario 1", "Scenario 2", "Scenario 3", "Theorem 1",
+            "Dryden wind", "Scenario 1", "Scenario 2", "Scenario 3", "Reproduction",
+            "Theorem 1",
             "Gain tuning", "Loop analysis")
 
 ERRATA_APPLIED = [
@@ -226,6 +227,21 @@ def stage_scenarios(cfg: dict, seed: int, runs: int, t_final, log):
                   "body_json": scenario_json(body)}
         log(f"  scenario {n}: {len(run.seeds)} seeds x {len(run.names)} controllers "
             f"({time.perf_counter() - t0:.1f} s)")
+    out["reproduction"] = stage_reproduction(seed, runs, t_final, log,
+                                             [out[n]["run"] for n in (1, 2, 3)])
+    return out
+
+
+def stage_reproduction(seed: int, runs: int, t_final, log, reuse=()):
+    """The reproduction study (:func:`analysis.reproduce.reproduce`) on the built-in scenarios
+    under the built-in readings; the report's ``config`` does not apply to it (the scenario
+    runs are reused for the reading ``project`` only where they ran exactly its setup)."""
+    from .reproduce import reproduce
+
+    t0 = time.perf_counter()
+    out = reproduce(runs=runs, seed=seed, t_final=t_final, log=log, reuse=reuse)
+    log(f"  reproduction: {len(out['readings'])} readings x {runs} seeds "
+        f"({time.perf_counter() - t0:.1f} s)")
     return out
 
 
@@ -461,12 +477,18 @@ def _pages(doc, plant, wind, gains, model, windres, scen, th, tu, lp, Pl, Kl, se
                     "the paper's reading of Eq. (6) (U drives the translation); the last column "
                     "repeats each verdict with the physical thrust model (|U| R(eta) e3).")]
     lines = []
+    repro = scen.get("reproduction")
     for n, c in _claim_rows(js):
         body = next((b for b in scen[n]["body_claims"] if b["claim"] == c["claim"]), None)
         lines.append(f"S{n}  {_verdict_mark(c['holds']):<14} body model: "
                      f"{_verdict_mark(body['holds']) if body else 'n/a'}")
         for ln in textwrap.wrap(c["claim"], 95):
             lines.append("      " + ln)
+        if repro:
+            from .reproduce import reading_verdicts
+
+            lines.append("      readings (Reproduction chapter, with control runs): "
+                         + reading_verdicts(repro, c["id"]))
         for ln in textwrap.wrap("evidence: " + c["evidence"], 95):
             lines.append("      " + ln)
     bound_holds = th["empirical"]["t_prime"] is not None
@@ -614,6 +636,12 @@ def _pages(doc, plant, wind, gains, model, windres, scen, th, tu, lp, Pl, Kl, se
         for stem, make in figure_functions(run).items():
             doc.figure(make(), f"{title}: {stem.split('_', 1)[1].replace('_', ' ')} "
                        f"(paper-equivalent figure), seed {run.seeds[0]}.")
+
+    # ---------------------------------------------------------------- reproduction
+    if repro:
+        from .reproduce import report_blocks
+
+        doc.text("Reproduction", report_blocks(repro), section="Reproduction")
 
     # ---------------------------------------------------------------- theorem 1
     cl = [f"[{'ok' if c['holds'] else 'FAIL'}] {c['name']:<28} value {c['value']:<8.4g} "

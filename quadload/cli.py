@@ -122,6 +122,32 @@ def _print_scenario(out) -> None:
         print(f"wrote {len(out['files'])} files")
 
 
+# --------------------------------------------------------------------------- reproduce
+def cmd_reproduce(args) -> int:
+    from analysis.reproduce import reproduce, text_lines
+    from quadload.io import atomic_path, ensure_writable_dir
+    from quadload.readings import load_readings
+
+    load_readings(args.readings)  # every reading checked before any run (exit 2 on error)
+    if args.out:
+        ensure_writable_dir(args.out)
+    log = None if args.quiet else (lambda m: print(m, file=sys.stderr))
+    out = reproduce(args.readings, runs=args.runs, seed=args.seed, t_final=args.t_final, log=log)
+    text = "\n".join(text_lines(out))
+    if args.out:
+        d = Path(args.out)
+        js = json.dumps(_clean(json.loads(json.dumps(out, default=_json_default))), indent=2)
+        for name, content in (("reproduce.json", js), ("reproduce.txt", text)):
+            with atomic_path(d / name) as tmp:
+                Path(tmp).write_text(content + "\n")
+        out["files"] = [str(d / "reproduce.json"), str(d / "reproduce.txt")]
+    if args.json:
+        emit_json(out)
+    else:
+        print(text)
+    return 0
+
+
 # --------------------------------------------------------------------------- wind
 def cmd_wind(args) -> int:
     from analysis.spectra import wind_summary
@@ -312,6 +338,22 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.add_argument("--quiet", action="store_true", help="no progress output")
     s.set_defaults(func=cmd_scenario)
+
+    rp = sub.add_parser("reproduce", help="Table 4 and every claim under each reading of the "
+                        "paper, over seeds, with control runs that show each gap's cause")
+    rp.add_argument("--readings", default="project,printed,printed+composite",
+                    help="comma list of reading names (project, printed, printed+composite) or "
+                         "reading .toml files (default: the three built-in readings)")
+    rp.add_argument("--runs", type=_positive_int("runs"), default=20,
+                    help="wind seeds per windy scenario (default 20; no-wind runs once)")
+    rp.add_argument("--seed", type=int, default=1, help="base wind seed (default 1)")
+    rp.add_argument("--t-final", type=_positive_float("t_final"), default=None,
+                    help="shorten the horizon [s] (the window is clipped to it)")
+    rp.add_argument("--out", default=None,
+                    help="folder for reproduce.json and reproduce.txt (written atomically)")
+    rp.add_argument("--json", action="store_true", help="machine-readable output")
+    rp.add_argument("--quiet", action="store_true", help="no progress output")
+    rp.set_defaults(func=cmd_reproduce)
 
     w = sub.add_parser("wind", help="Dryden intensities, scales, spectra, filter checks")
     w.add_argument("--altitude", type=float, required=True, help="altitude h [m]")

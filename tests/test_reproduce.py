@@ -1,0 +1,139 @@
+"""The reproduction study: readings as scenario-file fields, the JSON shape, verdicts printed
+as the claim functions return them, control runs cited, bad input refused before any run."""
+
+import json
+
+import pytest
+
+from analysis.claims import verdict
+from analysis.reproduce import claim_lines, reading_verdicts, report_blocks, reproduce
+from quadload.cli import main
+from quadload.readings import BUILTIN_READINGS, apply_reading, load_reading
+from quadload.scenarios import builtin_scenario, load_scenario
+
+T_FINAL = 11.0  # window 10-11 s: short runs, the logic is what is tested here
+
+
+@pytest.fixture(scope="module")
+def study():
+    return reproduce(["project", "printed+composite"], runs=2, seed=3, t_final=T_FINAL)
+
+
+def test_json_shape_and_strictness(study):
+    assert set(study) >= {"paper", "readings", "settings"}
+    assert study["paper"]["table4"]["designed"]["psi"] == 0.0021
+    assert list(study["readings"]) == ["project", "printed+composite"]
+    for r in study["readings"].values():
+        assert set(r["table4"]) == {"designed", "ado", "none"}
+        for row in r["table4"].values():
+            assert set(row) >= {"x", "y", "z", "psi", "band_5_95", "runs", "diverged_runs"}
+            assert row["runs"] == 2
+        assert len(r["claims"]) == 9
+        for c in r["claims"]:
+            assert set(c) >= {"id", "claim", "holds", "seeds", "holds_fraction",
+                              "seed_dependent", "comparator_diverged", "evidence", "why"}
+            # the verdict is the one the parts give (the claim function's own rule)
+            assert c["holds"] == verdict(c["parts"], list(range(c["seeds"])))["holds"]
+        assert set(r["why"]["table4"]) == {"designed", "ado", "none"}
+    json.dumps(study, allow_nan=False)
+    ids = [c["id"] for c in study["paper"]["claims"]]
+    assert "s3_mass_estimate" in ids  # the Fig. 11 claim
+
+
+def test_no_wind_scenario_runs_once_and_controls_are_cited(study):
+    r = study["readings"]["project"]
+    by = {c["id"]: c for c in r["claims"]}
+    assert by["s2_mass_converges"]["seeds"] == 1  # no wind: deterministic
+    assert "observer_off" in by["s2_mass_converges"]["controls"]
+    assert "smc_constant_payload" in by["s3_smc_fails"]["controls"]
+    assert "no_wind" in by["s1_designed_best"]["controls"]
+    assert "mass_fixed" in by["s1_wind_estimate"]["controls"]
+    # the composite reading says its mass law is not the paper's
+    pc = {c["id"]: c for c in study["readings"]["printed+composite"]["claims"]}
+    assert "NOT the paper's" in pc["s2_mass_converges"]["why"]
+
+
+def test_every_verdict_printed_equals_the_claim_functions(study):
+    lines = claim_lines(study)
+    names = list(study["readings"])
+    i = 0
+    for k, pc in enumerate(study["paper"]["claims"]):
+        assert lines[i].startswith(f"[{pc['id']}]")
+        for j, n in enumerate(names):
+            c = study["readings"][n]["claims"][k]
+            assert c["id"] == pc["id"]
+            printed = lines[i + 1 + j].split()[1:]
+            want = c["holds"].upper().split()
+            assert printed[:len(want)] == want, (n, c["id"], lines[i + 1 + j])
+            assert f"seeds {c['seeds']}," in lines[i + 1 + j]
+        i += 1 + len(names)
+    # the evidence blocks of the report chapter and the summary page's per-reading cells
+    text = "\n".join(ln for kind, body in report_blocks(study) if kind == "mono" for ln in body)
+    for n, r in study["readings"].items():
+        for c in r["claims"]:
+            assert f"[{c['id']}] {c['holds'].upper()}:" in text
+            assert f"{n} {c['holds'].upper()} (" in reading_verdicts(study, c["id"])
+
+
+def test_readings_are_ordinary_scenario_fields(tmp_path):
+    for name in BUILTIN_READINGS:
+        assert load_reading(name).name == name
+    pr = apply_reading(builtin_scenario(1), load_reading("printed+composite"))
+    assert pr.wind.rate_form == "printed" and pr.wind.form == "paper"
+    assert pr.wind.drag_form == "literal"
+    assert pr.controllers["designed"].mass_law == "composite"
+    assert pr.controllers["ado"].mass_law == "convergence"
+    assert apply_reading(builtin_scenario(2), load_reading("printed")).wind is None
+    assert apply_reading(builtin_scenario(1), load_reading("project")).controllers == \
+        builtin_scenario(1).controllers
+    # the same switches in a user's scenario file
+    f = tmp_path / "s1.toml"
+    f.write_text("""
+[scenario]
+number = 1
+controllers = ["designed"]
+[wind]
+rate_form = "printed"
+[controller.designed]
+mass_law = "prior"
+m_prior = 1.2
+""")
+    sc = load_scenario(f)
+    assert sc.wind.rate_form == "printed" and sc.controllers["designed"].m_prior == 1.2
+
+
+@pytest.mark.parametrize("body, words", [
+    ('[wind]\nrate_form = "with_s"\n', ["rate_form", "standards", "printed"]),
+    ('[controller.designed]\nmass_law = "magic"\n', ["mass_law", "composite", "prior"]),
+    ('[wind]\nratefrom = "printed"\n', ["ratefrom", "valid fields"]),
+    ('[reading]\ntitle = "x"\n', ["title", "valid fields"]),
+    ('[controller.designd]\nmass_law = "prior"\n', ["designd", "valid names"]),
+])
+def test_bad_reading_is_one_line_exit_2_before_any_run(tmp_path, capsys, body, words):
+    f = tmp_path / "mine.toml"
+    f.write_text(body)
+    out = tmp_path / "out"
+    rc = main(["reproduce", "--readings", f"project,{f}", "--runs", "1", "--t-final", "10.5",
+               "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1
+    assert "mine.toml" in err and all(w in err for w in words), err
+    assert not out.exists()  # refused before anything was made
+
+
+def test_unknown_reading_name(capsys):
+    assert main(["reproduce", "--readings", "projekt", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "projekt" in err and "printed+composite" in err
+
+
+def test_cli_json_and_files(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["reproduce", "--readings", "printed", "--runs", "1", "--seed", "2",
+                 "--t-final", str(T_FINAL), "--json", "--out", str(out), "--quiet"]) == 0
+    js = json.loads(capsys.readouterr().out)
+    assert list(js["readings"]) == ["printed"] and js["settings"]["seed"] == 2
+    on_disk = json.loads((out / "reproduce.json").read_text())
+    assert on_disk["readings"]["printed"]["table4"] == js["readings"]["printed"]["table4"]
+    assert "Table 4" in (out / "reproduce.txt").read_text()
+    assert sorted(p.name for p in out.iterdir()) == ["reproduce.json", "reproduce.txt"]
