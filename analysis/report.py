@@ -472,8 +472,10 @@ def _pages(doc, plant, wind, gains, model, windres, scen, th, tu, lp, Pl, Kl, se
                     f", git commit {_git_commit()}. Paper: R. Wang, J. Shen, H. Qiu, B. Zhu, "
                     "'Adaptive control of quadrotor suspended load systems with variable payload "
                     f"and wind disturbances'. Base seed {seed}, {runs} wind seeds per scenario"
-                    f"{', QUICK preview (15 s horizon)' if quick else ''}. Verdicts are medians "
-                    "over the seeds, maxima over the window after the initial transient, under "
+                    f"{', QUICK preview (15 s horizon)' if quick else ''}. Verdicts are decided "
+                    "seed by seed (a comparison is won on most of the seeds it is decided on; a "
+                    "diverged comparator is excluded, never beaten), maxima over the window "
+                    "after the initial transient, under "
                     "the paper's reading of Eq. (6) (U drives the translation); the last column "
                     "repeats each verdict with the physical thrust model (|U| R(eta) e3).")]
     lines = []
