@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from quadload.io import atomic_path
-from quadload.simulate import METRICS, N_METRICS, simulate
+from quadload.simulate import METRICS, N_METRICS, STATUS, simulate
 
 __all__ = ["Study", "run_chunk", "run_study", "statistics", "montecarlo_cli", "print_summary"]
 
@@ -48,6 +48,8 @@ class Study:
         Base seed.
     t_final : float or None
         Horizon (None: the scenario's).
+    window : (float, float) or None
+        Metric window [s] (None: the scenario's, clipped to the horizon).
     """
 
     scenario: int = 3
@@ -58,12 +60,18 @@ class Study:
     t_final: float | None = None
     mass_spread: float = 0.3
     gains_spread: float = 0.2
+    window: tuple | None = None
 
     def __post_init__(self):
         if self.scenario not in (1, 2, 3):
             raise ValueError(f"scenario={self.scenario!r} is not valid; valid values: [1, 2, 3]")
         if int(self.runs) != self.runs or self.runs < 1:
             raise ValueError(f"runs={self.runs!r} is out of range; valid range: integers >= 1")
+        if isinstance(self.vary, str) or not self.vary:
+            raise ValueError(f"vary={self.vary!r} is empty or not a tuple; valid: a non-empty "
+                             f"subset of {list(VARY)}")
+        if isinstance(self.seed, bool) or int(self.seed) != self.seed or self.seed < 0:
+            raise ValueError(f"seed={self.seed!r} is out of range; valid range: integers >= 0")
         bad = set(self.vary) - set(VARY)
         if bad:
             raise ValueError(f"vary={sorted(bad)} is not valid; valid values: {list(VARY)}")
@@ -75,6 +83,10 @@ class Study:
     def key(self) -> str:
         d = asdict(self)
         d["vary"] = sorted(d["vary"])
+        if d["window"] is None:
+            del d["window"]  # the key of a study without a window is the key it always had
+        else:
+            d["window"] = [float(w) for w in d["window"]]
         return json.dumps(d, sort_keys=True)
 
 
@@ -112,7 +124,8 @@ def run_chunk(study: Study, indices) -> dict:
     idx = [int(i) for i in indices]
     setups = [_run_setup(study, sc, i) for i in idx]
     tf = sc.t_final if study.t_final is None else study.t_final
-    win = (min(sc.window[0], tf), min(sc.window[1], tf))
+    w = sc.window if study.window is None else study.window
+    win = (min(w[0], tf), min(w[1], tf))
     res = simulate([s[2] for s in setups], plant=sc.plant, wind=sc.wind, reference=sc.reference,
                    t_final=tf, dt=sc.dt, seeds=[s[0] for s in setups],
                    mass_schedule=[s[1] for s in setups], log_every=max(1, int(round(tf / sc.dt))),
@@ -136,30 +149,96 @@ def _save(path, study, acc):
         np.savez(tmp, study=np.array(study.key()), **acc)
 
 
+_ACC_KEYS = ("metrics", "status", "t_end", "seeds", "mass_scale", "gain_scale", "done")
+
+
 def _load(path, study):
+    """The accumulated results of ``study`` in ``path`` (None if there is no such file);
+    ``ValueError`` naming the file if it is not a study file of this study."""
     p = Path(path)
     if not p.exists():
         return None
-    with np.load(p, allow_pickle=False) as d:
-        if str(d["study"]) != study.key():
-            raise ValueError(f"{p} holds a different study; choose another --out or delete it")
-        return {k: d[k].copy() for k in d.files if k != "study"}
+    if p.is_dir():
+        raise ValueError(f"--out={str(p)!r} is a folder; valid: a .npz file path")
+    try:
+        with np.load(p, allow_pickle=False) as d:
+            files = set(d.files)
+            if "study" not in files or not set(_ACC_KEYS) <= files:
+                raise ValueError(f"--out={str(p)!r} is an npz file but not a quadload study "
+                                 "(no 'study' record); choose another --out or delete it")
+            if str(d["study"]) != study.key():
+                raise ValueError(f"--out={str(p)!r} holds a different study; choose another "
+                                 "--out or delete it")
+            acc = {k: d[k].copy() for k in _ACC_KEYS}
+    except ValueError as exc:
+        if str(exc).startswith("--out="):
+            raise
+        raise ValueError(f"--out={str(p)!r} is not a readable .npz study file (corrupt or "
+                         "another format); choose another --out or delete it") from None
+    except (OSError, EOFError, KeyError):
+        raise ValueError(f"--out={str(p)!r} is not a readable .npz study file (corrupt or "
+                         "another format); choose another --out or delete it") from None
+    if acc["done"].shape != (study.runs,):
+        raise ValueError(f"--out={str(p)!r} holds {acc['done'].shape} runs; the study has "
+                         f"{study.runs}")
+    return acc
+
+
+def study_bytes(study: Study, chunk: int) -> float:
+    """Estimated peak bytes of a study: the per-run arrays (kept and saved, so twice) and one
+    chunk's batch (noise buffer and two log rows per run)."""
+    from quadload.checks import simulation_bytes
+    from quadload.scenarios import builtin_scenario
+
+    sc = builtin_scenario(study.scenario)
+    tf = sc.t_final if study.t_final is None else study.t_final
+    n_steps = int(round(tf / sc.dt))
+    per_run = 8.0 * (N_METRICS + 20 + 5)
+    return 2 * study.runs * per_run + simulation_bytes(min(chunk, study.runs), n_steps, n_steps)
+
+
+def check_study(study: Study, chunk: int) -> None:
+    """Pre-run checks of a study: the metric window is not empty over the horizon, the step
+    is inside the RK4 limit, the memory estimate fits the machine."""
+    from quadload.checks import check_memory, check_scenario
+    from quadload.scenarios import builtin_scenario
+
+    sc = builtin_scenario(study.scenario)
+    if study.controller not in sc.controllers:
+        raise ValueError(f"controller={study.controller!r} is not in scenario {study.scenario}; "
+                         f"valid: {sorted(sc.controllers)}")
+    check_scenario(sc.with_overrides(controllers={study.controller:
+                                                  sc.controllers[study.controller]}),
+                   t_final=study.t_final, runs=0)
+    check_memory(study_bytes(study, chunk), f"the study ({study.runs} runs, chunks of {chunk})",
+                 "--runs or --chunk")
 
 
 def run_study(study: Study, *, chunk: int = 64, workers: int | None = None,
-              scheduler: str | None = None, out=None, progress=None, _stop_after=None) -> dict:
+              scheduler: str | None = None, out=None, progress=None, timeout: float = 60.0,
+              _stop_after=None) -> dict:
     """Run (or resume) a study; returns the per-run arrays (see :func:`run_chunk`).
 
-    ``workers`` sets the number of compute threads of the local kernel; ``scheduler`` sends the
-    chunks to a Dask distributed cluster at that address instead.
+    ``workers`` sets the number of compute threads of the local executor; ``scheduler`` sends
+    the chunks to a Dask distributed cluster at that address instead (``workers`` is then
+    refused: the cluster's workers are set when it is started). ``timeout`` [s] bounds the wait
+    for the scheduler and for its first worker: past it, ``ValueError`` names the address.
     """
     if int(chunk) != chunk or chunk < 1:
         raise ValueError(f"chunk={chunk!r} is out of range; valid range: integers >= 1")
+    if scheduler and workers:
+        raise ValueError("--workers sets the local executor's threads; with --scheduler the "
+                         "cluster's workers are those started with it (drop --workers)")
+    if not (timeout > 0):
+        raise ValueError(f"timeout={timeout!r} is out of range; valid range: (0, inf) s")
+    check_study(study, chunk)
     acc = (_load(out, study) if out else None) or _empty(study)
     todo = [i for i in range(study.runs) if not acc["done"][i]]
     chunks = [todo[k:k + chunk] for k in range(0, len(todo), chunk)]
     done0 = int(acc["done"].sum())
     t0 = time.perf_counter()
+    if progress:
+        progress(done0, study.runs)  # the baseline: a resumed study's ETA counts new runs only
 
     def absorb(r, n_chunks_done):
         ii = r["indices"]
@@ -179,7 +258,17 @@ def run_study(study: Study, *, chunk: int = 64, workers: int | None = None,
         except ImportError as exc:  # pragma: no cover
             raise ValueError("--scheduler needs the optional dependency: pip install "
                              "'quadload[distributed]'") from exc
-        with Client(scheduler, timeout="20s") as client:
+        try:
+            client = Client(scheduler, timeout=f"{timeout}s")
+        except (OSError, TimeoutError) as exc:
+            raise ValueError(f"--scheduler {scheduler}: cannot reach the scheduler within "
+                             f"{timeout:g} s ({type(exc).__name__})") from None
+        with client:
+            try:
+                client.wait_for_workers(1, timeout=timeout)
+            except (TimeoutError, OSError):
+                raise ValueError(f"--scheduler {scheduler}: no worker joined the scheduler "
+                                 f"within {timeout:g} s (--scheduler-timeout)") from None
             futs = [client.submit(run_chunk, study, c, pure=False) for c in chunks]
             for n, f in enumerate(as_completed(futs), 1):
                 absorb(f.result(), n)
@@ -230,8 +319,11 @@ def statistics(study: Study, acc: dict) -> dict:
         out["worst"] = {"index": w, "wind_seed": int(acc["seeds"][w]),
                         "mass_scale": float(acc["mass_scale"][w]),
                         "status": "finished" if acc["status"][w] == 1 else "diverged",
+                        "reason": STATUS.get(int(acc["status"][w]), "unknown"),
                         "t_end_s": float(acc["t_end"][w]),
-                        "max_abs_error": dict(zip(ax, map(float, mx[w]))),
+                        # a diverged run has no metrics: NaN here, null in JSON
+                        "max_abs_error": dict(zip(ax, map(float, mx[w] if acc["status"][w] == 1
+                                                          else np.full(4, np.nan)))),
                         "replay": f"quadload montecarlo --scenario {study.scenario} --controller "
                                   f"{study.controller} --vary {','.join(sorted(study.vary))} "
                                   f"--seed {study.seed} --runs {w + 1} (run index {w})"
@@ -243,10 +335,29 @@ def statistics(study: Study, acc: dict) -> dict:
 
 def montecarlo_cli(args, progress) -> dict:
     vary = tuple(v.strip() for v in args.vary.split(",") if v.strip())
+    if not vary:
+        raise ValueError(f"--vary={args.vary!r} is empty; valid: a comma list of "
+                         f"{', '.join(VARY)}")
+    if args.out:
+        from quadload.io import check_output_file
+
+        check_output_file(args.out, ".npz", "--out")
     study = Study(scenario=args.scenario, controller=args.controller, runs=args.runs, vary=vary,
-                  seed=args.seed, t_final=args.t_final)
+                  seed=args.seed, t_final=args.t_final,
+                  window=tuple(args.window) if getattr(args, "window", None) else None)
+    if args.t_final is not None or study.window is not None:
+        from quadload.checks import check_window
+        from quadload.scenarios import builtin_scenario
+
+        sc = builtin_scenario(study.scenario)
+        check_window(study.window or sc.window, args.t_final or sc.t_final,
+                     field="--window" if study.window else "scenario.window",
+                     horizon="--t-final")
+    if args.out:
+        _load(args.out, study)  # a corrupt or foreign file is refused before any work
     acc = run_study(study, chunk=args.chunk, workers=args.workers, scheduler=args.scheduler,
-                    out=args.out, progress=progress)
+                    out=args.out, progress=progress,
+                    timeout=getattr(args, "scheduler_timeout", 60.0))
     st = statistics(study, acc)
     tf = study.t_final or 40.0
     st.update({"study": json.loads(study.key()), "wall_s": acc["wall_s"],
@@ -270,5 +381,7 @@ def print_summary(st) -> None:
             print(f"  max |e_{a}|: median {v['median']:.4g}, 5-95 % [{v['p5']:.4g}, "
                   f"{v['p95']:.4g}], max {v['max']:.4g}")
     if "worst" in st:
-        print(f"  worst: {st['worst']['status']} run {st['worst']['index']}, "
-              f"replay: {st['worst']['replay']}")
+        w = st["worst"]
+        what = (f"diverged at t = {w['t_end_s']:.4f} s ({w['reason'].replace('diverged: ', '')})"
+                if w["status"] != "finished" else "finished")
+        print(f"  worst: run {w['index']}, {what}, replay: {w['replay']}")

@@ -18,7 +18,12 @@ __all__ = ["main"]
 
 
 class Progress:
-    """A progress bar on a terminal, progress lines otherwise (on stderr)."""
+    """A progress bar on a terminal, progress lines otherwise (on stderr).
+
+    The first call sets the baseline (work already done, e.g. by a resumed study), so the ETA
+    is ``(total - done) / rate`` with the rate measured over this session's work only; 100 % is
+    shown once.
+    """
 
     def __init__(self, label: str, enabled: bool = True):
         self.label = label
@@ -26,22 +31,39 @@ class Progress:
         self.tty = sys.stderr.isatty()
         self.t0 = time.perf_counter()
         self.last = -1.0
+        self.base = None  # (done, time) at the first call
+        self.finished = False
+
+    def eta(self, done, total) -> float:
+        """Seconds left at ``done`` of ``total``: NaN until some work of this session is done."""
+        now = time.perf_counter()
+        if self.base is None:
+            return float("nan")
+        d0, t0 = self.base
+        rate = (done - d0) / (now - t0) if now > t0 and done > d0 else 0.0
+        return (total - done) / rate if rate > 0 else float("nan")
 
     def __call__(self, done, total):
-        if not self.enabled:
+        if not self.enabled or self.finished:
             return
+        if self.base is None:
+            self.base = (done, self.t0)
         frac = done / total if total else 1.0
         el = time.perf_counter() - self.t0
-        eta = el / frac - el if frac > 0 else float("nan")
+        eta = 0.0 if done >= total else self.eta(done, total)
+        eta_s = "   ?" if not math.isfinite(eta) else f"{eta:5.1f}s"
+        if done >= total:
+            self.finished = True
         if self.tty:
             bar = "#" * int(30 * frac)
-            sys.stderr.write(f"\r{self.label} [{bar:<30}] {100 * frac:5.1f}%  ETA {eta:5.1f}s")
+            sys.stderr.write(f"\r{self.label} [{bar:<30}] {100 * frac:5.1f}%  ETA {eta_s}")
             if done >= total:
                 sys.stderr.write("\n")
             sys.stderr.flush()
         elif frac - self.last >= 0.25 or done >= total:
             self.last = frac
-            print(f"{self.label}: {100 * frac:.0f}% ({el:.1f} s, ETA {eta:.1f} s)", file=sys.stderr)
+            eta_t = "?" if not math.isfinite(eta) else f"{eta:.1f} s"
+            print(f"{self.label}: {100 * frac:.0f}% ({el:.1f} s, ETA {eta_t})", file=sys.stderr)
 
 
 def _json_default(o):
@@ -79,11 +101,21 @@ def cmd_scenario(args) -> int:
     from analysis.claims import scenario_json
     from quadload.scenarios import builtin_scenario, load_scenario, run_scenario
 
+    if args.out:
+        from quadload.io import check_output_dir
+
+        check_output_dir(args.out, "--out")
     sc = load_scenario(args.config) if args.config else builtin_scenario(args.number)
     if args.config and sc.number != args.number:
         print(f"note: {args.config} defines scenario {sc.number}; running it", file=sys.stderr)
     if args.seed is not None:
         sc = sc.with_overrides(seed=args.seed)
+    if getattr(args, "log_every", None) is not None:
+        sc = sc.with_overrides(log_every=args.log_every)
+    if getattr(args, "window", None) is not None:
+        sc = sc.with_overrides(window=tuple(args.window))
+    _check_horizon(sc.window, sc.t_final if args.t_final is None else args.t_final,
+                   "--window" if getattr(args, "window", None) else "scenario.window")
     run = run_scenario(sc, runs=args.runs, t_final=args.t_final,
                        thrust_model=args.thrust_model,
                        progress=Progress(f"scenario {sc.number}", not args.quiet))
@@ -96,7 +128,19 @@ def cmd_scenario(args) -> int:
         emit_json(out)
     else:
         _print_scenario(out)
+    _note_diverged(run)
     return 0
+
+
+def _note_diverged(run) -> None:
+    """One stderr line per controller with diverged runs: the scenario ran (exit 0), but say so."""
+    from quadload.scenarios import describe_run
+
+    for name in run.names:
+        bad = [i for i in run.runs_of(name) if run.summary(i)["status"] != "finished"]
+        if bad:
+            print(f"note: {name} diverged in {len(bad)}/{len(run.seeds)} run(s); first: "
+                  f"{describe_run(run.summary(bad[0]))}", file=sys.stderr)
 
 
 def _print_scenario(out) -> None:
@@ -105,11 +149,18 @@ def _print_scenario(out) -> None:
           f"{out['thrust_model']})")
     print(f"{'controller':<22}{'status':<10}{'x [m]':>9}{'y [m]':>9}{'z [m]':>9}{'psi [rad]':>11}"
           f"{'alpha':>8}{'beta':>8}")
+    from quadload.scenarios import describe_run
+
     for name, c in out["controllers"].items():
+        if c["status"] != "finished":  # a diverged run is a result, never a row of numbers
+            print(f"{name:<22}{describe_run(c)}")
+            continue
         e = c["max_abs_error"]
         s = c["max_swing_rad"]
         print(f"{name:<22}{c['status']:<10}{e['x']:9.4f}{e['y']:9.4f}{e['z']:9.4f}{e['psi']:11.4f}"
               f"{s['alpha']:8.3f}{s['beta']:8.3f}")
+        if c.get("diverged_runs"):
+            print(f"{'':<22}(first seed; {c['diverged_runs']}/{c['runs']} seeds diverged)")
     paper = out["paper"].get("table4_max_abs_error")
     if paper:
         print("paper Table 4:")
@@ -127,8 +178,13 @@ def cmd_wind(args) -> int:
     from analysis.spectra import wind_summary
     from quadload.params import WindParams
 
+    if args.plot:
+        from quadload.io import check_output_file
+
+        check_output_file(args.plot, ".png", "--plot")
     wp = WindParams(w20=args.w20, altitude=args.altitude, airspeed=args.airspeed,
                     form=args.form, scales=args.scales, span=args.span)
+    _check_wind_sampling(wp, args.samples, args.dt)
     out = wind_summary(wp, omega=args.omega, samples=args.samples, dt=args.dt, seed=args.seed)
     if args.plot:
         from analysis.spectra import plot_wind
@@ -136,10 +192,16 @@ def cmd_wind(args) -> int:
         plot_wind(wp, args.plot, samples=args.samples or 2**16, dt=args.dt or 1e-2,
                   seed=args.seed)
         out["plot"] = args.plot
+    from quadload.wind import altitude_used
+
+    out["altitude_used_m"] = altitude_used(wp.altitude, wp.low_altitude)
     if args.json:
         emit_json(out)
     else:
-        print(f"Dryden wind at h = {args.altitude} m, w20 = {args.w20} m/s, V = "
+
+        h_used = altitude_used(wp.altitude, wp.low_altitude)
+        used = "" if h_used == wp.altitude else f" (evaluated at {h_used:g} m: clamped to 10 ft)"
+        print(f"Dryden wind at h = {args.altitude} m{used}, w20 = {args.w20} m/s, V = "
               f"{out['airspeed_m_s']} m/s, scales {args.scales}, form {args.form} "
               f"(PSD {out['psd_convention']}, rad/s)")
         print(f"{'comp':<6}{'sigma':>12}{'L [m]':>10}{'max dB err':>12}{'var ratio':>11}"
@@ -214,12 +276,21 @@ def cmd_report(args) -> int:
     import re
 
     from analysis.report import build_report
+    from quadload.io import check_output_file
 
+    check_output_file(args.out, ".pdf", "--out")
     t0 = time.perf_counter()
     tty = sys.stderr.isatty()
+    timings = {}
 
     def log(msg):
         m = re.match(r"\[(\d+)/(\d+)\] (\w+) (.*)", msg)
+        if m:
+            t = re.match(r"done in ([0-9.]+) s", m.group(4))
+            if t:
+                timings[m.group(3)] = float(t.group(1))
+        if args.quiet:
+            return
         if tty and m:  # a bar on a terminal: stages done out of all, with the elapsed time
             i, n = int(m.group(1)), int(m.group(2))
             done = i if m.group(4).startswith("done") else i - 1
@@ -232,10 +303,25 @@ def cmd_report(args) -> int:
         elif not tty:
             print(msg, file=sys.stderr)
 
-    path, _ = build_report(out=args.out, quick=args.quick, seed=args.seed, runs=args.runs,
-                           config=args.config, log=log)
-    print(f"wrote {path} in {time.perf_counter() - t0:.1f} s")
+    path, results = build_report(out=args.out, quick=args.quick, seed=args.seed, runs=args.runs,
+                                 config=args.config, log=log)
+    wall = time.perf_counter() - t0
+    if args.json:
+        emit_json(_report_summary(path, results, timings, wall, args))
+    else:
+        print(f"wrote {path} in {wall:.1f} s")
     return 0
+
+
+def _report_summary(path, results, timings, wall, args) -> dict:
+    """``report --json``: the verdicts of every scenario, the files written, the stage times."""
+    verdicts = {}
+    for n, r in (results.get("scenarios") or {}).items():
+        js = r.get("json", {}) if isinstance(r, dict) else {}
+        verdicts[str(n)] = [{"claim": c.get("claim"), "holds": c.get("holds"),
+                             "evidence": c.get("evidence")} for c in js.get("claims", [])]
+    return {"files": [str(path)], "quick": bool(args.quick), "seed": args.seed,
+            "runs": args.runs, "verdicts": verdicts, "timings_s": timings, "wall_s": wall}
 
 
 def _load_gains(path):
@@ -243,11 +329,79 @@ def _load_gains(path):
 
     if path is None:
         return Gains()
-    from quadload.io import read_toml
+    from quadload.schema import load_table
 
-    data = read_toml(path, "gains file")
-    data = data.get("gains", data)
-    return Gains.from_dict(data, source=str(path))
+    return load_table(path, "gains file")
+
+
+def _check_horizon(window, t_final, field) -> None:
+    """Refuse a metric window that is empty or starts after the horizon (before any work)."""
+    from quadload.checks import check_window
+
+    check_window(window, t_final, field=field, horizon="--t-final")
+    if window[1] > t_final:
+        print(f"note: the metric window {field}=[{window[0]:g}, {window[1]:g}] s is clipped to "
+              f"[{window[0]:g}, {t_final:g}] s by the horizon", file=sys.stderr)
+
+
+def _check_wind_sampling(wp, samples, dt) -> None:
+    """``wind --samples/--dt``: refuse a step the exact discretisation cannot take and a sample
+    count the memory cannot hold, before any work."""
+    import numpy as np
+
+    from quadload.checks import check_memory
+
+    if dt is not None and wp.w20 > 0:
+        from quadload.wind import _combined_state_space
+
+        A = _combined_state_space(wp, None)[0]
+        lam = float(np.max(np.abs(np.linalg.eigvals(A))))
+        lim = _WIND_DT_POLES / lam
+        if dt > lim:
+            raise ValueError(f"--dt={dt!r} s is too long for the exact (Van Loan) discretisation "
+                             f"of the fastest Dryden filter pole ({lam:.4g} rad/s; it needs "
+                             f"|pole| dt <= {_WIND_DT_POLES:g}); valid range: (0, {lim:.4g}] s")
+    if samples is not None:
+        nx = 16
+        check_memory(8.0 * samples * (6 + nx) * 3, f"--samples={samples}",
+                     "a smaller --samples")
+
+
+_WIND_DT_POLES = 10.0  # |pole| dt limit: the stationary covariance is kept to 1e-15 up to it
+
+
+def _nonneg_int(name):
+    def conv(s):
+        try:
+            v = int(s)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}={s!r} is not an integer") from None
+        if v < 0:
+            raise argparse.ArgumentTypeError(f"{name}={s} is out of range; valid range: "
+                                             "integers >= 0")
+        return v
+    return conv
+
+
+def _nonneg_float(name):
+    def conv(s):
+        v = _float(name)(s)
+        if v < 0:
+            raise argparse.ArgumentTypeError(f"{name}={s} is out of range; valid range: [0, inf)")
+        return v
+    return conv
+
+
+def _float(name):
+    def conv(s):
+        try:
+            v = float(s)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}={s!r} is not a number") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"{name}={s} is not finite; valid range: finite real")
+        return v
+    return conv
 
 
 def _positive_float(name):
@@ -257,7 +411,7 @@ def _positive_float(name):
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name}={s!r} is not a number") from None
         if not (v > 0 and math.isfinite(v)):
-            raise argparse.ArgumentTypeError(f"{name}={s!r} is out of range; valid range: (0, inf)")
+            raise argparse.ArgumentTypeError(f"{name}={s} is out of range; valid range: (0, inf)")
         return v
     return conv
 
@@ -269,13 +423,28 @@ def _positive_int(name):
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name}={s!r} is not an integer") from None
         if v < 1:
-            raise argparse.ArgumentTypeError(f"{name}={s!r} is out of range; valid range: >= 1")
+            raise argparse.ArgumentTypeError(f"{name}={s} is out of range; valid range: >= 1")
         return v
     return conv
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr (no usage block), exit 2."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _describe(sub) -> None:
+    """Give every sub-command its help line as its ``--help`` description."""
+    for action in sub._choices_actions:
+        parser = sub.choices.get(action.dest)
+        if parser is not None and not parser.description:
+            parser.description = action.help[:1].upper() + action.help[1:] + "."
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="quadload",
         description="Quadrotor + suspended payload in Dryden wind: simulate the paper's adaptive "
                     "controller and baselines, verify the wind filters, analyse loops, check "
@@ -290,16 +459,21 @@ def build_parser() -> argparse.ArgumentParser:
                    help="output PDF path (default: reports/quadload-report.pdf)")
     r.add_argument("--quick", action="store_true",
                    help="reduced version (shorter horizon, fewer seeds), marked on every page")
-    r.add_argument("--seed", type=int, default=1, help="base wind seed (default 1)")
+    r.add_argument("--seed", type=_nonneg_int("seed"), default=1,
+                   help="base wind seed (default 1)")
     r.add_argument("--runs", type=_positive_int("runs"), default=None,
                    help="wind seeds per scenario for the spread (default 20, quick 3)")
     r.add_argument("--config", default=None,
                    help="TOML with [gains] / [wind] / [plant] overrides for every scenario")
+    r.add_argument("--json", action="store_true",
+                   help="print the summary (verdicts, files, stage timings) as JSON")
+    r.add_argument("--quiet", action="store_true", help="no progress output")
     r.set_defaults(func=cmd_report)
 
     s = sub.add_parser("scenario", help="run one of the paper's Scenarios 1-3")
     s.add_argument("number", type=int, choices=[1, 2, 3], help="scenario number")
-    s.add_argument("--seed", type=int, default=None, help="wind seed (default: the file's, 1)")
+    s.add_argument("--seed", type=_nonneg_int("seed"), default=None,
+                   help="wind seed (default: the file's, 1)")
     s.add_argument("--runs", type=_positive_int("runs"), default=1,
                    help="repeat over R wind seeds and report median and 5-95 %% range")
     s.add_argument("--config", default=None, help="scenario TOML file replacing the built-in one")
@@ -307,6 +481,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="folder for traces (npz, csv) and the paper-equivalent figures (PNG)")
     s.add_argument("--t-final", type=_positive_float("t_final"), default=None,
                    help="shorten the horizon [s]")
+    s.add_argument("--window", type=_nonneg_float("window"), nargs=2, default=None,
+                   metavar=("T0", "T1"),
+                   help="metric window [s] (default: the file's, 10 40); it must start before "
+                        "the horizon ends")
+    s.add_argument("--log-every", type=_positive_int("log_every"), default=None,
+                   help="log every N steps (default: the file's, 10); larger uses less memory")
     s.add_argument("--thrust-model", choices=["commanded", "body"], default=None,
                    help="commanded: U drives xi as in Eq. (6) (default); body: |U| R e3")
     s.add_argument("--json", action="store_true", help="machine-readable output")
@@ -314,19 +494,25 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_scenario)
 
     w = sub.add_parser("wind", help="Dryden intensities, scales, spectra, filter checks")
-    w.add_argument("--altitude", type=float, required=True, help="altitude h [m]")
-    w.add_argument("--w20", type=float, required=True, help="wind speed at 20 ft [m/s]")
-    w.add_argument("--airspeed", type=float, default=None, help="airspeed V [m/s] (default w20)")
-    w.add_argument("--span", type=float, default=0.45, help="vehicle span r [m] (default 0.45)")
+    w.add_argument("--altitude", type=_float("altitude"), required=True,
+                   help="altitude h [m], at most 304.8 (1000 ft, the low-altitude model)")
+    w.add_argument("--w20", type=_float("w20"), required=True, help="wind speed at 20 ft [m/s]")
+    w.add_argument("--airspeed", type=_float("airspeed"), default=None,
+                   help="airspeed V [m/s] (default w20)")
+    w.add_argument("--span", type=_float("span"), default=0.45,
+                   help="vehicle span r [m] (default 0.45)")
     w.add_argument("--form", choices=["paper", "exact"], default="exact",
                    help="filter form: paper's first order or exact spectral factors")
     w.add_argument("--scales", choices=["mil-f-8785c", "mil-hdbk-1797"], default="mil-hdbk-1797",
                    help="scale-length convention")
-    w.add_argument("--omega", type=float, nargs="+", default=None,
+    w.add_argument("--omega", type=_positive_float("omega"), nargs="+", default=None,
                    help="frequencies [rad/s] at which to give the PSD (default: a log grid)")
-    w.add_argument("--samples", type=int, default=None, help="generate N samples of each gust")
-    w.add_argument("--dt", type=float, default=None, help="sample step [s] for --samples")
-    w.add_argument("--seed", type=int, default=0, help="seed for --samples (default 0)")
+    w.add_argument("--samples", type=_positive_int("samples"), default=None,
+                   help="generate N samples of each gust")
+    w.add_argument("--dt", type=_positive_float("dt"), default=None,
+                   help="sample step [s] for --samples")
+    w.add_argument("--seed", type=_nonneg_int("seed"), default=0,
+                   help="seed for --samples (default 0)")
     w.add_argument("--plot", default=None, help="PNG with Phi, |G|^2 and Welch per component")
     w.add_argument("--json", action="store_true", help="machine-readable output")
     w.set_defaults(func=cmd_wind)
@@ -363,11 +549,18 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--vary", default="wind",
                     help="comma list of wind, mass, gains (default wind)")
     mc.add_argument("--workers", type=_positive_int("workers"), default=None,
-                    help="local worker processes (default: all cores)")
+                    help="compute threads of the local executor (default: all cores); not "
+                         "with --scheduler, whose cluster has its own workers")
     mc.add_argument("--scheduler", default=None,
                     help="address of a Dask distributed scheduler to run on")
+    mc.add_argument("--scheduler-timeout", type=_positive_float("scheduler_timeout"),
+                    default=60.0,
+                    help="seconds to wait for the scheduler and a first worker (default 60)")
+    mc.add_argument("--window", type=_nonneg_float("window"), nargs=2, default=None,
+                    metavar=("T0", "T1"),
+                    help="metric window [s] (default: the scenario's, 10 40)")
     mc.add_argument("--chunk", type=_positive_int("chunk"), default=64, help="runs per task")
-    mc.add_argument("--seed", type=int, default=1, help="base seed")
+    mc.add_argument("--seed", type=_nonneg_int("seed"), default=1, help="base seed")
     mc.add_argument("--t-final", type=_positive_float("t_final"), default=None,
                     help="shorten each run [s]")
     mc.add_argument("--out", default=None,
@@ -375,17 +568,74 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--json", action="store_true", help="machine-readable output")
     mc.add_argument("--quiet", action="store_true", help="no progress output")
     mc.set_defaults(func=cmd_montecarlo)
+    _describe(sub)
     return p
 
 
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that every ``finally`` and temp-file cleanup runs."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
+def _quiet_stdout() -> None:
+    """After a broken pipe: send what is left of stdout to /dev/null (no second error at exit)."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # pragma: no cover
+        pass
+
+
 def main(argv=None) -> int:
+    """Run the ``quadload`` command; returns the exit status.
+
+    0 done (also when a simulated run diverged: that is a result, reported as such); 1 a
+    command's own negative outcome (``theorem --strict``, ``tune`` without an optimum); 2 bad
+    input, one line on stderr, nothing written; 130 interrupted (Ctrl-C); 143 terminated
+    (SIGTERM); 141 the reader of stdout went away (broken pipe, no message).
+    """
+    import signal
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    prev = None
     try:
-        return int(args.func(args) or 0)
+        prev = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread: leave the signals alone
+        prev = None
+    name = f"quadload {args.command}"
+    try:
+        rc = int(args.func(args) or 0)
+        sys.stdout.flush()  # a closed pipe shows here, not as an ignored error at exit
+        return rc
     except (ValueError, OSError) as exc:
-        print(f"quadload {args.command}: error: {exc}", file=sys.stderr)
+        if isinstance(exc, BrokenPipeError):
+            _quiet_stdout()
+            return 141
+        print(f"{name}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except MemoryError:
+        print(f"{name}: error: out of memory; lower --runs (or the size of the study)",
+              file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{name}: interrupted", file=sys.stderr)
+        return 130
+    except Terminated:
+        print(f"{name}: terminated", file=sys.stderr)
+        return 143
+    finally:
+        if prev is not None:
+            signal.signal(signal.SIGTERM, prev)
+
+
+def _one_line(exc) -> str:
+    return " ".join(str(exc).split("\n")).strip() or type(exc).__name__
 
 
 if __name__ == "__main__":  # pragma: no cover

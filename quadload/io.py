@@ -7,7 +7,8 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["atomic_path", "ensure_writable_dir", "read_toml"]
+__all__ = ["atomic_path", "ensure_writable_dir", "read_toml", "remove_stale_temps",
+           "check_output_file", "check_output_dir"]
 
 
 def read_toml(path, what: str = "file") -> dict:
@@ -18,6 +19,8 @@ def read_toml(path, what: str = "file") -> dict:
         text = Path(path).read_text()
     except OSError as exc:
         raise ValueError(f"{path}: cannot read {what} ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not valid TOML (not UTF-8 text)") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -36,9 +39,101 @@ def ensure_writable_dir(path) -> Path:
     return p
 
 
+_TMP_TAG = ".tmp"
+
+
+def temp_name(target: Path, suffix: str, pid: int | None = None) -> str:
+    """The pattern of a temporary file of ``target``: ``.NAME.PID.RANDOM.tmpSUFFIX``
+    (hidden, beside the target; the PID says which process owns it)."""
+    return f".{target.name}.{os.getpid() if pid is None else pid}."
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process: alive
+        return True
+    return True
+
+
+def remove_stale_temps(target, suffix: str | None = None) -> list:
+    """Remove temporary files of ``target`` left by a killed run (their owner process is gone);
+    the paths removed.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> d = Path(tempfile.mkdtemp())
+    >>> _ = (d / ".r.pdf.999999999.abc.tmp.pdf").write_text("half")
+    >>> [p.name for p in remove_stale_temps(d / "r.pdf")]
+    ['.r.pdf.999999999.abc.tmp.pdf']
+    """
+    target = Path(target)
+    sfx = target.suffix if suffix is None else suffix
+    folder = target.parent if str(target.parent) else Path(".")
+    removed = []
+    if not folder.is_dir():
+        return removed
+    for p in folder.glob(f".{glob_escape(target.name)}.*{_TMP_TAG}{glob_escape(sfx)}"):
+        middle = p.name[len(target.name) + 2:-len(_TMP_TAG + sfx)]
+        pid = middle.split(".", 1)[0]
+        if pid.isdigit() and not _pid_alive(int(pid)):
+            with contextlib.suppress(FileNotFoundError):
+                p.unlink()
+                removed.append(p)
+    return removed
+
+
+def glob_escape(s: str) -> str:
+    import glob
+
+    return glob.escape(s)
+
+
+def check_output_file(path, suffix: str, what: str = "out") -> Path:
+    """Check, before any work, that ``path`` can be written as a ``suffix`` file: the right
+    suffix, not an existing folder, its folder creatable and writable. ``ValueError`` naming
+    ``what`` and the path otherwise."""
+    p = Path(path)
+    if p.suffix.lower() != suffix:
+        raise ValueError(f"{what}={str(p)!r} must end in {suffix}")
+    if p.is_dir():
+        raise ValueError(f"{what}={str(p)!r} is a folder; valid: a {suffix} file path")
+    parent = p.parent if str(p.parent) else Path(".")
+    q = parent
+    while not q.exists() and q != q.parent:
+        q = q.parent
+    if q.exists() and not q.is_dir():
+        raise ValueError(f"{what}={str(p)!r}: its folder cannot be created: {str(q)!r} is a "
+                         "file")
+    if not os.access(q, os.W_OK):
+        raise ValueError(f"{what}={str(p)!r}: folder {str(q)!r} is not writable")
+    return p
+
+
+def check_output_dir(path, what: str = "out") -> Path:
+    """Check, before any work, that ``path`` is (or can be created as) a writable folder."""
+    p = Path(path)
+    q = p
+    while not q.exists() and q != q.parent:
+        q = q.parent
+    if q.exists() and not q.is_dir():
+        raise ValueError(f"{what}={str(p)!r}: its folder cannot be created: {str(q)!r} is a "
+                         "file")
+    if not os.access(q, os.W_OK):
+        raise ValueError(f"{what}={str(p)!r}: folder {str(q)!r} is not writable")
+    return p
+
+
 @contextlib.contextmanager
 def atomic_path(path, suffix: str | None = None):
     """Yield a temporary path beside ``path``; rename it onto ``path`` only if the block succeeds.
+
+    The temporary name is ``.NAME.PID.RANDOM.tmpSUFFIX``; it is removed if the block raises
+    (also on ``KeyboardInterrupt`` and the CLI's SIGTERM), and a temporary left by a killed
+    process (its PID gone) is removed by the next write of the same target.
 
     Examples
     --------
@@ -46,13 +141,15 @@ def atomic_path(path, suffix: str | None = None):
     >>> d = tempfile.mkdtemp()
     >>> with atomic_path(os.path.join(d, "a.npy")) as tmp:
     ...     np.save(tmp, np.zeros(2))
-    >>> os.path.exists(os.path.join(d, "a.npy"))
-    True
+    >>> sorted(os.listdir(d))
+    ['a.npy']
     """
     target = Path(path)
     ensure_writable_dir(target.parent if str(target.parent) else ".")
     sfx = target.suffix if suffix is None else suffix
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=f".tmp{sfx}", dir=target.parent)
+    remove_stale_temps(target, sfx)
+    fd, tmp = tempfile.mkstemp(prefix=temp_name(target, sfx), suffix=f"{_TMP_TAG}{sfx}",
+                               dir=target.parent if str(target.parent) else ".")
     os.close(fd)
     umask = os.umask(0)
     os.umask(umask)

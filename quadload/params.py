@@ -18,13 +18,23 @@ import numpy as np
 __all__ = ["PlantParams", "WindParams", "Gains", "ASSUMPTIONS", "check_positive"]
 
 
+def _show(value) -> str:
+    from .schema import show
+
+    return show(value)
+
+
 def _finite(name: str, value) -> float:
+    # strict: a bool or a string is not a number (float("0.3") and float(True) would pass)
+    if isinstance(value, (str, bytes, bool, np.bool_)):
+        raise ValueError(f"{name}={_show(value)} is not a number; valid range: finite real")
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name}={value!r} is not a number; valid range: finite real") from None
+        raise ValueError(f"{name}={_show(value)} is not a number; valid range: finite real") \
+            from None
     if not math.isfinite(v):
-        raise ValueError(f"{name}={value!r} is not finite; valid range: finite real")
+        raise ValueError(f"{name}={_show(value)} is not finite; valid range: finite real")
     return v
 
 
@@ -33,19 +43,24 @@ def check_positive(name: str, value, *, allow_zero: bool = False) -> float:
     v = _finite(name, value)
     if v < 0 or (v == 0 and not allow_zero):
         rng = "[0, inf)" if allow_zero else "(0, inf)"
-        raise ValueError(f"{name}={value!r} is out of range; valid range: {rng}")
+        raise ValueError(f"{name}={_show(v)} is out of range; valid range: {rng}")
     return v
 
 
 def _vector(name: str, value, n: int, *, positive=True, allow_zero=False) -> tuple:
+    if isinstance(value, (str, bytes)) or any(
+            isinstance(x, (str, bytes, bool, np.bool_)) for x in np.atleast_1d(
+                np.asarray(value, dtype=object)).reshape(-1)):
+        raise ValueError(f"{name}={_show(value)} is not a vector of {n} numbers")
     try:
         arr = np.asarray(value, dtype=float).reshape(-1)
     except (TypeError, ValueError):
-        raise ValueError(f"{name}={value!r} is not a vector of {n} numbers") from None
+        raise ValueError(f"{name}={_show(value)} is not a vector of {n} numbers") from None
     if arr.size != n:
-        raise ValueError(f"{name}={value!r} has {arr.size} entries; it needs exactly {n}")
+        raise ValueError(f"{name}={_show(np.asarray(value).tolist())} has {arr.size} entries; "
+                         f"it needs exactly {n}")
     out = []
-    for i, v in enumerate(arr):
+    for i, v in enumerate(arr.tolist()):
         if positive:
             out.append(check_positive(f"{name}[{i}]", v, allow_zero=allow_zero))
         else:
@@ -68,17 +83,12 @@ class _Validated:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
 
     @classmethod
-    def from_dict(cls, data: dict, *, source: str = "") -> "_Validated":
-        names = {f.name for f in fields(cls)}
-        where = f" in {source}" if source else ""
-        unknown = set(data) - names
-        if unknown:
-            raise ValueError(f"unknown field(s) {sorted(unknown)} for {cls.__name__}{where}; "
-                             f"valid fields: {sorted(names)}")
-        try:
-            return cls(**data)
-        except ValueError as exc:
-            raise ValueError(f"{cls.__name__}{where}: {exc}") from None
+    def from_dict(cls, data: dict, *, source: str = "", path: str = "") -> "_Validated":
+        """Build from a parsed TOML table, checked by :mod:`quadload.schema` (strict types,
+        unknown keys refused); errors read ``"SOURCE: PATHfield=value ...; valid ..."``."""
+        from .schema import build
+
+        return build(cls, data, source=source, path=path)
 
 
 @dataclass(frozen=True)
@@ -132,6 +142,7 @@ SPECTRUM_FORMS = ("paper", "exact")
 SCALE_CONVENTIONS = ("mil-hdbk-1797", "mil-f-8785c")
 DRAG_FORMS = ("signed", "literal")
 LOW_ALTITUDE_RULES = ("clamp", "extrapolate", "error")
+LOW_ALTITUDE_MAX_M = 1000 * 0.3048  # 1000 ft: top of the low-altitude Dryden model [m]
 
 
 @dataclass(frozen=True)
@@ -193,6 +204,10 @@ class WindParams(_Validated):
         s = object.__setattr__
         s(self, "w20", check_positive("w20", self.w20, allow_zero=True))
         s(self, "altitude", check_positive("altitude", self.altitude))
+        if self.altitude > LOW_ALTITUDE_MAX_M:
+            raise ValueError(f"altitude={_show(self.altitude)} m is above 1000 ft, the top of the "
+                             "low-altitude Dryden model (the medium/high-altitude model is not "
+                             f"implemented); valid range: (0, {LOW_ALTITUDE_MAX_M:g}] m")
         if self.airspeed is not None:
             s(self, "airspeed", check_positive("airspeed", self.airspeed))
         elif self.w20 == 0:

@@ -17,40 +17,46 @@ from pathlib import Path
 
 import numpy as np
 
-from .controllers import REGISTRY, make_controller
+from .controllers import REGISTRY, ControllerConfig, make_controller
 from .params import Gains, PlantParams, WindParams
+from .schema import show
 from .simulate import THRUST_MODELS, SimResult, simulate
 from .trajectory import Helix, MassSchedule
 
 __all__ = ["Scenario", "load_scenario", "builtin_scenario", "run_scenario", "ScenarioRun",
-           "controller_summary"]
+           "controller_summary", "describe_run"]
 
-_SCENARIO_KEYS = {"number", "name", "description", "controllers", "t_final", "dt", "seed",
-                  "window", "log_every", "thrust_model", "assumptions"}
-_TOP_KEYS = {"scenario", "plant", "wind", "mass_schedule", "reference", "gains", "controller"}
+_NOT_IN_TABLE = {"toml": False}  # a Scenario field that is a table of its own, or internal
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """A runnable scenario: plant, wind, payload schedule, reference, controllers, settings."""
+    """A runnable scenario: plant, wind, payload schedule, reference, controllers, settings.
 
-    number: int
-    name: str
-    description: str
-    controllers: dict  # name -> ControllerConfig
-    plant: PlantParams
-    wind: WindParams | None
-    mass_schedule: MassSchedule
-    reference: Helix
-    t_final: float = 40.0
-    dt: float = 1e-3
-    seed: int = 1
-    window: tuple = (10.0, 40.0)
-    log_every: int = 10
-    thrust_model: str = "commanded"
+    The ``[scenario]`` table of a scenario file holds the fields not marked as tables; their
+    TOML types and ranges come from the annotations and the ``metadata`` below
+    (:mod:`quadload.schema`), so a field added here is read from the file with no other code.
+    """
+
+    number: int = field(metadata={"ge": 1})
+    name: str = field(metadata={"optional": True})
+    description: str = field(metadata={"optional": True})
+    controllers: dict = field(metadata={"toml": "strings", "min_length": 1,
+                                        "choices": tuple(REGISTRY)})  # name -> ControllerConfig
+    plant: PlantParams = field(metadata=_NOT_IN_TABLE)
+    wind: WindParams | None = field(metadata=_NOT_IN_TABLE)
+    mass_schedule: MassSchedule = field(metadata=_NOT_IN_TABLE)
+    reference: Helix = field(metadata=_NOT_IN_TABLE)
+    t_final: float = field(default=40.0, metadata={"gt": 0.0, "lt": math.inf})
+    dt: float = field(default=1e-3, metadata={"gt": 0.0, "lt": math.inf})
+    seed: int = field(default=1, metadata={"ge": 0, "lt": 2**63})
+    window: tuple = field(default=(10.0, 40.0), metadata={"length": 2, "ge": 0.0,
+                                                          "lt": math.inf})
+    log_every: int = field(default=10, metadata={"ge": 1, "lt": 2**63})
+    thrust_model: str = field(default="commanded", metadata={"choices": tuple(THRUST_MODELS)})
     assumptions: tuple = ()
-    source: str = ""
-    raw: dict = field(default_factory=dict, compare=False, repr=False)
+    source: str = field(default="", metadata=_NOT_IN_TABLE)
+    raw: dict = field(default_factory=dict, compare=False, repr=False, metadata=_NOT_IN_TABLE)
 
     def with_overrides(self, **kw) -> "Scenario":
         from dataclasses import replace
@@ -62,64 +68,23 @@ def _err(source, msg):
 
 
 def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
-    """Build and validate a :class:`Scenario` from the parsed TOML ``data``."""
-    unknown = set(data) - _TOP_KEYS
-    if unknown:
-        raise _err(source, f"unknown table(s) {sorted(unknown)}; valid: {sorted(_TOP_KEYS)}")
-    sc = data.get("scenario")
-    if not isinstance(sc, dict):
-        raise _err(source, "missing table [scenario]")
-    bad = set(sc) - _SCENARIO_KEYS
-    if bad:
-        raise _err(source, f"unknown field(s) scenario.{sorted(bad)}; valid: "
-                           f"{sorted(_SCENARIO_KEYS)}")
-    for req in ("number", "controllers"):
-        if req not in sc:
-            raise _err(source, f"missing field scenario.{req}")
-    names = sc["controllers"]
-    if not isinstance(names, list) or not names:
-        raise _err(source, f"scenario.controllers={names!r} must be a non-empty list of names")
-    for n in names:
-        if n not in REGISTRY:
-            raise _err(source, f"scenario.controllers: unknown controller {n!r}; valid names: "
-                               f"{sorted(REGISTRY)}")
+    """Build and validate a :class:`Scenario` from the parsed TOML ``data``.
 
-    def num(key, default, cast=float, lo=None, hi=None, lo_open=True):
-        v = sc.get(key, default)
-        try:
-            v = cast(v)
-        except (TypeError, ValueError):
-            raise _err(source, f"scenario.{key}={v!r} is not a number") from None
-        if isinstance(v, float) and not math.isfinite(v):
-            raise _err(source, f"scenario.{key}={v!r} is not finite")
-        if lo is not None and (v < lo or (lo_open and v == lo)):
-            raise _err(source, f"scenario.{key}={v!r} is out of range; valid range: "
-                               f"{'(' if lo_open else '['}{lo}, {hi if hi else 'inf'})")
-        return v
+    The layout and every value's type are checked by :func:`quadload.schema.check_file`
+    (``"scenario file"``); the cross-field rules (dt <= t_final, window ordered and inside the
+    horizon, log_every at most the number of steps, the RK4 step-size limit) by
+    :func:`quadload.checks.check_scenario`.
+    """
+    from .schema import build, check_file
 
-    t_final = num("t_final", 40.0, float, 0.0)
-    dt = num("dt", 1e-3, float, 0.0)
-    if dt > t_final:
-        raise _err(source, f"scenario.dt={dt!r} is out of range; valid range: (0, t_final]")
-    seed = num("seed", 1, int, 0, lo_open=False)
-    log_every = num("log_every", 10, int, 1, lo_open=False)
-    window = sc.get("window", [10.0, 40.0])
-    if (not isinstance(window, list) or len(window) != 2
-            or not all(isinstance(w, (int, float)) for w in window) or window[0] > window[1]):
-        raise _err(source, f"scenario.window={window!r} must be [t0, t1] with t0 <= t1")
-    tm = sc.get("thrust_model", "commanded")
-    if tm not in THRUST_MODELS:
-        raise _err(source, f"scenario.thrust_model={tm!r} is not valid; valid values: "
-                           f"{list(THRUST_MODELS)}")
+    tables = check_file(data, "scenario file", source=source)
+    sc = tables["scenario"]
+    names = list(sc["controllers"])
+    if len(set(names)) != len(names):
+        raise _err(source, f"scenario.controllers={show(names)} names a controller twice")
 
     def table(key, cls):
-        t = data.get(key, {})
-        if not isinstance(t, dict):
-            raise _err(source, f"[{key}] must be a table")
-        try:
-            return cls.from_dict(t, source=f"{source} [{key}]")
-        except ValueError as exc:
-            raise ValueError(str(exc)) from None
+        return build(cls, data.get(key, {}), source=source, path=f"{key}.")
 
     plant = table("plant", PlantParams)
     wind = table("wind", WindParams) if "wind" in data else None
@@ -128,29 +93,24 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
     ref = table("reference", Helix)
     gains = table("gains", Gains)
     overrides = data.get("controller", {})
-    if not isinstance(overrides, dict):
-        raise _err(source, "[controller] must hold tables [controller.NAME]")
     for n in overrides:
         if n not in names:
-            raise _err(source, f"[controller.{n}] names a controller not in scenario.controllers")
+            raise _err(source, f"[controller.{n}] names a controller not in scenario.controllers "
+                               f"{show(names)}")
     ctrls = {}
     for n in names:
-        ov = dict(overrides.get(n, {}))
-        g = ov.pop("gains", None)
-        try:
-            gg = Gains.from_dict({**gains.to_dict(), **g}) if g else gains
-            ctrls[n] = make_controller(n, gains=gg, **ov)
-        except (ValueError, TypeError) as exc:
-            raise _err(source, f"[controller.{n}]: {exc}") from None
-    assumptions = sc.get("assumptions", [])
-    if not isinstance(assumptions, list) or not all(isinstance(a, str) for a in assumptions):
-        raise _err(source, "scenario.assumptions must be a list of strings")
-    return Scenario(number=int(sc["number"]), name=str(sc.get("name", "")),
-                    description=str(sc.get("description", "")), controllers=ctrls, plant=plant,
-                    wind=wind, mass_schedule=sched, reference=ref, t_final=t_final, dt=dt,
-                    seed=seed, window=(float(window[0]), float(window[1])),
-                    log_every=log_every, thrust_model=tm, assumptions=tuple(assumptions),
-                    source=source, raw=data)
+        base = make_controller(n, gains=gains)
+        ctrls[n] = build(ControllerConfig, overrides.get(n, {}), source=source,
+                         path=f"controller.{n}.", base=base)
+    settings = {k: v for k, v in sc.items() if k != "controllers"}
+    settings.setdefault("name", "")
+    settings.setdefault("description", "")
+    scen = Scenario(controllers=ctrls, plant=plant, wind=wind, mass_schedule=sched, reference=ref,
+                    source=source, raw=data, **settings)
+    from .checks import check_scenario
+
+    check_scenario(scen)
+    return scen
 
 
 def load_scenario(path) -> Scenario:
@@ -196,9 +156,12 @@ def run_scenario(sc: Scenario, *, seeds=None, runs: int = 1, t_final: float | No
                  progress=None, thrust_model: str | None = None) -> ScenarioRun:
     """Run every controller of ``sc`` over ``runs`` wind seeds (``sc.seed``, ``sc.seed + 1``, ...)
     in one batch. ``t_final`` shortens the horizon (tests); the window is clipped to it."""
-    if int(runs) != runs or runs < 1:
-        raise ValueError(f"runs={runs!r} is out of range; valid range: integers >= 1")
+    from .checks import check_scenario
+
+    if isinstance(runs, bool) or int(runs) != runs or runs < 1:
+        raise ValueError(f"runs={show(runs)} is out of range; valid range: integers >= 1")
     seeds = list(seeds) if seeds is not None else [sc.seed + i for i in range(int(runs))]
+    check_scenario(sc, t_final=t_final, runs=len(seeds))
     names = list(sc.controllers)
     tf = sc.t_final if t_final is None else float(t_final)
     win = (min(sc.window[0], tf), min(sc.window[1], tf))
@@ -231,7 +194,8 @@ def controller_summary(run: ScenarioRun, i: int) -> dict:
         "saturated_steps": dict(zip(("thrust", "tilt"),
                                     map(int, r.metric("saturated_steps")[i]))),
     }
-    n = max(float(r.metric("n_window")[i][0]), 1.0)
+    n_win = float(r.metric("n_window")[i][0])
+    n = max(n_win, 1.0)
     out["effort"] = {"thrust_rms_N": float(np.sqrt(r.metric("sum_sq_thrust")[i][0] / n)),
                      "thrust_peak_N": float(r.metric("max_thrust")[i][0]),
                      "torque_rms_Nm": float(np.sqrt(r.metric("sum_sq_torque")[i][0] / n)),
@@ -262,4 +226,36 @@ def controller_summary(run: ScenarioRun, i: int) -> dict:
             e = d_true[sel] - d_hat[sel]
             out["disturbance_estimate_rms_error"] = dict(
                 zip(("x", "y", "z"), map(float, np.sqrt(np.mean(e**2, axis=0)))))
+    if out["status"] != "finished":
+        out = _as_diverged(out)
+    elif n_win == 0:  # a horizon that ends before the window: no data, so no window metrics
+        for key in ("max_abs_error", "rms_error", "max_swing_rad", "effort"):
+            out[key] = {k: float("nan") for k in out[key]}
+        out["window_empty"] = True
     return out
+
+
+_RUN_FIELDS = ("status", "reason", "t_end_s", "diverged_at_s")
+
+
+def _as_diverged(out: dict) -> dict:
+    """A diverged run's summary: every metric NaN (``null`` in JSON), never a number that reads
+    as a result; ``diverged_at_s`` and ``reason`` say what happened."""
+    def blank(v):
+        if isinstance(v, dict):
+            return {k: blank(x) for k, x in v.items()}
+        return float("nan")
+
+    res = {k: (v if k in _RUN_FIELDS else blank(v)) for k, v in out.items()}
+    res["diverged_at_s"] = out["t_end_s"]
+    return res
+
+
+def describe_run(summary: dict) -> str:
+    """``"finished"`` or ``"diverged at t = 0.0370 s (angle limit)"`` for a summary of
+    :func:`controller_summary`."""
+    if summary["status"] == "finished":
+        return "finished"
+    why = summary.get("reason", "diverged").split(" at t = ")[0]
+    why = why.split(": ", 1)[1] if why.startswith("diverged: ") else why
+    return f"diverged at t = {summary['t_end_s']:.4f} s ({why})"

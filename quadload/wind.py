@@ -31,6 +31,7 @@ __all__ = [
     "FT",
     "COMPONENTS",
     "PSD_CONVENTION",
+    "altitude_used",
     "turbulence_intensities",
     "turbulence_scales",
     "spectra",
@@ -46,20 +47,40 @@ FT = 0.3048  # m per ft
 COMPONENTS = ("u", "v", "w", "p", "q", "r")
 PSD_CONVENTION = "two-sided"
 _TEN_FT = 10.0
+_MAX_FT = 1000.0  # top of the low-altitude model; above it the medium/high-altitude model holds
 
 
 def _altitude_ft(h: float, low_altitude: str) -> float:
     hf = check_positive("altitude h", h) / FT
+    if hf > _MAX_FT:
+        raise ValueError(f"altitude h={float(h)!r} m is above 1000 ft (304.8 m), the top of the "
+                         "low-altitude Dryden model (the medium/high-altitude model is not "
+                         "implemented); valid range: (0, 304.8] m")
     if hf < _TEN_FT:
         if low_altitude == "clamp":
             return _TEN_FT
         if low_altitude == "error":
-            raise ValueError(f"altitude h={h!r} m is below 10 ft (3.048 m), where the standards' "
-                             "figures start; valid range: [3.048, inf) with low_altitude='error'")
+            raise ValueError(f"altitude h={float(h)!r} m is below 10 ft (3.048 m), where the "
+                             "standards' figures start; valid range: [3.048, inf) with "
+                             "low_altitude='error'")
         if low_altitude != "extrapolate":
             raise ValueError(f"low_altitude={low_altitude!r} is not valid; valid values: "
                              "['clamp', 'extrapolate', 'error']")
     return hf
+
+
+def altitude_used(h: float, low_altitude: str = "clamp") -> float:
+    """The altitude [m] at which the intensities and scales are evaluated for altitude ``h``:
+    ``h`` itself, or 10 ft (3.048 m) when ``h`` is below it and ``low_altitude="clamp"``.
+
+    Examples
+    --------
+    >>> altitude_used(1.0)
+    3.048
+    >>> altitude_used(1.0, "extrapolate")
+    1.0
+    """
+    return round(_altitude_ft(h, low_altitude) * FT, 12)
 
 
 def turbulence_intensities(h: float, w20: float, low_altitude: str = "clamp"):

@@ -66,8 +66,8 @@ def test_dask_local_cluster_equals_local_bit_for_bit(reference):
 
 
 def test_cli_montecarlo_json(capsys, tmp_path):
-    rc = main(["montecarlo", "--runs", "4", "--scenario", "1", "--t-final", "1", "--json",
-               "--quiet", "--out", str(tmp_path / "r.npz")])
+    rc = main(["montecarlo", "--runs", "4", "--scenario", "1", "--t-final", "1", "--window", "0",
+               "1", "--json", "--quiet", "--out", str(tmp_path / "r.npz")])
     assert rc == 0
     out = json.loads(capsys.readouterr().out)
     assert out["completed"] == 4 and "worst" in out and out["executor"] == "local"

@@ -43,11 +43,12 @@ GOOD = """
 number = 1
 controllers = ["designed"]
 t_final = 1.0
+window = [0.0, 1.0]
 """
 
 
 @pytest.mark.parametrize("text,needle", [
-    (GOOD.replace('"designed"', '"pid"'), "unknown controller 'pid'"),
+    (GOOD.replace('"designed"', '"pid"'), 'scenario.controllers[0]="pid" is not valid'),
     (GOOD + "\n[plant]\nm_l = -1.0\n", "m_l"),
     (GOOD.replace("number = 1\n", ""), "scenario.number"),
     ("[plant]\nm_l = 1.0\n", "[scenario]"),
@@ -74,7 +75,8 @@ def test_user_scenario_file_runs(tmp_path):
 
 
 def test_cli_scenario_json_and_out(tmp_path, capsys):
-    rc = main(["scenario", "2", "--t-final", "2", "--json", "--quiet", "--out", str(tmp_path)])
+    rc = main(["scenario", "2", "--t-final", "2", "--window", "0", "2", "--json", "--quiet",
+               "--out", str(tmp_path)])
     assert rc == 0
     out = json.loads(capsys.readouterr().out)
     assert out["scenario"] == 2 and set(out["controllers"]) == set(NAMES[2])
