@@ -24,7 +24,12 @@ import numpy as np  # noqa: E402
 from matplotlib.backends.backend_pdf import PdfPages  # noqa: E402
 
 from quadload import __version__  # noqa: E402
-from quadload.io import atomic_path, ensure_writable_dir, read_toml  # noqa: E402
+from quadload.io import (  # noqa: E402
+    atomic_path,
+    check_output_file,
+    ensure_writable_dir,
+    remove_stale_temps,
+)
 from quadload.params import ASSUMPTIONS, Gains, PlantParams, WindParams  # noqa: E402
 
 from .claims import PAPER, check_claims, scenario_json  # noqa: E402
@@ -363,20 +368,19 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
         The PDF's path and the stage results the pages were made from (``_results`` takes such
         a dict back to re-render without recomputing, for tests).
     """
-    out = Path(out)
-    if out.suffix.lower() != ".pdf":
-        raise ValueError(f"out={str(out)!r} must end in .pdf")
+    out = check_output_file(out, ".pdf", "out")  # suffix, not a folder, writable: before work
     ensure_writable_dir(out.parent if str(out.parent) else ".")
+    remove_stale_temps(out, ".pdf")  # a temporary left by a killed run
     cfg = {}
     if config:
-        cfg = read_toml(config, "config")
-        bad = set(cfg) - {"plant", "wind", "gains"}
-        if bad:
-            raise ValueError(f"{config}: unknown table(s) {sorted(bad)}; valid: plant, wind, "
-                             "gains")
         from quadload.scenarios import builtin_scenario
+        from quadload.schema import load_file
 
-        _apply_config(builtin_scenario(3), cfg)  # validate the overrides before any work
+        cfg = load_file(config, "report config")  # types, tables, unknown keys
+        try:
+            _apply_config(builtin_scenario(3), cfg)  # ranges, before any work
+        except ValueError as exc:
+            raise ValueError(f"{config}: {exc}") from None
     runs = runs or (3 if quick else 20)
     t_final = 15.0 if quick else None
     plant = PlantParams.from_dict({**PlantParams().to_dict(), **cfg.get("plant", {})})

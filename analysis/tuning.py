@@ -43,7 +43,6 @@ from dataclasses import dataclass, field, fields
 import cvxpy as cp
 import numpy as np
 
-from quadload.io import read_toml
 from quadload.params import Gains, PlantParams
 
 from .lyapunov import bound_constants, conditions, theorem_M
@@ -98,18 +97,9 @@ class Limits:
 def load_limits(path) -> Limits:
     if path is None:
         return Limits()
-    data = read_toml(path, "limits file")
-    data = data.get("limits", data)
-    names = {f.name for f in fields(Limits)}
-    bad = set(data) - names
-    if bad:
-        raise ValueError(f"{path}: unknown limit(s) {sorted(bad)}; valid: {sorted(names)}")
-    if "extra" in data:
-        data["extra"] = tuple(data["extra"])
-    try:
-        return Limits(**data)
-    except ValueError as exc:
-        raise ValueError(f"{path}: {exc}") from None
+    from quadload.schema import load_table
+
+    return load_table(path, "limits file")  # strict types, unknown keys refused, file named
 
 
 _GROUPS = ("c1", "k1", "c2", "k2", "k3", "k4")

@@ -262,15 +262,15 @@ def check_scenario(sc, *, t_final: float | None = None, runs: int = 1,
         if t_final is None:  # a shortened horizon (tests, --quick) clips the window; the CLI
             # refuses one that empties it (check_window with --t-final)
             check_window(sc.window, tf, field="scenario.window", horizon="scenario.t_final")
+        check_dt(sc.dt, sc.controllers, sc.plant, sc.reference, field="scenario.dt")
         n_steps = int(round(tf / sc.dt))
         if sc.log_every > n_steps:
             raise ValueError(f"scenario.log_every={sc.log_every!r} is more than the run's "
                              f"{n_steps} steps; valid range: [1, {n_steps}]")
-        check_dt(sc.dt, sc.controllers, sc.plant, sc.reference, field="scenario.dt")
     except ValueError as exc:
         raise ValueError(f"{src}{exc}") from None
     batch = len(sc.controllers) * int(runs)
     need = simulation_bytes(batch, n_steps, sc.log_every)
-    check_memory(need, f"{src}the scenario ({batch} runs of {n_steps} steps, logging every "
+    check_memory(need, f"{src}the scenario ({batch} run(s) of {n_steps} steps, logging every "
                        f"{sc.log_every})", "--runs, a larger --log-every (scenario.log_every) "
                                            "or a shorter --t-final")

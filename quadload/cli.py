@@ -602,7 +602,10 @@ def main(argv=None) -> int:
     import signal
 
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version (0) or a bad argument (2, one line printed)
+        return int(exc.code or 0) if not isinstance(exc.code, str) else 2
     prev = None
     try:
         prev = signal.signal(signal.SIGTERM, _on_sigterm)

@@ -9,7 +9,6 @@ and the file. The built-in files are in ``quadload/scenario_data``.
 
 from __future__ import annotations
 
-import math
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -47,12 +46,12 @@ class Scenario:
     wind: WindParams | None = field(metadata=_NOT_IN_TABLE)
     mass_schedule: MassSchedule = field(metadata=_NOT_IN_TABLE)
     reference: Helix = field(metadata=_NOT_IN_TABLE)
-    t_final: float = field(default=40.0, metadata={"gt": 0.0, "lt": math.inf})
-    dt: float = field(default=1e-3, metadata={"gt": 0.0, "lt": math.inf})
-    seed: int = field(default=1, metadata={"ge": 0, "lt": 2**63})
+    t_final: float = field(default=40.0, metadata={"gt": 0.0, "finite": True})
+    dt: float = field(default=1e-3, metadata={"gt": 0.0, "finite": True})
+    seed: int = field(default=1, metadata={"ge": 0})
     window: tuple = field(default=(10.0, 40.0), metadata={"length": 2, "ge": 0.0,
-                                                          "lt": math.inf})
-    log_every: int = field(default=10, metadata={"ge": 1, "lt": 2**63})
+                                                          "finite": True})
+    log_every: int = field(default=10, metadata={"ge": 1})
     thrust_model: str = field(default="commanded", metadata={"choices": tuple(THRUST_MODELS)})
     assumptions: tuple = ()
     source: str = field(default="", metadata=_NOT_IN_TABLE)

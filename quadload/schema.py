@@ -12,8 +12,8 @@ further code. The rules, strict on purpose:
 * ``X | None`` -> X (``None`` only from Python, TOML has no null).
 
 Unknown keys are refused. A field's ``metadata`` may add a range (``gt``, ``ge``, ``lt``,
-``le``, also applied to array items), ``choices``, ``length`` or ``min_length`` of an array,
-``toml`` (override of the derived type: ``"numbers"``, ``"strings"``, ``"number"``, ...),
+``le``, ``finite``, also applied to array items), ``choices``, ``length`` or ``min_length`` of
+an array, ``toml`` (override of the derived type: ``"numbers"``, ``"strings"``, ...),
 ``optional`` (may be absent though the dataclass has no default) or ``toml=False`` (not in the
 table). Ranges the dataclasses check themselves in ``__post_init__`` are not repeated here: the
 dataclass is built from the checked values and its ``ValueError`` is re-worded with the file and
@@ -208,6 +208,8 @@ def _check_value(spec: Spec, v, source, path):
     """The checked (and converted) value of one field."""
     k, meta = spec.kind, spec.meta
     exp = f"valid type: {spec.expected()}"
+    if type(v).__module__ == "numpy" and hasattr(v, "tolist"):  # from Python, not TOML
+        v = v.tolist()
     if v is None and spec.nullable:
         return None
     if k == "any":
@@ -229,6 +231,9 @@ def _check_value(spec: Spec, v, source, path):
             raise _fail(source, path, v, f"is {_kind_of(v)}", exp)
         if isinstance(v, float) and math.isnan(v):
             raise _fail(source, path, v, "is not a number", exp)
+        if meta.get("finite") and not math.isfinite(v):
+            raise _fail(source, path, v, "is not finite", f"valid range: finite, "
+                                                          f"{_range_text(meta) or 'real'}")
         if not _in_range(v, meta):
             raise _fail(source, path, v, "is out of range", f"valid range: {_range_text(meta)}")
         if "choices" in meta and v not in meta["choices"]:
@@ -243,7 +248,8 @@ def _check_value(spec: Spec, v, source, path):
         if len(v) < meta.get("min_length", 0):
             raise _fail(source, path, v, "is empty", exp)
         item = Spec(spec.name, "number" if k == "numbers" else "string",
-                    meta={m: meta[m] for m in ("gt", "ge", "lt", "le", "choices") if m in meta})
+                    meta={m: meta[m] for m in ("gt", "ge", "lt", "le", "choices", "finite")
+                          if m in meta})
         return tuple(_check_value(item, x, source, f"{path}[{i}]") for i, x in enumerate(v))
     if k == "table":
         if not isinstance(v, dict):
