@@ -318,10 +318,12 @@ def _report_summary(path, results, timings, wall, args) -> dict:
     verdicts = {}
     for n, r in (results.get("scenarios") or {}).items():
         js = r.get("json", {}) if isinstance(r, dict) else {}
-        verdicts[str(n)] = [{"claim": c.get("claim"), "holds": c.get("holds"),
-                             "evidence": c.get("evidence")} for c in js.get("claims", [])]
+        verdicts[str(n)] = {"seeds": js.get("runs"),
+                            "claims": [{"claim": c.get("claim"), "holds": c.get("holds"),
+                                        "evidence": c.get("evidence")}
+                                       for c in js.get("claims", [])]}
     return {"files": [str(path)], "quick": bool(args.quick), "seed": args.seed,
-            "runs": args.runs, "verdicts": verdicts, "timings_s": timings, "wall_s": wall}
+            "verdicts": verdicts, "timings_s": timings, "wall_s": wall}
 
 
 def _load_gains(path):

@@ -318,4 +318,7 @@ ASSUMPTIONS: tuple[Assumption, ...] = (
                "observers Eq. (15)-(16)"),
     Assumption("A18", "Dryden spectra convention", "two-sided densities in rad/s; Phi_p halved "
                "to 0.2 (the paper prints the one-sided 0.4)"),
+    Assumption("A19", "Altitudes outside the low-altitude Dryden model", "above 1000 ft "
+               "(304.8 m) refused (the medium/high-altitude model is not implemented); below "
+               "10 ft evaluated at 10 ft by default and reported as the altitude used"),
 )

@@ -176,14 +176,20 @@ def _derive_kind(hint, f) -> tuple[str, type | None, bool]:
 @functools.cache
 def field_specs(cls) -> dict:
     """``{name: Spec}`` of the TOML fields of dataclass ``cls`` (derived from its annotations)."""
-    hints = typing.get_type_hints(cls)
+    try:
+        hints = typing.get_type_hints(cls)
+    except Exception:  # an annotation that does not resolve: fall back on the defaults' types
+        hints = {}
     out = {}
     for f in dataclasses.fields(cls):
         meta = dict(f.metadata)
         toml = meta.pop("toml", None)
         if toml is False or f.name.startswith("_"):
             continue
-        kind, nested, nullable = _derive_kind(hints.get(f.name, typing.Any), f)
+        hint = hints.get(f.name)
+        if hint is None:
+            hint = type(f.default) if f.default not in (dataclasses.MISSING, None) else typing.Any
+        kind, nested, nullable = _derive_kind(hint, f)
         if isinstance(toml, str):
             kind, nested = toml, None
         has_default = (f.default is not dataclasses.MISSING

@@ -349,7 +349,8 @@ def test_diverged_run_is_null_in_json_and_diverged_at_t_in_text(tmp_path):
     assert "note: designed diverged" in err  # ... and stderr says so
     rc, out, err = run_main(["scenario", "1", "--config", str(p), "--quiet"])
     line = next(ln for ln in out.splitlines() if ln.startswith("designed"))
-    assert "diverged at t = " in line and "(angle limit reached)" in line or "non-finite" in line
+    assert "diverged at t = " in line
+    assert "(angle limit reached)" in line or "(non-finite state)" in line
     assert "0.0000" not in line
 
 
@@ -513,12 +514,13 @@ def test_report_json_and_quiet(monkeypatch, tmp_path):
         log("[1/2] scenarios done in 1.5 s")
         log("[2/2] write done in 0.5 s")
         claims = [{"claim": "c", "holds": "holds", "evidence": "e"}]
-        return Path(out), {"scenarios": {1: {"json": {"claims": claims}}}}
+        return Path(out), {"scenarios": {1: {"json": {"claims": claims, "runs": 3}}}}
 
     monkeypatch.setattr(report, "build_report", fake)
     out = tmp_path / "r.pdf"
     rc, so, se = run_main(["report", "--quick", "--json", "--quiet", "--out", str(out)])
     assert rc == 0 and se == ""
     js = json.loads(so)
-    assert js["files"] == [str(out)] and js["verdicts"]["1"][0]["holds"] == "holds"
+    assert js["files"] == [str(out)] and js["verdicts"]["1"]["claims"][0]["holds"] == "holds"
+    assert js["verdicts"]["1"]["seeds"] == 3
     assert js["timings_s"] == {"scenarios": 1.5, "write": 0.5}
