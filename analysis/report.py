@@ -369,18 +369,22 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
         a dict back to re-render without recomputing, for tests).
     """
     out = check_output_file(out, ".pdf", "out")  # suffix, not a folder, writable: before work
-    ensure_writable_dir(out.parent if str(out.parent) else ".")
-    remove_stale_temps(out, ".pdf")  # a temporary left by a killed run
     cfg = {}
     if config:
         from quadload.scenarios import builtin_scenario
         from quadload.schema import load_file
 
         cfg = load_file(config, "report config")  # types, tables, unknown keys
+        for name, cls in (("plant", PlantParams), ("wind", WindParams), ("gains", Gains)):
+            if name in cfg:  # ranges, over the defaults, naming the file and the field
+                cls.from_dict({**cls().to_dict(), **cfg[name]}, source=str(config),
+                              path=f"{name}.")
         try:
-            _apply_config(builtin_scenario(3), cfg)  # ranges, before any work
+            _apply_config(builtin_scenario(3), cfg)  # the scenarios' own values, before work
         except ValueError as exc:
             raise ValueError(f"{config}: {exc}") from None
+    ensure_writable_dir(out.parent if str(out.parent) else ".")
+    remove_stale_temps(out, ".pdf")  # a temporary left by a killed run
     runs = runs or (3 if quick else 20)
     t_final = 15.0 if quick else None
     plant = PlantParams.from_dict({**PlantParams().to_dict(), **cfg.get("plant", {})})

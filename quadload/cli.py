@@ -279,6 +279,13 @@ def cmd_report(args) -> int:
     from quadload.io import check_output_file
 
     check_output_file(args.out, ".pdf", "--out")
+    if args.runs is not None:  # a seed count the memory cannot hold is refused before work
+        from quadload.checks import check_scenario
+        from quadload.scenarios import builtin_scenario
+
+        for n in (1, 2, 3):
+            check_scenario(builtin_scenario(n), t_final=15.0 if args.quick else None,
+                           runs=args.runs)
     t0 = time.perf_counter()
     tty = sys.stderr.isatty()
     timings = {}

@@ -108,11 +108,14 @@ OUT_OF_RANGE = [
     ("scenario file", "gains", "gamma1", 0.0), ("scenario file", "gains", "k3", [1.0, -1.0, 1.0]),
     ("gains file", "gains", "c1", [1.0, 1.0]), ("gains file", "gains", "gamma2", -0.5),
     ("limits file", "limits", "c1_max", -1.0), ("limits file", "limits", "separation", -2.0),
+    ("report config", "plant", "m_q", -1.8), ("report config", "wind", "altitude", 400.0),
+    ("report config", "gains", "k4", [7.0, 7.0, 0.0]),
 ]
 
-KINDS = ("scenario file", "gains file", "limits file")
+KINDS = ("scenario file", "gains file", "limits file", "report config")
 _COMMAND = {"scenario file": ["scenario", "1", "--quiet", "--config"],
-            "gains file": ["theorem", "--gains"], "limits file": ["tune", "--limits"]}
+            "gains file": ["theorem", "--gains"], "limits file": ["tune", "--limits"],
+            "report config": ["report", "--quick", "--quiet", "--config"]}
 
 
 def _fields(kind):
@@ -180,6 +183,8 @@ def test_bad_files_exit_2_with_one_line_naming_the_field(tmp_path, case):
     argv = _COMMAND[kind] + [str(f)]
     if kind == "scenario file":
         argv += ["--out", str(out_dir)]
+    if kind == "report config":
+        argv += ["--out", str(out_dir / "r.pdf")]
     rc, out, err = run_main(argv)
     assert rc == 2, (text, err)
     assert err.count("\n") == 1 and err.endswith("\n"), err  # exactly one line
@@ -278,6 +283,7 @@ def test_scenario_refused_before_running(tmp_path, sc, extra, needles):
      "--dt=100.0"),
     (["report", "--seed", "-1"], "seed=-1"),
     (["report", "--out", "x.txt"], "must end in .pdf"),
+    (["report", "--runs", "10000000"], "--runs"),
 ])
 def test_cli_refusals_are_one_line_before_any_work(tmp_path, monkeypatch, argv, needle):
     monkeypatch.chdir(tmp_path)
