@@ -22,7 +22,8 @@ def _hover_run(ctrl, wind=None, t_final=6.0, log_every=1, seed=3):
     """A hover run wrapped as a ScenarioRun (so lmi_check finds its wind draws and masses)."""
     sc = builtin_scenario(1)
     sc = sc.with_overrides(controllers={"c": ctrl}, wind=wind, reference=hover_reference(),
-                           seed=seed, t_final=t_final, log_every=log_every)
+                           seed=seed, t_final=t_final, log_every=log_every,
+                           window=(0.0, t_final))
     return run_scenario(sc)
 
 

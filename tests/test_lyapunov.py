@@ -170,15 +170,22 @@ def test_theorem_not_applicable_with_dryden_wind_both_readings():
 
 
 def test_theorem_on_a_diverged_run_makes_no_bound_claim():
-    g = Gains(k3=(1e9,) * 3, k4=(1e9,) * 3)
-    out = theorem_summary(gains=g, scenario=2, t_final=1.0)
+    # k3 = k4 = 1e9 is now refused before running (RK4 limit ~2.8e-9 s at dt = 1 ms); a run that
+    # diverges for a physical reason: Scenario 3 in a 300 m/s wind (diverges within 0.1 s)
+    from quadload.scenarios import builtin_scenario
+
+    with pytest.raises(ValueError, match="RK4 stability limit"):
+        theorem_summary(gains=Gains(k3=(1e9,) * 3, k4=(1e9,) * 3), scenario=2, t_final=1.0)
+    sc = builtin_scenario(3).with_overrides(wind=WindParams(w20=300.0))
+    out = theorem_summary(gains=Gains(), scenario=sc, t_final=1.0)
     emp = out["empirical"]
     assert emp["status"] == "diverged" and emp["t"] < 1.0
     assert emp["text"].startswith("diverged at t = ") and emp["reason"].startswith("diverged")
     assert out["bound"] is None and out["printed"]["bound"] is None
-    # the printed conditions hold (k3 > M), but the run diverged: the verdict says so
+    # the printed conditions hold, but Assumption 4 fails and the run diverged: never "holds"
     assert out["printed"]["satisfied"] is True
-    assert out["printed"]["verdict"].startswith("contradicted: diverged at t")
+    assert out["printed"]["verdict"].startswith("not applicable")
+    assert "holds" not in out["printed"]["verdict"].split("(")[0]
 
 
 def test_cli_theorem_config_file_reports_lmi(capsys, tmp_path):
