@@ -18,7 +18,9 @@ Three replacements, each stated with what it certifies (per axis, the error-mode
     eps2 b_m b_m')``, ``beta = E mu^2/eps1 + W^2/eps2 + E|sigma|^2`` (stationary moments of the
     wind filters, by seeded sampling of their Gaussian state; W = sup|w_m| from the run). So
     ``E|x(t)|^2 <= beta/alpha + (E|x(0)|^2 - beta/alpha) e^(-alpha t)``; eps1, eps2 minimise
-    beta/alpha. Certifies the *mean* over wind realisations, for |w_m| <= W.
+    beta/alpha. Certifies the *mean* over wind realisations, for |w_m| <= W and between
+    payload switches (a switch makes d = F_w/(m_Q + m_L) jump, an impulse in d_dot that this
+    derivation does not cover; (c) does).
 (b) :func:`smoothed_rate_bound` -- a named modelling choice: the wind passed through an extra
     roll-off ``1/(tau s + 1)`` (default ``tau = r/V``, span over airspeed: gusts shorter than the
     vehicle average out over it). Every filter then has relative degree >= 2, ``g_s' =

@@ -421,6 +421,22 @@ def lmi_bound(gains: Gains, E_xi_axes, E_eta_axes, W_axes=(0.0, 0.0, 0.0), m_til
             "checks": [a["eig_check"] for a in axes], "solver": "CLARABEL (SDP)"}
 
 
+def _precheck(lim: Limits, plant: PlantParams) -> None:
+    """Refuse limits that admit no gains before any simulation (the constraints do not depend
+    on K or E); raises :class:`InfeasibleLimits` naming the conflicting constraints."""
+    names, rows, terms = _constraints(lim, theorem_M(plant, lim.m_l), 1.0)
+    n = len(names)
+    x = cp.Variable(n)
+    G = np.array([r[0] for r in rows])
+    h = np.array([r[1] for r in rows])
+    p = cp.Problem(cp.Minimize(0), [G @ x <= h])
+    with _quiet_stdout():
+        p.solve(solver=cp.HIGHS, output_flag=False)
+    if p.status in ("infeasible", "infeasible_inaccurate"):
+        raise InfeasibleLimits("no gains satisfy Theorem 1 within the limits: "
+                               + "; ".join(_diagnose_infeasible(rows, terms, n)))
+
+
 def _hover_swing(ctrl, plant):
     """Max real part of the hover closed-loop poles and the swing mode's damping ratio."""
     import control
@@ -493,6 +509,8 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
             gains=g)})
         return run_scenario(s, t_final=t_final)
 
+    _precheck(Limits(**{**{f.name: getattr(lim, f.name) for f in fields(Limits)},
+                        "m_l": max(masses)}), plant)
     run_p = run_with(paper)
     inp_p = _run_inputs(run_p, plant, masses, seed, sc)
     tf = run_p.result.meta["t_final"]
