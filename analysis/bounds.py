@@ -85,7 +85,7 @@ def lmi_ellipsoid(A, B, w_max, alphas=None) -> dict:
     if lam_A.max() >= 0:
         return {"bound": math.inf, "P": None, "alpha": None, "lmi_max_eig": None}
     amax = 2 * float(-lam_A.max())
-    alphas = np.geomspace(1e-3 * amax, 0.999 * amax, 30) if alphas is None else alphas
+    alphas = np.geomspace(1e-3 * amax, 0.999 * amax, 20) if alphas is None else alphas
     best = None
     # one parametrised problem (DPP): compiled once, re-solved for each alpha of the grid
     P = cp.Variable((n, n), symmetric=True)

@@ -1,8 +1,6 @@
 """Gain search and LMI bounds: optimality against brute force, constraints, monotonicity,
 certified bounds against a simulation that meets their assumptions, infeasibility messages."""
 
-import itertools
-import math
 
 import numpy as np
 import pytest
@@ -10,7 +8,7 @@ import pytest
 from analysis.lyapunov import bound_constants, error_series
 from analysis.tuning import InfeasibleLimits, Limits, lmi_axis_bound, lmi_bound, search_gains
 from quadload.controllers import make_controller
-from quadload.params import Gains, PlantParams, WindParams
+from quadload.params import PlantParams, WindParams
 from quadload.simulate import simulate
 from quadload.trajectory import Helix
 
@@ -23,13 +21,16 @@ def test_optimum_against_brute_force_grid():
     lim = Limits(c1_max=1.0, c2_max=4.0, k2_max=4.0, k3_max=5.0, k4_max=5.0, k1_max=2.0,
                  gamma_max=3.0, separation=0.0, condition_margin=0.0)
     res = search_gains(lim, PLANT, **KW)
-    best = math.inf
-    for k1, gam in itertools.product(np.linspace(0.5, 2.0, 301), np.linspace(1.0, 3.0, 401)):
-        g = Gains(c1=(1, 1, 1), k1=(k1,) * 3, c2=(4,) * 3, k2=(4,) * 3, k3=(5,) * 3, k4=(5,) * 3,
-                  gamma1=0.3, gamma2=0.3 * gam)
-        c = bound_constants(g, PLANT.replace(m_l=lim.m_l), **KW)
-        if c["a"] > 0:
-            best = min(best, c["bound"])
+    # brute force on the printed formulas, written out here (vectorised over the grid):
+    # a = min(c1, c2, k1 - 1/2, k2 - 1/2, k3 - M, k4 - 1, K_min (gamma - 1)/2),
+    # b = K_max gamma m_L^2/2 + E_xi^2/2 + E_eta^2/2, with c1 = 1, c2 = k2 = 4, k3 = k4 = 5
+    k1, gam = np.meshgrid(np.linspace(0.5, 2.0, 301), np.linspace(1.0, 3.0, 401))
+    M = 1 + 1 / (2 * (PLANT.m_q + lim.m_l))
+    a = np.minimum.reduce([np.full_like(k1, 1.0), np.full_like(k1, 4.0), k1 - 0.5,
+                           np.full_like(k1, 3.5), np.full_like(k1, 5 - M),
+                           np.full_like(k1, 4.0), KW["K_min"] * (gam - 1) / 2])
+    b = KW["K_max"] * gam * lim.m_l**2 / 2 + KW["E_xi"] ** 2 / 2 + KW["E_eta"] ** 2 / 2
+    best = float(np.min(np.where(a > 0, 2 * b / np.where(a > 0, a, 1.0), np.inf)))
     assert res["status"] == "optimal"
     assert res["bound"] <= best * (1 + 1e-9)
     assert res["bound"] == pytest.approx(best, rel=2e-3)  # grid resolution
