@@ -122,3 +122,22 @@ def test_lmi_bound_against_the_reachable_peak_sound_and_tight():
     assert b2 == pytest.approx(4 * b1, rel=1e-3)
     reach = reachable_peak(A, B[:, 1:], [3.0])
     assert reach <= b1 <= 3.0 * reach  # two-sided ellipsoid around an elongated reachable set
+
+
+def test_axis_states_start_at_the_true_disturbance():
+    # the observers start at d_hat(0) = 0, so d_tilde(0) = d(0) = F_w(0)/m or tau_w(0)/I,
+    # taken from the wind draws independently of the logged estimates
+    from analysis.bounds import axis_states
+    from quadload.wind import generate, wind_force
+
+    sc = builtin_scenario(3)
+    sc = sc.with_overrides(controllers={"designed": sc.controllers["designed"]}, seed=9)
+    run = run_scenario(sc, t_final=0.1)
+    st = axis_states(run.result, 0, sc.plant, sc.controllers["designed"])
+    fw0 = wind_force(generate(sc.wind, 2, sc.dt, 9), sc.wind)[0]
+    for j, ax in enumerate("xyz"):
+        assert st["axes"][ax]["x"][0, 2] == pytest.approx(fw0[j] / sc.plant.m_total, rel=1e-9)
+    for j, ax in enumerate(("phi", "theta", "psi")):
+        assert st["axes"][ax]["x"][0, 2] == pytest.approx(fw0[5 + j] / sc.plant.inertia[j],
+                                                           rel=1e-9)
+        assert abs(st["axes"][ax]["x"][0, 2]) > 0
