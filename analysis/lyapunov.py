@@ -43,7 +43,8 @@ is worst at the lightest payload (m_min), b at the heaviest. Some rho in (0, 2) 
 d_tilde and the m_tilde terms positive iff ``k3i > 1`` and
 ``gamma > k3max / (2 m_min (1 - 1/k3min))``; rho is then chosen to maximise a. With Table 3
 (k3 = 20, m_min = 2.3 kg) the threshold is 4.6 > gamma = 1.67: **the paper's gains do not
-satisfy the corrected conditions**. ``V' <= -a e + b = -2 a V + b`` gives
+satisfy the corrected conditions**; nor does the mass law with the printed U_bar (the reading
+adds the condition ``ubar_form = "proof"``). ``V' <= -a e + b = -2 a V + b`` gives
 ``V(t) <= b/(2a) + (V(0) - b/(2a)) e^(-2at)``: e tends to b/a and ``e(t) <= 2b/a`` after a finite
 t' (the paper's statement, kept). A payload that changes makes m_tilde jump: the bound applies
 between the jumps.
@@ -164,10 +165,12 @@ def bound_constants(gains: Gains, plant: PlantParams, K_min: float, K_max: float
             "M": M, "gamma": gam}
 
 
-def corrected_conditions(gains: Gains, m_min: float) -> list:
+def corrected_conditions(gains: Gains, m_min: float, ubar_form: str | None = None) -> list:
     """Conditions of the corrected reading (module docstring), each with value, threshold, holds.
 
-    ``m_min`` is the smallest total mass m_Q + m_L of the schedule [kg].
+    ``m_min`` is the smallest total mass m_Q + m_L of the schedule [kg]. With ``ubar_form``
+    (the controller's) a further condition: the mass law must use the regressor W + l a
+    (``"proof"``), or the cancellation of the e_xi2 m_tilde terms fails (value 1 if it does).
     """
     out = []
     for name, vals, thr in (("c1", gains.c1, 0.0), ("c2", gains.c2, 0.0), ("k1", gains.k1, 0.5),
@@ -180,6 +183,10 @@ def corrected_conditions(gains: Gains, m_min: float) -> list:
     thr = k3max / (2 * m_min * (1 - 1 / k3min)) if k3min > 1 else math.inf
     out.append({"name": "gamma > k3max/(2 m_min (1 - 1/k3min))", "value": gam, "threshold": thr,
                 "holds": bool(gam > thr), "margin": gam - thr})
+    if ubar_form is not None:
+        v = 1.0 if ubar_form == "proof" else 0.0
+        out.append({"name": "mass law regressor is W + l a (ubar_form = 'proof')", "value": v,
+                    "threshold": 1.0, "holds": v >= 1.0, "margin": v - 1.0})
     return out
 
 
@@ -461,7 +468,7 @@ def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | Non
     p2 = np.sum(phi**2, axis=1)
     p2 = p2[np.isfinite(p2)]
     p2min, p2max = (float(p2.min()), float(p2.max())) if p2.size else (math.nan, math.nan)
-    cc = corrected_conditions(gains, m_min)
+    cc = corrected_conditions(gains, m_min, ctrl.ubar_form)
     cons_c = corrected_constants(gains, p2min, p2max, m_min, m_max, max(masses), E["xi"],
                                  E["eta"])
     emp_c = empirical_check(es["t"][ok], es["e"][ok], cons_c["bound"], status,
@@ -476,6 +483,7 @@ def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | Non
     corrected["verdict"] = _verdict(A4, corrected, emp_c)
     corrected["paper_gains_satisfy"] = all(
         c["holds"] for c in corrected_conditions(Gains(), m_min))
+    corrected["controller_ubar_form"] = ctrl.ubar_form
     out = {
         "run": {"source": label, "controller": name, "seed": run.seeds[0], "t_final_s": tf,
                 "status": status, "t_end_s": float(res.t_end[idx]), "dt_s": sc.dt,

@@ -242,3 +242,23 @@ def test_rate_bounds_recomputed_from_the_logged_wind_force():
     np.testing.assert_allclose(E["xi_axes"], dxi, rtol=1e-9)
     assert E["xi"] == pytest.approx(np.linalg.norm(np.diff(fw[:, :3] / m[:, None], axis=0),
                                                    axis=1).max() / sc.dt, rel=1e-9)
+
+
+def test_corrected_reading_holds_where_its_conditions_do():
+    # no wind (Assumption 4 holds), gamma = 6 > 4.58 and the mass law on W + l a: the
+    # corrected bound must hold on the simulated payload schedule; with the printed U_bar the
+    # corrected reading is not applicable
+    from quadload.scenarios import builtin_scenario
+
+    sc = builtin_scenario(2)
+    base = sc.controllers["with_convergence"].replace(gains=Gains(gamma2=1.8))
+    for form, ok in (("proof", True), ("printed", False)):
+        s = sc.with_overrides(controllers={"with_convergence": base.replace(ubar_form=form)})
+        out = theorem_summary(scenario=s, t_final=15.0)
+        c = out["corrected"]
+        assert c["satisfied"] is ok
+        if ok:
+            assert c["a"] > 0 and c["verdict"] == "holds on this run (1 seed)"
+            assert c["empirical"]["max_e"] <= c["bound"]
+        else:
+            assert c["verdict"].startswith("not applicable (conditions fail: mass law")
