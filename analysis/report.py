@@ -518,12 +518,20 @@ def _pages(doc, plant, wind, gains, model, windres, scen, th, tu, lp, Pl, Kl, se
     for n in (1, 2, 3):
         for a in scen[n]["run"].scenario.assumptions:
             sa += textwrap.wrap(f"S{n}: {a}", 110, subsequent_indent="     ")
+    rl = []
+    if repro:
+        from .reproduce import reading_lines
+
+        for ln in reading_lines(repro):
+            rl += textwrap.wrap(ln, 110, subsequent_indent="      ")
     doc.text("Parameters and assumptions", [
         ("h", "Plant (Table 1; payload of Scenario 1 assumed)"), ("mono", pl),
         ("h", "Controller and observer gains (Table 3)"), ("mono", gl),
         ("h", "Wind (Section 2.2, Table 2)"), ("mono", wl),
         ("h", "Assumptions where the paper is silent (value used)"), ("mono", al),
         ("h", "Scenario assumptions"), ("mono", sa),
+    ] + ([("h", "Readings of the paper's open choices (Reproduction chapter)"), ("mono", rl)]
+         if rl else []) + [
         ("h", "Stage times [s]"), ("mono", [", ".join(f"{k} {v:.1f}" for k, v in
                                                      timings.items())]),
     ], section="Parameters and assumptions")

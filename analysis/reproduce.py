@@ -40,7 +40,8 @@ from .claims import (
     stat,
 )
 
-__all__ = ["reproduce", "text_lines", "report_blocks", "reading_verdicts", "DEFAULT_RUNS"]
+__all__ = ["reproduce", "text_lines", "report_blocks", "reading_verdicts", "reading_lines",
+           "DEFAULT_RUNS"]
 
 DEFAULT_RUNS = 20
 CONTROL_RUNS = 5  # seeds of the windy control runs: they show a cause, the verdicts use `runs`
@@ -275,8 +276,11 @@ def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1
 
 
 # ----------------------------------------------------------------------------- rendering
-def _cell(v) -> str:
-    return "diverged" if v is None else f"{v:.4g}"
+def _cell(v, row) -> str:
+    if v is not None:
+        return f"{v:.4g}"
+    at = row["diverged_at"][0] if row["diverged_at"] else "diverged"
+    return at.split(" (")[0]  # "diverged at 19.47 s"; the cause is listed under the table
 
 
 def _mark(h) -> str:
@@ -297,7 +301,7 @@ def table_lines(data) -> list:
                     cells.append("n/a")
                     continue
                 band = row["band_5_95"][ax]
-                cells.append(_cell(row[ax]) + (f" [{band[0]:.2g},{band[1]:.2g}]"
+                cells.append(_cell(row[ax], row) + (f" [{band[0]:.2g},{band[1]:.2g}]"
                                                if band and row["runs"] > 1 else ""))
             lines.append(f"{ctrl:<11}{ax:<5}{prow[ax]:>9.4g}" + "".join(f"{c:>24}"
                                                                        for c in cells))
@@ -379,3 +383,12 @@ def reading_verdicts(data, claim_id: str) -> str:
         hf = "n/a" if c["holds_fraction"] is None else f"{c['holds_fraction']:.2f}"
         cells.append(f"{n} {_mark(c['holds'])} ({hf} of {c['seeds']} seeds)")
     return ", ".join(cells)
+
+
+def reading_lines(data) -> list:
+    """The readings' files, descriptions and assumptions (the report's assumption page)."""
+    lines = []
+    for n, r in data["readings"].items():
+        lines.append(f"{n} ({r['source']}): {r['description']}")
+        lines += [f"    - {a}" for a in r["assumptions"]]
+    return lines

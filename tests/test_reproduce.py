@@ -137,3 +137,23 @@ def test_cli_json_and_files(tmp_path, capsys):
     assert on_disk["readings"]["printed"]["table4"] == js["readings"]["printed"]["table4"]
     assert "Table 4" in (out / "reproduce.txt").read_text()
     assert sorted(p.name for p in out.iterdir()) == ["reproduce.json", "reproduce.txt"]
+
+
+def test_table_shows_a_diverged_row_as_its_time_never_a_number():
+    from analysis.claims import PAPER
+    from analysis.reproduce import table_lines
+
+    row = {ax: None for ax in ("x", "y", "z", "psi")}
+    row.update(band_5_95={ax: None for ax in ("x", "y", "z", "psi")}, runs=2, diverged_runs=2,
+               diverged_at=["diverged at 19.47 s (angle limit reached)"] * 2)
+    ok = {ax: 0.5 for ax in ("x", "y", "z", "psi")}
+    ok.update(band_5_95={ax: [0.4, 0.6] for ax in ("x", "y", "z", "psi")}, runs=2,
+              diverged_runs=0, diverged_at=[])
+    data = {"paper": {"table4": PAPER[1]["table4_max_abs_error"]},
+            "readings": {"r": {"table4": {"designed": ok, "ado": ok, "none": row}}}}
+    lines = table_lines(data)
+    none_rows = [ln for ln in lines if ln.startswith("none ")]
+    assert len(none_rows) == 4 and all("diverged at 19.47 s" in ln for ln in none_rows)
+    assert not any("0.0000" in ln or "inf" in ln or "nan" in ln for ln in none_rows)
+    assert any("2/2 seeds diverged, first diverged at 19.47 s (angle limit reached)" in ln
+               for ln in lines)
