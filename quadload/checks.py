@@ -137,7 +137,7 @@ def loop_modes(ctrl, plant, reference=None) -> list:
         for name, ks in (("k3", g.k3), ("k4", g.k4)):
             for i in range(3):
                 modes.append((f"disturbance observer {name}[{i}]={ks[i]:g}", -ks[i]))
-    if ctrl.mass_law == "convergence" and g.gamma2 > 0:
+    if ctrl.mass_law not in ("no_convergence", "fixed") and g.gamma2 > 0:  # every leaky law
         w2, at = _leakage_w2(ctrl, plant, reference)
         modes.append((f"mass law leakage gamma2 |U_bar + l a|^2 (gamma2={g.gamma2:g}, "
                       f"|U_bar + l a| = {math.sqrt(w2):.4g} m/s^2 {at})", -g.gamma2 * w2))
