@@ -326,10 +326,19 @@ def statistics(study: Study, acc: dict) -> dict:
                                                           else np.full(4, np.nan)))),
                         "replay": f"quadload montecarlo --scenario {study.scenario} --controller "
                                   f"{study.controller} --vary {','.join(sorted(study.vary))} "
-                                  f"--seed {study.seed} --runs {w + 1} (run index {w})"
+                                  f"--seed {study.seed} --runs {w + 1}{_horizon_args(study)} "
+                                  f"(run index {w})"
                                   + (f"; wind only: quadload scenario {study.scenario} --seed "
-                                     f"{int(acc['seeds'][w])}" if set(study.vary) == {"wind"}
-                                     else "")}
+                                     f"{int(acc['seeds'][w])}{_horizon_args(study)}"
+                                     if set(study.vary) == {"wind"} else "")}
+    return out
+
+
+def _horizon_args(study: Study) -> str:
+    """The ``--t-final`` / ``--window`` options that replay a study's horizon and window."""
+    out = f" --t-final {study.t_final:g}" if study.t_final is not None else ""
+    if study.window is not None:
+        out += f" --window {study.window[0]:g} {study.window[1]:g}"
     return out
 
 

@@ -363,13 +363,14 @@ def test_diverged_run_is_null_in_json_and_diverged_at_t_in_text(tmp_path):
 def test_montecarlo_worst_diverged_run_has_no_numbers():
     from analysis.montecarlo import Study, statistics
 
-    study = Study(scenario=3, runs=2)
+    study = Study(scenario=3, runs=2, t_final=2.0, window=(0.0, 2.0))
     acc = {"done": np.array([True, True]), "status": np.array([1, 3]),
            "metrics": np.zeros((2, 23)), "t_end": np.array([40.0, 1.5]),
            "seeds": np.array([1, 2]), "mass_scale": np.ones(2), "gain_scale": np.ones((2, 20))}
     w = statistics(study, acc)["worst"]
     assert w["index"] == 1 and w["status"] == "diverged" and "angle limit" in w["reason"]
     assert all(math.isnan(v) for v in w["max_abs_error"].values())
+    assert w["replay"].count("--t-final 2 --window 0 2") == 2  # the replay is the same run
 
 
 # ----------------------------------------------------------------------------- progress
