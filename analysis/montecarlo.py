@@ -237,8 +237,8 @@ def run_study(study: Study, *, chunk: int = 64, workers: int | None = None,
     chunks = [todo[k:k + chunk] for k in range(0, len(todo), chunk)]
     done0 = int(acc["done"].sum())
     t0 = time.perf_counter()
-    if progress:
-        progress(done0, study.runs)  # the baseline: a resumed study's ETA counts new runs only
+    if progress is not None and hasattr(progress, "resume"):
+        progress.resume(done0, study.runs)  # a resumed study's ETA counts new runs only
 
     def absorb(r, n_chunks_done):
         ii = r["indices"]

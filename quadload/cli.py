@@ -20,7 +20,7 @@ __all__ = ["main"]
 class Progress:
     """A progress bar on a terminal, progress lines otherwise (on stderr).
 
-    The first call sets the baseline (work already done, e.g. by a resumed study), so the ETA
+    :meth:`resume` sets the baseline (work already done, e.g. by a resumed study), so the ETA
     is ``(total - done) / rate`` with the rate measured over this session's work only; 100 % is
     shown once.
     """
@@ -33,6 +33,14 @@ class Progress:
         self.last = -1.0
         self.base = None  # (done, time) at the first call
         self.finished = False
+
+    def resume(self, done, total) -> None:
+        """Set the baseline: ``done`` of ``total`` were done before this session (a resumed
+        study), so the ETA counts only this session's rate."""
+        if self.enabled and 0 < done < total:
+            print(f"{self.label}: resuming at {100 * done / total:.0f}% ({done}/{total} done "
+                  "before)", file=sys.stderr)
+        self.base = (done, time.perf_counter())
 
     def eta(self, done, total) -> float:
         """Seconds left at ``done`` of ``total``: NaN until some work of this session is done."""
@@ -47,7 +55,7 @@ class Progress:
         if not self.enabled or self.finished:
             return
         if self.base is None:
-            self.base = (done, self.t0)
+            self.base = (0, self.t0)
         frac = done / total if total else 1.0
         el = time.perf_counter() - self.t0
         eta = 0.0 if done >= total else self.eta(done, total)

@@ -379,7 +379,7 @@ def test_progress_prints_100_percent_once_and_eta_counts_this_session(monkeypatc
     monkeypatch.setattr(time, "perf_counter", lambda: clock[0])
     p = Progress("mc")
     p.tty = False
-    p(50, 100)  # resumed: half was done before this session
+    p.resume(50, 100)  # half was done before this session
     clock[0] = 10.0
     assert p.eta(60, 100) == pytest.approx(40.0)  # 10 runs in 10 s, 40 left
     p(100, 100)
