@@ -187,7 +187,25 @@ def check_dt(dt: float, controllers: dict, plant, reference=None, *, field: str 
 
 def check_window(window, t_final: float, *, field: str = "window",
                  horizon: str = "t_final") -> None:
-    """``ValueError`` if the metric window is empty over the horizon ``[0, t_final]``."""
+    """``ValueError`` if the metric window is empty over the horizon ``[0, t_final]``.
+
+    Parameters
+    ----------
+    window : (float, float)
+        ``[t0, t1]`` [s].
+    t_final : float
+        Horizon [s].
+    field, horizon : str
+        Names of the window and the horizon in the message.
+
+    Examples
+    --------
+    >>> try:
+    ...     check_window((10.0, 40.0), 5.0, horizon="--t-final")
+    ... except ValueError as e:
+    ...     print(str(e).split(":")[0])
+    --t-final=5.0 s ends before the metric window [10, 40] s starts
+    """
     t0, t1 = float(window[0]), float(window[1])
     if not t0 < t1:
         raise ValueError(f"{field}=[{t0!r}, {t1!r}] is empty; valid: [t0, t1] with "
@@ -214,7 +232,13 @@ def available_memory() -> int:
 
 
 def format_bytes(n: float) -> str:
-    """``'7.96 GiB'``."""
+    """A byte count for a message.
+
+    Examples
+    --------
+    >>> format_bytes(8.55e9)
+    '7.96 GiB'
+    """
     for unit, k in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
         if n >= k:
             return f"{n / k:.3g} {unit}"
