@@ -277,6 +277,9 @@ def cmd_montecarlo(args) -> int:
         from analysis.montecarlo import print_summary
 
         print_summary(out)
+    if out.get("failures"):  # the study ran (exit 0); its diverged runs are results: say so
+        print(f"note: {out['failures']}/{out['completed']} run(s) diverged; the worst is run "
+              f"{out['worst']['index']}", file=sys.stderr)
     return 0
 
 
