@@ -257,7 +257,14 @@ def lmi_check(run, i: int, ctrl, plant, E_xi=None, E_eta=None, W=None) -> dict:
                     "V0": v0, "alpha": cert["alpha"],
                     "reachable_peak": reachable_peak(A, B, wmax) if cert["P"] is not None
                     else 0.0}
+    tm = run.result.meta.get("thrust_model", getattr(run.scenario, "thrust_model", "commanded"))
     return {"holds": all(v["holds"] for v in axes.values()), "status": "finished",
+            "model_applies": tm == "commanded",
+            "model_note": "the error model takes the commanded thrust U as applied (Eq. 6 as "
+                          "the paper uses it); with the body thrust model the attitude lag "
+                          "enters the translation and the bound is not certified"
+                          if tm != "commanded" else "commanded thrust model: the error model "
+                                                    "is exact up to the held wind",
             "quantity": "|(e1, e2, d_tilde)|^2 per axis (the axis's part of Theorem 1's e)",
             "certified_for": "inputs within the stated per-axis bounds (taken from this run)",
             "axes": axes}

@@ -72,7 +72,10 @@ def test_lmi_bound_holds_on_scenario2_payload_schedule():
     run = run_scenario(sc.with_overrides(controllers={"designed": sc.controllers[
         "with_convergence"]}), t_final=24.0)
     out = lmi_check(run, 0, run.scenario.controllers["designed"], sc.plant)
-    assert out["holds"]
+    assert out["holds"] and out["model_applies"] is True
+    body = run_scenario(run.scenario, t_final=1.0, thrust_model="body")
+    assert lmi_check(body, 0, run.scenario.controllers["designed"], sc.plant)[
+        "model_applies"] is False
     for ax in ("x", "y", "z"):
         a = out["axes"][ax]
         assert a["bound"] >= a["simulated_peak"] > 0, ax
