@@ -232,9 +232,18 @@ def cmd_report(args) -> int:
         elif not tty:
             print(msg, file=sys.stderr)
 
-    path, _ = build_report(out=args.out, quick=args.quick, seed=args.seed, runs=args.runs,
-                           config=args.config, log=log)
+    from analysis.report import TypesetError
+
+    try:
+        path, _ = build_report(out=args.out, quick=args.quick, seed=args.seed, runs=args.runs,
+                               config=args.config, log=log, fmt=args.format)
+    except TypesetError as exc:  # one line naming the template line; no PDF was written
+        print(f"quadload report: error: {exc}", file=sys.stderr)
+        return 1
     print(f"wrote {path} in {time.perf_counter() - t0:.1f} s")
+    if args.format == "typ":
+        print(f"Typst source in {path.with_name(path.stem + '-typst')} "
+              "(edit, then: typst compile report.typ)")
     return 0
 
 
@@ -295,6 +304,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="wind seeds per scenario for the spread (default 20, quick 3)")
     r.add_argument("--config", default=None,
                    help="TOML with [gains] / [wind] / [plant] overrides for every scenario")
+    r.add_argument("--format", choices=("pdf", "typ"), default="pdf",
+                   help="pdf: the typeset PDF; typ: also keep its Typst source (report.typ, "
+                        "template.typ, report.json, figures/) in <out stem>-typst/ beside it")
     r.set_defaults(func=cmd_report)
 
     s = sub.add_parser("scenario", help="run one of the paper's Scenarios 1-3")

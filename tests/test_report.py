@@ -1,15 +1,25 @@
-"""The report: a quick PDF that opens, with its sections, claims and numbers matching the
-commands' JSON for the same seed; failures leave no file; pages render."""
+"""The report: one quick typeset PDF (built once per module) checked as a reader would check it.
+
+A4 pages, a bookmark per chapter, each claim and verdict and the corrected equations in the
+text, no empty or "-inf" table cell, numbers equal to the commands' JSON for the same seed, and
+failures (a stage, a broken template) leaving no file and, for Typst, one line naming the line.
+"""
 
 import json
+import re
 import shutil
 import subprocess
+import unicodedata
 
 import pypdf
 import pytest
 
-from analysis.report import SECTIONS, build_report
+from analysis.report import CHAPTERS, SECTIONS, TypesetError, build_report
+from analysis.report.blocks import BadCell, table
+from analysis.report.typeset import TEMPLATE
 from quadload.cli import main
+
+A4 = (595.28, 841.89)  # [pt] 210 x 297 mm
 
 
 @pytest.fixture(scope="module")
@@ -17,7 +27,7 @@ def quick_report(tmp_path_factory):
     d = tmp_path_factory.mktemp("report")
     path = d / "out" / "quick.pdf"
     lines = []
-    _, results = build_report(out=path, quick=True, seed=2, runs=2, log=lines.append)
+    _, results = build_report(out=path, quick=True, seed=2, runs=2, log=lines.append, fmt="typ")
     return path, lines, results
 
 
@@ -26,23 +36,94 @@ def _text(path):
     return r, "\n".join(p.extract_text() for p in r.pages)
 
 
-def test_quick_report_opens_with_sections_and_claims(quick_report):
+def _flat(s):
+    """NFKC (math italic -> ASCII letters) and no whitespace: robust to PDF text extraction."""
+    return re.sub(r"\s+", "", unicodedata.normalize("NFKC", s))
+
+
+def _doc(path):
+    return json.loads((path.with_name(path.stem + "-typst") / "report.json").read_text())
+
+
+def test_every_page_is_a4_and_marked_quick(quick_report):
     path, lines, _ = quick_report
     r, text = _text(path)
     assert len(r.pages) > 15
-    for s in SECTIONS:
-        assert s in text, s
+    for i, p in enumerate(r.pages):
+        w, h = float(p.mediabox.width), float(p.mediabox.height)
+        assert abs(w - A4[0]) < 0.5 and abs(h - A4[1]) < 0.5, (i, w, h)
     assert text.count("QUICK PREVIEW") >= len(r.pages)  # marked on every page
-    for verdict in ("HOLDS", "DOES NOT HOLD"):
-        assert verdict in text
     meta = r.metadata
-    assert meta.title == "quadload analysis report" and "quadload" in meta.creator
+    assert meta.title == "quadload analysis report" and meta.author == "quadload"
     assert meta.subject
     assert any("done in" in ln for ln in lines) and any("[7/7]" in ln for ln in lines)
 
 
-def test_report_numbers_match_the_commands_json(quick_report, capsys):
+def test_outline_has_every_chapter_and_contents(quick_report):
     path, _, _ = quick_report
+    r, text = _text(path)
+    top = [o.title for o in r.outline if not isinstance(o, list)]
+    for k, s in enumerate(SECTIONS, 1):
+        assert f"{k} {s}" in top, (s, top)
+    assert "Contents" in text
+    # every table and figure is numbered and captioned
+    doc = _doc(path)
+    n_tab = sum(b["kind"] == "table" for ch in doc["chapters"] for b in ch["blocks"])
+    n_fig = sum(b["kind"] == "figure" for ch in doc["chapters"] for b in ch["blocks"])
+    for kind, n in (("Table", n_tab), ("Figure", n_fig)):
+        nums = {int(x) for x in re.findall(kind + r"\s*(\d+)\s*:", text)}
+        assert nums == set(range(1, n + 1)), (kind, n, sorted(nums))
+
+
+def test_claims_verdicts_and_corrected_equations_in_text(quick_report):
+    path, _, results = quick_report
+    _, text = _text(path)
+    flat = _flat(text)
+    for s in results["scenarios"].values():
+        for c in s["json"]["claims"]:
+            assert _flat(c["claim"]) in flat, c["claim"]
+            assert c["holds"].upper() in text
+    # corrected equations (typeset math, read back through NFKC)
+    for piece in ("M22=mLl2diag(cos2β,1)",            # cos^2 beta, not theta
+                  "+cαcβα̇",                          # the sign of C1(3,1)
+                  "F=λV|V|",                         # sign-preserving drag
+                  "Tq=4rπV",                          # T_q = 4r/(pi V)
+                  "k3i>M",                            # Theorem 1's condition with M
+                  "M=1+12(mQ+mL)"):                   # and M defined
+        assert piece in flat, piece
+    assert "the printed '/'" in text  # each equation with its reason
+
+
+def test_no_table_cell_empty_or_minus_inf(quick_report):
+    path, _, _ = quick_report
+    _, text = _text(path)
+    assert "-inf" not in text and "nan" not in text.split()
+    for ch in _doc(path)["chapters"]:
+        for b in ch["blocks"]:
+            if b["kind"] != "table":
+                continue
+            for row in b["rows"]:
+                for c in row:
+                    t = c.get("text", c.get("math")) if isinstance(c, dict) else c
+                    assert t.strip() and t.strip().lower() not in ("-inf", "inf", "nan"), \
+                        (b["caption"], row)
+    with pytest.raises(BadCell):
+        table(["a", "b"], [["1", ""]], "an empty cell is refused")
+    with pytest.raises(BadCell):
+        table(["a", "b"], [["1", "-inf"]], "so is -inf")
+
+
+def test_diverged_runs_are_marked_not_numbers(quick_report):
+    path, _, results = quick_report
+    _, text = _text(path)
+    div = [(n, name, c) for n, s in results["scenarios"].items()
+           for name, c in s["json"]["controllers"].items() if c["status"] != "finished"]
+    for n, name, c in div:
+        assert f"diverged at {c['t_end_s']:.2f} s" in text, (n, name)
+
+
+def test_report_numbers_match_the_commands_json(quick_report, capsys):
+    path, _, results = quick_report
     _, text = _text(path)
     assert main(["scenario", "1", "--seed", "2", "--runs", "2", "--t-final", "15", "--json",
                  "--quiet"]) == 0
@@ -51,10 +132,15 @@ def test_report_numbers_match_the_commands_json(quick_report, capsys):
         c = js["controllers"][name]
         if c["status"] == "finished":
             assert f"{c['max_abs_error']['x']:.4g}" in text, name
+        sp = c["spread"]["max_abs_error"]["y"]
+        assert f"{sp['median']:.4g}" in text and f"{sp['p5']:.3g} to {sp['p95']:.3g}" in text
     assert main(["wind", "--altitude", "4", "--w20", "10", "--json"]) == 0
     w = json.loads(capsys.readouterr().out)
-    assert f"sigma_u = {w['sigma']['u']:.4f} m/s" in text
-    assert f"{w['filter_mismatch']['v']['max_db']:10.4f}".strip() in text
+    assert f"{w['sigma']['u']:.4f}" in text
+    assert f"{w['filter_mismatch']['v']['max_db']:.4f}" in text
+    assert f"{w['filter_mismatch']['w']['variance_ratio']:.4f}" in text
+    th = results["theorem"]
+    assert f"{th['bound']:.4g}" in text and f"{th['M']:.4g}" in text
 
 
 def test_failure_mid_report_leaves_no_file(tmp_path, quick_report):
@@ -66,6 +152,37 @@ def test_failure_mid_report_leaves_no_file(tmp_path, quick_report):
                          _results=res)
         assert not out.exists()
         assert not list(tmp_path.iterdir())  # no temporary file left behind either
+
+
+def test_failed_typst_compile_is_one_line_naming_the_template_line(tmp_path, quick_report):
+    src = TEMPLATE.read_text().splitlines()
+    k = next(i for i, ln in enumerate(src) if ln.startswith("#let render(data)"))
+    src.insert(k + 1, "  let broken = (1, 2")  # an unclosed delimiter
+    bad = tmp_path / "bad.typ"
+    bad.write_text("\n".join(src) + "\n")
+    out = tmp_path / "o" / "r.pdf"
+    out.parent.mkdir()
+    with pytest.raises(TypesetError) as ei:
+        build_report(out=out, quick=True, runs=2, seed=2, log=lambda m: None,
+                     _results=quick_report[2], _template=bad, fmt="typ",
+                     chapters=CHAPTERS[:1])  # no figures to draw: the compile is what fails
+    msg = str(ei.value)
+    assert "\n" not in msg and f"template.typ line {k + 2}," in msg, msg
+    assert not list(out.parent.iterdir())  # no PDF, no source folder, no temporary file
+
+
+def test_typ_format_writes_a_source_that_recompiles(quick_report, tmp_path):
+    import typst
+
+    path, _, _ = quick_report
+    src = path.with_name(path.stem + "-typst")
+    assert {p.name for p in src.iterdir()} >= {"report.typ", "template.typ", "report.json",
+                                                "figures"}
+    svgs = list((src / "figures").glob("*.svg"))
+    assert svgs and all(p.stat().st_size > 1000 for p in svgs)
+    again = tmp_path / "again.pdf"
+    typst.compile(str(src / "report.typ"), output=str(again), root=str(src))
+    assert len(pypdf.PdfReader(str(again)).pages) == len(pypdf.PdfReader(str(path)).pages)
 
 
 def test_unwritable_output_folder_is_a_clear_error(tmp_path, capsys):

@@ -1,0 +1,220 @@
+"""The analysis report: every result of the toolkit with its evidence, typeset with Typst.
+
+:func:`build_report` runs each stage (model, wind, scenarios, Theorem 1, tuning, loops), keeps
+the numbers, turns them into a document of plain data with the chapter builders of
+:mod:`analysis.report.chapters`, and typesets it with the package's template
+(:mod:`analysis.report.typeset`). Text is generated from the results, never canned. The PDF is
+written to a temporary name beside the target and renamed only when complete.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import subprocess
+import time
+from pathlib import Path
+
+from quadload import __version__
+from quadload.io import ensure_writable_dir, read_toml
+from quadload.params import Gains, PlantParams, WindParams
+
+from .chapters import CHAPTERS, ERRATA, claim_rows, theorem_verdict
+from .stages import apply_config, stage_model, stage_scenarios, stage_wind
+from .typeset import TEMPLATE, TypesetError, typeset
+
+__all__ = ["build_report", "build_document", "CHAPTERS", "ERRATA", "SECTIONS", "TEMPLATE",
+           "TypesetError", "FORMATS"]
+
+FORMATS = ("pdf", "typ")
+PAPER_REF = ("R. Wang, J. Shen, H. Qiu, B. Zhu, 'Adaptive control of quadrotor suspended load "
+             "systems with variable payload and wind disturbances'")
+
+
+def _git_commit() -> str:
+    try:
+        cwd = Path(__file__).parent
+        r = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                           text=True, cwd=cwd, timeout=5)
+        dirty = subprocess.run(["git", "status", "--porcelain"], capture_output=True, text=True,
+                               cwd=cwd, timeout=5).stdout.strip()
+        return (r.stdout.strip() + (" (modified)" if dirty else "")) if r.returncode == 0 \
+            else "none"
+    except (OSError, subprocess.SubprocessError):
+        return "none"
+
+
+def build_document(r: dict, chapters=None) -> dict:
+    """The whole document as data: metadata, title page and the chapters' blocks.
+
+    Parameters
+    ----------
+    r : dict
+        Stage results and run context (see :mod:`analysis.report.chapters`).
+    chapters : list of callables or None
+        Chapter builders (default :data:`CHAPTERS`).
+
+    Returns
+    -------
+    dict
+    """
+    ctx = r["context"]
+    quick = ctx["quick"]
+    js1 = r["scenarios"][next(iter(r["scenarios"]))]["json"]
+    verdicts = [c["holds"] for _, c, _, _ in claim_rows(r)] + [theorem_verdict(r["theorem"])]
+    tally = ", ".join(f"{verdicts.count(v)} {v}" for v in
+                      ("holds", "partly", "does not hold", "not applicable") if v in verdicts)
+    banner = ("QUICK PREVIEW: shortened horizon and few seeds, not the full analysis"
+              if quick else None)
+    fields = [
+        ["Paper", PAPER_REF],
+        ["Toolkit", f"quadload {__version__}, git commit {ctx['commit']}"],
+        ["Generated", ctx["generated"]],
+        ["Seeds", f"base seed {ctx['seed']}, {ctx['runs']} wind seeds per scenario"],
+        ["Horizon", ("15 s (quick preview)" if quick else "the paper's") +
+         f", step {js1['dt_s']:g} s"],
+        ["Thrust model", f"{js1['thrust_model']} (the paper's reading of Eq. (6): U drives "
+                         "the translation); every verdict repeated with body thrust "
+                         "|U| R(eta) e3"],
+        ["Readings", "Eq. (6) read as printed (commanded force) and physically (body thrust); "
+                     "errata of Section 2 applied; spectra two-sided in rad/s"],
+        ["Verdicts", f"{len(verdicts)} claims: {tally}"],
+    ]
+    return {
+        "meta": {"title": "quadload analysis report", "author": "quadload",
+                 "subject": "Adaptive control of a quadrotor with a suspended payload in Dryden "
+                            "wind: paper claims checked",
+                 "keywords": ["quadrotor", "suspended payload", "Dryden", "backstepping",
+                              "Lyapunov", "LMI"],
+                 "footer": f"quadload {__version__}" + ("  QUICK PREVIEW" if quick else "")},
+        "banner": banner,
+        "title_page": {"title": "quadload analysis report",
+                       "subtitle": "The paper's claims, model, wind, Theorem 1, gains and loops, "
+                                   "re-derived and checked",
+                       "banner": banner, "fields": fields,
+                       "note": "Every number in this document is computed by the toolkit in "
+                               "this run; the same seed gives the same numbers. Tables and "
+                               "figures are numbered; each caption says what to look at."},
+        "chapters": [build(r) for build in (chapters or CHAPTERS)],
+    }
+
+
+def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: int = 1,
+                 runs: int | None = None, config=None, log=print, fmt: str = "pdf",
+                 chapters=None, _fail_at: str | None = None, _results: dict | None = None,
+                 _template: Path | None = None):
+    """Run every analysis and write the typeset PDF; returns its path and the stage results.
+
+    Parameters
+    ----------
+    out : str or Path
+        Output PDF (its folder is created); written atomically.
+    quick : bool
+        Shortened horizon (15 s) and few seeds, marked on every page.
+    seed : int
+        Base wind seed.
+    runs : int or None
+        Wind seeds per scenario for the spread (default 20; quick 3).
+    config : str or None
+        TOML with [plant], [wind], [gains] overrides applied to every scenario.
+    log : callable
+        Receives one progress line per stage.
+    fmt : {"pdf", "typ"}
+        "typ" also keeps the Typst source (report.typ, template.typ, report.json, figures/)
+        in the folder ``<out stem>-typst`` beside the PDF, to edit and recompile.
+    chapters : list of callables or None
+        Chapter builders ``f(results) -> dict`` (default :data:`CHAPTERS`).
+
+    Returns
+    -------
+    (Path, dict)
+        The PDF's path and the stage results the document was made from (``_results`` takes
+        such a dict back to re-render without recomputing).
+
+    Example
+    -------
+    >>> build_report("r.pdf", quick=True)  # doctest: +SKIP
+    """
+    out = Path(out)
+    if out.suffix.lower() != ".pdf":
+        raise ValueError(f"out={str(out)!r} must end in .pdf")
+    if fmt not in FORMATS:
+        raise ValueError(f"format={fmt!r} is not valid; valid values: {list(FORMATS)}")
+    ensure_writable_dir(out.parent if str(out.parent) else ".")
+    cfg = {}
+    if config:
+        cfg = read_toml(config, "config")
+        bad = set(cfg) - {"plant", "wind", "gains"}
+        if bad:
+            raise ValueError(f"{config}: unknown table(s) {sorted(bad)}; valid: plant, wind, "
+                             "gains")
+        from quadload.scenarios import builtin_scenario
+
+        apply_config(builtin_scenario(3), cfg)  # validate the overrides before any work
+    runs = runs or (3 if quick else 20)
+    t_final = 15.0 if quick else None
+    plant = PlantParams.from_dict({**PlantParams().to_dict(), **cfg.get("plant", {})})
+    wind = WindParams.from_dict({**WindParams().to_dict(), **cfg.get("wind", {})})
+    gains = Gains.from_dict({**Gains().to_dict(), **cfg.get("gains", {})})
+    T0 = time.perf_counter()
+    timings = {}
+    stages = ["model", "wind", "scenarios", "theorem", "tuning", "loops", "write"]
+
+    results = dict(_results or {})
+
+    def stage(name, fn):
+        i = stages.index(name) + 1
+        log(f"[{i}/{len(stages)}] {name} ...")
+        t = time.perf_counter()
+        if _fail_at == name:
+            raise RuntimeError(f"injected failure in stage {name}")
+        if name in results:
+            res = results[name]
+        else:
+            res = fn()
+            if name != "write":  # the stage results, not the file, are what can be reused
+                results[name] = res
+        timings[name] = time.perf_counter() - t
+        log(f"[{i}/{len(stages)}] {name} done in {timings[name]:.1f} s")
+        return res
+
+    model = stage("model", lambda: stage_model(plant))
+    windres = stage("wind", lambda: stage_wind(wind, quick))
+    scen = stage("scenarios", lambda: stage_scenarios(cfg, seed, runs, t_final, log))
+
+    from ..loops import loops_summary
+    from ..lyapunov import theorem_summary
+    from ..tuning import Limits, tune_summary
+
+    th = stage("theorem", lambda: theorem_summary(gains=gains, scenario=3, seed=seed,
+                                                  run=None, t_final=t_final))
+    tu = stage("tuning", lambda: tune_summary(Limits(), t_final=t_final, seed=seed))
+
+    def _loops():
+        lp, (_, Pl, Kl) = loops_summary(gains=gains, plant=plant, return_systems=True)
+        return lp, Pl, Kl
+
+    lp, Pl, Kl = stage("loops", _loops)
+
+    def _write():
+        r = {"model": model, "wind": windres, "scenarios": scen, "theorem": th, "tuning": tu,
+             "loops": lp, "systems": (Pl, Kl),
+             "params": {"plant": plant, "wind": wind, "gains": gains},
+             "context": {"seed": seed, "runs": runs, "quick": quick, "timings": dict(timings),
+                         "commit": _git_commit(), "version": __version__,
+                         "generated": _dt.datetime.now(_dt.timezone.utc).strftime(
+                             "%Y-%m-%d %H:%M UTC")}}
+        doc = build_document(r, chapters)
+        if _fail_at == "pages":
+            raise RuntimeError("injected failure while writing pages")
+        src = out.with_name(out.stem + "-typst") if fmt == "typ" else None
+        typeset(doc, out, source_dir=src, template=_template, log=log)
+        return out
+
+    stage("write", _write)
+    log(f"report written to {out} in {time.perf_counter() - T0:.1f} s")
+    return out, results
+
+
+SECTIONS = ("Summary of the paper's claims", "Parameters", "Model and errata", "Dryden wind",
+            "Scenario 1", "Scenario 2", "Scenario 3", "Theorem 1", "Gain tuning",
+            "Loop analysis", "Assumptions")

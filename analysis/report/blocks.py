@@ -1,0 +1,179 @@
+"""The report's document model: plain data a Typst template renders generically.
+
+A chapter is ``{"title": str, "blocks": [block, ...]}``; each block is a dict with a ``kind``
+the template knows (paragraph, markup, heading, list, definitions, table, figure, equation).
+Chapter builders use the small constructors below; nothing here knows any chapter.
+
+Example
+-------
+>>> ch = chapter("Demo", paragraph("Text."),
+...              table(["quantity", "value"], [["m_Q", fmt(1.8)]], "Masses.", units=["", "kg"]))
+>>> ch["blocks"][1]["rows"]
+[['m_Q', '1.8']]
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["chapter", "paragraph", "markup", "heading", "items", "definitions", "table",
+           "figure", "equation", "cell", "m", "fmt", "verdict_cell", "diverged_cell",
+           "BadCell"]
+
+
+class BadCell(ValueError):
+    """A table cell that is empty or not a finite number's text."""
+
+
+def fmt(v, n: int = 4) -> str:
+    """A number as table text: ``n`` significant digits; None -> "n/a", inf -> "unbounded"."""
+    if v is None:
+        return "n/a"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, (int,)) and not isinstance(v, bool):
+        return str(v)
+    v = float(v)
+    if math.isnan(v):
+        return "n/a"
+    if math.isinf(v):
+        return "unbounded" if v > 0 else "minus unbounded"
+    return f"{v:.{n}g}"
+
+
+def chapter(title: str, *blocks) -> dict:
+    """A chapter: a level-1 heading (a PDF bookmark and a contents entry) and its blocks."""
+    return {"title": title, "blocks": [b for b in blocks if b is not None]}
+
+
+def paragraph(text: str) -> dict:
+    """Literal text (no markup is interpreted: safe for generated evidence strings)."""
+    return {"kind": "paragraph", "text": str(text)}
+
+
+def markup(text: str) -> dict:
+    """Typst markup (inline ``$math$``, ``_emphasis_``); for hand-written text only."""
+    return {"kind": "markup", "text": text}
+
+
+def heading(text: str) -> dict:
+    """A section heading inside a chapter (level 2, in the outline)."""
+    return {"kind": "heading", "text": text}
+
+
+def items(entries) -> dict:
+    """A bulleted list of literal strings (or cells)."""
+    return {"kind": "list", "items": [e if isinstance(e, dict) else str(e) for e in entries]}
+
+
+def definitions(pairs) -> dict:
+    """Symbol definitions: ``[(typst math symbol, meaning with unit), ...]``."""
+    return {"kind": "definitions", "items": [{"symbol": s, "meaning": t} for s, t in pairs]}
+
+
+def cell(text, mark: str | None = None, rowspan: int = 1):
+    """A table cell; ``mark`` in {"diverged", "bad", "good", "partly", "weak"} styles it;
+    ``rowspan`` > 1 spans that many rows (the rows below then omit this column)."""
+    if mark is None and rowspan == 1:
+        return str(text)
+    c = {"text": str(text)}
+    if mark is not None:
+        c["mark"] = mark
+    if rowspan > 1:
+        c["rowspan"] = int(rowspan)
+    return c
+
+
+def m(math_src: str) -> dict:
+    """A table cell (or header) typeset as inline Typst math."""
+    return {"math": math_src}
+
+
+def diverged_cell(t_end: float, reason: str = "") -> dict:
+    """The cell of a diverged run: never a number."""
+    return cell(f"diverged at {t_end:.2f} s" + (f" ({reason})" if reason else ""), "diverged")
+
+
+VERDICT_MARK = {"holds": "good", "partly": "partly", "does not hold": "bad",
+                "not applicable": "weak"}
+
+
+def verdict_cell(v: str) -> dict:
+    """A verdict ("holds", "partly", "does not hold", "not applicable") in upper case, coloured."""
+    return cell(v.upper(), VERDICT_MARK.get(v, "weak"))
+
+
+def _check_cell(c, where):
+    text = c.get("text", c.get("math", "")) if isinstance(c, dict) else c
+    if not isinstance(text, str) or not text.strip() or text.strip().lower() in (
+            "-inf", "inf", "nan"):
+        raise BadCell(f"{where}: cell {c!r} is empty or not a finite number")
+    return c
+
+
+def table(header, rows, caption: str, units=None, widths=None, align=None,
+          size: float | None = None) -> dict:
+    """A numbered table: header, rows of cells, a caption saying what to look at.
+
+    Parameters
+    ----------
+    header : list of str or cell
+    rows : list of list
+        Cells: str, :func:`cell` or :func:`m`; none may be empty, "inf" or "nan" (use
+        :func:`fmt`, which writes "n/a" / "unbounded").
+    caption : str
+    units : list of str or None
+        One per column ("" for none); printed under the header as [unit].
+    widths : list of str or None
+        Typst column widths ("auto", "1fr", "3cm").
+    align : str or None
+        One letter per column: l, c, r (default: first left, others right).
+    size : float or None
+        Font size [pt] (default 8.5).
+
+    Returns
+    -------
+    dict
+    """
+    n = len(header)
+    rows = [list(r) for r in rows]
+    spans = [0] * n  # rows still covered by a rowspan, per column
+    for i, r in enumerate(rows):
+        free = [k for k in range(n) if spans[k] == 0]
+        if len(r) != len(free):
+            raise ValueError(f"table {caption[:40]!r}: row {i} has {len(r)} cells, "
+                             f"{len(free)} free columns")
+        spans = [max(s - 1, 0) for s in spans]
+        for k, c in zip(free, r):
+            _check_cell(c, f"table {caption[:40]!r} row {i}")
+            if isinstance(c, dict) and c.get("rowspan", 1) > 1:
+                spans[k] = c["rowspan"] - 1
+    if units is not None and len(units) != n:
+        raise ValueError(f"table {caption[:40]!r}: {len(units)} units for {n} columns")
+    b = {"kind": "table", "header": list(header), "rows": rows, "caption": caption}
+    if units is not None:
+        b["units"] = list(units)
+    if widths is not None:
+        b["widths"] = list(widths)
+    if align is not None:
+        if len(align) != n:
+            raise ValueError(f"table {caption[:40]!r}: align {align!r} for {n} columns")
+        b["align"] = list(align)
+    if size is not None:
+        b["size"] = size
+    return b
+
+
+def figure(make, caption: str, stem: str, width: str = "100%") -> dict:
+    """A numbered figure; ``make()`` returns a matplotlib Figure, written as SVG at render."""
+    return {"kind": "figure", "make": make, "stem": stem, "caption": caption, "width": width}
+
+
+def equation(math_src: str, reason: str | None = None, tag: str | None = None) -> dict:
+    """A display equation in Typst math, with the reason it is as written and its paper tag."""
+    b = {"kind": "equation", "math": math_src}
+    if reason:
+        b["reason"] = reason
+    if tag:
+        b["tag"] = tag
+    return b

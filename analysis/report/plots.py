@@ -1,0 +1,151 @@
+"""The report's own figures (energy check, Theorem 1, bounds, loops); each returns a Figure.
+
+They share :data:`analysis.figures.STYLE` (one style for every figure of the toolkit).
+"""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from analysis.figures import COLORS, WIDTH  # noqa: E402
+
+__all__ = ["fig_energy", "fig_theorem", "fig_bounds", "fig_loops", "fig_sensitivity",
+           "fig_wind_psd"]
+
+
+def fig_energy(m):
+    """Swing angles and the relative drift of E - U.xi under constant thrust."""
+    fig, axs = plt.subplots(2, 1, figsize=(WIDTH, 4.0), sharex=True, constrained_layout=True)
+    axs[0].plot(m["t"], m["q"][:, 3], label=r"$\alpha$")
+    axs[0].plot(m["t"], m["q"][:, 4], label=r"$\beta$")
+    axs[0].set_ylabel("swing angle [rad]")
+    axs[0].legend(ncol=2, loc="upper right")
+    axs[1].plot(m["t"], m["drift"], color="k", lw=0.8)
+    axs[1].set_ylabel(r"$(E - U\cdot\xi)$ drift [-]")
+    axs[1].set_xlabel("time t [s]")
+    axs[0].set_title(f"Energy check under constant thrust, RK4 dt = 1 ms; "
+                     f"max |drift| = {m['max_drift']:.2e}")
+    return fig
+
+
+def fig_wind_psd(wind, quick: bool):
+    """The six Dryden spectra against the filters and a Welch estimate (analysis.spectra)."""
+    from analysis.spectra import plot_wind
+
+    fig = plot_wind(wind, None, samples=2**15 if quick else 2**16, dt=1e-2, seed=1)
+    fig.set_size_inches(WIDTH, 5.4)
+    for a in fig.axes:
+        a.tick_params(labelsize=7)
+        a.xaxis.label.set_size(7.5)
+        a.yaxis.label.set_size(7)
+    fig.axes[0].legend(fontsize=6, loc="lower left")
+    fig._suptitle.set_size(9)
+    return fig
+
+
+def fig_theorem(th):
+    """Theorem 1's e(t) along a run against its ultimate bound 2b/a."""
+    fig, ax = plt.subplots(figsize=(WIDTH, 3.2), constrained_layout=True)
+    t = np.asarray(th["series"]["t"])
+    e = np.asarray(th["series"]["e"])
+    ax.semilogy(t, e, color=COLORS["designed"], lw=0.9, label="e(t), designed, Scenario 3")
+    ax.axhline(th["bound"], color="#d62728", ls="--", label=f"2b/a = {th['bound']:.4g}")
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel("e(t) [mixed units, Theorem 1]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(loc="center right")
+    ax.set_title("Theorem 1: error along a run against the ultimate bound")
+    return fig
+
+
+def fig_bounds(tu):
+    """Bounds on e (2b/a, LMI) and the simulated peak, paper against tuned gains."""
+    fig, ax = plt.subplots(figsize=(WIDTH, 3.0), constrained_layout=True)
+    labels = ["2b/a", "LMI bound", "simulated peak e"]
+    p = [tu["bound_paper"], tu["lmi_bound_paper"], tu["simulated_peak_error_paper"]]
+    q = [tu["bound_tuned"], tu["lmi_bound_tuned"], tu["simulated_peak_error_tuned"]]
+    x = np.arange(3)
+    ax.bar(x - 0.2, p, 0.4, label="paper gains (Table 3)", color=COLORS["designed"])
+    ax.bar(x + 0.2, q, 0.4, label="tuned gains", color=COLORS["smc"])
+    ax.set_yscale("log")
+    ax.set_xticks(x, labels)
+    ax.set_ylabel("bound on / peak of e [-]")
+    ax.grid(False)
+    ax.grid(alpha=0.3, axis="y", which="major")
+    ax.legend()
+    ax.set_title("Certified bounds and simulated peak (Scenario 3, metric window)")
+    return fig
+
+
+def _symlog_ticks(ax, values, linthresh=1.0):
+    """Major ticks at 0 and at +-10^k over the data only: no cluster of labels near 0."""
+    v = np.abs(np.asarray(values))
+    top = int(np.ceil(np.log10(max(v.max(), linthresh * 10))))
+    neg = [-(10.0 ** k) for k in range(top, -1, -1)] if np.any(np.asarray(values) < 0) else []
+    pos = [10.0 ** k for k in range(0, top + 1)] if np.any(np.asarray(values) > linthresh) else []
+    ticks = neg + [0.0] + pos
+    ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
+    ax.xaxis.set_minor_locator(plt.NullLocator())
+
+
+def fig_loops(lp):
+    """Poles at hover (symmetric-log real axis) and wind force to position error."""
+    fig, axs = plt.subplots(1, 2, figsize=(WIDTH, 3.3), constrained_layout=True)
+    p = np.array(lp["closed_loop_poles"])
+    o = np.array(lp["open_loop_poles"])
+    axs[0].plot(o[:, 0], o[:, 1], "o", mfc="none", color="0.5", label="open loop")
+    axs[0].plot(p[:, 0], p[:, 1], "x", color=COLORS["designed"], label="closed loop")
+    sw = lp["swing_mode"]["closed_loop_pole"]
+    if sw:
+        axs[0].plot([sw[0]], [sw[1]], "s", mfc="none", color="#d62728", ms=9,
+                    label="swing mode")
+    axs[0].axvline(0, color="k", lw=0.6)
+    axs[0].set_xscale("symlog", linthresh=1.0)
+    _symlog_ticks(axs[0], np.concatenate([p[:, 0], o[:, 0]]))
+    axs[0].set_xlabel("Re(s) [1/s] (symmetric log)")
+    axs[0].set_ylabel("Im(s) [rad/s]")
+    axs[0].legend(loc="upper left", fontsize=6.5)
+    axs[0].set_title("poles at hover")
+    w = np.asarray(lp["wind_to_error"]["omega_rad_s"])
+    for ax_, c in zip("xyz", ("-", "--", ":")):
+        axs[1].loglog(w, lp["wind_to_error"]["with_observer"][ax_], c, color=COLORS["designed"],
+                      label=f"{ax_}, with observer")
+        axs[1].loglog(w, lp["wind_to_error"]["without_observer"][ax_], c, color=COLORS["none"],
+                      label=f"{ax_}, without observer")
+    axs[1].set_xlabel(r"$\omega$ [rad/s]")
+    axs[1].set_ylabel("|position error / wind force| [m/N]")
+    axs[1].grid(alpha=0.3, which="both")
+    axs[1].legend(fontsize=6, loc="lower left")
+    axs[1].set_title("wind force to position error")
+    return fig
+
+
+def fig_sensitivity(Pl, Kl):
+    """|L|, |S|, |T| with the loop broken at each actuator channel."""
+    import control
+
+    from analysis.loops import U_NAMES, loop_transfer
+
+    om = np.logspace(-2, 3, 400)
+    fig, axs = plt.subplots(2, 3, figsize=(WIDTH, 4.6), sharex=True, constrained_layout=True)
+    for ch, a in zip(range(6), axs.flat):
+        L = loop_transfer(Pl, Kl, ch)
+        r = np.asarray(control.frequency_response(L, om).complex).reshape(-1)
+        a.loglog(om, np.abs(r), label="|L|", color="k")
+        a.loglog(om, np.abs(1 / (1 + r)), label="|S|", color="#1f77b4")
+        a.loglog(om, np.abs(r / (1 + r)), label="|T|", color="#ff7f0e")
+        a.axhline(1, color="0.6", lw=0.6)
+        a.set_title(f"broken at {U_NAMES[ch]}", fontsize=8)
+        a.grid(alpha=0.3, which="both")
+    for a in axs[-1]:
+        a.set_xlabel(r"$\omega$ [rad/s]")
+    for a in axs[:, 0]:
+        a.set_ylabel("magnitude [-]")
+    axs[0, 0].legend(fontsize=6.5, loc="lower left")
+    fig.suptitle("Loop, sensitivity and complementary sensitivity per actuator channel (hover)",
+                 fontsize=9)
+    return fig

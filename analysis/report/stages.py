@@ -1,0 +1,93 @@
+"""The report's computing stages: each returns the results its chapters are made from.
+
+:func:`analysis.report.build_report` runs them (model, wind, scenarios; Theorem 1, tuning and
+loops come from their own modules) and keeps the results, so the document can be re-rendered
+without recomputing.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from quadload.params import Gains, PlantParams, WindParams
+
+from ..claims import check_claims, scenario_json
+
+__all__ = ["stage_model", "stage_wind", "stage_scenarios", "apply_config"]
+
+
+def stage_model(plant: PlantParams):
+    from quadload.controllers import make_controller
+    from quadload.dynamics import mechanical_energy
+    from quadload.simulate import simulate
+
+    q0 = np.array([0, 0, 0, 0.6, -0.4, 0.1, -0.2, 0.3])
+    qd0 = np.array([0.5, -0.3, 0.2, 0.8, -1.1, 0.1, 0.05, -0.5])
+    u = np.array([0.0, 0.0, plant.m_total * plant.g])
+    r = simulate(make_controller("open_loop", open_loop_thrust=u), plant=plant, t_final=10.0,
+                 dt=1e-3, q0=q0, qd0=qd0, log_every=10)
+    q, qd = r.series("q")[0], r.series("qd")[0]
+    E = mechanical_energy(q, qd, plant) - q[:, :3] @ u
+    drift = (E - E[0]) / abs(E[0])
+    return {"t": r.t, "drift": drift, "max_drift": float(np.abs(drift).max()),
+            "swing_wn": plant.swing_frequency(), "q": q}
+
+
+def stage_wind(wind: WindParams, quick: bool):
+    from analysis.spectra import filter_mismatch, psd_check, sample_variance_band
+    from quadload.wind import generate, turbulence_intensities, turbulence_scales
+
+    su, sv, sw = turbulence_intensities(wind.altitude, wind.w20, wind.low_altitude)
+    lu, lv, lw = turbulence_scales(wind.altitude, wind.scales, wind.low_altitude)
+    out = {"sigma": (su, sv, sw), "L": (lu, lv, lw), "mismatch": filter_mismatch(wind, "paper"),
+           "samples": {}, "psd": {}}
+    n, batch = (2**15, 4) if quick else (2**17, 8)
+    for dt in (1e-3, 1e-2):
+        for form in ("exact", "paper"):
+            w = wind.replace(form=form)
+            x = generate(w, n, dt, seed=7, batch=batch)
+            band = sample_variance_band(w, dt, n, batch=batch)
+            out["samples"][(dt, form)] = {
+                k: {"std": float(np.sqrt(x[:, :, i].var(axis=1).mean())),
+                    "sigma": math.sqrt(band[k]["variance"]),
+                    "band_std": (math.sqrt(max(band[k]["band"][0], 0)),
+                                 math.sqrt(band[k]["band"][1]))}
+                for i, k in enumerate("uvwpqr")}
+        out["psd"][dt] = psd_check(wind, dt, n=n, batch=batch, seed=3)
+    return out
+
+
+def stage_scenarios(cfg: dict, seed: int, runs: int, t_final, log):
+    from quadload.scenarios import builtin_scenario, run_scenario
+
+    out = {}
+    for n in (1, 2, 3):
+        sc = apply_config(builtin_scenario(n), cfg).with_overrides(seed=seed)
+        t0 = time.perf_counter()
+        run = run_scenario(sc, runs=runs, t_final=t_final)
+        js = scenario_json(run)
+        body = run_scenario(sc, runs=runs, t_final=t_final, thrust_model="body")
+        out[n] = {"run": run, "json": js, "body_claims": check_claims(body),
+                  "body_json": scenario_json(body)}
+        log(f"  scenario {n}: {len(run.seeds)} seeds x {len(run.names)} controllers "
+            f"({time.perf_counter() - t0:.1f} s)")
+    return out
+
+
+def apply_config(sc, cfg):
+    if not cfg:
+        return sc
+    kw = {}
+    if "plant" in cfg:
+        kw["plant"] = PlantParams.from_dict({**sc.plant.to_dict(), **cfg["plant"]},
+                                            source="report config [plant]")
+    if "wind" in cfg and sc.wind is not None:
+        kw["wind"] = WindParams.from_dict({**sc.wind.to_dict(), **cfg["wind"]},
+                                          source="report config [wind]")
+    if "gains" in cfg:
+        g = Gains.from_dict({**Gains().to_dict(), **cfg["gains"]}, source="report config [gains]")
+        kw["controllers"] = {n: c.replace(gains=g) for n, c in sc.controllers.items()}
+    return sc.with_overrides(**kw)

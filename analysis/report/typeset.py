@@ -1,0 +1,127 @@
+"""Typeset a report document (the data of :mod:`analysis.report.blocks`) with Typst.
+
+The source is three files and a folder: ``report.typ`` (two lines: import the template, render
+the data), ``template.typ`` (the package's template), ``report.json`` (the document) and
+``figures/*.svg``. They are built in a temporary folder beside the target, compiled with the
+``typst`` package, and the PDF is written atomically; a failed compile raises
+:class:`TypesetError` with one line naming the source line, and leaves nothing behind.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from quadload.io import atomic_path  # noqa: E402
+
+__all__ = ["TEMPLATE", "TypesetError", "typeset", "write_source"]
+
+TEMPLATE = Path(__file__).with_name("template.typ")
+MAIN = '#import "template.typ": render\n#render(json("report.json"))\n'
+
+
+class TypesetError(RuntimeError):
+    """Typst could not compile the document; the message is one line naming the source line."""
+
+
+def _error_line(exc) -> str:
+    diag = getattr(exc, "diagnostic", "") or ""
+    msg = getattr(exc, "message", "") or str(exc)
+    loc = re.search(r"\u250c\u2500\s*(\S+?):(\d+):(\d+)", diag)
+    where = f"{Path(loc.group(1)).name} line {loc.group(2)}, column {loc.group(3)}" if loc \
+        else "unknown location"
+    return f"typesetting failed at {where}: {msg.splitlines()[0] if msg else 'error'}"
+
+
+def write_source(doc: dict, folder: Path, template: Path | None = None) -> Path:
+    """Write report.typ, template.typ, report.json and figures/*.svg into ``folder``.
+
+    Figure blocks carry a ``make`` callable; it is called here, the figure written as SVG, and
+    the block given the file's relative path. Returns the path of report.typ.
+    """
+    folder = Path(folder)
+    (folder / "figures").mkdir(parents=True, exist_ok=True)
+    k = 0
+    chapters = []
+    for ch in doc["chapters"]:
+        blocks = []
+        for b in ch["blocks"]:
+            if b["kind"] == "figure":
+                k += 1
+                rel = f"figures/fig{k:02d}-{b['stem']}.svg"
+                fig = b["make"]()
+                fig.savefig(folder / rel, format="svg", metadata={"Date": None})
+                plt.close(fig)
+                b = {key: v for key, v in b.items() if key != "make"} | {"path": rel}
+            blocks.append(b)
+        chapters.append({**ch, "blocks": blocks})
+    data = {**doc, "chapters": chapters}
+    (folder / "report.json").write_text(json.dumps(data, indent=1, allow_nan=False))
+    shutil.copyfile(template or TEMPLATE, folder / "template.typ")
+    main = folder / "report.typ"
+    main.write_text(MAIN)
+    return main
+
+
+def typeset(doc: dict, out, source_dir=None, template: Path | None = None,
+            log=lambda m: None) -> dict:
+    """Compile ``doc`` to the PDF ``out``; with ``source_dir`` keep the Typst source there.
+
+    Parameters
+    ----------
+    doc : dict
+        ``{"meta", "title_page", "banner", "chapters"}`` (see :mod:`analysis.report.chapters`).
+    out : str or Path
+        The PDF (written atomically).
+    source_dir : str, Path or None
+        Folder for report.typ, template.typ, report.json, figures/ (replaced as a whole).
+    template : Path or None
+        Another template (tests use a broken one).
+
+    Returns
+    -------
+    dict
+        Seconds spent writing the figures and compiling: ``{"figures_s", "compile_s"}``.
+    """
+    import typst
+
+    out = Path(out)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.stem}-typst-", dir=out.parent))
+    try:
+        t0 = time.perf_counter()
+        main = write_source(doc, tmp, template)
+        t1 = time.perf_counter()
+        log(f"  figures written in {t1 - t0:.1f} s")
+        try:
+            pdf = typst.compile(str(main), root=str(tmp), format="pdf")
+        except typst.TypstError as exc:
+            raise TypesetError(_error_line(exc)) from None
+        t2 = time.perf_counter()
+        log(f"  typeset in {t2 - t1:.2f} s")
+        with atomic_path(out, suffix=".pdf") as p:
+            Path(p).write_bytes(pdf)
+        if source_dir is not None:
+            _replace_dir(tmp, Path(source_dir))
+        return {"figures_s": t1 - t0, "compile_s": t2 - t1}
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _replace_dir(src: Path, dst: Path):
+    """Move ``src`` to ``dst``, replacing an existing folder only once the new one is there."""
+    old = None
+    if dst.exists():
+        old = dst.with_name(f".{dst.name}-old-{time.time_ns()}")
+        dst.rename(old)
+    shutil.move(str(src), str(dst))
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
