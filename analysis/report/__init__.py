@@ -122,7 +122,9 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
         "typ" also keeps the Typst source (report.typ, template.typ, report.json, figures/)
         in the folder ``<out stem>-typst`` beside the PDF, to edit and recompile.
     chapters : list of callables or None
-        Chapter builders ``f(results) -> dict`` (default :data:`CHAPTERS`).
+        Chapter builders ``f(results) -> dict`` (default :data:`CHAPTERS`). To add a chapter,
+        write a builder with the constructors of :mod:`analysis.report.blocks` and append it to
+        :data:`CHAPTERS` (or pass the list here); the template needs no edit.
 
     Returns
     -------
@@ -196,8 +198,10 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
     lp, Pl, Kl = stage("loops", _loops)
 
     def _write():
-        r = {"model": model, "wind": windres, "scenarios": scen, "theorem": th, "tuning": tu,
-             "loops": lp, "systems": (Pl, Kl),
+        # every stage's result under its name (a new stage is seen by every chapter), the
+        # loop systems apart
+        r = {**results, "model": model, "wind": windres, "scenarios": scen, "theorem": th,
+             "tuning": tu, "loops": lp, "systems": (Pl, Kl),
              "params": {"plant": plant, "wind": wind, "gains": gains},
              "context": {"seed": seed, "runs": runs, "quick": quick, "timings": dict(timings),
                          "commit": _git_commit(), "version": __version__,

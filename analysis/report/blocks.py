@@ -67,7 +67,7 @@ def items(entries) -> dict:
 
 
 def definitions(pairs) -> dict:
-    """Symbol definitions: ``[(typst math symbol, meaning with unit), ...]``."""
+    """Symbol definitions: ``[(Typst math symbol, meaning with unit as Typst markup), ...]``."""
     return {"kind": "definitions", "items": [{"symbol": s, "meaning": t} for s, t in pairs]}
 
 
@@ -170,7 +170,8 @@ def figure(make, caption: str, stem: str, width: str = "100%") -> dict:
 
 
 def equation(math_src: str, reason: str | None = None, tag: str | None = None) -> dict:
-    """A display equation in Typst math, with the reason it is as written and its paper tag."""
+    """A display equation in Typst math, the reason it is as written (Typst markup, inline
+    ``$math$``) and its tag in the paper (shown as "(tag)")."""
     b = {"kind": "equation", "math": math_src}
     if reason:
         b["reason"] = reason

@@ -208,45 +208,49 @@ def chapter_parameters(r):
 
 
 # ----------------------------------------------------------------------------- model
+# (Typst math, paper's equation, why it is written so: Typst markup with $inline math$)
 ERRATA = [
     ("M_(12) = m_L l mat(0, c_beta; c_alpha c_beta, -s_alpha s_beta; "
-     "s_alpha c_beta, c_alpha s_beta)", "Eq. (3)",
-     "the printed '/' (m_L/cos beta) is the cable length l, lost in the typesetting; columns "
-     "alpha, beta; c and s are cos and sin."),
-    ("M_(22) = m_L l^2 op(\"diag\")(cos^2 beta, 1)", "Eq. (3)",
-     "the paper prints cos^2 theta; the payload's kinetic energy depends on the swing angle beta, "
-     "not on the quadrotor's pitch."),
+     "s_alpha c_beta, c_alpha s_beta)", "3",
+     "the printed '/' ($m_L slash cos beta$) is the cable length $l$, lost in the typesetting; "
+     "columns $alpha$, $beta$; $c$ and $s$ are cos and sin."),
+    ("M_(22) = m_L l^2 op(\"diag\")(cos^2 beta, 1)", "3",
+     "the paper prints $cos^2 theta$; the payload's kinetic energy depends on the swing angle "
+     "$beta$, not on the quadrotor's pitch."),
     ("C_(12) = m_L l C_1, quad C_(22) = m_L l C_2, quad "
-     "C_1^((3,1)) = + c_alpha c_beta dot(alpha) - s_alpha s_beta dot(beta)", "Eq. (3)",
+     "C_1^((3,1)) = + c_alpha c_beta dot(alpha) - s_alpha s_beta dot(beta)", "3",
      "the printed sign of the (3,1) entry breaks energy conservation (checked below); the "
-     "printed 'm_L/' is m_L l as in M_12."),
-    ("F_a = (U_x, U_y, U_z, 0, 0, tau_phi, tau_theta, tau_psi)^T", "Eq. (2)",
-     "the paper prints U_y twice."),
-    ("U = T R(eta) e_3, quad R = R_z (psi) R_y (theta) R_x (phi)", "Eq. (4)",
-     "the printed third column of R is not a rotation; the standard ZYX one is used."),
-    ("dot.double(eta) = I^(-1) (tau - dot(eta) times I dot(eta)) + d_(w eta)", "Eq. (6)",
-     "the C3 block is garbled in print; the attitude rows use the paper's own Eq. (6)."),
-    ("J^T J = op(\"diag\")(c_beta^2, 1)", "Eq. (6)",
-     "a contains the swing accelerations, so the xi and sigma rows are solved together; the "
-     "diagonal Schur complement gives the closed form."),
+     "printed $m_L slash$ is $m_L l$ as in $M_(12)$."),
+    ("F_a = (U_x, U_y, U_z, 0, 0, tau_phi, tau_theta, tau_psi)^T", "2",
+     "the paper prints $U_y$ twice."),
+    ("U = T R(eta) e_3, quad R = R_z (psi) R_y (theta) R_x (phi)", "4",
+     "the printed third column of $R$ is not a rotation; the standard ZYX one is used."),
+    ("dot.double(eta) = I^(-1) (tau - dot(eta) times I dot(eta)) + d_(w eta)", "6",
+     "the $C_3$ block is garbled in print; the attitude rows use the paper's own Eq. (6)."),
+    ("J^T J = op(\"diag\")(c_beta^2, 1)", "6",
+     "$a$ contains the swing accelerations $dot.double(sigma)$, so the $xi$ and $sigma$ rows "
+     "are solved together; the diagonal Schur complement gives the closed form."),
     ("phi_d = arcsin((U_x s_psi - U_y c_psi) / T), quad "
-     "theta_d = op(\"atan2\")(U_x c_psi + U_y s_psi, U_z)", "Eq. (19)",
-     "the printed form lacks the division by T = |U| (its arcsin arguments are in newtons) and "
-     "has the wrong signs for the paper's z-up frame; this is the exact inverse of U = T R e_3."),
+     "theta_d = op(\"atan2\")(U_x c_psi + U_y s_psi, U_z)", "19",
+     "the printed form lacks the division by $T = |U|$ (its arcsin arguments are in newtons) "
+     "and has the wrong signs for the paper's $z$-up frame; this is the exact inverse of "
+     "$U = T R e_3$."),
     ("e = ... + tilde(m)_L^2 / (gamma_1 (m_Q + m_L)) + ...", "Th. 1",
-     "V requires the square of the mass error; K is bounded below in a and above in b."),
+     "$V$ requires the square of the mass error; $K$ is bounded below in $a$ and above in $b$."),
     ("sigma_w = 0.1 u_0, quad sigma_u = sigma_v = sigma_w / (0.177 + 0.000823 h)^0.4",
-     "Eq. (7)", "MIL-HDBK-1797 low-altitude intensities: h in feet inside the formula (the "
-     "constant 0.000823 is per foot), u_0 the wind speed at 20 ft."),
-    ("2 L_w = h, quad L_u = 2 L_v = h / (0.177 + 0.000823 h)^1.2", "Eq. (7)",
-     "the MIL-HDBK-1797 lengths the paper prints, h in feet; the printed '+/-' in L_u is '+'."),
+     "7", "MIL-HDBK-1797 low-altitude intensities: $h$ in feet inside the formula (the "
+     "constant 0.000823 is per foot), $u_0$ the wind speed at 20 ft."),
+    ("2 L_w = h, quad L_u = 2 L_v = h / (0.177 + 0.000823 h)^1.2", "7",
+     "the MIL-HDBK-1797 lengths the paper prints, $h$ in feet; the printed $plus.minus$ in "
+     "$L_u$ is $+$."),
     ("T_q = (4 r)/(pi V), quad T_r = (3 r)/(pi V), quad "
-     "G_q = (s slash V)/(T_q s + 1) H_w", "Eq. (8)",
-     "Eq. (7) swaps 3r and 4r; Phi_q and Phi_r carry (omega/V)^2, so the filters carry s/V; K_p "
-     "uses sigma_w and L_w. Spectra are two-sided in rad/s."),
-    ("F = lambda V abs(V)", "Eq. (9)",
-     "the printed lambda V^2 is always positive and loses the wind's sign; Table 2's eta and "
-     "sigma coefficients are used as counted there."),
+     "G_q = (s slash V)/(T_q s + 1) H_w", "8",
+     "Eq. (7) swaps $3r$ and $4r$; $Phi_q$ and $Phi_r$ carry $(omega slash V)^2$, so the "
+     "filters carry $s slash V$; $K_p$ uses $sigma_w$ and $L_w$. Spectra are two-sided in "
+     "rad/s."),
+    ("F = lambda V abs(V)", "9",
+     "the printed $lambda V^2$ is always positive and loses the wind's sign; Table 2's $eta$ and "
+     "$sigma$ coefficients are used as counted there."),
 ]
 
 
@@ -415,7 +419,8 @@ def chapter_scenario(n: int):
                 ["Controller", "final", "max after switch", "after"],
                 [[_ctl(name), fmt(me["final"]), fmt(me["max_after_switch"]), f"{me['after_s']:g}"]
                  for name, me in mass],
-                f"Payload-mass estimation error m_L - m_hat_L, seed {j['seed']}.",
+                f"Payload-mass estimation error (true minus estimated payload mass), seed "
+                f"{j['seed']}: final value and largest value after each switch settles.",
                 units=["", "kg", "kg", "s"]))
         vrows = []
         for c in j["claims"]:
@@ -445,7 +450,8 @@ def chapter_theorem(r):
              verdict_cell("holds" if c["holds"] else "does not hold")] for c in th["conditions"]]
     by = th["E"]["by_step"]
     consts = [
-        [m("M"), fmt(th["M"]), "-", "1 + 1/(2 (m_Q + m_L)) at the lightest payload"],
+        [m("M"), fmt(th["M"]), "-", f"1 + 1/(2 (m_Q + m_L)) with m_L = "
+         f"{fmt(th['m_l_used_in_b'])} kg, in a; the k3 conditions use the lightest payload"],
         [m("gamma"), fmt(th["gamma"]), "-", "gamma_2 / gamma_1"],
         [m("K_min"), fmt(th["K"]["min"]), "mixed", th["K"]["source"]],
         [m("K_max"), fmt(th["K"]["max"]), "mixed", th["K"]["source"]],
@@ -470,42 +476,47 @@ def chapter_theorem(r):
         heading("Conditions and constants"),
         equation("k_(1 i) > 1/2, quad k_(2 i) > 1/2, quad k_(3 i) > M, quad k_(4 i) > 1, quad "
                  "gamma = gamma_2 / gamma_1 > 1, quad i = 1, 2, 3",
-                 "the conditions of Theorem 1; M is evaluated at the lightest payload, the worst "
-                 "case for k_3 > M.", "Th. 1"),
-        equation("M = 1 + 1 / (2 (m_Q + m_L)), quad K = (macron(U) + l a)^T (macron(U) + l a) "
-                 "/ (m_Q + m_L)", "M is defined in the proof of Theorem 1; K varies along a run, "
-                 "so a takes its lower and b its upper bound.", "Th. 1"),
+                 "the conditions of Theorem 1; $M$ is evaluated at the lightest payload, the "
+                 "worst case for $k_3 > M$.", "Th. 1"),
+        equation("M = 1 + 1 / (2 (m_Q + m_L)), quad "
+                 "K = ((macron(U) + l a)^T (macron(U) + l a)) / (m_Q + m_L)",
+                 "$M$ is defined in the proof of Theorem 1; $K$ varies along a run, so $a$ "
+                 "takes its lower and $b$ its upper bound.", "Th. 1"),
         equation("a = min_i min{c_(1 i), c_(2 i), k_(1 i) - 1/2, k_(2 i) - 1/2, k_(3 i) - M, "
-                 "k_(4 i) - 1, K_min (gamma - 1)/2}", "as printed, with K bounded below.",
+                 "k_(4 i) - 1, K_min (gamma - 1)/2}", "as printed, with $K$ bounded below.",
                  "Th. 1"),
         equation("b = K_max gamma m_L^2 / 2 + E_xi^2 / 2 + E_eta^2 / 2, quad "
-                 "e(t) <= (2 b) / a quad (t >= t')", "as printed, with K bounded above.",
+                 "e(t) <= (2 b) / a quad (t >= t')", "as printed, with $K$ bounded above.",
                  "Th. 1"),
         equation("e = norm(e_(xi 1))^2 + norm(e_(xi 2))^2 + norm(e_(eta 1))^2 + "
                  "norm(e_(eta 2))^2 + tilde(m)_L^2 / (gamma_1 (m_Q + m_L)) + "
                  "norm(tilde(d)_xi)^2 + norm(tilde(d)_eta)^2", "the error of Theorem 1 with "
-                 "the square of the mass error that V = e/2 requires (ERRATA).", "Th. 1"),
+                 "the square of the mass error that $V = e slash 2$ requires (ERRATA).",
+                 "Th. 1"),
         definitions([
-            ("c_(1 i), k_(1 i)", "position backstepping gains, axis i = x, y, z [1/s]"),
-            ("c_(2 i), k_(2 i)", "attitude backstepping gains, axis i = phi, theta, psi [1/s]"),
+            ("c_(1 i), k_(1 i)", "position backstepping gains, axis $i = x, y, z$ [1/s]"),
+            ("c_(2 i), k_(2 i)", "attitude backstepping gains, axis $i = phi, theta, psi$ "
+                                 "[1/s]"),
             ("k_(3 i), k_(4 i)", "disturbance-observer gains, Eq. (15), (16) [1/s]"),
-            ("gamma_1, gamma_2", "mass-law gains of Eq. (13); gamma = gamma_2/gamma_1 [-]"),
+            ("gamma_1, gamma_2", "mass-law gains of Eq. (13); $gamma = gamma_2 slash gamma_1$ "
+                                 "[-]"),
             ("m_Q, m_L, l", "quadrotor mass, payload mass [kg]; cable length [m]"),
-            ("M", "1 + 1/(2 (m_Q + m_L)), the threshold of k_3 [-]"),
+            ("M", "$1 + 1 slash (2 (m_Q + m_L))$, the threshold of $k_3$ [-]"),
             ("macron(U), a", "the virtual control of Eq. (12) and the payload acceleration term "
-                             "of Eq. (6); K their squared norm over the total mass"),
-            ("E_xi, E_eta", "bounds of |d_xi_dot| [m/s^3], |d_eta_dot| [rad/s^3] (Assumption "
-                            "4); white-noise-driven Dryden filters make them grow like "
-                            "dt^(-1/2)"),
+                             "of Eq. (6); $K$ their squared norm over the total mass"),
+            ("E_xi, E_eta", "bounds of $|dot(d)_xi|$ [m/s#super[3]], $|dot(d)_eta|$ "
+                            "[rad/s#super[3]] (Assumption 4); white-noise-driven Dryden filters "
+                            "make them grow like $d t^(-1 slash 2)$"),
             ("e_(xi 1), e_(xi 2)", "position and velocity tracking errors [m], [m/s]"),
             ("e_(eta 1), e_(eta 2)", "attitude and rate errors [rad], [rad/s]"),
-            ("tilde(m)_L, tilde(d)", "mass and disturbance estimation errors [kg], [m/s^2]"),
-            ("e, V = e/2", "the error and Lyapunov function of Theorem 1 (mixed units)"),
-            ("a, b", "decay rate [1/s] and the constant of dV/dt <= -a V + b"),
+            ("tilde(m)_L, tilde(d)", "mass and disturbance estimation errors [kg], "
+                                     "[m/s#super[2]]"),
+            ("e, V = e slash 2", "the error and Lyapunov function of Theorem 1 (mixed units)"),
+            ("a, b", "decay rate [1/s] and the constant of $dot(V) <= -a V + b$"),
         ]),
         table(["Condition", "Value", "Threshold", "Margin", "Verdict"], rows,
-              "Theorem 1's conditions with the paper's gains (Table 3); M = "
-              f"{fmt(th['M'])}. Look at the margins: the smallest limits a.",
+              "Theorem 1's conditions with the paper's gains (Table 3); the threshold of k3 is "
+              "M at the lightest payload. Look at the margins: the smallest limits a.",
               align="lrrrl"),
         table(["Symbol", "Value", "Unit", "Note"], consts,
               "Constants of Theorem 1 along the run. 'mixed': Theorem 1 adds quantities of "

@@ -46,18 +46,21 @@
   figure(
     kind: table,
     caption: figure.caption(position: top, b.caption),
-    text(size: b.at("size", default: 8.5) * 1pt, table(
-      columns: cols,
-      align: (x, y) => aligns.at(x) + horizon,
-      stroke: none,
-      inset: (x: 4pt, y: 3pt),
-      fill: (x, y) => if y > 0 and calc.even(y) { luma(245) },
-      table.hline(stroke: 0.8pt),
-      table.header(..head),
-      table.hline(stroke: 0.5pt),
-      ..b.rows.map(r => r.map(cell)).flatten(),
-      table.hline(stroke: 0.8pt),
-    )),
+    text(size: b.at("size", default: 8.5) * 1pt, hyphenate: false, {
+      set par(justify: false)
+      table(
+        columns: cols,
+        align: (x, y) => aligns.at(x) + horizon,
+        stroke: none,
+        inset: (x: 4pt, y: 3pt),
+        fill: (x, y) => if y > 0 and calc.even(y) { luma(245) },
+        table.hline(stroke: 0.8pt),
+        table.header(..head),
+        table.hline(stroke: 0.5pt),
+        ..b.rows.map(r => r.map(cell)).flatten(),
+        table.hline(stroke: 0.8pt),
+      )
+    }),
   )
 }
 
@@ -71,7 +74,7 @@
   let why = b.at("reason", default: none)
   if why != none {
     pad(left: 1.5em, right: 1.5em, top: -0.3em,
-      text(size: 0.9em, [#emph[Why:] #why]))
+      text(size: 0.9em, [#emph[Why:] #eval(why, mode: "markup")]))
   }
 })
 
@@ -83,7 +86,8 @@
   else if b.kind == "definitions" {
     // symbol (math) and its meaning with unit
     grid(columns: (auto, 1fr), column-gutter: 1em, row-gutter: 0.6em,
-      ..b.items.map(d => (eval(d.symbol, mode: "math"), d.meaning)).flatten())
+      ..b.items.map(d => (eval(d.symbol, mode: "math"), eval(d.meaning, mode: "markup")))
+        .flatten())
   }
   else if b.kind == "table" { render-table(b) }
   else if b.kind == "figure" {
@@ -132,9 +136,12 @@
       if data.at("banner", default: none) != none {
         align(center, text(fill: rgb("#b00020"), weight: "bold", data.banner))
       }
-      let hs = query(selector(heading.where(level: 1)).before(here()))
-      grid(columns: (1fr, 1fr), data.meta.title,
-        align(right, if hs.len() > 0 { hs.last().body }))
+      // the chapter starting on this page, else the one running from an earlier page
+      let chap = heading.where(level: 1, outlined: true)
+      let on = query(chap).filter(h => h.location().page() == here().page())
+      let before = query(selector(chap).before(here()))
+      let h = if on.len() > 0 { on.first() } else if before.len() > 0 { before.last() }
+      grid(columns: (1fr, 1fr), data.meta.title, align(right, if h != none { h.body }))
       v(-0.5em)
       line(length: 100%, stroke: 0.4pt + luma(150))
     },
