@@ -91,7 +91,9 @@ def test_claims_verdicts_and_corrected_equations_in_text(quick_report):
                   "k3i>M",                            # Theorem 1's condition with M
                   "M=1+12(mQ+mL)"):                   # and M defined
         assert piece in flat, piece
-    assert "the printed '/'" in text  # each equation with its reason
+    for why in ("is the cable length", "breaks energy conservation", "prints Uy twice",
+                "loses the wind’s sign"):  # each equation with its reason (typeset quotes)
+        assert _flat(why) in flat, why
 
 
 def test_no_table_cell_empty_or_minus_inf(quick_report):
@@ -200,3 +202,27 @@ def test_first_pages_render_to_png(quick_report, tmp_path):
                     str(tmp_path / "p")], check=True)
     pngs = sorted(tmp_path.glob("p-*.png"))
     assert len(pngs) == 3 and all(p.stat().st_size > 1000 for p in pngs)
+
+
+def test_figures_mark_divergence_with_a_cross_and_shade_the_window(quick_report):
+    import matplotlib.pyplot as plt
+
+    from analysis.figures import fig_errors
+
+    run = quick_report[2]["scenarios"][3]["run"]
+    res = run.result
+    div = [n for n in run.names if res.status[run.index(n)] != 1]
+    if not div:
+        pytest.skip("no diverged first-seed run in this quick report")
+    name = div[0]
+    t_end = res.t_end[run.index(name)]
+    fig = fig_errors(run, "errors")
+    ax = fig.axes[0]
+    labels = ax.get_legend().get_texts()
+    assert any(f"diverged at t = {t_end:.2f} s" in lab.get_text() for lab in labels)
+    crosses = [ln for ln in ax.get_lines() if ln.get_marker() == "x"]
+    assert len(crosses) == 1 and abs(crosses[0].get_xdata()[0] - t_end) <= 2 * run.scenario.dt \
+        + (res.t[1] - res.t[0])
+    spans = [p for p in ax.patches]  # the shaded metric window
+    assert spans and abs(spans[0].get_x() - res.window[0]) < 1e-9
+    plt.close(fig)

@@ -39,12 +39,23 @@ def fig_wind_psd(wind, quick: bool):
     fig = plot_wind(wind, None, samples=2**15 if quick else 2**16, dt=1e-2, seed=1)
     fig.set_size_inches(WIDTH, 5.4)
     for a in fig.axes:
+        _sparse_log_ticks(a)
         a.tick_params(labelsize=7)
         a.xaxis.label.set_size(7.5)
         a.yaxis.label.set_size(7)
     fig.axes[0].legend(fontsize=6, loc="lower left")
     fig._suptitle.set_size(9)
     return fig
+
+
+def _sparse_log_ticks(ax, numticks=5):
+    """A few labelled decades and no minor ticks on log axes: readable, and fast to draw."""
+    from matplotlib.ticker import LogLocator, NullLocator
+
+    for axis, scale in ((ax.xaxis, ax.get_xscale()), (ax.yaxis, ax.get_yscale())):
+        if scale == "log":
+            axis.set_major_locator(LogLocator(base=10, numticks=numticks))
+            axis.set_minor_locator(NullLocator())
 
 
 def fig_theorem(th):
@@ -118,7 +129,7 @@ def fig_loops(lp):
                       label=f"{ax_}, without observer")
     axs[1].set_xlabel(r"$\omega$ [rad/s]")
     axs[1].set_ylabel("|position error / wind force| [m/N]")
-    axs[1].grid(alpha=0.3, which="both")
+    _sparse_log_ticks(axs[1], 6)
     axs[1].legend(fontsize=6, loc="lower left")
     axs[1].set_title("wind force to position error")
     return fig
@@ -139,6 +150,7 @@ def fig_sensitivity(Pl, Kl):
         a.loglog(om, np.abs(1 / (1 + r)), label="|S|", color="#1f77b4")
         a.loglog(om, np.abs(r / (1 + r)), label="|T|", color="#ff7f0e")
         a.axhline(1, color="0.6", lw=0.6)
+        _sparse_log_ticks(a, 5)
         a.set_title(f"broken at {U_NAMES[ch]}", fontsize=8)
         a.grid(alpha=0.3, which="both")
     for a in axs[-1]:
