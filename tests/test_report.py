@@ -226,3 +226,42 @@ def test_figures_mark_divergence_with_a_cross_and_shade_the_window(quick_report)
     spans = [p for p in ax.patches]  # the shaded metric window
     assert spans and abs(spans[0].get_x() - res.window[0]) < 1e-9
     plt.close(fig)
+
+
+def test_a_new_chapter_is_data_only(tmp_path, quick_report):
+    """A chapter added by a builder function renders through the generic template: a table
+    with units, a figure, an equation with its reason, in the outline and the text."""
+    import matplotlib.pyplot as plt
+
+    from analysis.report.blocks import chapter, equation, figure, fmt, paragraph, table
+
+    def chapter_extra(r):
+        th = r["theorem"]
+
+        def make():
+            fig, ax = plt.subplots(figsize=(4, 2))
+            ax.plot([0, 1], [0, th["M"]])
+            return fig
+
+        return chapter("Extra chapter", paragraph("Plugged in without a template edit."),
+                       table(["Symbol", "Value"], [["M", fmt(th["M"])]], "M again.",
+                             units=["", "-"]),
+                       equation("M = 1 + 1/(2 (m_Q + m_L))", "as in Theorem 1.", "Th. 1"),
+                       figure(make, "A line up to M.", "extra"))
+
+    out = tmp_path / "x.pdf"
+    build_report(out=out, quick=True, seed=2, runs=2, log=lambda m: None,
+                 _results=quick_report[2], chapters=[chapter_extra])
+    r, text = _text(out)
+    assert [o.title for o in r.outline if not isinstance(o, list)] == ["1 Extra chapter"]
+    th = quick_report[2]["theorem"]
+    assert "Plugged in without a template edit." in text and f"{th['M']:.4g}" in text
+    assert re.search(r"Table\s1:", text) and re.search(r"Figure\s1:", text) and "Why:" in text
+
+
+def test_report_format_must_be_pdf_or_typ(capsys):
+    with pytest.raises(SystemExit) as ei:
+        main(["report", "--format", "docx"])
+    assert ei.value.code == 2 and "--format" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="format='docx'"):
+        build_report(out="x.pdf", fmt="docx")
