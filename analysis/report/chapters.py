@@ -20,6 +20,7 @@ Example
 
 from __future__ import annotations
 
+import math
 import re
 
 from quadload.params import ASSUMPTIONS, Gains, PlantParams, WindParams
@@ -45,7 +46,8 @@ from .blocks import (
 
 __all__ = ["CHAPTERS", "ERRATA", "chapter_summary", "chapter_parameters", "chapter_model",
            "chapter_wind", "chapter_scenario", "chapter_theorem", "chapter_tuning",
-           "chapter_loops", "chapter_assumptions", "claim_rows", "theorem_verdict"]
+           "chapter_loops", "chapter_assumptions", "claim_rows", "theorem_verdict",
+           "assumption4_fails"]
 
 AXES = ("x", "y", "z", "psi")
 AXIS_UNIT = {"x": "m", "y": "m", "z": "m", "psi": "rad"}
@@ -77,9 +79,27 @@ def claim_rows(r) -> list:
     return out
 
 
+def assumption4_fails(th) -> bool:
+    """Assumption 4 (|d_dot| <= E) fails when E grows as the step shrinks: the finite-difference
+    bound rises by more than a factor 2 per decade of dt (a bounded derivative would converge;
+    white-noise-driven filters give about sqrt(10) = 3.16 per decade)."""
+    by = th["E"].get("by_step", {})
+    steps = sorted((float(k), v) for k, v in by.items())
+    for (h0, e0), (h1, e1) in zip(steps, steps[1:]):
+        per_decade = (max(e0["xi"], e0["eta"]) / max(e1["xi"], e1["eta"], 1e-300)) \
+            ** (1.0 / max(math.log10(h1 / h0), 1e-12))
+        if per_decade > 2.0:
+            return True
+    return False
+
+
 def theorem_verdict(th) -> str:
-    """"not applicable" when a gain condition fails; else whether e stays below 2b/a."""
-    if not th["satisfied"]:
+    """"not applicable" when a gain condition or Assumption 4 fails (the theorem then
+    guarantees nothing, whatever e does); else whether e stays below 2b/a. A verdict supplied
+    by the Theorem 1 analysis itself (``th["verdict"]``) wins."""
+    if th.get("verdict"):
+        return th["verdict"]
+    if not th["satisfied"] or assumption4_fails(th):
         return "not applicable"
     return "holds" if th["empirical"]["t_prime"] is not None else "does not hold"
 
@@ -168,6 +188,10 @@ def chapter_summary(r):
                   f"{fmt(th['empirical']['max_e'])}; the bound is dominated by E_eta = "
                   f"{fmt(th['E']['eta'])} at dt = {th['E']['dt_s']:g} s. Gain conditions with "
                   f"the paper's gains: {'satisfied' if th['satisfied'] else 'NOT satisfied'}. "
+                  + ("Assumption 4 fails: the bound E on the disturbance rate grows as the step "
+                     "shrinks (Theorem 1 chapter), so the theorem guarantees nothing and is not "
+                     "applicable, although e stays below 2b/a on this run. "
+                     if assumption4_fails(th) else "") +
                   "The theorem ignores the swing; the linearised hover loop has max Re(pole) = "
                   f"{fmt(r['loops']['points'][0]['max_real_pole'])} 1/s and swing damping ratio "
                   f"{fmt(r['loops']['swing_mode']['closed_loop_damping'])}."),
@@ -523,8 +547,10 @@ def chapter_theorem(r):
               "different units, so a, b and e carry none of their own.",
               widths=["auto", "auto", "auto", "1fr"], align="lrll"),
         table(["dt", m("E_xi"), m("E_eta")], brows,
-              "E from the run's own wind draws at coarser steps: it grows like dt^(-1/2), "
-              "which is why 2b/a is so large.", units=["s", "m/s^3", "rad/s^3"]),
+              "E from the run's own wind draws at coarser steps. Look at the growth as dt "
+              "shrinks (about sqrt(10) per decade): d has no bounded derivative, Assumption 4 "
+              "fails, and 2b/a is as large as the step makes it.",
+              units=["s", "m/s^3", "rad/s^3"]),
         figure(lambda: plots.fig_theorem(th), "e(t) of Theorem 1 along Scenario 3 (designed "
                "controller) against 2b/a: look at the gap between the curve and the dashed "
                "bound.", "theorem1"),
