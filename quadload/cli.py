@@ -369,17 +369,27 @@ def cmd_report(args) -> int:
         elif not tty:
             print(msg, file=sys.stderr)
 
-    path, results = build_report(out=args.out, quick=args.quick, seed=args.seed, runs=args.runs,
-                                 config=args.config, log=log)
+    from analysis.report import TypesetError
+
+    try:
+        path, results = build_report(out=args.out, quick=args.quick, seed=args.seed,
+                                     runs=args.runs, config=args.config, log=log,
+                                     fmt=args.format)
+    except TypesetError as exc:  # one line naming the template line; no PDF was written
+        print(f"quadload report: error: {exc}", file=sys.stderr)
+        return 1
     wall = time.perf_counter() - t0
+    src = path.with_name(path.stem + "-typst") if args.format == "typ" else None
     if args.json:
-        emit_json(_report_summary(path, results, timings, wall, args))
-    else:
+        emit_json(_report_summary(path, results, timings, wall, args, src))
+    elif not args.quiet:
         print(f"wrote {path} in {wall:.1f} s")
+        if src is not None:
+            print(f"Typst source in {src} (edit, then: typst compile report.typ)")
     return 0
 
 
-def _report_summary(path, results, timings, wall, args) -> dict:
+def _report_summary(path, results, timings, wall, args, src=None) -> dict:
     """``report --json``: the verdicts of every scenario, the files written, the stage times."""
     verdicts = {}
     for n, r in (results.get("scenarios") or {}).items():
@@ -388,7 +398,8 @@ def _report_summary(path, results, timings, wall, args) -> dict:
                             "claims": [{"claim": c.get("claim"), "holds": c.get("holds"),
                                         "evidence": c.get("evidence")}
                                        for c in js.get("claims", [])]}
-    return {"files": [str(path)], "quick": bool(args.quick), "seed": args.seed,
+    return {"files": [str(path)] + ([str(src)] if src is not None else []),
+            "quick": bool(args.quick), "seed": args.seed,
             "verdicts": verdicts, "timings_s": timings, "wall_s": wall}
 
 
@@ -536,6 +547,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--json", action="store_true",
                    help="print the summary (verdicts, files, stage timings) as JSON")
     r.add_argument("--quiet", action="store_true", help="no progress output")
+    r.add_argument("--format", choices=("pdf", "typ"), default="pdf",
+                   help="pdf: the typeset PDF; typ: also keep its Typst source (report.typ, "
+                        "template.typ, report.json, figures/) in <out stem>-typst/ beside it")
     r.set_defaults(func=cmd_report)
 
     s = sub.add_parser("scenario", help="run one of the paper's Scenarios 1-3")

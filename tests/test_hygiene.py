@@ -461,7 +461,7 @@ def test_signal_to_a_real_report_run(tmp_path, sig, rc, word):
                          text=True)
     try:
         line = p.stderr.readline()  # the first stage has started: real work is under way
-        assert line.startswith("[1/7]"), line
+        assert line.startswith("[1/8]"), line
         p.send_signal(sig)
         _, err = p.communicate(timeout=120)
     finally:
@@ -516,7 +516,7 @@ def test_every_sub_command_has_a_description():
 def test_report_json_and_quiet(monkeypatch, tmp_path):
     import analysis.report as report
 
-    def fake(out, quick, seed, runs, config, log):
+    def fake(out, quick, seed, runs, config, log, fmt="pdf"):
         log("[1/2] scenarios ...")
         log("[1/2] scenarios done in 1.5 s")
         log("[2/2] write done in 0.5 s")
