@@ -297,6 +297,15 @@ def test_assumption4_check_tells_a_smooth_disturbance_from_a_white_noise_driven_
     assert theorem_verdict({**smooth, "satisfied": False}) == "not applicable"
 
 
+def _chapter_input(results):
+    """The dict a chapter builder receives (build_report adds the loop systems and params)."""
+    from quadload.params import Gains, PlantParams, WindParams
+
+    lp, Pl, Kl = results["loops"]
+    return {**results, "loops": lp, "systems": (Pl, Kl),
+            "params": {"plant": PlantParams(), "wind": WindParams(), "gains": Gains()}}
+
+
 def _cell_text(c):
     return c["text"] if isinstance(c, dict) else c
 
@@ -384,3 +393,52 @@ def test_theorem_chapter_tables_lmi_and_corrected_errata(quick_report):
     for e in THEOREM_ERRATA:
         assert any(_flat(e["where"][:30]) in _flat(r.replace("\\", "")) for r in reasons)
         assert _flat(e["reason"][:40]) in flat, e["reason"]
+
+
+def test_loop_chapter_margins_frozen_time_points_and_body_thrust(quick_report):
+    """Margin table with units and lower/upper gain margins; frozen-time helix points and a
+    body-thrust margin table appear when the results carry them."""
+    from analysis.report.certificates import chapter_loops
+
+    r = _chapter_input(quick_report[2])
+    lp = r["loops"]
+    base = chapter_loops(r)
+    mt = next(b for b in base["blocks"] if b["kind"] == "table" and b["header"][1] == "GM-")
+    assert mt["units"][1:5] == ["dB", "dB", "deg", "s"]
+    for row, (ch, mg) in zip(mt["rows"], lp["margins"].items(), strict=True):
+        assert row[0] == ch and row[4] == f"{mg['delay_s']:.4g}"
+        assert row[1] == (f"{mg['gain_lower_db']:.4g}" if mg["gain_lower_db"] > -1e300
+                          else "none")
+    pts = [dict(lp["points"][0], label=f"helix t={t:g} s (frozen-time)") for t in (10, 20)]
+    more = chapter_loops({**r, "loops": {**lp, "points": pts}, "loops_body": lp})
+    caps = [b["caption"] for b in more["blocks"] if b["kind"] == "table"]
+    assert any("Frozen-time" in c for c in caps) and any("body axis" in c for c in caps)
+    ft = next(b for b in more["blocks"] if b["kind"] == "table" and b["header"][0] == "Point")
+    assert [row[0] for row in ft["rows"]] == [p["label"] for p in pts]
+
+
+def test_tuning_chapter_with_a_diverged_tuned_run_says_so(quick_report):
+    """A diverged tuned run is 'diverged at t (reason)' in every simulated cell, never a number;
+    its bars are absent from the bounds figure, and the chapter still builds."""
+    import matplotlib.pyplot as plt
+
+    from analysis.report import plots
+    from analysis.report.certificates import chapter_tuning
+
+    r = _chapter_input(quick_report[2])
+    tu = r["tuning"]
+    div = {"status": "diverged", "reason": "state not finite", "t_end_s": 12.3,
+           "max_abs_error": None, "max_swing_rad": None, "effort": None, "peak_e_window": None}
+    bad = {**tu, "simulation": {**tu["simulation"], "tuned": div},
+           "simulated_peak_error_tuned": None, "lmi_bound_tuned": None}
+    ch = chapter_tuning({**r, "tuning": bad})
+    t = next(b for b in ch["blocks"] if b["kind"] == "table"
+             and b["header"] == ["Quantity", "Paper gains", "Tuned gains", "Unit"])
+    sim = {row[0]: row[2] for row in t["rows"]}
+    for q in ("max |e_x|", "thrust peak", "max swing"):
+        assert _cell_text(sim[q]) == "diverged at 12.30 s (state not finite)", q
+    assert sim["simulated peak e (window)"] == "n/a" and sim["run status"] == "diverged"
+    fig = plots.fig_bounds(bad)
+    heights = [p.get_height() for p in fig.axes[0].patches]
+    assert sum(h != h for h in heights) == 2  # two NaN bars: the tuned LMI bound and peak
+    plt.close(fig)

@@ -413,7 +413,7 @@ def chapter_tuning(r):
 
 # ----------------------------------------------------------------------------- loops
 def _db(v):
-    return fmt(v, 4) if math.isfinite(v) else "none (no phase crossover)"
+    return fmt(v, 4) if math.isfinite(v) else "none"
 
 
 def _margin_rows(margins):
@@ -505,8 +505,8 @@ def chapter_loops(r):
                   "a time with the others closed."),
         *blocks,
         items(["Note: " + n for n in notes]) if notes else None,
-        markup("A margin 'none (no phase crossover)' means no gain change in that direction "
-               "destabilises the loop."),
+        markup("A gain margin 'none' means there is no phase crossover on that side: no gain "
+               "change in that direction destabilises the loop."),
         figure(lambda: plots.fig_loops(lp), "Left: open- and closed-loop poles at hover (swing "
                "mode boxed; symmetric-log real axis). Right: wind force to position error with "
                "and without the observer; look at the low-frequency end.", "loops"),

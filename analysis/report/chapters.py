@@ -481,8 +481,7 @@ def chapter_scenario(n: int):
         vrows = []
         for c in j["claims"]:
             body = next((b for b in s["body_claims"] if b["claim"] == c["claim"]), None)
-            vrows.append([c["claim"], verdict_cell(c["holds"]),
-                          verdict_cell(body["holds"]) if body else cell("not evaluated", "weak"),
+            vrows.append([c["claim"], reading_cell(c), reading_cell(body),
                           c["evidence"]])
         if vrows:
             blocks.append(table(["Claim", "Paper's reading", "Body thrust", "Evidence"], vrows,
