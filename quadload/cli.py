@@ -382,7 +382,7 @@ def cmd_report(args) -> int:
     src = path.with_name(path.stem + "-typst") if args.format == "typ" else None
     if args.json:
         emit_json(_report_summary(path, results, timings, wall, args, src))
-    elif not args.quiet:
+    else:
         print(f"wrote {path} in {wall:.1f} s")
         if src is not None:
             print(f"Typst source in {src} (edit, then: typst compile report.typ)")

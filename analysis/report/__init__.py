@@ -108,7 +108,8 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
     Parameters
     ----------
     out : str or Path
-        Output PDF (its folder is created); written atomically.
+        Output PDF (its folder is created); written atomically. Checked before any work
+        (suffix .pdf, not a folder, writable); a temporary left by a killed run is removed.
     quick : bool
         Shortened horizon (15 s) and few seeds, marked on every page.
     seed : int
@@ -116,7 +117,10 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
     runs : int or None
         Wind seeds per scenario for the spread (default 20; quick 3).
     config : str or None
-        TOML with [plant], [wind], [gains] overrides applied to every scenario.
+        TOML with [plant], [wind], [gains] overrides applied to every scenario, checked
+        before any work by :func:`quadload.schema.load_file` (types, unknown keys) and the
+        dataclasses' ranges (``ValueError`` naming the file and the field). The reproduction
+        study runs the built-in readings and ignores it.
     log : callable
         Receives one progress line per stage.
     fmt : {"pdf", "typ"}
@@ -126,6 +130,10 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
         Chapter builders ``f(results) -> dict`` (default :data:`CHAPTERS`). To add a chapter,
         write a builder with the constructors of :mod:`analysis.report.blocks` and append it to
         :data:`CHAPTERS` (or pass the list here); the template needs no edit.
+
+    Stages: model, wind, scenarios, reproduction (:func:`analysis.reproduce.reproduce`,
+    reusing the scenario runs), theorem (:func:`analysis.lyapunov.theorem_summary` with
+    ``lmi=True``), tuning, loops, write.
 
     Returns
     -------
