@@ -1,0 +1,122 @@
+"""The report's Reproduction chapter and the per-reading verdict cells of the summary, from the
+data of :func:`analysis.reproduce.reproduce`.
+
+Every verdict cell is the claim function's own verdict (``claim["holds"]``, upper case) followed
+by the seeds it holds on, of those that decided it: ``"PARTLY 3/5 *"`` (``*``: the per-seed
+verdicts differ); a test reads the cells back against the
+claims.
+
+Example
+-------
+>>> c = {"holds": "partly", "seeds": 5, "per_seed_verdicts": ["holds"] * 3 + ["partly"] * 2}
+>>> seeds_text(c)
+'3/5'
+"""
+
+from __future__ import annotations
+
+from ..claims import AXES
+from .blocks import cell, chapter, heading, items, m, paragraph, table, verdict_cell
+
+__all__ = ["chapter_reproduction", "reading_cell", "seeds_text"]
+
+AXIS_UNIT = {"x": "m", "y": "m", "z": "m", "psi": "rad"}
+AXIS_MATH = {"x": "e_x", "y": "e_y", "z": "e_z", "psi": "e_psi"}
+
+
+def seeds_text(c: dict) -> str:
+    """"k/d": the seeds on which the claim holds out of those that decided it."""
+    per = c.get("per_seed_verdicts")
+    if per is None:
+        hf = c.get("holds_fraction")
+        return f"median of {c['seeds']}" if hf is None else f"{hf:.2f} of {c['seeds']} seeds"
+    dec = [v for v in per if v is not None]
+    k = sum(v == "holds" for v in dec)
+    txt = f"{k}/{len(dec)}"
+    if len(dec) < c["seeds"]:
+        txt += f" ({c['seeds'] - len(dec)} undecided)"
+    return txt
+
+
+def reading_cell(c: dict | None):
+    """A verdict of one claim under one reading: the claim function's verdict and its seeds."""
+    if c is None:
+        return cell("not evaluated", "weak")
+    v = verdict_cell(c["holds"])
+    flag = " *" if c.get("seed_dependent") else ""
+    return cell(f"{v['text']} {seeds_text(c)}{flag}", v.get("mark"))
+
+
+def _t4_cell(row, ax):
+    if row is None:
+        return "not run"
+    v = row[ax]
+    if v is None:
+        at = row["diverged_at"][0] if row["diverged_at"] else "diverged"
+        return cell(at.split(" (")[0], "diverged")
+    band = row["band_5_95"][ax]
+    txt = f"{v:.4g}"
+    if band and row["runs"] > 1:
+        txt += f" [{band[0]:.2g}, {band[1]:.2g}]"
+    if row["diverged_runs"]:
+        return cell(txt + f", {row['diverged_runs']}/{row['runs']} diverged", "partly")
+    return txt
+
+
+def chapter_reproduction(r):
+    """Table 4 side by side (paper and each reading), verdicts per reading with their seeds,
+    and the 'why it differs' lines that cite the control runs."""
+    data = r.get("reproduction")
+    if not data:
+        return chapter("Reproduction", paragraph("The reproduction study was not run."))
+    names = list(data["readings"])
+    st = data["settings"]
+    rd_rows = [[n, rd["source"], rd["description"]] for n, rd in data["readings"].items()]
+    t4 = []
+    for ctrl, prow in data["paper"]["table4"].items():
+        for ax in AXES:
+            row = ([cell(ctrl, rowspan=len(AXES))] if ax == AXES[0] else []) + \
+                [m(AXIS_MATH[ax]), AXIS_UNIT[ax], f"{prow[ax]:.4g}"]
+            row += [_t4_cell(data["readings"][n]["table4"].get(ctrl), ax) for n in names]
+            t4.append(row)
+    vrows = []
+    for pc in data["paper"]["claims"]:
+        vrows.append([pc["id"], pc["claim"]] + [reading_cell(
+            next((c for c in data["readings"][n]["claims"] if c["id"] == pc["id"]), None))
+            for n in names])
+    blocks = [
+        paragraph("Table 4 and the paper's claims under each reading of the paper's open "
+                  "choices (files in quadload/scenario_data/readings). Verdicts are decided "
+                  f"seed by seed over {st['runs']} seed(s) from {st['seed']}; a comparison "
+                  "against a diverged run is excluded ('comparator diverged'), never won. Every "
+                  "'why' line cites the control run that shows the cause "
+                  f"({st['control_runs']} seed(s) each): no wind; m_hat fixed at the true "
+                  "payload; the other q, r rate stage; Scenario 2 without observers; SMC with a "
+                  "constant payload. The report's configuration does not apply to this study."),
+        table(["Reading", "File", "Description"], rd_rows, "The readings compared.",
+              widths=["auto", "auto", "1fr"], align="lll", size=8),
+        table(["Controller", "Axis", "Unit", "Paper"] + names, t4,
+              "Table 4 side by side: maximum |error| over the window, median [5 %, 95 %] over "
+              "the seeds under each reading; a diverged median is 'diverged at t', and the "
+              "count of diverged seeds follows the numbers.",
+              align="llcr" + "r" * len(names), size=7.5),
+        table(["Id", "Claim"] + names, vrows,
+              "Verdicts under each reading, as returned by the claim functions; k/d: the claim "
+              "holds on k of the d seeds that decided it; *: the per-seed verdicts differ "
+              "(seed-dependent).",
+              widths=["auto", "1fr"] + ["2.2cm"] * len(names), align="ll" + "l" * len(names),
+              size=7),
+    ]
+    for n, rd in data["readings"].items():
+        lines = [f"Table 4 {w}" for w in rd["why"]["table4"].values()]
+        for c in rd["claims"]:
+            lines.append(f"[{c['id']}] {c['holds'].upper()}: {c['evidence']}")
+            if c.get("correction"):
+                lines.append(f"[{c['id']}] correction: {c['correction']}")
+            if c["why"]:
+                lines.append(f"[{c['id']}] why it differs: {c['why']}")
+        blocks += [heading(f"Why it differs, reading {n}"), items(lines)]
+        if rd["assumptions"]:
+            blocks.append(paragraph(f"Assumptions of reading {n}: "
+                                    + "; ".join(rd["assumptions"]) + "."))
+    return chapter("Reproduction", *blocks)
