@@ -442,3 +442,20 @@ def test_tuning_chapter_with_a_diverged_tuned_run_says_so(quick_report):
     heights = [p.get_height() for p in fig.axes[0].patches]
     assert sum(h != h for h in heights) == 2  # two NaN bars: the tuned LMI bound and peak
     plt.close(fig)
+
+
+def test_mass_table_marks_a_diverged_controller():
+    """A controller that diverged (its summary NaN-filled, as Scenario 2 without the
+    convergence term on seed 1) is 'diverged at t' in the mass table, not a 'nan' cell."""
+    from analysis.report.chapters import _mass_row
+
+    nan = float("nan")
+    c = {"status": "diverged", "t_end_s": 12.345, "reason": "diverged: state not finite at t "
+         "= 12.35 s", "mass_estimate_error": {"final": nan, "max_after_switch": nan,
+                                              "after_s": nan}}
+    row = _mass_row("without_convergence", c)
+    t = table(["Controller", "final", "max after switch", "after"], [row], "mass")
+    assert t["rows"][0][1]["text"].startswith("diverged at 12.35 s")
+    ok = {"status": "finished", "mass_estimate_error": {"final": 0.5, "max_after_switch": 0.51,
+                                                         "after_s": 22.0}}
+    assert _mass_row("designed", ok)[1:] == ["0.5", "0.51", "22"]

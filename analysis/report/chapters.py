@@ -456,6 +456,15 @@ def _effort_table(j):
                  units=["", "rad", "rad", "N", "N", "N m", "N m"])
 
 
+def _mass_row(name: str, c: dict) -> list:
+    """A row of the mass-estimation table; a diverged run is marked, never a number."""
+    me = c["mass_estimate_error"]
+    if c["status"] != "finished":
+        return [_ctl(name), _value_or_diverged(c, "x"), cell("diverged", "diverged"),
+                cell("diverged", "diverged")]
+    return [_ctl(name), fmt(me["final"]), fmt(me["max_after_switch"]), fmt(me["after_s"])]
+
+
 def chapter_scenario(n: int):
     """The builder of the chapter of Scenario ``n``."""
 
@@ -468,13 +477,12 @@ def chapter_scenario(n: int):
                             f"{j['t_final_s']:g} s, step {j['dt_s']:g} s, thrust model "
                             f"{j['thrust_model']}."),
                   _error_table(n, j), _effort_table(j)]
-        mass = [(name, c["mass_estimate_error"]) for name, c in j["controllers"].items()
+        mass = [(name, c) for name, c in j["controllers"].items()
                 if "mass_estimate_error" in c]
         if mass:
             blocks.append(table(
                 ["Controller", "final", "max after switch", "after"],
-                [[_ctl(name), fmt(me["final"]), fmt(me["max_after_switch"]), f"{me['after_s']:g}"]
-                 for name, me in mass],
+                [_mass_row(name, c) for name, c in mass],
                 f"Payload-mass estimation error (true minus estimated payload mass), seed "
                 f"{j['seed']}: final value and largest value after each switch settles.",
                 units=["", "kg", "kg", "s"]))
