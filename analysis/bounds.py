@@ -5,7 +5,14 @@ in ``tests/test_bounds.py``). Per translational axis i, with ``x = (e1, e2, d_ti
 ``m = m_Q + m_L`` and ``phi = W + l a`` (the bracket of Eq. 18 plus l a):
 
 ``e1' = -c1 e1 + e2``, ``e2' = -e1 - k1 e2 - d_tilde + w_m``,
-``d_tilde' = -k3 d_tilde + d_dot + k3 w_m``,   ``w_m = m_tilde phi_i / m``,
+``d_tilde' = -k3 d_tilde + d_dot + k3 w_m``,
+``w_m = m_tilde phi_i / m + m_L l (a_t - a_c)_i / m``,
+
+where the second part of w_m is the payload-acceleration mismatch: the controller builds U with
+the *predicted* a_c (swing equation at the commanded acceleration, Eq. (6)), the plant moves with
+the true a_t, so ``U - m_L l a_t = m W - m_tilde phi + m_L l (a_c - a_t)``. It enters like the
+mass term (gain 1 in e2', k3 in d_tilde'); it vanishes at hover and at constant swing, not on
+the helix. a_t is recomputed from the logged q, qd, U, F_w (Eq. (5)/(6), :func:`accel_mismatch`).
 
 and per attitude axis (no mass input) ``x = (e1, e2, d_tilde_eta)`` with c2, k2, k4. So
 ``x' = A x + B w``, ``w = (d_dot, w_m)``, ``|w_j| <= w_j,max``.
@@ -24,7 +31,7 @@ eigenvalues after substitution. The bound is *certified* only for inputs within 
 bounds; here they are taken from the run it is applied to (after-the-fact): ``d_dot`` from the
 run's own wind draws at its step (per-axis sup of the increments over dt; with white-noise-
 driven filters this is a property of the step, not of the wind) and ``w_m`` from the logged
-m_tilde and the recomputed phi.
+m_tilde, the recomputed phi and the recomputed a_t - a_c.
 
 Reachable peak (tightness). For ``|w_j| <= w_j,max`` the largest reachable |x_k| is exactly
 ``sum_j w_j,max ||e_k' e^(At) b_j||_1`` (the L1 norm of the impulse response, attained by
@@ -41,7 +48,8 @@ import cvxpy as cp
 import numpy as np
 from scipy import linalg
 
-__all__ = ["axis_system", "lmi_ellipsoid", "reachable_peak", "lmi_check", "axis_states"]
+__all__ = ["axis_system", "lmi_ellipsoid", "reachable_peak", "lmi_check", "axis_states",
+           "accel_mismatch"]
 
 XI_AXES = ("x", "y", "z")
 ETA_AXES = ("phi", "theta", "psi")
@@ -151,9 +159,39 @@ def reachable_peak(A, B, w_max, t_max: float | None = None, n: int = 4001,
     return float(np.max(l1) ** 2)
 
 
+def accel_mismatch(res, i: int, plant, ctrl) -> np.ndarray:
+    """``l (a_t - a_c)`` (N, 3) along run i: the payload's true relative acceleration (Eq. (6)'s
+    a from the swing accelerations of Eq. (5)/(6), recomputed from the logged q, qd, thrust and
+    wind force, with the logged m_L(t)) minus the controller's predicted one.
+
+    The controller's ``l a_c`` follows from its logged outputs: ``U = (m_Q + m_hat) W +
+    m_hat l a_c`` and ``phi = W + l a_c`` (:func:`analysis.lyapunov.true_regressor`) give
+    ``l a_c = ((m_Q + m_hat) phi - U)/m_Q`` (without thrust saturation).
+    """
+    from quadload.dynamics import payload_accel, plant_accel
+
+    from .lyapunov import true_regressor
+
+    rows = res.valid_rows(i)
+    s = lambda n: res.series(n)[i, :rows]  # noqa: E731
+    q, qd, u, fw = s("q"), s("qd"), s("thrust"), s("wind_force")
+    m_l = s("m_l")[:, 0]
+    al, be = q[:, 3], q[:, 4]
+    _, _, _, add, bdd = plant_accel.py_func(al, be, qd[:, 3], qd[:, 4], u[:, 0], u[:, 1],
+                                            u[:, 2], fw[:, 0], fw[:, 1], fw[:, 2], fw[:, 3],
+                                            fw[:, 4], plant.m_q, m_l, plant.l, plant.g)
+    a_t = np.column_stack(payload_accel.py_func(np.sin(al), np.cos(al), np.sin(be), np.cos(be),
+                                                qd[:, 3], qd[:, 4], add, bdd))
+    phi = true_regressor(res, i, ctrl)
+    m_hat = s("m_hat")[:, 0]
+    la_c = ((plant.m_q + m_hat)[:, None] * phi - u) / plant.m_q
+    return plant.l * a_t - la_c
+
+
 def axis_states(res, i: int, plant, ctrl) -> dict:
     """Per axis the error-model state ``x(t) = (e1, e2, d_tilde)`` (N, 3) of run i, and the mass
-    input ``w_m(t) = m_tilde phi_i/m`` (N,) of the translational axes."""
+    input ``w_m(t) = m_tilde phi_i/m + m_L l (a_t - a_c)_i/m`` (N,) of the translational axes
+    (module docstring; ``w_mass`` and ``w_accel`` are its two parts)."""
     from .lyapunov import true_regressor
 
     rows = res.valid_rows(i)
@@ -167,10 +205,12 @@ def axis_states(res, i: int, plant, ctrl) -> dict:
     dt_eta = d_eta - s("d_hat_eta")
     phi = true_regressor(res, i, ctrl)
     mt = m_l - s("m_hat")[:, 0]
+    w_a = m_l[:, None] * accel_mismatch(res, i, plant, ctrl) / m[:, None]
     out = {}
     for j, ax in enumerate(XI_AXES):
+        wm = mt * phi[:, j] / m
         out[ax] = {"x": np.column_stack([s("e_xi1")[:, j], s("e_xi2")[:, j], dt_xi[:, j]]),
-                   "w_m": mt * phi[:, j] / m}
+                   "w_m": wm + w_a[:, j], "w_mass": wm, "w_accel": w_a[:, j]}
     for j, ax in enumerate(ETA_AXES):
         out[ax] = {"x": np.column_stack([s("e_eta1")[:, j], s("e_eta2")[:, j], dt_eta[:, j]]),
                    "w_m": None}

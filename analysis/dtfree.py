@@ -3,7 +3,8 @@
 Theorem 1 and the LMI bound of :mod:`analysis.bounds` need ``|d_dot| <= E``; with the Dryden
 filters (relative degree 1) no such E exists and the finite-difference E grows like dt^-1/2.
 Three replacements, each stated with what it certifies (per axis, the error-model state
-``x = (e1, e2, d_tilde)`` of :mod:`analysis.bounds`, mass input ``w_m = m_tilde phi_i/m``):
+``x = (e1, e2, d_tilde)`` of :mod:`analysis.bounds`, mass input
+``w_m = m_tilde phi_i/m + m_L l (a_t - a_c)_i/m``, mass and payload-acceleration mismatch):
 
 (a) :func:`mean_square_bound` -- Ito calculus on Theorem 1's own Lyapunov function restricted
     to the axis, ``V = |x|^2``. The gust is ``g = C_g x_w`` with ``dx_w = A x_w dt + B_n dW``

@@ -9,7 +9,12 @@ Reading ``corrected`` (derivation)
 Write m = m_Q + m_L, W the bracket of Eq. (18) (it contains ``g e3 - d_hat``), a the predicted
 payload acceleration and ``phi = W + l a`` (the regressor the proof needs). With U of Eq. (18),
 ``U - m_L l a = m W - m_tilde phi`` and the model ``m xi_ddot = U - m_L l a - m g e3 + m d``
-give ``xi_ddot = W - g e3 + d - m_tilde phi/m``. Hence
+give ``xi_ddot = W - g e3 + d - m_tilde phi/m`` when the plant's payload acceleration equals
+the controller's prediction a. In general the plant moves with the true a_t, adding
+``+ m_L l (a_t - a)/m`` to xi_ddot (an input entering exactly like ``-m_tilde phi/m``; zero at
+hover and at steady swing). The LMI, peak-to-peak and mean-square bounds of
+:mod:`analysis.bounds` and :mod:`analysis.dtfree` carry it; the constants a, b below (like the
+paper's) assume a_t = a and so apply only where that holds. Hence
 
 * ``e_xi1' = e_xi2 - c1 e_xi1``, ``e_xi2' = -e_xi1 - k1 e_xi2 - d_tilde + m_tilde phi/m``;
 * the observer (15) gives ``d_hat' = k3 (xi_ddot - W + g e3 - d_hat)``, so

@@ -25,7 +25,8 @@ The LMI bound
 Per axis the corrected error dynamics (:mod:`analysis.bounds`, derived in
 :mod:`analysis.lyapunov`) are linear: ``x = (e1, e2, d_tilde)``, ``e1' = -c e1 + e2``,
 ``e2' = -e1 - k e2 - d_tilde + w_m``, ``d_tilde' = -k_o d_tilde + d_dot + k_o w_m`` with
-``|d_dot| <= E`` and the mass-coupling input ``w_m = m_tilde (W + l a)_i/(m_Q + m_L)``,
+``|d_dot| <= E`` and the mass-coupling input ``w_m = (m_tilde (W + l a) + m_L l (a_t - a))_i/m``
+(m = m_Q + m_L; a the controller's predicted, a_t the true payload acceleration),
 ``|w_m| <= W`` (zero on attitude axes). Earlier versions fed w_m into d_tilde' with gain 1 and
 took the printed U_bar as regressor; on a hover run with a wrong initial mass estimate the
 simulated error then exceeded that "certified" bound (ERRATA page).
@@ -405,7 +406,8 @@ def lmi_bound(gains: Gains, E_xi_axes, E_eta_axes, W_axes=(0.0, 0.0, 0.0), m_til
     """Sum of the per-axis LMI bounds over x, y, z, phi, theta, psi, plus the mass term of e.
 
     ``E_*_axes``: per-axis bounds of |d_dot|; ``W_axes``: per-axis bounds of the mass-coupling
-    input m_tilde (W + l a)_i / (m_Q + m_L) (corrected model, :mod:`analysis.bounds`);
+    input (m_tilde (W + l a) + m_L l (a_t - a))_i / (m_Q + m_L) (corrected model,
+    :mod:`analysis.bounds`);
     ``m_tilde_max``: bound of |m_tilde|.
     """
     axes = []

@@ -49,6 +49,56 @@ def test_observer_error_equation_corrected_fits_paper_does_not(wrong_mass_hover)
     assert np.abs(rate - paper).max() > 0.5 * scale
 
 
+@pytest.fixture(scope="module")
+def wrong_mass_helix():
+    # the helix of scenario 1, no wind, m_hat(0) = 0.5 kg: the payload swings, so the
+    # predicted payload acceleration a_c differs from the true a_t
+    sc = builtin_scenario(1)
+    return run_scenario(sc.with_overrides(controllers={"c": make_controller(
+        "designed", m_hat0=0.5)}, wind=None, seed=3, t_final=4.0, log_every=1))
+
+
+def test_error_model_fits_x_y_z_on_the_helix_with_the_accel_mismatch(wrong_mass_helix):
+    # numerically differentiated e2 and d_tilde of the simulation against the corrected model
+    # x' = A x + B (0, w_m); w_m = m_tilde phi/m + m_L l (a_t - a_c)/m. Without the
+    # acceleration-mismatch part the x/y residual is ~45 % of the rate (review finding 1).
+    from analysis.bounds import axis_states
+
+    run = wrong_mass_helix
+    r, ctrl = run.result, run.scenario.controllers["c"]
+    st = axis_states(r, 0, PLANT, ctrl)
+    g = ctrl.gains
+    s = slice(10, -10)
+    for j, ax in enumerate("xyz"):
+        a = st["axes"][ax]
+        x = a["x"]
+        rate = np.gradient(x, r.t, axis=0)[s]
+        A, B = axis_system(g.c1[j], g.k1[j], g.k3[j])
+        pred = (x @ A.T + np.outer(a["w_m"], B[:, 1]))[s]
+        old = (x @ A.T + np.outer(a["w_mass"], B[:, 1]))[s]
+        for k in (1, 2):  # e2' and d_tilde'
+            scale = np.abs(rate[:, k]).max()
+            assert scale > 0.1, (ax, k)
+            assert np.abs(rate[:, k] - pred[:, k]).max() < 3e-3 * scale, (ax, k)
+        if ax != "z":
+            assert np.abs(rate[:, 2] - old[:, 2]).max() > 0.2 * np.abs(rate[:, 2]).max(), ax
+
+
+def test_lmi_and_l1_bounds_hold_on_the_helix(wrong_mass_helix):
+    from analysis.dtfree import peak_to_peak_bound
+
+    run = wrong_mass_helix
+    ctrl = run.scenario.controllers["c"]
+    out = lmi_check(run, 0, ctrl, PLANT)
+    p2p = peak_to_peak_bound(run, 0, ctrl, PLANT)
+    for ax in ("x", "y", "z"):
+        a = out["axes"][ax]
+        assert a["bound"] >= a["simulated_peak"] > 0, ax
+        b = p2p["axes"][ax]
+        assert b["bound"] >= b["simulated_peak"] > 0, ax
+    assert out["holds"] and p2p["holds"]
+
+
 def test_lmi_bound_holds_with_wrong_initial_mass_and_the_old_model_does_not(wrong_mass_hover):
     run = wrong_mass_hover
     ctrl = run.scenario.controllers["c"]
