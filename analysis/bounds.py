@@ -46,10 +46,10 @@ import warnings
 
 import cvxpy as cp
 import numpy as np
-from scipy import linalg
+from scipy import linalg, optimize
 
 __all__ = ["axis_system", "lmi_ellipsoid", "reachable_peak", "lmi_check", "axis_states",
-           "accel_mismatch"]
+           "accel_mismatch", "l1_peak_bound", "free_response"]
 
 XI_AXES = ("x", "y", "z")
 ETA_AXES = ("phi", "theta", "psi")
@@ -70,7 +70,7 @@ def axis_system(c: float, k: float, ko: float, mass_input: bool = True):
     return A, np.array(cols).T
 
 
-def lmi_ellipsoid(A, B, w_max, alphas=None) -> dict:
+def lmi_ellipsoid(A, B, w_max, alphas=None, refine: bool = True) -> dict:
     """Best invariant ellipsoid for ``x' = A x + B w``, ``|w_j| <= w_max[j]`` (module docstring).
 
     Returns
@@ -78,7 +78,9 @@ def lmi_ellipsoid(A, B, w_max, alphas=None) -> dict:
     dict
         ``bound`` (ultimate bound on |x|^2, 1/lambda_min(P) in the unscaled units), ``P``
         (scaled so that the ellipsoid is x'Px <= 1 in the original units), ``alpha``,
-        ``lmi_max_eig`` (<= ~0 after substitution). ``bound = 0`` without inputs.
+        ``lmi_max_eig`` (<= ~0 after substitution). ``bound = 0`` without inputs. alpha: best
+        of a 20-point geometric grid on (0, 2 decay rate), refined (``refine``) by a bounded
+        golden-section search between its grid neighbours.
     """
     A = np.asarray(A, float)
     w_max = np.asarray(w_max, float)
@@ -94,8 +96,7 @@ def lmi_ellipsoid(A, B, w_max, alphas=None) -> dict:
         return {"bound": math.inf, "P": None, "alpha": None, "lmi_max_eig": None}
     amax = 2 * float(-lam_A.max())
     alphas = np.geomspace(1e-3 * amax, 0.999 * amax, 20) if alphas is None else alphas
-    best = None
-    # one parametrised problem (DPP): compiled once, re-solved for each alpha of the grid
+    # one parametrised problem (DPP): compiled once, re-solved for each alpha
     P = cp.Variable((n, n), symmetric=True)
     mu = cp.Variable(nw, nonneg=True)
     t = cp.Variable()
@@ -104,16 +105,17 @@ def lmi_ellipsoid(A, B, w_max, alphas=None) -> dict:
     Mx = cp.bmat([[A.T @ P + P @ A + aP, P @ Bn], [Bn.T @ P, -cp.diag(alp * mu)]])
     prob = cp.Problem(cp.Maximize(t), [0.5 * (Mx + Mx.T) << 0, P >> t * np.eye(n),
                                        cp.sum(mu) == 1, aP == alp * P])
-    for al in alphas:
+
+    def solve(al):
         alp.value = float(al)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             try:
                 prob.solve(solver=cp.CLARABEL)
             except cp.error.SolverError:
-                continue
+                return None
         if prob.status not in ("optimal", "optimal_inaccurate") or P.value is None:
-            continue
+            return None
         Pv = 0.5 * (P.value + P.value.T)
         muv = np.maximum(mu.value, 0.0)
         # substitute back: keep only certificates that hold as numbers
@@ -121,9 +123,29 @@ def lmi_ellipsoid(A, B, w_max, alphas=None) -> dict:
         lmax = float(np.linalg.eigvalsh(0.5 * (Mv + Mv.T)).max())
         lam_p = float(np.linalg.eigvalsh(Pv).min())
         if lam_p <= 0 or muv.sum() > 1 + 1e-7 or lmax > 1e-7 * max(1.0, np.abs(Mv).max()):
-            continue
-        if best is None or lam_p > best[0]:
-            best = (lam_p, float(al), Pv, lmax)
+            return None
+        return (lam_p, float(al), Pv, lmax)
+
+    found = [r for r in (solve(al) for al in alphas) if r is not None]
+    best = max(found, key=lambda r: r[0]) if found else None
+    if best is not None and refine and len(alphas) > 2:
+        # lambda_min(P*(alpha)) is quasi-concave in alpha: refine between the grid neighbours
+        # of the best grid point (golden section on log alpha)
+        grid = np.sort(np.asarray(alphas, float))
+        k = int(np.searchsorted(grid, best[1]))
+        lo, hi = math.log(grid[max(k - 1, 0)]), math.log(grid[min(k + 1, len(grid) - 1)])
+        cache = {}
+
+        def neg(la):
+            r = solve(math.exp(la))
+            cache[la] = r
+            return -r[0] if r is not None else 0.0
+
+        optimize.minimize_scalar(neg, bounds=(lo, hi), method="bounded",
+                                 options={"xatol": 1e-3, "maxiter": 25})
+        for r in cache.values():
+            if r is not None and r[0] > best[0]:
+                best = r
     if best is None:
         return {"bound": math.inf, "P": None, "alpha": None, "lmi_max_eig": None}
     lam_p, al, Pv, lmax = best
@@ -188,6 +210,69 @@ def accel_mismatch(res, i: int, plant, ctrl) -> np.ndarray:
     return plant.l * a_t - la_c
 
 
+def _impulse(A, B, t_max, n):
+    """Impulse response ``e^(At) B`` (n, nx, nu) on an n-point grid of [0, t_max] and the
+    trapezoidal weights of that grid."""
+    t = np.linspace(0.0, t_max, n)
+    h = t[1] - t[0]
+    Phi = linalg.expm(A * h)
+    X = np.empty((n,) + B.shape)
+    X[0] = B
+    for i in range(1, n):
+        X[i] = Phi @ X[i - 1]
+    w = np.full(n, h)
+    w[0] = w[-1] = h / 2
+    return X, w
+
+
+def l1_peak_bound(A, B, w_max, t_max: float | None = None, n: int = 8001) -> dict:
+    """Per-component peak bound of ``x' = A x + B w``, ``|w_j| <= w_max[j]``, from x(0) = 0:
+
+    ``sup_t |x_k(t)| <= p_k = sum_j w_max[j] ||e_k' e^(At) b_j||_1``, hence
+    ``sup_t |x(t)|^2 <= sum_k p_k^2``. Each p_k is attained (w_j = w_max sign of the
+    time-reversed response), so the bound is exact per component and loose on |x|^2 only by the
+    components peaking at different times (within ~1.1x of :func:`reachable_peak` on the axis
+    models). The L1 norms are trapezoidal quadratures on [0, t_max] (default 40/decay, tail
+    < e^-40), inflated by 1e-3 to cover the quadrature error of |h| at its sign changes.
+
+    Returns
+    -------
+    dict
+        ``peaks`` (p_k per component), ``bound`` (sum p_k^2).
+
+    Example
+    -------
+    >>> r = l1_peak_bound(np.array([[-2.0]]), np.array([[1.0]]), [3.0])
+    >>> round(r["peaks"][0], 2)  # |x| <= 3/2
+    1.5
+    """
+    A = np.asarray(A, float)
+    B = np.asarray(B, float) * np.asarray(w_max, float)
+    decay = -np.linalg.eigvals(A).real.max()
+    if decay <= 0:
+        return {"peaks": [math.inf] * A.shape[0], "bound": math.inf}
+    t_max = 40.0 / decay if t_max is None else t_max
+    X, w = _impulse(A, B, t_max, n)
+    peaks = (1.0 + 1e-3) * np.tensordot(w, np.abs(X), axes=(0, 0)).sum(axis=1)
+    return {"peaks": peaks.tolist(), "bound": float(np.sum(peaks**2))}
+
+
+def free_response(A, x0, t) -> np.ndarray:
+    """``e^(A (t - t_0)) x0`` on the logged times t (N, nx), stepping one expm per distinct step."""
+    t = np.asarray(t, float)
+    out = np.empty((t.size, len(x0)))
+    out[0] = x0
+    dts = np.diff(t)
+    if dts.size and np.allclose(dts, dts[0], rtol=1e-9, atol=0):
+        Phi = linalg.expm(np.asarray(A, float) * dts[0])
+        for i in range(1, t.size):
+            out[i] = Phi @ out[i - 1]
+    else:
+        for i in range(1, t.size):
+            out[i] = linalg.expm(np.asarray(A, float) * (t[i] - t[0])) @ x0
+    return out
+
+
 def axis_states(res, i: int, plant, ctrl) -> dict:
     """Per axis the error-model state ``x(t) = (e1, e2, d_tilde)`` (N, 3) of run i, and the mass
     input ``w_m(t) = m_tilde phi_i/m + m_L l (a_t - a_c)_i/m`` (N,) of the translational axes
@@ -237,14 +322,19 @@ def _rate_bounds(run, i: int, plant) -> tuple:
 
 
 def lmi_check(run, i: int, ctrl, plant, E_xi=None, E_eta=None, W=None) -> dict:
-    """The LMI bound of each axis against the simulated peak of the same quantity |x|^2.
+    """The L1 peak bound (primary) and the LMI bound (cross-check) of each axis against the
+    simulated peak of the same quantity |x|^2.
+
+    ``l1_bound`` per axis is ``max_t sum_k (|(e^(A t) x0)_k| + p_k)^2`` (:func:`l1_peak_bound`;
+    ``l1_holds`` asks |x(t)|^2 <= the bracket at every logged t); ``bound`` is the LMI's.
 
     Inputs default to the run's own (after-the-fact): ``E_xi``/``E_eta`` per axis from
     :func:`_rate_bounds`, ``W`` per translational axis = sup_t |w_m(t)|. ``simulated_peak`` is
     max_t |x(t)|^2 over the run. The bound at time t is the ultimate bound times
     ``1 + (V(0) - 1)_+ e^(-alpha t)`` (the transient of an initial state outside the ellipsoid;
     without inputs the Lyapunov decay of x(0)); ``holds`` asks |x(t)|^2 <= that at every logged
-    t; ``bound`` is its largest value over the run, ``ultimate_bound`` its limit.
+    t; ``bound`` is its largest value over the run, ``ultimate_bound`` its limit. ``holds``
+    per axis is both (``l1_holds``, ``lmi_holds``).
     """
     from quadload.simulate import STATUS
 
@@ -290,15 +380,29 @@ def lmi_check(run, i: int, ctrl, plant, E_xi=None, E_eta=None, W=None) -> dict:
             env = cert["bound"] * (1 + max(v0 - 1, 0.0) * np.exp(-cert["alpha"] * (t - t[0])))
             holds = bool(np.all(x2 <= env * (1 + 1e-9) + 1e-15))
         bound_run = float(np.max(env)) if env is not None else math.inf
+        # the per-component L1 bound (primary): |x_k(t)| <= |(e^(At) x0)_k| + p_k
+        l1 = l1_peak_bound(A, B, wmax)
+        free = np.abs(free_response(A, x[0], t - t[0]))
+        env1 = np.sum((free + np.asarray(l1["peaks"])) ** 2, axis=1)
+        l1_run = float(np.max(env1))
+        l1_holds = bool(np.all(x2 <= env1 * (1 + 1e-9) + 1e-15))
         axes[ax] = {"bound": bound_run, "ultimate_bound": cert["bound"],
+                    "l1_bound": l1_run, "l1_ultimate_bound": l1["bound"],
+                    "l1_peaks": l1["peaks"], "l1_holds": l1_holds, "lmi_holds": None,
                     "simulated_peak": peak,
                     "holds": bool(holds and peak <= bound_run * (1 + 1e-9) + 1e-12),
                     "inputs": {"d_dot_max": wmax[0], **({"w_m_max": wmax[1]} if j < 3 else {})},
                     "V0": v0, "alpha": cert["alpha"],
                     "reachable_peak": reachable_peak(A, B, wmax) if cert["P"] is not None
                     else 0.0}
+        axes[ax]["lmi_holds"] = axes[ax]["holds"]
+        axes[ax]["holds"] = bool(axes[ax]["holds"] and l1_holds)
     tm = run.result.meta.get("thrust_model", getattr(run.scenario, "thrust_model", "commanded"))
     return {"holds": all(v["holds"] for v in axes.values()), "status": "finished",
+            "primary": "l1_bound",
+            "primary_note": "per-component L1 (impulse-response) peak bound, exact per "
+                            "component for peak-bounded inputs; the LMI ellipsoid ('bound') is "
+                            "a cross-check (looser: an ellipsoid around a box-like set)",
             "model_applies": tm == "commanded",
             "model_note": "the error model takes the commanded thrust U as applied (Eq. 6 as "
                           "the paper uses it); with the body thrust model the attitude lag "

@@ -558,9 +558,11 @@ def print_summary(out) -> None:
               f"{emp['max_e_after_t_prime']:.4g} (max e overall {emp['max_e']:.4g})")
     if "lmi" in out:
         lm = out["lmi"]
-        print(f"  LMI bound ({lm['status']}): holds = {lm['holds']}")
+        print(f"  L1 peak bound (primary) and LMI bound (cross-check), after-the-fact inputs "
+              f"({lm['status']}): holds = {lm['holds']}")
         for ax, v in lm["axes"].items():
-            print(f"      {ax}: bound {v['bound']:.4g}, simulated peak {v['simulated_peak']:.4g}")
+            print(f"      {ax}: L1 {_f(v.get('l1_bound'))}, LMI {v['bound']:.4g}, simulated "
+                  f"peak {v['simulated_peak']:.4g}")
 
 
 def errata_lines() -> list:
@@ -599,12 +601,15 @@ def report_lines(out) -> list:
                                             for s, v in E["by_step"].items()) + ")")
     if "lmi" in out and out["lmi"]["axes"]:
         lm = out["lmi"]
-        L += ["", f"LMI bound on |(e1, e2, d_tilde)|^2 per axis, corrected error model, inputs "
-                  f"from this run: holds = {lm['holds']}",
-              f"    {'axis':<7}{'bound':>12}{'simulated peak':>16}{'reachable peak':>16}"]
+        L += ["", "Peak bounds on |(e1, e2, d_tilde)|^2 per axis, corrected error model "
+                  "(mass and payload-acceleration mismatch inputs): L1 impulse-response bound "
+                  "(primary), LMI ellipsoid (cross-check); after-the-fact, for inputs within "
+                  f"the bounds taken from this run: holds = {lm['holds']}",
+              f"    {'axis':<7}{'L1 bound':>12}{'LMI bound':>12}{'simulated peak':>16}"
+              f"{'reachable peak':>16}"]
         for ax, v in lm["axes"].items():
-            L.append(f"    {ax:<7}{v['bound']:12.4g}{v['simulated_peak']:16.4g}"
-                     f"{v['reachable_peak']:16.4g}")
+            L.append(f"    {ax:<7}{_f(v.get('l1_bound')):>12}{v['bound']:12.4g}"
+                     f"{v['simulated_peak']:16.4g}{v['reachable_peak']:16.4g}")
     d = out.get("dt_free")
     if d and d.get("peak_to_peak"):
         L += ["", "dt-free bounds (analysis/dtfree.py), per axis, beside simulation:",

@@ -270,11 +270,13 @@ def fig_theorem(th):
 
 def fig_bounds(tu):
     fig, ax = plt.subplots(figsize=(7.5, 4), constrained_layout=True)
-    labels = ["2b/a", "LMI bound", "simulated peak e"]
-    p = [tu["bound_paper"], tu["lmi_bound_paper"], tu["simulated_peak_error_paper"]]
-    q = [tu["bound_tuned"], tu["lmi_bound_tuned"], tu["simulated_peak_error_tuned"]]
+    labels = ["2b/a", "L1 peak bound", "LMI bound", "simulated peak e"]
+    p = [tu["bound_paper"], tu.get("l1_bound_paper"), tu["lmi_bound_paper"],
+         tu["simulated_peak_error_paper"]]
+    q = [tu["bound_tuned"], tu.get("l1_bound_tuned"), tu["lmi_bound_tuned"],
+         tu["simulated_peak_error_tuned"]]
     p, q = ([math.nan if v is None else v for v in x] for x in (p, q))
-    x = np.arange(3)
+    x = np.arange(len(labels))
     ax.bar(x - 0.2, p, 0.4, label="paper gains (Table 3)", color=COLORS["designed"])
     ax.bar(x + 0.2, q, 0.4, label="tuned gains", color=COLORS["smc"])
     ax.set_yscale("log")
@@ -282,7 +284,8 @@ def fig_bounds(tu):
     ax.set_ylabel("bound on / value of e [-]")
     ax.grid(alpha=0.3, axis="y")
     ax.legend(fontsize=8)
-    ax.set_title("Certified bounds and simulated peak (Scenario 3, window)")
+    ax.set_title("Bounds (after-the-fact, for inputs within the stated bounds) and simulated "
+                 "peak (Scenario 3, window)", fontsize=9)
     return fig
 
 
@@ -649,7 +652,9 @@ def _pages(doc, plant, wind, gains, model, windres, scen, th, tu, lp, Pl, Kl, se
     sp, st = tu["simulation"]["paper"], tu["simulation"]["tuned"]
     lines += ["", f"{'':<26}{'paper gains':>18}{'tuned gains':>18}",
               f"{'2b/a':<26}{_g(tu['bound_paper']):>18}{_g(tu['bound_tuned']):>18}",
-              f"{'LMI bound (certified)':<26}{_g(tu['lmi_bound_paper']):>18}"
+              f"{'L1 peak bound':<26}{_g(tu.get('l1_bound_paper')):>18}"
+              f"{_g(tu.get('l1_bound_tuned')):>18}",
+              f"{'LMI bound (cross-check)':<26}{_g(tu['lmi_bound_paper']):>18}"
               f"{_g(tu['lmi_bound_tuned']):>18}",
               f"{'simulated peak e':<26}{_g(tu['simulated_peak_error_paper']):>18}"
               f"{_g(tu['simulated_peak_error_tuned']):>18}"]

@@ -478,14 +478,15 @@ def _run_inputs(run, plant, masses, seed, sc):
     return {"K_min": float(Ks.min()), "K_max": float(Ks.max()), "E": E, "lmi": lm}
 
 
-def _lmi_total(lm, run, plant, gamma1):
-    """Sum of the per-axis LMI bounds plus the mass term sup m_tilde^2/(gamma1 m_min) of e."""
+def _lmi_total(lm, run, plant, gamma1, key="bound"):
+    """Sum of the per-axis LMI bounds (``key = "l1_bound"``: the L1 peak bounds) plus the mass
+    term sup m_tilde^2/(gamma1 m_min) of e."""
     if not lm["axes"]:
         return math.nan
     r = run.result
     mt = np.nanmax(np.abs(r.series("m_l")[0, :, 0] - r.series("m_hat")[0, :, 0]))
     m_min = plant.m_q + float(np.nanmin(r.series("m_l")[0, :, 0]))
-    return float(sum(a["bound"] for a in lm["axes"].values()) + mt**2 / (gamma1 * m_min))
+    return float(sum(a[key] for a in lm["axes"].values()) + mt**2 / (gamma1 * m_min))
 
 
 def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: int = 1) -> dict:
@@ -570,6 +571,11 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
             "a": after["a"], "b": after["b"], "bound": after["bound"],
             "lmi": inp_t["lmi"]},
         "lmi_bound_paper": lmi_p, "lmi_bound_tuned": lmi_t,
+        "l1_bound_paper": _lmi_total(inp_p["lmi"], run_p, plant, paper.gamma1, "l1_bound"),
+        "l1_bound_tuned": _lmi_total(inp_t["lmi"], run_t, plant, tuned.gamma1, "l1_bound"),
+        "bounds_label": "after-the-fact, for inputs within the bounds taken from each run "
+                        "(Assumption 4 " + ("holds" if a4["holds"] else "fails: the finite-"
+                        "difference E is a property of the step") + ")",
         "lmi_detail": {"paper": inp_p["lmi"], "tuned": inp_t["lmi"],
                        "note": "each run's LMI bound with that run's own inputs (corrected "
                                "error model, analysis.bounds); totals add the mass term"},
@@ -598,7 +604,10 @@ def print_summary(out) -> None:
         print(f"  {k} = {[round(v, 4) for v in g[k]]}")
     print(f"  gamma1 = {g['gamma1']:.4g}, gamma2 = {g['gamma2']:.4g}")
     print(f"  2b/a: paper {out['bound_paper']:.6g}, tuned {out['bound_tuned']:.6g}")
-    print(f"  LMI bound: paper {out['lmi_bound_paper']:.6g}, tuned {out['lmi_bound_tuned']:.6g}")
+    print(f"  L1 peak bound (primary): paper {out['l1_bound_paper']:.6g}, tuned "
+          f"{out['l1_bound_tuned']:.6g}; LMI bound (cross-check): paper "
+          f"{out['lmi_bound_paper']:.6g}, tuned {out['lmi_bound_tuned']:.6g}; "
+          f"{out['bounds_label']}")
     print(f"  simulated peak e (window): paper {out['simulated_peak_error_paper']:.6g}, tuned "
           f"{out['simulated_peak_error_tuned']:.6g}")
     print(f"  secondary objective: {out['secondary_objective']}")

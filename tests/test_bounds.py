@@ -94,6 +94,7 @@ def test_lmi_and_l1_bounds_hold_on_the_helix(wrong_mass_helix):
     for ax in ("x", "y", "z"):
         a = out["axes"][ax]
         assert a["bound"] >= a["simulated_peak"] > 0, ax
+        assert a["l1_bound"] >= a["simulated_peak"] and a["l1_holds"], ax
         b = p2p["axes"][ax]
         assert b["bound"] >= b["simulated_peak"] > 0, ax
     assert out["holds"] and p2p["holds"]
@@ -129,6 +130,7 @@ def test_lmi_bound_holds_on_scenario2_payload_schedule():
     for ax in ("x", "y", "z"):
         a = out["axes"][ax]
         assert a["bound"] >= a["simulated_peak"] > 0, ax
+        assert a["l1_bound"] >= a["simulated_peak"] and a["l1_holds"], ax
 
 
 @pytest.mark.parametrize("gains", ["paper", 11, 12])
@@ -148,7 +150,8 @@ def test_lmi_bound_holds_with_wind_and_random_gains(gains):
     assert out["status"] == "finished"
     for ax, a in out["axes"].items():
         assert a["bound"] >= a["simulated_peak"] > 0, ax
-        assert a["holds"], ax
+        assert a["l1_bound"] >= a["simulated_peak"], ax
+        assert a["holds"] and a["l1_holds"] and a["lmi_holds"], ax
 
 
 def test_lmi_scalar_closed_form():
@@ -194,3 +197,40 @@ def test_axis_states_start_at_the_true_disturbance():
         assert st["axes"][ax]["x"][0, 2] == pytest.approx(fw0[5 + j] / sc.plant.inertia[j],
                                                            rel=1e-9)
         assert abs(st["axes"][ax]["x"][0, 2]) > 0
+
+
+@pytest.mark.parametrize("c,k,ko,w", [(1.0, 1.0, 20.0, [0.0, 2.6]), (1.0, 1.0, 20.0, [100.0, 2.6]),
+                                      (2.0, 2.0, 20.0, [0.0, 12.4])])
+def test_l1_peak_bound_is_attained_by_a_bang_bang_input_and_tight(c, k, ko, w):
+    # independent check: drive the axis model with w_j = w_max sign(h_kj(T - t)) (the input that
+    # maximises x_k(T)) and integrate it with scipy's lsim; the reached |x_k(T)| must be <= p_k
+    # and within 1 % of it, so a bound 2x too small (or a mass-input column scaled wrongly) fails.
+    from scipy import linalg, signal
+
+    from analysis.bounds import l1_peak_bound
+
+    A, B = axis_system(c, k, ko)
+    wv = np.asarray(w)
+    r = l1_peak_bound(A, B, wv)
+    T = 40.0 / -np.linalg.eigvals(A).real.max()
+    t = np.linspace(0.0, T, 20001)
+    Phi = linalg.expm(A * (t[1] - t[0]))
+    X = np.empty((t.size, 3, 2))
+    X[0] = B
+    for i in range(1, t.size):
+        X[i] = Phi @ X[i - 1]  # e^(A t_i) B
+    for kk in range(3):
+        u = np.sign(X[::-1, kk, :]) * wv  # sign of h_k(T - t)
+        _, y, _ = signal.lsim((A, B, np.eye(3)[kk:kk + 1], np.zeros((1, 2))), u, t,
+                              interp=False)
+        reached = abs(y[-1])
+        assert reached <= r["peaks"][kk] * (1 + 1e-6), kk
+        assert reached >= 0.99 * r["peaks"][kk], kk
+    # tight on |x|^2 too: between the reachable peak and 1.2 x it
+    keep = wv > 0
+    reach = reachable_peak(A, B[:, keep], wv[keep], n_dir=200)
+    assert reach <= r["bound"] <= 1.2 * reach
+    # the LMI cross-check is sound (above) but looser; its refined alpha beats the 20-point grid
+    lmi = lmi_ellipsoid(A, B, wv)
+    assert lmi["bound"] >= r["bound"] / 1.2
+    assert lmi["bound"] <= lmi_ellipsoid(A, B, wv, refine=False)["bound"] * (1 + 1e-6)
