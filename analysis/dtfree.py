@@ -24,10 +24,13 @@ Three replacements, each stated with what it certifies (per axis, the error-mode
     derivation does not cover; (c) does).
 (b) :func:`smoothed_rate_bound` -- a named modelling choice: the wind passed through an extra
     roll-off ``1/(tau s + 1)`` (default ``tau = r/V``, span over airspeed: gusts shorter than the
-    vehicle average out over it). Every filter then has relative degree >= 2, ``g_s' =
-    (g - g_s)/tau`` is a Gaussian process whose standard deviation is a property of the model,
-    and E is taken as ``z`` standard deviations of ``d_dot = f'(g_s) g_s'`` (z = 4.5 by default:
-    exceeded with probability ~7e-6 at a given instant); E does not depend on dt.
+    vehicle average out over it). Every filter then has relative degree >= 2 and ``g_s' =
+    (g - g_s)/tau`` is a Gaussian process, but ``d_dot = 2 k |g_s| g_s'`` (signed drag) is a
+    product of Gaussians (heavy-tailed, kurtosis ~9), unbounded: no deterministic E exists. E_i
+    is taken as a stated quantile (0.99) of ``sup_{t <= T} |d_dot_i|`` over a horizon T (40 s),
+    from seeded realisations of the linear filters alone (no closed-loop simulation): a property
+    of the model, independent of dt, exceeded over the horizon with probability ~1 %. Bounds
+    built on it are probabilistic with that exceedance probability.
 (c) :func:`peak_to_peak_bound` -- no d_dot at all. With d_hat' = k (d - w_m - d_hat) the
     observer error is ``d_tilde = s/(s + k) d + ...``; the impulse response of s/(s + k) has L1
     norm 2, so ``|d_tilde| <= 2 sup|d|``, and in general each output j of the axis (inputs d and
@@ -46,7 +49,7 @@ from scipy import linalg
 
 from quadload.params import PlantParams, WindParams
 
-__all__ = ["wind_rate_moments", "mean_square_bound", "smoothed_rate_bound",
+__all__ = ["wind_rate_moments", "mean_square_bound", "smoothed_rate_bound", "rate_sup_samples",
            "peak_to_peak_axis", "peak_to_peak_bound", "level_system", "dt_free_summary"]
 
 XI = ("x", "y", "z")
@@ -152,19 +155,86 @@ def mean_square_bound(gains, wind: WindParams, plant: PlantParams, m: float,
     return out
 
 
+def _exact_discretisation(A, Bn, h):
+    """(Ad, Ld) of ``dx = A x dt + B_n dW`` over a step h (Van Loan): x_{k+1} = Ad x_k +
+    Ld n_k, n_k standard normal."""
+    k = A.shape[0]
+    M = np.zeros((2 * k, 2 * k))
+    M[:k, :k] = -A
+    M[:k, k:] = Bn @ Bn.T
+    M[k:, k:] = A.T
+    F = linalg.expm(M * h)
+    Ad = F[k:, k:].T
+    Qd = Ad @ F[:k, k:]
+    lam, vec = np.linalg.eigh(0.5 * (Qd + Qd.T))
+    return Ad, vec * np.sqrt(np.clip(lam, 0, None))
+
+
+def rate_sup_samples(wind: WindParams, plant: PlantParams, m: float, tau: float,
+                     horizon: float = 40.0, n_rep: int = 200, h: float | None = None,
+                     seed: int = 0) -> np.ndarray:
+    """``sup_{t <= horizon} |d_dot_i(t)|`` (n_rep, 6) of the smoothed-wind model, one row per
+    seeded realisation: the linear filters plus roll-off (:func:`_wind_model`) simulated by
+    exact discretisation at step ``h`` (default tau/40; the sampled sup is within ~3 % of
+    the continuous one there) from their stationary state, and
+    ``d_dot = 2 k |g_s| g_s'`` with ``g_s' = (C_g x_w - g_s)/tau`` read from the state (no
+    differencing, so no dt in it). No closed-loop simulation is involved."""
+    A, Bn, C = _wind_model(wind, tau)
+    h = tau / 40.0 if h is None else float(h)
+    Ad, Ld = _exact_discretisation(A, Bn, h)
+    S = linalg.solve_continuous_lyapunov(A, -Bn @ Bn.T)
+    lam, vec = np.linalg.eigh(0.5 * (S + S.T))
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=(n_rep, A.shape[0])) @ (vec * np.sqrt(np.clip(lam, 0, None))).T
+    mean = np.zeros(6)
+    mean[0] = math.cos(wind.direction) * wind.mean_wind
+    mean[1] = math.sin(wind.direction) * wind.mean_wind
+    k = _drag_coeffs(wind, plant, m)
+    CA = C @ A  # g_s' = C A x (the roll-off rows of A)
+    sup = np.zeros((n_rep, 6))
+    for _ in range(int(math.ceil(horizon / h)) + 1):
+        rate = 2 * k * np.abs(x @ C.T + mean) * (x @ CA.T)
+        np.maximum(sup, np.abs(rate), out=sup)
+        x = x @ Ad.T + rng.normal(size=x.shape) @ Ld.T
+    return sup
+
+
 def smoothed_rate_bound(wind: WindParams, plant: PlantParams, m: float,
-                        tau: float | None = None, z: float = 4.5, seed: int = 0) -> dict:
-    """E_xi, E_eta of the smoothed wind (module docstring (b)): ``z`` standard deviations of
-    d_dot per axis, combined as norms over the axes; ``tau`` defaults to span/airspeed."""
+                        tau: float | None = None, z: float | None = None, seed: int = 0,
+                        horizon: float = 40.0, quantile: float = 0.99,
+                        n_rep: int = 200) -> dict:
+    """E_xi, E_eta of the smoothed wind (module docstring (b)): per axis the ``quantile`` of
+    ``sup_{t <= horizon} |d_dot_i|`` over ``n_rep`` seeded realisations of the model
+    (:func:`rate_sup_samples`), combined as norms over the axes; ``tau`` defaults to
+    span/airspeed. ``z`` (deprecated, ignored) was the number of standard deviations of the
+    former, wrong Gaussian reading; ``z`` in the output is E/std(d_dot) per axis, for reference.
+
+    Returns
+    -------
+    dict
+        ``E_xi``, ``E_eta``, per-axis ``E_xi_axes``, ``E_eta_axes``, ``exceedance_probability``
+        (= 1 - quantile, that sup|d_dot_i| over the horizon exceeds E_i), ``std_rate``,
+        ``note``.
+    """
     tau = wind.span / wind.airspeed_used if tau is None else float(tau)
     if not tau > 0:
         raise ValueError(f"tau={tau!r} is out of range; valid range: (0, inf)")
-    mom = wind_rate_moments(wind, plant, m, seed=seed, tau=tau)
-    ax = z * mom["std_rate"]
-    return {"tau_s": tau, "z": z, "E_xi_axes": ax[:3], "E_eta_axes": ax[3:],
+    if not 0 < quantile < 1:
+        raise ValueError(f"quantile={quantile!r} is out of range; valid range: (0, 1)")
+    sup = rate_sup_samples(wind, plant, m, tau, horizon, n_rep, seed=seed)
+    ax = np.quantile(sup, quantile, axis=0)
+    std = wind_rate_moments(wind, plant, m, seed=seed, tau=tau)["std_rate"]
+    zs = np.divide(ax, std, out=np.zeros(6), where=std > 0)
+    return {"tau_s": tau, "z": float(np.max(zs)), "z_axes": zs.tolist(), "quantile": quantile,
+            "horizon_s": horizon, "n_realisations": n_rep,
+            "exceedance_probability": 1.0 - quantile, "std_rate": std.tolist(),
+            "E_xi_axes": ax[:3], "E_eta_axes": ax[3:],
             "E_xi": float(np.linalg.norm(ax[:3])), "E_eta": float(np.linalg.norm(ax[3:])),
-            "note": "E is z standard deviations of d_dot of the smoothed-wind model (a property "
-                    "of the model, independent of dt); not a deterministic bound"}
+            "note": f"E_i is the {quantile:g} quantile of sup|d_dot_i| over {horizon:g} s of "
+                    f"the smoothed-wind model ({n_rep} seeded realisations): a probabilistic "
+                    f"bound, exceeded over the horizon with probability ~{1 - quantile:.2g} "
+                    "per axis; a property of the model, independent of dt; not a "
+                    "deterministic bound (d_dot is a product of Gaussians, heavy-tailed)"}
 
 
 def level_system(c, k, ko, mass_input: bool = True):
@@ -277,7 +347,7 @@ def dt_free_summary(run, i: int, ctrl, plant, gains=None) -> dict:
                    "alpha": v["alpha"]}
     out["mean_square"] = {"axes": msd, "certifies": "E|x|^2 over wind realisations "
                           "(stationary), for |w_m| <= sup|w_m| of the run", "n_seeds": 1}
-    sm = smoothed_rate_bound(sc.wind, plant, m_min)
+    sm = smoothed_rate_bound(sc.wind, plant, m_min, horizon=float(r.meta["t_final"]))
     g = gains or ctrl.gains
     from .lyapunov import true_regressor
 
@@ -286,7 +356,10 @@ def dt_free_summary(run, i: int, ctrl, plant, gains=None) -> dict:
     masses = sc.mass_schedule.masses
     cc = corrected_constants(g, float(np.nanmin(p2)), float(np.nanmax(p2)), m_min,
                              plant.m_q + max(masses), max(masses), sm["E_xi"], sm["E_eta"])
-    out["smoothed_wind"] = {"tau_s": sm["tau_s"], "z": sm["z"], "E_xi": sm["E_xi"],
+    out["smoothed_wind"] = {"tau_s": sm["tau_s"], "z": sm["z"], "quantile": sm["quantile"],
+                            "horizon_s": sm["horizon_s"],
+                            "exceedance_probability": sm["exceedance_probability"],
+                            "E_xi": sm["E_xi"],
                             "E_eta": sm["E_eta"], "corrected_bound": cc["bound"],
                             "corrected_a": cc["a"], "note": sm["note"] + "; the simulator "
                             "does not yet run the smoothed wind, so no simulated comparison"}

@@ -279,10 +279,14 @@ def assumption4(wind: WindParams | None, tau: float | None = None) -> dict:
     * no wind, or a constant mean wind: d is constant, holds with E = 0;
     * Dryden turbulence: white noise through the Eq. (8) filters. A filter of relative degree 1
       gives a gust that is continuous but nowhere differentiable (its "derivative" has a white-
-      noise part), and the drag map of Eq. (9) is C^1, so d has no derivative: fails.
-      With relative degree >= 2 (e.g. an extra roll-off ``1/(tau s + 1)``, ``tau`` given), d is
-      C^1 and d_dot is a stationary Gaussian process: bounded on a finite horizon with
-      probability one, but by no deterministic E: holds only "in probability" (E a quantile).
+      noise part), and the translational drag map of Eq. (9) (lambda V|V|) is C^1, so d has no
+      derivative: fails. (The swing rows of Eq. (9), sign(V_y) sqrt(V_y^2 + V_z^2), are not
+      even continuous in V; a payload switch makes d = F_w/(m_Q + m_L) jump, so A4 also fails
+      at each switch.) With relative degree >= 2 (an extra roll-off ``1/(tau s + 1)``, ``tau``
+      given), d is C^1 in the translational rows and ``d_dot = 2 k |g_s| g_s'`` is a product
+      of Gaussians (heavy-tailed, not Gaussian): bounded on a finite horizon with probability
+      one, but by no deterministic E: holds only "in probability", E a stated quantile of
+      sup|d_dot| over the horizon (:func:`analysis.dtfree.smoothed_rate_bound`).
 
     Returns ``{"holds": bool, "why": str, "relative_degrees": {...}}``.
     """
@@ -296,12 +300,14 @@ def assumption4(wind: WindParams | None, tau: float | None = None) -> dict:
         bad = sorted(k for k, v in rd.items() if v + extra < 2)
         return {"holds": False, "in_probability": False, "relative_degrees": rd,
                 "why": f"Dryden filters {bad} have relative degree 1: the gusts (and d, through "
-                       "the C^1 drag map of Eq. 9) are continuous but nowhere differentiable, "
+                       "the C^1 translational drag map of Eq. 9) are continuous but nowhere "
+                       "differentiable, "
                        "so no E bounds |d_dot|; a finite-difference E grows like dt^-1/2"}
     return {"holds": True, "in_probability": True, "relative_degrees": rd,
             "why": f"with the extra roll-off (tau = {tau:g} s) every filter has relative degree "
-                   ">= 2: d is C^1, d_dot Gaussian; E is a high quantile of sup|d_dot| on the "
-                   "horizon, not a deterministic bound"}
+                   ">= 2: d is C^1 (translational rows), d_dot = 2k|g_s|g_s' a product of "
+                   "Gaussians (heavy-tailed); E is a stated quantile (0.99) of sup|d_dot| over "
+                   "the horizon, exceeded with probability ~1 %: not a deterministic bound"}
 
 
 def K_series(res: SimResult, i: int, plant: PlantParams) -> np.ndarray:
@@ -623,6 +629,10 @@ def report_lines(out) -> list:
         sw = d.get("smoothed_wind")
         if sw:
             L.append(f"    smoothed wind (tau = {sw['tau_s']:.3g} s): E_xi {sw['E_xi']:.4g}, "
-                     f"E_eta {sw['E_eta']:.4g} (model property, dt-free); corrected 2b/a "
-                     f"with it {_f(sw['corrected_bound'])}")
+                     f"E_eta {sw['E_eta']:.4g} = the {sw.get('quantile', 0.99):g} quantile "
+                     f"of sup|d_dot| over {_f(sw.get('horizon_s'), 'g')} s (model property, "
+                     f"dt-free; exceeded with probability "
+                     f"~{_f(sw.get('exceedance_probability'), '.2g')}); corrected 2b/a with "
+                     f"it {_f(sw['corrected_bound'])}: probabilistic, certifies nothing "
+                     "deterministic")
     return L

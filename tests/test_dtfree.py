@@ -108,9 +108,9 @@ def test_smoothed_wind_rate_does_not_depend_on_dt():
     S = linalg.solve_continuous_lyapunov(A, -Bn @ Bn.T)
     std_model = math.sqrt((C @ A @ S @ A.T @ C.T)[0, 0])
     assert smooth[1] == pytest.approx(std_model, rel=0.1)
-    E = smoothed_rate_bound(w, PLANT, PLANT.m_total)
+    E = smoothed_rate_bound(w, PLANT, PLANT.m_total, horizon=4.0)
     assert E["tau_s"] == pytest.approx(0.045) and E["E_xi"] > 0
-    assert smoothed_rate_bound(w, PLANT, PLANT.m_total)["E_xi"] == E["E_xi"]  # seeded
+    assert smoothed_rate_bound(w, PLANT, PLANT.m_total, horizon=4.0)["E_xi"] == E["E_xi"]
 
 
 def test_cli_theorem_json_has_dt_free_bounds(capsys):
@@ -125,3 +125,35 @@ def test_cli_theorem_json_has_dt_free_bounds(capsys):
     for v in d["mean_square"]["axes"].values():
         assert v["bound"] >= v["simulated_time_mean"]
     assert d["smoothed_wind"]["tau_s"] == pytest.approx(0.045)
+
+
+def test_smoothed_wind_E_is_the_stated_quantile_of_the_sup_over_the_horizon():
+    # independent: the simulator's own wind generator (quadload.wind.generate, exact
+    # discretisation at 1 ms) through the roll-off, the simulator's drag map (wind_force), and
+    # d_dot by differencing d = F_x/m. Over 20 s, sup|d_dot| must exceed the 0.99-quantile E
+    # in ~1 % of 30 seeds, the medians of sup|d_dot| must agree, and the former "4.5 sigma of a
+    # Gaussian d_dot" is exceeded in nearly every run (review finding 3).
+    from analysis.dtfree import rate_sup_samples
+    from quadload.wind import generate, wind_force
+
+    w = WindParams()
+    tau = w.span / w.airspeed_used
+    m = PLANT.m_total
+    T, dt, n_seeds = 20.0, 1e-3, 30
+    G = generate(w, int(T / dt) + 1, dt, seed=100, batch=n_seeds)
+    a = math.exp(-dt / tau)
+    gs = np.empty_like(G)
+    gs[:, 0] = G[:, 0]
+    for i in range(1, G.shape[1]):
+        gs[:, i] = a * gs[:, i - 1] + (1 - a) * G[:, i - 1]
+    d = np.stack([wind_force(gs[b], w)[:, :3] for b in range(n_seeds)]) / m
+    sup = np.abs(np.diff(d, axis=1)).max(axis=1) / dt  # (n_seeds, 3)
+    E = smoothed_rate_bound(w, PLANT, m, horizon=T)
+    assert E["quantile"] == 0.99 and E["exceedance_probability"] == pytest.approx(0.01)
+    exceed = (sup > np.asarray(E["E_xi_axes"])).sum(axis=0)
+    assert np.all(exceed <= 3), exceed  # binomial(30, 0.01): P(>= 4) ~ 2e-4
+    model = rate_sup_samples(w, PLANT, m, tau, T, 200)[:, :3]
+    ratio = np.median(sup, axis=0) / np.median(model, axis=0)
+    assert np.all((ratio > 0.9) & (ratio < 1.15)), ratio
+    old = 4.5 * np.asarray(E["std_rate"][:3])
+    assert np.all((sup > old).sum(axis=0) >= 25)
