@@ -309,7 +309,7 @@ def _rate_bounds(run, i: int, plant) -> tuple:
 
     sc = run.scenario
     res = run.result
-    if sc.wind is None or (sc.wind.w20 == 0 and sc.wind.mean_wind == 0):
+    if sc.wind is None or sc.wind.w20 == 0:  # no turbulence: d constant between switches
         return np.zeros(3), np.zeros(3)
     n = int(round(res.meta["t_final"] / sc.dt)) + 1
     t = np.arange(n) * sc.dt

@@ -346,7 +346,7 @@ def disturbance_rate_bounds(wind: WindParams | None, plant: PlantParams, dt: flo
     """sup |d_dot| of the run's wind (same seed, same draws as the simulator) at step dt and at
     coarser steps (the series subsampled by ``factors``): E_xi, E_eta [per s^3, rad/s^3], the
     norms Theorem 1 uses, and ``xi_axes``/``eta_axes``, the per-axis bounds the LMIs use."""
-    if wind is None or (wind.w20 == 0 and wind.mean_wind == 0):
+    if wind is None or wind.w20 == 0:  # no turbulence: d constant (mean wind or none)
         return {"xi": 0.0, "eta": 0.0, "xi_axes": np.zeros(3), "eta_axes": np.zeros(3),
                 "by_step": {}}
     n = int(round(t_final / dt)) + 1

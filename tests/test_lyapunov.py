@@ -262,3 +262,22 @@ def test_corrected_reading_holds_where_its_conditions_do():
             assert c["empirical"]["max_e"] <= c["bound"]
         else:
             assert c["verdict"].startswith("not applicable (conditions fail: mass law")
+
+
+def test_mean_wind_only_has_zero_rate_bound_and_the_bounds_hold():
+    # w20 = 0 with a mean wind used to crash (generate() needs turbulence); d is constant, so
+    # E = 0 -- checked against the logged wind force -- and the peak bounds hold on the run
+    from quadload.scenarios import builtin_scenario
+
+    sc = builtin_scenario(1).with_overrides(wind=WindParams(w20=0.0, mean_wind=5.0),
+                                            log_every=1)
+    out = theorem_summary(scenario=sc, t_final=1.0, lmi=True)
+    assert out["run"]["status"] == "finished"
+    assert out["E"]["xi"] == 0.0 and out["E"]["eta"] == 0.0
+    assert out["assumptions"]["4"]["holds"] is True
+    lm = out["lmi"]
+    assert lm["holds"] is True
+    for ax in ("x", "y", "z", "phi", "theta", "psi"):
+        assert lm["axes"][ax]["inputs"]["d_dot_max"] == 0.0
+    E = disturbance_rate_bounds(sc.wind, PLANT, sc.dt, 1.0, seed=1)
+    assert E["xi"] == 0.0
