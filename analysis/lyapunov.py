@@ -143,12 +143,15 @@ def conditions(gains: Gains, plant: PlantParams, m_l_max: float | None = None) -
 
 
 def bound_constants(gains: Gains, plant: PlantParams, K_min: float, K_max: float,
-                    E_xi: float, E_eta: float, m_l: float | None = None) -> dict:
+                    E_xi: float, E_eta: float, m_l: float | None = None,
+                    m_l_M: float | None = None) -> dict:
     """a, b and the ultimate bound 2b/a of Theorem 1.
 
     ``a = min_i min{c1i, c2i, k1i - 1/2, k2i - 1/2, k3i - M, k4i - 1, K_min (gamma - 1)/2}``,
     ``b = K_max gamma m_L^2 / 2 + E_xi^2 / 2 + E_eta^2 / 2``. ``bound`` is 2b/a (on e), ``b/a``
-    the bound on V. ``a <= 0`` (a condition fails) gives ``bound = inf``.
+    the bound on V. ``a <= 0`` (a condition fails) gives ``bound = inf``. ``m_l`` is the payload
+    of ``m_L^2`` in b (its heaviest), ``m_l_M`` the payload of M (its lightest, the worst case
+    for k3 - M, as in :func:`conditions`); ``m_l_M`` None uses ``m_l`` (one payload).
 
     Examples
     --------
@@ -157,7 +160,7 @@ def bound_constants(gains: Gains, plant: PlantParams, K_min: float, K_max: float
     0.5
     """
     m_l = plant.m_l if m_l is None else m_l
-    M = theorem_M(plant, m_l)
+    M = theorem_M(plant, m_l if m_l_M is None else m_l_M)
     gam = gains.gamma2 / gains.gamma1
     terms = {"c1": min(gains.c1), "c2": min(gains.c2), "k1 - 1/2": min(gains.k1) - 0.5,
              "k2 - 1/2": min(gains.k2) - 0.5, "k3 - M": min(gains.k3) - M,
@@ -466,12 +469,13 @@ def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | Non
     Ks = K_series(res, idx, plant)
     Ks = Ks[np.isfinite(Ks)]
     K_min, K_max = (float(Ks.min()), float(Ks.max())) if Ks.size else (math.nan, math.nan)
-    consts = bound_constants(gains, plant, K_min, K_max, E["xi"], E["eta"], m_l=max(masses))
+    consts = bound_constants(gains, plant, K_min, K_max, E["xi"], E["eta"], m_l=max(masses),
+                             m_l_M=min(masses))
     emp = empirical_check(es["t"][ok], es["e"][ok], consts["bound"], status, float(res.t_end[idx]))
     printed = {"conditions": conds, "satisfied": all(c["holds"] for c in conds),
                "a": consts["a"], "b": consts["b"], "bound": consts["bound"],
                "a_terms": consts["a_terms"], "a_limited_by": consts["a_limited_by"],
-               "M": consts["M"], "K": {"min": K_min, "max": K_max},
+               "M": consts["M"], "M_at_m_l_kg": min(masses), "K": {"min": K_min, "max": K_max},
                "regressor": "logged U_bar + l a (the controller's ubar_form)"}
     printed["verdict"] = _verdict(A4, printed, emp)
     # corrected reading

@@ -85,7 +85,14 @@ class Limits:
     E_xi: float | None = None
     E_eta: float | None = None
     m_l: float = 1.5
+    m_l_min: float | None = None
     extra: tuple = field(default_factory=tuple)
+
+    @property
+    def m_l_M(self) -> float:
+        """Payload at which Theorem 1's M is evaluated: the lightest (``m_l_min``, default
+        ``m_l``); ``m_l`` (the heaviest) is the one of m_L^2 in b."""
+        return self.m_l if self.m_l_min is None else self.m_l_min
 
     def __post_init__(self):
         for f in fields(self):
@@ -334,7 +341,7 @@ def search_gains(lim: Limits, plant: PlantParams, K_min: float, K_max: float, E_
     binding constraint of the returned gains, and ``primary_gains``. Raises
     :class:`InfeasibleLimits` naming the conflicting constraints.
     """
-    M = theorem_M(plant, lim.m_l)
+    M = theorem_M(plant, lim.m_l_M)
     names, rows, terms = _constraints(lim, M, K_min)
     n = len(names)
     beta0 = E_xi**2 / 2 + E_eta**2 / 2
@@ -364,7 +371,8 @@ def search_gains(lim: Limits, plant: PlantParams, K_min: float, K_max: float, E_
         raise ValueError(f"secondary={secondary!r} is not valid; valid values: "
                          "['min_gain_norm', None]")
     gains = _gains_of(x, names, lim.gamma1)
-    check = bound_constants(gains, plant.replace(m_l=lim.m_l), K_min, K_max, E_xi, E_eta)
+    check = bound_constants(gains, plant.replace(m_l=lim.m_l), K_min, K_max, E_xi, E_eta,
+                            m_l_M=lim.m_l_M)
     slack = min(h - vec @ x for vec, h, _ in rows)
     a_binding = [k for k, v in check["a_terms"].items() if abs(v - check["a"]) <= 1e-7 * max(
         1.0, abs(check["a"]))]
@@ -380,8 +388,11 @@ def search_gains(lim: Limits, plant: PlantParams, K_min: float, K_max: float, E_
             if secondary else None}
 
 
-def bound_of(gains: Gains, plant: PlantParams, K_min, K_max, E_xi, E_eta, m_l) -> float:
-    return bound_constants(gains, plant.replace(m_l=m_l), K_min, K_max, E_xi, E_eta)["bound"]
+def bound_of(gains: Gains, plant: PlantParams, K_min, K_max, E_xi, E_eta, m_l,
+             m_l_M: float | None = None) -> float:
+    """Printed 2b/a with m_L^2 at ``m_l`` and M at ``m_l_M`` (default ``m_l``)."""
+    return bound_constants(gains, plant.replace(m_l=m_l), K_min, K_max, E_xi, E_eta,
+                           m_l_M=m_l_M)["bound"]
 
 
 def lmi_axis_bound(c: float, k: float, ko: float, E: float, W: float = 0.0,
@@ -426,7 +437,7 @@ def lmi_bound(gains: Gains, E_xi_axes, E_eta_axes, W_axes=(0.0, 0.0, 0.0), m_til
 def _precheck(lim: Limits, plant: PlantParams) -> None:
     """Refuse limits that admit no gains before any simulation (the constraints do not depend
     on K or E); raises :class:`InfeasibleLimits` naming the conflicting constraints."""
-    names, rows, terms = _constraints(lim, theorem_M(plant, lim.m_l), 1.0)
+    names, rows, terms = _constraints(lim, theorem_M(plant, lim.m_l_M), 1.0)
     n = len(names)
     x = cp.Variable(n)
     G = np.array([r[0] for r in rows])
@@ -513,7 +524,7 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
         return run_scenario(s, t_final=t_final)
 
     _precheck(Limits(**{**{f.name: getattr(lim, f.name) for f in fields(Limits)},
-                        "m_l": max(masses)}), plant)
+                        "m_l": max(masses), "m_l_min": min(masses)}), plant)
     run_p = run_with(paper)
     inp_p = _run_inputs(run_p, plant, masses, seed, sc)
     tf = run_p.result.meta["t_final"]
@@ -523,13 +534,13 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
     E_xi = lim.E_xi if lim.E_xi is not None else E["xi"]
     E_eta = lim.E_eta if lim.E_eta is not None else E["eta"]
     lim = Limits(**{**{f.name: getattr(lim, f.name) for f in fields(Limits)},
-                    "m_l": max(masses)})
+                    "m_l": max(masses), "m_l_min": min(masses)})
     found = search_gains(lim, plant, K_min, K_max, E_xi, E_eta)
     tuned = found["gains"]
     run_t = run_with(tuned)
     inp_t = _run_inputs(run_t, plant, masses, seed, sc)
     after = bound_constants(tuned, plant.replace(m_l=lim.m_l), inp_t["K_min"], inp_t["K_max"],
-                            inp_t["E"]["xi"], inp_t["E"]["eta"])
+                            inp_t["E"]["xi"], inp_t["E"]["eta"], m_l_M=lim.m_l_M)
 
     def sim_stats(run):
         s = controller_summary(run, 0)
@@ -549,7 +560,7 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
           "primary_vertex": _hover_swing(ctrl_d.replace(gains=found["primary_gains"]), plant)}
     lmi_p = _lmi_total(inp_p["lmi"], run_p, plant, paper.gamma1)
     lmi_t = _lmi_total(inp_t["lmi"], run_t, plant, tuned.gamma1)
-    b_paper = bound_of(paper, plant, K_min, K_max, E_xi, E_eta, lim.m_l)
+    b_paper = bound_of(paper, plant, K_min, K_max, E_xi, E_eta, lim.m_l, lim.m_l_M)
     m_min = plant.m_q + min(masses)
     a4 = assumption4(sc.wind)
     return {
@@ -558,7 +569,8 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
         "secondary_objective": found["secondary_objective"],
         "objective": "printed 2b/a of Theorem 1 (K, E from the paper gains' Scenario 3 run)",
         "assumption_4": a4,
-        "conditions_satisfied": all(c["holds"] for c in conditions(tuned, plant, lim.m_l)),
+        "conditions_satisfied": all(c["holds"] for c in conditions(tuned, plant, lim.m_l_M)),
+        "M": theorem_M(plant, lim.m_l_M), "M_at_m_l_kg": lim.m_l_M,
         "corrected_conditions_satisfied": all(c["holds"] for c in
                                               corrected_conditions(tuned, m_min)),
         "bound_paper": b_paper, "bound_tuned": found["bound"],

@@ -281,3 +281,35 @@ def test_mean_wind_only_has_zero_rate_bound_and_the_bounds_hold():
         assert lm["axes"][ax]["inputs"]["d_dot_max"] == 0.0
     E = disturbance_rate_bounds(sc.wind, PLANT, sc.dt, 1.0, seed=1)
     assert E["xi"] == 0.0
+
+
+def test_M_at_the_lightest_payload_everywhere_it_appears():
+    # Scenario 3: m_Q = 1.8 kg, payloads 1.5, 1.0, 0.5 kg. M = 1 + 1/(2 (m_Q + m_L)) is largest
+    # at the lightest payload (m = 2.3 kg): M = 1 + 1/4.6 in the k3 condition, in the a-term
+    # k3 - M and in the reported M; m_L^2 in b at the heaviest (1.5 kg)
+    out = theorem_summary(scenario=3, t_final=0.5)
+    M = 1.0 + 1.0 / 4.6
+    assert out["M"] == pytest.approx(M, rel=1e-12)
+    assert out["printed"]["M"] == pytest.approx(M, rel=1e-12)
+    for c in out["printed"]["conditions"]:
+        if c["name"].startswith("k3"):
+            assert c["threshold"] == pytest.approx(M, rel=1e-12)
+    assert out["a_terms"]["k3 - M"] == pytest.approx(20.0 - M, rel=1e-12)
+    assert out["m_l_used_in_b"] == 1.5
+    c = out["corrected"]
+    assert c["m_min_kg"] == pytest.approx(2.3)
+    thr = [x["threshold"] for x in c["conditions"] if x["name"].startswith("gamma")][0]
+    assert thr == pytest.approx(20.0 / (2 * 2.3 * (1 - 1 / 20.0)), rel=1e-12)  # 4.5767
+
+
+def test_tuning_uses_M_at_the_lightest_payload():
+    # k3_max between M(heaviest) = 1 + 1/6.6 and M(lightest) = 1 + 1/4.6: no gains satisfy
+    # k3 > M at the lightest payload, so the search must refuse
+    from analysis.tuning import InfeasibleLimits, Limits, search_gains
+
+    lim = Limits(k3_max=1.19, m_l=1.5, m_l_min=0.5)
+    assert lim.m_l_M == 0.5
+    with pytest.raises(InfeasibleLimits):
+        search_gains(lim, PLANT, 29.0, 30.0, 1.0, 1.0)
+    g = search_gains(Limits(m_l=1.5, m_l_min=0.5), PLANT, 29.0, 30.0, 1.0, 1.0)["gains"]
+    assert min(g.k3) > 1.0 + 1.0 / 4.6
