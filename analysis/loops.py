@@ -28,7 +28,7 @@ from quadload.trajectory import REF_SIZE, Helix, MassSchedule, helix_reference
 __all__ = ["Q_NAMES", "plant_iosys", "controller_iosys", "interconnected_loop",
            "closed_loop_iosys", "hover_reference", "equilibrium", "linearize_loop",
            "loop_transfer", "margins", "modes", "participation_factors", "loops_summary",
-           "print_summary"]
+           "print_summary", "verified_gain_margins"]
 
 Q_NAMES = ["x", "y", "z", "alpha", "beta", "phi", "theta", "psi"]
 QD_NAMES = [n + "_dot" for n in Q_NAMES]
@@ -214,6 +214,49 @@ def _delay_at(L, w: float) -> float:
     return float(((np.angle(r) + math.pi) % (2 * math.pi)) / w)
 
 
+def _cl_unstable(L, k: float) -> bool:
+    """Is the loop closed as ``1 + k L = 0`` unstable? (closed-loop eigenvalues of the state-space
+    feedback ``A - k B (1 + k D)^-1 C``, a pole counted unstable when Re > 1e-9 (1 + |p|))."""
+    ss = control.ss(L)
+    A, B, C, D = (np.atleast_2d(np.asarray(x, float)) for x in (ss.A, ss.B, ss.C, ss.D))
+    den = 1.0 + k * float(D[0, 0])
+    if abs(den) < 1e-12:
+        return True
+    p = np.linalg.eigvals(A - (k / den) * B @ C)
+    return bool(np.any(p.real > 1e-9 * (1 + np.abs(p))))
+
+
+def verified_gain_margins(L, candidates_db=(), span_db: float = 60.0, n: int = 241) -> dict:
+    """Lower and upper gain margins found by closing the loop (closed-loop eigenvalues, not the
+    frequency response): the gains k < 1 and k > 1 nearest 1 at which ``1 + k L`` loses
+    stability, scanned on a log grid of ``n`` points per side within ``+/- span_db`` and refined
+    by bisection to 1e-4 relative; a frequency-response candidate (``candidates_db``) within
+    0.1 dB of the refined gain replaces it (more precise). ``-inf``/``inf``: none within the
+    span. ``nominal_stable`` False (the loop at k = 1 is unstable): both None."""
+    if _cl_unstable(L, 1.0):
+        return {"lower_db": None, "upper_db": None, "nominal_stable": False}
+    out = {"nominal_stable": True}
+    for side, ks in (("upper_db", np.geomspace(1.0, 10 ** (span_db / 20), n)[1:]),
+                     ("lower_db", np.geomspace(1.0, 10 ** (-span_db / 20), n)[1:])):
+        prev, hit = 1.0, None
+        for k in ks:
+            if _cl_unstable(L, float(k)):
+                hit = float(k)
+                break
+            prev = float(k)
+        if hit is None:
+            out[side] = math.inf if side == "upper_db" else -math.inf
+            continue
+        lo, hi = prev, hit  # stable at lo, unstable at hi
+        while abs(hi / lo - 1) > 1e-4:
+            mid = math.sqrt(lo * hi)
+            lo, hi = (lo, mid) if _cl_unstable(L, mid) else (mid, hi)
+        db = 20 * math.log10(math.sqrt(lo * hi))
+        near = [c for c in candidates_db if np.isfinite(c) and abs(c - db) < 0.1]
+        out[side] = float(min(near, key=lambda c: abs(c - db))) if near else float(db)
+    return out
+
+
 def margins(L, omega=None) -> dict:
     """Gain, phase, delay and disk margins of a SISO loop ``L`` (closed as ``1 + L = 0``).
 
@@ -224,8 +267,10 @@ def margins(L, omega=None) -> dict:
       larger phase margin can give a smaller delay margin (U_x at hover: 0.067 s at 22 rad/s,
       against 0.297 s at 2.4 rad/s). ``delay_crossover_rad_s`` names the binding crossover.
     * ``gain_lower_db`` (<= 0) and ``gain_upper_db`` (>= 0): the gain reduction and increase
-      that destabilise the loop (the phase crossovers with |L| > 1 and |L| < 1), ``-inf``/``inf``
-      when there is none. ``gain_db`` is the one of the two nearest 0 dB, ``gain_kind`` says which.
+      that destabilise the loop, verified by closing the loop with the gain
+      (:func:`verified_gain_margins`: closed-loop eigenvalues; the frequency response's phase
+      crossovers are kept as ``gain_candidates_db`` -- near lightly damped zeros some are
+      numerical artefacts), ``-inf``/``inf`` when there is none within +/-60 dB. ``gain_db`` is the one of the two nearest 0 dB, ``gain_kind`` says which.
     * ``phase_deg``: the smallest phase change, lag or lead, that puts a gain crossover on -1
       (``|PM|`` wrapped to [0, 180] deg, minimum over the crossovers).
     * ``disk``: balanced (skew 0) disk margin (:func:`disk_margin`, the figures of
@@ -253,6 +298,14 @@ def margins(L, omega=None) -> dict:
     up = gms[ok & (gms > 1)]
     g_low = 20 * math.log10(low.max()) if low.size else -math.inf
     g_up = 20 * math.log10(up.min()) if up.size else math.inf
+    cand = [20 * math.log10(v) for v in gms[ok]]
+    ver = None
+    if np.max(np.abs(resp)) >= 1e-12:
+        # phase crossovers of the frequency response can be numerical artefacts (|L| ~ 1e-5
+        # near a lightly damped zero): report the margins of the closed loop itself
+        ver = verified_gain_margins(L, cand)
+        if ver["nominal_stable"]:
+            g_low, g_up = ver["lower_db"], ver["upper_db"]
     kind = "lower" if -g_low <= g_up else "upper"
     gain_db = g_low if kind == "lower" else g_up
     wpc = None
@@ -279,8 +332,17 @@ def margins(L, omega=None) -> dict:
         note = ("open-loop poles on the imaginary axis (undamped swing or integrator): "
                 "|L| is unbounded there, so crossover-based margins are taken away from it; "
                 "the disk and vector margins are the robust figures")
+    if ver is not None and not ver["nominal_stable"]:
+        note = (note + "; " if note else "") + ("the loop closed at unit gain is unstable: the "
+                                                "gain margins are the frequency response's, "
+                                                "unverified")
     return {"gain_db": float(gain_db), "gain_kind": kind,
             "gain_lower_db": float(g_low), "gain_upper_db": float(g_up),
+            "gain_verified": bool(ver is not None and ver["nominal_stable"]),
+            "gain_candidates_db": cand,
+            "gain_note": "lower/upper gain margins verified by closed-loop eigenvalues within "
+                         "+/-60 dB (inf: none within +/-60 dB); gain_candidates_db are the "
+                         "frequency response's phase crossovers, some of them numerical",
             "phase_deg": pm, "delay_s": float(delay), "crossover_rad_s": wgc,
             "delay_crossover_rad_s": w_delay,
             "gain_crossovers_rad_s": [float(w) for w in wg],
@@ -511,19 +573,27 @@ def plot_loops(Pl, Kl, lin_d, lin_n, omega, plot_dir):
     return files
 
 
+def _db(v) -> str:
+    """A gain margin for a table: 'none' beyond the +/-60 dB scan (inf), '-' when unknown."""
+    if v is None:
+        return "-"
+    return "none" if math.isinf(v) else f"{v:.2f}"
+
+
 def margin_table(out) -> list:
     """The margin table of :func:`loops_summary`'s first point as text lines (report, CLI)."""
     lines = [f"{'channel':<11}{'GM- [dB]':>9}{'GM+ [dB]':>9}{'PM [deg]':>9}{'delay [s]':>10}"
              f"{'at [rad/s]':>11}{'min|1+L|':>9}{'disk a':>8}{'disk GM':>9}{'disk PM':>8}"]
     for ch, m in out["margins"].items():
         wd = m["delay_crossover_rad_s"]
-        lines.append(f"{ch:<11}{m['gain_lower_db']:9.2f}{m['gain_upper_db']:9.2f}"
+        lines.append(f"{ch:<11}{_db(m['gain_lower_db']):>9}{_db(m['gain_upper_db']):>9}"
                      f"{m['phase_deg']:9.2f}{m['delay_s']:10.4g}"
                      f"{(f'{wd:.4g}' if wd else '-'):>11}{m['min_abs_1_plus_L']:9.3f}"
                      f"{m['disk']['alpha']:8.3f}{m['disk']['gain_db']:9.2f}"
                      f"{m['disk']['phase_deg']:8.2f}")
     lines.append("GM-: gain reduction (lower margin) and GM+: gain increase (upper margin) that "
-                 "destabilise; delay: minimum over all gain crossovers (binding one 'at'); "
+                 "destabilise, verified by closed-loop eigenvalues ('none': none within "
+                 "+/-60 dB); delay: minimum over all gain crossovers (binding one 'at'); "
                  "disk GM in dB as control.disk_margins returns it")
     return lines
 
@@ -541,7 +611,7 @@ def print_summary(out) -> None:
         print(f"    {'channel':<10}{'GM- [dB]':>9}{'GM+ [dB]':>9}{'PM [deg]':>10}{'delay [s]':>11}"
               f"{'min|1+L|':>10}{'disk a':>8}{'disk GM [dB]':>13}")
         for ch, m in pt["margins"].items():
-            print(f"    {ch:<10}{m['gain_lower_db']:9.2f}{m['gain_upper_db']:9.2f}"
+            print(f"    {ch:<10}{_db(m['gain_lower_db']):>9}{_db(m['gain_upper_db']):>9}"
                   f"{m['phase_deg']:10.2f}{m['delay_s']:11.4g}"
                   f"{m['min_abs_1_plus_L']:10.3f}{m['disk']['alpha']:8.3f}"
                   f"{m['disk']['gain_db']:13.2f}")

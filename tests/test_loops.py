@@ -301,3 +301,28 @@ def test_body_thrust_model_loops_and_frozen_time_labels(hover_summary):
     # the attitude loop carries the translational one: its margins shrink against commanded
     assert (s["margins"]["tau_phi"]["disk"]["alpha"]
             < hover_summary["margins"]["tau_phi"]["disk"]["alpha"])
+
+
+def test_upper_gain_margins_are_verified_by_closing_the_loop(hover_Ux):
+    # the frequency response has a phase crossover of U_x at ~144 dB (|L| ~ 6e-8 near a lightly
+    # damped zero): a numerical artefact, the loop closed with +145 dB is still stable, so no
+    # upper margin is reported within +/-60 dB (review finding 8)
+    L, m = hover_Ux
+    assert any(c > 100 for c in m["gain_candidates_db"])
+    assert m["gain_upper_db"] == math.inf and m["gain_verified"] is True
+    for db in (30.0, 60.0, 145.0):
+        assert _closed_loop_stable(L * 10 ** (db / 20)), db
+    # the lower margin stays the one closing the loop confirms (-20.6 dB)
+    assert m["gain_lower_db"] == pytest.approx(-20.6, abs=0.1)
+    # a loop with a real upper margin keeps it exactly (4/(s+1)^3: 2, i.e. 6.02 dB)
+    mt = margins(control.tf([4], [1, 3, 3, 1]))
+    assert mt["gain_upper_db"] == pytest.approx(20 * math.log10(2), abs=1e-6)
+    assert mt["gain_verified"] is True
+
+
+def test_disk_phase_margin_closed_form_and_python_control(hover_Ux):
+    L, m = hover_Ux
+    a = m["disk"]["alpha"]
+    assert m["disk"]["phase_deg"] == pytest.approx(math.degrees(2 * math.atan(a / 2)), rel=1e-9)
+    _, _, dpm = control.disk_margins(L, np.logspace(-2, 3, 3000), skew=0.0)
+    assert m["disk"]["phase_deg"] == pytest.approx(dpm, rel=2e-3)
