@@ -270,7 +270,8 @@ def margins(L, omega=None) -> dict:
       that destabilise the loop, verified by closing the loop with the gain
       (:func:`verified_gain_margins`: closed-loop eigenvalues; the frequency response's phase
       crossovers are kept as ``gain_candidates_db`` -- near lightly damped zeros some are
-      numerical artefacts), ``-inf``/``inf`` when there is none within +/-60 dB. ``gain_db`` is the one of the two nearest 0 dB, ``gain_kind`` says which.
+      numerical artefacts), ``-inf``/``inf`` when there is none within +/-60 dB.
+      ``gain_db`` is the one of the two nearest 0 dB, ``gain_kind`` says which.
     * ``phase_deg``: the smallest phase change, lag or lead, that puts a gain crossover on -1
       (``|PM|`` wrapped to [0, 180] deg, minimum over the crossovers).
     * ``disk``: balanced (skew 0) disk margin (:func:`disk_margin`, the figures of
