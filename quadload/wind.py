@@ -31,6 +31,7 @@ __all__ = [
     "FT",
     "COMPONENTS",
     "PSD_CONVENTION",
+    "altitude_used",
     "turbulence_intensities",
     "turbulence_scales",
     "spectra",
@@ -46,20 +47,40 @@ FT = 0.3048  # m per ft
 COMPONENTS = ("u", "v", "w", "p", "q", "r")
 PSD_CONVENTION = "two-sided"
 _TEN_FT = 10.0
+_MAX_FT = 1000.0  # top of the low-altitude model; above it the medium/high-altitude model holds
 
 
 def _altitude_ft(h: float, low_altitude: str) -> float:
     hf = check_positive("altitude h", h) / FT
+    if hf > _MAX_FT:
+        raise ValueError(f"altitude h={float(h)!r} m is above 1000 ft (304.8 m), the top of the "
+                         "low-altitude Dryden model (the medium/high-altitude model is not "
+                         "implemented); valid range: (0, 304.8] m")
     if hf < _TEN_FT:
         if low_altitude == "clamp":
             return _TEN_FT
         if low_altitude == "error":
-            raise ValueError(f"altitude h={h!r} m is below 10 ft (3.048 m), where the standards' "
-                             "figures start; valid range: [3.048, inf) with low_altitude='error'")
+            raise ValueError(f"altitude h={float(h)!r} m is below 10 ft (3.048 m), where the "
+                             "standards' figures start; valid range: [3.048, inf) with "
+                             "low_altitude='error'")
         if low_altitude != "extrapolate":
             raise ValueError(f"low_altitude={low_altitude!r} is not valid; valid values: "
                              "['clamp', 'extrapolate', 'error']")
     return hf
+
+
+def altitude_used(h: float, low_altitude: str = "clamp") -> float:
+    """The altitude [m] at which the intensities and scales are evaluated for altitude ``h``:
+    ``h`` itself, or 10 ft (3.048 m) when ``h`` is below it and ``low_altitude="clamp"``.
+
+    Examples
+    --------
+    >>> altitude_used(1.0)
+    3.048
+    >>> altitude_used(1.0, "extrapolate")
+    1.0
+    """
+    return round(_altitude_ft(h, low_altitude) * FT, 12)
 
 
 def turbulence_intensities(h: float, w20: float, low_altitude: str = "clamp"):
@@ -191,14 +212,21 @@ def filter_coefficients(wind: WindParams, form: str | None = None):
         ``None`` uses ``wind.form``. ``"paper"``: first-order u, v, w as printed;
         ``"exact"``: second-order spectral factors for v and w,
         ``sigma sqrt(L/(pi V)) (1 + 2 sqrt(3) L s/V) / (1 + 2 L s/V)^2``. In both forms
-        ``G_p = K_p/(T_p s + 1)``, ``G_q = (s/V)/(T_q s + 1) G_w``, ``G_r = (s/V)/(T_r s + 1) G_v``
-        with ``T_q = 4r/(pi V)`` and ``T_r = 3r/(pi V)`` (ERRATA: the printed G_q, G_r lack s).
+        ``G_p = K_p/(T_p s + 1)``, ``G_q = S_q(s) G_w``, ``G_r = S_r(s) G_v`` with
+        ``T_q = 4r/(pi V)`` and ``T_r = 3r/(pi V)``. The rate stage ``S`` follows
+        ``wind.rate_form``: ``"standards"`` ``(s/V)/(T s + 1)`` (ERRATA: it gives Eq. 7's
+        (omega/V)^2), ``"printed"`` ``(1/V)/(T s + 1)``, Eq. (8) as printed (no s).
 
     Returns
     -------
     dict
-        ``{component: (num, den)}`` plus ``"stage_q"`` and ``"stage_r"``, the (s/V)/(T s + 1)
-        stages that turn G_w, G_v into G_q, G_r.
+        ``{component: (num, den)}`` plus ``"stage_q"`` and ``"stage_r"``, the rate stages that
+        turn G_w, G_v into G_q, G_r.
+
+    Example
+    -------
+    >>> filter_coefficients(WindParams(rate_form="printed"))["stage_r"][0]
+    array([0.1])
     """
     form = wind.form if form is None else form
     if form not in ("exact", "paper"):
@@ -226,8 +254,9 @@ def filter_coefficients(wind: WindParams, form: str | None = None):
     kp = sw * math.sqrt(0.2 / (lw * V) * (math.pi * lw / (2 * r)) ** (1 / 3))
     out["p"] = first(kp, 4 * r / (math.pi * V))
     tq, tr = 4 * r / (math.pi * V), 3 * r / (math.pi * V)
-    out["stage_q"] = (np.array([1.0 / V, 0.0]), np.array([tq, 1.0]))
-    out["stage_r"] = (np.array([1.0 / V, 0.0]), np.array([tr, 1.0]))
+    num = np.array([1.0 / V, 0.0]) if wind.rate_form == "standards" else np.array([1.0 / V])
+    out["stage_q"] = (num, np.array([tq, 1.0]))
+    out["stage_r"] = (num.copy(), np.array([tr, 1.0]))
     out["q"] = (np.polymul(out["stage_q"][0], out["w"][0]), np.polymul(out["stage_q"][1],
                                                                       out["w"][1]))
     out["r"] = (np.polymul(out["stage_r"][0], out["v"][0]), np.polymul(out["stage_r"][1],
@@ -277,16 +306,21 @@ def _combined_state_space(wind: WindParams, form: str | None = None):
         C[j, i:i + n] = Ck[0]
         off[k] = slice(i, i + n)
         i += n
-    # q = stage_q(G_w n_w), r = stage_r(G_v n_v); stage (s/V)/(T s + 1) has state x' = (y - x)/T
-    # and output (y - x)/(V T).
+    # q = stage_q(G_w n_w), r = stage_r(G_v n_v); a stage with denominator T s + 1 has state
+    # x' = (y - x)/T; the standards' (s/V)/(T s + 1) outputs (y - x)/(V T), the printed
+    # (1/V)/(T s + 1) outputs x/V.
     for row, comp, src in ((4, "q", "w"), (5, "r", "v")):
-        T = co["stage_" + comp][1][0]
-        V = 1.0 / co["stage_" + comp][0][0]
+        num, den = co["stage_" + comp]
+        T = den[0]
+        V = 1.0 / num[0]
         Cy = C[{"w": 2, "v": 1}[src]]
         A[i, :] += Cy / T
         A[i, i] += -1.0 / T
-        C[row, :] = Cy / (V * T)
-        C[row, i] += -1.0 / (V * T)
+        if len(num) == 2:  # standards: s/V
+            C[row, :] = Cy / (V * T)
+            C[row, i] += -1.0 / (V * T)
+        else:  # printed: 1/V
+            C[row, i] = 1.0 / V
         i += 1
     return A, B, C
 

@@ -1,0 +1,538 @@
+"""The report's chapters: each a small function ``chapter_xxx(r) -> dict`` of plain data.
+
+``r`` is the dict of stage results and run context built by
+:func:`analysis.report.build_report` (keys ``model``, ``wind``, ``scenarios``, ``theorem``,
+``tuning``, ``loops``, ``systems``, ``params``, ``context``). A chapter is made with the
+constructors of :mod:`analysis.report.blocks` (paragraphs, tables with units, figures, equations);
+the template renders them generically, so adding a chapter is adding a function to
+:data:`CHAPTERS`, never a template edit.
+
+Example
+-------
+>>> from analysis.report.blocks import chapter, paragraph, table, fmt
+>>> def chapter_demo(r):
+...     return chapter("Demo", paragraph("One number."),
+...                    table(["quantity", "value"], [["M", fmt(r["theorem"]["M"])]],
+...                          "M of Theorem 1.", units=["", "-"]))
+>>> chapter_demo({"theorem": {"M": 1.15}})["title"]
+'Demo'
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+from quadload.params import ASSUMPTIONS, Gains, PlantParams, WindParams
+
+from ..claims import PAPER
+from ..figures import LABELS, figure_functions
+from . import plots
+from .blocks import (
+    cell,
+    chapter,
+    diverged_cell,
+    equation,
+    figure,
+    fmt,
+    heading,
+    m,
+    paragraph,
+    table,
+    verdict_cell,
+)
+from .certificates import (
+    chapter_loops,
+    chapter_theorem,
+    chapter_tuning,
+    short_verdict,
+    theorem1_errata,
+    theorem_verdicts,
+)
+from .reproduction import chapter_reproduction, reading_cell
+
+__all__ = ["CHAPTERS", "ERRATA", "chapter_summary", "chapter_reproduction", "summary_rows",
+           "chapter_parameters", "chapter_model",
+           "chapter_wind", "chapter_scenario", "chapter_theorem", "chapter_tuning",
+           "chapter_loops", "chapter_assumptions", "claim_rows", "theorem_verdict",
+           "assumption4_fails"]
+
+AXES = ("x", "y", "z", "psi")
+AXIS_UNIT = {"x": "m", "y": "m", "z": "m", "psi": "rad"}
+AXIS_MATH = {"x": "e_x", "y": "e_y", "z": "e_z", "psi": "e_psi"}
+
+
+# ----------------------------------------------------------------------------- helpers
+def _paper_ref(claim: str) -> str:
+    """The paper's figure/table a claim cites, from its trailing parenthesis."""
+    mt = re.search(r"\(((?:Table|Figs?\.|Section)[^()]*)\)\s*$", claim)
+    return mt.group(1) if mt else "text"
+
+
+def claim_rows(r) -> list:
+    """(scenario, claim dict, body-thrust claim dict or None, number of seeds) per claim."""
+    out = []
+    for n, s in r["scenarios"].items():
+        js = s["json"]
+        for c in js["claims"]:
+            body = next((b for b in s["body_claims"] if b["claim"] == c["claim"]), None)
+            out.append((n, c, body, js["runs"]))
+    return out
+
+
+def assumption4_fails(th) -> bool:
+    """Assumption 4 (|d_dot| <= E) fails when E grows as the step shrinks: the finite-difference
+    bound rises by more than a factor 2 per decade of dt (a bounded derivative would converge;
+    white-noise-driven filters give about sqrt(10) = 3.16 per decade)."""
+    by = th["E"].get("by_step", {})
+    steps = sorted((float(k), v) for k, v in by.items())
+    for (h0, e0), (h1, e1) in zip(steps, steps[1:]):
+        per_decade = (max(e0["xi"], e0["eta"]) / max(e1["xi"], e1["eta"], 1e-300)) \
+            ** (1.0 / max(math.log10(h1 / h0), 1e-12))
+        if per_decade > 2.0:
+            return True
+    return False
+
+
+def theorem_verdict(th, reading: str = "printed") -> str:
+    """"not applicable" when a gain condition or Assumption 4 fails (the theorem then
+    guarantees nothing, whatever e does); else whether e stays below 2b/a. A verdict supplied
+    by the Theorem 1 analysis itself (``th["verdict"]``, per reading) wins, as its class
+    (:func:`analysis.report.certificates.short_verdict`)."""
+    v = th.get("verdict")
+    if isinstance(v, dict):
+        return short_verdict(v[reading])
+    if v:
+        return v
+    if not th["satisfied"] or assumption4_fails(th):
+        return "not applicable"
+    return "holds" if th["empirical"]["t_prime"] is not None else "does not hold"
+
+
+def _value_or_diverged(c: dict, ax: str, key: str = "max_abs_error"):
+    if c["status"] != "finished":
+        return diverged_cell(c["t_end_s"], c["reason"].split(" at t")[0].replace("diverged: ",
+                                                                                 ""))
+    return fmt(c[key][ax])
+
+
+def _band(c: dict, ax: str, key: str = "max_abs_error"):
+    sp = c.get("spread", {}).get(key, {}).get(ax)
+    if sp is None:
+        return (cell("all diverged", "diverged"),) * 2 if c.get("spread") else ("n/a", "n/a")
+    return fmt(sp["median"]), f"{fmt(sp['p5'], 3)} to {fmt(sp['p95'], 3)}"
+
+
+def _ctl(name: str) -> str:
+    """A controller's display name (the same as in the figures' legends)."""
+    return LABELS.get(name, name)
+
+
+def _doc_params(cls) -> dict:
+    """{field: (meaning, unit)} parsed from a numpydoc Parameters section (unit in [..])."""
+    out = {}
+    doc = cls.__doc__ or ""
+    lines = doc.splitlines()
+    for i, ln in enumerate(lines):
+        mt = re.match(r"\s{4}([a-z_0-9, ]+) : ", ln)
+        if not mt:
+            continue
+        desc = []
+        for nxt in lines[i + 1:]:
+            if not nxt.startswith(" " * 8):
+                break
+            desc.append(nxt.strip())
+        text = " ".join(desc)
+        first = text.split(". ")[0]
+        unit = re.search(r"\[([^\]]+)\]", first)
+        meaning = re.sub(r"\s*\[[^\]]+\]", "", first).rstrip(".")
+        for name in mt.group(1).split(","):
+            out[name.strip()] = (meaning, unit.group(1) if unit else "-")
+    return out
+
+
+def _val(v):
+    if isinstance(v, (list, tuple)):
+        return ", ".join(fmt(x) for x in v)
+    if isinstance(v, str):
+        return v
+    return fmt(v)
+
+
+# ----------------------------------------------------------------------------- summary
+def _repro_claim(r, name: str, cid: str):
+    rp = r.get("reproduction")
+    if not rp or name not in rp["readings"]:
+        return None
+    return next((c for c in rp["readings"][name]["claims"] if c["id"] == cid), None)
+
+
+def summary_rows(r) -> tuple:
+    """(header, rows) of the summary's verdict table: per claim, the paper's figure, the
+    verdict of the report's runs under each thrust model and under each reading of the
+    reproduction study, each with the seeds it holds on."""
+    rp = r.get("reproduction") or {"readings": {}}
+    names = list(rp["readings"])
+    rows = []
+    for k, (n, c, body, _) in enumerate(claim_rows(r), 1):
+        rows.append([str(k), f"S{n}", c["claim"], _paper_ref(c["claim"]), reading_cell(c),
+                     reading_cell(body)] + [reading_cell(_repro_claim(r, nm, c["id"]))
+                                            for nm in names])
+    header = ["#", "", "Claim", "Paper", "This report's runs", "Body thrust"] + \
+        [f"Reading {nm}" for nm in names]
+    return header, rows
+
+
+def chapter_summary(r):
+    """One page: every claim, the paper's figure, the verdict under each reading with the
+    seeds it holds on, and Theorem 1 in its two readings."""
+    ctx = r["context"]
+    th = r["theorem"]
+    header, rows = summary_rows(r)
+    nr = len(header) - 6
+    vs = theorem_verdicts(th)
+    a4 = th.get("assumptions", {}).get("4")
+    t1 = []
+    for key, title in (("printed", "as printed"), ("corrected", "corrected")):
+        rd = th.get(key) or th
+        full = vs.get(key) or theorem_verdict(th)
+        t1.append([f"Theorem 1 {title}", verdict_cell(short_verdict(full)),
+                   "yes" if rd["satisfied"] else "no",
+                   ("holds" if a4["holds"] else "fails") if a4 else "not checked",
+                   fmt(rd["bound"]), full])
+    return chapter(
+        "Summary of the paper's claims",
+        paragraph(f"Each claim of the paper checked on {ctx['runs']} wind seeds per scenario "
+                  f"(base seed {ctx['seed']}). Verdicts are decided seed by seed (a comparison "
+                  "is won on most of the seeds it is decided on; a diverged comparator is "
+                  "excluded, never beaten: 'comparator diverged'), maxima over the metric "
+                  "window after the initial transient; each cell gives the seeds on which the "
+                  "claim holds. Columns: the report's own runs under the paper's reading of "
+                  "Eq. (6) (U drives the translation), the same with the physical thrust "
+                  "|U| R(eta) e3, and the readings of the Reproduction chapter (which adds the "
+                  "control runs). The evidence is in the scenario and Reproduction chapters."),
+        table(header, rows,
+              "Verdicts on the paper's claims, as the claim functions return them; k/d: the "
+              "claim holds on k of the d seeds that decided it; *: the per-seed verdicts differ "
+              "(seed-dependent). Where the columns differ, the claim depends on how the paper "
+              "is read.",
+              widths=["auto", "auto", "1fr", "1.5cm"] + ["1.75cm"] * (2 + nr),
+              align="rlll" + "l" * (2 + nr), size=7),
+        table(["Theorem", "Verdict", "Conditions hold", "Assumption 4", "2b/a", "Why"], t1,
+              f"Theorem 1 on Scenario 3, designed controller, {th.get('run', {}).get('n_seeds', 1)}"
+              f" seed (seed {ctx['seed']}): 'not applicable' when Assumption 4 or a condition "
+              "fails, never 'holds'.", units=["", "", "", "", "mixed", ""],
+              widths=["auto", "auto", "auto", "auto", "auto", "1fr"], align="llllrl", size=7.5),
+        paragraph("The theorem ignores the swing; the linearised hover loop has max Re(pole) = "
+                  f"{fmt(r['loops']['points'][0]['max_real_pole'])} 1/s and swing damping ratio "
+                  f"{fmt(r['loops']['swing_mode']['closed_loop_damping'])}."),
+    )
+
+
+# ----------------------------------------------------------------------------- parameters
+def chapter_parameters(r):
+    """Plant, gains and wind as used, each with its unit and meaning (from the docstrings)."""
+    p = r["params"]
+    gain_units = {"c1": "1/s", "k1": "1/s", "c2": "1/s", "k2": "1/s", "k3": "1/s", "k4": "1/s",
+                  "gamma1": "Eq. (13)", "gamma2": "Eq. (13)"}
+
+    def rows(obj, cls, units=None):
+        doc = _doc_params(cls)
+        out = []
+        for k, v in obj.to_dict().items():
+            meaning, unit = doc.get(k, ("", "-"))
+            if units:
+                unit = units.get(k, unit)
+            out.append([k, _val(v) if v is not None else "V = w20", unit or "-",
+                        meaning or "-"])
+        return out
+
+    hdr = ["Name", "Value", "Unit", "Meaning"]
+    w = ["auto", "auto", "auto", "1fr"]
+    return chapter(
+        "Parameters",
+        paragraph("The values every run of this report used, as read from the parameter "
+                  "classes (quadload.params) with the report's configuration applied."),
+        table(hdr, rows(p["plant"], PlantParams), "Plant (Table 1; the payload of Scenario 1 is "
+              "assumed, A1).", widths=w, align="llll"),
+        table(hdr, rows(p["gains"], Gains, gain_units), "Controller and observer gains (Table 3), "
+              "one entry per axis (x, y, z or phi, theta, psi).", widths=w, align="llll"),
+        table(hdr, rows(p["wind"], WindParams), "Wind and drag (Section 2.2, Table 2).",
+              widths=w, align="llll"),
+    )
+
+
+# ----------------------------------------------------------------------------- model
+# (Typst math, paper's equation, why it is written so: Typst markup with $inline math$)
+ERRATA = [
+    ("M_(12) = m_L l mat(0, c_beta; c_alpha c_beta, -s_alpha s_beta; "
+     "s_alpha c_beta, c_alpha s_beta)", "3",
+     "the printed '/' ($m_L slash cos beta$) is the cable length $l$, lost in the typesetting; "
+     "columns $alpha$, $beta$; $c$ and $s$ are cos and sin."),
+    ("M_(22) = m_L l^2 op(\"diag\")(cos^2 beta, 1)", "3",
+     "the paper prints $cos^2 theta$; the payload's kinetic energy depends on the swing angle "
+     "$beta$, not on the quadrotor's pitch."),
+    ("C_(12) = m_L l C_1, quad C_(22) = m_L l C_2, quad "
+     "C_1^((3,1)) = + c_alpha c_beta dot(alpha) - s_alpha s_beta dot(beta)", "3",
+     "the printed sign of the (3,1) entry breaks energy conservation (checked below); the "
+     "printed $m_L slash$ is $m_L l$ as in $M_(12)$."),
+    ("F_a = (U_x, U_y, U_z, 0, 0, tau_phi, tau_theta, tau_psi)^T", "2",
+     "the paper prints $U_y$ twice."),
+    ("U = T R(eta) e_3, quad R = R_z (psi) R_y (theta) R_x (phi)", "4",
+     "the printed third column of $R$ is not a rotation; the standard ZYX one is used."),
+    ("dot.double(eta) = I^(-1) (tau - dot(eta) times I dot(eta)) + d_(w eta)", "6",
+     "the $C_3$ block is garbled in print; the attitude rows use the paper's own Eq. (6)."),
+    ("J^T J = op(\"diag\")(c_beta^2, 1)", "6",
+     "$a$ contains the swing accelerations $dot.double(sigma)$, so the $xi$ and $sigma$ rows "
+     "are solved together; the diagonal Schur complement gives the closed form."),
+    ("phi_d = arcsin((U_x s_psi - U_y c_psi) / T), quad "
+     "theta_d = op(\"atan2\")(U_x c_psi + U_y s_psi, U_z)", "19",
+     "the printed form lacks the division by $T = |U|$ (its arcsin arguments are in newtons) "
+     "and has the wrong signs for the paper's $z$-up frame; this is the exact inverse of "
+     "$U = T R e_3$."),
+    ("e = ... + tilde(m)_L^2 / (gamma_1 (m_Q + m_L)) + ...", "Th. 1",
+     "$V$ requires the square of the mass error; $K$ is bounded below in $a$ and above in $b$."),
+    ("sigma_w = 0.1 u_0, quad sigma_u = sigma_v = sigma_w / (0.177 + 0.000823 h)^0.4",
+     "7", "MIL-HDBK-1797 low-altitude intensities: $h$ in feet inside the formula (the "
+     "constant 0.000823 is per foot), $u_0$ the wind speed at 20 ft."),
+    ("2 L_w = h, quad L_u = 2 L_v = h / (0.177 + 0.000823 h)^1.2", "7",
+     "the MIL-HDBK-1797 lengths the paper prints, $h$ in feet; the printed $plus.minus$ in "
+     "$L_u$ is $+$."),
+    ("T_q = (4 r)/(pi V), quad T_r = (3 r)/(pi V), quad "
+     "G_q = (s slash V)/(T_q s + 1) H_w", "8",
+     "Eq. (7) swaps $3r$ and $4r$; $Phi_q$ and $Phi_r$ carry $(omega slash V)^2$, so the "
+     "filters carry $s slash V$; $K_p$ uses $sigma_w$ and $L_w$. Spectra are two-sided in "
+     "rad/s."),
+    ("F = lambda V abs(V)", "9",
+     "the printed $lambda V^2$ is always positive and loses the wind's sign; Table 2's $eta$ and "
+     "$sigma$ coefficients are used as counted there."),
+]
+
+
+def chapter_model(r):
+    """The corrected equations, each with its reason, and the checks of this run."""
+    mo = r["model"]
+    blocks = [paragraph("The 8-DOF model of Section 2.1 is implemented with the corrections "
+                        "below (/work/shared/ERRATA.md), checked in the test suite against an "
+                        "independent sympy derivation of the Euler-Lagrange equations of "
+                        "Eq. (1)-(3) at 120 random states and parameter sets (relative error "
+                        "< 1e-10), by energy conservation, and by the hover swing frequency."),
+              heading("Corrected equations")]
+    for math_src, tag, why in ERRATA:
+        blocks.append(equation(math_src, why, tag))
+    blocks += [heading("Theorem 1 corrected (analysis/lyapunov.py)"), *theorem1_errata()]
+    blocks += [
+        heading("Checks in this run"),
+        table(["Check", "Value", "Unit"],
+              [["relative drift of E - U.xi over 10 s (RK4, dt = 1 ms)",
+                f"{mo['max_drift']:.3e}", "-"],
+               ["hover swing natural frequency sqrt(g (m_Q + m_L)/(m_Q l))",
+                f"{mo['swing_wn']:.5f}", "rad/s"]],
+              "Model checks: the drift should be near round-off; the frequency is the "
+              "closed form of the linearised hover swing.", widths=["1fr", "auto", "auto"]),
+        figure(lambda: plots.fig_energy(mo), "Energy conservation. Look at the lower panel: "
+               "with constant thrust U the quantity E - U.xi stays constant to the drift shown; "
+               "the printed C1(3,1) sign would make it grow.", "energy"),
+    ]
+    return chapter("Model and errata", *blocks)
+
+
+# ----------------------------------------------------------------------------- wind
+def chapter_wind(r):
+    """Dryden intensities, filter mismatch, sample statistics and the PSD figure."""
+    w = r["wind"]
+    wp = r["params"]["wind"]
+    su, sv, sw = w["sigma"]
+    lu, lv, lw = w["L"]
+    mm = w["mismatch"]
+    inten = table(["Quantity", "Symbol", "Value", "Unit"],
+                  [["intensity", m("sigma_u"), f"{su:.4f}", "m/s"],
+                   ["intensity", m("sigma_v"), f"{sv:.4f}", "m/s"],
+                   ["intensity", m("sigma_w"), f"{sw:.4f}", "m/s"],
+                   ["scale length", m("L_u"), f"{lu:.3f}", "m"],
+                   ["scale length", m("L_v"), f"{lv:.3f}", "m"],
+                   ["scale length", m("L_w"), f"{lw:.3f}", "m"],
+                   ["altitude", m("h"), fmt(wp.altitude), "m"],
+                   ["wind speed at 20 ft", m("u_0"), fmt(wp.w20), "m/s"],
+                   ["airspeed in the filters", m("V"), fmt(wp.airspeed_used), "m/s"],
+                   ["span", m("r"), fmt(wp.span), "m"]],
+                  f"Dryden intensities and scale lengths ({wp.scales}).", align="llrl")
+    mis = table(["Component", "max |dB|", "at omega", "Variance ratio"],
+                [[k, f"{mm[k]['max_db']:.4f}", fmt(mm[k]["worst_omega_rad_s"]),
+                  f"{mm[k]['variance_ratio']:.4f}"] for k in "uvwpqr"],
+                "The paper's filters (Eq. 8) against the spectrum (Eq. 7, two-sided): look at "
+                "the variance ratio, the share of sigma^2 the printed filter carries.",
+                units=["", "dB", "rad/s", "-"])
+    srows = []
+    for (dt, form), d in w["samples"].items():
+        row = [f"{dt:g}", form]
+        for k in "uvwpqr":
+            lo, hi = d[k]["band_std"]
+            ok = lo <= d[k]["std"] <= hi
+            row.append(cell(f"{d[k]['std']:.3f} / {d[k]['sigma']:.3f}", None if ok else "bad"))
+        srows.append(row)
+    samp = table(["dt", "form"] + [f"{k}: std / sigma" for k in "uvwpqr"], srows,
+                 "Generated samples: sample std against sigma. A red cell is outside the band of "
+                 "4 sd of the sample variance from the exact autocovariance; the std must not "
+                 "depend on the step dt.",
+                 units=["s", "", "m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s"], size=7.5)
+    prow = [[f"{dt:g}"] + [f"{d[k]['fraction_inside']:.3f}" for k in "uvwpqr"]
+            for dt, d in w["psd"].items()]
+    psd = table(["dt"] + list("uvwpqr"), prow,
+                "Welch PSD (Hann, no overlap): fraction of frequencies in [4 bins, Nyquist/4] "
+                "inside the 99 % chi-square band; near 0.99 is right.",
+                units=["s"] + ["-"] * 6)
+    return chapter(
+        "Dryden wind",
+        paragraph("Spectra of Eq. (7) as two-sided densities in rad/s (their integral over the "
+                  "real line is sigma^2), with MIL-HDBK-1797 lengths. The exact filters are the "
+                  "spectral factors, the paper's are first order for u, v, w; white noise of "
+                  "two-sided density 1 drives them through an exact (Van Loan) discretisation, "
+                  "so the sample std does not depend on the step."),
+        inten, mis, samp, psd,
+        figure(lambda: plots.fig_wind_psd(wp, r["context"]["quick"]),
+               "Dryden spectra per component: Phi (Eq. 7, corrected), |G|^2 of the exact and the "
+               "paper's filters, and the Welch estimate of generated samples. Look at where the "
+               "dotted paper filter leaves the black spectrum (mid-band for v, w).", "wind_psd"),
+    )
+
+
+# ----------------------------------------------------------------------------- scenarios
+FIG_CAPTIONS = {
+    "fig03_wind": "Dryden gust velocities and rates of the first seed (paper Fig. 3).",
+    "fig04_tracking": "Trajectory against the helix reference (paper Fig. 4); a cross marks "
+                      "where a run diverged.",
+    "fig05_disturbance_error": "Disturbance estimation error per axis (paper Fig. 5): the "
+                               "smaller the band in the shaded window, the better the observer.",
+    "fig04b_errors": "Tracking errors over time (Table 4); the table's maxima are taken in the "
+                     "shaded window.",
+    "fig06_mass_error": "Payload-mass estimation error (paper Fig. 6): look at whether it "
+                        "returns to zero after each payload change.",
+    "fig07_altitude_error": "Altitude error (paper Fig. 7) with and without the convergence "
+                            "term.",
+    "fig08_swing": "Swing angles (paper Fig. 8): compare the amplitude between controllers.",
+    "fig09_tracking": "Trajectory with payload changes and wind (paper Fig. 9); a cross marks "
+                      "where a run diverged.",
+    "fig10_errors": "Tracking errors (paper Fig. 10); maxima in the shaded window.",
+    "fig11_estimates": "Observer and mass-law estimates against the truth (paper Fig. 11).",
+}
+
+
+def _error_table(n, j):
+    paper = PAPER.get(n, {}).get("table4_max_abs_error", {})
+    rows = []
+    for name, c in j["controllers"].items():
+        for ax in AXES:
+            med, band = _band(c, ax)
+            row = ([cell(_ctl(name), rowspan=len(AXES))] if ax == AXES[0] else []) + \
+                [m(AXIS_MATH[ax]), AXIS_UNIT[ax]]
+            if paper:
+                row.append(fmt(paper[name][ax]) if name in paper else "not in paper")
+            div = c.get("diverged_runs", 0)
+            row += [_value_or_diverged(c, ax), med, band,
+                    cell(f"{div}/{c.get('runs', 1)}", "diverged" if div else None)]
+            rows.append(row)
+    hdr = ["Controller", "Axis", "Unit"] + (["Paper, Table 4"] if paper else []) + \
+        [f"Seed {j['seed']}", "Median", "5-95 % band", "Diverged seeds"]
+    return table(hdr, rows,
+                 f"Maximum |error| over the window {j['window_s'][0]:g}-{j['window_s'][1]:g} s"
+                 f" ({'side by side with the paper, ' if paper else ''}median and 5-95 % band "
+                 f"over {j['runs']} seeds, finished seeds only; the last column counts the "
+                 "diverged ones). A diverged seed is never a number.",
+                 align="llcrrrrr" if paper else "llcrrrr", size=8)
+
+
+def _effort_table(j):
+    rows = []
+    for name, c in j["controllers"].items():
+        s, e = c["max_swing_rad"], c["effort"]
+        rows.append([_ctl(name), fmt(s["alpha"], 3), fmt(s["beta"], 3), fmt(e["thrust_rms_N"], 3),
+                     fmt(e["thrust_peak_N"], 3), fmt(e["torque_rms_Nm"], 3),
+                     fmt(e["torque_peak_Nm"], 3)])
+    return table(["Controller", m("max|alpha|"), m("max|beta|"), "thrust rms", "thrust peak",
+                  "torque rms", "torque peak"], rows,
+                 f"Swing and control effort over the window, seed {j['seed']} (up to the "
+                 "divergence time for a diverged run).",
+                 units=["", "rad", "rad", "N", "N", "N m", "N m"])
+
+
+def chapter_scenario(n: int):
+    """The builder of the chapter of Scenario ``n``."""
+
+    def build(r):
+        s = r["scenarios"][n]
+        j = s["json"]
+        run = s["run"]
+        blocks = [paragraph(f"{j['name']}: {j['runs']} seeds from {j['seed']}, metric window "
+                            f"{j['window_s'][0]:g}-{j['window_s'][1]:g} s, horizon "
+                            f"{j['t_final_s']:g} s, step {j['dt_s']:g} s, thrust model "
+                            f"{j['thrust_model']}."),
+                  _error_table(n, j), _effort_table(j)]
+        mass = [(name, c["mass_estimate_error"]) for name, c in j["controllers"].items()
+                if "mass_estimate_error" in c]
+        if mass:
+            blocks.append(table(
+                ["Controller", "final", "max after switch", "after"],
+                [[_ctl(name), fmt(me["final"]), fmt(me["max_after_switch"]), f"{me['after_s']:g}"]
+                 for name, me in mass],
+                f"Payload-mass estimation error (true minus estimated payload mass), seed "
+                f"{j['seed']}: final value and largest value after each switch settles.",
+                units=["", "kg", "kg", "s"]))
+        vrows = []
+        for c in j["claims"]:
+            body = next((b for b in s["body_claims"] if b["claim"] == c["claim"]), None)
+            vrows.append([c["claim"], reading_cell(c), reading_cell(body),
+                          c["evidence"]])
+        if vrows:
+            blocks.append(table(["Claim", "Paper's reading", "Body thrust", "Evidence"], vrows,
+                                "Verdicts with their evidence (paper's reading of Eq. 6); the "
+                                "body-thrust column repeats the check with |U| R(eta) e3.",
+                                widths=["2fr", "auto", "auto", "3fr"], align="llll", size=7.5))
+        for stem, make in figure_functions(run).items():
+            blocks.append(figure(make, f"Scenario {n}: {FIG_CAPTIONS.get(stem, stem)} "
+                                 f"Seed {run.seeds[0]}.", f"s{n}-{stem}"))
+        return chapter(f"Scenario {n}", *blocks)
+
+    build.__name__ = f"chapter_scenario{n}"
+    return build
+
+
+# ----------------------------------------------------------------------------- assumptions
+def chapter_assumptions(r):
+    """Every choice where the paper is silent, per scenario, and the stage times."""
+    ctx = r["context"]
+    arows = [[a.key, a.text, a.value] for a in ASSUMPTIONS]
+    srows = []
+    for n, s in r["scenarios"].items():
+        for a in s["run"].scenario.assumptions:
+            srows.append([f"S{n}", a])
+    times = [[k, f"{v:.1f}"] for k, v in ctx["timings"].items()]
+    rp = r.get("reproduction") or {"readings": {}}
+    rrows = [[n, a] for n, rd in rp["readings"].items() for a in rd["assumptions"]]
+    return chapter(
+        "Assumptions",
+        paragraph("Where the paper is silent the toolkit makes a defensible, configurable "
+                  "choice; these are the values this report used."),
+        table(["Key", "Assumption", "Value used"], arows,
+              "Assumptions of the toolkit (quadload.params.ASSUMPTIONS).",
+              widths=["auto", "1fr", "1fr"], align="lll", size=8),
+        table(["Scenario", "Assumption"], srows, "Assumptions of the scenario files.",
+              widths=["auto", "1fr"], align="ll", size=8) if srows else None,
+        table(["Reading", "Assumption"], rrows, "Assumptions of the readings of the paper's open "
+              "choices (Reproduction chapter).", widths=["auto", "1fr"], align="ll", size=8)
+        if rrows else None,
+        table(["Stage", "Time"], times, "Wall time of each stage of this report.",
+              units=["", "s"]),
+    )
+
+
+#: The report's chapters in order. A later chapter is one more builder here, e.g. the
+#: "Beyond the paper" chapter of analysis/swing.py (issue 15):
+#: ``CHAPTERS.insert(CHAPTERS.index(chapter_loops) + 1, swing.report_chapter)``, or
+#: ``CHAPTERS.append(...)``; a builder takes the stage results ``r`` and returns
+#: :func:`analysis.report.blocks.chapter`; no template edit. Its own stage results go into
+#: ``build_report``'s ``stages`` list (every stage's result is in ``r`` under its name).
+CHAPTERS = [chapter_summary, chapter_parameters, chapter_model, chapter_wind,
+            chapter_scenario(1), chapter_scenario(2), chapter_scenario(3),
+            chapter_reproduction, chapter_theorem, chapter_tuning, chapter_loops,
+            chapter_assumptions]
