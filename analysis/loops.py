@@ -28,7 +28,7 @@ from quadload.trajectory import REF_SIZE, Helix, MassSchedule, helix_reference
 __all__ = ["Q_NAMES", "plant_iosys", "controller_iosys", "interconnected_loop",
            "closed_loop_iosys", "hover_reference", "equilibrium", "linearize_loop",
            "loop_transfer", "margins", "modes", "participation_factors", "loops_summary",
-           "print_summary", "verified_gain_margins"]
+           "print_summary", "verified_gain_margins", "hover_mass_estimate"]
 
 Q_NAMES = ["x", "y", "z", "alpha", "beta", "phi", "theta", "psi"]
 QD_NAMES = [n + "_dot" for n in Q_NAMES]
@@ -113,6 +113,30 @@ def closed_loop_iosys(ctrl: ControllerConfig, plant: PlantParams, reference: Hel
                          states=Q_NAMES + QD_NAMES + XC_NAMES, name="closed_loop_compiled")
 
 
+def hover_mass_estimate(ctrl: ControllerConfig, plant: PlantParams) -> float:
+    """The mass estimate's fixed point at hover (e = 0), the root solve's initial guess: the
+    convergence term of Eq. (13) leaks to 0 (the observer carries the payload's weight); the
+    prior law (sigma-modification) to ``m_prior``; the composite law to the true payload
+    ``m_l``; a fixed law sits at ``nominal_mass``; the gradient law alone (no_convergence) keeps
+    any value, taken as ``m_l``.
+
+    Example
+    -------
+    >>> from quadload.controllers import make_controller
+    >>> hover_mass_estimate(make_controller("designed", mass_law="prior", m_prior=0.7),
+    ...                     PlantParams())
+    0.7
+    """
+    law = ctrl.mass_law
+    if law == "convergence":
+        return 0.0
+    if law == "fixed":
+        return float(ctrl.nominal_mass)
+    if law == "prior":
+        return float(ctrl.m_prior)
+    return float(plant.m_l)
+
+
 def equilibrium(ctrl: ControllerConfig, plant: PlantParams, reference: Helix,
                 thrust_model="commanded") -> np.ndarray:
     """Closed-loop equilibrium at a constant (hover) reference: load straight down, observer and
@@ -127,10 +151,7 @@ def equilibrium(ctrl: ControllerConfig, plant: PlantParams, reference: Helix,
     x0 = np.zeros(STATE_SIZE)
     x0[2] = reference.z0
     x0[7] = reference.psi
-    # guess: with the convergence term the mass estimate settles at 0 and the observer carries
-    # the payload's weight; with a fixed or gradient law, at the nominal/true mass
-    mh = 0.0 if (ctrl.mass_law == "convergence") else (
-        ctrl.nominal_mass if ctrl.mass_law == "fixed" else plant.m_l)
+    mh = hover_mass_estimate(ctrl, plant)
     dz = g - plant.m_total * g / (plant.m_q + mh)
     x0[16] = mh
     if ctrl.observer in ("ndo", "ado"):

@@ -326,3 +326,20 @@ def test_disk_phase_margin_closed_form_and_python_control(hover_Ux):
     assert m["disk"]["phase_deg"] == pytest.approx(math.degrees(2 * math.atan(a / 2)), rel=1e-9)
     _, _, dpm = control.disk_margins(L, np.logspace(-2, 3, 3000), skew=0.0)
     assert m["disk"]["phase_deg"] == pytest.approx(dpm, rel=2e-3)
+
+
+@pytest.mark.parametrize("law,m_ref", [("prior", 0.7), ("composite", None), ("fixed", 1.2)])
+def test_hover_equilibrium_mass_estimate_by_mass_law(law, m_ref):
+    # at hover (e = 0) the prior law leaks to m_prior, the composite law to the true payload;
+    # the z observer then carries the rest of the weight: (m_Q + m_hat)(g - d_hat_z) = m g
+    from analysis.loops import hover_mass_estimate
+
+    kw = {"prior": {"m_prior": m_ref}, "fixed": {"nominal_mass": m_ref}}.get(law, {})
+    obs = "ndo"
+    ctrl = make_controller("designed", mass_law=law, observer=obs, **kw)
+    expect = PLANT.m_l if m_ref is None else m_ref
+    assert hover_mass_estimate(ctrl, PLANT) == pytest.approx(expect)
+    x = equilibrium(ctrl, PLANT, hover_reference())
+    assert x[16] == pytest.approx(expect, abs=1e-9)
+    g = PLANT.g
+    assert x[19] == pytest.approx(g - PLANT.m_total * g / (PLANT.m_q + expect), abs=1e-8)
