@@ -49,7 +49,7 @@ import numpy as np
 from scipy import linalg, optimize
 
 __all__ = ["axis_system", "lmi_ellipsoid", "reachable_peak", "lmi_check", "axis_states",
-           "accel_mismatch", "l1_peak_bound", "free_response"]
+           "accel_mismatch", "l1_peak_bound", "free_response", "lmi_envelope"]
 
 XI_AXES = ("x", "y", "z")
 ETA_AXES = ("phi", "theta", "psi")
@@ -225,6 +225,25 @@ def _impulse(A, B, t_max, n):
     return X, w
 
 
+def lmi_envelope(cert: dict, x0, t) -> tuple:
+    """Bound on |x(t)|^2 from the LMI certificate for a start x0 (module docstring):
+    ``bound (1 + (V(0) - 1)_+ e^(-alpha t))`` with ``V(0) = x0'P x0`` (P scaled so that the
+    ellipsoid is V <= 1); returns (envelope over t, V(0)).
+
+    Example
+    -------
+    >>> c = lmi_ellipsoid(np.array([[-2.0]]), np.array([[1.0]]), [3.0])
+    >>> env, v0 = lmi_envelope(c, np.array([0.0]), np.array([0.0, 1.0]))
+    >>> bool(np.allclose(env, c["bound"]))
+    True
+    """
+    Pm = np.asarray(cert["P"])
+    x0 = np.asarray(x0, float)
+    v0 = float(x0 @ Pm @ x0)
+    t = np.asarray(t, float)
+    return cert["bound"] * (1 + max(v0 - 1, 0.0) * np.exp(-cert["alpha"] * t)), v0
+
+
 def l1_peak_bound(A, B, w_max, t_max: float | None = None, n: int = 8001) -> dict:
     """Per-component peak bound of ``x' = A x + B w``, ``|w_j| <= w_max[j]``, from x(0) = 0:
 
@@ -375,9 +394,7 @@ def lmi_check(run, i: int, ctrl, plant, E_xi=None, E_eta=None, W=None) -> dict:
         elif cert["P"] is None:
             holds, env, v0 = False, None, None
         else:
-            Pm = np.asarray(cert["P"])
-            v0 = float(x[0] @ Pm @ x[0])
-            env = cert["bound"] * (1 + max(v0 - 1, 0.0) * np.exp(-cert["alpha"] * (t - t[0])))
+            env, v0 = lmi_envelope(cert, x[0], t - t[0])
             holds = bool(np.all(x2 <= env * (1 + 1e-9) + 1e-15))
         bound_run = float(np.max(env)) if env is not None else math.inf
         # the per-component L1 bound (primary): |x_k(t)| <= |(e^(At) x0)_k| + p_k

@@ -56,7 +56,8 @@ def wrong_mass_helix():
     # predicted payload acceleration a_c differs from the true a_t
     sc = builtin_scenario(1)
     return run_scenario(sc.with_overrides(controllers={"c": make_controller(
-        "designed", m_hat0=0.5)}, wind=None, seed=3, t_final=4.0, log_every=1))
+        "designed", m_hat0=0.5)}, wind=None, seed=3, t_final=4.0, log_every=1,
+        window=(0.0, 4.0)))
 
 
 def test_error_model_fits_x_y_z_on_the_helix_with_the_accel_mismatch(wrong_mass_helix):
@@ -235,3 +236,47 @@ def test_l1_peak_bound_is_attained_by_a_bang_bang_input_and_tight(c, k, ko, w):
     lmi = lmi_ellipsoid(A, B, wv)
     assert lmi["bound"] >= r["bound"] / 1.2
     assert lmi["bound"] <= lmi_ellipsoid(A, B, wv, refine=False)["bound"] * (1 + 1e-6)
+
+
+def test_lmi_transient_from_outside_the_ellipsoid_against_the_exact_solution():
+    # x' = -a x + w, w = +W (worst case), x0 = 20 W/a far outside the ellipsoid: the exact
+    # x(t) = W/a + (x0 - W/a) e^(-a t) must stay under the envelope at every t; its cross term
+    # decays like e^(-a t), so an envelope decaying at 2 alpha (alpha = a here) fails.
+    from analysis.bounds import lmi_envelope
+
+    a, W = 2.0, 3.0
+    cert = lmi_ellipsoid(np.array([[-a]]), np.array([[1.0]]), [W])
+    assert cert["alpha"] == pytest.approx(a, rel=1e-2)  # scalar: alpha* = a, P = a^2/W^2
+    x0 = 20 * W / a
+    t = np.linspace(0.0, 6.0, 3001)
+    x = W / a + (x0 - W / a) * np.exp(-a * t)
+    env, v0 = lmi_envelope(cert, np.array([x0]), t)
+    assert v0 > 1
+    assert np.all(x**2 <= env * (1 + 1e-9))
+    assert np.any(x**2 > cert["bound"] * (1 + (v0 - 1) * np.exp(-2 * cert["alpha"] * t)))
+    # 3-state axis model, no input: |e^(At) x0|^2 under the envelope of a certificate for W > 0
+    A, B = axis_system(1.0, 1.0, 20.0)
+    cert = lmi_ellipsoid(A, B, [100.0, 2.6])
+    x0 = np.array([30.0, -40.0, 500.0])
+    from analysis.bounds import free_response
+
+    xs = free_response(A, x0, t)
+    env, v0 = lmi_envelope(cert, x0, t)
+    assert v0 > 1 and np.all(np.sum(xs**2, axis=1) <= env * (1 + 1e-9))
+
+
+def test_lmi_check_rate_inputs_are_the_logged_wind_force_differences():
+    # d_dot_max per axis must be sup|diff(F_w/m)|/dt of the logged wind force (log_every = 1)
+    sc = builtin_scenario(3)
+    sc = sc.with_overrides(controllers={"designed": sc.controllers["designed"]}, seed=4,
+                           log_every=1)
+    run = run_scenario(sc, t_final=0.5)
+    r = run.result
+    m = PLANT.m_q + r.series("m_l")[0, :, 0]
+    fw = r.series("wind_force")[0]
+    dxi = np.abs(np.diff(fw[:, :3] / m[:, None], axis=0)).max(axis=0) / sc.dt
+    deta = np.abs(np.diff(fw[:, 5:8] / np.array(PLANT.inertia), axis=0)).max(axis=0) / sc.dt
+    out = lmi_check(run, 0, sc.controllers["designed"], sc.plant)
+    got = [out["axes"][ax]["inputs"]["d_dot_max"] for ax in ("x", "y", "z", "phi", "theta",
+                                                             "psi")]
+    np.testing.assert_allclose(got, np.concatenate([dxi, deta]), rtol=1e-9)

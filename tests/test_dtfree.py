@@ -157,3 +157,18 @@ def test_smoothed_wind_E_is_the_stated_quantile_of_the_sup_over_the_horizon():
     assert np.all((ratio > 0.9) & (ratio < 1.15)), ratio
     old = 4.5 * np.asarray(E["std_rate"][:3])
     assert np.all((sup > old).sum(axis=0) >= 25)
+
+
+def test_mean_square_axis_ito_term_against_the_stationary_covariance():
+    # only the Ito (diffusion) term: d|x|^2 = [x'(A + A')x + E|sigma|^2] dt + ..., so
+    # beta/alpha = E|sigma|^2 / -lambda_max(A + A') exactly, and it must lie above the exact
+    # stationary E|x|^2 = trace(S), A S + S A' + sigma^2 e3 e3' = 0 (dropping the Ito term
+    # gives 0 and fails)
+    from analysis.dtfree import mean_square_axis
+
+    A = np.array([[-1.0, 1.0, 0.0], [-1.0, -1.0, -1.0], [0.0, 0.0, -20.0]])
+    r = mean_square_axis(1.0, 1.0, 20.0, 0.0, 4.0, 0.0)
+    assert r["bound"] == pytest.approx(4.0 / -np.linalg.eigvalsh(A + A.T).max(), rel=1e-12)
+    e3 = np.array([0.0, 0.0, 1.0])
+    S = linalg.solve_continuous_lyapunov(A, -4.0 * np.outer(e3, e3))
+    assert r["bound"] >= np.trace(S) > 0
