@@ -415,6 +415,14 @@ def lmi_check(run, i: int, ctrl, plant, E_xi=None, E_eta=None, W=None) -> dict:
         axes[ax]["lmi_holds"] = axes[ax]["holds"]
         axes[ax]["holds"] = bool(axes[ax]["holds"] and l1_holds)
     tm = run.result.meta.get("thrust_model", getattr(run.scenario, "thrust_model", "commanded"))
+    from .lyapunov import assumption4
+
+    a4 = assumption4(run.scenario.wind)
+    label = ("after-the-fact, for inputs within the stated per-axis bounds (taken from this "
+             "run)" + ("" if a4["holds"] else "; Assumption 4 fails (Dryden filters of "
+                       "relative degree 1): sup|d_dot| is a property of the step dt, so this "
+                       "is a bound for this run's sampled inputs, not a certificate for the "
+                       "wind model"))
     return {"holds": all(v["holds"] for v in axes.values()), "status": "finished",
             "primary": "l1_bound",
             "primary_note": "per-component L1 (impulse-response) peak bound, exact per "
@@ -427,5 +435,6 @@ def lmi_check(run, i: int, ctrl, plant, E_xi=None, E_eta=None, W=None) -> dict:
                           if tm != "commanded" else "commanded thrust model: the error model "
                                                     "is exact up to the held wind",
             "quantity": "|(e1, e2, d_tilde)|^2 per axis (the axis's part of Theorem 1's e)",
-            "certified_for": "inputs within the stated per-axis bounds (taken from this run)",
+            "certified_for": label,
+            "certified": bool(a4["holds"] and tm == "commanded"),
             "axes": axes}

@@ -311,7 +311,8 @@ def peak_to_peak_bound(run, i: int, ctrl, plant) -> dict:
                    "inputs": {"d_max": D, "w_m_max": W}, "d_tilde_peak_bound": b["peaks"][2],
                    "d_tilde_simulated_peak": float(np.nanmax(np.abs(a["x"][:, 2])))}
     return {"holds": all(v["holds"] for v in out.values()), "axes": out,
-            "certified_for": "|d_i| <= sup|d_i| and |w_m| <= sup|w_m| of this run; dt-free"}
+            "certified_for": "after-the-fact, for inputs within the stated bounds: |d_i| <= "
+                             "sup|d_i| and |w_m| <= sup|w_m| of this run; dt-free"}
 
 
 def dt_free_summary(run, i: int, ctrl, plant, gains=None) -> dict:

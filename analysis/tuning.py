@@ -1,5 +1,6 @@
-"""Gain search minimising Theorem 1's bound 2b/a (cvxpy), and a tighter certified bound from
-invariant-ellipsoid LMIs (cvxpy SDP), compared on re-simulated runs.
+"""Gain search minimising Theorem 1's bound 2b/a (cvxpy), and tighter peak bounds (per-axis L1
+impulse-response bounds; invariant-ellipsoid LMIs, cvxpy SDP, as cross-check) compared on
+re-simulated runs: after the fact, for inputs within the bounds taken from each run.
 
 The gain search
 ---------------

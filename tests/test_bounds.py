@@ -280,3 +280,13 @@ def test_lmi_check_rate_inputs_are_the_logged_wind_force_differences():
     got = [out["axes"][ax]["inputs"]["d_dot_max"] for ax in ("x", "y", "z", "phi", "theta",
                                                              "psi")]
     np.testing.assert_allclose(got, np.concatenate([dxi, deta]), rtol=1e-9)
+
+
+def test_lmi_check_says_after_the_fact_and_not_certified_when_assumption4_fails():
+    sc = builtin_scenario(3)
+    run = run_scenario(sc.with_overrides(controllers={"designed": sc.controllers["designed"]}),
+                       t_final=0.3)
+    out = lmi_check(run, 0, sc.controllers["designed"], sc.plant)
+    assert out["certified"] is False  # Dryden wind: Assumption 4 fails
+    assert out["certified_for"].startswith("after-the-fact")
+    assert "Assumption 4 fails" in out["certified_for"]

@@ -120,19 +120,22 @@ def _lmi_block(th):
         return None
     if not lm["axes"]:
         return paragraph(f"LMI bound: no bound claim, the run {lm['status']}.")
-    rows = [[ax, fmt(v["bound"]), fmt(v["ultimate_bound"]), fmt(v["simulated_peak"]),
+    rows = [[ax, fmt(v.get("l1_bound")), fmt(v["bound"]), fmt(v["ultimate_bound"]),
+             fmt(v["simulated_peak"]),
              fmt(v["reachable_peak"]), fmt(v["inputs"]["d_dot_max"]),
              fmt(v["inputs"].get("w_m_max")) if "w_m_max" in v["inputs"] else "-",
              verdict_cell("holds" if v["holds"] else "does not hold")]
             for ax, v in lm["axes"].items()]
-    return table(["Axis", "LMI bound", "Ultimate bound", "Simulated peak", "Reachable peak",
-                  m("sup|dot(d)|"), m("sup|w_m|"), "Bound holds"], rows,
-                 "LMI (invariant-ellipsoid) bound on |(e1, e2, d_tilde)|^2 of each axis, "
+    return table(["Axis", "L1 bound", "LMI bound", "Ultimate bound", "Simulated peak",
+                  "Reachable peak", m("sup|dot(d)|"), m("sup|w_m|"), "Bound holds"], rows,
+                 "L1 (impulse-response) peak bound (primary, within ~1.1x of the reachable "
+                 "peak) and LMI (invariant-ellipsoid) bound (cross-check) on "
+                 "|(e1, e2, d_tilde)|^2 of each axis, "
                  "corrected error model, inputs taken from this run (after the fact): look at "
                  "the simulated peak against the bound; 'holds' asks it at every logged time. "
                  f"{lm['certified_for']}.",
-                 units=["", "mixed", "mixed", "mixed", "mixed", "per s", "m/s^2", ""],
-                 align="lrrrrrrl", size=7.5)
+                 units=["", "mixed", "mixed", "mixed", "mixed", "mixed", "per s", "m/s^2", ""],
+                 align="lrrrrrrrl", size=7.5)
 
 
 def _dtfree_blocks(th):
@@ -307,7 +310,8 @@ def chapter_theorem(r):
               "shrinks (about sqrt(10) per decade): d has no bounded derivative, Assumption 4 "
               "fails, and 2b/a is as large as the step makes it.",
               units=["s", "m/s^3", "rad/s^3"]),
-        heading("Certified bounds beside simulation"),
+        heading("Bounds beside simulation (after the fact, for inputs within the stated "
+                "bounds)"),
         _lmi_block(th),
         *_dtfree_blocks(th),
         figure(lambda: plots.fig_theorem(th), "e(t) of Theorem 1 along Scenario 3 (designed "
@@ -342,7 +346,9 @@ def chapter_tuning(r):
     af = tu["after_the_fact"]
     crow = [["2b/a (search's K, E)", fmt(tu["bound_paper"]), fmt(tu["bound_tuned"]), "mixed"],
             ["2b/a after the fact (tuned run's own K, E)", "-", fmt(af["bound"]), "mixed"],
-            ["LMI bound (certified for the run's inputs)", fmt(tu["lmi_bound_paper"]),
+            ["L1 peak bound (after the fact, run's inputs)", fmt(tu.get("l1_bound_paper")),
+             fmt(tu.get("l1_bound_tuned")), "mixed"],
+            ["LMI bound (cross-check; after the fact)", fmt(tu["lmi_bound_paper"]),
              fmt(tu["lmi_bound_tuned"]), "mixed"],
             ["simulated peak e (window)", fmt(tu["simulated_peak_error_paper"]),
              fmt(tu["simulated_peak_error_tuned"]), "mixed"]]
@@ -377,9 +383,9 @@ def chapter_tuning(r):
                   "gains a secondary LP picks the least normalised gain norm. "
                   f"Objective: {tu['objective']}. Assumption 4 "
                   f"{'holds' if a4['holds'] else 'fails'} for this wind, so the objective is a "
-                  "figure of merit at the step dt, not a guarantee. The LMI bound certifies an "
-                  "invariant ellipsoid of each axis's error dynamics with the run's input "
-                  "bounds."),
+                  "figure of merit at the step dt, not a guarantee. The L1 peak bound and the "
+                  "LMI (invariant-ellipsoid) bound of each axis's error dynamics are after the "
+                  "fact, for inputs within the bounds taken from each run."),
         table(["Solver", "Status", "DQCP bisection bound", "Relative gap", "Min slack"],
               [[tu["solver"], tu["status"], fmt(tu["dqcp_check"]["bound"], 8),
                 fmt(tu["dqcp_check"]["relative_gap"], 2), fmt(tu["min_constraint_slack"], 3)]],

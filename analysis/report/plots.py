@@ -82,11 +82,13 @@ def fig_theorem(th):
 def fig_bounds(tu):
     """Bounds on e (2b/a, LMI) and the simulated peak, paper against tuned gains."""
     fig, ax = plt.subplots(figsize=(WIDTH, 3.0), constrained_layout=True)
-    labels = ["2b/a", "LMI bound", "simulated peak e"]
-    p = [tu["bound_paper"], tu["lmi_bound_paper"], tu["simulated_peak_error_paper"]]
-    q = [tu["bound_tuned"], tu["lmi_bound_tuned"], tu["simulated_peak_error_tuned"]]
+    labels = ["2b/a", "L1 peak bound", "LMI bound", "simulated peak e"]
+    p = [tu["bound_paper"], tu.get("l1_bound_paper"), tu["lmi_bound_paper"],
+         tu["simulated_peak_error_paper"]]
+    q = [tu["bound_tuned"], tu.get("l1_bound_tuned"), tu["lmi_bound_tuned"],
+         tu["simulated_peak_error_tuned"]]
     p, q = ([np.nan if v is None else v for v in x] for x in (p, q))  # a diverged run: no bar
-    x = np.arange(3)
+    x = np.arange(len(labels))
     ax.bar(x - 0.2, p, 0.4, label="paper gains (Table 3)", color=COLORS["designed"])
     ax.bar(x + 0.2, q, 0.4, label="tuned gains", color=COLORS["smc"])
     ax.set_yscale("log")
@@ -95,7 +97,8 @@ def fig_bounds(tu):
     ax.grid(False)
     ax.grid(alpha=0.3, axis="y", which="major")
     ax.legend()
-    ax.set_title("Certified bounds and simulated peak (Scenario 3, metric window)")
+    ax.set_title("Bounds (after the fact, for inputs within the stated bounds) and simulated "
+                 "peak (Scenario 3, metric window)")
     return fig
 
 
