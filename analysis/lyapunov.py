@@ -9,7 +9,12 @@ Reading ``corrected`` (derivation)
 Write m = m_Q + m_L, W the bracket of Eq. (18) (it contains ``g e3 - d_hat``), a the predicted
 payload acceleration and ``phi = W + l a`` (the regressor the proof needs). With U of Eq. (18),
 ``U - m_L l a = m W - m_tilde phi`` and the model ``m xi_ddot = U - m_L l a - m g e3 + m d``
-give ``xi_ddot = W - g e3 + d - m_tilde phi/m``. Hence
+give ``xi_ddot = W - g e3 + d - m_tilde phi/m`` when the plant's payload acceleration equals
+the controller's prediction a. In general the plant moves with the true a_t, adding
+``+ m_L l (a_t - a)/m`` to xi_ddot (an input entering exactly like ``-m_tilde phi/m``; zero at
+hover and at steady swing). The LMI, peak-to-peak and mean-square bounds of
+:mod:`analysis.bounds` and :mod:`analysis.dtfree` carry it; the constants a, b below (like the
+paper's) assume a_t = a and so apply only where that holds. Hence
 
 * ``e_xi1' = e_xi2 - c1 e_xi1``, ``e_xi2' = -e_xi1 - k1 e_xi2 - d_tilde + m_tilde phi/m``;
 * the observer (15) gives ``d_hat' = k3 (xi_ddot - W + g e3 - d_hat)``, so
@@ -138,12 +143,15 @@ def conditions(gains: Gains, plant: PlantParams, m_l_max: float | None = None) -
 
 
 def bound_constants(gains: Gains, plant: PlantParams, K_min: float, K_max: float,
-                    E_xi: float, E_eta: float, m_l: float | None = None) -> dict:
+                    E_xi: float, E_eta: float, m_l: float | None = None,
+                    m_l_M: float | None = None) -> dict:
     """a, b and the ultimate bound 2b/a of Theorem 1.
 
     ``a = min_i min{c1i, c2i, k1i - 1/2, k2i - 1/2, k3i - M, k4i - 1, K_min (gamma - 1)/2}``,
     ``b = K_max gamma m_L^2 / 2 + E_xi^2 / 2 + E_eta^2 / 2``. ``bound`` is 2b/a (on e), ``b/a``
-    the bound on V. ``a <= 0`` (a condition fails) gives ``bound = inf``.
+    the bound on V. ``a <= 0`` (a condition fails) gives ``bound = inf``. ``m_l`` is the payload
+    of ``m_L^2`` in b (its heaviest), ``m_l_M`` the payload of M (its lightest, the worst case
+    for k3 - M, as in :func:`conditions`); ``m_l_M`` None uses ``m_l`` (one payload).
 
     Examples
     --------
@@ -152,7 +160,7 @@ def bound_constants(gains: Gains, plant: PlantParams, K_min: float, K_max: float
     0.5
     """
     m_l = plant.m_l if m_l is None else m_l
-    M = theorem_M(plant, m_l)
+    M = theorem_M(plant, m_l if m_l_M is None else m_l_M)
     gam = gains.gamma2 / gains.gamma1
     terms = {"c1": min(gains.c1), "c2": min(gains.c2), "k1 - 1/2": min(gains.k1) - 0.5,
              "k2 - 1/2": min(gains.k2) - 0.5, "k3 - M": min(gains.k3) - M,
@@ -274,10 +282,14 @@ def assumption4(wind: WindParams | None, tau: float | None = None) -> dict:
     * no wind, or a constant mean wind: d is constant, holds with E = 0;
     * Dryden turbulence: white noise through the Eq. (8) filters. A filter of relative degree 1
       gives a gust that is continuous but nowhere differentiable (its "derivative" has a white-
-      noise part), and the drag map of Eq. (9) is C^1, so d has no derivative: fails.
-      With relative degree >= 2 (e.g. an extra roll-off ``1/(tau s + 1)``, ``tau`` given), d is
-      C^1 and d_dot is a stationary Gaussian process: bounded on a finite horizon with
-      probability one, but by no deterministic E: holds only "in probability" (E a quantile).
+      noise part), and the translational drag map of Eq. (9) (lambda V|V|) is C^1, so d has no
+      derivative: fails. (The swing rows of Eq. (9), sign(V_y) sqrt(V_y^2 + V_z^2), are not
+      even continuous in V; a payload switch makes d = F_w/(m_Q + m_L) jump, so A4 also fails
+      at each switch.) With relative degree >= 2 (an extra roll-off ``1/(tau s + 1)``, ``tau``
+      given), d is C^1 in the translational rows and ``d_dot = 2 k |g_s| g_s'`` is a product
+      of Gaussians (heavy-tailed, not Gaussian): bounded on a finite horizon with probability
+      one, but by no deterministic E: holds only "in probability", E a stated quantile of
+      sup|d_dot| over the horizon (:func:`analysis.dtfree.smoothed_rate_bound`).
 
     Returns ``{"holds": bool, "why": str, "relative_degrees": {...}}``.
     """
@@ -291,12 +303,14 @@ def assumption4(wind: WindParams | None, tau: float | None = None) -> dict:
         bad = sorted(k for k, v in rd.items() if v + extra < 2)
         return {"holds": False, "in_probability": False, "relative_degrees": rd,
                 "why": f"Dryden filters {bad} have relative degree 1: the gusts (and d, through "
-                       "the C^1 drag map of Eq. 9) are continuous but nowhere differentiable, "
+                       "the C^1 translational drag map of Eq. 9) are continuous but nowhere "
+                       "differentiable, "
                        "so no E bounds |d_dot|; a finite-difference E grows like dt^-1/2"}
     return {"holds": True, "in_probability": True, "relative_degrees": rd,
             "why": f"with the extra roll-off (tau = {tau:g} s) every filter has relative degree "
-                   ">= 2: d is C^1, d_dot Gaussian; E is a high quantile of sup|d_dot| on the "
-                   "horizon, not a deterministic bound"}
+                   ">= 2: d is C^1 (translational rows), d_dot = 2k|g_s|g_s' a product of "
+                   "Gaussians (heavy-tailed); E is a stated quantile (0.99) of sup|d_dot| over "
+                   "the horizon, exceeded with probability ~1 %: not a deterministic bound"}
 
 
 def K_series(res: SimResult, i: int, plant: PlantParams) -> np.ndarray:
@@ -335,7 +349,7 @@ def disturbance_rate_bounds(wind: WindParams | None, plant: PlantParams, dt: flo
     """sup |d_dot| of the run's wind (same seed, same draws as the simulator) at step dt and at
     coarser steps (the series subsampled by ``factors``): E_xi, E_eta [per s^3, rad/s^3], the
     norms Theorem 1 uses, and ``xi_axes``/``eta_axes``, the per-axis bounds the LMIs use."""
-    if wind is None or (wind.w20 == 0 and wind.mean_wind == 0):
+    if wind is None or wind.w20 == 0:  # no turbulence: d constant (mean wind or none)
         return {"xi": 0.0, "eta": 0.0, "xi_axes": np.zeros(3), "eta_axes": np.zeros(3),
                 "by_step": {}}
     n = int(round(t_final / dt)) + 1
@@ -455,12 +469,13 @@ def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | Non
     Ks = K_series(res, idx, plant)
     Ks = Ks[np.isfinite(Ks)]
     K_min, K_max = (float(Ks.min()), float(Ks.max())) if Ks.size else (math.nan, math.nan)
-    consts = bound_constants(gains, plant, K_min, K_max, E["xi"], E["eta"], m_l=max(masses))
+    consts = bound_constants(gains, plant, K_min, K_max, E["xi"], E["eta"], m_l=max(masses),
+                             m_l_M=min(masses))
     emp = empirical_check(es["t"][ok], es["e"][ok], consts["bound"], status, float(res.t_end[idx]))
     printed = {"conditions": conds, "satisfied": all(c["holds"] for c in conds),
                "a": consts["a"], "b": consts["b"], "bound": consts["bound"],
                "a_terms": consts["a_terms"], "a_limited_by": consts["a_limited_by"],
-               "M": consts["M"], "K": {"min": K_min, "max": K_max},
+               "M": consts["M"], "M_at_m_l_kg": min(masses), "K": {"min": K_min, "max": K_max},
                "regressor": "logged U_bar + l a (the controller's ubar_form)"}
     printed["verdict"] = _verdict(A4, printed, emp)
     # corrected reading
@@ -553,9 +568,11 @@ def print_summary(out) -> None:
               f"{emp['max_e_after_t_prime']:.4g} (max e overall {emp['max_e']:.4g})")
     if "lmi" in out:
         lm = out["lmi"]
-        print(f"  LMI bound ({lm['status']}): holds = {lm['holds']}")
+        print(f"  L1 peak bound (primary) and LMI bound (cross-check), after-the-fact inputs "
+              f"({lm['status']}): holds = {lm['holds']}")
         for ax, v in lm["axes"].items():
-            print(f"      {ax}: bound {v['bound']:.4g}, simulated peak {v['simulated_peak']:.4g}")
+            print(f"      {ax}: L1 {_f(v.get('l1_bound'))}, LMI {v['bound']:.4g}, simulated "
+                  f"peak {v['simulated_peak']:.4g}")
 
 
 def errata_lines() -> list:
@@ -594,12 +611,15 @@ def report_lines(out) -> list:
                                             for s, v in E["by_step"].items()) + ")")
     if "lmi" in out and out["lmi"]["axes"]:
         lm = out["lmi"]
-        L += ["", f"LMI bound on |(e1, e2, d_tilde)|^2 per axis, corrected error model, inputs "
-                  f"from this run: holds = {lm['holds']}",
-              f"    {'axis':<7}{'bound':>12}{'simulated peak':>16}{'reachable peak':>16}"]
+        L += ["", "Peak bounds on |(e1, e2, d_tilde)|^2 per axis, corrected error model "
+                  "(mass and payload-acceleration mismatch inputs): L1 impulse-response bound "
+                  "(primary), LMI ellipsoid (cross-check); after-the-fact, for inputs within "
+                  f"the bounds taken from this run: holds = {lm['holds']}",
+              f"    {'axis':<7}{'L1 bound':>12}{'LMI bound':>12}{'simulated peak':>16}"
+              f"{'reachable peak':>16}"]
         for ax, v in lm["axes"].items():
-            L.append(f"    {ax:<7}{v['bound']:12.4g}{v['simulated_peak']:16.4g}"
-                     f"{v['reachable_peak']:16.4g}")
+            L.append(f"    {ax:<7}{_f(v.get('l1_bound')):>12}{v['bound']:12.4g}"
+                     f"{v['simulated_peak']:16.4g}{v['reachable_peak']:16.4g}")
     d = out.get("dt_free")
     if d and d.get("peak_to_peak"):
         L += ["", "dt-free bounds (analysis/dtfree.py), per axis, beside simulation:",
@@ -613,6 +633,10 @@ def report_lines(out) -> list:
         sw = d.get("smoothed_wind")
         if sw:
             L.append(f"    smoothed wind (tau = {sw['tau_s']:.3g} s): E_xi {sw['E_xi']:.4g}, "
-                     f"E_eta {sw['E_eta']:.4g} (model property, dt-free); corrected 2b/a "
-                     f"with it {_f(sw['corrected_bound'])}")
+                     f"E_eta {sw['E_eta']:.4g} = the {sw.get('quantile', 0.99):g} quantile "
+                     f"of sup|d_dot| over {_f(sw.get('horizon_s'), 'g')} s (model property, "
+                     f"dt-free; exceeded with probability "
+                     f"~{_f(sw.get('exceedance_probability'), '.2g')}); corrected 2b/a with "
+                     f"it {_f(sw['corrected_bound'])}: probabilistic, certifies nothing "
+                     "deterministic")
     return L

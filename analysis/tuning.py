@@ -1,5 +1,6 @@
-"""Gain search minimising Theorem 1's bound 2b/a (cvxpy), and a tighter certified bound from
-invariant-ellipsoid LMIs (cvxpy SDP), compared on re-simulated runs.
+"""Gain search minimising Theorem 1's bound 2b/a (cvxpy), and tighter peak bounds (per-axis L1
+impulse-response bounds; invariant-ellipsoid LMIs, cvxpy SDP, as cross-check) compared on
+re-simulated runs: after the fact, for inputs within the bounds taken from each run.
 
 The gain search
 ---------------
@@ -25,7 +26,8 @@ The LMI bound
 Per axis the corrected error dynamics (:mod:`analysis.bounds`, derived in
 :mod:`analysis.lyapunov`) are linear: ``x = (e1, e2, d_tilde)``, ``e1' = -c e1 + e2``,
 ``e2' = -e1 - k e2 - d_tilde + w_m``, ``d_tilde' = -k_o d_tilde + d_dot + k_o w_m`` with
-``|d_dot| <= E`` and the mass-coupling input ``w_m = m_tilde (W + l a)_i/(m_Q + m_L)``,
+``|d_dot| <= E`` and the mass-coupling input ``w_m = (m_tilde (W + l a) + m_L l (a_t - a))_i/m``
+(m = m_Q + m_L; a the controller's predicted, a_t the true payload acceleration),
 ``|w_m| <= W`` (zero on attitude axes). Earlier versions fed w_m into d_tilde' with gain 1 and
 took the printed U_bar as regressor; on a hover run with a wrong initial mass estimate the
 simulated error then exceeded that "certified" bound (ERRATA page).
@@ -83,7 +85,14 @@ class Limits:
     E_xi: float | None = None
     E_eta: float | None = None
     m_l: float = 1.5
+    m_l_min: float | None = None
     extra: tuple = field(default_factory=tuple)
+
+    @property
+    def m_l_M(self) -> float:
+        """Payload at which Theorem 1's M is evaluated: the lightest (``m_l_min``, default
+        ``m_l``); ``m_l`` (the heaviest) is the one of m_L^2 in b."""
+        return self.m_l if self.m_l_min is None else self.m_l_min
 
     def __post_init__(self):
         for f in fields(self):
@@ -323,7 +332,7 @@ def search_gains(lim: Limits, plant: PlantParams, K_min: float, K_max: float, E_
     binding constraint of the returned gains, and ``primary_gains``. Raises
     :class:`InfeasibleLimits` naming the conflicting constraints.
     """
-    M = theorem_M(plant, lim.m_l)
+    M = theorem_M(plant, lim.m_l_M)
     names, rows, terms = _constraints(lim, M, K_min)
     n = len(names)
     beta0 = E_xi**2 / 2 + E_eta**2 / 2
@@ -353,7 +362,8 @@ def search_gains(lim: Limits, plant: PlantParams, K_min: float, K_max: float, E_
         raise ValueError(f"secondary={secondary!r} is not valid; valid values: "
                          "['min_gain_norm', None]")
     gains = _gains_of(x, names, lim.gamma1)
-    check = bound_constants(gains, plant.replace(m_l=lim.m_l), K_min, K_max, E_xi, E_eta)
+    check = bound_constants(gains, plant.replace(m_l=lim.m_l), K_min, K_max, E_xi, E_eta,
+                            m_l_M=lim.m_l_M)
     slack = min(h - vec @ x for vec, h, _ in rows)
     a_binding = [k for k, v in check["a_terms"].items() if abs(v - check["a"]) <= 1e-7 * max(
         1.0, abs(check["a"]))]
@@ -369,8 +379,11 @@ def search_gains(lim: Limits, plant: PlantParams, K_min: float, K_max: float, E_
             if secondary else None}
 
 
-def bound_of(gains: Gains, plant: PlantParams, K_min, K_max, E_xi, E_eta, m_l) -> float:
-    return bound_constants(gains, plant.replace(m_l=m_l), K_min, K_max, E_xi, E_eta)["bound"]
+def bound_of(gains: Gains, plant: PlantParams, K_min, K_max, E_xi, E_eta, m_l,
+             m_l_M: float | None = None) -> float:
+    """Printed 2b/a with m_L^2 at ``m_l`` and M at ``m_l_M`` (default ``m_l``)."""
+    return bound_constants(gains, plant.replace(m_l=m_l), K_min, K_max, E_xi, E_eta,
+                           m_l_M=m_l_M)["bound"]
 
 
 def lmi_axis_bound(c: float, k: float, ko: float, E: float, W: float = 0.0,
@@ -395,7 +408,8 @@ def lmi_bound(gains: Gains, E_xi_axes, E_eta_axes, W_axes=(0.0, 0.0, 0.0), m_til
     """Sum of the per-axis LMI bounds over x, y, z, phi, theta, psi, plus the mass term of e.
 
     ``E_*_axes``: per-axis bounds of |d_dot|; ``W_axes``: per-axis bounds of the mass-coupling
-    input m_tilde (W + l a)_i / (m_Q + m_L) (corrected model, :mod:`analysis.bounds`);
+    input (m_tilde (W + l a) + m_L l (a_t - a))_i / (m_Q + m_L) (corrected model,
+    :mod:`analysis.bounds`);
     ``m_tilde_max``: bound of |m_tilde|.
     """
     axes = []
@@ -414,7 +428,7 @@ def lmi_bound(gains: Gains, E_xi_axes, E_eta_axes, W_axes=(0.0, 0.0, 0.0), m_til
 def _precheck(lim: Limits, plant: PlantParams) -> None:
     """Refuse limits that admit no gains before any simulation (the constraints do not depend
     on K or E); raises :class:`InfeasibleLimits` naming the conflicting constraints."""
-    names, rows, terms = _constraints(lim, theorem_M(plant, lim.m_l), 1.0)
+    names, rows, terms = _constraints(lim, theorem_M(plant, lim.m_l_M), 1.0)
     n = len(names)
     x = cp.Variable(n)
     G = np.array([r[0] for r in rows])
@@ -466,14 +480,15 @@ def _run_inputs(run, plant, masses, seed, sc):
     return {"K_min": float(Ks.min()), "K_max": float(Ks.max()), "E": E, "lmi": lm}
 
 
-def _lmi_total(lm, run, plant, gamma1):
-    """Sum of the per-axis LMI bounds plus the mass term sup m_tilde^2/(gamma1 m_min) of e."""
+def _lmi_total(lm, run, plant, gamma1, key="bound"):
+    """Sum of the per-axis LMI bounds (``key = "l1_bound"``: the L1 peak bounds) plus the mass
+    term sup m_tilde^2/(gamma1 m_min) of e."""
     if not lm["axes"]:
         return math.nan
     r = run.result
     mt = np.nanmax(np.abs(r.series("m_l")[0, :, 0] - r.series("m_hat")[0, :, 0]))
     m_min = plant.m_q + float(np.nanmin(r.series("m_l")[0, :, 0]))
-    return float(sum(a["bound"] for a in lm["axes"].values()) + mt**2 / (gamma1 * m_min))
+    return float(sum(a[key] for a in lm["axes"].values()) + mt**2 / (gamma1 * m_min))
 
 
 def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: int = 1) -> dict:
@@ -500,7 +515,7 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
         return run_scenario(s, t_final=t_final)
 
     _precheck(Limits(**{**{f.name: getattr(lim, f.name) for f in fields(Limits)},
-                        "m_l": max(masses)}), plant)
+                        "m_l": max(masses), "m_l_min": min(masses)}), plant)
     run_p = run_with(paper)
     inp_p = _run_inputs(run_p, plant, masses, seed, sc)
     tf = run_p.result.meta["t_final"]
@@ -510,13 +525,13 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
     E_xi = lim.E_xi if lim.E_xi is not None else E["xi"]
     E_eta = lim.E_eta if lim.E_eta is not None else E["eta"]
     lim = Limits(**{**{f.name: getattr(lim, f.name) for f in fields(Limits)},
-                    "m_l": max(masses)})
+                    "m_l": max(masses), "m_l_min": min(masses)})
     found = search_gains(lim, plant, K_min, K_max, E_xi, E_eta)
     tuned = found["gains"]
     run_t = run_with(tuned)
     inp_t = _run_inputs(run_t, plant, masses, seed, sc)
     after = bound_constants(tuned, plant.replace(m_l=lim.m_l), inp_t["K_min"], inp_t["K_max"],
-                            inp_t["E"]["xi"], inp_t["E"]["eta"])
+                            inp_t["E"]["xi"], inp_t["E"]["eta"], m_l_M=lim.m_l_M)
 
     def sim_stats(run):
         s = controller_summary(run, 0)
@@ -536,7 +551,7 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
           "primary_vertex": _hover_swing(ctrl_d.replace(gains=found["primary_gains"]), plant)}
     lmi_p = _lmi_total(inp_p["lmi"], run_p, plant, paper.gamma1)
     lmi_t = _lmi_total(inp_t["lmi"], run_t, plant, tuned.gamma1)
-    b_paper = bound_of(paper, plant, K_min, K_max, E_xi, E_eta, lim.m_l)
+    b_paper = bound_of(paper, plant, K_min, K_max, E_xi, E_eta, lim.m_l, lim.m_l_M)
     m_min = plant.m_q + min(masses)
     a4 = assumption4(sc.wind)
     return {
@@ -545,7 +560,8 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
         "secondary_objective": found["secondary_objective"],
         "objective": "printed 2b/a of Theorem 1 (K, E from the paper gains' Scenario 3 run)",
         "assumption_4": a4,
-        "conditions_satisfied": all(c["holds"] for c in conditions(tuned, plant, lim.m_l)),
+        "conditions_satisfied": all(c["holds"] for c in conditions(tuned, plant, lim.m_l_M)),
+        "M": theorem_M(plant, lim.m_l_M), "M_at_m_l_kg": lim.m_l_M,
         "corrected_conditions_satisfied": all(c["holds"] for c in
                                               corrected_conditions(tuned, m_min)),
         "bound_paper": b_paper, "bound_tuned": found["bound"],
@@ -558,6 +574,11 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
             "a": after["a"], "b": after["b"], "bound": after["bound"],
             "lmi": inp_t["lmi"]},
         "lmi_bound_paper": lmi_p, "lmi_bound_tuned": lmi_t,
+        "l1_bound_paper": _lmi_total(inp_p["lmi"], run_p, plant, paper.gamma1, "l1_bound"),
+        "l1_bound_tuned": _lmi_total(inp_t["lmi"], run_t, plant, tuned.gamma1, "l1_bound"),
+        "bounds_label": "after-the-fact, for inputs within the bounds taken from each run "
+                        "(Assumption 4 " + ("holds" if a4["holds"] else "fails: the finite-"
+                        "difference E is a property of the step") + ")",
         "lmi_detail": {"paper": inp_p["lmi"], "tuned": inp_t["lmi"],
                        "note": "each run's LMI bound with that run's own inputs (corrected "
                                "error model, analysis.bounds); totals add the mass term"},
@@ -586,7 +607,10 @@ def print_summary(out) -> None:
         print(f"  {k} = {[round(v, 4) for v in g[k]]}")
     print(f"  gamma1 = {g['gamma1']:.4g}, gamma2 = {g['gamma2']:.4g}")
     print(f"  2b/a: paper {out['bound_paper']:.6g}, tuned {out['bound_tuned']:.6g}")
-    print(f"  LMI bound: paper {out['lmi_bound_paper']:.6g}, tuned {out['lmi_bound_tuned']:.6g}")
+    print(f"  L1 peak bound (primary): paper {out['l1_bound_paper']:.6g}, tuned "
+          f"{out['l1_bound_tuned']:.6g}; LMI bound (cross-check): paper "
+          f"{out['lmi_bound_paper']:.6g}, tuned {out['lmi_bound_tuned']:.6g}; "
+          f"{out['bounds_label']}")
     print(f"  simulated peak e (window): paper {out['simulated_peak_error_paper']:.6g}, tuned "
           f"{out['simulated_peak_error_tuned']:.6g}")
     print(f"  secondary objective: {out['secondary_objective']}")

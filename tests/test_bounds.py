@@ -50,6 +50,58 @@ def test_observer_error_equation_corrected_fits_paper_does_not(wrong_mass_hover)
     assert np.abs(rate - paper).max() > 0.5 * scale
 
 
+@pytest.fixture(scope="module")
+def wrong_mass_helix():
+    # the helix of scenario 1, no wind, m_hat(0) = 0.5 kg: the payload swings, so the
+    # predicted payload acceleration a_c differs from the true a_t
+    sc = builtin_scenario(1)
+    return run_scenario(sc.with_overrides(controllers={"c": make_controller(
+        "designed", m_hat0=0.5)}, wind=None, seed=3, t_final=4.0, log_every=1,
+        window=(0.0, 4.0)))
+
+
+def test_error_model_fits_x_y_z_on_the_helix_with_the_accel_mismatch(wrong_mass_helix):
+    # numerically differentiated e2 and d_tilde of the simulation against the corrected model
+    # x' = A x + B (0, w_m); w_m = m_tilde phi/m + m_L l (a_t - a_c)/m. Without the
+    # acceleration-mismatch part the x/y residual is ~45 % of the rate (review finding 1).
+    from analysis.bounds import axis_states
+
+    run = wrong_mass_helix
+    r, ctrl = run.result, run.scenario.controllers["c"]
+    st = axis_states(r, 0, PLANT, ctrl)
+    g = ctrl.gains
+    s = slice(10, -10)
+    for j, ax in enumerate("xyz"):
+        a = st["axes"][ax]
+        x = a["x"]
+        rate = np.gradient(x, r.t, axis=0)[s]
+        A, B = axis_system(g.c1[j], g.k1[j], g.k3[j])
+        pred = (x @ A.T + np.outer(a["w_m"], B[:, 1]))[s]
+        old = (x @ A.T + np.outer(a["w_mass"], B[:, 1]))[s]
+        for k in (1, 2):  # e2' and d_tilde'
+            scale = np.abs(rate[:, k]).max()
+            assert scale > 0.1, (ax, k)
+            assert np.abs(rate[:, k] - pred[:, k]).max() < 3e-3 * scale, (ax, k)
+        if ax != "z":
+            assert np.abs(rate[:, 2] - old[:, 2]).max() > 0.2 * np.abs(rate[:, 2]).max(), ax
+
+
+def test_lmi_and_l1_bounds_hold_on_the_helix(wrong_mass_helix):
+    from analysis.dtfree import peak_to_peak_bound
+
+    run = wrong_mass_helix
+    ctrl = run.scenario.controllers["c"]
+    out = lmi_check(run, 0, ctrl, PLANT)
+    p2p = peak_to_peak_bound(run, 0, ctrl, PLANT)
+    for ax in ("x", "y", "z"):
+        a = out["axes"][ax]
+        assert a["bound"] >= a["simulated_peak"] > 0, ax
+        assert a["l1_bound"] >= a["simulated_peak"] and a["l1_holds"], ax
+        b = p2p["axes"][ax]
+        assert b["bound"] >= b["simulated_peak"] > 0, ax
+    assert out["holds"] and p2p["holds"]
+
+
 def test_lmi_bound_holds_with_wrong_initial_mass_and_the_old_model_does_not(wrong_mass_hover):
     run = wrong_mass_hover
     ctrl = run.scenario.controllers["c"]
@@ -80,6 +132,7 @@ def test_lmi_bound_holds_on_scenario2_payload_schedule():
     for ax in ("x", "y", "z"):
         a = out["axes"][ax]
         assert a["bound"] >= a["simulated_peak"] > 0, ax
+        assert a["l1_bound"] >= a["simulated_peak"] and a["l1_holds"], ax
 
 
 @pytest.mark.parametrize("gains", ["paper", 11, 12])
@@ -99,7 +152,8 @@ def test_lmi_bound_holds_with_wind_and_random_gains(gains):
     assert out["status"] == "finished"
     for ax, a in out["axes"].items():
         assert a["bound"] >= a["simulated_peak"] > 0, ax
-        assert a["holds"], ax
+        assert a["l1_bound"] >= a["simulated_peak"], ax
+        assert a["holds"] and a["l1_holds"] and a["lmi_holds"], ax
 
 
 def test_lmi_scalar_closed_form():
@@ -145,3 +199,94 @@ def test_axis_states_start_at_the_true_disturbance():
         assert st["axes"][ax]["x"][0, 2] == pytest.approx(fw0[5 + j] / sc.plant.inertia[j],
                                                            rel=1e-9)
         assert abs(st["axes"][ax]["x"][0, 2]) > 0
+
+
+@pytest.mark.parametrize("c,k,ko,w", [(1.0, 1.0, 20.0, [0.0, 2.6]), (1.0, 1.0, 20.0, [100.0, 2.6]),
+                                      (2.0, 2.0, 20.0, [0.0, 12.4])])
+def test_l1_peak_bound_is_attained_by_a_bang_bang_input_and_tight(c, k, ko, w):
+    # independent check: drive the axis model with w_j = w_max sign(h_kj(T - t)) (the input that
+    # maximises x_k(T)) and integrate it with scipy's lsim; the reached |x_k(T)| must be <= p_k
+    # and within 1 % of it, so a bound 2x too small (or a mass-input column scaled wrongly) fails.
+    from scipy import linalg, signal
+
+    from analysis.bounds import l1_peak_bound
+
+    A, B = axis_system(c, k, ko)
+    wv = np.asarray(w)
+    r = l1_peak_bound(A, B, wv)
+    T = 40.0 / -np.linalg.eigvals(A).real.max()
+    t = np.linspace(0.0, T, 20001)
+    Phi = linalg.expm(A * (t[1] - t[0]))
+    X = np.empty((t.size, 3, 2))
+    X[0] = B
+    for i in range(1, t.size):
+        X[i] = Phi @ X[i - 1]  # e^(A t_i) B
+    for kk in range(3):
+        u = np.sign(X[::-1, kk, :]) * wv  # sign of h_k(T - t)
+        _, y, _ = signal.lsim((A, B, np.eye(3)[kk:kk + 1], np.zeros((1, 2))), u, t,
+                              interp=False)
+        reached = abs(y[-1])
+        assert reached <= r["peaks"][kk] * (1 + 1e-6), kk
+        assert reached >= 0.99 * r["peaks"][kk], kk
+    # tight on |x|^2 too: between the reachable peak and 1.2 x it
+    keep = wv > 0
+    reach = reachable_peak(A, B[:, keep], wv[keep], n_dir=200)
+    assert reach <= r["bound"] <= 1.2 * reach
+    # the LMI cross-check is sound (above) but looser; its refined alpha beats the 20-point grid
+    lmi = lmi_ellipsoid(A, B, wv)
+    assert lmi["bound"] >= r["bound"] / 1.2
+    assert lmi["bound"] <= lmi_ellipsoid(A, B, wv, refine=False)["bound"] * (1 + 1e-6)
+
+
+def test_lmi_transient_from_outside_the_ellipsoid_against_the_exact_solution():
+    # x' = -a x + w, w = +W (worst case), x0 = 20 W/a far outside the ellipsoid: the exact
+    # x(t) = W/a + (x0 - W/a) e^(-a t) must stay under the envelope at every t; its cross term
+    # decays like e^(-a t), so an envelope decaying at 2 alpha (alpha = a here) fails.
+    from analysis.bounds import lmi_envelope
+
+    a, W = 2.0, 3.0
+    cert = lmi_ellipsoid(np.array([[-a]]), np.array([[1.0]]), [W])
+    assert cert["alpha"] == pytest.approx(a, rel=1e-2)  # scalar: alpha* = a, P = a^2/W^2
+    x0 = 20 * W / a
+    t = np.linspace(0.0, 6.0, 3001)
+    x = W / a + (x0 - W / a) * np.exp(-a * t)
+    env, v0 = lmi_envelope(cert, np.array([x0]), t)
+    assert v0 > 1
+    assert np.all(x**2 <= env * (1 + 1e-9))
+    assert np.any(x**2 > cert["bound"] * (1 + (v0 - 1) * np.exp(-2 * cert["alpha"] * t)))
+    # 3-state axis model, no input: |e^(At) x0|^2 under the envelope of a certificate for W > 0
+    A, B = axis_system(1.0, 1.0, 20.0)
+    cert = lmi_ellipsoid(A, B, [100.0, 2.6])
+    x0 = np.array([30.0, -40.0, 500.0])
+    from analysis.bounds import free_response
+
+    xs = free_response(A, x0, t)
+    env, v0 = lmi_envelope(cert, x0, t)
+    assert v0 > 1 and np.all(np.sum(xs**2, axis=1) <= env * (1 + 1e-9))
+
+
+def test_lmi_check_rate_inputs_are_the_logged_wind_force_differences():
+    # d_dot_max per axis must be sup|diff(F_w/m)|/dt of the logged wind force (log_every = 1)
+    sc = builtin_scenario(3)
+    sc = sc.with_overrides(controllers={"designed": sc.controllers["designed"]}, seed=4,
+                           log_every=1)
+    run = run_scenario(sc, t_final=0.5)
+    r = run.result
+    m = PLANT.m_q + r.series("m_l")[0, :, 0]
+    fw = r.series("wind_force")[0]
+    dxi = np.abs(np.diff(fw[:, :3] / m[:, None], axis=0)).max(axis=0) / sc.dt
+    deta = np.abs(np.diff(fw[:, 5:8] / np.array(PLANT.inertia), axis=0)).max(axis=0) / sc.dt
+    out = lmi_check(run, 0, sc.controllers["designed"], sc.plant)
+    got = [out["axes"][ax]["inputs"]["d_dot_max"] for ax in ("x", "y", "z", "phi", "theta",
+                                                             "psi")]
+    np.testing.assert_allclose(got, np.concatenate([dxi, deta]), rtol=1e-9)
+
+
+def test_lmi_check_says_after_the_fact_and_not_certified_when_assumption4_fails():
+    sc = builtin_scenario(3)
+    run = run_scenario(sc.with_overrides(controllers={"designed": sc.controllers["designed"]}),
+                       t_final=0.3)
+    out = lmi_check(run, 0, sc.controllers["designed"], sc.plant)
+    assert out["certified"] is False  # Dryden wind: Assumption 4 fails
+    assert out["certified_for"].startswith("after-the-fact")
+    assert "Assumption 4 fails" in out["certified_for"]
