@@ -14,11 +14,13 @@ from pathlib import Path
 
 
 def _source_digest() -> str:
-    """Hash of every module of the package: numba's cache only tracks the file a kernel is
-    defined in, not the kernels it calls from other files, so the cache folder is keyed on all."""
+    """Hash of every module of the package and its subpackages: numba's cache only tracks the
+    file a kernel is defined in, not the kernels it calls from other files, so the cache folder
+    is keyed on all."""
     h = hashlib.sha256()
-    for f in sorted(Path(__file__).parent.glob("*.py")):
-        h.update(f.name.encode())
+    root = Path(__file__).parent
+    for f in sorted(root.rglob("*.py")):
+        h.update(str(f.relative_to(root)).encode())
         h.update(f.read_bytes())
     return h.hexdigest()[:16]
 
@@ -39,12 +41,16 @@ except ImportError:  # pragma: no cover
     HAVE_NUMBA = False
 
 
-def kernel(fn=None, *, parallel: bool = False):
-    """Decorator: compile ``fn`` with numba when available, else return it unchanged."""
+def kernel(fn=None, *, parallel: bool = False, inline: bool = False):
+    """Decorator: compile ``fn`` with numba when available, else return it unchanged.
+
+    ``inline=True`` inlines it into its callers at numba's level (no call boundary, so no
+    reference counting of the arrays passed): for thin dispatchers in the hot loop."""
 
     def wrap(f):
         if HAVE_NUMBA:
-            return numba.njit(cache=True, parallel=parallel, error_model="numpy")(f)
+            return numba.njit(cache=True, parallel=parallel, error_model="numpy",
+                              inline="always" if inline else "never")(f)
         f.py_func = f
         return f
 

@@ -18,9 +18,14 @@ from __future__ import annotations
 import numpy as np
 
 from ._jit import kernel
+from ._layout import Layout
 from .params import PlantParams
 
 __all__ = [
+    "STATE_LAYOUT",
+    "N_PLANT_STATES",
+    "PLANT_LAYOUT",
+    "pack_plant",
     "mass_matrix",
     "forward_dynamics",
     "mechanical_energy",
@@ -29,6 +34,21 @@ __all__ = [
     "swing_accel",
     "plant_accel",
 ]
+
+Q_FIELDS = ("x", "y", "z", "alpha", "beta", "phi", "theta", "psi")
+#: The plant's part of the closed-loop state ``s = [q, q_dot, controller states]``; a
+#: controller's own states follow from offset ``N_PLANT_STATES``.
+STATE_LAYOUT = Layout([(n, 1) for n in Q_FIELDS] + [(n + "_dot", 1) for n in Q_FIELDS])
+N_PLANT_STATES = STATE_LAYOUT.size
+#: The true plant as the simulator's kernel reads it (the controllers' model is in their own
+#: packed parameters); ``thrust_model`` 0 is "body", 1 "commanded".
+PLANT_LAYOUT = Layout([("m_q", 1), ("l", 1), ("g", 1), ("inertia", 3), ("thrust_model", 1)])
+
+
+def pack_plant(plant: PlantParams, thrust_model_code: int) -> np.ndarray:
+    """The true plant packed by :data:`PLANT_LAYOUT` (the payload mass is passed per step)."""
+    return PLANT_LAYOUT.pack(m_q=plant.m_q, l=plant.l, g=plant.g, inertia=plant.inertia,
+                             thrust_model=thrust_model_code)
 
 
 @kernel

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from ._jit import kernel
 
-__all__ = ["ndo_estimate", "ndo_rate", "ado_rate", "mass_law_rate"]
+__all__ = ["ndo_estimate", "ndo_rate", "ado_rate", "mass_law_rate", "OBSERVERS", "MASS_LAWS",
+           "observer_estimate", "observer_rate", "mass_estimate", "mass_rate"]
 
 
 @kernel
@@ -44,3 +45,56 @@ def mass_law_rate(m_hat, e2w, ww, gamma1, gamma2):
     without the convergence term (Section 5.2), exactly.
     """
     return gamma1 * e2w - gamma2 * m_hat * ww
+
+
+# --- the observer and mass-law options of the backstepping law, as composable kernels -------
+#: Disturbance observers: none, Eq. (15)/(16), Scenario 1's adaptive observer.
+OBSERVERS = {"none": 0, "ndo": 1, "ado": 2}
+#: Payload-mass laws: Eq. (13) as printed (with gamma2), without the convergence term
+#: (gamma2 = 0), a fixed nominal mass.
+MASS_LAWS = {"convergence": 0, "no_convergence": 1, "fixed": 2}
+_NDO = OBSERVERS["ndo"]
+_ADO = OBSERVERS["ado"]
+_FIXED = MASS_LAWS["fixed"]
+_NO_CONV = MASS_LAWS["no_convergence"]
+
+
+@kernel(inline=True)
+def observer_estimate(kind, z, k, v):
+    """Disturbance estimate of observer ``kind`` (``OBSERVERS``) from its state ``z``, one axis:
+    NDO ``z + k v`` (Eq. 15/16), adaptive ``z`` itself, none 0."""
+    if kind == _NDO:
+        return ndo_estimate(z, k, v)
+    if kind == _ADO:
+        return z
+    return 0.0
+
+
+@kernel(inline=True)
+def observer_rate(kind, z, k, v, model_accel, delta, e2):
+    """State rate of observer ``kind``, one axis: :func:`ndo_rate` (Eq. 15/16),
+    :func:`ado_rate`, or 0."""
+    if kind == _NDO:
+        return ndo_rate(z, k, v, model_accel)
+    if kind == _ADO:
+        return ado_rate(delta, e2)
+    return 0.0
+
+
+@kernel(inline=True)
+def mass_estimate(kind, state, nominal):
+    """Payload mass the law uses: its state, or ``nominal`` for the fixed law."""
+    if kind == _FIXED:
+        return nominal
+    return state
+
+
+@kernel(inline=True)
+def mass_rate(kind, m_hat, e2w, ww, gamma1, gamma2):
+    """Rate of the payload-mass estimate under law ``kind`` (``MASS_LAWS``): Eq. (13)
+    (:func:`mass_law_rate`), the same with gamma2 = 0, or 0 for the fixed mass."""
+    if kind == _FIXED:
+        return 0.0
+    if kind == _NO_CONV:
+        return mass_law_rate(m_hat, e2w, ww, gamma1, 0.0)
+    return mass_law_rate(m_hat, e2w, ww, gamma1, gamma2)

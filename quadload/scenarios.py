@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .controllers import REGISTRY, make_controller
+from .controllers import REGISTRY, ControllerError, scenario_controller
 from .params import Gains, PlantParams, WindParams
 from .simulate import THRUST_MODELS, SimResult, simulate
 from .trajectory import Helix, MassSchedule
@@ -79,10 +79,14 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
     names = sc["controllers"]
     if not isinstance(names, list) or not names:
         raise _err(source, f"scenario.controllers={names!r} must be a non-empty list of names")
+    ov_tables = data.get("controller", {})
     for n in names:
-        if n not in REGISTRY:
+        # a registered name, "module:object", or a name whose table gives object = "module:object"
+        if n not in REGISTRY and ":" not in str(n) and not (
+                isinstance(ov_tables, dict) and "object" in ov_tables.get(n, {})):
             raise _err(source, f"scenario.controllers: unknown controller {n!r}; valid names: "
-                               f"{sorted(REGISTRY)}")
+                               f"{sorted(REGISTRY)}, 'module:object', or a name with "
+                               f"[controller.{n}] object = 'module:object'")
 
     def num(key, default, cast=float, lo=None, hi=None, lo_open=True):
         v = sc.get(key, default)
@@ -135,11 +139,10 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
             raise _err(source, f"[controller.{n}] names a controller not in scenario.controllers")
     ctrls = {}
     for n in names:
-        ov = dict(overrides.get(n, {}))
-        g = ov.pop("gains", None)
         try:
-            gg = Gains.from_dict({**gains.to_dict(), **g}) if g else gains
-            ctrls[n] = make_controller(n, gains=gg, **ov)
+            ctrls[n] = scenario_controller(n, overrides.get(n, {}), gains, source=source)
+        except ControllerError as exc:
+            raise ValueError(f"{source}: {exc}") from None
         except (ValueError, TypeError) as exc:
             raise _err(source, f"[controller.{n}]: {exc}") from None
     assumptions = sc.get("assumptions", [])
@@ -237,7 +240,7 @@ def controller_summary(run: ScenarioRun, i: int) -> dict:
                      "torque_rms_Nm": float(np.sqrt(r.metric("sum_sq_torque")[i][0] / n)),
                      "torque_peak_Nm": float(r.metric("max_torque")[i][0])}
     cfg = run.scenario.controllers[run.result.labels[i]]
-    if cfg.mass_law != "fixed":
+    if getattr(cfg, "mass_law", "fixed") != "fixed" and "m_hat" in cfg.diagnostics:
         rows = r.valid_rows(i)
         t = r.t[:rows]
         err = np.abs(r.series("m_l")[i, :rows, 0] - r.series("m_hat")[i, :rows, 0])
@@ -250,7 +253,8 @@ def controller_summary(run: ScenarioRun, i: int) -> dict:
             "after_s": t_after,
         }
     # wind-disturbance estimation error over the window (Fig. 5)
-    if run.scenario.wind is not None and cfg.observer != "none":
+    if (run.scenario.wind is not None and getattr(cfg, "observer", "none") != "none"
+            and "d_hat_xi" in cfg.diagnostics):
         rows = r.valid_rows(i)
         t = r.t[:rows]
         sel = (t >= r.window[0]) & (t <= r.window[1])

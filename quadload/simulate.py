@@ -19,51 +19,91 @@ from __future__ import annotations
 
 import math
 import time as _time
+import types
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._jit import kernel, prange
-from .controllers import AUX, N_AUX, N_CTRL_STATES, ControllerConfig, control_law
-from .dynamics import attitude_accel, plant_accel
+from ._jit import HAVE_NUMBA, kernel, numba, prange
+from ._layout import Layout
+from .controllers import Controller, ControllerError, builtin_law
+from .controllers.backstepping import PAPER_DIAGNOSTICS, PAPER_STATES
+from .controllers.interface import output_layout
+from .dynamics import (
+    N_PLANT_STATES,
+    PLANT_LAYOUT,
+    STATE_LAYOUT,
+    attitude_accel,
+    pack_plant,
+    plant_accel,
+)
 from .io import atomic_path
 from .params import PlantParams, WindParams, check_positive
-from .trajectory import REF_SIZE, Helix, MassSchedule, helix_reference
+from .trajectory import REF_LAYOUT, REF_SIZE, Helix, MassSchedule, helix_reference
 from .wind import WindStream, discretise, drag_force, wind_step
 
-__all__ = ["simulate", "SimResult", "LOG", "METRICS", "STATUS", "STATE_SIZE"]
+__all__ = ["simulate", "SimResult", "LOG", "METRICS", "STATUS", "STATE_SIZE", "log_layout",
+           "closed_loop_rhs", "rhs_for"]
 
-STATE_SIZE = 16 + N_CTRL_STATES
 THRUST_MODELS = {"body": 0, "commanded": 1}
+#: Wind force F_w and gust as logged (and as the kernel holds them).
+WIND_FORCE_LAYOUT = Layout([("F_x", 1), ("F_y", 1), ("F_z", 1), ("F_alpha", 1), ("F_beta", 1),
+                            ("tau_phi", 1), ("tau_theta", 1), ("tau_psi", 1)])
+GUST_LAYOUT = Layout([("V_x", 1), ("V_y", 1), ("V_z", 1), ("p", 1), ("q", 1), ("r", 1)])
 
-LOG = {"q": slice(0, 8), "qd": slice(8, 16)}
-for _name, _sl in AUX.items():
-    LOG[_name] = slice(16 + _sl.start, 16 + _sl.stop)
-_o = 16 + N_AUX
-LOG["m_l"] = slice(_o, _o + 1)
-LOG["wind_force"] = slice(_o + 1, _o + 9)
-LOG["gust"] = slice(_o + 9, _o + 15)  # inertial V_x, V_y, V_z [m/s], p, q, r [rad/s]
-LOG["reference"] = slice(_o + 15, _o + 15 + REF_SIZE)
-LOG["xc"] = slice(_o + 15 + REF_SIZE, _o + 15 + REF_SIZE + N_CTRL_STATES)  # controller state
-LOG_WIDTH = _o + 15 + REF_SIZE + N_CTRL_STATES
 
-METRICS = {
-    "max_abs_error": slice(0, 4),  # x, y, z, psi over the window
-    "sum_sq_error": slice(4, 8),
-    "n_window": slice(8, 9),
-    "max_swing": slice(9, 11),  # alpha, beta over the window
-    "max_abs_error_all": slice(11, 15),
-    "max_swing_all": slice(15, 17),
-    "saturated_steps": slice(17, 19),  # thrust, tilt
-    "sum_sq_thrust": slice(19, 20),
-    "max_thrust": slice(20, 21),
-    "sum_sq_torque": slice(21, 22),
-    "max_torque": slice(22, 23),
-}
-N_METRICS = 23
+def log_layout(diagnostics, n_states: int) -> dict:
+    """Logged channels (name -> slice of a log row) for a controller with these outputs.
+
+    ``q``, ``qd``, then the law's outputs (``thrust``, ``torque``, its diagnostics), the payload
+    mass ``m_l``, ``wind_force`` (8), ``gust`` (6: inertial V_x, V_y, V_z [m/s], p, q, r
+    [rad/s]), ``reference`` (``REF_LAYOUT``) and the controller state ``xc``.
+    """
+    fields = [("q", 8), ("qd", 8)] + list(output_layout(diagnostics).fields)
+    fields += [("m_l", 1), ("wind_force", WIND_FORCE_LAYOUT.size), ("gust", GUST_LAYOUT.size),
+               ("reference", REF_SIZE)]
+    if n_states:
+        fields.append(("xc", n_states))
+    lay = Layout(fields)
+    out = dict(lay.slices)
+    if not n_states:
+        out["xc"] = slice(lay.stop, lay.stop)
+    return out
+
+
+#: The built-in (paper's) controllers' log layout; ``SimResult.layout`` is each result's own.
+LOG = log_layout(PAPER_DIAGNOSTICS, len(PAPER_STATES))
+STATE_SIZE = N_PLANT_STATES + len(PAPER_STATES)  # of the paper's law
+
+METRICS_LAYOUT = Layout([
+    ("max_abs_error", 4),  # x, y, z, psi over the window
+    ("sum_sq_error", 4),
+    ("n_window", 1),
+    ("max_swing", 2),  # alpha, beta over the window
+    ("max_abs_error_all", 4),
+    ("max_swing_all", 2),
+    ("saturated_steps", 2),  # thrust, tilt (when the controller declares "saturated")
+    ("sum_sq_thrust", 1),
+    ("max_thrust", 1),
+    ("sum_sq_torque", 1),
+    ("max_torque", 1),
+])
+METRICS = dict(METRICS_LAYOUT.slices)
+N_METRICS = METRICS_LAYOUT.size
 
 STATUS = {0: "running", 1: "finished", 2: "diverged: non-finite state",
           3: "diverged: angle limit reached"}
+
+_S = STATE_LAYOUT.at
+_R = REF_LAYOUT.at
+_PL = PLANT_LAYOUT.at
+_F = WIND_FORCE_LAYOUT.at
+_G = GUST_LAYOUT.at
+_M = METRICS_LAYOUT.at
+_U = output_layout({}).at
+_NPS = N_PLANT_STATES
+_NF = WIND_FORCE_LAYOUT.size
+_NG = GUST_LAYOUT.size
 
 
 @kernel
@@ -83,78 +123,110 @@ def applied_thrust(ux, uy, uz, phi, theta, psi):
     return (T * (cph * sth * cps + sph * sps), T * (cph * sth * sps - sph * cps), T * cph * cth)
 
 
+LAW = builtin_law  # the law the module-level (cached) kernels use; rebound for others
+
+
 @kernel
-def closed_loop_rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
+def _rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
     """Right-hand side of the closed loop: ``ds = f(t, s)`` with wind force ``fw`` held.
 
-    ``s = [q(8), qd(8), xc(11)]``; ``plant_p = [m_q, l, g, I_x, I_y, I_z, thrust_model]`` is the
-    true plant (the controller's model sits in ``P``); thrust_model 0 is "body", 1 "commanded".
+    ``s = [q(8), qd(8), xc]``; ``plant_p`` (``PLANT_LAYOUT``) is the true plant (the controller's
+    model sits in ``P``); ``LAW`` is the controller's kernel (the controller interface).
     """
     helix_reference(t, traj, ref)
-    control_law(s, ref, P, ds, aux)
-    if plant_p[6] > 0.5:  # "commanded": U drives xi directly, as Eq. (6) reads
-        ux, uy, uz = aux[0], aux[1], aux[2]
-    else:  # "body": the thrust points along the body z axis
-        ux, uy, uz = applied_thrust(aux[0], aux[1], aux[2], s[5], s[6], s[7])
-    xdd, ydd, zdd, add, bdd = plant_accel(s[3], s[4], s[11], s[12], ux, uy, uz,
-                                          fw[0], fw[1], fw[2], fw[3], fw[4],
-                                          plant_p[0], m_l, plant_p[1], plant_p[2])
-    pdd, tdd, sdd = attitude_accel(s[13], s[14], s[15], aux[3] + fw[5], aux[4] + fw[6],
-                                   aux[5] + fw[7], plant_p[3], plant_p[4], plant_p[5])
-    for i in range(8):
-        ds[i] = s[8 + i]
-    ds[8] = xdd
-    ds[9] = ydd
-    ds[10] = zdd
-    ds[11] = add
-    ds[12] = bdd
-    ds[13] = pdd
-    ds[14] = tdd
-    ds[15] = sdd
+    LAW(t, s, ref, P, ds, aux)
+    ux = aux[_U.thrust]
+    uy = aux[_U.thrust + 1]
+    uz = aux[_U.thrust + 2]
+    if plant_p[_PL.thrust_model] < 0.5:  # "body": the thrust points along the body z axis
+        ux, uy, uz = applied_thrust(ux, uy, uz, s[_S.phi], s[_S.theta], s[_S.psi])
+    # else "commanded": U drives xi directly, as Eq. (6) reads
+    xdd, ydd, zdd, add, bdd = plant_accel(s[_S.alpha], s[_S.beta], s[_S.alpha_dot],
+                                          s[_S.beta_dot], ux, uy, uz,
+                                          fw[_F.F_x], fw[_F.F_y], fw[_F.F_z], fw[_F.F_alpha],
+                                          fw[_F.F_beta], plant_p[_PL.m_q], m_l, plant_p[_PL.l],
+                                          plant_p[_PL.g])
+    pdd, tdd, sdd = attitude_accel(s[_S.phi_dot], s[_S.theta_dot], s[_S.psi_dot],
+                                   aux[_U.torque] + fw[_F.tau_phi],
+                                   aux[_U.torque + 1] + fw[_F.tau_theta],
+                                   aux[_U.torque + 2] + fw[_F.tau_psi], plant_p[_PL.inertia],
+                                   plant_p[_PL.inertia + 1], plant_p[_PL.inertia + 2])
+    for i in range(_S.x_dot):
+        ds[i] = s[_S.x_dot + i]
+    ds[_S.x_dot] = xdd
+    ds[_S.y_dot] = ydd
+    ds[_S.z_dot] = zdd
+    ds[_S.alpha_dot] = add
+    ds[_S.beta_dot] = bdd
+    ds[_S.phi_dot] = pdd
+    ds[_S.theta_dot] = tdd
+    ds[_S.psi_dot] = sdd
 
 
 @kernel
-def rk4_step(t, s, dt, m_l, fw, P, traj, plant_p, ref, k1, k2, k3, k4, tmp, aux, aux_tmp):
-    """One classical RK4 step in place; ``k1``/``aux`` hold the stage-1 evaluation afterwards."""
+def closed_loop_rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
+    """:func:`_rhs` for the built-in controllers (callable from Python); :func:`rhs_for` gives
+    the same for any controller."""
+    _rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux)
+
+
+@kernel
+def rk4_step(t, s, dt, m_l, fw, P, traj, plant_p, ref, ref_tmp, k1, k2, k3, k4, tmp, aux,
+             aux_tmp):
+    """One classical RK4 step into ``tmp``; ``k1``/``aux``/``ref`` hold the stage-1 evaluation
+    (time t) afterwards."""
     n = s.shape[0]
-    closed_loop_rhs(t, s, m_l, fw, P, traj, plant_p, ref, k1, aux)
+    _rhs(t, s, m_l, fw, P, traj, plant_p, ref, k1, aux)
     for i in range(n):
         tmp[i] = s[i] + 0.5 * dt * k1[i]
-    closed_loop_rhs(t + 0.5 * dt, tmp, m_l, fw, P, traj, plant_p, ref, k2, aux_tmp)
+    _rhs(t + 0.5 * dt, tmp, m_l, fw, P, traj, plant_p, ref_tmp, k2, aux_tmp)
     for i in range(n):
         tmp[i] = s[i] + 0.5 * dt * k2[i]
-    closed_loop_rhs(t + 0.5 * dt, tmp, m_l, fw, P, traj, plant_p, ref, k3, aux_tmp)
+    _rhs(t + 0.5 * dt, tmp, m_l, fw, P, traj, plant_p, ref_tmp, k3, aux_tmp)
     for i in range(n):
         tmp[i] = s[i] + dt * k3[i]
-    closed_loop_rhs(t + dt, tmp, m_l, fw, P, traj, plant_p, ref, k4, aux_tmp)
+    _rhs(t + dt, tmp, m_l, fw, P, traj, plant_p, ref_tmp, k4, aux_tmp)
     for i in range(n):
         tmp[i] = s[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
 @kernel
 def _log_row(row, s, aux, m_l, fw, gust, ref):
-    for i in range(16):
+    for i in range(_NPS):
         row[i] = s[i]
     for i in range(aux.shape[0]):
-        row[16 + i] = aux[i]
-    o = 16 + aux.shape[0]
+        row[_NPS + i] = aux[i]
+    o = _NPS + aux.shape[0]
     row[o] = m_l
-    for i in range(8):
+    for i in range(fw.shape[0]):
         row[o + 1 + i] = fw[i]
-    for i in range(6):
-        row[o + 9 + i] = gust[i]
+    o += 1 + fw.shape[0]
+    for i in range(gust.shape[0]):
+        row[o + i] = gust[i]
+    o += gust.shape[0]
     for i in range(ref.shape[0]):
-        row[o + 15 + i] = ref[i]
-    o2 = o + 15 + ref.shape[0]
-    for i in range(s.shape[0] - 16):
-        row[o2 + i] = s[16 + i]
+        row[o + i] = ref[i]
+    o2 = o + ref.shape[0]
+    for i in range(s.shape[0] - _NPS):
+        row[o2 + i] = s[_NPS + i]
+
+
+@kernel
+def _psi_error(psi_d, psi):
+    """``psi_d - psi`` wrapped to [-pi, pi) (as the paper's law computes it)."""
+    e_psi = psi_d - psi
+    if e_psi > np.pi or e_psi < -np.pi:
+        e_psi = (e_psi + np.pi) % (2.0 * np.pi) - np.pi
+    return e_psi
 
 
 @kernel(parallel=True)
 def _advance(S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean, cdir, sdir,
              lam_xi, lam_eta, lam_sig, signed, k0, nsteps, n_total, dt, log_every, logs,
-             status, t_end, last_good, metrics, win0, win1, angle_limit):
-    """Advance every unfinished run by up to ``nsteps`` steps from step ``k0``."""
+             status, t_end, last_good, metrics, win0, win1, angle_limit, n_aux, sat_index):
+    """Advance every unfinished run by up to ``nsteps`` steps from step ``k0`` with the
+    controller kernel ``LAW`` (``n_aux`` outputs; its "saturated" diagnostic at ``sat_index``,
+    -1 if it has none)."""
     B = S.shape[0]
     n = S.shape[1]
     nx = WX.shape[1]
@@ -164,15 +236,17 @@ def _advance(S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean,
         s = S[b]
         x = WX[b]
         ref = np.empty(REF_SIZE)
-        k1 = np.empty(n)
-        k2 = np.empty(n)
-        k3 = np.empty(n)
-        k4 = np.empty(n)
+        ref_tmp = np.empty(REF_SIZE)
+        # zeros: a law writes only its own rates and outputs; the rest stay 0
+        k1 = np.zeros(n)
+        k2 = np.zeros(n)
+        k3 = np.zeros(n)
+        k4 = np.zeros(n)
         tmp = np.empty(n)
-        aux = np.empty(N_AUX)
-        aux_tmp = np.empty(N_AUX)
-        fw = np.zeros(8)
-        gust = np.zeros(6)
+        aux = np.zeros(n_aux)
+        aux_tmp = np.zeros(n_aux)
+        fw = np.zeros(_NF)
+        gust = np.zeros(_NG)
         xn = np.empty(nx)
         m = metrics[b]
         Pb = P[b]
@@ -185,21 +259,21 @@ def _advance(S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean,
             for j in range(1, sched_t.shape[1]):
                 if t >= sched_t[b, j]:
                     m_l = sched_m[b, j]
-            for i in range(6):
+            for i in range(gust.shape[0]):
                 acc = ymean[i]
                 for j in range(nx):
                     acc += C[i, j] * x[j]
                 gust[i] = acc
-            u = gust[0]
-            v = gust[1]
-            gust[0] = cdir * u - sdir * v
-            gust[1] = sdir * u + cdir * v
-            f = drag_force(gust[0], gust[1], gust[2], gust[3], gust[4], gust[5],
-                           lam_xi, lam_eta, lam_sig, signed)
-            for i in range(8):
+            u = gust[_G.V_x]
+            v = gust[_G.V_y]
+            gust[_G.V_x] = cdir * u - sdir * v
+            gust[_G.V_y] = sdir * u + cdir * v
+            f = drag_force(gust[_G.V_x], gust[_G.V_y], gust[_G.V_z], gust[_G.p], gust[_G.q],
+                           gust[_G.r], lam_xi, lam_eta, lam_sig, signed)
+            for i in range(fw.shape[0]):
                 fw[i] = f[i]
             if k == n_total:  # final state: log it and stop
-                closed_loop_rhs(t, s, m_l, fw, Pb, tb, pb, ref, k1, aux)
+                _rhs(t, s, m_l, fw, Pb, tb, pb, ref, k1, aux)
                 if k % log_every == 0:
                     _log_row(logs[b, k // log_every], s, aux, m_l, fw, gust, ref)
                 status[b] = 1
@@ -207,51 +281,54 @@ def _advance(S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean,
                 for i in range(n):
                     last_good[b, i] = s[i]
                 break
-            rk4_step(t, s, dt, m_l, fw, Pb, tb, pb, ref, k1, k2, k3, k4, tmp, aux, aux_tmp)
+            rk4_step(t, s, dt, m_l, fw, Pb, tb, pb, ref, ref_tmp, k1, k2, k3, k4, tmp, aux,
+                     aux_tmp)
             # stage-1 quantities are those at time t: log and accumulate them
             if k % log_every == 0:
-                helix_reference(t, tb, ref)
                 _log_row(logs[b, k // log_every], s, aux, m_l, fw, gust, ref)
-            ex = abs(aux[23])
-            ey = abs(aux[24])
-            ez = abs(aux[25])
-            ep = abs(aux[31])
-            sw_a = abs(s[3])
-            sw_b = abs(s[4])
-            m[11] = max(m[11], ex)
-            m[12] = max(m[12], ey)
-            m[13] = max(m[13], ez)
-            m[14] = max(m[14], ep)
-            m[15] = max(m[15], sw_a)
-            m[16] = max(m[16], sw_b)
-            m[17] += aux[18]
-            m[18] += aux[19]
+            ex = abs(ref[_R.xi_d] - s[_S.x])
+            ey = abs(ref[_R.xi_d + 1] - s[_S.y])
+            ez = abs(ref[_R.xi_d + 2] - s[_S.z])
+            ep = abs(_psi_error(ref[_R.psi_d], s[_S.psi]))
+            sw_a = abs(s[_S.alpha])
+            sw_b = abs(s[_S.beta])
+            m[_M.max_abs_error_all] = max(m[_M.max_abs_error_all], ex)
+            m[_M.max_abs_error_all + 1] = max(m[_M.max_abs_error_all + 1], ey)
+            m[_M.max_abs_error_all + 2] = max(m[_M.max_abs_error_all + 2], ez)
+            m[_M.max_abs_error_all + 3] = max(m[_M.max_abs_error_all + 3], ep)
+            m[_M.max_swing_all] = max(m[_M.max_swing_all], sw_a)
+            m[_M.max_swing_all + 1] = max(m[_M.max_swing_all + 1], sw_b)
+            if sat_index >= 0:
+                m[_M.saturated_steps] += aux[sat_index]
+                m[_M.saturated_steps + 1] += aux[sat_index + 1]
             if t >= win0 and t <= win1:
-                m[0] = max(m[0], ex)
-                m[1] = max(m[1], ey)
-                m[2] = max(m[2], ez)
-                m[3] = max(m[3], ep)
-                m[4] += ex * ex
-                m[5] += ey * ey
-                m[6] += ez * ez
-                m[7] += ep * ep
-                m[8] += 1.0
-                m[9] = max(m[9], sw_a)
-                m[10] = max(m[10], sw_b)
-                th2 = aux[0] * aux[0] + aux[1] * aux[1] + aux[2] * aux[2]
-                tq2 = aux[3] * aux[3] + aux[4] * aux[4] + aux[5] * aux[5]
-                m[19] += th2
-                m[20] = max(m[20], np.sqrt(th2))
-                m[21] += tq2
-                m[22] = max(m[22], np.sqrt(tq2))
+                m[_M.max_abs_error] = max(m[_M.max_abs_error], ex)
+                m[_M.max_abs_error + 1] = max(m[_M.max_abs_error + 1], ey)
+                m[_M.max_abs_error + 2] = max(m[_M.max_abs_error + 2], ez)
+                m[_M.max_abs_error + 3] = max(m[_M.max_abs_error + 3], ep)
+                m[_M.sum_sq_error] += ex * ex
+                m[_M.sum_sq_error + 1] += ey * ey
+                m[_M.sum_sq_error + 2] += ez * ez
+                m[_M.sum_sq_error + 3] += ep * ep
+                m[_M.n_window] += 1.0
+                m[_M.max_swing] = max(m[_M.max_swing], sw_a)
+                m[_M.max_swing + 1] = max(m[_M.max_swing + 1], sw_b)
+                th2 = (aux[_U.thrust] * aux[_U.thrust] + aux[_U.thrust + 1] * aux[_U.thrust + 1]
+                       + aux[_U.thrust + 2] * aux[_U.thrust + 2])
+                tq2 = (aux[_U.torque] * aux[_U.torque] + aux[_U.torque + 1] * aux[_U.torque + 1]
+                       + aux[_U.torque + 2] * aux[_U.torque + 2])
+                m[_M.sum_sq_thrust] += th2
+                m[_M.max_thrust] = max(m[_M.max_thrust], np.sqrt(th2))
+                m[_M.sum_sq_torque] += tq2
+                m[_M.max_torque] = max(m[_M.max_torque], np.sqrt(tq2))
             bad = 0
             for i in range(n):
                 if not np.isfinite(tmp[i]):
                     bad = 2
             if bad == 0:
-                for i in (3, 4, 5, 6):
-                    if abs(tmp[i]) >= angle_limit:
-                        bad = 3
+                if (abs(tmp[_S.alpha]) >= angle_limit or abs(tmp[_S.beta]) >= angle_limit
+                        or abs(tmp[_S.phi]) >= angle_limit or abs(tmp[_S.theta]) >= angle_limit):
+                    bad = 3
             if bad != 0:
                 status[b] = bad
                 t_end[b] = t + dt
@@ -264,6 +341,39 @@ def _advance(S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean,
             wind_step(Ad, Ld, x, nb[k - k0], xn)
 
 
+_REBOUND = {}
+
+
+def _rebind(fn, parallel=False, **bindings):
+    """``fn``'s source compiled with some of its globals rebound (a user controller's kernel
+    for ``LAW``, and the kernels rebuilt on it): the built-in entry points are cached on disk,
+    these are compiled once per process."""
+    py = getattr(fn, "py_func", fn)
+    g = dict(py.__globals__)
+    g.update(bindings)
+    f = types.FunctionType(py.__code__, g, py.__name__)
+    return numba.njit(parallel=parallel, error_model="numpy")(f) if HAVE_NUMBA else f
+
+
+def _kernels_for(law, serial=False):
+    """(advance, closed_loop_rhs) compiled for controller kernel ``law``."""
+    if law is builtin_law:
+        return _advance, closed_loop_rhs
+    key = (law, serial)
+    if key not in _REBOUND:
+        rhs = _rebind(_rhs, LAW=law)
+        rk4 = _rebind(rk4_step, _rhs=rhs)
+        adv = _rebind(_advance, parallel=not serial, _rhs=rhs, rk4_step=rk4)
+        _REBOUND[key] = (adv, _rebind(closed_loop_rhs, _rhs=rhs))
+    return _REBOUND[key]
+
+
+def rhs_for(controller: Controller):
+    """``closed_loop_rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux)`` compiled for
+    ``controller``'s kernel (the built-ins' is cached, a user's compiled on first use)."""
+    return _kernels_for(controller.kernel)[1]
+
+
 @dataclass
 class SimResult:
     """Outcome of :func:`simulate`: decimated series, window metrics, and how each run ended.
@@ -272,14 +382,15 @@ class SimResult:
     ----------
     t : ndarray (n_log,)
         Log times [s].
-    logs : ndarray (batch, n_log, LOG_WIDTH)
-        Logged channels (see ``LOG``); NaN after a run stopped.
+    logs : ndarray (batch, n_log, width)
+        Logged channels (see ``layout``); NaN after a run stopped, and for a diagnostic the
+        run's controller does not declare.
     status : ndarray of int (batch,)
         Codes of ``STATUS``: 1 finished, 2 non-finite state, 3 angle limit.
     t_end : ndarray (batch,)
         Time each run ended [s] (the divergence time for a diverged run).
-    last_state : ndarray (batch, STATE_SIZE)
-        Last finite state of each run.
+    last_state : ndarray (batch, 16 + controller states)
+        Last finite state of each run (NaN-padded where controllers have fewer states).
     metrics : ndarray (batch, N_METRICS)
         Accumulated per-step metrics (see ``METRICS``).
     labels : list of str
@@ -287,6 +398,8 @@ class SimResult:
     seeds : list of int
     window : (float, float)
         Window of the ``max_abs_error``/RMS metrics [s].
+    layout : dict
+        Channel name -> slice of a log row (``LOG`` for the paper's controllers).
     """
 
     t: np.ndarray
@@ -301,6 +414,7 @@ class SimResult:
     window: tuple
     wall_time_s: float = 0.0
     meta: dict = field(default_factory=dict)
+    layout: dict = field(default_factory=lambda: dict(LOG))
 
     @property
     def batch(self) -> int:
@@ -308,9 +422,9 @@ class SimResult:
 
     def series(self, name: str) -> np.ndarray:
         """Named channel, shape (batch, n_log, width)."""
-        if name not in LOG:
-            raise KeyError(f"unknown series {name!r}; known: {sorted(LOG)}")
-        return self.logs[:, :, LOG[name]]
+        if name not in self.layout:
+            raise KeyError(f"unknown series {name!r}; known: {sorted(self.layout)}")
+        return self.logs[:, :, self.layout[name]]
 
     def metric(self, name: str) -> np.ndarray:
         return self.metrics[:, METRICS[name]]
@@ -330,7 +444,7 @@ class SimResult:
 
     def to_npz(self, path) -> None:
         """Write every series, metric and status to ``path`` (atomically)."""
-        arrays = {name: self.series(name) for name in LOG}
+        arrays = {name: self.series(name) for name in self.layout}
         arrays.update(t=self.t, status=self.status, t_end=self.t_end,
                       last_state=self.last_state, metrics=self.metrics,
                       labels=np.array(self.labels), seeds=np.array(self.seeds),
@@ -342,7 +456,7 @@ class SimResult:
         names = []
         comps = {"q": ["x", "y", "z", "alpha", "beta", "phi", "theta", "psi"]}
         comps["qd"] = [c + "_dot" for c in comps["q"]]
-        for name, sl in LOG.items():
+        for name, sl in self.layout.items():
             w = sl.stop - sl.start
             sub = comps.get(name, [str(i) for i in range(w)])
             names += [f"{name}.{c}" if w > 1 else name for c in sub]
@@ -355,6 +469,21 @@ class SimResult:
         header = ",".join(["t"] + self.column_names())
         with atomic_path(path, suffix=".csv") as tmp:
             np.savetxt(tmp, data, delimiter=",", header=header, comments="", fmt="%.10g")
+
+
+def _union_layout(ctrls) -> dict:
+    """One log layout for a batch of controllers: every channel any of them declares (a
+    diagnostic declared by two controllers must have one width)."""
+    if len(ctrls) == 1:
+        return log_layout(ctrls[0].diagnostics, ctrls[0].n_states)
+    diag = {}
+    for c in ctrls:
+        for name, w in c.diagnostics.items():
+            if diag.setdefault(name, w) != w:
+                raise ControllerError(f"controllers in one batch declare diagnostic {name!r} "
+                                      f"with widths {diag[name]} and {w}; the interface expects "
+                                      "one width per name")
+    return log_layout(diag, max(c.n_states for c in ctrls))
 
 
 def _as_list(x, n):
@@ -374,8 +503,10 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
 
     Parameters
     ----------
-    controllers : ControllerConfig or list of ControllerConfig
-        One per run, or one for all.
+    controllers : Controller or list of Controller
+        One per run, or one for all: a built-in (:func:`quadload.controllers.make_controller`),
+        a user's numba controller or a python-control system
+        (:func:`quadload.controllers.as_controller` accepts a ``control.NonlinearIOSystem``).
     plant : PlantParams, optional
         True plant (its ``m_l`` is the payload when ``mass_schedule`` is None).
     wind : WindParams or None
@@ -390,7 +521,7 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         Payload mass over time per run.
     q0, qd0 : array (8,) or (batch, 8), optional
         Initial state; default zero (the paper's).
-    xc0 : array (11,) or (batch, 11), optional
+    xc0 : array (n_states,) or (batch, n_states), optional
         Initial controller state; default each controller's ``initial_state``.
     log_every : int
         Log every ``log_every`` steps.
@@ -442,28 +573,35 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
     seed_list = [int(s) for s in _as_list(seed_list, B)]
     sched_list = [s if s is not None else MassSchedule(times=(0.0,), masses=(plant.m_l,))
                   for s in _as_list(list(sched_list), B)]
-    for c in ctrl_list:
-        if not isinstance(c, ControllerConfig):
-            raise ValueError(f"controllers must be ControllerConfig objects, got {c!r}")
+    from .controllers import as_controller
+
+    ctrl_list = [as_controller(c) for c in ctrl_list]
     n_total = int(round(t_final / dt))
     log_every = int(log_every)
-
-    q0a = np.broadcast_to(np.zeros(8) if q0 is None else np.asarray(q0, float), (B, 8))
-    qd0a = np.broadcast_to(np.zeros(8) if qd0 is None else np.asarray(qd0, float), (B, 8))
-    S = np.zeros((B, STATE_SIZE))
-    S[:, 0:8] = q0a
-    S[:, 8:16] = qd0a
-    for b, c in enumerate(ctrl_list):
-        S[b, 16:] = c.initial_state(q0a[b], qd0a[b], plant, sched_list[b].masses[0])
-    if xc0 is not None:
-        S[:, 16:] = np.broadcast_to(np.asarray(xc0, float), (B, N_CTRL_STATES))
-    P = np.stack([c.pack(plant) for c in ctrl_list])
-    traj = np.tile(reference.pack(), (B, 1))
     if thrust_model not in THRUST_MODELS:
         raise ValueError(f"thrust_model={thrust_model!r} is not valid; valid values: "
                          f"{list(THRUST_MODELS)}")
-    plant_p = np.tile(np.array([plant.m_q, plant.l, plant.g, *plant.inertia,
-                                THRUST_MODELS[thrust_model]]), (B, 1))
+
+    q0a = np.broadcast_to(np.zeros(8) if q0 is None else np.asarray(q0, float), (B, 8))
+    qd0a = np.broadcast_to(np.zeros(8) if qd0 is None else np.asarray(qd0, float), (B, 8))
+    # every distinct user controller is checked once, before anything runs
+    checked = set()
+    for b, c in enumerate(ctrl_list):
+        if c.kernel is not builtin_law and id(c) not in checked:
+            c.check(plant, reference, q0a[b], qd0a[b])
+            checked.add(id(c))
+    XC = [np.asarray(c.initial_state(q0a[b], qd0a[b], plant, sched_list[b].masses[0]), float)
+          for b, c in enumerate(ctrl_list)]
+    if xc0 is not None:
+        xa = np.asarray(xc0, float)
+        for b, c in enumerate(ctrl_list):
+            row = xa if xa.ndim == 1 else xa[b]
+            if row.shape != (c.n_states,):
+                raise ValueError(f"xc0 has {row.shape[-1]} values per run; controller "
+                                 f"{c.label!r} has {c.n_states} states")
+            XC[b] = row.copy()
+    traj = np.tile(reference.pack(), (B, 1))
+    plant_p = np.tile(pack_plant(plant, THRUST_MODELS[thrust_model]), (B, 1))
     n_sched = max(len(s.times) for s in sched_list)
     sched_t = np.full((B, n_sched), np.inf)
     sched_m = np.zeros((B, n_sched))
@@ -484,48 +622,89 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         streams = None
         WX = np.zeros((B, 1))
         Ad = Ld = np.zeros((1, 1))
-        C = np.zeros((6, 1))
-        ymean = np.zeros(6)
+        C = np.zeros((GUST_LAYOUT.size, 1))
+        ymean = np.zeros(GUST_LAYOUT.size)
         if wind is not None:
-            ymean[0] = wind.mean_wind
+            ymean[GUST_LAYOUT.at.V_x] = wind.mean_wind
         direction = 0.0 if wind is None else wind.direction
         lam = ((np.asarray(wind.drag_xi), np.asarray(wind.drag_eta),
                 np.asarray(wind.drag_sigma)) if wind is not None
                else (np.zeros(3), np.zeros(3), np.zeros(2)))
         signed = wind is None or wind.drag_form == "signed"
 
+    # runs that share a controller kernel and layout advance together in one compiled batch
+    groups = {}
+    for b, c in enumerate(ctrl_list):
+        key = (id(c.kernel), c.n_states, tuple(c.outputs.fields))
+        groups.setdefault(key, []).append(b)
     n_log = n_total // log_every + 1
-    logs = np.full((B, n_log, LOG_WIDTH), np.nan)
+    layout = _union_layout([ctrl_list[idx[0]] for idx in groups.values()])
+    width = max(sl.stop for sl in layout.values())
+    n_max = N_PLANT_STATES + max(c.n_states for c in ctrl_list)
     status = np.zeros(B, dtype=np.int64)
     t_end = np.full(B, np.nan)
-    last_good = np.zeros((B, STATE_SIZE))
+    last_good = np.full((B, n_max), np.nan)
     metrics = np.zeros((B, N_METRICS))
+    single = len(groups) == 1
+    logs = np.full((B, n_log, width), np.nan) if not single else None
     chunk = max(1, int(chunk_steps))
     nx = WX.shape[1]
     t0 = _time.perf_counter()
-    k0 = 0
-    while k0 <= n_total and np.any(status == 0):
-        steps = min(chunk, n_total - k0 + 1)
-        if streams is not None:
-            noise = np.empty((B, steps, nx))
-            for b, st in enumerate(streams):
-                noise[b] = st.noise(steps)
+    for idx in groups.values():
+        c0 = ctrl_list[idx[0]]
+        idx_a = np.asarray(idx)
+        n_run = N_PLANT_STATES + c0.n_states
+        Pg = [np.asarray(ctrl_list[b].pack(plant), float) for b in idx]
+        P = np.zeros((len(idx), max(p.size for p in Pg)))
+        for j, p in enumerate(Pg):
+            P[j, :p.size] = p
+        S = np.zeros((len(idx), n_run))
+        for j, b in enumerate(idx):
+            S[j, :N_PLANT_STATES] = np.concatenate([q0a[b], qd0a[b]])
+            S[j, N_PLANT_STATES:] = XC[b]
+        glay = log_layout(c0.diagnostics, c0.n_states)
+        gw = max(sl.stop for sl in glay.values())
+        glogs = np.full((len(idx), n_log, gw), np.nan)
+        gstatus = np.zeros(len(idx), dtype=np.int64)
+        gt_end = np.full(len(idx), np.nan)
+        glast = np.zeros((len(idx), n_run))
+        gmetrics = np.zeros((len(idx), N_METRICS))
+        sat = c0.outputs["saturated"].start if "saturated" in c0.outputs else -1
+        advance = _kernels_for(c0.kernel, serial=getattr(c0, "serial", False))[0]
+        gWX = np.ascontiguousarray(WX[idx_a])
+        k0 = 0
+        while k0 <= n_total and np.any(gstatus == 0):
+            steps = min(chunk, n_total - k0 + 1)
+            if streams is not None:
+                noise = np.empty((len(idx), steps, nx))
+                for j, b in enumerate(idx):
+                    noise[j] = streams[b].noise(steps)
+            else:
+                noise = np.zeros((len(idx), steps, nx))
+            advance(S, gWX, P, traj[idx_a], plant_p[idx_a], sched_t[idx_a], sched_m[idx_a], noise,
+                    Ad, Ld, C, ymean, math.cos(direction), math.sin(direction), lam[0], lam[1],
+                    lam[2], signed, k0, steps, n_total, dt, log_every, glogs, gstatus, gt_end,
+                    glast, gmetrics, float(window[0]), float(window[1]), angle_limit,
+                    c0.outputs.size, sat)
+            k0 += steps
+            if progress is not None:
+                progress(min(k0, n_total), n_total)
+        status[idx_a] = gstatus
+        t_end[idx_a] = gt_end
+        last_good[idx_a, :n_run] = glast
+        metrics[idx_a] = gmetrics
+        if single:
+            logs = glogs
         else:
-            noise = np.zeros((B, steps, nx))
-        _advance(S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean,
-                 math.cos(direction), math.sin(direction), lam[0], lam[1], lam[2], signed,
-                 k0, steps, n_total, dt, log_every, logs, status, t_end, last_good, metrics,
-                 float(window[0]), float(window[1]), angle_limit)
-        k0 += steps
-        if progress is not None:
-            progress(min(k0, n_total), n_total)
+            for name, sl in glay.items():
+                dst = layout[name]
+                logs[idx_a, :, dst.start:dst.start + (sl.stop - sl.start)] = glogs[:, :, sl]
     wall = _time.perf_counter() - t0
     t = np.arange(n_log) * (dt * log_every)
     return SimResult(t=t, logs=logs, status=status, t_end=t_end, last_state=last_good,
                      metrics=metrics, dt=dt, window=(float(window[0]), float(window[1])),
                      labels=list(labels) if labels is not None else
-                     [c.law if c.law != "backstepping" else f"{c.observer}/{c.mass_law}"
-                      for c in ctrl_list],
+                     [c.label for c in ctrl_list], layout=layout,
                      seeds=seed_list, wall_time_s=wall,
                      meta={"t_final": t_final, "n_steps": n_total, "log_every": log_every,
                            "thrust_model": thrust_model})

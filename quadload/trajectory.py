@@ -13,11 +13,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._jit import kernel
+from ._layout import Layout
 from .params import _finite, _Validated, check_positive
 
-__all__ = ["Helix", "MassSchedule", "helix_reference", "REF_SIZE"]
+__all__ = ["Helix", "MassSchedule", "helix_reference", "REF_SIZE", "REF_LAYOUT", "HELIX_LAYOUT"]
 
-REF_SIZE = 12  # xi_d(3), xi_d_dot(3), xi_d_ddot(3), psi_d, psi_d_dot, psi_d_ddot
+#: The reference every controller reads: xi_d, its two derivatives, psi_d and its two.
+REF_LAYOUT = Layout([("xi_d", 3), ("xi_d_dot", 3), ("xi_d_ddot", 3), ("psi_d", 1),
+                     ("psi_d_dot", 1), ("psi_d_ddot", 1)])
+REF_SIZE = REF_LAYOUT.size
+_R = REF_LAYOUT.at
+#: The packed helix read by :func:`helix_reference`.
+HELIX_LAYOUT = Layout([("radius", 1), ("rate", 1), ("z0", 1), ("climb", 1), ("psi", 1)])
+_H = HELIX_LAYOUT.at
 
 
 @dataclass(frozen=True)
@@ -50,7 +58,8 @@ class Helix(_Validated):
             object.__setattr__(self, name, _finite(name, getattr(self, name)))
 
     def pack(self) -> np.ndarray:
-        return np.array([self.radius, self.rate, self.z0, self.climb, self.psi])
+        return HELIX_LAYOUT.pack(radius=self.radius, rate=self.rate, z0=self.z0,
+                                 climb=self.climb, psi=self.psi)
 
     def evaluate(self, t) -> np.ndarray:
         """Reference at times ``t``: array (..., 12) = xi_d, xi_d_dot, xi_d_ddot, psi_d, rates."""
@@ -69,22 +78,26 @@ class Helix(_Validated):
 
 @kernel
 def helix_reference(t, p, out):
-    """Fill ``out`` (12,) with the helix reference and its analytic derivatives at time t."""
-    r, w, z0, vz, psi = p[0], p[1], p[2], p[3], p[4]
+    """Fill ``out`` (``REF_LAYOUT``) with the helix reference and its analytic derivatives at time t."""
+    r = p[_H.radius]
+    w = p[_H.rate]
+    z0 = p[_H.z0]
+    vz = p[_H.climb]
+    psi = p[_H.psi]
     s = np.sin(w * t)
     c = np.cos(w * t)
-    out[0] = r * s
-    out[1] = r * c
-    out[2] = z0 + vz * t
-    out[3] = r * w * c
-    out[4] = -r * w * s
-    out[5] = vz
-    out[6] = -r * w * w * s
-    out[7] = -r * w * w * c
-    out[8] = 0.0
-    out[9] = psi
-    out[10] = 0.0
-    out[11] = 0.0
+    out[_R.xi_d] = r * s
+    out[_R.xi_d + 1] = r * c
+    out[_R.xi_d + 2] = z0 + vz * t
+    out[_R.xi_d_dot] = r * w * c
+    out[_R.xi_d_dot + 1] = -r * w * s
+    out[_R.xi_d_dot + 2] = vz
+    out[_R.xi_d_ddot] = -r * w * w * s
+    out[_R.xi_d_ddot + 1] = -r * w * w * c
+    out[_R.xi_d_ddot + 2] = 0.0
+    out[_R.psi_d] = psi
+    out[_R.psi_d_dot] = 0.0
+    out[_R.psi_d_ddot] = 0.0
 
 
 @dataclass(frozen=True)

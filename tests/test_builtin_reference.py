@@ -31,12 +31,28 @@ def _load_maker():
 MAKER = _load_maker()
 
 
+# The open-loop controller had 11 dummy states and reported zero tracking errors (the errors
+# came from the controller); now it has no states and the simulator measures every run's errors
+# from the reference and the state. Its physics (state, inputs, swing, effort) must not change.
+_OPEN_LOOP_METRICS = ("n_window", "max_swing", "max_swing_all", "sum_sq_thrust", "max_thrust",
+                      "sum_sq_torque", "max_torque")
+
+
 def _compare(res, i, ref, label):
+    from quadload.simulate import METRICS
+
     got = MAKER._pick(res, i)
     assert got["status"] == ref["status"], label
+    open_loop = label == "open_loop"
     for ch in MAKER.CHANNELS + ("metrics",):
-        np.testing.assert_allclose(np.asarray(got[ch]), np.asarray(ref[ch]), rtol=1e-12,
-                                   atol=1e-12, err_msg=f"{label}: {ch}")
+        a, b = np.asarray(got[ch]), np.asarray(ref[ch])
+        if open_loop and ch == "xc":
+            continue
+        if open_loop and ch == "metrics":
+            idx = np.concatenate([np.arange(METRICS[k].start, METRICS[k].stop)
+                                  for k in _OPEN_LOOP_METRICS])
+            a, b = a[idx], b[idx]
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12, err_msg=f"{label}: {ch}")
 
 
 @pytest.mark.parametrize("number", [1, 2, 3])

@@ -8,6 +8,7 @@ import pytest
 from quadload.controllers import (
     N_AUX,
     N_CTRL_STATES,
+    N_PLANT_STATES,
     control_law,
     desired_attitude,
     make_controller,
@@ -75,7 +76,6 @@ def test_mass_law_without_gamma2_is_the_law_without_convergence_term(rng):
     plant = PlantParams()
     a = make_controller("without_convergence")
     b = make_controller("with_convergence", gains=a.gains.replace(gamma2=0.0))
-    assert np.array_equal(a.pack(plant), b.pack(plant))
     sched = MassSchedule(times=(0.0, 1.0), masses=(1.5, 0.5))
     ra = simulate(a, plant=plant, t_final=2.0, mass_schedule=sched)
     rb = simulate(b, plant=plant, t_final=2.0, mass_schedule=sched)
@@ -89,11 +89,16 @@ def test_control_law_is_callable_from_python_and_finite():
         P = c.pack(plant)
         xc = c.initial_state(np.zeros(8), np.zeros(8), plant, plant.m_l)
         ref = Helix().evaluate(0.0)
-        s = np.concatenate([np.zeros(16), xc])
-        ds, aux = np.zeros(16 + N_CTRL_STATES), np.zeros(N_AUX)
-        control_law(s, ref, P, ds, aux)
-        assert np.all(np.isfinite(ds[16:])) and np.all(np.isfinite(aux))
-        assert aux[2] > 0  # thrust up towards the reference above
+        s = np.concatenate([np.zeros(N_PLANT_STATES), xc])
+        for law in (c.kernel, c.law_kernel):  # the shared built-in kernel and the law's own
+            ds, aux = np.zeros(N_PLANT_STATES + c.n_states), np.zeros(c.outputs.size)
+            law(0.0, s, ref, P, ds, aux)
+            assert np.all(np.isfinite(ds[N_PLANT_STATES:])) and np.all(np.isfinite(aux))
+            assert aux[c.outputs["thrust"]][2] > 0  # thrust up towards the reference above
+        # the single-kernel name kept for older callers gives the same numbers
+        ds2, aux2 = np.zeros(N_PLANT_STATES + N_CTRL_STATES), np.zeros(N_AUX)
+        control_law(s, ref, P, ds2, aux2)
+        assert np.array_equal(aux2, aux) and np.array_equal(ds2, ds)
 
 
 def test_thrust_and_tilt_limits_bind_and_are_counted():

@@ -1,0 +1,424 @@
+"""The paper's adaptive backstepping law, Eq. (10)-(18), with its observer and mass-law options.
+
+Choices where the paper is silent (each a field, each listed in the report):
+
+* algebraic loop ``a <- sigma_ddot <- U``: sigma_ddot is predicted by the swing equation of
+  Eq. (6) driven by the commanded acceleration ``xi_ddot_c`` (which the law makes the model's
+  acceleration exactly, whatever ``a`` is), so ``a`` needs no U: the loop is broken without delay;
+* eta_d_dot, eta_d_ddot: a second-order command filter on the extracted phi_d, theta_d
+  (natural frequency ``filter_wn``, damping ``filter_zeta``), started at zero attitude;
+* desired attitude: the exact inverse of ``U = T R e3`` (ERRATA), with the vehicle's yaw.
+
+The observer (:data:`quadload.observers.OBSERVERS`) and the mass law
+(:data:`quadload.observers.MASS_LAWS`) are small kernels of :mod:`quadload.observers` that the
+law composes; the SMC baseline (:mod:`.smc`) is the same law with a reaching term instead of the
+``e1`` cross term, sharing :func:`paper_law`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._jit import kernel
+from .._layout import Layout
+from ..dynamics import N_PLANT_STATES, STATE_LAYOUT, payload_accel, swing_accel
+from ..observers import (
+    MASS_LAWS,
+    OBSERVERS,
+    mass_estimate,
+    mass_rate,
+    observer_estimate,
+    observer_rate,
+)
+from ..params import Gains, PlantParams, _Validated, _vector, check_positive
+from ..trajectory import REF_LAYOUT
+from .common import desired_attitude, sat
+from .interface import MODEL_FIELDS, Controller, model_values, output_layout
+
+__all__ = ["Backstepping", "backstepping_law", "paper_law", "PAPER_STATES", "PAPER_DIAGNOSTICS",
+           "PAPER_LAYOUT", "SMC_LAYOUT", "UBAR_FORMS", "EXTRACTION_YAW", "BUILTIN_KINDS"]
+
+UBAR_FORMS = {"printed": 0, "proof": 1}
+EXTRACTION_YAW = {"actual": 0, "desired": 1}
+#: Codes of the built-in laws in the packed header (the built-in dispatcher reads them).
+BUILTIN_KINDS = {"backstepping": 0, "smc": 1, "open_loop": 2}
+
+#: The law's states: payload-mass estimate, observer states (the NDO's internal z of Eq. 15/16,
+#: or the adaptive observer's estimate itself), command filter of phi_d and theta_d.
+PAPER_STATES = ("m_hat", "obs_x", "obs_y", "obs_z", "obs_phi", "obs_theta", "obs_psi",
+                "phi_f", "phi_f_dot", "theta_f", "theta_f_dot")
+_XL = Layout([(n, 1) for n in PAPER_STATES], start=N_PLANT_STATES)
+_X = _XL.at
+#: Diagnostics after thrust and torque, in order.
+PAPER_DIAGNOSTICS = {
+    "m_hat": 1,
+    "d_hat_xi": 3,
+    "d_hat_eta": 3,
+    "attitude_cmd": 2,  # phi_d, theta_d extracted from U
+    "attitude_ref": 3,  # filtered phi_d, theta_d and psi_d: eta_d of Eq. (11)
+    "saturated": 2,  # thrust, tilt (1 when the limit binds)
+    "ubar_la": 3,  # U_bar + l a of Eq. (13)
+    "e_xi1": 3,
+    "e_xi2": 3,
+    "e_eta1": 3,
+    "e_eta2": 3,
+}
+_A = output_layout(PAPER_DIAGNOSTICS).at
+PAPER_LAYOUT = Layout((("kind", 1), ("c1", 3), ("k1", 3), ("c2", 3), ("k2", 3), ("k3", 3),
+                       ("k4", 3), ("gamma1", 1), ("gamma2", 1), ("delta1", 3), ("delta2", 3),
+                       ("observer", 1), ("mass_law", 1), ("nominal_mass", 1), ("filter_wn", 1),
+                       ("filter_zeta", 1), ("thrust_max", 1), ("tilt_max", 1), ("ubar_form", 1),
+                       ("extraction_yaw", 1)) + MODEL_FIELDS)
+SMC_LAYOUT = PAPER_LAYOUT.extend((("kappa1", 3), ("kappa2", 3), ("eps1", 1), ("eps2", 1)))
+_P = SMC_LAYOUT.at
+_S = STATE_LAYOUT.at
+_R = REF_LAYOUT.at
+
+
+@dataclass(frozen=True)
+class _PaperParams(_Validated):
+    """Fields shared by the backstepping law and the SMC baseline (see :class:`Backstepping`)."""
+
+    observer: str = "ndo"
+    mass_law: str = "convergence"
+    gains: Gains = Gains()
+    delta1: tuple = (10.0, 10.0, 10.0)
+    delta2: tuple = (10.0, 10.0, 10.0)
+    nominal_mass: float = 1.5
+    m_hat0: float | None = None
+    filter_wn: float = 40.0
+    filter_zeta: float = 1.0
+    thrust_max: float = math.inf
+    tilt_max: float = math.pi / 2
+    ubar_form: str = "printed"
+    extraction_yaw: str = "actual"
+
+    states = PAPER_STATES
+    diagnostics = PAPER_DIAGNOSTICS
+
+    def __post_init__(self):
+        for name, allowed in (("observer", OBSERVERS), ("mass_law", MASS_LAWS),
+                              ("ubar_form", UBAR_FORMS), ("extraction_yaw", EXTRACTION_YAW)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name}={getattr(self, name)!r} is not valid; valid values: "
+                                 f"{sorted(allowed)}")
+        if not isinstance(self.gains, Gains):
+            if isinstance(self.gains, dict):
+                object.__setattr__(self, "gains", Gains.from_dict(self.gains))
+            else:
+                raise ValueError(f"gains={self.gains!r} must be a Gains or a dict of gains")
+        s = object.__setattr__
+        for name in ("delta1", "delta2"):
+            s(self, name, _vector(name, getattr(self, name), 3, allow_zero=True))
+        s(self, "nominal_mass", check_positive("nominal_mass", self.nominal_mass,
+                                               allow_zero=True))
+        if self.m_hat0 is not None:
+            s(self, "m_hat0", check_positive("m_hat0", self.m_hat0, allow_zero=True))
+        s(self, "filter_wn", check_positive("filter_wn", self.filter_wn))
+        s(self, "filter_zeta", check_positive("filter_zeta", self.filter_zeta))
+        tm = float(self.thrust_max)
+        if not (tm > 0):
+            raise ValueError(f"thrust_max={self.thrust_max!r} is out of range; valid range: "
+                             "(0, inf]")
+        s(self, "thrust_max", tm)
+        tl = float(self.tilt_max)
+        if not (0 < tl <= math.pi / 2):
+            raise ValueError(f"tilt_max={self.tilt_max!r} is out of range; valid range: "
+                             "(0, pi/2]")
+        s(self, "tilt_max", tl)
+
+    @property
+    def label(self) -> str:
+        return f"{self.observer}/{self.mass_law}"
+
+    def _paper_values(self, plant: PlantParams) -> dict:
+        g = self.gains
+        return dict(c1=g.c1, k1=g.k1, c2=g.c2, k2=g.k2, k3=g.k3, k4=g.k4, gamma1=g.gamma1,
+                    gamma2=g.gamma2, delta1=self.delta1, delta2=self.delta2,
+                    observer=OBSERVERS[self.observer], mass_law=MASS_LAWS[self.mass_law],
+                    nominal_mass=self.nominal_mass, filter_wn=self.filter_wn,
+                    filter_zeta=self.filter_zeta, thrust_max=self.thrust_max,
+                    tilt_max=self.tilt_max, ubar_form=UBAR_FORMS[self.ubar_form],
+                    extraction_yaw=EXTRACTION_YAW[self.extraction_yaw], **model_values(plant))
+
+    def initial_state(self, q0, qd0, plant: PlantParams, m_l0: float) -> np.ndarray:
+        """States at t = 0: estimates zero, ``m_hat0``, command filter at rest at 0."""
+        xc = np.zeros(len(PAPER_STATES))
+        o = N_PLANT_STATES
+        xc[_X.m_hat - o] = ((m_l0 if self.m_hat0 is None else self.m_hat0)
+                            if self.mass_law != "fixed" else self.nominal_mass)
+        if self.observer == "ndo":  # d_hat(0) = z(0) + k v(0) = 0
+            v = np.asarray(qd0, float)
+            for i, ax in enumerate(("x", "y", "z")):
+                xc[_X[1 + i] - o] = -self.gains.k3[i] * v[STATE_LAYOUT[ax].start]
+            for i, ax in enumerate(("phi", "theta", "psi")):
+                xc[_X[4 + i] - o] = -self.gains.k4[i] * v[STATE_LAYOUT[ax].start]
+        return xc
+
+
+@dataclass(frozen=True)
+class Backstepping(_PaperParams, Controller):
+    """The paper's controller, Eq. (10)-(18), with every parameter the paper leaves open.
+
+    Parameters
+    ----------
+    observer : {"ndo", "ado", "none"}
+        Eq. (15)-(16); Scenario 1's adaptive observer ``d_hat_dot = -delta e_2``; none.
+    mass_law : {"convergence", "no_convergence", "fixed"}
+        Eq. (13) with gamma2; with gamma2 = 0; or a fixed nominal mass.
+    gains : Gains
+        Table 3: c1, k1, c2, k2, k3, k4, gamma1, gamma2.
+    delta1, delta2 : tuple of 3 float
+        Adaptive observer gains (Scenario 1; paper silent). Default 10 per axis.
+    nominal_mass : float
+        Payload mass used by ``mass_law="fixed"`` [kg]. Default 1.5.
+    m_hat0 : float or None
+        Initial payload-mass estimate [kg]; ``None`` uses the plant's initial payload mass.
+    filter_wn, filter_zeta : float
+        Command filter for phi_d, theta_d [rad/s], [-]. Default 40, 1.
+    thrust_max : float
+        Thrust magnitude limit [N]; ``inf`` (default) is off, as in the paper.
+    tilt_max : float
+        Tilt limit of the thrust vector [rad], in (0, pi/2]; ``pi/2`` (default) is off.
+    ubar_form : {"printed", "proof"}
+        U_bar of Eq. (13) as printed, or the bracket of Eq. (18) that the proof's cancellation
+        needs.
+    extraction_yaw : {"actual", "desired"}
+        Yaw used to extract phi_d, theta_d from U: the vehicle's (default; then
+        ``T R(phi_d, theta_d, psi) e3 = U`` holds for the vehicle as it is) or psi_d.
+
+    Example
+    -------
+    >>> Backstepping(observer="ado").pack(PlantParams())[PAPER_LAYOUT["observer"]].tolist()
+    [2.0]
+    """
+
+    law = "backstepping"
+
+    def pack(self, plant: PlantParams) -> np.ndarray:
+        """Packed parameters (``PAPER_LAYOUT``) read by :func:`backstepping_law`."""
+        return PAPER_LAYOUT.pack(kind=BUILTIN_KINDS["backstepping"], **self._paper_values(plant))
+
+
+@kernel(inline=True)
+def paper_law(s, ref, P, ds, aux, smc):
+    """One evaluation of the paper's law on the closed-loop state ``s``: writes the state rates
+    ``ds[N_PLANT_STATES:]`` and the outputs ``aux`` (thrust, torque, ``PAPER_DIAGNOSTICS``).
+
+    Position law Eq. (10), (18): ``U = (m_Q + m_hat) W + m_hat l a`` with
+    ``W = xi_d_ddot + (c1 + k1) e2 + e1 - c1^2 e1 + g e3 - d_hat`` (c1 diagonal, so c1^T c1 =
+    c1^2); attitude law Eq. (11), (18): ``tau = I (eta_d_ddot + (c2 + k2) e2 + e1 - c2^2 e1 -
+    d_hat) + eta_dot x I eta_dot``; mass law Eq. (13); observers Eq. (15)-(16) or the adaptive
+    observer of Scenario 1. ``smc`` (the SMC baseline) replaces the ``e1`` cross term by
+    ``kappa sat(e2/eps)``; the kappa/eps slots are read only then.
+
+    Inlined into its callers (one call boundary less in the hot loop: no reference counting
+    of the five arrays per evaluation).
+    """
+    mq = P[_P.m_q]
+    l = P[_P.l]
+    g = P[_P.g]
+    ix = P[_P.inertia]
+    iy = P[_P.inertia + 1]
+    iz = P[_P.inertia + 2]
+    obs = int(P[_P.observer])
+    mlaw = int(P[_P.mass_law])
+    m_hat = mass_estimate(mlaw, s[_X.m_hat], P[_P.nominal_mass])
+    cross = 0.0 if smc else 1.0
+    c1x = P[_P.c1]
+    c1y = P[_P.c1 + 1]
+    c1z = P[_P.c1 + 2]
+    k1x = P[_P.k1]
+    k1y = P[_P.k1 + 1]
+    k1z = P[_P.k1 + 2]
+
+    sa = np.sin(s[_S.alpha])
+    ca = np.cos(s[_S.alpha])
+    sb = np.sin(s[_S.beta])
+    cb = np.cos(s[_S.beta])
+    ad = s[_S.alpha_dot]
+    bd = s[_S.beta_dot]
+    vx0 = s[_S.x_dot]
+    vy0 = s[_S.y_dot]
+    vz0 = s[_S.z_dot]
+
+    # --- position errors (Eq. 10), disturbance estimate, commanded acceleration
+    e1x = ref[_R.xi_d] - s[_S.x]
+    e1y = ref[_R.xi_d + 1] - s[_S.y]
+    e1z = ref[_R.xi_d + 2] - s[_S.z]
+    e2x = ref[_R.xi_d_dot] - vx0 + c1x * e1x
+    e2y = ref[_R.xi_d_dot + 1] - vy0 + c1y * e1y
+    e2z = ref[_R.xi_d_dot + 2] - vz0 + c1z * e1z
+    dx = observer_estimate(obs, s[_X.obs_x], P[_P.k3], vx0)
+    dy = observer_estimate(obs, s[_X.obs_y], P[_P.k3 + 1], vy0)
+    dz = observer_estimate(obs, s[_X.obs_z], P[_P.k3 + 2], vz0)
+    ax = ref[_R.xi_d_ddot] + (c1x + k1x) * e2x + (cross - c1x * c1x) * e1x
+    ay = ref[_R.xi_d_ddot + 1] + (c1y + k1y) * e2y + (cross - c1y * c1y) * e1y
+    az = ref[_R.xi_d_ddot + 2] + (c1z + k1z) * e2z + (cross - c1z * c1z) * e1z
+    if smc:
+        ax += P[_P.kappa1] * sat(e2x / P[_P.eps1])
+        ay += P[_P.kappa1 + 1] * sat(e2y / P[_P.eps1])
+        az += P[_P.kappa1 + 2] * sat(e2z / P[_P.eps1])
+    # (ax, ay, az) is the commanded acceleration xi_ddot_c: with U below, the model gives
+    # xi_ddot = xi_ddot_c whatever a is, so sigma_ddot (hence a) is predicted from it.
+    add, bdd = swing_accel(sa, ca, sb, cb, ad, bd, ax, ay, az, 0.0, 0.0, 1.0, l, g)
+    a1, a2, a3 = payload_accel(sa, ca, sb, cb, ad, bd, add, bdd)
+    wx = ax - dx
+    wy = ay - dy
+    wz = az + g - dz
+    ux = (mq + m_hat) * wx + m_hat * l * a1
+    uy = (mq + m_hat) * wy + m_hat * l * a2
+    uz = (mq + m_hat) * wz + m_hat * l * a3
+
+    # --- optional actuator limits (off by default)
+    sat_t = 0.0
+    sat_tilt = 0.0
+    tmag = np.sqrt(ux * ux + uy * uy + uz * uz)
+    tmax = P[_P.thrust_max]
+    if tmag > tmax:
+        fac = tmax / tmag
+        ux *= fac
+        uy *= fac
+        uz *= fac
+        sat_t = 1.0
+    tilt_max = P[_P.tilt_max]
+    if tilt_max < 0.5 * np.pi:
+        uh = np.sqrt(ux * ux + uy * uy)
+        uh_max = max(uz, 0.0) * np.tan(tilt_max)
+        if uh > uh_max:
+            fac = uh_max / uh
+            ux *= fac
+            uy *= fac
+            sat_tilt = 1.0
+
+    # --- mass law (Eq. 13)
+    if P[_P.ubar_form] > 0.5:  # U_bar as the bracket of Eq. (18)
+        bx, by, bz = wx, wy, wz
+    else:  # as printed: xi_d_ddot + k1 e2 + c1 (e2 + c1 e1) + g e3
+        bx = ref[_R.xi_d_ddot] + k1x * e2x + c1x * (e2x + c1x * e1x)
+        by = ref[_R.xi_d_ddot + 1] + k1y * e2y + c1y * (e2y + c1y * e1y)
+        bz = ref[_R.xi_d_ddot + 2] + k1z * e2z + c1z * (e2z + c1z * e1z) + g
+    vx = bx + l * a1
+    vy = by + l * a2
+    vz = bz + l * a3
+    ds[_X.m_hat] = mass_rate(mlaw, m_hat, e2x * vx + e2y * vy + e2z * vz,
+                             vx * vx + vy * vy + vz * vz, P[_P.gamma1], P[_P.gamma2])
+
+    # --- position observer (Eq. 15 or adaptive)
+    inv_m = 1.0 / (mq + m_hat)
+    ds[_X.obs_x] = observer_rate(obs, s[_X.obs_x], P[_P.k3], vx0,
+                                 (ux - m_hat * l * a1) * inv_m, P[_P.delta1], e2x)
+    ds[_X.obs_y] = observer_rate(obs, s[_X.obs_y], P[_P.k3 + 1], vy0,
+                                 (uy - m_hat * l * a2) * inv_m, P[_P.delta1 + 1], e2y)
+    ds[_X.obs_z] = observer_rate(obs, s[_X.obs_z], P[_P.k3 + 2], vz0,
+                                 (uz - m_hat * l * a3) * inv_m - g, P[_P.delta1 + 2], e2z)
+
+    # --- desired attitude and command filter
+    psi = s[_S.psi]
+    psi_d = ref[_R.psi_d]
+    # the tilt is extracted with the yaw the vehicle has, so that T R(phi_d, theta_d, psi) e3 = U
+    # holds for the vehicle as it is; with psi_d it fails by the yaw error
+    phi_c, theta_c = desired_attitude(ux, uy, uz,
+                                      psi_d if P[_P.extraction_yaw] > 0.5 else psi)
+    wn = P[_P.filter_wn]
+    zeta = P[_P.filter_zeta]
+    phi_f = s[_X.phi_f]
+    phi_fd = s[_X.phi_f_dot]
+    th_f = s[_X.theta_f]
+    th_fd = s[_X.theta_f_dot]
+    phi_fdd = wn * wn * (phi_c - phi_f) - 2.0 * zeta * wn * phi_fd
+    th_fdd = wn * wn * (theta_c - th_f) - 2.0 * zeta * wn * th_fd
+    ds[_X.phi_f] = phi_fd
+    ds[_X.phi_f_dot] = phi_fdd
+    ds[_X.theta_f] = th_fd
+    ds[_X.theta_f_dot] = th_fdd
+
+    # --- attitude errors (Eq. 11) and law
+    c2x = P[_P.c2]
+    c2y = P[_P.c2 + 1]
+    c2z = P[_P.c2 + 2]
+    pd = s[_S.phi_dot]
+    td = s[_S.theta_dot]
+    sd = s[_S.psi_dot]
+    e_psi = psi_d - psi
+    if e_psi > np.pi or e_psi < -np.pi:  # wrap to [-pi, pi)
+        e_psi = (e_psi + np.pi) % (2.0 * np.pi) - np.pi
+    f1 = phi_f - s[_S.phi]
+    f2 = th_f - s[_S.theta]
+    g1 = phi_fd - pd + c2x * f1
+    g2 = th_fd - td + c2y * f2
+    g3 = ref[_R.psi_d_dot] - sd + c2z * e_psi
+    hx = observer_estimate(obs, s[_X.obs_phi], P[_P.k4], pd)
+    hy = observer_estimate(obs, s[_X.obs_theta], P[_P.k4 + 1], td)
+    hz = observer_estimate(obs, s[_X.obs_psi], P[_P.k4 + 2], sd)
+    # eta_dot x (I eta_dot)
+    cx = td * (iz * sd) - sd * (iy * td)
+    cy = sd * (ix * pd) - pd * (iz * sd)
+    cz = pd * (iy * td) - td * (ix * pd)
+    rx = phi_fdd + (c2x + P[_P.k2]) * g1 + (cross - c2x * c2x) * f1 - hx
+    ry = th_fdd + (c2y + P[_P.k2 + 1]) * g2 + (cross - c2y * c2y) * f2 - hy
+    rz = ref[_R.psi_d_ddot] + (c2z + P[_P.k2 + 2]) * g3 + (cross - c2z * c2z) * e_psi - hz
+    if smc:
+        rx += P[_P.kappa2] * sat(g1 / P[_P.eps2])
+        ry += P[_P.kappa2 + 1] * sat(g2 / P[_P.eps2])
+        rz += P[_P.kappa2 + 2] * sat(g3 / P[_P.eps2])
+    tx = ix * rx + cx
+    ty = iy * ry + cy
+    tz = iz * rz + cz
+
+    # --- attitude observer (Eq. 16 or adaptive)
+    ds[_X.obs_phi] = observer_rate(obs, s[_X.obs_phi], P[_P.k4], pd, (tx - cx) / ix,
+                                   P[_P.delta2], g1)
+    ds[_X.obs_theta] = observer_rate(obs, s[_X.obs_theta], P[_P.k4 + 1], td, (ty - cy) / iy,
+                                     P[_P.delta2 + 1], g2)
+    ds[_X.obs_psi] = observer_rate(obs, s[_X.obs_psi], P[_P.k4 + 2], sd, (tz - cz) / iz,
+                                   P[_P.delta2 + 2], g3)
+
+    aux[_A.thrust] = ux
+    aux[_A.thrust + 1] = uy
+    aux[_A.thrust + 2] = uz
+    aux[_A.torque] = tx
+    aux[_A.torque + 1] = ty
+    aux[_A.torque + 2] = tz
+    aux[_A.m_hat] = m_hat
+    aux[_A.d_hat_xi] = dx
+    aux[_A.d_hat_xi + 1] = dy
+    aux[_A.d_hat_xi + 2] = dz
+    aux[_A.d_hat_eta] = hx
+    aux[_A.d_hat_eta + 1] = hy
+    aux[_A.d_hat_eta + 2] = hz
+    aux[_A.attitude_cmd] = phi_c
+    aux[_A.attitude_cmd + 1] = theta_c
+    aux[_A.attitude_ref] = phi_f
+    aux[_A.attitude_ref + 1] = th_f
+    aux[_A.attitude_ref + 2] = psi_d
+    aux[_A.saturated] = sat_t
+    aux[_A.saturated + 1] = sat_tilt
+    aux[_A.ubar_la] = vx
+    aux[_A.ubar_la + 1] = vy
+    aux[_A.ubar_la + 2] = vz
+    aux[_A.e_xi1] = e1x
+    aux[_A.e_xi1 + 1] = e1y
+    aux[_A.e_xi1 + 2] = e1z
+    aux[_A.e_xi2] = e2x
+    aux[_A.e_xi2 + 1] = e2y
+    aux[_A.e_xi2 + 2] = e2z
+    aux[_A.e_eta1] = f1
+    aux[_A.e_eta1 + 1] = f2
+    aux[_A.e_eta1 + 2] = e_psi
+    aux[_A.e_eta2] = g1
+    aux[_A.e_eta2 + 1] = g2
+    aux[_A.e_eta2 + 2] = g3
+
+
+@kernel
+def backstepping_law(t, s, ref, P, ds, aux):
+    """The paper's law on the controller interface (:func:`paper_law` without the SMC term)."""
+    paper_law(s, ref, P, ds, aux, False)
+
+
+Backstepping.kernel = None  # set by quadload.controllers.builtin (the shared built-in kernel)
+Backstepping.law_kernel = staticmethod(backstepping_law)

@@ -1,0 +1,43 @@
+"""The kernel the built-in controllers share, so one cached compiled batch serves them all.
+
+Each built-in law is its own kernel (:func:`~.backstepping.backstepping_law`,
+:func:`~.smc.smc_law`, :func:`~.open_loop.open_loop_law`); :func:`builtin_law` only selects one
+by the ``kind`` slot every built-in layout starts with. A run of a single law (a lane block, the
+loop analysis) calls that law's kernel directly (``law_kernel``).
+"""
+
+from __future__ import annotations
+
+from .._jit import kernel
+from .backstepping import BUILTIN_KINDS, PAPER_LAYOUT, Backstepping, paper_law
+from .open_loop import OPEN_LOOP_LAYOUT, OpenLoop, open_loop_law
+from .smc import SMC_LAYOUT, SlidingMode
+
+__all__ = ["builtin_law", "BUILTINS"]
+
+_KIND = PAPER_LAYOUT.at.kind
+assert _KIND == SMC_LAYOUT.at.kind == OPEN_LOOP_LAYOUT.at.kind
+_BS = BUILTIN_KINDS["backstepping"]
+_SMC = BUILTIN_KINDS["smc"]
+
+#: law name -> parameter class of the built-in controllers
+BUILTINS = {"backstepping": Backstepping, "smc": SlidingMode, "open_loop": OpenLoop}
+
+
+@kernel(inline=True)
+def builtin_law(t, s, ref, P, ds, aux):
+    """Controller interface for every built-in: dispatch on the packed ``kind``.
+
+    The backstepping law and the SMC baseline are one :func:`paper_law` with the SMC term
+    switched by a flag (what :func:`backstepping_law` and :func:`smc_law` fix): one copy of it
+    in the batch kernel, not two, keeps the compile time of the default set.
+    """
+    kind = int(P[_KIND])
+    if kind == _BS or kind == _SMC:
+        paper_law(s, ref, P, ds, aux, kind == _SMC)
+    else:
+        open_loop_law(t, s, ref, P, ds, aux)
+
+
+for _cls in BUILTINS.values():
+    _cls.kernel = staticmethod(builtin_law)
