@@ -79,8 +79,10 @@ def cmd_scenario(args) -> int:
     from analysis.claims import scenario_json
     from quadload.scenarios import builtin_scenario, load_scenario, run_scenario
 
+    if args.number is None and not args.config:
+        raise ValueError("scenario: give a scenario number (1, 2 or 3) or --config FILE")
     sc = load_scenario(args.config) if args.config else builtin_scenario(args.number)
-    if args.config and sc.number != args.number:
+    if args.config and args.number is not None and sc.number != args.number:
         print(f"note: {args.config} defines scenario {sc.number}; running it", file=sys.stderr)
     if args.seed is not None:
         sc = sc.with_overrides(seed=args.seed)
@@ -298,7 +300,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_report)
 
     s = sub.add_parser("scenario", help="run one of the paper's Scenarios 1-3")
-    s.add_argument("number", type=int, choices=[1, 2, 3], help="scenario number")
+    s.add_argument("number", type=int, choices=[1, 2, 3], nargs="?", default=None,
+                   help="scenario number (optional with --config)")
     s.add_argument("--seed", type=int, default=None, help="wind seed (default: the file's, 1)")
     s.add_argument("--runs", type=_positive_int("runs"), default=1,
                    help="repeat over R wind seeds and report median and 5-95 %% range")

@@ -670,7 +670,10 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         glast = np.zeros((len(idx), n_run))
         gmetrics = np.zeros((len(idx), N_METRICS))
         sat = c0.outputs["saturated"].start if "saturated" in c0.outputs else -1
-        advance = _kernels_for(c0.kernel, serial=getattr(c0, "serial", False))[0]
+        # a user's kernel is compiled on first use: serially for a single run (quicker to
+        # compile), over threads for a batch; python-control systems always serially
+        advance = _kernels_for(c0.kernel, serial=getattr(c0, "serial", False)
+                               or len(idx) == 1)[0]
         gWX = np.ascontiguousarray(WX[idx_a])
         k0 = 0
         while k0 <= n_total and np.any(gstatus == 0):

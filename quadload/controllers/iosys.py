@@ -30,9 +30,17 @@ IOSYS_OUTPUTS = ["U_x", "U_y", "U_z", "tau_phi", "tau_theta", "tau_psi"]
 _N_OUT = output_layout({}).size
 
 
+_CALLBACKS = {}
+
+
+def _call_iosys(key, t, s, ref, P, ds, aux):
+    _CALLBACKS[key](t, s, ref, P, ds, aux)
+
+
 def _iosys_law_template(t, s, ref, P, ds, aux):
+    key = _KEY  # noqa: F821 - a constant bound per system
     with numba.objmode():
-        _CALLBACK(t, s, ref, P, ds, aux)  # noqa: F821 - bound per system
+        _call_iosys(key, t, s, ref, P, ds, aux)
 
 
 class IOSystemController(Controller):
@@ -85,8 +93,10 @@ class IOSystemController(Controller):
 
         self._callback = _callback
         if HAVE_NUMBA:
+            key = len(_CALLBACKS)
+            _CALLBACKS[key] = _callback
             g = dict(_iosys_law_template.__globals__)
-            g["_CALLBACK"] = _callback
+            g["_KEY"] = key
             f = types.FunctionType(_iosys_law_template.__code__, g, "iosys_law")
             self.kernel = numba.njit(f)
         else:  # pragma: no cover

@@ -1,0 +1,279 @@
+"""Users' controllers on the controller interface: a numba law, a python-control system, the
+example, scenario files naming ``module:object``, and the one-line errors for bad ones."""
+
+import importlib.util
+import math
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quadload.controllers import (
+    N_PLANT_STATES,
+    REF,
+    STATE,
+    Controller,
+    ControllerError,
+    IOSystemController,
+    NumbaController,
+    make_controller,
+    output_offsets,
+    register,
+    to_iosys,
+)
+from quadload.controllers.open_loop import open_loop_law
+from quadload.params import PlantParams, WindParams
+from quadload.scenarios import load_scenario, run_scenario
+from quadload.simulate import simulate
+from quadload.trajectory import Helix, MassSchedule
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "custom_controller.py"
+HOVER = Helix(radius=0.0, rate=0.0, z0=2.0, climb=0.0, psi=0.0)
+
+
+def _example():
+    # imported under its own name, so that the scenario file's "custom_controller:PD" finds
+    # this module (one compiled kernel for the whole test file)
+    if "custom_controller" in sys.modules:
+        return sys.modules["custom_controller"]
+    spec = importlib.util.spec_from_file_location("custom_controller", EXAMPLE)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["custom_controller"] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+EX = _example()
+
+
+def test_user_pd_law_gives_the_closed_form_error_dynamics():
+    # vertical motion from rest, load straight down: sigma stays 0, so Eq. (5) reduces to
+    # (m_Q + m_L) z'' = U_z - (m_Q + m_L) g and the PD makes e'' + kd e' + kp e = 0 exactly;
+    # kp = kd = 4: critically damped, e(t) = e0 (1 + 2 t) exp(-2 t) with e0 = 2 m
+    r = simulate(EX.PD, reference=HOVER, t_final=3.0, log_every=10, window=(0.0, 3.0))
+    assert r.status[0] == 1
+    t = r.t
+    z = r.series("q")[0, :, 2]
+    e = 2.0 - z
+    np.testing.assert_allclose(e, 2.0 * (1 + 2 * t) * np.exp(-2 * t), atol=1e-9)
+    assert np.abs(r.series("q")[0, :, 3:5]).max() == 0.0  # no swing excited
+    # the simulator's error metrics are measured from the reference and the state
+    assert r.metric("max_abs_error_all")[0, 2] == pytest.approx(2.0)
+
+
+def test_user_kernel_of_a_builtin_matches_the_builtin_bit_for_bit_in_a_mixed_batch():
+    hover = (0.0, 0.0, PlantParams().m_total * PlantParams().g)
+    builtin = make_controller("open_loop", open_loop_thrust=hover, open_loop_torque=(0, 1e-4, 0))
+
+    class Wrapped(Controller):  # a user's controller running a built-in's kernel unchanged
+        states = builtin.states
+        diagnostics = builtin.diagnostics
+        label = "wrapped"
+
+        def __init__(self):
+            import numba
+
+            @numba.njit
+            def law(t, s, ref, P, ds, aux):
+                open_loop_law(t, s, ref, P, ds, aux)
+
+            self.kernel = law
+
+        def pack(self, plant):
+            return builtin.pack(plant)
+
+    w = Wrapped()
+    designed = make_controller("designed")
+    kw = dict(wind=WindParams(w20=10.0), seeds=[3, 3, 3, 3, 3], t_final=2.0,
+              window=(0.5, 2.0), mass_schedule=MassSchedule(times=(0.0, 1.0), masses=(1.5, 1.0)))
+    r = simulate([builtin, w, EX.PD, make_controller("smc"), designed], **kw)
+    assert list(r.labels) == ["open_loop", "wrapped", "pd", "smc", "ndo/convergence"]
+    assert np.array_equal(r.logs[0], r.logs[1], equal_nan=True)
+    assert np.array_equal(r.metrics[0], r.metrics[1])
+    alone = simulate(designed, **{**kw, "seeds": 3})
+    assert np.array_equal(alone.logs[0], r.logs[4], equal_nan=True)
+    # the PD declares no diagnostics: its m_hat channel is NaN, its thrust is not
+    assert np.all(np.isnan(r.series("m_hat")[2])) and np.all(np.isfinite(r.series("thrust")[2]))
+    pd_alone = simulate(EX.PD, **{**kw, "seeds": 3})
+    np.testing.assert_array_equal(pd_alone.series("q")[0], r.series("q")[2])
+
+
+def test_example_runs_and_prints_its_summary(capsys):
+    # what `python examples/custom_controller.py` runs (its main), in this process
+    EX.main()
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert [ln.split()[0] for ln in lines] == ["designed", "pd"]
+    assert all("finished" in ln for ln in lines)
+
+
+def test_scenario_file_names_module_object_with_toml_parameters(tmp_path):
+    sc = load_scenario(EXAMPLE.with_suffix(".toml"))
+    assert list(sc.controllers) == ["designed", "pd"]
+    pd = sc.controllers["pd"]
+    assert pd.label == "pd" and pd.params.kp == [4.0, 4.0, 4.0]
+    run = run_scenario(sc, t_final=1.0)
+    assert run.summary(run.index("pd"))["status"] == "finished"
+    # a parameter the controller does not have is named, with the valid ones
+    text = EXAMPLE.with_suffix(".toml").read_text().replace("kp = [4.0, 4.0, 4.0]", "kq = 1.0")
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace('object = "custom_controller:PD"',
+                                f'object = "custom_controller:PD"\n# {EXAMPLE.parent}'))
+    sys.path.insert(0, str(EXAMPLE.parent))
+    try:
+        with pytest.raises(ValueError, match=r"unknown parameter\(s\) \['kq'\].*kp"):
+            load_scenario(bad)
+    finally:
+        sys.path.remove(str(EXAMPLE.parent))
+
+
+def test_register_one_call_then_by_name():
+    c = register("pd_example_test", EX.pd_law, params=EX.PDGains())
+    assert make_controller("pd_example_test") is c
+    d = make_controller("pd_example_test", kp=(1.0, 1.0, 1.0))
+    assert d.params.kp == (1.0, 1.0, 1.0) and d.kernel is c.kernel
+    with pytest.raises(ControllerError, match="built-in"):
+        register("designed", EX.pd_law)
+
+
+U = output_offsets()
+
+
+def _five(t, s, ref, P, ds):
+    pass
+
+
+def _writes_past(t, s, ref, P, ds, aux):
+    for i in range(6):
+        aux[i] = 1.0
+    ds[N_PLANT_STATES] = 1.0  # declares no states
+
+
+def _nonfinite(t, s, ref, P, ds, aux):
+    for i in range(6):
+        aux[i] = 1.0
+    aux[U.thrust + 2] = 1.0 / (s[STATE.x] - ref[REF.xi_d])  # 1/0 at t = 0
+
+
+def _not_nopython(t, s, ref, P, ds, aux):
+    d = {"a": object()}
+    aux[0] = len(str(d))
+
+
+def _misses_torque(t, s, ref, P, ds, aux):
+    for i in range(3):
+        aux[U.thrust + i] = 1.0
+
+
+@pytest.mark.parametrize("law,match", [
+    (_writes_past, r"writes ds\[16\], past its declared sizes"),
+    (_nonfinite, "non-finite outputs at t = 0"),
+    (_not_nopython, "not nopython-compilable"),
+    (_misses_torque, r"does not write aux\[3\]"),
+])
+def test_bad_user_law_is_one_line_naming_it_before_the_batch(law, match):
+    c = NumbaController(law, name="bad_one")
+    with pytest.raises(ControllerError, match=match) as exc:
+        simulate([make_controller("designed"), c], reference=HOVER, t_final=0.01)
+    msg = str(exc.value)
+    assert "\n" not in msg and "'bad_one'" in msg and "law(t, s, ref, P, ds, aux)" in msg \
+        or "finite" in msg
+
+
+def test_wrong_signature_and_sizes_named():
+    with pytest.raises(ControllerError, match=r"'_five'.*wrong signature.*6 positional"):
+        NumbaController(_five)
+    with pytest.raises(ControllerError, match="width"):
+        NumbaController(EX.pd_law, diagnostics={"x": 0})
+    with pytest.raises(ControllerError, match=r"initial_state has 2 values.*declares 1 states"):
+        simulate(NumbaController(EX.pd_law, states=("a",),
+                                 initial_state=lambda *a: np.zeros(2)), t_final=0.01)
+
+
+def test_cli_bad_controller_exits_2_with_one_line(tmp_path):
+    mod = tmp_path / "badctl.py"
+    mod.write_text("from quadload.controllers import NumbaController\n"
+                   "def law(t, s, ref, P, ds, aux):\n"
+                   "    for i in range(6):\n"
+                   "        aux[i] = float('nan')\n"
+                   "BAD = NumbaController(law, name='bad')\n")
+    toml = tmp_path / "s.toml"
+    toml.write_text('[scenario]\nnumber = 1\ncontrollers = ["designed", "badctl:BAD"]\n'
+                    't_final = 0.5\n')
+    out = tmp_path / "out"
+    p = subprocess.run([sys.executable, "-m", "quadload.cli", "scenario", "--config", str(toml),
+                        "--out", str(out), "--quiet"], capture_output=True, text=True, cwd=ROOT,
+                       timeout=600, env={**__import__("os").environ, "PYTHONPATH": str(ROOT)})
+    assert p.returncode == 2
+    err = p.stderr.strip().splitlines()
+    assert len(err) == 1 and "'badctl:BAD'" in err[0] and "non-finite" in err[0]
+    assert not out.exists()
+
+
+def _pd_iosys(gains=None):
+    import control
+
+    g = gains or EX.PDGains()
+    plant = PlantParams()
+    m = plant.m_q + plant.m_l
+
+    def out(t, x, u, params):
+        q, qd, ref = u[:8], u[8:16], u[16:]
+        U = m * (ref[6:9] + np.asarray(g.kp) * (ref[0:3] - q[0:3])
+                 + np.asarray(g.kd) * (ref[3:6] - qd[0:3]))
+        U[2] += m * plant.g
+        target = np.array([0.0, 0.0, ref[9]])
+        tau = np.asarray(plant.inertia) * (np.asarray(g.kp_att) * (target - q[5:8])
+                                           - np.asarray(g.kd_att) * qd[5:8])
+        return np.concatenate([U, tau])
+
+    return control.nlsys(None, out, inputs=28, outputs=6, name="pd_iosys")
+
+
+def test_python_control_system_runs_and_matches_the_numba_law():
+    pytest.importorskip("control")
+    c = IOSystemController(_pd_iosys())
+    kw = dict(wind=WindParams(w20=10.0), seeds=2, t_final=0.3, log_every=10)
+    r = simulate([c, EX.PD], **kw)
+    assert list(r.labels) == ["pd_iosys", "pd"]
+    np.testing.assert_allclose(r.series("q")[0], r.series("q")[1], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(r.series("thrust")[0], r.series("thrust")[1], rtol=1e-12)
+
+
+def test_python_control_system_with_wrong_inputs_named():
+    control = pytest.importorskip("control")
+    sys_ = control.nlsys(None, lambda t, x, u, p: np.zeros(6), inputs=16, outputs=6,
+                         name="short")
+    with pytest.raises(ControllerError, match=r"'short'.*16 inputs and 6 outputs.*28 inputs"):
+        IOSystemController(sys_)
+
+
+def test_any_controller_as_iosys_closes_the_loop_with_the_textbook_poles():
+    control = pytest.importorskip("control")
+    from analysis.loops import plant_iosys
+
+    plant = PlantParams()
+    K = to_iosys(EX.PD, plant, HOVER)
+    Pl = plant_iosys(plant)
+    loop = control.interconnect([Pl, K], inplist=["F_z"], outlist=["z"])
+    x_eq = np.zeros(16)
+    x_eq[2] = HOVER.z0
+    lin = loop.linearize(x_eq, 0.0)
+    poles = np.linalg.eigvals(lin.A)
+    # z axis: e'' + kd e' + kp e = 0 with kp = kd = 4 -> a double pole at -2
+    near = np.sort(np.abs(poles + 2.0))[:2]
+    assert near.max() < 1e-4
+    # and the paper's law through the same adapter equals its kernel evaluated directly
+    d = make_controller("designed")
+    Kd = to_iosys(d, plant, HOVER)
+    xc = d.initial_state(np.zeros(8), np.zeros(8), plant, plant.m_l)
+    u = np.zeros(16)
+    s = np.concatenate([u, xc])
+    ds, aux = np.zeros(s.size), np.zeros(d.outputs.size)
+    ref = HOVER.evaluate(0.0)
+    d.kernel(0.0, s, ref, d.pack(plant), ds, aux)
+    np.testing.assert_array_equal(Kd.output(0.0, xc, u), aux[:6])
+    assert math.isfinite(float(np.sum(Kd.dynamics(0.0, xc, u))))
