@@ -9,8 +9,9 @@ from __future__ import annotations
 
 from ._jit import kernel
 
-__all__ = ["ndo_estimate", "ndo_rate", "ado_rate", "mass_law_rate", "OBSERVERS", "MASS_LAWS",
-           "observer_estimate", "observer_rate", "mass_estimate", "mass_rate"]
+__all__ = ["ndo_estimate", "ndo_rate", "ado_rate", "mass_law_rate", "mass_error_estimate",
+           "OBSERVERS", "MASS_LAWS", "observer_estimate", "observer_rate", "mass_estimate",
+           "mass_rate", "mass_reference", "mass_observer"]
 
 
 @kernel
@@ -43,20 +44,89 @@ def mass_law_rate(m_hat, e2w, ww, gamma1, gamma2):
     ``m_hat_dot = gamma1 e_xi2^T (U_bar + l a) - gamma2 m_hat (U_bar + l a)^T (U_bar + l a)``;
     ``e2w`` is ``e_xi2 . (U_bar + l a)``, ``ww`` is ``|U_bar + l a|^2``. ``gamma2 = 0`` is the law
     without the convergence term (Section 5.2), exactly.
+
+    The toolkit's variants (not the paper's; :mod:`quadload.controllers`, ``mass_law``) call this
+    with ``m_hat - m_ref`` in place of ``m_hat``, i.e. a leakage towards ``m_ref`` rather than
+    towards 0: ``m_ref = m_prior`` ("prior") or ``m_ref = m_hat + m_tilde_hat`` ("composite",
+    :func:`mass_error_estimate`).
     """
     return gamma1 * e2w - gamma2 * m_hat * ww
+
+
+@kernel
+def mass_error_estimate(m_model, dw, ww):
+    """Payload-mass error ``m_tilde = m_L - m_hat`` read off the Eq. (15) observer (toolkit's own).
+
+    With no wind the position observer settles at ``d_hat = -m_tilde (W + l a)/(m_Q + m_L)``
+    (the model acceleration ``U/(m_Q + m_hat) - g e3 - m_hat l a/(m_Q + m_hat)`` that Eq. (15)
+    assumes differs from the true one by exactly this), so
+
+    ``m_tilde_hat = -(m_Q + m_hat) d_hat . (W + l a) / |W + l a|^2``,
+
+    which has the sign of ``m_tilde`` and vanishes with it (it is ``m_tilde (m_Q + m_hat)/(m_Q +
+    m_L)``, the first-order inversion). Wind in ``d_hat`` along ``W + l a`` biases it.
+
+    Parameters
+    ----------
+    m_model : float
+        ``m_Q + m_hat`` [kg].
+    dw : float
+        ``d_hat . (W + l a)`` [m^2/s^4].
+    ww : float
+        ``|W + l a|^2`` [m^2/s^4]; ``W`` contains ``g e3``, so it is about ``g^2`` in flight
+        (values below 1e-9 give 0).
+
+    Returns
+    -------
+    float
+        ``m_tilde_hat`` [kg].
+
+    Example
+    -------
+    >>> round(mass_error_estimate(2.0, -0.5 * 9.81**2 / 2.5, 9.81**2), 3)
+    0.4
+    """
+    if ww < 1e-9:
+        return 0.0
+    return -m_model * dw / ww
 
 
 # --- the observer and mass-law options of the backstepping law, as composable kernels -------
 #: Disturbance observers: none, Eq. (15)/(16), Scenario 1's adaptive observer.
 OBSERVERS = {"none": 0, "ndo": 1, "ado": 2}
 #: Payload-mass laws: Eq. (13) as printed (with gamma2), without the convergence term
-#: (gamma2 = 0), a fixed nominal mass.
-MASS_LAWS = {"convergence": 0, "no_convergence": 1, "fixed": 2}
+#: (gamma2 = 0), a fixed nominal mass, and the toolkit's variants (not the paper's) that leak
+#: towards a reference m_ref instead of 0: "composite" (m_ref = m_hat + m_tilde_hat read off the
+#: Eq. 15 observer, :func:`mass_error_estimate`) and "prior" (m_ref = m_prior).
+MASS_LAWS = {"convergence": 0, "no_convergence": 1, "fixed": 2, "composite": 3, "prior": 4}
+_NONE = OBSERVERS["none"]
 _NDO = OBSERVERS["ndo"]
 _ADO = OBSERVERS["ado"]
 _FIXED = MASS_LAWS["fixed"]
 _NO_CONV = MASS_LAWS["no_convergence"]
+_COMPOSITE = MASS_LAWS["composite"]
+_PRIOR = MASS_LAWS["prior"]
+
+
+@kernel(inline=True)
+def mass_observer(obs, mass_law):
+    """Kind of the position observer's states: ``obs``, except that the composite mass law with
+    no observer runs an Eq. (15) observer of its own (its estimate not fed to U)."""
+    if obs == _NONE and mass_law == _COMPOSITE:
+        return _NDO
+    return obs
+
+
+@kernel(inline=True)
+def mass_reference(mass_law, m_hat, m_model, dw, ww, m_prior):
+    """The leakage target m_ref of the variants: ``m_hat + m_tilde_hat`` (composite, with
+    ``m_model = m_Q + m_hat``, ``dw = d_hat . (W + l a)``, ``ww = |W + l a|^2``) or
+    ``m_prior`` (prior); 0 for the paper's laws."""
+    if mass_law == _COMPOSITE:
+        return m_hat + mass_error_estimate(m_model, dw, ww)
+    if mass_law == _PRIOR:
+        return m_prior
+    return 0.0
 
 
 @kernel(inline=True)
@@ -90,11 +160,15 @@ def mass_estimate(kind, state, nominal):
 
 
 @kernel(inline=True)
-def mass_rate(kind, m_hat, e2w, ww, gamma1, gamma2):
+def mass_rate(kind, m_hat, e2w, ww, gamma1, gamma2, m_ref):
     """Rate of the payload-mass estimate under law ``kind`` (``MASS_LAWS``): Eq. (13)
-    (:func:`mass_law_rate`), the same with gamma2 = 0, or 0 for the fixed mass."""
+    (:func:`mass_law_rate`), the same with gamma2 = 0, 0 for the fixed mass, or the variants'
+    leakage towards ``m_ref`` (:func:`mass_reference`):
+    ``gamma1 e_xi2 . v - gamma2 (m_hat - m_ref) |v|^2``."""
     if kind == _FIXED:
         return 0.0
     if kind == _NO_CONV:
         return mass_law_rate(m_hat, e2w, ww, gamma1, 0.0)
+    if kind == _COMPOSITE or kind == _PRIOR:
+        return mass_law_rate(m_hat - m_ref, e2w, ww, gamma1, gamma2)
     return mass_law_rate(m_hat, e2w, ww, gamma1, gamma2)

@@ -29,7 +29,9 @@ from ..observers import (
     MASS_LAWS,
     OBSERVERS,
     mass_estimate,
+    mass_observer,
     mass_rate,
+    mass_reference,
     observer_estimate,
     observer_rate,
 )
@@ -69,11 +71,14 @@ PAPER_DIAGNOSTICS = {
 _A = output_layout(PAPER_DIAGNOSTICS).at
 PAPER_LAYOUT = Layout((("kind", 1), ("c1", 3), ("k1", 3), ("c2", 3), ("k2", 3), ("k3", 3),
                        ("k4", 3), ("gamma1", 1), ("gamma2", 1), ("delta1", 3), ("delta2", 3),
-                       ("observer", 1), ("mass_law", 1), ("nominal_mass", 1), ("filter_wn", 1),
-                       ("filter_zeta", 1), ("thrust_max", 1), ("tilt_max", 1), ("ubar_form", 1),
+                       ("observer", 1), ("mass_law", 1), ("nominal_mass", 1), ("m_prior", 1),
+                       ("filter_wn", 1), ("filter_zeta", 1), ("thrust_max", 1), ("tilt_max", 1),
+                       ("ubar_form", 1),
                        ("extraction_yaw", 1)) + MODEL_FIELDS)
 SMC_LAYOUT = PAPER_LAYOUT.extend((("kappa1", 3), ("kappa2", 3), ("eps1", 1), ("eps2", 1)))
 _P = SMC_LAYOUT.at
+_VARIANTS = min(MASS_LAWS["composite"], MASS_LAWS["prior"])
+assert _VARIANTS > max(MASS_LAWS["convergence"], MASS_LAWS["no_convergence"], MASS_LAWS["fixed"])
 _S = STATE_LAYOUT.at
 _R = REF_LAYOUT.at
 
@@ -88,6 +93,7 @@ class _PaperParams(_Validated):
     delta1: tuple = (10.0, 10.0, 10.0)
     delta2: tuple = (10.0, 10.0, 10.0)
     nominal_mass: float = 1.5
+    m_prior: float = 1.5
     m_hat0: float | None = None
     filter_wn: float = 40.0
     filter_zeta: float = 1.0
@@ -105,6 +111,10 @@ class _PaperParams(_Validated):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name}={getattr(self, name)!r} is not valid; valid values: "
                                  f"{sorted(allowed)}")
+        if self.mass_law == "composite" and self.observer == "ado":
+            raise ValueError("mass_law='composite' needs observer 'ndo' or 'none' (the adaptive "
+                             "observer's slow estimate makes the composite loop unstable); "
+                             f"got observer={self.observer!r}")
         if not isinstance(self.gains, Gains):
             if isinstance(self.gains, dict):
                 object.__setattr__(self, "gains", Gains.from_dict(self.gains))
@@ -115,6 +125,7 @@ class _PaperParams(_Validated):
             s(self, name, _vector(name, getattr(self, name), 3, allow_zero=True))
         s(self, "nominal_mass", check_positive("nominal_mass", self.nominal_mass,
                                                allow_zero=True))
+        s(self, "m_prior", check_positive("m_prior", self.m_prior, allow_zero=True))
         if self.m_hat0 is not None:
             s(self, "m_hat0", check_positive("m_hat0", self.m_hat0, allow_zero=True))
         s(self, "filter_wn", check_positive("filter_wn", self.filter_wn))
@@ -139,7 +150,8 @@ class _PaperParams(_Validated):
         return dict(c1=g.c1, k1=g.k1, c2=g.c2, k2=g.k2, k3=g.k3, k4=g.k4, gamma1=g.gamma1,
                     gamma2=g.gamma2, delta1=self.delta1, delta2=self.delta2,
                     observer=OBSERVERS[self.observer], mass_law=MASS_LAWS[self.mass_law],
-                    nominal_mass=self.nominal_mass, filter_wn=self.filter_wn,
+                    nominal_mass=self.nominal_mass, m_prior=self.m_prior,
+                    filter_wn=self.filter_wn,
                     filter_zeta=self.filter_zeta, thrust_max=self.thrust_max,
                     tilt_max=self.tilt_max, ubar_form=UBAR_FORMS[self.ubar_form],
                     extraction_yaw=EXTRACTION_YAW[self.extraction_yaw], **model_values(plant))
@@ -150,7 +162,8 @@ class _PaperParams(_Validated):
         o = N_PLANT_STATES
         xc[_X.m_hat - o] = ((m_l0 if self.m_hat0 is None else self.m_hat0)
                             if self.mass_law != "fixed" else self.nominal_mass)
-        if self.observer == "ndo":  # d_hat(0) = z(0) + k v(0) = 0
+        if self.observer == "ndo" or (self.observer == "none" and self.mass_law == "composite"):
+            # d_hat(0) = z(0) + k v(0) = 0
             v = np.asarray(qd0, float)
             for i, ax in enumerate(("x", "y", "z")):
                 xc[_X[1 + i] - o] = -self.gains.k3[i] * v[STATE_LAYOUT[ax].start]
@@ -167,14 +180,24 @@ class Backstepping(_PaperParams, Controller):
     ----------
     observer : {"ndo", "ado", "none"}
         Eq. (15)-(16); Scenario 1's adaptive observer ``d_hat_dot = -delta e_2``; none.
-    mass_law : {"convergence", "no_convergence", "fixed"}
-        Eq. (13) with gamma2; with gamma2 = 0; or a fixed nominal mass.
+    mass_law : {"convergence", "no_convergence", "fixed", "composite", "prior"}
+        Eq. (13) with gamma2 (the literal law, default); with gamma2 = 0; a fixed nominal mass;
+        or one of the toolkit's variants, which are NOT the paper's law: Eq. (13)'s convergence
+        term ``-gamma2 m_hat |v|^2`` (``v = U_bar + l a``) is a leakage towards 0, which with an
+        observer that carries the payload weight drives m_hat to 0. The variants leak towards a
+        reference instead, ``m_hat_dot = gamma1 e_xi2 . v - gamma2 (m_hat - m_ref) |v|^2``:
+        ``"composite"``, ``m_ref = m_hat + m_tilde_hat`` read off the Eq. (15) observer
+        (:func:`quadload.observers.mass_error_estimate`; with ``observer="none"`` an Eq. (15)
+        observer runs for the mass law alone, its estimate not fed to U; ``"ado"`` is refused);
+        ``"prior"``, ``m_ref = m_prior`` (sigma-modification).
     gains : Gains
         Table 3: c1, k1, c2, k2, k3, k4, gamma1, gamma2.
     delta1, delta2 : tuple of 3 float
         Adaptive observer gains (Scenario 1; paper silent). Default 10 per axis.
     nominal_mass : float
         Payload mass used by ``mass_law="fixed"`` [kg]. Default 1.5.
+    m_prior : float
+        Prior payload mass of ``mass_law="prior"`` [kg]. Default 1.5 (Table 1's payload).
     m_hat0 : float or None
         Initial payload-mass estimate [kg]; ``None`` uses the plant's initial payload mass.
     filter_wn, filter_zeta : float
@@ -226,6 +249,7 @@ def paper_law(s, ref, P, ds, aux, smc):
     iz = P[_P.inertia + 2]
     obs = int(P[_P.observer])
     mlaw = int(P[_P.mass_law])
+    obs_m = mass_observer(obs, mlaw)  # kind of the position observer's states
     m_hat = mass_estimate(mlaw, s[_X.m_hat], P[_P.nominal_mass])
     cross = 0.0 if smc else 1.0
     c1x = P[_P.c1]
@@ -304,16 +328,26 @@ def paper_law(s, ref, P, ds, aux, smc):
     vx = bx + l * a1
     vy = by + l * a2
     vz = bz + l * a3
+    m_ref = 0.0
+    if mlaw >= _VARIANTS:  # the toolkit's variants: the leakage target (see Backstepping)
+        w1 = wx + l * a1
+        w2 = wy + l * a2
+        w3 = wz + l * a3
+        nx = observer_estimate(obs_m, s[_X.obs_x], P[_P.k3], vx0)
+        ny = observer_estimate(obs_m, s[_X.obs_y], P[_P.k3 + 1], vy0)
+        nz = observer_estimate(obs_m, s[_X.obs_z], P[_P.k3 + 2], vz0)
+        m_ref = mass_reference(mlaw, m_hat, mq + m_hat, nx * w1 + ny * w2 + nz * w3,
+                               w1 * w1 + w2 * w2 + w3 * w3, P[_P.m_prior])
     ds[_X.m_hat] = mass_rate(mlaw, m_hat, e2x * vx + e2y * vy + e2z * vz,
-                             vx * vx + vy * vy + vz * vz, P[_P.gamma1], P[_P.gamma2])
+                             vx * vx + vy * vy + vz * vz, P[_P.gamma1], P[_P.gamma2], m_ref)
 
     # --- position observer (Eq. 15 or adaptive)
     inv_m = 1.0 / (mq + m_hat)
-    ds[_X.obs_x] = observer_rate(obs, s[_X.obs_x], P[_P.k3], vx0,
+    ds[_X.obs_x] = observer_rate(obs_m, s[_X.obs_x], P[_P.k3], vx0,
                                  (ux - m_hat * l * a1) * inv_m, P[_P.delta1], e2x)
-    ds[_X.obs_y] = observer_rate(obs, s[_X.obs_y], P[_P.k3 + 1], vy0,
+    ds[_X.obs_y] = observer_rate(obs_m, s[_X.obs_y], P[_P.k3 + 1], vy0,
                                  (uy - m_hat * l * a2) * inv_m, P[_P.delta1 + 1], e2y)
-    ds[_X.obs_z] = observer_rate(obs, s[_X.obs_z], P[_P.k3 + 2], vz0,
+    ds[_X.obs_z] = observer_rate(obs_m, s[_X.obs_z], P[_P.k3 + 2], vz0,
                                  (uz - m_hat * l * a3) * inv_m - g, P[_P.delta1 + 2], e2z)
 
     # --- desired attitude and command filter
