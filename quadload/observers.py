@@ -108,7 +108,7 @@ _COMPOSITE = MASS_LAWS["composite"]
 _PRIOR = MASS_LAWS["prior"]
 
 
-@kernel(inline=True)
+@kernel
 def mass_observer(obs, mass_law):
     """Kind of the position observer's states: ``obs``, except that the composite mass law with
     no observer runs an Eq. (15) observer of its own (its estimate not fed to U)."""
@@ -117,7 +117,7 @@ def mass_observer(obs, mass_law):
     return obs
 
 
-@kernel(inline=True)
+@kernel
 def mass_reference(mass_law, m_hat, m_model, dw, ww, m_prior):
     """The leakage target m_ref of the variants: ``m_hat + m_tilde_hat`` (composite, with
     ``m_model = m_Q + m_hat``, ``dw = d_hat . (W + l a)``, ``ww = |W + l a|^2``) or
@@ -129,29 +129,31 @@ def mass_reference(mass_law, m_hat, m_model, dw, ww, m_prior):
     return 0.0
 
 
-@kernel(inline=True)
-def observer_estimate(kind, z, k, v):
-    """Disturbance estimate of observer ``kind`` (``OBSERVERS``) from its state ``z``, one axis:
-    NDO ``z + k v`` (Eq. 15/16), adaptive ``z`` itself, none 0."""
+@kernel
+def observer_estimate(kind, z1, z2, z3, k1, k2, k3, v1, v2, v3):
+    """Disturbance estimate of observer ``kind`` (``OBSERVERS``) on three axes from its states
+    ``z``: NDO ``z + k v`` (Eq. 15/16, :func:`ndo_estimate`), adaptive ``z`` itself, none 0.
+    (One branch for the three axes: the compiled batch kernel stays small.)"""
     if kind == _NDO:
-        return ndo_estimate(z, k, v)
+        return ndo_estimate(z1, k1, v1), ndo_estimate(z2, k2, v2), ndo_estimate(z3, k3, v3)
     if kind == _ADO:
-        return z
-    return 0.0
+        return z1, z2, z3
+    return 0.0, 0.0, 0.0
 
 
-@kernel(inline=True)
-def observer_rate(kind, z, k, v, model_accel, delta, e2):
-    """State rate of observer ``kind``, one axis: :func:`ndo_rate` (Eq. 15/16),
-    :func:`ado_rate`, or 0."""
+@kernel
+def observer_rate(kind, z1, z2, z3, k1, k2, k3, v1, v2, v3, f1, f2, f3, d1, d2, d3, e1, e2, e3):
+    """State rates of observer ``kind`` on three axes: :func:`ndo_rate` (Eq. 15/16, gains ``k``,
+    velocities ``v``, model accelerations ``f``), :func:`ado_rate` (gains ``d``, errors ``e``),
+    or 0."""
     if kind == _NDO:
-        return ndo_rate(z, k, v, model_accel)
+        return ndo_rate(z1, k1, v1, f1), ndo_rate(z2, k2, v2, f2), ndo_rate(z3, k3, v3, f3)
     if kind == _ADO:
-        return ado_rate(delta, e2)
-    return 0.0
+        return ado_rate(d1, e1), ado_rate(d2, e2), ado_rate(d3, e3)
+    return 0.0, 0.0, 0.0
 
 
-@kernel(inline=True)
+@kernel
 def mass_estimate(kind, state, nominal):
     """Payload mass the law uses: its state, or ``nominal`` for the fixed law."""
     if kind == _FIXED:
@@ -159,7 +161,7 @@ def mass_estimate(kind, state, nominal):
     return state
 
 
-@kernel(inline=True)
+@kernel
 def mass_rate(kind, m_hat, e2w, ww, gamma1, gamma2, m_ref):
     """Rate of the payload-mass estimate under law ``kind`` (``MASS_LAWS``): Eq. (13)
     (:func:`mass_law_rate`), the same with gamma2 = 0, 0 for the fixed mass, or the variants'

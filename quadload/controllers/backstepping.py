@@ -276,9 +276,13 @@ def paper_law(s, ref, P, ds, aux, smc):
     e2x = ref[_R.xi_d_dot] - vx0 + c1x * e1x
     e2y = ref[_R.xi_d_dot + 1] - vy0 + c1y * e1y
     e2z = ref[_R.xi_d_dot + 2] - vz0 + c1z * e1z
-    dx = observer_estimate(obs, s[_X.obs_x], P[_P.k3], vx0)
-    dy = observer_estimate(obs, s[_X.obs_y], P[_P.k3 + 1], vy0)
-    dz = observer_estimate(obs, s[_X.obs_z], P[_P.k3 + 2], vz0)
+    zx = s[_X.obs_x]
+    zy = s[_X.obs_y]
+    zz = s[_X.obs_z]
+    k3x = P[_P.k3]
+    k3y = P[_P.k3 + 1]
+    k3z = P[_P.k3 + 2]
+    dx, dy, dz = observer_estimate(obs, zx, zy, zz, k3x, k3y, k3z, vx0, vy0, vz0)
     ax = ref[_R.xi_d_ddot] + (c1x + k1x) * e2x + (cross - c1x * c1x) * e1x
     ay = ref[_R.xi_d_ddot + 1] + (c1y + k1y) * e2y + (cross - c1y * c1y) * e1y
     az = ref[_R.xi_d_ddot + 2] + (c1z + k1z) * e2z + (cross - c1z * c1z) * e1z
@@ -333,9 +337,7 @@ def paper_law(s, ref, P, ds, aux, smc):
         w1 = wx + l * a1
         w2 = wy + l * a2
         w3 = wz + l * a3
-        nx = observer_estimate(obs_m, s[_X.obs_x], P[_P.k3], vx0)
-        ny = observer_estimate(obs_m, s[_X.obs_y], P[_P.k3 + 1], vy0)
-        nz = observer_estimate(obs_m, s[_X.obs_z], P[_P.k3 + 2], vz0)
+        nx, ny, nz = observer_estimate(obs_m, zx, zy, zz, k3x, k3y, k3z, vx0, vy0, vz0)
         m_ref = mass_reference(mlaw, m_hat, mq + m_hat, nx * w1 + ny * w2 + nz * w3,
                                w1 * w1 + w2 * w2 + w3 * w3, P[_P.m_prior])
     ds[_X.m_hat] = mass_rate(mlaw, m_hat, e2x * vx + e2y * vy + e2z * vz,
@@ -343,12 +345,10 @@ def paper_law(s, ref, P, ds, aux, smc):
 
     # --- position observer (Eq. 15 or adaptive)
     inv_m = 1.0 / (mq + m_hat)
-    ds[_X.obs_x] = observer_rate(obs_m, s[_X.obs_x], P[_P.k3], vx0,
-                                 (ux - m_hat * l * a1) * inv_m, P[_P.delta1], e2x)
-    ds[_X.obs_y] = observer_rate(obs_m, s[_X.obs_y], P[_P.k3 + 1], vy0,
-                                 (uy - m_hat * l * a2) * inv_m, P[_P.delta1 + 1], e2y)
-    ds[_X.obs_z] = observer_rate(obs_m, s[_X.obs_z], P[_P.k3 + 2], vz0,
-                                 (uz - m_hat * l * a3) * inv_m - g, P[_P.delta1 + 2], e2z)
+    ds[_X.obs_x], ds[_X.obs_y], ds[_X.obs_z] = observer_rate(
+        obs_m, zx, zy, zz, k3x, k3y, k3z, vx0, vy0, vz0, (ux - m_hat * l * a1) * inv_m,
+        (uy - m_hat * l * a2) * inv_m, (uz - m_hat * l * a3) * inv_m - g, P[_P.delta1],
+        P[_P.delta1 + 1], P[_P.delta1 + 2], e2x, e2y, e2z)
 
     # --- desired attitude and command filter
     psi = s[_S.psi]
@@ -385,9 +385,13 @@ def paper_law(s, ref, P, ds, aux, smc):
     g1 = phi_fd - pd + c2x * f1
     g2 = th_fd - td + c2y * f2
     g3 = ref[_R.psi_d_dot] - sd + c2z * e_psi
-    hx = observer_estimate(obs, s[_X.obs_phi], P[_P.k4], pd)
-    hy = observer_estimate(obs, s[_X.obs_theta], P[_P.k4 + 1], td)
-    hz = observer_estimate(obs, s[_X.obs_psi], P[_P.k4 + 2], sd)
+    zp = s[_X.obs_phi]
+    zt = s[_X.obs_theta]
+    zs = s[_X.obs_psi]
+    k4x = P[_P.k4]
+    k4y = P[_P.k4 + 1]
+    k4z = P[_P.k4 + 2]
+    hx, hy, hz = observer_estimate(obs, zp, zt, zs, k4x, k4y, k4z, pd, td, sd)
     # eta_dot x (I eta_dot)
     cx = td * (iz * sd) - sd * (iy * td)
     cy = sd * (ix * pd) - pd * (iz * sd)
@@ -404,12 +408,9 @@ def paper_law(s, ref, P, ds, aux, smc):
     tz = iz * rz + cz
 
     # --- attitude observer (Eq. 16 or adaptive)
-    ds[_X.obs_phi] = observer_rate(obs, s[_X.obs_phi], P[_P.k4], pd, (tx - cx) / ix,
-                                   P[_P.delta2], g1)
-    ds[_X.obs_theta] = observer_rate(obs, s[_X.obs_theta], P[_P.k4 + 1], td, (ty - cy) / iy,
-                                     P[_P.delta2 + 1], g2)
-    ds[_X.obs_psi] = observer_rate(obs, s[_X.obs_psi], P[_P.k4 + 2], sd, (tz - cz) / iz,
-                                   P[_P.delta2 + 2], g3)
+    ds[_X.obs_phi], ds[_X.obs_theta], ds[_X.obs_psi] = observer_rate(
+        obs, zp, zt, zs, k4x, k4y, k4z, pd, td, sd, (tx - cx) / ix, (ty - cy) / iy,
+        (tz - cz) / iz, P[_P.delta2], P[_P.delta2 + 1], P[_P.delta2 + 2], g1, g2, g3)
 
     aux[_A.thrust] = ux
     aux[_A.thrust + 1] = uy
