@@ -14,6 +14,9 @@ Sections:
   ``input_output_response`` on the I/O system of :mod:`analysis.loops` (same equations);
 * batch throughput of Scenario 3 with wind for 1, 16, 256, 1024 runs (simulated s per wall s),
   each size in a fresh subprocess for its peak memory (max RSS);
+* user controllers (issue 14): per-run cost of a user numba controller running the paper's law
+  (the same arithmetic as the built-in), of the example's PD law, and of a python-control
+  ``NonlinearIOSystem`` PD through the slower path, against the built-in, Scenario 3 dynamics;
 * cold start: first call in a fresh process with an empty numba cache vs a warm cache;
 * the default ``quadload report``: total and per-stage wall time.
 
@@ -53,7 +56,7 @@ def _rhs_for(ctrl, plant=PLANT, reference=None, m_l=None, fw=None):
     plant_p = np.array([plant.m_q, plant.l, plant.g, *plant.inertia, 1.0])
     fw = np.zeros(8) if fw is None else fw
     ref = np.empty(REF_SIZE)
-    aux = np.empty(35)
+    aux = np.empty(ctrl.outputs.size)
     sched = m_l or (lambda t: plant.m_l)
 
     def f(t, s):
@@ -139,6 +142,73 @@ def closed_loop_single(t_final=40.0, dt=1e-3, iosys=True):
     return out
 
 
+def user_controllers(t_final=40.0, iosys_t_final=2.0):
+    """Per-run cost of users' controllers against the built-in (Scenario 3 dynamics, no wind)."""
+    import importlib.util
+
+    import numba
+
+    from quadload.controllers import Controller, IOSystemController
+    from quadload.controllers.backstepping import backstepping_law
+
+    sched = MassSchedule(times=(0.0, 10.0, 20.0), masses=(1.5, 1.0, 0.5))
+    kw = dict(plant=PLANT, t_final=t_final, mass_schedule=sched, log_every=10)
+    designed = make_controller("designed")
+
+    class SameArithmetic(Controller):  # a user's kernel doing exactly the built-in's arithmetic
+        states = designed.states
+        diagnostics = designed.diagnostics
+        label = "user_backstepping"
+        kernel = staticmethod(numba.njit(lambda t, s, ref, P, ds, aux:
+                                         backstepping_law(t, s, ref, P, ds, aux)))
+
+        def pack(self, plant):
+            return designed.pack(plant)
+
+        def initial_state(self, q0, qd0, plant, m_l0):
+            return designed.initial_state(q0, qd0, plant, m_l0)
+
+    spec = importlib.util.spec_from_file_location(
+        "custom_controller",
+        os.path.join(os.path.dirname(HERE), "examples", "custom_controller.py"))
+    ex = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ex)
+    out = {"t_final_s": t_final}
+    simulate(designed, **{**kw, "t_final": 0.01})
+    out["builtin_designed_one_run_s"] = timed(lambda: simulate(designed, **kw), repeat=5)[0]
+    for tag, c in (("user_numba_same_arithmetic", SameArithmetic()), ("user_numba_pd", ex.PD)):
+        t0 = time.perf_counter()
+        simulate(c, **{**kw, "t_final": 0.01})
+        out[f"{tag}_first_call_s"] = time.perf_counter() - t0  # compiles the batch kernel
+        out[f"{tag}_one_run_s"] = timed(lambda c=c: simulate(c, **kw), repeat=5)[0]
+    out["ratio_user_same_arithmetic_over_builtin"] = (out["user_numba_same_arithmetic_one_run_s"]
+                                                      / out["builtin_designed_one_run_s"])
+    import control
+
+    g = ex.PDGains()
+    m = PLANT.m_q + PLANT.m_l
+
+    def pd_out(t, x, u, params):
+        q, qd, ref = u[:8], u[8:16], u[16:]
+        U = m * (ref[6:9] + np.asarray(g.kp) * (ref[0:3] - q[0:3])
+                 + np.asarray(g.kd) * (ref[3:6] - qd[0:3]))
+        U[2] += m * PLANT.g
+        tgt = np.array([0.0, 0.0, ref[9]])
+        tau = np.asarray(PLANT.inertia) * (np.asarray(g.kp_att) * (tgt - q[5:8])
+                                           - np.asarray(g.kd_att) * qd[5:8])
+        return np.concatenate([U, tau])
+
+    io = IOSystemController(control.nlsys(None, pd_out, inputs=28, outputs=6, name="pd_io"))
+    simulate(io, **{**kw, "t_final": 0.01})
+    tio = timed(lambda: simulate(io, **{**kw, "t_final": iosys_t_final}), repeat=1)[0]
+    out.update({"python_control_pd_t_final_s": iosys_t_final,
+                "python_control_pd_run_s": tio,
+                "python_control_pd_per_40s_run_s_extrapolated": tio * 40.0 / iosys_t_final,
+                "ratio_python_control_pd_over_user_numba_pd":
+                    tio * t_final / iosys_t_final / out["user_numba_pd_one_run_s"]})
+    return out
+
+
 _CHILD = r"""
 import json, resource, sys, time
 sys.path.insert(0, {root!r})
@@ -216,7 +286,8 @@ def main(argv=None):
     ap.add_argument("--skip-iosys", action="store_true", help="skip input_output_response")
     ap.add_argument("--sizes", type=int, nargs="+", default=None)
     ap.add_argument("--sections", nargs="+",
-                    default=["open_loop", "closed_loop", "batch", "cold_start", "report"])
+                    default=["open_loop", "closed_loop", "user", "batch", "cold_start",
+                             "report"])
     ap.add_argument("--json", default=None, help="write the figures to this JSON file")
     a = ap.parse_args(argv)
     tf = 10.0 if a.quick else 40.0
@@ -227,6 +298,9 @@ def main(argv=None):
     if "closed_loop" in a.sections:
         res["closed_loop"] = closed_loop_single(t_final=tf, iosys=not a.skip_iosys)
         print(json.dumps({"closed_loop": res["closed_loop"]}, indent=1), flush=True)
+    if "user" in a.sections:
+        res["user"] = user_controllers(t_final=tf)
+        print(json.dumps({"user": res["user"]}, indent=1), flush=True)
     if "batch" in a.sections:
         sizes = a.sizes or ([1, 16, 64] if a.quick else [1, 16, 256, 1024])
         res["batch"] = batch_throughput(sizes, t_final=tf)

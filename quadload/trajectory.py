@@ -78,7 +78,8 @@ class Helix(_Validated):
 
 @kernel
 def helix_reference(t, p, out):
-    """Fill ``out`` (``REF_LAYOUT``) with the helix reference and its analytic derivatives at time t."""
+    """Fill ``out`` (``REF_LAYOUT``) with the helix reference and its analytic derivatives at
+    time t."""
     r = p[_H.radius]
     w = p[_H.rate]
     z0 = p[_H.z0]

@@ -5,7 +5,6 @@ import importlib.util
 import math
 import subprocess
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np

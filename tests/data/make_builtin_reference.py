@@ -4,7 +4,8 @@ controller-interface refactor (issue 14), for ``tests/test_builtin_reference.py`
 Run it against main's code, not the refactor (the point is an independent reference)::
 
     git -C /work/main archive <commit> | tar -x -C /tmp/main_copy
-    PYTHONPATH=/tmp/main_copy python tests/data/make_builtin_reference.py tests/data/builtin_reference.json
+    PYTHONPATH=/tmp/main_copy python tests/data/make_builtin_reference.py \
+        tests/data/builtin_reference.json
 
 It writes, for Scenarios 1-3 (every controller, 12 s so that Scenario 2/3's first payload switch
 at 10 s is inside) and for a few extra built-in variants (open loop, fixed mass, actuator limits,
