@@ -159,8 +159,9 @@ def user_controllers(t_final=40.0, iosys_t_final=2.0):
         states = designed.states
         diagnostics = designed.diagnostics
         label = "user_backstepping"
-        kernel = staticmethod(numba.njit(lambda t, s, ref, P, ds, aux:
-                                         backstepping_law(t, s, ref, P, ds, aux)))
+        # the law's body compiled as a user's NumbaController compiles a law (inlined)
+        kernel = staticmethod(numba.njit(inline="always", error_model="numpy")(
+            backstepping_law.py_func))
 
         def pack(self, plant):
             return designed.pack(plant)

@@ -342,6 +342,7 @@ def _advance(S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean,
 
 
 _REBOUND = {}
+_REBIND_COUNT = [0]
 
 
 def _rebind(fn, parallel=False, **bindings):
@@ -351,7 +352,15 @@ def _rebind(fn, parallel=False, **bindings):
     py = getattr(fn, "py_func", fn)
     g = dict(py.__globals__)
     g.update(bindings)
-    f = types.FunctionType(py.__code__, g, py.__name__)
+    # a name of its own: numba's symbol names are the qualified name plus a per-process
+    # counter, so a copy named like the original could take the place of the disk-cached
+    # built-in kernel when that is loaded later in the process (seen: the built-in open loop
+    # running a user's law)
+    _REBIND_COUNT[0] += 1
+    name = f"{py.__name__}__user{_REBIND_COUNT[0]}"
+    code = py.__code__.replace(co_name=name, co_qualname=name)
+    f = types.FunctionType(code, g, name)
+    f.__qualname__ = name
     return numba.njit(parallel=parallel, error_model="numpy")(f) if HAVE_NUMBA else f
 
 

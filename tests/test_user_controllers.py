@@ -276,3 +276,37 @@ def test_any_controller_as_iosys_closes_the_loop_with_the_textbook_poles():
     d.kernel(0.0, s, ref, d.pack(plant), ds, aux)
     np.testing.assert_array_equal(Kd.output(0.0, xc, u), aux[:6])
     assert math.isfinite(float(np.sum(Kd.dynamics(0.0, xc, u))))
+
+
+_ORDER = r"""
+import numpy as np
+from quadload.controllers import NumbaController, make_controller, output_offsets
+from quadload.params import PlantParams
+from quadload.simulate import simulate
+U = output_offsets()
+def hover(t, s, ref, P, ds, aux):
+    for i in range(6):
+        aux[i] = 0.0
+    aux[U.thrust + 2] = 30.0
+plant = PlantParams(inertia=(0.03, 0.04, 0.05))
+simulate(NumbaController(hover, name="hover"), plant=plant, t_final=0.01)  # a user kernel first
+c = make_controller("open_loop", open_loop_thrust=(0, 0, plant.m_total * plant.g),
+                    open_loop_torque=(0.05, 0.0, 0.0))
+r = simulate(c, plant=plant, t_final=3.0, log_every=10)  # then the disk-cached built-in
+print(int(r.status[0]), float(r.t_end[0]))
+"""
+
+
+def test_builtin_loaded_from_cache_after_a_user_kernel_runs_its_own_law():
+    # regression: the user copies of the batch kernels were named like the built-ins', and the
+    # disk-cached built-in loaded afterwards ran the user's law (torque 0, no divergence)
+    env = {**__import__("os").environ, "PYTHONPATH": str(ROOT)}
+    warm = "from quadload.simulate import simulate\nfrom quadload.controllers import " \
+           "make_controller\nsimulate(make_controller('open_loop'), t_final=0.01)\n"
+    subprocess.run([sys.executable, "-c", warm], check=True, cwd=ROOT, env=env, timeout=600)
+    p = subprocess.run([sys.executable, "-c", _ORDER], capture_output=True, text=True,
+                       cwd=ROOT, env=env, timeout=600)
+    assert p.returncode == 0, p.stderr
+    status, t_end = p.stdout.split()
+    # phi = (tau / I_x) t^2 / 2 reaches pi/2 at t = sqrt(pi I_x / tau)
+    assert int(status) == 3 and abs(float(t_end) - math.sqrt(math.pi * 0.03 / 0.05)) < 2e-3

@@ -97,7 +97,10 @@ class IOSystemController(Controller):
             _CALLBACKS[key] = _callback
             g = dict(_iosys_law_template.__globals__)
             g["_KEY"] = key
-            f = types.FunctionType(_iosys_law_template.__code__, g, "iosys_law")
+            name = f"iosys_law_{key}"  # a symbol name of its own (see simulate._rebind)
+            code = _iosys_law_template.__code__.replace(co_name=name, co_qualname=name)
+            f = types.FunctionType(code, g, name)
+            f.__qualname__ = name
             self.kernel = numba.njit(f)
         else:  # pragma: no cover
             self.kernel = _callback

@@ -98,7 +98,8 @@ class NumbaController(Controller):
     ----------
     law : callable
         ``law(t, s, ref, P, ds, aux)``, nopython-compatible (a plain function, or one already
-        decorated with ``numba.njit``). It reads the closed-loop state ``s`` (``STATE_LAYOUT``
+        decorated with ``numba.njit``, whose Python function is recompiled to be inlined into
+        the simulator's kernel). It reads the closed-loop state ``s`` (``STATE_LAYOUT``
         then its own states from offset 16), the reference ``ref`` (``REF_LAYOUT``) and its
         packed parameters ``P`` (:func:`param_layout`), and writes its state rates
         ``ds[16:16 + n_states]`` and its outputs ``aux`` (thrust 3, torque 3, diagnostics).
@@ -151,8 +152,9 @@ class NumbaController(Controller):
         self.layout = param_layout(type(params) if params is not None else None)
         self._init = initial_state
         if HAVE_NUMBA:
-            self.kernel = law if hasattr(law, "py_func") and hasattr(law, "compile") else \
-                numba.njit(error_model="numpy")(self.py_law)
+            # inlined into the simulator's right-hand side (as the built-ins are): no call
+            # boundary, so no reference counting of the six arrays per evaluation
+            self.kernel = numba.njit(error_model="numpy", inline="always")(self.py_law)
         else:  # pragma: no cover
             self.kernel = self.py_law
 
