@@ -201,7 +201,7 @@ def test_cli_bad_controller_exits_2_with_one_line(tmp_path):
                    "BAD = NumbaController(law, name='bad')\n")
     toml = tmp_path / "s.toml"
     toml.write_text('[scenario]\nnumber = 1\ncontrollers = ["designed", "badctl:BAD"]\n'
-                    't_final = 0.5\n')
+                    't_final = 0.5\nwindow = [0.0, 0.5]\n')
     out = tmp_path / "out"
     p = subprocess.run([sys.executable, "-m", "quadload.cli", "scenario", "--config", str(toml),
                         "--out", str(out), "--quiet"], capture_output=True, text=True, cwd=ROOT,
