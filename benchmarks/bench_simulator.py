@@ -182,8 +182,19 @@ def user_controllers(t_final=40.0, iosys_t_final=2.0):
         simulate(c, **{**kw, "t_final": 0.01})
         out[f"{tag}_first_call_s"] = time.perf_counter() - t0  # compiles the batch kernel
         out[f"{tag}_one_run_s"] = timed(lambda c=c: simulate(c, **kw), repeat=5)[0]
+    # a single run of a user kernel uses the serial batch kernel, a built-in the threaded one
+    # (sensitive to other load on the cores): a batch of 2 puts both on the threaded kernel
+    same = SameArithmetic()
+    simulate([same, same], **{**kw, "t_final": 0.01})
+    out["builtin_designed_batch2_per_run_s"] = timed(
+        lambda: simulate([designed, designed], **kw), repeat=5)[0] / 2
+    out["user_numba_same_arithmetic_batch2_per_run_s"] = timed(
+        lambda: simulate([same, same], **kw), repeat=5)[0] / 2
     out["ratio_user_same_arithmetic_over_builtin"] = (out["user_numba_same_arithmetic_one_run_s"]
                                                       / out["builtin_designed_one_run_s"])
+    out["ratio_user_same_arithmetic_over_builtin_batch2"] = (
+        out["user_numba_same_arithmetic_batch2_per_run_s"]
+        / out["builtin_designed_batch2_per_run_s"])
     import control
 
     g = ex.PDGains()
