@@ -50,6 +50,7 @@ analysis).
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import sys
 from pathlib import Path
@@ -104,15 +105,7 @@ _BUILTIN_REGISTRY = {
 REGISTRY: dict = dict(_BUILTIN_REGISTRY)
 
 
-def ControllerConfig(law: str = "backstepping", **fields) -> Controller:  # noqa: N802
-    """A built-in controller by law name (``"backstepping"``, ``"smc"``, ``"open_loop"``) and
-    its fields: :class:`Backstepping`, :class:`SlidingMode` or :class:`OpenLoop`.
-
-    Example
-    -------
-    >>> ControllerConfig("smc").label
-    'smc'
-    """
+def _builtin(law: str = "backstepping", **fields) -> Controller:
     if law not in BUILTINS:
         raise ValueError(f"law={law!r} is not valid; valid values: {sorted(BUILTINS)}")
     cls = BUILTINS[law]
@@ -123,6 +116,27 @@ def ControllerConfig(law: str = "backstepping", **fields) -> Controller:  # noqa
         return cls(**fields)
     except TypeError as exc:
         raise ValueError(f"{cls.__name__}: {exc}") from None
+
+
+def _config_fields():
+    seen = {"law": (str, "backstepping")}
+    for cls in (Backstepping, SlidingMode, OpenLoop):
+        for f in dataclasses.fields(cls):
+            seen.setdefault(f.name, (f.type, f.default))
+    return [(n, t, dataclasses.field(default=d)) for n, (t, d) in seen.items()]
+
+
+class _ControllerConfigBase:
+    def __new__(cls, law: str = "backstepping", **fields):
+        return _builtin(law, **fields)
+
+
+#: The built-in controllers' fields in one table (what a scenario file's ``[controller.NAME]``
+#: of a built-in may set): calling it returns the :class:`Backstepping`, :class:`SlidingMode`
+#: or :class:`OpenLoop` that ``law`` names, e.g. ``ControllerConfig("smc").label == "smc"``.
+ControllerConfig = dataclasses.make_dataclass("ControllerConfig", _config_fields(),
+                                              bases=(_ControllerConfigBase,), frozen=True)
+ControllerConfig.__module__ = __name__
 
 
 def make_controller(name: str, **overrides) -> Controller:
@@ -139,7 +153,7 @@ def make_controller(name: str, **overrides) -> Controller:
     if isinstance(entry, dict):
         if entry.get("law") == "open_loop":
             overrides = {k: v for k, v in overrides.items() if k != "gains"}
-        return ControllerConfig(**{**entry, **overrides})
+        return _builtin(**{**entry, **overrides})
     overrides = {k: v for k, v in overrides.items() if k != "gains"}
     return entry.with_params(**overrides) if overrides else entry
 
