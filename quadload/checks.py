@@ -112,17 +112,29 @@ def loop_modes(ctrl, plant, reference=None) -> list:
     list of (str, complex)
     """
     modes = []
+    w = plant.swing_frequency()
+    swing = (f"payload swing sqrt(g (m_Q + m_L)/(m_Q l)) = {w:.4g} rad/s (l={plant.l:g} m)",
+             complex(0.0, w))
+    if not all(hasattr(ctrl, a) for a in ("filter_wn", "filter_zeta", "gains", "observer",
+                                           "mass_law")):
+        # not the paper's structure (open loop, a user's controller): the modes it declares
+        # (an optional method ``modes(plant) -> [(description, eigenvalue), ...]``) and the swing
+        own = getattr(ctrl, "modes", None)
+        return (list(own(plant)) if callable(own) else []) + [swing]
     wn, zeta = ctrl.filter_wn, ctrl.filter_zeta
     for lam in np.roots([1.0, 2 * zeta * wn, wn * wn]):
         modes.append((f"command filter (filter_wn={wn:g} rad/s, filter_zeta={zeta:g})", lam))
     g = ctrl.gains
-    if ctrl.law == "open_loop":
+    if getattr(ctrl, "law", "backstepping") == "open_loop":
         pass
     else:
-        smc = ctrl.law == "smc"
+        smc = getattr(ctrl, "law", "backstepping") == "smc"
+        none3 = (0.0, 0.0, 0.0)
         for loop, cs, ks, kap, eps, dl in (
-                ("position", g.c1, g.k1, ctrl.smc_kappa1, ctrl.smc_eps1, ctrl.delta1),
-                ("attitude", g.c2, g.k2, ctrl.smc_kappa2, ctrl.smc_eps2, ctrl.delta2)):
+                ("position", g.c1, g.k1, getattr(ctrl, "smc_kappa1", none3),
+                 getattr(ctrl, "smc_eps1", 1.0), ctrl.delta1),
+                ("attitude", g.c2, g.k2, getattr(ctrl, "smc_kappa2", none3),
+                 getattr(ctrl, "smc_eps2", 1.0), ctrl.delta2)):
             for i in range(3):
                 k = ks[i] + (kap[i] / eps if smc else 0.0)
                 what = (f"{loop} loop axis {i} (c={cs[i]:g}, k={ks[i]:g}"
@@ -141,9 +153,7 @@ def loop_modes(ctrl, plant, reference=None) -> list:
         w2, at = _leakage_w2(ctrl, plant, reference)
         modes.append((f"mass law leakage gamma2 |U_bar + l a|^2 (gamma2={g.gamma2:g}, "
                       f"|U_bar + l a| = {math.sqrt(w2):.4g} m/s^2 {at})", -g.gamma2 * w2))
-    w = plant.swing_frequency()
-    modes.append((f"payload swing sqrt(g (m_Q + m_L)/(m_Q l)) = {w:.4g} rad/s (l={plant.l:g} m)",
-                  complex(0.0, w)))
+    modes.append(swing)
     return modes
 
 
@@ -246,9 +256,10 @@ def format_bytes(n: float) -> str:
 
 
 def _log_width() -> int:
-    from .simulate import LOG_WIDTH
+    """Width of a log row of the paper's controllers (the widest built-in layout)."""
+    from .simulate import LOG
 
-    return int(LOG_WIDTH)
+    return max(sl.stop for sl in LOG.values())
 
 
 def simulation_bytes(batch: int, n_steps: int, log_every: int, chunk_steps: int = 4000,

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 from ._jit import kernel
 
-__all__ = ["ndo_estimate", "ndo_rate", "ado_rate", "mass_law_rate", "mass_error_estimate"]
+__all__ = ["ndo_estimate", "ndo_rate", "ado_rate", "mass_law_rate", "mass_error_estimate",
+           "OBSERVERS", "MASS_LAWS", "observer_estimate", "observer_rate", "mass_estimate",
+           "mass_rate", "mass_reference", "mass_observer"]
 
 
 @kernel
@@ -87,3 +89,88 @@ def mass_error_estimate(m_model, dw, ww):
     if ww < 1e-9:
         return 0.0
     return -m_model * dw / ww
+
+
+# --- the observer and mass-law options of the backstepping law, as composable kernels -------
+#: Disturbance observers: none, Eq. (15)/(16), Scenario 1's adaptive observer.
+OBSERVERS = {"none": 0, "ndo": 1, "ado": 2}
+#: Payload-mass laws: Eq. (13) as printed (with gamma2), without the convergence term
+#: (gamma2 = 0), a fixed nominal mass, and the toolkit's variants (not the paper's) that leak
+#: towards a reference m_ref instead of 0: "composite" (m_ref = m_hat + m_tilde_hat read off the
+#: Eq. 15 observer, :func:`mass_error_estimate`) and "prior" (m_ref = m_prior).
+MASS_LAWS = {"convergence": 0, "no_convergence": 1, "fixed": 2, "composite": 3, "prior": 4}
+_NONE = OBSERVERS["none"]
+_NDO = OBSERVERS["ndo"]
+_ADO = OBSERVERS["ado"]
+_FIXED = MASS_LAWS["fixed"]
+_NO_CONV = MASS_LAWS["no_convergence"]
+_COMPOSITE = MASS_LAWS["composite"]
+_PRIOR = MASS_LAWS["prior"]
+
+
+@kernel
+def mass_observer(obs, mass_law):
+    """Kind of the position observer's states: ``obs``, except that the composite mass law with
+    no observer runs an Eq. (15) observer of its own (its estimate not fed to U)."""
+    if obs == _NONE and mass_law == _COMPOSITE:
+        return _NDO
+    return obs
+
+
+@kernel
+def mass_reference(mass_law, m_hat, m_model, dw, ww, m_prior):
+    """The leakage target m_ref of the variants: ``m_hat + m_tilde_hat`` (composite, with
+    ``m_model = m_Q + m_hat``, ``dw = d_hat . (W + l a)``, ``ww = |W + l a|^2``) or
+    ``m_prior`` (prior); 0 for the paper's laws."""
+    if mass_law == _COMPOSITE:
+        return m_hat + mass_error_estimate(m_model, dw, ww)
+    if mass_law == _PRIOR:
+        return m_prior
+    return 0.0
+
+
+@kernel
+def observer_estimate(kind, z1, z2, z3, k1, k2, k3, v1, v2, v3):
+    """Disturbance estimate of observer ``kind`` (``OBSERVERS``) on three axes from its states
+    ``z``: NDO ``z + k v`` (Eq. 15/16, :func:`ndo_estimate`), adaptive ``z`` itself, none 0.
+    (One branch for the three axes: the compiled batch kernel stays small.)"""
+    if kind == _NDO:
+        return ndo_estimate(z1, k1, v1), ndo_estimate(z2, k2, v2), ndo_estimate(z3, k3, v3)
+    if kind == _ADO:
+        return z1, z2, z3
+    return 0.0, 0.0, 0.0
+
+
+@kernel
+def observer_rate(kind, z1, z2, z3, k1, k2, k3, v1, v2, v3, f1, f2, f3, d1, d2, d3, e1, e2, e3):
+    """State rates of observer ``kind`` on three axes: :func:`ndo_rate` (Eq. 15/16, gains ``k``,
+    velocities ``v``, model accelerations ``f``), :func:`ado_rate` (gains ``d``, errors ``e``),
+    or 0."""
+    if kind == _NDO:
+        return ndo_rate(z1, k1, v1, f1), ndo_rate(z2, k2, v2, f2), ndo_rate(z3, k3, v3, f3)
+    if kind == _ADO:
+        return ado_rate(d1, e1), ado_rate(d2, e2), ado_rate(d3, e3)
+    return 0.0, 0.0, 0.0
+
+
+@kernel
+def mass_estimate(kind, state, nominal):
+    """Payload mass the law uses: its state, or ``nominal`` for the fixed law."""
+    if kind == _FIXED:
+        return nominal
+    return state
+
+
+@kernel
+def mass_rate(kind, m_hat, e2w, ww, gamma1, gamma2, m_ref):
+    """Rate of the payload-mass estimate under law ``kind`` (``MASS_LAWS``): Eq. (13)
+    (:func:`mass_law_rate`), the same with gamma2 = 0, 0 for the fixed mass, or the variants'
+    leakage towards ``m_ref`` (:func:`mass_reference`):
+    ``gamma1 e_xi2 . v - gamma2 (m_hat - m_ref) |v|^2``."""
+    if kind == _FIXED:
+        return 0.0
+    if kind == _NO_CONV:
+        return mass_law_rate(m_hat, e2w, ww, gamma1, 0.0)
+    if kind == _COMPOSITE or kind == _PRIOR:
+        return mass_law_rate(m_hat - m_ref, e2w, ww, gamma1, gamma2)
+    return mass_law_rate(m_hat, e2w, ww, gamma1, gamma2)

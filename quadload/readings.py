@@ -24,14 +24,14 @@ from dataclasses import dataclass, fields
 from importlib import resources
 from pathlib import Path
 
-from .controllers import REGISTRY, ControllerConfig
+from .controllers import REGISTRY, make_controller
 from .params import Gains, PlantParams, WindParams
 
 __all__ = ["Reading", "BUILTIN_READINGS", "load_reading", "load_readings", "apply_reading"]
 
 BUILTIN_READINGS = ("project", "printed", "printed+composite")
 _TABLES = {"reading": None, "wind": WindParams, "plant": PlantParams, "gains": Gains,
-           "controller": ControllerConfig}
+           "controller": None}  # each [controller.NAME]: that controller's own dataclass
 _READING_KEYS = ("name", "description", "assumptions")
 
 
@@ -79,10 +79,11 @@ def _check_keys(data: dict, source: str) -> None:
                              f"names: {sorted(REGISTRY)}")
         if not isinstance(tab, dict):
             raise ValueError(f"{source}: [controller.{name}] must be a table")
-        bad = set(tab) - set(_names(ControllerConfig))
+        valid = _names(type(make_controller(name)))
+        bad = set(tab) - set(valid)
         if bad:
             raise ValueError(f"{source}: unknown field(s) controller.{name}.{sorted(bad)}; "
-                             f"valid fields: {_names(ControllerConfig)}")
+                             f"valid fields: {valid}")
 
 
 def _from_dict(data: dict, source: str, default_name: str) -> Reading:

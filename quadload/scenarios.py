@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .controllers import REGISTRY, ControllerConfig, make_controller
+from .controllers import REGISTRY, ControllerError, make_controller, scenario_controller
 from .params import Gains, PlantParams, WindParams
 from .schema import show
 from .simulate import THRUST_MODELS, SimResult, simulate
@@ -40,8 +40,9 @@ class Scenario:
     number: int = field(metadata={"ge": 1})
     name: str = field(metadata={"optional": True})
     description: str = field(metadata={"optional": True})
-    controllers: dict = field(metadata={"toml": "strings", "min_length": 1,
-                                        "choices": tuple(REGISTRY)})  # name -> ControllerConfig
+    controllers: dict = field(metadata={"toml": "strings", "min_length": 1})
+    # name -> controller; names are checked in scenario_from_dict (built-in, registered,
+    # or module:object)
     plant: PlantParams = field(metadata=_NOT_IN_TABLE)
     wind: WindParams | None = field(metadata=_NOT_IN_TABLE)
     mass_schedule: MassSchedule = field(metadata=_NOT_IN_TABLE)
@@ -81,6 +82,13 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
     names = list(sc["controllers"])
     if len(set(names)) != len(names):
         raise _err(source, f"scenario.controllers={show(names)} names a controller twice")
+    ov_tables = data.get("controller", {})
+    for i, n in enumerate(names):
+        # a registered name, "module:object", or a name whose table gives object = "module:object"
+        if n not in REGISTRY and ":" not in str(n) and "object" not in ov_tables.get(n, {}):
+            raise _err(source, f"scenario.controllers[{i}]={show(n)} is not valid; valid values: "
+                               f"{sorted(REGISTRY)}, \"module:object\", or a name with "
+                               f"[controller.{n}] object = \"module:object\"")
 
     def table(key, cls):
         return build(cls, data.get(key, {}), source=source, path=f"{key}.")
@@ -98,9 +106,19 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
                                f"{show(names)}")
     ctrls = {}
     for n in names:
-        base = make_controller(n, gains=gains)
-        ctrls[n] = build(ControllerConfig, overrides.get(n, {}), source=source,
-                         path=f"controller.{n}.", base=base)
+        tbl = dict(overrides.get(n, {}))
+        if "object" not in tbl and isinstance(REGISTRY.get(n), dict):
+            # a built-in: its table is checked by the schema against the controller's own
+            # parameter dataclass (types, ranges, unknown keys), over the built-in's values
+            base = make_controller(n, gains=gains)
+            ctrls[n] = build(type(base), tbl, source=source, path=f"controller.{n}.", base=base)
+            continue
+        try:  # a registered user controller or module:object, with its parameters
+            ctrls[n] = scenario_controller(n, tbl, gains, source=source)
+        except ControllerError as exc:
+            raise ValueError(f"{source}: {exc}") from None
+        except (ValueError, TypeError) as exc:
+            raise _err(source, f"[controller.{n}]: {exc}") from None
     settings = {k: v for k, v in sc.items() if k != "controllers"}
     settings.setdefault("name", "")
     settings.setdefault("description", "")
@@ -200,7 +218,7 @@ def controller_summary(run: ScenarioRun, i: int) -> dict:
                      "torque_rms_Nm": float(np.sqrt(r.metric("sum_sq_torque")[i][0] / n)),
                      "torque_peak_Nm": float(r.metric("max_torque")[i][0])}
     cfg = run.scenario.controllers[run.result.labels[i]]
-    if cfg.mass_law != "fixed":
+    if getattr(cfg, "mass_law", "fixed") != "fixed" and "m_hat" in cfg.diagnostics:
         rows = r.valid_rows(i)
         t = r.t[:rows]
         err = np.abs(r.series("m_l")[i, :rows, 0] - r.series("m_hat")[i, :rows, 0])
@@ -213,7 +231,8 @@ def controller_summary(run: ScenarioRun, i: int) -> dict:
             "after_s": t_after,
         }
     # wind-disturbance estimation error over the window (Fig. 5)
-    if run.scenario.wind is not None and cfg.observer != "none":
+    if (run.scenario.wind is not None and getattr(cfg, "observer", "none") != "none"
+            and "d_hat_xi" in cfg.diagnostics):
         rows = r.valid_rows(i)
         t = r.t[:rows]
         sel = (t >= r.window[0]) & (t <= r.window[1])

@@ -342,7 +342,7 @@ FILES = {
                                  "mass_schedule": "quadload.trajectory:MassSchedule",
                                  "reference": "quadload.trajectory:Helix",
                                  "gains": "quadload.params:Gains",
-                                 "controller": ("map", "quadload.controllers:ControllerConfig")},
+                                 "controller": ("map", None)},
                       "required": ("scenario",)},
     "gains file": {"tables": {"gains": "quadload.params:Gains"}, "bare": "gains"},
     "limits file": {"tables": {"limits": "analysis.tuning:Limits"}, "bare": "limits"},
@@ -372,12 +372,19 @@ def check_file(data: dict, kind: str, *, source: str = "") -> dict:
     for key, v in data.items():
         ref = tables[key]
         if isinstance(ref, tuple):  # a table of named tables: [controller.NAME]
-            cls = _resolve(ref[1])
+            cls = _resolve(ref[1]) if ref[1] is not None else None
             if not isinstance(v, dict):
                 raise _fail(source, key, v, f"is {_kind_of(v)}",
                             f"valid type: tables [{key}.NAME]")
             out[key] = {}
             for name, sub in v.items():
+                if cls is None:  # each named table is checked by its owner (a controller's
+                    # own parameter dataclass: quadload.scenarios.scenario_from_dict)
+                    if not isinstance(sub, dict):
+                        raise _fail(source, f"{key}.{name}", sub, f"is {_kind_of(sub)}",
+                                    f"valid type: a table [{key}.{name}]")
+                    out[key][name] = dict(sub)
+                    continue
                 out[key][name] = check_table(cls, sub, source=source, path=f"{key}.{name}.")
         else:
             out[key] = check_table(_resolve(ref), v, source=source, path=f"{key}.")
