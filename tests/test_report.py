@@ -382,9 +382,11 @@ def test_theorem_chapter_tables_lmi_and_corrected_errata(quick_report):
     assert [[r[0] for r in t["rows"]] for t in conds] == \
         [[c["name"] for c in th[k]["conditions"]] for k in ("printed", "corrected")]
     if th["lmi"]["axes"]:
-        lmi = next(t for t in tabs if t["header"][1] == "LMI bound")
+        lmi = next(t for t in tabs if t["header"][1:3] == ["L1 bound", "LMI bound"])
+        ip = lmi["header"].index("Simulated peak")
         for row, (ax, v) in zip(lmi["rows"], th["lmi"]["axes"].items(), strict=True):
-            assert row[0] == ax and row[3] == f"{v['simulated_peak']:.4g}"
+            assert row[0] == ax and row[ip] == f"{v['simulated_peak']:.4g}"
+            assert row[1] == f"{v['l1_bound']:.4g}"
             assert _cell_text(row[-1]) == ("HOLDS" if v["holds"] else "DOES NOT HOLD")
     model = next(c for c in doc["chapters"] if c["title"] == "Model and errata")
     reasons = [b.get("reason", "") for b in model["blocks"] if b["kind"] == "equation"]
