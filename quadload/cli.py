@@ -294,6 +294,10 @@ def cmd_theorem(args) -> int:
 
 
 def cmd_tune(args) -> int:
+    if args.objective == "swing":
+        return _tune_swing(args)
+    if args.out:
+        raise ValueError(f"out={args.out!r}: --out writes swing gains; it needs --objective swing")
     from analysis.tuning import load_limits, tune_summary
 
     limits = load_limits(args.limits)
@@ -305,6 +309,28 @@ def cmd_tune(args) -> int:
 
         print_summary(out)
     return 0 if out["status"] in ("optimal", "optimal_inaccurate") else 1
+
+
+def _tune_swing(args) -> int:
+    """``tune --objective swing``: swing-feedback gains over the payload/cable polytope."""
+    from analysis.swing import gains_toml, load_swing_limits, print_summary, tune_swing
+    from quadload.io import atomic_path, check_output_file
+
+    lim = load_swing_limits(args.limits)
+    if args.out:
+        check_output_file(args.out, ".toml", "out")
+    out = tune_swing(lim)  # an infeasible spec raises (one line naming it, exit 2)
+    if args.out:
+        with atomic_path(args.out) as tmp:
+            Path(tmp).write_text(gains_toml(out))
+        out["gains_file"] = str(args.out)
+    if args.json:
+        emit_json(out)
+    else:
+        print_summary(out)
+        if args.out:
+            print(f"  gains written to {args.out}")
+    return 0
 
 
 def cmd_montecarlo(args) -> int:
@@ -616,8 +642,18 @@ def build_parser() -> argparse.ArgumentParser:
     th.add_argument("--json", action="store_true", help="machine-readable output")
     th.set_defaults(func=cmd_theorem)
 
-    tu = sub.add_parser("tune", help="cvxpy gain search minimising the bound 2b/a")
-    tu.add_argument("--limits", default=None, help="TOML file of gain limits and constraints")
+    tu = sub.add_parser("tune", help="cvxpy gain search minimising the bound 2b/a, or the "
+                                     "swing-damping gains (--objective swing)")
+    tu.add_argument("--objective", choices=["bound", "swing"], default="bound",
+                    help="bound: Theorem 1's 2b/a (default); swing: swing-angle/rate feedback "
+                         "gains with damping and decay over the payload/cable polytope, "
+                         "verified on the full loop at every vertex")
+    tu.add_argument("--limits", default=None,
+                    help="TOML file of gain limits and constraints (with --objective swing: a "
+                         "[limits] table of analysis.swing.SwingLimits: zeta_min, decay_min, "
+                         "m_l_range, l_range, k_max, margin)")
+    tu.add_argument("--out", default=None,
+                    help="with --objective swing: write the gains as a [gains] TOML file")
     tu.add_argument("--t-final", type=_positive_float("t_final"), default=None,
                     help="shorten the Scenario 3 re-simulations [s]")
     tu.add_argument("--json", action="store_true", help="machine-readable output")

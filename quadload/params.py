@@ -258,6 +258,12 @@ class Gains(_Validated):
     gamma1, gamma2 : float
         Adaptive mass law gains, Eq. (13). Table 3: 0.3, 0.5. gamma2 = 0 removes the
         convergence term.
+    swing_angle, swing_rate : tuple of 2 float
+        Not the paper's: swing-feedback gains (k_angle, k_rate) of the ``swing_damping``
+        controller for the x axis (fed by beta) and the y axis (fed by alpha), Eq. (S1) of
+        :mod:`analysis.swing` [m/s^2 per rad, m/s^2 per rad/s]; designed by
+        ``quadload tune --objective swing``. Default 0 (no swing feedback); the paper's
+        controllers do not read them.
     """
 
     c1: tuple = (1.0, 1.0, 2.0)
@@ -268,10 +274,15 @@ class Gains(_Validated):
     k4: tuple = (7.0, 7.0, 7.0)
     gamma1: float = 0.3
     gamma2: float = 0.5
+    swing_angle: tuple = (0.0, 0.0)
+    swing_rate: tuple = (0.0, 0.0)
 
     def __post_init__(self):
         for name in ("c1", "k1", "c2", "k2", "k3", "k4"):
             object.__setattr__(self, name, _vector(name, getattr(self, name), 3))
+        for name in ("swing_angle", "swing_rate"):
+            object.__setattr__(self, name, _vector(name, getattr(self, name), 2,
+                                                   positive=False))
         object.__setattr__(self, "gamma1", check_positive("gamma1", self.gamma1))
         object.__setattr__(self, "gamma2", check_positive("gamma2", self.gamma2, allow_zero=True))
 

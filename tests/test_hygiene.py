@@ -202,7 +202,7 @@ def test_schema_flows_from_the_dataclasses():
     assert specs["airspeed"].kind == "number" and specs["airspeed"].nullable
     assert specs["drag_xi"].kind == "numbers" and specs["form"].kind == "string"
     assert set(schema.field_specs(Gains)) == {"c1", "k1", "c2", "k2", "k3", "k4", "gamma1",
-                                             "gamma2"}
+                                             "gamma2", "swing_angle", "swing_rate"}
     with pytest.raises(ValueError, match=r"seed=1.7 is a float"):
         schema.check_table(__import__("quadload.scenarios").scenarios.Scenario,
                            {"number": 1, "controllers": ["designed"], "seed": 1.7},
