@@ -639,7 +639,7 @@ def tune_swing(lim: SwingLimits | None = None, plant: PlantParams | None = None,
                                           for v in out["vertices"])
         zero = {ax: (0.0, 0.0) for ax in AXES}
         out["paper"] = [{"m_l": v["m_l"], "l": v["l"], "swing_mode": v["swing_mode"],
-                         "max_real": v["max_real"]}
+                         "max_real": v["max_real"], "poles": v["poles"]}
                         for v in verify_full_loop(zero, lim, plant, gains)]
     return out
 
@@ -681,3 +681,70 @@ def print_summary(out: dict) -> None:
             print(f"    m_L = {v['m_l']:g} kg, l = {v['l']:g} m: swing {sw['wn_rad_s']:.3g} rad/s "
                   f"damping {sw['damping']:.3f} (paper {p['swing_mode']['damping']:.3f}); "
                   f"max Re = {v['max_real']:.3g} 1/s; min damping {v['min_damping']:.3f}")
+
+
+# ----------------------------------------------------------------------------- report chapter
+def damping_map(lim: SwingLimits | None = None, gains: Gains | None = None, n: int = 15,
+                plant: PlantParams | None = None):
+    """Worst pole damping of the synthesis model (S4) on an n x n grid of (m_L, l), with the
+    paper's law (K_s = 0) and with ``gains.swing_*``: ``(m_l, l, zeta_paper, zeta_swing)``."""
+    lim = lim or SwingLimits()
+    gains = gains or Gains()
+    ms = np.linspace(*lim.m_l_range, n)
+    ls = np.linspace(*lim.l_range, n)
+    zp = np.empty((n, n))
+    zs = np.empty((n, n))
+    K = np.array([gains.swing_angle[0], gains.swing_rate[0]])
+    for i, m in enumerate(ms):
+        for j, l in enumerate(ls):
+            sy = [reduced_model(m, l, plant, gains, "x")[:2]]
+            zp[i, j] = _margins(sy, np.zeros(2))[0]
+            zs[i, j] = _margins(sy, K)[0]
+    return ms, ls, zp, zs
+
+
+def fig_vertex_poles(tune: dict):
+    """Full-loop poles at the four vertices, paper's law and swing damping, with the spec's
+    sector and half-plane."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4.5), constrained_layout=True)
+    sp = tune["spec"]
+    marks = "os^D"
+    for k, (v, p) in enumerate(zip(tune["vertices"], tune.get("paper", tune["vertices"]))):
+        lab = f"m_L={v['m_l']:g} kg, l={v['l']:g} m"
+        pp = np.array(p.get("poles", [p["swing_mode"]["pole"]]))
+        ax.plot(pp[:, 0], pp[:, 1], marks[k % 4], mfc="none", color="0.5", ms=5)
+        vv = np.array(v["poles"])
+        ax.plot(vv[:, 0], vv[:, 1], marks[k % 4], color=f"C{k}", ms=5, label=lab)
+    ymax = 6.0
+    th = math.acos(sp["zeta_min"])
+    ax.plot([0, -ymax / math.tan(th)], [0, ymax], "k--", lw=0.8)
+    ax.plot([0, -ymax / math.tan(th)], [0, -ymax], "k--", lw=0.8,
+            label=f"damping {sp['zeta_min']:g}")
+    ax.axvline(-sp["decay_min_1_per_s"], color="k", lw=0.8, ls=":",
+               label=f"Re = -{sp['decay_min_1_per_s']:g} 1/s")
+    ax.set_xlim(-8, 0.5)
+    ax.set_ylim(-ymax, ymax)
+    ax.set_xlabel("Re [1/s]")
+    ax.set_ylabel("Im [rad/s]")
+    ax.set_title("Hover poles at the polytope's vertices (grey: paper's law)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left")
+    return fig
+
+
+def fig_damping_map(lim: SwingLimits | None = None, gains: Gains | None = None):
+    """Worst pole damping over the (m_L, l) box, paper's law and swing damping (model S4)."""
+    import matplotlib.pyplot as plt
+
+    ms, ls, zp, zs = damping_map(lim, gains)
+    fig, axs = plt.subplots(1, 2, figsize=(9, 3.6), constrained_layout=True, sharey=True)
+    for a, z, t in zip(axs, (zp, zs), ("paper's law", "swing damping")):
+        c = a.contourf(ms, ls, z.T, levels=np.linspace(0, 0.8, 17), cmap="viridis")
+        a.contour(ms, ls, z.T, levels=[0.3], colors="w", linewidths=1.2)
+        a.set_title(f"{t}: worst pole damping (white: 0.3)")
+        a.set_xlabel("payload mass m_L [kg]")
+    axs[0].set_ylabel("cable length l [m]")
+    fig.colorbar(c, ax=axs, label="damping [-]")
+    return fig

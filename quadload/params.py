@@ -262,8 +262,9 @@ class Gains(_Validated):
         Not the paper's: swing-feedback gains (k_angle, k_rate) of the ``swing_damping``
         controller for the x axis (fed by beta) and the y axis (fed by alpha), Eq. (S1) of
         :mod:`analysis.swing` [m/s^2 per rad, m/s^2 per rad/s]; designed by
-        ``quadload tune --objective swing``. Default 0 (no swing feedback); the paper's
-        controllers do not read them.
+        ``quadload tune --objective swing``. Default: that command's design at its default
+        spec (damping >= 0.3, decay >= 0.3 1/s over m_L 0.2-2.5 kg, l 0.5-2 m), (-6.32, -2.0)
+        per axis; the paper's controllers do not read them.
     """
 
     c1: tuple = (1.0, 1.0, 2.0)
@@ -274,8 +275,8 @@ class Gains(_Validated):
     k4: tuple = (7.0, 7.0, 7.0)
     gamma1: float = 0.3
     gamma2: float = 0.5
-    swing_angle: tuple = (0.0, 0.0)
-    swing_rate: tuple = (0.0, 0.0)
+    swing_angle: tuple = (-6.32, -6.32)
+    swing_rate: tuple = (-2.0, -2.0)
 
     def __post_init__(self):
         for name in ("c1", "k1", "c2", "k2", "k3", "k4"):

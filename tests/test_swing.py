@@ -87,6 +87,9 @@ def test_synthesised_poles_meet_spec_at_every_vertex_and_inside(design):
         assert lam.real.max() <= -lim.decay_min, (m, l, lam)
         assert _zeta(lam).min() >= lim.zeta_min, (m, l, lam)
     assert design["lyapunov"] in ("common", "vertex")
+    # Gains' default swing gains are this design (recorded in quadload/params.py)
+    assert (design["k_angle"], design["k_rate"]) == pytest.approx(
+        (Gains().swing_angle[0], Gains().swing_rate[0]), abs=1e-12)
     assert all(v["meets_spec"] for v in design["vertices"])
     # the paper's controller (K_s = 0) fails the same check at every vertex
     for m, l in vertices(lim):
