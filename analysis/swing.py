@@ -748,3 +748,229 @@ def fig_damping_map(lim: SwingLimits | None = None, gains: Gains | None = None):
     axs[0].set_ylabel("cable length l [m]")
     fig.colorbar(c, ax=axs, label="damping [-]")
     return fig
+
+
+def _fmt(v, n=3):
+    return None if v is None else float(f"{v:.{n}g}")
+
+
+def chapter(tune: dict | None = None, scenarios: dict | None = None,
+            montecarlo: dict | None = None, decay: dict | None = None) -> dict:
+    """The report chapter "Beyond the paper" as data: title, paragraphs, tables (each column
+    with its unit) and figures (functions returning matplotlib Figures).
+
+    Parameters
+    ----------
+    tune : dict, optional
+        :func:`tune_swing` (computed when None, about 30 s).
+    scenarios : dict, optional
+        :func:`analysis.swing_compare.compare_scenarios` (its table is left out when None).
+    montecarlo : dict, optional
+        :func:`analysis.swing_compare.run_montecarlo` (left out when None).
+    decay : dict, optional
+        :func:`hover_decay` (nonlinear swing decay against the linear prediction).
+
+    Returns
+    -------
+    dict
+        ``{"title", "paragraphs": [str], "tables": [{"caption", "columns": [{"name", "unit"}],
+        "rows"}], "figures": [{"caption", "make"}]}``.
+    """
+    tune = tune or tune_swing()
+    sp = tune["spec"]
+    gx = tune["gains"]["x"]
+    syn = tune["synthesis"]["x"]
+    pv = {(p["m_l"], p["l"]): p for p in tune["paper"]}
+    zp = [p["swing_mode"]["damping"] for p in tune["paper"]]
+    zs = [v["swing_mode"]["damping"] for v in tune["vertices"]]
+    paras = [
+        "The paper's disturbance observer cancels the cable's pull on the vehicle, so the vehicle "
+        "follows the commanded acceleration and the payload hangs from it as an almost undamped "
+        f"pendulum: at the polytope's vertices the hover swing damping of the paper's law is "
+        f"{min(zp):.3f} to {max(zp):.3f}. The swing-damping controller keeps every part of the "
+        "paper's law (backstepping, NDO, mass law, attitude loop) and adds swing-angle and "
+        "swing-rate feedback to the acceleration feedforward, xi_d_ddot -> xi_d_ddot - "
+        "(k_angle sigma + k_rate sigma_dot), with sigma = beta on x and alpha on y (Eq. S1).",
+        "Synthesis model: per horizontal axis, the hover loop with the paper's position gains, "
+        "the swing and the NDO as a first-order lag (Eq. S2-S4; attitude loop instantaneous). "
+        "With no swing feedback it reproduces the full loop's swing pole to four digits. Its "
+        "entries are multi-affine in (m_L/m_Q, 1/l), so the box m_L in "
+        f"{sp['m_l_range_kg']} kg, l in {sp['l_range_m']} m is the convex hull of its vertices.",
+        f"Specification: every pole with damping >= {sp['zeta_min']:g} (conic sector) and "
+        f"Re <= -{sp['decay_min_1_per_s']:g} 1/s (half-plane), the Chilali-Gahinet LMIs (S5-S6). "
+        "With the paper's gains fixed the gain synthesis is a static output-feedback problem; "
+        "its convexification with a block-diagonal Lyapunov matrix is infeasible even for plain "
+        "stability (the matrix must couple vehicle and payload), and no common Lyapunov matrix "
+        "certifies the whole box for any gain tried. So the two gains come from a search that "
+        "maximises the worst-case damping over the vertices, and the LMIs with the gains fixed "
+        f"certify them with a {syn['lyapunov']} Lyapunov matrix (per vertex); the interior is "
+        f"checked by eigenvalues on a {syn['interior_grid']['points']}-point grid (worst damping "
+        f"{syn['interior_grid']['worst_damping']:.3f}).",
+        f"Result: k_angle = {gx['k_angle']:.3g} m/s^2/rad, k_rate = {gx['k_rate']:.3g} "
+        "m/s^2/(rad/s) on both axes (negative: the vehicle moves towards the payload's "
+        "displacement). Verified on the full 27-state loop (python-control linearisation of the "
+        "nonlinear kernels, numpy eigenvalues): swing damping "
+        f"{min(zs):.3f} to {max(zs):.3f} at the vertices, slowest pole "
+        f"{max(v['max_real'] for v in tune['vertices']):.3f} 1/s; with the physical body-thrust "
+        "model the swing damping is "
+        f"{min(v['body_thrust']['swing_mode']['damping'] for v in tune['vertices']):.3f} or more.",
+    ]
+    tables = [{
+        "caption": "Hover swing mode at the polytope's vertices (full loop, commanded thrust)",
+        "columns": [{"name": "m_L", "unit": "kg"}, {"name": "l", "unit": "m"},
+                    {"name": "paper: swing damping", "unit": "-"},
+                    {"name": "swing damping", "unit": "-"},
+                    {"name": "swing frequency", "unit": "rad/s"},
+                    {"name": "slowest pole Re", "unit": "1/s"},
+                    {"name": "body thrust: swing damping", "unit": "-"}],
+        "rows": [[v["m_l"], v["l"], _fmt(pv[(v["m_l"], v["l"])]["swing_mode"]["damping"]),
+                  _fmt(v["swing_mode"]["damping"]), _fmt(v["swing_mode"]["wn_rad_s"]),
+                  _fmt(v["max_real"]), _fmt(v["body_thrust"]["swing_mode"]["damping"])]
+                 for v in tune["vertices"]]}]
+    figures = [{"caption": "Full-loop hover poles at the four vertices with the spec's sector "
+                           "and half-plane (grey: the paper's law)",
+                "make": lambda: fig_vertex_poles(tune)},
+               {"caption": "Worst pole damping of the synthesis model over the (m_L, l) box",
+                "make": lambda: fig_damping_map()}]
+    if decay is not None:
+        paras.append(
+            f"Nonlinear check: from an initial swing of {decay['beta0_rad']:g} rad at hover "
+            f"(no wind, m_L = {decay['m_l']:g} kg, l = {decay['l']:g} m) the simulated beta "
+            f"follows the linearised loop's response within {decay['max_dev_rad']:.2g} rad; "
+            f"the measured envelope decay rate {decay['measured_decay_1_per_s']:.3g} 1/s against "
+            f"the swing pole's {decay['predicted_decay_1_per_s']:.3g} 1/s.")
+        figures.append({"caption": "Swing decay at hover: nonlinear simulation and linear "
+                                   "prediction", "make": lambda: fig_decay(decay)})
+    if scenarios is not None:
+        rows = []
+        for n, sc in scenarios.items():
+            for c, m in sc["controllers"].items():
+                if m["status"] != "finished":
+                    rows.append([int(n), c, None, None, None, None, None,
+                                 f"diverged at {m['t_end_s']:.2f} s ({m['reason']})"])
+                    continue
+                e = m["max_abs_error_m"]
+                rows.append([int(n), c, _fmt(e["x"]), _fmt(e["y"]), _fmt(e["z"]),
+                             _fmt(m["max_swing_rad"]), _fmt(m["rms_thrust_N"]), "finished"])
+        tables.append({"caption": "Scenarios 1-3: paper's controller (designed) and "
+                                  "swing_damping (errors over the scenario's window, swing over "
+                                  "the whole run)",
+                       "columns": [{"name": "scenario", "unit": ""},
+                                   {"name": "controller", "unit": ""},
+                                   {"name": "max |e_x|", "unit": "m"},
+                                   {"name": "max |e_y|", "unit": "m"},
+                                   {"name": "max |e_z|", "unit": "m"},
+                                   {"name": "max swing", "unit": "rad"},
+                                   {"name": "RMS thrust", "unit": "N"},
+                                   {"name": "status", "unit": ""}],
+                       "rows": rows})
+    if montecarlo is not None:
+        st = montecarlo["statistics"]
+        msp = montecarlo["spec"]
+        rows = []
+        for c, d in st.items():
+            for key, unit in (("max_error_m", "m"), ("max_swing_rad", "rad"),
+                              ("rms_thrust_N", "N"), ("max_torque_Nm", "N m")):
+                rows.append([c, key, unit] + [_fmt(d[key][p]) for p in ("p50", "p90", "p99",
+                                                                        "p100")]
+                            + [d["diverged"]])
+        tables.append({"caption": f"Monte Carlo, {msp['runs']} draws (seed {msp['seed']}): m_L "
+                                  f"in {list(msp['m_l_range'])} kg, l in {list(msp['l_range'])} "
+                                  f"m, W20 in {list(msp['w20_range'])} m/s, Scenario 3's helix "
+                                  "for both controllers; percentiles over the finished runs",
+                       "columns": [{"name": "controller", "unit": ""},
+                                   {"name": "metric", "unit": ""}, {"name": "unit", "unit": ""},
+                                   {"name": "p50", "unit": "(unit)"},
+                                   {"name": "p90", "unit": "(unit)"},
+                                   {"name": "p99", "unit": "(unit)"},
+                                   {"name": "max", "unit": "(unit)"},
+                                   {"name": "diverged", "unit": "runs"}],
+                       "rows": rows})
+    return {"title": "Beyond the paper: a swing-damping controller", "paragraphs": paras,
+            "tables": tables, "figures": figures}
+
+
+def _rms_decay(t, y, t1: float, t2: float, span: float) -> float:
+    """Decay rate ln(rms(y on [t1, t1+span]) / rms(y on [t2, t2+span])) / (t2 - t1) [1/s]."""
+    def rms(a):
+        k = (t >= a) & (t < a + span)
+        return math.sqrt(float(np.mean(y[k] ** 2)))
+
+    return math.log(rms(t1) / rms(t2)) / (t2 - t1)
+
+
+def hover_decay(controller: str = "swing_damping", m_l: float = 1.5, l: float = 1.5,
+                beta0: float = 0.05, t_final: float = 6.0, dt: float = 1e-3,
+                windows=(1.0, 4.0), span: float = 2.0, gains: Gains | None = None) -> dict:
+    """Swing decay at hover from an initial swing, nonlinear simulation against the linear one.
+
+    The run starts at the closed loop's hover equilibrium (controller states included) with
+    beta = ``beta0``, no wind. The linear prediction is ``expm(A t) dx0`` of the full loop
+    linearised at that equilibrium (:func:`full_loop_hover` with the controller's swing gains).
+    The decay rate is measured on both as the log-ratio of beta's RMS over two windows of
+    ``span`` s starting at ``windows`` (:func:`_rms_decay`), and compared with the swing pole's
+    ``-Re``.
+
+    Returns
+    -------
+    dict
+        ``t``, ``beta`` (nonlinear), ``beta_linear``, ``max_dev_rad``,
+        ``measured_decay_1_per_s``, ``linear_decay_1_per_s``, ``predicted_decay_1_per_s``
+        (the swing pole), ``swing_damping`` (the pole's), and the settings.
+    """
+    from scipy.linalg import expm
+
+    from analysis.loops import equilibrium, hover_reference, modes
+    from quadload.controllers import make_controller
+    from quadload.simulate import LOG, simulate
+
+    gains = gains or Gains()
+    plant = PlantParams(m_l=m_l, l=l)
+    ref = hover_reference()
+    paper = make_controller("designed", gains=gains)
+    xeq = equilibrium(paper, plant, ref)  # the swing feedback vanishes there
+    ctrl = make_controller(controller, gains=gains)
+    q0 = xeq[:8].copy()
+    q0[4] += beta0
+    r = simulate(ctrl, plant=plant, wind=None, reference=ref, t_final=t_final, dt=dt,
+                 q0=q0, qd0=xeq[8:16], xc0=xeq[16:], log_every=10, window=(0.0, t_final))
+    if int(r.status[0]) != 1:
+        raise RuntimeError(f"hover decay run diverged at {r.t_end[0]:.3g} s ({r.reason(0)})")
+    t = r.t
+    beta = r.logs[0, :, LOG["q"]][:, 4]
+    ks = ({"x": (gains.swing_angle[0], gains.swing_rate[0]),
+           "y": (gains.swing_angle[1], gains.swing_rate[1])}
+          if controller == "swing_damping" else {"x": (0.0, 0.0), "y": (0.0, 0.0)})
+    A, names = full_loop_hover(ks, plant, gains)
+    dx0 = np.zeros(A.shape[0])
+    dx0[4] = beta0
+    h = float(t[1] - t[0])
+    step = expm(A * h)
+    xs = np.empty((t.size, A.shape[0]))
+    xs[0] = dx0
+    for k in range(1, t.size):
+        xs[k] = step @ xs[k - 1]
+    beta_lin = xs[:, 4]
+    sw = max((q for q in modes(A, names) if q["im"] > 0), key=lambda q: q["swing_participation"])
+    t1, t2 = windows
+    return {"controller": controller, "m_l": m_l, "l": l, "beta0_rad": beta0, "dt_s": dt,
+            "t": t, "beta": beta, "beta_linear": beta_lin,
+            "max_dev_rad": float(np.max(np.abs(beta - beta_lin))),
+            "measured_decay_1_per_s": _rms_decay(t, beta, t1, t2, span),
+            "linear_decay_1_per_s": _rms_decay(t, beta_lin, t1, t2, span),
+            "predicted_decay_1_per_s": -sw["re"], "swing_damping": sw["zeta"],
+            "swing_rad_s": sw["wn_rad_s"]}
+
+
+def fig_decay(decay: dict):
+    """beta(t) at hover: nonlinear run and linear prediction."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 3.2), constrained_layout=True)
+    ax.plot(decay["t"], decay["beta"], label=f"nonlinear ({decay['controller']})")
+    ax.plot(decay["t"], decay["beta_linear"], "--", label="linearised loop")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("beta [rad]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
