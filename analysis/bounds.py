@@ -85,7 +85,7 @@ def lmi_ellipsoid(A, B, w_max, alphas=None) -> dict:
     if lam_A.max() >= 0:
         return {"bound": math.inf, "P": None, "alpha": None, "lmi_max_eig": None}
     amax = 2 * float(-lam_A.max())
-    alphas = np.geomspace(1e-3 * amax, 0.999 * amax, 30) if alphas is None else alphas
+    alphas = np.geomspace(1e-3 * amax, 0.999 * amax, 20) if alphas is None else alphas
     best = None
     # one parametrised problem (DPP): compiled once, re-solved for each alpha of the grid
     P = cp.Variable((n, n), symmetric=True)
@@ -257,7 +257,14 @@ def lmi_check(run, i: int, ctrl, plant, E_xi=None, E_eta=None, W=None) -> dict:
                     "V0": v0, "alpha": cert["alpha"],
                     "reachable_peak": reachable_peak(A, B, wmax) if cert["P"] is not None
                     else 0.0}
+    tm = run.result.meta.get("thrust_model", getattr(run.scenario, "thrust_model", "commanded"))
     return {"holds": all(v["holds"] for v in axes.values()), "status": "finished",
+            "model_applies": tm == "commanded",
+            "model_note": "the error model takes the commanded thrust U as applied (Eq. 6 as "
+                          "the paper uses it); with the body thrust model the attitude lag "
+                          "enters the translation and the bound is not certified"
+                          if tm != "commanded" else "commanded thrust model: the error model "
+                                                    "is exact up to the held wind",
             "quantity": "|(e1, e2, d_tilde)|^2 per axis (the axis's part of Theorem 1's e)",
             "certified_for": "inputs within the stated per-axis bounds (taken from this run)",
             "axes": axes}

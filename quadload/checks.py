@@ -137,7 +137,7 @@ def loop_modes(ctrl, plant, reference=None) -> list:
         for name, ks in (("k3", g.k3), ("k4", g.k4)):
             for i in range(3):
                 modes.append((f"disturbance observer {name}[{i}]={ks[i]:g}", -ks[i]))
-    if ctrl.mass_law == "convergence" and g.gamma2 > 0:
+    if ctrl.mass_law not in ("no_convergence", "fixed") and g.gamma2 > 0:  # every leaky law
         w2, at = _leakage_w2(ctrl, plant, reference)
         modes.append((f"mass law leakage gamma2 |U_bar + l a|^2 (gamma2={g.gamma2:g}, "
                       f"|U_bar + l a| = {math.sqrt(w2):.4g} m/s^2 {at})", -g.gamma2 * w2))
@@ -187,7 +187,25 @@ def check_dt(dt: float, controllers: dict, plant, reference=None, *, field: str 
 
 def check_window(window, t_final: float, *, field: str = "window",
                  horizon: str = "t_final") -> None:
-    """``ValueError`` if the metric window is empty over the horizon ``[0, t_final]``."""
+    """``ValueError`` if the metric window is empty over the horizon ``[0, t_final]``.
+
+    Parameters
+    ----------
+    window : (float, float)
+        ``[t0, t1]`` [s].
+    t_final : float
+        Horizon [s].
+    field, horizon : str
+        Names of the window and the horizon in the message.
+
+    Examples
+    --------
+    >>> try:
+    ...     check_window((10.0, 40.0), 5.0, horizon="--t-final")
+    ... except ValueError as e:
+    ...     print(str(e).split(":")[0])
+    --t-final=5.0 s ends before the metric window [10, 40] s starts
+    """
     t0, t1 = float(window[0]), float(window[1])
     if not t0 < t1:
         raise ValueError(f"{field}=[{t0!r}, {t1!r}] is empty; valid: [t0, t1] with "
@@ -214,7 +232,13 @@ def available_memory() -> int:
 
 
 def format_bytes(n: float) -> str:
-    """``'7.96 GiB'``."""
+    """A byte count for a message.
+
+    Examples
+    --------
+    >>> format_bytes(8.55e9)
+    '7.96 GiB'
+    """
     for unit, k in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
         if n >= k:
             return f"{n / k:.3g} {unit}"

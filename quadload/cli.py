@@ -20,7 +20,7 @@ __all__ = ["main"]
 class Progress:
     """A progress bar on a terminal, progress lines otherwise (on stderr).
 
-    The first call sets the baseline (work already done, e.g. by a resumed study), so the ETA
+    :meth:`resume` sets the baseline (work already done, e.g. by a resumed study), so the ETA
     is ``(total - done) / rate`` with the rate measured over this session's work only; 100 % is
     shown once.
     """
@@ -33,6 +33,14 @@ class Progress:
         self.last = -1.0
         self.base = None  # (done, time) at the first call
         self.finished = False
+
+    def resume(self, done, total) -> None:
+        """Set the baseline: ``done`` of ``total`` were done before this session (a resumed
+        study), so the ETA counts only this session's rate."""
+        if self.enabled and 0 < done < total:
+            print(f"{self.label}: resuming at {100 * done / total:.0f}% ({done}/{total} done "
+                  "before)", file=sys.stderr)
+        self.base = (done, time.perf_counter())
 
     def eta(self, done, total) -> float:
         """Seconds left at ``done`` of ``total``: NaN until some work of this session is done."""
@@ -47,7 +55,7 @@ class Progress:
         if not self.enabled or self.finished:
             return
         if self.base is None:
-            self.base = (done, self.t0)
+            self.base = (0, self.t0)
         frac = done / total if total else 1.0
         el = time.perf_counter() - self.t0
         eta = 0.0 if done >= total else self.eta(done, total)
@@ -343,6 +351,9 @@ def cmd_montecarlo(args) -> int:
         from analysis.montecarlo import print_summary
 
         print_summary(out)
+    if out.get("failures"):  # the study ran (exit 0); its diverged runs are results: say so
+        print(f"note: {out['failures']}/{out['completed']} run(s) diverged; the worst is run "
+              f"{out['worst']['index']}", file=sys.stderr)
     return 0
 
 
@@ -384,17 +395,27 @@ def cmd_report(args) -> int:
         elif not tty:
             print(msg, file=sys.stderr)
 
-    path, results = build_report(out=args.out, quick=args.quick, seed=args.seed, runs=args.runs,
-                                 config=args.config, log=log)
+    from analysis.report import TypesetError
+
+    try:
+        path, results = build_report(out=args.out, quick=args.quick, seed=args.seed,
+                                     runs=args.runs, config=args.config, log=log,
+                                     fmt=args.format)
+    except TypesetError as exc:  # one line naming the template line; no PDF was written
+        print(f"quadload report: error: {exc}", file=sys.stderr)
+        return 1
     wall = time.perf_counter() - t0
+    src = path.with_name(path.stem + "-typst") if args.format == "typ" else None
     if args.json:
-        emit_json(_report_summary(path, results, timings, wall, args))
+        emit_json(_report_summary(path, results, timings, wall, args, src))
     else:
         print(f"wrote {path} in {wall:.1f} s")
+        if src is not None:
+            print(f"Typst source in {src} (edit, then: typst compile report.typ)")
     return 0
 
 
-def _report_summary(path, results, timings, wall, args) -> dict:
+def _report_summary(path, results, timings, wall, args, src=None) -> dict:
     """``report --json``: the verdicts of every scenario, the files written, the stage times."""
     verdicts = {}
     for n, r in (results.get("scenarios") or {}).items():
@@ -403,7 +424,8 @@ def _report_summary(path, results, timings, wall, args) -> dict:
                             "claims": [{"claim": c.get("claim"), "holds": c.get("holds"),
                                         "evidence": c.get("evidence")}
                                        for c in js.get("claims", [])]}
-    return {"files": [str(path)], "quick": bool(args.quick), "seed": args.seed,
+    return {"files": [str(path)] + ([str(src)] if src is not None else []),
+            "quick": bool(args.quick), "seed": args.seed,
             "verdicts": verdicts, "timings_s": timings, "wall_s": wall}
 
 
@@ -551,6 +573,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--json", action="store_true",
                    help="print the summary (verdicts, files, stage timings) as JSON")
     r.add_argument("--quiet", action="store_true", help="no progress output")
+    r.add_argument("--format", choices=("pdf", "typ"), default="pdf",
+                   help="pdf: the typeset PDF; typ: also keep its Typst source (report.typ, "
+                        "template.typ, report.json, figures/) in <out stem>-typst/ beside it")
     r.set_defaults(func=cmd_report)
 
     s = sub.add_parser("scenario", help="run one of the paper's Scenarios 1-3")

@@ -1,15 +1,25 @@
-"""The report: a quick PDF that opens, with its sections, claims and numbers matching the
-commands' JSON for the same seed; failures leave no file; pages render."""
+"""The report: one quick typeset PDF (built once per module) checked as a reader would check it.
+
+A4 pages, a bookmark per chapter, each claim and verdict and the corrected equations in the
+text, no empty or "-inf" table cell, numbers equal to the commands' JSON for the same seed, and
+failures (a stage, a broken template) leaving no file and, for Typst, one line naming the line.
+"""
 
 import json
+import re
 import shutil
 import subprocess
+import unicodedata
 
 import pypdf
 import pytest
 
-from analysis.report import SECTIONS, build_report
+from analysis.report import CHAPTERS, SECTIONS, TypesetError, build_report
+from analysis.report.blocks import BadCell, table
+from analysis.report.typeset import TEMPLATE
 from quadload.cli import main
+
+A4 = (595.28, 841.89)  # [pt] 210 x 297 mm
 
 
 @pytest.fixture(scope="module")
@@ -17,7 +27,7 @@ def quick_report(tmp_path_factory):
     d = tmp_path_factory.mktemp("report")
     path = d / "out" / "quick.pdf"
     lines = []
-    _, results = build_report(out=path, quick=True, seed=2, runs=2, log=lines.append)
+    _, results = build_report(out=path, quick=True, seed=2, runs=2, log=lines.append, fmt="typ")
     return path, lines, results
 
 
@@ -26,23 +36,96 @@ def _text(path):
     return r, "\n".join(p.extract_text() for p in r.pages)
 
 
-def test_quick_report_opens_with_sections_and_claims(quick_report):
+def _flat(s):
+    """NFKC (math italic -> ASCII letters) and no whitespace: robust to PDF text extraction."""
+    return re.sub(r"\s+", "", unicodedata.normalize("NFKC", s))
+
+
+def _doc(path):
+    return json.loads((path.with_name(path.stem + "-typst") / "report.json").read_text())
+
+
+def test_every_page_is_a4_and_marked_quick(quick_report):
     path, lines, _ = quick_report
     r, text = _text(path)
     assert len(r.pages) > 15
-    for s in SECTIONS:
-        assert s in text, s
+    for i, p in enumerate(r.pages):
+        w, h = float(p.mediabox.width), float(p.mediabox.height)
+        assert abs(w - A4[0]) < 0.5 and abs(h - A4[1]) < 0.5, (i, w, h)
     assert text.count("QUICK PREVIEW") >= len(r.pages)  # marked on every page
-    for verdict in ("HOLDS", "DOES NOT HOLD"):
-        assert verdict in text
     meta = r.metadata
-    assert meta.title == "quadload analysis report" and "quadload" in meta.creator
+    assert meta.title == "quadload analysis report" and meta.author == "quadload"
     assert meta.subject
-    assert any("done in" in ln for ln in lines) and any("[7/7]" in ln for ln in lines)
+    assert any("done in" in ln for ln in lines) and any("[8/8]" in ln for ln in lines)
+
+
+def test_outline_has_every_chapter_and_contents(quick_report):
+    path, _, _ = quick_report
+    r, text = _text(path)
+    top = [o.title for o in r.outline if not isinstance(o, list)]
+    for k, s in enumerate(SECTIONS, 1):
+        assert f"{k} {s}" in top, (s, top)
+    assert "Contents" in text
+    # every table and figure is numbered and captioned
+    doc = _doc(path)
+    n_tab = sum(b["kind"] == "table" for ch in doc["chapters"] for b in ch["blocks"])
+    n_fig = sum(b["kind"] == "figure" for ch in doc["chapters"] for b in ch["blocks"])
+    for kind, n in (("Table", n_tab), ("Figure", n_fig)):
+        nums = {int(x) for x in re.findall(kind + r"\s*(\d+)\s*:", text)}
+        assert nums == set(range(1, n + 1)), (kind, n, sorted(nums))
+
+
+def test_claims_verdicts_and_corrected_equations_in_text(quick_report):
+    path, _, results = quick_report
+    _, text = _text(path)
+    flat = _flat(text)
+    for s in results["scenarios"].values():
+        for c in s["json"]["claims"]:
+            assert _flat(c["claim"]) in flat, c["claim"]
+            assert c["holds"].upper() in text
+    # corrected equations (typeset math, read back through NFKC)
+    for piece in ("M22=mLl2diag(cos2β,1)",            # cos^2 beta, not theta
+                  "+cαcβα̇",                          # the sign of C1(3,1)
+                  "F=λV|V|",                         # sign-preserving drag
+                  "Tq=4rπV",                          # T_q = 4r/(pi V)
+                  "k3i>M",                            # Theorem 1's condition with M
+                  "M=1+12(mQ+mL)"):                   # and M defined
+        assert piece in flat, piece
+    for why in ("is the cable length", "breaks energy conservation", "prints Uy twice",
+                "loses the wind’s sign"):  # each equation with its reason (typeset quotes)
+        assert _flat(why) in flat, why
+
+
+def test_no_table_cell_empty_or_minus_inf(quick_report):
+    path, _, _ = quick_report
+    _, text = _text(path)
+    assert "-inf" not in text and "nan" not in text.split()
+    for ch in _doc(path)["chapters"]:
+        for b in ch["blocks"]:
+            if b["kind"] != "table":
+                continue
+            for row in b["rows"]:
+                for c in row:
+                    t = c.get("text", c.get("math")) if isinstance(c, dict) else c
+                    assert t.strip() and t.strip().lower() not in ("-inf", "inf", "nan"), \
+                        (b["caption"], row)
+    with pytest.raises(BadCell):
+        table(["a", "b"], [["1", ""]], "an empty cell is refused")
+    with pytest.raises(BadCell):
+        table(["a", "b"], [["1", "-inf"]], "so is -inf")
+
+
+def test_diverged_runs_are_marked_not_numbers(quick_report):
+    path, _, results = quick_report
+    _, text = _text(path)
+    div = [(n, name, c) for n, s in results["scenarios"].items()
+           for name, c in s["json"]["controllers"].items() if c["status"] != "finished"]
+    for n, name, c in div:
+        assert f"diverged at {c['t_end_s']:.2f} s" in text, (n, name)
 
 
 def test_report_numbers_match_the_commands_json(quick_report, capsys):
-    path, _, _ = quick_report
+    path, _, results = quick_report
     _, text = _text(path)
     assert main(["scenario", "1", "--seed", "2", "--runs", "2", "--t-final", "15", "--json",
                  "--quiet"]) == 0
@@ -51,10 +134,15 @@ def test_report_numbers_match_the_commands_json(quick_report, capsys):
         c = js["controllers"][name]
         if c["status"] == "finished":
             assert f"{c['max_abs_error']['x']:.4g}" in text, name
+        sp = c["spread"]["max_abs_error"]["y"]
+        assert f"{sp['median']:.4g}" in text and f"{sp['p5']:.3g} to {sp['p95']:.3g}" in text
     assert main(["wind", "--altitude", "4", "--w20", "10", "--json"]) == 0
     w = json.loads(capsys.readouterr().out)
-    assert f"sigma_u = {w['sigma']['u']:.4f} m/s" in text
-    assert f"{w['filter_mismatch']['v']['max_db']:10.4f}".strip() in text
+    assert f"{w['sigma']['u']:.4f}" in text
+    assert f"{w['filter_mismatch']['v']['max_db']:.4f}" in text
+    assert f"{w['filter_mismatch']['w']['variance_ratio']:.4f}" in text
+    th = results["theorem"]
+    assert f"{th['bound']:.4g}" in text and f"{th['M']:.4g}" in text
 
 
 def test_failure_mid_report_leaves_no_file(tmp_path, quick_report):
@@ -66,6 +154,37 @@ def test_failure_mid_report_leaves_no_file(tmp_path, quick_report):
                          _results=res)
         assert not out.exists()
         assert not list(tmp_path.iterdir())  # no temporary file left behind either
+
+
+def test_failed_typst_compile_is_one_line_naming_the_template_line(tmp_path, quick_report):
+    src = TEMPLATE.read_text().splitlines()
+    k = next(i for i, ln in enumerate(src) if ln.startswith("#let render(data)"))
+    src.insert(k + 1, "  let broken = (1, 2")  # an unclosed delimiter
+    bad = tmp_path / "bad.typ"
+    bad.write_text("\n".join(src) + "\n")
+    out = tmp_path / "o" / "r.pdf"
+    out.parent.mkdir()
+    with pytest.raises(TypesetError) as ei:
+        build_report(out=out, quick=True, runs=2, seed=2, log=lambda m: None,
+                     _results=quick_report[2], _template=bad, fmt="typ",
+                     chapters=CHAPTERS[:1])  # no figures to draw: the compile is what fails
+    msg = str(ei.value)
+    assert "\n" not in msg and f"template.typ line {k + 2}," in msg, msg
+    assert not list(out.parent.iterdir())  # no PDF, no source folder, no temporary file
+
+
+def test_typ_format_writes_a_source_that_recompiles(quick_report, tmp_path):
+    import typst
+
+    path, _, _ = quick_report
+    src = path.with_name(path.stem + "-typst")
+    assert {p.name for p in src.iterdir()} >= {"report.typ", "template.typ", "report.json",
+                                                "figures"}
+    svgs = list((src / "figures").glob("*.svg"))
+    assert svgs and all(p.stat().st_size > 1000 for p in svgs)
+    again = tmp_path / "again.pdf"
+    typst.compile(str(src / "report.typ"), output=str(again), root=str(src))
+    assert len(pypdf.PdfReader(str(again)).pages) == len(pypdf.PdfReader(str(path)).pages)
 
 
 def test_unwritable_output_folder_is_a_clear_error(tmp_path, capsys):
@@ -83,3 +202,243 @@ def test_first_pages_render_to_png(quick_report, tmp_path):
                     str(tmp_path / "p")], check=True)
     pngs = sorted(tmp_path.glob("p-*.png"))
     assert len(pngs) == 3 and all(p.stat().st_size > 1000 for p in pngs)
+
+
+def test_figures_mark_divergence_with_a_cross_and_shade_the_window(quick_report):
+    import matplotlib.pyplot as plt
+
+    from analysis.figures import fig_errors
+
+    run = quick_report[2]["scenarios"][3]["run"]
+    res = run.result
+    div = [n for n in run.names if res.status[run.index(n)] != 1]
+    if not div:
+        pytest.skip("no diverged first-seed run in this quick report")
+    name = div[0]
+    t_end = res.t_end[run.index(name)]
+    fig = fig_errors(run, "errors")
+    ax = fig.axes[0]
+    labels = ax.get_legend().get_texts()
+    assert any(f"diverged at t = {t_end:.2f} s" in lab.get_text() for lab in labels)
+    crosses = [ln for ln in ax.get_lines() if ln.get_marker() == "x"]
+    assert len(crosses) == 1 and abs(crosses[0].get_xdata()[0] - t_end) <= 2 * run.scenario.dt \
+        + (res.t[1] - res.t[0])
+    spans = [p for p in ax.patches]  # the shaded metric window
+    assert spans and abs(spans[0].get_x() - res.window[0]) < 1e-9
+    plt.close(fig)
+
+
+def test_a_new_chapter_is_data_only(tmp_path, quick_report):
+    """A chapter added by a builder function renders through the generic template: a table
+    with units, a figure, an equation with its reason, in the outline and the text."""
+    import matplotlib.pyplot as plt
+
+    from analysis.report.blocks import chapter, equation, figure, fmt, paragraph, table
+
+    def chapter_extra(r):
+        th = r["theorem"]
+
+        def make():
+            fig, ax = plt.subplots(figsize=(4, 2))
+            ax.plot([0, 1], [0, th["M"]])
+            return fig
+
+        return chapter("Extra chapter", paragraph("Plugged in without a template edit."),
+                       table(["Symbol", "Value"], [["M", fmt(th["M"])]], "M again.",
+                             units=["", "-"]),
+                       equation("M = 1 + 1/(2 (m_Q + m_L))", "as in Theorem 1.", "Th. 1"),
+                       figure(make, "A line up to M.", "extra"))
+
+    out = tmp_path / "x.pdf"
+    build_report(out=out, quick=True, seed=2, runs=2, log=lambda m: None,
+                 _results=quick_report[2], chapters=[chapter_extra])
+    r, text = _text(out)
+    assert [o.title for o in r.outline if not isinstance(o, list)] == ["1 Extra chapter"]
+    th = quick_report[2]["theorem"]
+    assert "Plugged in without a template edit." in text and f"{th['M']:.4g}" in text
+    assert re.search(r"Table\s1:", text) and re.search(r"Figure\s1:", text) and "Why:" in text
+
+
+def test_report_format_must_be_pdf_or_typ(capsys):
+    assert main(["report", "--format", "docx"]) == 2  # one line on stderr, exit 2
+    err = capsys.readouterr().err
+    assert "--format" in err and err.count("\n") == 1
+    with pytest.raises(ValueError, match="format='docx'"):
+        build_report(out="x.pdf", fmt="docx")
+
+
+def test_assumption4_check_tells_a_smooth_disturbance_from_a_white_noise_driven_one():
+    """sup|Delta d|/dt at steps 1, 10, 100 ms: it converges for a smooth d (bounded derivative,
+    the theorem applies) and grows like dt^(-1/2) for an Ornstein-Uhlenbeck d (first-order
+    filter of white noise, as the Dryden filters): then Theorem 1 is "not applicable"."""
+    import numpy as np
+
+    from analysis.report.chapters import assumption4_fails, theorem_verdict
+
+    dt, n = 1e-3, 200_001
+    t = np.arange(n) * dt
+    rng = np.random.default_rng(0)
+    a = np.exp(-dt / 0.5)  # exact discretisation of a 0.5 s first-order filter
+    ou = np.empty(n)
+    ou[0] = 0.0
+    w = rng.standard_normal(n) * np.sqrt(1 - a * a)
+    for k in range(1, n):
+        ou[k] = a * ou[k - 1] + w[k]
+
+    def by_step(d):
+        return {f"{dt * f:g}": {"xi": float(np.abs(np.diff(d[::f])).max() / (dt * f)),
+                                "eta": 0.0} for f in (1, 10, 100)}
+
+    base = {"satisfied": True, "empirical": {"t_prime": 0.0}}
+    smooth = {**base, "E": {"by_step": by_step(np.sin(2 * t))}}
+    rough = {**base, "E": {"by_step": by_step(ou)}}
+    assert not assumption4_fails(smooth) and theorem_verdict(smooth) == "holds"
+    assert assumption4_fails(rough) and theorem_verdict(rough) == "not applicable"
+    assert theorem_verdict({**smooth, "satisfied": False}) == "not applicable"
+
+
+def _chapter_input(results):
+    """The dict a chapter builder receives (build_report adds the loop systems and params)."""
+    from quadload.params import Gains, PlantParams, WindParams
+
+    lp, Pl, Kl = results["loops"]
+    return {**results, "loops": lp, "systems": (Pl, Kl),
+            "params": {"plant": PlantParams(), "wind": WindParams(), "gains": Gains()}}
+
+
+def _cell_text(c):
+    return c["text"] if isinstance(c, dict) else c
+
+
+def _check_verdict_cell(got, want):
+    """A verdict cell is the claim's verdict in upper case, then k/d: the seeds on which it
+    holds of those that decided it (counted here from the per-seed verdicts)."""
+    words = want["holds"].upper().split()
+    toks = _cell_text(got).split()
+    assert toks[:len(words)] == words, (got, want["holds"])
+    dec = [v for v in want["per_seed_verdicts"] if v is not None]
+    assert toks[len(words)] == f"{sum(v == 'holds' for v in dec)}/{len(dec)}", (got, want)
+    assert ("*" in toks) == bool(want["seed_dependent"])
+
+
+def test_every_printed_verdict_equals_the_claim_functions(quick_report):
+    """Summary and Reproduction tables against the claim functions called again on the same
+    runs, and Theorem 1's verdicts against theorem_summary: equal, with their seeds."""
+    from analysis.claims import check_claims
+    from analysis.report.certificates import short_verdict
+
+    path, _, results = quick_report
+    doc = _doc(path)
+    rp = results["reproduction"]
+    names = list(rp["readings"])
+    summ = next(ch for ch in doc["chapters"] if ch["title"] == SECTIONS[0])
+    claims_t, t1_t = [b for b in summ["blocks"] if b["kind"] == "table"][:2]
+    assert claims_t["header"][-len(names):] == [f"Reading {n}" for n in names]
+    k = 0
+    for s in results["scenarios"].values():
+        fresh = check_claims(s["run"])
+        assert fresh
+        for c in fresh:
+            row = claims_t["rows"][k]
+            k += 1
+            assert row[2] == c["claim"]
+            want = [c, next(b for b in s["body_claims"] if b["id"] == c["id"])] + [
+                next(x for x in rp["readings"][n]["claims"] if x["id"] == c["id"])
+                for n in names]
+            for got, w in zip(row[4:], want, strict=True):
+                _check_verdict_cell(got, w)
+    assert k == len(claims_t["rows"])
+    th = results["theorem"]
+    for row, key in zip(t1_t["rows"], ("printed", "corrected"), strict=True):
+        v = short_verdict(th["verdict"][key])
+        assert _cell_text(row[1]) == v.upper() and row[-1] == th["verdict"][key]
+        if not th["assumptions"]["4"]["holds"]:  # never "holds" when an assumption fails
+            assert v == "not applicable"
+    # the Reproduction chapter's verdict table
+    rep = next(ch for ch in doc["chapters"] if ch["title"] == "Reproduction")
+    vt = next(b for b in rep["blocks"] if b["kind"] == "table" and b["header"][0] == "Id")
+    for row, pc in zip(vt["rows"], rp["paper"]["claims"], strict=True):
+        assert row[0] == pc["id"]
+        for got, n in zip(row[2:], names, strict=True):
+            _check_verdict_cell(got, next(x for x in rp["readings"][n]["claims"]
+                                          if x["id"] == pc["id"]))
+    # and the typeset PDF carries the Theorem 1 verdict texts
+    _, text = _text(path)
+    for key in ("printed", "corrected"):
+        assert _flat(short_verdict(th["verdict"][key]).upper()) in _flat(text)
+
+
+def test_theorem_chapter_tables_lmi_and_corrected_errata(quick_report):
+    """Theorem 1: both readings' conditions, the LMI per axis beside the simulated peak, and the
+    corrected equations of Theorem 1 in the errata chapter with their reasons."""
+    from analysis.lyapunov import THEOREM_ERRATA
+
+    path, _, results = quick_report
+    doc = _doc(path)
+    th = results["theorem"]
+    ch = next(c for c in doc["chapters"] if c["title"] == "Theorem 1")
+    tabs = [b for b in ch["blocks"] if b["kind"] == "table"]
+    conds = [t for t in tabs if t["header"][:3] == ["Condition", "Value", "Threshold"]]
+    assert [[r[0] for r in t["rows"]] for t in conds] == \
+        [[c["name"] for c in th[k]["conditions"]] for k in ("printed", "corrected")]
+    if th["lmi"]["axes"]:
+        lmi = next(t for t in tabs if t["header"][1] == "LMI bound")
+        for row, (ax, v) in zip(lmi["rows"], th["lmi"]["axes"].items(), strict=True):
+            assert row[0] == ax and row[3] == f"{v['simulated_peak']:.4g}"
+            assert _cell_text(row[-1]) == ("HOLDS" if v["holds"] else "DOES NOT HOLD")
+    model = next(c for c in doc["chapters"] if c["title"] == "Model and errata")
+    reasons = [b.get("reason", "") for b in model["blocks"] if b["kind"] == "equation"]
+    _, text = _text(path)
+    flat = _flat(text).replace("\u2019", "'")  # typeset quotes
+    for e in THEOREM_ERRATA:
+        assert any(_flat(e["where"][:30]) in _flat(r.replace("\\", "")) for r in reasons)
+        assert _flat(e["reason"][:40]) in flat, e["reason"]
+
+
+def test_loop_chapter_margins_frozen_time_points_and_body_thrust(quick_report):
+    """Margin table with units and lower/upper gain margins; frozen-time helix points and a
+    body-thrust margin table appear when the results carry them."""
+    from analysis.report.certificates import chapter_loops
+
+    r = _chapter_input(quick_report[2])
+    lp = r["loops"]
+    base = chapter_loops(r)
+    mt = next(b for b in base["blocks"] if b["kind"] == "table" and b["header"][1] == "GM-")
+    assert mt["units"][1:5] == ["dB", "dB", "deg", "s"]
+    for row, (ch, mg) in zip(mt["rows"], lp["margins"].items(), strict=True):
+        assert row[0] == ch and row[4] == f"{mg['delay_s']:.4g}"
+        assert row[1] == (f"{mg['gain_lower_db']:.4g}" if mg["gain_lower_db"] > -1e300
+                          else "none")
+    pts = [dict(lp["points"][0], label=f"helix t={t:g} s (frozen-time)") for t in (10, 20)]
+    more = chapter_loops({**r, "loops": {**lp, "points": pts}, "loops_body": lp})
+    caps = [b["caption"] for b in more["blocks"] if b["kind"] == "table"]
+    assert any("Frozen-time" in c for c in caps) and any("body axis" in c for c in caps)
+    ft = next(b for b in more["blocks"] if b["kind"] == "table" and b["header"][0] == "Point")
+    assert [row[0] for row in ft["rows"]] == [p["label"] for p in pts]
+
+
+def test_tuning_chapter_with_a_diverged_tuned_run_says_so(quick_report):
+    """A diverged tuned run is 'diverged at t (reason)' in every simulated cell, never a number;
+    its bars are absent from the bounds figure, and the chapter still builds."""
+    import matplotlib.pyplot as plt
+
+    from analysis.report import plots
+    from analysis.report.certificates import chapter_tuning
+
+    r = _chapter_input(quick_report[2])
+    tu = r["tuning"]
+    div = {"status": "diverged", "reason": "state not finite", "t_end_s": 12.3,
+           "max_abs_error": None, "max_swing_rad": None, "effort": None, "peak_e_window": None}
+    bad = {**tu, "simulation": {**tu["simulation"], "tuned": div},
+           "simulated_peak_error_tuned": None, "lmi_bound_tuned": None}
+    ch = chapter_tuning({**r, "tuning": bad})
+    t = next(b for b in ch["blocks"] if b["kind"] == "table"
+             and b["header"] == ["Quantity", "Paper gains", "Tuned gains", "Unit"])
+    sim = {row[0]: row[2] for row in t["rows"]}
+    for q in ("max |e_x|", "thrust peak", "max swing"):
+        assert _cell_text(sim[q]) == "diverged at 12.30 s (state not finite)", q
+    assert sim["simulated peak e (window)"] == "n/a" and sim["run status"] == "diverged"
+    fig = plots.fig_bounds(bad)
+    heights = [p.get_height() for p in fig.axes[0].patches]
+    assert sum(h != h for h in heights) == 2  # two NaN bars: the tuned LMI bound and peak
+    plt.close(fig)
