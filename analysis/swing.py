@@ -974,3 +974,20 @@ def fig_decay(decay: dict):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return fig
+
+
+def chapter_blocks(data: dict) -> dict:
+    """:func:`chapter`'s data in the report's document model (:mod:`analysis.report.blocks`):
+    ``{"title", "blocks"}`` with paragraphs, tables (units under the header) and figures."""
+    from analysis.report import blocks as b
+
+    out = []
+    for p in data["paragraphs"]:
+        out.append(b.paragraph(p))
+    for t in data["tables"]:
+        rows = [[b.fmt(c) if not isinstance(c, str) else c for c in r] for r in t["rows"]]
+        out.append(b.table([c["name"] for c in t["columns"]], rows, t["caption"],
+                           units=[c["unit"] for c in t["columns"]]))
+    for k, f in enumerate(data["figures"]):
+        out.append(b.figure(f["make"], f["caption"], stem=f"swing_{k}"))
+    return b.chapter(data["title"], *out)

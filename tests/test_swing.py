@@ -13,20 +13,29 @@ from analysis.swing import (
     InfeasibleSwingSpec,
     SwingLimits,
     certify,
+    chapter,
+    chapter_blocks,
+    full_loop_hover,
     gains_toml,
+    hover_decay,
     load_swing_limits,
     reduced_model,
     region_ok,
     synthesise,
-    verify_full_loop,
+    tune_swing,
     vertices,
 )
 from quadload.params import Gains, PlantParams
 
 
 @pytest.fixture(scope="module")
-def design():
-    return synthesise(SwingLimits(), axis="x")
+def tune():
+    return tune_swing(SwingLimits())
+
+
+@pytest.fixture(scope="module")
+def design(tune):
+    return {**tune["synthesis"]["x"], **tune["gains"]["x"]}
 
 
 def _zeta(lam):
@@ -36,11 +45,25 @@ def _zeta(lam):
 def test_reduced_model_matches_full_loop_swing_pole():
     """(S4) with K_s = 0 against the swing pole of the full 27-state loop linearised from the
     nonlinear kernels (analysis.loops), at two points of the polytope."""
-    from analysis.loops import loops_summary
+    from analysis.loops import (
+        Q_NAMES,
+        QD_NAMES,
+        XC_NAMES,
+        _swing_mode,
+        equilibrium,
+        hover_reference,
+        linearize_loop,
+        modes,
+    )
+    from quadload.controllers import make_controller
 
+    ctrl = make_controller("designed")
+    ref = hover_reference()
     for m, l in ((1.5, 1.5), (0.5, 0.8)):
         plant = PlantParams(m_l=m, l=l)
-        sw = loops_summary(plant=plant)["swing_mode"]["closed_loop_pole"]
+        lin = linearize_loop(ctrl, plant, ref, equilibrium(ctrl, plant, ref))[0]
+        md = _swing_mode(modes(lin.A, Q_NAMES + QD_NAMES + XC_NAMES))
+        sw = (md["re"], md["im"])
         lam = np.linalg.eigvals(reduced_model(m, l, plant)[0])
         near = lam[np.argmin(np.abs(lam - complex(*sw)))]
         assert abs(near - complex(*sw)) < 2e-3 * abs(near)
@@ -96,16 +119,63 @@ def test_synthesised_poles_meet_spec_at_every_vertex_and_inside(design):
         assert not region_ok(np.linalg.eigvals(reduced_model(m, l)[0]), 0.3, 0.3)
 
 
-def test_full_loop_at_vertices_meets_spec(design):
-    """Verification on the full linearised loop (numpy eigenvalues) at every vertex."""
+def test_full_loop_at_vertices_meets_spec(tune):
+    """Verification on the full linearised loop (numpy eigenvalues) at every vertex, where the
+    paper's law misses the spec."""
     lim = SwingLimits()
-    ks = {"x": (design["k_angle"], design["k_rate"])}
-    ks["y"] = ks["x"]  # Table 3's gains are equal on x and y
-    for v in verify_full_loop(ks, lim):
-        lam = np.array([complex(*p) for p in v["poles"]])
-        assert lam.real.max() <= -lim.decay_min
+    assert [(v["m_l"], v["l"]) for v in tune["vertices"]] == vertices(lim)
+    for v, p in zip(tune["vertices"], tune["paper"]):
+        lam = np.array([complex(*q) for q in v["poles"]])
+        assert len(lam) == 27 and lam.real.max() <= -lim.decay_min
         assert v["swing_mode"]["damping"] >= lim.zeta_min
         assert v["swing_mode"]["swing_participation"] > 0.3
+        assert v["body_thrust"]["swing_mode"]["damping"] >= lim.zeta_min
+        assert p["swing_mode"]["damping"] < 0.2
+    assert tune["verified"] and tune["verified_body_thrust"]
+
+
+def test_full_loop_wrapper_with_zero_gains_is_the_paper_loop():
+    """The verification loop with K_s = 0 against analysis.loops' linearisation of the paper's
+    controller: the same 27 poles."""
+    from analysis.loops import equilibrium, hover_reference, linearize_loop
+    from quadload.controllers import make_controller
+
+    plant = PlantParams(m_l=0.7, l=1.2)
+    A, _ = full_loop_hover({"x": (0.0, 0.0), "y": (0.0, 0.0)}, plant)
+    ctrl = make_controller("designed")
+    ref = hover_reference()
+    lin = linearize_loop(ctrl, plant, ref, equilibrium(ctrl, plant, ref))[0]
+    a = np.sort_complex(np.linalg.eigvals(A))
+    b = np.sort_complex(np.linalg.eigvals(lin.A))
+    assert np.allclose(a, b, rtol=1e-6, atol=1e-6)
+
+
+def test_paper_hover_decay_nonlinear_matches_linear():
+    """The nonlinear run from an initial swing against the linearised loop's response, for the
+    paper's law (the swing-damping law's own check is in test_swing_damping)."""
+    d = hover_decay("designed", beta0=0.05, t_final=6.0)
+    assert d["max_dev_rad"] < 0.02 * d["beta0_rad"]
+    assert d["measured_decay_1_per_s"] == pytest.approx(d["linear_decay_1_per_s"], rel=0.03)
+    assert d["measured_decay_1_per_s"] < 0.2  # nearly undamped
+
+
+def test_chapter_data_has_units_and_figures(tune):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ch = chapter(tune)
+    assert ch["title"].startswith("Beyond the paper")
+    assert all(isinstance(p, str) and p for p in ch["paragraphs"])
+    for t in ch["tables"]:
+        assert all({"name", "unit"} <= set(c) for c in t["columns"])
+        assert all(len(r) == len(t["columns"]) for r in t["rows"])
+    for f in ch["figures"]:
+        fig = f["make"]()
+        assert isinstance(fig, matplotlib.figure.Figure)
+        plt.close(fig)
+    assert chapter_blocks(ch)["blocks"]
 
 
 def test_tightened_spec_is_refused_naming_the_binding_requirement():
