@@ -68,7 +68,7 @@ AUX = {
     "e_eta2": slice(32, 35),
 }
 N_AUX = 35
-N_PARAMS = 52
+N_PARAMS = 57
 
 LAWS = {"backstepping": 0, "smc": 1, "open_loop": 2}
 OBSERVERS = {"none": 0, "ndo": 1, "ado": 2}
@@ -131,6 +131,12 @@ class ControllerConfig(_Validated):
         ``T R(phi_d, theta_d, psi) e3 = U`` holds for the vehicle as it is) or psi_d.
     open_loop_thrust, open_loop_torque : tuple of 3 float
         Inputs of ``law="open_loop"`` [N], [N m].
+    swing_feedback : bool
+        Not the paper's: the swing-damping law (``REGISTRY["swing_damping"]``, Eq. S1 of
+        :mod:`analysis.swing`): the acceleration feedforward xi_d_ddot of Eq. (18) (and of the
+        printed U_bar of Eq. 13) becomes ``xi_d_ddot - (k_angle sigma + k_rate sigma_dot)`` with
+        sigma = beta on x and alpha on y, gains ``gains.swing_angle``, ``gains.swing_rate``.
+        Default False (the paper's law, bit for bit).
     """
 
     law: str = "backstepping"
@@ -154,6 +160,7 @@ class ControllerConfig(_Validated):
     extraction_yaw: str = "actual"
     open_loop_thrust: tuple = (0.0, 0.0, 0.0)
     open_loop_torque: tuple = (0.0, 0.0, 0.0)
+    swing_feedback: bool = False
 
     def __post_init__(self):
         for name, allowed in (("law", LAWS), ("observer", OBSERVERS), ("mass_law", MASS_LAWS),
@@ -220,6 +227,9 @@ class ControllerConfig(_Validated):
         P[49] = EXTRACTION_YAW[self.extraction_yaw]
         P[50] = _MASS_REF.get(self.mass_law, 0)
         P[51] = self.m_prior
+        P[52] = 1.0 if self.swing_feedback else 0.0  # swing-damping law (Eq. S1)
+        P[53:55] = g.swing_angle
+        P[55:57] = g.swing_rate
         if self.law == "open_loop":  # the open-loop inputs take the adaptive-observer slots
             P[20:23], P[23:26] = self.open_loop_thrust, self.open_loop_torque
         return P
@@ -247,6 +257,9 @@ REGISTRY = {
     # Scenario 3
     "adoa": dict(law="backstepping", observer="ado", mass_law="no_convergence"),
     "smc": dict(law="smc", observer="none", mass_law="fixed"),
+    # beyond the paper: the paper's law plus swing feedback (analysis/swing.py)
+    "swing_damping": dict(law="backstepping", observer="ndo", mass_law="convergence",
+                          swing_feedback=True),
     # tests and benchmarks
     "open_loop": dict(law="open_loop", observer="none", mass_law="fixed"),
 }
@@ -335,6 +348,13 @@ def control_law(s, ref, P, ds, aux):
     ad = s[11]
     bd = s[12]
 
+    # --- acceleration feedforward, with the swing feedback of the swing-damping law (Eq. S1)
+    r6 = ref[6]
+    r7 = ref[7]
+    if P[52] > 0.5:
+        r6 -= P[53] * s[4] + P[55] * bd
+        r7 -= P[54] * s[3] + P[56] * ad
+
     # --- position errors (Eq. 10), disturbance estimate, commanded acceleration
     e1x = ref[0] - s[0]
     e1y = ref[1] - s[1]
@@ -354,8 +374,8 @@ def control_law(s, ref, P, ds, aux):
         dx = 0.0
         dy = 0.0
         dz = 0.0
-    ax = ref[6] + (P[0] + P[3]) * e2x + (cross - P[0] * P[0]) * e1x
-    ay = ref[7] + (P[1] + P[4]) * e2y + (cross - P[1] * P[1]) * e1y
+    ax = r6 + (P[0] + P[3]) * e2x + (cross - P[0] * P[0]) * e1x
+    ay = r7 + (P[1] + P[4]) * e2y + (cross - P[1] * P[1]) * e1y
     az = ref[8] + (P[2] + P[5]) * e2z + (cross - P[2] * P[2]) * e1z
     if smc:
         ax += P[29] * _sat(e2x / P[35])
@@ -395,8 +415,8 @@ def control_law(s, ref, P, ds, aux):
     if P[47] > 0.5:  # U_bar as the bracket of Eq. (18)
         bx, by, bz = wx, wy, wz
     else:  # as printed: xi_d_ddot + k1 e2 + c1 (e2 + c1 e1) + g e3
-        bx = ref[6] + P[3] * e2x + P[0] * (e2x + P[0] * e1x)
-        by = ref[7] + P[4] * e2y + P[1] * (e2y + P[1] * e1y)
+        bx = r6 + P[3] * e2x + P[0] * (e2x + P[0] * e1x)
+        by = r7 + P[4] * e2y + P[1] * (e2y + P[1] * e1y)
         bz = ref[8] + P[5] * e2z + P[2] * (e2z + P[2] * e1z) + g
     vx = bx + l * a1
     vy = by + l * a2
