@@ -13,9 +13,12 @@ The feedback
 The commanded acceleration of Eq. (18), ``a_c = xi_d_ddot + (c1 + k1) e2 + (1 - c1^2) e1``
 (per axis), gets a swing correction through its feedforward term,
 
-    xi_d_ddot  ->  xi_d_ddot - K_s sigma_i,                                          (S1)
+    xi_d_ddot  ->  xi_d_ddot - K_s (sigma_i - sigma_r,i),                            (S1)
 
-with ``sigma_x = (beta, beta_dot)`` on the x axis and ``sigma_y = (alpha, alpha_dot)`` on y
+with ``sigma_x = (beta, beta_dot)`` on the x axis and ``sigma_y = (alpha, alpha_dot)`` on y,
+``sigma_r = (angle_r, 0)`` the quasi-static swing the reference acceleration needs (the cable
+along ``-(xi_d_ddot + g e3)``; zero at hover, so the hover analysis below does not see it; it
+keeps the law from fighting the swing a manoeuvre needs, e.g. 0.1 rad on the helix)
 (the payload sits at ``xi + l [s_b, c_b s_a, -c_b c_a]``, Eq. 1, so beta displaces it along x
 and alpha along y) and ``K_s = (k_angle, k_rate)`` per axis [m/s^2/rad, m/s^2/(rad/s)]. Every
 other part of the law (U of Eq. 18 with the swing prediction ``a``, the observers, the mass law,
@@ -487,7 +490,8 @@ def _swing_controller_iosys(ctrl, plant, reference, ks: dict):
     """The paper's controller with (S1) as a ``control.NonlinearIOSystem``: the compiled law of
     :mod:`quadload.controllers` evaluated on a reference whose acceleration feedforward carries
     the swing correction (the law uses xi_d_ddot only as that feedforward and in the printed
-    U_bar of the mass law, whose hover linearisation it does not reach)."""
+    U_bar of the mass law). An implementation of (S1) independent of the controller's, for a
+    constant reference (sigma_r = 0): the tests check that the two linearise alike."""
     import control
 
     from analysis.loops import Q_NAMES, QD_NAMES, U_NAMES, XC_NAMES

@@ -134,9 +134,12 @@ class ControllerConfig(_Validated):
     swing_feedback : bool
         Not the paper's: the swing-damping law (``REGISTRY["swing_damping"]``, Eq. S1 of
         :mod:`analysis.swing`): the acceleration feedforward xi_d_ddot of Eq. (18) (and of the
-        printed U_bar of Eq. 13) becomes ``xi_d_ddot - (k_angle sigma + k_rate sigma_dot)`` with
-        sigma = beta on x and alpha on y, gains ``gains.swing_angle``, ``gains.swing_rate``.
-        Default False (the paper's law, bit for bit).
+        printed U_bar of Eq. 13) becomes ``xi_d_ddot - (k_angle (sigma - sigma_r) + k_rate
+        sigma_dot)`` with sigma = beta on x and alpha on y, gains ``gains.swing_angle``,
+        ``gains.swing_rate``, and sigma_r the quasi-static swing of the reference acceleration
+        (cable along ``-(xi_d_ddot + g e3)``: ``beta_r = asin(-a_x/|a + g e3|)``,
+        ``alpha_r = atan2(-a_y, a_z + g)``; zero at hover). Default False (the paper's law,
+        bit for bit).
     """
 
     law: str = "backstepping"
@@ -352,8 +355,16 @@ def control_law(s, ref, P, ds, aux):
     r6 = ref[6]
     r7 = ref[7]
     if P[52] > 0.5:
-        r6 -= P[53] * s[4] + P[55] * bd
-        r7 -= P[54] * s[3] + P[56] * ad
+        # swing measured from the quasi-static swing of the reference acceleration (the cable
+        # along -(xi_d_ddot + g e3)): the swing a manoeuvre needs is not fought, only the rest
+        nx = ref[6]
+        ny = ref[7]
+        nz = ref[8] + P[43]
+        nrm = np.sqrt(nx * nx + ny * ny + nz * nz)
+        beta_r = np.arcsin(-nx / nrm)
+        alpha_r = np.arctan2(-ny, nz)
+        r6 -= P[53] * (s[4] - beta_r) + P[55] * bd
+        r7 -= P[54] * (s[3] - alpha_r) + P[56] * ad
 
     # --- position errors (Eq. 10), disturbance estimate, commanded acceleration
     e1x = ref[0] - s[0]
