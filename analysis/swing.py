@@ -845,6 +845,22 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
             f"the swing pole's {decay['predicted_decay_1_per_s']:.3g} 1/s.")
         figures.append({"caption": "Swing decay at hover: nonlinear simulation and linear "
                                    "prediction", "make": lambda: fig_decay(decay)})
+    if scenarios is not None and "3" in scenarios:
+        c3 = scenarios["3"]["controllers"]
+        a, bb = c3.get("designed"), c3.get("swing_damping")
+        if a and bb and a["status"] == bb["status"] == "finished":
+            ea = max(a["max_abs_error_m"].values())
+            eb = max(bb["max_abs_error_m"].values())
+            paras.append(
+                f"Trade-off (Scenario 3): the swing over the window drops from "
+                f"{a['max_swing_window_rad']:.3f} to {bb['max_swing_window_rad']:.3f} rad (whole "
+                f"run {a['max_swing_rad']:.3f} to {bb['max_swing_rad']:.3f} rad), but the max "
+                f"position error grows from {ea:.3f} to {eb:.3f} m ({eb / ea:.1f}x). On the "
+                "helix the payload must swing about 0.12 rad to follow the circle; the law "
+                "measures the swing from the quasi-static swing of the reference acceleration, "
+                "which neglects the pendulum's dynamic amplification (1/(1 - l w^2/g)) and the "
+                "reference jerk (not in the reference vector), so part of the needed swing is "
+                "still fought and shows up as tracking error.")
     if scenarios is not None:
         rows = []
         for n, sc in scenarios.items():
@@ -855,7 +871,8 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
                     continue
                 e = m["max_abs_error_m"]
                 rows.append([int(n), c, _fmt(e["x"]), _fmt(e["y"]), _fmt(e["z"]),
-                             _fmt(m["max_swing_rad"]), _fmt(m["rms_thrust_N"]), "finished"])
+                             _fmt(m["max_swing_rad"]), _fmt(m.get("max_swing_window_rad")),
+                             _fmt(m["rms_thrust_N"]), "finished"])
         tables.append({"caption": "Scenarios 1-3: paper's controller (designed) and "
                                   "swing_damping (errors over the scenario's window, swing over "
                                   "the whole run)",
@@ -864,7 +881,8 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
                                    {"name": "max |e_x|", "unit": "m"},
                                    {"name": "max |e_y|", "unit": "m"},
                                    {"name": "max |e_z|", "unit": "m"},
-                                   {"name": "max swing", "unit": "rad"},
+                                   {"name": "max swing (run)", "unit": "rad"},
+                                   {"name": "max swing (window)", "unit": "rad"},
                                    {"name": "RMS thrust", "unit": "N"},
                                    {"name": "status", "unit": ""}],
                        "rows": rows})

@@ -56,17 +56,20 @@ def draw(spec: MonteCarloSpec, i: int) -> tuple:
 
 
 def _metrics(r, k: int) -> dict:
-    """The comparison's metrics of run k of a SimResult (None when it diverged)."""
+    """The comparison's metrics of run k of a SimResult (None when it diverged): max position
+    error over the window [m], max swing over the whole run and over the window [rad], RMS
+    thrust magnitude over the window [N], max torque [N m]."""
     ok = int(r.status[k]) == 1
     if not ok:
         return {"status": "diverged", "t_end_s": float(r.t_end[k]), "reason": r.reason(k),
-                "max_error_m": None, "max_swing_rad": None, "rms_thrust_N": None,
-                "max_torque_Nm": None}
+                "max_error_m": None, "max_swing_rad": None, "max_swing_window_rad": None,
+                "rms_thrust_N": None, "max_torque_Nm": None}
     err = r.metric("max_abs_error")[k][:3]
     sw = r.metric("max_swing_all")[k]
     n = max(float(r.metric("n_window")[k][0]), 1.0)
     return {"status": "finished", "t_end_s": float(r.t_end[k]), "reason": r.reason(k),
             "max_error_m": float(np.max(err)), "max_swing_rad": float(np.max(sw)),
+            "max_swing_window_rad": float(np.max(r.metric("max_swing")[k])),
             "rms_thrust_N": float(math.sqrt(r.metric("sum_sq_thrust")[k][0] / n)),
             "max_torque_Nm": float(r.metric("max_torque")[k][0])}
 
