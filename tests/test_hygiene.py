@@ -129,7 +129,9 @@ def _fields(kind):
             if spec.kind in WRONG:
                 out.append((table, name, spec))
     if kind == "scenario file":
-        cc = schema._resolve(schema.FILES[kind]["tables"]["controller"][1])
+        from quadload.controllers import make_controller
+
+        cc = type(make_controller("designed"))  # [controller.NAME]: the controller's own fields
         out += [("controller.designed", n, s) for n, s in schema.field_specs(cc).items()
                 if s.kind in WRONG]
     return out

@@ -14,7 +14,7 @@ from quadload.params import Gains, PlantParams
 def test_registered_by_name():
     assert "swing_damping" in REGISTRY
     c = make_controller("swing_damping")
-    assert c.swing_feedback and c.observer == "ndo" and c.mass_law == "convergence"
+    assert c.law == "swing_damping" and c.observer == "ndo" and c.mass_law == "convergence"
 
 
 def test_hover_decay_nonlinear_matches_linear_prediction():
