@@ -99,8 +99,9 @@ class Limits:
             v = getattr(self, f.name)
             if f.name == "extra" or v is None:
                 continue
-            if not (isinstance(v, (int, float)) and math.isfinite(v)):
-                raise ValueError(f"limits.{f.name}={v!r} is not a finite number")
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v)):
+                raise ValueError(f"limits.{f.name}={v!r} is not a finite number (a bool or a "
+                                 "string is not a number)")
             if f.name != "condition_margin" and v <= 0 and f.name != "separation":
                 raise ValueError(f"limits.{f.name}={v!r} is out of range; valid range: (0, inf)")
             if f.name in ("separation", "condition_margin") and v < 0:

@@ -256,6 +256,10 @@ def cmd_wind(args) -> int:
 def cmd_loops(args) -> int:
     from analysis.loops import loops_summary
 
+    if args.plot:  # the figures' folder, before any work
+        from quadload.io import check_output_dir
+
+        check_output_dir(args.plot, "--plot")
     gains = _load_gains(args.gains)
     out = loops_summary(gains=gains, at=args.at, plot_dir=args.plot,
                         thrust_model=args.thrust_model)

@@ -86,7 +86,19 @@ def _check_keys(data: dict, source: str) -> None:
                              f"valid fields: {valid}")
 
 
+@dataclass(frozen=True)
+class ReadingInfo:
+    """The ``[reading]`` table of a reading file (its schema, :mod:`quadload.schema`)."""
+
+    name: str = ""
+    description: str = ""
+    assumptions: tuple = ()
+
+
 def _from_dict(data: dict, source: str, default_name: str) -> Reading:
+    from .schema import check_file
+
+    check_file(data, "reading file", source=source)  # types strict, tables, unknown keys
     _check_keys(data, source)
     rd = data.get("reading", {})
     assumptions = rd.get("assumptions", [])

@@ -349,6 +349,13 @@ FILES = {
     "report config": {"tables": {"plant": "quadload.params:PlantParams",
                                  "wind": "quadload.params:WindParams",
                                  "gains": "quadload.params:Gains"}},
+    # a reading overlays scenario-file tables; [controller.NAME] is checked against that
+    # controller's own dataclass by quadload.readings
+    "reading file": {"tables": {"reading": "quadload.readings:ReadingInfo",
+                                "plant": "quadload.params:PlantParams",
+                                "wind": "quadload.params:WindParams",
+                                "gains": "quadload.params:Gains",
+                                "controller": ("map", None)}},
 }
 
 

@@ -533,3 +533,20 @@ def test_report_json_and_quiet(monkeypatch, tmp_path):
     assert js["files"] == [str(out)] and js["verdicts"]["1"]["claims"][0]["holds"] == "holds"
     assert js["verdicts"]["1"]["seeds"] == 3
     assert js["timings_s"] == {"scenarios": 1.5, "write": 0.5}
+
+
+def test_loops_plot_folder_is_checked_before_any_work(tmp_path, capsys):
+    from quadload.cli import main
+
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["loops", "--plot", str(blocker / "sub"), "--json"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--plot" in err[0]
+
+
+def test_limits_refuse_a_bool_from_python_too():
+    from analysis.tuning import Limits
+
+    with pytest.raises(ValueError, match=r"limits.gamma1=True is not a finite number"):
+        Limits(gamma1=True)

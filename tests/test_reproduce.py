@@ -157,3 +157,24 @@ def test_table_shows_a_diverged_row_as_its_time_never_a_number():
     assert not any("0.0000" in ln or "inf" in ln or "nan" in ln for ln in none_rows)
     assert any("2/2 seeds diverged, first diverged at 19.47 s (angle limit reached)" in ln
                for ln in lines)
+
+
+@pytest.mark.parametrize("text, field", [
+    ('[reading]\nname = 5\n', "reading.name=5"),
+    ('[wind]\nw20 = "10"\n', 'wind.w20="10"'),
+    ('wind = 5\n', "wind=5"),
+    ('[plant]\nm_l = true\n', "plant.m_l=true"),
+    ('[controller.designed]\nmass_law = "zzz"\n', "mass_law"),
+    ('[controller.designed]\nfoo = 1\n', "foo"),
+])
+def test_reading_files_go_through_the_one_schema(tmp_path, text, field):
+    """A reading file gets the same strict types as every other TOML file (issue 13): a
+    string or a bool is not a number, a table is a table; the message names file and field."""
+    from quadload.readings import load_reading
+
+    p = tmp_path / "r.toml"
+    p.write_text(text)
+    with pytest.raises(ValueError) as exc:
+        load_reading(p)
+    msg = str(exc.value)
+    assert str(p) in msg and field in msg and "\n" not in msg
