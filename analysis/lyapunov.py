@@ -198,6 +198,30 @@ def corrected_conditions(gains: Gains, m_min: float, ubar_form: str | None = Non
     return out
 
 
+#: Largest |l (a_t - a_c)| [m/s^2] along a run for which the corrected reading still applies.
+ACCEL_MISMATCH_TOL = 1e-6
+
+
+def accel_condition(res, i: int, plant: PlantParams, ctrl) -> dict:
+    """The corrected reading's run condition: the payload acceleration the controller predicts
+    (a_c) is the true one (a_t), so that the input w_a = m_L l (a_t - a_c)/m of the error model
+    (:func:`analysis.bounds.accel_mismatch`) vanishes.
+
+    The proof (module docstring) has no term for w_a; where it is not zero (on the helix, in
+    wind: the swing is not at rest) the corrected a and b do not bound the error and the
+    reading is "not applicable" on that run; the L1 and LMI bounds of :mod:`analysis.bounds`
+    carry w_a and still apply. At hover without lateral motion a_t = a_c exactly.
+    """
+    from .bounds import accel_mismatch
+
+    wa = np.abs(accel_mismatch(res, i, plant, ctrl))
+    v = float(np.nanmax(wa)) if np.isfinite(wa).any() else math.inf
+    return {"name": "payload acceleration predicted exactly, max |l (a_t - a_c)| <= "
+                    f"{ACCEL_MISMATCH_TOL:g} m/s^2 (the proof has no term for w_a)",
+            "value": v, "threshold": ACCEL_MISMATCH_TOL, "holds": bool(v <= ACCEL_MISMATCH_TOL),
+            "margin": ACCEL_MISMATCH_TOL - v}
+
+
 def corrected_constants(gains: Gains, phi2_min: float, phi2_max: float, m_min: float,
                         m_max: float, m_l_max: float, E_xi: float, E_eta: float,
                         n_rho: int = 4001) -> dict:
@@ -484,6 +508,7 @@ def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | Non
     p2 = p2[np.isfinite(p2)]
     p2min, p2max = (float(p2.min()), float(p2.max())) if p2.size else (math.nan, math.nan)
     cc = corrected_conditions(gains, m_min, ctrl.ubar_form)
+    cc.append(accel_condition(res, idx, plant, ctrl))
     cons_c = corrected_constants(gains, p2min, p2max, m_min, m_max, max(masses), E["xi"],
                                  E["eta"])
     emp_c = empirical_check(es["t"][ok], es["e"][ok], cons_c["bound"], status,

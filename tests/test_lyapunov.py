@@ -252,15 +252,20 @@ def test_rate_bounds_recomputed_from_the_logged_wind_force():
 
 
 def test_corrected_reading_holds_where_its_conditions_do():
-    # no wind (Assumption 4 holds), gamma = 6 > 4.58 and the mass law on W + l a: the
-    # corrected bound must hold on the simulated payload schedule; with the printed U_bar the
-    # corrected reading is not applicable
+    # no wind (Assumption 4 holds), gamma = 6 > 4.58 and the mass law on W + l a: at hover
+    # (the predicted payload acceleration is the true one, w_a = 0) the corrected bound must
+    # hold on the simulated payload schedule; with the printed U_bar the corrected reading is
+    # not applicable; on the helix the swing is not at rest, w_a != 0 (0.29 m/s^2 on x), which
+    # the proof does not cover: not applicable either
+    from analysis.loops import hover_reference
     from quadload.scenarios import builtin_scenario
 
     sc = builtin_scenario(2)
     base = sc.controllers["with_convergence"].replace(gains=Gains(gamma2=1.8))
-    for form, ok in (("proof", True), ("printed", False)):
-        s = sc.with_overrides(controllers={"with_convergence": base.replace(ubar_form=form)})
+    hover = sc.with_overrides(reference=hover_reference())
+    for s0, form, ok, why in ((hover, "proof", True, ""), (hover, "printed", False, "mass law"),
+                              (sc, "proof", False, "payload acceleration")):
+        s = s0.with_overrides(controllers={"with_convergence": base.replace(ubar_form=form)})
         out = theorem_summary(scenario=s, t_final=15.0)
         c = out["corrected"]
         assert c["satisfied"] is ok
@@ -268,7 +273,10 @@ def test_corrected_reading_holds_where_its_conditions_do():
             assert c["a"] > 0 and c["verdict"] == "holds on this run (1 seed)"
             assert c["empirical"]["max_e"] <= c["bound"]
         else:
-            assert c["verdict"].startswith("not applicable (conditions fail: mass law")
+            assert c["verdict"].startswith("not applicable (conditions fail: " + why)
+            if why == "payload acceleration":
+                acc = next(x for x in c["conditions"] if x["name"].startswith(why))
+                assert 0.2 < acc["value"] < 0.4  # max |l (a_t - a_c)| on x, m/s^2
 
 
 def test_mean_wind_only_has_zero_rate_bound_and_the_bounds_hold():
