@@ -19,11 +19,11 @@ import control
 import numpy as np
 from scipy import optimize
 
-from quadload.controllers import N_AUX, ControllerConfig, control_law
-from quadload.dynamics import forward_dynamics
+from quadload.controllers import Controller, to_iosys
+from quadload.dynamics import N_PLANT_STATES, forward_dynamics
 from quadload.params import Gains, PlantParams
-from quadload.simulate import STATE_SIZE, THRUST_MODELS, applied_thrust, closed_loop_rhs
-from quadload.trajectory import REF_SIZE, Helix, MassSchedule, helix_reference
+from quadload.simulate import THRUST_MODELS, applied_thrust, rhs_for
+from quadload.trajectory import REF_SIZE, Helix, MassSchedule
 
 __all__ = ["Q_NAMES", "plant_iosys", "controller_iosys", "interconnected_loop",
            "closed_loop_iosys", "hover_reference", "equilibrium", "linearize_loop",
@@ -60,27 +60,15 @@ def plant_iosys(plant: PlantParams, thrust_model: str = "commanded", mass_schedu
                          outputs=Q_NAMES + QD_NAMES, states=Q_NAMES + QD_NAMES, name=name)
 
 
-def controller_iosys(ctrl: ControllerConfig, plant: PlantParams, reference: Helix,
+def controller_iosys(ctrl: Controller, plant: PlantParams, reference: Helix,
                      name: str = "controller") -> control.NonlinearIOSystem:
-    """The controller of Eq. (10)-(18) with its observers, mass law and command filter."""
-    P = ctrl.pack(plant)
-    tp = reference.pack()
-
-    def _eval(t, x, u):
-        ref = np.empty(REF_SIZE)
-        helix_reference(float(t), tp, ref)
-        s = np.concatenate([np.asarray(u, dtype=float)[:16], np.asarray(x, dtype=float)])
-        ds = np.empty(STATE_SIZE)
-        aux = np.empty(N_AUX)
-        control_law(s, ref, P, ds, aux)
-        return ds[16:], aux
-
-    return control.nlsys(lambda t, x, u, p: _eval(t, x, u)[0],
-                         lambda t, x, u, p: _eval(t, x, u)[1][:6],
-                         inputs=Q_NAMES + QD_NAMES, outputs=U_NAMES, states=XC_NAMES, name=name)
+    """Any controller (the paper's Eq. (10)-(18) with its observers, mass law and command
+    filter, a baseline or a user's) as an I/O system: inputs q and q_dot, outputs U and tau,
+    its own states (``quadload.controllers.to_iosys``)."""
+    return to_iosys(ctrl, plant, reference, name=name)
 
 
-def interconnected_loop(ctrl: ControllerConfig, plant: PlantParams, reference: Helix,
+def interconnected_loop(ctrl: Controller, plant: PlantParams, reference: Helix,
                         thrust_model: str = "commanded", mass_schedule=None):
     """Plant and controller joined by signal name with ``control.interconnect``; input F_w,
     outputs q (and the thrust/torque commands)."""
@@ -90,30 +78,43 @@ def interconnected_loop(ctrl: ControllerConfig, plant: PlantParams, reference: H
                                 name="closed_loop")
 
 
-def closed_loop_iosys(ctrl: ControllerConfig, plant: PlantParams, reference: Helix,
-                      mass_schedule: MassSchedule | None = None, thrust_model="commanded"):
-    """The closed loop as one ``NonlinearIOSystem`` around the simulator's compiled right-hand
-    side (the same equations as :func:`interconnected_loop`, one callback per evaluation)."""
-    P = ctrl.pack(plant)
+def _compiled_loop(ctrl: Controller, plant: PlantParams, reference: Helix, thrust_model):
+    """``f(t, x, m_l, fw) -> x_dot`` of the closed loop through the simulator's compiled
+    right-hand side for ``ctrl`` (``quadload.simulate.rhs_for``)."""
+    rhs = rhs_for(ctrl)
+    P = np.asarray(ctrl.pack(plant), dtype=float)
     tp = reference.pack()
     pp = np.array([plant.m_q, plant.l, plant.g, *plant.inertia, THRUST_MODELS[thrust_model]])
     ref = np.empty(REF_SIZE)
-    aux = np.empty(N_AUX)
+    aux = np.empty(ctrl.outputs.size)
+    n = N_PLANT_STATES + ctrl.n_states
 
-    def upd(t, x, u, params):
-        ds = np.empty(STATE_SIZE)
-        fw = np.zeros(8)
-        fw[:] = u
-        ml = plant.m_l if mass_schedule is None else float(mass_schedule.at(t))
-        closed_loop_rhs(float(t), np.ascontiguousarray(x, dtype=float), ml, fw, P, tp, pp, ref,
-                        ds, aux)
+    def f(t, x, m_l, fw):
+        ds = np.empty(n)
+        rhs(float(t), np.ascontiguousarray(x, dtype=float), m_l, fw, P, tp, pp, ref, ds, aux)
         return ds
 
+    return f
+
+
+def closed_loop_iosys(ctrl: Controller, plant: PlantParams, reference: Helix,
+                      mass_schedule: MassSchedule | None = None, thrust_model="commanded"):
+    """The closed loop as one ``NonlinearIOSystem`` around the simulator's compiled right-hand
+    side (the same equations as :func:`interconnected_loop`, one callback per evaluation)."""
+    f = _compiled_loop(ctrl, plant, reference, thrust_model)
+
+    def upd(t, x, u, params):
+        fw = np.zeros(len(F_NAMES))
+        fw[:] = u
+        ml = plant.m_l if mass_schedule is None else float(mass_schedule.at(t))
+        return f(t, x, ml, fw)
+
     return control.nlsys(upd, lambda t, x, u, p: x[:8], inputs=F_NAMES, outputs=Q_NAMES,
-                         states=Q_NAMES + QD_NAMES + XC_NAMES, name="closed_loop_compiled")
+                         states=Q_NAMES + QD_NAMES + list(ctrl.states),
+                         name="closed_loop_compiled")
 
 
-def hover_mass_estimate(ctrl: ControllerConfig, plant: PlantParams) -> float:
+def hover_mass_estimate(ctrl: Controller, plant: PlantParams) -> float:
     """The mass estimate's fixed point at hover (e = 0), the root solve's initial guess: the
     convergence term of Eq. (13) leaks to 0 (the observer carries the payload's weight); the
     prior law (sigma-modification) to ``m_prior``; the composite law to the true payload
@@ -127,7 +128,7 @@ def hover_mass_estimate(ctrl: ControllerConfig, plant: PlantParams) -> float:
     ...                     PlantParams())
     0.7
     """
-    law = ctrl.mass_law
+    law = getattr(ctrl, "mass_law", None)
     if law == "convergence":
         return 0.0
     if law == "fixed":
@@ -137,30 +138,31 @@ def hover_mass_estimate(ctrl: ControllerConfig, plant: PlantParams) -> float:
     return float(plant.m_l)
 
 
-def equilibrium(ctrl: ControllerConfig, plant: PlantParams, reference: Helix,
+def equilibrium(ctrl: Controller, plant: PlantParams, reference: Helix,
                 thrust_model="commanded") -> np.ndarray:
-    """Closed-loop equilibrium at a constant (hover) reference: load straight down, observer and
-    mass-law states at their fixed point (found by a root solve of the compiled loop)."""
-    P = ctrl.pack(plant)
-    tp = reference.pack()
-    pp = np.array([plant.m_q, plant.l, plant.g, *plant.inertia, THRUST_MODELS[thrust_model]])
-    ref = np.empty(REF_SIZE)
-    aux = np.empty(N_AUX)
-    fw = np.zeros(8)
+    """Closed-loop equilibrium at a constant (hover) reference: load straight down, the
+    controller's states at their fixed point (found by a root solve of the compiled loop).
+
+    The initial guess: the plant at the reference; for a controller with a mass estimate
+    (state ``m_hat``) the estimate's fixed point of :func:`hover_mass_estimate` and, with an
+    observer (``observer`` "ndo"/"ado", state ``obs_z``), the disturbance it then carries; any
+    other controller state starts at 0."""
+    f0 = _compiled_loop(ctrl, plant, reference, thrust_model)
+    fw = np.zeros(len(F_NAMES))
     g = plant.g
-    x0 = np.zeros(STATE_SIZE)
-    x0[2] = reference.z0
-    x0[7] = reference.psi
-    mh = hover_mass_estimate(ctrl, plant)
-    dz = g - plant.m_total * g / (plant.m_q + mh)
-    x0[16] = mh
-    if ctrl.observer in ("ndo", "ado"):
-        x0[19] = dz
+    names = Q_NAMES + QD_NAMES + list(ctrl.states)
+    at = {nm: i for i, nm in enumerate(names)}
+    x0 = np.zeros(N_PLANT_STATES + ctrl.n_states)
+    x0[at["z"]] = reference.z0
+    x0[at["psi"]] = reference.psi
+    if "m_hat" in at:
+        mh = hover_mass_estimate(ctrl, plant)
+        x0[at["m_hat"]] = mh
+        if getattr(ctrl, "observer", None) in ("ndo", "ado") and "obs_z" in at:
+            x0[at["obs_z"]] = g - plant.m_total * g / (plant.m_q + mh)
 
     def f(x):
-        ds = np.empty(STATE_SIZE)
-        closed_loop_rhs(0.0, x, plant.m_l, fw, P, tp, pp, ref, ds, aux)
-        return ds
+        return f0(0.0, x, plant.m_l, fw)
 
     sol = optimize.root(f, x0, method="hybr", tol=1e-13)
     if not sol.success or np.max(np.abs(f(sol.x))) > 1e-8:
@@ -176,10 +178,11 @@ def linearize_loop(ctrl, plant, reference, xeq, t=0.0, thrust_model="commanded")
     Pn = plant_iosys(plant, thrust_model)
     Kn = controller_iosys(ctrl, plant, reference)
     # the plant input at the equilibrium is the controller's output there
-    u_eq = Kn.output(t, xeq[16:], xeq[:16])
-    Pl = control.linearize(Pn, xeq[:16], np.concatenate([u_eq, np.zeros(8)]), t=t,
+    xp, xc = xeq[:N_PLANT_STATES], xeq[N_PLANT_STATES:]
+    u_eq = Kn.output(t, xc, xp)
+    Pl = control.linearize(Pn, xp, np.concatenate([u_eq, np.zeros(len(F_NAMES))]), t=t,
                            copy_names=True)
-    Kl = control.linearize(Kn, xeq[16:], xeq[:16], t=t, copy_names=True)
+    Kl = control.linearize(Kn, xc, xp, t=t, copy_names=True)
     return lin, Pl, Kl
 
 
@@ -442,7 +445,7 @@ def wind_to_error(lin, omega):
 
 
 def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, at="hover",
-                  plot_dir=None, controller: str = "designed", times=(10.0, 20.0, 30.0),
+                  plot_dir=None, controller="designed", times=(10.0, 20.0, 30.0),
                   omega=None, return_systems: bool = False, thrust_model: str = "commanded"):
     """Everything ``quadload loops --json`` reports, at hover or at points along the helix.
 
@@ -453,6 +456,10 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
     time-varying loop, whose poles and margins describe the loop frozen at that instant; they
     do not certify the time-varying loop (slowly varying, it is only heuristic).
 
+    ``controller``: a registered name (built-ins take ``gains``) or a :class:`Controller`
+    (a user's, used as it is: ``gains`` then set only the ``observer_vs_loop`` figures and the
+    observer-free built-in ``none`` that ``wind_to_error`` compares against).
+
     With ``return_systems`` also the linearised closed loop, plant and controller of the first
     point, ``(summary, (lin, Pl, Kl))``, so a caller need not linearise again.
     """
@@ -460,7 +467,11 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
 
     gains = gains or Gains()
     plant = plant or PlantParams()
-    ctrl = make_controller(controller, gains=gains)
+    if isinstance(controller, Controller):
+        ctrl = controller
+        controller = ctrl.label
+    else:
+        ctrl = make_controller(controller, gains=gains)
     omega = np.logspace(-2, 3, 600) if omega is None else omega
     ol = open_loop_hover(plant)
     ol_modes = modes(ol.A, Q_NAMES + QD_NAMES)
@@ -490,7 +501,7 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
     for label, tk, ref, xeq in points:
         lin, Pl, Kl = linearize_loop(ctrl, plant, ref, xeq, t=tk, thrust_model=thrust_model)
         systems = systems or (lin, Pl, Kl)
-        names = Q_NAMES + QD_NAMES + XC_NAMES
+        names = Q_NAMES + QD_NAMES + list(ctrl.states)
         cl_modes = modes(lin.A, names)
         sw = _swing_mode(cl_modes)
         mg = {}
@@ -509,7 +520,7 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
                                               "(alpha, beta, alpha_dot, beta_dot)"},
               "margins": mg, "stable": stable,
               "max_real_pole": float(lin.poles().real.max()),
-              "equilibrium": {"m_hat": float(xeq[16]), "d_hat_z": float(xeq[19])}}
+              "equilibrium": _equilibrium_states(ctrl, xeq)}
         out["points"].append(pt)
     first = out["points"][0]
     out.update({k: first[k] for k in ("closed_loop_poles", "swing_mode", "margins", "stable")})
@@ -537,12 +548,19 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
     return (out, systems) if return_systems else out
 
 
+def _equilibrium_states(ctrl, xeq) -> dict:
+    """The controller's states at the operating point by name; the paper's law reports its mass
+    estimate and vertical disturbance estimate (``m_hat``, ``d_hat_z``) as before."""
+    own = dict(zip(ctrl.states, (float(v) for v in xeq[N_PLANT_STATES:])))
+    if "m_hat" in own and "obs_z" in own:
+        return {"m_hat": own["m_hat"], "d_hat_z": own["obs_z"]}
+    return own
+
+
 def _state_at(r, tk):
     """The full closed-loop state (plant and controller) logged at time tk."""
-    from quadload.simulate import LOG
-
     k = int(np.argmin(np.abs(r.t - tk)))
-    return np.concatenate([r.logs[0, k, :16], r.logs[0, k, LOG["xc"]]])
+    return np.concatenate([r.logs[0, k, :N_PLANT_STATES], r.logs[0, k, r.layout["xc"]]])
 
 
 def plot_loops(Pl, Kl, lin_d, lin_n, omega, plot_dir):

@@ -50,6 +50,9 @@ class Study:
         Horizon (None: the scenario's).
     window : (float, float) or None
         Metric window [s] (None: the scenario's, clipped to the horizon).
+    config : str or None
+        A scenario TOML file (``quadload scenario --config``) used instead of the built-in
+        ``scenario``; its controllers may be users' (``module:object``).
     """
 
     scenario: int = 3
@@ -61,6 +64,7 @@ class Study:
     mass_spread: float = 0.3
     gains_spread: float = 0.2
     window: tuple | None = None
+    config: str | None = None
 
     def __post_init__(self):
         if self.scenario not in (1, 2, 3):
@@ -87,7 +91,34 @@ class Study:
             del d["window"]  # the key of a study without a window is the key it always had
         else:
             d["window"] = [float(w) for w in d["window"]]
+        if d["config"] is None:
+            del d["config"]  # likewise for a built-in scenario
         return json.dumps(d, sort_keys=True)
+
+    @property
+    def scenario_label(self) -> str:
+        return f"file {self.config}" if self.config else f"scenario {self.scenario}"
+
+
+def study_scenario(study: Study):
+    """The :class:`quadload.scenarios.Scenario` a study runs: its ``config`` file (validated by
+    ``load_scenario``) or the built-in ``scenario``."""
+    from quadload.scenarios import builtin_scenario, load_scenario
+
+    return load_scenario(study.config) if study.config else builtin_scenario(study.scenario)
+
+
+def has_gains(ctrl) -> bool:
+    """Does ``ctrl`` carry the paper's :class:`Gains` (a ``gains`` field that ``replace``
+    sets)? The built-in backstepping/SMC laws do; users' controllers and ``open_loop`` not."""
+    from quadload.params import Gains
+
+    return isinstance(getattr(ctrl, "gains", None), Gains) and hasattr(ctrl, "replace")
+
+
+#: What a study says when ``vary`` has "gains" but its controller has none to vary.
+NO_GAINS_NOTE = ("vary 'gains' left controller {name!r} unchanged: it has no gains field (a "
+                 "user's or the open-loop controller); its runs vary only {rest}")
 
 
 def _run_setup(study: Study, sc, i: int):
@@ -101,7 +132,7 @@ def _run_setup(study: Study, sc, i: int):
     if "mass" in study.vary:
         mass_scale = float(np.random.default_rng([study.seed, i, 1]).uniform(
             1 - study.mass_spread, 1 + study.mass_spread))
-    if "gains" in study.vary:
+    if "gains" in study.vary and has_gains(ctrl):
         gain_scale = np.exp(np.random.default_rng([study.seed, i, 2]).normal(
             0, study.gains_spread, 20))
         from quadload.params import Gains
@@ -115,11 +146,9 @@ def _run_setup(study: Study, sc, i: int):
 
 def run_chunk(study: Study, indices) -> dict:
     """Simulate runs ``indices`` of ``study`` in one batch; plain arrays out (picklable)."""
-    from quadload.scenarios import builtin_scenario
-
-    sc = builtin_scenario(study.scenario)
+    sc = study_scenario(study)
     if study.controller not in sc.controllers:
-        raise ValueError(f"controller={study.controller!r} is not in scenario {study.scenario}; "
+        raise ValueError(f"controller={study.controller!r} is not in {study.scenario_label}; "
                          f"valid: {sorted(sc.controllers)}")
     idx = [int(i) for i in indices]
     setups = [_run_setup(study, sc, i) for i in idx]
@@ -188,9 +217,8 @@ def study_bytes(study: Study, chunk: int) -> float:
     """Estimated peak bytes of a study: the per-run arrays (kept and saved, so twice) and one
     chunk's batch (noise buffer and two log rows per run)."""
     from quadload.checks import simulation_bytes
-    from quadload.scenarios import builtin_scenario
 
-    sc = builtin_scenario(study.scenario)
+    sc = study_scenario(study)
     tf = sc.t_final if study.t_final is None else study.t_final
     n_steps = int(round(tf / sc.dt))
     per_run = 8.0 * (N_METRICS + 20 + 5)
@@ -201,11 +229,10 @@ def check_study(study: Study, chunk: int) -> None:
     """Pre-run checks of a study: the metric window is not empty over the horizon, the step
     is inside the RK4 limit, the memory estimate fits the machine."""
     from quadload.checks import check_memory, check_scenario
-    from quadload.scenarios import builtin_scenario
 
-    sc = builtin_scenario(study.scenario)
+    sc = study_scenario(study)
     if study.controller not in sc.controllers:
-        raise ValueError(f"controller={study.controller!r} is not in scenario {study.scenario}; "
+        raise ValueError(f"controller={study.controller!r} is not in {study.scenario_label}; "
                          f"valid: {sorted(sc.controllers)}")
     check_scenario(sc.with_overrides(controllers={study.controller:
                                                   sc.controllers[study.controller]}),
@@ -324,14 +351,19 @@ def statistics(study: Study, acc: dict) -> dict:
                         # a diverged run has no metrics: NaN here, null in JSON
                         "max_abs_error": dict(zip(ax, map(float, mx[w] if acc["status"][w] == 1
                                                           else np.full(4, np.nan)))),
-                        "replay": f"quadload montecarlo --scenario {study.scenario} --controller "
+                        "replay": f"quadload montecarlo {_scenario_args(study)} --controller "
                                   f"{study.controller} --vary {','.join(sorted(study.vary))} "
                                   f"--seed {study.seed} --runs {w + 1}{_horizon_args(study)} "
                                   f"(run index {w})"
-                                  + (f"; wind only: quadload scenario {study.scenario} --seed "
+                                  + (f"; wind only: quadload scenario {study.scenario}"
+                                     f"{f' --config {study.config}' if study.config else ''} --seed "
                                      f"{int(acc['seeds'][w])}{_horizon_args(study)}"
                                      if set(study.vary) == {"wind"} else "")}
     return out
+
+
+def _scenario_args(study: Study) -> str:
+    return f"--config {study.config}" if study.config else f"--scenario {study.scenario}"
 
 
 def _horizon_args(study: Study) -> str:
@@ -351,14 +383,18 @@ def montecarlo_cli(args, progress) -> dict:
         from quadload.io import check_output_file
 
         check_output_file(args.out, ".npz", "--out")
+    config = getattr(args, "config", None)
     study = Study(scenario=args.scenario, controller=args.controller, runs=args.runs, vary=vary,
                   seed=args.seed, t_final=args.t_final,
-                  window=tuple(args.window) if getattr(args, "window", None) else None)
+                  window=tuple(args.window) if getattr(args, "window", None) else None,
+                  config=str(config) if config else None)
+    sc = study_scenario(study)  # a scenario file is validated here, before any work
+    if study.controller not in sc.controllers:
+        raise ValueError(f"--controller={study.controller!r} is not in {study.scenario_label}; "
+                         f"valid: {sorted(sc.controllers)}")
     if args.t_final is not None or study.window is not None:
         from quadload.checks import check_window
-        from quadload.scenarios import builtin_scenario
 
-        sc = builtin_scenario(study.scenario)
         check_window(study.window or sc.window, args.t_final or sc.t_final,
                      field="--window" if study.window else "scenario.window",
                      horizon="--t-final")
@@ -374,6 +410,9 @@ def montecarlo_cli(args, progress) -> dict:
                "simulated_s_per_wall_s": (st["completed"] - acc["resumed_from"]) * tf
                / max(acc["wall_s"], 1e-9),
                "executor": f"dask {args.scheduler}" if args.scheduler else "local"})
+    if "gains" in study.vary and not has_gains(sc.controllers[study.controller]):
+        rest = ", ".join(v for v in sorted(study.vary) if v != "gains") or "nothing"
+        st.setdefault("notes", []).append(NO_GAINS_NOTE.format(name=study.controller, rest=rest))
     if args.out:
         st["out"] = args.out
     return st
@@ -385,6 +424,8 @@ def print_summary(st) -> None:
           f"{st['completed']}/{st['runs']} runs ({st['executor']}, {st['wall_s']:.1f} s, "
           f"{st['simulated_s_per_wall_s']:.0f} simulated s per s)")
     print(f"  failures: {st['failures']} ({100 * st['failure_rate']:.1f} %)")
+    for note in st.get("notes", []):
+        print(f"  note: {note}")
     for a, v in st["max_abs_error"].items():
         if v:
             print(f"  max |e_{a}|: median {v['median']:.4g}, 5-95 % [{v['p5']:.4g}, "

@@ -256,9 +256,20 @@ def cmd_wind(args) -> int:
 def cmd_loops(args) -> int:
     from analysis.loops import loops_summary
 
+    from quadload.controllers import REGISTRY, resolve
+
     gains = _load_gains(args.gains)
+    spec = args.controller
+    if isinstance(REGISTRY.get(spec), dict):  # a built-in: its name, with --gains
+        controller = spec
+    else:  # a registered user controller or module:object (cwd searched first), checked once
+        from analysis.loops import hover_reference
+        from quadload.params import PlantParams
+
+        controller = resolve(spec, base_dir=Path.cwd())
+        controller.check(PlantParams(), hover_reference())  # bad law: one line, exit 2
     out = loops_summary(gains=gains, at=args.at, plot_dir=args.plot,
-                        thrust_model=args.thrust_model)
+                        thrust_model=args.thrust_model, controller=controller)
     if args.json:
         emit_json(out)
     else:
@@ -625,6 +636,10 @@ def build_parser() -> argparse.ArgumentParser:
     lo.add_argument("--thrust-model", choices=["commanded", "body"], default="commanded",
                     help="plant thrust: the commanded inertial vector U (the paper's analysis) "
                          "or |U| along the body z axis (physical)")
+    lo.add_argument("--controller", default="designed",
+                    help="controller to analyse: a registered name (built-ins: designed, ado, "
+                         "none, adoa, smc, ...) or module:object of a user controller "
+                         "(default designed)")
     lo.add_argument("--plot", default=None, help="folder for Bode/pole plots (PNG)")
     lo.add_argument("--json", action="store_true", help="machine-readable output")
     lo.set_defaults(func=cmd_loops)
@@ -654,6 +669,9 @@ def build_parser() -> argparse.ArgumentParser:
     mc = sub.add_parser("montecarlo", help="Monte Carlo batches over seeds, masses, gains")
     mc.add_argument("--runs", type=_positive_int("runs"), required=True, help="number of runs")
     mc.add_argument("--scenario", type=int, choices=[1, 2, 3], default=3, help="scenario")
+    mc.add_argument("--config", default=None,
+                    help="scenario TOML file (as for `quadload scenario --config`) instead of "
+                         "--scenario; its controllers may be users' (module:object)")
     mc.add_argument("--controller", default="designed", help="controller name (default designed)")
     mc.add_argument("--vary", default="wind",
                     help="comma list of wind, mass, gains (default wind)")

@@ -310,3 +310,54 @@ def test_builtin_loaded_from_cache_after_a_user_kernel_runs_its_own_law():
     status, t_end = p.stdout.split()
     # phi = (tau / I_x) t^2 / 2 reaches pi/2 at t = sqrt(pi I_x / tau)
     assert int(status) == 3 and abs(float(t_end) - math.sqrt(math.pi * 0.03 / 0.05)) < 2e-3
+
+
+def test_cli_loops_for_a_user_controller_matches_the_pd_closed_form(capsys, monkeypatch):
+    # `quadload loops --controller module:object`: the PD of the example at hover. Independent
+    # closed forms of its linearised loop (commanded thrust, load straight down):
+    # z: (m_Q + m_L) e'' = -M (kp e + kd e')  -> s^2 + kd s + kp = (s + 2)^2;
+    # attitude: s^2 + kd_att s + kp_att = (s + 20)^2 on each of phi, theta, psi;
+    # x and y: quadrotor (force F) with a pendulum of length l hanging from it,
+    # m_Q x'' = F + m_L g a, l a'' = -(x'' + g a), F = -M (kp x + kd x'), so
+    # (m_Q s^2 + M kd s + M kp)(l s^2 + g) + m_L g s^2 = 0, twice (one per horizontal axis).
+    import json
+
+    from quadload.cli import main
+
+    monkeypatch.chdir(EXAMPLE.parent)
+    assert main(["loops", "--controller", "custom_controller:PD", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    p = PlantParams()
+    g = EX.PDGains()
+    M = p.m_q + p.m_l
+    quart = np.polymul([p.m_q, M * g.kd[0], M * g.kp[0]], [p.l, 0.0, p.g])
+    quart = np.polyadd(quart, [p.m_l * p.g, 0.0, 0.0])
+    expect = np.concatenate([np.roots([1.0, g.kd[2], g.kp[2]]),
+                             np.repeat(np.roots([1.0, g.kd_att[0], g.kp_att[0]]), 3),
+                             np.tile(np.roots(quart), 2)])
+    got = np.array([complex(re, im) for re, im in out["closed_loop_poles"]])
+    assert got.size == expect.size == 16  # the PD has no states of its own
+    # each expected pole matched by a distinct computed one (repeated roots split ~sqrt(eps))
+    left = list(got)
+    for e in sorted(expect, key=lambda z: (z.real, z.imag)):
+        k = int(np.argmin([abs(z - e) for z in left]))
+        assert abs(left.pop(k) - e) < 1e-3 * (1 + abs(e)), (e, got)
+    assert out["stable"] is True and out["controller"] == "pd"
+    # the same fields as for a built-in (tests/test_loops.py: test_cli_loops_json)
+    assert set(out) >= {"open_loop_poles", "closed_loop_poles", "swing_mode", "margins", "stable"}
+    assert set(out["swing_mode"]) >= {"open_loop_rad_s", "closed_loop_rad_s",
+                                      "closed_loop_damping"}
+    assert list(out["margins"]) == ["U_x", "U_y", "U_z", "tau_phi", "tau_theta", "tau_psi"]
+    assert set(out["margins"]["U_x"]) >= {"gain_db", "phase_deg", "delay_s", "disk"}
+    # the swing mode it names is the quartic's lightly damped pair
+    sw = out["swing_mode"]["closed_loop_pole"]
+    lightly = min(np.roots(quart), key=lambda z: abs(z.real) / abs(z))
+    assert abs(complex(sw[0], abs(sw[1])) - complex(lightly.real, abs(lightly.imag))) < 1e-6
+
+
+def test_cli_loops_rejects_an_unknown_controller_in_one_line(capsys):
+    from quadload.cli import main
+
+    assert main(["loops", "--controller", "no_such_module_xyz:PD"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no_such_module_xyz" in err[0]
