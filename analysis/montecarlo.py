@@ -356,10 +356,14 @@ def statistics(study: Study, acc: dict) -> dict:
                                   f"--seed {study.seed} --runs {w + 1}{_horizon_args(study)} "
                                   f"(run index {w})"
                                   + (f"; wind only: quadload scenario {study.scenario}"
-                                     f"{f' --config {study.config}' if study.config else ''} --seed "
+                                     f"{_config_arg(study)} --seed "
                                      f"{int(acc['seeds'][w])}{_horizon_args(study)}"
                                      if set(study.vary) == {"wind"} else "")}
     return out
+
+
+def _config_arg(study: Study) -> str:
+    return f" --config {study.config}" if study.config else ""
 
 
 def _scenario_args(study: Study) -> str:

@@ -255,7 +255,6 @@ def cmd_wind(args) -> int:
 # --------------------------------------------------------------------------- other commands
 def cmd_loops(args) -> int:
     from analysis.loops import loops_summary
-
     from quadload.controllers import REGISTRY, resolve
 
     gains = _load_gains(args.gains)

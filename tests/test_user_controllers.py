@@ -361,3 +361,43 @@ def test_cli_loops_rejects_an_unknown_controller_in_one_line(capsys):
     assert main(["loops", "--controller", "no_such_module_xyz:PD"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no_such_module_xyz" in err[0]
+
+
+def test_montecarlo_from_a_scenario_file_with_a_user_controller(capsys, tmp_path):
+    # `quadload montecarlo --config FILE`: a 2-run, 1-s study of the example's PD. --vary gains
+    # must leave a controller without gains unchanged (and say so): its runs then equal a
+    # wind-only study bit for bit, while the paper's controller of the same file is perturbed.
+    import json
+
+    from quadload.cli import main
+
+    toml = str(EXAMPLE.with_suffix(".toml"))
+    base = ["montecarlo", "--config", toml, "--runs", "2", "--t-final", "1", "--window", "0",
+            "1", "--json", "--quiet"]
+
+    def study(ctrl, vary):
+        assert main(base + ["--controller", ctrl, "--vary", vary]) == 0
+        return json.loads(capsys.readouterr().out)
+
+    pd_g, pd_w = study("pd", "wind,gains"), study("pd", "wind")
+    assert pd_g["completed"] == 2 and pd_g["failures"] == 0
+    assert pd_g["max_abs_error"] == pd_w["max_abs_error"]
+    assert any("'pd' unchanged" in n for n in pd_g["notes"]) and "notes" not in pd_w
+    assert "--config" in pd_g["worst"]["replay"]
+    d_g, d_w = study("designed", "wind,gains"), study("designed", "wind")
+    assert d_g["max_abs_error"] != d_w["max_abs_error"] and "notes" not in d_g
+    # a controller the file does not name, and a missing file: one line, exit 2
+    assert main(base + ["--controller", "smc"]) == 2
+    assert main(["montecarlo", "--config", str(tmp_path / "nope.toml"), "--runs", "2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and "smc" in err[0] and "nope.toml" in err[1]
+
+
+def test_report_gains_apply_only_to_controllers_with_gains():
+    from analysis.report import apply_config
+
+    sc = load_scenario(EXAMPLE.with_suffix(".toml"))
+    out = apply_config(sc, {"gains": {"c1": [2.0, 2.0, 2.0]}})
+    assert out.controllers["pd"] is sc.controllers["pd"]
+    assert out.controllers["designed"].gains.c1 == (2.0, 2.0, 2.0)
+    assert any("not applied to pd" in a for a in out.assumptions)

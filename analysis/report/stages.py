@@ -102,5 +102,13 @@ def apply_config(sc, cfg):
                                           source="report config [wind]")
     if "gains" in cfg:
         g = Gains.from_dict({**Gains().to_dict(), **cfg["gains"]}, source="report config [gains]")
-        kw["controllers"] = {n: c.replace(gains=g) for n, c in sc.controllers.items()}
+        from ..montecarlo import has_gains
+
+        kw["controllers"] = {n: c.replace(gains=g) if has_gains(c) else c
+                             for n, c in sc.controllers.items()}
+        kept = sorted(n for n, c in sc.controllers.items() if not has_gains(c))
+        if kept:  # users' controllers (and open_loop) have no Gains to set: say so
+            kw["assumptions"] = tuple(sc.assumptions) + (
+                f"report config [gains] not applied to {', '.join(kept)}: no gains field "
+                "(user or open-loop controller); run with its own parameters",)
     return sc.with_overrides(**kw)
