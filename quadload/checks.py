@@ -26,6 +26,8 @@ import os
 
 import numpy as np
 
+from .trajectory import REF_LAYOUT
+
 __all__ = ["rk4_radius", "loop_modes", "rk4_step_limit", "check_dt", "check_window",
            "available_memory", "check_memory", "simulation_bytes", "check_scenario",
            "format_bytes"]
@@ -87,12 +89,13 @@ def _leakage_w2(ctrl, plant, reference) -> tuple[float, str]:
     r = reference.evaluate(0.0)
     g = ctrl.gains
     c, k = np.asarray(g.c1), np.asarray(g.k1)
-    e1 = r[0:3]  # xi_d(0) - 0
-    e2 = r[3:6] + c * e1  # xi_d_dot(0) - 0 + c1 e1
+    e1 = r[REF_LAYOUT["xi_d"]]  # xi_d(0) - 0
+    e2 = r[REF_LAYOUT["xi_d_dot"]] + c * e1  # xi_d_dot(0) - 0 + c1 e1
+    acc = r[REF_LAYOUT["xi_d_ddot"]]
     if ctrl.ubar_form == "proof":  # the bracket of Eq. (18) with d_hat(0) = 0
-        w = r[6:9] + (c + k) * e2 + (1 - c * c) * e1
+        w = acc + (c + k) * e2 + (1 - c * c) * e1
     else:  # as printed: xi_d_ddot + k1 e2 + c1 (e2 + c1 e1)
-        w = r[6:9] + k * e2 + c * (e2 + c * e1)
+        w = acc + k * e2 + c * (e2 + c * e1)
     w = w + np.array([0.0, 0.0, plant.g])
     return max(float(w @ w), plant.g ** 2), "at t = 0"
 

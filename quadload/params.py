@@ -15,6 +15,8 @@ from dataclasses import asdict, dataclass, fields, replace
 
 import numpy as np
 
+from ._layout import Layout
+
 __all__ = ["PlantParams", "WindParams", "Gains", "ASSUMPTIONS", "check_positive"]
 
 
@@ -276,17 +278,22 @@ class Gains(_Validated):
         object.__setattr__(self, "gamma2", check_positive("gamma2", self.gamma2, allow_zero=True))
 
     def as_vector(self) -> np.ndarray:
-        """The 20 gains as one array: c1, k1, c2, k2, k3, k4 (3 each), gamma1, gamma2."""
-        return np.array([*self.c1, *self.k1, *self.c2, *self.k2, *self.k3, *self.k4,
-                         self.gamma1, self.gamma2])
+        """The 20 gains as one array in ``GAINS_LAYOUT`` order: c1, k1, c2, k2, k3, k4 (3 each),
+        gamma1, gamma2."""
+        return GAINS_LAYOUT.pack(**{n: getattr(self, n) for n, _ in GAINS_LAYOUT.fields})
 
     @classmethod
     def from_vector(cls, v) -> "Gains":
+        """The inverse of :meth:`as_vector` (``GAINS_LAYOUT``)."""
         v = np.asarray(v, dtype=float)
-        if v.shape != (20,):
-            raise ValueError(f"gain vector has shape {v.shape}; it needs (20,)")
-        return cls(c1=v[0:3], k1=v[3:6], c2=v[6:9], k2=v[9:12], k3=v[12:15], k4=v[15:18],
-                   gamma1=v[18], gamma2=v[19])
+        if v.shape != (GAINS_LAYOUT.size,):
+            raise ValueError(f"gain vector has shape {v.shape}; it needs ({GAINS_LAYOUT.size},)")
+        return cls(**GAINS_LAYOUT.unpack(v))
+
+
+#: The packed gain vector of :meth:`Gains.as_vector` (generated from the fields, in order).
+GAINS_LAYOUT = Layout([(f.name, 3 if isinstance(f.default, tuple) else 1)
+                       for f in fields(Gains)])
 
 
 @dataclass(frozen=True)

@@ -206,8 +206,8 @@ def controller_summary(run: ScenarioRun, i: int) -> dict:
         "max_abs_error": dict(zip(ax, map(float, mx))),
         "rms_error": dict(zip(ax, map(float, rms))),
         "max_abs_error_whole_run": dict(zip(ax, map(float, mxa))),
-        "max_swing_rad": {"alpha": float(sw[0]), "beta": float(sw[1])},
-        "max_swing_rad_whole_run": {"alpha": float(swa[0]), "beta": float(swa[1])},
+        "max_swing_rad": dict(zip(("alpha", "beta"), map(float, sw))),
+        "max_swing_rad_whole_run": dict(zip(("alpha", "beta"), map(float, swa))),
         "saturated_steps": dict(zip(("thrust", "tilt"),
                                     map(int, r.metric("saturated_steps")[i]))),
     }

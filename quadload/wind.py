@@ -25,7 +25,17 @@ import numpy as np
 from scipy import linalg
 
 from ._jit import kernel
+from ._layout import Layout
 from .params import WindParams, check_positive
+
+#: The Dryden filters' output (wind frame): gust velocities u (along the mean wind), v, w
+#: [m/s] and rates p, q, r [rad/s].
+WIND_OUTPUT_LAYOUT = Layout([("u", 1), ("v", 1), ("w", 1), ("p", 1), ("q", 1), ("r", 1)])
+#: Axes of the drag coefficients of Eq. (9): lambda_xi (x, y, z), lambda_eta (phi, theta,
+#: psi), lambda_sigma (alpha, beta).
+DRAG_XI = Layout([("x", 1), ("y", 1), ("z", 1)]).at
+DRAG_ETA = Layout([("phi", 1), ("theta", 1), ("psi", 1)]).at
+DRAG_SIGMA = Layout([("alpha", 1), ("beta", 1)]).at
 
 __all__ = [
     "FT",
@@ -379,8 +389,8 @@ def discretise(wind: WindParams, dt: float, form: str | None = None) -> Discrete
     Ad = F[n:, n:].T
     Qd = Ad @ F[:n, n:]
     P = linalg.solve_continuous_lyapunov(A, -Qc)
-    y_mean = np.zeros(6)
-    y_mean[0] = wind.mean_wind
+    y_mean = np.zeros(WIND_OUTPUT_LAYOUT.size)
+    y_mean[WIND_OUTPUT_LAYOUT.at.u] = wind.mean_wind
     c = np.ascontiguousarray
     return DiscreteWind(Ad=c(Ad), Ld=c(_sqrtm_psd(Qd)), C=c(C), L0=c(_sqrtm_psd(P)), y_mean=y_mean,
                         dt=dt, direction=wind.direction)
@@ -495,23 +505,23 @@ def drag_force(vx, vy, vz, p, q, r, lam_xi, lam_eta, lam_sigma, signed):
         ``(F_x, F_y, F_z, F_alpha, F_beta, tau_phi, tau_theta, tau_psi)`` [N, N m].
     """
     if signed:
-        fx = lam_xi[0] * vx * abs(vx)
-        fy = lam_xi[1] * vy * abs(vy)
-        fz = lam_xi[2] * vz * abs(vz)
-        fa = lam_sigma[0] * np.sign(vy) * np.sqrt(vy * vy + vz * vz)
-        fb = lam_sigma[1] * np.sign(vx) * np.sqrt(vx * vx + vz * vz)
-        tp = lam_eta[0] * p * abs(p)
-        tq = lam_eta[1] * q * abs(q)
-        tr = lam_eta[2] * r * abs(r)
+        fx = lam_xi[DRAG_XI.x] * vx * abs(vx)
+        fy = lam_xi[DRAG_XI.y] * vy * abs(vy)
+        fz = lam_xi[DRAG_XI.z] * vz * abs(vz)
+        fa = lam_sigma[DRAG_SIGMA.alpha] * np.sign(vy) * np.sqrt(vy * vy + vz * vz)
+        fb = lam_sigma[DRAG_SIGMA.beta] * np.sign(vx) * np.sqrt(vx * vx + vz * vz)
+        tp = lam_eta[DRAG_ETA.phi] * p * abs(p)
+        tq = lam_eta[DRAG_ETA.theta] * q * abs(q)
+        tr = lam_eta[DRAG_ETA.psi] * r * abs(r)
     else:
-        fx = lam_xi[0] * vx * vx
-        fy = lam_xi[1] * vy * vy
-        fz = lam_xi[2] * vz * vz
-        fa = lam_sigma[0] * np.sqrt(vy * vy + vz * vz)
-        fb = lam_sigma[1] * np.sqrt(vx * vx + vz * vz)
-        tp = lam_eta[0] * p * p
-        tq = lam_eta[1] * q * q
-        tr = lam_eta[2] * r * r
+        fx = lam_xi[DRAG_XI.x] * vx * vx
+        fy = lam_xi[DRAG_XI.y] * vy * vy
+        fz = lam_xi[DRAG_XI.z] * vz * vz
+        fa = lam_sigma[DRAG_SIGMA.alpha] * np.sqrt(vy * vy + vz * vz)
+        fb = lam_sigma[DRAG_SIGMA.beta] * np.sqrt(vx * vx + vz * vz)
+        tp = lam_eta[DRAG_ETA.phi] * p * p
+        tq = lam_eta[DRAG_ETA.theta] * q * q
+        tr = lam_eta[DRAG_ETA.psi] * r * r
     return fx, fy, fz, fa, fb, tp, tq, tr
 
 

@@ -79,3 +79,28 @@ def test_gain_vector_round_trip():
     g = Gains()
     assert Gains.from_vector(g.as_vector()) == g
     assert np.array_equal(Gains.from_vector(g.as_vector()).as_vector(), g.as_vector())
+
+
+def test_gain_vector_is_table_3_in_the_documented_order():
+    # the packed order (c1, k1, c2, k2, k3, k4, gamma1, gamma2) from the named layout, against
+    # the paper's Table 3 written out by hand
+    from quadload.params import GAINS_LAYOUT
+
+    table3 = [1, 1, 2, 1, 1, 2, 2, 2, 1, 2, 2, 1, 20, 20, 20, 7, 7, 7, 0.3, 0.5]
+    assert Gains().as_vector().tolist() == table3
+    assert GAINS_LAYOUT.size == 20 and GAINS_LAYOUT["k3"] == slice(12, 15)
+    v = np.arange(1.0, 21.0)
+    g = Gains.from_vector(v)
+    assert g.k2 == (10.0, 11.0, 12.0) and (g.gamma1, g.gamma2) == (19.0, 20.0)
+    with pytest.raises(ValueError, match=r"needs \(20,\)"):
+        Gains.from_vector(np.ones(19))
+
+
+def test_mean_wind_sits_on_the_along_wind_gust_component():
+    from quadload.wind import WIND_OUTPUT_LAYOUT, discretise
+
+    w = WindParams(w20=10.0, mean_wind=3.0)
+    ym = discretise(w, 0.001).y_mean
+    expect = np.zeros(6)
+    expect[WIND_OUTPUT_LAYOUT["u"]] = w.mean_wind
+    assert ym.tolist() == expect.tolist() and WIND_OUTPUT_LAYOUT.at.u == 0 and w.mean_wind > 0
