@@ -46,7 +46,7 @@ __all__ = ["Backstepping", "backstepping_law", "paper_law", "PAPER_STATES", "PAP
 UBAR_FORMS = {"printed": 0, "proof": 1}
 EXTRACTION_YAW = {"actual": 0, "desired": 1}
 #: Codes of the built-in laws in the packed header (the built-in dispatcher reads them).
-BUILTIN_KINDS = {"backstepping": 0, "smc": 1, "open_loop": 2}
+BUILTIN_KINDS = {"backstepping": 0, "smc": 1, "open_loop": 2, "swing_damping": 3}
 
 #: The law's states: payload-mass estimate, observer states (the NDO's internal z of Eq. 15/16,
 #: or the adaptive observer's estimate itself), command filter of phi_d and theta_d.
