@@ -137,7 +137,7 @@ def _run_setup(study: Study, sc, i: int):
             0, study.gains_spread, 20))
         from quadload.params import Gains
 
-        g = Gains.from_vector(ctrl.gains.as_vector() * gain_scale)
+        g = Gains.from_vector(ctrl.gains.as_vector() * gain_scale, base=ctrl.gains)
         ctrl = ctrl.replace(gains=g)
     sched = MassSchedule(times=sc.mass_schedule.times,
                          masses=tuple(m * mass_scale for m in sc.mass_schedule.masses))

@@ -290,22 +290,23 @@ class Gains(_Validated):
         object.__setattr__(self, "gamma2", check_positive("gamma2", self.gamma2, allow_zero=True))
 
     def as_vector(self) -> np.ndarray:
-        """The 20 gains as one array in ``GAINS_LAYOUT`` order: c1, k1, c2, k2, k3, k4 (3 each),
-        gamma1, gamma2."""
+        """The paper's 20 gains as one array in ``GAINS_LAYOUT`` order: c1, k1, c2, k2, k3, k4
+        (3 each), gamma1, gamma2 (the swing gains, not the paper's, are not in it)."""
         return GAINS_LAYOUT.pack(**{n: getattr(self, n) for n, _ in GAINS_LAYOUT.fields})
 
     @classmethod
-    def from_vector(cls, v) -> "Gains":
-        """The inverse of :meth:`as_vector` (``GAINS_LAYOUT``)."""
+    def from_vector(cls, v, base: "Gains | None" = None) -> "Gains":
+        """The inverse of :meth:`as_vector` (``GAINS_LAYOUT``); the fields outside the vector
+        (the swing gains) are ``base``'s (default: their defaults)."""
         v = np.asarray(v, dtype=float)
         if v.shape != (GAINS_LAYOUT.size,):
             raise ValueError(f"gain vector has shape {v.shape}; it needs ({GAINS_LAYOUT.size},)")
-        return cls(**GAINS_LAYOUT.unpack(v))
+        return replace(base or cls(), **GAINS_LAYOUT.unpack(v))
 
 
 #: The packed gain vector of :meth:`Gains.as_vector` (generated from the fields, in order).
-GAINS_LAYOUT = Layout([(f.name, 3 if isinstance(f.default, tuple) else 1)
-                       for f in fields(Gains)])
+GAINS_LAYOUT = Layout([("c1", 3), ("k1", 3), ("c2", 3), ("k2", 3), ("k3", 3), ("k4", 3),
+                       ("gamma1", 1), ("gamma2", 1)])
 
 
 @dataclass(frozen=True)

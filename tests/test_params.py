@@ -94,6 +94,10 @@ def test_gain_vector_is_table_3_in_the_documented_order():
     assert g.k2 == (10.0, 11.0, 12.0) and (g.gamma1, g.gamma2) == (19.0, 20.0)
     with pytest.raises(ValueError, match=r"needs \(20,\)"):
         Gains.from_vector(np.ones(19))
+    # the fields outside the vector (the swing gains) come from ``base``, not the defaults
+    b = Gains(swing_angle=(-1.0, -2.0))
+    assert Gains.from_vector(v, base=b).swing_angle == (-1.0, -2.0)
+    assert Gains.from_vector(v, base=b).k2 == (10.0, 11.0, 12.0)
 
 
 def test_mean_wind_sits_on_the_along_wind_gust_component():
