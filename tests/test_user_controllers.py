@@ -349,6 +349,13 @@ def test_cli_loops_for_a_user_controller_matches_the_pd_closed_form(capsys, monk
                                       "closed_loop_damping"}
     assert list(out["margins"]) == ["U_x", "U_y", "U_z", "tau_phi", "tau_theta", "tau_psi"]
     assert set(out["margins"]["U_x"]) >= {"gain_db", "phase_deg", "delay_s", "disk"}
+    # z alone: L(s) = (kd s + kp) / s^2 broken at U_z, crossover w^2 = (kd^2 + sqrt(kd^4 +
+    # 4 kp^2)) / 2, phase margin atan(kd w / kp), delay margin PM / w
+    kp, kd = g.kp[2], g.kd[2]
+    wc = math.sqrt((kd ** 2 + math.sqrt(kd ** 4 + 4 * kp ** 2)) / 2)
+    pm = math.atan(kd * wc / kp)
+    assert abs(out["margins"]["U_z"]["phase_deg"] - math.degrees(pm)) < 1e-3
+    assert abs(out["margins"]["U_z"]["delay_s"] - pm / wc) < 1e-4
     # the swing mode it names is the quartic's lightly damped pair
     sw = out["swing_mode"]["closed_loop_pole"]
     lightly = min(np.roots(quart), key=lambda z: abs(z.real) / abs(z))
