@@ -310,3 +310,101 @@ def test_builtin_loaded_from_cache_after_a_user_kernel_runs_its_own_law():
     status, t_end = p.stdout.split()
     # phi = (tau / I_x) t^2 / 2 reaches pi/2 at t = sqrt(pi I_x / tau)
     assert int(status) == 3 and abs(float(t_end) - math.sqrt(math.pi * 0.03 / 0.05)) < 2e-3
+
+
+def test_cli_loops_for_a_user_controller_matches_the_pd_closed_form(capsys, monkeypatch):
+    # `quadload loops --controller module:object`: the PD of the example at hover. Independent
+    # closed forms of its linearised loop (commanded thrust, load straight down):
+    # z: (m_Q + m_L) e'' = -M (kp e + kd e')  -> s^2 + kd s + kp = (s + 2)^2;
+    # attitude: s^2 + kd_att s + kp_att = (s + 20)^2 on each of phi, theta, psi;
+    # x and y: quadrotor (force F) with a pendulum of length l hanging from it,
+    # m_Q x'' = F + m_L g a, l a'' = -(x'' + g a), F = -M (kp x + kd x'), so
+    # (m_Q s^2 + M kd s + M kp)(l s^2 + g) + m_L g s^2 = 0, twice (one per horizontal axis).
+    import json
+
+    from quadload.cli import main
+
+    monkeypatch.chdir(EXAMPLE.parent)
+    assert main(["loops", "--controller", "custom_controller:PD", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    p = PlantParams()
+    g = EX.PDGains()
+    M = p.m_q + p.m_l
+    quart = np.polymul([p.m_q, M * g.kd[0], M * g.kp[0]], [p.l, 0.0, p.g])
+    quart = np.polyadd(quart, [p.m_l * p.g, 0.0, 0.0])
+    expect = np.concatenate([np.roots([1.0, g.kd[2], g.kp[2]]),
+                             np.repeat(np.roots([1.0, g.kd_att[0], g.kp_att[0]]), 3),
+                             np.tile(np.roots(quart), 2)])
+    got = np.array([complex(re, im) for re, im in out["closed_loop_poles"]])
+    assert got.size == expect.size == 16  # the PD has no states of its own
+    # each expected pole matched by a distinct computed one (repeated roots split ~sqrt(eps))
+    left = list(got)
+    for e in sorted(expect, key=lambda z: (z.real, z.imag)):
+        k = int(np.argmin([abs(z - e) for z in left]))
+        assert abs(left.pop(k) - e) < 1e-3 * (1 + abs(e)), (e, got)
+    assert out["stable"] is True and out["controller"] == "pd"
+    # the same fields as for a built-in (tests/test_loops.py: test_cli_loops_json)
+    assert set(out) >= {"open_loop_poles", "closed_loop_poles", "swing_mode", "margins", "stable"}
+    assert set(out["swing_mode"]) >= {"open_loop_rad_s", "closed_loop_rad_s",
+                                      "closed_loop_damping"}
+    assert list(out["margins"]) == ["U_x", "U_y", "U_z", "tau_phi", "tau_theta", "tau_psi"]
+    assert set(out["margins"]["U_x"]) >= {"gain_db", "phase_deg", "delay_s", "disk"}
+    # z alone: L(s) = (kd s + kp) / s^2 broken at U_z, crossover w^2 = (kd^2 + sqrt(kd^4 +
+    # 4 kp^2)) / 2, phase margin atan(kd w / kp), delay margin PM / w
+    kp, kd = g.kp[2], g.kd[2]
+    wc = math.sqrt((kd ** 2 + math.sqrt(kd ** 4 + 4 * kp ** 2)) / 2)
+    pm = math.atan(kd * wc / kp)
+    assert abs(out["margins"]["U_z"]["phase_deg"] - math.degrees(pm)) < 1e-3
+    assert abs(out["margins"]["U_z"]["delay_s"] - pm / wc) < 1e-4
+    # the swing mode it names is the quartic's lightly damped pair
+    sw = out["swing_mode"]["closed_loop_pole"]
+    lightly = min(np.roots(quart), key=lambda z: abs(z.real) / abs(z))
+    assert abs(complex(sw[0], abs(sw[1])) - complex(lightly.real, abs(lightly.imag))) < 1e-6
+
+
+def test_cli_loops_rejects_an_unknown_controller_in_one_line(capsys):
+    from quadload.cli import main
+
+    assert main(["loops", "--controller", "no_such_module_xyz:PD"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no_such_module_xyz" in err[0]
+
+
+def test_montecarlo_from_a_scenario_file_with_a_user_controller(capsys, tmp_path):
+    # `quadload montecarlo --config FILE`: a 2-run, 1-s study of the example's PD. --vary gains
+    # must leave a controller without gains unchanged (and say so): its runs then equal a
+    # wind-only study bit for bit, while the paper's controller of the same file is perturbed.
+    import json
+
+    from quadload.cli import main
+
+    toml = str(EXAMPLE.with_suffix(".toml"))
+    base = ["montecarlo", "--config", toml, "--runs", "2", "--t-final", "1", "--window", "0",
+            "1", "--json", "--quiet"]
+
+    def study(ctrl, vary):
+        assert main(base + ["--controller", ctrl, "--vary", vary]) == 0
+        return json.loads(capsys.readouterr().out)
+
+    pd_g, pd_w = study("pd", "wind,gains"), study("pd", "wind")
+    assert pd_g["completed"] == 2 and pd_g["failures"] == 0
+    assert pd_g["max_abs_error"] == pd_w["max_abs_error"]
+    assert any("'pd' unchanged" in n for n in pd_g["notes"]) and "notes" not in pd_w
+    assert "--config" in pd_g["worst"]["replay"]
+    d_g, d_w = study("designed", "wind,gains"), study("designed", "wind")
+    assert d_g["max_abs_error"] != d_w["max_abs_error"] and "notes" not in d_g
+    # a controller the file does not name, and a missing file: one line, exit 2
+    assert main(base + ["--controller", "smc"]) == 2
+    assert main(["montecarlo", "--config", str(tmp_path / "nope.toml"), "--runs", "2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and "smc" in err[0] and "nope.toml" in err[1]
+
+
+def test_report_gains_apply_only_to_controllers_with_gains():
+    from analysis.report import apply_config
+
+    sc = load_scenario(EXAMPLE.with_suffix(".toml"))
+    out = apply_config(sc, {"gains": {"c1": [2.0, 2.0, 2.0]}})
+    assert out.controllers["pd"] is sc.controllers["pd"]
+    assert out.controllers["designed"].gains.c1 == (2.0, 2.0, 2.0)
+    assert any("not applied to pd" in a for a in out.assumptions)
