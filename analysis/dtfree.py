@@ -43,6 +43,7 @@ Three replacements, each stated with what it certifies (per axis, the error-mode
 from __future__ import annotations
 
 import math
+from dataclasses import replace as _replace
 
 import numpy as np
 from scipy import linalg
@@ -50,7 +51,8 @@ from scipy import linalg
 from quadload.params import PlantParams, WindParams
 
 __all__ = ["wind_rate_moments", "mean_square_bound", "smoothed_rate_bound", "rate_sup_samples",
-           "peak_to_peak_axis", "peak_to_peak_bound", "level_system", "dt_free_summary"]
+           "peak_to_peak_axis", "peak_to_peak_bound", "level_system", "dt_free_summary",
+           "smoothed_wind_run"]
 
 XI = ("x", "y", "z")
 ETA = ("phi", "theta", "psi")
@@ -61,6 +63,8 @@ def _wind_model(wind: WindParams, tau: float | None = None):
     with ``tau`` an extra first-order roll-off on every output (states appended)."""
     from quadload.wind import _combined_state_space
 
+    if tau is not None and wind.rolloff_tau > 0:  # the roll-off is added here, not twice
+        wind = _replace(wind, rolloff_tau=0.0)
     A, B, C = _combined_state_space(wind)
     Bn = math.sqrt(2 * math.pi) * B
     c, s = math.cos(wind.direction), math.sin(wind.direction)
@@ -206,8 +210,9 @@ def smoothed_rate_bound(wind: WindParams, plant: PlantParams, m: float,
     """E_xi, E_eta of the smoothed wind (module docstring (b)): per axis the ``quantile`` of
     ``sup_{t <= horizon} |d_dot_i|`` over ``n_rep`` seeded realisations of the model
     (:func:`rate_sup_samples`), combined as norms over the axes; ``tau`` defaults to
-    span/airspeed. ``z`` (deprecated, ignored) was the number of standard deviations of the
-    former, wrong Gaussian reading; ``z`` in the output is E/std(d_dot) per axis, for reference.
+    ``wind.rolloff_tau`` when that is > 0, else span/airspeed. ``z`` (deprecated, ignored)
+    was the number of standard deviations of the former, wrong Gaussian reading; ``z`` in the
+    output is E/std(d_dot) per axis, for reference.
 
     Returns
     -------
@@ -216,7 +221,9 @@ def smoothed_rate_bound(wind: WindParams, plant: PlantParams, m: float,
         (= 1 - quantile, that sup|d_dot_i| over the horizon exceeds E_i), ``std_rate``,
         ``note``.
     """
-    tau = wind.span / wind.airspeed_used if tau is None else float(tau)
+    if tau is None:
+        tau = wind.rolloff_tau if wind.rolloff_tau > 0 else wind.span / wind.airspeed_used
+    tau = float(tau)
     if not tau > 0:
         raise ValueError(f"tau={tau!r} is out of range; valid range: (0, inf)")
     if not 0 < quantile < 1:
@@ -357,11 +364,97 @@ def dt_free_summary(run, i: int, ctrl, plant, gains=None) -> dict:
     masses = sc.mass_schedule.masses
     cc = corrected_constants(g, float(np.nanmin(p2)), float(np.nanmax(p2)), m_min,
                              plant.m_q + max(masses), max(masses), sm["E_xi"], sm["E_eta"])
+    sim = smoothed_wind_run(run, i, ctrl, plant, sm, g)
     out["smoothed_wind"] = {"tau_s": sm["tau_s"], "z": sm["z"], "quantile": sm["quantile"],
                             "horizon_s": sm["horizon_s"],
                             "exceedance_probability": sm["exceedance_probability"],
                             "E_xi": sm["E_xi"],
                             "E_eta": sm["E_eta"], "corrected_bound": cc["bound"],
-                            "corrected_a": cc["a"], "note": sm["note"] + "; the simulator "
-                            "does not yet run the smoothed wind, so no simulated comparison"}
+                            "corrected_a": cc["a"], **sim,
+                            "note": sm["note"] + "; compared with the same scenario (same seed, "
+                            "same horizon) run with the smoothed wind ([wind] rolloff_tau = "
+                            f"{sm['tau_s']:.4g} s), 1 seed"}
+    return out
+
+
+def smoothed_wind_run(run, i: int, ctrl, plant, sm: dict, gains=None) -> dict:
+    """Theorem 1's bound 2b/a with the smoothed-wind E of ``sm``
+    (:func:`smoothed_rate_bound`) against e(t) of the same scenario, seed and horizon run
+    through the simulator with the smoothed wind (``wind.replace(rolloff_tau=tau)``).
+
+    The printed reading uses K of the smoothed run (:func:`analysis.lyapunov.K_series`); the
+    corrected reading its regressor, and is compared only where its conditions hold. Each
+    reading gives ``bound``, ``empirical`` (:func:`analysis.lyapunov.empirical_check`: t',
+    max e after t'), ``simulated_peak`` (max e over the whole run, transient included) and
+    ``holds`` (e <= bound from t' to the end; None where the conditions fail). A diverged
+    smoothed run gives null numbers and its status.
+
+    Returns
+    -------
+    dict
+        ``smoothed_run`` (status, seed, t_final_s, t_end_s), ``printed``, ``corrected``.
+
+    Example
+    -------
+    >>> sm = smoothed_rate_bound(run.scenario.wind, plant, m_min)        # doctest: +SKIP
+    >>> smoothed_wind_run(run, 0, ctrl, plant, sm)["printed"]["holds"]    # doctest: +SKIP
+    """
+    from quadload.scenarios import run_scenario
+    from quadload.simulate import STATUS
+
+    from .lyapunov import (
+        K_series,
+        bound_constants,
+        conditions,
+        corrected_conditions,
+        corrected_constants,
+        empirical_check,
+        error_series,
+        true_regressor,
+    )
+
+    sc = run.scenario
+    r = run.result
+    g = gains or ctrl.gains
+    name = run.names[i // len(run.seeds)]
+    seed = run.seeds[i % len(run.seeds)]
+    tf = float(r.meta["t_final"])
+    sc2 = sc.with_overrides(wind=sc.wind.replace(rolloff_tau=sm["tau_s"]),
+                            controllers={name: ctrl})
+    rs = run_scenario(sc2, seeds=[seed], t_final=tf).result
+    status = STATUS[int(rs.status[0])]
+    info = {"status": status, "seed": seed, "t_final_s": tf, "t_end_s": float(rs.t_end[0]),
+            "rolloff_tau_s": sm["tau_s"]}
+    if status != "finished":
+        null = {"bound": None, "simulated_peak": None, "holds": None,
+                "empirical": empirical_check([], [], math.nan, status, float(rs.t_end[0]))}
+        return {"smoothed_run": info, "printed": dict(null), "corrected": dict(null)}
+    masses = sc.mass_schedule.masses
+    m_min, m_max = plant.m_q + min(masses), plant.m_q + max(masses)
+    es = error_series(rs, 0, plant, g)
+    ok = np.isfinite(es["e"])
+    t, e = es["t"][ok], es["e"][ok]
+    Ks = K_series(rs, 0, plant)
+    Ks = Ks[np.isfinite(Ks)]
+    pc = bound_constants(g, plant, float(Ks.min()), float(Ks.max()), sm["E_xi"], sm["E_eta"],
+                         m_l=max(masses), m_l_M=min(masses))
+    p2 = np.sum(true_regressor(rs, 0, ctrl) ** 2, axis=1)
+    p2 = p2[np.isfinite(p2)]
+    cc = corrected_constants(g, float(p2.min()), float(p2.max()), m_min, m_max, max(masses),
+                             sm["E_xi"], sm["E_eta"])
+    out = {"smoothed_run": info}
+    peak = float(e.max())
+    for key, bound, conds in (
+            ("printed", pc["bound"], conditions(g, plant, m_l_max=min(masses))),
+            ("corrected", cc["bound"], corrected_conditions(g, m_min, ctrl.ubar_form))):
+        sat = all(c["holds"] for c in conds)
+        emp = empirical_check(t, e, bound, status, float(rs.t_end[0]))
+        out[key] = {"bound": float(bound) if math.isfinite(bound) else None, "a": None,
+                    "conditions_hold": sat,
+                    "simulated_peak": peak, "empirical": emp,
+                    "max_e_after_t_prime": emp["max_e_after_t_prime"],
+                    "holds": (emp["t_prime"] is not None) if sat else None,
+                    "holds_everywhere": bool(peak <= bound) if sat else None}
+    out["printed"]["a"] = pc["a"]
+    out["corrected"]["a"] = cc["a"]
     return out

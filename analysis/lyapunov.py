@@ -265,14 +265,16 @@ def true_regressor(res: SimResult, i: int, ctrl) -> np.ndarray:
 
 
 def relative_degrees(wind: WindParams) -> dict:
-    """Relative degree (den order - num order) of each Dryden filter of Eq. (8) in use."""
+    """Relative degree (den order - num order) of each Dryden filter of Eq. (8) in use, +1 with
+    the smoothed wind's roll-off (``wind.rolloff_tau > 0``)."""
     from quadload.wind import filter_coefficients
 
     co = filter_coefficients(wind)
+    extra = 1 if wind.rolloff_tau > 0 else 0  # the smoothed wind's roll-off (A21)
     out = {}
     for k in ("u", "v", "w", "p", "q", "r"):
         num, den = (np.trim_zeros(np.asarray(x, float), "f") for x in co[k])
-        out[k] = int(len(den) - len(num))
+        out[k] = int(len(den) - len(num)) + extra
     return out
 
 
@@ -289,15 +291,19 @@ def assumption4(wind: WindParams | None, tau: float | None = None) -> dict:
       given), d is C^1 in the translational rows and ``d_dot = 2 k |g_s| g_s'`` is a product
       of Gaussians (heavy-tailed, not Gaussian): bounded on a finite horizon with probability
       one, but by no deterministic E: holds only "in probability", E a stated quantile of
-      sup|d_dot| over the horizon (:func:`analysis.dtfree.smoothed_rate_bound`).
+      sup|d_dot| over the horizon (:func:`analysis.dtfree.smoothed_rate_bound`). A wind with
+      ``rolloff_tau > 0`` is that model itself (``tau`` is then ignored).
 
     Returns ``{"holds": bool, "why": str, "relative_degrees": {...}}``.
     """
     if wind is None or wind.w20 == 0:
         return {"holds": True, "in_probability": False, "relative_degrees": {},
                 "why": "no turbulence: d is constant (mean wind or none), d_dot = 0, E = 0"}
-    rd = relative_degrees(wind)
-    extra = 1 if tau is not None and tau > 0 else 0
+    rd = relative_degrees(wind)  # includes the model's own roll-off (rolloff_tau > 0)
+    if wind.rolloff_tau > 0:
+        tau, extra = wind.rolloff_tau, 0
+    else:
+        extra = 1 if tau is not None and tau > 0 else 0
     rmin = min(rd.values()) + extra
     if rmin < 2:
         bad = sorted(k for k, v in rd.items() if v + extra < 2)

@@ -190,6 +190,9 @@ class WindParams(_Validated):
         ``(s/V)/(T s + 1)``, which gives the (omega/V)^2 of Eq. (7) (ERRATA).
         ``"printed"``: ``K/(T s + 1)``, ``K = 1/V``, as Eq. (8) prints it (no s); it does not
         match Eq. (7) and makes r several times smaller (assumption A19).
+    rolloff_tau : float
+        Smoothed wind [s]: an extra first-order roll-off ``1/(tau s + 1)`` on every gust output
+        (assumption A21). 0 (default) = off, the plain Dryden filters.
     """
 
     w20: float = 10.0
@@ -206,6 +209,7 @@ class WindParams(_Validated):
     drag_form: str = "signed"
     low_altitude: str = "clamp"
     rate_form: str = "standards"
+    rolloff_tau: float = 0.0
 
     def __post_init__(self):
         s = object.__setattr__
@@ -231,6 +235,7 @@ class WindParams(_Validated):
         s(self, "drag_xi", _vector("drag_xi", self.drag_xi, 3, allow_zero=True))
         s(self, "drag_eta", _vector("drag_eta", self.drag_eta, 3, allow_zero=True))
         s(self, "drag_sigma", _vector("drag_sigma", self.drag_sigma, 2, allow_zero=True))
+        s(self, "rolloff_tau", check_positive("rolloff_tau", self.rolloff_tau, allow_zero=True))
 
     @property
     def airspeed_used(self) -> float:
@@ -344,4 +349,7 @@ ASSUMPTIONS: tuple[Assumption, ...] = (
     Assumption("A20", "Altitudes outside the low-altitude Dryden model", "above 1000 ft "
                "(304.8 m) refused (the medium/high-altitude model is not implemented); below "
                "10 ft evaluated at 10 ft by default and reported as the altitude used"),
+    Assumption("A21", "Smoothed wind ([wind] rolloff_tau)", "an extra first-order roll-off "
+               "1/(tau s + 1) on every gust output, off by default (tau = 0); a modelling "
+               "choice used to give Assumption 4 a model where it holds"),
 )

@@ -287,7 +287,9 @@ def _combined_state_space(wind: WindParams, form: str | None = None):
     """One state space for all six components: ``x' = A x + B n``, ``y = C x``.
 
     Inputs ``n = [n_u, n_v, n_w, n_p]`` are independent white noises of two-sided density 1;
-    q and r share the w and v filter states, as in the standards.
+    q and r share the w and v filter states, as in the standards. With
+    ``wind.rolloff_tau > 0`` six states ``z_j' = (y_j - z_j)/tau`` are appended and the
+    outputs are the smoothed ``z_j`` (``C = [0 | I6]``, assumption A21).
     """
     co = filter_coefficients(wind, form)
     blocks = {k: _canonical(*co[k]) for k in ("u", "v", "w", "p")}
@@ -322,6 +324,15 @@ def _combined_state_space(wind: WindParams, form: str | None = None):
         else:  # printed: 1/V
             C[row, i] = 1.0 / V
         i += 1
+    tau = wind.rolloff_tau
+    if tau > 0:  # smoothed wind (A21): z_j' = (y_j - z_j)/tau, outputs z_j
+        Aa = np.zeros((nx + 6, nx + 6))
+        Aa[:nx, :nx] = A
+        Aa[nx:, :nx] = C / tau
+        Aa[nx:, nx:] = -np.eye(6) / tau
+        B = np.vstack([B, np.zeros((6, 4))])
+        C = np.hstack([np.zeros((6, nx)), np.eye(6)])
+        A = Aa
     return A, B, C
 
 

@@ -172,3 +172,46 @@ def test_mean_square_axis_ito_term_against_the_stationary_covariance():
     e3 = np.array([0.0, 0.0, 1.0])
     S = linalg.solve_continuous_lyapunov(A, -4.0 * np.outer(e3, e3))
     assert r["bound"] >= np.trace(S) > 0
+
+
+def test_smoothed_wind_bound_against_the_smoothed_run(wind_runs):
+    """dt_free_summary runs the same scenario (seed, horizon) with the smoothed wind and puts
+    Theorem 1's printed-reading bound 2b/a (smoothed E) beside e(t) of that run: on Scenario 1,
+    6 s, the bound is at or above the simulated peak of e (transient included)."""
+    from analysis.dtfree import dt_free_summary
+    from analysis.lyapunov import error_series
+
+    run = wind_runs
+    ctrl = run.scenario.controllers["designed"]
+    sw = dt_free_summary(run, 0, ctrl, run.scenario.plant)["smoothed_wind"]
+    for key in ("tau_s", "E_xi", "E_eta", "corrected_bound", "corrected_a", "note"):
+        assert key in sw  # what the report reads
+    assert sw["smoothed_run"]["status"] == "finished"
+    assert sw["smoothed_run"]["seed"] == run.seeds[0]
+    p = sw["printed"]
+    assert p["conditions_hold"] is True and p["holds"] is True
+    assert p["bound"] >= p["simulated_peak"] > 0
+    # the run really is the smoothed one: its e differs from the plain-wind run's e
+    e_plain = error_series(run.result, 0, run.scenario.plant, ctrl.gains)["e"]
+    assert p["simulated_peak"] != pytest.approx(float(np.nanmax(e_plain)), rel=1e-6)
+    c = sw["corrected"]
+    if c["conditions_hold"]:
+        assert c["holds"] is True
+    else:
+        assert c["holds"] is None
+
+
+def test_smoothed_wind_E_in_the_summary_does_not_depend_on_dt():
+    """The smoothed E comes from the linear filters, not the step: halving the scenario's dt
+    leaves it bit-identical (the finite-difference E of the plain wind grows instead)."""
+    from analysis.dtfree import dt_free_summary
+
+    sc = builtin_scenario(1)
+    sc = sc.with_overrides(controllers={"designed": sc.controllers["designed"]})
+    Es = []
+    for dt in (sc.dt, sc.dt / 2):
+        run = run_scenario(sc.with_overrides(dt=dt), t_final=1.0)
+        sw = dt_free_summary(run, 0, sc.controllers["designed"], sc.plant)["smoothed_wind"]
+        assert sw["smoothed_run"]["status"] == "finished"
+        Es.append((sw["E_xi"], sw["E_eta"]))
+    assert Es[0] == Es[1]

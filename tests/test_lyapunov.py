@@ -320,3 +320,24 @@ def test_tuning_uses_M_at_the_lightest_payload():
         search_gains(lim, PLANT, 29.0, 30.0, 1.0, 1.0)
     g = search_gains(Limits(m_l=1.5, m_l_min=0.5), PLANT, 29.0, 30.0, 1.0, 1.0)["gains"]
     assert min(g.k3) > 1.0 + 1.0 / 4.6
+
+
+def test_assumption4_with_the_smoothed_wind_model():
+    """[wind] rolloff_tau > 0 adds one degree to every filter (checked on the frequency
+    response of the library's own state space: -20 dB/decade more at high frequency), so
+    Assumption 4 holds in probability; rolloff_tau = 0 keeps the "fails" verdict."""
+    from analysis.lyapunov import assumption4, relative_degrees
+    from quadload.wind import _combined_state_space
+
+    w0, w1 = WindParams(), WindParams(rolloff_tau=0.045)
+    rd0, rd1 = relative_degrees(w0), relative_degrees(w1)
+    assert all(rd1[k] == rd0[k] + 1 for k in rd0)
+    A, B, C = _combined_state_space(w1)
+    col = {"u": 0, "v": 1, "w": 2, "p": 3, "q": 2, "r": 1}
+    for j, k in enumerate(("u", "v", "w", "p", "q", "r")):
+        g = [abs(C[j] @ np.linalg.solve(1j * x * np.eye(A.shape[0]) - A, B[:, col[k]]))
+             for x in (1e5, 1e6)]
+        assert math.log10(g[1] / g[0]) == pytest.approx(-rd1[k], abs=1e-3), k
+    a4 = assumption4(w1)
+    assert a4["holds"] is True and a4["in_probability"] is True and "0.045" in a4["why"]
+    assert assumption4(w0)["holds"] is False

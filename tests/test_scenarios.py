@@ -98,3 +98,15 @@ def test_cli_wind_json(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["psd_convention"] == "two-sided" and set(out["sigma"]) == {"u", "v", "w"}
     assert main(["wind", "--altitude", "-5", "--w20", "10", "--json"]) == 2
+
+
+def test_wind_rolloff_tau_from_a_scenario_file(tmp_path):
+    """[wind] rolloff_tau (the smoothed wind, A21) loads; a negative or non-number value is
+    refused with one line naming the field."""
+    sc = load_scenario(_write(tmp_path, GOOD + "\n[wind]\nrolloff_tau = 0.045\n"))
+    assert sc.wind.rolloff_tau == 0.045
+    for bad in ("-1", '"x"'):
+        with pytest.raises(ValueError) as exc:
+            load_scenario(_write(tmp_path, GOOD + f"\n[wind]\nrolloff_tau = {bad}\n"))
+        msg = str(exc.value)
+        assert "rolloff_tau" in msg and "\n" not in msg

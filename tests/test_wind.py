@@ -260,3 +260,55 @@ def test_printed_rate_stage_sigma_r_matches_the_printed_filter_variance(form):
     np.testing.assert_array_equal(a[:, :4], b[:, :4])
     with pytest.raises(ValueError, match="rate_form"):
         WindParams(rate_form="with_s")
+
+
+def _smoothed_model(wp, tau):
+    """Augmented (A, B, C) built here, independently of the library's roll-off code: the plain
+    Dryden filters followed by 1/(tau s + 1) on each output."""
+    from quadload.wind import _combined_state_space
+
+    A, B, C = _combined_state_space(wp.replace(rolloff_tau=0.0))
+    n = A.shape[0]
+    Aa = np.block([[A, np.zeros((n, 6))], [C / tau, -np.eye(6) / tau]])
+    return Aa, np.vstack([B, np.zeros((6, B.shape[1]))]), np.hstack([np.zeros((6, n)),
+                                                                      np.eye(6)])
+
+
+def test_smoothed_wind_stationary_std_matches_lyapunov():
+    """rolloff_tau > 0: the sampled std of each smoothed output (2000 independent
+    realisations, sampled after 2 s of the exact discrete filter) matches the analytic
+    stationary std sqrt(C P C^T), P from the continuous Lyapunov equation of the augmented
+    filter, within 4 sigma of the sample-std estimator (relative 1/sqrt(2N))."""
+    from scipy import linalg
+
+    from quadload.wind import generate
+
+    tau = 0.045
+    wp = WindParams(rolloff_tau=tau)
+    A, B, C = _smoothed_model(wp, tau)
+    P = linalg.solve_continuous_lyapunov(A, -2 * np.pi * B @ B.T)
+    std = np.sqrt(np.diag(C @ P @ C.T))
+    N = 2000
+    y = generate(wp, 2000, 1e-3, seed=7, batch=N)[:, -1, :]
+    s = y.std(axis=0, ddof=1)
+    assert np.all(np.abs(s / std - 1) < 4 / np.sqrt(2 * N)), (s, std)
+    # and the roll-off really smooths: smaller std than the plain filters
+    raw = generate(WindParams(), 2000, 1e-3, seed=7, batch=N)[:, -1, :].std(axis=0)
+    assert np.all(std < raw)
+
+
+def test_smoothed_wind_psd_is_dryden_times_rolloff():
+    """PSD of a smoothed output |C (jw - A)^-1 B|^2 equals the analytic Dryden spectrum of
+    Eq. (7) (quadload.wind.spectra) times 1/(1 + (w tau)^2)."""
+    from quadload.wind import _combined_state_space, spectra
+
+    tau = 0.045
+    wp = WindParams(rolloff_tau=tau)
+    A, B, C = _combined_state_space(wp)
+    w = np.array([0.3, 3.0, 20.0, 80.0])
+    ref = spectra(w, WindParams())
+    for j, k in enumerate(("u", "v", "w", "p", "q", "r")):
+        jb = {"u": 0, "v": 1, "w": 2, "p": 3, "q": 2, "r": 1}[k]
+        H = np.array([C[j] @ np.linalg.solve(1j * wi * np.eye(A.shape[0]) - A, B[:, jb])
+                      for wi in w])
+        np.testing.assert_allclose(np.abs(H) ** 2, ref[k] / (1 + (w * tau) ** 2), rtol=1e-9)

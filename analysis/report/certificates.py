@@ -168,8 +168,28 @@ def _dtfree_blocks(th):
             f"Smoothed wind (an extra roll-off tau = {sw['tau_s']:.3g} s makes Assumption 4 "
             f"hold in probability): E_xi = {fmt(sw['E_xi'])} m/s^3, E_eta = {fmt(sw['E_eta'])} "
             f"rad/s^3 (model property, dt-free); the corrected 2b/a with them is "
-            f"{fmt(sw['corrected_bound'])} (a = {fmt(sw['corrected_a'])} 1/s). {sw['note']}."))
+            f"{fmt(sw['corrected_bound'])} (a = {fmt(sw['corrected_a'])} 1/s). {sw['note']}."
+            + _smoothed_comparison(sw)))
     return out
+
+
+def _smoothed_comparison(sw) -> str:
+    """The smoothed-wind run beside its bound (absent in older JSON: empty)."""
+    run, pr = sw.get("smoothed_run"), sw.get("printed")
+    if not run or not pr:
+        return ""
+    if run["status"] != "finished":
+        return f" Smoothed-wind run: diverged at t = {run['t_end_s']:.4g} s ({run['status']})."
+    txt = (f" Smoothed-wind run (seed {run['seed']}): printed-reading 2b/a = "
+           f"{fmt(pr['bound'])} against max e = {fmt(pr['simulated_peak'])} "
+           f"(holds: {pr['holds']})")
+    co = sw.get("corrected") or {}
+    if co.get("conditions_hold"):
+        txt += (f"; corrected 2b/a = {fmt(co['bound'])} against max e after t' = "
+                f"{fmt(co['max_e_after_t_prime'])} (holds: {co['holds']})")
+    else:
+        txt += "; corrected reading not applicable (its conditions fail)"
+    return txt + "."
 
 
 def chapter_theorem(r):
