@@ -216,7 +216,7 @@ def chapter_summary(r):
               "claim holds on k of the d seeds that decided it; *: the per-seed verdicts differ "
               "(seed-dependent). Where the columns differ, the claim depends on how the paper "
               "is read.",
-              widths=["auto", "auto", "1fr", "1.5cm"] + ["1.75cm"] * (2 + nr),
+              widths=["auto", "auto", "1fr", "1.4cm"] + ["2.05cm"] * (2 + nr),
               align="rlll" + "l" * (2 + nr), size=7),
         table(["Theorem", "Verdict", "Conditions hold", "Assumption 4", "2b/a", "Why"], t1,
               f"Theorem 1 on Scenario 3, designed controller, {th.get('run', {}).get('n_seeds', 1)}"
