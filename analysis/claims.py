@@ -70,8 +70,8 @@ def _extra(run: ScenarioRun, i: int) -> dict:
     """Numbers of run ``i`` beyond the summary that the why-lines quote."""
     r = run.result
     rows = r.valid_rows(i)
-    if rows < 1:
-        return {}
+    if rows < 1 or not all(k in r.layout for k in ("ubar_la", "m_hat", "d_hat_xi")):
+        return {}  # a controller without the paper's diagnostics
     w2 = np.sum(r.series("ubar_la")[i, :rows] ** 2, axis=1)
     return {"m_hat_end": float(r.series("m_hat")[i, rows - 1, 0]),
             "d_hat_z_end": float(r.series("d_hat_xi")[i, rows - 1, 2]),
@@ -87,8 +87,9 @@ def runset(run: ScenarioRun, names=None, label: str = "") -> RunSet:
         for i in run.runs_of(n):
             s = dict(run.summary(i))
             s["extra"] = _extra(run, i)
-            s["gamma2"] = sc.controllers[n].gains.gamma2
-            s["mass_law"] = sc.controllers[n].mass_law
+            ctrl = sc.controllers[n]  # a user's controller may have no gains and no mass law
+            s["gamma2"] = getattr(getattr(ctrl, "gains", None), "gamma2", None)
+            s["mass_law"] = getattr(ctrl, "mass_law", None)
             out[n].append(s)
     return RunSet(seeds=list(run.seeds), runs=out,
                   info=scenario_info(sc, tuple(run.result.window), label))

@@ -408,3 +408,20 @@ def test_report_gains_apply_only_to_controllers_with_gains():
     assert out.controllers["pd"] is sc.controllers["pd"]
     assert out.controllers["designed"].gains.c1 == (2.0, 2.0, 2.0)
     assert any("not applied to pd" in a for a in out.assumptions)
+
+
+def test_readme_example_scenario_runs_through_the_cli_with_claims(tmp_path, capsys):
+    """`quadload scenario --config examples/custom_controller.toml` as the README writes it:
+    the claim checks used to read `gains` of every controller and crashed on the PD."""
+    import json
+
+    from quadload.cli import main
+
+    toml = ROOT / "examples" / "custom_controller.toml"
+    rc = main(["scenario", "--config", str(toml), "--t-final", "12", "--window", "10", "12",
+               "--json", "--quiet"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out["controllers"]) == {"designed", "pd"}
+    pd = out["controllers"]["pd"]
+    assert pd["status"] == "finished" and pd["max_abs_error"]["z"] > 0
