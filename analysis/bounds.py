@@ -165,17 +165,9 @@ def reachable_peak(A, B, w_max, t_max: float | None = None, n: int = 4001,
     B = np.asarray(B, float) * np.asarray(w_max, float)
     decay = -np.linalg.eigvals(A).real.max()
     t_max = 40.0 / decay if t_max is None else t_max
-    t = np.linspace(0.0, t_max, n)
-    h = t[1] - t[0]
-    Phi = linalg.expm(A * h)
-    X = np.empty((n,) + B.shape)
-    X[0] = B
-    for i in range(1, n):
-        X[i] = Phi @ X[i - 1]
+    X, w = _impulse(A, B, t_max, n)
     dirs = np.random.default_rng(seed).normal(size=(n_dir, A.shape[0]))
     dirs = np.vstack([np.eye(A.shape[0]), dirs / np.linalg.norm(dirs, axis=1, keepdims=True)])
-    w = np.full(n, h)
-    w[0] = w[-1] = h / 2
     resp = np.abs(np.einsum("dk,tkj->tdj", dirs, X))  # (n, n_dir, n_inputs)
     l1 = np.tensordot(w, resp, axes=(0, 0)).sum(axis=1)
     return float(np.max(l1) ** 2)

@@ -101,22 +101,21 @@ def check_output_file(path, suffix: str, what: str = "out") -> Path:
         raise ValueError(f"{what}={str(p)!r} must end in {suffix}")
     if p.is_dir():
         raise ValueError(f"{what}={str(p)!r} is a folder; valid: a {suffix} file path")
-    parent = p.parent if str(p.parent) else Path(".")
-    q = parent
-    while not q.exists() and q != q.parent:
-        q = q.parent
-    if q.exists() and not q.is_dir():
-        raise ValueError(f"{what}={str(p)!r}: its folder cannot be created: {str(q)!r} is a "
-                         "file")
-    if not os.access(q, os.W_OK):
-        raise ValueError(f"{what}={str(p)!r}: folder {str(q)!r} is not writable")
+    _check_creatable(p, p.parent if str(p.parent) else Path("."), what)
     return p
 
 
 def check_output_dir(path, what: str = "out") -> Path:
     """Check, before any work, that ``path`` is (or can be created as) a writable folder."""
     p = Path(path)
-    q = p
+    _check_creatable(p, p, what)
+    return p
+
+
+def _check_creatable(p: Path, folder: Path, what: str) -> None:
+    """``ValueError`` unless ``folder`` exists as a writable folder or can be created (its
+    nearest existing ancestor is a writable folder); messages name ``what`` and ``p``."""
+    q = folder
     while not q.exists() and q != q.parent:
         q = q.parent
     if q.exists() and not q.is_dir():
@@ -124,7 +123,6 @@ def check_output_dir(path, what: str = "out") -> Path:
                          "file")
     if not os.access(q, os.W_OK):
         raise ValueError(f"{what}={str(p)!r}: folder {str(q)!r} is not writable")
-    return p
 
 
 @contextlib.contextmanager

@@ -8,6 +8,7 @@ from scipy import linalg
 
 from analysis.bounds import axis_states
 from analysis.dtfree import (
+    _exact_discretisation,
     _wind_model,
     mean_square_bound,
     peak_to_peak_axis,
@@ -75,15 +76,7 @@ def _fd_rate_std(wind, tau, dt, n=40000, seed=2):
     """Std of finite-difference rates of the (smoothed) x gust from exact discretisation."""
     A, Bn, C = _wind_model(wind, tau)
     k = A.shape[0]
-    M = np.zeros((2 * k, 2 * k))
-    M[:k, :k] = -A
-    M[:k, k:] = Bn @ Bn.T
-    M[k:, k:] = A.T
-    F = linalg.expm(M * dt)
-    Ad = F[k:, k:].T
-    Qd = Ad @ F[:k, k:]
-    lam, vec = np.linalg.eigh(0.5 * (Qd + Qd.T))
-    Ld = vec * np.sqrt(np.clip(lam, 0, None))
+    Ad, Ld = _exact_discretisation(A, Bn, dt)
     S = linalg.solve_continuous_lyapunov(A, -Bn @ Bn.T)
     lam, vec = np.linalg.eigh(0.5 * (S + S.T))
     x = (vec * np.sqrt(np.clip(lam, 0, None))) @ np.random.default_rng(seed).normal(size=k)
