@@ -40,7 +40,7 @@ from .claims import (
     stat,
 )
 
-__all__ = ["reproduce", "text_lines", "report_blocks", "reading_verdicts", "reading_lines",
+__all__ = ["reproduce", "text_lines", "reading_verdicts", "reading_lines",
            "DEFAULT_RUNS"]
 
 DEFAULT_RUNS = 20
@@ -344,31 +344,6 @@ def text_lines(data) -> list:
                 lines.append(f"      why: {c['why']}")
         lines.append("")
     return lines
-
-
-def report_blocks(data) -> list:
-    """The report's Reproduction chapter as ``Doc.text`` blocks, from :func:`reproduce`'s data."""
-    blocks = [("p", "Table 4 and the paper's claims under each reading of the paper's open "
-                    "choices (files in quadload/scenario_data/readings). Verdicts are decided "
-                    "seed by seed; a comparison against a diverged run is excluded "
-                    "('comparator diverged'), never won. Every 'why' line cites the control run "
-                    "that shows the cause: no wind; m_hat fixed at the true payload; the other "
-                    "q, r rate stage; Scenario 2 without observers; SMC with a constant "
-                    "payload.")]
-    for n, r in data["readings"].items():
-        blocks.append(("p", f"Reading {n}: {r['description']}"))
-    blocks += [("h", "Table 4 side by side"), ("mono", table_lines(data)),
-               ("h", "Verdicts under each reading"), ("mono", claim_lines(data))]
-    for n, r in data["readings"].items():
-        lines = [f"Table 4 {w}" for w in r["why"]["table4"].values()]
-        for c in r["claims"]:
-            lines.append(f"[{c['id']}] {_mark(c['holds'])}: {c['evidence']}")
-            if c.get("correction"):
-                lines.append(f"    correction: {c['correction']}")
-            if c["why"]:
-                lines.append(f"    why: {c['why']}")
-        blocks += [("h", f"Evidence and causes, reading {n}"), ("mono", lines)]
-    return blocks
 
 
 def reading_verdicts(data, claim_id: str) -> str:

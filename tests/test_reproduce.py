@@ -6,7 +6,7 @@ import json
 import pytest
 
 from analysis.claims import verdict
-from analysis.reproduce import claim_lines, reading_verdicts, report_blocks, reproduce
+from analysis.reproduce import claim_lines, reading_verdicts, reproduce, text_lines
 from quadload.cli import main
 from quadload.readings import BUILTIN_READINGS, apply_reading, load_reading
 from quadload.scenarios import builtin_scenario, load_scenario
@@ -67,8 +67,8 @@ def test_every_verdict_printed_equals_the_claim_functions(study):
             assert printed[:len(want)] == want, (n, c["id"], lines[i + 1 + j])
             assert f"seeds {c['seeds']}," in lines[i + 1 + j]
         i += 1 + len(names)
-    # the evidence blocks of the report chapter and the summary page's per-reading cells
-    text = "\n".join(ln for kind, body in report_blocks(study) if kind == "mono" for ln in body)
+    # the evidence lines of `quadload reproduce` and the summary page's per-reading cells
+    text = "\n".join(text_lines(study))
     for n, r in study["readings"].items():
         for c in r["claims"]:
             assert f"[{c['id']}] {c['holds'].upper()}:" in text
