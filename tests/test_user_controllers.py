@@ -425,3 +425,86 @@ def test_readme_example_scenario_runs_through_the_cli_with_claims(tmp_path, caps
     assert set(out["controllers"]) == {"designed", "pd"}
     pd = out["controllers"]["pd"]
     assert pd["status"] == "finished" and pd["max_abs_error"]["z"] > 0
+
+
+def _fd_jacobian(f, x, h=1e-6):
+    """Central-difference Jacobian of f at x (a second method beside control's linearize)."""
+    J = np.empty((x.size, x.size))
+    for j in range(x.size):
+        e = np.zeros(x.size)
+        e[j] = h * max(1.0, abs(x[j]))
+        J[:, j] = (f(x + e) - f(x - e)) / (2 * e[j])
+    return J
+
+
+def test_loops_along_the_helix_for_a_user_controller_match_the_compiled_loop_jacobian():
+    # `quadload loops --at helix --controller custom_controller:PD`: the frozen-time
+    # linearisation (python-control interconnection of plant and controller I/O systems) equals
+    # a central-difference Jacobian of the simulator's own compiled right-hand side at the same
+    # logged state (the PD has no states: the loop is the 16-state plant)
+    from analysis.loops import _state_at, loops_summary
+    from quadload.simulate import rhs_for
+    from quadload.trajectory import REF_SIZE
+
+    plant = PlantParams()
+    ref = Helix()
+    out, (lin, _, _) = loops_summary(controller=EX.PD, at="helix", times=(6.0,),
+                                     return_systems=True)
+    assert out["points"][0]["frozen_time"] and out["controller"] == "pd"
+    r = simulate(EX.PD, plant=plant, reference=ref, t_final=6.0, log_every=1)
+    xs = _state_at(r, 6.0)
+    rhs = rhs_for(EX.PD)
+    from quadload.dynamics import pack_plant
+
+    P = EX.PD.pack(plant)
+    pp = pack_plant(plant, 1)  # commanded thrust, as loops_summary's default
+    traj = ref.pack()
+
+    def f(x):
+        ds = np.zeros(x.size)
+        aux = np.zeros(EX.PD.outputs.size)
+        rhs(6.0, x, plant.m_l, np.zeros(8), P, traj, pp, np.empty(REF_SIZE), ds, aux)
+        return ds
+
+    J = _fd_jacobian(f, xs)
+    np.testing.assert_allclose(lin.A, J, rtol=1e-5, atol=1e-5 * np.abs(J).max())
+    # the swing pair it names is an eigenvalue of that Jacobian
+    sw = complex(*out["points"][0]["swing_mode"]["closed_loop_pole"])
+    assert np.min(np.abs(np.linalg.eigvals(J) - sw)) < 1e-4 * abs(sw)
+
+
+def test_loops_for_a_python_control_controller_match_the_numba_pd():
+    # the same PD as a control.NonlinearIOSystem goes through `loops` like any controller:
+    # its hover poles and margins equal those of the numba PD (whose closed forms are checked
+    # in test_cli_loops_for_a_user_controller_matches_the_pd_closed_form)
+    pytest.importorskip("control")
+    from analysis.loops import loops_summary
+
+    a = loops_summary(controller=IOSystemController(_pd_iosys()))
+    b = loops_summary(controller=EX.PD)
+    pa = [complex(*p) for p in a["closed_loop_poles"]]
+    pb = [complex(*p) for p in b["closed_loop_poles"]]
+    assert len(pa) == len(pb) == 16
+    for z in pb:  # each pole matched by a distinct one (double roots split ~sqrt(eps))
+        k = int(np.argmin([abs(w - z) for w in pa]))
+        assert abs(pa.pop(k) - z) < 1e-5 * (1 + abs(z)), (z, pa)
+    for ch in ("U_x", "U_z", "tau_phi"):
+        for k in ("phase_deg", "delay_s"):
+            assert abs(a["margins"][ch][k] - b["margins"][ch][k]) < 1e-6 * (
+                1 + abs(b["margins"][ch][k]))
+
+
+def test_montecarlo_of_a_user_controller_on_dask_equals_local_bit_for_bit():
+    # a user's controller named in a scenario file: the Dask workers (separate processes)
+    # import its module from the file's folder and compile it, with the same numbers
+    distributed = pytest.importorskip("distributed")
+    from analysis.montecarlo import Study, run_study
+
+    study = Study(config=str(EXAMPLE.with_suffix(".toml")), controller="pd", runs=4,
+                  t_final=1.0, window=(0.0, 1.0), seed=3)
+    local = run_study(study, chunk=2)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        remote = run_study(study, chunk=2, scheduler=cluster.scheduler_address)
+    assert np.array_equal(remote["metrics"], local["metrics"])
+    assert np.array_equal(remote["status"], local["status"]) and np.all(local["status"] == 1)
