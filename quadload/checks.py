@@ -24,10 +24,6 @@ import functools
 import math
 import os
 
-import numpy as np
-
-from .trajectory import REF_LAYOUT
-
 __all__ = ["rk4_radius", "loop_modes", "rk4_step_limit", "check_dt", "check_window",
            "available_memory", "check_memory", "simulation_bytes", "check_scenario",
            "format_bytes"]
@@ -71,41 +67,13 @@ def rk4_radius(angle: float) -> float:
     return lo
 
 
-def _second_order(c: float, k: float) -> np.ndarray:
-    return np.linalg.eigvals(np.array([[-c, 1.0], [-1.0, -k]]))
-
-
-def _with_ado(c: float, k: float, delta: float) -> np.ndarray:
-    # states e1, e1', d_tilde: e1'' = -(c k + 1) e1 - (c + k) e1' - d_tilde, d_tilde' = delta e2
-    return np.linalg.eigvals(np.array([[0.0, 1.0, 0.0], [-(c * k + 1), -(c + k), -1.0],
-                                       [delta * c, delta, 0.0]]))
-
-
-def _leakage_w2(ctrl, plant, reference) -> tuple[float, str]:
-    """``|U_bar + l a|^2`` of Eq. (13) at the start (vehicle at rest at the origin, the paper's
-    initial state, ``a = 0``), at least its hover value ``g^2``."""
-    if reference is None:
-        return plant.g ** 2, "at hover"
-    r = reference.evaluate(0.0)
-    g = ctrl.gains
-    c, k = np.asarray(g.c1), np.asarray(g.k1)
-    e1 = r[REF_LAYOUT["xi_d"]]  # xi_d(0) - 0
-    e2 = r[REF_LAYOUT["xi_d_dot"]] + c * e1  # xi_d_dot(0) - 0 + c1 e1
-    acc = r[REF_LAYOUT["xi_d_ddot"]]
-    if ctrl.ubar_form == "proof":  # the bracket of Eq. (18) with d_hat(0) = 0
-        w = acc + (c + k) * e2 + (1 - c * c) * e1
-    else:  # as printed: xi_d_ddot + k1 e2 + c1 (e2 + c1 e1)
-        w = acc + k * e2 + c * (e2 + c * e1)
-    w = w + np.array([0.0, 0.0, plant.g])
-    return max(float(w @ w), plant.g ** 2), "at t = 0"
-
-
 def loop_modes(ctrl, plant, reference=None) -> list:
     """``[(description, eigenvalue), ...]`` of the closed loop of ``ctrl`` on ``plant``.
 
     Parameters
     ----------
-    ctrl : ControllerConfig
+    ctrl : Controller
+        Its :meth:`~quadload.controllers.Controller.modes` (the modes it adds to the loop).
     plant : PlantParams
     reference : Helix, optional
         The reference; it sets the mass law's leakage rate at the start (default: hover).
@@ -114,50 +82,11 @@ def loop_modes(ctrl, plant, reference=None) -> list:
     -------
     list of (str, complex)
     """
-    modes = []
     w = plant.swing_frequency()
     swing = (f"payload swing sqrt(g (m_Q + m_L)/(m_Q l)) = {w:.4g} rad/s (l={plant.l:g} m)",
              complex(0.0, w))
-    if not all(hasattr(ctrl, a) for a in ("filter_wn", "filter_zeta", "gains", "observer",
-                                           "mass_law")):
-        # not the paper's structure (open loop, a user's controller): the modes it declares
-        # (an optional method ``modes(plant) -> [(description, eigenvalue), ...]``) and the swing
-        own = getattr(ctrl, "modes", None)
-        return (list(own(plant)) if callable(own) else []) + [swing]
-    wn, zeta = ctrl.filter_wn, ctrl.filter_zeta
-    for lam in np.roots([1.0, 2 * zeta * wn, wn * wn]):
-        modes.append((f"command filter (filter_wn={wn:g} rad/s, filter_zeta={zeta:g})", lam))
-    g = ctrl.gains
-    if getattr(ctrl, "law", "backstepping") == "open_loop":
-        pass
-    else:
-        smc = getattr(ctrl, "law", "backstepping") == "smc"
-        none3 = (0.0, 0.0, 0.0)
-        for loop, cs, ks, kap, eps, dl in (
-                ("position", g.c1, g.k1, getattr(ctrl, "smc_kappa1", none3),
-                 getattr(ctrl, "smc_eps1", 1.0), ctrl.delta1),
-                ("attitude", g.c2, g.k2, getattr(ctrl, "smc_kappa2", none3),
-                 getattr(ctrl, "smc_eps2", 1.0), ctrl.delta2)):
-            for i in range(3):
-                k = ks[i] + (kap[i] / eps if smc else 0.0)
-                what = (f"{loop} loop axis {i} (c={cs[i]:g}, k={ks[i]:g}"
-                        + (f", smc kappa/eps={kap[i] / eps:g}" if smc else "") + ")")
-                if ctrl.observer == "ado":
-                    lams = _with_ado(cs[i], k, dl[i])
-                    what = what[:-1] + f", ado delta={dl[i]:g})"
-                else:
-                    lams = _second_order(cs[i], k)
-                modes += [(what, lam) for lam in lams]
-    if ctrl.observer == "ndo":
-        for name, ks in (("k3", g.k3), ("k4", g.k4)):
-            for i in range(3):
-                modes.append((f"disturbance observer {name}[{i}]={ks[i]:g}", -ks[i]))
-    if ctrl.mass_law not in ("no_convergence", "fixed") and g.gamma2 > 0:  # every leaky law
-        w2, at = _leakage_w2(ctrl, plant, reference)
-        modes.append((f"mass law leakage gamma2 |U_bar + l a|^2 (gamma2={g.gamma2:g}, "
-                      f"|U_bar + l a| = {math.sqrt(w2):.4g} m/s^2 {at})", -g.gamma2 * w2))
-    modes.append(swing)
-    return modes
+    own = getattr(ctrl, "modes", None)  # the controller's own (Controller.modes)
+    return (list(own(plant, reference)) if callable(own) else []) + [swing]
 
 
 def rk4_step_limit(ctrl, plant, reference=None) -> tuple[float, str]:

@@ -508,3 +508,28 @@ def test_montecarlo_of_a_user_controller_on_dask_equals_local_bit_for_bit():
         remote = run_study(study, chunk=2, scheduler=cluster.scheduler_address)
     assert np.array_equal(remote["metrics"], local["metrics"])
     assert np.array_equal(remote["status"], local["status"]) and np.all(local["status"] == 1)
+
+
+def test_declared_modes_of_a_user_controller_set_the_rk4_step_limit_it_names():
+    # the PD's attitude loop is s^2 + kd_att s + kp_att = (s + 20)^2: declared, it sets the
+    # step limit rk4_radius(pi) / 20; the simulated loop finishes at 0.9x and diverges at 1.1x
+    from quadload.checks import rk4_radius, rk4_step_limit
+
+    def pd_modes(plant, reference, p):
+        out = []
+        for i, ax in enumerate(("phi", "theta", "psi")):
+            for lam in np.roots([1.0, p.kd_att[i], p.kp_att[i]]):
+                out.append((f"pd attitude {ax}", lam))
+        return out
+
+    c = NumbaController(EX.pd_law, params=EX.PDGains(), name="pd_modes", modes=pd_modes)
+    lim, which = rk4_step_limit(c, PlantParams())
+    assert which.startswith("pd attitude")
+    assert lim == pytest.approx(rk4_radius(math.pi) / 20.0, rel=1e-6)
+    assert rk4_step_limit(EX.PD, PlantParams())[1].startswith("payload swing")  # none declared
+    q0 = np.zeros(8)
+    q0[5] = 0.1  # phi
+    kw = dict(q0=q0, t_final=20.0, log_every=1, window=(0.0, 20.0))
+    ok = simulate(c, dt=0.9 * lim, **kw)
+    bad = simulate(c, dt=1.1 * lim, **kw)
+    assert ok.status[0] == 1 and bad.status[0] != 1

@@ -156,6 +156,17 @@ class _PaperParams(_Validated):
                     tilt_max=self.tilt_max, ubar_form=UBAR_FORMS[self.ubar_form],
                     extraction_yaw=EXTRACTION_YAW[self.extraction_yaw], **model_values(plant))
 
+    def switching_gain(self, loop: str) -> tuple:
+        """What a reaching term adds to loop ``loop``'s gain k per axis (none here; the SMC
+        baseline's kappa/eps)."""
+        return (0.0, 0.0, 0.0)
+
+    def modes(self, plant: PlantParams, reference=None) -> list:
+        """The loop's modes (:func:`~quadload.controllers.modes.paper_modes`)."""
+        from .modes import paper_modes
+
+        return paper_modes(self, plant, reference)
+
     def initial_state(self, q0, qd0, plant: PlantParams, m_l0: float) -> np.ndarray:
         """States at t = 0: estimates zero, ``m_hat0``, command filter at rest at 0."""
         xc = np.zeros(len(PAPER_STATES))

@@ -76,6 +76,13 @@ class Controller:
     def initial_state(self, q0, qd0, plant: PlantParams, m_l0: float) -> np.ndarray:
         return np.zeros(self.n_states)
 
+    def modes(self, plant: PlantParams, reference=None) -> list:
+        """The closed-loop modes this controller adds, ``[(description, eigenvalue), ...]``:
+        the pre-run check (:func:`quadload.checks.rk4_step_limit`) refuses a step that would
+        make one of them (or the payload swing) unstable under RK4. None by default; the
+        built-ins declare theirs (:func:`quadload.controllers.modes.paper_modes`)."""
+        return []
+
     def check(self, plant: PlantParams, reference, q0=None, qd0=None) -> None:
         """Evaluate the law once at t = 0 and raise :class:`ControllerError` (one line naming the
         controller, what is wrong and what the interface expects) if it fails."""

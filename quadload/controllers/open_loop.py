@@ -60,6 +60,10 @@ class OpenLoop(_Validated, Controller):
     def initial_state(self, q0, qd0, plant, m_l0) -> np.ndarray:
         return np.zeros(0)
 
+    def modes(self, plant, reference=None) -> list:
+        """No feedback, so no modes of its own (the plant's swing is the check's)."""
+        return []
+
 
 @kernel
 def open_loop_law(t, s, ref, P, ds, aux):

@@ -56,6 +56,13 @@ class SlidingMode(_PaperParams, Controller):
     def label(self) -> str:
         return "smc"
 
+    def switching_gain(self, loop: str) -> tuple:
+        """kappa/eps of the boundary layer: the reaching term's slope inside it, added to the
+        loop gain k."""
+        kap, eps = ((self.smc_kappa1, self.smc_eps1) if loop == "position"
+                    else (self.smc_kappa2, self.smc_eps2))
+        return tuple(k / eps for k in kap)
+
     def pack(self, plant: PlantParams) -> np.ndarray:
         """Packed parameters (``SMC_LAYOUT``) read by :func:`smc_law`."""
         return SMC_LAYOUT.pack(kind=BUILTIN_KINDS["smc"], kappa1=self.smc_kappa1,

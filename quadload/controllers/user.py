@@ -113,6 +113,11 @@ class NumbaController(Controller):
         ``initial_state(q0, qd0, plant, m_l0, params) -> array (n_states,)``; default zeros.
     name : str, optional
         Its label in results (default the function's name).
+    modes : callable, optional
+        ``modes(plant, reference, params) -> [(description, eigenvalue), ...]``: the
+        closed-loop modes the law adds (e.g. its error dynamics), so that the pre-run check
+        refuses a step ``dt`` RK4 cannot integrate them at, naming the mode; default none (then
+        only the payload swing is checked).
 
     Example
     -------
@@ -120,7 +125,7 @@ class NumbaController(Controller):
     """
 
     def __init__(self, law, *, params=None, states=(), diagnostics=None, initial_state=None,
-                 name=None):
+                 name=None, modes=None):
         self.py_law = getattr(law, "py_func", law)
         self.label = str(name or getattr(self.py_law, "__name__", "user_controller"))
         if not callable(self.py_law):
@@ -151,12 +156,17 @@ class NumbaController(Controller):
         self.params = params
         self.layout = param_layout(type(params) if params is not None else None)
         self._init = initial_state
+        self._modes = modes
         if HAVE_NUMBA:
             # inlined into the simulator's right-hand side (as the built-ins are): no call
             # boundary, so no reference counting of the six arrays per evaluation
             self.kernel = numba.njit(error_model="numpy", inline="always")(self.py_law)
         else:  # pragma: no cover
             self.kernel = self.py_law
+
+    def modes(self, plant, reference=None) -> list:
+        """The modes the user declared (see ``modes`` above); none by default."""
+        return list(self._modes(plant, reference, self.params)) if self._modes else []
 
     def with_params(self, **changes) -> "NumbaController":
         """The same controller with parameter fields changed (the kernel is shared)."""
