@@ -49,6 +49,7 @@ import numpy as np
 from scipy import linalg
 
 from quadload.params import PlantParams, WindParams
+from quadload.wind import van_loan
 
 __all__ = ["wind_rate_moments", "mean_square_bound", "smoothed_rate_bound", "rate_sup_samples",
            "peak_to_peak_axis", "peak_to_peak_bound", "level_system", "dt_free_summary",
@@ -162,14 +163,7 @@ def mean_square_bound(gains, wind: WindParams, plant: PlantParams, m: float,
 def _exact_discretisation(A, Bn, h):
     """(Ad, Ld) of ``dx = A x dt + B_n dW`` over a step h (Van Loan): x_{k+1} = Ad x_k +
     Ld n_k, n_k standard normal."""
-    k = A.shape[0]
-    M = np.zeros((2 * k, 2 * k))
-    M[:k, :k] = -A
-    M[:k, k:] = Bn @ Bn.T
-    M[k:, k:] = A.T
-    F = linalg.expm(M * h)
-    Ad = F[k:, k:].T
-    Qd = Ad @ F[:k, k:]
+    Ad, Qd = van_loan(A, Bn @ Bn.T, h)
     lam, vec = np.linalg.eigh(0.5 * (Qd + Qd.T))
     return Ad, vec * np.sqrt(np.clip(lam, 0, None))
 

@@ -335,14 +335,21 @@ def text_lines(data) -> list:
     lines += table_lines(data) + ["", "Verdicts:"] + claim_lines(data) + [""]
     for n, r in data["readings"].items():
         lines.append(f"Why it differs, reading {n}:")
-        lines += [f"  Table 4 {w}" for w in r["why"]["table4"].values()]
-        for c in r["claims"]:
-            lines.append(f"  [{c['id']}] {_mark(c['holds'])}: {c['evidence']}")
-            if c.get("correction"):
-                lines.append(f"      correction: {c['correction']}")
-            if c["why"]:
-                lines.append(f"      why: {c['why']}")
-        lines.append("")
+        lines += ["  " + ln for ln in why_lines(r)] + [""]
+    return lines
+
+
+def why_lines(reading) -> list:
+    """Why one reading's Table 4 rows and verdicts differ from the paper's: a line per row,
+    then per claim its verdict with the evidence, the correction and the reason (terminal and
+    report)."""
+    lines = [f"Table 4 {w}" for w in reading["why"]["table4"].values()]
+    for c in reading["claims"]:
+        lines.append(f"[{c['id']}] {_mark(c['holds'])}: {c['evidence']}")
+        if c.get("correction"):
+            lines.append(f"[{c['id']}] correction: {c['correction']}")
+        if c["why"]:
+            lines.append(f"[{c['id']}] why it differs: {c['why']}")
     return lines
 
 

@@ -42,6 +42,7 @@ __all__ = [
     "COMPONENTS",
     "PSD_CONVENTION",
     "altitude_used",
+    "van_loan",
     "turbulence_intensities",
     "turbulence_scales",
     "spectra",
@@ -374,6 +375,37 @@ def _sqrtm_psd(Q):
     return vec * np.sqrt(np.clip(lam, 0.0, None))
 
 
+def van_loan(A, Qc, h: float) -> tuple:
+    """Exact discretisation of ``dx = A x dt + dw``, ``E[dw dw^T] = Qc dt``, over a step ``h``
+    (Van Loan, 1978): ``x_{k+1} = Ad x_k + w_k`` with ``Cov(w_k) = Qd``.
+
+    Parameters
+    ----------
+    A, Qc : ndarray (n, n)
+    h : float
+        Step [s].
+
+    Returns
+    -------
+    (Ad, Qd) : ndarray (n, n)
+        ``Ad = exp(A h)``, ``Qd = int_0^h exp(A s) Qc exp(A^T s) ds``.
+
+    Example
+    -------
+    >>> Ad, Qd = van_loan(np.array([[-1.0]]), np.array([[2.0]]), 0.5)
+    >>> round(float(Ad[0, 0]), 6), round(float(Qd[0, 0]), 6)  # e^-0.5, 1 - e^-1
+    (0.606531, 0.632121)
+    """
+    n = A.shape[0]
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n] = -A
+    M[:n, n:] = Qc
+    M[n:, n:] = A.T
+    F = linalg.expm(M * h)
+    Ad = F[n:, n:].T
+    return Ad, Ad @ F[:n, n:]
+
+
 def discretise(wind: WindParams, dt: float, form: str | None = None) -> DiscreteWind:
     """Exact (Van Loan) discretisation of the Dryden filters, not Euler.
 
@@ -390,15 +422,8 @@ def discretise(wind: WindParams, dt: float, form: str | None = None) -> Discrete
     """
     dt = check_positive("dt", dt)
     A, B, C = _combined_state_space(wind, form)
-    n = A.shape[0]
     Qc = 2.0 * math.pi * (B @ B.T)  # white noise of two-sided density 1 has covariance 2 pi delta
-    M = np.zeros((2 * n, 2 * n))
-    M[:n, :n] = -A
-    M[:n, n:] = Qc
-    M[n:, n:] = A.T
-    F = linalg.expm(M * dt)
-    Ad = F[n:, n:].T
-    Qd = Ad @ F[:n, n:]
+    Ad, Qd = van_loan(A, Qc, dt)
     P = linalg.solve_continuous_lyapunov(A, -Qc)
     y_mean = np.zeros(WIND_OUTPUT_LAYOUT.size)
     y_mean[WIND_OUTPUT_LAYOUT.at.u] = wind.mean_wind

@@ -16,6 +16,7 @@ Example
 from __future__ import annotations
 
 from ..claims import AXES
+from ..reproduce import why_lines
 from .blocks import cell, chapter, heading, items, m, paragraph, table, verdict_cell
 
 __all__ = ["chapter_reproduction", "reading_cell", "seeds_text"]
@@ -108,14 +109,7 @@ def chapter_reproduction(r):
               size=7),
     ]
     for n, rd in data["readings"].items():
-        lines = [f"Table 4 {w}" for w in rd["why"]["table4"].values()]
-        for c in rd["claims"]:
-            lines.append(f"[{c['id']}] {c['holds'].upper()}: {c['evidence']}")
-            if c.get("correction"):
-                lines.append(f"[{c['id']}] correction: {c['correction']}")
-            if c["why"]:
-                lines.append(f"[{c['id']}] why it differs: {c['why']}")
-        blocks += [heading(f"Why it differs, reading {n}"), items(lines)]
+        blocks += [heading(f"Why it differs, reading {n}"), items(why_lines(rd))]
         if rd["assumptions"]:
             blocks.append(paragraph(f"Assumptions of reading {n}: "
                                     + "; ".join(rd["assumptions"]) + "."))
