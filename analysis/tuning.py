@@ -278,15 +278,21 @@ def _diagnose_infeasible(rows, terms, n):
     kinds = sorted({l.split("(")[-1].rstrip(")") for l in lab})
     for kind in kinds:
         keep = [r for r in rows if not r[2].endswith(f"({kind})")]
-        x = cp.Variable(n)
-        G = np.array([r[0] for r in keep])
-        h = np.array([r[1] for r in keep])
-        p = cp.Problem(cp.Minimize(0), [G @ x <= h])
-        with _quiet_stdout():
-            p.solve(solver=cp.HIGHS, output_flag=False)
-        if p.status == "optimal":
+        if _feasibility(keep, n) == "optimal":
             msgs.append(f"the '{kind}' constraints cannot all hold with the others")
     return msgs or ["the constraints are jointly infeasible"]
+
+
+def _feasibility(rows, n: int) -> str:
+    """cvxpy status of the LP feasibility problem ``G x <= h`` over the constraint ``rows``
+    (each ``(g, h, label)``) in ``n`` variables."""
+    x = cp.Variable(n)
+    G = np.array([r[0] for r in rows])
+    h = np.array([r[1] for r in rows])
+    p = cp.Problem(cp.Minimize(0), [G @ x <= h])
+    with _quiet_stdout():
+        p.solve(solver=cp.HIGHS, output_flag=False)
+    return p.status
 
 
 def _secondary(rows, terms, n, beta0, beta1, bound, lim, rel_tol=1e-9):
@@ -431,13 +437,7 @@ def _precheck(lim: Limits, plant: PlantParams) -> None:
     on K or E); raises :class:`InfeasibleLimits` naming the conflicting constraints."""
     names, rows, terms = _constraints(lim, theorem_M(plant, lim.m_l_M), 1.0)
     n = len(names)
-    x = cp.Variable(n)
-    G = np.array([r[0] for r in rows])
-    h = np.array([r[1] for r in rows])
-    p = cp.Problem(cp.Minimize(0), [G @ x <= h])
-    with _quiet_stdout():
-        p.solve(solver=cp.HIGHS, output_flag=False)
-    if p.status in ("infeasible", "infeasible_inaccurate"):
+    if _feasibility(rows, n) in ("infeasible", "infeasible_inaccurate"):
         raise InfeasibleLimits("no gains satisfy Theorem 1 within the limits: "
                                + "; ".join(_diagnose_infeasible(rows, terms, n)))
 
