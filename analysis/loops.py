@@ -19,8 +19,9 @@ import control
 import numpy as np
 from scipy import optimize
 
+from quadload._layout import Layout
 from quadload.controllers import Controller, to_iosys
-from quadload.dynamics import N_PLANT_STATES, forward_dynamics
+from quadload.dynamics import N_PLANT_STATES, STATE_LAYOUT, forward_dynamics
 from quadload.params import Gains, PlantParams
 from quadload.simulate import THRUST_MODELS, applied_thrust, rhs_for
 from quadload.trajectory import REF_SIZE, Helix, MassSchedule
@@ -34,6 +35,12 @@ Q_NAMES = ["x", "y", "z", "alpha", "beta", "phi", "theta", "psi"]
 QD_NAMES = [n + "_dot" for n in Q_NAMES]
 U_NAMES = ["U_x", "U_y", "U_z", "tau_phi", "tau_theta", "tau_psi"]
 F_NAMES = ["F_x", "F_y", "F_z", "F_alpha", "F_beta", "tau_w_phi", "tau_w_theta", "tau_w_psi"]
+#: The plant I/O system's input vector: U [N], tau [N m], the wind force F_w (Eq. 5).
+PLANT_INPUTS = Layout([("thrust", 3), ("torque", 3), ("wind_force", len(F_NAMES))])
+_IN = PLANT_INPUTS.slices
+_Q = slice(0, STATE_LAYOUT.at.x_dot)
+_QD = slice(STATE_LAYOUT.at.x_dot, N_PLANT_STATES)
+_S = STATE_LAYOUT.at
 XC_NAMES = ["m_hat", "obs_x", "obs_y", "obs_z", "obs_phi", "obs_theta", "obs_psi",
             "phi_f", "phi_f_dot", "theta_f", "theta_f_dot"]
 
@@ -50,11 +57,11 @@ def plant_iosys(plant: PlantParams, thrust_model: str = "commanded", mass_schedu
 
     def upd(t, x, u, params):
         p = plant if mass_schedule is None else plant.replace(m_l=float(mass_schedule.at(t)))
-        q, qd = x[:8], x[8:]
-        U = u[:3]
+        U = u[_IN["thrust"]]
         if body:
-            U = np.array(applied_thrust(u[0], u[1], u[2], q[5], q[6], q[7]))
-        return np.concatenate([qd, forward_dynamics(q, qd, U, u[3:6], u[6:14], p)])
+            U = np.array(applied_thrust(*U, x[_S.phi], x[_S.theta], x[_S.psi]))
+        return np.concatenate([x[_QD], forward_dynamics(x[_Q], x[_QD], U, u[_IN["torque"]],
+                                                        u[_IN["wind_force"]], p)])
 
     return control.nlsys(upd, lambda t, x, u, params: x, inputs=U_NAMES + F_NAMES,
                          outputs=Q_NAMES + QD_NAMES, states=Q_NAMES + QD_NAMES, name=name)
@@ -429,9 +436,9 @@ def _swing_mode(mode_list):
 def open_loop_hover(plant: PlantParams):
     """Open-loop plant linearised at hover (U = (m_Q + m_L) g e3): StateSpace 16 states."""
     P = plant_iosys(plant)
-    u = np.zeros(14)
-    u[2] = plant.m_total * plant.g
-    x = np.zeros(16)
+    u = np.zeros(PLANT_INPUTS.size)
+    u[_IN["thrust"].start + 2] = plant.m_total * plant.g  # U_z: hover thrust
+    x = np.zeros(N_PLANT_STATES)
     return control.linearize(P, x, u, copy_names=True)
 
 
