@@ -343,3 +343,36 @@ def test_hover_equilibrium_mass_estimate_by_mass_law(law, m_ref):
     assert x[16] == pytest.approx(expect, abs=1e-9)
     g = PLANT.g
     assert x[19] == pytest.approx(g - PLANT.m_total * g / (PLANT.m_q + expect), abs=1e-8)
+
+
+def test_body_thrust_margins_hold_when_the_loop_is_closed_through_them():
+    # every finite margin the body-thrust analysis reports, closed through the perturbation it
+    # claims to tolerate: a Pade(10) delay at 0.95x the delay margin is stable and at 1.05x
+    # unstable; gains just inside the gain margins stable, just outside unstable; the disk's
+    # gain interval (just inside) stable
+    _, (lin, Pl, Kl) = loops_summary(omega=np.logspace(-2, 3, 50), thrust_model="body",
+                                     return_systems=True)
+    checked = 0
+    for ch, name in enumerate(("U_x", "U_y", "U_z", "tau_phi", "tau_theta", "tau_psi")):
+        L = loop_transfer(Pl, Kl, ch)
+        m = margins(L)
+        if "does not reach the plant" in m.get("note", ""):  # U_x, U_y at hover (L = 0)
+            continue
+        assert _closed_loop_stable(L), name
+        if math.isfinite(m["delay_s"]):
+            for f, stable in ((0.95, True), (1.05, False)):
+                num, den = control.pade(f * m["delay_s"], 10)
+                assert _closed_loop_stable(L * control.tf(num, den)) is stable, (name, f)
+            checked += 1
+        for key, inside, outside in (("gain_lower_db", 1.05, 0.95),
+                                     ("gain_upper_db", 0.95, 1.05)):
+            if math.isfinite(m[key]):
+                k = 10 ** (m[key] / 20)
+                assert _closed_loop_stable(L * (inside * k)), (name, key)
+                assert not _closed_loop_stable(L * (outside * k)), (name, key)
+                checked += 1
+        a = m["disk"]["alpha"]
+        if a < 2:
+            for k in (0.99 * (2 + a) / (2 - a), 1.01 * (2 - a) / (2 + a)):
+                assert _closed_loop_stable(L * k), (name, k)
+    assert checked >= 4
