@@ -49,7 +49,8 @@ import numpy as np
 from scipy import linalg, optimize
 
 __all__ = ["axis_system", "lmi_ellipsoid", "reachable_peak", "lmi_check", "axis_states",
-           "accel_mismatch", "l1_peak_bound", "free_response", "lmi_envelope"]
+           "accel_mismatch", "l1_peak_bound", "free_response", "lmi_envelope",
+           "axis_certificate"]
 
 XI_AXES = ("x", "y", "z")
 ETA_AXES = ("phi", "theta", "psi")
@@ -332,7 +333,53 @@ def _rate_bounds(run, i: int, plant) -> tuple:
             np.abs(np.diff(d_eta, axis=0)).max(axis=0) / sc.dt)
 
 
-def lmi_check(run, i: int, ctrl, plant, E_xi=None, E_eta=None, W=None) -> dict:
+def axis_certificate(A, B, w_max, x, t) -> dict:
+    """The L1 peak bound (primary) and the LMI ellipsoid (cross-check) of ``x' = A x + B w``,
+    ``|w_j| <= w_max[j]``, against a logged trajectory ``x(t)`` (N, n) of that system.
+
+    ``l1_bound`` is ``max_t sum_k (|(e^(A t) x0)_k| + p_k)^2`` (:func:`l1_peak_bound`),
+    ``bound`` the LMI's ``ultimate_bound (1 + (V(0) - 1)_+ e^(-alpha t))`` over the run (without
+    inputs the Lyapunov decay of x(0)); ``l1_holds``/``lmi_holds`` ask |x(t)|^2 <= each at every
+    logged t, ``holds`` both; ``simulated_peak`` is max_t |x(t)|^2, ``reachable_peak`` the
+    reachable sup of the model under the input bounds (:func:`reachable_peak`, a lower bound of
+    every valid bound).
+    """
+    wmax = [float(v) for v in w_max]
+    cert = lmi_ellipsoid(A, B, wmax)
+    x = np.asarray(x, float)
+    t = np.asarray(t, float)
+    x2 = np.sum(x**2, axis=1)
+    peak = float(np.nanmax(x2))
+    if cert["P"] is None and cert["bound"] == 0.0:
+        # no input: x decays; Lyapunov A'P + PA = -I gives V' <= -V/lambda_max(P), so
+        # |x(t)|^2 <= (x0'P x0/lambda_min(P)) e^(-t/lambda_max(P))
+        Pl = linalg.solve_continuous_lyapunov(A.T, -np.eye(A.shape[0]))
+        lp = np.linalg.eigvalsh(Pl)
+        v0 = float(x[0] @ Pl @ x[0])
+        env = v0 / lp[0] * np.exp(-(t - t[0]) / lp[-1])
+        holds = bool(np.all(x2 <= env * (1 + 1e-6) + 1e-12))
+    elif cert["P"] is None:
+        holds, env, v0 = False, None, None
+    else:
+        env, v0 = lmi_envelope(cert, x[0], t - t[0])
+        holds = bool(np.all(x2 <= env * (1 + 1e-9) + 1e-15))
+    bound_run = float(np.max(env)) if env is not None else math.inf
+    # the per-component L1 bound (primary): |x_k(t)| <= |(e^(At) x0)_k| + p_k
+    l1 = l1_peak_bound(A, B, wmax)
+    free = np.abs(free_response(A, x[0], t - t[0]))
+    env1 = np.sum((free + np.asarray(l1["peaks"])) ** 2, axis=1)
+    l1_run = float(np.max(env1))
+    l1_holds = bool(np.all(x2 <= env1 * (1 + 1e-9) + 1e-15))
+    lmi_holds = bool(holds and peak <= bound_run * (1 + 1e-9) + 1e-12)
+    return {"bound": bound_run, "ultimate_bound": cert["bound"],
+            "l1_bound": l1_run, "l1_ultimate_bound": l1["bound"],
+            "l1_peaks": l1["peaks"], "l1_holds": l1_holds, "lmi_holds": lmi_holds,
+            "simulated_peak": peak, "holds": bool(lmi_holds and l1_holds),
+            "V0": v0, "alpha": cert["alpha"],
+            "reachable_peak": reachable_peak(A, B, wmax) if cert["P"] is not None else 0.0}
+
+
+def lmi_check(run, i: int, ctrl, plant, E_xi=None, E_eta=None, W=None, only=None) -> dict:
     """The L1 peak bound (primary) and the LMI bound (cross-check) of each axis against the
     simulated peak of the same quantity |x|^2.
 
@@ -345,7 +392,8 @@ def lmi_check(run, i: int, ctrl, plant, E_xi=None, E_eta=None, W=None) -> dict:
     ``1 + (V(0) - 1)_+ e^(-alpha t)`` (the transient of an initial state outside the ellipsoid;
     without inputs the Lyapunov decay of x(0)); ``holds`` asks |x(t)|^2 <= that at every logged
     t; ``bound`` is its largest value over the run, ``ultimate_bound`` its limit. ``holds``
-    per axis is both (``l1_holds``, ``lmi_holds``).
+    per axis is both (``l1_holds``, ``lmi_holds``). ``only``: the axes to compute (default all
+    six; :func:`analysis.swing_bounds.swing_check` computes x and y with its own model).
     """
     from quadload.simulate import STATUS
 
@@ -362,6 +410,8 @@ def lmi_check(run, i: int, ctrl, plant, E_xi=None, E_eta=None, W=None) -> dict:
     t = st["t"]
     axes = {}
     for j, ax in enumerate(XI_AXES + ETA_AXES):
+        if only is not None and ax not in only:
+            continue
         a = st["axes"][ax]
         if j < 3:
             Wj = float(np.nanmax(np.abs(a["w_m"]))) if W is None else float(W[j])
@@ -371,41 +421,8 @@ def lmi_check(run, i: int, ctrl, plant, E_xi=None, E_eta=None, W=None) -> dict:
             jj = j - 3
             A, B = axis_system(g.c2[jj], g.k2[jj], g.k4[jj], False)
             wmax = [float(E_eta[jj])]
-        cert = lmi_ellipsoid(A, B, wmax)
-        x = a["x"]
-        x2 = np.sum(x**2, axis=1)
-        peak = float(np.nanmax(x2))
-        if cert["P"] is None and cert["bound"] == 0.0:
-            # no input: x decays; Lyapunov A'P + PA = -I gives V' <= -V/lambda_max(P), so
-            # |x(t)|^2 <= (x0'P x0/lambda_min(P)) e^(-t/lambda_max(P))
-            Pl = linalg.solve_continuous_lyapunov(A.T, -np.eye(3))
-            lp = np.linalg.eigvalsh(Pl)
-            v0 = float(x[0] @ Pl @ x[0])
-            env = v0 / lp[0] * np.exp(-(t - t[0]) / lp[-1])
-            holds = bool(np.all(x2 <= env * (1 + 1e-6) + 1e-12))
-        elif cert["P"] is None:
-            holds, env, v0 = False, None, None
-        else:
-            env, v0 = lmi_envelope(cert, x[0], t - t[0])
-            holds = bool(np.all(x2 <= env * (1 + 1e-9) + 1e-15))
-        bound_run = float(np.max(env)) if env is not None else math.inf
-        # the per-component L1 bound (primary): |x_k(t)| <= |(e^(At) x0)_k| + p_k
-        l1 = l1_peak_bound(A, B, wmax)
-        free = np.abs(free_response(A, x[0], t - t[0]))
-        env1 = np.sum((free + np.asarray(l1["peaks"])) ** 2, axis=1)
-        l1_run = float(np.max(env1))
-        l1_holds = bool(np.all(x2 <= env1 * (1 + 1e-9) + 1e-15))
-        axes[ax] = {"bound": bound_run, "ultimate_bound": cert["bound"],
-                    "l1_bound": l1_run, "l1_ultimate_bound": l1["bound"],
-                    "l1_peaks": l1["peaks"], "l1_holds": l1_holds, "lmi_holds": None,
-                    "simulated_peak": peak,
-                    "holds": bool(holds and peak <= bound_run * (1 + 1e-9) + 1e-12),
-                    "inputs": {"d_dot_max": wmax[0], **({"w_m_max": wmax[1]} if j < 3 else {})},
-                    "V0": v0, "alpha": cert["alpha"],
-                    "reachable_peak": reachable_peak(A, B, wmax) if cert["P"] is not None
-                    else 0.0}
-        axes[ax]["lmi_holds"] = axes[ax]["holds"]
-        axes[ax]["holds"] = bool(axes[ax]["holds"] and l1_holds)
+        axes[ax] = axis_certificate(A, B, wmax, a["x"], t)
+        axes[ax]["inputs"] = {"d_dot_max": wmax[0], **({"w_m_max": wmax[1]} if j < 3 else {})}
     tm = run.result.meta.get("thrust_model", getattr(run.scenario, "thrust_model", "commanded"))
     from .lyapunov import assumption4
 

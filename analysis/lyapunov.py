@@ -563,8 +563,15 @@ def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | Non
         from .bounds import lmi_check
         from .dtfree import dt_free_summary
 
-        out["lmi"] = lmi_check(run, idx, ctrl, plant)
-        out["dt_free"] = dt_free_summary(run, idx, ctrl, plant)
+        if ctrl.law == "swing_damping":  # its swing feedback is in the x/y error model
+            from .swing_bounds import swing_check
+
+            out["lmi"] = swing_check(run, idx, ctrl, plant)
+            out["dt_free"] = {"not_applicable": "the dt-free bounds use issue 11's axis model, "
+                                                "which has no swing feedback (Eq. S1)"}
+        else:
+            out["lmi"] = lmi_check(run, idx, ctrl, plant)
+            out["dt_free"] = dt_free_summary(run, idx, ctrl, plant)
     return out
 
 

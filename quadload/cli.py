@@ -292,6 +292,8 @@ def cmd_theorem(args) -> int:
         scenario = load_scenario(args.config)  # validated before any run starts
     else:
         scenario = args.scenario
+    if args.controller is not None:
+        scenario = _theorem_scenario(scenario, args.controller)  # checked before any run
     if args.strict:
         # the conditions depend on the gains and the payloads only: refuse before any run
         from analysis.lyapunov import _scenario_of, conditions
@@ -307,7 +309,8 @@ def cmd_theorem(args) -> int:
                   f"{c['value']:.6g}, threshold {c['threshold']:.6g}"
                   + (f" (and {len(bad) - 1} more)" if len(bad) > 1 else ""), file=sys.stderr)
             return 1
-    out = theorem_summary(gains=gains, scenario=scenario, t_final=args.t_final, lmi=True)
+    out = theorem_summary(gains=gains, scenario=scenario, t_final=args.t_final, lmi=True,
+                          controller=args.controller)
     if args.json:
         emit_json(out)
     else:
@@ -315,6 +318,23 @@ def cmd_theorem(args) -> int:
 
         print_summary(out)
     return 1 if (args.strict and not out["satisfied"]) else 0
+
+
+def _theorem_scenario(scenario, name: str):
+    """The scenario of ``quadload theorem`` with controller ``name`` (a built-in of the paper's
+    structure: gains, observers and mass law) added when it does not fly there."""
+    from analysis.lyapunov import _scenario_of
+    from quadload.controllers import make_controller
+
+    sc, _ = _scenario_of(scenario)
+    if name in sc.controllers:
+        return sc
+    ctrl = make_controller(name)
+    if not hasattr(ctrl, "ubar_form"):
+        raise ValueError(f"controller={name!r} has no Theorem 1 structure (gains, observers, "
+                         "mass law); valid: the paper's law and its variants (designed, ado, "
+                         "adoa, smc, swing_damping, ...)")
+    return sc.with_overrides(controllers={**sc.controllers, name: ctrl})
 
 
 def cmd_tune(args) -> int:
@@ -680,6 +700,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="built-in scenario whose run is checked (default 3)")
     th_src.add_argument("--config", default=None,
                         help="scenario TOML file whose run is checked (instead of --scenario)")
+    th.add_argument("--controller", default=None,
+                    help="controller whose run is checked (default the scenario's designed); "
+                         "swing_damping gets the bound with its swing feedback in the error "
+                         "model (analysis/swing_bounds.py)")
     th.add_argument("--t-final", type=_positive_float("t_final"), default=None,
                     help="shorten the run [s]")
     th.add_argument("--strict", action="store_true",
