@@ -7,28 +7,33 @@ Notation of :mod:`analysis.bounds` (corrected model of issue 11): ``e1 = xi_d - 
 ``e2 = e1' + c1 e1``, ``d_tilde = d - d_hat`` and the mass input ``w_m = m_tilde phi/m +
 m_L l (a_t - a_c)/m`` (mass error and payload-acceleration mismatch, recomputed from the log by
 :func:`analysis.bounds.axis_states`). ``sigma`` is the swing angle that moves the payload along
-the axis (beta on x, alpha on y, Eq. 1), ``sigma_r`` the controller's reference swing (the
-quasi-static swing of the reference acceleration, zero at hover). The law (S1) adds
-``u_s = -(k_angle (sigma - sigma_r) + k_rate sigma_dot)`` to the acceleration feedforward
+the axis (beta on x, alpha on y, Eq. 1), ``sigma_r`` and ``rho`` the controller's reference
+swing and reference swing rate (Eq. S1', :func:`quadload.controllers.swing_damping.
+reference_swing`; zero at hover). The law (S1) adds
+``u_s = -(k_angle (sigma - sigma_r) + k_rate (sigma_dot - rho))`` to the acceleration feedforward
 xi_d_ddot of Eq. (18); the plant's acceleration then carries u_s and the observer's model
 acceleration carries it too, so it cancels in ``d_tilde'`` and enters ``e2'`` with the sign
 of ``-xi_ddot``. With the state ``x = (e1, e2, d_tilde, s1, s2)``, ``s1 = sigma - sigma_r``,
-``s2 = sigma_dot``::
+``s2 = sigma_dot - rho``::
 
     e1'      = -c1 e1 + e2                                                          (S7)
     e2'      = -e1 - k1 e2 - d_tilde + k_angle s1 + k_rate s2 + w_m                 (S8)
     d_tilde' = -k3 d_tilde + d_dot + k3 w_m                                         (S9)
-    s1'      = s2 - r,                  r = sigma_r'  (the reference swing's rate)  (S10)
+    s1'      = s2 - r,                  r = sigma_r' - rho                          (S10)
     l s2'    = -g s1 + e1'' + w_s,      e1'' = e2' - c1 e2 + c1^2 e1                (S11)
 
 (S7)-(S9) are issue 11's axis model plus the swing feedback in (S8). (S10) is the definition of
-s1. (S11) is the linearised pendulum ``l sigma'' + g sigma = -xi''`` (Eq. 5 at small swing,
-the cable tension m_L g: it reproduces Eq. (S2) of :mod:`analysis.swing`) written in the error
-coordinates with ``xi'' = xi_d'' - e1''`` and ``g sigma_r = -xi_d''`` (the quasi-static swing);
-everything the linearisation leaves out (the swing's nonlinearity, the wind force on the
-payload, the difference between the quasi-static sigma_r and the exact one) is the residual
+s1 (r: how far the law's rate reference is from the true rate of its reference swing; with the
+quasi-static reference rho = 0 and r is the reference swing's whole rate). (S11) is the
+linearised pendulum ``l sigma'' + g sigma = -xi''`` (Eq. 5 at small swing, the cable tension
+m_L g: it reproduces Eq. (S2) of :mod:`analysis.swing`) written in the error
+coordinates with ``xi'' = xi_d'' - e1''`` and ``g sigma_r + l rho' = -xi_d''`` (the reference
+swing solves the linear pendulum: exact in the linear model for the conical reference on the
+helix, approximate for the quasi-static one); everything the linearisation leaves out (the
+swing's nonlinearity, the wind force on the payload, the reference swing's model error) is the
+residual
 
-    w_s = l sigma'' + g s1 - e1''                                                   (S12)
+    w_s = l sigma'' - l rho' + g s1 - e1''                                          (S12)
 
 recomputed exactly from the log (sigma'' and xi'' from Eq. (5)/(6) with the logged q, qd, U,
 F_w, :func:`quadload.dynamics.plant_accel`). So ``x' = A x + B w`` with ``w = (d_dot, w_m, r,
@@ -36,7 +41,9 @@ w_s)`` is an identity along a run, not an approximation; the cable's pull on the
 w_m (through a_t - a_c), as in issue 11. The bounds of :mod:`analysis.bounds` then apply
 verbatim (:func:`analysis.bounds.axis_certificate`): for ``|w_j| <= w_j,max``,
 ``|x_k(t)| <= |(e^(A t) x0)_k| + sum_j w_j,max ||e_k' e^(A t) b_j||_1`` (the L1 bound, exact
-per component), and the LMI ellipsoid as a cross-check.
+per component), and the LMI ellipsoid as a cross-check. With the conical reference on the helix
+r and w_s are small (the reference swing is the pendulum's periodic solution), with the
+quasi-static one they carry the fought swing: the bound shows the difference.
 
 The swing block of A has stiffness ``(g - k_angle)/l`` and damping ``-k_rate/l`` (with the
 design's negative gains): A is Hurwitz for every l > 0 when ``k_angle < g`` and
@@ -70,7 +77,7 @@ def swing_axis_system(c1: float, k1: float, k3: float, k_angle: float, k_rate: f
                       l: float, g: float = 9.81):
     """(A, B) of the horizontal-axis error model (S7)-(S11) with the swing feedback.
 
-    State ``(e1, e2, d_tilde, sigma - sigma_r, sigma_dot)``; inputs ``(d_dot, w_m, r, w_s)``
+    State ``(e1, e2, d_tilde, sigma - sigma_r, sigma_dot - rho)``; inputs ``(d_dot, w_m, r, w_s)``
     (:data:`INPUTS`).
 
     Parameters
@@ -108,15 +115,13 @@ def swing_axis_system(c1: float, k1: float, k3: float, k_angle: float, k_rate: f
     return A, B
 
 
-def _reference_swing(reference, t, g):
-    """(beta_r, alpha_r) (N,) of the controller (:func:`~quadload.controllers.swing_damping.
-    swing_correction`) at times t."""
-    from quadload.trajectory import REF_LAYOUT
+def _reference_swing(reference, t, P):
+    """(beta_r, alpha_r, rate_x, rate_y), each (N,), of the controller's Eq. (S1') at times t
+    (:func:`quadload.controllers.swing_damping.reference_swing`, its Python function)."""
+    from quadload.controllers.swing_damping import reference_swing
 
-    a = reference.evaluate(t)[..., REF_LAYOUT["xi_d_ddot"]]
-    nz = a[..., 2] + g
-    nrm = np.sqrt(a[..., 0] ** 2 + a[..., 1] ** 2 + nz**2)
-    return np.arcsin(-a[..., 0] / nrm), np.arctan2(-a[..., 1], nz)
+    refs = reference.evaluate(np.asarray(t, float))
+    return np.array([reference_swing.py_func(r, P) for r in refs]).T
 
 
 def swing_axis_states(res, i: int, plant, ctrl, reference) -> dict:
@@ -133,7 +138,7 @@ def swing_axis_states(res, i: int, plant, ctrl, reference) -> dict:
     ctrl : SwingDamping
         The run's controller (its swing gains and the paper's gains).
     reference : Helix
-        The run's reference (sigma_r and its rate are recomputed from it; r by central
+        The run's reference (sigma_r and rho are recomputed from it, their rates by central
         differences with a 1e-5 s step).
 
     Returns
@@ -144,6 +149,7 @@ def swing_axis_states(res, i: int, plant, ctrl, reference) -> dict:
     from quadload.dynamics import plant_accel
     from quadload.trajectory import REF_LAYOUT
 
+    P = ctrl.pack(plant)
     base = axis_states(res, i, plant, ctrl)
     rows = res.valid_rows(i)
     s = lambda n: res.series(n)[i, :rows]  # noqa: E731
@@ -156,8 +162,8 @@ def swing_axis_states(res, i: int, plant, ctrl, reference) -> dict:
         fw[:, 2], fw[:, 3], fw[:, 4], plant.m_q, m_l, l, g)
     a_ref = reference.evaluate(t)[:, REF_LAYOUT["xi_d_ddot"]]
     h = 1e-5
-    sig_r = _reference_swing(reference, t, g)
-    sig_p, sig_m = _reference_swing(reference, t + h, g), _reference_swing(reference, t - h, g)
+    sig_r = _reference_swing(reference, t, P)
+    sig_p, sig_m = _reference_swing(reference, t + h, P), _reference_swing(reference, t - h, P)
     gn = ctrl.gains
     out = {}
     for ax, (j, qi) in _SWING_AXES.items():
@@ -167,10 +173,12 @@ def swing_axis_states(res, i: int, plant, ctrl, reference) -> dict:
         e1dd = a_ref[:, j] - (xdd, ydd)[j]
         A, B = swing_axis_system(gn.c1[j], gn.k1[j], gn.k3[j], gn.swing_angle[j],
                                  gn.swing_rate[j], l, g)
-        out[ax] = {"x": np.column_stack([base["axes"][ax]["x"], s1, sigd]),
+        rho = sig_r[2 + j]
+        rho_dot = (sig_p[2 + j] - sig_m[2 + j]) / (2 * h)
+        out[ax] = {"x": np.column_stack([base["axes"][ax]["x"], s1, sigd - rho]),
                    "w_m": base["axes"][ax]["w_m"],
-                   "r": (sig_p[j] - sig_m[j]) / (2 * h),
-                   "w_s": l * sigdd + g * s1 - e1dd, "A": A, "B": B}
+                   "r": (sig_p[j] - sig_m[j]) / (2 * h) - rho,
+                   "w_s": l * sigdd - l * rho_dot + g * s1 - e1dd, "A": A, "B": B}
     return {"t": t, "axes": out}
 
 
@@ -212,9 +220,9 @@ def swing_check(run, i: int, ctrl, plant) -> dict:
         axes[ax] = c
     out["axes"] = {**axes, **out["axes"]}
     out["holds"] = all(v["holds"] for v in out["axes"].values())
-    out["model"] = ("x, y: (e1, e2, d_tilde, sigma - sigma_r, sigma_dot), Eq. (S7)-(S11) of "
+    out["model"] = ("x, y: (e1, e2, d_tilde, sigma - sigma_r, sigma_dot - rho), Eq. (S7)-(S11) of "
                     "analysis/swing_bounds.py (swing feedback in the loop; inputs d_dot, w_m, "
-                    "r = sigma_r', w_s); z, phi, theta, psi: issue 11's (e1, e2, d_tilde)")
-    out["quantity"] = ("x, y: |(e1, e2, d_tilde, sigma - sigma_r, sigma_dot)|^2; z and "
+                    "r = sigma_r' - rho, w_s); z, phi, theta, psi: issue 11's (e1, e2, d_tilde)")
+    out["quantity"] = ("x, y: |(e1, e2, d_tilde, sigma - sigma_r, sigma_dot - rho)|^2; z and "
                        "attitude: |(e1, e2, d_tilde)|^2")
     return out

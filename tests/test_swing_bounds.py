@@ -17,9 +17,10 @@ from quadload.trajectory import MassSchedule
 G = Gains()
 
 
-def _run(m_l=1.5, l=1.5, m_hat0=0.5, wind=None, seed=3, t_final=6.0, log_every=1):
+def _run(m_l=1.5, l=1.5, m_hat0=0.5, wind=None, seed=3, t_final=6.0, log_every=1,
+         swing_reference="conical"):
     sc = builtin_scenario(1)
-    ctrl = make_controller("swing_damping", m_hat0=m_hat0)
+    ctrl = make_controller("swing_damping", m_hat0=m_hat0, swing_reference=swing_reference)
     sc = sc.with_overrides(controllers={"c": ctrl}, plant=PlantParams(m_l=m_l, l=l),
                            mass_schedule=MassSchedule(times=[0.0], masses=[m_l]), wind=wind,
                            seed=seed, t_final=t_final, log_every=log_every,
@@ -27,16 +28,19 @@ def _run(m_l=1.5, l=1.5, m_hat0=0.5, wind=None, seed=3, t_final=6.0, log_every=1
     return run_scenario(sc), ctrl
 
 
-@pytest.fixture(scope="module")
-def helix_run():
-    return _run()
+@pytest.fixture(scope="module", params=["conical", "quasi_static"])
+def helix_run(request):
+    return _run(swing_reference=request.param)
 
 
 def test_error_model_with_swing_feedback_is_an_identity_along_a_run(helix_run):
     # d x/dt of the logged states (central differences, dt = 1 ms) against A x + B w with the
     # recomputed inputs: every row within 1e-4 of its scale. Without the swing feedback in
     # (S8) (issue 11's model) the e2 row misses by more than 10 %: the test fails on a model
-    # that forgets the law's extra term, or gets its sign wrong.
+    # that forgets the law's extra term, or gets its sign wrong. Reference models: the conical
+    # swing is the pendulum's periodic solution on the helix, so its rate reference matches
+    # the true rate of its swing (r ~ 0); the quasi-static one has no rate (r = its rate,
+    # ~ w^2 r_helix/g = 0.1 rad/s).
     run, ctrl = helix_run
     r = run.result
     st = swing_axis_states(r, 0, run.scenario.plant, ctrl, run.scenario.reference)
@@ -53,7 +57,10 @@ def test_error_model_with_swing_feedback_is_an_identity_along_a_run(helix_run):
         A0[1, 3:] = 0.0  # no swing feedback in e2'
         old = (x @ A0.T + w @ a["B"].T)[s]
         assert np.abs(rate - old)[:, 1].max() > 0.1 * scale[1], ax
-        assert np.abs(a["r"]).max() > 0.05  # the helix's reference swing turns at ~0.1 rad/s
+        if ctrl.swing_reference == "conical":
+            assert np.abs(a["r"]).max() < 2e-3, ax
+        else:
+            assert 0.09 < np.abs(a["r"]).max() < 0.11, ax
 
 
 @pytest.mark.parametrize("m_l,l", [(0.2, 0.5), (0.2, 2.0), (2.5, 0.5), (2.5, 2.0)])
