@@ -2,7 +2,11 @@
 
 Run ``i`` of a study with base seed ``s`` is fully determined by ``(s, i)``: its wind seed is
 ``s + i``, and its payload and gain perturbations are drawn from
-``default_rng([s, i, 1])`` and ``default_rng([s, i, 2])``. So a result does not depend on the
+``default_rng([s, i, 1])`` and ``default_rng([s, i, 2])``; the physical draws of ``payload``,
+``cable`` and ``w20`` (m_L, l, W20 uniform on their ranges, always drawn in that order, so a
+draw does not depend on which of them are varied) from ``default_rng([s, i, 3])``. Two studies
+with the same seed and ranges fly the same draws whatever their controller: that is how two
+controllers are compared. So a result does not depend on the
 chunking, the number of workers or the executor, and any run can be replayed from its index.
 
 Runs are executed in chunks (one compiled batch per chunk, parallel over the machine's cores
@@ -25,7 +29,9 @@ from quadload.simulate import METRICS, N_METRICS, STATUS, simulate
 
 __all__ = ["Study", "run_chunk", "run_study", "statistics", "montecarlo_cli", "print_summary"]
 
-VARY = ("wind", "mass", "gains")
+VARY = ("wind", "mass", "gains", "payload", "cable", "w20")
+#: vary entries that change the plant or the wind of a run (one simulated batch per draw)
+PHYSICAL = ("payload", "cable", "w20")
 
 
 @dataclass(frozen=True)
@@ -41,9 +47,13 @@ class Study:
     runs : int
         Number of runs.
     vary : tuple of str
-        Subset of ("wind", "mass", "gains"): wind seeds (else all runs use ``seed``), payload
-        masses scaled by ``U(1 - mass_spread, 1 + mass_spread)``, gains scaled one by one by
-        ``exp(N(0, gains_spread))``.
+        Subset of ("wind", "mass", "gains", "payload", "cable", "w20"): wind seeds (else all
+        runs use ``seed``), payload masses scaled by ``U(1 - mass_spread, 1 + mass_spread)``,
+        gains scaled one by one by ``exp(N(0, gains_spread))``; ``payload``: a constant payload
+        ``m_L ~ U(m_l_range)`` instead of the scenario's schedule (the controller's initial
+        mass estimate follows it unless the controller fixes one); ``cable``: the cable length
+        ``l ~ U(l_range)`` of the plant (and of the controller's model); ``w20``: the Dryden
+        intensity ``W20 ~ U(w20_range)`` (the scenario's other wind settings kept).
     seed : int
         Base seed.
     t_final : float or None
@@ -53,6 +63,9 @@ class Study:
     config : str or None
         A scenario TOML file (``quadload scenario --config``) used instead of the built-in
         ``scenario``; its controllers may be users' (``module:object``).
+    m_l_range, l_range, w20_range : (float, float)
+        Ranges of the ``payload`` [kg], ``cable`` [m] and ``w20`` [m/s] draws. Defaults: the
+        issue's (0.2, 2.5) kg, (0.5, 2.0) m, (5, 15) m/s.
     """
 
     scenario: int = 3
@@ -65,8 +78,21 @@ class Study:
     gains_spread: float = 0.2
     window: tuple | None = None
     config: str | None = None
+    m_l_range: tuple = (0.2, 2.5)
+    l_range: tuple = (0.5, 2.0)
+    w20_range: tuple = (5.0, 15.0)
 
     def __post_init__(self):
+        for name, lo_ok in (("m_l_range", 0.0), ("l_range", 0.0), ("w20_range", 0.0)):
+            v = getattr(self, name)
+            try:
+                lo, hi = (float(x) for x in v)
+            except (TypeError, ValueError):
+                raise ValueError(f"{name}={v!r} must be two numbers [low, high]") from None
+            if not (lo_ok < lo <= hi < float("inf")):
+                raise ValueError(f"{name}={[lo, hi]!r} is out of range; valid: "
+                                 f"{lo_ok:g} < low <= high < inf")
+            object.__setattr__(self, name, (lo, hi))
         if self.scenario not in (1, 2, 3):
             raise ValueError(f"scenario={self.scenario!r} is not valid; valid values: [1, 2, 3]")
         if int(self.runs) != self.runs or self.runs < 1:
@@ -93,6 +119,11 @@ class Study:
             d["window"] = [float(w) for w in d["window"]]
         if d["config"] is None:
             del d["config"]  # likewise for a built-in scenario
+        for v, name in (("payload", "m_l_range"), ("cable", "l_range"), ("w20", "w20_range")):
+            if v in self.vary:
+                d[name] = [float(x) for x in d[name]]
+            else:
+                del d[name]  # a study that does not draw it has the key it always had
         return json.dumps(d, sort_keys=True)
 
     @property
@@ -121,13 +152,63 @@ NO_GAINS_NOTE = ("vary 'gains' left controller {name!r} unchanged: it has no gai
                  "user's or the open-loop controller); its runs vary only {rest}")
 
 
+def study_controller(study: Study, sc):
+    """The study's controller: the scenario's, or a registered one the scenario does not fly
+    (e.g. ``swing_damping`` on Scenario 3); ``ValueError`` naming the valid ones otherwise."""
+    if study.controller in sc.controllers:
+        return sc.controllers[study.controller]
+    from quadload.controllers import REGISTRY, make_controller
+
+    if study.controller in REGISTRY:
+        return make_controller(study.controller)
+    raise ValueError(f"controller={study.controller!r} is not in {study.scenario_label} nor "
+                     f"registered; valid: {sorted(set(sc.controllers) | set(REGISTRY))}")
+
+
+def draw(study: Study, i: int) -> tuple:
+    """(m_L [kg], l [m], W20 [m/s]) of run ``i``: ``U(m_l_range)``, ``U(l_range)``,
+    ``U(w20_range)`` from ``default_rng([seed, i, 3])``, in that order (used by the ``payload``,
+    ``cable`` and ``w20`` entries of ``vary``).
+
+    Example
+    -------
+    >>> m, l, w = draw(Study(), 0)
+    >>> 0.2 <= m <= 2.5 and 0.5 <= l <= 2.0 and 5.0 <= w <= 15.0
+    True
+    """
+    rng = np.random.default_rng([study.seed, i, 3])
+    return (float(rng.uniform(*study.m_l_range)), float(rng.uniform(*study.l_range)),
+            float(rng.uniform(*study.w20_range)))
+
+
+def _physical(study: Study, sc, i: int):
+    """Plant, wind and base payload schedule of run ``i`` (the scenario's unless drawn)."""
+    from dataclasses import replace
+
+    from quadload.params import WindParams
+    from quadload.trajectory import MassSchedule
+
+    m, l, w = draw(study, i)
+    plant, wind, sched = sc.plant, sc.wind, sc.mass_schedule
+    if "payload" in study.vary:
+        plant = replace(plant, m_l=m)
+        sched = MassSchedule(times=(0.0,), masses=(m,))
+    if "cable" in study.vary:
+        plant = replace(plant, l=l)
+    if "w20" in study.vary:
+        wind = replace(wind or WindParams(), w20=w)
+    return plant, wind, sched
+
+
 def _run_setup(study: Study, sc, i: int):
-    """Wind seed, payload schedule, controller and perturbation factors of run ``i``."""
+    """Wind seed, payload schedule, controller, perturbation factors, plant and wind of run
+    ``i``."""
     from quadload.trajectory import MassSchedule
 
     seed = study.seed + i if "wind" in study.vary else study.seed
     mass_scale = 1.0
-    ctrl = sc.controllers[study.controller]
+    ctrl = study_controller(study, sc)
+    plant, wind, base = _physical(study, sc, i)
     gain_scale = np.ones(20)
     if "mass" in study.vary:
         mass_scale = float(np.random.default_rng([study.seed, i, 1]).uniform(
@@ -139,30 +220,43 @@ def _run_setup(study: Study, sc, i: int):
 
         g = Gains.from_vector(ctrl.gains.as_vector() * gain_scale, base=ctrl.gains)
         ctrl = ctrl.replace(gains=g)
-    sched = MassSchedule(times=sc.mass_schedule.times,
-                         masses=tuple(m * mass_scale for m in sc.mass_schedule.masses))
-    return seed, sched, ctrl, mass_scale, gain_scale
+    sched = MassSchedule(times=base.times, masses=tuple(m * mass_scale for m in base.masses))
+    return seed, sched, ctrl, mass_scale, gain_scale, plant, wind
 
 
 def run_chunk(study: Study, indices) -> dict:
-    """Simulate runs ``indices`` of ``study`` in one batch; plain arrays out (picklable)."""
+    """Simulate runs ``indices`` of ``study``: one compiled batch per distinct (plant, wind)
+    (the whole chunk unless ``vary`` draws payload, cable or W20); plain arrays out
+    (picklable)."""
     sc = study_scenario(study)
-    if study.controller not in sc.controllers:
-        raise ValueError(f"controller={study.controller!r} is not in {study.scenario_label}; "
-                         f"valid: {sorted(sc.controllers)}")
     idx = [int(i) for i in indices]
     setups = [_run_setup(study, sc, i) for i in idx]
     tf = sc.t_final if study.t_final is None else study.t_final
     w = sc.window if study.window is None else study.window
     win = (min(w[0], tf), min(w[1], tf))
-    res = simulate([s[2] for s in setups], plant=sc.plant, wind=sc.wind, reference=sc.reference,
-                   t_final=tf, dt=sc.dt, seeds=[s[0] for s in setups],
-                   mass_schedule=[s[1] for s in setups], log_every=max(1, int(round(tf / sc.dt))),
-                   window=win, thrust_model=sc.thrust_model)
-    return {"indices": np.array(idx), "metrics": res.metrics, "status": res.status,
-            "t_end": res.t_end, "seeds": np.array([s[0] for s in setups]),
-            "mass_scale": np.array([s[3] for s in setups]),
-            "gain_scale": np.stack([s[4] for s in setups])}
+    groups = {}
+    for k, st in enumerate(setups):
+        groups.setdefault((st[5], st[6]), []).append(k)
+    n = len(idx)
+    out = {"indices": np.array(idx), "metrics": np.zeros((n, N_METRICS)),
+           "status": np.zeros(n, dtype=np.int64), "t_end": np.zeros(n),
+           "seeds": np.array([s[0] for s in setups]),
+           "mass_scale": np.array([s[3] for s in setups]),
+           "gain_scale": np.stack([s[4] for s in setups]),
+           "m_l": np.array([s[1].masses[0] for s in setups]),
+           "l": np.array([s[5].l for s in setups]),
+           "w20": np.array([s[6].w20 if s[6] is not None else 0.0 for s in setups])}
+    for (plant, wind), ks in groups.items():
+        res = simulate([setups[k][2] for k in ks], plant=plant, wind=wind,
+                       reference=sc.reference, t_final=tf, dt=sc.dt,
+                       seeds=[setups[k][0] for k in ks],
+                       mass_schedule=[setups[k][1] for k in ks],
+                       log_every=max(1, int(round(tf / sc.dt))), window=win,
+                       thrust_model=sc.thrust_model)
+        out["metrics"][ks] = res.metrics
+        out["status"][ks] = res.status
+        out["t_end"][ks] = res.t_end
+    return out
 
 
 def _empty(study: Study) -> dict:
@@ -170,6 +264,7 @@ def _empty(study: Study) -> dict:
     return {"metrics": np.full((n, N_METRICS), np.nan), "status": np.zeros(n, dtype=np.int64),
             "t_end": np.full(n, np.nan), "seeds": np.zeros(n, dtype=np.int64),
             "mass_scale": np.ones(n), "gain_scale": np.ones((n, 20)),
+            "m_l": np.full(n, np.nan), "l": np.full(n, np.nan), "w20": np.full(n, np.nan),
             "done": np.zeros(n, dtype=bool)}
 
 
@@ -179,6 +274,8 @@ def _save(path, study, acc):
 
 
 _ACC_KEYS = ("metrics", "status", "t_end", "seeds", "mass_scale", "gain_scale", "done")
+#: per-run draws of the physical parameters (absent from study files written before them)
+_DRAW_KEYS = ("m_l", "l", "w20")
 
 
 def _load(path, study):
@@ -199,6 +296,8 @@ def _load(path, study):
                 raise ValueError(f"--out={str(p)!r} holds a different study; choose another "
                                  "--out or delete it")
             acc = {k: d[k].copy() for k in _ACC_KEYS}
+            for k in _DRAW_KEYS:
+                acc[k] = d[k].copy() if k in files else np.full(study.runs, np.nan)
     except ValueError as exc:
         if str(exc).startswith("--out="):
             raise
@@ -231,11 +330,8 @@ def check_study(study: Study, chunk: int) -> None:
     from quadload.checks import check_memory, check_scenario
 
     sc = study_scenario(study)
-    if study.controller not in sc.controllers:
-        raise ValueError(f"controller={study.controller!r} is not in {study.scenario_label}; "
-                         f"valid: {sorted(sc.controllers)}")
     check_scenario(sc.with_overrides(controllers={study.controller:
-                                                  sc.controllers[study.controller]}),
+                                                  study_controller(study, sc)}),
                    t_final=study.t_final, runs=0)
     check_memory(study_bytes(study, chunk), f"the study ({study.runs} runs, chunks of {chunk})",
                  "--runs or --chunk")
@@ -269,7 +365,7 @@ def run_study(study: Study, *, chunk: int = 64, workers: int | None = None,
 
     def absorb(r, n_chunks_done):
         ii = r["indices"]
-        for k in ("metrics", "status", "t_end", "seeds", "mass_scale", "gain_scale"):
+        for k in ("metrics", "status", "t_end", "seeds", "mass_scale", "gain_scale") + _DRAW_KEYS:
             acc[k][ii] = r[k]
         acc["done"][ii] = True
         if out:
@@ -335,6 +431,8 @@ def statistics(study: Study, acc: dict) -> dict:
     out["max_abs_error"] = {a: pct(mx[ok, j]) for j, a in enumerate(ax)}
     out["rms_error"] = {a: pct(rms[ok, j]) for j, a in enumerate(ax)}
     out["max_swing_rad"] = {a: pct(sw[ok, j]) for j, a in enumerate(("alpha", "beta"))}
+    out["percentiles"] = percentiles(acc)
+    out["diverged_runs"] = diverged_runs(acc)
     # worst case: a diverged run first (earliest), else the largest position error
     cand = np.nonzero(done)[0]
     if cand.size:
@@ -359,6 +457,39 @@ def statistics(study: Study, acc: dict) -> dict:
                                      f"{_config_arg(study)} --seed "
                                      f"{int(acc['seeds'][w])}{_horizon_args(study)}"
                                      if set(study.vary) == {"wind"} else "")}
+    return out
+
+
+def percentiles(acc: dict, q=(50, 90, 99, 100)) -> dict:
+    """p50/p90/p99/max over the finished runs of: the max position error (largest of
+    max |e_x|, |e_y|, |e_z| over the window) [m], the max swing (largest |alpha|, |beta| over
+    the whole run) [rad] and the control effort (RMS thrust magnitude over the window) [N];
+    ``finished`` says how many runs they rest on."""
+    ok = acc["done"] & (acc["status"] == 1)
+    m = acc["metrics"][ok]
+    n = np.maximum(m[:, METRICS["n_window"]][:, 0], 1)
+    vals = {"max_error_m": np.max(m[:, METRICS["max_abs_error"]][:, :3], axis=1),
+            "max_swing_rad": np.max(m[:, METRICS["max_swing_all"]], axis=1),
+            "rms_thrust_N": np.sqrt(m[:, METRICS["sum_sq_thrust"]][:, 0] / n)}
+    out = {"finished": int(ok.sum())}
+    for k, v in vals.items():
+        out[k] = {("max" if p == 100 else f"p{p}"): (float(np.percentile(v, p)) if v.size
+                                                     else None) for p in q}
+    return out
+
+
+def diverged_runs(acc: dict) -> list:
+    """Every diverged run: index, wind seed, its draws and "diverged at t (reason)"."""
+    out = []
+    for i in np.nonzero(acc["done"] & (acc["status"] != 1))[0]:
+        reason = STATUS.get(int(acc["status"][i]), "unknown").replace("diverged: ", "")
+        d = {"index": int(i), "wind_seed": int(acc["seeds"][i]),
+             "t_s": float(acc["t_end"][i]), "reason": reason,
+             "text": f"diverged at t = {acc['t_end'][i]:.3f} s ({reason})"}
+        for k in _DRAW_KEYS:
+            if k in acc and np.isfinite(acc[k][i]):
+                d[k] = float(acc[k][i])
+        out.append(d)
     return out
 
 
@@ -388,14 +519,14 @@ def montecarlo_cli(args, progress) -> dict:
 
         check_output_file(args.out, ".npz", "--out")
     config = getattr(args, "config", None)
+    ranges = {k: tuple(getattr(args, k)) for k in ("m_l_range", "l_range", "w20_range")
+              if getattr(args, k, None) is not None}
     study = Study(scenario=args.scenario, controller=args.controller, runs=args.runs, vary=vary,
                   seed=args.seed, t_final=args.t_final,
                   window=tuple(args.window) if getattr(args, "window", None) else None,
-                  config=str(config) if config else None)
+                  config=str(config) if config else None, **ranges)
     sc = study_scenario(study)  # a scenario file is validated here, before any work
-    if study.controller not in sc.controllers:
-        raise ValueError(f"--controller={study.controller!r} is not in {study.scenario_label}; "
-                         f"valid: {sorted(sc.controllers)}")
+    study_controller(study, sc)  # a scenario's or a registered one, checked before any work
     if args.t_final is not None or study.window is not None:
         from quadload.checks import check_window
 
@@ -414,7 +545,7 @@ def montecarlo_cli(args, progress) -> dict:
                "simulated_s_per_wall_s": (st["completed"] - acc["resumed_from"]) * tf
                / max(acc["wall_s"], 1e-9),
                "executor": f"dask {args.scheduler}" if args.scheduler else "local"})
-    if "gains" in study.vary and not has_gains(sc.controllers[study.controller]):
+    if "gains" in study.vary and not has_gains(study_controller(study, sc)):
         rest = ", ".join(v for v in sorted(study.vary) if v != "gains") or "nothing"
         st.setdefault("notes", []).append(NO_GAINS_NOTE.format(name=study.controller, rest=rest))
     if args.out:
@@ -428,6 +559,17 @@ def print_summary(st) -> None:
           f"{st['completed']}/{st['runs']} runs ({st['executor']}, {st['wall_s']:.1f} s, "
           f"{st['simulated_s_per_wall_s']:.0f} simulated s per s)")
     print(f"  failures: {st['failures']} ({100 * st['failure_rate']:.1f} %)")
+    for d in st.get("diverged_runs", []):
+        draws = ", ".join(f"{k} {d[k]:.3g}" for k in _DRAW_KEYS if k in d)
+        print(f"    run {d['index']} (wind seed {d['wind_seed']}{', ' + draws if draws else ''})"
+              f": {d['text']}")
+    pc = st.get("percentiles")
+    if pc and pc["finished"]:
+        for k, unit in (("max_error_m", "m"), ("max_swing_rad", "rad"), ("rms_thrust_N", "N")):
+            v = pc[k]
+            print(f"  {k[:-len(unit) - 1]} [{unit}] over {pc['finished']} finished runs: "
+                  f"p50 {v['p50']:.4g}, p90 {v['p90']:.4g}, p99 {v['p99']:.4g}, "
+                  f"max {v['max']:.4g}")
     for note in st.get("notes", []):
         print(f"  note: {note}")
     for a, v in st["max_abs_error"].items():

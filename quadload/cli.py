@@ -737,7 +737,9 @@ def build_parser() -> argparse.ArgumentParser:
                          "--scenario; its controllers may be users' (module:object)")
     mc.add_argument("--controller", default="designed", help="controller name (default designed)")
     mc.add_argument("--vary", default="wind",
-                    help="comma list of wind, mass, gains (default wind)")
+                    help="comma list of wind, mass, gains, payload, cable, w20 (default wind; "
+                         "payload, cable, w20 draw m_L, l, W20 uniform on --m-l-range, "
+                         "--l-range, --w20-range)")
     mc.add_argument("--workers", type=_positive_int("workers"), default=None,
                     help="compute threads of the local executor (default: all cores); not "
                          "with --scheduler, whose cluster has its own workers")
@@ -749,6 +751,12 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--window", type=_nonneg_float("window"), nargs=2, default=None,
                     metavar=("T0", "T1"),
                     help="metric window [s] (default: the scenario's, 10 40)")
+    for opt, what, unit in (("--m-l-range", "payload", "kg, default 0.2 2.5"),
+                            ("--l-range", "cable", "m, default 0.5 2.0"),
+                            ("--w20-range", "w20", "m/s, default 5 15")):
+        mc.add_argument(opt, type=_positive_float(opt[2:].replace("-", "_")), nargs=2,
+                        default=None, metavar=("LOW", "HIGH"),
+                        help=f"range of the uniform draw of --vary {what} [{unit}]")
     mc.add_argument("--chunk", type=_positive_int("chunk"), default=64, help="runs per task")
     mc.add_argument("--seed", type=_nonneg_int("seed"), default=1, help="base seed")
     mc.add_argument("--t-final", type=_positive_float("t_final"), default=None,

@@ -72,3 +72,67 @@ def test_cli_montecarlo_json(capsys, tmp_path):
     out = json.loads(capsys.readouterr().out)
     assert out["completed"] == 4 and "worst" in out and out["executor"] == "local"
     assert main(["montecarlo", "--runs", "4", "--vary", "weather", "--json", "--quiet"]) == 2
+
+
+PHYS = Study(scenario=3, controller="designed", runs=3, vary=("wind", "payload", "cable", "w20"),
+             seed=2, t_final=1.0, window=(0.0, 1.0), m_l_range=(0.3, 0.6),
+             l_range=(1.0, 1.2), w20_range=(8.0, 9.0))
+
+
+def test_physical_draws_in_range_reproducible_and_flown():
+    # the draws lie in the stated ranges, equal draw(), repeat bit for bit, are the same for
+    # another controller (the comparison's premise), and are what was simulated: run i equals
+    # a direct simulate() of PlantParams(m_l, l) in WindParams(w20) built from the draw
+    from dataclasses import replace
+
+    from analysis.montecarlo import draw
+    from quadload.controllers import make_controller
+    from quadload.params import PlantParams
+    from quadload.scenarios import builtin_scenario
+    from quadload.simulate import simulate
+    from quadload.trajectory import MassSchedule
+
+    a = run_study(PHYS, chunk=2)
+    b = run_study(PHYS, chunk=3)
+    sw = run_study(replace(PHYS, controller="swing_damping"), chunk=3)
+    assert np.array_equal(a["metrics"], b["metrics"])
+    for k, (lo, hi) in (("m_l", PHYS.m_l_range), ("l", PHYS.l_range), ("w20", PHYS.w20_range)):
+        assert np.all((a[k] >= lo) & (a[k] <= hi)), k
+        assert np.array_equal(a[k], sw[k]), k
+    assert len(set(a["l"])) == 3
+    sc = builtin_scenario(3)
+    for i in (0, 2):
+        m, l, w = draw(PHYS, i)
+        assert (m, l, w) == (a["m_l"][i], a["l"][i], a["w20"][i])
+        r = simulate(make_controller("designed"), plant=PlantParams(m_l=m, l=l),
+                     wind=replace(sc.wind, w20=w), reference=sc.reference, t_final=1.0,
+                     dt=sc.dt, seeds=PHYS.seed + i,
+                     mass_schedule=MassSchedule(times=(0.0,), masses=(m,)), log_every=1000,
+                     window=(0.0, 1.0), thrust_model=sc.thrust_model)
+        assert np.array_equal(r.metrics[0], a["metrics"][i])
+    assert not np.array_equal(a["metrics"], sw["metrics"])
+    st = statistics(PHYS, a)
+    p = st["percentiles"]
+    assert p["finished"] == 3 and st["diverged_runs"] == []
+    for k in ("max_error_m", "max_swing_rad", "rms_thrust_N"):
+        assert p[k]["p50"] <= p[k]["p90"] <= p[k]["p99"] <= p[k]["max"]
+
+
+def test_cli_refuses_a_bad_range_before_any_work(capsys):
+    assert main(["montecarlo", "--runs", "2", "--vary", "payload", "--m-l-range", "2", "1",
+                 "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "m_l_range" in err[0]
+
+
+def test_diverged_run_is_reported_with_time_and_reason():
+    # a run that leaves the angle limit: its metrics are not numbers in the percentiles, it
+    # is listed as "diverged at t (reason)" with its draws
+    from analysis.montecarlo import diverged_runs
+
+    acc = {"done": np.array([True, True]), "status": np.array([1, 2]),
+           "t_end": np.array([1.0, 0.25]), "seeds": np.array([4, 5]),
+           "m_l": np.array([0.5, 0.2]), "l": np.array([1.0, 2.0]), "w20": np.array([5., 15.])}
+    d = diverged_runs(acc)
+    assert len(d) == 1 and d[0]["index"] == 1 and d[0]["t_s"] == 0.25
+    assert d[0]["text"].startswith("diverged at t = 0.250 s (") and d[0]["l"] == 2.0
