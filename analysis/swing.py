@@ -90,7 +90,7 @@ from quadload.params import Gains, PlantParams
 
 __all__ = ["SwingLimits", "InfeasibleSwingSpec", "load_swing_limits", "reduced_model",
            "vertices", "synthesise", "region_ok", "full_loop_hover", "verify_full_loop",
-           "tune_swing", "gains_toml", "AXES"]
+           "tune_swing", "gains_toml", "AXES", "report_data", "chapter", "hover_decay"]
 
 #: horizontal axis -> (gain index into Gains vectors, swing angle name): x is moved by beta,
 #: y by alpha (Eq. 1)
@@ -759,7 +759,8 @@ def _fmt(v, n=3):
 
 
 def chapter(tune: dict | None = None, scenarios: dict | None = None,
-            montecarlo: dict | None = None, decay: dict | None = None) -> dict:
+            montecarlo: dict | None = None, decay: dict | None = None,
+            certificate: list | None = None) -> dict:
     """The report chapter "Beyond the paper" as data: title, paragraphs, tables (each column
     with its unit) and figures (functions returning matplotlib Figures).
 
@@ -770,9 +771,12 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
     scenarios : dict, optional
         :func:`analysis.swing_compare.compare_scenarios` (its table is left out when None).
     montecarlo : dict, optional
-        :func:`analysis.swing_compare.run_montecarlo` (left out when None).
+        ``{controller: statistics}`` of :func:`analysis.swing_report.montecarlo_pair` (left out
+        when None).
     decay : dict, optional
         :func:`hover_decay` (nonlinear swing decay against the linear prediction).
+    certificate : list of dict, optional
+        :func:`analysis.swing_report.certificate_data` (the peak bounds on simulated runs).
 
     Returns
     -------
@@ -794,7 +798,9 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
         f"{min(zp):.3f} to {max(zp):.3f}. The swing-damping controller keeps every part of the "
         "paper's law (backstepping, NDO, mass law, attitude loop) and adds swing-angle and "
         "swing-rate feedback to the acceleration feedforward, xi_d_ddot -> xi_d_ddot - "
-        "(k_angle sigma + k_rate sigma_dot), with sigma = beta on x and alpha on y (Eq. S1).",
+        "(k_angle (sigma - sigma_r) + k_rate (sigma_dot - rho)), with sigma = beta on x and "
+        "alpha on y and (sigma_r, rho) the reference swing and its rate (Eq. S1, S1'; zero "
+        "at hover).",
         "Synthesis model: per horizontal axis, the hover loop with the paper's position gains, "
         "the swing and the NDO as a first-order lag (Eq. S2-S4; attitude loop instantaneous). "
         "With no swing feedback it reproduces the full loop's swing pole to four digits. Its "
@@ -836,31 +842,67 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
                 "make": lambda: fig_vertex_poles(tune)},
                {"caption": "Worst pole damping of the synthesis model over the (m_L, l) box",
                 "make": lambda: fig_damping_map()}]
+    if certificate is not None:
+        paras.append(
+            "Certificate (analysis/swing_bounds.py, Eq. S7-S12): issue 11's corrected error "
+            "model with the swing feedback in the loop, per horizontal axis the state (e1, e2, "
+            "d_tilde, sigma - sigma_r, sigma_dot - rho) driven by d_dot, the mass and "
+            "payload-acceleration input w_m, the reference-swing rate mismatch r and the "
+            "pendulum's linearisation residual w_s (an identity along a run, checked against "
+            "the differentiated simulation). The L1 impulse-response bound (primary) and the "
+            "LMI ellipsoid (cross-check) with input bounds taken from the run (after-the-fact: "
+            "Assumption 4 fails for the Dryden filters, so d_dot is a property of the step; "
+            "the stress runs use the smoothed wind of A21).")
+        rows = []
+        for cr in certificate:
+            for ax in ("x", "y"):
+                v = cr["axes"][ax]
+                rows.append([cr["label"], ax, _fmt(v["l1_bound"]), _fmt(v["bound"]),
+                             _fmt(v["simulated_peak"]), _fmt(v["position_error_bound_m"]),
+                             _fmt(v["position_error_simulated_m"]),
+                             "holds" if v["holds"] else "FAILS"])
+        tables.append({"caption": "Peak bounds for swing_damping on simulated runs (|x|^2 of "
+                                  "the 5-state axis model; |e1| = position error)",
+                       "columns": [{"name": "run", "unit": ""}, {"name": "axis", "unit": ""},
+                                   {"name": "L1 bound", "unit": "-"},
+                                   {"name": "LMI bound", "unit": "-"},
+                                   {"name": "simulated peak", "unit": "-"},
+                                   {"name": "|e1| bound", "unit": "m"},
+                                   {"name": "|e1| simulated", "unit": "m"},
+                                   {"name": "verdict", "unit": ""}],
+                       "rows": rows})
     if decay is not None:
         paras.append(
             f"Nonlinear check: from an initial swing of {decay['beta0_rad']:g} rad at hover "
             f"(no wind, m_L = {decay['m_l']:g} kg, l = {decay['l']:g} m) the simulated beta "
             f"follows the linearised loop's response within {decay['max_dev_rad']:.2g} rad; "
-            f"the measured envelope decay rate {decay['measured_decay_1_per_s']:.3g} 1/s against "
-            f"the swing pole's {decay['predicted_decay_1_per_s']:.3g} 1/s.")
+            f"the envelope of beta decays at {decay['measured_decay_1_per_s']:.3g} 1/s "
+            f"(simulation) against {decay['linear_decay_1_per_s']:.3g} 1/s (linearised loop, "
+            "the same RMS-window measure); the swing pole alone has "
+            f"{decay['predicted_decay_1_per_s']:.3g} 1/s, the envelope also carries the "
+            "loop's slower modes that the initial swing excites.")
         figures.append({"caption": "Swing decay at hover: nonlinear simulation and linear "
                                    "prediction", "make": lambda: fig_decay(decay)})
     if scenarios is not None and "3" in scenarios:
         c3 = scenarios["3"]["controllers"]
         a, bb = c3.get("designed"), c3.get("swing_damping")
         if a and bb and a["status"] == bb["status"] == "finished":
-            ea = max(a["max_abs_error_m"].values())
-            eb = max(bb["max_abs_error_m"].values())
+            ratios = []
+            for n, sc in scenarios.items():
+                p, q = sc["controllers"].get("designed"), sc["controllers"].get("swing_damping")
+                if p and q and p["status"] == q["status"] == "finished":
+                    ratios.append(f"{q['max_error_m'] / p['max_error_m']:.2f}x on Scenario {n}")
             paras.append(
-                f"Trade-off (Scenario 3): the swing over the window drops from "
-                f"{a['max_swing_window_rad']:.3f} to {bb['max_swing_window_rad']:.3f} rad (whole "
-                f"run {a['max_swing_rad']:.3f} to {bb['max_swing_rad']:.3f} rad), but the max "
-                f"position error grows from {ea:.3f} to {eb:.3f} m ({eb / ea:.1f}x). On the "
-                "helix the payload must swing about 0.12 rad to follow the circle; the law "
-                "measures the swing from the quasi-static swing of the reference acceleration, "
-                "which neglects the pendulum's dynamic amplification (1/(1 - l w^2/g)) and the "
-                "reference jerk (not in the reference vector), so part of the needed swing is "
-                "still fought and shows up as tracking error.")
+                "Reference swing (Eq. S1'): the feedback acts on the swing error from the "
+                "conical pendulum's periodic swing on the reference's osculating circle (the "
+                "quasi-static swing times 1/(1 - l w^2/g), and its rate), so it damps the "
+                "payload's own oscillation without fighting the swing the helix needs; with "
+                "the quasi-static swing and no rate reference (the first design) the max "
+                "position error was 2.3-7x the paper controller's. Scenario 3: the swing over "
+                f"the whole run drops from {a['max_swing_rad']:.3f} to {bb['max_swing_rad']:.3f} "
+                f"rad (over the window {a['max_swing_window_rad']:.3f} to "
+                f"{bb['max_swing_window_rad']:.3f} rad); the max position error against the "
+                "paper controller's: " + ", ".join(ratios) + ".")
     if scenarios is not None:
         rows = []
         for n, sc in scenarios.items():
@@ -887,29 +929,48 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
                                    {"name": "status", "unit": ""}],
                        "rows": rows})
     if montecarlo is not None:
-        st = montecarlo["statistics"]
-        msp = montecarlo["spec"]
         rows = []
-        for c, d in st.items():
+        first = next(iter(montecarlo.values()))
+        sd = first["study"]
+        for c, st in montecarlo.items():
+            pc = st["percentiles"]
             for key, unit in (("max_error_m", "m"), ("max_swing_rad", "rad"),
-                              ("rms_thrust_N", "N"), ("max_torque_Nm", "N m")):
-                rows.append([c, key, unit] + [_fmt(d[key][p]) for p in ("p50", "p90", "p99",
-                                                                        "p100")]
-                            + [d["diverged"]])
-        tables.append({"caption": f"Monte Carlo, {msp['runs']} draws (seed {msp['seed']}): m_L "
-                                  f"in {list(msp['m_l_range'])} kg, l in {list(msp['l_range'])} "
-                                  f"m, W20 in {list(msp['w20_range'])} m/s, Scenario 3's helix "
-                                  "for both controllers; percentiles over the finished runs",
+                              ("rms_thrust_N", "N")):
+                rows.append([c, key[:-len(unit) - 1], unit]
+                            + [_fmt(pc[key][p]) for p in ("p50", "p90", "p99", "max")]
+                            + [f"{pc['finished']}/{st['completed']}"])
+            for d in st["diverged_runs"]:
+                paras.append(f"Monte Carlo, {c}: run {d['index']} (m_L {d.get('m_l', 0):.3g} "
+                             f"kg, l {d.get('l', 0):.3g} m, W20 {d.get('w20', 0):.3g} m/s, "
+                             f"wind seed {d['wind_seed']}) {d['text']}.")
+        tf = sd.get("t_final") or 40.0
+        win = sd.get("window") or [10.0, 40.0]
+        tables.append({"caption": f"Monte Carlo, {sd['runs']} draws per controller (seed "
+                                  f"{sd['seed']}, the same draws for both): m_L in "
+                                  f"{sd['m_l_range']} kg, l in {sd['l_range']} m, W20 in "
+                                  f"{sd['w20_range']} m/s, Scenario 3's helix, {tf:g} s, "
+                                  f"errors and RMS thrust over [{win[0]:g}, {win[1]:g}] s, "
+                                  "swing over the whole run; percentiles over the finished "
+                                  "runs (diverged runs are listed, never averaged)",
                        "columns": [{"name": "controller", "unit": ""},
                                    {"name": "metric", "unit": ""}, {"name": "unit", "unit": ""},
                                    {"name": "p50", "unit": "(unit)"},
                                    {"name": "p90", "unit": "(unit)"},
                                    {"name": "p99", "unit": "(unit)"},
                                    {"name": "max", "unit": "(unit)"},
-                                   {"name": "diverged", "unit": "runs"}],
+                                   {"name": "finished", "unit": "runs"}],
                        "rows": rows})
     return {"title": "Beyond the paper: a swing-damping controller", "paragraphs": paras,
             "tables": tables, "figures": figures}
+
+
+def report_data(seed: int = 1, runs: int = 12, quick: bool = True) -> dict:
+    """The chapter "Beyond the paper" as plain data from the stored design, with the Scenario
+    1-3 comparison and a ``runs``-run Monte Carlo per controller run live
+    (:func:`analysis.swing_report.report_data`, which documents the parameters)."""
+    from .swing_report import report_data as _report_data
+
+    return _report_data(seed=seed, runs=runs, quick=quick)
 
 
 def _rms_decay(t, y, t1: float, t2: float, span: float) -> float:

@@ -361,10 +361,16 @@ def _tune_swing(args) -> int:
     from quadload.io import atomic_path, check_output_file
 
     lim = load_swing_limits(args.limits)
+    design = bool(args.out) and str(args.out).endswith(".json")
     if args.out:
-        check_output_file(args.out, ".toml", "out")
+        check_output_file(args.out, ".json" if design else ".toml", "out")
     out = tune_swing(lim)  # an infeasible spec raises (one line naming it, exit 2)
-    if args.out:
+    if design:  # the stored design of the report chapter (analysis/swing_report.py)
+        from analysis.swing_report import write_design
+
+        write_design(args.out, tune=out)
+        out["design_file"] = str(args.out)
+    elif args.out:
         with atomic_path(args.out) as tmp:
             Path(tmp).write_text(gains_toml(out))
         out["gains_file"] = str(args.out)
@@ -373,7 +379,7 @@ def _tune_swing(args) -> int:
     else:
         print_summary(out)
         if args.out:
-            print(f"  gains written to {args.out}")
+            print(f"  {'design' if design else 'gains'} written to {args.out}")
     return 0
 
 
@@ -723,7 +729,9 @@ def build_parser() -> argparse.ArgumentParser:
                          "[limits] table of analysis.swing.SwingLimits: zeta_min, decay_min, "
                          "m_l_range, l_range, k_max, margin)")
     tu.add_argument("--out", default=None,
-                    help="with --objective swing: write the gains as a [gains] TOML file")
+                    help="with --objective swing: FILE.toml writes the gains as a [gains] "
+                         "TOML file; FILE.json the stored design of the report chapter (gains, "
+                         "vertex poles, hover decay, certificate; ~60 s more)")
     tu.add_argument("--t-final", type=_positive_float("t_final"), default=None,
                     help="shorten the Scenario 3 re-simulations [s]")
     tu.add_argument("--json", action="store_true", help="machine-readable output")

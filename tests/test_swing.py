@@ -219,3 +219,26 @@ def test_gains_toml_round_trips_as_a_gains_file(tmp_path, design):
     g = load_table(p, "gains file")
     assert g.swing_angle == (design["k_angle"],) * 2 and g.swing_rate == (design["k_rate"],) * 2
     assert g.c1 == Gains().c1
+
+
+def test_stored_design_equals_a_fresh_synthesis(tune):
+    # the report reads the design from package data (analysis/swing_report.py); a change of
+    # the synthesis, the spec or the paper's gains without regenerating the file fails here.
+    # Tolerances: gains 1e-9 relative (a grid search: exact), poles and damping 1e-6 (numpy
+    # eigenvalues of the same linearisation).
+    from analysis.swing_report import load_design
+
+    stored = load_design()["tune"]
+    for ax in ("x", "y"):
+        for k in ("k_angle", "k_rate"):
+            assert stored["gains"][ax][k] == pytest.approx(tune["gains"][ax][k], rel=1e-9)
+    assert stored["spec"] == tune["spec"]
+    for key in ("vertices", "paper"):
+        assert len(stored[key]) == len(tune[key]) == 4
+        for s, f in zip(stored[key], tune[key]):
+            assert (s["m_l"], s["l"]) == (f["m_l"], f["l"])
+            ps = np.array(sorted(map(tuple, s["poles"])))
+            pf = np.array(sorted(map(tuple, np.asarray(f["poles"]).tolist())))
+            assert np.allclose(ps, pf, atol=1e-6)
+            assert s["swing_mode"]["damping"] == pytest.approx(f["swing_mode"]["damping"],
+                                                               abs=1e-6)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from analysis.swing_bounds import INPUTS, swing_axis_states, swing_axis_system, swing_check
+from analysis.swing_report import CERT_RUNS
 from quadload.controllers import make_controller
 from quadload.params import Gains, PlantParams, WindParams
 from quadload.scenarios import builtin_scenario, run_scenario
@@ -89,14 +90,19 @@ def test_model_is_hurwitz_and_l1_peak_attained_by_bang_bang_input(m_l, l):
         assert 0.99 * pk[k] <= abs(y[-1]) <= pk[k] * (1 + 1e-6), k
 
 
-@pytest.mark.parametrize("m_l,l,m_hat0,seed", [(2.5, 2.0, 0.2, 3), (0.2, 2.0, 2.5, 5)])
-def test_swing_bound_holds_on_stress_runs_and_is_not_vacuous(m_l, l, m_hat0, seed):
+STRESS = [v for k, v in CERT_RUNS.items() if k.startswith("stress")]
+
+
+@pytest.mark.parametrize("m_l,l,m_hat0,w20,tau,seed,t_final", STRESS)
+def test_swing_bound_holds_on_stress_runs_and_is_not_vacuous(m_l, l, m_hat0, w20, tau, seed,
+                                                             t_final):
     # heaviest or lightest payload on the longest cable, the mass estimate at the other end of
     # the range, strongest wind of the Monte Carlo (W20 = 15 m/s, smoothed so that d_dot is
     # bounded, A21): both bounds hold at every logged t on x and y; the L1 bound is within
     # 1.6x of the model's reachable peak and within 4x (|x|^2) / 3x (position error) of the
     # simulated run.
-    run, ctrl = _run(m_l, l, m_hat0, WindParams(w20=15.0, rolloff_tau=0.5), seed, 8.0, 2)
+    assert len(STRESS) == 2 and w20 == 15.0 and tau > 0
+    run, ctrl = _run(m_l, l, m_hat0, WindParams(w20=w20, rolloff_tau=tau), seed, t_final, 2)
     out = swing_check(run, 0, ctrl, run.scenario.plant)
     assert out["status"] == "finished" and out["holds"]
     for ax in ("x", "y"):
