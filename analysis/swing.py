@@ -16,9 +16,12 @@ The commanded acceleration of Eq. (18), ``a_c = xi_d_ddot + (c1 + k1) e2 + (1 - 
     xi_d_ddot  ->  xi_d_ddot - K_s (sigma_i - sigma_r,i),                            (S1)
 
 with ``sigma_x = (beta, beta_dot)`` on the x axis and ``sigma_y = (alpha, alpha_dot)`` on y,
-``sigma_r = (angle_r, 0)`` the quasi-static swing the reference acceleration needs (the cable
-along ``-(xi_d_ddot + g e3)``; zero at hover, so the hover analysis below does not see it; it
-keeps the law from fighting the swing a manoeuvre needs, e.g. 0.1 rad on the helix)
+``sigma_r = (angle_r, rate_r)`` the reference swing the motion needs (S1',
+:func:`quadload.controllers.swing_damping.reference_swing`: by default the conical pendulum's
+periodic swing on the reference's osculating circle, the quasi-static swing of the cable along
+``-(xi_d_ddot + g e3)`` times ``1/(1 - l w^2/g)``, with its rate; zero at hover, so the hover
+analysis below does not see it; it keeps the law from fighting the swing a manoeuvre needs,
+e.g. 0.12 rad on the helix)
 (the payload sits at ``xi + l [s_b, c_b s_a, -c_b c_a]``, Eq. 1, so beta displaces it along x
 and alpha along y) and ``K_s = (k_angle, k_rate)`` per axis [m/s^2/rad, m/s^2/(rad/s)]. Every
 other part of the law (U of Eq. 18 with the swing prediction ``a``, the observers, the mass law,
