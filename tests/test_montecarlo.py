@@ -136,3 +136,13 @@ def test_diverged_run_is_reported_with_time_and_reason():
     d = diverged_runs(acc)
     assert len(d) == 1 and d[0]["index"] == 1 and d[0]["t_s"] == 0.25
     assert d[0]["text"].startswith("diverged at t = 0.250 s (") and d[0]["l"] == 2.0
+
+
+def test_physical_draws_through_dask_equal_local():
+    distributed = pytest.importorskip("distributed")
+    local = run_study(PHYS, chunk=3)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        acc = run_study(PHYS, chunk=2, scheduler=cluster.scheduler_address)
+    for k in ("metrics", "status", "l", "w20", "m_l"):
+        assert np.array_equal(acc[k], local[k]), k
