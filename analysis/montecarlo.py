@@ -153,12 +153,16 @@ NO_GAINS_NOTE = ("vary 'gains' left controller {name!r} unchanged: it has no gai
 
 
 def study_controller(study: Study, sc):
-    """The study's controller: the scenario's, or a registered one the scenario does not fly
-    (e.g. ``swing_damping`` on Scenario 3); ``ValueError`` naming the valid ones otherwise."""
+    """The study's controller: the scenario's, or (built-in scenarios only; a scenario file
+    names its controllers) a registered one the scenario does not fly (e.g. ``swing_damping``
+    on Scenario 3); ``ValueError`` naming the valid ones otherwise."""
     if study.controller in sc.controllers:
         return sc.controllers[study.controller]
     from quadload.controllers import REGISTRY, make_controller
 
+    if study.config:
+        raise ValueError(f"controller={study.controller!r} is not in {study.scenario_label}; "
+                         f"valid: {sorted(sc.controllers)}")
     if study.controller in REGISTRY:
         return make_controller(study.controller)
     raise ValueError(f"controller={study.controller!r} is not in {study.scenario_label} nor "
