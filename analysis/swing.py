@@ -967,7 +967,7 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
             "tables": tables, "figures": figures}
 
 
-def report_data(seed: int = 1, runs: int = 12, quick: bool = True) -> dict:
+def report_data(seed: int = 1, runs: int = 10, quick: bool = True) -> dict:
     """The chapter "Beyond the paper" as plain data from the stored design, with the Scenario
     1-3 comparison and a ``runs``-run Monte Carlo per controller run live
     (:func:`analysis.swing_report.report_data`, which documents the parameters)."""

@@ -163,7 +163,7 @@ def montecarlo_pair(seed: int = 1, runs: int = 256, t_final: float | None = None
     return out
 
 
-def report_data(seed: int = 1, runs: int = 12, quick: bool = True) -> dict:
+def report_data(seed: int = 1, runs: int = 10, quick: bool = True) -> dict:
     """Everything the chapter "Beyond the paper" shows, as plain data
     (:func:`analysis.swing.chapter`: title, paragraphs, tables with units, figures as
     functions), plus ``timing_s``.
