@@ -292,6 +292,8 @@ def cmd_theorem(args) -> int:
         scenario = load_scenario(args.config)  # validated before any run starts
     else:
         scenario = args.scenario
+    if args.controller is not None:
+        scenario = _theorem_scenario(scenario, args.controller)  # checked before any run
     if args.strict:
         # the conditions depend on the gains and the payloads only: refuse before any run
         from analysis.lyapunov import _scenario_of, conditions
@@ -307,7 +309,8 @@ def cmd_theorem(args) -> int:
                   f"{c['value']:.6g}, threshold {c['threshold']:.6g}"
                   + (f" (and {len(bad) - 1} more)" if len(bad) > 1 else ""), file=sys.stderr)
             return 1
-    out = theorem_summary(gains=gains, scenario=scenario, t_final=args.t_final, lmi=True)
+    out = theorem_summary(gains=gains, scenario=scenario, t_final=args.t_final, lmi=True,
+                          controller=args.controller)
     if args.json:
         emit_json(out)
     else:
@@ -315,6 +318,23 @@ def cmd_theorem(args) -> int:
 
         print_summary(out)
     return 1 if (args.strict and not out["satisfied"]) else 0
+
+
+def _theorem_scenario(scenario, name: str):
+    """The scenario of ``quadload theorem`` with controller ``name`` (a built-in of the paper's
+    structure: gains, observers and mass law) added when it does not fly there."""
+    from analysis.lyapunov import _scenario_of
+    from quadload.controllers import make_controller
+
+    sc, _ = _scenario_of(scenario)
+    if name in sc.controllers:
+        return sc
+    ctrl = make_controller(name)
+    if not hasattr(ctrl, "ubar_form"):
+        raise ValueError(f"controller={name!r} has no Theorem 1 structure (gains, observers, "
+                         "mass law); valid: the paper's law and its variants (designed, ado, "
+                         "adoa, smc, swing_damping, ...)")
+    return sc.with_overrides(controllers={**sc.controllers, name: ctrl})
 
 
 def cmd_tune(args) -> int:
@@ -341,10 +361,16 @@ def _tune_swing(args) -> int:
     from quadload.io import atomic_path, check_output_file
 
     lim = load_swing_limits(args.limits)
+    design = bool(args.out) and str(args.out).endswith(".json")
     if args.out:
-        check_output_file(args.out, ".toml", "out")
+        check_output_file(args.out, ".json" if design else ".toml", "out")
     out = tune_swing(lim)  # an infeasible spec raises (one line naming it, exit 2)
-    if args.out:
+    if design:  # the stored design of the report chapter (analysis/swing_report.py)
+        from analysis.swing_report import write_design
+
+        write_design(args.out, tune=out)
+        out["design_file"] = str(args.out)
+    elif args.out:
         with atomic_path(args.out) as tmp:
             Path(tmp).write_text(gains_toml(out))
         out["gains_file"] = str(args.out)
@@ -353,7 +379,7 @@ def _tune_swing(args) -> int:
     else:
         print_summary(out)
         if args.out:
-            print(f"  gains written to {args.out}")
+            print(f"  {'design' if design else 'gains'} written to {args.out}")
     return 0
 
 
@@ -680,6 +706,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="built-in scenario whose run is checked (default 3)")
     th_src.add_argument("--config", default=None,
                         help="scenario TOML file whose run is checked (instead of --scenario)")
+    th.add_argument("--controller", default=None,
+                    help="controller whose run is checked (default the scenario's designed); "
+                         "swing_damping gets the bound with its swing feedback in the error "
+                         "model (analysis/swing_bounds.py)")
     th.add_argument("--t-final", type=_positive_float("t_final"), default=None,
                     help="shorten the run [s]")
     th.add_argument("--strict", action="store_true",
@@ -699,7 +729,9 @@ def build_parser() -> argparse.ArgumentParser:
                          "[limits] table of analysis.swing.SwingLimits: zeta_min, decay_min, "
                          "m_l_range, l_range, k_max, margin)")
     tu.add_argument("--out", default=None,
-                    help="with --objective swing: write the gains as a [gains] TOML file")
+                    help="with --objective swing: FILE.toml writes the gains as a [gains] "
+                         "TOML file; FILE.json the stored design of the report chapter (gains, "
+                         "vertex poles, hover decay, certificate; ~60 s more)")
     tu.add_argument("--t-final", type=_positive_float("t_final"), default=None,
                     help="shorten the Scenario 3 re-simulations [s]")
     tu.add_argument("--json", action="store_true", help="machine-readable output")
@@ -713,7 +745,9 @@ def build_parser() -> argparse.ArgumentParser:
                          "--scenario; its controllers may be users' (module:object)")
     mc.add_argument("--controller", default="designed", help="controller name (default designed)")
     mc.add_argument("--vary", default="wind",
-                    help="comma list of wind, mass, gains (default wind)")
+                    help="comma list of wind, mass, gains, payload, cable, w20 (default wind; "
+                         "payload, cable, w20 draw m_L, l, W20 uniform on --m-l-range, "
+                         "--l-range, --w20-range)")
     mc.add_argument("--workers", type=_positive_int("workers"), default=None,
                     help="compute threads of the local executor (default: all cores); not "
                          "with --scheduler, whose cluster has its own workers")
@@ -725,6 +759,12 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--window", type=_nonneg_float("window"), nargs=2, default=None,
                     metavar=("T0", "T1"),
                     help="metric window [s] (default: the scenario's, 10 40)")
+    for opt, what, unit in (("--m-l-range", "payload", "kg, default 0.2 2.5"),
+                            ("--l-range", "cable", "m, default 0.5 2.0"),
+                            ("--w20-range", "w20", "m/s, default 5 15")):
+        mc.add_argument(opt, type=_positive_float(opt[2:].replace("-", "_")), nargs=2,
+                        default=None, metavar=("LOW", "HIGH"),
+                        help=f"range of the uniform draw of --vary {what} [{unit}]")
     mc.add_argument("--chunk", type=_positive_int("chunk"), default=64, help="runs per task")
     mc.add_argument("--seed", type=_nonneg_int("seed"), default=1, help="base seed")
     mc.add_argument("--t-final", type=_positive_float("t_final"), default=None,
