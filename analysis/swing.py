@@ -761,6 +761,33 @@ def _fmt(v, n=3):
     return None if v is None else float(f"{v:.{n}g}")
 
 
+#: The chapter's sections, in order (each paragraph, table and figure names its own).
+LAW, SYN, DECAY, CERT, SCEN, MC = SECTIONS = (
+    "The law", "Synthesis over the payload and cable box", "Nonlinear check at hover",
+    "Certificate", "Scenarios 1-3", "Monte Carlo over payload, cable and wind")
+
+
+def law_equations() -> list:
+    """Eq. (S1) and (S1') typeset (Typst math), each with the reason it is as written."""
+    return [
+        {"section": LAW, "tag": "S1",
+         "math": "dot.double(xi)_(d,x) & <- dot.double(xi)_(d,x) - (k_\"angle\" (beta - "
+                 "beta_r) + k_\"rate\" (dot(beta) - rho_beta)) \\\n"
+                 "dot.double(xi)_(d,y) & <- dot.double(xi)_(d,y) - (k_\"angle\" (alpha - "
+                 "alpha_r) + k_\"rate\" (dot(alpha) - rho_alpha))",
+         "reason": "swing feedback into the acceleration feedforward of Eq. (18) and of the "
+                   "printed $overline(U)$ of Eq. (13); $beta$ displaces the payload along x, "
+                   "$alpha$ along y (Eq. 1); everything else is the paper's law"},
+        {"section": LAW, "tag": "S1'",
+         "math": "beta_r = A arcsin(-a_x / norm(a + g e_3)), quad alpha_r = A op(\"atan2\")(-a_y, "
+                 "a_z + g), quad A = min(1 / (1 - l omega^2 / g), 2), quad "
+                 "omega^2 = norm(a_h)^2 / norm(v_h)^2",
+         "reason": "the conical pendulum's periodic swing on the reference's osculating circle "
+                   "(exact on the helix, zero at hover); its rates $rho = A omega^2 v_h / "
+                   "(a_z + g)$; $a$, $v$: the reference acceleration and velocity"},
+    ]
+
+
 def chapter(tune: dict | None = None, scenarios: dict | None = None,
             montecarlo: dict | None = None, decay: dict | None = None,
             certificate: list | None = None) -> dict:
@@ -800,10 +827,8 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
         f"pendulum: at the polytope's vertices the hover swing damping of the paper's law is "
         f"{min(zp):.3f} to {max(zp):.3f}. The swing-damping controller keeps every part of the "
         "paper's law (backstepping, NDO, mass law, attitude loop) and adds swing-angle and "
-        "swing-rate feedback to the acceleration feedforward, xi_d_ddot -> xi_d_ddot - "
-        "(k_angle (sigma - sigma_r) + k_rate (sigma_dot - rho)), with sigma = beta on x and "
-        "alpha on y and (sigma_r, rho) the reference swing and its rate (Eq. S1, S1'; zero "
-        "at hover).",
+        "swing-rate feedback to the acceleration feedforward (Eq. S1), measured from the "
+        "reference swing and its rate (Eq. S1'; zero at hover).",
         "Synthesis model: per horizontal axis, the hover loop with the paper's position gains, "
         "the swing and the NDO as a first-order lag (Eq. S2-S4; attitude loop instantaneous). "
         "With no swing feedback it reproduces the full loop's swing pole to four digits. Its "
@@ -828,7 +853,13 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
         "model the swing damping is "
         f"{min(v['body_thrust']['swing_mode']['damping'] for v in tune['vertices']):.3f} or more.",
     ]
+    psec = [LAW, SYN, SYN, SYN]  # the section of each paragraph
+
+    def para(text, section):
+        paras.append(text)
+        psec.append(section)
     tables = [{
+        "section": SYN,
         "caption": "Hover swing mode at the polytope's vertices (full loop, commanded thrust)",
         "columns": [{"name": "m_L", "unit": "kg"}, {"name": "l", "unit": "m"},
                     {"name": "paper: swing damping", "unit": "-"},
@@ -840,13 +871,15 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
                   _fmt(v["swing_mode"]["damping"]), _fmt(v["swing_mode"]["wn_rad_s"]),
                   _fmt(v["max_real"]), _fmt(v["body_thrust"]["swing_mode"]["damping"])]
                  for v in tune["vertices"]]}]
-    figures = [{"caption": "Full-loop hover poles at the four vertices with the spec's sector "
+    figures = [{"section": SYN,
+                "caption": "Full-loop hover poles at the four vertices with the spec's sector "
                            "and half-plane (grey: the paper's law)",
                 "make": lambda: fig_vertex_poles(tune)},
-               {"caption": "Worst pole damping of the synthesis model over the (m_L, l) box",
+               {"section": SYN,
+                "caption": "Worst pole damping of the synthesis model over the (m_L, l) box",
                 "make": lambda: fig_damping_map()}]
     if certificate is not None:
-        paras.append(
+        para(
             "Certificate (analysis/swing_bounds.py, Eq. S7-S12): issue 11's corrected error "
             "model with the swing feedback in the loop, per horizontal axis the state (e1, e2, "
             "d_tilde, sigma - sigma_r, sigma_dot - rho) driven by d_dot, the mass and "
@@ -855,7 +888,7 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
             "the differentiated simulation). The L1 impulse-response bound (primary) and the "
             "LMI ellipsoid (cross-check) with input bounds taken from the run (after-the-fact: "
             "Assumption 4 fails for the Dryden filters, so d_dot is a property of the step; "
-            "the stress runs use the smoothed wind of A21).")
+            "the stress runs use the smoothed wind of A21).", CERT)
         rows = []
         for cr in certificate:
             for ax in ("x", "y"):
@@ -864,7 +897,8 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
                              _fmt(v["simulated_peak"]), _fmt(v["position_error_bound_m"]),
                              _fmt(v["position_error_simulated_m"]),
                              "holds" if v["holds"] else "FAILS"])
-        tables.append({"caption": "Peak bounds for swing_damping on simulated runs (|x|^2 of "
+        tables.append({"section": CERT,
+                       "caption": "Peak bounds for swing_damping on simulated runs (|x|^2 of "
                                   "the 5-state axis model; |e1| = position error)",
                        "columns": [{"name": "run", "unit": ""}, {"name": "axis", "unit": ""},
                                    {"name": "L1 bound", "unit": "-"},
@@ -875,7 +909,7 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
                                    {"name": "verdict", "unit": ""}],
                        "rows": rows})
     if decay is not None:
-        paras.append(
+        para(
             f"Nonlinear check: from an initial swing of {decay['beta0_rad']:g} rad at hover "
             f"(no wind, m_L = {decay['m_l']:g} kg, l = {decay['l']:g} m) the simulated beta "
             f"follows the linearised loop's response within {decay['max_dev_rad']:.2g} rad; "
@@ -883,8 +917,9 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
             f"(simulation) against {decay['linear_decay_1_per_s']:.3g} 1/s (linearised loop, "
             "the same RMS-window measure); the swing pole alone has "
             f"{decay['predicted_decay_1_per_s']:.3g} 1/s, the envelope also carries the "
-            "loop's slower modes that the initial swing excites.")
-        figures.append({"caption": "Swing decay at hover: nonlinear simulation and linear "
+            "loop's slower modes that the initial swing excites.", DECAY)
+        figures.append({"section": DECAY,
+                        "caption": "Swing decay at hover: nonlinear simulation and linear "
                                    "prediction", "make": lambda: fig_decay(decay)})
     if scenarios is not None and "3" in scenarios:
         c3 = scenarios["3"]["controllers"]
@@ -895,7 +930,7 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
                 p, q = sc["controllers"].get("designed"), sc["controllers"].get("swing_damping")
                 if p and q and p["status"] == q["status"] == "finished":
                     ratios.append(f"{q['max_error_m'] / p['max_error_m']:.2f}x on Scenario {n}")
-            paras.append(
+            para(
                 "Reference swing (Eq. S1'): the feedback acts on the swing error from the "
                 "conical pendulum's periodic swing on the reference's osculating circle (the "
                 "quasi-static swing times 1/(1 - l w^2/g), and its rate), so it damps the "
@@ -905,7 +940,7 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
                 f"the whole run drops from {a['max_swing_rad']:.3f} to {bb['max_swing_rad']:.3f} "
                 f"rad (over the window {a['max_swing_window_rad']:.3f} to "
                 f"{bb['max_swing_window_rad']:.3f} rad); the max position error against the "
-                "paper controller's: " + ", ".join(ratios) + ".")
+                "paper controller's: " + ", ".join(ratios) + ".", SCEN)
     if scenarios is not None:
         rows = []
         for n, sc in scenarios.items():
@@ -918,9 +953,11 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
                 rows.append([int(n), c, _fmt(e["x"]), _fmt(e["y"]), _fmt(e["z"]),
                              _fmt(m["max_swing_rad"]), _fmt(m.get("max_swing_window_rad")),
                              _fmt(m["rms_thrust_N"]), "finished"])
-        tables.append({"caption": "Scenarios 1-3: paper's controller (designed) and "
-                                  "swing_damping (errors over the scenario's window, swing over "
-                                  "the whole run)",
+        tables.append({"section": SCEN,
+                       "caption": "Scenarios 1-3: paper's controller (designed) and "
+                                  "swing_damping, one run each with the scenario's own wind "
+                                  "seed (errors over the scenario's window, swing over the "
+                                  "whole run and over the window)",
                        "columns": [{"name": "scenario", "unit": ""},
                                    {"name": "controller", "unit": ""},
                                    {"name": "max |e_x|", "unit": "m"},
@@ -943,12 +980,13 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
                             + [_fmt(pc[key][p]) for p in ("p50", "p90", "p99", "max")]
                             + [f"{pc['finished']}/{st['completed']}"])
             for d in st["diverged_runs"]:
-                paras.append(f"Monte Carlo, {c}: run {d['index']} (m_L {d.get('m_l', 0):.3g} "
+                para(f"Monte Carlo, {c}: run {d['index']} (m_L {d.get('m_l', 0):.3g} "
                              f"kg, l {d.get('l', 0):.3g} m, W20 {d.get('w20', 0):.3g} m/s, "
-                             f"wind seed {d['wind_seed']}) {d['text']}.")
+                             f"wind seed {d['wind_seed']}) {d['text']}.", MC)
         tf = sd.get("t_final") or 40.0
         win = sd.get("window") or [10.0, 40.0]
-        tables.append({"caption": f"Monte Carlo, {sd['runs']} draws per controller (seed "
+        tables.append({"section": MC,
+                       "caption": f"Monte Carlo, {sd['runs']} draws per controller (seed "
                                   f"{sd['seed']}, the same draws for both): m_L in "
                                   f"{sd['m_l_range']} kg, l in {sd['l_range']} m, W20 in "
                                   f"{sd['w20_range']} m/s, Scenario 3's helix, {tf:g} s, "
@@ -964,7 +1002,8 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
                                    {"name": "finished", "unit": "runs"}],
                        "rows": rows})
     return {"title": "Beyond the paper: a swing-damping controller", "paragraphs": paras,
-            "tables": tables, "figures": figures}
+            "paragraph_sections": psec, "equations": law_equations(), "tables": tables,
+            "figures": figures, "sections": list(SECTIONS)}
 
 
 def report_data(seed: int = 1, runs: int = 10, quick: bool = True) -> dict:
@@ -1064,16 +1103,26 @@ def fig_decay(decay: dict):
 
 def chapter_blocks(data: dict) -> dict:
     """:func:`chapter`'s data in the report's document model (:mod:`analysis.report.blocks`):
-    ``{"title", "blocks"}`` with paragraphs, tables (units under the header) and figures."""
+    ``{"title", "blocks"}``, a heading per section with its paragraphs, equations (typeset),
+    tables (units under the header) and figures, in :data:`SECTIONS` order."""
     from analysis.report import blocks as b
 
+    secs = data.get("sections") or [None]
+    psec = data.get("paragraph_sections") or [secs[0]] * len(data["paragraphs"])
     out = []
-    for p in data["paragraphs"]:
-        out.append(b.paragraph(p))
-    for t in data["tables"]:
-        rows = [[b.fmt(c) if not isinstance(c, str) else c for c in r] for r in t["rows"]]
-        out.append(b.table([c["name"] for c in t["columns"]], rows, t["caption"],
-                           units=[c["unit"] for c in t["columns"]]))
-    for k, f in enumerate(data["figures"]):
-        out.append(b.figure(f["make"], f["caption"], stem=f"swing_{k}"))
+    for sec in secs:
+        part = [b.paragraph(p) for p, s in zip(data["paragraphs"], psec) if s == sec]
+        part += [b.equation(e["math"], e.get("reason"), e.get("tag"))
+                 for e in data.get("equations", []) if e.get("section", secs[0]) == sec]
+        for t in data["tables"]:
+            if t.get("section", secs[0]) == sec:
+                rows = [[b.fmt(c) if not isinstance(c, str) else c for c in r]
+                        for r in t["rows"]]
+                part.append(b.table([c["name"] for c in t["columns"]], rows, t["caption"],
+                                    units=[c["unit"] for c in t["columns"]]))
+        for k, f in enumerate(data["figures"]):
+            if f.get("section", secs[0]) == sec:
+                part.append(b.figure(f["make"], f["caption"], stem=f"swing_{k}"))
+        if part:
+            out += ([b.heading(sec)] if sec else []) + part
     return b.chapter(data["title"], *out)

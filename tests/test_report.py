@@ -56,7 +56,7 @@ def test_every_page_is_a4_and_marked_quick(quick_report):
     meta = r.metadata
     assert meta.title == "quadload analysis report" and meta.author == "quadload"
     assert meta.subject
-    assert any("done in" in ln for ln in lines) and any("[8/8]" in ln for ln in lines)
+    assert any("done in" in ln for ln in lines) and any("[9/9]" in ln for ln in lines)
 
 
 def test_outline_has_every_chapter_and_contents(quick_report):

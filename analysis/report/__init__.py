@@ -18,6 +18,7 @@ from quadload import __version__
 from quadload.io import check_output_file, ensure_writable_dir, remove_stale_temps
 from quadload.params import Gains, PlantParams, WindParams
 
+from .beyond import stage_swing
 from .chapters import CHAPTERS, ERRATA, claim_rows, theorem_verdict
 from .stages import apply_config, stage_model, stage_reproduction, stage_scenarios, stage_wind
 from .typeset import TEMPLATE, TypesetError, typeset
@@ -133,7 +134,8 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
 
     Stages: model, wind, scenarios, reproduction (:func:`analysis.reproduce.reproduce`,
     reusing the scenario runs), theorem (:func:`analysis.lyapunov.theorem_summary` with
-    ``lmi=True``), tuning, loops, write.
+    ``lmi=True``), tuning, loops, swing (the chapter "Beyond the paper",
+    :func:`analysis.report.beyond.stage_swing`), write.
 
     Returns
     -------
@@ -172,7 +174,7 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
     T0 = time.perf_counter()
     timings = {}
     stages = ["model", "wind", "scenarios", "reproduction", "theorem", "tuning", "loops",
-              "write"]
+              "swing", "write"]
 
     results = dict(_results or {})
 
@@ -211,13 +213,14 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
         return lp, Pl, Kl
 
     lp, Pl, Kl = stage("loops", _loops)
+    sw = stage("swing", lambda: stage_swing(seed, quick))
 
     def _write():
         # every stage's result under its name (a new stage is seen by every chapter), the
         # loop systems apart
         r = {**results, "model": model, "wind": windres, "scenarios": scen, "reproduction": repro,
              "theorem": th,
-             "tuning": tu, "loops": lp, "systems": (Pl, Kl),
+             "tuning": tu, "loops": lp, "swing": sw, "systems": (Pl, Kl),
              "params": {"plant": plant, "wind": wind, "gains": gains},
              "context": {"seed": seed, "runs": runs, "quick": quick, "timings": dict(timings),
                          "commit": _git_commit(), "version": __version__,
@@ -237,4 +240,4 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
 
 SECTIONS = ("Summary of the paper's claims", "Parameters", "Model and errata", "Dryden wind",
             "Scenario 1", "Scenario 2", "Scenario 3", "Reproduction", "Theorem 1", "Gain tuning",
-            "Loop analysis", "Assumptions")
+            "Loop analysis", "Beyond the paper: a swing-damping controller", "Assumptions")

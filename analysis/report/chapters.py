@@ -28,6 +28,7 @@ from quadload.params import ASSUMPTIONS, Gains, PlantParams, WindParams
 from ..claims import PAPER
 from ..figures import LABELS, figure_functions
 from . import plots
+from .beyond import chapter_beyond
 from .blocks import (
     cell,
     chapter,
@@ -534,13 +535,12 @@ def chapter_assumptions(r):
     )
 
 
-#: The report's chapters in order. A later chapter is one more builder here, e.g. the
-#: "Beyond the paper" chapter of analysis/swing.py (issue 15):
-#: ``CHAPTERS.insert(CHAPTERS.index(chapter_loops) + 1, swing.report_chapter)``, or
-#: ``CHAPTERS.append(...)``; a builder takes the stage results ``r`` and returns
+#: The report's chapters in order. A later chapter is one more builder here (as
+#: :func:`~analysis.report.beyond.chapter_beyond` was): ``CHAPTERS.insert(i, builder)`` or
+#: ``CHAPTERS.append(builder)``; a builder takes the stage results ``r`` and returns
 #: :func:`analysis.report.blocks.chapter`; no template edit. Its own stage results go into
 #: ``build_report``'s ``stages`` list (every stage's result is in ``r`` under its name).
 CHAPTERS = [chapter_summary, chapter_parameters, chapter_model, chapter_wind,
             chapter_scenario(1), chapter_scenario(2), chapter_scenario(3),
             chapter_reproduction, chapter_theorem, chapter_tuning, chapter_loops,
-            chapter_assumptions]
+            chapter_beyond, chapter_assumptions]

@@ -20,7 +20,7 @@ reference without being fought (:func:`reference_swing`, ``swing_reference``):
 * ``"conical"`` (default): the periodic solution of the linear pendulum ``l sigma'' + g sigma =
   -a`` on the reference's osculating circle (rate ``w^2 = |a_h|^2/|v_h|^2``, exact on the
   helix, where ``a'' = -w^2 a``): the quasi-static swing times ``1/(1 - l w^2/g)`` (capped at
-  2), its rate ``amp w^2 v_h/|a + g e3|`` (the jerk is ``-w^2 v_h`` on that circle). It needs
+  2), its rate ``amp w^2 v_h/(a_z + g)`` (the jerk is ``-w^2 v_h`` on that circle). It needs
   no state and no jerk in the reference vector; at hover it is zero, so the hover design and
   its decay test are the same for both.
 
@@ -101,7 +101,7 @@ def reference_swing(ref, P):
     ``quasi_static``: the cable along ``-(xi_d_ddot + g e3)``, no rate. ``conical``: that
     swing times the conical pendulum's amplification ``1/(1 - l w^2/g)`` (capped at 2), with
     ``w^2 = |a_h|^2/|v_h|^2`` the rate of the reference's osculating circle (exact on the helix),
-    and the rate ``amp w^2 v_h/|a + g e3|`` (the derivative of the linearised swing along that
+    and the rate ``amp w^2 v_h/(a_z + g)`` (the derivative of the linearised swing along that
     circle, jerk ``-w^2 v_h``); at hover (v_h = 0) both models give zero.
     """
     nx = ref[_R.xi_d_ddot]
