@@ -463,7 +463,7 @@ def test_signal_to_a_real_report_run(tmp_path, sig, rc, word):
                          text=True)
     try:
         line = p.stderr.readline()  # the first stage has started: real work is under way
-        assert line.startswith("[1/8]"), line
+        assert line.startswith("[1/"), line
         p.send_signal(sig)
         _, err = p.communicate(timeout=120)
     finally:
