@@ -436,11 +436,18 @@ sys.exit(main(["wind", "--altitude", "5", "--w20", "10"]))
 """
 
 
+def _as_at_a_terminal():
+    """A child started as from a shell prompt: SIGINT at its default disposition (a test
+    runner started as a background job may hand its children SIGINT ignored)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.parametrize("sig,rc,word", [(signal.SIGTERM, 143, "terminated"),
                                          (signal.SIGINT, 130, "interrupted")])
 def test_signal_during_a_write_removes_the_temp_file(tmp_path, sig, rc, word):
     target = tmp_path / "r.pdf"
     p = subprocess.Popen([sys.executable, "-c", _WRITER, str(target)], env=ENV,
+                         preexec_fn=_as_at_a_terminal,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert p.stdout.readline().strip() == "ready"
@@ -459,8 +466,8 @@ def test_signal_during_a_write_removes_the_temp_file(tmp_path, sig, rc, word):
 def test_signal_to_a_real_report_run(tmp_path, sig, rc, word):
     out = tmp_path / "rep" / "r.pdf"
     p = subprocess.Popen([sys.executable, "-m", "quadload.cli", "report", "--quick", "--out",
-                          str(out)], env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True)
+                          str(out)], env=ENV, preexec_fn=_as_at_a_terminal,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         line = p.stderr.readline()  # the first stage has started: real work is under way
         assert line.startswith("[1/"), line
