@@ -126,14 +126,19 @@ def applied_thrust(ux, uy, uz, phi, theta, psi):
 LAW = builtin_law  # the law the module-level (cached) kernels use; rebound for others
 
 
-@kernel
+@kernel(inline=True)
 def _rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
     """Right-hand side of the closed loop: ``ds = f(t, s)`` with wind force ``fw`` held.
 
     ``s = [q(8), qd(8), xc]``; ``plant_p`` (``PLANT_LAYOUT``) is the true plant (the controller's
     model sits in ``P``); ``LAW`` is the controller's kernel (the controller interface).
+    Inlined into its callers with the law (no call boundary, so no reference counting of the
+    arrays in the step loop); the swing angles are read before the law so that LLVM can share
+    the law's sin/cos of them with the plant's.
     """
     helix_reference(t, traj, ref)
+    alpha = s[_S.alpha]
+    beta = s[_S.beta]
     LAW(t, s, ref, P, ds, aux)
     ux = aux[_U.thrust]
     uy = aux[_U.thrust + 1]
@@ -141,7 +146,7 @@ def _rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
     if plant_p[_PL.thrust_model] < 0.5:  # "body": the thrust points along the body z axis
         ux, uy, uz = applied_thrust(ux, uy, uz, s[_S.phi], s[_S.theta], s[_S.psi])
     # else "commanded": U drives xi directly, as Eq. (6) reads
-    xdd, ydd, zdd, add, bdd = plant_accel(s[_S.alpha], s[_S.beta], s[_S.alpha_dot],
+    xdd, ydd, zdd, add, bdd = plant_accel(alpha, beta, s[_S.alpha_dot],
                                           s[_S.beta_dot], ux, uy, uz,
                                           fw[_F.F_x], fw[_F.F_y], fw[_F.F_z], fw[_F.F_alpha],
                                           fw[_F.F_beta], plant_p[_PL.m_q], m_l, plant_p[_PL.l],
@@ -170,45 +175,70 @@ def closed_loop_rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
     _rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux)
 
 
-@kernel
-def rk4_step(t, s, dt, m_l, fw, P, traj, plant_p, ref, ref_tmp, k1, k2, k3, k4, tmp, aux,
-             aux_tmp):
-    """One classical RK4 step into ``tmp``; ``k1``/``aux``/``ref`` hold the stage-1 evaluation
-    (time t) afterwards."""
+@kernel(inline=True)
+def rk4_step(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, ref, aux, ref_tmp, aux_tmp, kk,
+             ksum, tmp):
+    """Classical RK4 from ``s`` at time ``t``: the new state into ``tmp``.
+
+    The four stages run through one evaluation of :func:`_rhs` in a loop (the law is inlined
+    once, not four times: compile time), with the stage slopes summed as they come, in the
+    order ``((k1 + 2 k2) + 2 k3) + k4`` of the textbook formula (same rounding). ``ref`` and
+    ``aux`` get the stage-1 evaluation (time t), ``ksum`` the slope sum. ``n_stages = 1``
+    evaluates stage 1 only (the final state, logged but not advanced).
+    """
     n = s.shape[0]
-    _rhs(t, s, m_l, fw, P, traj, plant_p, ref, k1, aux)
-    for i in range(n):
-        tmp[i] = s[i] + 0.5 * dt * k1[i]
-    _rhs(t + 0.5 * dt, tmp, m_l, fw, P, traj, plant_p, ref_tmp, k2, aux_tmp)
-    for i in range(n):
-        tmp[i] = s[i] + 0.5 * dt * k2[i]
-    _rhs(t + 0.5 * dt, tmp, m_l, fw, P, traj, plant_p, ref_tmp, k3, aux_tmp)
-    for i in range(n):
-        tmp[i] = s[i] + dt * k3[i]
-    _rhs(t + dt, tmp, m_l, fw, P, traj, plant_p, ref_tmp, k4, aux_tmp)
-    for i in range(n):
-        tmp[i] = s[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    for st in range(n_stages):
+        if st == 0:
+            ts = t
+            for i in range(n):
+                tmp[i] = s[i]
+        elif st == 3:
+            ts = t + dt
+            for i in range(n):
+                tmp[i] = s[i] + dt * kk[i]
+        else:
+            ts = t + 0.5 * dt
+            for i in range(n):
+                tmp[i] = s[i] + 0.5 * dt * kk[i]
+        _rhs(ts, tmp, m_l, fw, P, traj, plant_p, ref_tmp, kk, aux_tmp)
+        if st == 0:
+            for i in range(n):
+                ksum[i] = kk[i]
+            for i in range(ref.shape[0]):
+                ref[i] = ref_tmp[i]
+            for i in range(aux.shape[0]):
+                aux[i] = aux_tmp[i]
+        elif st == 3:
+            for i in range(n):
+                ksum[i] += kk[i]
+        else:
+            for i in range(n):
+                ksum[i] += 2.0 * kk[i]
+    if n_stages == 4:
+        for i in range(n):
+            tmp[i] = s[i] + dt / 6.0 * ksum[i]
 
 
-@kernel
-def _log_row(row, s, aux, m_l, fw, gust, ref):
+@kernel(inline=True)
+def _log_row(logs, b, r, s, aux, m_l, fw, gust, ref):
+    """Write log row ``logs[b, r]`` (indices, not a row view: no reference counting)."""
     for i in range(_NPS):
-        row[i] = s[i]
+        logs[b, r, i] = s[i]
     for i in range(aux.shape[0]):
-        row[_NPS + i] = aux[i]
+        logs[b, r, _NPS + i] = aux[i]
     o = _NPS + aux.shape[0]
-    row[o] = m_l
+    logs[b, r, o] = m_l
     for i in range(fw.shape[0]):
-        row[o + 1 + i] = fw[i]
+        logs[b, r, o + 1 + i] = fw[i]
     o += 1 + fw.shape[0]
     for i in range(gust.shape[0]):
-        row[o + i] = gust[i]
+        logs[b, r, o + i] = gust[i]
     o += gust.shape[0]
     for i in range(ref.shape[0]):
-        row[o + i] = ref[i]
+        logs[b, r, o + i] = ref[i]
     o2 = o + ref.shape[0]
     for i in range(s.shape[0] - _NPS):
-        row[o2 + i] = s[_NPS + i]
+        logs[b, r, o2 + i] = s[_NPS + i]
 
 
 @kernel
@@ -238,10 +268,8 @@ def _advance(S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean,
         ref = np.empty(REF_SIZE)
         ref_tmp = np.empty(REF_SIZE)
         # zeros: a law writes only its own rates and outputs; the rest stay 0
-        k1 = np.zeros(n)
-        k2 = np.zeros(n)
-        k3 = np.zeros(n)
-        k4 = np.zeros(n)
+        kk = np.zeros(n)
+        ksum = np.zeros(n)
         tmp = np.empty(n)
         aux = np.zeros(n_aux)
         aux_tmp = np.zeros(n_aux)
@@ -272,20 +300,20 @@ def _advance(S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean,
                            gust[_G.r], lam_xi, lam_eta, lam_sig, signed)
             for i in range(fw.shape[0]):
                 fw[i] = f[i]
-            if k == n_total:  # final state: log it and stop
-                _rhs(t, s, m_l, fw, Pb, tb, pb, ref, k1, aux)
+            last = k == n_total  # final state: evaluate (stage 1), log it and stop
+            rk4_step(t, s, dt, 1 if last else 4, m_l, fw, Pb, tb, pb, ref, aux, ref_tmp,
+                     aux_tmp, kk, ksum, tmp)
+            if last:
                 if k % log_every == 0:
-                    _log_row(logs[b, k // log_every], s, aux, m_l, fw, gust, ref)
+                    _log_row(logs, b, k // log_every, s, aux, m_l, fw, gust, ref)
                 status[b] = 1
                 t_end[b] = t
                 for i in range(n):
                     last_good[b, i] = s[i]
                 break
-            rk4_step(t, s, dt, m_l, fw, Pb, tb, pb, ref, ref_tmp, k1, k2, k3, k4, tmp, aux,
-                     aux_tmp)
             # stage-1 quantities are those at time t: log and accumulate them
             if k % log_every == 0:
-                _log_row(logs[b, k // log_every], s, aux, m_l, fw, gust, ref)
+                _log_row(logs, b, k // log_every, s, aux, m_l, fw, gust, ref)
             ex = abs(ref[_R.xi_d] - s[_S.x])
             ey = abs(ref[_R.xi_d + 1] - s[_S.y])
             ez = abs(ref[_R.xi_d + 2] - s[_S.z])
@@ -338,14 +366,14 @@ def _advance(S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean,
                 break
             for i in range(n):
                 s[i] = tmp[i]
-            wind_step(Ad, Ld, x, nb[k - k0], xn)
+            wind_step(Ad, Ld, x, nb, k - k0, xn)
 
 
 _REBOUND = {}
 _REBIND_COUNT = [0]
 
 
-def _rebind(fn, parallel=False, **bindings):
+def _rebind(fn, parallel=False, inline=False, **bindings):
     """``fn``'s source compiled with some of its globals rebound (a user controller's kernel
     for ``LAW``, and the kernels rebuilt on it): the built-in entry points are cached on disk,
     these are compiled once per process."""
@@ -361,7 +389,10 @@ def _rebind(fn, parallel=False, **bindings):
     code = py.__code__.replace(co_name=name, co_qualname=name)
     f = types.FunctionType(code, g, name)
     f.__qualname__ = name
-    return numba.njit(parallel=parallel, error_model="numpy")(f) if HAVE_NUMBA else f
+    if not HAVE_NUMBA:
+        return f
+    return numba.njit(parallel=parallel, error_model="numpy",
+                      inline="always" if inline else "never")(f)
 
 
 def _kernels_for(law, serial=False):
@@ -370,8 +401,8 @@ def _kernels_for(law, serial=False):
         return _advance, closed_loop_rhs
     key = (law, serial)
     if key not in _REBOUND:
-        rhs = _rebind(_rhs, LAW=law)
-        rk4 = _rebind(rk4_step, _rhs=rhs)
+        rhs = _rebind(_rhs, inline=True, LAW=law)
+        rk4 = _rebind(rk4_step, inline=True, _rhs=rhs)
         adv = _rebind(_advance, parallel=not serial, _rhs=rhs, rk4_step=rk4)
         _REBOUND[key] = (adv, _rebind(closed_loop_rhs, _rhs=rhs))
     return _REBOUND[key]

@@ -76,7 +76,7 @@ class Helix(_Validated):
         return (self.z0, self.z0 + self.climb * t_final)
 
 
-@kernel
+@kernel(inline=True)
 def helix_reference(t, p, out):
     """Fill ``out`` (``REF_LAYOUT``) with the helix reference and its analytic derivatives at
     time t."""

@@ -443,14 +443,15 @@ def generate(wind: WindParams, n: int, dt: float, seed=0, *, batch: int | None =
     return out[0] if batch is None else out
 
 
-@kernel
-def wind_step(Ad, Ld, x, nz, xn):
-    """Exact discrete update of the filter state: ``x <- Ad x + Ld n`` (``xn`` is scratch)."""
+@kernel(inline=True)
+def wind_step(Ad, Ld, x, noise, k, xn):
+    """Exact discrete update of the filter state: ``x <- Ad x + Ld n`` with ``n = noise[k]``
+    (``xn`` is scratch; the row is indexed, not passed as a view: no reference counting)."""
     nx = x.shape[0]
     for i in range(nx):
         acc = 0.0
         for j in range(nx):
-            acc += Ad[i, j] * x[j] + Ld[i, j] * nz[j]
+            acc += Ad[i, j] * x[j] + Ld[i, j] * noise[k, j]
         xn[i] = acc
     for i in range(nx):
         x[i] = xn[i]
@@ -465,7 +466,7 @@ def _filter_series(Ad, Ld, C, x, noise, out):
             for j in range(x.shape[0]):
                 acc += C[i, j] * x[j]
             out[k, i] = acc
-        wind_step(Ad, Ld, x, noise[k], xn)
+        wind_step(Ad, Ld, x, noise, k, xn)
 
 
 def _seed_list(seed, batch):
@@ -491,7 +492,7 @@ class WindStream:
         return self.rng.standard_normal((n_steps, self.nx))
 
 
-@kernel
+@kernel(inline=True)
 def drag_force(vx, vy, vz, p, q, r, lam_xi, lam_eta, lam_sigma, signed):
     """Eq. (9): generalised wind force F_w (8 components) from the wind velocity and rates.
 
