@@ -64,3 +64,32 @@ def prange(*args):
 
 if HAVE_NUMBA:
     prange = numba.prange  # noqa: F811
+
+
+def borrowed(a):
+    """``a`` without ownership (inside compiled kernels): the same data, shape and strides with
+    a null memory-info pointer, so numba's reference counting of every alias of it (each
+    argument of an inlined kernel is one) compiles to nothing. Only for arrays that outlive
+    every use of the borrowed one (a kernel's arguments, or rows of them); plain Python: ``a``.
+    """
+    return a
+
+
+if HAVE_NUMBA:
+    from numba.core import cgutils
+    from numba.extending import intrinsic
+
+    @intrinsic
+    def _borrowed(typingctx, arr):
+        def codegen(context, builder, sig, args):
+            ary = cgutils.create_struct_proxy(sig.args[0])(context, builder, value=args[0])
+            ary.meminfo = cgutils.get_null_value(ary.meminfo.type)
+            return ary._getvalue()
+
+        return arr(arr), codegen
+
+    def _borrow(a):
+        return _borrowed(a)
+
+    _borrow.__doc__ = borrowed.__doc__
+    borrowed = numba.njit(inline="always")(_borrow)  # noqa: F811

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._jit import HAVE_NUMBA, kernel, numba, prange
+from ._jit import HAVE_NUMBA, borrowed, kernel, numba, prange
 from ._layout import Layout
 from .controllers import Controller, ControllerError, builtin_law
 from .controllers.backstepping import PAPER_DIAGNOSTICS, PAPER_STATES
@@ -250,123 +250,166 @@ def _psi_error(psi_d, psi):
     return e_psi
 
 
+def work_size(n, n_aux, nx):
+    """Length of one run's scratch row for :func:`_advance` (``_work_offsets``)."""
+    return 2 * REF_SIZE + 3 * n + 2 * n_aux + _NF + _NG + nx
+
+
+@kernel(inline=True)
+def _work_offsets(n, n_aux):
+    """Named offsets into a run's scratch row: ref, ref_tmp, kk, ksum, tmp, aux, aux_tmp, fw,
+    gust, xn (``work_size``)."""
+    o_reft = REF_SIZE
+    o_kk = o_reft + REF_SIZE
+    o_ks = o_kk + n
+    o_tmp = o_ks + n
+    o_aux = o_tmp + n
+    o_auxt = o_aux + n_aux
+    o_fw = o_auxt + n_aux
+    o_g = o_fw + _NF
+    o_xn = o_g + _NG
+    return o_reft, o_kk, o_ks, o_tmp, o_aux, o_auxt, o_fw, o_g, o_xn
+
+
 @kernel(parallel=True)
 def _advance(S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean, cdir, sdir,
              lam_xi, lam_eta, lam_sig, signed, k0, nsteps, n_total, dt, log_every, logs,
-             status, t_end, last_good, metrics, win0, win1, angle_limit, n_aux, sat_index):
+             status, t_end, last_good, metrics, win0, win1, angle_limit, n_aux, sat_index, work):
     """Advance every unfinished run by up to ``nsteps`` steps from step ``k0`` with the
     controller kernel ``LAW`` (``n_aux`` outputs; its "saturated" diagnostic at ``sat_index``,
-    -1 if it has none)."""
-    B = S.shape[0]
+    -1 if it has none), the runs in parallel (:func:`_advance_run` each)."""
+    for b in prange(S.shape[0]):
+        if status[b] == 0:
+            _advance_run(b, S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean,
+                         cdir, sdir, lam_xi, lam_eta, lam_sig, signed, k0, nsteps, n_total, dt,
+                         log_every, logs, status, t_end, last_good, metrics, win0, win1,
+                         angle_limit, n_aux, sat_index, work)
+
+
+@kernel
+def _advance_run(b, S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean, cdir,
+                 sdir, lam_xi, lam_eta, lam_sig, signed, k0, nsteps, n_total, dt, log_every,
+                 logs, status, t_end, last_good, metrics, win0, win1, angle_limit, n_aux,
+                 sat_index, work):
+    """Run ``b``'s steps of :func:`_advance`: everything the step loop touches is a borrowed
+    array (:func:`~quadload._jit.borrowed`: rows of the arguments and of the scratch row
+    ``work[b]``), so the inlined right-hand side, law, logging and wind update cost no
+    reference counting."""
     n = S.shape[1]
     nx = WX.shape[1]
-    for b in prange(B):
-        if status[b] != 0:
-            continue
-        s = S[b]
-        x = WX[b]
-        ref = np.empty(REF_SIZE)
-        ref_tmp = np.empty(REF_SIZE)
-        # zeros: a law writes only its own rates and outputs; the rest stay 0
-        kk = np.zeros(n)
-        ksum = np.zeros(n)
-        tmp = np.empty(n)
-        aux = np.zeros(n_aux)
-        aux_tmp = np.zeros(n_aux)
-        fw = np.zeros(_NF)
-        gust = np.zeros(_NG)
-        xn = np.empty(nx)
-        m = metrics[b]
-        Pb = P[b]
-        tb = traj[b]
-        pb = plant_p[b]
-        nb = noise[b]
-        for k in range(k0, min(k0 + nsteps, n_total + 1)):
-            t = k * dt
-            m_l = sched_m[b, 0]
-            for j in range(1, sched_t.shape[1]):
-                if t >= sched_t[b, j]:
-                    m_l = sched_m[b, j]
-            for i in range(gust.shape[0]):
-                acc = ymean[i]
-                for j in range(nx):
-                    acc += C[i, j] * x[j]
-                gust[i] = acc
-            u = gust[_G.V_x]
-            v = gust[_G.V_y]
-            gust[_G.V_x] = cdir * u - sdir * v
-            gust[_G.V_y] = sdir * u + cdir * v
-            f = drag_force(gust[_G.V_x], gust[_G.V_y], gust[_G.V_z], gust[_G.p], gust[_G.q],
-                           gust[_G.r], lam_xi, lam_eta, lam_sig, signed)
-            for i in range(fw.shape[0]):
-                fw[i] = f[i]
-            last = k == n_total  # final state: evaluate (stage 1), log it and stop
-            rk4_step(t, s, dt, 1 if last else 4, m_l, fw, Pb, tb, pb, ref, aux, ref_tmp,
-                     aux_tmp, kk, ksum, tmp)
-            if last:
-                if k % log_every == 0:
-                    _log_row(logs, b, k // log_every, s, aux, m_l, fw, gust, ref)
-                status[b] = 1
-                t_end[b] = t
-                for i in range(n):
-                    last_good[b, i] = s[i]
-                break
-            # stage-1 quantities are those at time t: log and accumulate them
+    s = borrowed(S[b])
+    x = borrowed(WX[b])
+    w = borrowed(work[b])
+    for i in range(w.shape[0]):  # zeros: a law writes only its own rates and outputs
+        w[i] = 0.0
+    o_reft, o_kk, o_ks, o_tmp, o_aux, o_auxt, o_fw, o_g, o_xn = _work_offsets(n, n_aux)
+    ref = borrowed(w[:o_reft])
+    ref_tmp = borrowed(w[o_reft:o_kk])
+    kk = borrowed(w[o_kk:o_ks])
+    ksum = borrowed(w[o_ks:o_tmp])
+    tmp = borrowed(w[o_tmp:o_aux])
+    aux = borrowed(w[o_aux:o_auxt])
+    aux_tmp = borrowed(w[o_auxt:o_fw])
+    fw = borrowed(w[o_fw:o_g])
+    gust = borrowed(w[o_g:o_xn])
+    xn = borrowed(w[o_xn:o_xn + nx])
+    m = borrowed(metrics[b])
+    Pb = borrowed(P[b])
+    tb = borrowed(traj[b])
+    pb = borrowed(plant_p[b])
+    nb = borrowed(noise[b])
+    Ad = borrowed(Ad)
+    Ld = borrowed(Ld)
+    C = borrowed(C)
+    lam_xi = borrowed(lam_xi)
+    lam_eta = borrowed(lam_eta)
+    lam_sig = borrowed(lam_sig)
+    for k in range(k0, min(k0 + nsteps, n_total + 1)):
+        t = k * dt
+        m_l = sched_m[b, 0]
+        for j in range(1, sched_t.shape[1]):
+            if t >= sched_t[b, j]:
+                m_l = sched_m[b, j]
+        for i in range(gust.shape[0]):
+            acc = ymean[i]
+            for j in range(nx):
+                acc += C[i, j] * x[j]
+            gust[i] = acc
+        u = gust[_G.V_x]
+        v = gust[_G.V_y]
+        gust[_G.V_x] = cdir * u - sdir * v
+        gust[_G.V_y] = sdir * u + cdir * v
+        f = drag_force(gust[_G.V_x], gust[_G.V_y], gust[_G.V_z], gust[_G.p], gust[_G.q],
+                       gust[_G.r], lam_xi, lam_eta, lam_sig, signed)
+        for i in range(fw.shape[0]):
+            fw[i] = f[i]
+        last = k == n_total  # final state: evaluate (stage 1), log it and stop
+        rk4_step(t, s, dt, 1 if last else 4, m_l, fw, Pb, tb, pb, ref, aux, ref_tmp,
+                 aux_tmp, kk, ksum, tmp)
+        if last:
             if k % log_every == 0:
                 _log_row(logs, b, k // log_every, s, aux, m_l, fw, gust, ref)
-            ex = abs(ref[_R.xi_d] - s[_S.x])
-            ey = abs(ref[_R.xi_d + 1] - s[_S.y])
-            ez = abs(ref[_R.xi_d + 2] - s[_S.z])
-            ep = abs(_psi_error(ref[_R.psi_d], s[_S.psi]))
-            sw_a = abs(s[_S.alpha])
-            sw_b = abs(s[_S.beta])
-            m[_M.max_abs_error_all] = max(m[_M.max_abs_error_all], ex)
-            m[_M.max_abs_error_all + 1] = max(m[_M.max_abs_error_all + 1], ey)
-            m[_M.max_abs_error_all + 2] = max(m[_M.max_abs_error_all + 2], ez)
-            m[_M.max_abs_error_all + 3] = max(m[_M.max_abs_error_all + 3], ep)
-            m[_M.max_swing_all] = max(m[_M.max_swing_all], sw_a)
-            m[_M.max_swing_all + 1] = max(m[_M.max_swing_all + 1], sw_b)
-            if sat_index >= 0:
-                m[_M.saturated_steps] += aux[sat_index]
-                m[_M.saturated_steps + 1] += aux[sat_index + 1]
-            if t >= win0 and t <= win1:
-                m[_M.max_abs_error] = max(m[_M.max_abs_error], ex)
-                m[_M.max_abs_error + 1] = max(m[_M.max_abs_error + 1], ey)
-                m[_M.max_abs_error + 2] = max(m[_M.max_abs_error + 2], ez)
-                m[_M.max_abs_error + 3] = max(m[_M.max_abs_error + 3], ep)
-                m[_M.sum_sq_error] += ex * ex
-                m[_M.sum_sq_error + 1] += ey * ey
-                m[_M.sum_sq_error + 2] += ez * ez
-                m[_M.sum_sq_error + 3] += ep * ep
-                m[_M.n_window] += 1.0
-                m[_M.max_swing] = max(m[_M.max_swing], sw_a)
-                m[_M.max_swing + 1] = max(m[_M.max_swing + 1], sw_b)
-                th2 = (aux[_U.thrust] * aux[_U.thrust] + aux[_U.thrust + 1] * aux[_U.thrust + 1]
-                       + aux[_U.thrust + 2] * aux[_U.thrust + 2])
-                tq2 = (aux[_U.torque] * aux[_U.torque] + aux[_U.torque + 1] * aux[_U.torque + 1]
-                       + aux[_U.torque + 2] * aux[_U.torque + 2])
-                m[_M.sum_sq_thrust] += th2
-                m[_M.max_thrust] = max(m[_M.max_thrust], np.sqrt(th2))
-                m[_M.sum_sq_torque] += tq2
-                m[_M.max_torque] = max(m[_M.max_torque], np.sqrt(tq2))
-            bad = 0
+            status[b] = 1
+            t_end[b] = t
             for i in range(n):
-                if not np.isfinite(tmp[i]):
-                    bad = 2
-            if bad == 0:
-                if (abs(tmp[_S.alpha]) >= angle_limit or abs(tmp[_S.beta]) >= angle_limit
-                        or abs(tmp[_S.phi]) >= angle_limit or abs(tmp[_S.theta]) >= angle_limit):
-                    bad = 3
-            if bad != 0:
-                status[b] = bad
-                t_end[b] = t + dt
-                for i in range(n):
-                    last_good[b, i] = s[i]
-                    s[i] = tmp[i]
-                break
+                last_good[b, i] = s[i]
+            break
+        # stage-1 quantities are those at time t: log and accumulate them
+        if k % log_every == 0:
+            _log_row(logs, b, k // log_every, s, aux, m_l, fw, gust, ref)
+        ex = abs(ref[_R.xi_d] - s[_S.x])
+        ey = abs(ref[_R.xi_d + 1] - s[_S.y])
+        ez = abs(ref[_R.xi_d + 2] - s[_S.z])
+        ep = abs(_psi_error(ref[_R.psi_d], s[_S.psi]))
+        sw_a = abs(s[_S.alpha])
+        sw_b = abs(s[_S.beta])
+        m[_M.max_abs_error_all] = max(m[_M.max_abs_error_all], ex)
+        m[_M.max_abs_error_all + 1] = max(m[_M.max_abs_error_all + 1], ey)
+        m[_M.max_abs_error_all + 2] = max(m[_M.max_abs_error_all + 2], ez)
+        m[_M.max_abs_error_all + 3] = max(m[_M.max_abs_error_all + 3], ep)
+        m[_M.max_swing_all] = max(m[_M.max_swing_all], sw_a)
+        m[_M.max_swing_all + 1] = max(m[_M.max_swing_all + 1], sw_b)
+        if sat_index >= 0:
+            m[_M.saturated_steps] += aux[sat_index]
+            m[_M.saturated_steps + 1] += aux[sat_index + 1]
+        if t >= win0 and t <= win1:
+            m[_M.max_abs_error] = max(m[_M.max_abs_error], ex)
+            m[_M.max_abs_error + 1] = max(m[_M.max_abs_error + 1], ey)
+            m[_M.max_abs_error + 2] = max(m[_M.max_abs_error + 2], ez)
+            m[_M.max_abs_error + 3] = max(m[_M.max_abs_error + 3], ep)
+            m[_M.sum_sq_error] += ex * ex
+            m[_M.sum_sq_error + 1] += ey * ey
+            m[_M.sum_sq_error + 2] += ez * ez
+            m[_M.sum_sq_error + 3] += ep * ep
+            m[_M.n_window] += 1.0
+            m[_M.max_swing] = max(m[_M.max_swing], sw_a)
+            m[_M.max_swing + 1] = max(m[_M.max_swing + 1], sw_b)
+            th2 = (aux[_U.thrust] * aux[_U.thrust] + aux[_U.thrust + 1] * aux[_U.thrust + 1]
+                   + aux[_U.thrust + 2] * aux[_U.thrust + 2])
+            tq2 = (aux[_U.torque] * aux[_U.torque] + aux[_U.torque + 1] * aux[_U.torque + 1]
+                   + aux[_U.torque + 2] * aux[_U.torque + 2])
+            m[_M.sum_sq_thrust] += th2
+            m[_M.max_thrust] = max(m[_M.max_thrust], np.sqrt(th2))
+            m[_M.sum_sq_torque] += tq2
+            m[_M.max_torque] = max(m[_M.max_torque], np.sqrt(tq2))
+        bad = 0
+        for i in range(n):
+            if not np.isfinite(tmp[i]):
+                bad = 2
+        if bad == 0:
+            if (abs(tmp[_S.alpha]) >= angle_limit or abs(tmp[_S.beta]) >= angle_limit
+                    or abs(tmp[_S.phi]) >= angle_limit or abs(tmp[_S.theta]) >= angle_limit):
+                bad = 3
+        if bad != 0:
+            status[b] = bad
+            t_end[b] = t + dt
             for i in range(n):
+                last_good[b, i] = s[i]
                 s[i] = tmp[i]
-            wind_step(Ad, Ld, x, nb, k - k0, xn)
+            break
+        for i in range(n):
+            s[i] = tmp[i]
+        wind_step(Ad, Ld, x, nb, k - k0, xn)
 
 
 _REBOUND = {}
@@ -403,7 +446,8 @@ def _kernels_for(law, serial=False):
     if key not in _REBOUND:
         rhs = _rebind(_rhs, inline=True, LAW=law)
         rk4 = _rebind(rk4_step, inline=True, _rhs=rhs)
-        adv = _rebind(_advance, parallel=not serial, _rhs=rhs, rk4_step=rk4)
+        run = _rebind(_advance_run, rk4_step=rk4)
+        adv = _rebind(_advance, parallel=not serial, _advance_run=run)
         _REBOUND[key] = (adv, _rebind(closed_loop_rhs, _rhs=rhs))
     return _REBOUND[key]
 
@@ -715,6 +759,7 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         advance = _kernels_for(c0.kernel, serial=getattr(c0, "serial", False)
                                or len(idx) == 1)[0]
         gWX = np.ascontiguousarray(WX[idx_a])
+        work = np.zeros((len(idx), work_size(n_run, c0.outputs.size, nx)))
         k0 = 0
         while k0 <= n_total and np.any(gstatus == 0):
             steps = min(chunk, n_total - k0 + 1)
@@ -728,7 +773,7 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
                     Ad, Ld, C, ymean, math.cos(direction), math.sin(direction), lam[0], lam[1],
                     lam[2], signed, k0, steps, n_total, dt, log_every, glogs, gstatus, gt_end,
                     glast, gmetrics, float(window[0]), float(window[1]), angle_limit,
-                    c0.outputs.size, sat)
+                    c0.outputs.size, sat, work)
             k0 += steps
             if progress is not None:
                 progress(min(k0, n_total), n_total)
