@@ -41,15 +41,16 @@ except ImportError:  # pragma: no cover
     HAVE_NUMBA = False
 
 
-def kernel(fn=None, *, parallel: bool = False, inline: bool = False):
+def kernel(fn=None, *, parallel: bool = False, inline: bool = False, nogil: bool = False):
     """Decorator: compile ``fn`` with numba when available, else return it unchanged.
 
     ``inline=True`` inlines it into its callers at numba's level (no call boundary, so no
-    reference counting of the arrays passed): for thin dispatchers in the hot loop."""
+    reference counting of the arrays passed): for thin dispatchers in the hot loop.
+    ``nogil=True`` releases the GIL while it runs (called from several Python threads)."""
 
     def wrap(f):
         if HAVE_NUMBA:
-            return numba.njit(cache=True, parallel=parallel, error_model="numpy",
+            return numba.njit(cache=True, parallel=parallel, error_model="numpy", nogil=nogil,
                               inline="always" if inline else "never")(f)
         f.py_func = f
         return f

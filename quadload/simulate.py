@@ -1,8 +1,9 @@
 """Fixed-step simulation of plant + controller + observers + wind, vectorised over a batch of runs.
 
 Design (for speed from the start): the closed loop (plant, controller states, command filter) is
-one ODE integrated by classical RK4 inside a numba-compiled kernel that loops over the runs of a
-batch in parallel (``prange``) and over time steps. The wind filters advance by their exact
+one ODE integrated by classical RK4 inside a numba-compiled kernel that loops over the time steps
+of a run (:func:`_advance_run`; the runs of a batch are handed to threads, the kernel releasing
+the GIL). The wind filters advance by their exact
 discrete equivalent once per step and the wind force and payload mass are held over the step
 (zero-order hold). Random draws are made in numpy, one ``default_rng(seed)`` per run, in chunks,
 so a run's numbers do not depend on the batch it is in, on the chunk size or on the number of
@@ -20,11 +21,12 @@ from __future__ import annotations
 import math
 import time as _time
 import types
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._jit import HAVE_NUMBA, borrowed, kernel, numba, prange
+from ._jit import HAVE_NUMBA, borrowed, kernel, numba
 from ._layout import Layout
 from .controllers import Controller, ControllerError, builtin_law
 from .controllers.backstepping import PAPER_DIAGNOSTICS, PAPER_STATES
@@ -126,15 +128,16 @@ def applied_thrust(ux, uy, uz, phi, theta, psi):
 LAW = builtin_law  # the law the module-level (cached) kernels use; rebound for others
 
 
-@kernel(inline=True)
+@kernel
 def _rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
     """Right-hand side of the closed loop: ``ds = f(t, s)`` with wind force ``fw`` held.
 
     ``s = [q(8), qd(8), xc]``; ``plant_p`` (``PLANT_LAYOUT``) is the true plant (the controller's
     model sits in ``P``); ``LAW`` is the controller's kernel (the controller interface).
-    Inlined into its callers with the law (no call boundary, so no reference counting of the
-    arrays in the step loop); the swing angles are read before the law so that LLVM can share
-    the law's sin/cos of them with the plant's.
+    The law is inlined into it; its callers pass borrowed arrays
+    (:func:`~quadload._jit.borrowed`), so the reference counting of the arguments is a null
+    test, not an atomic operation. The swing angles are read before the law so that LLVM can
+    share the law's sin/cos of them with the (inlined) plant's.
     """
     helix_reference(t, traj, ref)
     alpha = s[_S.alpha]
@@ -175,7 +178,7 @@ def closed_loop_rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
     _rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux)
 
 
-@kernel(inline=True)
+@kernel
 def rk4_step(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, ref, aux, ref_tmp, aux_tmp, kk,
              ksum, tmp):
     """Classical RK4 from ``s`` at time ``t``: the new state into ``tmp``.
@@ -271,27 +274,14 @@ def _work_offsets(n, n_aux):
     return o_reft, o_kk, o_ks, o_tmp, o_aux, o_auxt, o_fw, o_g, o_xn
 
 
-@kernel(parallel=True)
-def _advance(S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean, cdir, sdir,
-             lam_xi, lam_eta, lam_sig, signed, k0, nsteps, n_total, dt, log_every, logs,
-             status, t_end, last_good, metrics, win0, win1, angle_limit, n_aux, sat_index, work):
-    """Advance every unfinished run by up to ``nsteps`` steps from step ``k0`` with the
-    controller kernel ``LAW`` (``n_aux`` outputs; its "saturated" diagnostic at ``sat_index``,
-    -1 if it has none), the runs in parallel (:func:`_advance_run` each)."""
-    for b in prange(S.shape[0]):
-        if status[b] == 0:
-            _advance_run(b, S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean,
-                         cdir, sdir, lam_xi, lam_eta, lam_sig, signed, k0, nsteps, n_total, dt,
-                         log_every, logs, status, t_end, last_good, metrics, win0, win1,
-                         angle_limit, n_aux, sat_index, work)
-
-
-@kernel
+@kernel(nogil=True)
 def _advance_run(b, S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean, cdir,
                  sdir, lam_xi, lam_eta, lam_sig, signed, k0, nsteps, n_total, dt, log_every,
                  logs, status, t_end, last_good, metrics, win0, win1, angle_limit, n_aux,
                  sat_index, work):
-    """Run ``b``'s steps of :func:`_advance`: everything the step loop touches is a borrowed
+    """Advance run ``b`` by up to ``nsteps`` steps from step ``k0`` (unless it has stopped) with
+    the controller kernel ``LAW`` (``n_aux`` outputs; its "saturated" diagnostic at
+    ``sat_index``, -1 if it has none). Everything the step loop touches is a borrowed
     array (:func:`~quadload._jit.borrowed`: rows of the arguments and of the scratch row
     ``work[b]``), so the inlined right-hand side, law, logging and wind update cost no
     reference counting."""
@@ -416,7 +406,7 @@ _REBOUND = {}
 _REBIND_COUNT = [0]
 
 
-def _rebind(fn, parallel=False, inline=False, **bindings):
+def _rebind(fn, parallel=False, inline=False, nogil=False, **bindings):
     """``fn``'s source compiled with some of its globals rebound (a user controller's kernel
     for ``LAW``, and the kernels rebuilt on it): the built-in entry points are cached on disk,
     these are compiled once per process."""
@@ -434,21 +424,55 @@ def _rebind(fn, parallel=False, inline=False, **bindings):
     f.__qualname__ = name
     if not HAVE_NUMBA:
         return f
-    return numba.njit(parallel=parallel, error_model="numpy",
+    return numba.njit(parallel=parallel, error_model="numpy", nogil=nogil,
                       inline="always" if inline else "never")(f)
 
 
+def _batch_advance(run, serial=False):
+    """The batch step: every unfinished run of the batch advanced by ``run``
+    (:func:`_advance_run`, which releases the GIL), over ``numba.get_num_threads()`` Python
+    threads (runs handed out one at a time, so early-stopping runs do not unbalance them), or
+    one after the other when ``serial``. One compiled kernel serves a single run and a batch
+    (a ``prange`` kernel would emit the run kernel's machine code a second time: 5 s of
+    compile), and a run's numbers do not depend on the thread that ran it."""
+
+    def advance(S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean, cdir, sdir,
+                lam_xi, lam_eta, lam_sig, signed, k0, nsteps, n_total, dt, log_every, logs,
+                status, t_end, last_good, metrics, win0, win1, angle_limit, n_aux, sat_index,
+                work):
+        def one(b):
+            if status[b] == 0:
+                run(b, S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean, cdir,
+                    sdir, lam_xi, lam_eta, lam_sig, signed, k0, nsteps, n_total, dt, log_every,
+                    logs, status, t_end, last_good, metrics, win0, win1, angle_limit, n_aux,
+                    sat_index, work)
+
+        B = S.shape[0]
+        threads = 1 if serial or not HAVE_NUMBA else min(B, numba.get_num_threads())
+        if threads <= 1:
+            for b in range(B):
+                one(b)
+        else:
+            with ThreadPoolExecutor(threads) as pool:
+                list(pool.map(one, range(B)))
+
+    return advance
+
+
+_ADVANCE = {False: _batch_advance(_advance_run), True: _batch_advance(_advance_run, True)}
+
+
 def _kernels_for(law, serial=False):
-    """(advance, closed_loop_rhs) compiled for controller kernel ``law``."""
+    """(advance, closed_loop_rhs) compiled for controller kernel ``law``; ``serial``: the runs
+    one after the other on this thread."""
     if law is builtin_law:
-        return _advance, closed_loop_rhs
+        return _ADVANCE[bool(serial)], closed_loop_rhs
     key = (law, serial)
     if key not in _REBOUND:
-        rhs = _rebind(_rhs, inline=True, LAW=law)
-        rk4 = _rebind(rk4_step, inline=True, _rhs=rhs)
-        run = _rebind(_advance_run, rk4_step=rk4)
-        adv = _rebind(_advance, parallel=not serial, _advance_run=run)
-        _REBOUND[key] = (adv, _rebind(closed_loop_rhs, _rhs=rhs))
+        rhs = _rebind(_rhs, LAW=law)
+        rk4 = _rebind(rk4_step, _rhs=rhs)
+        run = _rebind(_advance_run, nogil=True, rk4_step=rk4)
+        _REBOUND[key] = (_batch_advance(run, serial), _rebind(closed_loop_rhs, _rhs=rhs))
     return _REBOUND[key]
 
 
@@ -754,10 +778,9 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         glast = np.zeros((len(idx), n_run))
         gmetrics = np.zeros((len(idx), N_METRICS))
         sat = c0.outputs["saturated"].start if "saturated" in c0.outputs else -1
-        # a user's kernel is compiled on first use: serially for a single run (quicker to
-        # compile), over threads for a batch; python-control systems always serially
-        advance = _kernels_for(c0.kernel, serial=getattr(c0, "serial", False)
-                               or len(idx) == 1)[0]
+        # a batch runs over threads (a user's kernel is compiled on first use); python-control
+        # systems always serially
+        advance = _kernels_for(c0.kernel, serial=getattr(c0, "serial", False))[0]
         gWX = np.ascontiguousarray(WX[idx_a])
         work = np.zeros((len(idx), work_size(n_run, c0.outputs.size, nx)))
         k0 = 0
