@@ -108,7 +108,7 @@ def swing_accel(sa, ca, sb, cb, ad, bd, xdd, ydd, zdd, f_alpha, f_beta, m_l, l, 
     return add, bdd
 
 
-@kernel(inline=True)
+@kernel
 def plant_accel(alpha, beta, ad, bd, ux, uy, uz, fx, fy, fz, fa, fb, m_q, m_l, l, g):
     """Solve the coupled translational and swing rows of Eq. (5) in closed form.
 

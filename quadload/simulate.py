@@ -136,12 +136,9 @@ def _rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
     model sits in ``P``); ``LAW`` is the controller's kernel (the controller interface).
     The law is inlined into it; its callers pass borrowed arrays
     (:func:`~quadload._jit.borrowed`), so the reference counting of the arguments is a null
-    test, not an atomic operation. The swing angles are read before the law so that LLVM can
-    share the law's sin/cos of them with the (inlined) plant's.
+    test, not an atomic operation.
     """
     helix_reference(t, traj, ref)
-    alpha = s[_S.alpha]
-    beta = s[_S.beta]
     LAW(t, s, ref, P, ds, aux)
     ux = aux[_U.thrust]
     uy = aux[_U.thrust + 1]
@@ -149,7 +146,7 @@ def _rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
     if plant_p[_PL.thrust_model] < 0.5:  # "body": the thrust points along the body z axis
         ux, uy, uz = applied_thrust(ux, uy, uz, s[_S.phi], s[_S.theta], s[_S.psi])
     # else "commanded": U drives xi directly, as Eq. (6) reads
-    xdd, ydd, zdd, add, bdd = plant_accel(alpha, beta, s[_S.alpha_dot],
+    xdd, ydd, zdd, add, bdd = plant_accel(s[_S.alpha], s[_S.beta], s[_S.alpha_dot],
                                           s[_S.beta_dot], ux, uy, uz,
                                           fw[_F.F_x], fw[_F.F_y], fw[_F.F_z], fw[_F.F_alpha],
                                           fw[_F.F_beta], plant_p[_PL.m_q], m_l, plant_p[_PL.l],

@@ -227,7 +227,7 @@ class Backstepping(_PaperParams, Controller):
 
 
 @kernel(inline=True)
-def paper_law(s, ref, P, ds, aux, smc):
+def paper_law(s, ref, P, ds, aux, smc, swing, cx, cy):
     """One evaluation of the paper's law on the closed-loop state ``s``: writes the state rates
     ``ds[N_PLANT_STATES:]`` and the outputs ``aux`` (thrust, torque, ``PAPER_DIAGNOSTICS``).
 
@@ -236,7 +236,9 @@ def paper_law(s, ref, P, ds, aux, smc):
     c1^2); attitude law Eq. (11), (18): ``tau = I (eta_d_ddot + (c2 + k2) e2 + e1 - c2^2 e1 -
     d_hat) + eta_dot x I eta_dot``; mass law Eq. (13); observers Eq. (15)-(16) or the adaptive
     observer of Scenario 1. ``smc`` (the SMC baseline) replaces the ``e1`` cross term by
-    ``kappa sat(e2/eps)``; the kappa/eps slots are read only then.
+    ``kappa sat(e2/eps)``; the kappa/eps slots are read only then. ``swing`` (the swing-damping
+    law, Eq. S1) adds ``cx, cy`` to xi_d_ddot's x and y (``ref`` itself is not written: the
+    law's inputs stay read-only).
 
     Inlined into its callers (one call boundary less in the hot loop: no reference counting
     of the five arrays per evaluation).
@@ -283,8 +285,10 @@ def paper_law(s, ref, P, ds, aux, smc):
     k3y = P[_P.k3 + 1]
     k3z = P[_P.k3 + 2]
     dx, dy, dz = observer_estimate(obs, zx, zy, zz, k3x, k3y, k3z, vx0, vy0, vz0)
-    ax = ref[_R.xi_d_ddot] + (c1x + k1x) * e2x + (cross - c1x * c1x) * e1x
-    ay = ref[_R.xi_d_ddot + 1] + (c1y + k1y) * e2y + (cross - c1y * c1y) * e1y
+    xdd_dx = ref[_R.xi_d_ddot] + cx if swing else ref[_R.xi_d_ddot]
+    xdd_dy = ref[_R.xi_d_ddot + 1] + cy if swing else ref[_R.xi_d_ddot + 1]
+    ax = xdd_dx + (c1x + k1x) * e2x + (cross - c1x * c1x) * e1x
+    ay = xdd_dy + (c1y + k1y) * e2y + (cross - c1y * c1y) * e1y
     az = ref[_R.xi_d_ddot + 2] + (c1z + k1z) * e2z + (cross - c1z * c1z) * e1z
     if smc:
         ax += P[_P.kappa1] * sat(e2x / P[_P.eps1])
@@ -326,8 +330,8 @@ def paper_law(s, ref, P, ds, aux, smc):
     if P[_P.ubar_form] > 0.5:  # U_bar as the bracket of Eq. (18)
         bx, by, bz = wx, wy, wz
     else:  # as printed: xi_d_ddot + k1 e2 + c1 (e2 + c1 e1) + g e3
-        bx = ref[_R.xi_d_ddot] + k1x * e2x + c1x * (e2x + c1x * e1x)
-        by = ref[_R.xi_d_ddot + 1] + k1y * e2y + c1y * (e2y + c1y * e1y)
+        bx = xdd_dx + k1x * e2x + c1x * (e2x + c1x * e1x)
+        by = xdd_dy + k1y * e2y + c1y * (e2y + c1y * e1y)
         bz = ref[_R.xi_d_ddot + 2] + k1z * e2z + c1z * (e2z + c1z * e1z) + g
     vx = bx + l * a1
     vy = by + l * a2
@@ -452,7 +456,7 @@ def paper_law(s, ref, P, ds, aux, smc):
 @kernel
 def backstepping_law(t, s, ref, P, ds, aux):
     """The paper's law on the controller interface (:func:`paper_law` without the SMC term)."""
-    paper_law(s, ref, P, ds, aux, False)
+    paper_law(s, ref, P, ds, aux, False, False, 0.0, 0.0)
 
 
 Backstepping.kernel = None  # set by quadload.controllers.builtin (the shared built-in kernel)

@@ -9,7 +9,6 @@ loop analysis) calls that law's kernel directly (``law_kernel``).
 from __future__ import annotations
 
 from .._jit import kernel
-from ..trajectory import REF_LAYOUT
 from .backstepping import BUILTIN_KINDS, PAPER_LAYOUT, Backstepping, paper_law
 from .open_loop import OPEN_LOOP_LAYOUT, OpenLoop, open_loop_law
 from .smc import SMC_LAYOUT, SlidingMode
@@ -22,7 +21,6 @@ assert _KIND == SMC_LAYOUT.at.kind == OPEN_LOOP_LAYOUT.at.kind == SWING_LAYOUT.a
 _BS = BUILTIN_KINDS["backstepping"]
 _SMC = BUILTIN_KINDS["smc"]
 _SW = BUILTIN_KINDS["swing_damping"]
-_XDD = REF_LAYOUT.at.xi_d_ddot
 
 #: law name -> parameter class of the built-in controllers
 BUILTINS = {"backstepping": Backstepping, "smc": SlidingMode, "open_loop": OpenLoop,
@@ -39,17 +37,13 @@ def builtin_law(t, s, ref, P, ds, aux):
     """
     kind = int(P[_KIND])
     if kind == _BS or kind == _SMC or kind == _SW:
-        # the swing-damping law is the paper's on a reference whose acceleration feedforward
-        # carries its swing feedback (Eq. S1); the reference is restored (bit for bit) after
-        rx = ref[_XDD]
-        ry = ref[_XDD + 1]
+        # the swing-damping law is the paper's with its swing feedback added to the reference's
+        # acceleration feedforward (Eq. S1)
+        cx = 0.0
+        cy = 0.0
         if kind == _SW:
             cx, cy = swing_correction(s, ref, P)
-            ref[_XDD] = rx + cx
-            ref[_XDD + 1] = ry + cy
-        paper_law(s, ref, P, ds, aux, kind == _SMC)
-        ref[_XDD] = rx
-        ref[_XDD + 1] = ry
+        paper_law(s, ref, P, ds, aux, kind == _SMC, kind == _SW, cx, cy)
     else:
         open_loop_law(t, s, ref, P, ds, aux)
 

@@ -66,7 +66,7 @@ class SlidingMode(_PaperParams, Controller):
 @kernel
 def smc_law(t, s, ref, P, ds, aux):
     """The SMC baseline on the controller interface (:func:`paper_law` with the reaching term)."""
-    paper_law(s, ref, P, ds, aux, True)
+    paper_law(s, ref, P, ds, aux, True, False, 0.0, 0.0)
 
 
 SlidingMode.law_kernel = staticmethod(smc_law)
