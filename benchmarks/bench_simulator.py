@@ -3,6 +3,7 @@
 Usage::
 
     python benchmarks/bench_simulator.py [--quick] [--json FILE] [--skip-iosys] [--sizes 1 16 256]
+        [--sections scalar cold_start ...] [--baseline DIR]
 
 Sections:
 
@@ -17,7 +18,13 @@ Sections:
 * user controllers (issue 14): per-run cost of a user numba controller running the paper's law
   (the same arithmetic as the built-in), of the example's PD law, and of a python-control
   ``NonlinearIOSystem`` PD through the slower path, against the built-in, Scenario 3 dynamics;
-* cold start: first call in a fresh process with an empty numba cache vs a warm cache;
+* scalar path (issue 17): a 40-s Scenario 3 run (designed, dt = 1 ms, payload schedule), wind
+  off and on, one run and a batch of 16, best of 5 per process, per-run wall time; with
+  ``--baseline DIR`` (a copy of an older version, e.g. ``git archive 5dc3794 | tar -x -C DIR``)
+  the same measurement of that version in alternating subprocesses, and the ratio old / new;
+* cold start: first call in a fresh process with an empty numba cache vs a warm cache, and the
+  CPU time of compiling the default kernels (one run, then a batch of 2; with ``--baseline``
+  also that version's);
 * the default ``quadload report``: total and per-stage wall time.
 
 Every ratio is measured in this run; nothing is compared with a stored number.
@@ -253,8 +260,74 @@ def batch_throughput(sizes, t_final=40.0, env=None):
     return rows
 
 
-def cold_start():
-    """First call in a fresh process: empty numba cache vs warm cache."""
+_SCALAR_CHILD = r"""
+import json, sys, time
+sys.path.insert(0, {root!r})
+from quadload.controllers import make_controller
+from quadload.params import WindParams
+from quadload.simulate import simulate
+from quadload.trajectory import MassSchedule
+sched = MassSchedule(times=(0.0, 10.0, 20.0), masses=(1.5, 1.0, 0.5))
+c = make_controller("designed")
+out = {{}}
+for wind in (None, WindParams(w20=10.0)):
+    for n in {sizes!r}:
+        kw = dict(t_final={t_final}, dt=1e-3, wind=wind, mass_schedule=sched,
+                  seeds=list(range(n)))
+        simulate([c] * n, **dict(kw, t_final=0.01))
+        best = float("inf")
+        for _ in range({repeat}):
+            t0 = time.perf_counter()
+            r = simulate([c] * n, **kw)
+            best = min(best, time.perf_counter() - t0)
+        assert (r.status == 1).all()
+        out[("wind" if wind else "calm") + f"_batch{{n}}_ms_per_run"] = 1e3 * best / n
+print(json.dumps(out))
+"""
+
+
+def scalar_path(t_final=40.0, sizes=(1, 16), repeat=5, rounds=3, baseline=None):
+    """Per-run time of the scalar kernel (and of ``baseline``'s, alternating processes)."""
+    roots = {"new": os.path.dirname(HERE)}
+    if baseline:
+        roots["baseline"] = os.path.abspath(baseline)
+    best = {}
+    for _ in range(rounds):
+        for tag, root in roots.items():
+            code = _SCALAR_CHILD.format(root=root, sizes=list(sizes), t_final=t_final,
+                                        repeat=repeat)
+            env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+            p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                               env=env, check=True)
+            for k, v in json.loads(p.stdout.strip().splitlines()[-1]).items():
+                best.setdefault(tag, {})[k] = min(v, best.get(tag, {}).get(k, float("inf")))
+    out = {"t_final_s": t_final, "repeat_per_process": repeat, "rounds": rounds, **best}
+    if baseline:
+        out["ratio_baseline_over_new"] = {k: best["baseline"][k] / best["new"][k]
+                                          for k in best["new"]}
+    return out
+
+
+_COMPILE_CHILD = (
+    "import sys,time; sys.path.insert(0, %r); t=time.process_time();"
+    "from quadload.simulate import simulate; from quadload.controllers import make_controller;"
+    "simulate(make_controller('designed'), t_final=0.01);"
+    "simulate([make_controller('designed')] * 2, t_final=0.01); print(time.process_time() - t)")
+
+
+def compile_cpu_s(root):
+    """CPU seconds of importing the simulator and compiling the default kernels (one run, then
+    a batch of 2) in a fresh process with an empty numba cache."""
+    with tempfile.TemporaryDirectory() as d:
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+        env["NUMBA_CACHE_DIR"] = d
+        p = subprocess.run([sys.executable, "-c", _COMPILE_CHILD % root], capture_output=True,
+                           text=True, env=env, check=True)
+    return float(p.stdout.strip().splitlines()[-1])
+
+
+def cold_start(baseline=None):
+    """First call in a fresh process: empty numba cache vs warm cache; compile CPU time."""
     root = os.path.dirname(HERE)
     code = ("import sys,time; sys.path.insert(0, %r); t0=time.perf_counter();"
             "from quadload.simulate import simulate; from quadload.controllers import "
@@ -272,6 +345,9 @@ def cold_start():
             " print(time.perf_counter()-t0)" % root
     p = subprocess.run([sys.executable, "-c", code2], capture_output=True, text=True, check=True)
     out["import_quadload_s"] = float(p.stdout)
+    out["compile_default_cpu_s"] = compile_cpu_s(root)
+    if baseline:
+        out["baseline_compile_default_cpu_s"] = compile_cpu_s(os.path.abspath(baseline))
     return out
 
 
@@ -298,8 +374,11 @@ def main(argv=None):
     ap.add_argument("--skip-iosys", action="store_true", help="skip input_output_response")
     ap.add_argument("--sizes", type=int, nargs="+", default=None)
     ap.add_argument("--sections", nargs="+",
-                    default=["open_loop", "closed_loop", "user", "batch", "cold_start",
-                             "report"])
+                    default=["open_loop", "closed_loop", "scalar", "user", "batch",
+                             "cold_start", "report"])
+    ap.add_argument("--baseline", default=None,
+                    help="source folder of an older version to time beside this one (scalar, "
+                         "cold_start)")
     ap.add_argument("--json", default=None, help="write the figures to this JSON file")
     a = ap.parse_args(argv)
     tf = 10.0 if a.quick else 40.0
@@ -310,6 +389,10 @@ def main(argv=None):
     if "closed_loop" in a.sections:
         res["closed_loop"] = closed_loop_single(t_final=tf, iosys=not a.skip_iosys)
         print(json.dumps({"closed_loop": res["closed_loop"]}, indent=1), flush=True)
+    if "scalar" in a.sections:
+        res["scalar"] = scalar_path(t_final=tf, baseline=a.baseline,
+                                    rounds=1 if a.quick else 3)
+        print(json.dumps({"scalar": res["scalar"]}, indent=1), flush=True)
     if "user" in a.sections:
         res["user"] = user_controllers(t_final=tf)
         print(json.dumps({"user": res["user"]}, indent=1), flush=True)
@@ -318,7 +401,7 @@ def main(argv=None):
         res["batch"] = batch_throughput(sizes, t_final=tf)
         print(json.dumps({"batch": res["batch"]}, indent=1), flush=True)
     if "cold_start" in a.sections:
-        res["cold_start"] = cold_start()
+        res["cold_start"] = cold_start(baseline=a.baseline)
         print(json.dumps({"cold_start": res["cold_start"]}, indent=1), flush=True)
     if "report" in a.sections:
         res["report"] = report_timing(quick=a.quick)
