@@ -44,8 +44,9 @@ except ImportError:  # pragma: no cover
 def kernel(fn=None, *, parallel: bool = False, inline: bool = False, nogil: bool = False):
     """Decorator: compile ``fn`` with numba when available, else return it unchanged.
 
-    ``inline=True`` inlines it into its callers at numba's level (no call boundary, so no
-    reference counting of the arrays passed): for thin dispatchers in the hot loop.
+    ``inline=True`` inlines it into its callers at numba's level (no call boundary): for thin
+    dispatchers and laws in the hot loop. Its array arguments become local aliases, which
+    numba still reference-counts (atomically) unless they are :func:`borrowed`.
     ``nogil=True`` releases the GIL while it runs (called from several Python threads)."""
 
     def wrap(f):
