@@ -189,8 +189,8 @@ def user_controllers(t_final=40.0, iosys_t_final=2.0):
         simulate(c, **{**kw, "t_final": 0.01})
         out[f"{tag}_first_call_s"] = time.perf_counter() - t0  # compiles the batch kernel
         out[f"{tag}_one_run_s"] = timed(lambda c=c: simulate(c, **kw), repeat=5)[0]
-    # a single run of a user kernel uses the serial batch kernel, a built-in the threaded one
-    # (sensitive to other load on the cores): a batch of 2 puts both on the threaded kernel
+    # a single run runs on this thread, a batch over threads (sensitive to other load on the
+    # cores): a batch of 2 puts the user's and the built-in kernel on the same footing
     same = SameArithmetic()
     simulate([same, same], **{**kw, "t_final": 0.01})
     out["builtin_designed_batch2_per_run_s"] = timed(
