@@ -121,10 +121,14 @@ def plant_accel(alpha, beta, ad, bd, ux, uy, uz, fx, fy, fz, fa, fb, m_q, m_l, l
     -------
     xdd, ydd, zdd, alpha_ddot, beta_ddot : float or array
     """
-    sa = np.sin(alpha)
-    ca = np.cos(alpha)
-    sb = np.sin(beta)
-    cb = np.cos(beta)
+    return plant_accel_sc(np.sin(alpha), np.cos(alpha), np.sin(beta), np.cos(beta), ad, bd, ux,
+                          uy, uz, fx, fy, fz, fa, fb, m_q, m_l, l, g)
+
+
+@kernel
+def plant_accel_sc(sa, ca, sb, cb, ad, bd, ux, uy, uz, fx, fy, fz, fa, fb, m_q, m_l, l, g):
+    """:func:`plant_accel` given ``sin``/``cos`` of alpha and beta (the simulator computes them
+    once per evaluation, ahead of the law, which then shares them)."""
     m = m_q + m_l
     h1, h2, h3 = payload_accel(sa, ca, sb, cb, ad, bd, 0.0, 0.0)
     rx = (ux + fx - m_l * l * h1) / m

@@ -37,7 +37,7 @@ from .dynamics import (
     STATE_LAYOUT,
     attitude_accel,
     pack_plant,
-    plant_accel,
+    plant_accel_sc,
 )
 from .io import atomic_path
 from .params import PlantParams, WindParams, check_positive
@@ -138,7 +138,19 @@ def _rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
     (:func:`~quadload._jit.borrowed`), so the reference counting of the arguments is a null
     test, not an atomic operation.
     """
-    helix_reference(t, traj, ref)
+    s = borrowed(s)  # no opaque refcount calls: LLVM may merge the law's loads of s with ours
+    ref = borrowed(ref)
+    P = borrowed(P)
+    ds = borrowed(ds)
+    aux = borrowed(aux)
+    helix_reference(t, borrowed(traj), ref)
+    # the plant's sin/cos of the swing angles, ahead of the law: a law's own sin/cos of them
+    # (the paper's law takes them) are then the same calls on the same values, which LLVM
+    # removes (one sincos pair per angle per evaluation, not two)
+    sa = np.sin(s[_S.alpha])
+    ca = np.cos(s[_S.alpha])
+    sb = np.sin(s[_S.beta])
+    cb = np.cos(s[_S.beta])
     LAW(t, s, ref, P, ds, aux)
     ux = aux[_U.thrust]
     uy = aux[_U.thrust + 1]
@@ -146,11 +158,11 @@ def _rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
     if plant_p[_PL.thrust_model] < 0.5:  # "body": the thrust points along the body z axis
         ux, uy, uz = applied_thrust(ux, uy, uz, s[_S.phi], s[_S.theta], s[_S.psi])
     # else "commanded": U drives xi directly, as Eq. (6) reads
-    xdd, ydd, zdd, add, bdd = plant_accel(s[_S.alpha], s[_S.beta], s[_S.alpha_dot],
-                                          s[_S.beta_dot], ux, uy, uz,
-                                          fw[_F.F_x], fw[_F.F_y], fw[_F.F_z], fw[_F.F_alpha],
-                                          fw[_F.F_beta], plant_p[_PL.m_q], m_l, plant_p[_PL.l],
-                                          plant_p[_PL.g])
+    xdd, ydd, zdd, add, bdd = plant_accel_sc(sa, ca, sb, cb, s[_S.alpha_dot],
+                                             s[_S.beta_dot], ux, uy, uz,
+                                             fw[_F.F_x], fw[_F.F_y], fw[_F.F_z], fw[_F.F_alpha],
+                                             fw[_F.F_beta], plant_p[_PL.m_q], m_l,
+                                             plant_p[_PL.l], plant_p[_PL.g])
     pdd, tdd, sdd = attitude_accel(s[_S.phi_dot], s[_S.theta_dot], s[_S.psi_dot],
                                    aux[_U.torque] + fw[_F.tau_phi],
                                    aux[_U.torque + 1] + fw[_F.tau_theta],
