@@ -462,8 +462,11 @@ def _batch_advance(run, serial=False):
             for b in range(B):
                 one(b)
         else:
-            with ThreadPoolExecutor(threads) as pool:
+            pool = ThreadPoolExecutor(threads)
+            try:
                 list(pool.map(one, range(B)))
+            finally:  # interrupted (Ctrl-C): drop the queued runs, wait for the running ones
+                pool.shutdown(wait=True, cancel_futures=True)
 
     return advance
 
