@@ -41,15 +41,17 @@ except ImportError:  # pragma: no cover
     HAVE_NUMBA = False
 
 
-def kernel(fn=None, *, parallel: bool = False, inline: bool = False):
+def kernel(fn=None, *, parallel: bool = False, inline: bool = False, nogil: bool = False):
     """Decorator: compile ``fn`` with numba when available, else return it unchanged.
 
-    ``inline=True`` inlines it into its callers at numba's level (no call boundary, so no
-    reference counting of the arrays passed): for thin dispatchers in the hot loop."""
+    ``inline=True`` inlines it into its callers at numba's level (no call boundary): for thin
+    dispatchers and laws in the hot loop. Its array arguments become local aliases, which
+    numba still reference-counts (atomically) unless they are :func:`borrowed`.
+    ``nogil=True`` releases the GIL while it runs (called from several Python threads)."""
 
     def wrap(f):
         if HAVE_NUMBA:
-            return numba.njit(cache=True, parallel=parallel, error_model="numpy",
+            return numba.njit(cache=True, parallel=parallel, error_model="numpy", nogil=nogil,
                               inline="always" if inline else "never")(f)
         f.py_func = f
         return f
@@ -64,3 +66,32 @@ def prange(*args):
 
 if HAVE_NUMBA:
     prange = numba.prange  # noqa: F811
+
+
+def borrowed(a):
+    """``a`` without ownership (inside compiled kernels): the same data, shape and strides with
+    a null memory-info pointer, so numba's reference counting of every alias of it (each
+    argument of an inlined kernel is one) compiles to nothing. Only for arrays that outlive
+    every use of the borrowed one (a kernel's arguments, or rows of them); plain Python: ``a``.
+    """
+    return a
+
+
+if HAVE_NUMBA:
+    from numba.core import cgutils
+    from numba.extending import intrinsic
+
+    @intrinsic
+    def _borrowed(typingctx, arr):
+        def codegen(context, builder, sig, args):
+            ary = cgutils.create_struct_proxy(sig.args[0])(context, builder, value=args[0])
+            ary.meminfo = cgutils.get_null_value(ary.meminfo.type)
+            return ary._getvalue()
+
+        return arr(arr), codegen
+
+    def _borrow(a):
+        return _borrowed(a)
+
+    _borrow.__doc__ = borrowed.__doc__
+    borrowed = numba.njit(inline="always")(_borrow)  # noqa: F811

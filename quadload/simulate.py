@@ -1,8 +1,9 @@
 """Fixed-step simulation of plant + controller + observers + wind, vectorised over a batch of runs.
 
 Design (for speed from the start): the closed loop (plant, controller states, command filter) is
-one ODE integrated by classical RK4 inside a numba-compiled kernel that loops over the runs of a
-batch in parallel (``prange``) and over time steps. The wind filters advance by their exact
+one ODE integrated by classical RK4 inside a numba-compiled kernel that loops over the time steps
+of a run (:func:`_advance_run`; the runs of a batch are handed to threads, the kernel releasing
+the GIL). The wind filters advance by their exact
 discrete equivalent once per step and the wind force and payload mass are held over the step
 (zero-order hold). Random draws are made in numpy, one ``default_rng(seed)`` per run, in chunks,
 so a run's numbers do not depend on the batch it is in, on the chunk size or on the number of
@@ -20,11 +21,12 @@ from __future__ import annotations
 import math
 import time as _time
 import types
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._jit import HAVE_NUMBA, kernel, numba, prange
+from ._jit import HAVE_NUMBA, borrowed, kernel, numba
 from ._layout import Layout
 from .controllers import Controller, ControllerError, builtin_law
 from .controllers.backstepping import PAPER_DIAGNOSTICS, PAPER_STATES
@@ -35,7 +37,7 @@ from .dynamics import (
     STATE_LAYOUT,
     attitude_accel,
     pack_plant,
-    plant_accel,
+    plant_accel_sc,
 )
 from .io import atomic_path
 from .params import PlantParams, WindParams, check_positive
@@ -132,8 +134,23 @@ def _rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
 
     ``s = [q(8), qd(8), xc]``; ``plant_p`` (``PLANT_LAYOUT``) is the true plant (the controller's
     model sits in ``P``); ``LAW`` is the controller's kernel (the controller interface).
+    The law is inlined into it; its callers pass borrowed arrays
+    (:func:`~quadload._jit.borrowed`), so the reference counting of the arguments is a null
+    test, not an atomic operation.
     """
-    helix_reference(t, traj, ref)
+    s = borrowed(s)  # no opaque refcount calls: LLVM may merge the law's loads of s with ours
+    ref = borrowed(ref)
+    P = borrowed(P)
+    ds = borrowed(ds)
+    aux = borrowed(aux)
+    helix_reference(t, borrowed(traj), ref)
+    # the plant's sin/cos of the swing angles, ahead of the law: a law's own sin/cos of them
+    # (the paper's law takes them) are then the same calls on the same values, which LLVM
+    # removes (one sincos pair per angle per evaluation, not two)
+    sa = np.sin(s[_S.alpha])
+    ca = np.cos(s[_S.alpha])
+    sb = np.sin(s[_S.beta])
+    cb = np.cos(s[_S.beta])
     LAW(t, s, ref, P, ds, aux)
     ux = aux[_U.thrust]
     uy = aux[_U.thrust + 1]
@@ -141,11 +158,11 @@ def _rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
     if plant_p[_PL.thrust_model] < 0.5:  # "body": the thrust points along the body z axis
         ux, uy, uz = applied_thrust(ux, uy, uz, s[_S.phi], s[_S.theta], s[_S.psi])
     # else "commanded": U drives xi directly, as Eq. (6) reads
-    xdd, ydd, zdd, add, bdd = plant_accel(s[_S.alpha], s[_S.beta], s[_S.alpha_dot],
-                                          s[_S.beta_dot], ux, uy, uz,
-                                          fw[_F.F_x], fw[_F.F_y], fw[_F.F_z], fw[_F.F_alpha],
-                                          fw[_F.F_beta], plant_p[_PL.m_q], m_l, plant_p[_PL.l],
-                                          plant_p[_PL.g])
+    xdd, ydd, zdd, add, bdd = plant_accel_sc(sa, ca, sb, cb, s[_S.alpha_dot],
+                                             s[_S.beta_dot], ux, uy, uz,
+                                             fw[_F.F_x], fw[_F.F_y], fw[_F.F_z], fw[_F.F_alpha],
+                                             fw[_F.F_beta], plant_p[_PL.m_q], m_l,
+                                             plant_p[_PL.l], plant_p[_PL.g])
     pdd, tdd, sdd = attitude_accel(s[_S.phi_dot], s[_S.theta_dot], s[_S.psi_dot],
                                    aux[_U.torque] + fw[_F.tau_phi],
                                    aux[_U.torque + 1] + fw[_F.tau_theta],
@@ -171,44 +188,69 @@ def closed_loop_rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
 
 
 @kernel
-def rk4_step(t, s, dt, m_l, fw, P, traj, plant_p, ref, ref_tmp, k1, k2, k3, k4, tmp, aux,
-             aux_tmp):
-    """One classical RK4 step into ``tmp``; ``k1``/``aux``/``ref`` hold the stage-1 evaluation
-    (time t) afterwards."""
+def rk4_step(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, ref, aux, ref_tmp, aux_tmp, kk,
+             ksum, tmp):
+    """Classical RK4 from ``s`` at time ``t``: the new state into ``tmp``.
+
+    The four stages run through one evaluation of :func:`_rhs` in a loop (the law is inlined
+    once, not four times: compile time), with the stage slopes summed as they come, in the
+    order ``((k1 + 2 k2) + 2 k3) + k4`` of the textbook formula (same rounding). ``ref`` and
+    ``aux`` get the stage-1 evaluation (time t), ``ksum`` the slope sum. ``n_stages = 1``
+    evaluates stage 1 only (the final state, logged but not advanced).
+    """
     n = s.shape[0]
-    _rhs(t, s, m_l, fw, P, traj, plant_p, ref, k1, aux)
-    for i in range(n):
-        tmp[i] = s[i] + 0.5 * dt * k1[i]
-    _rhs(t + 0.5 * dt, tmp, m_l, fw, P, traj, plant_p, ref_tmp, k2, aux_tmp)
-    for i in range(n):
-        tmp[i] = s[i] + 0.5 * dt * k2[i]
-    _rhs(t + 0.5 * dt, tmp, m_l, fw, P, traj, plant_p, ref_tmp, k3, aux_tmp)
-    for i in range(n):
-        tmp[i] = s[i] + dt * k3[i]
-    _rhs(t + dt, tmp, m_l, fw, P, traj, plant_p, ref_tmp, k4, aux_tmp)
-    for i in range(n):
-        tmp[i] = s[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    for st in range(n_stages):
+        if st == 0:
+            ts = t
+            for i in range(n):
+                tmp[i] = s[i]
+        elif st == 3:
+            ts = t + dt
+            for i in range(n):
+                tmp[i] = s[i] + dt * kk[i]
+        else:
+            ts = t + 0.5 * dt
+            for i in range(n):
+                tmp[i] = s[i] + 0.5 * dt * kk[i]
+        _rhs(ts, tmp, m_l, fw, P, traj, plant_p, ref_tmp, kk, aux_tmp)
+        if st == 0:
+            for i in range(n):
+                ksum[i] = kk[i]
+            for i in range(ref.shape[0]):
+                ref[i] = ref_tmp[i]
+            for i in range(aux.shape[0]):
+                aux[i] = aux_tmp[i]
+        elif st == 3:
+            for i in range(n):
+                ksum[i] += kk[i]
+        else:
+            for i in range(n):
+                ksum[i] += 2.0 * kk[i]
+    if n_stages == 4:
+        for i in range(n):
+            tmp[i] = s[i] + dt / 6.0 * ksum[i]
 
 
-@kernel
-def _log_row(row, s, aux, m_l, fw, gust, ref):
+@kernel(inline=True)
+def _log_row(logs, b, r, s, aux, m_l, fw, gust, ref):
+    """Write log row ``logs[b, r]`` (indices, not a row view: no reference counting)."""
     for i in range(_NPS):
-        row[i] = s[i]
+        logs[b, r, i] = s[i]
     for i in range(aux.shape[0]):
-        row[_NPS + i] = aux[i]
+        logs[b, r, _NPS + i] = aux[i]
     o = _NPS + aux.shape[0]
-    row[o] = m_l
+    logs[b, r, o] = m_l
     for i in range(fw.shape[0]):
-        row[o + 1 + i] = fw[i]
+        logs[b, r, o + 1 + i] = fw[i]
     o += 1 + fw.shape[0]
     for i in range(gust.shape[0]):
-        row[o + i] = gust[i]
+        logs[b, r, o + i] = gust[i]
     o += gust.shape[0]
     for i in range(ref.shape[0]):
-        row[o + i] = ref[i]
+        logs[b, r, o + i] = ref[i]
     o2 = o + ref.shape[0]
     for i in range(s.shape[0] - _NPS):
-        row[o2 + i] = s[_NPS + i]
+        logs[b, r, o2 + i] = s[_NPS + i]
 
 
 @kernel
@@ -220,132 +262,160 @@ def _psi_error(psi_d, psi):
     return e_psi
 
 
-@kernel(parallel=True)
-def _advance(S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean, cdir, sdir,
-             lam_xi, lam_eta, lam_sig, signed, k0, nsteps, n_total, dt, log_every, logs,
-             status, t_end, last_good, metrics, win0, win1, angle_limit, n_aux, sat_index):
-    """Advance every unfinished run by up to ``nsteps`` steps from step ``k0`` with the
-    controller kernel ``LAW`` (``n_aux`` outputs; its "saturated" diagnostic at ``sat_index``,
-    -1 if it has none)."""
-    B = S.shape[0]
+def work_size(n, n_aux, nx):
+    """Length of one run's scratch row for :func:`_advance` (``_work_offsets``)."""
+    return 2 * REF_SIZE + 3 * n + 2 * n_aux + _NF + _NG + nx
+
+
+@kernel(inline=True)
+def _work_offsets(n, n_aux):
+    """Named offsets into a run's scratch row: ref, ref_tmp, kk, ksum, tmp, aux, aux_tmp, fw,
+    gust, xn (``work_size``)."""
+    o_reft = REF_SIZE
+    o_kk = o_reft + REF_SIZE
+    o_ks = o_kk + n
+    o_tmp = o_ks + n
+    o_aux = o_tmp + n
+    o_auxt = o_aux + n_aux
+    o_fw = o_auxt + n_aux
+    o_g = o_fw + _NF
+    o_xn = o_g + _NG
+    return o_reft, o_kk, o_ks, o_tmp, o_aux, o_auxt, o_fw, o_g, o_xn
+
+
+@kernel(nogil=True)
+def _advance_run(b, S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean, cdir,
+                 sdir, lam_xi, lam_eta, lam_sig, signed, k0, nsteps, n_total, dt, log_every,
+                 logs, status, t_end, last_good, metrics, win0, win1, angle_limit, n_aux,
+                 sat_index, work):
+    """Advance run ``b`` by up to ``nsteps`` steps from step ``k0`` (unless it has stopped) with
+    the controller kernel ``LAW`` (``n_aux`` outputs; its "saturated" diagnostic at
+    ``sat_index``, -1 if it has none). Everything the step loop touches is a borrowed
+    array (:func:`~quadload._jit.borrowed`: rows of the arguments and of the scratch row
+    ``work[b]``), so the inlined right-hand side, law, logging and wind update cost no
+    reference counting."""
     n = S.shape[1]
     nx = WX.shape[1]
-    for b in prange(B):
-        if status[b] != 0:
-            continue
-        s = S[b]
-        x = WX[b]
-        ref = np.empty(REF_SIZE)
-        ref_tmp = np.empty(REF_SIZE)
-        # zeros: a law writes only its own rates and outputs; the rest stay 0
-        k1 = np.zeros(n)
-        k2 = np.zeros(n)
-        k3 = np.zeros(n)
-        k4 = np.zeros(n)
-        tmp = np.empty(n)
-        aux = np.zeros(n_aux)
-        aux_tmp = np.zeros(n_aux)
-        fw = np.zeros(_NF)
-        gust = np.zeros(_NG)
-        xn = np.empty(nx)
-        m = metrics[b]
-        Pb = P[b]
-        tb = traj[b]
-        pb = plant_p[b]
-        nb = noise[b]
-        for k in range(k0, min(k0 + nsteps, n_total + 1)):
-            t = k * dt
-            m_l = sched_m[b, 0]
-            for j in range(1, sched_t.shape[1]):
-                if t >= sched_t[b, j]:
-                    m_l = sched_m[b, j]
-            for i in range(gust.shape[0]):
-                acc = ymean[i]
-                for j in range(nx):
-                    acc += C[i, j] * x[j]
-                gust[i] = acc
-            u = gust[_G.V_x]
-            v = gust[_G.V_y]
-            gust[_G.V_x] = cdir * u - sdir * v
-            gust[_G.V_y] = sdir * u + cdir * v
-            f = drag_force(gust[_G.V_x], gust[_G.V_y], gust[_G.V_z], gust[_G.p], gust[_G.q],
-                           gust[_G.r], lam_xi, lam_eta, lam_sig, signed)
-            for i in range(fw.shape[0]):
-                fw[i] = f[i]
-            if k == n_total:  # final state: log it and stop
-                _rhs(t, s, m_l, fw, Pb, tb, pb, ref, k1, aux)
-                if k % log_every == 0:
-                    _log_row(logs[b, k // log_every], s, aux, m_l, fw, gust, ref)
-                status[b] = 1
-                t_end[b] = t
-                for i in range(n):
-                    last_good[b, i] = s[i]
-                break
-            rk4_step(t, s, dt, m_l, fw, Pb, tb, pb, ref, ref_tmp, k1, k2, k3, k4, tmp, aux,
-                     aux_tmp)
-            # stage-1 quantities are those at time t: log and accumulate them
+    s = borrowed(S[b])
+    x = borrowed(WX[b])
+    w = borrowed(work[b])
+    for i in range(w.shape[0]):  # zeros: a law writes only its own rates and outputs
+        w[i] = 0.0
+    o_reft, o_kk, o_ks, o_tmp, o_aux, o_auxt, o_fw, o_g, o_xn = _work_offsets(n, n_aux)
+    ref = borrowed(w[:o_reft])
+    ref_tmp = borrowed(w[o_reft:o_kk])
+    kk = borrowed(w[o_kk:o_ks])
+    ksum = borrowed(w[o_ks:o_tmp])
+    tmp = borrowed(w[o_tmp:o_aux])
+    aux = borrowed(w[o_aux:o_auxt])
+    aux_tmp = borrowed(w[o_auxt:o_fw])
+    fw = borrowed(w[o_fw:o_g])
+    gust = borrowed(w[o_g:o_xn])
+    xn = borrowed(w[o_xn:o_xn + nx])
+    m = borrowed(metrics[b])
+    Pb = borrowed(P[b])
+    tb = borrowed(traj[b])
+    pb = borrowed(plant_p[b])
+    nb = borrowed(noise[b])
+    Ad = borrowed(Ad)
+    Ld = borrowed(Ld)
+    C = borrowed(C)
+    lam_xi = borrowed(lam_xi)
+    lam_eta = borrowed(lam_eta)
+    lam_sig = borrowed(lam_sig)
+    for k in range(k0, min(k0 + nsteps, n_total + 1)):
+        t = k * dt
+        m_l = sched_m[b, 0]
+        for j in range(1, sched_t.shape[1]):
+            if t >= sched_t[b, j]:
+                m_l = sched_m[b, j]
+        for i in range(gust.shape[0]):
+            acc = ymean[i]
+            for j in range(nx):
+                acc += C[i, j] * x[j]
+            gust[i] = acc
+        u = gust[_G.V_x]
+        v = gust[_G.V_y]
+        gust[_G.V_x] = cdir * u - sdir * v
+        gust[_G.V_y] = sdir * u + cdir * v
+        f = drag_force(gust[_G.V_x], gust[_G.V_y], gust[_G.V_z], gust[_G.p], gust[_G.q],
+                       gust[_G.r], lam_xi, lam_eta, lam_sig, signed)
+        for i in range(fw.shape[0]):
+            fw[i] = f[i]
+        last = k == n_total  # final state: evaluate (stage 1), log it and stop
+        rk4_step(t, s, dt, 1 if last else 4, m_l, fw, Pb, tb, pb, ref, aux, ref_tmp,
+                 aux_tmp, kk, ksum, tmp)
+        if last:
             if k % log_every == 0:
-                _log_row(logs[b, k // log_every], s, aux, m_l, fw, gust, ref)
-            ex = abs(ref[_R.xi_d] - s[_S.x])
-            ey = abs(ref[_R.xi_d + 1] - s[_S.y])
-            ez = abs(ref[_R.xi_d + 2] - s[_S.z])
-            ep = abs(_psi_error(ref[_R.psi_d], s[_S.psi]))
-            sw_a = abs(s[_S.alpha])
-            sw_b = abs(s[_S.beta])
-            m[_M.max_abs_error_all] = max(m[_M.max_abs_error_all], ex)
-            m[_M.max_abs_error_all + 1] = max(m[_M.max_abs_error_all + 1], ey)
-            m[_M.max_abs_error_all + 2] = max(m[_M.max_abs_error_all + 2], ez)
-            m[_M.max_abs_error_all + 3] = max(m[_M.max_abs_error_all + 3], ep)
-            m[_M.max_swing_all] = max(m[_M.max_swing_all], sw_a)
-            m[_M.max_swing_all + 1] = max(m[_M.max_swing_all + 1], sw_b)
-            if sat_index >= 0:
-                m[_M.saturated_steps] += aux[sat_index]
-                m[_M.saturated_steps + 1] += aux[sat_index + 1]
-            if t >= win0 and t <= win1:
-                m[_M.max_abs_error] = max(m[_M.max_abs_error], ex)
-                m[_M.max_abs_error + 1] = max(m[_M.max_abs_error + 1], ey)
-                m[_M.max_abs_error + 2] = max(m[_M.max_abs_error + 2], ez)
-                m[_M.max_abs_error + 3] = max(m[_M.max_abs_error + 3], ep)
-                m[_M.sum_sq_error] += ex * ex
-                m[_M.sum_sq_error + 1] += ey * ey
-                m[_M.sum_sq_error + 2] += ez * ez
-                m[_M.sum_sq_error + 3] += ep * ep
-                m[_M.n_window] += 1.0
-                m[_M.max_swing] = max(m[_M.max_swing], sw_a)
-                m[_M.max_swing + 1] = max(m[_M.max_swing + 1], sw_b)
-                th2 = (aux[_U.thrust] * aux[_U.thrust] + aux[_U.thrust + 1] * aux[_U.thrust + 1]
-                       + aux[_U.thrust + 2] * aux[_U.thrust + 2])
-                tq2 = (aux[_U.torque] * aux[_U.torque] + aux[_U.torque + 1] * aux[_U.torque + 1]
-                       + aux[_U.torque + 2] * aux[_U.torque + 2])
-                m[_M.sum_sq_thrust] += th2
-                m[_M.max_thrust] = max(m[_M.max_thrust], np.sqrt(th2))
-                m[_M.sum_sq_torque] += tq2
-                m[_M.max_torque] = max(m[_M.max_torque], np.sqrt(tq2))
-            bad = 0
+                _log_row(logs, b, k // log_every, s, aux, m_l, fw, gust, ref)
+            status[b] = 1
+            t_end[b] = t
             for i in range(n):
-                if not np.isfinite(tmp[i]):
-                    bad = 2
-            if bad == 0:
-                if (abs(tmp[_S.alpha]) >= angle_limit or abs(tmp[_S.beta]) >= angle_limit
-                        or abs(tmp[_S.phi]) >= angle_limit or abs(tmp[_S.theta]) >= angle_limit):
-                    bad = 3
-            if bad != 0:
-                status[b] = bad
-                t_end[b] = t + dt
-                for i in range(n):
-                    last_good[b, i] = s[i]
-                    s[i] = tmp[i]
-                break
+                last_good[b, i] = s[i]
+            break
+        # stage-1 quantities are those at time t: log and accumulate them
+        if k % log_every == 0:
+            _log_row(logs, b, k // log_every, s, aux, m_l, fw, gust, ref)
+        ex = abs(ref[_R.xi_d] - s[_S.x])
+        ey = abs(ref[_R.xi_d + 1] - s[_S.y])
+        ez = abs(ref[_R.xi_d + 2] - s[_S.z])
+        ep = abs(_psi_error(ref[_R.psi_d], s[_S.psi]))
+        sw_a = abs(s[_S.alpha])
+        sw_b = abs(s[_S.beta])
+        m[_M.max_abs_error_all] = max(m[_M.max_abs_error_all], ex)
+        m[_M.max_abs_error_all + 1] = max(m[_M.max_abs_error_all + 1], ey)
+        m[_M.max_abs_error_all + 2] = max(m[_M.max_abs_error_all + 2], ez)
+        m[_M.max_abs_error_all + 3] = max(m[_M.max_abs_error_all + 3], ep)
+        m[_M.max_swing_all] = max(m[_M.max_swing_all], sw_a)
+        m[_M.max_swing_all + 1] = max(m[_M.max_swing_all + 1], sw_b)
+        if sat_index >= 0:
+            m[_M.saturated_steps] += aux[sat_index]
+            m[_M.saturated_steps + 1] += aux[sat_index + 1]
+        if t >= win0 and t <= win1:
+            m[_M.max_abs_error] = max(m[_M.max_abs_error], ex)
+            m[_M.max_abs_error + 1] = max(m[_M.max_abs_error + 1], ey)
+            m[_M.max_abs_error + 2] = max(m[_M.max_abs_error + 2], ez)
+            m[_M.max_abs_error + 3] = max(m[_M.max_abs_error + 3], ep)
+            m[_M.sum_sq_error] += ex * ex
+            m[_M.sum_sq_error + 1] += ey * ey
+            m[_M.sum_sq_error + 2] += ez * ez
+            m[_M.sum_sq_error + 3] += ep * ep
+            m[_M.n_window] += 1.0
+            m[_M.max_swing] = max(m[_M.max_swing], sw_a)
+            m[_M.max_swing + 1] = max(m[_M.max_swing + 1], sw_b)
+            th2 = (aux[_U.thrust] * aux[_U.thrust] + aux[_U.thrust + 1] * aux[_U.thrust + 1]
+                   + aux[_U.thrust + 2] * aux[_U.thrust + 2])
+            tq2 = (aux[_U.torque] * aux[_U.torque] + aux[_U.torque + 1] * aux[_U.torque + 1]
+                   + aux[_U.torque + 2] * aux[_U.torque + 2])
+            m[_M.sum_sq_thrust] += th2
+            m[_M.max_thrust] = max(m[_M.max_thrust], np.sqrt(th2))
+            m[_M.sum_sq_torque] += tq2
+            m[_M.max_torque] = max(m[_M.max_torque], np.sqrt(tq2))
+        bad = 0
+        for i in range(n):
+            if not np.isfinite(tmp[i]):
+                bad = 2
+        if bad == 0:
+            if (abs(tmp[_S.alpha]) >= angle_limit or abs(tmp[_S.beta]) >= angle_limit
+                    or abs(tmp[_S.phi]) >= angle_limit or abs(tmp[_S.theta]) >= angle_limit):
+                bad = 3
+        if bad != 0:
+            status[b] = bad
+            t_end[b] = t + dt
             for i in range(n):
+                last_good[b, i] = s[i]
                 s[i] = tmp[i]
-            wind_step(Ad, Ld, x, nb[k - k0], xn)
+            break
+        for i in range(n):
+            s[i] = tmp[i]
+        wind_step(Ad, Ld, x, nb, k - k0, xn)
 
 
 _REBOUND = {}
 _REBIND_COUNT = [0]
 
 
-def _rebind(fn, parallel=False, **bindings):
+def _rebind(fn, parallel=False, inline=False, nogil=False, **bindings):
     """``fn``'s source compiled with some of its globals rebound (a user controller's kernel
     for ``LAW``, and the kernels rebuilt on it): the built-in entry points are cached on disk,
     these are compiled once per process."""
@@ -361,19 +431,60 @@ def _rebind(fn, parallel=False, **bindings):
     code = py.__code__.replace(co_name=name, co_qualname=name)
     f = types.FunctionType(code, g, name)
     f.__qualname__ = name
-    return numba.njit(parallel=parallel, error_model="numpy")(f) if HAVE_NUMBA else f
+    if not HAVE_NUMBA:
+        return f
+    return numba.njit(parallel=parallel, error_model="numpy", nogil=nogil,
+                      inline="always" if inline else "never")(f)
+
+
+def _batch_advance(run, serial=False):
+    """The batch step: every unfinished run of the batch advanced by ``run``
+    (:func:`_advance_run`, which releases the GIL), over ``numba.get_num_threads()`` Python
+    threads (runs handed out one at a time, so early-stopping runs do not unbalance them), or
+    one after the other when ``serial``. One compiled kernel serves a single run and a batch
+    (a ``prange`` kernel would emit the run kernel's machine code a second time: 5 s of
+    compile), and a run's numbers do not depend on the thread that ran it."""
+
+    def advance(S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean, cdir, sdir,
+                lam_xi, lam_eta, lam_sig, signed, k0, nsteps, n_total, dt, log_every, logs,
+                status, t_end, last_good, metrics, win0, win1, angle_limit, n_aux, sat_index,
+                work):
+        def one(b):
+            if status[b] == 0:
+                run(b, S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C, ymean, cdir,
+                    sdir, lam_xi, lam_eta, lam_sig, signed, k0, nsteps, n_total, dt, log_every,
+                    logs, status, t_end, last_good, metrics, win0, win1, angle_limit, n_aux,
+                    sat_index, work)
+
+        B = S.shape[0]
+        threads = 1 if serial or not HAVE_NUMBA else min(B, numba.get_num_threads())
+        if threads <= 1:
+            for b in range(B):
+                one(b)
+        else:
+            pool = ThreadPoolExecutor(threads)
+            try:
+                list(pool.map(one, range(B)))
+            finally:  # interrupted (Ctrl-C): drop the queued runs, wait for the running ones
+                pool.shutdown(wait=True, cancel_futures=True)
+
+    return advance
+
+
+_ADVANCE = {False: _batch_advance(_advance_run), True: _batch_advance(_advance_run, True)}
 
 
 def _kernels_for(law, serial=False):
-    """(advance, closed_loop_rhs) compiled for controller kernel ``law``."""
+    """(advance, closed_loop_rhs) compiled for controller kernel ``law``; ``serial``: the runs
+    one after the other on this thread."""
     if law is builtin_law:
-        return _advance, closed_loop_rhs
+        return _ADVANCE[bool(serial)], closed_loop_rhs
     key = (law, serial)
     if key not in _REBOUND:
         rhs = _rebind(_rhs, LAW=law)
         rk4 = _rebind(rk4_step, _rhs=rhs)
-        adv = _rebind(_advance, parallel=not serial, _rhs=rhs, rk4_step=rk4)
-        _REBOUND[key] = (adv, _rebind(closed_loop_rhs, _rhs=rhs))
+        run = _rebind(_advance_run, nogil=True, rk4_step=rk4)
+        _REBOUND[key] = (_batch_advance(run, serial), _rebind(closed_loop_rhs, _rhs=rhs))
     return _REBOUND[key]
 
 
@@ -679,11 +790,11 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         glast = np.zeros((len(idx), n_run))
         gmetrics = np.zeros((len(idx), N_METRICS))
         sat = c0.outputs["saturated"].start if "saturated" in c0.outputs else -1
-        # a user's kernel is compiled on first use: serially for a single run (quicker to
-        # compile), over threads for a batch; python-control systems always serially
-        advance = _kernels_for(c0.kernel, serial=getattr(c0, "serial", False)
-                               or len(idx) == 1)[0]
+        # a batch runs over threads (a user's kernel is compiled on first use); python-control
+        # systems always serially
+        advance = _kernels_for(c0.kernel, serial=getattr(c0, "serial", False))[0]
         gWX = np.ascontiguousarray(WX[idx_a])
+        work = np.zeros((len(idx), work_size(n_run, c0.outputs.size, nx)))
         k0 = 0
         while k0 <= n_total and np.any(gstatus == 0):
             steps = min(chunk, n_total - k0 + 1)
@@ -697,7 +808,7 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
                     Ad, Ld, C, ymean, math.cos(direction), math.sin(direction), lam[0], lam[1],
                     lam[2], signed, k0, steps, n_total, dt, log_every, glogs, gstatus, gt_end,
                     glast, gmetrics, float(window[0]), float(window[1]), angle_limit,
-                    c0.outputs.size, sat)
+                    c0.outputs.size, sat, work)
             k0 += steps
             if progress is not None:
                 progress(min(k0, n_total), n_total)
