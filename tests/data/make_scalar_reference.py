@@ -58,6 +58,16 @@ def _sim(names, ctrls, **kw):
     return run
 
 
+def _swing_quasi_static():
+    """The swing-damping law of the reference commit: its quasi-static reference swing (the
+    conical one, issue 15's later default, changes the law, not the kernel plumbing)."""
+    from quadload.controllers.swing_damping import SwingDamping
+
+    if "swing_reference" in SwingDamping.__dataclass_fields__:
+        return make_controller("swing_damping", swing_reference="quasi_static")
+    return make_controller("swing_damping")
+
+
 def cases():
     """name -> callable returning (SimResult, run names)."""
     wind = WindParams(w20=10.0)
@@ -72,7 +82,7 @@ def cases():
         "builtins_wind_sched": _sim(
             ["designed", "smc", "swing_damping", "open_loop", "limits"],
             [make_controller("designed"), make_controller("smc"),
-             make_controller("swing_damping"),
+             _swing_quasi_static(),
              make_controller("open_loop", open_loop_thrust=u, open_loop_torque=(1e-4, 0, 0)),
              make_controller("designed", thrust_max=40.0, tilt_max=0.2)],
             wind=wind, seeds=[3, 4, 5, 6, 7], mass_schedule=sched, **short),
