@@ -37,6 +37,7 @@ from .dynamics import (
     pack_plant,
     plant_accel,
 )
+from . import lanes as _lanes
 from .io import atomic_path
 from .params import PlantParams, WindParams, check_positive
 from .trajectory import REF_LAYOUT, REF_SIZE, Helix, MassSchedule, helix_reference
@@ -46,6 +47,7 @@ __all__ = ["simulate", "SimResult", "LOG", "METRICS", "STATUS", "STATE_SIZE", "l
            "closed_loop_rhs", "rhs_for"]
 
 THRUST_MODELS = {"body": 0, "commanded": 1}
+ENGINES = ("scalar", "lanes")
 #: Wind force F_w and gust as logged (and as the kernel holds them).
 WIND_FORCE_LAYOUT = Layout([("F_x", 1), ("F_y", 1), ("F_z", 1), ("F_alpha", 1), ("F_beta", 1),
                             ("tau_phi", 1), ("tau_theta", 1), ("tau_psi", 1)])
@@ -507,7 +509,8 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
              reference: Helix | None = None, t_final: float = 40.0, dt: float = 1e-3,
              seeds=0, mass_schedule=None, q0=None, qd0=None, xc0=None, log_every: int = 10,
              window=(10.0, 40.0), angle_limit: float = math.pi / 2, chunk_steps: int = 4000,
-             labels=None, progress=None, thrust_model: str = "commanded") -> SimResult:
+             labels=None, progress=None, thrust_model: str = "commanded",
+             engine: str = "scalar", lanes: int = 8) -> SimResult:
     """Simulate a batch of closed-loop runs.
 
     Parameters
@@ -548,6 +551,13 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         reading of Eq. (6) (and, by its numbers, what the paper simulated); the attitude loop
         then does not feed back into the translation. ``"body"`` (physical): the rotors' thrust
         ``|U| R(eta) e3`` drives the translation, so attitude errors matter.
+    engine : {"scalar", "lanes"}
+        ``"scalar"`` (default; the stored numbers are this path's): one run per thread at a
+        time. ``"lanes"``: blocks of ``lanes`` runs of one controller as structure of arrays
+        (:mod:`quadload.lanes`), agreeing with the scalar path to about 1e-12; a controller
+        whose law cannot be mapped onto lanes runs on the scalar path (with one warning).
+    lanes : int
+        Runs per lane block (``engine="lanes"``), >= 1.
 
     Returns
     -------
@@ -573,6 +583,10 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         raise ValueError(f"angle_limit={angle_limit!r} is out of range; valid range: (0, pi/2]")
     if len(window) != 2 or not window[0] <= window[1]:
         raise ValueError(f"window={window!r} must be (t0, t1) with t0 <= t1")
+    if engine not in ENGINES:
+        raise ValueError(f"engine={engine!r} is not valid; valid values: {list(ENGINES)}")
+    if isinstance(lanes, bool) or int(lanes) != lanes or lanes < 1:
+        raise ValueError(f"lanes={lanes!r} is out of range; valid range: integers >= 1")
     ctrl_list = controllers if isinstance(controllers, (list, tuple)) else [controllers]
     seed_list = list(seeds) if isinstance(seeds, (list, tuple, np.ndarray)) else [seeds]
     sched_list = (mass_schedule if isinstance(mass_schedule, (list, tuple)) else
@@ -684,7 +698,12 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         advance = _kernels_for(c0.kernel, serial=getattr(c0, "serial", False)
                                or len(idx) == 1)[0]
         gWX = np.ascontiguousarray(WX[idx_a])
-        k0 = 0
+        k0 = 0 if engine == "scalar" else _lanes.simulate_group(
+            c0, int(lanes), S, gWX, P, traj[idx_a], plant_p[idx_a], sched_t[idx_a],
+            sched_m[idx_a], None if streams is None else [streams[b] for b in idx],
+            (Ad, Ld, C, ymean, math.cos(direction), math.sin(direction), lam[0], lam[1],
+             lam[2], signed), n_total, dt, log_every, glogs, gstatus, gt_end, glast, gmetrics,
+            window, angle_limit, c0.outputs.size, sat, chunk, progress)
         while k0 <= n_total and np.any(gstatus == 0):
             steps = min(chunk, n_total - k0 + 1)
             if streams is not None:

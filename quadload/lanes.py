@@ -1,0 +1,501 @@
+"""The lane engine: blocks of L runs of one controller advanced together as structure of arrays.
+
+Each state variable of a block is an array of L (``S[n_state, L]``), every loop over lanes is
+innermost, and the closed-loop right-hand side is the scalar path's own :func:`_rhs
+<quadload.simulate._rhs>` (with the controller's law, the reference and the plant) turned into a
+lane kernel by :func:`quadload._lanify.lanify` -- one source for each equation. The lane loop
+``for l in range(L): rhs_lane(..., l)`` is straight-line code LLVM can vectorise when the maths
+is branch-free (:mod:`quadload._lanemath`).
+
+Semantics are the scalar path's (:func:`quadload.simulate._advance`): RK4 with wind force and
+payload mass held over a step, metrics and logs of the stage-1 quantities, a run that diverges
+(status 2: non-finite state, 3: angle limit) stops at ``t + dt`` with its last finite state. In a
+block a diverged lane is *frozen* by a mask: its state stops changing and it no longer
+contributes to metrics or logs, while the other lanes go on; the block stops when no lane is
+running.
+
+Runs are grouped into blocks of one controller kernel and one set of mode codes (the packed
+slots a law reads through ``int()``, e.g. the observer and mass law of the paper's law); the last
+block of a group is padded with copies of its first run (same parameters, same noise), whose
+results are discarded, so every run takes the same code path and its numbers do not depend on
+the batch, its position in a block, the block size or the thread count.
+
+Vector width: numba compiles for the host CPU (``NUMBA_CPU_NAME``/``NUMBA_CPU_FEATURES``); on a
+CPU with AVX-512, LLVM still prefers 256-bit vectors unless told otherwise: set
+``QUADLOAD_LANES_ZMM=1`` (before import) to ask for 512-bit vectors (``prefer-vector-width=512``
+is passed by numba's ``NUMBA_OPT`` pipeline only through the CPU features, so the switch adds
+``+prefer-256-bit`` off). Without AVX-512 the switch changes nothing.
+"""
+
+from __future__ import annotations
+
+import os
+import types
+import warnings
+
+import numpy as np
+
+from ._jit import HAVE_NUMBA, numba, prange
+from ._lanify import DEFAULT_FASTMATH, NotLanifiable, lanify
+from .dynamics import N_PLANT_STATES, STATE_LAYOUT
+from .trajectory import REF_LAYOUT, REF_SIZE
+
+__all__ = ["lane_kernels", "advance_group", "NotLanifiable", "DEFAULT_LANES", "uniform_slots",
+           "advance_lanes"]
+
+DEFAULT_LANES = 8
+WIDE_VECTORS = os.environ.get("QUADLOAD_LANES_ZMM", "") not in ("", "0")
+
+_S = STATE_LAYOUT.at
+_R = REF_LAYOUT.at
+_NPS = N_PLANT_STATES
+
+# names the template reads (rebound per controller); set below from quadload.simulate
+RHS_LANE = None
+drag_force = None
+_psi_error = None
+_NF = 8
+_NG = 6
+_M = None
+_U = None
+_G = None
+
+
+def advance_lanes(S, WX, P, TRAJ, PL, SCHED_T, SCHED_M, NOISE, Ad, Ld, C, ymean, cdir, sdir,
+                  lam_xi, lam_eta, lam_sig, signed, k0, nsteps, n_total, dt, log_every, LOGS,
+                  STATUS, T_END, LAST, METRICS, win0, win1, angle_limit, n_aux, sat_index):
+    """Advance every block by up to ``nsteps`` steps from step ``k0`` (the lane form of
+    :func:`quadload.simulate._advance`; arrays are block-major with the lane last:
+    ``S[block, n, L]``, ``LOGS[block, L, n_log, width]``, ``STATUS[block, L]``), blocks over
+    threads."""
+    for b in prange(S.shape[0]):
+        _advance_block(S[b], WX[b], P[b], TRAJ[b], PL[b], SCHED_T[b], SCHED_M[b], NOISE[b], Ad,
+                       Ld, C, ymean, cdir, sdir, lam_xi, lam_eta, lam_sig, signed, k0, nsteps,
+                       n_total, dt, log_every, LOGS[b], STATUS[b], T_END[b], LAST[b],
+                       METRICS[b], win0, win1, angle_limit, n_aux, sat_index)
+
+
+def advance_block(s, x, Pb, tb, pb, sched_t, sched_m, noise, Ad, Ld, C, ymean, cdir, sdir,
+                  lam_xi, lam_eta, lam_sig, signed, k0, nsteps, n_total, dt, log_every, logs,
+                  st, t_end, last, mb, win0, win1, angle_limit, n_aux, sat_index):
+    """One block (``s[n, L]``) through up to ``nsteps`` steps; see :func:`advance_lanes`."""
+    n = s.shape[0]
+    L = s.shape[1]
+    nx = x.shape[0]
+    ns = sched_t.shape[0]
+    n_alive = 0
+    for l in range(L):
+        if st[l] == 0:
+            n_alive += 1
+    if n_alive == 0:
+        return
+    REF = np.empty((2, REF_SIZE, L))
+    K = np.zeros((4, n, L))
+    TMP = np.empty((n, L))
+    AUX = np.zeros((2, n_aux, L))
+    FW = np.zeros((_NF, L))
+    GUST = np.zeros((_NG, L))
+    XN = np.empty((nx, L))
+    ML = np.empty(L)
+    ALIVE = np.empty(L)
+    BAD = np.empty(L)
+    for l in range(L):
+        ALIVE[l] = 1.0 if st[l] == 0 else 0.0
+    for k in range(k0, min(k0 + nsteps, n_total + 1)):
+        t = k * dt
+        final = k == n_total
+        for l in range(L):
+            ML[l] = sched_m[0, l]
+        for j in range(1, ns):
+            for l in range(L):
+                ML[l] = sched_m[j, l] if t >= sched_t[j, l] else ML[l]
+        for i in range(_NG):
+            for l in range(L):
+                GUST[i, l] = ymean[i]
+            for j in range(nx):
+                cij = C[i, j]
+                for l in range(L):
+                    GUST[i, l] += cij * x[j, l]
+        for l in range(L):
+            u = GUST[_G.V_x, l]
+            v = GUST[_G.V_y, l]
+            GUST[_G.V_x, l] = cdir * u - sdir * v
+            GUST[_G.V_y, l] = sdir * u + cdir * v
+        for l in range(L):
+            f0, f1, f2, f3, f4, f5, f6, f7 = drag_force(
+                GUST[_G.V_x, l], GUST[_G.V_y, l], GUST[_G.V_z, l], GUST[_G.p, l],
+                GUST[_G.q, l], GUST[_G.r, l], lam_xi, lam_eta, lam_sig, signed)
+            FW[0, l] = f0
+            FW[1, l] = f1
+            FW[2, l] = f2
+            FW[3, l] = f3
+            FW[4, l] = f4
+            FW[5, l] = f5
+            FW[6, l] = f6
+            FW[7, l] = f7
+        ref1 = REF[0]
+        aux1 = AUX[0]
+        # classical RK4: one inlined right-hand side, four stages (at the final step only the
+        # first, the state's own evaluation, for its log row)
+        for stage in range(4):
+            h = 0.0 if stage == 0 else (dt if stage == 3 else 0.5 * dt)
+            src = s if stage == 0 else TMP
+            kk = K[stage]
+            refs = REF[0 if stage == 0 else 1]
+            auxs = AUX[0 if stage == 0 else 1]
+            ts = t + h
+            for l in range(L):
+                RHS_LANE(ts, src, ML, FW, Pb, tb, pb, refs, kk, auxs, l)
+            if final:
+                break
+            if stage < 3:
+                hn = dt if stage == 2 else 0.5 * dt
+                for i in range(n):
+                    for l in range(L):
+                        TMP[i, l] = s[i, l] + hn * kk[i, l]
+        if k % log_every == 0:
+            _log_rows(logs, k // log_every, s, aux1, ML, FW, GUST, ref1, ALIVE)
+        if final:  # final state: logged; the running lanes finish
+            for l in range(L):
+                if ALIVE[l] > 0.5:
+                    st[l] = 1
+                    t_end[l] = t
+                    for i in range(n):
+                        last[i, l] = s[i, l]
+            break
+        c6 = dt / 6.0
+        for i in range(n):
+            for l in range(L):
+                TMP[i, l] = s[i, l] + c6 * (K[0, i, l] + 2.0 * K[1, i, l] + 2.0 * K[2, i, l]
+                                            + K[3, i, l])
+        in_win = 1.0 if (t >= win0 and t <= win1) else 0.0
+        _metrics_lanes(mb, s, ref1, aux1, ALIVE, in_win, sat_index)
+        # divergence per lane: non-finite (status 2) before the angle limit (status 3)
+        for l in range(L):
+            BAD[l] = 0.0
+        for i in range(n):
+            for l in range(L):
+                v = TMP[i, l]
+                BAD[l] = 2.0 if not (v - v == 0.0) else BAD[l]
+        for l in range(L):
+            over = (abs(TMP[_S.alpha, l]) >= angle_limit or abs(TMP[_S.beta, l]) >= angle_limit
+                    or abs(TMP[_S.phi, l]) >= angle_limit
+                    or abs(TMP[_S.theta, l]) >= angle_limit)
+            BAD[l] = 3.0 if (BAD[l] == 0.0 and over) else BAD[l]
+        n_alive = 0
+        for l in range(L):
+            if ALIVE[l] > 0.5 and BAD[l] != 0.0:
+                st[l] = int(BAD[l])
+                t_end[l] = t + dt
+                for i in range(n):
+                    last[i, l] = s[i, l]
+                ALIVE[l] = 0.0
+            if ALIVE[l] > 0.5:
+                n_alive += 1
+        # a frozen lane keeps its last finite state
+        for i in range(n):
+            for l in range(L):
+                s[i, l] = TMP[i, l] if ALIVE[l] > 0.5 else s[i, l]
+        _wind_lanes(Ad, Ld, x, noise[k - k0], XN)
+        if n_alive == 0:
+            break
+
+
+def _log_rows(logs, row, s, aux, ML, FW, GUST, ref, ALIVE):
+    """One log row per running lane, in the scalar path's layout (``log_layout``)."""
+    L = s.shape[1]
+    n_aux = aux.shape[0]
+    for l in range(L):
+        if ALIVE[l] > 0.5:
+            r = logs[l, row]
+            for i in range(_NPS):
+                r[i] = s[i, l]
+            for i in range(n_aux):
+                r[_NPS + i] = aux[i, l]
+            o = _NPS + n_aux
+            r[o] = ML[l]
+            for i in range(FW.shape[0]):
+                r[o + 1 + i] = FW[i, l]
+            o += 1 + FW.shape[0]
+            for i in range(GUST.shape[0]):
+                r[o + i] = GUST[i, l]
+            o += GUST.shape[0]
+            for i in range(ref.shape[0]):
+                r[o + i] = ref[i, l]
+            o2 = o + ref.shape[0]
+            for i in range(s.shape[0] - _NPS):
+                r[o2 + i] = s[_NPS + i, l]
+
+
+def _metrics_lanes(m, s, ref, aux, ALIVE, in_win, sat_index):
+    """The window metrics of :func:`quadload.simulate._advance`, per lane, masked."""
+    L = s.shape[1]
+    for l in range(L):
+        a = ALIVE[l] > 0.5
+        w = a and in_win > 0.5
+        ex = abs(ref[_R.xi_d, l] - s[_S.x, l])
+        ey = abs(ref[_R.xi_d + 1, l] - s[_S.y, l])
+        ez = abs(ref[_R.xi_d + 2, l] - s[_S.z, l])
+        ep = abs(_psi_error(ref[_R.psi_d, l], s[_S.psi, l]))
+        sw_a = abs(s[_S.alpha, l])
+        sw_b = abs(s[_S.beta, l])
+        o = _M.max_abs_error_all
+        m[o, l] = max(m[o, l], ex) if a else m[o, l]
+        m[o + 1, l] = max(m[o + 1, l], ey) if a else m[o + 1, l]
+        m[o + 2, l] = max(m[o + 2, l], ez) if a else m[o + 2, l]
+        m[o + 3, l] = max(m[o + 3, l], ep) if a else m[o + 3, l]
+        o = _M.max_swing_all
+        m[o, l] = max(m[o, l], sw_a) if a else m[o, l]
+        m[o + 1, l] = max(m[o + 1, l], sw_b) if a else m[o + 1, l]
+        if sat_index >= 0:
+            o = _M.saturated_steps
+            m[o, l] = m[o, l] + aux[sat_index, l] if a else m[o, l]
+            m[o + 1, l] = m[o + 1, l] + aux[sat_index + 1, l] if a else m[o + 1, l]
+        o = _M.max_abs_error
+        m[o, l] = max(m[o, l], ex) if w else m[o, l]
+        m[o + 1, l] = max(m[o + 1, l], ey) if w else m[o + 1, l]
+        m[o + 2, l] = max(m[o + 2, l], ez) if w else m[o + 2, l]
+        m[o + 3, l] = max(m[o + 3, l], ep) if w else m[o + 3, l]
+        o = _M.sum_sq_error
+        m[o, l] = m[o, l] + ex * ex if w else m[o, l]
+        m[o + 1, l] = m[o + 1, l] + ey * ey if w else m[o + 1, l]
+        m[o + 2, l] = m[o + 2, l] + ez * ez if w else m[o + 2, l]
+        m[o + 3, l] = m[o + 3, l] + ep * ep if w else m[o + 3, l]
+        o = _M.n_window
+        m[o, l] = m[o, l] + 1.0 if w else m[o, l]
+        o = _M.max_swing
+        m[o, l] = max(m[o, l], sw_a) if w else m[o, l]
+        m[o + 1, l] = max(m[o + 1, l], sw_b) if w else m[o + 1, l]
+        u0 = aux[_U.thrust, l]
+        u1 = aux[_U.thrust + 1, l]
+        u2 = aux[_U.thrust + 2, l]
+        t0 = aux[_U.torque, l]
+        t1 = aux[_U.torque + 1, l]
+        t2 = aux[_U.torque + 2, l]
+        th2 = u0 * u0 + u1 * u1 + u2 * u2
+        tq2 = t0 * t0 + t1 * t1 + t2 * t2
+        o = _M.sum_sq_thrust
+        m[o, l] = m[o, l] + th2 if w else m[o, l]
+        o = _M.max_thrust
+        m[o, l] = max(m[o, l], np.sqrt(th2)) if w else m[o, l]
+        o = _M.sum_sq_torque
+        m[o, l] = m[o, l] + tq2 if w else m[o, l]
+        o = _M.max_torque
+        m[o, l] = max(m[o, l], np.sqrt(tq2)) if w else m[o, l]
+
+
+def _wind_lanes(Ad, Ld, x, nz, xn):
+    """``x <- Ad x + Ld n`` per lane (:func:`quadload.wind.wind_step`, same summation order)."""
+    nx = x.shape[0]
+    L = x.shape[1]
+    for i in range(nx):
+        for l in range(L):
+            xn[i, l] = 0.0
+        for j in range(nx):
+            a = Ad[i, j]
+            d = Ld[i, j]
+            for l in range(L):
+                xn[i, l] += a * x[j, l] + d * nz[j, l]
+    for i in range(nx):
+        for l in range(L):
+            x[i, l] = xn[i, l]
+
+
+_KERNELS = {}
+
+
+def _compile(fn, g, name, parallel=False, inline=False, fastmath=DEFAULT_FASTMATH):
+    code = fn.__code__.replace(co_name=name, co_qualname=name)
+    f = types.FunctionType(code, g, name)
+    f.__qualname__ = name
+    if not HAVE_NUMBA:  # pragma: no cover
+        return f
+    return numba.njit(parallel=parallel, error_model="numpy", fastmath=set(fastmath),
+                      inline="always" if inline else "never")(f)
+
+
+def lane_kernels(law, fastmath=DEFAULT_FASTMATH):
+    """The compiled lane ``advance`` for controller kernel ``law`` (one per process and law).
+
+    Raises :class:`NotLanifiable` when the law (or a kernel it calls) cannot be mapped onto
+    lanes; the message says why.
+    """
+    key = (law, frozenset(fastmath))
+    if key in _KERNELS:
+        return _KERNELS[key]
+    from . import simulate as sim
+
+    rhs_lane = lanify(sim._rhs, ["s", "fw", "P", "traj", "plant_p", "ref", "ds", "aux"],
+                      ["m_l"], fastmath=fastmath, bindings={sim._rhs.py_func: {"LAW": law}})
+    g = dict(globals())
+    g.update(RHS_LANE=rhs_lane, drag_force=sim.drag_force, _psi_error=sim._psi_error,
+             _M=sim._M, _U=sim._U, _G=sim._G, _NF=sim._NF, _NG=sim._NG)
+    tag = f"{len(_KERNELS) + 1}"
+    for helper in ("_log_rows", "_metrics_lanes", "_wind_lanes"):
+        g[helper] = _compile(globals()[helper], g, f"{helper}__k{tag}", inline=True,
+                             fastmath=fastmath)
+    g["_advance_block"] = _compile(advance_block, g, f"advance_block__k{tag}",
+                                   fastmath=fastmath)
+    adv = _compile(advance_lanes, g, f"advance_lanes__k{tag}", parallel=True, fastmath=fastmath)
+    adv.rhs_lane = rhs_lane
+    _KERNELS[key] = adv
+    return adv
+
+
+def uniform_slots(law_py, P_name="P"):
+    """Packed slots a law reads through ``int(P[...])`` (mode codes): a block holds one value of
+    each, so a law's branches on them are uniform over the lanes."""
+    import ast
+    import inspect
+    import textwrap
+
+    out = set()
+
+    def walk(fn, seen):
+        py = getattr(fn, "py_func", fn)
+        if py in seen:
+            return
+        seen.add(py)
+        try:
+            tree = ast.parse(textwrap.dedent(inspect.getsource(py)))
+        except (OSError, TypeError, SyntaxError):
+            return
+        for node in ast.walk(tree):
+            if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+                    and node.func.id == "int" and len(node.args) == 1
+                    and isinstance(node.args[0], ast.Subscript)
+                    and isinstance(node.args[0].value, ast.Name)):
+                try:
+                    idx = eval(compile(ast.Expression(node.args[0].slice), "<slot>", "eval"),
+                               py.__globals__)
+                    out.add(int(idx))
+                except Exception:  # noqa: BLE001 - not a constant slot
+                    pass
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
+                callee = py.__globals__.get(node.func.id)
+                if callee is not None and hasattr(callee, "py_func"):
+                    walk(callee, seen)
+
+    walk(law_py, set())
+    return sorted(out)
+
+
+def _blocks(keys, L):
+    """Lane blocks: runs with one key (mode codes) together, in order, the last block of each
+    key padded with its first run. Returns a list of index arrays of length L and a mask of
+    the real lanes."""
+    by_key = {}
+    for j, kk in enumerate(keys):
+        by_key.setdefault(kk, []).append(j)
+    blocks, real = [], []
+    for runs in by_key.values():
+        for o in range(0, len(runs), L):
+            part = runs[o:o + L]
+            blocks.append(part + [part[0]] * (L - len(part)))
+            real.append([True] * len(part) + [False] * (L - len(part)))
+    return np.asarray(blocks, dtype=np.int64), np.asarray(real, dtype=bool)
+
+
+def advance_group(adv, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams, wind_args,
+                  n_total, dt, log_every, n_log, width, window, angle_limit, n_aux, sat_index,
+                  chunk, slots=(), progress=None):
+    """Run one group of the simulator (runs of one controller kernel) on the lane engine.
+
+    ``S`` (runs, n), ``WX`` (runs, nx), ``P``, ``traj``, ``plant_p``, ``sched_t``, ``sched_m``
+    are the scalar path's per-run arrays; ``streams`` the runs' :class:`WindStream` (or None);
+    ``wind_args`` = (Ad, Ld, C, ymean, cos dir, sin dir, lam_xi, lam_eta, lam_sigma, signed).
+    Returns ``(status, t_end, last_state, metrics, logs)`` per run, as the scalar path fills
+    them.
+    """
+    G, n = S.shape
+    nx = WX.shape[1]
+    keys = [tuple(P[j, list(slots)]) for j in range(G)] if slots else [()] * G
+    idx, real = _blocks(keys, int(lanes))
+    NB, L = idx.shape
+
+    def soa(a):  # (runs, k) -> (blocks, k, L)
+        return np.ascontiguousarray(np.transpose(a[idx], (0, 2, 1)))
+
+    BS, BWX, BP, BT, BPL = soa(S), soa(WX), soa(P), soa(traj), soa(plant_p)
+    BST, BSM = soa(sched_t), soa(sched_m)
+    from .simulate import N_METRICS
+
+    LOGS = np.full((NB, L, n_log, width), np.nan)
+    STATUS = np.zeros((NB, L), dtype=np.int64)
+    T_END = np.full((NB, L), np.nan)
+    LAST = np.zeros((NB, n, L))
+    MET = np.zeros((NB, N_METRICS, L))
+    Ad, Ld, C, ymean, cdir, sdir, lx, le, ls, signed = wind_args
+    args = (Ad, Ld, C, ymean, cdir, sdir, lx, le, ls, signed)
+    tail = (dt, log_every, LOGS, STATUS, T_END, LAST, MET, float(window[0]), float(window[1]),
+            angle_limit, n_aux, sat_index)
+    # compile (no step taken) before any noise is drawn: a law that fails to compile in
+    # lanes leaves the runs' random streams untouched for the scalar path
+    adv(BS, BWX, BP, BT, BPL, BST, BSM, np.zeros((NB, 1, nx, L)), *args, 0, 0, n_total, *tail)
+    k0 = 0
+    while k0 <= n_total and np.any(STATUS[real] == 0):
+        steps = min(chunk, n_total - k0 + 1)
+        NOISE = np.zeros((NB, steps, nx, L))
+        if streams is not None:
+            # each run draws its own noise once; a padding lane reads a copy of its run's
+            for j in range(G):
+                z = streams[j].noise(steps)
+                bb, ll = np.nonzero(idx == j)
+                for b_, l_ in zip(bb, ll):
+                    NOISE[b_, :, :, l_] = z
+        adv(BS, BWX, BP, BT, BPL, BST, BSM, NOISE, *args, k0, steps, n_total, *tail)
+        k0 += steps
+        if progress is not None:
+            progress(min(k0, n_total), n_total)
+    # the real lanes, back in run order
+    rb, rl = np.nonzero(real)
+    run = idx[rb, rl]
+    order = np.argsort(run)
+    rb, rl = rb[order], rl[order]
+    return (STATUS[rb, rl], T_END[rb, rl], LAST[rb, :, rl], MET[rb, :, rl],
+            LOGS[rb, rl])
+
+
+_WARNED = set()
+
+
+def _fallback(c0, why):
+    """Say once per controller (label and reason) that it runs on the scalar path."""
+    key = (getattr(c0, "label", "?"), why)
+    if key not in _WARNED:
+        _WARNED.add(key)
+        warnings.warn(f"controller {key[0]!r} runs on the scalar path, not in lanes: {why}",
+                      RuntimeWarning, stacklevel=4)
+
+
+def simulate_group(c0, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams, wind_args,
+                   n_total, dt, log_every, glogs, gstatus, gt_end, glast, gmetrics, window,
+                   angle_limit, n_aux, sat, chunk, progress):
+    """The simulator's group on the lane engine, filling the group's outputs in place.
+
+    Returns the step the scalar path goes on from: ``n_total + 1`` when the lanes ran the
+    group, 0 when the controller falls back to the scalar path (said once, with the reason:
+    a python-control system, or a law the lane transform or numba cannot compile in lanes).
+    """
+    if getattr(c0, "serial", False) or not HAVE_NUMBA:
+        _fallback(c0, "a python-control system (or numba absent) is evaluated by Python "
+                      "calls, one run at a time")
+        return 0
+    try:
+        adv = lane_kernels(c0.kernel)
+        slots = uniform_slots(c0.kernel)
+        out = advance_group(adv, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams,
+                            wind_args, n_total, dt, log_every, glogs.shape[1], glogs.shape[2],
+                            window, angle_limit, n_aux, sat, chunk, slots=slots,
+                            progress=progress)
+    except NotLanifiable as exc:
+        _fallback(c0, f"its law cannot be mapped onto lanes ({exc})")
+        return 0
+    except numba.core.errors.NumbaError as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        _fallback(c0, f"its lane kernel does not compile ({first})")
+        return 0
+    gstatus[:], gt_end[:], glast[:], gmetrics[:], glogs[:] = out
+    return n_total + 1
+
+
