@@ -1,39 +1,45 @@
 """Lane versions of kernels generated from their source: one source for each equation.
 
-:func:`lanify` takes a kernel written on 1-D arrays (a controller law ``law(t, s, ref, P, ds,
-aux)``, the closed-loop right-hand side, the reference) and returns a compiled copy that works on
-a block of runs stored as structure of arrays (each array ``a`` becomes ``a[i, l]``: the variable
-first, the lane ``l`` last). The transform is an AST rewrite of the kernel's ``py_func``:
+:func:`lane_block` takes a kernel written on 1-D arrays (the closed-loop right-hand side with
+its controller law and reference) and returns a compiled kernel with the same parameters that
+evaluates it for every lane of a block stored as structure of arrays (each array ``a`` of the
+kernel becomes ``a[i, l]``: the variable first, the lane ``l`` last)::
 
-* ``a[idx]`` on a lane array parameter becomes ``a[idx, l]`` (loads and stores);
-* a lane scalar parameter ``x`` (one value per lane, e.g. the payload mass) becomes ``x[l]``;
-* a call to another kernel (a numba dispatcher) becomes a call to that kernel's own lane version
-  (recursively; the parameters that receive a lane array become lane arrays there); a kernel that
-  receives no lane array is copied with only the maths replaced;
-* ``np.sin``, ``np.cos``, ``np.arcsin``, ``np.arctan2``, ``np.tan`` and ``%`` are replaced by
-  the branch-free kernels of ``math_ns`` (default :mod:`quadload._lanemath`), so that the lane
-  loop has no library calls and LLVM can vectorise it;
-* the lane index ``l`` is appended to the signature.
+    def f__block(<f's parameters>):
+        for l in range(L):
+            <f's body, every kernel it calls inlined, a[i] -> a[i, l]>
 
-Every generated kernel is compiled with ``inline='always'``, so
-``for l in range(L): f_lane(..., l)`` is one straight loop body over the lanes. The generated
-source is kept (``fn.lane_source``) for inspection.
+The transform is an AST rewrite of the kernels' ``py_func`` sources:
 
-A construct the transform cannot map (a lane array used other than by a subscript or passed to a
-kernel, slicing, a closure, a function without source) raises :class:`NotLanifiable` with the
-reason; the simulator then runs that controller on the scalar path and says so once.
+* every call of another kernel (a numba dispatcher) is inlined at the source level (its
+  locals renamed, its array parameters replaced by the caller's arrays, its returns turned into
+  assignments), recursively, so the lane loop body is one flat piece of code with no calls and
+  no array variables (numba's reference counting of arrays passed between kernels would put
+  library calls into the loop, which stops LLVM's vectoriser);
+* ``a[idx]`` on a lane array becomes ``a[idx, l]``; a *uniform* slot (``uniform={"P": slots}``,
+  the mode codes a block holds one value of) becomes ``a[idx, 0]``, a loop invariant LLVM can
+  unswitch; a lane scalar ``x`` becomes ``x[l]``;
+* ``np.sin``, ``np.cos``, ``np.arcsin``, ``np.arctan2``, ``np.tan`` and ``%`` become the
+  branch-free kernels of ``math_ns`` (default :mod:`quadload._lanemath`).
+
+The generated source is kept (``kernel.lane_source``) for inspection. A construct the transform
+cannot map (a lane array used whole, sliced or aliased, a return inside a loop, a closure, a
+function without source) raises :class:`NotLanifiable` with the reason; the simulator then runs
+that controller on the scalar path and says so once.
 """
 
 from __future__ import annotations
 
 import ast
+import builtins
+import copy
 import inspect
 import textwrap
 import types
 
 from ._jit import HAVE_NUMBA, numba
 
-__all__ = ["lanify", "NotLanifiable", "DEFAULT_FASTMATH", "MATH_NAMES"]
+__all__ = ["lane_block", "uniform_plan", "NotLanifiable", "DEFAULT_FASTMATH", "MATH_NAMES"]
 
 #: LLVM fast-math flags of the lane kernels: no ``nnan``/``ninf`` (the divergence check tests
 #: non-finite values) and no ``reassoc`` (it would let the vectorised and the scalar remainder
@@ -41,7 +47,35 @@ __all__ = ["lanify", "NotLanifiable", "DEFAULT_FASTMATH", "MATH_NAMES"]
 DEFAULT_FASTMATH = frozenset({"nsz", "contract"})
 
 #: numpy functions replaced in lane kernels -> name of the replacement in the maths namespace.
-MATH_NAMES = {"sin": "sin", "cos": "cos", "arcsin": "asin", "arctan2": "atan2", "tan": "tan"}
+MATH_NAMES = {"sin": "sin", "cos": "cos", "arcsin": "asin", "arctan2": "atan2", "tan": "tan",
+              "asin": "asin", "atan2": "atan2"}
+_LANE = "_l"
+_WIDTH = "_LANES"
+_FLAT = "__flat"
+_MATH = "_lane_math"
+_MAX_DEPTH = 24
+
+
+def _enable_noalias() -> bool:
+    """Let ``numba.njit(noalias=True)`` mark a kernel's array arguments ``noalias`` (numba's
+    own flag, used by its parallel gufuncs, not exposed as a jit option): the block kernel's
+    arrays are distinct buffers, and without the promise LLVM would need a run-time overlap
+    check per pair of arrays -- more than its vectoriser allows -- and leave the lane loop
+    scalar."""
+    if not HAVE_NUMBA:  # pragma: no cover
+        return False
+    try:
+        from numba.core import cpu
+        from numba.core.options import TargetOptions
+
+        if not hasattr(cpu.CPUTargetOptions, "noalias"):
+            cpu.CPUTargetOptions.noalias = TargetOptions.Mapping("noalias")
+        return True
+    except Exception:  # noqa: BLE001 - an other numba: compile without the promise
+        return False
+
+
+NOALIAS = _enable_noalias()
 
 
 class NotLanifiable(Exception):
@@ -56,35 +90,308 @@ def _is_kernel(obj) -> bool:
     return HAVE_NUMBA and isinstance(obj, numba.core.registry.CPUDispatcher)
 
 
-class _Rewrite(ast.NodeTransformer):
-    def __init__(self, owner, lane_arrays, lane_scalars, lane_var, resolve_call, math_ns_name):
+def _fdef(py):
+    if py.__closure__:
+        raise NotLanifiable(f"{py.__qualname__} is a closure (free variables "
+                            f"{py.__code__.co_freevars}); define it at module level")
+    try:
+        src = textwrap.dedent(inspect.getsource(py))
+    except (OSError, TypeError) as exc:
+        raise NotLanifiable(f"{py.__qualname__}: no source ({exc})") from None
+    node = ast.parse(src).body[0]
+    if not isinstance(node, ast.FunctionDef):
+        raise NotLanifiable(f"{py.__qualname__} is not a def (a lambda?)")
+    a = node.args
+    if a.vararg or a.kwarg or a.kwonlyargs or a.defaults or a.posonlyargs:
+        raise NotLanifiable(f"{py.__qualname__}: only plain positional parameters are mapped")
+    return node
+
+
+def _assigned(body):
+    """Local names of a function body (targets of assignments, loops, ...)."""
+    out = set()
+    for node in ast.walk(ast.Module(body=body, type_ignores=[])):
+        if isinstance(node, ast.Name) and isinstance(node.ctx, (ast.Store, ast.Del)):
+            out.add(node.id)
+        elif isinstance(node, (ast.Global, ast.Nonlocal)):
+            raise NotLanifiable("global/nonlocal statements are not mapped")
+        elif isinstance(node, (ast.FunctionDef, ast.Lambda, ast.ClassDef)):
+            raise NotLanifiable("nested functions or lambdas are not mapped")
+    return out
+
+
+def _has_return(stmts):
+    return any(isinstance(n, ast.Return) for s in stmts for n in ast.walk(s))
+
+
+def _lower_returns(stmts, ret, owner):
+    """Single exit: each ``return v`` becomes ``ret = v`` with the statements after it (on that
+    path) dropped; an ``if`` holding a return takes the rest of the block into its branches."""
+    out = []
+    for i, st in enumerate(stmts):
+        if isinstance(st, ast.Return):
+            if st.value is not None and ret is not None:
+                out.append(ast.Assign(targets=[ast.Name(id=ret, ctx=ast.Store())],
+                                      value=st.value))
+            return out
+        if isinstance(st, ast.If) and _has_return([st]):
+            rest = stmts[i + 1:]
+            body = _lower_returns(list(st.body) + copy.deepcopy(rest), ret, owner)
+            orelse = _lower_returns(list(st.orelse) + copy.deepcopy(rest), ret, owner)
+            out.append(ast.If(test=st.test, body=body or [ast.Pass()],
+                              orelse=orelse or []))
+            return out
+        if _has_return([st]):
+            raise NotLanifiable(f"{owner}: a return inside a loop or a with block")
+        out.append(st)
+    return out
+
+
+class _Rename(ast.NodeTransformer):
+    def __init__(self, mapping):
+        self.mapping = mapping
+
+    def visit_Name(self, node):
+        new = self.mapping.get(node.id)
+        if new is None:
+            return node
+        if isinstance(new, str):
+            return ast.copy_location(ast.Name(id=new, ctx=node.ctx), node)
+        return ast.copy_location(copy.deepcopy(new), node)  # an expression (a constant)
+
+
+class _Gen:
+    """One generation: the flat body, the globals it needs, counters for unique names."""
+
+    def __init__(self, math_ns, bindings):
+        self.math_ns = math_ns
+        self.bindings = bindings
+        self.globals = {_MATH: math_ns}
+        self.module_tag = {}
+        self.n = 0
+
+    def fresh(self, base):
+        self.n += 1
+        return f"{base}__{self.n}"
+
+    def gname(self, py, name):
+        """Unique global name for ``name`` as ``py`` sees it (two modules may use one name)."""
+        g = dict(py.__globals__)
+        g.update(self.bindings.get(py, {}))
+        if name not in g:
+            if hasattr(builtins, name):
+                return name
+            raise NotLanifiable(f"{py.__qualname__}: name {name!r} is not defined")
+        val = g[name]
+        if isinstance(val, types.ModuleType) or _is_kernel(val) or callable(val):
+            key = ("obj", id(val))
+        else:
+            key = ("val", id(py.__globals__), name, name in self.bindings.get(py, {}))
+        if key not in self.module_tag:
+            self.module_tag[key] = f"{name}__g{len(self.module_tag)}"
+            self.globals[self.module_tag[key]] = val
+        return self.module_tag[key]
+
+    def body(self, py, arg_map, depth):
+        """``py``'s body with its calls inlined; ``arg_map`` maps its parameters to caller
+        names or expressions. Returns (statements, name of the return value or None)."""
+        if depth > _MAX_DEPTH:
+            raise NotLanifiable(f"{py.__qualname__}: kernels nested deeper than {_MAX_DEPTH}")
+        fdef = _fdef(py)
+        params = [a.arg for a in fdef.args.args]
+        locals_ = _assigned(fdef.body) | set(params)
+        mapping = {}
+        pre = []
+        for p in params:
+            v = arg_map[p]
+            if self._stored(fdef, p):
+                # a parameter the kernel assigns to: a local copy (scalars only)
+                new = self.fresh(p)
+                pre.append(ast.Assign(targets=[ast.Name(id=new, ctx=ast.Store())],
+                                      value=ast.Name(id=v, ctx=ast.Load())
+                                      if isinstance(v, str) else v))
+                mapping[p] = new
+            else:
+                mapping[p] = v
+        for n in locals_ - set(params):
+            mapping[n] = self.fresh(n)
+        # globals: every other name it loads
+        for node in ast.walk(fdef):
+            if isinstance(node, ast.Name) and node.id not in mapping:
+                mapping[node.id] = self.gname(py, node.id)
+        ret = self.fresh(f"ret_{py.__name__}") if _has_return(fdef.body) else None
+        body = [st for st in fdef.body if not (isinstance(st, ast.Expr) and isinstance(
+            st.value, ast.Constant) and isinstance(st.value.value, str))]  # docstrings
+        stmts = _lower_returns(body, ret, py.__qualname__)
+        stmts = [_Rename(mapping).visit(s) for s in stmts]
+        stmts = self.inline_calls(stmts, py, depth)
+        return pre + stmts, ret
+
+    @staticmethod
+    def _stored(fdef, name):
+        return any(isinstance(n, ast.Name) and n.id == name and isinstance(n.ctx, ast.Store)
+                   for n in ast.walk(fdef))
+
+    def kernel_of(self, node):
+        """The kernel a call node calls (after renaming), or None."""
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
+            val = self.globals.get(node.func.id)
+            if _is_kernel(val) and val not in self.math_values():
+                return val
+        return None
+
+    def math_values(self):
+        return {getattr(self.math_ns, n, None) for n in ("sin", "cos", "asin", "atan2", "tan",
+                                                        "fmod_py", "sincos")}
+
+    def inline_calls(self, stmts, owner_py, depth):
+        out = []
+        for st in stmts:
+            hoisted = []
+            hoist = _Hoist(self, hoisted, depth)
+            if isinstance(st, (ast.If, ast.For, ast.While)):
+                st.body = self.inline_calls(st.body, owner_py, depth)
+                st.orelse = self.inline_calls(st.orelse, owner_py, depth)
+                if isinstance(st, ast.If):
+                    st.test = hoist.visit(st.test)
+                elif isinstance(st, ast.For):
+                    st.iter = hoist.visit(st.iter)
+                elif hoist.visit(st.test) is not None and hoisted:
+                    raise NotLanifiable(f"{owner_py.__qualname__}: a kernel call in a while "
+                                        "condition")
+            elif isinstance(st, ast.Expr) and self.kernel_of(st.value) is not None:
+                stmts_, _ = self.inline_one(st.value, depth)
+                hoisted.extend(stmts_)
+                st = None
+            elif isinstance(st, (ast.With, ast.Try)):
+                raise NotLanifiable(f"{owner_py.__qualname__}: with/try blocks are not mapped")
+            else:
+                st = hoist.visit(st)
+            out.extend(hoisted)
+            if st is not None:
+                out.append(st)
+        return out
+
+    def inline_one(self, call, depth):
+        """Statements computing ``call`` (a kernel call) and the name holding its value."""
+        kern = self.kernel_of(call)
+        py = _py(kern)
+        params = list(inspect.signature(py).parameters)
+        if call.keywords or len(call.args) != len(params):
+            raise NotLanifiable(f"call of {py.__qualname__} with keywords or "
+                                f"{len(call.args)} arguments (it takes {len(params)})")
+        pre = []
+        arg_map = {}
+        for p, a in zip(params, call.args):
+            a = _Hoist(self, pre, depth).visit(a)  # kernel calls in the arguments first
+            if isinstance(a, ast.Name):
+                arg_map[p] = a.id
+            elif isinstance(a, ast.Constant):
+                arg_map[p] = a
+            else:
+                tmp = self.fresh(p)
+                pre.append(ast.Assign(targets=[ast.Name(id=tmp, ctx=ast.Store())], value=a))
+                arg_map[p] = tmp
+        stmts, ret = self.body(py, arg_map, depth + 1)
+        return pre + stmts, ret
+
+
+class _Hoist(ast.NodeTransformer):
+    """Replace the kernel calls of an expression (or a simple statement) by the names of their
+    inlined values; the inlined statements go into ``hoisted``, before the statement."""
+
+    def __init__(self, gen, hoisted, depth):
+        self.gen = gen
+        self.hoisted = hoisted
+        self.depth = depth
+
+    def visit_Call(self, node):
+        if self.gen.kernel_of(node) is None:
+            return self.generic_visit(node)
+        stmts, ret = self.gen.inline_one(node, self.depth)
+        self.hoisted.extend(stmts)
+        if ret is None:
+            raise NotLanifiable(f"the value of {node.func.id.split('__g')[0]!r} (which returns "
+                                "nothing) is used")
+        return ast.Name(id=ret, ctx=ast.Load())
+
+
+def _unroll(stmts, glb, owner, limit=32):
+    """``for i in range(N)`` with a constant ``N <= limit`` (and no break/continue) written out
+    N times: the lane loop must be the innermost loop for LLVM's vectoriser."""
+    out = []
+    for st in stmts:
+        for field in ("body", "orelse"):
+            if hasattr(st, field) and isinstance(getattr(st, field), list):
+                setattr(st, field, _unroll(getattr(st, field), glb, owner, limit))
+        if (isinstance(st, ast.For) and isinstance(st.target, ast.Name) and not st.orelse
+                and isinstance(st.iter, ast.Call) and isinstance(st.iter.func, ast.Name)
+                and st.iter.func.id == "range" and 1 <= len(st.iter.args) <= 2
+                and not any(isinstance(n, (ast.Break, ast.Continue)) for b in st.body
+                            for n in ast.walk(b))):
+            try:
+                bounds = [int(eval(compile(ast.Expression(copy.deepcopy(a)), "<n>", "eval"),
+                                   dict(glb))) for a in st.iter.args]
+            except Exception:  # noqa: BLE001 - not a constant range: keep the loop
+                bounds = None
+            if bounds is not None:
+                lo, hi = (0, bounds[0]) if len(bounds) == 1 else bounds
+                if 0 <= hi - lo <= limit:
+                    for i in range(lo, hi):
+                        out.extend(_Rename({st.target.id: ast.Constant(value=i)}).visit(
+                            copy.deepcopy(b)) for b in st.body)
+                    continue
+        out.append(st)
+    return out
+
+
+class _ToLanes(ast.NodeTransformer):
+    """``a[i]`` -> ``a[i, l]`` (or ``a[i, 0]`` on a uniform slot), ``x`` -> ``x[l]``, numpy
+    maths -> the lane maths, ``%`` -> ``fmod_py``."""
+
+    def __init__(self, owner, lane_arrays, lane_scalars, uniform, glb):
         self.owner = owner
         self.lane_arrays = set(lane_arrays)
         self.lane_scalars = set(lane_scalars)
-        self.l = lane_var
-        self.resolve_call = resolve_call
-        self.math = math_ns_name
-        self.globals_needed = {}
+        self.uniform = dict(uniform or {})  # (array, slot) -> value
+        self.glb = glb
+        self.modules = {k for k, v in glb.items() if isinstance(v, types.ModuleType)
+                        and v.__name__ in ("numpy", "math")}
 
     def _fail(self, node, why):
-        raise NotLanifiable(f"{self.owner}, line {getattr(node, 'lineno', '?')}: {why}")
+        raise NotLanifiable(f"{self.owner}: {why}")
+
+    def _slot(self, idx):
+        try:
+            return int(eval(compile(ast.Expression(copy.deepcopy(idx)), "<slot>", "eval"),
+                            dict(self.glb)))
+        except Exception:  # noqa: BLE001 - not a constant index
+            return None
 
     def visit_Subscript(self, node):
+        # a[idx] -> a_flat[idx * L + l]: with the block width L a compile-time constant, the
+        # distance between two rows is known, so LLVM needs no run-time overlap checks
         base = node.value
         if isinstance(base, ast.Name) and base.id in self.lane_arrays:
             idx = self.visit(node.slice)
             if isinstance(idx, (ast.Slice, ast.Tuple)):
-                self._fail(node, f"array {base.id!r} is sliced or indexed by a tuple; lanes "
-                                 "need one scalar index per access")
-            new = ast.Subscript(value=ast.Name(id=base.id, ctx=ast.Load()),
-                                slice=ast.Tuple(elts=[idx, ast.Name(id=self.l, ctx=ast.Load())],
-                                                ctx=ast.Load()), ctx=node.ctx)
+                self._fail(node, f"array {base.id!r} is sliced or indexed by a tuple; lanes need "
+                                 "one scalar index per access")
+            key = (base.id, self._slot(idx))
+            if key in self.uniform:
+                # a mode code the block holds one value of: a constant of the kernel, so
+                # its branches fold away at compile time
+                if not isinstance(node.ctx, ast.Load):
+                    self._fail(node, f"store to the uniform slot {key}")
+                return ast.copy_location(ast.Constant(value=float(self.uniform[key])), node)
+            row = ast.BinOp(left=idx, op=ast.Mult(), right=ast.Name(id=_WIDTH, ctx=ast.Load()))
+            flat = ast.BinOp(left=row, op=ast.Add(), right=ast.Name(id=_LANE, ctx=ast.Load()))
+            new = ast.Subscript(value=ast.Name(id=base.id + _FLAT, ctx=ast.Load()), slice=flat,
+                                ctx=node.ctx)
             return ast.copy_location(new, node)
         return self.generic_visit(node)
 
     def visit_Attribute(self, node):
-        # a.shape[0] keeps its meaning (the first axis is the variable's); other attributes of
-        # a lane array (a.copy(), a.size, ...) do not
         if isinstance(node.value, ast.Name) and node.value.id in self.lane_arrays:
             if node.attr != "shape":
                 self._fail(node, f"attribute {node.attr!r} of array {node.value.id!r}")
@@ -93,22 +400,21 @@ class _Rewrite(ast.NodeTransformer):
 
     def visit_Name(self, node):
         if node.id in self.lane_arrays:
-            self._fail(node, f"array {node.id!r} used as a whole (only a[i] reads/writes and "
-                             "passing it to a kernel map onto lanes)")
+            self._fail(node, f"array {node.id!r} is used whole (passed to a function that is "
+                             "not a kernel, aliased or returned); lanes map a[i] reads/writes")
         if node.id in self.lane_scalars:
             if not isinstance(node.ctx, ast.Load):
-                self._fail(node, f"assignment to lane scalar parameter {node.id!r}")
+                self._fail(node, f"assignment to the lane scalar {node.id!r}")
             return ast.copy_location(ast.Subscript(
                 value=ast.Name(id=node.id, ctx=ast.Load()),
-                slice=ast.Name(id=self.l, ctx=ast.Load()), ctx=ast.Load()), node)
+                slice=ast.Name(id=_LANE, ctx=ast.Load()), ctx=ast.Load()), node)
         return node
 
     def visit_BinOp(self, node):
         node = self.generic_visit(node)
         if isinstance(node.op, ast.Mod):
-            self.globals_needed[self.math] = None
             return ast.copy_location(ast.Call(
-                func=ast.Attribute(value=ast.Name(id=self.math, ctx=ast.Load()), attr="fmod_py",
+                func=ast.Attribute(value=ast.Name(id=_MATH, ctx=ast.Load()), attr="fmod_py",
                                    ctx=ast.Load()), args=[node.left, node.right], keywords=[]),
                 node)
         return node
@@ -116,147 +422,147 @@ class _Rewrite(ast.NodeTransformer):
     def visit_Call(self, node):
         f = node.func
         if (isinstance(f, ast.Attribute) and isinstance(f.value, ast.Name)
-                and f.value.id in ("np", "numpy") and f.attr in MATH_NAMES):
-            self.globals_needed[self.math] = None
+                and f.value.id in self.modules and f.attr in MATH_NAMES):
             args = [self.visit(a) for a in node.args]
             return ast.copy_location(ast.Call(
-                func=ast.Attribute(value=ast.Name(id=self.math, ctx=ast.Load()),
+                func=ast.Attribute(value=ast.Name(id=_MATH, ctx=ast.Load()),
                                    attr=MATH_NAMES[f.attr], ctx=ast.Load()),
                 args=args, keywords=[]), node)
-        if isinstance(f, ast.Name):
-            lane_pos = [i for i, a in enumerate(node.args)
-                        if isinstance(a, ast.Name) and a.id in self.lane_arrays]
-            if node.keywords:
-                self._fail(node, f"keyword arguments in the call of {f.id!r}")
-            new_name = self.resolve_call(f.id, tuple(lane_pos), node)
-            if new_name is not None:
-                args = []
-                for i, a in enumerate(node.args):
-                    args.append(ast.Name(id=a.id, ctx=ast.Load()) if i in lane_pos
-                                else self.visit(a))
-                if lane_pos:
-                    args.append(ast.Name(id=self.l, ctx=ast.Load()))
-                return ast.copy_location(ast.Call(func=ast.Name(id=new_name, ctx=ast.Load()),
-                                                  args=args, keywords=[]), node)
         return self.generic_visit(node)
 
 
-class _Lanifier:
-    """One generation pass: a cache of the lane versions made so far (kernel, lane params)."""
-
-    def __init__(self, math_ns, fastmath, bindings):
-        self.math_ns = math_ns
-        self.fastmath = set(fastmath) if fastmath else False
-        self.bindings = bindings
-        self.done = {}
-        self.count = 0
-
-    def make(self, fn, lane_params, lane_scalars=()):
-        py = _py(fn)
-        key = (py, frozenset(lane_params), frozenset(lane_scalars))
-        if key in self.done:
-            return self.done[key]
-        if py.__closure__:
-            raise NotLanifiable(f"{py.__qualname__}: a closure (its free variables "
-                                f"{py.__code__.co_freevars} cannot be rebound); define it at "
-                                "module level")
-        try:
-            src = textwrap.dedent(inspect.getsource(py))
-        except (OSError, TypeError) as exc:
-            raise NotLanifiable(f"{py.__qualname__}: no source ({exc})") from None
-        tree = ast.parse(src)
-        fdef = tree.body[0]
-        if not isinstance(fdef, ast.FunctionDef):
-            raise NotLanifiable(f"{py.__qualname__}: not a def (a lambda?)")
-        fdef.decorator_list = []
-        params = [a.arg for a in fdef.args.args]
-        missing = set(lane_params) - set(params)
-        assert not missing, missing
-        g = dict(py.__globals__)
-        g.update(self.bindings.get(py, {}))
-        self.count += 1
-        name = f"{py.__name__}__lane{self.count}"
-        lane_var = "_lane_l"
-        math_name = "_lane_math"
-
-        def resolve_call(callee, lane_pos, node):
-            obj = g.get(callee)
-            if obj is None or not (_is_kernel(obj) or isinstance(obj, types.FunctionType)):
-                return None
-            if not _is_kernel(obj) and not lane_pos:
-                return None
-            cpy = _py(obj)
-            cparams = list(inspect.signature(cpy).parameters)
-            if len(node.args) != len(cparams):
-                raise NotLanifiable(f"{py.__qualname__}: call of {callee!r} with "
-                                    f"{len(node.args)} arguments; it takes {len(cparams)}")
-            sub = self.make(obj, [cparams[i] for i in lane_pos])
-            alias = f"_lane_fn_{sub.__name__}"
-            g[alias] = sub.dispatcher
-            return alias
-
-        rw = _Rewrite(py.__qualname__, lane_params, lane_scalars, lane_var, resolve_call,
-                      math_name)
-        fdef.body = [rw.visit(st) for st in fdef.body]
-        fdef.name = name
-        if lane_params or lane_scalars:
-            fdef.args.args.append(ast.arg(arg=lane_var))
-        ast.fix_missing_locations(tree)
-        code_src = ast.unparse(tree)
-        g[math_name] = self.math_ns
-        ns = {}
-        exec(compile(code_src, f"<lane {py.__module__}.{py.__qualname__}>", "exec"), g, ns)
-        f = ns[name]
-        f.__globals__.update(g)  # exec defines f with g as its globals already
-        if HAVE_NUMBA:
-            disp = numba.njit(inline="always", error_model="numpy",
-                              fastmath=self.fastmath)(f)
-        else:  # pragma: no cover
-            disp = f
-        entry = types.SimpleNamespace(__name__=name, dispatcher=disp, source=code_src)
-        self.done[key] = entry
-        return entry
+_COUNT = [0]
 
 
-def lanify(fn, lane_params, lane_scalars=(), *, math_ns=None, fastmath=DEFAULT_FASTMATH,
-           bindings=None):
-    """Lane version of kernel ``fn``: ``fn_lane(*args, l)`` on structure-of-arrays data.
+def _flatten(fn, lane_arrays, lane_scalars, math_ns, bindings):
+    py = _py(fn)
+    gen = _Gen(math_ns, bindings or {})
+    fdef = _fdef(py)
+    params = [a.arg for a in fdef.args.args]
+    missing = (set(lane_arrays) | set(lane_scalars)) - set(params)
+    if missing:
+        raise NotLanifiable(f"{py.__qualname__} has no parameters {sorted(missing)}")
+    if _has_return(fdef.body):
+        raise NotLanifiable(f"{py.__qualname__}: a block kernel returns nothing")
+    stmts, _ = gen.body(py, {p: p for p in params}, 0)
+    return py, gen, fdef, stmts
+
+
+def uniform_plan(fn, param_arrays, *, bindings=None):
+    """Slots of ``fn``'s parameter arrays (after inlining every kernel it calls) that decide a
+    branch: read through ``int(a[slot])``, compared in an ``if`` test, or read into a name an
+    ``if`` tests. Runs that agree on them share a block, and the block kernel takes their
+    values as constants.
+
+    Returns
+    -------
+    list of (str, int)
+        ``(array parameter, slot)``, sorted.
+    """
+    from . import _lanemath as math_ns
+
+    py, gen, fdef, stmts = _flatten(fn, param_arrays, (), math_ns, bindings)
+    tf = _ToLanes(py.__qualname__, param_arrays, (), None, gen.globals)
+    mod = ast.Module(body=stmts, type_ignores=[])
+    reads = {}  # local name -> (array, slot) it was assigned from
+    found = set()
+
+    def slot_of(node):
+        if (isinstance(node, ast.Subscript) and isinstance(node.value, ast.Name)
+                and node.value.id in param_arrays):
+            sl = tf._slot(node.slice)
+            if sl is not None:
+                return (node.value.id, sl)
+        return None
+
+    for node in ast.walk(mod):
+        if isinstance(node, ast.Assign) and len(node.targets) == 1 and isinstance(
+                node.targets[0], ast.Name):
+            k = slot_of(node.value)
+            if k is not None:
+                reads[node.targets[0].id] = k
+        if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+                and node.func.id == "int" and len(node.args) == 1):
+            k = slot_of(node.args[0])
+            if k is not None:
+                found.add(k)
+    for node in ast.walk(mod):
+        if isinstance(node, (ast.If, ast.IfExp)):
+            for sub in ast.walk(node.test):
+                k = slot_of(sub)
+                if k is not None:
+                    found.add(k)
+                if isinstance(sub, ast.Name) and sub.id in reads:
+                    found.add(reads[sub.id])
+    return sorted(found)
+
+
+def lane_block(fn, lane_arrays, lane_scalars=(), *, lanes=8, uniform=None, math_ns=None,
+               fastmath=DEFAULT_FASTMATH, bindings=None):
+    """Block version of kernel ``fn``: the same parameters, its body run for every lane.
 
     Parameters
     ----------
     fn : numba dispatcher or function
-        The kernel on 1-D arrays (its ``py_func`` source is transformed).
-    lane_params : sequence of str
+        The kernel on 1-D arrays (its ``py_func`` source and those of the kernels it calls are
+        transformed).
+    lane_arrays : sequence of str
         Its array parameters that become ``(n, L)`` arrays indexed ``a[i, l]``.
     lane_scalars : sequence of str
         Its scalar parameters that become ``(L,)`` arrays indexed ``x[l]``.
+    lanes : int
+        The block width L (a compile-time constant of the kernel; its lane arrays must be
+        C-contiguous ``(n, L)``).
+    uniform : dict, optional
+        ``{(array parameter, slot): value}``: slots every lane of a block shares (mode codes,
+        :func:`uniform_plan`), compiled in as constants.
     math_ns : namespace, optional
-        Provides ``sin``, ``cos``, ``asin``, ``atan2``, ``tan``, ``fmod_py`` as numba kernels
-        (default :mod:`quadload._lanemath`).
+        ``sin``, ``cos``, ``asin``, ``atan2``, ``tan``, ``fmod_py`` as numba kernels (default
+        :mod:`quadload._lanemath`).
     fastmath : set of str or bool
-        LLVM fast-math flags of the generated kernels.
+        LLVM fast-math flags.
     bindings : dict, optional
-        ``{py_function: {global name: value}}`` rebinding globals of a kernel before the
-        transform (e.g. the ``LAW`` the right-hand side calls).
+        ``{py_function: {global name: value}}``: globals rebound before the transform (the
+        ``LAW`` the right-hand side calls).
 
     Returns
     -------
     numba dispatcher
-        Compiled with ``inline='always'``; its ``lane_sources`` attribute maps each generated
-        kernel's name to its source.
+        ``f__block(*fn's arguments)``; ``.lane_source`` is its generated source.
 
     Example
     -------
     >>> from quadload.trajectory import helix_reference
-    >>> ref_lane = lanify(helix_reference, ["p", "out"])  # doctest: +SKIP
+    >>> ref_block = lane_block(helix_reference, ["p", "out"])  # doctest: +SKIP
     """
     if math_ns is None:
         from . import _lanemath as math_ns
-    gen = _Lanifier(math_ns, fastmath, bindings or {})
-    entry = gen.make(fn, list(lane_params), list(lane_scalars))
-    disp = entry.dispatcher
-    try:
-        disp.lane_sources = {e.__name__: e.source for e in gen.done.values()}
-    except AttributeError:  # pragma: no cover
-        pass
+    py, gen, fdef, stmts = _flatten(fn, lane_arrays, lane_scalars, math_ns, bindings)
+    stmts = _unroll(stmts, gen.globals, py.__qualname__)
+    loop = ast.For(target=ast.Name(id=_LANE, ctx=ast.Store()),
+                   iter=ast.Call(func=ast.Name(id="range", ctx=ast.Load()),
+                                 args=[ast.Name(id=_WIDTH, ctx=ast.Load())], keywords=[]),
+                   body=stmts or [ast.Pass()], orelse=[])
+    lanes_tf = _ToLanes(py.__qualname__, lane_arrays, lane_scalars, uniform, gen.globals)
+    loop.body = [lanes_tf.visit(s) for s in loop.body]
+    # the lane arrays arrive flat (n * L,), C order of (n, L): a reshape inside would be an
+    # opaque call through which LLVM loses the arrays' noalias
+    prologue = [ast.Assign(targets=[ast.Name(id=a + _FLAT, ctx=ast.Store())],
+                           value=ast.Name(id=a, ctx=ast.Load())) for a in lane_arrays]
+    _COUNT[0] += 1
+    name = f"{py.__name__}__block{_COUNT[0]}"
+    new = ast.FunctionDef(name=name, args=copy.deepcopy(fdef.args), body=prologue + [loop],
+                          decorator_list=[], returns=None, type_comment=None)
+    mod = ast.fix_missing_locations(ast.Module(body=[new], type_ignores=[]))
+    src = ast.unparse(mod)
+    g = dict(gen.globals)
+    g["__builtins__"] = builtins
+    g[_WIDTH] = int(lanes)
+    exec(compile(src, f"<lane block of {py.__module__}.{py.__qualname__}>", "exec"), g)
+    f = g[name]
+    opts = dict(error_model="numpy", fastmath=set(fastmath) if fastmath else False)
+    if NOALIAS:
+        opts["noalias"] = True  # callers pass distinct buffers (see _enable_noalias)
+    disp = numba.njit(**opts)(f) if HAVE_NUMBA else f
+    disp.lane_source = src
     return disp

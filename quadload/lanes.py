@@ -36,12 +36,12 @@ import warnings
 import numpy as np
 
 from ._jit import HAVE_NUMBA, numba, prange
-from ._lanify import DEFAULT_FASTMATH, NotLanifiable, lanify
+from ._lanify import DEFAULT_FASTMATH, NotLanifiable, lane_block, uniform_plan
 from .dynamics import N_PLANT_STATES, STATE_LAYOUT
 from .trajectory import REF_LAYOUT, REF_SIZE
 
-__all__ = ["lane_kernels", "advance_group", "NotLanifiable", "DEFAULT_LANES", "uniform_slots",
-           "advance_lanes"]
+__all__ = ["lane_kernels", "advance_group", "simulate_group", "plan_for", "NotLanifiable",
+           "DEFAULT_LANES", "advance_lanes", "advance_block"]
 
 DEFAULT_LANES = 8
 WIDE_VECTORS = os.environ.get("QUADLOAD_LANES_ZMM", "") not in ("", "0")
@@ -51,7 +51,7 @@ _R = REF_LAYOUT.at
 _NPS = N_PLANT_STATES
 
 # names the template reads (rebound per controller); set below from quadload.simulate
-RHS_LANE = None
+RHS_BLOCK = None
 drag_force = None
 _psi_error = None
 _NF = 8
@@ -65,9 +65,13 @@ def advance_lanes(S, WX, P, TRAJ, PL, SCHED_T, SCHED_M, NOISE, Ad, Ld, C, ymean,
                   lam_xi, lam_eta, lam_sig, signed, k0, nsteps, n_total, dt, log_every, LOGS,
                   STATUS, T_END, LAST, METRICS, win0, win1, angle_limit, n_aux, sat_index):
     """Advance every block by up to ``nsteps`` steps from step ``k0`` (the lane form of
-    :func:`quadload.simulate._advance`; arrays are block-major with the lane last:
-    ``S[block, n, L]``, ``LOGS[block, L, n_log, width]``, ``STATUS[block, L]``), blocks over
-    threads."""
+    :func:`quadload.simulate._advance`), blocks over threads.
+
+    Arrays are block-major with the lane last. The right-hand side's arrays are flat per
+    block, ``S[block, i * L + l]`` (C order of ``(n, L)``; so are ``P``, ``TRAJ``, ``PL``);
+    ``WX[block, j, l]``, ``NOISE[block, step, j, l]``, ``LAST[block, i, l]``,
+    ``METRICS[block, m, l]``, ``LOGS[block, l, row, channel]``, ``STATUS[block, l]``.
+    """
     for b in prange(S.shape[0]):
         _advance_block(S[b], WX[b], P[b], TRAJ[b], PL[b], SCHED_T[b], SCHED_M[b], NOISE[b], Ad,
                        Ld, C, ymean, cdir, sdir, lam_xi, lam_eta, lam_sig, signed, k0, nsteps,
@@ -78,9 +82,10 @@ def advance_lanes(S, WX, P, TRAJ, PL, SCHED_T, SCHED_M, NOISE, Ad, Ld, C, ymean,
 def advance_block(s, x, Pb, tb, pb, sched_t, sched_m, noise, Ad, Ld, C, ymean, cdir, sdir,
                   lam_xi, lam_eta, lam_sig, signed, k0, nsteps, n_total, dt, log_every, logs,
                   st, t_end, last, mb, win0, win1, angle_limit, n_aux, sat_index):
-    """One block (``s[n, L]``) through up to ``nsteps`` steps; see :func:`advance_lanes`."""
-    n = s.shape[0]
-    L = s.shape[1]
+    """One block (``s[i * L + l]``) through up to ``nsteps`` steps; see :func:`advance_lanes`.
+    """
+    L = st.shape[0]
+    n = s.shape[0] // L
     nx = x.shape[0]
     ns = sched_t.shape[0]
     n_alive = 0
@@ -89,11 +94,12 @@ def advance_block(s, x, Pb, tb, pb, sched_t, sched_m, noise, Ad, Ld, C, ymean, c
             n_alive += 1
     if n_alive == 0:
         return
-    REF = np.empty((2, REF_SIZE, L))
-    K = np.zeros((4, n, L))
-    TMP = np.empty((n, L))
-    AUX = np.zeros((2, n_aux, L))
-    FW = np.zeros((_NF, L))
+    # flat (n * L) buffers, each one distinct: the block right-hand side takes them noalias
+    REF = np.empty((2, REF_SIZE * L))
+    K = np.zeros((4, n * L))
+    TMP = np.empty(n * L)
+    AUX = np.zeros((2, n_aux * L))
+    FW = np.zeros(_NF * L)
     GUST = np.zeros((_NG, L))
     XN = np.empty((nx, L))
     ML = np.empty(L)
@@ -125,34 +131,31 @@ def advance_block(s, x, Pb, tb, pb, sched_t, sched_m, noise, Ad, Ld, C, ymean, c
             f0, f1, f2, f3, f4, f5, f6, f7 = drag_force(
                 GUST[_G.V_x, l], GUST[_G.V_y, l], GUST[_G.V_z, l], GUST[_G.p, l],
                 GUST[_G.q, l], GUST[_G.r, l], lam_xi, lam_eta, lam_sig, signed)
-            FW[0, l] = f0
-            FW[1, l] = f1
-            FW[2, l] = f2
-            FW[3, l] = f3
-            FW[4, l] = f4
-            FW[5, l] = f5
-            FW[6, l] = f6
-            FW[7, l] = f7
+            FW[0 * L + l] = f0
+            FW[1 * L + l] = f1
+            FW[2 * L + l] = f2
+            FW[3 * L + l] = f3
+            FW[4 * L + l] = f4
+            FW[5 * L + l] = f5
+            FW[6 * L + l] = f6
+            FW[7 * L + l] = f7
         ref1 = REF[0]
         aux1 = AUX[0]
-        # classical RK4: one inlined right-hand side, four stages (at the final step only the
-        # first, the state's own evaluation, for its log row)
+        # classical RK4: one right-hand side, four stages (at the final step only the first,
+        # the state's own evaluation, for its log row)
         for stage in range(4):
             h = 0.0 if stage == 0 else (dt if stage == 3 else 0.5 * dt)
-            src = s if stage == 0 else TMP
             kk = K[stage]
-            refs = REF[0 if stage == 0 else 1]
-            auxs = AUX[0 if stage == 0 else 1]
-            ts = t + h
-            for l in range(L):
-                RHS_LANE(ts, src, ML, FW, Pb, tb, pb, refs, kk, auxs, l)
+            if stage == 0:
+                RHS_BLOCK(t, s, ML, FW, Pb, tb, pb, ref1, kk, aux1)
+            else:
+                RHS_BLOCK(t + h, TMP, ML, FW, Pb, tb, pb, REF[1], kk, AUX[1])
             if final:
                 break
             if stage < 3:
                 hn = dt if stage == 2 else 0.5 * dt
-                for i in range(n):
-                    for l in range(L):
-                        TMP[i, l] = s[i, l] + hn * kk[i, l]
+                for i in range(n * L):
+                    TMP[i] = s[i] + hn * kk[i]
         if k % log_every == 0:
             _log_rows(logs, k // log_every, s, aux1, ML, FW, GUST, ref1, ALIVE)
         if final:  # final state: logged; the running lanes finish
@@ -161,13 +164,15 @@ def advance_block(s, x, Pb, tb, pb, sched_t, sched_m, noise, Ad, Ld, C, ymean, c
                     st[l] = 1
                     t_end[l] = t
                     for i in range(n):
-                        last[i, l] = s[i, l]
+                        last[i, l] = s[i * L + l]
             break
         c6 = dt / 6.0
-        for i in range(n):
-            for l in range(L):
-                TMP[i, l] = s[i, l] + c6 * (K[0, i, l] + 2.0 * K[1, i, l] + 2.0 * K[2, i, l]
-                                            + K[3, i, l])
+        k1 = K[0]
+        k2 = K[1]
+        k3 = K[2]
+        k4 = K[3]
+        for i in range(n * L):
+            TMP[i] = s[i] + c6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         in_win = 1.0 if (t >= win0 and t <= win1) else 0.0
         _metrics_lanes(mb, s, ref1, aux1, ALIVE, in_win, sat_index)
         # divergence per lane: non-finite (status 2) before the angle limit (status 3)
@@ -175,12 +180,13 @@ def advance_block(s, x, Pb, tb, pb, sched_t, sched_m, noise, Ad, Ld, C, ymean, c
             BAD[l] = 0.0
         for i in range(n):
             for l in range(L):
-                v = TMP[i, l]
+                v = TMP[i * L + l]
                 BAD[l] = 2.0 if not (v - v == 0.0) else BAD[l]
         for l in range(L):
-            over = (abs(TMP[_S.alpha, l]) >= angle_limit or abs(TMP[_S.beta, l]) >= angle_limit
-                    or abs(TMP[_S.phi, l]) >= angle_limit
-                    or abs(TMP[_S.theta, l]) >= angle_limit)
+            over = (abs(TMP[_S.alpha * L + l]) >= angle_limit
+                    or abs(TMP[_S.beta * L + l]) >= angle_limit
+                    or abs(TMP[_S.phi * L + l]) >= angle_limit
+                    or abs(TMP[_S.theta * L + l]) >= angle_limit)
             BAD[l] = 3.0 if (BAD[l] == 0.0 and over) else BAD[l]
         n_alive = 0
         for l in range(L):
@@ -188,14 +194,14 @@ def advance_block(s, x, Pb, tb, pb, sched_t, sched_m, noise, Ad, Ld, C, ymean, c
                 st[l] = int(BAD[l])
                 t_end[l] = t + dt
                 for i in range(n):
-                    last[i, l] = s[i, l]
+                    last[i, l] = s[i * L + l]
                 ALIVE[l] = 0.0
             if ALIVE[l] > 0.5:
                 n_alive += 1
         # a frozen lane keeps its last finite state
         for i in range(n):
             for l in range(L):
-                s[i, l] = TMP[i, l] if ALIVE[l] > 0.5 else s[i, l]
+                s[i * L + l] = TMP[i * L + l] if ALIVE[l] > 0.5 else s[i * L + l]
         _wind_lanes(Ad, Ld, x, noise[k - k0], XN)
         if n_alive == 0:
             break
@@ -203,42 +209,43 @@ def advance_block(s, x, Pb, tb, pb, sched_t, sched_m, noise, Ad, Ld, C, ymean, c
 
 def _log_rows(logs, row, s, aux, ML, FW, GUST, ref, ALIVE):
     """One log row per running lane, in the scalar path's layout (``log_layout``)."""
-    L = s.shape[1]
-    n_aux = aux.shape[0]
+    L = ML.shape[0]
+    n = s.shape[0] // L
+    n_aux = aux.shape[0] // L
     for l in range(L):
         if ALIVE[l] > 0.5:
             r = logs[l, row]
             for i in range(_NPS):
-                r[i] = s[i, l]
+                r[i] = s[i * L + l]
             for i in range(n_aux):
-                r[_NPS + i] = aux[i, l]
+                r[_NPS + i] = aux[i * L + l]
             o = _NPS + n_aux
             r[o] = ML[l]
-            for i in range(FW.shape[0]):
-                r[o + 1 + i] = FW[i, l]
-            o += 1 + FW.shape[0]
+            for i in range(_NF):
+                r[o + 1 + i] = FW[i * L + l]
+            o += 1 + _NF
             for i in range(GUST.shape[0]):
                 r[o + i] = GUST[i, l]
             o += GUST.shape[0]
-            for i in range(ref.shape[0]):
-                r[o + i] = ref[i, l]
-            o2 = o + ref.shape[0]
-            for i in range(s.shape[0] - _NPS):
-                r[o2 + i] = s[_NPS + i, l]
+            for i in range(REF_SIZE):
+                r[o + i] = ref[i * L + l]
+            o2 = o + REF_SIZE
+            for i in range(n - _NPS):
+                r[o2 + i] = s[(_NPS + i) * L + l]
 
 
 def _metrics_lanes(m, s, ref, aux, ALIVE, in_win, sat_index):
     """The window metrics of :func:`quadload.simulate._advance`, per lane, masked."""
-    L = s.shape[1]
+    L = ALIVE.shape[0]
     for l in range(L):
         a = ALIVE[l] > 0.5
         w = a and in_win > 0.5
-        ex = abs(ref[_R.xi_d, l] - s[_S.x, l])
-        ey = abs(ref[_R.xi_d + 1, l] - s[_S.y, l])
-        ez = abs(ref[_R.xi_d + 2, l] - s[_S.z, l])
-        ep = abs(_psi_error(ref[_R.psi_d, l], s[_S.psi, l]))
-        sw_a = abs(s[_S.alpha, l])
-        sw_b = abs(s[_S.beta, l])
+        ex = abs(ref[_R.xi_d * L + l] - s[_S.x * L + l])
+        ey = abs(ref[(_R.xi_d + 1) * L + l] - s[_S.y * L + l])
+        ez = abs(ref[(_R.xi_d + 2) * L + l] - s[_S.z * L + l])
+        ep = abs(_psi_error(ref[_R.psi_d * L + l], s[_S.psi * L + l]))
+        sw_a = abs(s[_S.alpha * L + l])
+        sw_b = abs(s[_S.beta * L + l])
         o = _M.max_abs_error_all
         m[o, l] = max(m[o, l], ex) if a else m[o, l]
         m[o + 1, l] = max(m[o + 1, l], ey) if a else m[o + 1, l]
@@ -249,8 +256,8 @@ def _metrics_lanes(m, s, ref, aux, ALIVE, in_win, sat_index):
         m[o + 1, l] = max(m[o + 1, l], sw_b) if a else m[o + 1, l]
         if sat_index >= 0:
             o = _M.saturated_steps
-            m[o, l] = m[o, l] + aux[sat_index, l] if a else m[o, l]
-            m[o + 1, l] = m[o + 1, l] + aux[sat_index + 1, l] if a else m[o + 1, l]
+            m[o, l] = m[o, l] + aux[sat_index * L + l] if a else m[o, l]
+            m[o + 1, l] = m[o + 1, l] + aux[(sat_index + 1) * L + l] if a else m[o + 1, l]
         o = _M.max_abs_error
         m[o, l] = max(m[o, l], ex) if w else m[o, l]
         m[o + 1, l] = max(m[o + 1, l], ey) if w else m[o + 1, l]
@@ -266,12 +273,12 @@ def _metrics_lanes(m, s, ref, aux, ALIVE, in_win, sat_index):
         o = _M.max_swing
         m[o, l] = max(m[o, l], sw_a) if w else m[o, l]
         m[o + 1, l] = max(m[o + 1, l], sw_b) if w else m[o + 1, l]
-        u0 = aux[_U.thrust, l]
-        u1 = aux[_U.thrust + 1, l]
-        u2 = aux[_U.thrust + 2, l]
-        t0 = aux[_U.torque, l]
-        t1 = aux[_U.torque + 1, l]
-        t2 = aux[_U.torque + 2, l]
+        u0 = aux[_U.thrust * L + l]
+        u1 = aux[(_U.thrust + 1) * L + l]
+        u2 = aux[(_U.thrust + 2) * L + l]
+        t0 = aux[_U.torque * L + l]
+        t1 = aux[(_U.torque + 1) * L + l]
+        t2 = aux[(_U.torque + 2) * L + l]
         th2 = u0 * u0 + u1 * u1 + u2 * u2
         tq2 = t0 * t0 + t1 * t1 + t2 * t2
         o = _M.sum_sq_thrust
@@ -314,21 +321,42 @@ def _compile(fn, g, name, parallel=False, inline=False, fastmath=DEFAULT_FASTMAT
                       inline="always" if inline else "never")(f)
 
 
-def lane_kernels(law, fastmath=DEFAULT_FASTMATH):
-    """The compiled lane ``advance`` for controller kernel ``law`` (one per process and law).
+_RHS_LANE_ARRAYS = ["s", "fw", "P", "traj", "plant_p", "ref", "ds", "aux"]
+_RHS_PARAM_ARRAYS = ("P", "traj", "plant_p")  # per-run parameters (the rest is state)
+_PLANS = {}
+
+
+def plan_for(law):
+    """The slots of the right-hand side's parameter arrays that decide its branches for
+    controller kernel ``law`` (:func:`quadload._lanify.uniform_plan`): runs agreeing on them
+    share a block and a kernel compiled for their values."""
+    if law not in _PLANS:
+        from . import simulate as sim
+
+        _PLANS[law] = uniform_plan(sim._rhs, _RHS_PARAM_ARRAYS,
+                                   bindings={sim._rhs.py_func: {"LAW": law}})
+    return _PLANS[law]
+
+
+def lane_kernels(law, lanes=DEFAULT_LANES, uniform=None, fastmath=DEFAULT_FASTMATH,
+                 math_ns=None):
+    """The compiled lane ``advance`` for controller kernel ``law``, block width ``lanes`` and
+    the mode codes ``uniform`` (``{(array, slot): value}``), once per process.
 
     Raises :class:`NotLanifiable` when the law (or a kernel it calls) cannot be mapped onto
     lanes; the message says why.
     """
-    key = (law, frozenset(fastmath))
+    uniform = dict(uniform or {})
+    key = (law, int(lanes), tuple(sorted(uniform.items())), frozenset(fastmath), math_ns)
     if key in _KERNELS:
         return _KERNELS[key]
     from . import simulate as sim
 
-    rhs_lane = lanify(sim._rhs, ["s", "fw", "P", "traj", "plant_p", "ref", "ds", "aux"],
-                      ["m_l"], fastmath=fastmath, bindings={sim._rhs.py_func: {"LAW": law}})
+    rhs_block = lane_block(sim._rhs, _RHS_LANE_ARRAYS, ["m_l"], lanes=lanes, uniform=uniform,
+                           fastmath=fastmath, bindings={sim._rhs.py_func: {"LAW": law}},
+                           math_ns=math_ns)
     g = dict(globals())
-    g.update(RHS_LANE=rhs_lane, drag_force=sim.drag_force, _psi_error=sim._psi_error,
+    g.update(RHS_BLOCK=rhs_block, drag_force=sim.drag_force, _psi_error=sim._psi_error,
              _M=sim._M, _U=sim._U, _G=sim._G, _NF=sim._NF, _NG=sim._NG)
     tag = f"{len(_KERNELS) + 1}"
     for helper in ("_log_rows", "_metrics_lanes", "_wind_lanes"):
@@ -337,123 +365,101 @@ def lane_kernels(law, fastmath=DEFAULT_FASTMATH):
     g["_advance_block"] = _compile(advance_block, g, f"advance_block__k{tag}",
                                    fastmath=fastmath)
     adv = _compile(advance_lanes, g, f"advance_lanes__k{tag}", parallel=True, fastmath=fastmath)
-    adv.rhs_lane = rhs_lane
+    adv.rhs_block = rhs_block
+    adv.block = g["_advance_block"]
     _KERNELS[key] = adv
     return adv
 
 
-def uniform_slots(law_py, P_name="P"):
-    """Packed slots a law reads through ``int(P[...])`` (mode codes): a block holds one value of
-    each, so a law's branches on them are uniform over the lanes."""
-    import ast
-    import inspect
-    import textwrap
-
-    out = set()
-
-    def walk(fn, seen):
-        py = getattr(fn, "py_func", fn)
-        if py in seen:
-            return
-        seen.add(py)
-        try:
-            tree = ast.parse(textwrap.dedent(inspect.getsource(py)))
-        except (OSError, TypeError, SyntaxError):
-            return
-        for node in ast.walk(tree):
-            if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
-                    and node.func.id == "int" and len(node.args) == 1
-                    and isinstance(node.args[0], ast.Subscript)
-                    and isinstance(node.args[0].value, ast.Name)):
-                try:
-                    idx = eval(compile(ast.Expression(node.args[0].slice), "<slot>", "eval"),
-                               py.__globals__)
-                    out.add(int(idx))
-                except Exception:  # noqa: BLE001 - not a constant slot
-                    pass
-            if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
-                callee = py.__globals__.get(node.func.id)
-                if callee is not None and hasattr(callee, "py_func"):
-                    walk(callee, seen)
-
-    walk(law_py, set())
-    return sorted(out)
-
-
-def _blocks(keys, L):
-    """Lane blocks: runs with one key (mode codes) together, in order, the last block of each
-    key padded with its first run. Returns a list of index arrays of length L and a mask of
-    the real lanes."""
-    by_key = {}
-    for j, kk in enumerate(keys):
-        by_key.setdefault(kk, []).append(j)
-    blocks, real = [], []
-    for runs in by_key.values():
-        for o in range(0, len(runs), L):
-            part = runs[o:o + L]
-            blocks.append(part + [part[0]] * (L - len(part)))
-            real.append([True] * len(part) + [False] * (L - len(part)))
-    return np.asarray(blocks, dtype=np.int64), np.asarray(real, dtype=bool)
-
-
-def advance_group(adv, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams, wind_args,
+def advance_group(law, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams, wind_args,
                   n_total, dt, log_every, n_log, width, window, angle_limit, n_aux, sat_index,
-                  chunk, slots=(), progress=None):
-    """Run one group of the simulator (runs of one controller kernel) on the lane engine.
+                  chunk, progress=None, fastmath=DEFAULT_FASTMATH):
+    """Run one group of the simulator (runs of one controller kernel ``law``) on the lanes.
 
     ``S`` (runs, n), ``WX`` (runs, nx), ``P``, ``traj``, ``plant_p``, ``sched_t``, ``sched_m``
     are the scalar path's per-run arrays; ``streams`` the runs' :class:`WindStream` (or None);
     ``wind_args`` = (Ad, Ld, C, ymean, cos dir, sin dir, lam_xi, lam_eta, lam_sigma, signed).
-    Returns ``(status, t_end, last_state, metrics, logs)`` per run, as the scalar path fills
-    them.
+    Runs sharing the mode codes of :func:`plan_for` go into blocks of ``lanes`` (the last one
+    padded). Returns ``(status, t_end, last_state, metrics, logs)`` per run, as the scalar
+    path fills them.
     """
     G, n = S.shape
+    plan = plan_for(law)
+    per_run = {"P": P, "traj": traj, "plant_p": plant_p}
+    keys = [tuple(float(per_run[a][j, sl]) for a, sl in plan) for j in range(G)]
+    from .simulate import N_METRICS
+
+    status = np.zeros(G, dtype=np.int64)
+    t_end = np.full(G, np.nan)
+    last = np.zeros((G, n))
+    metrics = np.zeros((G, N_METRICS))
+    logs = np.full((G, n_log, width), np.nan)
+    groups = {}
+    for j, kk in enumerate(keys):
+        groups.setdefault(kk, []).append(j)
+    for kk, runs in groups.items():
+        adv = lane_kernels(law, lanes, dict(zip(plan, kk)), fastmath=fastmath)
+        runs = np.asarray(runs)
+        sub = _advance_blocks(adv, int(lanes), S[runs], WX[runs], P[runs], traj[runs],
+                              plant_p[runs], sched_t[runs], sched_m[runs],
+                              None if streams is None else [streams[j] for j in runs],
+                              wind_args, n_total, dt, log_every, n_log, width, window,
+                              angle_limit, n_aux, sat_index, chunk,
+                              progress if len(groups) == 1 else None)
+        status[runs], t_end[runs], last[runs], metrics[runs], logs[runs] = sub
+    if progress is not None and len(groups) > 1:
+        progress(n_total, n_total)
+    return status, t_end, last, metrics, logs
+
+
+def _advance_blocks(adv, L, S, WX, P, traj, plant_p, sched_t, sched_m, streams, wind_args,
+                    n_total, dt, log_every, n_log, width, window, angle_limit, n_aux, sat_index,
+                    chunk, progress):
+    G, n = S.shape
     nx = WX.shape[1]
-    keys = [tuple(P[j, list(slots)]) for j in range(G)] if slots else [()] * G
-    idx, real = _blocks(keys, int(lanes))
-    NB, L = idx.shape
+    nb = -(-G // L)
+    # block-major, lane last; the last block padded with copies of its first run
+    idx = np.arange(nb * L).reshape(nb, L)
+    real = idx < G
+    idx = np.where(real, idx, (np.arange(nb) * L)[:, None])
 
     def soa(a):  # (runs, k) -> (blocks, k, L)
         return np.ascontiguousarray(np.transpose(a[idx], (0, 2, 1)))
 
-    BS, BWX, BP, BT, BPL = soa(S), soa(WX), soa(P), soa(traj), soa(plant_p)
-    BST, BSM = soa(sched_t), soa(sched_m)
+    def flat(a):  # (runs, k) -> (blocks, k * L), C order of (k, L)
+        return soa(a).reshape(nb, -1)
+
+    BS, BP, BT, BPL = flat(S), flat(P), flat(traj), flat(plant_p)
+    BWX, BST, BSM = soa(WX), soa(sched_t), soa(sched_m)
     from .simulate import N_METRICS
 
-    LOGS = np.full((NB, L, n_log, width), np.nan)
-    STATUS = np.zeros((NB, L), dtype=np.int64)
-    T_END = np.full((NB, L), np.nan)
-    LAST = np.zeros((NB, n, L))
-    MET = np.zeros((NB, N_METRICS, L))
-    Ad, Ld, C, ymean, cdir, sdir, lx, le, ls, signed = wind_args
-    args = (Ad, Ld, C, ymean, cdir, sdir, lx, le, ls, signed)
+    LOGS = np.full((nb, L, n_log, width), np.nan)
+    STATUS = np.zeros((nb, L), dtype=np.int64)
+    T_END = np.full((nb, L), np.nan)
+    LAST = np.zeros((nb, n, L))
+    MET = np.zeros((nb, N_METRICS, L))
+    args = tuple(wind_args)
     tail = (dt, log_every, LOGS, STATUS, T_END, LAST, MET, float(window[0]), float(window[1]),
             angle_limit, n_aux, sat_index)
     # compile (no step taken) before any noise is drawn: a law that fails to compile in
     # lanes leaves the runs' random streams untouched for the scalar path
-    adv(BS, BWX, BP, BT, BPL, BST, BSM, np.zeros((NB, 1, nx, L)), *args, 0, 0, n_total, *tail)
+    adv(BS, BWX, BP, BT, BPL, BST, BSM, np.zeros((nb, 1, nx, L)), *args, 0, 0, n_total, *tail)
     k0 = 0
     while k0 <= n_total and np.any(STATUS[real] == 0):
         steps = min(chunk, n_total - k0 + 1)
-        NOISE = np.zeros((NB, steps, nx, L))
+        NOISE = np.zeros((nb, steps, nx, L))
         if streams is not None:
             # each run draws its own noise once; a padding lane reads a copy of its run's
             for j in range(G):
-                z = streams[j].noise(steps)
-                bb, ll = np.nonzero(idx == j)
-                for b_, l_ in zip(bb, ll):
-                    NOISE[b_, :, :, l_] = z
+                NOISE[j // L, :, :, j % L] = streams[j].noise(steps)
+            for l in range(G - (nb - 1) * L, L):
+                NOISE[nb - 1, :, :, l] = NOISE[nb - 1, :, :, 0]
         adv(BS, BWX, BP, BT, BPL, BST, BSM, NOISE, *args, k0, steps, n_total, *tail)
         k0 += steps
         if progress is not None:
             progress(min(k0, n_total), n_total)
-    # the real lanes, back in run order
-    rb, rl = np.nonzero(real)
-    run = idx[rb, rl]
-    order = np.argsort(run)
-    rb, rl = rb[order], rl[order]
-    return (STATUS[rb, rl], T_END[rb, rl], LAST[rb, :, rl], MET[rb, :, rl],
-            LOGS[rb, rl])
+    rb, rl = np.nonzero(real)  # row-major: run order
+    return (STATUS[rb, rl], T_END[rb, rl], LAST[rb, :, rl], MET[rb, :, rl], LOGS[rb, rl])
 
 
 _WARNED = set()
@@ -482,11 +488,9 @@ def simulate_group(c0, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams
                       "calls, one run at a time")
         return 0
     try:
-        adv = lane_kernels(c0.kernel)
-        slots = uniform_slots(c0.kernel)
-        out = advance_group(adv, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams,
-                            wind_args, n_total, dt, log_every, glogs.shape[1], glogs.shape[2],
-                            window, angle_limit, n_aux, sat, chunk, slots=slots,
+        out = advance_group(c0.kernel, lanes, S, WX, P, traj, plant_p, sched_t, sched_m,
+                            streams, wind_args, n_total, dt, log_every, glogs.shape[1],
+                            glogs.shape[2], window, angle_limit, n_aux, sat, chunk,
                             progress=progress)
     except NotLanifiable as exc:
         _fallback(c0, f"its law cannot be mapped onto lanes ({exc})")
