@@ -18,7 +18,11 @@ Sections:
   (the same arithmetic as the built-in), of the example's PD law, and of a python-control
   ``NonlinearIOSystem`` PD through the slower path, against the built-in, Scenario 3 dynamics;
 * cold start: first call in a fresh process with an empty numba cache vs a warm cache;
-* the default ``quadload report``: total and per-stage wall time.
+* the default ``quadload report``: total and per-stage wall time;
+* vector maths (issue 17): ns per element of :mod:`quadload.vecmath`'s ``sin``, ``cos``,
+  ``sincos``, ``asin``, ``atan2`` in compiled loops (with and without fastmath) against numpy's
+  ufuncs and against a compiled loop calling numpy's function, on arrays of 8 (a lane block;
+  repeated inside the compiled loop) and of 1e6 elements.
 
 Every ratio is measured in this run; nothing is compared with a stored number.
 """
@@ -292,6 +296,82 @@ def report_timing(quick=False):
     return {"total_s": total, "stages_s": stages, "quick": quick}
 
 
+def _vecmath_loops(fastmath):
+    """Compiled loops ``acc[i] += f(x[i])`` repeated ``reps`` times, for each function."""
+    import numba
+
+    from quadload import vecmath as vm
+
+    jit = numba.njit(fastmath=fastmath)
+    loops = {}
+    for name, ours, theirs in (("sin", vm.sin, np.sin), ("cos", vm.cos, np.cos),
+                               ("asin", vm.asin, np.arcsin)):
+        def make(f):
+            @jit
+            def loop(x, acc, reps):
+                for _ in range(reps):
+                    for i in range(x.size):
+                        acc[i] += f(x[i])
+            return loop
+        loops[name] = (make(ours), make(theirs))
+
+    def make_sincos(f):
+        @jit
+        def loop(x, acc, reps):
+            for _ in range(reps):
+                for i in range(x.size):
+                    s, c = f(x[i])
+                    acc[i] += s + c
+        return loop
+
+    def np_sincos(x):
+        return np.sin(x), np.cos(x)
+
+    loops["sincos"] = (make_sincos(vm.sincos), make_sincos(numba.njit(np_sincos)))
+
+    def make2(f):
+        @jit
+        def loop(y, x, acc, reps):
+            for _ in range(reps):
+                for i in range(x.size):
+                    acc[i] += f(y[i], x[i])
+        return loop
+
+    loops["atan2"] = (make2(vm.atan2), make2(np.arctan2))
+    return loops
+
+
+def vecmath_throughput(sizes=(8, 1_000_000), work=4_000_000):
+    """ns per element: vecmath (fastmath and strict loops), a compiled loop calling numpy's
+    function (fastmath), numpy's ufunc. About ``work`` elements per timing, best of 5."""
+    rng = np.random.default_rng(1)
+    fast, strict = _vecmath_loops(True), _vecmath_loops(False)
+    ufunc = {"sin": np.sin, "cos": np.cos, "asin": np.arcsin, "atan2": np.arctan2,
+             "sincos": lambda x: (np.sin(x), np.cos(x))}
+    out = {}
+    for n in sizes:
+        inputs = {"sin": (rng.uniform(-1e3, 1e3, n),), "asin": (rng.uniform(-1, 1, n),),
+                  "atan2": (rng.standard_normal(n), rng.standard_normal(n))}
+        inputs["cos"] = inputs["sincos"] = inputs["sin"]
+        reps = max(1, work // n)
+        row = {}
+        for name, args in inputs.items():
+            acc = np.zeros(n)
+            per = {}
+            for tag, f in (("vecmath_fastmath", fast[name][0]), ("vecmath", strict[name][0]),
+                           ("numba_loop_numpy_fn", fast[name][1])):
+                f(*args, acc, 1)  # compile outside the timing
+                t = timed(lambda f=f, a=args, acc=acc, r=reps: f(*a, acc, r), repeat=5)[0]
+                per[tag] = t / (reps * n) * 1e9
+            t = timed(lambda u=ufunc[name], a=args, r=reps: [u(*a) for _ in range(r)],
+                      repeat=5)[0]
+            per["numpy_ufunc"] = t / (reps * n) * 1e9
+            per["speedup_vs_numpy_ufunc"] = per["numpy_ufunc"] / per["vecmath_fastmath"]
+            row[name] = per
+        out[f"n={n}"] = row
+    return {"ns_per_element": out}
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter horizons and smaller batches")
@@ -299,7 +379,7 @@ def main(argv=None):
     ap.add_argument("--sizes", type=int, nargs="+", default=None)
     ap.add_argument("--sections", nargs="+",
                     default=["open_loop", "closed_loop", "user", "batch", "cold_start",
-                             "report"])
+                             "report", "vecmath"])
     ap.add_argument("--json", default=None, help="write the figures to this JSON file")
     a = ap.parse_args(argv)
     tf = 10.0 if a.quick else 40.0
@@ -323,6 +403,9 @@ def main(argv=None):
     if "report" in a.sections:
         res["report"] = report_timing(quick=a.quick)
         print(json.dumps({"report": res["report"]}, indent=1), flush=True)
+    if "vecmath" in a.sections:
+        res["vecmath"] = vecmath_throughput(work=1_000_000 if a.quick else 4_000_000)
+        print(json.dumps({"vecmath": res["vecmath"]}, indent=1), flush=True)
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(res, fh, indent=1)
