@@ -316,6 +316,12 @@ class _Hoist(ast.NodeTransformer):
         return ast.Name(id=ret, ctx=ast.Load())
 
 
+def _const_eval(expr, glb):
+    """Value of an expression of constants and globals (raises if it has anything else)."""
+    code = compile(ast.fix_missing_locations(ast.Expression(copy.deepcopy(expr))), "<c>", "eval")
+    return eval(code, dict(glb))  # noqa: S307 - our own generated expressions
+
+
 def _unroll(stmts, glb, owner, limit=32):
     """``for i in range(N)`` with a constant ``N <= limit`` (and no break/continue) written out
     N times: the lane loop must be the innermost loop for LLVM's vectoriser."""
@@ -330,8 +336,7 @@ def _unroll(stmts, glb, owner, limit=32):
                 and not any(isinstance(n, (ast.Break, ast.Continue)) for b in st.body
                             for n in ast.walk(b))):
             try:
-                bounds = [int(eval(compile(ast.Expression(copy.deepcopy(a)), "<n>", "eval"),
-                                   dict(glb))) for a in st.iter.args]
+                bounds = [int(_const_eval(a, glb)) for a in st.iter.args]
             except Exception:  # noqa: BLE001 - not a constant range: keep the loop
                 bounds = None
             if bounds is not None:
@@ -343,6 +348,55 @@ def _unroll(stmts, glb, owner, limit=32):
                     continue
         out.append(st)
     return out
+
+
+def _prune(stmts, glb):
+    """Fold the branches a block's constants decide (mode codes compiled in, ``if smc``):
+    locals assigned once from constant expressions are propagated, ``if`` statements whose test
+    is then constant keep the branch taken. Less code for numba and LLVM to compile."""
+    mod = ast.Module(body=stmts, type_ignores=[])
+    stores = {}
+    for node in ast.walk(mod):
+        if isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
+            stores[node.id] = stores.get(node.id, 0) + 1
+    known = {}
+    env = dict(glb)
+    env["__builtins__"] = builtins
+
+    def const(expr):
+        names = {n.id for n in ast.walk(expr) if isinstance(n, ast.Name)}
+        if any(n not in known and n not in glb and not hasattr(builtins, n) for n in names):
+            return None
+        if any(isinstance(n, (ast.Subscript, ast.Call)) and not (
+                isinstance(n, ast.Call) and isinstance(n.func, ast.Name)
+                and n.func.id in ("int", "float", "bool", "abs")) for n in ast.walk(expr)):
+            return None
+        try:
+            return (_const_eval(expr, {**env, **known}),)
+        except Exception:  # noqa: BLE001 - not constant
+            return None
+
+    def walk(body):
+        out = []
+        for st in body:
+            if (isinstance(st, ast.Assign) and len(st.targets) == 1
+                    and isinstance(st.targets[0], ast.Name) and stores[st.targets[0].id] == 1):
+                v = const(st.value)
+                if v is not None and isinstance(v[0], (bool, int, float)):
+                    known[st.targets[0].id] = v[0]
+            if isinstance(st, ast.If):
+                v = const(st.test)
+                if v is not None:
+                    out.extend(walk(st.body if v[0] else st.orelse))
+                    continue
+                st.body = walk(st.body) or [ast.Pass()]
+                st.orelse = walk(st.orelse)
+            elif isinstance(st, (ast.For, ast.While)):
+                st.body = walk(st.body) or [ast.Pass()]
+            out.append(st)
+        return out
+
+    return walk(stmts)
 
 
 class _ToLanes(ast.NodeTransformer):
@@ -363,8 +417,7 @@ class _ToLanes(ast.NodeTransformer):
 
     def _slot(self, idx):
         try:
-            return int(eval(compile(ast.Expression(copy.deepcopy(idx)), "<slot>", "eval"),
-                            dict(self.glb)))
+            return int(_const_eval(idx, self.glb))
         except Exception:  # noqa: BLE001 - not a constant index
             return None
 
@@ -544,7 +597,13 @@ def lane_block(fn, lane_arrays, lane_scalars=(), *, lanes=8, uniform=None, math_
                                  args=[ast.Name(id=_WIDTH, ctx=ast.Load())], keywords=[]),
                    body=stmts or [ast.Pass()], orelse=[])
     lanes_tf = _ToLanes(py.__qualname__, lane_arrays, lane_scalars, uniform, gen.globals)
-    loop.body = [lanes_tf.visit(s) for s in loop.body]
+    body = [lanes_tf.visit(s) for s in loop.body]
+    for _ in range(4):  # a folded branch can make more locals single-assignment constants
+        n_before = sum(1 for st in body for _ in ast.walk(st))
+        body = _prune(body, gen.globals)
+        if sum(1 for st in body for _ in ast.walk(st)) == n_before:
+            break
+    loop.body = body or [ast.Pass()]
     # the lane arrays arrive flat (n * L,), C order of (n, L): a reshape inside would be an
     # opaque call through which LLVM loses the arrays' noalias
     prologue = [ast.Assign(targets=[ast.Name(id=a + _FLAT, ctx=ast.Store())],

@@ -52,6 +52,7 @@ _NPS = N_PLANT_STATES
 
 # names the template reads (rebound per controller); set below from quadload.simulate
 RHS_BLOCK = None
+_advance_block = None
 drag_force = None
 _psi_error = None
 _NF = 8
