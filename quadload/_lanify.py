@@ -431,6 +431,13 @@ class _ToLanes(ast.NodeTransformer):
                 self._fail(node, f"array {base.id!r} is sliced or indexed by a tuple; lanes need "
                                  "one scalar index per access")
             key = (base.id, self._slot(idx))
+            if key in self.uniform and self.uniform[key] is None:
+                # uniform but not compiled in: lane 0's value, a loop invariant
+                row = ast.BinOp(left=idx, op=ast.Mult(),
+                                right=ast.Name(id=_WIDTH, ctx=ast.Load()))
+                return ast.copy_location(ast.Subscript(
+                    value=ast.Name(id=base.id + _FLAT, ctx=ast.Load()), slice=row,
+                    ctx=node.ctx), node)
             if key in self.uniform:
                 # a mode code the block holds one value of: a constant of the kernel, so
                 # its branches fold away at compile time
@@ -568,7 +575,8 @@ def lane_block(fn, lane_arrays, lane_scalars=(), *, lanes=8, uniform=None, math_
         C-contiguous ``(n, L)``).
     uniform : dict, optional
         ``{(array parameter, slot): value}``: slots every lane of a block shares (mode codes,
-        :func:`uniform_plan`), compiled in as constants.
+        :func:`uniform_plan`), compiled in as constants; a value ``None`` reads lane 0 (one
+        kernel for every value, the branches left to LLVM).
     math_ns : namespace, optional
         ``sin``, ``cos``, ``asin``, ``atan2``, ``tan``, ``fmod_py`` as numba kernels (default
         :mod:`quadload._lanemath`).

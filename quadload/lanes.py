@@ -45,6 +45,9 @@ __all__ = ["lane_kernels", "advance_group", "simulate_group", "plan_for", "NotLa
 
 DEFAULT_LANES = 8
 WIDE_VECTORS = os.environ.get("QUADLOAD_LANES_ZMM", "") not in ("", "0")
+#: Compile a block group's mode codes into its kernel as constants (one kernel per set of
+#: codes: faster code, a compile per set) or read them from lane 0 (one kernel per law).
+SPECIALISE = os.environ.get("QUADLOAD_LANES_SPECIALISE", "1") not in ("", "0")
 
 _S = STATE_LAYOUT.at
 _R = REF_LAYOUT.at
@@ -53,6 +56,7 @@ _NPS = N_PLANT_STATES
 # names the template reads (rebound per controller); set below from quadload.simulate
 RHS_BLOCK = None
 _advance_block = None
+_LANES = DEFAULT_LANES  # rebound per compiled kernel (its block width)
 drag_force = None
 _psi_error = None
 _NF = 8
@@ -85,7 +89,7 @@ def advance_block(s, x, Pb, tb, pb, sched_t, sched_m, noise, Ad, Ld, C, ymean, c
                   st, t_end, last, mb, win0, win1, angle_limit, n_aux, sat_index):
     """One block (``s[i * L + l]``) through up to ``nsteps`` steps; see :func:`advance_lanes`.
     """
-    L = st.shape[0]
+    L = _LANES  # a compile-time constant: the short lane loops unroll and vectorise
     n = s.shape[0] // L
     nx = x.shape[0]
     ns = sched_t.shape[0]
@@ -210,7 +214,7 @@ def advance_block(s, x, Pb, tb, pb, sched_t, sched_m, noise, Ad, Ld, C, ymean, c
 
 def _log_rows(logs, row, s, aux, ML, FW, GUST, ref, ALIVE):
     """One log row per running lane, in the scalar path's layout (``log_layout``)."""
-    L = ML.shape[0]
+    L = _LANES
     n = s.shape[0] // L
     n_aux = aux.shape[0] // L
     for l in range(L):
@@ -237,7 +241,7 @@ def _log_rows(logs, row, s, aux, ML, FW, GUST, ref, ALIVE):
 
 def _metrics_lanes(m, s, ref, aux, ALIVE, in_win, sat_index):
     """The window metrics of :func:`quadload.simulate._advance`, per lane, masked."""
-    L = ALIVE.shape[0]
+    L = _LANES
     for l in range(L):
         a = ALIVE[l] > 0.5
         w = a and in_win > 0.5
@@ -295,7 +299,7 @@ def _metrics_lanes(m, s, ref, aux, ALIVE, in_win, sat_index):
 def _wind_lanes(Ad, Ld, x, nz, xn):
     """``x <- Ad x + Ld n`` per lane (:func:`quadload.wind.wind_step`, same summation order)."""
     nx = x.shape[0]
-    L = x.shape[1]
+    L = _LANES
     for i in range(nx):
         for l in range(L):
             xn[i, l] = 0.0
@@ -358,6 +362,7 @@ def lane_kernels(law, lanes=DEFAULT_LANES, uniform=None, fastmath=DEFAULT_FASTMA
                            math_ns=math_ns)
     g = dict(globals())
     g.update(RHS_BLOCK=rhs_block, drag_force=sim.drag_force, _psi_error=sim._psi_error,
+             _LANES=int(lanes),
              _M=sim._M, _U=sim._U, _G=sim._G, _NF=sim._NF, _NG=sim._NG)
     tag = f"{len(_KERNELS) + 1}"
     for helper in ("_log_rows", "_metrics_lanes", "_wind_lanes"):
@@ -387,7 +392,10 @@ def advance_group(law, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams
     G, n = S.shape
     plan = plan_for(law)
     per_run = {"P": P, "traj": traj, "plant_p": plant_p}
-    keys = [tuple(float(per_run[a][j, sl]) for a, sl in plan) for j in range(G)]
+    # a slot past a run's packed vector (the open loop's is short) is in code its kind folds
+    # away: 0
+    keys = [tuple(float(per_run[a][j, sl]) if sl < per_run[a].shape[1] else 0.0
+                  for a, sl in plan) for j in range(G)]
     from .simulate import N_METRICS
 
     status = np.zeros(G, dtype=np.int64)
@@ -399,7 +407,8 @@ def advance_group(law, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams
     for j, kk in enumerate(keys):
         groups.setdefault(kk, []).append(j)
     for kk, runs in groups.items():
-        adv = lane_kernels(law, lanes, dict(zip(plan, kk)), fastmath=fastmath)
+        consts = dict(zip(plan, kk if SPECIALISE else [None] * len(plan)))
+        adv = lane_kernels(law, lanes, consts, fastmath=fastmath)
         runs = np.asarray(runs)
         sub = _advance_blocks(adv, int(lanes), S[runs], WX[runs], P[runs], traj[runs],
                               plant_p[runs], sched_t[runs], sched_m[runs],

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import lanes as _lanes
 from ._jit import HAVE_NUMBA, kernel, numba, prange
 from ._layout import Layout
 from .controllers import Controller, ControllerError, builtin_law
@@ -37,7 +38,6 @@ from .dynamics import (
     pack_plant,
     plant_accel,
 )
-from . import lanes as _lanes
 from .io import atomic_path
 from .params import PlantParams, WindParams, check_positive
 from .trajectory import REF_LAYOUT, REF_SIZE, Helix, MassSchedule, helix_reference
