@@ -12,10 +12,10 @@ import numpy as np
 
 from ._jit import kernel
 
-__all__ = ["sin", "cos", "asin", "atan2", "tan", "fmod_py", "SOURCE"]
+__all__ = ["sin", "cos", "sincos", "asin", "atan2", "tan", "fmod_py", "SOURCE"]
 
 try:  # pragma: no cover - depends on the branch that provides it
-    from .vecmath import asin, atan2, cos, sin  # noqa: F401
+    from .vecmath import asin, atan2, cos, sin, sincos  # noqa: F401
 
     SOURCE = "quadload.vecmath"
 except ImportError:  # pragma: no cover
@@ -36,6 +36,10 @@ except ImportError:  # pragma: no cover
     @kernel(inline=True)
     def atan2(y, x):
         return np.arctan2(y, x)
+
+    @kernel(inline=True)
+    def sincos(x):
+        return np.sin(x), np.cos(x)
 
 
 @kernel(inline=True)

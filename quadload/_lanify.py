@@ -399,6 +399,100 @@ def _prune(stmts, glb):
     return walk(stmts)
 
 
+def _share_maths(body, lane_arrays, glb):
+    """Evaluate each transcendental function once per value, and sine and cosine of one angle
+    by one ``sincos`` (one range reduction): after inlining, the law and the plant both take
+    sin/cos of the swing angles. Two calls share a value when their arguments are the same
+    expression of single-assignment locals and of arrays the kernel never writes (so the
+    values are equal, bit for bit)."""
+    stores = {}
+    written = set()
+    for node in ast.walk(ast.Module(body=body, type_ignores=[])):
+        if isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
+            stores[node.id] = stores.get(node.id, 0) + 1
+        if (isinstance(node, ast.Subscript) and isinstance(node.ctx, ast.Store)
+                and isinstance(node.value, ast.Name)):
+            written.add(node.value.id)
+    defs = {}  # single-assignment top-level locals -> canonical value
+
+    def canon(expr):
+        bad = [False]
+
+        class C(ast.NodeTransformer):
+            def visit_Name(self, n):
+                if n.id in defs:
+                    d = defs[n.id]
+                    return d if isinstance(d, ast.Name) else self.visit(copy.deepcopy(d))
+                if n.id in stores:  # a local assigned twice or under a branch
+                    bad[0] = True
+                return n
+
+            def visit_Subscript(self, n):
+                if isinstance(n.value, ast.Name) and n.value.id in written:
+                    bad[0] = True
+                return self.generic_visit(n)
+
+            def visit_Attribute(self, n):  # offsets of two modules' layouts: by value
+                try:
+                    v = _const_eval(n, glb)
+                except Exception:  # noqa: BLE001 - not a constant
+                    return self.generic_visit(n)
+                return ast.Constant(value=v) if isinstance(v, (int, float)) else n
+
+        out = C().visit(copy.deepcopy(expr))
+        return None if bad[0] else ast.dump(out)
+
+    seen = {}  # (function, canonical argument) -> local holding the value
+    out = []
+    for st in body:
+        if (isinstance(st, ast.Assign) and len(st.targets) == 1
+                and isinstance(st.targets[0], ast.Name) and stores.get(st.targets[0].id) == 1):
+            name = st.targets[0].id
+            v = st.value
+            if (isinstance(v, ast.Call) and isinstance(v.func, ast.Attribute)
+                    and isinstance(v.func.value, ast.Name) and v.func.value.id == _MATH
+                    and v.func.attr in ("sin", "cos", "asin", "atan2") and not v.keywords):
+                key = canon(ast.Tuple(elts=v.args, ctx=ast.Load()))
+                if key is not None:
+                    if (v.func.attr, key) in seen:
+                        st = ast.Assign(targets=st.targets,
+                                        value=ast.Name(id=seen[(v.func.attr, key)],
+                                                       ctx=ast.Load()))
+                    else:
+                        seen[(v.func.attr, key)] = name
+            defs[name] = st.value if not isinstance(st.value, ast.Call) else ast.Name(
+                id=name, ctx=ast.Load())
+        out.append(st)
+    # sin and cos of one argument -> one sincos at the first of the two
+    pairs = {}
+    for (f, key), name in seen.items():
+        if f in ("sin", "cos"):
+            pairs.setdefault(key, {})[f] = name
+    first = {}
+    for key, d in pairs.items():
+        if "sin" in d and "cos" in d:
+            first[d["sin"]] = (d["sin"], d["cos"])
+            first[d["cos"]] = (d["sin"], d["cos"])
+    result, done = [], set()
+    for st in out:
+        tgt = st.targets[0].id if isinstance(st, ast.Assign) and isinstance(
+            st.targets[0], ast.Name) else None
+        if tgt in first and isinstance(st.value, ast.Call):
+            sn, cn = first[tgt]
+            if (sn, cn) in done:
+                continue
+            done.add((sn, cn))
+            result.append(ast.Assign(
+                targets=[ast.Tuple(elts=[ast.Name(id=sn, ctx=ast.Store()),
+                                         ast.Name(id=cn, ctx=ast.Store())], ctx=ast.Store())],
+                value=ast.Call(func=ast.Attribute(value=ast.Name(id=_MATH, ctx=ast.Load()),
+                                                  attr="sincos", ctx=ast.Load()),
+                               args=st.value.args, keywords=[])))
+            continue
+        result.append(st)
+    return result
+
+
 class _ToLanes(ast.NodeTransformer):
     """``a[i]`` -> ``a[i, l]`` (or ``a[i, 0]`` on a uniform slot), ``x`` -> ``x[l]``, numpy
     maths -> the lane maths, ``%`` -> ``fmod_py``."""
@@ -611,6 +705,8 @@ def lane_block(fn, lane_arrays, lane_scalars=(), *, lanes=8, uniform=None, math_
         body = _prune(body, gen.globals)
         if sum(1 for st in body for _ in ast.walk(st)) == n_before:
             break
+    if hasattr(math_ns, "sincos"):
+        body = _share_maths(body, lane_arrays, gen.globals)
     loop.body = body or [ast.Pass()]
     # the lane arrays arrive flat (n * L,), C order of (n, L): a reshape inside would be an
     # opaque call through which LLVM loses the arrays' noalias

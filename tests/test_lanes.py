@@ -1,0 +1,250 @@
+"""The lane engine (quadload.lanes) against the scalar path, and its reproducibility.
+
+The scalar path (``engine="scalar"``) is the reference: it integrates each run on its own, with
+numpy's libm maths. The lane engine runs blocks of runs as structure of arrays, with its right-
+hand side generated from the same source (quadload._lanify) and polynomial maths
+(quadload.vecmath, within a few ulp of libm), so the two agree to rounding, which the stable
+closed loop keeps small: 1e-12 relative to each channel's size. Bit for bit, a run's lane
+numbers must not depend on the batch around it, its lane, the block size or the thread count.
+
+Compiling a lane kernel takes 10-30 s per (law, mode codes, block width) on this machine; the
+default set compiles the designed controller and the SMC baseline at L = 8, the open loop at
+L = 4 and 8 and a user PD law. Set ``QUADLOAD_LANES_ALL=1`` to also run every other built-in of
+Scenarios 1-3 and L = 16 (about 3 more minutes).
+"""
+
+import os
+import warnings
+
+import numba
+import numpy as np
+import pytest
+
+from quadload import lanes
+from quadload._lanify import NotLanifiable, lane_block
+from quadload.controllers import NumbaController, make_controller, output_offsets
+from quadload.params import PlantParams, WindParams
+from quadload.simulate import METRICS, simulate
+from quadload.trajectory import MassSchedule
+
+PLANT = PlantParams()
+WIND = WindParams(w20=6.0)
+SCHED = MassSchedule(times=(0.0, 0.4, 0.8), masses=(1.5, 1.0, 0.5))
+ALL = os.environ.get("QUADLOAD_LANES_ALL", "") not in ("", "0")
+
+
+def _close(a, b, rtol=1e-12):
+    """|a - b| <= rtol * (size of the channel): per column of the last axis, NaN where both
+    are NaN."""
+    a = np.asarray(a, float)
+    b = np.asarray(b, float)
+    assert a.shape == b.shape
+    assert np.array_equal(np.isnan(a), np.isnan(b))
+    fa = np.where(np.isnan(a), 0.0, a)
+    fb = np.where(np.isnan(b), 0.0, b)
+    scale = np.max(np.abs(fb).reshape(-1, fb.shape[-1]), axis=0)
+    err = np.max(np.abs(fa - fb).reshape(-1, fb.shape[-1]), axis=0)
+    assert np.all(err <= rtol * np.maximum(scale, 1e-300)), (err / np.maximum(scale, 1e-300))
+
+
+def _agree(r_lane, r_scalar):
+    assert np.array_equal(r_lane.status, r_scalar.status)
+    assert np.array_equal(r_lane.t_end, r_scalar.t_end)  # the same step, exactly
+    _close(r_lane.logs, r_scalar.logs)
+    _close(r_lane.last_state, r_scalar.last_state)
+    for name, sl in METRICS.items():
+        _close(r_lane.metrics[:, sl], r_scalar.metrics[:, sl])
+
+
+def _same_bits(a, b):
+    for f in ("status", "t_end", "last_state", "metrics", "logs"):
+        x, y = getattr(a, f), getattr(b, f)
+        assert np.array_equal(x, y, equal_nan=True), f
+
+
+def _scenario3(**kw):
+    kw.setdefault("t_final", 1.2)
+    return dict(plant=PLANT, wind=WIND, mass_schedule=SCHED, window=(0.2, 1.2), **kw)
+
+
+@pytest.fixture(scope="module")
+def designed_batch():
+    """11 runs of the designed controller, Scenario 3 with wind: one full block of 8 and one
+    padded with 5 copies."""
+    seeds = list(range(11))
+    c = make_controller("designed")
+    lane = simulate(c, seeds=seeds, engine="lanes", **_scenario3())
+    scal = simulate(c, seeds=seeds, **_scenario3())
+    return seeds, lane, scal
+
+
+def test_lanes_agree_with_scalar_path_scenario3_wind_mass_schedule(designed_batch):
+    _, lane, scal = designed_batch
+    assert np.all(lane.status == 1)
+    # the mass schedule and the wind act (the law sees the switches, the gusts vary by seed)
+    m_l = lane.series("m_l")[0, :, 0]
+    assert set(np.round(m_l, 12)) == {1.5, 1.0, 0.5}
+    assert np.std(lane.series("gust")[:, -1, 0]) > 0.1
+    _agree(lane, scal)
+
+
+def test_run_does_not_depend_on_batch_lane_or_threads(designed_batch):
+    seeds, lane, _ = designed_batch
+    c = make_controller("designed")
+    # run 9 alone: lane 0 of a block padded with 7 copies (it sat in lane 1 of block 2)
+    alone = simulate(c, seeds=[seeds[9]], engine="lanes", **_scenario3())
+    for f in ("status", "t_end", "last_state", "metrics", "logs"):
+        assert np.array_equal(getattr(alone, f)[0], getattr(lane, f)[9], equal_nan=True), f
+    # the same batch reversed (every run in another lane and block), on one thread
+    n0 = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        rev = simulate(c, seeds=seeds[::-1], engine="lanes", **_scenario3())
+    finally:
+        numba.set_num_threads(n0)
+    for f in ("status", "t_end", "last_state", "metrics", "logs"):
+        assert np.array_equal(getattr(rev, f)[::-1], getattr(lane, f), equal_nan=True), f
+
+
+def test_one_full_40s_block_agrees_with_scalar_path():
+    c = make_controller("designed")
+    kw = dict(plant=PLANT, wind=WIND, seeds=list(range(8)), t_final=40.0,
+              mass_schedule=MassSchedule(times=(0.0, 10.0, 20.0), masses=(1.5, 1.0, 0.5)))
+    lane = simulate(c, engine="lanes", **kw)
+    scal = simulate(c, **kw)
+    assert np.all(scal.status == 1)
+    _agree(lane, scal)
+
+
+def _falling(torque):
+    return make_controller("open_loop", open_loop_thrust=(0, 0, PLANT.m_total * PLANT.g),
+                           open_loop_torque=(torque, 0.0, 0.0))
+
+
+@pytest.mark.parametrize("L", [4] + ([16] if ALL else []))
+def test_block_size_does_not_change_a_run(L):
+    # open loop with wind: a cheap kernel to compile three times; hover thrust and a small
+    # torque, so that the runs tilt and swing under the gusts
+    c = [_falling(0.001 * k) for k in range(6)]
+    kw = dict(plant=PLANT, wind=WIND, seeds=list(range(6)), t_final=1.0)
+    r8 = simulate(c, engine="lanes", lanes=8, **kw)
+    rL = simulate(c, engine="lanes", lanes=L, **kw)
+    _same_bits(rL, r8)
+    _agree(r8, simulate(c, **kw))
+
+
+def test_diverging_lane_freezes_like_the_scalar_run():
+    # torques 0.05 and 0.2 N m tip the vehicle over (angle limit) at different steps; 0 hovers
+    c = [_falling(0.05), _falling(0.0), _falling(0.2)]
+    kw = dict(plant=PLANT, seeds=[0, 1, 2], t_final=3.0, log_every=10)
+    lane = simulate(c, engine="lanes", **kw)
+    scal = simulate(c, **kw)
+    assert list(scal.status) == [3, 1, 3]
+    t_expect = np.sqrt(np.pi * PLANT.inertia[0] / np.array([0.05, 0.2]))  # phi = tau t^2/2I
+    assert np.all(np.abs(scal.t_end[[0, 2]] - t_expect) < 2e-3)
+    _agree(lane, scal)
+    rows = lane.valid_rows(0)
+    q = lane.series("q")[0]
+    assert np.all(np.isfinite(q[:rows])) and np.all(np.isnan(q[rows:]))
+    assert abs(lane.last_state[0, 5]) < np.pi / 2  # the last finite state, kept
+
+
+BUILTINS = ["smc"] + (["ado", "none", "without_convergence", "adoa", "swing_damping"]
+                      if ALL else [])
+
+
+@pytest.mark.parametrize("name", BUILTINS)
+def test_every_builtin_agrees_with_scalar_path(name):
+    c = make_controller(name)
+    kw = _scenario3(t_final=0.6, seeds=[3, 4])
+    _agree(simulate(c, engine="lanes", **kw), simulate(c, **kw))
+
+
+def test_bad_engine_and_lanes_are_named():
+    c = make_controller("designed")
+    with pytest.raises(ValueError, match="engine='simd'.*valid values"):
+        simulate(c, t_final=0.01, engine="simd")
+    for bad in (0, 2.5, -1, True):
+        with pytest.raises(ValueError, match="lanes=.*valid range"):
+            simulate(c, t_final=0.01, engine="lanes", lanes=bad)
+
+
+# --- user controllers: in lanes when the transform maps them, else the scalar path, said once
+
+U = output_offsets()
+
+
+def _pd_law(t, s, ref, P, ds, aux):
+    ex = ref[0] - s[0]
+    ey = ref[1] - s[1]
+    ez = ref[2] - s[2]
+    aux[U.thrust] = 4.0 * ex - 3.0 * s[8]
+    aux[U.thrust + 1] = 4.0 * ey - 3.0 * s[9]
+    aux[U.thrust + 2] = 4.0 * ez - 3.0 * s[10] + 2.5 * 9.81
+    aux[U.torque] = 0.0
+    aux[U.torque + 1] = 0.0
+    aux[U.torque + 2] = 0.0
+
+
+def _sliced_law(t, s, ref, P, ds, aux):
+    e = ref[0:3] - s[0:3]
+    aux[U.thrust] = e[0]
+    aux[U.thrust + 1] = e[1]
+    aux[U.thrust + 2] = e[2] + 2.5 * 9.81
+    aux[U.torque] = 0.0
+    aux[U.torque + 1] = 0.0
+    aux[U.torque + 2] = 0.0
+
+
+def test_user_numba_controller_runs_in_lanes():
+    c = NumbaController(_pd_law, name="pd_lanes")
+    kw = dict(plant=PLANT, wind=WIND, seeds=[0, 1, 2], t_final=1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no fallback warning: it ran in lanes
+        lane = simulate(c, engine="lanes", **kw)
+    _agree(lane, simulate(c, **kw))
+
+
+def test_unmappable_user_controller_falls_back_with_one_warning():
+    c = NumbaController(_sliced_law, name="sliced")
+    kw = dict(plant=PLANT, seeds=[0, 1], t_final=0.2)
+    with pytest.warns(RuntimeWarning, match="'sliced' runs on the scalar path.*sliced"):
+        lane = simulate(c, engine="lanes", **kw)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # said once per controller, not per call
+        simulate(c, engine="lanes", **kw)
+    _same_bits(lane, simulate(c, **kw))  # it is the scalar path
+
+
+def test_transform_refuses_what_it_cannot_map():
+    with pytest.raises(NotLanifiable, match="sliced"):
+        lane_block(_sliced_law, ["s", "ref", "P", "ds", "aux"])
+
+
+def test_python_control_controller_takes_scalar_path():
+    ct = pytest.importorskip("control")
+
+    def upd(t, x, u, params):
+        return np.zeros(0)
+
+    def out(t, x, u, params):
+        return np.array([0.0, 0.0, PLANT.m_total * PLANT.g, 0.0, 0.0, 0.0])
+
+    sys = ct.NonlinearIOSystem(upd, out, inputs=28, outputs=6, states=0, name="hover_ios")
+    with pytest.warns(RuntimeWarning, match="python-control"):
+        r = simulate(sys, plant=PLANT, t_final=0.05, engine="lanes")
+    assert r.status[0] == 1
+
+
+def test_lane_kernel_is_vectorised():
+    """The block right-hand side of the designed controller has packed 256-bit (ymm) or
+    512-bit (zmm) arithmetic and no call in its lane loop: LLVM vectorised it."""
+    law = make_controller("designed").kernel
+    simulate(make_controller("designed"), plant=PLANT, t_final=0.01, engine="lanes")
+    adv = next(k for key, k in lanes._KERNELS.items() if key[0] is law and key[1] == 8)
+    rb = adv.rhs_block
+    asm = rb.inspect_asm(rb.signatures[0])
+    import re
+
+    packed = len(re.findall(r"\bv(?:add|sub|mul|div|fmadd\w*|sqrt)pd\s+[^\n]*[yz]mm", asm))
+    assert packed > 200, packed
