@@ -53,6 +53,9 @@ class Study:
     config : str or None
         A scenario TOML file (``quadload scenario --config``) used instead of the built-in
         ``scenario``; its controllers may be users' (``module:object``).
+    engine : {"scalar", "lanes"}
+        The simulator's engine (:func:`quadload.simulate.simulate`); "lanes" agrees with the
+        stored "scalar" numbers to about 1e-12.
     """
 
     scenario: int = 3
@@ -65,8 +68,12 @@ class Study:
     gains_spread: float = 0.2
     window: tuple | None = None
     config: str | None = None
+    engine: str = "scalar"
 
     def __post_init__(self):
+        if self.engine not in ("scalar", "lanes"):
+            raise ValueError(f"engine={self.engine!r} is not valid; valid values: "
+                             "['scalar', 'lanes']")
         if self.scenario not in (1, 2, 3):
             raise ValueError(f"scenario={self.scenario!r} is not valid; valid values: [1, 2, 3]")
         if int(self.runs) != self.runs or self.runs < 1:
@@ -93,6 +100,8 @@ class Study:
             d["window"] = [float(w) for w in d["window"]]
         if d["config"] is None:
             del d["config"]  # likewise for a built-in scenario
+        if d["engine"] == "scalar":
+            del d["engine"]  # and for the default engine
         return json.dumps(d, sort_keys=True)
 
     @property
@@ -158,7 +167,7 @@ def run_chunk(study: Study, indices) -> dict:
     res = simulate([s[2] for s in setups], plant=sc.plant, wind=sc.wind, reference=sc.reference,
                    t_final=tf, dt=sc.dt, seeds=[s[0] for s in setups],
                    mass_schedule=[s[1] for s in setups], log_every=max(1, int(round(tf / sc.dt))),
-                   window=win, thrust_model=sc.thrust_model)
+                   window=win, thrust_model=sc.thrust_model, engine=study.engine)
     return {"indices": np.array(idx), "metrics": res.metrics, "status": res.status,
             "t_end": res.t_end, "seeds": np.array([s[0] for s in setups]),
             "mass_scale": np.array([s[3] for s in setups]),
@@ -391,7 +400,8 @@ def montecarlo_cli(args, progress) -> dict:
     study = Study(scenario=args.scenario, controller=args.controller, runs=args.runs, vary=vary,
                   seed=args.seed, t_final=args.t_final,
                   window=tuple(args.window) if getattr(args, "window", None) else None,
-                  config=str(config) if config else None)
+                  config=str(config) if config else None,
+                  engine=getattr(args, "engine", "scalar"))
     sc = study_scenario(study)  # a scenario file is validated here, before any work
     if study.controller not in sc.controllers:
         raise ValueError(f"--controller={study.controller!r} is not in {study.scenario_label}; "

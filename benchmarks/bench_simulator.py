@@ -22,7 +22,11 @@ Sections:
 * vector maths (issue 17): ns per element of :mod:`quadload.vecmath`'s ``sin``, ``cos``,
   ``sincos``, ``asin``, ``atan2`` in compiled loops (with and without fastmath) against numpy's
   ufuncs and against a compiled loop calling numpy's function, on arrays of 8 (a lane block;
-  repeated inside the compiled loop) and of 1e6 elements.
+  repeated inside the compiled loop) and of 1e6 elements;
+* lanes (issue 17): the lane engine (``simulate(engine="lanes")``) on Scenario 3 with wind:
+  compile time, one block of 8 on one thread and a batch on both threads against the scalar
+  path, the 1024-run study, runs per second, and the block right-hand side's GFLOP/s (its
+  packed operations counted in its assembly) against one core's FMA-loop peak.
 
 Every ratio is measured in this run; nothing is compared with a stored number.
 """
@@ -372,6 +376,121 @@ def vecmath_throughput(sizes=(8, 1_000_000), work=4_000_000):
     return {"ns_per_element": out}
 
 
+def _fma_peak(seconds=0.5):
+    """GFLOP/s of one core on a loop of independent FMAs (LLVM vectorises it with the host's
+    widest vectors): the peak the lane kernel is compared with."""
+    import numba
+
+    @numba.njit(fastmath=True)
+    def loop(acc, b, c, n):
+        for _ in range(n):
+            for j in range(acc.shape[0]):
+                acc[j] = acc[j] * b + c
+        return acc
+
+    acc = np.ones(64)
+    loop(acc, 0.999, 1e-3, 10)
+    n = 1000
+    while True:
+        t0 = time.perf_counter()
+        loop(acc, 0.999, 1e-3, n)
+        dt = time.perf_counter() - t0
+        if dt > seconds:
+            return 2.0 * acc.shape[0] * n / dt / 1e9
+        n *= 4
+
+
+def _packed_flops(kernel):
+    """Floating-point operations per lane in the vectorised loop of a compiled block kernel,
+    counted from its assembly (packed add/sub/mul/div/sqrt/min/max 1, FMA 2, times the vector
+    width over 4 or 8 doubles, per lane of the vector)."""
+    import re
+
+    asm = kernel.inspect_asm(kernel.signatures[0])
+    flops = 0
+    for m in re.finditer(r"\bv(fn?m(?:add|sub)\w*|add|sub|mul|div|sqrt|min|max)pd\s+[^\n]*"
+                         r"([xyz])mm", asm):
+        flops += 2 if "m" in m.group(1) and ("add" in m.group(1) or "sub" in m.group(1)) and \
+            m.group(1).startswith(("fm", "fnm")) else 1
+    return flops
+
+
+def lanes_section(quick=False):
+    """The lane engine (issue 17) on Scenario 3 with wind: compile time, one block of 8 on one
+    thread, a batch on both threads, the 1024-run study, against the scalar path; runs per
+    second and GFLOP/s of the block right-hand side against the FMA peak of one core."""
+    import numba
+
+    from quadload import lanes
+    from quadload.scenarios import builtin_scenario
+
+    sc = builtin_scenario(3)
+    c = sc.controllers["designed"]
+    kw = dict(plant=sc.plant, wind=sc.wind, mass_schedule=sc.mass_schedule, dt=sc.dt,
+              log_every=100, window=sc.window)
+    tf = 10.0 if quick else 40.0
+    import llvmlite.binding as llvm
+
+    out = {"vector_width": "512-bit forced" if lanes.ZMM_ACTIVE else "LLVM's choice",
+           "zmm_requested": lanes.WIDE_VECTORS, "cpu": llvm.get_host_cpu_name(),
+           "avx512f": bool(llvm.get_host_cpu_features().get("avx512f", False))}
+    t0 = time.perf_counter()
+    simulate(c, seeds=list(range(8)), engine="lanes", **{**kw, "t_final": 0.01})
+    out["compile_s"] = time.perf_counter() - t0
+    simulate(c, seeds=list(range(8)), **{**kw, "t_final": 0.01})
+    n_threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        for eng in ("scalar", "lanes"):
+            t0 = time.perf_counter()
+            simulate(c, seeds=list(range(8)), engine=eng, **{**kw, "t_final": tf})
+            out[f"one_block_1_thread_{eng}_ms_per_run"] = (time.perf_counter() - t0) / 8 * 1e3
+    finally:
+        numba.set_num_threads(n_threads)
+    nb = 32 if quick else 128
+    for eng in ("scalar", "lanes"):
+        t0 = time.perf_counter()
+        simulate([c] * nb, seeds=list(range(nb)), engine=eng, **{**kw, "t_final": tf})
+        wall = time.perf_counter() - t0
+        out[f"batch_{nb}_{n_threads}_threads_{eng}_s"] = wall
+        out[f"batch_{eng}_ms_per_run_per_core"] = wall / nb * n_threads * 1e3
+        out[f"batch_{eng}_runs_per_s"] = nb / wall
+    if not quick:
+        t0 = time.perf_counter()
+        r = simulate([c] * 1024, seeds=list(range(1024)), engine="lanes", **kw)
+        out["study_1024_lanes_s"] = time.perf_counter() - t0
+        out["study_1024_finished"] = int((r.status == 1).sum())
+    # the block right-hand side alone: GFLOP/s against the core's FMA peak
+    adv = next(k for key, k in lanes._KERNELS.items() if key[0] is c.kernel)
+    rb = adv.rhs_block
+    L = lanes.DEFAULT_LANES
+    flops = _packed_flops(rb) * 4 / 4  # per 4-lane iteration of a ymm loop: ops x 4 / 4 lanes
+    out["rhs_block_flops_per_lane_eval"] = flops
+
+    @numba.njit
+    def calls(rb, n, a, b, c_, d, e, f, g, h, i):
+        for k in range(n):
+            rb(k * 1e-3, a, b, c_, d, e, f, g, h, i)
+
+    from quadload.dynamics import pack_plant
+
+    P = np.tile(c.pack(sc.plant)[:, None], (1, L)).ravel()
+    tr = np.tile(sc.reference.pack()[:, None], (1, L)).ravel()
+    pl = np.tile(pack_plant(sc.plant, 1)[:, None], (1, L)).ravel()
+    args = (np.zeros(27 * L), np.full(L, 1.5), np.zeros(8 * L), P, tr, pl, np.zeros(12 * L),
+            np.zeros(27 * L), np.zeros(c.outputs.size * L))
+    calls(rb, 10, *args)
+    n = 40000
+    t0 = time.perf_counter()
+    calls(rb, n, *args)
+    dt = time.perf_counter() - t0
+    out["rhs_block_ns_per_lane_eval"] = dt / (n * L) * 1e9
+    out["rhs_block_ms_per_40s_run"] = dt / (n * L) * 160000 * 1e3
+    out["rhs_block_gflops"] = flops * n * L / dt / 1e9
+    out["fma_peak_gflops_one_core"] = _fma_peak()
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter horizons and smaller batches")
@@ -379,7 +498,7 @@ def main(argv=None):
     ap.add_argument("--sizes", type=int, nargs="+", default=None)
     ap.add_argument("--sections", nargs="+",
                     default=["open_loop", "closed_loop", "user", "batch", "cold_start",
-                             "report", "vecmath"])
+                             "report", "vecmath", "lanes"])
     ap.add_argument("--json", default=None, help="write the figures to this JSON file")
     a = ap.parse_args(argv)
     tf = 10.0 if a.quick else 40.0
@@ -406,6 +525,9 @@ def main(argv=None):
     if "vecmath" in a.sections:
         res["vecmath"] = vecmath_throughput(work=1_000_000 if a.quick else 4_000_000)
         print(json.dumps({"vecmath": res["vecmath"]}, indent=1), flush=True)
+    if "lanes" in a.sections:
+        res["lanes"] = lanes_section(quick=a.quick)
+        print(json.dumps({"lanes": res["lanes"]}, indent=1), flush=True)
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(res, fh, indent=1)

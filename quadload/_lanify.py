@@ -469,7 +469,7 @@ def _share_maths(body, lane_arrays, glb):
         if f in ("sin", "cos"):
             pairs.setdefault(key, {})[f] = name
     first = {}
-    for key, d in pairs.items():
+    for d in pairs.values():
         if "sin" in d and "cos" in d:
             first[d["sin"]] = (d["sin"], d["cos"])
             first[d["cos"]] = (d["sin"], d["cos"])

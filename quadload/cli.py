@@ -726,6 +726,9 @@ def build_parser() -> argparse.ArgumentParser:
                     metavar=("T0", "T1"),
                     help="metric window [s] (default: the scenario's, 10 40)")
     mc.add_argument("--chunk", type=_positive_int("chunk"), default=64, help="runs per task")
+    mc.add_argument("--engine", choices=["scalar", "lanes"], default="scalar",
+                    help="simulator engine: scalar (default; the stored numbers) or lanes "
+                         "(blocks of runs in SIMD lanes, agreeing to about 1e-12)")
     mc.add_argument("--seed", type=_nonneg_int("seed"), default=1, help="base seed")
     mc.add_argument("--t-final", type=_positive_float("t_final"), default=None,
                     help="shorten each run [s]")

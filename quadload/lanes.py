@@ -20,11 +20,13 @@ block of a group is padded with copies of its first run (same parameters, same n
 results are discarded, so every run takes the same code path and its numbers do not depend on
 the batch, its position in a block, the block size or the thread count.
 
-Vector width: numba compiles for the host CPU (``NUMBA_CPU_NAME``/``NUMBA_CPU_FEATURES``); on a
-CPU with AVX-512, LLVM still prefers 256-bit vectors unless told otherwise: set
-``QUADLOAD_LANES_ZMM=1`` (before import) to ask for 512-bit vectors (``prefer-vector-width=512``
-is passed by numba's ``NUMBA_OPT`` pipeline only through the CPU features, so the switch adds
-``+prefer-256-bit`` off). Without AVX-512 the switch changes nothing.
+Vector width: numba compiles for the host CPU, and LLVM's cost model picks the vector width
+(256-bit ymm on AVX2 machines; on AVX-512 machines it usually still prefers 256 bits). Set
+``QUADLOAD_LANES_ZMM=1`` (before the first lane kernel compiles) to force 8-double (512-bit)
+vectors in the vectorised loops (LLVM's ``-force-vector-width=8``, process-wide): it takes effect
+only when the CPU has AVX-512F (``ZMM_ACTIVE``); elsewhere it is ignored, with no change to the
+code or the numbers. Measured here only on a CPU without AVX-512 (AMD Zen 1), where it is
+ignored.
 """
 
 from __future__ import annotations
@@ -45,6 +47,22 @@ __all__ = ["lane_kernels", "advance_group", "simulate_group", "plan_for", "NotLa
 
 DEFAULT_LANES = 8
 WIDE_VECTORS = os.environ.get("QUADLOAD_LANES_ZMM", "") not in ("", "0")
+
+
+def _wide_vectors() -> bool:
+    """Apply ``QUADLOAD_LANES_ZMM`` when the CPU has AVX-512F; False otherwise."""
+    if not WIDE_VECTORS or not HAVE_NUMBA:
+        return False
+    import llvmlite.binding as llvm
+
+    if not llvm.get_host_cpu_features().get("avx512f", False):
+        return False
+    llvm.set_option("quadload", "-force-vector-width=8")
+    return True
+
+
+#: 512-bit vectors in use (``QUADLOAD_LANES_ZMM=1`` on a CPU with AVX-512F).
+ZMM_ACTIVE = _wide_vectors()
 #: Compile a block group's mode codes into its kernel as constants (one kernel per set of
 #: codes: faster code, a compile per set) or read them from lane 0 (one kernel per law).
 SPECIALISE = os.environ.get("QUADLOAD_LANES_SPECIALISE", "1") not in ("", "0")

@@ -52,7 +52,7 @@ def _agree(r_lane, r_scalar):
     assert np.array_equal(r_lane.t_end, r_scalar.t_end)  # the same step, exactly
     _close(r_lane.logs, r_scalar.logs)
     _close(r_lane.last_state, r_scalar.last_state)
-    for name, sl in METRICS.items():
+    for sl in METRICS.values():
         _close(r_lane.metrics[:, sl], r_scalar.metrics[:, sl])
 
 
@@ -248,3 +248,17 @@ def test_lane_kernel_is_vectorised():
 
     packed = len(re.findall(r"\bv(?:add|sub|mul|div|fmadd\w*|sqrt)pd\s+[^\n]*[yz]mm", asm))
     assert packed > 200, packed
+
+
+def test_montecarlo_engine_lanes_agrees_with_scalar():
+    from analysis.montecarlo import Study, run_chunk
+
+    kw = dict(scenario=3, controller="designed", runs=3, vary=("wind", "mass"), t_final=0.6,
+              window=(0.1, 0.6))
+    lane = run_chunk(Study(engine="lanes", **kw), [0, 1, 2])
+    scal = run_chunk(Study(**kw), [0, 1, 2])
+    assert np.array_equal(lane["status"], scal["status"])
+    _close(lane["metrics"], scal["metrics"])
+    assert Study(**kw).key() == Study(engine="scalar", **kw).key()  # old keys unchanged
+    with pytest.raises(ValueError, match="engine='gpu'.*valid values"):
+        Study(engine="gpu", **kw)
