@@ -92,7 +92,8 @@ def advance_lanes(S, WX, P, TRAJ, PL, SCHED_T, SCHED_M, NOISE, Ad, Ld, C, ymean,
 
     Arrays are block-major with the lane last. The right-hand side's arrays are flat per
     block, ``S[block, i * L + l]`` (C order of ``(n, L)``; so are ``P``, ``TRAJ``, ``PL``);
-    ``WX[block, j, l]``, ``NOISE[block, step, j, l]``, ``LAST[block, i, l]``,
+    ``WX[block, j, l]``, ``NOISE[block, l, step, j]`` (each run's draws as drawn),
+    ``LAST[block, i, l]``,
     ``METRICS[block, m, l]``, ``LOGS[block, l, row, channel]``, ``STATUS[block, l]``.
     """
     for b in prange(S.shape[0]):
@@ -125,6 +126,7 @@ def advance_block(s, x, Pb, tb, pb, sched_t, sched_m, noise, Ad, Ld, C, ymean, c
     FW = np.zeros(_NF * L)
     GUST = np.zeros((_NG, L))
     XN = np.empty((nx, L))
+    NZ = np.empty((nx, L))
     ML = np.empty(L)
     ALIVE = np.empty(L)
     BAD = np.empty(L)
@@ -225,7 +227,10 @@ def advance_block(s, x, Pb, tb, pb, sched_t, sched_m, noise, Ad, Ld, C, ymean, c
         for i in range(n):
             for l in range(L):
                 s[i * L + l] = TMP[i * L + l] if ALIVE[l] > 0.5 else s[i * L + l]
-        _wind_lanes(Ad, Ld, x, noise[k - k0], XN)
+        for j in range(nx):  # this step's draws, lane last
+            for l in range(L):
+                NZ[j, l] = noise[l, k - k0, j]
+        _wind_lanes(Ad, Ld, x, NZ, XN)
         if n_alive == 0:
             break
 
@@ -471,17 +476,18 @@ def _advance_blocks(adv, L, S, WX, P, traj, plant_p, sched_t, sched_m, streams, 
             angle_limit, n_aux, sat_index)
     # compile (no step taken) before any noise is drawn: a law that fails to compile in
     # lanes leaves the runs' random streams untouched for the scalar path
-    adv(BS, BWX, BP, BT, BPL, BST, BSM, np.zeros((nb, 1, nx, L)), *args, 0, 0, n_total, *tail)
+    adv(BS, BWX, BP, BT, BPL, BST, BSM, np.zeros((nb, L, 1, nx)), *args, 0, 0, n_total, *tail)
     k0 = 0
     while k0 <= n_total and np.any(STATUS[real] == 0):
         steps = min(chunk, n_total - k0 + 1)
-        NOISE = np.zeros((nb, steps, nx, L))
+        NOISE = np.zeros((nb, L, steps, nx))
         if streams is not None:
-            # each run draws its own noise once; a padding lane reads a copy of its run's
+            # each run draws its own noise once (a contiguous copy: the kernel transposes a
+            # step at a time); a padding lane reads a copy of its run's
             for j in range(G):
-                NOISE[j // L, :, :, j % L] = streams[j].noise(steps)
+                NOISE[j // L, j % L] = streams[j].noise(steps)
             for l in range(G - (nb - 1) * L, L):
-                NOISE[nb - 1, :, :, l] = NOISE[nb - 1, :, :, 0]
+                NOISE[nb - 1, l] = NOISE[nb - 1, 0]
         adv(BS, BWX, BP, BT, BPL, BST, BSM, NOISE, *args, k0, steps, n_total, *tail)
         k0 += steps
         if progress is not None:
