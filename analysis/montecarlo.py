@@ -66,6 +66,9 @@ class Study:
     m_l_range, l_range, w20_range : (float, float)
         Ranges of the ``payload`` [kg], ``cable`` [m] and ``w20`` [m/s] draws. Defaults: the
         issue's (0.2, 2.5) kg, (0.5, 2.0) m, (5, 15) m/s.
+    engine : {"scalar", "lanes"}
+        The simulator's engine (:func:`quadload.simulate.simulate`); "lanes" agrees with the
+        stored "scalar" numbers to about 1e-12.
     """
 
     scenario: int = 3
@@ -81,8 +84,12 @@ class Study:
     m_l_range: tuple = (0.2, 2.5)
     l_range: tuple = (0.5, 2.0)
     w20_range: tuple = (5.0, 15.0)
+    engine: str = "scalar"
 
     def __post_init__(self):
+        if self.engine not in ("scalar", "lanes"):
+            raise ValueError(f"engine={self.engine!r} is not valid; valid values: "
+                             "['scalar', 'lanes']")
         for name, lo_ok in (("m_l_range", 0.0), ("l_range", 0.0), ("w20_range", 0.0)):
             v = getattr(self, name)
             try:
@@ -124,6 +131,8 @@ class Study:
                 d[name] = [float(x) for x in d[name]]
             else:
                 del d[name]  # a study that does not draw it has the key it always had
+        if d["engine"] == "scalar":
+            del d["engine"]  # and for the default engine
         return json.dumps(d, sort_keys=True)
 
     @property
@@ -256,7 +265,7 @@ def run_chunk(study: Study, indices) -> dict:
                        seeds=[setups[k][0] for k in ks],
                        mass_schedule=[setups[k][1] for k in ks],
                        log_every=max(1, int(round(tf / sc.dt))), window=win,
-                       thrust_model=sc.thrust_model)
+                       thrust_model=sc.thrust_model, engine=study.engine)
         out["metrics"][ks] = res.metrics
         out["status"][ks] = res.status
         out["t_end"][ks] = res.t_end
@@ -528,7 +537,8 @@ def montecarlo_cli(args, progress) -> dict:
     study = Study(scenario=args.scenario, controller=args.controller, runs=args.runs, vary=vary,
                   seed=args.seed, t_final=args.t_final,
                   window=tuple(args.window) if getattr(args, "window", None) else None,
-                  config=str(config) if config else None, **ranges)
+                  config=str(config) if config else None,
+                  engine=getattr(args, "engine", "scalar"), **ranges)
     sc = study_scenario(study)  # a scenario file is validated here, before any work
     study_controller(study, sc)  # a scenario's or a registered one, checked before any work
     if args.t_final is not None or study.window is not None:

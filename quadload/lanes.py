@@ -1,0 +1,539 @@
+"""The lane engine: blocks of L runs of one controller advanced together as structure of arrays.
+
+Each state variable of a block is an array of L (``S[n_state, L]``), every loop over lanes is
+innermost, and the closed-loop right-hand side is the scalar path's own :func:`_rhs
+<quadload.simulate._rhs>` (with the controller's law, the reference and the plant) turned into a
+lane kernel by :func:`quadload._lanify.lanify` -- one source for each equation. The lane loop
+``for l in range(L): rhs_lane(..., l)`` is straight-line code LLVM can vectorise when the maths
+is branch-free (:mod:`quadload._lanemath`).
+
+Semantics are the scalar path's (:func:`quadload.simulate._advance`): RK4 with wind force and
+payload mass held over a step, metrics and logs of the stage-1 quantities, a run that diverges
+(status 2: non-finite state, 3: angle limit) stops at ``t + dt`` with its last finite state. In a
+block a diverged lane is *frozen* by a mask: its state stops changing and it no longer
+contributes to metrics or logs, while the other lanes go on; the block stops when no lane is
+running.
+
+Runs are grouped into blocks of one controller kernel and one set of mode codes (the packed
+slots a law reads through ``int()``, e.g. the observer and mass law of the paper's law); the last
+block of a group is padded with copies of its first run (same parameters, same noise), whose
+results are discarded, so every run takes the same code path and its numbers do not depend on
+the batch, its position in a block, the block size or the thread count.
+
+Vector width: numba compiles for the host CPU, and LLVM's cost model picks the vector width
+(256-bit ymm on AVX2 machines; on AVX-512 machines it usually still prefers 256 bits). Set
+``QUADLOAD_LANES_ZMM=1`` (before the first lane kernel compiles) to force 8-double (512-bit)
+vectors in the vectorised loops (LLVM's ``-force-vector-width=8``, process-wide): it takes effect
+only when the CPU has AVX-512F (``ZMM_ACTIVE``); elsewhere it is ignored, with no change to the
+code or the numbers. Measured here only on a CPU without AVX-512 (AMD Zen 1), where it is
+ignored.
+"""
+
+from __future__ import annotations
+
+import os
+import types
+import warnings
+
+import numpy as np
+
+from ._jit import HAVE_NUMBA, numba, prange
+from ._lanify import DEFAULT_FASTMATH, NotLanifiable, lane_block, uniform_plan
+from .dynamics import N_PLANT_STATES, STATE_LAYOUT
+from .trajectory import REF_LAYOUT, REF_SIZE
+
+__all__ = ["lane_kernels", "advance_group", "simulate_group", "plan_for", "NotLanifiable",
+           "DEFAULT_LANES", "advance_lanes", "advance_block"]
+
+DEFAULT_LANES = 8
+WIDE_VECTORS = os.environ.get("QUADLOAD_LANES_ZMM", "") not in ("", "0")
+
+
+def _wide_vectors() -> bool:
+    """Apply ``QUADLOAD_LANES_ZMM`` when the CPU has AVX-512F; False otherwise."""
+    if not WIDE_VECTORS or not HAVE_NUMBA:
+        return False
+    import llvmlite.binding as llvm
+
+    if not llvm.get_host_cpu_features().get("avx512f", False):
+        return False
+    llvm.set_option("quadload", "-force-vector-width=8")
+    return True
+
+
+#: 512-bit vectors in use (``QUADLOAD_LANES_ZMM=1`` on a CPU with AVX-512F).
+ZMM_ACTIVE = _wide_vectors()
+#: Compile a block group's mode codes into its kernel as constants (one kernel per set of
+#: codes: faster code, a compile per set) or read them from lane 0 (one kernel per law).
+SPECIALISE = os.environ.get("QUADLOAD_LANES_SPECIALISE", "1") not in ("", "0")
+
+_S = STATE_LAYOUT.at
+_R = REF_LAYOUT.at
+_NPS = N_PLANT_STATES
+
+# names the template reads (rebound per controller); set below from quadload.simulate
+RHS_BLOCK = None
+_advance_block = None
+_LANES = DEFAULT_LANES  # rebound per compiled kernel (its block width)
+drag_force = None
+_psi_error = None
+_NF = 8
+_NG = 6
+_M = None
+_U = None
+_G = None
+
+
+def advance_lanes(S, WX, P, TRAJ, PL, SCHED_T, SCHED_M, NOISE, Ad, Ld, C, ymean, cdir, sdir,
+                  lam_xi, lam_eta, lam_sig, signed, k0, nsteps, n_total, dt, log_every, LOGS,
+                  STATUS, T_END, LAST, METRICS, win0, win1, angle_limit, n_aux, sat_index):
+    """Advance every block by up to ``nsteps`` steps from step ``k0`` (the lane form of
+    :func:`quadload.simulate._advance`), blocks over threads.
+
+    Arrays are block-major with the lane last. The right-hand side's arrays are flat per
+    block, ``S[block, i * L + l]`` (C order of ``(n, L)``; so are ``P``, ``TRAJ``, ``PL``);
+    ``WX[block, j, l]``, ``NOISE[block, l, step, j]`` (each run's draws as drawn),
+    ``LAST[block, i, l]``,
+    ``METRICS[block, m, l]``, ``LOGS[block, l, row, channel]``, ``STATUS[block, l]``.
+    """
+    for b in prange(S.shape[0]):
+        _advance_block(S[b], WX[b], P[b], TRAJ[b], PL[b], SCHED_T[b], SCHED_M[b], NOISE[b], Ad,
+                       Ld, C, ymean, cdir, sdir, lam_xi, lam_eta, lam_sig, signed, k0, nsteps,
+                       n_total, dt, log_every, LOGS[b], STATUS[b], T_END[b], LAST[b],
+                       METRICS[b], win0, win1, angle_limit, n_aux, sat_index)
+
+
+def advance_block(s, x, Pb, tb, pb, sched_t, sched_m, noise, Ad, Ld, C, ymean, cdir, sdir,
+                  lam_xi, lam_eta, lam_sig, signed, k0, nsteps, n_total, dt, log_every, logs,
+                  st, t_end, last, mb, win0, win1, angle_limit, n_aux, sat_index):
+    """One block (``s[i * L + l]``) through up to ``nsteps`` steps; see :func:`advance_lanes`.
+    """
+    L = _LANES  # a compile-time constant: the short lane loops unroll and vectorise
+    n = s.shape[0] // L
+    nx = x.shape[0]
+    ns = sched_t.shape[0]
+    n_alive = 0
+    for l in range(L):
+        if st[l] == 0:
+            n_alive += 1
+    if n_alive == 0:
+        return
+    # flat (n * L) buffers, each one distinct: the block right-hand side takes them noalias
+    REF = np.empty((2, REF_SIZE * L))
+    K = np.zeros((4, n * L))
+    TMP = np.empty(n * L)
+    AUX = np.zeros((2, n_aux * L))
+    FW = np.zeros(_NF * L)
+    GUST = np.zeros((_NG, L))
+    XN = np.empty((nx, L))
+    NZ = np.empty((nx, L))
+    ML = np.empty(L)
+    ALIVE = np.empty(L)
+    BAD = np.empty(L)
+    for l in range(L):
+        ALIVE[l] = 1.0 if st[l] == 0 else 0.0
+    for k in range(k0, min(k0 + nsteps, n_total + 1)):
+        t = k * dt
+        final = k == n_total
+        for l in range(L):
+            ML[l] = sched_m[0, l]
+        for j in range(1, ns):
+            for l in range(L):
+                ML[l] = sched_m[j, l] if t >= sched_t[j, l] else ML[l]
+        for i in range(_NG):
+            for l in range(L):
+                GUST[i, l] = ymean[i]
+            for j in range(nx):
+                cij = C[i, j]
+                for l in range(L):
+                    GUST[i, l] += cij * x[j, l]
+        for l in range(L):
+            u = GUST[_G.V_x, l]
+            v = GUST[_G.V_y, l]
+            GUST[_G.V_x, l] = cdir * u - sdir * v
+            GUST[_G.V_y, l] = sdir * u + cdir * v
+        for l in range(L):
+            f0, f1, f2, f3, f4, f5, f6, f7 = drag_force(
+                GUST[_G.V_x, l], GUST[_G.V_y, l], GUST[_G.V_z, l], GUST[_G.p, l],
+                GUST[_G.q, l], GUST[_G.r, l], lam_xi, lam_eta, lam_sig, signed)
+            FW[0 * L + l] = f0
+            FW[1 * L + l] = f1
+            FW[2 * L + l] = f2
+            FW[3 * L + l] = f3
+            FW[4 * L + l] = f4
+            FW[5 * L + l] = f5
+            FW[6 * L + l] = f6
+            FW[7 * L + l] = f7
+        ref1 = REF[0]
+        aux1 = AUX[0]
+        # classical RK4: one right-hand side, four stages (at the final step only the first,
+        # the state's own evaluation, for its log row)
+        for stage in range(4):
+            h = 0.0 if stage == 0 else (dt if stage == 3 else 0.5 * dt)
+            kk = K[stage]
+            if stage == 0:
+                RHS_BLOCK(t, s, ML, FW, Pb, tb, pb, ref1, kk, aux1)
+            else:
+                RHS_BLOCK(t + h, TMP, ML, FW, Pb, tb, pb, REF[1], kk, AUX[1])
+            if final:
+                break
+            if stage < 3:
+                hn = dt if stage == 2 else 0.5 * dt
+                for i in range(n * L):
+                    TMP[i] = s[i] + hn * kk[i]
+        if k % log_every == 0:
+            _log_rows(logs, k // log_every, s, aux1, ML, FW, GUST, ref1, ALIVE)
+        if final:  # final state: logged; the running lanes finish
+            for l in range(L):
+                if ALIVE[l] > 0.5:
+                    st[l] = 1
+                    t_end[l] = t
+                    for i in range(n):
+                        last[i, l] = s[i * L + l]
+            break
+        c6 = dt / 6.0
+        k1 = K[0]
+        k2 = K[1]
+        k3 = K[2]
+        k4 = K[3]
+        for i in range(n * L):
+            TMP[i] = s[i] + c6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        in_win = 1.0 if (t >= win0 and t <= win1) else 0.0
+        _metrics_lanes(mb, s, ref1, aux1, ALIVE, in_win, sat_index)
+        # divergence per lane: non-finite (status 2) before the angle limit (status 3)
+        for l in range(L):
+            BAD[l] = 0.0
+        for i in range(n):
+            for l in range(L):
+                v = TMP[i * L + l]
+                BAD[l] = 2.0 if not (v - v == 0.0) else BAD[l]
+        for l in range(L):
+            over = (abs(TMP[_S.alpha * L + l]) >= angle_limit
+                    or abs(TMP[_S.beta * L + l]) >= angle_limit
+                    or abs(TMP[_S.phi * L + l]) >= angle_limit
+                    or abs(TMP[_S.theta * L + l]) >= angle_limit)
+            BAD[l] = 3.0 if (BAD[l] == 0.0 and over) else BAD[l]
+        n_alive = 0
+        for l in range(L):
+            if ALIVE[l] > 0.5 and BAD[l] != 0.0:
+                st[l] = int(BAD[l])
+                t_end[l] = t + dt
+                for i in range(n):
+                    last[i, l] = s[i * L + l]
+                ALIVE[l] = 0.0
+            if ALIVE[l] > 0.5:
+                n_alive += 1
+        # a frozen lane keeps its last finite state
+        for i in range(n):
+            for l in range(L):
+                s[i * L + l] = TMP[i * L + l] if ALIVE[l] > 0.5 else s[i * L + l]
+        for j in range(nx):  # this step's draws, lane last
+            for l in range(L):
+                NZ[j, l] = noise[l, k - k0, j]
+        _wind_lanes(Ad, Ld, x, NZ, XN)
+        if n_alive == 0:
+            break
+
+
+def _log_rows(logs, row, s, aux, ML, FW, GUST, ref, ALIVE):
+    """One log row per running lane, in the scalar path's layout (``log_layout``)."""
+    L = _LANES
+    n = s.shape[0] // L
+    n_aux = aux.shape[0] // L
+    for l in range(L):
+        if ALIVE[l] > 0.5:
+            r = logs[l, row]
+            for i in range(_NPS):
+                r[i] = s[i * L + l]
+            for i in range(n_aux):
+                r[_NPS + i] = aux[i * L + l]
+            o = _NPS + n_aux
+            r[o] = ML[l]
+            for i in range(_NF):
+                r[o + 1 + i] = FW[i * L + l]
+            o += 1 + _NF
+            for i in range(GUST.shape[0]):
+                r[o + i] = GUST[i, l]
+            o += GUST.shape[0]
+            for i in range(REF_SIZE):
+                r[o + i] = ref[i * L + l]
+            o2 = o + REF_SIZE
+            for i in range(n - _NPS):
+                r[o2 + i] = s[(_NPS + i) * L + l]
+
+
+def _metrics_lanes(m, s, ref, aux, ALIVE, in_win, sat_index):
+    """The window metrics of :func:`quadload.simulate._advance`, per lane, masked."""
+    L = _LANES
+    for l in range(L):
+        a = ALIVE[l] > 0.5
+        w = a and in_win > 0.5
+        ex = abs(ref[_R.xi_d * L + l] - s[_S.x * L + l])
+        ey = abs(ref[(_R.xi_d + 1) * L + l] - s[_S.y * L + l])
+        ez = abs(ref[(_R.xi_d + 2) * L + l] - s[_S.z * L + l])
+        ep = abs(_psi_error(ref[_R.psi_d * L + l], s[_S.psi * L + l]))
+        sw_a = abs(s[_S.alpha * L + l])
+        sw_b = abs(s[_S.beta * L + l])
+        o = _M.max_abs_error_all
+        m[o, l] = max(m[o, l], ex) if a else m[o, l]
+        m[o + 1, l] = max(m[o + 1, l], ey) if a else m[o + 1, l]
+        m[o + 2, l] = max(m[o + 2, l], ez) if a else m[o + 2, l]
+        m[o + 3, l] = max(m[o + 3, l], ep) if a else m[o + 3, l]
+        o = _M.max_swing_all
+        m[o, l] = max(m[o, l], sw_a) if a else m[o, l]
+        m[o + 1, l] = max(m[o + 1, l], sw_b) if a else m[o + 1, l]
+        if sat_index >= 0:
+            o = _M.saturated_steps
+            m[o, l] = m[o, l] + aux[sat_index * L + l] if a else m[o, l]
+            m[o + 1, l] = m[o + 1, l] + aux[(sat_index + 1) * L + l] if a else m[o + 1, l]
+        o = _M.max_abs_error
+        m[o, l] = max(m[o, l], ex) if w else m[o, l]
+        m[o + 1, l] = max(m[o + 1, l], ey) if w else m[o + 1, l]
+        m[o + 2, l] = max(m[o + 2, l], ez) if w else m[o + 2, l]
+        m[o + 3, l] = max(m[o + 3, l], ep) if w else m[o + 3, l]
+        o = _M.sum_sq_error
+        m[o, l] = m[o, l] + ex * ex if w else m[o, l]
+        m[o + 1, l] = m[o + 1, l] + ey * ey if w else m[o + 1, l]
+        m[o + 2, l] = m[o + 2, l] + ez * ez if w else m[o + 2, l]
+        m[o + 3, l] = m[o + 3, l] + ep * ep if w else m[o + 3, l]
+        o = _M.n_window
+        m[o, l] = m[o, l] + 1.0 if w else m[o, l]
+        o = _M.max_swing
+        m[o, l] = max(m[o, l], sw_a) if w else m[o, l]
+        m[o + 1, l] = max(m[o + 1, l], sw_b) if w else m[o + 1, l]
+        u0 = aux[_U.thrust * L + l]
+        u1 = aux[(_U.thrust + 1) * L + l]
+        u2 = aux[(_U.thrust + 2) * L + l]
+        t0 = aux[_U.torque * L + l]
+        t1 = aux[(_U.torque + 1) * L + l]
+        t2 = aux[(_U.torque + 2) * L + l]
+        th2 = u0 * u0 + u1 * u1 + u2 * u2
+        tq2 = t0 * t0 + t1 * t1 + t2 * t2
+        o = _M.sum_sq_thrust
+        m[o, l] = m[o, l] + th2 if w else m[o, l]
+        o = _M.max_thrust
+        m[o, l] = max(m[o, l], np.sqrt(th2)) if w else m[o, l]
+        o = _M.sum_sq_torque
+        m[o, l] = m[o, l] + tq2 if w else m[o, l]
+        o = _M.max_torque
+        m[o, l] = max(m[o, l], np.sqrt(tq2)) if w else m[o, l]
+
+
+def _wind_lanes(Ad, Ld, x, nz, xn):
+    """``x <- Ad x + Ld n`` per lane (:func:`quadload.wind.wind_step`, same summation order)."""
+    nx = x.shape[0]
+    L = _LANES
+    for i in range(nx):
+        for l in range(L):
+            xn[i, l] = 0.0
+        for j in range(nx):
+            a = Ad[i, j]
+            d = Ld[i, j]
+            for l in range(L):
+                xn[i, l] += a * x[j, l] + d * nz[j, l]
+    for i in range(nx):
+        for l in range(L):
+            x[i, l] = xn[i, l]
+
+
+_KERNELS = {}
+
+
+def _compile(fn, g, name, parallel=False, inline=False, fastmath=DEFAULT_FASTMATH):
+    code = fn.__code__.replace(co_name=name, co_qualname=name)
+    f = types.FunctionType(code, g, name)
+    f.__qualname__ = name
+    if not HAVE_NUMBA:  # pragma: no cover
+        return f
+    return numba.njit(parallel=parallel, error_model="numpy", fastmath=set(fastmath),
+                      inline="always" if inline else "never")(f)
+
+
+_RHS_LANE_ARRAYS = ["s", "fw", "P", "traj", "plant_p", "ref", "ds", "aux"]
+_RHS_PARAM_ARRAYS = ("P", "traj", "plant_p")  # per-run parameters (the rest is state)
+_PLANS = {}
+
+
+def plan_for(law):
+    """The slots of the right-hand side's parameter arrays that decide its branches for
+    controller kernel ``law`` (:func:`quadload._lanify.uniform_plan`): runs agreeing on them
+    share a block and a kernel compiled for their values."""
+    if law not in _PLANS:
+        from . import simulate as sim
+
+        _PLANS[law] = uniform_plan(sim._rhs, _RHS_PARAM_ARRAYS,
+                                   bindings={sim._rhs.py_func: {"LAW": law}})
+    return _PLANS[law]
+
+
+def lane_kernels(law, lanes=DEFAULT_LANES, uniform=None, fastmath=DEFAULT_FASTMATH,
+                 math_ns=None):
+    """The compiled lane ``advance`` for controller kernel ``law``, block width ``lanes`` and
+    the mode codes ``uniform`` (``{(array, slot): value}``), once per process.
+
+    Raises :class:`NotLanifiable` when the law (or a kernel it calls) cannot be mapped onto
+    lanes; the message says why.
+    """
+    uniform = dict(uniform or {})
+    key = (law, int(lanes), tuple(sorted(uniform.items())), frozenset(fastmath), math_ns)
+    if key in _KERNELS:
+        return _KERNELS[key]
+    from . import simulate as sim
+
+    rhs_block = lane_block(sim._rhs, _RHS_LANE_ARRAYS, ["m_l"], lanes=lanes, uniform=uniform,
+                           fastmath=fastmath, bindings={sim._rhs.py_func: {"LAW": law}},
+                           math_ns=math_ns)
+    g = dict(globals())
+    g.update(RHS_BLOCK=rhs_block, drag_force=sim.drag_force, _psi_error=sim._psi_error,
+             _LANES=int(lanes),
+             _M=sim._M, _U=sim._U, _G=sim._G, _NF=sim._NF, _NG=sim._NG)
+    tag = f"{len(_KERNELS) + 1}"
+    for helper in ("_log_rows", "_metrics_lanes", "_wind_lanes"):
+        g[helper] = _compile(globals()[helper], g, f"{helper}__k{tag}", inline=True,
+                             fastmath=fastmath)
+    g["_advance_block"] = _compile(advance_block, g, f"advance_block__k{tag}",
+                                   fastmath=fastmath)
+    adv = _compile(advance_lanes, g, f"advance_lanes__k{tag}", parallel=True, fastmath=fastmath)
+    adv.rhs_block = rhs_block
+    adv.block = g["_advance_block"]
+    _KERNELS[key] = adv
+    return adv
+
+
+def advance_group(law, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams, wind_args,
+                  n_total, dt, log_every, n_log, width, window, angle_limit, n_aux, sat_index,
+                  chunk, progress=None, fastmath=DEFAULT_FASTMATH):
+    """Run one group of the simulator (runs of one controller kernel ``law``) on the lanes.
+
+    ``S`` (runs, n), ``WX`` (runs, nx), ``P``, ``traj``, ``plant_p``, ``sched_t``, ``sched_m``
+    are the scalar path's per-run arrays; ``streams`` the runs' :class:`WindStream` (or None);
+    ``wind_args`` = (Ad, Ld, C, ymean, cos dir, sin dir, lam_xi, lam_eta, lam_sigma, signed).
+    Runs sharing the mode codes of :func:`plan_for` go into blocks of ``lanes`` (the last one
+    padded). Returns ``(status, t_end, last_state, metrics, logs)`` per run, as the scalar
+    path fills them.
+    """
+    G, n = S.shape
+    plan = plan_for(law)
+    per_run = {"P": P, "traj": traj, "plant_p": plant_p}
+    # a slot past a run's packed vector (the open loop's is short) is in code its kind folds
+    # away: 0
+    keys = [tuple(float(per_run[a][j, sl]) if sl < per_run[a].shape[1] else 0.0
+                  for a, sl in plan) for j in range(G)]
+    from .simulate import N_METRICS
+
+    status = np.zeros(G, dtype=np.int64)
+    t_end = np.full(G, np.nan)
+    last = np.zeros((G, n))
+    metrics = np.zeros((G, N_METRICS))
+    logs = np.full((G, n_log, width), np.nan)
+    groups = {}
+    for j, kk in enumerate(keys):
+        groups.setdefault(kk, []).append(j)
+    for kk, runs in groups.items():
+        consts = dict(zip(plan, kk if SPECIALISE else [None] * len(plan)))
+        adv = lane_kernels(law, lanes, consts, fastmath=fastmath)
+        runs = np.asarray(runs)
+        sub = _advance_blocks(adv, int(lanes), S[runs], WX[runs], P[runs], traj[runs],
+                              plant_p[runs], sched_t[runs], sched_m[runs],
+                              None if streams is None else [streams[j] for j in runs],
+                              wind_args, n_total, dt, log_every, n_log, width, window,
+                              angle_limit, n_aux, sat_index, chunk,
+                              progress if len(groups) == 1 else None)
+        status[runs], t_end[runs], last[runs], metrics[runs], logs[runs] = sub
+    if progress is not None and len(groups) > 1:
+        progress(n_total, n_total)
+    return status, t_end, last, metrics, logs
+
+
+def _advance_blocks(adv, L, S, WX, P, traj, plant_p, sched_t, sched_m, streams, wind_args,
+                    n_total, dt, log_every, n_log, width, window, angle_limit, n_aux, sat_index,
+                    chunk, progress):
+    G, n = S.shape
+    nx = WX.shape[1]
+    nb = -(-G // L)
+    # block-major, lane last; the last block padded with copies of its first run
+    idx = np.arange(nb * L).reshape(nb, L)
+    real = idx < G
+    idx = np.where(real, idx, (np.arange(nb) * L)[:, None])
+
+    def soa(a):  # (runs, k) -> (blocks, k, L)
+        return np.ascontiguousarray(np.transpose(a[idx], (0, 2, 1)))
+
+    def flat(a):  # (runs, k) -> (blocks, k * L), C order of (k, L)
+        return soa(a).reshape(nb, -1)
+
+    BS, BP, BT, BPL = flat(S), flat(P), flat(traj), flat(plant_p)
+    BWX, BST, BSM = soa(WX), soa(sched_t), soa(sched_m)
+    from .simulate import N_METRICS
+
+    LOGS = np.full((nb, L, n_log, width), np.nan)
+    STATUS = np.zeros((nb, L), dtype=np.int64)
+    T_END = np.full((nb, L), np.nan)
+    LAST = np.zeros((nb, n, L))
+    MET = np.zeros((nb, N_METRICS, L))
+    args = tuple(wind_args)
+    tail = (dt, log_every, LOGS, STATUS, T_END, LAST, MET, float(window[0]), float(window[1]),
+            angle_limit, n_aux, sat_index)
+    # compile (no step taken) before any noise is drawn: a law that fails to compile in
+    # lanes leaves the runs' random streams untouched for the scalar path
+    adv(BS, BWX, BP, BT, BPL, BST, BSM, np.zeros((nb, L, 1, nx)), *args, 0, 0, n_total, *tail)
+    k0 = 0
+    while k0 <= n_total and np.any(STATUS[real] == 0):
+        steps = min(chunk, n_total - k0 + 1)
+        NOISE = np.zeros((nb, L, steps, nx))
+        if streams is not None:
+            # each run draws its own noise once (a contiguous copy: the kernel transposes a
+            # step at a time); a padding lane reads a copy of its run's
+            for j in range(G):
+                NOISE[j // L, j % L] = streams[j].noise(steps)
+            for l in range(G - (nb - 1) * L, L):
+                NOISE[nb - 1, l] = NOISE[nb - 1, 0]
+        adv(BS, BWX, BP, BT, BPL, BST, BSM, NOISE, *args, k0, steps, n_total, *tail)
+        k0 += steps
+        if progress is not None:
+            progress(min(k0, n_total), n_total)
+    rb, rl = np.nonzero(real)  # row-major: run order
+    return (STATUS[rb, rl], T_END[rb, rl], LAST[rb, :, rl], MET[rb, :, rl], LOGS[rb, rl])
+
+
+_WARNED = set()
+
+
+def _fallback(c0, why):
+    """Say once per controller (label and reason) that it runs on the scalar path."""
+    key = (getattr(c0, "label", "?"), why)
+    if key not in _WARNED:
+        _WARNED.add(key)
+        warnings.warn(f"controller {key[0]!r} runs on the scalar path, not in lanes: {why}",
+                      RuntimeWarning, stacklevel=4)
+
+
+def simulate_group(c0, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams, wind_args,
+                   n_total, dt, log_every, glogs, gstatus, gt_end, glast, gmetrics, window,
+                   angle_limit, n_aux, sat, chunk, progress):
+    """The simulator's group on the lane engine, filling the group's outputs in place.
+
+    Returns the step the scalar path goes on from: ``n_total + 1`` when the lanes ran the
+    group, 0 when the controller falls back to the scalar path (said once, with the reason:
+    a python-control system, or a law the lane transform or numba cannot compile in lanes).
+    """
+    if getattr(c0, "serial", False) or not HAVE_NUMBA:
+        _fallback(c0, "a python-control system (or numba absent) is evaluated by Python "
+                      "calls, one run at a time")
+        return 0
+    try:
+        out = advance_group(c0.kernel, lanes, S, WX, P, traj, plant_p, sched_t, sched_m,
+                            streams, wind_args, n_total, dt, log_every, glogs.shape[1],
+                            glogs.shape[2], window, angle_limit, n_aux, sat, chunk,
+                            progress=progress)
+    except NotLanifiable as exc:
+        _fallback(c0, f"its law cannot be mapped onto lanes ({exc})")
+        return 0
+    except numba.core.errors.NumbaError as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        _fallback(c0, f"its lane kernel does not compile ({first})")
+        return 0
+    gstatus[:], gt_end[:], glast[:], gmetrics[:], glogs[:] = out
+    return n_total + 1
+
+
