@@ -104,7 +104,46 @@ def _fdef(py):
     a = node.args
     if a.vararg or a.kwarg or a.kwonlyargs or a.defaults or a.posonlyargs:
         raise NotLanifiable(f"{py.__qualname__}: only plain positional parameters are mapped")
-    return node
+    return _unborrow(node, py)
+
+
+class _Unborrow(ast.NodeTransformer):
+    """``borrowed(a)`` -> ``a``: the scalar path's ownership hint (:func:`quadload._jit.borrowed`)
+    means nothing in a lane block, whose arrays are flat and indexed element by element."""
+
+    def __init__(self, names):
+        self.names = names
+
+    def visit_Call(self, node):
+        self.generic_visit(node)
+        if (isinstance(node.func, ast.Name) and node.func.id in self.names
+                and len(node.args) == 1 and not node.keywords):
+            return node.args[0]
+        return node
+
+
+def _unborrow(fdef, py):
+    """``fdef`` without :func:`~quadload._jit.borrowed` calls, and without the ``a = a``
+    statements that leaves."""
+    from . import _jit
+
+    names = {n for n, v in py.__globals__.items() if v is _jit.borrowed}
+    if not names:
+        return fdef
+    fdef = _Unborrow(names).visit(fdef)
+
+    def keep(st):
+        return not (isinstance(st, ast.Assign) and len(st.targets) == 1
+                    and isinstance(st.targets[0], ast.Name) and isinstance(st.value, ast.Name)
+                    and st.targets[0].id == st.value.id)
+
+    for node in ast.walk(fdef):
+        for field in ("body", "orelse", "finalbody"):
+            stmts = getattr(node, field, None)
+            if isinstance(stmts, list) and stmts and isinstance(stmts[0], ast.stmt):
+                kept = [st for st in stmts if keep(st)]
+                setattr(node, field, kept or [ast.Pass()])
+    return ast.fix_missing_locations(fdef)
 
 
 def _assigned(body):

@@ -31,6 +31,8 @@ PLANT = PlantParams()
 WIND = WindParams(w20=6.0)
 SCHED = MassSchedule(times=(0.0, 0.4, 0.8), masses=(1.5, 1.0, 0.5))
 ALL = os.environ.get("QUADLOAD_LANES_ALL", "") not in ("", "0")
+#: a built-in falling back to the scalar path would make every comparison here trivially true
+pytestmark = pytest.mark.filterwarnings("error:controller .* runs on the scalar path")
 
 
 def _close(a, b, rtol=1e-12):
@@ -149,8 +151,10 @@ def test_diverging_lane_freezes_like_the_scalar_run():
     assert abs(lane.last_state[0, 5]) < np.pi / 2  # the last finite state, kept
 
 
-BUILTINS = ["smc"] + (["ado", "none", "without_convergence", "adoa", "swing_damping"]
-                      if ALL else [])
+# the paper's law (designed) runs in lanes in every default test above; the others share its
+# source and differ in the branches their mode codes fold (about 30 s of compiling each)
+BUILTINS = (["smc", "ado", "none", "without_convergence", "adoa", "swing_damping"]
+            if ALL else [])
 
 
 @pytest.mark.parametrize("name", BUILTINS)
