@@ -237,7 +237,7 @@ class Backstepping(_PaperParams, Controller):
         return PAPER_LAYOUT.pack(kind=BUILTIN_KINDS["backstepping"], **self._paper_values(plant))
 
 
-@kernel(inline=True)
+@kernel
 def paper_law(s, ref, P, ds, aux, smc, swing, cx, cy):
     """One evaluation of the paper's law on the closed-loop state ``s``: writes the state rates
     ``ds[N_PLANT_STATES:]`` and the outputs ``aux`` (thrust, torque, ``PAPER_DIAGNOSTICS``).
@@ -251,8 +251,9 @@ def paper_law(s, ref, P, ds, aux, smc, swing, cx, cy):
     law, Eq. S1) adds ``cx, cy`` to xi_d_ddot's x and y (``ref`` itself is not written: the
     law's inputs stay read-only).
 
-    Inlined into its callers (one call boundary less in the hot loop: no reference counting
-    of the five arrays per evaluation).
+    A called kernel, not inlined at numba's level: the arrays arrive borrowed (null reference
+    counts, :func:`quadload._jit.borrowed`), and inlining its IR into the dispatcher cost 2.3
+    CPU-s of the cold compile (16.2 against 13.9) for a 7 % faster run (64 against 69 ms).
     """
     mq = P[_P.m_q]
     l = P[_P.l]
