@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections import namedtuple
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -213,6 +214,10 @@ def _physical(study: Study, sc, i: int):
     return plant, wind, sched
 
 
+#: What run ``i`` of a study flies (:func:`_run_setup`).
+RunSetup = namedtuple("RunSetup", "seed schedule controller mass_scale gain_scale plant wind")
+
+
 def _run_setup(study: Study, sc, i: int):
     """Wind seed, payload schedule, controller, perturbation factors, plant and wind of run
     ``i``."""
@@ -234,7 +239,7 @@ def _run_setup(study: Study, sc, i: int):
         g = Gains.from_vector(ctrl.gains.as_vector() * gain_scale, base=ctrl.gains)
         ctrl = ctrl.replace(gains=g)
     sched = MassSchedule(times=base.times, masses=tuple(m * mass_scale for m in base.masses))
-    return seed, sched, ctrl, mass_scale, gain_scale, plant, wind
+    return RunSetup(seed, sched, ctrl, mass_scale, gain_scale, plant, wind)
 
 
 def run_chunk(study: Study, indices) -> dict:
@@ -249,21 +254,21 @@ def run_chunk(study: Study, indices) -> dict:
     win = (min(w[0], tf), min(w[1], tf))
     groups = {}
     for k, st in enumerate(setups):
-        groups.setdefault((st[5], st[6]), []).append(k)
+        groups.setdefault((st.plant, st.wind), []).append(k)
     n = len(idx)
     out = {"indices": np.array(idx), "metrics": np.zeros((n, N_METRICS)),
            "status": np.zeros(n, dtype=np.int64), "t_end": np.zeros(n),
-           "seeds": np.array([s[0] for s in setups]),
-           "mass_scale": np.array([s[3] for s in setups]),
-           "gain_scale": np.stack([s[4] for s in setups]),
-           "m_l": np.array([s[1].masses[0] for s in setups]),
-           "l": np.array([s[5].l for s in setups]),
-           "w20": np.array([s[6].w20 if s[6] is not None else 0.0 for s in setups])}
+           "seeds": np.array([s.seed for s in setups]),
+           "mass_scale": np.array([s.mass_scale for s in setups]),
+           "gain_scale": np.stack([s.gain_scale for s in setups]),
+           "m_l": np.array([s.schedule.masses[0] for s in setups]),
+           "l": np.array([s.plant.l for s in setups]),
+           "w20": np.array([s.wind.w20 if s.wind is not None else 0.0 for s in setups])}
     for (plant, wind), ks in groups.items():
-        res = simulate([setups[k][2] for k in ks], plant=plant, wind=wind,
+        res = simulate([setups[k].controller for k in ks], plant=plant, wind=wind,
                        reference=sc.reference, t_final=tf, dt=sc.dt,
-                       seeds=[setups[k][0] for k in ks],
-                       mass_schedule=[setups[k][1] for k in ks],
+                       seeds=[setups[k].seed for k in ks],
+                       mass_schedule=[setups[k].schedule for k in ks],
                        log_every=max(1, int(round(tf / sc.dt))), window=win,
                        thrust_model=sc.thrust_model, engine=study.engine)
         out["metrics"][ks] = res.metrics

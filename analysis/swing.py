@@ -499,9 +499,12 @@ def _swing_controller_iosys(ctrl, plant, reference, ks: dict):
 
     from analysis.loops import Q_NAMES, QD_NAMES, U_NAMES, XC_NAMES
     from quadload.controllers import N_AUX, control_law
+    from quadload.dynamics import STATE_LAYOUT
     from quadload.simulate import STATE_SIZE
-    from quadload.trajectory import REF_SIZE, helix_reference
+    from quadload.trajectory import REF_LAYOUT, REF_SIZE, helix_reference
 
+    _ST = STATE_LAYOUT.at
+    _XDD = REF_LAYOUT.at.xi_d_ddot
     P = ctrl.pack(plant)
     tp = reference.pack()
     kx, ky = ks["x"], ks["y"]
@@ -510,8 +513,8 @@ def _swing_controller_iosys(ctrl, plant, reference, ks: dict):
         ref = np.empty(REF_SIZE)
         helix_reference(float(t), tp, ref)
         q = np.asarray(u, dtype=float)
-        ref[6] -= kx[0] * q[4] + kx[1] * q[12]  # x axis: beta, beta_dot
-        ref[7] -= ky[0] * q[3] + ky[1] * q[11]  # y axis: alpha, alpha_dot
+        ref[_XDD] -= kx[0] * q[_ST.beta] + kx[1] * q[_ST.beta_dot]  # x axis
+        ref[_XDD + 1] -= ky[0] * q[_ST.alpha] + ky[1] * q[_ST.alpha_dot]  # y axis
         s = np.concatenate([q[:16], np.asarray(x, dtype=float)])
         ds = np.empty(STATE_SIZE)
         aux = np.empty(N_AUX)
