@@ -5,3 +5,27 @@ import pytest
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261213)
+
+
+def bang_bang_reached(A, B, w_max, k, n=20001):
+    """|x_k(T)| reached from x(0) = 0 by the input that maximises it, w_j = w_max_j
+    sign(h_kj(T - t)) with h = e^(A t) B, integrated by scipy's lsim (a second method beside
+    the L1 bound's quadrature); T = 40 / (slowest decay rate)."""
+    from scipy import linalg, signal
+
+    A = np.asarray(A, float)
+    B = np.asarray(B, float)
+    wv = np.asarray(w_max, float)
+    T = 40.0 / -np.linalg.eigvals(A).real.max()
+    t = np.linspace(0.0, T, n)
+    Phi = linalg.expm(A * (t[1] - t[0]))
+    h = np.empty((t.size, B.shape[1]))
+    x = B.copy()
+    for i in range(t.size):
+        h[i] = x[k]
+        x = Phi @ x  # e^(A t_{i+1}) B
+    u = np.sign(h[::-1]) * wv
+    n_x = A.shape[0]
+    _, y, _ = signal.lsim((A, B, np.eye(n_x)[k:k + 1], np.zeros((1, B.shape[1]))), u, t,
+                          interp=False)
+    return abs(float(np.ravel(y)[-1]))

@@ -7,6 +7,7 @@ and simulated runs built to stress the bound."""
 
 import numpy as np
 import pytest
+from conftest import bang_bang_reached
 
 from analysis.bounds import axis_system, lmi_check, lmi_ellipsoid, reachable_peak
 from analysis.loops import hover_reference
@@ -207,25 +208,13 @@ def test_l1_peak_bound_is_attained_by_a_bang_bang_input_and_tight(c, k, ko, w):
     # independent check: drive the axis model with w_j = w_max sign(h_kj(T - t)) (the input that
     # maximises x_k(T)) and integrate it with scipy's lsim; the reached |x_k(T)| must be <= p_k
     # and within 1 % of it, so a bound 2x too small (or a mass-input column scaled wrongly) fails.
-    from scipy import linalg, signal
-
     from analysis.bounds import l1_peak_bound
 
     A, B = axis_system(c, k, ko)
     wv = np.asarray(w)
     r = l1_peak_bound(A, B, wv)
-    T = 40.0 / -np.linalg.eigvals(A).real.max()
-    t = np.linspace(0.0, T, 20001)
-    Phi = linalg.expm(A * (t[1] - t[0]))
-    X = np.empty((t.size, 3, 2))
-    X[0] = B
-    for i in range(1, t.size):
-        X[i] = Phi @ X[i - 1]  # e^(A t_i) B
     for kk in range(3):
-        u = np.sign(X[::-1, kk, :]) * wv  # sign of h_k(T - t)
-        _, y, _ = signal.lsim((A, B, np.eye(3)[kk:kk + 1], np.zeros((1, 2))), u, t,
-                              interp=False)
-        reached = abs(y[-1])
+        reached = bang_bang_reached(A, B, wv, kk)
         assert reached <= r["peaks"][kk] * (1 + 1e-6), kk
         assert reached >= 0.99 * r["peaks"][kk], kk
     # tight on |x|^2 too: between the reachable peak and 1.2 x it

@@ -15,7 +15,6 @@ from analysis.swing import (
     certify,
     chapter,
     chapter_blocks,
-    full_loop_hover,
     gains_toml,
     hover_decay,
     load_swing_limits,
@@ -132,22 +131,6 @@ def test_full_loop_at_vertices_meets_spec(tune):
         assert v["body_thrust"]["swing_mode"]["damping"] >= lim.zeta_min
         assert p["swing_mode"]["damping"] < 0.2
     assert tune["verified"] and tune["verified_body_thrust"]
-
-
-def test_full_loop_wrapper_with_zero_gains_is_the_paper_loop():
-    """The verification loop with K_s = 0 against analysis.loops' linearisation of the paper's
-    controller: the same 27 poles."""
-    from analysis.loops import equilibrium, hover_reference, linearize_loop
-    from quadload.controllers import make_controller
-
-    plant = PlantParams(m_l=0.7, l=1.2)
-    A, _ = full_loop_hover({"x": (0.0, 0.0), "y": (0.0, 0.0)}, plant)
-    ctrl = make_controller("designed")
-    ref = hover_reference()
-    lin = linearize_loop(ctrl, plant, ref, equilibrium(ctrl, plant, ref))[0]
-    a = np.sort_complex(np.linalg.eigvals(A))
-    b = np.sort_complex(np.linalg.eigvals(lin.A))
-    assert np.allclose(a, b, rtol=1e-6, atol=1e-6)
 
 
 def test_paper_hover_decay_nonlinear_matches_linear():

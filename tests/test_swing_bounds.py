@@ -7,6 +7,7 @@ strongest smoothed wind, a mass estimate at the other end of the range)."""
 
 import numpy as np
 import pytest
+from conftest import bang_bang_reached
 
 from analysis.swing_bounds import INPUTS, swing_axis_states, swing_axis_system, swing_check
 from analysis.swing_report import CERT_RUNS
@@ -69,25 +70,14 @@ def test_model_is_hurwitz_and_l1_peak_attained_by_bang_bang_input(m_l, l):
     # at the polytope's corners (the law's gains do not depend on m_L; l enters A): drive the
     # model with w_j = w_max sign(h_kj(T - t)) through scipy's lsim; |x_k(T)| must reach 99 %
     # of the L1 peak p_k and not exceed it, for the position error and the swing error.
-    from scipy import linalg, signal
-
     from analysis.bounds import l1_peak_bound
 
     A, B = swing_axis_system(G.c1[0], G.k1[0], G.k3[0], G.swing_angle[0], G.swing_rate[0], l)
     assert np.linalg.eigvals(A).real.max() < 0
     wv = np.array([2.0, 1.0, 0.1, 0.2])
     pk = l1_peak_bound(A, B, wv)["peaks"]
-    T = 40.0 / -np.linalg.eigvals(A).real.max()
-    t = np.linspace(0.0, T, 40001)
-    Phi = linalg.expm(A * (t[1] - t[0]))
-    X = np.empty((t.size, 5, 4))
-    X[0] = B
-    for i in range(1, t.size):
-        X[i] = Phi @ X[i - 1]
     for k in (0, 3):
-        u = np.sign(X[::-1, k, :]) * wv
-        _, y, _ = signal.lsim((A, B, np.eye(5)[k:k + 1], np.zeros((1, 4))), u, t, interp=False)
-        assert 0.99 * pk[k] <= abs(y[-1]) <= pk[k] * (1 + 1e-6), k
+        assert 0.99 * pk[k] <= bang_bang_reached(A, B, wv, k, n=40001) <= pk[k] * (1 + 1e-6), k
 
 
 STRESS = [v for k, v in CERT_RUNS.items() if k.startswith("stress")]

@@ -30,16 +30,19 @@ def test_hover_decay_nonlinear_matches_linear_prediction():
     assert d["measured_decay_1_per_s"] > 5 * paper["measured_decay_1_per_s"]
 
 
-def test_controller_linearisation_equals_the_verification_loop():
+@pytest.mark.parametrize("name,designed_gains", [("designed", False), ("swing_damping", True)])
+def test_controller_linearisation_equals_the_verification_loop(name, designed_gains):
     """The compiled controller linearised by analysis.loops against the synthesis' wrapper
-    (the paper's law on a shifted reference acceleration): the same 27 poles."""
+    (the paper's law on a shifted reference acceleration; K_s = 0 for the paper's controller):
+    the same 27 poles."""
     from analysis.loops import equilibrium, hover_reference, linearize_loop
 
     plant = PlantParams(m_l=0.7, l=1.2)
     g = Gains()
-    ks = {"x": (g.swing_angle[0], g.swing_rate[0]), "y": (g.swing_angle[1], g.swing_rate[1])}
+    ks = ({"x": (g.swing_angle[0], g.swing_rate[0]), "y": (g.swing_angle[1], g.swing_rate[1])}
+          if designed_gains else {"x": (0.0, 0.0), "y": (0.0, 0.0)})
     A, _ = full_loop_hover(ks, plant, g)
-    ctrl = make_controller("swing_damping", gains=g)
+    ctrl = make_controller(name, gains=g)
     ref = hover_reference()
     lin = linearize_loop(ctrl, plant, ref, equilibrium(ctrl, plant, ref))[0]
     a = np.sort_complex(np.linalg.eigvals(A))
