@@ -933,6 +933,8 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
                 p, q = sc["controllers"].get("designed"), sc["controllers"].get("swing_damping")
                 if p and q and p["status"] == q["status"] == "finished":
                     ratios.append(f"{q['max_error_m'] / p['max_error_m']:.2f}x on Scenario {n}")
+                elif p and q:  # no ratio against a diverged run
+                    ratios.append(f"no ratio on Scenario {n} (a run diverged)")
             para(
                 "Reference swing (Eq. S1'): the feedback acts on the swing error from the "
                 "conical pendulum's periodic swing on the reference's osculating circle (the "
@@ -943,7 +945,8 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
                 f"the whole run drops from {a['max_swing_rad']:.3f} to {bb['max_swing_rad']:.3f} "
                 f"rad (over the window {a['max_swing_window_rad']:.3f} to "
                 f"{bb['max_swing_window_rad']:.3f} rad); the max position error against the "
-                "paper controller's: " + ", ".join(ratios) + ".", SCEN)
+                "paper controller's, one run each with the scenario's own wind seed: "
+                + ", ".join(ratios) + " (the Monte Carlo below spreads it over draws).", SCEN)
     if scenarios is not None:
         rows = []
         for n, sc in scenarios.items():
