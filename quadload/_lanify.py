@@ -37,6 +37,7 @@ import inspect
 import textwrap
 import types
 
+from . import _gencache
 from ._jit import HAVE_NUMBA, numba
 
 __all__ = ["lane_block", "uniform_plan", "NotLanifiable", "DEFAULT_FASTMATH", "MATH_NAMES"]
@@ -252,7 +253,7 @@ class _Gen:
                 mapping[p] = new
             else:
                 mapping[p] = v
-        for n in locals_ - set(params):
+        for n in sorted(locals_ - set(params)):  # sorted: the same source in every process
             mapping[n] = self.fresh(n)
         # globals: every other name it loads
         for node in ast.walk(fdef):
@@ -691,7 +692,7 @@ def uniform_plan(fn, param_arrays, *, bindings=None):
 
 
 def lane_block(fn, lane_arrays, lane_scalars=(), *, lanes=8, uniform=None, math_ns=None,
-               fastmath=DEFAULT_FASTMATH, bindings=None):
+               fastmath=DEFAULT_FASTMATH, bindings=None, cache=True):
     """Block version of kernel ``fn``: the same parameters, its body run for every lane.
 
     Parameters
@@ -751,20 +752,31 @@ def lane_block(fn, lane_arrays, lane_scalars=(), *, lanes=8, uniform=None, math_
     # opaque call through which LLVM loses the arrays' noalias
     prologue = [ast.Assign(targets=[ast.Name(id=a + _FLAT, ctx=ast.Store())],
                            value=ast.Name(id=a, ctx=ast.Load())) for a in lane_arrays]
-    _COUNT[0] += 1
-    name = f"{py.__name__}__block{_COUNT[0]}"
-    new = ast.FunctionDef(name=name, args=copy.deepcopy(fdef.args), body=prologue + [loop],
+    new = ast.FunctionDef(name="_", args=copy.deepcopy(fdef.args), body=prologue + [loop],
                           decorator_list=[], returns=None, type_comment=None)
     mod = ast.fix_missing_locations(ast.Module(body=[new], type_ignores=[]))
-    src = ast.unparse(mod)
     g = dict(gen.globals)
-    g["__builtins__"] = builtins
     g[_WIDTH] = int(lanes)
-    exec(compile(src, f"<lane block of {py.__module__}.{py.__qualname__}>", "exec"), g)
-    f = g[name]
     opts = dict(error_model="numpy", fastmath=set(fastmath) if fastmath else False)
     if NOALIAS:
         opts["noalias"] = True  # callers pass distinct buffers (see _enable_noalias)
-    disp = numba.njit(**opts)(f) if HAVE_NUMBA else f
+    key = _gencache.digest(ast.unparse(mod), g, sorted((k, sorted(v) if isinstance(v, set)
+                                                         else v) for k, v in opts.items()))
+    f = None
+    if key is not None and cache and HAVE_NUMBA:
+        # named by its digest, written to a file: numba caches it on disk
+        new.name = f"{py.__name__}__block_{key}"
+        src = ast.unparse(mod)
+        f = _gencache.define(src, g, new.name)
+    if f is None:  # compiled in memory, once per process
+        _COUNT[0] += 1
+        new.name = f"{py.__name__}__block{_COUNT[0]}"
+        src = ast.unparse(mod)
+        g["__builtins__"] = builtins
+        exec(compile(src, f"<lane block of {py.__module__}.{py.__qualname__}>", "exec"), g)
+        f = g[new.name]
+        key = None
+    disp = numba.njit(cache=key is not None, **opts)(f) if HAVE_NUMBA else f
+    disp.lane_key = key
     disp.lane_source = src
     return disp

@@ -58,6 +58,9 @@ def _wide_vectors() -> bool:
     if not llvm.get_host_cpu_features().get("avx512f", False):
         return False
     llvm.set_option("quadload", "-force-vector-width=8")
+    from . import _gencache
+
+    _gencache.note_llvm_option("-force-vector-width=8")
     return True
 
 
@@ -339,14 +342,18 @@ def _wind_lanes(Ad, Ld, x, nz, xn):
 _KERNELS = {}
 
 
-def _compile(fn, g, name, parallel=False, inline=False, fastmath=DEFAULT_FASTMATH):
+def _compile(fn, g, name, parallel=False, inline=False, fastmath=DEFAULT_FASTMATH,
+             cache=False):
+    """``fn``'s code as a kernel ``name`` on the globals ``g``. ``cache``: on disk, which is
+    sound only when ``name`` is unique to ``g`` (numba keys its cache on the name and the
+    source file, not on the globals)."""
     code = fn.__code__.replace(co_name=name, co_qualname=name)
     f = types.FunctionType(code, g, name)
     f.__qualname__ = name
     if not HAVE_NUMBA:  # pragma: no cover
         return f
     return numba.njit(parallel=parallel, error_model="numpy", fastmath=set(fastmath),
-                      inline="always" if inline else "never")(f)
+                      inline="always" if inline else "never", cache=cache)(f)
 
 
 _RHS_LANE_ARRAYS = ["s", "fw", "P", "traj", "plant_p", "ref", "ds", "aux"]
@@ -387,13 +394,24 @@ def lane_kernels(law, lanes=DEFAULT_LANES, uniform=None, fastmath=DEFAULT_FASTMA
     g.update(RHS_BLOCK=rhs_block, drag_force=sim.drag_force, _psi_error=sim._psi_error,
              _LANES=int(lanes),
              _M=sim._M, _U=sim._U, _G=sim._G, _NF=sim._NF, _NG=sim._NG)
-    tag = f"{len(_KERNELS) + 1}"
+    # named by the block right-hand side's digest (and this block's width, maths flags and
+    # vector width) when that one is cached on disk: then these are cached too, and a later
+    # process loads all of it without compiling
+    cache = rhs_block.lane_key is not None
+    if cache:
+        import hashlib
+
+        tag = hashlib.sha256(repr((rhs_block.lane_key, int(lanes), sorted(fastmath), ZMM_ACTIVE,
+                                   _NF, _NG)).encode()).hexdigest()[:20]
+    else:
+        tag = f"{len(_KERNELS) + 1}"
     for helper in ("_log_rows", "_metrics_lanes", "_wind_lanes"):
         g[helper] = _compile(globals()[helper], g, f"{helper}__k{tag}", inline=True,
                              fastmath=fastmath)
     g["_advance_block"] = _compile(advance_block, g, f"advance_block__k{tag}",
-                                   fastmath=fastmath)
-    adv = _compile(advance_lanes, g, f"advance_lanes__k{tag}", parallel=True, fastmath=fastmath)
+                                   fastmath=fastmath, cache=cache)
+    adv = _compile(advance_lanes, g, f"advance_lanes__k{tag}", parallel=True, fastmath=fastmath,
+                   cache=cache)
     adv.rhs_block = rhs_block
     adv.block = g["_advance_block"]
     _KERNELS[key] = adv

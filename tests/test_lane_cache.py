@@ -1,0 +1,159 @@
+"""Lane kernels cached on disk (quadload._gencache): a second process loads instead of
+compiling, gets the same numbers bit for bit, and never loads a kernel compiled for other
+values of the globals it reads.
+
+The end-to-end test runs a user's PD controller, written as a module file the way a user would
+bring one, in fresh processes that share a temporary numba cache folder: process A compiles,
+process B (same module) must load everything from the cache, process C changes only a module
+constant the law reads (the law's source is unchanged, which is exactly what numba's own cache
+cannot see) and must get a kernel of another name (the digest), so it cannot load A's.
+"""
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from quadload import _gencache
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+USER_MODULE = """
+import numpy as np
+from quadload.controllers import output_offsets
+
+U = output_offsets()
+KP = {kp}
+
+
+def pd_law(t, s, ref, P, ds, aux):
+    ex = ref[0] - s[0]
+    ey = ref[1] - s[1]
+    ez = ref[2] - s[2]
+    aux[U.thrust] = KP * ex - 3.0 * s[8]
+    aux[U.thrust + 1] = KP * ey - 3.0 * s[9]
+    aux[U.thrust + 2] = KP * ez - 3.0 * s[10] + 2.5 * 9.81
+    aux[U.torque] = 0.0
+    aux[U.torque + 1] = 0.0
+    aux[U.torque + 2] = 0.0
+"""
+
+CHILD = """
+import json, sys, warnings
+sys.path.insert(0, {user_dir!r})
+warnings.simplefilter("error")  # a fallback to the scalar path would be a warning
+import numpy as np
+from quadload import lanes, simulate as sim
+from quadload._lanify import lane_block
+from quadload.controllers import NumbaController
+from quadload.params import PlantParams, WindParams
+from quadload.simulate import simulate
+import user_pd
+c = NumbaController(user_pd.pd_law, name="user_pd")
+# the law's block right-hand side, generated (not compiled): its digest names the kernels
+generic = lane_block(sim._rhs, lanes._RHS_LANE_ARRAYS, ["m_l"], lanes=8,
+                     bindings={{sim._rhs.py_func: {{"LAW": c.kernel}}}}).lane_key
+out = dict(generic=generic)
+if {run}:
+    kw = dict(plant=PlantParams(), wind=WindParams(w20=6.0), seeds=[0, 1, 2], t_final=0.5)
+    r = simulate(c, engine="lanes", **kw)
+    adv = next(iter(lanes._KERNELS.values()))
+    st = adv.stats
+    out.update(hits=sum(st.cache_hits.values()), misses=sum(st.cache_misses.values()),
+               key=adv.rhs_block.lane_key, last=r.last_state.tobytes().hex(),
+               logs=np.nan_to_num(r.logs, nan=-7.0).tobytes().hex())
+print(json.dumps(out))
+"""
+
+
+def _child(tmp_path, kp, run=True):
+    user = tmp_path / "user"
+    user.mkdir(exist_ok=True)
+    (user / "user_pd.py").write_text(USER_MODULE.format(kp=kp))
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR")}
+    env["PYTHONPATH"] = ROOT
+    env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
+    p = subprocess.run([sys.executable, "-c", CHILD.format(user_dir=str(user), run=run)],
+                       capture_output=True, text=True, env=env, timeout=600)
+    assert p.returncode == 0, p.stderr[-3000:]
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def test_second_process_loads_lane_kernel_and_a_changed_constant_is_a_new_kernel(tmp_path):
+    a = _child(tmp_path, 4.0)
+    assert a["misses"] >= 1 and a["hits"] == 0  # compiled (and written to the cache)
+    files = sorted(p.name for p in (tmp_path / "cache" / "generated").iterdir())
+    assert f"_rhs__block_{a['key']}.py" in files
+    b = _child(tmp_path, 4.0)
+    assert b["hits"] >= 1 and b["misses"] == 0  # loaded, nothing compiled
+    assert b["key"] == a["key"] and b["generic"] == a["generic"]
+    assert b["last"] == a["last"] and b["logs"] == a["logs"]  # bit for bit
+    # only the module constant KP changes (the law's source does not, which numba's own cache
+    # cannot see): the kernel gets another name, so the cached one cannot be loaded for it
+    c = _child(tmp_path, 6.0, run=False)
+    assert c["generic"] != a["generic"] and None not in (a["generic"], c["generic"])
+    assert _child(tmp_path, 4.0, run=False)["generic"] == a["generic"]
+
+
+def test_generated_source_and_digest_do_not_depend_on_the_hash_seed():
+    # set and dict orders vary with PYTHONHASHSEED; the cache key must not
+    code = textwrap.dedent("""
+        from quadload import lanes, simulate as sim
+        from quadload._lanify import lane_block
+        from quadload.controllers import make_controller
+        law = make_controller("designed").kernel
+        b = lane_block(sim._rhs, lanes._RHS_LANE_ARRAYS, ["m_l"], lanes=8,
+                       bindings={sim._rhs.py_func: {"LAW": law}})
+        print(b.lane_key)
+    """)
+    keys = set()
+    for seed in ("1", "2", "12345"):
+        env = {**os.environ, "PYTHONHASHSEED": seed, "PYTHONPATH": ROOT}
+        p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           env=env, timeout=300, check=True)
+        keys.add(p.stdout.strip())
+    assert len(keys) == 1 and "None" not in keys
+
+
+SRC = "def f(x):\n    return x * K + A[0]\n"
+
+
+@pytest.mark.parametrize("other", [
+    {"K": 3.0, "A": np.array([1.0])},  # a scalar constant
+    {"K": 2.0, "A": np.array([1.5])},  # an array's content
+    {"K": 2, "A": np.array([1.0])},  # a type (int, not float)
+])
+def test_digest_follows_the_values_the_code_reads(other):
+    base = {"K": 2.0, "A": np.array([1.0])}
+    assert _gencache.digest(SRC, base, ()) == _gencache.digest(SRC, dict(base), ())
+    assert _gencache.digest(SRC, other, ()) != _gencache.digest(SRC, base, ())
+
+
+def test_digest_ignores_unread_globals_and_refuses_unknown_objects():
+    base = {"K": 2.0, "A": np.array([1.0])}
+    assert _gencache.digest(SRC, {**base, "UNUSED": object()}, ()) == _gencache.digest(
+        SRC, base, ())
+    assert _gencache.digest(SRC, base, ("fastmath",)) != _gencache.digest(SRC, base, ())
+
+    class Gains:  # a user's object: its state is not something the digest can fix
+        k = 2.0
+
+    assert _gencache.digest(SRC, {"K": Gains(), "A": np.array([1.0])}, ()) is None
+    assert _gencache.digest(SRC.replace("x * K", "x * K * 1"), base, ()) != _gencache.digest(
+        SRC, base, ())
+
+
+def test_define_writes_once_and_names_the_file(tmp_path, monkeypatch):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    f = _gencache.define(SRC.replace("def f", "def g_1"), {"K": 2.0, "A": np.array([1.0])},
+                         "g_1")
+    assert f(3.0) == 7.0
+    path = tmp_path / "generated" / "g_1.py"
+    stamp = path.stat().st_mtime_ns
+    _gencache.define(SRC.replace("def f", "def g_1"), {"K": 2.0, "A": np.array([1.0])}, "g_1")
+    assert path.stat().st_mtime_ns == stamp  # unchanged content: not rewritten
+    assert not [p for p in path.parent.iterdir() if p.suffix == ".tmp"]
