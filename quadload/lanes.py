@@ -34,6 +34,7 @@ from __future__ import annotations
 import os
 import types
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -41,6 +42,7 @@ from ._jit import HAVE_NUMBA, numba, prange
 from ._lanify import DEFAULT_FASTMATH, NotLanifiable, lane_block, uniform_plan
 from .dynamics import N_PLANT_STATES, STATE_LAYOUT
 from .trajectory import REF_LAYOUT, REF_SIZE
+from .wind import draw_noise
 
 __all__ = ["lane_kernels", "advance_group", "simulate_group", "plan_for", "NotLanifiable",
            "DEFAULT_LANES", "advance_lanes", "advance_block"]
@@ -343,7 +345,7 @@ _KERNELS = {}
 
 
 def _compile(fn, g, name, parallel=False, inline=False, fastmath=DEFAULT_FASTMATH,
-             cache=False):
+             cache=False, nogil=False):
     """``fn``'s code as a kernel ``name`` on the globals ``g``. ``cache``: on disk, which is
     sound only when ``name`` is unique to ``g`` (numba keys its cache on the name and the
     source file, not on the globals)."""
@@ -353,7 +355,7 @@ def _compile(fn, g, name, parallel=False, inline=False, fastmath=DEFAULT_FASTMAT
     if not HAVE_NUMBA:  # pragma: no cover
         return f
     return numba.njit(parallel=parallel, error_model="numpy", fastmath=set(fastmath),
-                      inline="always" if inline else "never", cache=cache)(f)
+                      inline="always" if inline else "never", cache=cache, nogil=nogil)(f)
 
 
 _RHS_LANE_ARRAYS = ["s", "fw", "P", "traj", "plant_p", "ref", "ds", "aux"]
@@ -411,7 +413,7 @@ def lane_kernels(law, lanes=DEFAULT_LANES, uniform=None, fastmath=DEFAULT_FASTMA
     g["_advance_block"] = _compile(advance_block, g, f"advance_block__k{tag}",
                                    fastmath=fastmath, cache=cache)
     adv = _compile(advance_lanes, g, f"advance_lanes__k{tag}", parallel=True, fastmath=fastmath,
-                   cache=cache)
+                   cache=cache, nogil=True)
     adv.rhs_block = rhs_block
     adv.block = g["_advance_block"]
     _KERNELS[key] = adv
@@ -495,21 +497,38 @@ def _advance_blocks(adv, L, S, WX, P, traj, plant_p, sched_t, sched_m, streams, 
     # compile (no step taken) before any noise is drawn: a law that fails to compile in
     # lanes leaves the runs' random streams untouched for the scalar path
     adv(BS, BWX, BP, BT, BPL, BST, BSM, np.zeros((nb, L, 1, nx)), *args, 0, 0, n_total, *tail)
-    k0 = 0
-    while k0 <= n_total and np.any(STATUS[real] == 0):
+    threads = max(1, numba.get_num_threads()) if HAVE_NUMBA else 1
+
+    def draw(k0):  # this chunk's noise, each run's own draws (a padding lane: its run's)
         steps = min(chunk, n_total - k0 + 1)
-        NOISE = np.zeros((nb, L, steps, nx))
-        if streams is not None:
-            # each run draws its own noise once (a contiguous copy: the kernel transposes a
-            # step at a time); a padding lane reads a copy of its run's
-            for j in range(G):
-                NOISE[j // L, j % L] = streams[j].noise(steps)
-            for l in range(G - (nb - 1) * L, L):
-                NOISE[nb - 1, l] = NOISE[nb - 1, 0]
-        adv(BS, BWX, BP, BT, BPL, BST, BSM, NOISE, *args, k0, steps, n_total, *tail)
-        k0 += steps
-        if progress is not None:
-            progress(min(k0, n_total), n_total)
+        if streams is None:
+            return np.zeros((nb, L, steps, nx))
+        noise = np.empty((nb, L, steps, nx))
+        draw_noise([(streams[j], noise[j // L, j % L]) for j in range(G)], threads)
+        for l in range(G - (nb - 1) * L, L):
+            noise[nb - 1, l] = noise[nb - 1, 0]
+        return noise
+
+    # the next chunk's noise is drawn (numpy, GIL released) while the kernel (nogil) runs
+    # this one; a run's draws stay in its own order, so its numbers do not change
+    pool = ThreadPoolExecutor(1) if streams is not None and n_total + 1 > chunk else None
+    try:
+        k0 = 0
+        noise = draw(k0)
+        while k0 <= n_total and np.any(STATUS[real] == 0):
+            steps = noise.shape[2]
+            k1 = k0 + steps
+            nxt = pool.submit(draw, k1) if pool is not None and k1 <= n_total else None
+            adv(BS, BWX, BP, BT, BPL, BST, BSM, noise, *args, k0, steps, n_total, *tail)
+            k0 = k1
+            if progress is not None:
+                progress(min(k0, n_total), n_total)
+            if nxt is None:
+                break
+            noise = nxt.result()
+    finally:  # interrupted: wait for a draw under way
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
     rb, rl = np.nonzero(real)  # row-major: run order
     return (STATUS[rb, rl], T_END[rb, rl], LAST[rb, :, rl], MET[rb, :, rl], LOGS[rb, rl])
 

@@ -43,7 +43,7 @@ from .dynamics import (
 from .io import atomic_path
 from .params import PlantParams, WindParams, check_positive
 from .trajectory import REF_LAYOUT, REF_SIZE, Helix, MassSchedule, helix_reference
-from .wind import WindStream, discretise, drag_force, wind_step
+from .wind import WindStream, discretise, drag_force, draw_noise, wind_step
 
 __all__ = ["simulate", "SimResult", "LOG", "METRICS", "STATUS", "STATE_SIZE", "log_layout",
            "closed_loop_rhs", "rhs_for"]
@@ -808,19 +808,20 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         # systems always serially
         advance = _kernels_for(c0.kernel, serial=getattr(c0, "serial", False))[0]
         gWX = np.ascontiguousarray(WX[idx_a])
-        work = np.zeros((len(idx), work_size(n_run, c0.outputs.size, nx)))
         k0 = 0 if engine == "scalar" else _lanes.simulate_group(
             c0, int(lanes), S, gWX, P, traj[idx_a], plant_p[idx_a], sched_t[idx_a],
             sched_m[idx_a], None if streams is None else [streams[b] for b in idx],
             (Ad, Ld, C, ymean, math.cos(direction), math.sin(direction), lam[0], lam[1],
              lam[2], signed), n_total, dt, log_every, glogs, gstatus, gt_end, glast, gmetrics,
             window, angle_limit, c0.outputs.size, sat, chunk, progress)
+        work = (np.zeros((len(idx), work_size(n_run, c0.outputs.size, nx)))
+                if k0 <= n_total else None)  # the scalar path's scratch rows
         while k0 <= n_total and np.any(gstatus == 0):
             steps = min(chunk, n_total - k0 + 1)
             if streams is not None:
                 noise = np.empty((len(idx), steps, nx))
-                for j, b in enumerate(idx):
-                    noise[j] = streams[b].noise(steps)
+                draw_noise([(streams[b], noise[j]) for j, b in enumerate(idx)],
+                           1 if not HAVE_NUMBA else numba.get_num_threads())
             else:
                 noise = np.zeros((len(idx), steps, nx))
             advance(S, gWX, P, traj[idx_a], plant_p[idx_a], sched_t[idx_a], sched_m[idx_a], noise,

@@ -516,6 +516,36 @@ class WindStream:
     def noise(self, n_steps: int) -> np.ndarray:
         return self.rng.standard_normal((n_steps, self.nx))
 
+    def noise_into(self, out: np.ndarray) -> None:
+        """The next ``out.shape[0]`` steps of noise, drawn into ``out`` (C-contiguous,
+        ``(n_steps, nx)``): the same numbers as :meth:`noise`."""
+        self.rng.standard_normal(out=out)
+
+
+def draw_noise(jobs, threads: int = 1) -> None:
+    """Draw each ``(stream, out)`` of ``jobs`` (:meth:`WindStream.noise_into`) over ``threads``
+    Python threads: numpy releases the GIL while it fills an array, and each stream's draws stay
+    in its own order, so the numbers do not depend on the thread count.
+
+    Example
+    -------
+    >>> dw = discretise(WindParams(w20=6.0), 1e-3)
+    >>> a, b = WindStream(dw, 1), WindStream(dw, 1)
+    >>> out = np.empty((2, 5, dw.n_states))
+    >>> draw_noise([(a, out[0]), (WindStream(dw, 2), out[1])], threads=2)
+    >>> bool(np.array_equal(out[0], b.noise(5)))
+    True
+    """
+    if threads <= 1 or len(jobs) < 2:
+        for st, out in jobs:
+            st.noise_into(out)
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(min(int(threads), len(jobs))) as pool:
+        for f in [pool.submit(st.noise_into, out) for st, out in jobs]:
+            f.result()
+
 
 @kernel(inline=True)
 def drag_force(vx, vy, vz, p, q, r, lam_xi, lam_eta, lam_sigma, signed):

@@ -90,18 +90,19 @@ def test_lanes_agree_with_scalar_path_scenario3_wind_mass_schedule(designed_batc
     _agree(lane, scal)
 
 
-def test_run_does_not_depend_on_batch_lane_or_threads(designed_batch):
+def test_run_does_not_depend_on_batch_lane_threads_or_chunks(designed_batch):
     seeds, lane, _ = designed_batch
     c = make_controller("designed")
     # run 9 alone: lane 0 of a block padded with 7 copies (it sat in lane 1 of block 2)
     alone = simulate(c, seeds=[seeds[9]], engine="lanes", **_scenario3())
     for f in ("status", "t_end", "last_state", "metrics", "logs"):
         assert np.array_equal(getattr(alone, f)[0], getattr(lane, f)[9], equal_nan=True), f
-    # the same batch reversed (every run in another lane and block), on one thread
+    # the same batch reversed (every run in another lane and block), on one thread, in
+    # chunks of 97 steps (13 chunks, each one's noise drawn while the kernel runs the last)
     n0 = numba.get_num_threads()
     try:
         numba.set_num_threads(1)
-        rev = simulate(c, seeds=seeds[::-1], engine="lanes", **_scenario3())
+        rev = simulate(c, seeds=seeds[::-1], engine="lanes", chunk_steps=97, **_scenario3())
     finally:
         numba.set_num_threads(n0)
     for f in ("status", "t_end", "last_state", "metrics", "logs"):
@@ -245,8 +246,19 @@ def test_lane_kernel_is_vectorised():
     512-bit (zmm) arithmetic and no call in its lane loop: LLVM vectorised it."""
     law = make_controller("designed").kernel
     simulate(make_controller("designed"), plant=PLANT, t_final=0.01, engine="lanes")
-    adv = next(k for key, k in lanes._KERNELS.items() if key[0] is law and key[1] == 8)
-    rb = adv.rhs_block
+    key = next(key for key in lanes._KERNELS if key[0] is law and key[1] == 8)
+    rb = lanes._KERNELS[key].rhs_block
+    if not rb.signatures:
+        # the block kernel was loaded from the disk cache, which keeps no assembly: compile
+        # the same right-hand side (same mode codes) in memory, with the types the block
+        # kernel calls it with
+        from quadload import simulate as sim
+
+        rb = lane_block(sim._rhs, lanes._RHS_LANE_ARRAYS, ["m_l"], lanes=8,
+                        uniform=dict(key[2]), bindings={sim._rhs.py_func: {"LAW": law}},
+                        cache=False)
+        vec = numba.types.float64[::1]
+        rb.compile((numba.types.float64,) + (vec,) * 9)
     asm = rb.inspect_asm(rb.signatures[0])
     import re
 

@@ -312,3 +312,24 @@ def test_smoothed_wind_psd_is_dryden_times_rolloff():
         H = np.array([C[j] @ np.linalg.solve(1j * wi * np.eye(A.shape[0]) - A, B[:, jb])
                       for wi in w])
         np.testing.assert_allclose(np.abs(H) ** 2, ref[k] / (1 + (w * tau) ** 2), rtol=1e-9)
+
+
+def test_noise_drawn_over_threads_is_each_seeds_own_sequence():
+    # the simulator draws each run's step noise over threads (numpy releases the GIL) and in
+    # chunks: every run must still get numpy's sequence for its seed, as one serial draw
+    from quadload.wind import WindStream, discretise, draw_noise
+
+    dw = discretise(WindParams(w20=6.0), 1e-3)
+    seeds = [3, 1, 4, 1, 5, 9, 2]
+    ref = []
+    for s in seeds:
+        rng = np.random.default_rng(s)
+        rng.standard_normal(dw.n_states)  # the initial state's draw comes first
+        ref.append(rng.standard_normal((250, dw.n_states)))
+    streams = [WindStream(dw, s) for s in seeds]
+    out = np.empty((len(seeds), 250, dw.n_states))
+    for a, b in ((0, 100), (100, 101), (101, 250)):  # uneven chunks, 4 threads
+        chunk = np.empty((len(seeds), b - a, dw.n_states))
+        draw_noise([(st, chunk[j]) for j, st in enumerate(streams)], threads=4)
+        out[:, a:b] = chunk
+    assert np.array_equal(out, np.stack(ref))
