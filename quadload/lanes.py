@@ -441,14 +441,15 @@ def advance_group(law, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams
                   for a, sl in plan) for j in range(G)]
     from .simulate import N_METRICS
 
-    status = np.zeros(G, dtype=np.int64)
-    t_end = np.full(G, np.nan)
-    last = np.zeros((G, n))
-    metrics = np.zeros((G, N_METRICS))
-    logs = np.full((G, n_log, width), np.nan)
     groups = {}
     for j, kk in enumerate(keys):
         groups.setdefault(kk, []).append(j)
+    if len(groups) > 1:
+        status = np.zeros(G, dtype=np.int64)
+        t_end = np.full(G, np.nan)
+        last = np.zeros((G, n))
+        metrics = np.zeros((G, N_METRICS))
+        logs = np.full((G, n_log, width), np.nan)
     for kk, runs in groups.items():
         consts = dict(zip(plan, kk if SPECIALISE else [None] * len(plan)))
         adv = lane_kernels(law, lanes, consts, fastmath=fastmath)
@@ -459,6 +460,8 @@ def advance_group(law, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams
                               wind_args, n_total, dt, log_every, n_log, width, window,
                               angle_limit, n_aux, sat_index, chunk,
                               progress if len(groups) == 1 else None)
+        if len(groups) == 1:  # the runs in order: the block outputs as they are
+            return sub
         status[runs], t_end[runs], last[runs], metrics[runs], logs[runs] = sub
     if progress is not None and len(groups) > 1:
         progress(n_total, n_total)
@@ -530,7 +533,10 @@ def _advance_blocks(adv, L, S, WX, P, traj, plant_p, sched_t, sched_m, streams, 
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
     rb, rl = np.nonzero(real)  # row-major: run order
-    return (STATUS[rb, rl], T_END[rb, rl], LAST[rb, :, rl], MET[rb, :, rl], LOGS[rb, rl])
+    # run j is lane j % L of block j // L, so the (blocks, L, ...) logs are the runs in order
+    # (then the padding): a view, not a copy
+    logs = LOGS.reshape(nb * L, n_log, width)[:G]
+    return (STATUS[rb, rl], T_END[rb, rl], LAST[rb, :, rl], MET[rb, :, rl], logs)
 
 
 _WARNED = set()
@@ -546,31 +552,33 @@ def _fallback(c0, why):
 
 
 def simulate_group(c0, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams, wind_args,
-                   n_total, dt, log_every, glogs, gstatus, gt_end, glast, gmetrics, window,
+                   n_total, dt, log_every, log_shape, gstatus, gt_end, glast, gmetrics, window,
                    angle_limit, n_aux, sat, chunk, progress):
     """The simulator's group on the lane engine, filling the group's outputs in place.
 
-    Returns the step the scalar path goes on from: ``n_total + 1`` when the lanes ran the
-    group, 0 when the controller falls back to the scalar path (said once, with the reason:
-    a python-control system, or a law the lane transform or numba cannot compile in lanes).
+    Returns ``(k0, logs)``: the step the scalar path goes on from and the group's logs
+    (``log_shape`` = (rows, channels) per run): ``(n_total + 1, logs)`` when the lanes ran the
+    group, ``(0, None)`` when the controller falls back to the scalar path (said once, with
+    the reason: a python-control system, or a law the lane transform or numba cannot compile
+    in lanes).
     """
     if getattr(c0, "serial", False) or not HAVE_NUMBA:
         _fallback(c0, "a python-control system (or numba absent) is evaluated by Python "
                       "calls, one run at a time")
-        return 0
+        return 0, None
     try:
         out = advance_group(c0.kernel, lanes, S, WX, P, traj, plant_p, sched_t, sched_m,
-                            streams, wind_args, n_total, dt, log_every, glogs.shape[1],
-                            glogs.shape[2], window, angle_limit, n_aux, sat, chunk,
+                            streams, wind_args, n_total, dt, log_every, log_shape[0],
+                            log_shape[1], window, angle_limit, n_aux, sat, chunk,
                             progress=progress)
     except NotLanifiable as exc:
         _fallback(c0, f"its law cannot be mapped onto lanes ({exc})")
-        return 0
+        return 0, None
     except numba.core.errors.NumbaError as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         _fallback(c0, f"its lane kernel does not compile ({first})")
-        return 0
-    gstatus[:], gt_end[:], glast[:], gmetrics[:], glogs[:] = out
-    return n_total + 1
+        return 0, None
+    gstatus[:], gt_end[:], glast[:], gmetrics[:], logs = out
+    return n_total + 1, logs
 
 

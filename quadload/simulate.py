@@ -798,7 +798,6 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
             S[j, N_PLANT_STATES:] = XC[b]
         glay = log_layout(c0.diagnostics, c0.n_states)
         gw = max(sl.stop for sl in glay.values())
-        glogs = np.full((len(idx), n_log, gw), np.nan)
         gstatus = np.zeros(len(idx), dtype=np.int64)
         gt_end = np.full(len(idx), np.nan)
         glast = np.zeros((len(idx), n_run))
@@ -808,12 +807,14 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         # systems always serially
         advance = _kernels_for(c0.kernel, serial=getattr(c0, "serial", False))[0]
         gWX = np.ascontiguousarray(WX[idx_a])
-        k0 = 0 if engine == "scalar" else _lanes.simulate_group(
+        k0, glogs = (0, None) if engine == "scalar" else _lanes.simulate_group(
             c0, int(lanes), S, gWX, P, traj[idx_a], plant_p[idx_a], sched_t[idx_a],
             sched_m[idx_a], None if streams is None else [streams[b] for b in idx],
             (Ad, Ld, C, ymean, math.cos(direction), math.sin(direction), lam[0], lam[1],
-             lam[2], signed), n_total, dt, log_every, glogs, gstatus, gt_end, glast, gmetrics,
-            window, angle_limit, c0.outputs.size, sat, chunk, progress)
+             lam[2], signed), n_total, dt, log_every, (n_log, gw), gstatus, gt_end, glast,
+            gmetrics, window, angle_limit, c0.outputs.size, sat, chunk, progress)
+        if glogs is None:  # the scalar path fills the logs
+            glogs = np.full((len(idx), n_log, gw), np.nan)
         work = (np.zeros((len(idx), work_size(n_run, c0.outputs.size, nx)))
                 if k0 <= n_total else None)  # the scalar path's scratch rows
         while k0 <= n_total and np.any(gstatus == 0):

@@ -248,10 +248,14 @@ def test_lane_kernel_is_vectorised():
     simulate(make_controller("designed"), plant=PLANT, t_final=0.01, engine="lanes")
     key = next(key for key in lanes._KERNELS if key[0] is law and key[1] == 8)
     rb = lanes._KERNELS[key].rhs_block
-    if not rb.signatures:
-        # the block kernel was loaded from the disk cache, which keeps no assembly: compile
-        # the same right-hand side (same mode codes) in memory, with the types the block
-        # kernel calls it with
+    try:
+        asm = rb.inspect_asm(rb.signatures[0]) if rb.signatures else ""
+    except Exception:  # noqa: BLE001 - loaded from the disk cache: no assembly kept
+        asm = ""
+    if not asm.strip():
+        # the kernel was loaded from the disk cache, which keeps no assembly: compile the
+        # same right-hand side (same mode codes) in memory, with the types the block kernel
+        # calls it with
         from quadload import simulate as sim
 
         rb = lane_block(sim._rhs, lanes._RHS_LANE_ARRAYS, ["m_l"], lanes=8,
@@ -259,7 +263,7 @@ def test_lane_kernel_is_vectorised():
                         cache=False)
         vec = numba.types.float64[::1]
         rb.compile((numba.types.float64,) + (vec,) * 9)
-    asm = rb.inspect_asm(rb.signatures[0])
+        asm = rb.inspect_asm(rb.signatures[0])
     import re
 
     packed = len(re.findall(r"\bv(?:add|sub|mul|div|fmadd\w*|sqrt)pd\s+[^\n]*[yz]mm", asm))
