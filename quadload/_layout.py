@@ -18,10 +18,18 @@ Example
 from __future__ import annotations
 
 from collections import namedtuple
+from functools import lru_cache
 
 import numpy as np
 
 __all__ = ["Layout"]
+
+
+@lru_cache(maxsize=None)
+def _offsets_type(names: tuple):
+    """The offsets' namedtuple class for field ``names``: made once (making one costs about
+    0.3 ms, and a simulation builds its controllers' layouts on every call)."""
+    return namedtuple("Offsets", names)
 
 
 class Layout:
@@ -52,7 +60,7 @@ class Layout:
             off += w
         self.size = off - self.start
         self.stop = off
-        self.at = namedtuple("Offsets", names or ["_empty"])(
+        self.at = _offsets_type(tuple(names) or ("_empty",))(
             *([s.start for s in self.slices.values()] or [self.start]))
 
     @property
