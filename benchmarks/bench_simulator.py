@@ -476,12 +476,17 @@ def _fma_peak(seconds=0.5):
         n *= 4
 
 
-def _packed_flops(kernel):
+def _packed_flops_of(kernel):
     """Floating-point operations per lane in the vectorised loop of a compiled block kernel,
     counted from its assembly (packed add/sub/mul/div/sqrt/min/max 1, FMA 2, times the vector
     width over 4 or 8 doubles, per lane of the vector)."""
     import re
 
+    if not kernel.signatures:
+        import numba
+
+        vec = numba.types.float64[::1]
+        kernel.compile((numba.types.float64,) + (vec,) * 9)
     asm = kernel.inspect_asm(kernel.signatures[0])
     flops = 0
     for m in re.finditer(r"\bv(fn?m(?:add|sub)\w*|add|sub|mul|div|sqrt|min|max)pd\s+[^\n]*"
@@ -491,13 +496,109 @@ def _packed_flops(kernel):
     return flops
 
 
-def lanes_section(quick=False):
-    """The lane engine (issue 17) on Scenario 3 with wind: compile time, one block of 8 on one
-    thread, a batch on both threads, the 1024-run study, against the scalar path; runs per
-    second and GFLOP/s of the block right-hand side against the FMA peak of one core."""
+_LANE_COMPILE_CHILD = r"""
+import json, sys, time
+sys.path.insert(0, {root!r})
+t0, c0 = time.perf_counter(), time.process_time()
+from quadload.scenarios import builtin_scenario
+from quadload.simulate import simulate
+sc = builtin_scenario(3)
+simulate(sc.controllers["designed"], seeds=list(range(8)), engine="lanes", plant=sc.plant,
+         wind=sc.wind, mass_schedule=sc.mass_schedule, dt=sc.dt, t_final=0.01)
+print(json.dumps(dict(wall_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0)))
+"""
+
+
+def lane_compile(root=None):
+    """Import and first lane run of the designed controller in fresh processes sharing an
+    empty numba cache: the first compiles the lane kernel, the second loads it from disk."""
+    root = root or os.path.dirname(HERE)
+    out = {}
+    with tempfile.TemporaryDirectory() as d:
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+        env["NUMBA_CACHE_DIR"] = d
+        for tag in ("cold", "cached"):
+            p = subprocess.run([sys.executable, "-c", _LANE_COMPILE_CHILD.format(root=root)],
+                               capture_output=True, text=True, env=env, check=True)
+            out[tag] = json.loads(p.stdout.strip().splitlines()[-1])
+    return out
+
+
+def _block_kernel_ms(c, kw, steps=40000):
+    """Per lane-run time of one block of 8 on one thread inside the block kernel (no noise
+    drawing, no Python): the arguments of a real call, replayed for ``steps`` steps."""
     import numba
 
     from quadload import lanes
+    from quadload.simulate import N_METRICS
+
+    seen = {}
+    real = lanes._advance_blocks
+
+    def spy(adv, *a, **k):
+        seen["adv"], seen["args"] = adv, a
+        return real(adv, *a, **k)
+
+    lanes._advance_blocks = spy
+    try:
+        simulate([c] * 8, seeds=list(range(8)), engine="lanes", **{**kw, "t_final": 0.01})
+    finally:
+        lanes._advance_blocks = real
+    (L, S, WX, P, traj, plant_p, sched_t, sched_m, _streams, wind_args, _n, dt, log_every,
+     _nl, width, window, angle_limit, n_aux, sat_index, _chunk, _prog) = seen["args"]
+    adv = seen["adv"]
+
+    def soa(x):
+        return np.ascontiguousarray(np.transpose(x[None], (0, 2, 1)))
+
+    noise = np.random.default_rng(0).standard_normal((1, L, steps, WX.shape[1]))
+
+    def go(k):
+        logs = np.full((1, L, k // log_every + 1, width), np.nan)
+        adv(soa(S).reshape(1, -1), soa(WX), soa(P).reshape(1, -1), soa(traj).reshape(1, -1),
+            soa(plant_p).reshape(1, -1), soa(sched_t), soa(sched_m),
+            np.ascontiguousarray(noise[:, :, :k]), *wind_args, 0, k, k, dt, log_every, logs,
+            np.zeros((1, L), dtype=np.int64), np.full((1, L), np.nan),
+            np.zeros((1, S.shape[1], L)), np.zeros((1, N_METRICS, L)), float(window[0]),
+            float(window[1]), angle_limit, n_aux, sat_index)
+
+    n0 = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        go(10)
+        return timed(lambda: go(steps))[0] / L * 1e3
+    finally:
+        numba.set_num_threads(n0)
+
+
+def _noise_ms_per_run(wind, dt, steps=40001, runs=16, chunk=4000):
+    """Time of drawing one run's step noise on one thread (numpy's default_rng, as every
+    engine does, in the simulator's chunks of 4000 steps). Wall time, not process time: after
+    a BLAS call OpenBLAS's worker threads spin for a while, and process time would count
+    them."""
+    from quadload.wind import WindStream, discretise
+
+    dw = discretise(wind, dt)
+    streams = [WindStream(dw, s) for s in range(runs)]
+    buf = np.empty((chunk, dw.n_states))
+    t0 = time.perf_counter()
+    for st in streams:
+        for k in range(0, steps, chunk):
+            st.noise_into(buf[:min(chunk, steps - k)])
+    return (time.perf_counter() - t0) / runs * 1e3
+
+
+def lanes_section(quick=False):
+    """The lane engine (issue 17) on Scenario 3 with wind: compile time (cold and from the
+    disk cache), one block of 8 on one thread, a batch on both threads, the 1024-run study,
+    against the scalar path; where a lane-run's time goes (block right-hand side, the rest of
+    the step loop, the noise draws); GFLOP/s of the block right-hand side against the FMA peak
+    of one core."""
+    import numba
+
+    from quadload import lanes
+    from quadload import simulate as sim
+    from quadload._lanify import lane_block
     from quadload.scenarios import builtin_scenario
 
     sc = builtin_scenario(3)
@@ -510,9 +611,8 @@ def lanes_section(quick=False):
     out = {"vector_width": "512-bit forced" if lanes.ZMM_ACTIVE else "LLVM's choice",
            "zmm_requested": lanes.WIDE_VECTORS, "cpu": llvm.get_host_cpu_name(),
            "avx512f": bool(llvm.get_host_cpu_features().get("avx512f", False))}
-    t0 = time.perf_counter()
+    out["compile"] = lane_compile()
     simulate(c, seeds=list(range(8)), engine="lanes", **{**kw, "t_final": 0.01})
-    out["compile_s"] = time.perf_counter() - t0
     simulate(c, seeds=list(range(8)), **{**kw, "t_final": 0.01})
     n_threads = numba.get_num_threads()
     numba.set_num_threads(1)
@@ -523,6 +623,10 @@ def lanes_section(quick=False):
             out[f"one_block_1_thread_{eng}_ms_per_run"] = (time.perf_counter() - t0) / 8 * 1e3
     finally:
         numba.set_num_threads(n_threads)
+    steps = int(round(tf / sc.dt))
+    split = out["split_ms_per_lane_run"] = {}
+    split["block_kernel"] = _block_kernel_ms(c, kw, steps=steps)
+    split["noise_draw"] = _noise_ms_per_run(sc.wind, sc.dt, steps + 1)
     nb = 32 if quick else 128
     for eng in ("scalar", "lanes"):
         t0 = time.perf_counter()
@@ -532,15 +636,18 @@ def lanes_section(quick=False):
         out[f"batch_{eng}_ms_per_run_per_core"] = wall / nb * n_threads * 1e3
         out[f"batch_{eng}_runs_per_s"] = nb / wall
     if not quick:
-        t0 = time.perf_counter()
-        r = simulate([c] * 1024, seeds=list(range(1024)), engine="lanes", **kw)
-        out["study_1024_lanes_s"] = time.perf_counter() - t0
-        out["study_1024_finished"] = int((r.status == 1).sum())
-    # the block right-hand side alone: GFLOP/s against the core's FMA peak
-    adv = next(k for key, k in lanes._KERNELS.items() if key[0] is c.kernel)
-    rb = adv.rhs_block
-    L = lanes.DEFAULT_LANES
-    flops = _packed_flops(rb) * 4 / 4  # per 4-lane iteration of a ymm loop: ops x 4 / 4 lanes
+        for eng in ("lanes", "scalar"):
+            t0 = time.perf_counter()
+            r = simulate([c] * 1024, seeds=list(range(1024)), engine=eng, **kw)
+            out[f"study_1024_{eng}_s"] = time.perf_counter() - t0
+            out[f"study_1024_{eng}_finished"] = int((r.status == 1).sum())
+    # the block right-hand side alone: GFLOP/s against the core's FMA peak (compiled here in
+    # memory, since a kernel loaded from the disk cache keeps no assembly to count)
+    key = next(k for k in lanes._KERNELS if k[0] is c.kernel)
+    L = key[1]
+    rb = lane_block(sim._rhs, lanes._RHS_LANE_ARRAYS, ["m_l"], lanes=L, uniform=dict(key[2]),
+                    bindings={sim._rhs.py_func: {"LAW": c.kernel}}, cache=False)
+    flops = _packed_flops_of(rb)
     out["rhs_block_flops_per_lane_eval"] = flops
 
     @numba.njit
@@ -562,6 +669,11 @@ def lanes_section(quick=False):
     dt = time.perf_counter() - t0
     out["rhs_block_ns_per_lane_eval"] = dt / (n * L) * 1e9
     out["rhs_block_ms_per_40s_run"] = dt / (n * L) * 160000 * 1e3
+    # where a lane-run's time goes: the right-hand side (4 evaluations a step), the rest of
+    # the block kernel's step loop (wind filters, RK4 sums, metrics, logs, masks) and the
+    # noise draws (made beside the kernel, on the same cores)
+    split["right_hand_side"] = dt / (n * L) * 4 * steps * 1e3
+    split["rest_of_step_loop"] = split["block_kernel"] - split["right_hand_side"]
     out["rhs_block_gflops"] = flops * n * L / dt / 1e9
     out["fma_peak_gflops_one_core"] = _fma_peak()
     return out
