@@ -44,21 +44,34 @@ from .dynamics import N_PLANT_STATES, STATE_LAYOUT
 from .trajectory import REF_LAYOUT, REF_SIZE
 from .wind import draw_noise
 
-__all__ = ["lane_kernels", "advance_group", "simulate_group", "plan_for", "NotLanifiable",
-           "DEFAULT_LANES", "advance_lanes", "advance_block"]
+__all__ = ["lane_kernels", "block_rhs", "target_has_avx512f", "advance_group",
+           "simulate_group", "plan_for", "NotLanifiable", "DEFAULT_LANES", "advance_lanes",
+           "advance_block"]
 
 DEFAULT_LANES = 8
 WIDE_VECTORS = os.environ.get("QUADLOAD_LANES_ZMM", "") not in ("", "0")
 
 
+def target_has_avx512f() -> bool:
+    """Whether the CPU numba compiles for has AVX-512F: numba's CPU feature string
+    (``NUMBA_CPU_FEATURES``, set with ``NUMBA_CPU_NAME`` to compile for another CPU), else the
+    host's features."""
+    if not HAVE_NUMBA:
+        return False
+    if numba.config.CPU_FEATURES is not None:
+        feats = [f.strip() for f in numba.config.CPU_FEATURES.split(",")]
+        return "+avx512f" in feats
+    import llvmlite.binding as llvm
+
+    return bool(llvm.get_host_cpu_features().get("avx512f", False))
+
+
 def _wide_vectors() -> bool:
-    """Apply ``QUADLOAD_LANES_ZMM`` when the CPU has AVX-512F; False otherwise."""
-    if not WIDE_VECTORS or not HAVE_NUMBA:
+    """Apply ``QUADLOAD_LANES_ZMM`` when the target CPU has AVX-512F; False otherwise."""
+    if not WIDE_VECTORS or not target_has_avx512f():
         return False
     import llvmlite.binding as llvm
 
-    if not llvm.get_host_cpu_features().get("avx512f", False):
-        return False
     llvm.set_option("quadload", "-force-vector-width=8")
     from . import _gencache
 
@@ -373,6 +386,39 @@ def plan_for(law):
         _PLANS[law] = uniform_plan(sim._rhs, _RHS_PARAM_ARRAYS,
                                    bindings={sim._rhs.py_func: {"LAW": law}})
     return _PLANS[law]
+
+
+def block_rhs(controller, plant=None, reference=None, thrust_model="commanded",
+              lanes=DEFAULT_LANES, cache=True):
+    """The block right-hand side the lane engine runs for ``controller`` on ``plant`` (its
+    mode codes compiled in, as :func:`advance_group` groups them), not yet compiled: for
+    inspecting its source (``.lane_source``) or its machine code, e.g. compiled for another
+    CPU with ``NUMBA_CPU_NAME`` / ``NUMBA_CPU_FEATURES``.
+
+    Example
+    -------
+    >>> from quadload.controllers import make_controller
+    >>> rb = block_rhs(make_controller("designed"))  # doctest: +SKIP
+    >>> vec = numba.types.float64[::1]  # doctest: +SKIP
+    >>> rb.compile((numba.types.float64,) + (vec,) * 9)  # doctest: +SKIP
+    """
+    from . import simulate as sim
+    from ._lanify import lane_block
+    from .dynamics import pack_plant
+    from .params import PlantParams
+    from .trajectory import Helix
+
+    plant = plant or PlantParams()
+    per_run = {"P": np.asarray(controller.pack(plant), float),
+               "traj": (reference or Helix()).pack(),
+               "plant_p": pack_plant(plant, sim.THRUST_MODELS[thrust_model])}
+    law = controller.kernel
+    consts = {(a, sl): (float(per_run[a][sl]) if sl < per_run[a].size else 0.0)
+              for a, sl in plan_for(law)}
+    if not SPECIALISE:
+        consts = dict.fromkeys(consts)
+    return lane_block(sim._rhs, _RHS_LANE_ARRAYS, ["m_l"], lanes=lanes, uniform=consts,
+                      bindings={sim._rhs.py_func: {"LAW": law}}, cache=cache)
 
 
 def lane_kernels(law, lanes=DEFAULT_LANES, uniform=None, fastmath=DEFAULT_FASTMATH,

@@ -14,6 +14,7 @@ Scenarios 1-3 and L = 16 (about 3 more minutes).
 """
 
 import os
+import re
 import warnings
 
 import numba
@@ -241,33 +242,81 @@ def test_python_control_controller_takes_scalar_path():
     assert r.status[0] == 1
 
 
+def _packed(asm, regs):
+    return len(re.findall(r"\bv(?:add|sub|mul|div|fmadd\w*|sqrt)pd\s+[^\n]*[" + regs + "]mm",
+                          asm))
+
+
 def test_lane_kernel_is_vectorised():
     """The block right-hand side of the designed controller has packed 256-bit (ymm) or
-    512-bit (zmm) arithmetic and no call in its lane loop: LLVM vectorised it."""
+    512-bit (zmm) arithmetic (more than 200 instructions): LLVM vectorised its lane loop."""
     law = make_controller("designed").kernel
     simulate(make_controller("designed"), plant=PLANT, t_final=0.01, engine="lanes")
     key = next(key for key in lanes._KERNELS if key[0] is law and key[1] == 8)
-    rb = lanes._KERNELS[key].rhs_block
-    try:
-        asm = rb.inspect_asm(rb.signatures[0]) if rb.signatures else ""
-    except Exception:  # noqa: BLE001 - loaded from the disk cache: no assembly kept
-        asm = ""
-    if not asm.strip():
-        # the kernel was loaded from the disk cache, which keeps no assembly: compile the
-        # same right-hand side (same mode codes) in memory, with the types the block kernel
-        # calls it with
-        from quadload import simulate as sim
+    # the engine's kernel may come from the disk cache, which keeps no assembly: the same
+    # right-hand side (the same generated source: same law, mode codes, width) compiled in
+    # memory, with the types the block kernel calls it with
+    rb = lanes.block_rhs(make_controller("designed"), plant=PLANT, cache=False)
+    assert rb.lane_source.replace(rb.__name__, "f") == lanes._KERNELS[key].rhs_block.lane_source \
+        .replace(lanes._KERNELS[key].rhs_block.__name__, "f")
+    vec = numba.types.float64[::1]
+    rb.compile((numba.types.float64,) + (vec,) * 9)
+    asm = rb.inspect_asm(rb.signatures[0])
+    assert _packed(asm, "yz") > 200, _packed(asm, "yz")
 
-        rb = lane_block(sim._rhs, lanes._RHS_LANE_ARRAYS, ["m_l"], lanes=8,
-                        uniform=dict(key[2]), bindings={sim._rhs.py_func: {"LAW": law}},
-                        cache=False)
-        vec = numba.types.float64[::1]
-        rb.compile((numba.types.float64,) + (vec,) * 9)
-        asm = rb.inspect_asm(rb.signatures[0])
-    import re
 
-    packed = len(re.findall(r"\bv(?:add|sub|mul|div|fmadd\w*|sqrt)pd\s+[^\n]*[yz]mm", asm))
-    assert packed > 200, packed
+#: an AVX-512 CPU for numba to compile for (not to run on): Skylake-SP's features
+AVX512_FEATURES = ("+64bit,+adx,+aes,+avx,+avx2,+avx512bw,+avx512cd,+avx512dq,+avx512f,"
+                   "+avx512vl,+bmi,+bmi2,+cmov,+cx16,+cx8,+f16c,+fma,+fsgsbase,+fxsr,+lzcnt,"
+                   "+mmx,+movbe,+pclmul,+popcnt,+prfchw,+rdrnd,+rdseed,+sahf,+sse,+sse2,+sse3,"
+                   "+sse4.1,+sse4.2,+ssse3,+xsave")
+
+_ZMM_CHILD = """
+import json, numba
+from quadload import lanes
+from quadload.controllers import make_controller
+out = dict(active=lanes.ZMM_ACTIVE, avx512f=lanes.target_has_avx512f())
+if {compile_it}:
+    rb = lanes.block_rhs(make_controller("designed"), cache=False)
+    vec = numba.types.float64[::1]
+    rb.compile((numba.types.float64,) + (vec,) * 9)
+    out["asm"] = rb.inspect_asm(rb.signatures[0])
+print(json.dumps(out))
+"""
+
+
+def _zmm_child(tmp_path, env_extra, compile_it):
+    import json
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES", "QUADLOAD_LANES_ZMM")}
+    env.update(env_extra, NUMBA_CACHE_DIR=str(tmp_path / "cache"),
+               PYTHONPATH=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    p = subprocess.run([sys.executable, "-c", _ZMM_CHILD.format(compile_it=compile_it)],
+                       capture_output=True, text=True, env=env, timeout=600)
+    assert p.returncode == 0, p.stderr[-3000:]
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def test_wide_vector_switch_gives_zmm_code_for_an_avx512_cpu(tmp_path):
+    # compiled (never run) for Skylake-SP through numba's CPU name and feature string: with
+    # QUADLOAD_LANES_ZMM=1 the lane loop is vectorised 8 doubles wide (zmm), and no 256-bit
+    # packed arithmetic is left in it
+    out = _zmm_child(tmp_path, {"NUMBA_CPU_NAME": "skylake-avx512",
+                                "NUMBA_CPU_FEATURES": AVX512_FEATURES,
+                                "QUADLOAD_LANES_ZMM": "1"}, True)
+    assert out["active"] and out["avx512f"]
+    assert _packed(out["asm"], "z") > 200 and _packed(out["asm"], "y") == 0
+
+
+def test_wide_vector_switch_is_ignored_without_avx512(tmp_path):
+    out = _zmm_child(tmp_path, {"NUMBA_CPU_NAME": "haswell",
+                                "NUMBA_CPU_FEATURES": AVX512_FEATURES.replace(
+                                    "+avx512", "-avx512"),
+                                "QUADLOAD_LANES_ZMM": "1"}, False)
+    assert not out["avx512f"] and not out["active"]
 
 
 def test_montecarlo_engine_lanes_agrees_with_scalar():
