@@ -31,6 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ._jit import _source_digest
+
 __all__ = ["digest", "define", "generated_dir", "note_llvm_option"]
 
 _PLAIN = (bool, int, float, complex, str, bytes, type(None))
@@ -55,6 +57,8 @@ def _home(obj) -> str:
     if isinstance(obj, types.ModuleType):
         return obj.__name__
     mod = getattr(obj, "__module__", None)
+    if mod is None and (hasattr(obj, "py_func") or isinstance(obj, types.FunctionType)):
+        return ""  # a function or kernel made by exec: from no module, so not trusted
     return mod if isinstance(mod, str) else type(obj).__module__
 
 
@@ -102,6 +106,9 @@ def digest(source: str, glb: dict, options) -> str | None:
     True
     """
     h = hashlib.sha256(source.encode())
+    # the package's sources: what "trusted by name" below relies on, also when the cache
+    # folder is not the digest-keyed default (NUMBA_CACHE_DIR set by the user)
+    h.update(_source_digest().encode())
     h.update(repr((options, _LLVM_OPTIONS)).encode())
     used = {n.id for n in ast.walk(ast.parse(source)) if isinstance(n, ast.Name)}
     for name in sorted(k for k in glb if k in used and not k.startswith("__")):

@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import hashlib
 import os
+from functools import lru_cache
 from pathlib import Path
 
 
+@lru_cache(maxsize=1)
 def _source_digest() -> str:
     """Hash of every module of the package and its subpackages: numba's cache only tracks the
     file a kernel is defined in, not the kernels it calls from other files, so the cache folder

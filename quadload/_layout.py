@@ -60,7 +60,7 @@ class Layout:
             off += w
         self.size = off - self.start
         self.stop = off
-        self.at = _offsets_type(tuple(names) or ("_empty",))(
+        self.at = _offsets_type(tuple(names) or ("empty",))(
             *([s.start for s in self.slices.values()] or [self.start]))
 
     @property

@@ -450,7 +450,7 @@ def lane_kernels(law, lanes=DEFAULT_LANES, uniform=None, fastmath=DEFAULT_FASTMA
         import hashlib
 
         tag = hashlib.sha256(repr((rhs_block.lane_key, int(lanes), sorted(fastmath), ZMM_ACTIVE,
-                                   _NF, _NG)).encode()).hexdigest()[:20]
+                                   sim._NF, sim._NG)).encode()).hexdigest()[:20]
     else:
         tag = f"{len(_KERNELS) + 1}"
     for helper in ("_log_rows", "_metrics_lanes", "_wind_lanes"):
@@ -543,8 +543,9 @@ def _advance_blocks(adv, L, S, WX, P, traj, plant_p, sched_t, sched_m, streams, 
     args = tuple(wind_args)
     tail = (dt, log_every, LOGS, STATUS, T_END, LAST, MET, float(window[0]), float(window[1]),
             angle_limit, n_aux, sat_index)
-    # compile (no step taken) before any noise is drawn: a law that fails to compile in
-    # lanes leaves the runs' random streams untouched for the scalar path
+    # compile (no step taken) before any noise is drawn (a law that fails to compile in lanes
+    # leaves this group's random streams untouched; simulate_group restores those of groups
+    # already run)
     adv(BS, BWX, BP, BT, BPL, BST, BSM, np.zeros((nb, L, 1, nx)), *args, 0, 0, n_total, *tail)
     threads = max(1, numba.get_num_threads()) if HAVE_NUMBA else 1
 
@@ -567,21 +568,24 @@ def _advance_blocks(adv, L, S, WX, P, traj, plant_p, sched_t, sched_m, streams, 
         while k0 <= n_total and np.any(STATUS[real] == 0):
             steps = noise.shape[2]
             k1 = k0 + steps
-            nxt = pool.submit(draw, k1) if pool is not None and k1 <= n_total else None
+            more = k1 <= n_total
+            nxt = pool.submit(draw, k1) if pool is not None and more else None
             adv(BS, BWX, BP, BT, BPL, BST, BSM, noise, *args, k0, steps, n_total, *tail)
             k0 = k1
             if progress is not None:
                 progress(min(k0, n_total), n_total)
-            if nxt is None:
+            if not more:
                 break
-            noise = nxt.result()
+            noise = nxt.result() if nxt is not None else draw(k1)  # no wind: zeros
     finally:  # interrupted: wait for a draw under way
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
     rb, rl = np.nonzero(real)  # row-major: run order
     # run j is lane j % L of block j // L, so the (blocks, L, ...) logs are the runs in order
-    # (then the padding): a view, not a copy
+    # (then the padding): a view, not a copy, unless the padding is most of it
     logs = LOGS.reshape(nb * L, n_log, width)[:G]
+    if 2 * G < nb * L:
+        logs = logs.copy()
     return (STATUS[rb, rl], T_END[rb, rl], LAST[rb, :, rl], MET[rb, :, rl], logs)
 
 
@@ -612,15 +616,26 @@ def simulate_group(c0, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams
         _fallback(c0, "a python-control system (or numba absent) is evaluated by Python "
                       "calls, one run at a time")
         return 0, None
+    # a later group's kernel may fail to compile after an earlier group drew its noise: the
+    # scalar path then starts every run from its seed's first draw again
+    states = None if streams is None else [st.rng.bit_generator.state for st in streams]
+
+    def restore():
+        if states is not None:
+            for st, state in zip(streams, states):
+                st.rng.bit_generator.state = state
+
     try:
         out = advance_group(c0.kernel, lanes, S, WX, P, traj, plant_p, sched_t, sched_m,
                             streams, wind_args, n_total, dt, log_every, log_shape[0],
                             log_shape[1], window, angle_limit, n_aux, sat, chunk,
                             progress=progress)
     except NotLanifiable as exc:
+        restore()
         _fallback(c0, f"its law cannot be mapped onto lanes ({exc})")
         return 0, None
     except numba.core.errors.NumbaError as exc:
+        restore()
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         _fallback(c0, f"its lane kernel does not compile ({first})")
         return 0, None

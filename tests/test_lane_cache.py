@@ -6,7 +6,9 @@ The end-to-end test runs a user's PD controller, written as a module file the wa
 bring one, in fresh processes that share a temporary numba cache folder: process A compiles,
 process B (same module) must load everything from the cache, process C changes only a module
 constant the law reads (the law's source is unchanged, which is exactly what numba's own cache
-cannot see) and must get a kernel of another name (the digest), so it cannot load A's.
+cannot see) and must compile a kernel of another name (the digest) whose runs are the scalar
+path's with the new gain. Process C is also the test that a user's numba controller runs in
+lanes (no fallback warning) and agrees with the scalar path.
 """
 
 import json
@@ -66,19 +68,25 @@ if {run}:
     out.update(hits=sum(st.cache_hits.values()), misses=sum(st.cache_misses.values()),
                key=adv.rhs_block.lane_key, last=r.last_state.tobytes().hex(),
                logs=np.nan_to_num(r.logs, nan=-7.0).tobytes().hex())
+    if {scalar}:  # the same runs on the scalar path (the law compiled from its own source)
+        s = simulate(c, **kw)
+        out.update(status=[r.status.tolist(), s.status.tolist()],
+                   pairs=[[np.nan_to_num(r.logs).tolist(), np.nan_to_num(s.logs).tolist()],
+                          [r.last_state.tolist(), s.last_state.tolist()]])
 print(json.dumps(out))
 """
 
 
-def _child(tmp_path, kp, run=True):
+def _child(tmp_path, kp, run=True, scalar=False):
     user = tmp_path / "user"
     user.mkdir(exist_ok=True)
     (user / "user_pd.py").write_text(USER_MODULE.format(kp=kp))
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR")}
     env["PYTHONPATH"] = ROOT
     env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
-    p = subprocess.run([sys.executable, "-c", CHILD.format(user_dir=str(user), run=run)],
-                       capture_output=True, text=True, env=env, timeout=600)
+    code = CHILD.format(user_dir=str(user), run=run, scalar=scalar)
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                       timeout=600)
     assert p.returncode == 0, p.stderr[-3000:]
     return json.loads(p.stdout.strip().splitlines()[-1])
 
@@ -94,9 +102,18 @@ def test_second_process_loads_lane_kernel_and_a_changed_constant_is_a_new_kernel
     assert b["last"] == a["last"] and b["logs"] == a["logs"]  # bit for bit
     # only the module constant KP changes (the law's source does not, which numba's own cache
     # cannot see): the kernel gets another name, so the cached one cannot be loaded for it
-    c = _child(tmp_path, 6.0, run=False)
+    c = _child(tmp_path, 6.0, scalar=True)
     assert c["generic"] != a["generic"] and None not in (a["generic"], c["generic"])
-    assert _child(tmp_path, 4.0, run=False)["generic"] == a["generic"]
+    assert c["key"] != a["key"] and c["misses"] >= 1 and c["hits"] == 0
+    # and it runs the new gain: its runs are the scalar path's with KP = 6 (to rounding: the
+    # lanes use polynomial sin/cos), not A's
+    assert c["last"] != a["last"]
+    assert c["status"][0] == c["status"][1] == [1, 1, 1]
+    for lane, scal in c["pairs"]:
+        lane, scal = np.asarray(lane), np.asarray(scal)
+        scale = np.max(np.abs(scal).reshape(-1, scal.shape[-1]), axis=0)
+        err = np.max(np.abs(lane - scal).reshape(-1, scal.shape[-1]), axis=0)
+        assert np.all(err <= 1e-12 * np.maximum(scale, 1e-9)), err
 
 
 def test_generated_source_and_digest_do_not_depend_on_the_hash_seed():

@@ -202,13 +202,8 @@ def _sliced_law(t, s, ref, P, ds, aux):
     aux[U.torque + 2] = 0.0
 
 
-def test_user_numba_controller_runs_in_lanes():
-    c = NumbaController(_pd_law, name="pd_lanes")
-    kw = dict(plant=PLANT, wind=WIND, seeds=[0, 1, 2], t_final=1.0)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")  # no fallback warning: it ran in lanes
-        lane = simulate(c, engine="lanes", **kw)
-    _agree(lane, simulate(c, **kw))
+# a user's numba controller in lanes against the scalar path: tests/test_lane_cache.py (its
+# process C compiles the user's lane kernel in a fresh process)
 
 
 def test_unmappable_user_controller_falls_back_with_one_warning():
@@ -331,3 +326,67 @@ def test_montecarlo_engine_lanes_agrees_with_scalar():
     assert Study(**kw).key() == Study(engine="scalar", **kw).key()  # old keys unchanged
     with pytest.raises(ValueError, match="engine='gpu'.*valid values"):
         Study(engine="gpu", **kw)
+
+
+def test_mixed_batch_is_grouped_into_blocks_of_one_controller():
+    # designed and open-loop runs interleaved in one call: each controller's runs go into its
+    # own blocks (designed: 3 runs, one padded block; open loop: 2), and every run's numbers
+    # are those it gets in a batch of its own controller alone, bit for bit
+    d = make_controller("designed")
+    o = [_falling(0.0), _falling(0.002)]
+    ctrls = [d, o[0], d, o[1], d]
+    seeds = [5, 6, 7, 8, 9]
+    kw = _scenario3(t_final=0.6)
+    mixed = simulate(ctrls, seeds=seeds, engine="lanes", **kw)
+    alone_d = simulate([d] * 3, seeds=[5, 7, 9], engine="lanes", **kw)
+    alone_o = simulate(o, seeds=[6, 8], engine="lanes", **kw)
+    for f in ("status", "t_end", "metrics"):
+        got = getattr(mixed, f)
+        assert np.array_equal(got[[0, 2, 4]], getattr(alone_d, f), equal_nan=True), f
+        assert np.array_equal(got[[1, 3]], getattr(alone_o, f), equal_nan=True), f
+    for name in ("q", "qd", "gust", "thrust"):
+        assert np.array_equal(mixed.series(name)[[0, 2, 4]], alone_d.series(name),
+                              equal_nan=True), name
+        assert np.array_equal(mixed.series(name)[[1, 3]], alone_o.series(name),
+                              equal_nan=True), name
+    _agree(mixed, simulate(ctrls, seeds=seeds, **kw))
+
+
+def test_calm_runs_longer_than_a_chunk_run_to_the_end():
+    # without wind there is no noise to draw ahead; every chunk must still run (97-step
+    # chunks: 7 of them for 0.6 s), to the same numbers as one chunk and as the scalar path
+    c = make_controller("designed")
+    kw = dict(plant=PLANT, mass_schedule=SCHED, seeds=[0, 1], t_final=0.6, window=(0.1, 0.6))
+    short = simulate(c, engine="lanes", chunk_steps=97, **kw)
+    assert np.all(short.status == 1) and np.all(short.t_end == 0.6)
+    _same_bits(short, simulate(c, engine="lanes", **kw))
+    scal = simulate(c, chunk_steps=97, **kw)
+    assert np.array_equal(short.t_end, scal.t_end)
+    _close(short.last_state, scal.last_state)
+    # (not the disturbance estimates: without wind they are rounding noise around 0, 1e-14)
+    for name in ("q", "qd", "m_hat", "thrust", "torque", "reference"):
+        _close(short.series(name), scal.series(name))
+    for sl in METRICS.values():
+        _close(short.metrics[:, sl], scal.metrics[:, sl])
+
+
+def test_fallback_after_a_group_ran_restarts_every_run_from_its_seed(monkeypatch):
+    # designed and "none" share the paper's law with other mode codes: two lane groups. When
+    # the second one's kernel fails after the first group has drawn its noise, the scalar path
+    # takes all runs from their seeds' first draws again: the numbers of a scalar run
+    ctrls = [make_controller("designed"), make_controller("none"), make_controller("designed")]
+    kw = dict(seeds=[3, 4, 5], **_scenario3(t_final=0.3))
+    real = lanes.lane_kernels
+    calls = []
+
+    def second_fails(*a, **k):
+        calls.append(a)
+        if len(calls) == 2:
+            raise numba.core.errors.NumbaError("a probe: this group's kernel does not compile")
+        return real(*a, **k)
+
+    monkeypatch.setattr(lanes, "lane_kernels", second_fails)
+    with pytest.warns(RuntimeWarning, match="runs on the scalar path.*a probe"):
+        got = simulate(ctrls, engine="lanes", **kw)
+    assert len(calls) == 2
+    _same_bits(got, simulate(ctrls, **kw))
