@@ -246,25 +246,30 @@ n = {n}
 c = sc.controllers["designed"]
 kw = dict(plant=sc.plant, wind=sc.wind, mass_schedule=sc.mass_schedule, t_final={t_final},
           dt=sc.dt, log_every=100, window=sc.window)
-t0 = time.perf_counter(); simulate(c, **{{**kw, "t_final": 0.01}}); cold = time.perf_counter() - t0
 t0 = time.perf_counter()
-r = simulate([c] * n, seeds=list(range(n)), **kw)
+simulate(c, engine={engine!r}, **{{**kw, "t_final": 0.01}})
+cold = time.perf_counter() - t0
+t0 = time.perf_counter()
+r = simulate([c] * n, seeds=list(range(n)), engine={engine!r}, **kw)
 wall = time.perf_counter() - t0
 rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-print(json.dumps({{"n": n, "wall_s": wall, "first_call_s": cold,
+print(json.dumps({{"n": n, "engine": {engine!r}, "wall_s": wall, "first_call_s": cold,
                   "sim_s_per_wall_s": n * {t_final} / wall, "peak_rss_MiB": rss,
                   "finished": int((r.status == 1).sum())}}))
 """
 
 
-def batch_throughput(sizes, t_final=40.0, env=None):
+def batch_throughput(sizes, t_final=40.0, env=None, engines=("scalar", "lanes")):
+    """Scenario 3 with wind, each size and engine in a fresh subprocess (its kernels already
+    compiled on disk): wall time, simulated seconds per wall second, peak RSS."""
     rows = []
     root = os.path.dirname(HERE)
-    for n in sizes:
-        code = _CHILD.format(root=root, n=n, t_final=t_final)
-        p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                           env=env or os.environ.copy(), check=True)
-        rows.append(json.loads(p.stdout.strip().splitlines()[-1]))
+    for engine in engines:
+        for n in sizes:
+            code = _CHILD.format(root=root, n=n, t_final=t_final, engine=engine)
+            p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                               env=env or os.environ.copy(), check=True)
+            rows.append(json.loads(p.stdout.strip().splitlines()[-1]))
     return rows
 
 
