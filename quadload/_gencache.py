@@ -67,6 +67,20 @@ def _trusted(mod: str) -> bool:
     return mod.split(".")[0] in ("quadload", "numpy", "math", "cmath", "numba")
 
 
+def _named(val, mod: str) -> bool:
+    """Whether ``val`` is what its module and qualified name give back: a module-level
+    definition, not a copy made at run time under a counter's name (the simulator's rebound
+    kernels, an I/O-system law), which a name would not tell apart across processes."""
+    if isinstance(val, types.ModuleType):
+        return True
+    qual = getattr(val, "__qualname__", None) or getattr(
+        getattr(val, "py_func", None), "__qualname__", "")
+    obj = sys.modules.get(mod)
+    for part in qual.split("."):
+        obj = getattr(obj, part, None) if obj is not None else None
+    return obj is not None and obj is val
+
+
 def _value_key(val, depth=0):
     """A string fixing ``val`` as compiled code sees it, or None when it cannot be fixed."""
     if depth > 4:
@@ -87,7 +101,7 @@ def _value_key(val, depth=0):
     if isinstance(val, (types.ModuleType, type, types.FunctionType, types.BuiltinFunctionType)) \
             or hasattr(val, "py_func"):
         mod = _home(val)
-        if _trusted(mod):
+        if _trusted(mod) and _named(val, mod):
             return f"{mod}:{getattr(val, '__qualname__', getattr(val, '__name__', ''))}"
     return None  # a user's object or kernel the generated code reads: not fixed by its name
 

@@ -23,16 +23,18 @@ the batch, its position in a block, the block size or the thread count.
 Vector width: numba compiles for the host CPU (or the one ``NUMBA_CPU_NAME`` /
 ``NUMBA_CPU_FEATURES`` name), and LLVM's cost model picks the vector width (256-bit ymm on AVX2
 machines; on AVX-512 machines it usually still prefers 256 bits). Set ``QUADLOAD_LANES_ZMM=1``
-(before the first lane kernel compiles) to force 8-double (512-bit) vectors in the vectorised
-loops (LLVM's ``-force-vector-width=8``, process-wide): it takes effect only when numba's target
-CPU has AVX-512F (``ZMM_ACTIVE``, :func:`target_has_avx512f`); elsewhere it is ignored, with no
-change to the code or the numbers. Compiled for Skylake-SP (never run: this machine, an AMD
-Zen 1, has no AVX-512) the designed controller's block right-hand side has 610 packed zmm
-instructions with the switch, 610 ymm ones without it (``tests/test_lanes.py``).
+(before ``quadload.simulate`` is imported: it is read then) to force 8-double (512-bit) vectors
+in the vectorised loops (LLVM's ``-force-vector-width=8``, process-wide): it takes effect only
+when numba's target CPU has AVX-512F (``ZMM_ACTIVE``, :func:`target_has_avx512f`); elsewhere it
+is ignored, with no change to the code or the numbers. Compiled for Skylake-SP (never run: this
+machine, an AMD Zen 1, has no AVX-512) the designed controller's block right-hand side has 610
+packed zmm instructions with the switch, 610 ymm ones without it; ``tests/test_lanes.py``
+checks the same for the open loop's (272 and 272).
 
 Compiled kernels are cached on disk (:mod:`quadload._gencache`): the first lane call of a
 controller and set of mode codes on a machine compiles (about 30 s here), later processes load
-it (under 2 s).
+it (under 2 s). Not when the law reads a value the digest cannot fix (a user's object) or the
+cache folder cannot be written: that kernel is compiled once per process.
 """
 
 from __future__ import annotations

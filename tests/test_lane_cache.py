@@ -174,3 +174,31 @@ def test_define_writes_once_and_names_the_file(tmp_path, monkeypatch):
     _gencache.define(SRC.replace("def f", "def g_1"), {"K": 2.0, "A": np.array([1.0])}, "g_1")
     assert path.stat().st_mtime_ns == stamp  # unchanged content: not rewritten
     assert not [p for p in path.parent.iterdir() if p.suffix == ".tmp"]
+
+
+def test_digest_changes_with_the_package_sources(monkeypatch):
+    # objects of this package are trusted by name; that is sound only because the package's
+    # sources are part of every digest (also when NUMBA_CACHE_DIR is set by the user)
+    base = {"K": 2.0, "A": np.array([1.0])}
+    d0 = _gencache.digest(SRC, base, ())
+    monkeypatch.setattr(_gencache, "_source_digest", lambda: "an edited package")
+    assert _gencache.digest(SRC, base, ()) != d0
+
+
+def test_kernels_made_at_run_time_are_not_trusted_by_name():
+    # a function made by exec (no module) or a copy rebound under a counter's name (the
+    # simulator's user kernels) would share its name with other ones across processes
+    import numba
+
+    from quadload import simulate as sim
+    from quadload.controllers import make_controller
+
+    g = {}
+    exec("def law(x):\n    return x\n", g)
+    assert _gencache._value_key(g["law"]) is None
+    assert _gencache._value_key(numba.njit(g["law"])) is None
+    rebound = sim._rebind(sim._rhs, LAW=make_controller("designed").kernel)
+    assert rebound.__module__ == "quadload.simulate"
+    assert _gencache._value_key(rebound) is None
+    # module-level kernels of the package are: by module and name
+    assert _gencache._value_key(sim.drag_force) == "quadload.wind:drag_force"

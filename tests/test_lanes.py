@@ -268,11 +268,14 @@ AVX512_FEATURES = ("+64bit,+adx,+aes,+avx,+avx2,+avx512bw,+avx512cd,+avx512dq,+a
 
 _ZMM_CHILD = """
 import json, numba
-from quadload import lanes
+from quadload import _gencache, lanes
 from quadload.controllers import make_controller
-out = dict(active=lanes.ZMM_ACTIVE, avx512f=lanes.target_has_avx512f())
+out = dict(active=lanes.ZMM_ACTIVE, avx512f=lanes.target_has_avx512f(),
+           llvm_options=list(_gencache._LLVM_OPTIONS))
 if {compile_it}:
-    rb = lanes.block_rhs(make_controller("designed"), cache=False)
+    # the open loop's block right-hand side (plant, reference, wind forces): the cheapest to
+    # compile (about 5 s; the designed controller's takes 11)
+    rb = lanes.block_rhs(make_controller("open_loop"), cache=False)
     vec = numba.types.float64[::1]
     rb.compile((numba.types.float64,) + (vec,) * 9)
     out["asm"] = rb.inspect_asm(rb.signatures[0])
@@ -295,15 +298,23 @@ def _zmm_child(tmp_path, env_extra, compile_it):
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
-def test_wide_vector_switch_gives_zmm_code_for_an_avx512_cpu(tmp_path):
+SKYLAKE_SP = {"NUMBA_CPU_NAME": "skylake-avx512", "NUMBA_CPU_FEATURES": AVX512_FEATURES}
+
+
+@pytest.mark.parametrize("switch", ["1", "0"])
+def test_wide_vector_switch_gives_zmm_code_for_an_avx512_cpu(tmp_path, switch):
     # compiled (never run) for Skylake-SP through numba's CPU name and feature string: with
-    # QUADLOAD_LANES_ZMM=1 the lane loop is vectorised 8 doubles wide (zmm), and no 256-bit
-    # packed arithmetic is left in it
-    out = _zmm_child(tmp_path, {"NUMBA_CPU_NAME": "skylake-avx512",
-                                "NUMBA_CPU_FEATURES": AVX512_FEATURES,
-                                "QUADLOAD_LANES_ZMM": "1"}, True)
-    assert out["active"] and out["avx512f"]
-    assert _packed(out["asm"], "z") > 200 and _packed(out["asm"], "y") == 0
+    # QUADLOAD_LANES_ZMM=1 the lane loop is vectorised 8 doubles wide (zmm) and no 256-bit
+    # packed arithmetic is left; without it (the control) LLVM keeps 256-bit vectors there
+    out = _zmm_child(tmp_path, {**SKYLAKE_SP, "QUADLOAD_LANES_ZMM": switch}, True)
+    assert out["avx512f"]
+    zmm, ymm = _packed(out["asm"], "z"), _packed(out["asm"], "y")
+    if switch == "1":
+        assert out["active"] and out["llvm_options"] == ["-force-vector-width=8"]
+        assert zmm > 100 and ymm == 0, (zmm, ymm)
+    else:
+        assert not out["active"] and out["llvm_options"] == []
+        assert ymm > 100 and zmm == 0, (zmm, ymm)
 
 
 def test_wide_vector_switch_is_ignored_without_avx512(tmp_path):
@@ -312,6 +323,7 @@ def test_wide_vector_switch_is_ignored_without_avx512(tmp_path):
                                     "+avx512", "-avx512"),
                                 "QUADLOAD_LANES_ZMM": "1"}, False)
     assert not out["avx512f"] and not out["active"]
+    assert out["llvm_options"] == []  # no LLVM option was set either
 
 
 def test_montecarlo_engine_lanes_agrees_with_scalar():

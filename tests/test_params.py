@@ -108,3 +108,11 @@ def test_mean_wind_sits_on_the_along_wind_gust_component():
     expect = np.zeros(6)
     expect[WIND_OUTPUT_LAYOUT["u"]] = w.mean_wind
     assert ym.tolist() == expect.tolist() and WIND_OUTPUT_LAYOUT.at.u == 0 and w.mean_wind > 0
+
+
+def test_empty_layout_has_no_fields_and_its_start_as_offset():
+    from quadload._layout import Layout
+
+    lay = Layout([], start=3)
+    assert lay.size == 0 and lay.stop == 3 and tuple(lay.at) == (3,)
+    assert lay.pack().tolist() == [0.0, 0.0, 0.0]
