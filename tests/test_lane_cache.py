@@ -3,12 +3,11 @@ compiling, gets the same numbers bit for bit, and never loads a kernel compiled 
 values of the globals it reads.
 
 The end-to-end test runs a user's PD controller, written as a module file the way a user would
-bring one, in fresh processes that share a temporary numba cache folder: process A compiles,
-process B (same module) must load everything from the cache, process C changes only a module
-constant the law reads (the law's source is unchanged, which is exactly what numba's own cache
-cannot see) and must compile a kernel of another name (the digest) whose runs are the scalar
-path's with the new gain. Process C is also the test that a user's numba controller runs in
-lanes (no fallback warning) and agrees with the scalar path.
+bring one, in fresh processes that share a temporary numba cache folder: processes A and C
+compile side by side (C changes only a module constant the law reads; the law's source is
+unchanged, which is exactly what numba's own cache cannot see), then B and D (the same modules)
+must each load its own kernel from the cache, bit for bit. Process C is also the test that a
+user's numba controller runs in lanes (no fallback warning) and agrees with the scalar path.
 """
 
 import json
@@ -77,37 +76,48 @@ print(json.dumps(out))
 """
 
 
-def _child(tmp_path, kp, run=True, scalar=False):
-    user = tmp_path / "user"
+def _start(tmp_path, kp, run=True, scalar=False):
+    """A fresh process running the user's module with gain ``kp`` (its own folder, the same
+    module name and law source), on the shared numba cache of ``tmp_path``."""
+    user = tmp_path / f"user_kp{kp:g}"
     user.mkdir(exist_ok=True)
     (user / "user_pd.py").write_text(USER_MODULE.format(kp=kp))
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR")}
     env["PYTHONPATH"] = ROOT
     env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
     code = CHILD.format(user_dir=str(user), run=run, scalar=scalar)
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
-                       timeout=600)
-    assert p.returncode == 0, p.stderr[-3000:]
-    return json.loads(p.stdout.strip().splitlines()[-1])
+    return subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env)
+
+
+def _result(proc):
+    out, err = proc.communicate(timeout=600)
+    assert proc.returncode == 0, err[-3000:]
+    return json.loads(out.strip().splitlines()[-1])
 
 
 def test_second_process_loads_lane_kernel_and_a_changed_constant_is_a_new_kernel(tmp_path):
-    a = _child(tmp_path, 4.0)
-    assert a["misses"] >= 1 and a["hits"] == 0  # compiled (and written to the cache)
+    # A (KP = 4) and C (KP = 6: only a module constant the law reads differs, which numba's
+    # own cache cannot see) compile side by side on an empty cache (two processes, the two
+    # cores); then B (KP = 4) and D (KP = 6) must each load its own kernel. Had the two
+    # kernels one name, one would overwrite the other and B or D would load the wrong one.
+    pa, pc = _start(tmp_path, 4.0), _start(tmp_path, 6.0, scalar=True)
+    a, c = _result(pa), _result(pc)
+    for x in (a, c):
+        assert x["misses"] >= 1 and x["hits"] == 0  # compiled (and written to the cache)
+    assert None not in (a["generic"], c["generic"], a["key"], c["key"])
+    assert c["generic"] != a["generic"] and c["key"] != a["key"]
     files = sorted(p.name for p in (tmp_path / "cache" / "generated").iterdir())
-    assert f"_rhs__block_{a['key']}.py" in files
-    b = _child(tmp_path, 4.0)
-    assert b["hits"] >= 1 and b["misses"] == 0  # loaded, nothing compiled
-    assert b["key"] == a["key"] and b["generic"] == a["generic"]
-    assert b["last"] == a["last"] and b["logs"] == a["logs"]  # bit for bit
-    # only the module constant KP changes (the law's source does not, which numba's own cache
-    # cannot see): the kernel gets another name, so the cached one cannot be loaded for it
-    c = _child(tmp_path, 6.0, scalar=True)
-    assert c["generic"] != a["generic"] and None not in (a["generic"], c["generic"])
-    assert c["key"] != a["key"] and c["misses"] >= 1 and c["hits"] == 0
-    # and it runs the new gain: its runs are the scalar path's with KP = 6 (to rounding: the
-    # lanes use polynomial sin/cos), not A's
+    assert f"_rhs__block_{a['key']}.py" in files and f"_rhs__block_{c['key']}.py" in files
+    pb, pd = _start(tmp_path, 4.0), _start(tmp_path, 6.0)
+    b, d = _result(pb), _result(pd)
+    for x, ref in ((b, a), (d, c)):
+        assert x["hits"] >= 1 and x["misses"] == 0  # loaded, nothing compiled
+        assert x["key"] == ref["key"] and x["generic"] == ref["generic"]
+        assert x["last"] == ref["last"] and x["logs"] == ref["logs"]  # bit for bit
     assert c["last"] != a["last"]
+    # and C's kernel runs the new gain: its runs are the scalar path's with KP = 6 (to
+    # rounding: the lanes use polynomial sin/cos)
     assert c["status"][0] == c["status"][1] == [1, 1, 1]
     for lane, scal in c["pairs"]:
         lane, scal = np.asarray(lane), np.asarray(scal)

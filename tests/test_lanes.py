@@ -125,14 +125,43 @@ def _falling(torque):
                            open_loop_torque=(torque, 0.0, 0.0))
 
 
+_BLOCK_CHILD = """
+import json, sys
+sys.path.insert(0, {tests!r})
+import numpy as np
+from test_lanes import _falling, PLANT, WIND
+from quadload.simulate import simulate
+c = [_falling(0.001 * k) for k in range(6)]
+r = simulate(c, engine="lanes", lanes={L}, plant=PLANT, wind=WIND, seeds=list(range(6)),
+             t_final=1.0)
+print(json.dumps({{f: [getattr(r, f).dtype.str, list(getattr(r, f).shape),
+                      getattr(r, f).tobytes().hex()]
+                  for f in ("status", "t_end", "last_state", "metrics", "logs")}}))
+"""
+
+
 @pytest.mark.parametrize("L", [4] + ([16] if ALL else []))
 def test_block_size_does_not_change_a_run(L):
-    # open loop with wind: a cheap kernel to compile three times; hover thrust and a small
-    # torque, so that the runs tilt and swing under the gusts
+    # open loop with wind: a cheap kernel; hover thrust and a small torque, so that the runs
+    # tilt and swing under the gusts. The block of L is compiled and run in a second process
+    # (on the other core, sharing the disk cache) while this one runs the block of 8.
+    import json
+    import subprocess
+    import sys
+    from types import SimpleNamespace
+
+    here = os.path.dirname(os.path.abspath(__file__))
+    env = {**os.environ, "PYTHONPATH": os.path.dirname(here)}
+    proc = subprocess.Popen([sys.executable, "-c", _BLOCK_CHILD.format(tests=here, L=L)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     c = [_falling(0.001 * k) for k in range(6)]
     kw = dict(plant=PLANT, wind=WIND, seeds=list(range(6)), t_final=1.0)
     r8 = simulate(c, engine="lanes", lanes=8, **kw)
-    rL = simulate(c, engine="lanes", lanes=L, **kw)
+    out, err = proc.communicate(timeout=600)
+    assert proc.returncode == 0, err[-3000:]
+    rL = SimpleNamespace(**{f: np.frombuffer(bytes.fromhex(h), dtype=dt).reshape(shape)
+                            for f, (dt, shape, h) in json.loads(out.strip().splitlines()[-1])
+                            .items()})
     _same_bits(rL, r8)
     _agree(r8, simulate(c, **kw))
 
