@@ -99,14 +99,12 @@ _NPS = N_PLANT_STATES
 
 # names the template reads (rebound per controller); set below from quadload.simulate
 RHS_BLOCK = None
+METRICS_BLOCK = None
 _advance_block = None
 _LANES = DEFAULT_LANES  # rebound per compiled kernel (its block width)
 drag_force = None
-_psi_error = None
 _NF = 8
 _NG = 6
-_M = None
-_U = None
 _G = None
 
 
@@ -158,6 +156,7 @@ def advance_block(s, x, Pb, tb, pb, sched_t, sched_m, noise, Ad, Ld, C, ymean, c
     BAD = np.empty(L)
     for l in range(L):
         ALIVE[l] = 1.0 if st[l] == 0 else 0.0
+    mflat = mb.reshape(-1)  # (N_METRICS, L), C order: metric i of lane l at i * L + l
     for k in range(k0, min(k0 + nsteps, n_total + 1)):
         t = k * dt
         final = k == n_total
@@ -225,7 +224,7 @@ def advance_block(s, x, Pb, tb, pb, sched_t, sched_m, noise, Ad, Ld, C, ymean, c
         for i in range(n * L):
             TMP[i] = s[i] + c6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         in_win = 1.0 if (t >= win0 and t <= win1) else 0.0
-        _metrics_lanes(mb, s, ref1, aux1, ALIVE, in_win, sat_index)
+        METRICS_BLOCK(mflat, s, ref1, aux1, ALIVE, in_win, sat_index)
         # divergence per lane: non-finite (status 2) before the angle limit (status 3)
         for l in range(L):
             BAD[l] = 0.0
@@ -286,63 +285,6 @@ def _log_rows(logs, row, s, aux, ML, FW, GUST, ref, ALIVE):
             o2 = o + REF_SIZE
             for i in range(n - _NPS):
                 r[o2 + i] = s[(_NPS + i) * L + l]
-
-
-def _metrics_lanes(m, s, ref, aux, ALIVE, in_win, sat_index):
-    """The window metrics of :func:`quadload.simulate._advance`, per lane, masked."""
-    L = _LANES
-    for l in range(L):
-        a = ALIVE[l] > 0.5
-        w = a and in_win > 0.5
-        ex = abs(ref[_R.xi_d * L + l] - s[_S.x * L + l])
-        ey = abs(ref[(_R.xi_d + 1) * L + l] - s[_S.y * L + l])
-        ez = abs(ref[(_R.xi_d + 2) * L + l] - s[_S.z * L + l])
-        ep = abs(_psi_error(ref[_R.psi_d * L + l], s[_S.psi * L + l]))
-        sw_a = abs(s[_S.alpha * L + l])
-        sw_b = abs(s[_S.beta * L + l])
-        o = _M.max_abs_error_all
-        m[o, l] = max(m[o, l], ex) if a else m[o, l]
-        m[o + 1, l] = max(m[o + 1, l], ey) if a else m[o + 1, l]
-        m[o + 2, l] = max(m[o + 2, l], ez) if a else m[o + 2, l]
-        m[o + 3, l] = max(m[o + 3, l], ep) if a else m[o + 3, l]
-        o = _M.max_swing_all
-        m[o, l] = max(m[o, l], sw_a) if a else m[o, l]
-        m[o + 1, l] = max(m[o + 1, l], sw_b) if a else m[o + 1, l]
-        if sat_index >= 0:
-            o = _M.saturated_steps
-            m[o, l] = m[o, l] + aux[sat_index * L + l] if a else m[o, l]
-            m[o + 1, l] = m[o + 1, l] + aux[(sat_index + 1) * L + l] if a else m[o + 1, l]
-        o = _M.max_abs_error
-        m[o, l] = max(m[o, l], ex) if w else m[o, l]
-        m[o + 1, l] = max(m[o + 1, l], ey) if w else m[o + 1, l]
-        m[o + 2, l] = max(m[o + 2, l], ez) if w else m[o + 2, l]
-        m[o + 3, l] = max(m[o + 3, l], ep) if w else m[o + 3, l]
-        o = _M.sum_sq_error
-        m[o, l] = m[o, l] + ex * ex if w else m[o, l]
-        m[o + 1, l] = m[o + 1, l] + ey * ey if w else m[o + 1, l]
-        m[o + 2, l] = m[o + 2, l] + ez * ez if w else m[o + 2, l]
-        m[o + 3, l] = m[o + 3, l] + ep * ep if w else m[o + 3, l]
-        o = _M.n_window
-        m[o, l] = m[o, l] + 1.0 if w else m[o, l]
-        o = _M.max_swing
-        m[o, l] = max(m[o, l], sw_a) if w else m[o, l]
-        m[o + 1, l] = max(m[o + 1, l], sw_b) if w else m[o + 1, l]
-        u0 = aux[_U.thrust * L + l]
-        u1 = aux[(_U.thrust + 1) * L + l]
-        u2 = aux[(_U.thrust + 2) * L + l]
-        t0 = aux[_U.torque * L + l]
-        t1 = aux[(_U.torque + 1) * L + l]
-        t2 = aux[(_U.torque + 2) * L + l]
-        th2 = u0 * u0 + u1 * u1 + u2 * u2
-        tq2 = t0 * t0 + t1 * t1 + t2 * t2
-        o = _M.sum_sq_thrust
-        m[o, l] = m[o, l] + th2 if w else m[o, l]
-        o = _M.max_thrust
-        m[o, l] = max(m[o, l], np.sqrt(th2)) if w else m[o, l]
-        o = _M.sum_sq_torque
-        m[o, l] = m[o, l] + tq2 if w else m[o, l]
-        o = _M.max_torque
-        m[o, l] = max(m[o, l], np.sqrt(tq2)) if w else m[o, l]
 
 
 def _wind_lanes(Ad, Ld, x, nz, xn):
@@ -446,22 +388,26 @@ def lane_kernels(law, lanes=DEFAULT_LANES, uniform=None, fastmath=DEFAULT_FASTMA
     rhs_block = lane_block(sim._rhs, _RHS_LANE_ARRAYS, ["m_l"], lanes=lanes, uniform=uniform,
                            fastmath=fastmath, bindings={sim._rhs.py_func: {"LAW": law}},
                            math_ns=math_ns)
+    # the metrics: the scalar path's own kernel, run in lanes (a stopped lane's mask is its
+    # "alive" flag)
+    metrics_block = lane_block(sim.accumulate_metrics, ["m", "s", "ref", "aux"], ["alive"],
+                               lanes=lanes, fastmath=fastmath, math_ns=math_ns)
     g = dict(globals())
-    g.update(RHS_BLOCK=rhs_block, drag_force=sim.drag_force, _psi_error=sim._psi_error,
-             _LANES=int(lanes),
-             _M=sim._M, _U=sim._U, _G=sim._G, _NF=sim._NF, _NG=sim._NG)
+    g.update(RHS_BLOCK=rhs_block, METRICS_BLOCK=metrics_block, drag_force=sim.drag_force,
+             _LANES=int(lanes), _G=sim._G, _NF=sim._NF, _NG=sim._NG)
     # named by the block right-hand side's digest (and this block's width, maths flags and
     # vector width) when that one is cached on disk: then these are cached too, and a later
     # process loads all of it without compiling
-    cache = rhs_block.lane_key is not None
+    cache = rhs_block.lane_key is not None and metrics_block.lane_key is not None
     if cache:
         import hashlib
 
-        tag = hashlib.sha256(repr((rhs_block.lane_key, int(lanes), sorted(fastmath), ZMM_ACTIVE,
-                                   sim._NF, sim._NG)).encode()).hexdigest()[:20]
+        tag = hashlib.sha256(repr((rhs_block.lane_key, metrics_block.lane_key, int(lanes),
+                                   sorted(fastmath), ZMM_ACTIVE, sim._NF, sim._NG)
+                                  ).encode()).hexdigest()[:20]
     else:
         tag = f"{len(_KERNELS) + 1}"
-    for helper in ("_log_rows", "_metrics_lanes", "_wind_lanes"):
+    for helper in ("_log_rows", "_wind_lanes"):
         g[helper] = _compile(globals()[helper], g, f"{helper}__k{tag}", inline=True,
                              fastmath=fastmath)
     g["_advance_block"] = _compile(advance_block, g, f"advance_block__k{tag}",

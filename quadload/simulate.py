@@ -264,6 +264,63 @@ def _psi_error(psi_d, psi):
     return e_psi
 
 
+@kernel(inline=True)
+def accumulate_metrics(m, s, ref, aux, alive, in_win, sat_index):
+    """One step's contribution to a run's metrics (``METRICS``), from the stage-1 state ``s``,
+    reference ``ref`` and controller outputs ``aux``: errors and swing over the whole run,
+    and inside the window (``in_win`` 1.0) also their squares, the thrust and the torque.
+    ``alive`` 0.0 leaves ``m`` unchanged (a stopped lane of a block). Written with selects, not
+    branches, so that the lane engine runs this same source in lanes
+    (:func:`quadload._lanify.lane_block`)."""
+    a = alive > 0.5
+    w = a and in_win > 0.5
+    ex = abs(ref[_R.xi_d] - s[_S.x])
+    ey = abs(ref[_R.xi_d + 1] - s[_S.y])
+    ez = abs(ref[_R.xi_d + 2] - s[_S.z])
+    ep = abs(_psi_error(ref[_R.psi_d], s[_S.psi]))
+    sw_a = abs(s[_S.alpha])
+    sw_b = abs(s[_S.beta])
+    o = _M.max_abs_error_all
+    m[o] = max(m[o], ex) if a else m[o]
+    m[o + 1] = max(m[o + 1], ey) if a else m[o + 1]
+    m[o + 2] = max(m[o + 2], ez) if a else m[o + 2]
+    m[o + 3] = max(m[o + 3], ep) if a else m[o + 3]
+    o = _M.max_swing_all
+    m[o] = max(m[o], sw_a) if a else m[o]
+    m[o + 1] = max(m[o + 1], sw_b) if a else m[o + 1]
+    if sat_index >= 0:
+        o = _M.saturated_steps
+        m[o] = m[o] + aux[sat_index] if a else m[o]
+        m[o + 1] = m[o + 1] + aux[sat_index + 1] if a else m[o + 1]
+    o = _M.max_abs_error
+    m[o] = max(m[o], ex) if w else m[o]
+    m[o + 1] = max(m[o + 1], ey) if w else m[o + 1]
+    m[o + 2] = max(m[o + 2], ez) if w else m[o + 2]
+    m[o + 3] = max(m[o + 3], ep) if w else m[o + 3]
+    o = _M.sum_sq_error
+    m[o] = m[o] + ex * ex if w else m[o]
+    m[o + 1] = m[o + 1] + ey * ey if w else m[o + 1]
+    m[o + 2] = m[o + 2] + ez * ez if w else m[o + 2]
+    m[o + 3] = m[o + 3] + ep * ep if w else m[o + 3]
+    o = _M.n_window
+    m[o] = m[o] + 1.0 if w else m[o]
+    o = _M.max_swing
+    m[o] = max(m[o], sw_a) if w else m[o]
+    m[o + 1] = max(m[o + 1], sw_b) if w else m[o + 1]
+    th2 = (aux[_U.thrust] * aux[_U.thrust] + aux[_U.thrust + 1] * aux[_U.thrust + 1]
+           + aux[_U.thrust + 2] * aux[_U.thrust + 2])
+    tq2 = (aux[_U.torque] * aux[_U.torque] + aux[_U.torque + 1] * aux[_U.torque + 1]
+           + aux[_U.torque + 2] * aux[_U.torque + 2])
+    o = _M.sum_sq_thrust
+    m[o] = m[o] + th2 if w else m[o]
+    o = _M.max_thrust
+    m[o] = max(m[o], np.sqrt(th2)) if w else m[o]
+    o = _M.sum_sq_torque
+    m[o] = m[o] + tq2 if w else m[o]
+    o = _M.max_torque
+    m[o] = max(m[o], np.sqrt(tq2)) if w else m[o]
+
+
 def work_size(n, n_aux, nx):
     """Length of one run's scratch row for :func:`_advance` (``_work_offsets``)."""
     return 2 * REF_SIZE + 3 * n + 2 * n_aux + _NF + _NG + nx
@@ -358,41 +415,8 @@ def _advance_run(b, S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C,
         # stage-1 quantities are those at time t: log and accumulate them
         if k % log_every == 0:
             _log_row(logs, b, k // log_every, s, aux, m_l, fw, gust, ref)
-        ex = abs(ref[_R.xi_d] - s[_S.x])
-        ey = abs(ref[_R.xi_d + 1] - s[_S.y])
-        ez = abs(ref[_R.xi_d + 2] - s[_S.z])
-        ep = abs(_psi_error(ref[_R.psi_d], s[_S.psi]))
-        sw_a = abs(s[_S.alpha])
-        sw_b = abs(s[_S.beta])
-        m[_M.max_abs_error_all] = max(m[_M.max_abs_error_all], ex)
-        m[_M.max_abs_error_all + 1] = max(m[_M.max_abs_error_all + 1], ey)
-        m[_M.max_abs_error_all + 2] = max(m[_M.max_abs_error_all + 2], ez)
-        m[_M.max_abs_error_all + 3] = max(m[_M.max_abs_error_all + 3], ep)
-        m[_M.max_swing_all] = max(m[_M.max_swing_all], sw_a)
-        m[_M.max_swing_all + 1] = max(m[_M.max_swing_all + 1], sw_b)
-        if sat_index >= 0:
-            m[_M.saturated_steps] += aux[sat_index]
-            m[_M.saturated_steps + 1] += aux[sat_index + 1]
-        if t >= win0 and t <= win1:
-            m[_M.max_abs_error] = max(m[_M.max_abs_error], ex)
-            m[_M.max_abs_error + 1] = max(m[_M.max_abs_error + 1], ey)
-            m[_M.max_abs_error + 2] = max(m[_M.max_abs_error + 2], ez)
-            m[_M.max_abs_error + 3] = max(m[_M.max_abs_error + 3], ep)
-            m[_M.sum_sq_error] += ex * ex
-            m[_M.sum_sq_error + 1] += ey * ey
-            m[_M.sum_sq_error + 2] += ez * ez
-            m[_M.sum_sq_error + 3] += ep * ep
-            m[_M.n_window] += 1.0
-            m[_M.max_swing] = max(m[_M.max_swing], sw_a)
-            m[_M.max_swing + 1] = max(m[_M.max_swing + 1], sw_b)
-            th2 = (aux[_U.thrust] * aux[_U.thrust] + aux[_U.thrust + 1] * aux[_U.thrust + 1]
-                   + aux[_U.thrust + 2] * aux[_U.thrust + 2])
-            tq2 = (aux[_U.torque] * aux[_U.torque] + aux[_U.torque + 1] * aux[_U.torque + 1]
-                   + aux[_U.torque + 2] * aux[_U.torque + 2])
-            m[_M.sum_sq_thrust] += th2
-            m[_M.max_thrust] = max(m[_M.max_thrust], np.sqrt(th2))
-            m[_M.sum_sq_torque] += tq2
-            m[_M.max_torque] = max(m[_M.max_torque], np.sqrt(tq2))
+        accumulate_metrics(m, s, ref, aux, 1.0,
+                           1.0 if (t >= win0 and t <= win1) else 0.0, sat_index)
         bad = 0
         for i in range(n):
             if not np.isfinite(tmp[i]):
