@@ -326,6 +326,13 @@ _RHS_PARAM_ARRAYS = ("P", "traj", "plant_p")  # per-run parameters (the rest is 
 _PLANS = {}
 
 
+def _mode_codes(plan, packed):
+    """One run's values of the ``plan`` slots (:func:`plan_for`) in its packed vectors
+    ``packed`` (``{"P": ..., "traj": ..., "plant_p": ...}``); a slot past a vector's end (the
+    open loop's is short) is in code its kind folds away: 0."""
+    return tuple(float(packed[a][sl]) if sl < packed[a].size else 0.0 for a, sl in plan)
+
+
 def plan_for(law):
     """The slots of the right-hand side's parameter arrays that decide its branches for
     controller kernel ``law`` (:func:`quadload._lanify.uniform_plan`): runs agreeing on them
@@ -363,10 +370,8 @@ def block_rhs(controller, plant=None, reference=None, thrust_model="commanded",
                "traj": (reference or Helix()).pack(),
                "plant_p": pack_plant(plant, sim.THRUST_MODELS[thrust_model])}
     law = controller.kernel
-    consts = {(a, sl): (float(per_run[a][sl]) if sl < per_run[a].size else 0.0)
-              for a, sl in plan_for(law)}
-    if not SPECIALISE:
-        consts = dict.fromkeys(consts)
+    plan = plan_for(law)
+    consts = dict(zip(plan, _mode_codes(plan, per_run) if SPECIALISE else [None] * len(plan)))
     return lane_block(sim._rhs, _RHS_LANE_ARRAYS, ["m_l"], lanes=lanes, uniform=consts,
                       bindings={sim._rhs.py_func: {"LAW": law}}, cache=cache)
 
@@ -435,10 +440,7 @@ def advance_group(law, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams
     G, n = S.shape
     plan = plan_for(law)
     per_run = {"P": P, "traj": traj, "plant_p": plant_p}
-    # a slot past a run's packed vector (the open loop's is short) is in code its kind folds
-    # away: 0
-    keys = [tuple(float(per_run[a][j, sl]) if sl < per_run[a].shape[1] else 0.0
-                  for a, sl in plan) for j in range(G)]
+    keys = [_mode_codes(plan, {a: v[j] for a, v in per_run.items()}) for j in range(G)]
     from .simulate import N_METRICS
 
     groups = {}
