@@ -370,9 +370,17 @@ class DiscreteWind:
 
 
 def _sqrtm_psd(Q):
+    """The symmetric square root ``S = V diag(sqrt(lam)) V^T`` of a covariance ``Q`` (S S^T = Q).
+
+    It is unique, so it does not depend on the signs or the basis the eigensolver picks for the
+    eigenvectors: those depend on the LAPACK/BLAS kernels of the CPU (OpenBLAS's Haswell and
+    SkylakeX kernels give other signs), and a factor ``V diag(sqrt(lam))`` would map the same
+    seed's normal draws to another (equally distributed) wind on another CPU.
+    """
     Q = 0.5 * (Q + Q.T)
     lam, vec = np.linalg.eigh(Q)
-    return vec * np.sqrt(np.clip(lam, 0.0, None))
+    S = (vec * np.sqrt(np.clip(lam, 0.0, None))) @ vec.T
+    return 0.5 * (S + S.T)
 
 
 def van_loan(A, Qc, h: float) -> tuple:

@@ -1,6 +1,8 @@
 """Dryden wind: the standards' formulas, the spectra, the filters and generated samples."""
 
+import json
 import math
+import os
 
 import numpy as np
 import pytest
@@ -333,3 +335,46 @@ def test_noise_drawn_over_threads_is_each_seeds_own_sequence():
         draw_noise([(st, chunk[j]) for j, st in enumerate(streams)], threads=4)
         out[:, a:b] = chunk
     assert np.array_equal(out, np.stack(ref))
+
+
+def test_noise_factor_is_the_unique_symmetric_root_whatever_the_eigenvector_signs():
+    # the same seed must give the same wind on every CPU: the factor may not depend on the
+    # eigensolver's choice of eigenvector signs (OpenBLAS's kernels differ in it)
+    from quadload.wind import _sqrtm_psd
+
+    rng = np.random.default_rng(5)
+    V, _ = np.linalg.qr(rng.standard_normal((6, 6)))
+    lam = np.array([0.0, 1e-9, 0.3, 0.3, 2.0, 5.0])  # singular, with a repeated eigenvalue
+    Q = (V * lam) @ V.T
+    S = _sqrtm_psd(Q)
+    np.testing.assert_allclose(S, S.T, atol=0)
+    np.testing.assert_allclose(S @ S.T, Q, atol=1e-13)
+    flipped = V * np.array([1, -1, 1, -1, -1, 1])
+    rotated = flipped.copy()
+    c, s = np.cos(0.7), np.sin(0.7)
+    rotated[:, 2:4] = flipped[:, 2:4] @ np.array([[c, -s], [s, c]])  # another eigenbasis
+    for W in (flipped, rotated):
+        np.testing.assert_allclose((W * np.sqrt(lam)) @ W.T, S, atol=1e-13)
+
+
+def test_discrete_wind_is_the_same_under_another_blas_kernel():
+    import subprocess
+    import sys
+
+    code = ("import numpy as np, json; from quadload.wind import discretise; "
+            "from quadload.params import WindParams; d = discretise(WindParams(w20=10.0), 1e-3); "
+            "print(json.dumps([d.Ld.tolist(), d.L0.tolist()]))")
+    out = []
+    for core in ("Haswell", "SkylakeX", "Prescott"):
+        env = {**os.environ, "OPENBLAS_CORETYPE": core}
+        p = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                           text=True, check=True)
+        out.append(np.array(json.loads(p.stdout)[0]))
+    # the kernels round differently, and the square root is not Lipschitz at the covariance's
+    # (near-)zero eigenvalues: ||sqrt(A) - sqrt(B)|| <= sqrt(||A - B||) (operator monotone), so
+    # a rounding of n eps ||Q|| moves the root by up to sqrt(n eps) ||S||; an eigenvector sign
+    # (what the factor used to depend on) would move it by ||S||
+    S = out[0]
+    bound = math.sqrt(S.shape[0] * np.finfo(float).eps) * np.linalg.norm(S, 2)
+    for other in out[1:]:
+        assert np.linalg.norm(other - S, 2) <= bound, (np.linalg.norm(other - S, 2), bound)

@@ -1,11 +1,15 @@
 """Record the built-in controllers' numbers from the code as it is on main, before the
-controller-interface refactor (issue 14), for ``tests/test_builtin_reference.py``.
+controller-interface refactor (issue 14), for ``tests/test_reference.py``.
 
-Run it against main's code, not the refactor (the point is an independent reference)::
+Run it against the code of commit 3fcb5ba (before the refactor; the point is an independent
+reference) with one function replaced, the wind's noise factor ``quadload/wind.py:_sqrtm_psd``
+(now the symmetric square root, see ``make_scalar_reference.py``)::
 
-    git -C /work/main archive <commit> | tar -x -C /tmp/main_copy
-    PYTHONPATH=/tmp/main_copy python tests/data/make_builtin_reference.py \
-        tests/data/builtin_reference.json
+    git -C /work/main archive 3fcb5ba | tar -x -C /tmp/main_copy
+    # replace _sqrtm_psd's return as in make_scalar_reference.py
+    mkdir -p /tmp/main_copy/tests/data && cp tests/data/make_builtin_reference.py "$_"
+    cd /tmp/main_copy && PYTHONPATH=. python tests/data/make_builtin_reference.py \
+        builtin_reference.json
 
 It writes, for Scenarios 1-3 (every controller, 12 s so that Scenario 2/3's first payload switch
 at 10 s is inside) and for a few extra built-in variants (open loop, fixed mass, actuator limits,

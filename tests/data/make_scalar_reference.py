@@ -1,13 +1,19 @@
-"""Record the scalar simulator's exact numbers (float.hex) for ``tests/test_scalar_path.py``.
+"""Record the scalar simulator's exact numbers (float.hex) for ``tests/test_reference.py``.
 
-Issue 17 (part S) rewrites the scalar kernel's plumbing (inlining, no array views passed in
-the hot loop) without changing one equation, so every number must stay bit for bit what the
-code gave before: this script, run on the code *before* that work (commit 5dc3794), wrote
-``scalar_reference.json``. Regenerate only from that commit, never from the code under test::
+The reference is the code of commit 5dc3794 (before the scalar kernel's plumbing was reworked,
+which changed no equation) with one function replaced: the wind's noise factor
+``quadload/wind.py:_sqrtm_psd``, which now returns the symmetric square root of the covariance
+(unique: a factor built from the eigenvectors as the eigensolver returns them depended on their
+signs, which differ between OpenBLAS's kernels for different CPUs). Regenerate only from that
+commit with that function replaced, never from the code under test; the script must be run from
+the old tree (its ``examples/``)::
 
     git -C /work/main archive 5dc3794 | tar -x -C /tmp/ql_5dc3794
-    PYTHONPATH=/tmp/ql_5dc3794 python tests/data/make_scalar_reference.py \
-        tests/data/scalar_reference.json 5dc3794
+    # in /tmp/ql_5dc3794/quadload/wind.py, _sqrtm_psd: return the symmetric root
+    #     S = (vec * np.sqrt(np.clip(lam, 0.0, None))) @ vec.T; return 0.5 * (S + S.T)
+    mkdir -p /tmp/ql_5dc3794/tests/data && cp tests/data/make_scalar_reference.py "$_"
+    cd /tmp/ql_5dc3794 && PYTHONPATH=. python tests/data/make_scalar_reference.py \
+        scalar_reference.json 5dc3794
 
 The cases (``CASES``) cover the three scenarios (Scenario 3 over its full 40 s with wind), every
 built-in law (designed, ado/none/adoa, smc, open loop, swing damping), the literal drag form,
