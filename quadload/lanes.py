@@ -39,7 +39,10 @@ cache folder cannot be written: that kernel is compiled once per process.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
+import tempfile
 import types
 import warnings
 from concurrent.futures import ThreadPoolExecutor
@@ -85,6 +88,33 @@ def _wide_vectors() -> bool:
 
     _gencache.note_llvm_option("-force-vector-width=8")
     return True
+
+
+@contextlib.contextmanager
+def _quiet_llvm_remarks(active):
+    """Drop LLVM's "loop not vectorized" remarks from the standard error while a kernel
+    compiles (``active``): ``-force-vector-width`` makes LLVM report every loop it leaves
+    scalar, hundreds of lines that say nothing to a user. Other output passes through. The
+    remarks are written by LLVM's C++ code to file descriptor 2, so the descriptor itself is
+    redirected (``QUADLOAD_LLVM_REMARKS=1`` keeps them)."""
+    if not active or os.environ.get("QUADLOAD_LLVM_REMARKS", "") not in ("", "0"):
+        yield
+        return
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield
+        finally:
+            sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            kept = [ln for ln in tmp.read().decode(errors="replace").splitlines(keepends=True)
+                    if "remark:" not in ln and "loop not vectorized" not in ln]
+            if kept:
+                sys.stderr.write("".join(kept))
 
 
 #: 512-bit vectors in use (``QUADLOAD_LANES_ZMM=1`` on a CPU with AVX-512F).
@@ -502,7 +532,9 @@ def _advance_blocks(adv, L, S, WX, P, traj, plant_p, sched_t, sched_m, streams, 
     # compile (no step taken) before any noise is drawn (a law that fails to compile in lanes
     # leaves this group's random streams untouched; simulate_group restores those of groups
     # already run)
-    adv(BS, BWX, BP, BT, BPL, BST, BSM, np.zeros((nb, L, 1, nx)), *args, 0, 0, n_total, *tail)
+    with _quiet_llvm_remarks(ZMM_ACTIVE):
+        adv(BS, BWX, BP, BT, BPL, BST, BSM, np.zeros((nb, L, 1, nx)), *args, 0, 0, n_total,
+            *tail)
     threads = max(1, numba.get_num_threads()) if HAVE_NUMBA else 1
 
     def draw(k0):  # this chunk's noise, each run's own draws (a padding lane: its run's)

@@ -284,7 +284,8 @@ def test_lane_kernel_is_vectorised():
     assert rb.lane_source.replace(rb.__name__, "f") == lanes._KERNELS[key].rhs_block.lane_source \
         .replace(lanes._KERNELS[key].rhs_block.__name__, "f")
     vec = numba.types.float64[::1]
-    rb.compile((numba.types.float64,) + (vec,) * 9)
+    with lanes._quiet_llvm_remarks(lanes.ZMM_ACTIVE):
+        rb.compile((numba.types.float64,) + (vec,) * 9)
     asm = rb.inspect_asm(rb.signatures[0])
     assert _packed(asm, "yz") > 200, _packed(asm, "yz")
 
@@ -306,7 +307,8 @@ if {compile_it}:
     # compile (about 5 s; the designed controller's takes 11)
     rb = lanes.block_rhs(make_controller("open_loop"), cache=False)
     vec = numba.types.float64[::1]
-    rb.compile((numba.types.float64,) + (vec,) * 9)
+    with lanes._quiet_llvm_remarks(lanes.ZMM_ACTIVE):
+        rb.compile((numba.types.float64,) + (vec,) * 9)
     out["asm"] = rb.inspect_asm(rb.signatures[0])
 print(json.dumps(out))
 """
@@ -324,6 +326,8 @@ def _zmm_child(tmp_path, env_extra, compile_it):
     p = subprocess.run([sys.executable, "-c", _ZMM_CHILD.format(compile_it=compile_it)],
                        capture_output=True, text=True, env=env, timeout=600)
     assert p.returncode == 0, p.stderr[-3000:]
+    # LLVM's "loop not vectorized" remarks (hundreds with -force-vector-width) are dropped
+    assert "loop not vectorized" not in p.stderr and "remark:" not in p.stderr, p.stderr[:500]
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
@@ -431,3 +435,14 @@ def test_fallback_after_a_group_ran_restarts_every_run_from_its_seed(monkeypatch
         got = simulate(ctrls, engine="lanes", **kw)
     assert len(calls) == 2
     _same_bits(got, simulate(ctrls, **kw))
+
+
+@pytest.mark.parametrize("active", [True, False])
+def test_llvm_remarks_are_dropped_while_compiling_and_other_output_kept(capfd, active):
+    # LLVM writes its remarks from C++ straight to file descriptor 2
+    with lanes._quiet_llvm_remarks(active):
+        os.write(2, b"remark: <unknown>:0:0: loop not vectorized: the optimizer was unable\n")
+        os.write(2, b"a real warning\n")
+    err = capfd.readouterr().err
+    assert "a real warning" in err
+    assert ("loop not vectorized" in err) is (not active)

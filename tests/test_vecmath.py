@@ -347,11 +347,17 @@ def test_fastmath_loop_compiles_to_vector_code(name):
     compiled(name, *args, fastmath=True)
     f = _CACHE[True][name]
     asm = f.inspect_asm(f.signatures[0])
-    reg = "ymm" if _host_has("+avx2") else "xmm"
-    packed = re.findall(r"\bv?(?:fmadd|fmsub|fnmadd|fnmsub|mul|add|sub)\w*pd\s+.*%" + reg, asm)
-    assert len(packed) >= 20, f"{name}: {len(packed)} packed double instructions on {reg}"
+    # the registers the host can use: LLVM picks the width per CPU (xmm with SSE only, ymm with
+    # AVX2, ymm or zmm with AVX-512 by the CPU's preferred vector width), so accept any of the
+    # host's widest classes, and none it does not have
+    wide = [r for r, f in (("zmm", "+avx512f"), ("ymm", "+avx2")) if _host_has(f)] or ["xmm"]
+    op = r"\bv?(?:fmadd|fmsub|fnmadd|fnmsub|mul|add|sub)\w*pd\s+.*%"
+    packed = {r: len(re.findall(op + r, asm)) for r in ("xmm", "ymm", "zmm")}
+    assert max(packed[r] for r in wide) >= 20, f"{name}: packed double instructions {packed}"
+    for r in {"ymm", "zmm"} - set(wide):
+        assert packed[r] == 0, f"{name}: {r} code on a host without it: {packed}"
     if _host_has("+fma"):
-        assert re.search(r"\bvfn?m(?:add|sub)\w*pd\s+.*%" + reg, asm)
+        assert any(re.search(r"\bvfn?m(?:add|sub)\w*pd\s+.*%" + r, asm) for r in wide)
     calls = [ln for ln in asm.splitlines() if re.search(r"\bcall", ln)
              and re.search(r"sin|cos|atan|asin|rint|floor", ln)]
     assert not calls, calls
