@@ -50,18 +50,24 @@ def test_no_wind_known_mass_tracking_error_decays():
     assert e[(t > 1) & (t < 2)].max() > 10 * e[t >= 20].max()  # it decays, from a real error
 
 
-def test_constant_disturbance_estimated_at_the_observer_rate():
+@pytest.mark.parametrize("axis,k3", [(0, 20.0), (1, 20.0), (0, 8.0), (1, 35.0)])
+def test_constant_disturbance_estimated_at_the_observer_rate(axis, k3):
+    from quadload.params import Gains
+
     # a light payload: its swing would otherwise add its own reaction to what the observer sees
     plant = PlantParams(m_l=1e-3)
-    # a mean wind alone makes a constant force lambda V|V| along x (no turbulence)
-    wind = WindParams(w20=0.0, mean_wind=2.0, airspeed=1.0)
+    # a mean wind alone makes a constant force lambda V|V| along its direction (no turbulence)
+    wind = WindParams(w20=0.0, mean_wind=2.0, airspeed=1.0, direction=axis * math.pi / 2)
     ref = Helix(radius=0.0, rate=0.0, z0=0.0, climb=0.0, psi=0.0)
-    ctrl = make_controller("designed", mass_law="fixed", nominal_mass=plant.m_l)
+    k3s = tuple(k3 if i == axis else 20.0 for i in range(3))
+    ctrl = make_controller("designed", mass_law="fixed", nominal_mass=plant.m_l,
+                           gains=Gains(k3=k3s))
     r = simulate(ctrl, plant=plant, wind=wind, reference=ref, t_final=1.0, log_every=1)
     d_true = 0.4 * 2.0**2 / plant.m_total
-    k3 = ctrl.gains.k3[0]
-    dh = r.series("d_hat_xi")[0, :, 0]
+    dh = r.series("d_hat_xi")[0, :, axis]
     t = r.t
+    # the other horizontal axis sees no disturbance
+    assert abs(r.series("d_hat_xi")[0, :, 1 - axis]).max() < 1e-3 * d_true
     # d_hat_dot = k3 (d - d_hat): d_hat = d (1 - exp(-k3 t)) for an exact model
     i1 = np.searchsorted(t, 1 / k3)
     assert dh[i1] / d_true == pytest.approx(1 - math.exp(-1), abs=0.03)
@@ -110,6 +116,37 @@ def test_thrust_and_tilt_limits_bind_and_are_counted():
     assert sat[0] > 0 and sat[1] > 0
     unl = simulate(make_controller("designed"), t_final=3.0)
     assert unl.metric("saturated_steps")[0].sum() == 0
+
+
+@pytest.mark.parametrize("thrust_max,tilt_max", [(35.0, math.pi / 2), (math.inf, 0.1),
+                                                 (40.0, 0.05)])
+def test_each_limit_holds_at_its_value_and_is_reached(thrust_max, tilt_max):
+    # the logged thrust vector's magnitude and its angle from e3 stay within the limits and
+    # reach them (a limit applied at another value, or not at all, fails), against the
+    # unlimited run that exceeds them
+    kw = dict(t_final=2.0, log_every=1, mass_schedule=MassSchedule(times=(0.0, 0.5),
+                                                                   masses=(0.2, 2.5)))
+    lim = simulate(make_controller("designed", thrust_max=thrust_max, tilt_max=tilt_max), **kw)
+    free = simulate(make_controller("designed"), **kw)
+    for r, bound in ((lim, True), (free, False)):
+        u = r.series("thrust")[0]
+        mag = np.linalg.norm(u, axis=1)
+        tilt = np.arctan2(np.linalg.norm(u[:, :2], axis=1), u[:, 2])
+        both = math.isfinite(thrust_max) and tilt_max < math.pi / 2
+        if bound:
+            # with both limits the tilt limit (applied second) shortens a clamped vector, so
+            # only the bound, not the reach, holds for the magnitude
+            if math.isfinite(thrust_max):
+                assert mag.max() <= thrust_max * (1 + 1e-12)
+                assert both or mag.max() == pytest.approx(thrust_max, rel=1e-9)
+            if tilt_max < math.pi / 2:
+                assert tilt.max() <= tilt_max + 1e-12
+                assert tilt.max() == pytest.approx(tilt_max, rel=1e-9)
+            sat = r.metric("saturated_steps")[0]
+            assert bool(sat[0] > 0) == math.isfinite(thrust_max)
+            assert bool(sat[1] > 0) == (tilt_max < math.pi / 2)
+        else:
+            assert mag.max() > thrust_max or tilt.max() > tilt_max
 
 
 @pytest.mark.parametrize("kw,field", [(dict(thrust_max=0.0), "thrust_max"),

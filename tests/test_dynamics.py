@@ -142,3 +142,35 @@ def test_bad_shapes_are_named():
     p = PlantParams()
     with pytest.raises(ValueError, match="thrust"):
         forward_dynamics(np.zeros(8), np.zeros(8), np.zeros(2), np.zeros(3), np.zeros(8), p)
+
+
+def test_payload_position_is_the_rotated_hanging_cable(rng):
+    # an independent construction: the cable hangs along -e3, turned by beta about y (towards
+    # +x) and then by alpha about x (Eq. 1: xi_L = xi_Q + l [s_b, c_b s_a, -c_b c_a])
+    from scipy.spatial.transform import Rotation
+
+    p = PlantParams(l=1.3)
+    q = rng.uniform(-1.2, 1.2, (50, 8))
+    got = payload_position(q, p)
+    for qi, gi in zip(q, got):
+        d = Rotation.from_euler("XY", [qi[3], -qi[4]]).apply([0.0, 0.0, -p.l])
+        np.testing.assert_allclose(gi, qi[:3] + d, atol=1e-14)
+        assert np.linalg.norm(gi - qi[:3]) == pytest.approx(p.l, rel=1e-14)
+
+
+def test_payload_accel_is_the_second_derivative_of_the_cable_direction(rng):
+    # symbolic d^2/dt^2 of [s_b, c_b s_a, -c_b c_a] (sympy), against the kernel at random states
+    from quadload.dynamics import payload_accel
+
+    t = sp.symbols("t")
+    a, b = sp.Function("a")(t), sp.Function("b")(t)
+    n = sp.Matrix([sp.sin(b), sp.cos(b) * sp.sin(a), -sp.cos(b) * sp.cos(a)])
+    dd = n.diff(t, 2)
+    syms = sp.symbols("a b ad bd add bdd")
+    subs = {a.diff(t, 2): syms[4], b.diff(t, 2): syms[5], a.diff(t): syms[2],
+            b.diff(t): syms[3]}
+    f = sp.lambdify(syms, dd.subs(subs).subs({a: syms[0], b: syms[1]}), "numpy")
+    for x in rng.uniform(-2, 2, (30, 6)):
+        al, be, ad, bd, add, bdd = x
+        got = payload_accel(np.sin(al), np.cos(al), np.sin(be), np.cos(be), ad, bd, add, bdd)
+        np.testing.assert_allclose(got, np.ravel(f(*x)), rtol=1e-12, atol=1e-12)

@@ -376,3 +376,25 @@ def test_body_thrust_margins_hold_when_the_loop_is_closed_through_them():
             for k in (0.99 * (2 + a) / (2 - a), 1.01 * (2 - a) / (2 + a)):
                 assert _closed_loop_stable(L * k), (name, k)
     assert checked >= 4
+
+
+def test_gain_margin_search_meets_its_tolerance_on_a_routh_hurwitz_closed_form():
+    # L = k N/D with D = s^3 + 3 s^2 - 1/2, N = -s^2 + s + 1: the closed loop D + k N =
+    # s^3 + (3 - k) s^2 + k s + (k - 1/2) is stable (Routh-Hurwitz) exactly for
+    # 1/2 < k < 1 + sqrt(3/2), so at k = 1 the margins are 20 log10(1/2) and
+    # 20 log10(1 + sqrt(3/2)); the search promises 1e-4 relative in gain (8.7e-4 dB)
+    from analysis.loops import verified_gain_margins
+
+    L = control.tf([-1.0, 1.0, 1.0], [1.0, 3.0, 0.0, -0.5])
+    tol_db = 20 * math.log10(1 + 1e-4)
+    lo, up = 20 * math.log10(0.5), 20 * math.log10(1 + math.sqrt(1.5))
+    v = verified_gain_margins(L)
+    assert v["nominal_stable"]
+    assert abs(v["lower_db"] - lo) <= tol_db and abs(v["upper_db"] - up) <= tol_db, v
+    m = margins(L)
+    assert m["gain_verified"]
+    assert m["gain_lower_db"] == pytest.approx(lo, abs=tol_db)
+    assert m["gain_upper_db"] == pytest.approx(up, abs=tol_db)
+    # outside the interval the loop closed at unit gain is unstable: no margins claimed
+    assert verified_gain_margins(control.tf([-3.0, 3.0, 3.0], [1.0, 3.0, 0.0, -0.5])) == {
+        "lower_db": None, "upper_db": None, "nominal_stable": False}

@@ -146,3 +146,44 @@ def test_physical_draws_through_dask_equal_local():
         acc = run_study(PHYS, chunk=2, scheduler=cluster.scheduler_address)
     for k in ("metrics", "status", "l", "w20", "m_l"):
         assert np.array_equal(acc[k], local[k]), k
+
+
+def test_draws_are_uniform_independent_and_fixed_per_run():
+    # a statistical check of the physical draws and the perturbation factors over 600 runs:
+    # uniform on their ranges (Kolmogorov-Smirnov), uncorrelated between parameters and from
+    # one run to the next, log-normal gains with the stated spread; run i's draws do not
+    # depend on how many runs the study has (the study is not compared with itself)
+    from dataclasses import replace
+
+    from scipy import stats
+
+    from analysis.montecarlo import Study, _run_setup, draw, study_scenario
+
+    study = Study(runs=600, vary=("wind", "mass", "gains", "payload", "cable", "w20"), seed=11)
+    n = study.runs
+    d = np.array([draw(study, i) for i in range(n)])
+    for j, (lo, hi) in enumerate((study.m_l_range, study.l_range, study.w20_range)):
+        assert stats.kstest(d[:, j], stats.uniform(lo, hi - lo).cdf).pvalue > 1e-3, j
+    lim = 4.0 / np.sqrt(n)  # |r| of independent samples: sd 1/sqrt(n)
+    r = np.corrcoef(d.T)
+    assert np.all(np.abs(r[np.triu_indices(3, 1)]) < lim), r
+    for j in range(3):
+        assert abs(np.corrcoef(d[:-1, j], d[1:, j])[0, 1]) < lim
+    sc = study_scenario(study)
+    setups = [_run_setup(study, sc, i) for i in range(0, n, 3)]
+    ms = np.array([s.mass_scale for s in setups])
+    assert stats.kstest(ms, stats.uniform(1 - study.mass_spread, 2 * study.mass_spread).cdf
+                        ).pvalue > 1e-3
+    lg = np.log(np.array([s.gain_scale for s in setups]))
+    assert abs(lg.mean()) < 4 * study.gains_spread / np.sqrt(lg.size)
+    chi = stats.chi2(lg.size - 1)
+    s2 = lg.var(ddof=1) * (lg.size - 1) / study.gains_spread**2
+    assert chi.ppf(1e-4) < s2 < chi.ppf(1 - 1e-4)
+    assert len({s.seed for s in setups}) == len(setups)  # a wind seed of its own per run
+    small = replace(study, runs=7)
+    for i in (0, 3, 6):
+        assert draw(small, i) == tuple(d[i])
+        a, b = _run_setup(small, sc, i), _run_setup(study, sc, i)
+        assert (a.seed, a.mass_scale) == (b.seed, b.mass_scale)
+        assert np.array_equal(a.gain_scale, b.gain_scale)
+    assert draw(replace(study, seed=12), 0) != draw(study, 0)
