@@ -47,11 +47,12 @@ def _plain(obj):
 
 
 #: the runs the stored certificate is computed on: label -> (m_L, l, m_hat0, W20, rolloff_tau,
-#: wind seed, horizon [s]); the first two are the stress runs of tests/test_swing_bounds.py
+#: wind seed, horizon [s]); the first two are the stress runs of tests/test_swing_bounds.py,
+#: each seed the most stressing (largest simulated peak against the bound) of three
 CERT_RUNS = {"stress: m_L 2.5 kg, l 2 m, m_hat0 0.2 kg, W20 15 m/s smoothed":
              (2.5, 2.0, 0.2, 15.0, 0.5, 3, 8.0),
              "stress: m_L 0.2 kg, l 2 m, m_hat0 2.5 kg, W20 15 m/s smoothed":
-             (0.2, 2.0, 2.5, 15.0, 0.5, 5, 8.0),
+             (0.2, 2.0, 2.5, 15.0, 0.5, 6, 8.0),
              "hover-to-helix: m_L 1.5 kg, l 1.5 m, Dryden W20 10 m/s (Scenario 1's)":
              (1.5, 1.5, None, 10.0, 0.0, 1, 8.0)}
 
