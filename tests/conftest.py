@@ -29,3 +29,20 @@ def bang_bang_reached(A, B, w_max, k, n=20001):
     _, y, _ = signal.lsim((A, B, np.eye(n_x)[k:k + 1], np.zeros((1, B.shape[1]))), u, t,
                           interp=False)
     return abs(float(np.ravel(y)[-1]))
+
+
+#: Modules that take longest from a fresh clone (compiling their own kernels, subprocesses),
+#: heaviest first: with ``--dist loadscope`` each worker takes whole modules in this order, so
+#: the long ones start at once and the short ones fill in behind them.
+HEAVY_FIRST = ("test_lane_cache", "test_reference", "test_lanes", "test_user_controllers",
+               "test_report", "test_hygiene", "test_loops", "test_bounds", "test_dynamics",
+               "test_montecarlo", "test_wind", "test_vecmath")
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {name: i for i, name in enumerate(HEAVY_FIRST)}
+
+    def key(item):
+        return rank.get(item.module.__name__.rsplit(".", 1)[-1], len(rank))
+
+    items.sort(key=key)  # stable: the order within a module is kept

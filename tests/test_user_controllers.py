@@ -495,15 +495,16 @@ def test_loops_for_a_python_control_controller_match_the_numba_pd():
 
 
 def test_montecarlo_of_a_user_controller_on_dask_equals_local_bit_for_bit():
-    # a user's controller named in a scenario file: the Dask workers (separate processes)
-    # import its module from the file's folder and compile it, with the same numbers
+    # a user's controller named in a scenario file: the Dask worker (a separate process)
+    # imports its module from the file's folder and compiles it, with the same numbers; one
+    # worker takes both chunks (test_montecarlo checks two workers on the built-ins)
     distributed = pytest.importorskip("distributed")
     from analysis.montecarlo import Study, run_study
 
     study = Study(config=str(EXAMPLE.with_suffix(".toml")), controller="pd", runs=4,
                   t_final=1.0, window=(0.0, 1.0), seed=3)
     local = run_study(study, chunk=2)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
                                   host="127.0.0.1", dashboard_address=None) as cluster:
         remote = run_study(study, chunk=2, scheduler=cluster.scheduler_address)
     assert np.array_equal(remote["metrics"], local["metrics"])
