@@ -1,19 +1,26 @@
-"""The paper's claims about Scenarios 1-3, checked over wind seeds, with honest verdicts.
+"""The paper's claims about Scenarios 1-3, checked over wind seeds by one verdict rule.
 
 A claim is made of **parts**, each evaluated seed by seed:
 
-* a comparison "A is smaller than B" on one metric (:func:`compare_part`): on a seed where B
-  diverged it is ``"comparator diverged"`` (excluded: a diverged run is never beaten), where A
-  diverged it is lost;
+* a comparison "A is smaller than B" on one metric (:func:`compare_part`): on a seed where A
+  (the subject) diverged it is lost, whatever B did; where only B diverged it is
+  ``"comparator diverged"`` (undecided, counted, never a win); a tie is lost; a "markedly"
+  comparison needs the ratio A/B below ``VERDICT_RULE["markedly"]``. Each comparison also
+  reports its **effect** (:func:`effect`): the geometric mean over seeds of the paired ratio
+  A/B with a bootstrap interval;
 * a condition on one controller's runs (:func:`condition_part`), e.g. "SMC fails to track".
 
-A part's outcome over the seeds is the majority of the seeds it was decided on (a tie is lost);
-a part decided on no seed is ``"comparator diverged"``. The verdict (:func:`verdict`) rests on
-the parts that remain: all won ``"holds"``, some ``"partly"``, none ``"does not hold"``, and no
-part left ``"comparator diverged"``. Each verdict carries ``seeds``, ``holds_fraction`` (the
-fraction of decided seeds on which the seed's own verdict is "holds"), ``seed_dependent`` (the
-seeds' verdicts differ), the per-controller median and 5-95 % band of every metric, and the
-diverged runs as "diverged at t (reason)", never as numbers.
+**The verdict rule** (:func:`verdict`): on each seed the claim holds (every part won), does not
+hold (a part lost) or is undecided (no part lost, a comparator diverged). The headline comes
+from the fraction of decided seeds on which it holds against the declared thresholds of
+:data:`VERDICT_RULE` (``holds``, ``does_not_hold``), with its 95 % Wilson interval
+(``holds_fraction_ci``); undecided seeds are counted in the headline. Every part of a claim
+rests on the same seeds. The per-controller median and 5-95 % band of every metric are shown,
+and diverged runs as "diverged at t (reason)", never as numbers.
+
+Causes come from factorial control runs (:func:`factorial_causes`): each candidate factor
+toggled alone and in pairs on the same seeds, the effect on the claim's per-seed outcome with a
+bootstrap interval; a factor is named a cause only when toggling it alone changes the outcome.
 
 The claim functions read :class:`RunSet` objects, plain run summaries (the dicts of
 :func:`quadload.scenarios.controller_summary`), so the logic is tested on hand-built ones;
@@ -23,16 +30,19 @@ The claim functions read :class:`RunSet` objects, plain run summaries (the dicts
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.stats import binomtest
 
 from quadload.scenarios import ScenarioRun
 
 __all__ = ["PAPER", "RunSet", "runset", "scenario_info", "compare_part", "condition_part",
            "verdict", "scenario_json", "check_claims", "claims_from_runsets", "summaries", "stat",
-           "VERDICTS", "TRACK_TOL_M"]
+           "VERDICTS", "VERDICT_RULE", "TRACK_TOL_M", "effect", "seed_verdicts", "headline",
+           "wilson_interval", "bootstrap_mean", "factorial_causes", "fraction_label"]
 
 # Table 4 of the paper: maximum tracking errors of Scenario 1 (m, m, m, rad)
 PAPER = {
@@ -46,7 +56,17 @@ PAPER = {
 AXES = ("x", "y", "z", "psi")
 TRACK_TOL_M = 0.2  # "tracks the trajectory": max position error over the window below this
 MASS_TOL = 0.05  # "estimates the mass": |m_L - m_hat| below this fraction of the final mass
-VERDICTS = ("holds", "partly", "does not hold", "comparator diverged")
+VERDICTS = ("holds", "partly", "does not hold", "undecided")
+CI_LEVEL = 0.95
+#: The one verdict rule: a claim holds on a seed when every part is won; over the decided seeds
+#: it "holds" when it holds on at least ``holds`` of them, "does not hold" at most
+#: ``does_not_hold``, "partly" between; ``markedly`` is the ratio of the subject's metric to
+#: the comparator's below which a seed counts as "markedly lower"; ``interval``: the holds
+#: fraction's interval.
+VERDICT_RULE = {"holds": 0.8, "does_not_hold": 0.2, "markedly": 0.8, "level": CI_LEVEL,
+                "interval": "Wilson score"}
+N_BOOT = 2000  # bootstrap resamples of every effect interval
+BOOT_SEED = 20240  # resampling seed: the same runs give the same intervals
 
 
 # ----------------------------------------------------------------------------- run sets
@@ -144,43 +164,137 @@ def _fmt_stat(name, st, unit="") -> str:
     return out
 
 
+# ----------------------------------------------------------------------------- statistics of seeds
+def wilson_interval(k: int, n: int, level: float = CI_LEVEL):
+    """Wilson score interval of a binomial proportion ``k/n`` (:func:`scipy.stats.binomtest`).
+
+    Parameters
+    ----------
+    k, n : int
+        Successes and trials, ``0 <= k <= n``.
+    level : float
+        Confidence level.
+
+    Returns
+    -------
+    list of float or None
+        ``[low, high]``; ``None`` when ``n == 0``.
+    """
+    if n == 0:
+        return None
+    ci = binomtest(int(k), int(n)).proportion_ci(confidence_level=level, method="wilson")
+    return [float(ci.low), float(ci.high)]
+
+
+def bootstrap_mean(values, level: float = CI_LEVEL, n_boot: int = N_BOOT,
+                   seed: int = BOOT_SEED):
+    """The mean of ``values`` and its percentile-bootstrap interval over resampled seeds.
+
+    Parameters
+    ----------
+    values : sequence of float
+        One value per seed (paired differences, log ratios).
+    level : float
+        Confidence level of the interval.
+    n_boot : int
+        Bootstrap resamples.
+    seed : int
+        Seed of the resampling (the same values give the same interval, bit for bit).
+
+    Returns
+    -------
+    tuple
+        ``(mean, [low, high])``; ``(None, None)`` for no values; one value gives ``[v, v]``.
+    """
+    v = np.asarray(list(values), dtype=float)
+    if v.size == 0:
+        return None, None
+    idx = np.random.default_rng(seed).integers(0, v.size, size=(n_boot, v.size))
+    means = v[idx].mean(axis=1)
+    a = (1.0 - level) / 2.0
+    return float(v.mean()), [float(np.quantile(means, a)), float(np.quantile(means, 1 - a))]
+
+
+def fraction_label(frac, rule=None) -> str:
+    """The verdict word of a holds fraction under ``rule`` (:data:`VERDICT_RULE`)."""
+    rule = rule or VERDICT_RULE
+    if frac is None:
+        return "undecided"
+    if frac >= rule["holds"]:
+        return "holds"
+    if frac <= rule["does_not_hold"]:
+        return "does not hold"
+    return "partly"
+
+
 # ----------------------------------------------------------------------------- parts
 def _outcome(per_seed) -> str:
-    won = per_seed.count("won")
-    lost = per_seed.count("lost")
-    if won + lost == 0:
-        return "comparator diverged"
-    return "won" if won > lost else "lost"
+    """A part over the seeds, by the verdict rule: won / lost / mixed / undecided."""
+    dec = [o for o in per_seed if o in ("won", "lost")]
+    if not dec:
+        return "undecided"
+    return {"holds": "won", "does not hold": "lost", "partly": "mixed"}[
+        fraction_label(dec.count("won") / len(dec))]
 
 
-def compare_part(label, a_name, a_runs, b_name, b_runs, metric, seeds, unit="") -> dict:
-    """"``a_name`` has the smaller ``metric`` than ``b_name``", seed by seed.
+def _log_ratios(a_runs, b_runs, metric):
+    out = []
+    for sa, sb in zip(a_runs, b_runs):
+        if _finished(sa) and _finished(sb):
+            va, vb = float(metric(sa)), float(metric(sb))
+            if np.isfinite(va) and np.isfinite(vb) and va > 0 and vb > 0:
+                out.append(math.log(va / vb))
+    return out
 
-    A seed on which ``b`` diverged is ``"comparator diverged"`` (with the time), not a win; a
-    seed on which ``a`` diverged is lost.
+
+def effect(label, a_name, a_runs, b_name, b_runs, metric, threshold=1.0) -> dict:
+    """The paired effect of a comparison: the geometric mean over seeds of
+    ``metric(a) / metric(b)`` (both runs finished) with its bootstrap interval.
+
+    Returns ``{"part", "subject", "comparator", "ratio", "ci", "pairs", "threshold"}``
+    (``ratio`` and ``ci`` ``None`` without a finished pair).
+    """
+    m, ci = bootstrap_mean(_log_ratios(a_runs, b_runs, metric))
+    return {"part": label, "subject": a_name, "comparator": b_name,
+            "ratio": None if m is None else math.exp(m),
+            "ci": None if ci is None else [math.exp(ci[0]), math.exp(ci[1])],
+            "pairs": len(_log_ratios(a_runs, b_runs, metric)), "threshold": float(threshold)}
+
+
+def compare_part(label, a_name, a_runs, b_name, b_runs, metric, seeds, unit="",
+                 threshold: float = 1.0) -> dict:
+    """"``a_name`` has a ``metric`` below ``threshold`` times ``b_name``'s", seed by seed.
+
+    A seed on which ``a`` (the subject) diverged is lost, whatever ``b`` did; a seed on which
+    only ``b`` diverged is ``"comparator diverged"``: undecided, counted, never a win. A tie is
+    lost. ``threshold`` below 1 is "markedly" smaller.
     """
     per_seed, cdiv = [], []
     for k, (sa, sb) in enumerate(zip(a_runs, b_runs)):
-        if not _finished(sb):
+        if not _finished(sa):
+            per_seed.append("lost")
+        elif not _finished(sb):
             per_seed.append("comparator diverged")
             cdiv.append({"controller": b_name, "seed": seeds[k], "t_s": sb["t_end_s"],
                          "reason": sb["reason"]})
-        elif not _finished(sa):
-            per_seed.append("lost")
         else:
-            per_seed.append("won" if metric(sa) < metric(sb) else "lost")
+            per_seed.append("won" if metric(sa) < threshold * metric(sb) else "lost")
     sa, sb = stat(a_runs, metric), stat(b_runs, metric)
+    eff = effect(label, a_name, a_runs, b_name, b_runs, metric, threshold)
     out = {"label": label, "kind": "comparison", "subject": a_name, "comparator": b_name,
-           "per_seed": per_seed, "outcome": _outcome(per_seed),
-           "stats": {a_name: sa, b_name: sb}, "comparator_diverged": cdiv}
+           "per_seed": per_seed, "outcome": _outcome(per_seed), "threshold": float(threshold),
+           "stats": {a_name: sa, b_name: sb}, "comparator_diverged": cdiv, "effect": eff}
     txt = f"{label}: {_fmt_stat(a_name, sa, unit)} vs {_fmt_stat(b_name, sb, unit)}"
-    if out["outcome"] == "comparator diverged":
-        txt += f" -> comparator diverged (at {cdiv[0]['t_s']:.4g} s on seed {cdiv[0]['seed']})"
-    else:
-        n = per_seed.count("won") + per_seed.count("lost")
-        txt += f" -> {out['outcome']} on {per_seed.count('won')}/{n} seeds"
-        if cdiv:
-            txt += f"; {len(cdiv)} seed(s) excluded: comparator diverged"
+    n = per_seed.count("won") + per_seed.count("lost")
+    txt += f" -> won on {per_seed.count('won')}/{n} decided seeds"
+    if threshold != 1.0:
+        txt += f" (won: ratio below {threshold:g})"
+    if eff["ratio"] is not None:
+        txt += (f", ratio {eff['ratio']:.3g} [{eff['ci'][0]:.3g}, {eff['ci'][1]:.3g}] over "
+                f"{eff['pairs']} pair(s)")
+    if cdiv:
+        txt += (f"; {len(cdiv)} seed(s) undecided: comparator diverged (first at "
+                f"{cdiv[0]['t_s']:.4g} s on seed {cdiv[0]['seed']})")
     out["text"] = txt
     return out
 
@@ -195,61 +309,132 @@ def condition_part(label, name, runs, metric, test, on_diverged: bool, seeds, un
     st = stat(runs, metric)
     out = {"label": label, "kind": "condition", "subject": name, "per_seed": per_seed,
            "outcome": _outcome(per_seed), "stats": {name: st}, "comparator_diverged": []}
-    out["text"] = (f"{label}: {_fmt_stat(name, st, unit)} -> {out['outcome']} on "
+    out["text"] = (f"{label}: {_fmt_stat(name, st, unit)} -> won on "
                    f"{per_seed.count('won')}/{len(per_seed)} seeds")
     return out
 
 
-def _seed_verdict(outcomes):
-    dec = [o for o in outcomes if o in ("won", "lost")]
-    if not dec:
-        return None
-    won = dec.count("won")
-    return "holds" if won == len(dec) else ("partly" if won else "does not hold")
+def seed_verdicts(parts, n: int) -> list:
+    """Per seed: ``"holds"`` (every part won), ``"does not hold"`` (a part lost, e.g. the
+    subject diverged) or ``None`` (undecided: no part lost, a comparator diverged)."""
+    for p in parts:
+        if len(p["per_seed"]) != n:
+            raise ValueError(f"part {p['label']!r} has {len(p['per_seed'])} seeds, the claim "
+                             f"{n}: every part of a claim rests on the same seeds")
+    out = []
+    for k in range(n):
+        oc = [p["per_seed"][k] for p in parts]
+        out.append("does not hold" if "lost" in oc else
+                   ("holds" if oc and all(o == "won" for o in oc) else None))
+    return out
 
 
-def verdict(parts, seeds) -> dict:
-    """The verdict over the parts that remain, and how it depends on the seed.
+def verdict(parts, seeds, rule=None) -> dict:
+    """The one verdict rule: a claim holds or not on each seed (:func:`seed_verdicts`); the
+    headline is the fraction of decided seeds on which it holds, against ``rule``'s thresholds.
 
-    Returns ``{"holds", "seeds", "holds_fraction", "seed_dependent", "per_seed_verdicts",
-    "comparator_diverged"}``.
+    Returns ``{"holds", "seeds", "decided", "undecided", "holds_count", "holds_fraction",
+    "holds_fraction_ci", "seed_dependent", "per_seed_verdicts", "comparator_diverged",
+    "verdict_rule", "headline"}``.
     """
-    kept = [p for p in parts if p["outcome"] != "comparator diverged"]
-    if not kept:
-        v = "comparator diverged"
-    else:
-        won = sum(p["outcome"] == "won" for p in kept)
-        v = "holds" if won == len(kept) else ("partly" if won else "does not hold")
+    rule = rule or VERDICT_RULE
     n = len(seeds)
-    # a part decided on fewer seeds (a control run with fewer seeds) is silent on the rest
-    per_seed = [_seed_verdict([p["per_seed"][k] for p in parts if k < len(p["per_seed"])])
-                for k in range(n)]
-    decided = [x for x in per_seed if x is not None]
-    cdiv = [c for p in parts for c in p["comparator_diverged"]]
-    return {"holds": v, "seeds": n,
-            "holds_fraction": (sum(x == "holds" for x in decided) / len(decided)
-                               if decided else None),
-            "seed_dependent": len(set(decided)) > 1,
-            "per_seed_verdicts": per_seed,
-            "comparator_diverged": cdiv}
+    per_seed = seed_verdicts(parts, n)
+    dec = [x for x in per_seed if x is not None]
+    k = sum(x == "holds" for x in dec)
+    frac = k / len(dec) if dec else None
+    v = {"holds": fraction_label(frac, rule), "seeds": n, "decided": len(dec),
+         "undecided": n - len(dec), "holds_count": k, "holds_fraction": frac,
+         "holds_fraction_ci": wilson_interval(k, len(dec), rule["level"]),
+         "seed_dependent": len(set(dec)) > 1, "per_seed_verdicts": per_seed,
+         "comparator_diverged": [c for p in parts for c in p["comparator_diverged"]],
+         "verdict_rule": dict(rule)}
+    v["headline"] = headline(v)
+    return v
+
+
+def headline(v: dict) -> str:
+    """"HOLDS on 17/18 decided seeds (0.94 [0.74, 0.99]); 2 of 20 undecided (comparator
+    diverged)" from a :func:`verdict`."""
+    if not v["decided"]:
+        return f"UNDECIDED: no seed of {v['seeds']} decided (every comparator diverged)"
+    ci = v["holds_fraction_ci"]
+    out = (f"{v['holds'].upper()} on {v['holds_count']}/{v['decided']} decided seeds "
+           f"({v['holds_fraction']:.2f} [{ci[0]:.2f}, {ci[1]:.2f}])")
+    if v["undecided"]:
+        out += f"; {v['undecided']} of {v['seeds']} undecided (comparator diverged)"
+    return out
 
 
 def _claim(cid, text, parts, seeds, *, why="", controls=(), correction="", tag="") -> dict:
     v = verdict(parts, seeds)
-    ev = "; ".join(p["text"] for p in parts)
-    if v["seed_dependent"]:
-        counts = {x: v["per_seed_verdicts"].count(x) for x in VERDICTS[:3]
-                  if v["per_seed_verdicts"].count(x)}
-        ev += ("; SEED-DEPENDENT: per-seed verdicts " +
-               ", ".join(f"{k} on {c}" for k, c in counts.items()))
-    if v["holds"] == "comparator diverged":
-        ev += "; no comparison remains: every comparator diverged, which is not a win"
+    ev = v["headline"] + "; " + "; ".join(p["text"] for p in parts)
     out = {"id": cid, "claim": text, **v, "parts": parts,
+           "effects": [p["effect"] for p in parts if p["kind"] == "comparison"],
            "evidence": (f"{tag}: " if tag else "") + ev, "why": why,
            "controls": list(controls)}
     if correction:
         out["correction"] = correction
     return out
+
+
+# ----------------------------------------------------------------------------- causes
+def factorial_causes(factors, cells, main=None) -> dict:
+    """Causes of a claim's outcome from a factorial control, seed by seed.
+
+    Parameters
+    ----------
+    factors : list of (str, (level_main, level_other))
+        Each candidate factor with the main run's level first.
+    cells : dict of tuple to list
+        For each combination of levels (a tuple in ``factors``' order) the per-seed outcome:
+        1 (the claim holds on the seed), 0 (it does not) or None (undecided); every cell on
+        the same seeds.
+    main : tuple, optional
+        The main run's combination (default: every factor at its first level).
+
+    Returns
+    -------
+    dict
+        ``{"causes": [{"factor", "levels", "effect_alone", "ci", "pairs", "is_cause"}],
+        "interactions": [{"factors", "effect", "ci", "pairs"}]}``: ``effect_alone`` is the mean
+        over seeds of (outcome with the factor toggled alone from ``main``) minus (outcome of
+        ``main``), with its bootstrap interval; ``is_cause`` when that interval excludes 0.
+        The interaction of two factors is the mean of ``y11 - y10 - y01 + y00`` (the others at
+        ``main``).
+    """
+    main = tuple(main) if main is not None else tuple(lv[0] for _, lv in factors)
+
+    def toggled(*idx):
+        c = list(main)
+        for i in idx:
+            lv = factors[i][1]
+            c[i] = lv[1] if main[i] == lv[0] else lv[0]
+        return tuple(c)
+
+    def paired(combos_signs):
+        ys = [cells[c] for c, _ in combos_signs]
+        out = []
+        for k in range(len(ys[0])):
+            vals = [y[k] for y in ys]
+            if all(v is not None for v in vals):
+                out.append(sum(s * v for (_, s), v in zip(combos_signs, vals)))
+        return out
+
+    causes, inter = [], []
+    for i, (name, levels) in enumerate(factors):
+        d = paired([(toggled(i), 1), (main, -1)])
+        m, ci = bootstrap_mean(d)
+        causes.append({"factor": name, "levels": list(levels), "main_level": main[i],
+                       "effect_alone": m, "ci": ci, "pairs": len(d),
+                       "is_cause": ci is not None and (ci[0] > 0 or ci[1] < 0)})
+    for i in range(len(factors)):
+        for j in range(i + 1, len(factors)):
+            d = paired([(toggled(i, j), 1), (toggled(i), -1), (toggled(j), -1), (main, 1)])
+            m, ci = bootstrap_mean(d)
+            inter.append({"factors": [factors[i][0], factors[j][0]], "effect": m, "ci": ci,
+                          "pairs": len(d)})
+    return {"causes": causes, "interactions": inter}
 
 
 # ----------------------------------------------------------------------------- metrics
@@ -286,9 +471,10 @@ def _g(v, unit=""):
 
 
 # ----------------------------------------------------------------------------- claims
-def _beats(rs, a, others, axes, unit_of=lambda ax: " rad" if ax == "psi" else " m"):
+def _beats(rs, a, others, axes, threshold=1.0):
     return [compare_part(f"{ax} max|e|", a, rs.runs[a], b, rs.runs[b], _err(ax), rs.seeds,
-                         unit_of(ax)) for ax in axes for b in others]
+                         " rad" if ax == "psi" else " m", threshold=threshold)
+            for ax in axes for b in others]
 
 
 def _share(rs, nw, name, axes) -> str:
@@ -322,7 +508,8 @@ def _claims_s1(rs: RunSet, ctl: dict, tag: str) -> list:
             " (a share near or above 100 % is the controller's own transient, not wind)"
     out.append(_claim("s1_observer_helps", "With a disturbance observer the tracking errors are "
                       "markedly lower than without (Section 5.1)",
-                      _beats(rs, "ado", ["none"], "xyz"), rs.seeds, why=why,
+                      _beats(rs, "ado", ["none"], "xyz", VERDICT_RULE["markedly"]), rs.seeds,
+                      why=why,
                       controls=["no_wind"] if why else [], tag=tag))
     parts = [compare_part(f"{ax} RMS(d_w - d_hat)", "designed", rs.runs["designed"], "ado",
                           rs.runs["ado"], _dist(ax), rs.seeds, " m/s^2") for ax in "xy"]
@@ -399,19 +586,11 @@ def _claims_s3(rs: RunSet, ctl: dict, tag: str) -> list:
                                     " m"))
     why = ""
     if const is not None and const.has("smc"):
-        # the payload change is the cause only if SMC tracks without it (same wind seeds)
-        cp = condition_part(f"smc tracks with a constant payload (control "
-                            f"'smc_constant_payload', max position error <= {tol:g} m)", "smc",
-                            const.runs["smc"], _pos_err, lambda v: v <= tol, False,
-                            const.seeds, " m")
-        parts.append(cp)
-        st = cp["stats"]["smc"]
         why = (f"control 'smc_constant_payload' (payload {rs.info.get('masses', [1.5])[0]:g} kg "
-               f"throughout, same wind): " + _fmt_stat("smc", st, " m") +
-               (f"; payload switches at {', '.join(f'{t:g}' for t in sw)} s" if sw else ""))
-        if st["diverged"] or (st["median"] is not None and st["median"] > tol):
-            why += ("; SMC fails with a constant payload too, so the payload change is not "
-                    "what makes it fail")
+               f"throughout, same wind, same seeds): "
+               + _fmt_stat("smc", stat(const.runs["smc"], _pos_err), " m")
+               + (f"; payload switches at {', '.join(f'{t:g}' for t in sw)} s" if sw else "")
+               + "; the cause, if any, is named by the factorial control (causes)")
     out.append(_claim("s3_smc_fails", "SMC fails to follow the trajectory when the payload "
                       "changes, while the designed controller and ADOA track it (Fig. 9)",
                       parts, rs.seeds, why=why,
@@ -435,9 +614,6 @@ def _claims_s3(rs: RunSet, ctl: dict, tag: str) -> list:
     if nw is not None and nw.has("designed"):
         e_nw = _med(nw, "designed", _mass_after)
         why += f"; control 'no_wind': without wind the same error is {_g(e_nw, ' kg')}"
-        if e_nw is not None:
-            why += (", so the wind is not the cause" if e_nw >= MASS_TOL * m_end
-                    else ", so the wind is what spoils it")
     out.append(_claim("s3_mass_estimate", "The designed controller accurately estimates the "
                       "payload mass variations despite the wind (Fig. 11, Sections 5.3 and 6)",
                       parts, rs.seeds, why=why.lstrip("; "),
@@ -460,10 +636,11 @@ def claims_from_runsets(rs: RunSet, controls: dict | None = None) -> list:
     Returns
     -------
     list of dict
-        One per claim: ``id``, ``claim``, ``holds`` (one of ``VERDICTS``), ``seeds``,
-        ``holds_fraction``, ``seed_dependent``, ``per_seed_verdicts``, ``comparator_diverged``,
-        ``parts``, ``evidence``, ``why``, ``controls`` (and ``correction`` where the claim is
-        restated).
+        One per claim: ``id``, ``claim``, ``holds`` (one of ``VERDICTS``), ``headline``,
+        ``seeds``, ``decided``, ``undecided``, ``holds_count``, ``holds_fraction``,
+        ``holds_fraction_ci``, ``verdict_rule``, ``seed_dependent``, ``per_seed_verdicts``,
+        ``comparator_diverged``, ``parts``, ``effects``, ``evidence``, ``why``, ``controls``
+        (and ``correction`` where the claim is restated).
 
     Example
     -------
@@ -473,7 +650,7 @@ def claims_from_runsets(rs: RunSet, controls: dict | None = None) -> list:
     >>> rs = RunSet(seeds=[1], runs={"with_convergence": [ok], "without_convergence": [bad]},
     ...             info={"number": 2, "masses": [1.5, 0.5]})
     >>> claims_from_runsets(rs)[1]["holds"]
-    'comparator diverged'
+    'undecided'
     """
     ctl = controls or {}
     n = rs.info.get("number")
