@@ -27,11 +27,14 @@ import time
 from quadload.readings import BUILTIN_READINGS, apply_reading, load_readings
 from quadload.scenarios import ScenarioRun, builtin_scenario
 from quadload.simulate import simulate
-from quadload.trajectory import MassSchedule
 
 from .claims import (
     AXES,
+    BOOT_SEED,
+    CI_LEVEL,
+    N_BOOT,
     PAPER,
+    VERDICT_RULE,
     VERDICTS,
     RunSet,
     claims_from_runsets,
@@ -39,19 +42,28 @@ from .claims import (
     scenario_info,
     stat,
 )
+from .experiment import (
+    cell_runs,
+    factorial,
+    sensitivity,
+    start_state,
+    tune_baselines,
+    tuned_scenario,
+)
 
 __all__ = ["reproduce", "text_lines", "reading_verdicts", "reading_lines",
            "DEFAULT_RUNS"]
 
 DEFAULT_RUNS = 20
-CONTROL_RUNS = 5  # seeds of the windy control runs: they show a cause, the verdicts use `runs`
 _OFF_BY = 2.0  # a Table 4 entry more than this factor from the paper's gets a cause
 
 
-def _batch(sc, variants: dict, seeds, t_final=None) -> ScenarioRun:
+def _batch(sc, variants: dict, seeds, t_final=None, start="rest") -> ScenarioRun:
     """One ``simulate`` call over ``variants`` (name -> (ControllerConfig, MassSchedule or None))
-    x ``seeds``, as a ScenarioRun whose controllers are the variants."""
+    x ``seeds``, as a ScenarioRun whose controllers are the variants; ``start``: ``"rest"`` (the
+    paper's zero state) or ``"reference"`` (:func:`analysis.experiment.start_state`)."""
     names = list(variants)
+    q0, qd0 = start_state(sc) if start == "reference" else (None, None)
     tf = sc.t_final if t_final is None else float(t_final)
     win = (min(sc.window[0], tf), min(sc.window[1], tf))
     ctrls = [variants[n][0] for n in names for _ in seeds]
@@ -59,7 +71,7 @@ def _batch(sc, variants: dict, seeds, t_final=None) -> ScenarioRun:
     res = simulate(ctrls, plant=sc.plant, wind=sc.wind, reference=sc.reference, t_final=tf,
                    dt=sc.dt, seeds=list(seeds) * len(names), mass_schedule=sched,
                    log_every=sc.log_every, window=win, labels=[n for n in names for _ in seeds],
-                   thrust_model=sc.thrust_model)
+                   thrust_model=sc.thrust_model, q0=q0, qd0=qd0)
     sc2 = sc.with_overrides(controllers={n: variants[n][0] for n in names})
     return ScenarioRun(scenario=sc2, result=res, names=names, seeds=list(seeds))
 
@@ -80,20 +92,20 @@ class _Runs:
             rs = runset(run)
             for n in run.names:
                 self.store[self._key(run.scenario, run.scenario.controllers[n], None,
-                                     run.seeds, tf)] = rs.runs[n]
+                                     run.seeds, tf, "rest")] = rs.runs[n]
 
     @staticmethod
-    def _key(sc, cfg, sched, seeds, tf):
+    def _key(sc, cfg, sched, seeds, tf, start):
         return (sc.number, sc.plant, sc.wind, sc.reference, sc.dt, sc.window, sc.log_every,
-                sc.thrust_model, float(tf), cfg, sched or sc.mass_schedule, tuple(seeds))
+                sc.thrust_model, float(tf), cfg, sched or sc.mass_schedule, tuple(seeds), start)
 
-    def get(self, sc, variants: dict, seeds, t_final=None, label="") -> RunSet:
+    def get(self, sc, variants: dict, seeds, t_final=None, label="", start="rest") -> RunSet:
         """A RunSet of ``variants`` x ``seeds``; the missing ones in one ``simulate`` call."""
         tf = sc.t_final if t_final is None else float(t_final)
-        keys = {n: self._key(sc, c, m, seeds, tf) for n, (c, m) in variants.items()}
+        keys = {n: self._key(sc, c, m, seeds, tf, start) for n, (c, m) in variants.items()}
         missing = {n: variants[n] for n, k in keys.items() if k not in self.store}
         if missing:
-            rs = runset(_batch(sc, missing, seeds, tf))
+            rs = runset(_batch(sc, missing, seeds, tf, start))
             self.simulated += len(missing) * len(seeds)
             for n in missing:
                 self.store[keys[n]] = rs.runs[n]
@@ -102,39 +114,39 @@ class _Runs:
                       info=scenario_info(sc, win, label))
 
 
-def _reading_runs(rd, seeds, t_final, log, cache: _Runs) -> dict:
-    """Every run of one reading: {scenario: (RunSet, {control: RunSet})}.
+def _reading_runs(rd, seeds, t_final, log, cache: _Runs, causes: bool = True) -> dict:
+    """Every run of one reading: {scenario: (RunSet, {control: RunSet}, factorial or None)}.
 
-    Control runs use the first ``CONTROL_RUNS`` seeds (no-wind ones run once).
+    The control runs are cells of the factorial (:func:`analysis.experiment.factorial`), on the
+    main runs' seeds (a windless one runs once and stands for every seed); without ``causes``
+    only the cells the why lines cite run.
     """
     out = {}
-    one, cseeds = seeds[:1], seeds[:CONTROL_RUNS]
     t0 = time.perf_counter()
-    s1 = apply_reading(builtin_scenario(1), rd)
-    ctl1 = {"mass_fixed": cache.get(s1, {n: (c.replace(mass_law="fixed",
-                                                       nominal_mass=s1.plant.m_l), None)
-                                         for n, c in s1.controllers.items()}, cseeds, t_final,
-                                    "m_hat fixed at the true payload"),
-            "no_wind": cache.get(s1.with_overrides(wind=None), _main(s1), one, t_final,
-                                 "no wind")}
-    other = "printed" if s1.wind.rate_form == "standards" else "standards"
-    s1o = s1.with_overrides(wind=s1.wind.replace(rate_form=other))
-    ctl1["rate_form"] = cache.get(s1o, _main(s1o), cseeds, t_final, f"rate_form = {other}")
-    out[1] = (cache.get(s1, _main(s1), seeds, t_final, rd.name), ctl1)
+    for n in (1, 2, 3):
+        sc = apply_reading(builtin_scenario(n), rd)
+        sd = seeds if sc.wind is not None else seeds[:1]  # no wind: deterministic, one run
+        fac = factorial(n, sc, sd, t_final, cache) if causes else None
 
-    s2 = apply_reading(builtin_scenario(2), rd)
-    s2seeds = one if s2.wind is None else seeds  # no wind: deterministic, one run
-    off = {n: (c.replace(observer="none"), None) for n, c in s2.controllers.items()}
-    out[2] = (cache.get(s2, _main(s2), s2seeds, t_final, rd.name),
-              {"observer_off": cache.get(s2, off, s2seeds, t_final, "observers off")})
+        def cell(*lv, n=n, sc=sc, sd=sd, fac=fac):
+            if fac is not None:
+                return fac["runsets"][tuple(lv)]
+            return cell_runs(n, sc, tuple(lv), sd, t_final, cache, ", ".join(lv))
 
-    s3 = apply_reading(builtin_scenario(3), rd)
-    const = MassSchedule(times=(0.0,), masses=(s3.mass_schedule.masses[0],))
-    ctl3 = {"smc_constant_payload": cache.get(s3, {"smc": (s3.controllers["smc"], const)},
-                                              cseeds, t_final, "SMC, constant payload"),
-            "no_wind": cache.get(s3.with_overrides(wind=None), _main(s3), one, t_final,
-                                 "no wind")}
-    out[3] = (cache.get(s3, _main(s3), seeds, t_final, rd.name), ctl3)
+        main = cache.get(sc, _main(sc), sd, t_final, rd.name)
+        if n == 1:
+            ctl = {"mass_fixed": cell("on", "fixed at the true payload", "as read"),
+                   "no_wind": cell("off", "as read", "as read"),
+                   "rate_form": cell("on", "as read", "other")}
+        elif n == 2:
+            ctl = {"observer_off": cell("off", "at rest")}
+        else:
+            const = cell("on", "constant", "as read")
+            ctl = {"smc_constant_payload": RunSet(seeds=const.seeds,
+                                                  runs={"smc": const.runs["smc"]},
+                                                  info=const.info),
+                   "no_wind": cell("off", "schedule", "as read")}
+        out[n] = (main, ctl, fac)
     if log:
         log(f"  reading {rd.name}: {time.perf_counter() - t0:.1f} s")
     return out
@@ -188,8 +200,9 @@ def _why_row(name, row, paper, controls: dict) -> str:
                                     sorted(cands, key=lambda t: t[1]))
             best = min(cands)
             if best[0] < 0.5 * gap:
-                txt += (f" -> cause: control '{best[1]}' ({_CONTROL_TEXT[best[1]]}) brings it "
-                        f"to {best[2] / p:.2g}x the paper's")
+                txt += (f" -> closest: control '{best[1]}' ({_CONTROL_TEXT[best[1]]}) brings "
+                        f"it to {best[2] / p:.2g}x the paper's (one control; the claims' "
+                        "causes come from the factorial)")
             else:
                 txt += " -> no control run closes the gap"
         parts.append(txt)
@@ -198,27 +211,76 @@ def _why_row(name, row, paper, controls: dict) -> str:
     return head + ("; " + "; ".join(parts) if parts else "")
 
 
-def _one_reading(rd, seeds, t_final, log, cache) -> dict:
-    runs = _reading_runs(rd, seeds, t_final, log, cache)
-    rs1, ctl1 = runs[1]
+def _strip(fac: dict) -> dict:
+    """The factorial's JSON part (its RunSets stay out)."""
+    return {k: v for k, v in fac.items() if k != "runsets"}
+
+
+def _vs_tuned(rd, seeds, t_final, cache, tuning, claims) -> dict:
+    """Every claim against a baseline, with the baselines as configured and as tuned, on the
+    main seeds (held out from the tuning)."""
+    base = {c["id"]: c for c in claims}
+    rows = []
+    for n in (1, 3):
+        sc = tuned_scenario(apply_reading(builtin_scenario(n), rd), tuning)
+        tuned = [k for k in sc.controllers if k in tuning["baselines"]]
+        rs = cache.get(sc, _main(sc), seeds, t_final, "baselines tuned")
+        for c in claims_from_runsets(rs):
+            who = {p.get("comparator") for p in c["parts"]} | {p["subject"] for p in c["parts"]}
+            if not who & set(tuned):
+                continue
+            rows.append({"id": c["id"], "baselines": sorted(who & set(tuned)),
+                         "as_configured": _brief(base[c["id"]]), "as_tuned": _brief(c),
+                         "flips": c["holds"] != base[c["id"]]["holds"],
+                         "effects_tuned": c["effects"]})
+    gains = {k: {kk: vv for kk, vv in v.items() if kk != "config"}
+             for k, v in tuning["baselines"].items()}
+    return {"procedure": tuning["procedure"], "gains": gains, "claims": rows}
+
+
+def _brief(c: dict) -> dict:
+    return {k: c[k] for k in ("holds", "headline", "holds_fraction", "holds_fraction_ci",
+                              "decided", "undecided", "seeds")}
+
+
+def _one_reading(rd, seeds, t_final, log, cache, steps) -> dict:
+    runs = _reading_runs(rd, seeds, t_final, log, cache, causes="causes" in steps)
+    rs1, ctl1, _ = runs[1]
     t4 = _table4(rs1)
     ctl_t4 = {c: _table4(ctl1[c]) for c in ("no_wind", "mass_fixed", "rate_form")}
     paper = PAPER[1]["table4_max_abs_error"]
-    claims = []
+    claims, factorials = [], {}
     for n in (1, 2, 3):
-        rs, ctl = runs[n]
-        claims += claims_from_runsets(rs, ctl)
+        rs, ctl, fac = runs[n]
+        cl = claims_from_runsets(rs, ctl)
+        if fac is not None:
+            factorials[n] = _strip(fac)
+            for c in cl:
+                f = fac["claims"][c["id"]]
+                c.update(causes=f["causes"], interactions=f["interactions"],
+                         cause_target=f["target"], causes_seeds=fac["seeds"])
+        claims += cl
     why_t4 = {name: _why_row(name, row, paper[name], ctl_t4) for name, row in t4.items()
               if name in paper}
-    return {"description": rd.description, "assumptions": list(rd.assumptions),
-            "source": rd.source, "seeds": list(seeds),
-            "table4": t4, "controls_table4": ctl_t4, "claims": claims,
-            "why": {"table4": why_t4, "claims": {c["id"]: c["why"] for c in claims}}}
+    out = {"description": rd.description, "assumptions": list(rd.assumptions),
+           "source": rd.source, "seeds": list(seeds),
+           "table4": t4, "controls_table4": ctl_t4, "claims": claims,
+           "why": {"table4": why_t4, "claims": {c["id"]: c["why"] for c in claims}},
+           "factorial": {str(n): f for n, f in factorials.items()}}
+    tuning = None
+    if "tuning" in steps:
+        tuning = tune_baselines(rd, seeds[0], t_final, cache)
+        out["vs_tuned_baselines"] = _vs_tuned(rd, seeds, t_final, cache, tuning, claims)
+    return out, tuning
+
+
+STEPS = ("causes", "tuning", "sensitivity")
 
 
 def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1,
-              t_final: float | None = None, log=None, reuse=()) -> dict:
-    """Table 4 and every claim under each reading, over ``runs`` wind seeds.
+              t_final: float | None = None, log=None, reuse=(), skip=()) -> dict:
+    """Table 4 and every claim under each reading, over ``runs`` wind seeds, with factorial
+    causes, tuned baselines and the sensitivity of every verdict to the open choices.
 
     Parameters
     ----------
@@ -226,8 +288,8 @@ def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1
         Reading names or TOML paths (a comma-separated string is split); all are validated
         before any run.
     runs : int
-        Wind seeds ``seed, seed + 1, ...`` per windy scenario (no-wind runs are deterministic
-        and run once).
+        Wind seeds ``seed, seed + 1, ...`` of every windy run, main and control alike (no-wind
+        runs are deterministic and run once).
     seed : int
         Base wind seed.
     t_final : float or None
@@ -237,13 +299,19 @@ def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1
     reuse : sequence of ScenarioRun
         Runs already made (the report's): a controller's runs are used wherever a reading runs
         exactly that setup on those seeds and horizon. Within the study, a setup two readings
-        share (e.g. SMC under ``printed`` and ``printed+composite``) runs once.
+        or two experiments share runs once.
+    skip : sequence of str
+        Experiments left out, of :data:`STEPS` (``"causes"``: the factorial beyond the cells
+        the why lines cite; ``"tuning"``: tuned baselines and ``vs_tuned_baselines``;
+        ``"sensitivity"``: the table of open choices, which needs ``"tuning"`` for its
+        "baselines tuned" column).
 
     Returns
     -------
     dict
-        ``{"paper", "readings": {NAME: {"table4", "claims", "why", ...}}, "settings",
-        "wall_time_s"}``; diverged entries are ``None`` with their "diverged at t" texts.
+        ``{"paper", "readings": {NAME: {"table4", "claims", "why", "factorial",
+        "vs_tuned_baselines", ...}}, "sensitivity", "settings", "wall_time_s"}``; diverged
+        entries are ``None`` with their "diverged at t" texts.
 
     Example
     -------
@@ -255,24 +323,39 @@ def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1
         raise ValueError(f"runs={runs!r} is out of range; valid range: integers >= 1")
     if t_final is not None and not (float(t_final) > 0):
         raise ValueError(f"t_final={t_final!r} is out of range; valid range: (0, inf)")
+    if isinstance(skip, str):
+        skip = [k.strip() for k in skip.split(",") if k.strip()]
+    bad = sorted(set(skip) - set(STEPS))
+    if bad:
+        raise ValueError(f"skip={bad!r} is not valid; valid values: {list(STEPS)}")
+    steps = [k for k in STEPS if k not in skip]
     rds = load_readings(readings)  # every reading checked before the first run
     seeds = [int(seed) + i for i in range(int(runs))]
     t0 = time.perf_counter()
     out = {"readings": {}}
     cache = _Runs(reuse)
+    tunings = {}
     for rd in rds:
-        out["readings"][rd.name] = _one_reading(rd, seeds, t_final, log, cache)
+        out["readings"][rd.name], tunings[rd.name] = _one_reading(rd, seeds, t_final, log,
+                                                                  cache, steps)
     first = next(iter(out["readings"].values()))
-    out["paper"] = {"table4": PAPER[1]["table4_max_abs_error"],
-                    "claims": [{"id": c["id"], "claim": c["claim"], "holds": "holds (asserted)"}
-                               for c in first["claims"]]}
-    out["settings"] = {"readings": [r.name for r in rds], "runs": int(runs), "seed": int(seed),
-                       "control_runs": min(int(runs), CONTROL_RUNS), "t_final_s": t_final,
-                       "simulated_runs": cache.simulated,
-                       "verdicts": list(VERDICTS)}
-    out["wall_time_s"] = time.perf_counter() - t0
-    return {"paper": out["paper"], "readings": out["readings"], "settings": out["settings"],
-            "wall_time_s": out["wall_time_s"]}
+    sens = None
+    if "sensitivity" in steps and tunings[rds[0].name] is not None:
+        sens = sensitivity(rds[0], first["claims"], seeds, t_final, cache,
+                           tunings[rds[0].name])
+    paper = {"table4": PAPER[1]["table4_max_abs_error"],
+             "claims": [{"id": c["id"], "claim": c["claim"], "holds": "holds (asserted)"}
+                        for c in first["claims"]]}
+    settings = {"readings": [r.name for r in rds], "runs": int(runs), "seed": int(seed),
+                "control_runs": int(runs), "t_final_s": t_final,
+                "simulated_runs": cache.simulated, "verdicts": list(VERDICTS),
+                "verdict_rule": dict(VERDICT_RULE), "steps": steps,
+                "bootstrap": {"resamples": N_BOOT, "seed": BOOT_SEED, "level": CI_LEVEL}}
+    res = {"paper": paper, "readings": out["readings"], "settings": settings}
+    if sens is not None:
+        res["sensitivity"] = sens
+    res["wall_time_s"] = time.perf_counter() - t0
+    return res
 
 
 # ----------------------------------------------------------------------------- rendering

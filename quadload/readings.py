@@ -10,7 +10,12 @@ scenario runs NAME. The built-in readings (``quadload/scenario_data/readings``):
 * ``project``: the toolkit's defaults (changes nothing);
 * ``printed``: Eq. (8) as printed (first-order v, w; G_q, G_r without the s), Eq. (9) literal
   ``lambda V^2``, Eq. (13) literal;
-* ``printed+composite``: as ``printed``, with the composite mass law (not the paper's).
+* ``printed+composite``: as ``printed``, with the composite mass law (not the paper's);
+* ``body``: as ``project``, with the rotors' thrust along the body axis, ``|U| R(eta) e3``
+  (``[scenario] thrust_model = "body"``; the other readings keep the scenario's
+  ``"commanded"``).
+
+A reading's ``[scenario]`` table may set ``thrust_model`` only (:class:`ReadingScenario`).
 
 Every field is checked against every built-in scenario by :func:`load_reading` before anything
 runs; an error names the file, the field and the valid values.
@@ -20,7 +25,7 @@ from __future__ import annotations
 
 import copy
 import tomllib
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
 
@@ -29,8 +34,8 @@ from .params import Gains, PlantParams, WindParams
 
 __all__ = ["Reading", "BUILTIN_READINGS", "load_reading", "load_readings", "apply_reading"]
 
-BUILTIN_READINGS = ("project", "printed", "printed+composite")
-_TABLES = {"reading": None, "wind": WindParams, "plant": PlantParams, "gains": Gains,
+BUILTIN_READINGS = ("project", "printed", "printed+composite", "body")
+_TABLES = {"reading": None, "scenario": None, "wind": WindParams, "plant": PlantParams, "gains": Gains,
            "controller": None}  # each [controller.NAME]: that controller's own dataclass
 _READING_KEYS = ("name", "description", "assumptions")
 
@@ -49,6 +54,14 @@ class Reading:
         return {"name": self.name, "description": self.description,
                 "assumptions": list(self.assumptions), "overlay": copy.deepcopy(self.overlay),
                 "source": self.source}
+
+
+@dataclass(frozen=True)
+class ReadingScenario:
+    """The ``[scenario]`` table of a reading file: the scenario settings a reading may set."""
+
+    thrust_model: str = field(default="commanded",
+                              metadata={"choices": ("commanded", "body")})
 
 
 def _names(cls):
@@ -181,7 +194,7 @@ def apply_reading(sc, reading: Reading):
 
     data = copy.deepcopy(sc.raw)
     ov = reading.overlay
-    for key in ("plant", "gains"):
+    for key in ("plant", "gains", "scenario"):
         if key in ov:
             data[key] = {**data.get(key, {}), **ov[key]}
     if "wind" in ov and "wind" in data:

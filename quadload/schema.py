@@ -352,6 +352,7 @@ FILES = {
     # a reading overlays scenario-file tables; [controller.NAME] is checked against that
     # controller's own dataclass by quadload.readings
     "reading file": {"tables": {"reading": "quadload.readings:ReadingInfo",
+                                "scenario": "quadload.readings:ReadingScenario",
                                 "plant": "quadload.params:PlantParams",
                                 "wind": "quadload.params:WindParams",
                                 "gains": "quadload.params:Gains",
