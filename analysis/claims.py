@@ -30,6 +30,7 @@ The claim functions read :class:`RunSet` objects, plain run summaries (the dicts
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 from dataclasses import dataclass, field
@@ -396,12 +397,15 @@ def factorial_causes(factors, cells, main=None) -> dict:
     Returns
     -------
     dict
-        ``{"causes": [{"factor", "levels", "effect_alone", "ci", "pairs", "is_cause"}],
-        "interactions": [{"factors", "effect", "ci", "pairs"}]}``: ``effect_alone`` is the mean
+        ``{"causes": [{"factor", "levels", "main_level", "effect_alone", "ci", "pairs",
+        "is_cause", "effect_elsewhere"}], "interactions": [{"factors", "effect", "ci",
+        "pairs"}]}``: ``effect_alone`` is the mean
         over seeds of (outcome with the factor toggled alone from ``main``) minus (outcome of
         ``main``), with its bootstrap interval; ``is_cause`` when that interval excludes 0.
         The interaction of two factors is the mean of ``y11 - y10 - y01 + y00`` (the others at
-        ``main``).
+        ``main``). ``effect_elsewhere`` gives the same toggle with some other factors away
+        from ``main`` (an outcome two factors each suffice for is no factor's "cause" at
+        ``main``, and shows here).
     """
     main = tuple(main) if main is not None else tuple(lv[0] for _, lv in factors)
 
@@ -421,13 +425,28 @@ def factorial_causes(factors, cells, main=None) -> dict:
                 out.append(sum(s * v for (_, s), v in zip(combos_signs, vals)))
         return out
 
+    def elsewhere(i):
+        """The factor's effect with the other factors at each other combination of levels."""
+        others = [j for j in range(len(factors)) if j != i]
+        out = []
+        for sub in itertools.product((False, True), repeat=len(others)):
+            if not any(sub):
+                continue  # the main corner: effect_alone
+            flip = [j for j, f in zip(others, sub) if f]
+            d = paired([(toggled(i, *flip), 1), (toggled(*flip), -1)])
+            m, ci = bootstrap_mean(d)
+            out.append({"others": {factors[j][0]: toggled(*flip)[j] for j in flip},
+                        "effect": m, "ci": ci, "pairs": len(d)})
+        return out
+
     causes, inter = [], []
     for i, (name, levels) in enumerate(factors):
         d = paired([(toggled(i), 1), (main, -1)])
         m, ci = bootstrap_mean(d)
         causes.append({"factor": name, "levels": list(levels), "main_level": main[i],
                        "effect_alone": m, "ci": ci, "pairs": len(d),
-                       "is_cause": ci is not None and (ci[0] > 0 or ci[1] < 0)})
+                       "is_cause": ci is not None and (ci[0] > 0 or ci[1] < 0),
+                       "effect_elsewhere": elsewhere(i)})
     for i in range(len(factors)):
         for j in range(i + 1, len(factors)):
             d = paired([(toggled(i, j), 1), (toggled(i), -1), (toggled(j), -1), (main, 1)])

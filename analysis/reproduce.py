@@ -51,7 +51,8 @@ from .experiment import (
     tuned_scenario,
 )
 
-__all__ = ["reproduce", "text_lines", "reading_verdicts", "reading_lines",
+__all__ = ["reproduce", "text_lines", "reading_verdicts", "reading_lines", "cause_lines",
+           "factorial_lines", "tuning_lines", "sensitivity_lines", "rule_text", "STEPS",
            "DEFAULT_RUNS"]
 
 DEFAULT_RUNS = 20
@@ -397,7 +398,8 @@ def table_lines(data) -> list:
 
 
 def claim_lines(data) -> list:
-    """Each claim's verdict under each reading, with seeds, holds fraction and the flags."""
+    """Each claim's verdict under each reading: the verdict, its seeds, holds fraction with its
+    interval, undecided seeds and the flags."""
     lines = []
     names = list(data["readings"])
     for i, pc in enumerate(data["paper"]["claims"]):
@@ -405,9 +407,103 @@ def claim_lines(data) -> list:
         for n in names:
             c = data["readings"][n]["claims"][i]
             hf = "n/a" if c["holds_fraction"] is None else f"{c['holds_fraction']:.2f}"
+            ci = c.get("holds_fraction_ci")
+            ci_t = f" [{ci[0]:.2f}, {ci[1]:.2f}]" if ci else ""
             flag = ", SEED-DEPENDENT" if c["seed_dependent"] else ""
+            und = f", {c['undecided']} undecided" if c.get("undecided") else ""
             lines.append(f"    {n:<20} {_mark(c['holds']):<20} seeds {c['seeds']}, holds on "
-                         f"{hf} of them{flag}")
+                         f"{hf}{ci_t} of the {c.get('decided', c['seeds'])} decided{und}{flag}")
+    return lines
+
+
+def _num(v, fmt=".2f"):
+    return "n/a" if v is None else format(v, fmt)
+
+
+def cause_lines(c: dict) -> list:
+    """The causes of one claim from its factorial control: each factor's effect alone on the
+    per-seed outcome, the interactions whose interval excludes 0."""
+    if "causes" not in c:
+        return []
+    n = c.get("causes_seeds")
+    out = []
+    for z in c["causes"]:
+        other = [lv for lv in z["levels"] if lv != z["main_level"]][0]
+        ci = z["ci"]
+        verdict = "A CAUSE" if z["is_cause"] else "not a cause"
+        out.append(f"{z['factor']} ({z['main_level']} -> {other}) alone changes {c['cause_target']}"
+                   f" (1 holds, 0 not) by {_num(z['effect_alone'], '+.2f')}"
+                   + (f" [{ci[0]:+.2f}, {ci[1]:+.2f}]" if ci else "")
+                   + f" over {z['pairs']} of {n} seeds: {verdict}" + _elsewhere(z))
+    for it in c.get("interactions", []):
+        ci = it["ci"]
+        if ci is not None and (ci[0] > 0 or ci[1] < 0):
+            out.append(f"interaction {' x '.join(it['factors'])}: {it['effect']:+.2f} "
+                       f"[{ci[0]:+.2f}, {ci[1]:+.2f}] over {it['pairs']} seeds")
+    return out
+
+
+def _elsewhere(z) -> str:
+    """Where toggling the factor does change the outcome, though not from the main run."""
+    hits = [e for e in z.get("effect_elsewhere", []) if e["ci"] is not None
+            and (e["ci"][0] > 0 or e["ci"][1] < 0)]
+    if not hits:
+        return ""
+    return "; it does with " + "; with ".join(
+        ", ".join(f"{k} {v}" for k, v in e["others"].items())
+        + f": {e['effect']:+.2f} [{e['ci'][0]:+.2f}, {e['ci'][1]:+.2f}] over {e['pairs']} seeds"
+        for e in hits)
+
+
+def factorial_lines(reading) -> list:
+    """Every factorial control cell's divergences, per scenario (none hidden)."""
+    lines = []
+    for n, fac in reading.get("factorial", {}).items():
+        for cell in fac["cells"]:
+            if cell["divergences"]:
+                lines.append(f"S{n} control ({cell['label']}, {cell['seeds']} seed(s)"
+                             + (", deterministic" if cell["deterministic"] else "") + "): "
+                             + "; ".join(f"{k} {v['diverged']}/{v['of']} diverged, first "
+                                         f"{v['first']}" for k, v in cell["divergences"].items()))
+    return lines
+
+
+def tuning_lines(reading) -> list:
+    """The tuned baselines' gains and the claims against them, as configured and as tuned."""
+    vt = reading.get("vs_tuned_baselines")
+    if not vt:
+        return []
+    pr = vt["procedure"]
+    lines = [f"tuning: {pr['budget']} candidates per baseline on {pr['training_seeds']} "
+             f"training seeds (held out from the evaluation); objective: {pr['objective']}"]
+    for k, g in vt["gains"].items():
+        lines.append(f"  {k} (S{g['scenario']}): configured {g['configured']} objective "
+                     f"{_num(g['objective_configured'], '.3g')} m -> tuned {g['tuned']} "
+                     f"objective {_num(g['objective_tuned'], '.3g')} m")
+    for row in vt["claims"]:
+        lines.append(f"  [{row['id']}] vs {', '.join(row['baselines'])}: as configured "
+                     f"{row['as_configured']['headline']}; as tuned {row['as_tuned']['headline']}"
+                     + (" -> FLIPS" if row["flips"] else ""))
+    return lines
+
+
+def sensitivity_lines(data) -> list:
+    """The sensitivity table: each claim's verdict under each open choice (``!``: flipped)."""
+    sens = data.get("sensitivity")
+    if not sens:
+        return []
+    base = {c["id"]: c for c in data["readings"][sens["base"]]["claims"]}
+    ch = sens["choices"]
+    lines = [f"Sensitivity (base reading {sens['base']}; each choice toggled alone; "
+             f"! = verdict flips):",
+             f"{'claim':<20}{'base':>15}" + "".join(f"{c[:17]:>19}" for c in ch)]
+    for cid, c in base.items():
+        cells = []
+        for choice in ch:
+            v = sens["verdicts"][choice].get(cid)
+            cells.append("n/a" if v is None else
+                         ("!" if cid in sens["flips"][choice] else "") + v["holds"].upper())
+        lines.append(f"{cid:<20}{c['holds'].upper():>15}" + "".join(f"{x:>19}" for x in cells))
     return lines
 
 
@@ -415,11 +511,24 @@ def text_lines(data) -> list:
     """The whole study as text lines (terminal and report)."""
     lines = ["Table 4 (max |error| over 10-40 s, medians [5 %, 95 %] over "
              f"{data['settings']['runs']} seed(s) from {data['settings']['seed']}):"]
-    lines += table_lines(data) + ["", "Verdicts:"] + claim_lines(data) + [""]
+    rule = data["settings"].get("verdict_rule", VERDICT_RULE)
+    lines += table_lines(data) + ["", f"Verdicts ({rule_text(rule)}):"] + claim_lines(data)
+    lines += [""] + sensitivity_lines(data) + [""]
     for n, r in data["readings"].items():
         lines.append(f"Why it differs, reading {n}:")
-        lines += ["  " + ln for ln in why_lines(r)] + [""]
+        lines += ["  " + ln for ln in why_lines(r)]
+        lines += ["  " + ln for ln in tuning_lines(r) + factorial_lines(r)] + [""]
     return lines
+
+
+def rule_text(rule: dict) -> str:
+    """The declared verdict rule in one sentence."""
+    return (f"per seed a claim holds when every part is won; a diverged subject loses; a "
+            f"diverged comparator with a finished subject leaves the seed undecided; HOLDS when "
+            f"it holds on >= {rule['holds']:.0%} of the decided seeds, DOES NOT HOLD at <= "
+            f"{rule['does_not_hold']:.0%}, PARTLY between; interval: {rule['interval']} "
+            f"{rule['level']:.0%}; 'markedly': the subject's metric below {rule['markedly']:g} "
+            f"x the comparator's on the seed")
 
 
 def why_lines(reading) -> list:
@@ -433,6 +542,7 @@ def why_lines(reading) -> list:
             lines.append(f"[{c['id']}] correction: {c['correction']}")
         if c["why"]:
             lines.append(f"[{c['id']}] why it differs: {c['why']}")
+        lines += [f"[{c['id']}] cause? {ln}" for ln in cause_lines(c)]
     return lines
 
 

@@ -184,6 +184,17 @@ def _print_scenario(out) -> None:
 
 
 # --------------------------------------------------------------------------- reproduce
+def _skip_list(text: str) -> tuple:
+    from analysis.reproduce import STEPS
+
+    out = tuple(k.strip() for k in text.split(",") if k.strip())
+    bad = [k for k in out if k not in STEPS]
+    if bad:
+        raise argparse.ArgumentTypeError(f"skip={text!r} is not valid; valid values: a comma "
+                                         f"list of {list(STEPS)}")
+    return out
+
+
 def cmd_reproduce(args) -> int:
     from analysis.reproduce import reproduce, text_lines
     from quadload.io import atomic_path, ensure_writable_dir
@@ -193,7 +204,8 @@ def cmd_reproduce(args) -> int:
     if args.out:
         ensure_writable_dir(args.out)
     log = None if args.quiet else (lambda m: print(m, file=sys.stderr))
-    out = reproduce(args.readings, runs=args.runs, seed=args.seed, t_final=args.t_final, log=log)
+    out = reproduce(args.readings, runs=args.runs, seed=args.seed, t_final=args.t_final, log=log,
+                    skip=args.skip)
     text = "\n".join(text_lines(out))
     if args.out:
         d = Path(args.out)
@@ -646,9 +658,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     rp = sub.add_parser("reproduce", help="Table 4 and every claim under each reading of the "
                         "paper, over seeds, with control runs that show each gap's cause")
-    rp.add_argument("--readings", default="project,printed,printed+composite",
-                    help="comma list of reading names (project, printed, printed+composite) or "
-                         "reading .toml files (default: the three built-in readings)")
+    rp.add_argument("--readings", default="project,printed,printed+composite,body",
+                    help="comma list of reading names (project, printed, printed+composite, "
+                         "body) or reading .toml files (default: the four built-in readings)")
     rp.add_argument("--runs", type=_positive_int("runs"), default=20,
                     help="wind seeds per windy scenario (default 20; no-wind runs once)")
     rp.add_argument("--seed", type=int, default=1, help="base wind seed (default 1)")
@@ -656,6 +668,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="shorten the horizon [s] (the window is clipped to it)")
     rp.add_argument("--out", default=None,
                     help="folder for reproduce.json and reproduce.txt (written atomically)")
+    rp.add_argument("--skip", type=_skip_list, default=(),
+                    help="comma list of experiments to leave out: causes (the factorial beyond "
+                         "the cited controls), tuning (tuned baselines), sensitivity (the table "
+                         "of open choices; it needs tuning)")
     rp.add_argument("--json", action="store_true", help="machine-readable output")
     rp.add_argument("--quiet", action="store_true", help="no progress output")
     rp.set_defaults(func=cmd_reproduce)

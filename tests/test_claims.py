@@ -235,6 +235,10 @@ def test_factorial_causes_alone_and_interaction():
     cells = {(a, b, c): [0 if (a == "on" or b == "on") else 1] * n for (a, b, c) in cells}
     out = factorial_causes(f, cells)
     assert not any(c["is_cause"] for c in out["causes"])
+    # ... and the factorial shows A alone suffices once B is off: +1 on every seed
+    ea = {tuple(sorted(e["others"].items())): e for e in out["causes"][0]["effect_elsewhere"]}
+    assert ea[(("B", "off"),)]["effect"] == 1.0 and ea[(("C", "y"),)]["effect"] == 0.0
+    assert len(ea) == 3  # B off; C other; both
     ab = next(i for i in out["interactions"] if i["factors"] == ["A", "B"])
     assert ab["effect"] == 1.0
     # half the seeds flip: the effect is 0.5 with an interval that excludes 0

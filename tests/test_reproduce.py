@@ -5,7 +5,8 @@ import json
 
 import pytest
 
-from analysis.claims import verdict
+from analysis.claims import fraction_label, verdict
+from analysis.experiment import FACTORS, TUNING, start_state
 from analysis.reproduce import claim_lines, reading_verdicts, reproduce, text_lines
 from quadload.cli import main
 from quadload.readings import BUILTIN_READINGS, apply_reading, load_reading
@@ -17,6 +18,14 @@ T_FINAL = 11.0  # window 10-11 s: short runs, the logic is what is tested here
 @pytest.fixture(scope="module")
 def study():
     return reproduce(["project", "printed+composite"], runs=2, seed=3, t_final=T_FINAL)
+
+
+def test_bad_skip_is_refused(capsys):
+    assert main(["reproduce", "--skip", "causes,magic", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "magic" in err and "sensitivity" in err
+    with pytest.raises(ValueError, match="skip"):
+        reproduce(["project"], runs=1, skip=["nope"])
 
 
 def test_json_shape_and_strictness(study):
@@ -31,7 +40,9 @@ def test_json_shape_and_strictness(study):
         assert len(r["claims"]) == 9
         for c in r["claims"]:
             assert set(c) >= {"id", "claim", "holds", "seeds", "holds_fraction",
-                              "seed_dependent", "comparator_diverged", "evidence", "why"}
+                              "holds_fraction_ci", "headline", "verdict_rule", "effects",
+                              "causes", "seed_dependent", "comparator_diverged", "evidence",
+                              "why"}
             # the verdict is the one the parts give (the claim function's own rule)
             assert c["holds"] == verdict(c["parts"], list(range(c["seeds"])))["holds"]
         assert set(r["why"]["table4"]) == {"designed", "ado", "none"}
@@ -45,6 +56,15 @@ def test_no_wind_scenario_runs_once_and_controls_are_cited(study):
     by = {c["id"]: c for c in r["claims"]}
     assert by["s2_mass_converges"]["seeds"] == 1  # no wind: deterministic
     assert "observer_off" in by["s2_mass_converges"]["controls"]
+    # every windy claim and every windy control rests on the main seeds, whatever its parts
+    assert study["settings"]["control_runs"] == study["settings"]["runs"] == 2
+    for r in study["readings"].values():
+        for c in r["claims"]:
+            if not c["id"].startswith("s2"):
+                assert c["seeds"] == 2 and c["causes_seeds"] == 2
+                assert all(len(p["per_seed"]) == 2 for p in c["parts"])
+        for n in ("1", "3"):
+            assert all(cell["seeds"] == 2 for cell in r["factorial"][n]["cells"])
     assert "smc_constant_payload" in by["s3_smc_fails"]["controls"]
     assert "no_wind" in by["s1_designed_best"]["controls"]
     assert "mass_fixed" in by["s1_wind_estimate"]["controls"]
@@ -73,6 +93,99 @@ def test_every_verdict_printed_equals_the_claim_functions(study):
         for c in r["claims"]:
             assert f"[{c['id']}] {c['holds'].upper()}:" in text
             assert f"{n} {c['holds'].upper()} (" in reading_verdicts(study, c["id"])
+
+
+def test_headline_and_fraction_cannot_disagree(study):
+    for r in study["readings"].values():
+        for c in r["claims"]:
+            assert c["holds"] == fraction_label(c["holds_fraction"], c["verdict_rule"])
+            dec = [v for v in c["per_seed_verdicts"] if v is not None]
+            assert (c["decided"], c["undecided"]) == (len(dec), c["seeds"] - len(dec))
+            if c["undecided"]:
+                assert f"{c['undecided']} of {c['seeds']} undecided" in c["headline"]
+            if c["decided"]:
+                lo, hi = c["holds_fraction_ci"]
+                assert lo <= c["holds_fraction"] <= hi
+            for e in c["effects"]:
+                assert e["ratio"] is None or e["ci"][0] <= e["ratio"] <= e["ci"][1]
+    for choice, row in study["sensitivity"]["verdicts"].items():
+        for cid, v in row.items():
+            assert v["holds"] == fraction_label(v["holds_fraction"])
+
+
+def test_causes_come_from_the_factorial(study):
+    r = study["readings"]["project"]
+    for c in r["claims"]:
+        n = int(c["id"][1])
+        assert [z["factor"] for z in c["causes"]] == [f for f, _ in FACTORS[n]]
+        for z in c["causes"]:
+            ci = z["ci"]
+            assert z["is_cause"] == (ci is not None and (ci[0] > 0 or ci[1] < 0))
+        # the factorial has every combination of the levels
+        cells = r["factorial"][str(n)]["cells"]
+        assert len(cells) == 2 ** len(FACTORS[n])
+        assert len({tuple(x["levels"]) for x in cells}) == len(cells)
+    # the main-corner cell reproduces the main runs' verdicts (same setup, same seeds)
+    for n in ("1", "3"):
+        main = next(x for x in r["factorial"][n]["cells"]
+                    if x["levels"] == [lv[0] for _, lv in FACTORS[int(n)]])
+        for c in r["claims"]:
+            if c["id"] in main["holds"]:
+                assert main["holds"][c["id"]] == c["holds"]
+    # windless cells are deterministic: their outcome is the same on every seed
+    text = "\n".join(text_lines(study))
+    assert "cause?" in text and "is named by the factorial" in text
+    assert "so the payload change is not" not in text and "so the wind is" not in text
+
+
+def test_tuning_is_one_procedure_with_one_budget(study):
+    vt = study["readings"]["project"]["vs_tuned_baselines"]
+    main_seeds = set(study["readings"]["project"]["seeds"])
+    assert set(vt["gains"]) == set(TUNING["grids"])
+    for name, g in vt["gains"].items():
+        assert len(g["candidates"]) == TUNING["budget"]
+        assert len(g["training_seeds"]) == TUNING["training_seeds"]
+        assert not set(g["training_seeds"]) & main_seeds  # held out
+        # the configured gains are a candidate, so the tuned objective is never worse
+        assert g["configured"] in [c["gains"] for c in g["candidates"]]
+        if g["objective_configured"] is not None:
+            assert g["objective_tuned"] <= g["objective_configured"]
+    ids = {row["id"] for row in vt["claims"]}
+    assert {"s1_designed_best", "s1_observer_helps", "s3_designed_best", "s3_swing"} <= ids
+    assert not any(i.startswith("s2") for i in ids)
+    for row in vt["claims"]:
+        assert row["flips"] == (row["as_tuned"]["holds"] != row["as_configured"]["holds"])
+
+
+def test_sensitivity_flips_are_the_verdicts_that_differ(study):
+    sens = study["sensitivity"]
+    base = {c["id"]: c["holds"] for c in study["readings"][sens["base"]]["claims"]}
+    for choice in sens["choices"]:
+        row = sens["verdicts"][choice]
+        assert set(row) == set(base)
+        assert sens["flips"][choice] == [k for k in base if row[k]["holds"] != base[k]]
+    # the drag form and the rate stage are wind fields: Scenario 2 (no wind) cannot move
+    for choice in ("drag form other", "rate stage other"):
+        for cid in ("s2_mass_converges", "s2_altitude"):
+            assert cid not in sens["flips"][choice]
+    # the tuned baselines' column is the vs_tuned_baselines verdicts
+    vt = {r["id"]: r for r in study["readings"][sens["base"]]["vs_tuned_baselines"]["claims"]}
+    for cid, row in vt.items():
+        assert sens["verdicts"]["baselines tuned"][cid]["holds"] == row["as_tuned"]["holds"]
+
+
+def test_start_on_the_reference_and_the_body_reading():
+    sc = builtin_scenario(1)
+    q0, qd0 = start_state(sc)
+    h = sc.reference  # helix x = r sin(w t), y = r cos(w t), z = z0 + vz t at t = 0
+    assert list(q0[:3]) == [0.0, h.radius, h.z0] and q0[7] == h.psi
+    assert list(qd0[:3]) == [h.radius * h.rate, 0.0, h.climb]
+    assert not q0[3:7].any() and not qd0[3:].any()
+    assert "body" in BUILTIN_READINGS
+    for n in (1, 2, 3):
+        assert apply_reading(builtin_scenario(n), load_reading("body")).thrust_model == "body"
+        assert apply_reading(builtin_scenario(n), load_reading("project")).thrust_model == \
+            "commanded"
 
 
 def test_readings_are_ordinary_scenario_fields(tmp_path):
@@ -108,6 +221,8 @@ m_prior = 1.2
     ('[wind]\nratefrom = "printed"\n', ["ratefrom", "valid fields"]),
     ('[reading]\ntitle = "x"\n', ["title", "valid fields"]),
     ('[controller.designd]\nmass_law = "prior"\n', ["designd", "valid names"]),
+    ('[scenario]\nthrust_model = "bdy"\n', ["thrust_model", "commanded", "body"]),
+    ('[scenario]\nt_final = 3.0\n', ["t_final", "thrust_model"]),
 ])
 def test_bad_reading_is_one_line_exit_2_before_any_run(tmp_path, capsys, body, words):
     f = tmp_path / "mine.toml"
@@ -130,9 +245,12 @@ def test_unknown_reading_name(capsys):
 def test_cli_json_and_files(tmp_path, capsys):
     out = tmp_path / "o"
     assert main(["reproduce", "--readings", "printed", "--runs", "1", "--seed", "2",
-                 "--t-final", str(T_FINAL), "--json", "--out", str(out), "--quiet"]) == 0
+                 "--t-final", str(T_FINAL), "--json", "--out", str(out), "--quiet",
+                 "--skip", "causes,tuning,sensitivity"]) == 0
     js = json.loads(capsys.readouterr().out)
     assert list(js["readings"]) == ["printed"] and js["settings"]["seed"] == 2
+    assert js["settings"]["steps"] == [] and "sensitivity" not in js
+    assert "vs_tuned_baselines" not in js["readings"]["printed"]
     on_disk = json.loads((out / "reproduce.json").read_text())
     assert on_disk["readings"]["printed"]["table4"] == js["readings"]["printed"]["table4"]
     assert "Table 4" in (out / "reproduce.txt").read_text()

@@ -95,7 +95,7 @@ def diverged_cell(t_end: float, reason: str = "") -> dict:
 
 
 VERDICT_MARK = {"holds": "good", "partly": "partly", "does not hold": "bad",
-                "not applicable": "weak", "comparator diverged": "weak"}
+                "not applicable": "weak", "comparator diverged": "weak", "undecided": "weak"}
 
 
 def verdict_cell(v: str) -> dict:

@@ -204,11 +204,12 @@ def chapter_summary(r):
     return chapter(
         "Summary of the paper's claims",
         paragraph(f"Each claim of the paper checked on {ctx['runs']} wind seeds per scenario "
-                  f"(base seed {ctx['seed']}). Verdicts are decided seed by seed (a comparison "
-                  "is won on most of the seeds it is decided on; a diverged comparator is "
-                  "excluded, never beaten: 'comparator diverged'), maxima over the metric "
-                  "window after the initial transient; each cell gives the seeds on which the "
-                  "claim holds. Columns: the report's own runs under the paper's reading of "
+                  f"(base seed {ctx['seed']}). One verdict rule: on each seed a claim holds "
+                  "when every part is won (a diverged subject loses; a diverged comparator with "
+                  "a finished subject leaves the seed undecided, counted), and the verdict is "
+                  "the fraction of decided seeds on which it holds against declared thresholds "
+                  "(Reproduction chapter); maxima over the metric window after the initial "
+                  "transient; each cell gives the seeds on which the claim holds. Columns: the report's own runs under the paper's reading of "
                   "Eq. (6) (U drives the translation), the same with the physical thrust "
                   "|U| R(eta) e3, and the readings of the Reproduction chapter (which adds the "
                   "control runs). The evidence is in the scenario and Reproduction chapters."),
@@ -507,6 +508,22 @@ def chapter_scenario(n: int):
 
 
 # ----------------------------------------------------------------------------- assumptions
+def _study_rows(rp) -> list:
+    """The reproduction study's own choices: verdict rule, bootstrap, tuning procedure."""
+    st = rp["settings"]
+    rule = st.get("verdict_rule", {})
+    rows = [["verdict rule", ", ".join(f"{k} = {v}" for k, v in rule.items())],
+            ["bootstrap", ", ".join(f"{k} = {v}" for k, v in st.get("bootstrap", {}).items())]]
+    vt = next((rd["vs_tuned_baselines"] for rd in rp["readings"].values()
+               if "vs_tuned_baselines" in rd), None)
+    if vt:
+        pr = vt["procedure"]
+        rows.append(["tuning", f"budget {pr['budget']} candidates per baseline, "
+                     f"{pr['training_seeds']} training seeds (seed + {pr['training_seed_offset']}"
+                     f"...), objective: {pr['objective']}; grids {pr['grids']}; {pr['note']}"])
+    return rows
+
+
 def chapter_assumptions(r):
     """Every choice where the paper is silent, per scenario, and the stage times."""
     ctx = r["context"]
@@ -530,6 +547,10 @@ def chapter_assumptions(r):
         table(["Reading", "Assumption"], rrows, "Assumptions of the readings of the paper's open "
               "choices (Reproduction chapter).", widths=["auto", "1fr"], align="ll", size=8)
         if rrows else None,
+        table(["Study choice", "Value used"], _study_rows(rp), "Choices of the reproduction "
+              "study where the paper and the issue are silent (configurable in "
+              "analysis.claims and analysis.experiment).", widths=["auto", "1fr"], align="ll",
+              size=8) if rp.get("settings") else None,
         table(["Stage", "Time"], times, "Wall time of each stage of this report.",
               units=["", "s"]),
     )

@@ -16,7 +16,13 @@ Example
 from __future__ import annotations
 
 from ..claims import AXES
-from ..reproduce import why_lines
+from ..reproduce import (
+    factorial_lines,
+    rule_text,
+    sensitivity_lines,
+    tuning_lines,
+    why_lines,
+)
 from .blocks import cell, chapter, heading, items, m, paragraph, table, verdict_cell
 
 __all__ = ["chapter_reproduction", "reading_cell", "seeds_text"]
@@ -64,6 +70,34 @@ def _t4_cell(row, ax):
     return txt
 
 
+def _ci(c) -> str:
+    ci = c.get("holds_fraction_ci")
+    return "n/a" if not ci else f"[{ci[0]:.2f}, {ci[1]:.2f}]"
+
+
+def _sens_table(data):
+    sens = data.get("sensitivity")
+    if not sens:
+        return []
+    base = data["readings"][sens["base"]]["claims"]
+    rows = []
+    for c in base:
+        row = [c["id"], reading_cell(c)]
+        for ch in sens["choices"]:
+            v = sens["verdicts"][ch].get(c["id"])
+            if v is None:
+                row.append(cell("not evaluated", "weak"))
+                continue
+            flip = c["id"] in sens["flips"][ch]
+            vc = verdict_cell(v["holds"])
+            row.append(cell(("FLIPS: " if flip else "") + vc["text"], vc.get("mark")))
+        rows.append(row)
+    return [table(["Id", f"Base ({sens['base']})"] + list(sens["choices"]), rows,
+                  "Sensitivity: each verdict with one open choice toggled alone from the base "
+                  f"reading, on the same {data['settings']['runs']} seeds; FLIPS: the verdict "
+                  "differs from the base.", align="l" * (2 + len(sens["choices"])), size=6.5)]
+
+
 def chapter_reproduction(r):
     """Table 4 side by side (paper and each reading), verdicts per reading with their seeds,
     and the 'why it differs' lines that cite the control runs."""
@@ -87,13 +121,15 @@ def chapter_reproduction(r):
             for n in names])
     blocks = [
         paragraph("Table 4 and the paper's claims under each reading of the paper's open "
-                  "choices (files in quadload/scenario_data/readings). Verdicts are decided "
-                  f"seed by seed over {st['runs']} seed(s) from {st['seed']}; a comparison "
-                  "against a diverged run is excluded ('comparator diverged'), never won. Every "
-                  "'why' line cites the control run that shows the cause "
-                  f"({st['control_runs']} seed(s) each): no wind; m_hat fixed at the true "
-                  "payload; the other q, r rate stage; Scenario 2 without observers; SMC with a "
-                  "constant payload. The report's configuration does not apply to this study."),
+                  "choices (files in quadload/scenario_data/readings). Every windy number rests "
+                  f"on the same {st['runs']} seed(s) from {st['seed']}, main and control runs "
+                  "alike (a windless run is deterministic and runs once). The verdict rule: "
+                  + rule_text(st.get("verdict_rule") or {}) + ". Causes come only from a "
+                  "factorial control (each candidate factor toggled alone and in pairs on the "
+                  "same seeds; a factor is a cause when toggling it alone changes the per-seed "
+                  "outcome, its bootstrap interval excluding 0). Baselines whose gains the paper "
+                  "does not give are also reported as tuned by one procedure with one budget. "
+                  "The report's configuration does not apply to this study."),
         table(["Reading", "File", "Description"], rd_rows, "The readings compared.",
               widths=["auto", "auto", "1fr"], align="lll", size=8),
         table(["Controller", "Axis", "Unit", "Paper"] + names, t4,
@@ -103,13 +139,29 @@ def chapter_reproduction(r):
               align="llcr" + "r" * len(names), size=7.5),
         table(["Id", "Claim"] + names, vrows,
               "Verdicts under each reading, as returned by the claim functions; k/d: the claim "
-              "holds on k of the d seeds that decided it; *: the per-seed verdicts differ "
-              "(seed-dependent).",
+              "holds on k of the d seeds that decided it (undecided seeds counted); *: the "
+              "per-seed verdicts differ (seed-dependent).",
               widths=["auto", "1fr"] + ["2.2cm"] * len(names), align="ll" + "l" * len(names),
               size=7),
     ]
+    crow = []
+    for pc in data["paper"]["claims"]:
+        for n in names:
+            c = next((c for c in data["readings"][n]["claims"] if c["id"] == pc["id"]), None)
+            if c is None:
+                continue
+            causes = [z["factor"] for z in c.get("causes", []) if z["is_cause"]]
+            crow.append([pc["id"], n, reading_cell(c), _ci(c),
+                         ", ".join(causes) if causes else ("none named" if "causes" in c
+                                                           else "not run")])
+    blocks.append(table(["Id", "Reading", "Verdict", "95 % interval", "Causes (factorial)"],
+                        crow, "Each verdict with the interval of its holds fraction and the "
+                        "factors that, toggled alone, change its per-seed outcome.",
+                        align="lllll", size=7))
+    blocks += _sens_table(data)
     for n, rd in data["readings"].items():
-        blocks += [heading(f"Why it differs, reading {n}"), items(why_lines(rd))]
+        blocks += [heading(f"Why it differs, reading {n}"),
+                   items(why_lines(rd) + tuning_lines(rd) + factorial_lines(rd))]
         if rd["assumptions"]:
             blocks.append(paragraph(f"Assumptions of reading {n}: "
                                     + "; ".join(rd["assumptions"]) + "."))
