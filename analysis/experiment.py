@@ -32,6 +32,7 @@ kappa and boundary layer eps; the adaptive observers' position-loop delta of ``a
 from __future__ import annotations
 
 import itertools
+import json
 
 import numpy as np
 
@@ -79,6 +80,18 @@ TUNING = {
 SENSITIVITY_CHOICES = ("thrust model body", "baselines tuned", "start on the reference",
                        "window from 5 s", "window from 20 s", "drag form other",
                        "rate stage other")
+
+
+_SCENARIOS: dict = {}
+
+
+def reading_scenario(n: int, rd):
+    """``apply_reading(builtin_scenario(n), rd)``, built once per reading (the study asks for
+    it many times; building validates the whole scenario)."""
+    key = (n, rd.name, rd.source, json.dumps(rd.overlay, sort_keys=True))
+    if key not in _SCENARIOS:
+        _SCENARIOS[key] = apply_reading(builtin_scenario(n), rd)
+    return _SCENARIOS[key]
 
 
 def start_state(sc):
@@ -244,8 +257,19 @@ def _with(cfg, cand: dict):
     return cfg.replace(**kw)
 
 
-def tune_baselines(rd, seed: int, t_final, cache) -> dict:
+def tune_baselines(rd, seed: int, t_final, cache, training_seeds: int | None = None) -> dict:
     """Each baseline's unspecified gains under reading ``rd`` by the :data:`TUNING` procedure.
+
+    Parameters
+    ----------
+    rd : Reading
+    seed : int
+        The study's base seed; training seeds start at ``seed + training_seed_offset``.
+    t_final : float or None
+        Horizon.
+    cache : run cache
+    training_seeds : int, optional
+        Training seeds per candidate (default ``TUNING["training_seeds"]``; tests use fewer).
 
     Returns
     -------
@@ -255,10 +279,11 @@ def tune_baselines(rd, seed: int, t_final, cache) -> dict:
         "training_seeds", "config"}}}`` (``config``: the tuned controller, not JSON).
     """
     base = int(seed) + TUNING["training_seed_offset"]
-    train = [base + i for i in range(TUNING["training_seeds"])]
-    out = {"procedure": dict(TUNING), "baselines": {}}
+    k = TUNING["training_seeds"] if training_seeds is None else int(training_seeds)
+    train = [base + i for i in range(k)]
+    out = {"procedure": {**TUNING, "training_seeds": k}, "baselines": {}}
     for name, n in TUNING["scenario"].items():
-        sc = apply_reading(builtin_scenario(n), rd)
+        sc = reading_scenario(n, rd)
         cfg = sc.controllers[name]
         grid = TUNING["grids"][name]
         cands = _candidates(grid)
@@ -326,7 +351,7 @@ def sensitivity(rd, base_claims: list, seeds, t_final, cache, tuning: dict,
     for choice in choices:
         row = {}
         for n in (1, 2, 3):
-            sc = apply_reading(builtin_scenario(n), rd)
+            sc = reading_scenario(n, rd)
             sc2, start = _choice_scenario(choice, sc, tuning)
             sd = seeds if sc2.wind is not None else seeds[:1]
             rs = cache.get(sc2, {k: (c, None) for k, c in sc2.controllers.items()}, sd,

@@ -24,8 +24,8 @@ from __future__ import annotations
 import math
 import time
 
-from quadload.readings import BUILTIN_READINGS, apply_reading, load_readings
-from quadload.scenarios import ScenarioRun, builtin_scenario
+from quadload.readings import BUILTIN_READINGS, load_readings
+from quadload.scenarios import ScenarioRun
 from quadload.simulate import simulate
 
 from .claims import (
@@ -45,6 +45,7 @@ from .claims import (
 from .experiment import (
     cell_runs,
     factorial,
+    reading_scenario,
     sensitivity,
     start_state,
     tune_baselines,
@@ -125,7 +126,7 @@ def _reading_runs(rd, seeds, t_final, log, cache: _Runs, causes: bool = True) ->
     out = {}
     t0 = time.perf_counter()
     for n in (1, 2, 3):
-        sc = apply_reading(builtin_scenario(n), rd)
+        sc = reading_scenario(n, rd)
         sd = seeds if sc.wind is not None else seeds[:1]  # no wind: deterministic, one run
         fac = factorial(n, sc, sd, t_final, cache) if causes else None
 
@@ -223,7 +224,7 @@ def _vs_tuned(rd, seeds, t_final, cache, tuning, claims) -> dict:
     base = {c["id"]: c for c in claims}
     rows = []
     for n in (1, 3):
-        sc = tuned_scenario(apply_reading(builtin_scenario(n), rd), tuning)
+        sc = tuned_scenario(reading_scenario(n, rd), tuning)
         tuned = [k for k in sc.controllers if k in tuning["baselines"]]
         rs = cache.get(sc, _main(sc), seeds, t_final, "baselines tuned")
         for c in claims_from_runsets(rs):
@@ -244,7 +245,7 @@ def _brief(c: dict) -> dict:
                               "decided", "undecided", "seeds")}
 
 
-def _one_reading(rd, seeds, t_final, log, cache, steps) -> dict:
+def _one_reading(rd, seeds, t_final, log, cache, steps, tuning_seeds=None) -> dict:
     runs = _reading_runs(rd, seeds, t_final, log, cache, causes="causes" in steps)
     rs1, ctl1, _ = runs[1]
     t4 = _table4(rs1)
@@ -270,7 +271,7 @@ def _one_reading(rd, seeds, t_final, log, cache, steps) -> dict:
            "factorial": {str(n): f for n, f in factorials.items()}}
     tuning = None
     if "tuning" in steps:
-        tuning = tune_baselines(rd, seeds[0], t_final, cache)
+        tuning = tune_baselines(rd, seeds[0], t_final, cache, tuning_seeds)
         out["vs_tuned_baselines"] = _vs_tuned(rd, seeds, t_final, cache, tuning, claims)
     return out, tuning
 
@@ -279,7 +280,8 @@ STEPS = ("causes", "tuning", "sensitivity")
 
 
 def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1,
-              t_final: float | None = None, log=None, reuse=(), skip=()) -> dict:
+              t_final: float | None = None, log=None, reuse=(), skip=(),
+              tuning_seeds: int | None = None) -> dict:
     """Table 4 and every claim under each reading, over ``runs`` wind seeds, with factorial
     causes, tuned baselines and the sensitivity of every verdict to the open choices.
 
@@ -306,6 +308,9 @@ def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1
         the why lines cite; ``"tuning"``: tuned baselines and ``vs_tuned_baselines``;
         ``"sensitivity"``: the table of open choices, which needs ``"tuning"`` for its
         "baselines tuned" column).
+    tuning_seeds : int, optional
+        Training seeds of the tuning (default ``analysis.experiment.TUNING``'s; tests use
+        fewer).
 
     Returns
     -------
@@ -338,7 +343,7 @@ def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1
     tunings = {}
     for rd in rds:
         out["readings"][rd.name], tunings[rd.name] = _one_reading(rd, seeds, t_final, log,
-                                                                  cache, steps)
+                                                                  cache, steps, tuning_seeds)
     first = next(iter(out["readings"].values()))
     sens = None
     if "sensitivity" in steps and tunings[rds[0].name] is not None:

@@ -35,8 +35,9 @@ from .params import Gains, PlantParams, WindParams
 __all__ = ["Reading", "BUILTIN_READINGS", "load_reading", "load_readings", "apply_reading"]
 
 BUILTIN_READINGS = ("project", "printed", "printed+composite", "body")
-_TABLES = {"reading": None, "scenario": None, "wind": WindParams, "plant": PlantParams, "gains": Gains,
-           "controller": None}  # each [controller.NAME]: that controller's own dataclass
+# each [controller.NAME]: that controller's own dataclass; [scenario]: ReadingScenario
+_TABLES = {"reading": None, "scenario": None, "wind": WindParams, "plant": PlantParams,
+           "gains": Gains, "controller": None}
 _READING_KEYS = ("name", "description", "assumptions")
 
 

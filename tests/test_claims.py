@@ -5,9 +5,8 @@ that never turn a divergence into a number."""
 
 import json
 
-import pytest
-
 import numpy as np
+import pytest
 
 from analysis.claims import (
     VERDICT_RULE,

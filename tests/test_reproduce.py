@@ -17,7 +17,8 @@ T_FINAL = 11.0  # window 10-11 s: short runs, the logic is what is tested here
 
 @pytest.fixture(scope="module")
 def study():
-    return reproduce(["project", "printed+composite"], runs=2, seed=3, t_final=T_FINAL)
+    return reproduce(["project", "printed+composite"], runs=2, seed=3, t_final=T_FINAL,
+                     tuning_seeds=2)
 
 
 def test_bad_skip_is_refused(capsys):
@@ -108,8 +109,8 @@ def test_headline_and_fraction_cannot_disagree(study):
                 assert lo <= c["holds_fraction"] <= hi
             for e in c["effects"]:
                 assert e["ratio"] is None or e["ci"][0] <= e["ratio"] <= e["ci"][1]
-    for choice, row in study["sensitivity"]["verdicts"].items():
-        for cid, v in row.items():
+    for row in study["sensitivity"]["verdicts"].values():
+        for v in row.values():
             assert v["holds"] == fraction_label(v["holds_fraction"])
 
 
@@ -142,9 +143,9 @@ def test_tuning_is_one_procedure_with_one_budget(study):
     vt = study["readings"]["project"]["vs_tuned_baselines"]
     main_seeds = set(study["readings"]["project"]["seeds"])
     assert set(vt["gains"]) == set(TUNING["grids"])
-    for name, g in vt["gains"].items():
+    for g in vt["gains"].values():
         assert len(g["candidates"]) == TUNING["budget"]
-        assert len(g["training_seeds"]) == TUNING["training_seeds"]
+        assert len(g["training_seeds"]) == vt["procedure"]["training_seeds"] == 2
         assert not set(g["training_seeds"]) & main_seeds  # held out
         # the configured gains are a candidate, so the tuned objective is never worse
         assert g["configured"] in [c["gains"] for c in g["candidates"]]

@@ -209,7 +209,8 @@ def chapter_summary(r):
                   "a finished subject leaves the seed undecided, counted), and the verdict is "
                   "the fraction of decided seeds on which it holds against declared thresholds "
                   "(Reproduction chapter); maxima over the metric window after the initial "
-                  "transient; each cell gives the seeds on which the claim holds. Columns: the report's own runs under the paper's reading of "
+                  "transient; each cell gives the seeds on which the claim holds. Columns: the "
+                  "report's own runs under the paper's reading of "
                   "Eq. (6) (U drives the translation), the same with the physical thrust "
                   "|U| R(eta) e3, and the readings of the Reproduction chapter (which adds the "
                   "control runs). The evidence is in the scenario and Reproduction chapters."),

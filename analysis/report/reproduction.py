@@ -19,7 +19,6 @@ from ..claims import AXES
 from ..reproduce import (
     factorial_lines,
     rule_text,
-    sensitivity_lines,
     tuning_lines,
     why_lines,
 )
