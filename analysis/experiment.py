@@ -343,11 +343,11 @@ def sensitivity(rd, base_claims: list, seeds, t_final, cache, tuning: dict,
     dict
         ``{"base": NAME, "choices": [...], "verdicts": {CHOICE: {ID: {"holds",
         "holds_fraction", "holds_fraction_ci", "decided", "seeds"}}}, "flips": {CHOICE: [ID,
-        ...]}}``; a choice that does not touch a scenario (drag form without wind) reuses its
+        ...]}, "table4": {CHOICE: {CONTROLLER: {AXIS: median or None}}}}``; a choice that does not touch a scenario (drag form without wind) reuses its
         base runs.
     """
     base = {c["id"]: c for c in base_claims}
-    verdicts, flips = {}, {}
+    verdicts, flips, table4 = {}, {}, {}
     for choice in choices:
         row = {}
         for n in (1, 2, 3):
@@ -359,7 +359,11 @@ def sensitivity(rd, base_claims: list, seeds, t_final, cache, tuning: dict,
             for c in claims_from_runsets(rs):
                 row[c["id"]] = {k: c[k] for k in ("holds", "holds_fraction",
                                                   "holds_fraction_ci", "decided", "seeds")}
+            if n == 1:
+                table4[choice] = {k: {ax: stat(v, lambda s, ax=ax: s["max_abs_error"][ax])[
+                    "median"] for ax in ("x", "y", "z", "psi")} for k, v in rs.runs.items()}
         verdicts[choice] = row
         flips[choice] = [cid for cid, v in row.items()
                          if cid in base and v["holds"] != base[cid]["holds"]]
-    return {"base": rd.name, "choices": list(choices), "verdicts": verdicts, "flips": flips}
+    return {"base": rd.name, "choices": list(choices), "verdicts": verdicts, "flips": flips,
+            "table4": table4}

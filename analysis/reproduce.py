@@ -1,22 +1,25 @@
 """The reproduction study: Table 4 and every claim of the paper under each reading, over seeds,
-with control runs that show the cause of each gap.
+by one verdict rule, with the causes a factorial control shows, the baselines as configured and
+as tuned, and the open choices that flip a verdict.
 
-For each reading (:mod:`quadload.readings`) :func:`reproduce` runs, one ``simulate`` call per
-batch (all seeds and controllers together):
+For each reading (:mod:`quadload.readings`) :func:`reproduce` runs, on the same seeds:
 
-* Scenario 1 with its controllers and, in the same batch, the control ``mass_fixed`` (each
-  controller with m_hat fixed at the true payload); the control ``no_wind`` (one run each: no
-  wind is deterministic); the control ``rate_form`` (the same reading with the other q, r rate
-  stage, for psi);
-* Scenario 2 (no wind: one run) with the control ``observer_off`` (both mass laws without the
-  Eq. 15-16 observers) in the same batch;
-* Scenario 3 with the control ``smc_constant_payload`` (SMC, same wind seeds, payload constant)
-  in the same batch, and ``no_wind``.
+* each scenario's main runs and its factorial control (:func:`analysis.experiment.factorial`):
+  Scenario 1 wind x mass law x rate stage, Scenario 2 (no wind: one run) observers x initial
+  condition, Scenario 3 wind x payload change x drag form; the cells the why lines cite keep
+  their names (``no_wind``, ``mass_fixed``, ``rate_form``, ``observer_off``,
+  ``smc_constant_payload``);
+* the baselines tuned by :data:`analysis.experiment.TUNING` (training seeds of their own) and
+  every claim against a baseline re-evaluated with the tuned ones on the main seeds;
+
+and, for the first reading, the sensitivity table (:func:`analysis.experiment.sensitivity`).
+A setup that two readings or two experiments share runs once.
 
 The result is one dict (the JSON of ``quadload reproduce``):
 ``{"paper": {...}, "readings": {NAME: {"table4": {CONTROLLER: {"x", "y", "z", "psi", ...}},
-"claims": [...], "why": {"table4": {CONTROLLER: line}, "claims": {ID: line}}}}, ...}``.
-:func:`text_lines` renders it for the terminal and the report's Reproduction chapter.
+"claims": [...], "why": {...}, "factorial": {...}, "vs_tuned_baselines": {...}}},
+"sensitivity": {...}, "settings": {...}}``. :func:`text_lines` renders it for the terminal and
+the report's Reproduction chapter.
 """
 
 from __future__ import annotations
@@ -509,6 +512,13 @@ def sensitivity_lines(data) -> list:
             cells.append("n/a" if v is None else
                          ("!" if cid in sens["flips"][choice] else "") + v["holds"].upper())
         lines.append(f"{cid:<20}{c['holds'].upper():>15}" + "".join(f"{x:>19}" for x in cells))
+    base_t4 = data["readings"][sens["base"]]["table4"]
+    for ctrl in base_t4:
+        for ax in AXES:
+            cells = [_num((sens.get("table4", {}).get(choice, {}).get(ctrl) or {}).get(ax),
+                          ".4g") for choice in ch]
+            lines.append(f"{'T4 ' + ctrl + ' ' + ax:<20}{_num(base_t4[ctrl][ax], '.4g'):>15}"
+                         + "".join(f"{x:>19}" for x in cells))
     return lines
 
 

@@ -169,6 +169,11 @@ def test_sensitivity_flips_are_the_verdicts_that_differ(study):
     for choice in ("drag form other", "rate stage other"):
         for cid in ("s2_mass_converges", "s2_altitude"):
             assert cid not in sens["flips"][choice]
+    # the same setup reached two ways gives the same numbers: the rate-stage choice is the
+    # factorial's rate_form cell
+    t4 = study["readings"][sens["base"]]["controls_table4"]["rate_form"]
+    for ctrl, row in sens["table4"]["rate stage other"].items():
+        assert row == {ax: t4[ctrl][ax] for ax in ("x", "y", "z", "psi")}
     # the tuned baselines' column is the vs_tuned_baselines verdicts
     vt = {r["id"]: r for r in study["readings"][sens["base"]]["vs_tuned_baselines"]["claims"]}
     for cid, row in vt.items():

@@ -91,10 +91,21 @@ def _sens_table(data):
             vc = verdict_cell(v["holds"])
             row.append(cell(("FLIPS: " if flip else "") + vc["text"], vc.get("mark")))
         rows.append(row)
+    t4 = data["readings"][sens["base"]]["table4"].get("designed")
+    for ax in AXES if t4 else ():
+        row = [f"Table 4 designed {ax} [{AXIS_UNIT[ax]}]", _num(t4[ax])]
+        for ch in sens["choices"]:
+            row.append(_num(sens.get("table4", {}).get(ch, {}).get("designed", {}).get(ax)))
+        rows.append(row)
     return [table(["Id", f"Base ({sens['base']})"] + list(sens["choices"]), rows,
                   "Sensitivity: each verdict with one open choice toggled alone from the base "
                   f"reading, on the same {data['settings']['runs']} seeds; FLIPS: the verdict "
-                  "differs from the base.", align="l" * (2 + len(sens["choices"])), size=6.5)]
+                  "differs from the base; last rows: the designed controller's Table 4 medians "
+                  "under each choice.", align="l" * (2 + len(sens["choices"])), size=6.5)]
+
+
+def _num(v) -> str:
+    return "n/a" if v is None else f"{v:.3g}"
 
 
 def chapter_reproduction(r):
