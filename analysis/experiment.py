@@ -343,8 +343,8 @@ def sensitivity(rd, base_claims: list, seeds, t_final, cache, tuning: dict,
     dict
         ``{"base": NAME, "choices": [...], "verdicts": {CHOICE: {ID: {"holds",
         "holds_fraction", "holds_fraction_ci", "decided", "seeds"}}}, "flips": {CHOICE: [ID,
-        ...]}, "table4": {CHOICE: {CONTROLLER: {AXIS: median or None}}}}``; a choice that does not touch a scenario (drag form without wind) reuses its
-        base runs.
+        ...]}, "table4": {CHOICE: {CONTROLLER: {AXIS: median or None}}}}``; a choice that
+        does not touch a scenario (drag form without wind) reuses its base runs.
     """
     base = {c["id"]: c for c in base_claims}
     verdicts, flips, table4 = {}, {}, {}
