@@ -217,7 +217,20 @@ def bootstrap_mean(values, level: float = CI_LEVEL, n_boot: int = N_BOOT,
 
 
 def fraction_label(frac, rule=None) -> str:
-    """The verdict word of a holds fraction under ``rule`` (:data:`VERDICT_RULE`)."""
+    """The verdict word of a holds fraction under ``rule``.
+
+    Parameters
+    ----------
+    frac : float or None
+        Fraction of decided seeds on which the claim holds (``None``: none decided).
+    rule : dict, optional
+        Thresholds ``holds`` and ``does_not_hold`` (default :data:`VERDICT_RULE`).
+
+    Returns
+    -------
+    str
+        One of :data:`VERDICTS`.
+    """
     rule = rule or VERDICT_RULE
     if frac is None:
         return "undecided"
@@ -250,10 +263,27 @@ def _log_ratios(a_runs, b_runs, metric):
 
 def effect(label, a_name, a_runs, b_name, b_runs, metric, threshold=1.0) -> dict:
     """The paired effect of a comparison: the geometric mean over seeds of
-    ``metric(a) / metric(b)`` (both runs finished) with its bootstrap interval.
+    ``metric(a) / metric(b)`` (both runs finished, both metrics positive) with its
+    bootstrap interval (:func:`bootstrap_mean` of the log ratios).
 
-    Returns ``{"part", "subject", "comparator", "ratio", "ci", "pairs", "threshold"}``
-    (``ratio`` and ``ci`` ``None`` without a finished pair).
+    Parameters
+    ----------
+    label : str
+        The part's label.
+    a_name, b_name : str
+        Subject and comparator.
+    a_runs, b_runs : list of dict
+        Their run summaries, seed by seed (the same seeds).
+    metric : callable
+        Summary -> float.
+    threshold : float
+        The ratio the part's per-seed test uses (recorded).
+
+    Returns
+    -------
+    dict
+        ``{"part", "subject", "comparator", "ratio", "ci", "pairs", "threshold"}``
+        (``ratio`` and ``ci`` ``None`` without a finished pair).
     """
     m, ci = bootstrap_mean(_log_ratios(a_runs, b_runs, metric))
     return {"part": label, "subject": a_name, "comparator": b_name,
@@ -269,6 +299,28 @@ def compare_part(label, a_name, a_runs, b_name, b_runs, metric, seeds, unit="",
     A seed on which ``a`` (the subject) diverged is lost, whatever ``b`` did; a seed on which
     only ``b`` diverged is ``"comparator diverged"``: undecided, counted, never a win. A tie is
     lost. ``threshold`` below 1 is "markedly" smaller.
+
+    Parameters
+    ----------
+    label : str
+    a_name, b_name : str
+        Subject and comparator.
+    a_runs, b_runs : list of dict
+        Run summaries seed by seed.
+    metric : callable
+        Summary -> float.
+    seeds : list of int
+        The seeds (for the comparator-diverged records).
+    unit : str
+        Unit in the text.
+    threshold : float
+        Ratio below which a seed is won (1: smaller; :data:`VERDICT_RULE` ``markedly``).
+
+    Returns
+    -------
+    dict
+        ``{"label", "kind", "subject", "comparator", "per_seed", "outcome", "threshold",
+        "stats", "comparator_diverged", "effect", "text"}``.
     """
     per_seed, cdiv = [], []
     for k, (sa, sb) in enumerate(zip(a_runs, b_runs)):
@@ -317,7 +369,25 @@ def condition_part(label, name, runs, metric, test, on_diverged: bool, seeds, un
 
 def seed_verdicts(parts, n: int) -> list:
     """Per seed: ``"holds"`` (every part won), ``"does not hold"`` (a part lost, e.g. the
-    subject diverged) or ``None`` (undecided: no part lost, a comparator diverged)."""
+    subject diverged) or ``None`` (undecided: no part lost, a comparator diverged).
+
+    Parameters
+    ----------
+    parts : list of dict
+        Parts with ``per_seed`` lists of ``"won"``, ``"lost"``, ``"comparator diverged"``.
+    n : int
+        Number of seeds; every part must have exactly ``n``.
+
+    Returns
+    -------
+    list
+        ``n`` entries.
+
+    Raises
+    ------
+    ValueError
+        A part on another number of seeds.
+    """
     for p in parts:
         if len(p["per_seed"]) != n:
             raise ValueError(f"part {p['label']!r} has {len(p['per_seed'])} seeds, the claim "
@@ -334,9 +404,20 @@ def verdict(parts, seeds, rule=None) -> dict:
     """The one verdict rule: a claim holds or not on each seed (:func:`seed_verdicts`); the
     headline is the fraction of decided seeds on which it holds, against ``rule``'s thresholds.
 
-    Returns ``{"holds", "seeds", "decided", "undecided", "holds_count", "holds_fraction",
-    "holds_fraction_ci", "seed_dependent", "per_seed_verdicts", "comparator_diverged",
-    "verdict_rule", "headline"}``.
+    Parameters
+    ----------
+    parts : list of dict
+        The claim's parts, all on ``seeds``.
+    seeds : list of int
+    rule : dict, optional
+        Default :data:`VERDICT_RULE`.
+
+    Returns
+    -------
+    dict
+        ``{"holds", "seeds", "decided", "undecided", "holds_count", "holds_fraction",
+        "holds_fraction_ci", "seed_dependent", "per_seed_verdicts", "comparator_diverged",
+        "verdict_rule", "headline"}``.
     """
     rule = rule or VERDICT_RULE
     n = len(seeds)
@@ -356,7 +437,17 @@ def verdict(parts, seeds, rule=None) -> dict:
 
 def headline(v: dict) -> str:
     """"HOLDS on 17/18 decided seeds (0.94 [0.74, 0.99]); 2 of 20 undecided (comparator
-    diverged)" from a :func:`verdict`."""
+    diverged)" from a :func:`verdict`.
+
+    Parameters
+    ----------
+    v : dict
+        A :func:`verdict`.
+
+    Returns
+    -------
+    str
+    """
     if not v["decided"]:
         return f"UNDECIDED: no seed of {v['seeds']} decided (every comparator diverged)"
     ci = v["holds_fraction_ci"]

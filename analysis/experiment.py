@@ -87,7 +87,18 @@ _SCENARIOS: dict = {}
 
 def reading_scenario(n: int, rd):
     """``apply_reading(builtin_scenario(n), rd)``, built once per reading (the study asks for
-    it many times; building validates the whole scenario)."""
+    it many times; building validates the whole scenario).
+
+    Parameters
+    ----------
+    n : int
+        Scenario number.
+    rd : Reading
+
+    Returns
+    -------
+    Scenario
+    """
     key = (n, rd.name, rd.source, json.dumps(rd.overlay, sort_keys=True))
     if key not in _SCENARIOS:
         _SCENARIOS[key] = apply_reading(builtin_scenario(n), rd)
@@ -96,7 +107,17 @@ def reading_scenario(n: int, rd):
 
 def start_state(sc):
     """``(q0, qd0)`` of a run that starts on the reference: position, yaw and velocity of the
-    reference at t = 0, level attitude, payload hanging straight down at rest."""
+    reference at t = 0, level attitude, payload hanging straight down at rest.
+
+    Parameters
+    ----------
+    sc : Scenario
+
+    Returns
+    -------
+    tuple of ndarray
+        ``q0``, ``qd0`` (8,) in the coordinates ``[x, y, z, alpha, beta, phi, theta, psi]``.
+    """
     from quadload.trajectory import REF_LAYOUT
 
     r = sc.reference.evaluate(0.0)
@@ -153,7 +174,26 @@ def _broadcast(rs: RunSet, seeds) -> RunSet:
 
 
 def cell_runs(n, sc, levels, seeds, t_final, cache, label="") -> RunSet:
-    """The RunSet of one factorial cell on ``seeds`` (a windless cell run once)."""
+    """The RunSet of one factorial cell on ``seeds`` (a windless cell run once).
+
+    Parameters
+    ----------
+    n : int
+        Scenario number.
+    sc : Scenario
+        The scenario under the reading.
+    levels : tuple of str
+        One level per factor of :data:`FACTORS` ``[n]``.
+    seeds : list of int
+    t_final : float or None
+    cache : run cache
+    label : str
+
+    Returns
+    -------
+    RunSet
+        On ``seeds`` (a windless cell's one run standing for each).
+    """
     sc2, variants, start = _cell_setup(n, sc, levels)
     run_seeds = seeds if sc2.wind is not None else seeds[:1]
     rs = cache.get(sc2, variants, run_seeds, t_final, label, start=start)
@@ -162,7 +202,17 @@ def cell_runs(n, sc, levels, seeds, t_final, cache, label="") -> RunSet:
 
 def cause_outcomes(claim: dict) -> list:
     """Per seed 1 / 0 / None: the claim (or its :data:`CAUSE_TARGET` part) holds, does not,
-    is undecided."""
+    is undecided.
+
+    Parameters
+    ----------
+    claim : dict
+        A claim of :func:`analysis.claims.claims_from_runsets`.
+
+    Returns
+    -------
+    list
+    """
     k = CAUSE_TARGET.get(claim["id"])
     if k is not None:
         return [{"won": 1, "lost": 0}.get(o) for o in claim["parts"][k]["per_seed"]]
@@ -306,7 +356,18 @@ def tune_baselines(rd, seed: int, t_final, cache, training_seeds: int | None = N
 
 
 def tuned_scenario(sc, tuning: dict):
-    """``sc`` with each of its tuned baselines replaced by its tuned configuration."""
+    """``sc`` with each of its tuned baselines replaced by its tuned configuration.
+
+    Parameters
+    ----------
+    sc : Scenario
+    tuning : dict
+        :func:`tune_baselines`.
+
+    Returns
+    -------
+    Scenario
+    """
     tb = tuning["baselines"]
     ctrls = {k: (tb[k]["config"] if k in tb and tb[k]["scenario"] == sc.number else c)
              for k, c in sc.controllers.items()}
@@ -337,6 +398,20 @@ def _choice_scenario(choice, sc, tuning):
 def sensitivity(rd, base_claims: list, seeds, t_final, cache, tuning: dict,
                 choices=SENSITIVITY_CHOICES) -> dict:
     """Each claim's verdict under each open choice toggled alone from reading ``rd``.
+
+    Parameters
+    ----------
+    rd : Reading
+        The base reading.
+    base_claims : list of dict
+        Its claims (the verdicts a choice may flip).
+    seeds : list of int
+    t_final : float or None
+    cache : run cache
+    tuning : dict
+        :func:`tune_baselines` of ``rd`` (the "baselines tuned" choice).
+    choices : sequence of str
+        Of :data:`SENSITIVITY_CHOICES`.
 
     Returns
     -------

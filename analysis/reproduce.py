@@ -430,7 +430,17 @@ def _num(v, fmt=".2f"):
 
 def cause_lines(c: dict) -> list:
     """The causes of one claim from its factorial control: each factor's effect alone on the
-    per-seed outcome, the interactions whose interval excludes 0."""
+    per-seed outcome, the interactions whose interval excludes 0.
+
+    Parameters
+    ----------
+    c : dict
+        A claim of the study (with ``causes``).
+
+    Returns
+    -------
+    list of str
+    """
     if "causes" not in c:
         return []
     n = c.get("causes_seeds")
@@ -464,7 +474,17 @@ def _elsewhere(z) -> str:
 
 
 def factorial_lines(reading) -> list:
-    """Every factorial control cell's divergences, per scenario (none hidden)."""
+    """Every factorial control cell's divergences, per scenario (none hidden).
+
+    Parameters
+    ----------
+    reading : dict
+        One reading of :func:`reproduce`.
+
+    Returns
+    -------
+    list of str
+    """
     lines = []
     for n, fac in reading.get("factorial", {}).items():
         for cell in fac["cells"]:
@@ -477,7 +497,17 @@ def factorial_lines(reading) -> list:
 
 
 def tuning_lines(reading) -> list:
-    """The tuned baselines' gains and the claims against them, as configured and as tuned."""
+    """The tuned baselines' gains and the claims against them, as configured and as tuned.
+
+    Parameters
+    ----------
+    reading : dict
+        One reading of :func:`reproduce`.
+
+    Returns
+    -------
+    list of str
+    """
     vt = reading.get("vs_tuned_baselines")
     if not vt:
         return []
@@ -496,7 +526,18 @@ def tuning_lines(reading) -> list:
 
 
 def sensitivity_lines(data) -> list:
-    """The sensitivity table: each claim's verdict under each open choice (``!``: flipped)."""
+    """The sensitivity table: each claim's verdict under each open choice (``!``: flipped),
+    then the Table 4 medians under each choice.
+
+    Parameters
+    ----------
+    data : dict
+        :func:`reproduce`.
+
+    Returns
+    -------
+    list of str
+    """
     sens = data.get("sensitivity")
     if not sens:
         return []
@@ -537,7 +578,17 @@ def text_lines(data) -> list:
 
 
 def rule_text(rule: dict) -> str:
-    """The declared verdict rule in one sentence."""
+    """The declared verdict rule in one sentence.
+
+    Parameters
+    ----------
+    rule : dict
+        :data:`analysis.claims.VERDICT_RULE`.
+
+    Returns
+    -------
+    str
+    """
     return (f"per seed a claim holds when every part is won; a diverged subject loses; a "
             f"diverged comparator with a finished subject leaves the seed undecided; HOLDS when "
             f"it holds on >= {rule['holds']:.0%} of the decided seeds, DOES NOT HOLD at <= "
