@@ -38,7 +38,7 @@ import numpy as np
 
 from quadload.readings import apply_reading
 from quadload.scenarios import builtin_scenario
-from quadload.trajectory import MassSchedule
+from quadload.trajectory import REF_LAYOUT, MassSchedule
 
 from .claims import RunSet, claims_from_runsets, factorial_causes, stat
 
@@ -118,8 +118,6 @@ def start_state(sc):
     tuple of ndarray
         ``q0``, ``qd0`` (8,) in the coordinates ``[x, y, z, alpha, beta, phi, theta, psi]``.
     """
-    from quadload.trajectory import REF_LAYOUT
-
     r = sc.reference.evaluate(0.0)
     at = REF_LAYOUT.at
     q0 = np.zeros(8)

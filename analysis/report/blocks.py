@@ -95,12 +95,12 @@ def diverged_cell(t_end: float, reason: str = "") -> dict:
 
 
 VERDICT_MARK = {"holds": "good", "partly": "partly", "does not hold": "bad",
-                "not applicable": "weak", "comparator diverged": "weak", "undecided": "weak"}
+                "not applicable": "weak", "undecided": "weak"}
 
 
 def verdict_cell(v: str) -> dict:
-    """A verdict ("holds", "partly", "does not hold", "not applicable", "comparator
-    diverged") in upper case, coloured."""
+    """A verdict ("holds", "partly", "does not hold", "not applicable", "undecided") in upper
+    case, coloured."""
     return cell(v.upper(), VERDICT_MARK.get(v, "weak"))
 
 
