@@ -1,22 +1,25 @@
 """The reproduction study: Table 4 and every claim of the paper under each reading, over seeds,
-with control runs that show the cause of each gap.
+by one verdict rule, with the causes a factorial control shows, the baselines as configured and
+as tuned, and the open choices that flip a verdict.
 
-For each reading (:mod:`quadload.readings`) :func:`reproduce` runs, one ``simulate`` call per
-batch (all seeds and controllers together):
+For each reading (:mod:`quadload.readings`) :func:`reproduce` runs, on the same seeds:
 
-* Scenario 1 with its controllers and, in the same batch, the control ``mass_fixed`` (each
-  controller with m_hat fixed at the true payload); the control ``no_wind`` (one run each: no
-  wind is deterministic); the control ``rate_form`` (the same reading with the other q, r rate
-  stage, for psi);
-* Scenario 2 (no wind: one run) with the control ``observer_off`` (both mass laws without the
-  Eq. 15-16 observers) in the same batch;
-* Scenario 3 with the control ``smc_constant_payload`` (SMC, same wind seeds, payload constant)
-  in the same batch, and ``no_wind``.
+* each scenario's main runs and its factorial control (:func:`analysis.experiment.factorial`):
+  Scenario 1 wind x mass law x rate stage, Scenario 2 (no wind: one run) observers x initial
+  condition, Scenario 3 wind x payload change x drag form; the cells the why lines cite keep
+  their names (``no_wind``, ``mass_fixed``, ``rate_form``, ``observer_off``,
+  ``smc_constant_payload``);
+* the baselines tuned by :data:`analysis.experiment.TUNING` (training seeds of their own) and
+  every claim against a baseline re-evaluated with the tuned ones on the main seeds;
+
+and, for the first reading, the sensitivity table (:func:`analysis.experiment.sensitivity`).
+A setup that two readings or two experiments share runs once.
 
 The result is one dict (the JSON of ``quadload reproduce``):
 ``{"paper": {...}, "readings": {NAME: {"table4": {CONTROLLER: {"x", "y", "z", "psi", ...}},
-"claims": [...], "why": {"table4": {CONTROLLER: line}, "claims": {ID: line}}}}, ...}``.
-:func:`text_lines` renders it for the terminal and the report's Reproduction chapter.
+"claims": [...], "why": {...}, "factorial": {...}, "vs_tuned_baselines": {...}}},
+"sensitivity": {...}, "settings": {...}}``. :func:`text_lines` renders it for the terminal and
+the report's Reproduction chapter.
 """
 
 from __future__ import annotations
@@ -24,14 +27,17 @@ from __future__ import annotations
 import math
 import time
 
-from quadload.readings import BUILTIN_READINGS, apply_reading, load_readings
-from quadload.scenarios import ScenarioRun, builtin_scenario
+from quadload.readings import BUILTIN_READINGS, load_readings
+from quadload.scenarios import ScenarioRun
 from quadload.simulate import simulate
-from quadload.trajectory import MassSchedule
 
 from .claims import (
     AXES,
+    BOOT_SEED,
+    CI_LEVEL,
+    N_BOOT,
     PAPER,
+    VERDICT_RULE,
     VERDICTS,
     RunSet,
     claims_from_runsets,
@@ -39,19 +45,30 @@ from .claims import (
     scenario_info,
     stat,
 )
+from .experiment import (
+    cell_runs,
+    factorial,
+    reading_scenario,
+    sensitivity,
+    start_state,
+    tune_baselines,
+    tuned_scenario,
+)
 
-__all__ = ["reproduce", "text_lines", "reading_verdicts", "reading_lines",
+__all__ = ["reproduce", "text_lines", "reading_verdicts", "reading_lines", "cause_lines",
+           "factorial_lines", "tuning_lines", "sensitivity_lines", "rule_text", "STEPS",
            "DEFAULT_RUNS"]
 
 DEFAULT_RUNS = 20
-CONTROL_RUNS = 5  # seeds of the windy control runs: they show a cause, the verdicts use `runs`
 _OFF_BY = 2.0  # a Table 4 entry more than this factor from the paper's gets a cause
 
 
-def _batch(sc, variants: dict, seeds, t_final=None) -> ScenarioRun:
+def _batch(sc, variants: dict, seeds, t_final=None, start="rest") -> ScenarioRun:
     """One ``simulate`` call over ``variants`` (name -> (ControllerConfig, MassSchedule or None))
-    x ``seeds``, as a ScenarioRun whose controllers are the variants."""
+    x ``seeds``, as a ScenarioRun whose controllers are the variants; ``start``: ``"rest"`` (the
+    paper's zero state) or ``"reference"`` (:func:`analysis.experiment.start_state`)."""
     names = list(variants)
+    q0, qd0 = start_state(sc) if start == "reference" else (None, None)
     tf = sc.t_final if t_final is None else float(t_final)
     win = (min(sc.window[0], tf), min(sc.window[1], tf))
     ctrls = [variants[n][0] for n in names for _ in seeds]
@@ -59,7 +76,7 @@ def _batch(sc, variants: dict, seeds, t_final=None) -> ScenarioRun:
     res = simulate(ctrls, plant=sc.plant, wind=sc.wind, reference=sc.reference, t_final=tf,
                    dt=sc.dt, seeds=list(seeds) * len(names), mass_schedule=sched,
                    log_every=sc.log_every, window=win, labels=[n for n in names for _ in seeds],
-                   thrust_model=sc.thrust_model)
+                   thrust_model=sc.thrust_model, q0=q0, qd0=qd0)
     sc2 = sc.with_overrides(controllers={n: variants[n][0] for n in names})
     return ScenarioRun(scenario=sc2, result=res, names=names, seeds=list(seeds))
 
@@ -80,20 +97,20 @@ class _Runs:
             rs = runset(run)
             for n in run.names:
                 self.store[self._key(run.scenario, run.scenario.controllers[n], None,
-                                     run.seeds, tf)] = rs.runs[n]
+                                     run.seeds, tf, "rest")] = rs.runs[n]
 
     @staticmethod
-    def _key(sc, cfg, sched, seeds, tf):
+    def _key(sc, cfg, sched, seeds, tf, start):
         return (sc.number, sc.plant, sc.wind, sc.reference, sc.dt, sc.window, sc.log_every,
-                sc.thrust_model, float(tf), cfg, sched or sc.mass_schedule, tuple(seeds))
+                sc.thrust_model, float(tf), cfg, sched or sc.mass_schedule, tuple(seeds), start)
 
-    def get(self, sc, variants: dict, seeds, t_final=None, label="") -> RunSet:
+    def get(self, sc, variants: dict, seeds, t_final=None, label="", start="rest") -> RunSet:
         """A RunSet of ``variants`` x ``seeds``; the missing ones in one ``simulate`` call."""
         tf = sc.t_final if t_final is None else float(t_final)
-        keys = {n: self._key(sc, c, m, seeds, tf) for n, (c, m) in variants.items()}
+        keys = {n: self._key(sc, c, m, seeds, tf, start) for n, (c, m) in variants.items()}
         missing = {n: variants[n] for n, k in keys.items() if k not in self.store}
         if missing:
-            rs = runset(_batch(sc, missing, seeds, tf))
+            rs = runset(_batch(sc, missing, seeds, tf, start))
             self.simulated += len(missing) * len(seeds)
             for n in missing:
                 self.store[keys[n]] = rs.runs[n]
@@ -102,39 +119,39 @@ class _Runs:
                       info=scenario_info(sc, win, label))
 
 
-def _reading_runs(rd, seeds, t_final, log, cache: _Runs) -> dict:
-    """Every run of one reading: {scenario: (RunSet, {control: RunSet})}.
+def _reading_runs(rd, seeds, t_final, log, cache: _Runs, causes: bool = True) -> dict:
+    """Every run of one reading: {scenario: (RunSet, {control: RunSet}, factorial or None)}.
 
-    Control runs use the first ``CONTROL_RUNS`` seeds (no-wind ones run once).
+    The control runs are cells of the factorial (:func:`analysis.experiment.factorial`), on the
+    main runs' seeds (a windless one runs once and stands for every seed); without ``causes``
+    only the cells the why lines cite run.
     """
     out = {}
-    one, cseeds = seeds[:1], seeds[:CONTROL_RUNS]
     t0 = time.perf_counter()
-    s1 = apply_reading(builtin_scenario(1), rd)
-    ctl1 = {"mass_fixed": cache.get(s1, {n: (c.replace(mass_law="fixed",
-                                                       nominal_mass=s1.plant.m_l), None)
-                                         for n, c in s1.controllers.items()}, cseeds, t_final,
-                                    "m_hat fixed at the true payload"),
-            "no_wind": cache.get(s1.with_overrides(wind=None), _main(s1), one, t_final,
-                                 "no wind")}
-    other = "printed" if s1.wind.rate_form == "standards" else "standards"
-    s1o = s1.with_overrides(wind=s1.wind.replace(rate_form=other))
-    ctl1["rate_form"] = cache.get(s1o, _main(s1o), cseeds, t_final, f"rate_form = {other}")
-    out[1] = (cache.get(s1, _main(s1), seeds, t_final, rd.name), ctl1)
+    for n in (1, 2, 3):
+        sc = reading_scenario(n, rd)
+        sd = seeds if sc.wind is not None else seeds[:1]  # no wind: deterministic, one run
+        fac = factorial(n, sc, sd, t_final, cache) if causes else None
 
-    s2 = apply_reading(builtin_scenario(2), rd)
-    s2seeds = one if s2.wind is None else seeds  # no wind: deterministic, one run
-    off = {n: (c.replace(observer="none"), None) for n, c in s2.controllers.items()}
-    out[2] = (cache.get(s2, _main(s2), s2seeds, t_final, rd.name),
-              {"observer_off": cache.get(s2, off, s2seeds, t_final, "observers off")})
+        def cell(*lv, n=n, sc=sc, sd=sd, fac=fac):
+            if fac is not None:
+                return fac["runsets"][tuple(lv)]
+            return cell_runs(n, sc, tuple(lv), sd, t_final, cache, ", ".join(lv))
 
-    s3 = apply_reading(builtin_scenario(3), rd)
-    const = MassSchedule(times=(0.0,), masses=(s3.mass_schedule.masses[0],))
-    ctl3 = {"smc_constant_payload": cache.get(s3, {"smc": (s3.controllers["smc"], const)},
-                                              cseeds, t_final, "SMC, constant payload"),
-            "no_wind": cache.get(s3.with_overrides(wind=None), _main(s3), one, t_final,
-                                 "no wind")}
-    out[3] = (cache.get(s3, _main(s3), seeds, t_final, rd.name), ctl3)
+        main = cache.get(sc, _main(sc), sd, t_final, rd.name)
+        if n == 1:
+            ctl = {"mass_fixed": cell("on", "fixed at the true payload", "as read"),
+                   "no_wind": cell("off", "as read", "as read"),
+                   "rate_form": cell("on", "as read", "other")}
+        elif n == 2:
+            ctl = {"observer_off": cell("off", "at rest")}
+        else:
+            const = cell("on", "constant", "as read")
+            ctl = {"smc_constant_payload": RunSet(seeds=const.seeds,
+                                                  runs={"smc": const.runs["smc"]},
+                                                  info=const.info),
+                   "no_wind": cell("off", "schedule", "as read")}
+        out[n] = (main, ctl, fac)
     if log:
         log(f"  reading {rd.name}: {time.perf_counter() - t0:.1f} s")
     return out
@@ -188,8 +205,9 @@ def _why_row(name, row, paper, controls: dict) -> str:
                                     sorted(cands, key=lambda t: t[1]))
             best = min(cands)
             if best[0] < 0.5 * gap:
-                txt += (f" -> cause: control '{best[1]}' ({_CONTROL_TEXT[best[1]]}) brings it "
-                        f"to {best[2] / p:.2g}x the paper's")
+                txt += (f" -> closest: control '{best[1]}' ({_CONTROL_TEXT[best[1]]}) brings "
+                        f"it to {best[2] / p:.2g}x the paper's (one control; the claims' "
+                        "causes come from the factorial)")
             else:
                 txt += " -> no control run closes the gap"
         parts.append(txt)
@@ -198,27 +216,77 @@ def _why_row(name, row, paper, controls: dict) -> str:
     return head + ("; " + "; ".join(parts) if parts else "")
 
 
-def _one_reading(rd, seeds, t_final, log, cache) -> dict:
-    runs = _reading_runs(rd, seeds, t_final, log, cache)
-    rs1, ctl1 = runs[1]
+def _strip(fac: dict) -> dict:
+    """The factorial's JSON part (its RunSets stay out)."""
+    return {k: v for k, v in fac.items() if k != "runsets"}
+
+
+def _vs_tuned(rd, seeds, t_final, cache, tuning, claims) -> dict:
+    """Every claim against a baseline, with the baselines as configured and as tuned, on the
+    main seeds (held out from the tuning)."""
+    base = {c["id"]: c for c in claims}
+    rows = []
+    for n in (1, 3):
+        sc = tuned_scenario(reading_scenario(n, rd), tuning)
+        tuned = [k for k in sc.controllers if k in tuning["baselines"]]
+        rs = cache.get(sc, _main(sc), seeds, t_final, "baselines tuned")
+        for c in claims_from_runsets(rs):
+            who = {p.get("comparator") for p in c["parts"]} | {p["subject"] for p in c["parts"]}
+            if not who & set(tuned):
+                continue
+            rows.append({"id": c["id"], "baselines": sorted(who & set(tuned)),
+                         "as_configured": _brief(base[c["id"]]), "as_tuned": _brief(c),
+                         "flips": c["holds"] != base[c["id"]]["holds"],
+                         "effects_tuned": c["effects"]})
+    gains = {k: {kk: vv for kk, vv in v.items() if kk != "config"}
+             for k, v in tuning["baselines"].items()}
+    return {"procedure": tuning["procedure"], "gains": gains, "claims": rows}
+
+
+def _brief(c: dict) -> dict:
+    return {k: c[k] for k in ("holds", "headline", "holds_fraction", "holds_fraction_ci",
+                              "decided", "undecided", "seeds")}
+
+
+def _one_reading(rd, seeds, t_final, log, cache, steps, tuning_seeds=None) -> dict:
+    runs = _reading_runs(rd, seeds, t_final, log, cache, causes="causes" in steps)
+    rs1, ctl1, _ = runs[1]
     t4 = _table4(rs1)
     ctl_t4 = {c: _table4(ctl1[c]) for c in ("no_wind", "mass_fixed", "rate_form")}
     paper = PAPER[1]["table4_max_abs_error"]
-    claims = []
+    claims, factorials = [], {}
     for n in (1, 2, 3):
-        rs, ctl = runs[n]
-        claims += claims_from_runsets(rs, ctl)
+        rs, ctl, fac = runs[n]
+        cl = claims_from_runsets(rs, ctl)
+        if fac is not None:
+            factorials[n] = _strip(fac)
+            for c in cl:
+                f = fac["claims"][c["id"]]
+                c.update(causes=f["causes"], interactions=f["interactions"],
+                         cause_target=f["target"], causes_seeds=fac["seeds"])
+        claims += cl
     why_t4 = {name: _why_row(name, row, paper[name], ctl_t4) for name, row in t4.items()
               if name in paper}
-    return {"description": rd.description, "assumptions": list(rd.assumptions),
-            "source": rd.source, "seeds": list(seeds),
-            "table4": t4, "controls_table4": ctl_t4, "claims": claims,
-            "why": {"table4": why_t4, "claims": {c["id"]: c["why"] for c in claims}}}
+    out = {"description": rd.description, "assumptions": list(rd.assumptions),
+           "source": rd.source, "seeds": list(seeds),
+           "table4": t4, "controls_table4": ctl_t4, "claims": claims,
+           "why": {"table4": why_t4, "claims": {c["id"]: c["why"] for c in claims}},
+           "factorial": {str(n): f for n, f in factorials.items()}}
+    tuning = None
+    if "tuning" in steps:
+        tuning = tune_baselines(rd, seeds[0], t_final, cache, tuning_seeds)
+        out["vs_tuned_baselines"] = _vs_tuned(rd, seeds, t_final, cache, tuning, claims)
+    return out, tuning
+
+
+STEPS = ("causes", "tuning", "sensitivity")
 
 
 def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1,
-              t_final: float | None = None, log=None, reuse=()) -> dict:
-    """Table 4 and every claim under each reading, over ``runs`` wind seeds.
+              t_final: float | None = None, log=None, reuse=(), skip=(),
+              tuning_seeds: int | None = None) -> dict:
+    """Table 4 and every claim under each reading, over ``runs`` wind seeds, with factorial
+    causes, tuned baselines and the sensitivity of every verdict to the open choices.
 
     Parameters
     ----------
@@ -226,8 +294,8 @@ def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1
         Reading names or TOML paths (a comma-separated string is split); all are validated
         before any run.
     runs : int
-        Wind seeds ``seed, seed + 1, ...`` per windy scenario (no-wind runs are deterministic
-        and run once).
+        Wind seeds ``seed, seed + 1, ...`` of every windy run, main and control alike (no-wind
+        runs are deterministic and run once).
     seed : int
         Base wind seed.
     t_final : float or None
@@ -237,13 +305,22 @@ def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1
     reuse : sequence of ScenarioRun
         Runs already made (the report's): a controller's runs are used wherever a reading runs
         exactly that setup on those seeds and horizon. Within the study, a setup two readings
-        share (e.g. SMC under ``printed`` and ``printed+composite``) runs once.
+        or two experiments share runs once.
+    skip : sequence of str
+        Experiments left out, of :data:`STEPS` (``"causes"``: the factorial beyond the cells
+        the why lines cite; ``"tuning"``: tuned baselines and ``vs_tuned_baselines``;
+        ``"sensitivity"``: the table of open choices, which needs ``"tuning"`` for its
+        "baselines tuned" column).
+    tuning_seeds : int, optional
+        Training seeds of the tuning (default ``analysis.experiment.TUNING``'s; tests use
+        fewer).
 
     Returns
     -------
     dict
-        ``{"paper", "readings": {NAME: {"table4", "claims", "why", ...}}, "settings",
-        "wall_time_s"}``; diverged entries are ``None`` with their "diverged at t" texts.
+        ``{"paper", "readings": {NAME: {"table4", "claims", "why", "factorial",
+        "vs_tuned_baselines", ...}}, "sensitivity", "settings", "wall_time_s"}``; diverged
+        entries are ``None`` with their "diverged at t" texts.
 
     Example
     -------
@@ -255,24 +332,39 @@ def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1
         raise ValueError(f"runs={runs!r} is out of range; valid range: integers >= 1")
     if t_final is not None and not (float(t_final) > 0):
         raise ValueError(f"t_final={t_final!r} is out of range; valid range: (0, inf)")
+    if isinstance(skip, str):
+        skip = [k.strip() for k in skip.split(",") if k.strip()]
+    bad = sorted(set(skip) - set(STEPS))
+    if bad:
+        raise ValueError(f"skip={bad!r} is not valid; valid values: {list(STEPS)}")
+    steps = [k for k in STEPS if k not in skip]
     rds = load_readings(readings)  # every reading checked before the first run
     seeds = [int(seed) + i for i in range(int(runs))]
     t0 = time.perf_counter()
     out = {"readings": {}}
     cache = _Runs(reuse)
+    tunings = {}
     for rd in rds:
-        out["readings"][rd.name] = _one_reading(rd, seeds, t_final, log, cache)
+        out["readings"][rd.name], tunings[rd.name] = _one_reading(rd, seeds, t_final, log,
+                                                                  cache, steps, tuning_seeds)
     first = next(iter(out["readings"].values()))
-    out["paper"] = {"table4": PAPER[1]["table4_max_abs_error"],
-                    "claims": [{"id": c["id"], "claim": c["claim"], "holds": "holds (asserted)"}
-                               for c in first["claims"]]}
-    out["settings"] = {"readings": [r.name for r in rds], "runs": int(runs), "seed": int(seed),
-                       "control_runs": min(int(runs), CONTROL_RUNS), "t_final_s": t_final,
-                       "simulated_runs": cache.simulated,
-                       "verdicts": list(VERDICTS)}
-    out["wall_time_s"] = time.perf_counter() - t0
-    return {"paper": out["paper"], "readings": out["readings"], "settings": out["settings"],
-            "wall_time_s": out["wall_time_s"]}
+    sens = None
+    if "sensitivity" in steps and tunings[rds[0].name] is not None:
+        sens = sensitivity(rds[0], first["claims"], seeds, t_final, cache,
+                           tunings[rds[0].name])
+    paper = {"table4": PAPER[1]["table4_max_abs_error"],
+             "claims": [{"id": c["id"], "claim": c["claim"], "holds": "holds (asserted)"}
+                        for c in first["claims"]]}
+    settings = {"readings": [r.name for r in rds], "runs": int(runs), "seed": int(seed),
+                "control_runs": int(runs), "t_final_s": t_final,
+                "simulated_runs": cache.simulated, "verdicts": list(VERDICTS),
+                "verdict_rule": dict(VERDICT_RULE), "steps": steps,
+                "bootstrap": {"resamples": N_BOOT, "seed": BOOT_SEED, "level": CI_LEVEL}}
+    res = {"paper": paper, "readings": out["readings"], "settings": settings}
+    if sens is not None:
+        res["sensitivity"] = sens
+    res["wall_time_s"] = time.perf_counter() - t0
+    return res
 
 
 # ----------------------------------------------------------------------------- rendering
@@ -314,7 +406,8 @@ def table_lines(data) -> list:
 
 
 def claim_lines(data) -> list:
-    """Each claim's verdict under each reading, with seeds, holds fraction and the flags."""
+    """Each claim's verdict under each reading: the verdict, its seeds, holds fraction with its
+    interval, undecided seeds and the flags."""
     lines = []
     names = list(data["readings"])
     for i, pc in enumerate(data["paper"]["claims"]):
@@ -322,9 +415,151 @@ def claim_lines(data) -> list:
         for n in names:
             c = data["readings"][n]["claims"][i]
             hf = "n/a" if c["holds_fraction"] is None else f"{c['holds_fraction']:.2f}"
+            ci = c.get("holds_fraction_ci")
+            ci_t = f" [{ci[0]:.2f}, {ci[1]:.2f}]" if ci else ""
             flag = ", SEED-DEPENDENT" if c["seed_dependent"] else ""
+            und = f", {c['undecided']} undecided" if c.get("undecided") else ""
             lines.append(f"    {n:<20} {_mark(c['holds']):<20} seeds {c['seeds']}, holds on "
-                         f"{hf} of them{flag}")
+                         f"{hf}{ci_t} of the {c.get('decided', c['seeds'])} decided{und}{flag}")
+    return lines
+
+
+def _num(v, fmt=".2f"):
+    return "n/a" if v is None else format(v, fmt)
+
+
+def cause_lines(c: dict) -> list:
+    """The causes of one claim from its factorial control: each factor's effect alone on the
+    per-seed outcome, the interactions whose interval excludes 0.
+
+    Parameters
+    ----------
+    c : dict
+        A claim of the study (with ``causes``).
+
+    Returns
+    -------
+    list of str
+    """
+    if "causes" not in c:
+        return []
+    n = c.get("causes_seeds")
+    out = []
+    for z in c["causes"]:
+        other = [lv for lv in z["levels"] if lv != z["main_level"]][0]
+        ci = z["ci"]
+        verdict = "A CAUSE" if z["is_cause"] else "not a cause"
+        out.append(f"{z['factor']} ({z['main_level']} -> {other}) alone changes {c['cause_target']}"
+                   f" (1 holds, 0 not) by {_num(z['effect_alone'], '+.2f')}"
+                   + (f" [{ci[0]:+.2f}, {ci[1]:+.2f}]" if ci else "")
+                   + f" over {z['pairs']} of {n} seeds: {verdict}" + _elsewhere(z))
+    for it in c.get("interactions", []):
+        ci = it["ci"]
+        if ci is not None and (ci[0] > 0 or ci[1] < 0):
+            out.append(f"interaction {' x '.join(it['factors'])}: {it['effect']:+.2f} "
+                       f"[{ci[0]:+.2f}, {ci[1]:+.2f}] over {it['pairs']} seeds")
+    return out
+
+
+def _elsewhere(z) -> str:
+    """Where toggling the factor does change the outcome, though not from the main run."""
+    hits = [e for e in z.get("effect_elsewhere", []) if e["ci"] is not None
+            and (e["ci"][0] > 0 or e["ci"][1] < 0)]
+    if not hits:
+        return ""
+    return "; it does with " + "; with ".join(
+        ", ".join(f"{k} {v}" for k, v in e["others"].items())
+        + f": {e['effect']:+.2f} [{e['ci'][0]:+.2f}, {e['ci'][1]:+.2f}] over {e['pairs']} seeds"
+        for e in hits)
+
+
+def factorial_lines(reading) -> list:
+    """Every factorial control cell's divergences, per scenario (none hidden).
+
+    Parameters
+    ----------
+    reading : dict
+        One reading of :func:`reproduce`.
+
+    Returns
+    -------
+    list of str
+    """
+    lines = []
+    for n, fac in reading.get("factorial", {}).items():
+        for cell in fac["cells"]:
+            if cell["divergences"]:
+                lines.append(f"S{n} control ({cell['label']}, {cell['seeds']} seed(s)"
+                             + (", deterministic" if cell["deterministic"] else "") + "): "
+                             + "; ".join(f"{k} {v['diverged']}/{v['of']} diverged, first "
+                                         f"{v['first']}" for k, v in cell["divergences"].items()))
+    return lines
+
+
+def tuning_lines(reading) -> list:
+    """The tuned baselines' gains and the claims against them, as configured and as tuned.
+
+    Parameters
+    ----------
+    reading : dict
+        One reading of :func:`reproduce`.
+
+    Returns
+    -------
+    list of str
+    """
+    vt = reading.get("vs_tuned_baselines")
+    if not vt:
+        return []
+    pr = vt["procedure"]
+    lines = [f"tuning: {pr['budget']} candidates per baseline on {pr['training_seeds']} "
+             f"training seeds (held out from the evaluation); objective: {pr['objective']}"]
+    for k, g in vt["gains"].items():
+        lines.append(f"  {k} (S{g['scenario']}): configured {g['configured']} objective "
+                     f"{_num(g['objective_configured'], '.3g')} m -> tuned {g['tuned']} "
+                     f"objective {_num(g['objective_tuned'], '.3g')} m")
+    for row in vt["claims"]:
+        lines.append(f"  [{row['id']}] vs {', '.join(row['baselines'])}: as configured "
+                     f"{row['as_configured']['headline']}; as tuned {row['as_tuned']['headline']}"
+                     + (" -> FLIPS" if row["flips"] else ""))
+    return lines
+
+
+def sensitivity_lines(data) -> list:
+    """The sensitivity table: each claim's verdict under each open choice (``!``: flipped),
+    then the Table 4 medians under each choice.
+
+    Parameters
+    ----------
+    data : dict
+        :func:`reproduce`.
+
+    Returns
+    -------
+    list of str
+    """
+    sens = data.get("sensitivity")
+    if not sens:
+        return []
+    base = {c["id"]: c for c in data["readings"][sens["base"]]["claims"]}
+    ch = sens["choices"]
+    lines = [f"Sensitivity (base reading {sens['base']}; each choice toggled alone; "
+             f"! = verdict flips):",
+             f"{'claim':<20}{'base':>15}" + "".join(f"{c[:17]:>19}" for c in ch)]
+    for cid, c in base.items():
+        cells = []
+        for choice in ch:
+            v = sens["verdicts"][choice].get(cid)
+            cells.append("n/a" if v is None else
+                         ("!" if cid in sens["flips"][choice] else "") + v["holds"].upper())
+        lines.append(f"{cid:<20}{c['holds'].upper():>15}" + "".join(f"{x:>19}" for x in cells))
+    base_t4 = data["readings"][sens["base"]]["table4"]
+    for ctrl in base_t4:
+        for ax in AXES:
+            cells = [_num((sens.get("table4", {}).get(choice, {}).get(ctrl) or {}).get(ax),
+                          ".4g") for choice in ch]
+            lines.append(f"{'T4 ' + ctrl + ' ' + ax:<20}{_num(base_t4[ctrl][ax], '.4g'):>15}"
+                         + "".join(f"{x:>19}" for x in cells))
     return lines
 
 
@@ -332,11 +567,34 @@ def text_lines(data) -> list:
     """The whole study as text lines (terminal and report)."""
     lines = ["Table 4 (max |error| over 10-40 s, medians [5 %, 95 %] over "
              f"{data['settings']['runs']} seed(s) from {data['settings']['seed']}):"]
-    lines += table_lines(data) + ["", "Verdicts:"] + claim_lines(data) + [""]
+    rule = data["settings"].get("verdict_rule", VERDICT_RULE)
+    lines += table_lines(data) + ["", f"Verdicts ({rule_text(rule)}):"] + claim_lines(data)
+    lines += [""] + sensitivity_lines(data) + [""]
     for n, r in data["readings"].items():
         lines.append(f"Why it differs, reading {n}:")
-        lines += ["  " + ln for ln in why_lines(r)] + [""]
+        lines += ["  " + ln for ln in why_lines(r)]
+        lines += ["  " + ln for ln in tuning_lines(r) + factorial_lines(r)] + [""]
     return lines
+
+
+def rule_text(rule: dict) -> str:
+    """The declared verdict rule in one sentence.
+
+    Parameters
+    ----------
+    rule : dict
+        :data:`analysis.claims.VERDICT_RULE`.
+
+    Returns
+    -------
+    str
+    """
+    return (f"per seed a claim holds when every part is won; a diverged subject loses; a "
+            f"diverged comparator with a finished subject leaves the seed undecided; HOLDS when "
+            f"it holds on >= {rule['holds']:.0%} of the decided seeds, DOES NOT HOLD at <= "
+            f"{rule['does_not_hold']:.0%}, PARTLY between; interval: {rule['interval']} "
+            f"{rule['level']:.0%}; 'markedly': the subject's metric below {rule['markedly']:g} "
+            f"x the comparator's on the seed")
 
 
 def why_lines(reading) -> list:
@@ -350,6 +608,7 @@ def why_lines(reading) -> list:
             lines.append(f"[{c['id']}] correction: {c['correction']}")
         if c["why"]:
             lines.append(f"[{c['id']}] why it differs: {c['why']}")
+        lines += [f"[{c['id']}] cause? {ln}" for ln in cause_lines(c)]
     return lines
 
 
