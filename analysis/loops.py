@@ -171,9 +171,14 @@ def equilibrium(ctrl: Controller, plant: PlantParams, reference: Helix,
     def f(x):
         return f0(0.0, x, plant.m_l, fw)
 
-    sol = optimize.root(f, x0, method="hybr", tol=1e-13)
-    if not sol.success or np.max(np.abs(f(sol.x))) > 1e-8:
-        raise RuntimeError(f"no closed-loop equilibrium found near hover: {sol.message}")
+    with np.errstate(all="ignore"):  # gains far out of range overflow: no root, said below
+        sol = optimize.root(f, x0, method="hybr", tol=1e-13)
+        resid = float(np.max(np.abs(f(sol.x))))
+    if not sol.success or not resid <= 1e-8:
+        name = getattr(ctrl, "label", type(ctrl).__name__)
+        raise ValueError(f"controller {name!r}: no closed-loop equilibrium found near hover "
+                         f"(residual {resid:.3g}: {' '.join(str(sol.message).split())}); the "
+                         "loop cannot be linearised there: check the gains and the law")
     return sol.x
 
 
@@ -511,10 +516,10 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
         names = Q_NAMES + QD_NAMES + list(ctrl.states)
         cl_modes = modes(lin.A, names)
         sw = _swing_mode(cl_modes)
-        mg = {}
-        for ch in range(6):
-            mg[U_NAMES[ch]] = margins(loop_transfer(Pl, Kl, ch))
         stable = bool(np.all(lin.poles().real < -1e-9))
+        mg = {}  # margins measure how far a stable loop is from instability: none otherwise
+        for ch in range(6 if stable else 0):
+            mg[U_NAMES[ch]] = margins(loop_transfer(Pl, Kl, ch))
         pt = {"label": label, "t": tk, "frozen_time": at != "hover",
               "closed_loop_poles": [[m["re"], m["im"]] for m in cl_modes],
               "modes": cl_modes,
@@ -526,6 +531,10 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
                              "identified_by": "largest scaled participation factor of "
                                               "(alpha, beta, alpha_dot, beta_dot)"},
               "margins": mg, "stable": stable,
+              "margins_note": None if stable else (
+                  "no margins: the closed loop is unstable (max Re(pole) = "
+                  f"{float(lin.poles().real.max()):.4g} 1/s); a margin measures a stable "
+                  "loop's distance from instability"),
               "max_real_pole": float(lin.poles().real.max()),
               "equilibrium": _equilibrium_states(ctrl, xeq)}
         out["points"].append(pt)
@@ -655,6 +664,9 @@ def print_summary(out) -> None:
         print(f"  {pt['label']}: max Re(pole) = {pt['max_real_pole']:.4g} 1/s; swing mode "
               f"{sw['closed_loop_rad_s']:.4g} rad/s, damping {sw['closed_loop_damping']:.4g} "
               f"(open loop {sw['open_loop_rad_s']:.4g} rad/s)")
+        if pt.get("margins_note"):
+            print(f"    {pt['margins_note']}")
+            continue
         print(f"    {'channel':<10}{'GM- [dB]':>9}{'GM+ [dB]':>9}{'PM [deg]':>10}{'delay [s]':>11}"
               f"{'min|1+L|':>10}{'disk a':>8}{'disk GM [dB]':>13}")
         for ch, m in pt["margins"].items():

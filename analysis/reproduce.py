@@ -216,6 +216,20 @@ def _one_reading(rd, seeds, t_final, log, cache) -> dict:
             "why": {"table4": why_t4, "claims": {c["id"]: c["why"] for c in claims}}}
 
 
+def _precheck(rds, runs: int, t_final) -> None:
+    """Every scenario of every reading through the pre-run checks (step, window, log_every,
+    memory of its largest batch) before anything is allocated."""
+    from quadload.checks import check_scenario, check_window
+
+    for rd in rds:
+        for n in (1, 2, 3):
+            sc = apply_reading(builtin_scenario(n), rd)
+            if t_final is not None:
+                check_window(sc.window, float(t_final), field=f"scenario {n} window",
+                             horizon="--t-final")
+            check_scenario(sc, t_final=t_final, runs=runs)
+
+
 def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1,
               t_final: float | None = None, log=None, reuse=()) -> dict:
     """Table 4 and every claim under each reading, over ``runs`` wind seeds.
@@ -256,6 +270,7 @@ def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1
     if t_final is not None and not (float(t_final) > 0):
         raise ValueError(f"t_final={t_final!r} is out of range; valid range: (0, inf)")
     rds = load_readings(readings)  # every reading checked before the first run
+    _precheck(rds, int(runs), t_final)  # sizes, horizon and memory before the seed list
     seeds = [int(seed) + i for i in range(int(runs))]
     t0 = time.perf_counter()
     out = {"readings": {}}

@@ -11,20 +11,67 @@ __all__ = ["atomic_path", "ensure_writable_dir", "read_toml", "remove_stale_temp
            "check_output_file", "check_output_dir"]
 
 
+#: The largest TOML file read [bytes]: a scenario file is a few KiB; anything near this is not one.
+MAX_TOML_BYTES = 1 << 20
+
+
 def read_toml(path, what: str = "file") -> dict:
-    """Parse a TOML file; ``ValueError`` naming the file if it cannot be read or parsed."""
+    """Parse a TOML file; ``ValueError`` naming the file if it cannot be read or parsed.
+
+    Refused before reading: a folder, anything that is not a regular file (a FIFO, a device
+    such as ``/dev/zero``, a socket: reading one could block or never end) and a file larger
+    than :data:`MAX_TOML_BYTES`. A UTF-8 byte-order mark at the start is accepted (skipped).
+    """
+    import stat
     import tomllib
 
     try:
-        text = Path(path).read_text()
+        st = os.stat(path)  # follows symlinks: the file read is what is checked
     except OSError as exc:
-        raise ValueError(f"{path}: cannot read {what} ({exc.strerror})") from None
-    except UnicodeDecodeError:
-        raise ValueError(f"{path}: not valid TOML (not UTF-8 text)") from None
+        raise ValueError(f"{path}: cannot read {what} ({os_reason(exc)})") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise ValueError(f"{path}: is a folder; valid: a TOML {what}")
+    if not stat.S_ISREG(st.st_mode):
+        kind = ("a FIFO (named pipe)" if stat.S_ISFIFO(st.st_mode) else
+                "a character device" if stat.S_ISCHR(st.st_mode) else
+                "a block device" if stat.S_ISBLK(st.st_mode) else
+                "a socket" if stat.S_ISSOCK(st.st_mode) else "not a regular file")
+        raise ValueError(f"{path}: is {kind}; valid: a regular TOML {what}")
+    if st.st_size > MAX_TOML_BYTES:
+        raise ValueError(f"{path}: {st.st_size} bytes is too large for a TOML {what}; valid "
+                         f"size: at most {MAX_TOML_BYTES} bytes (1 MiB)")
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_TOML_BYTES + 1)  # a file that grew since the stat stops here
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read {what} ({os_reason(exc)})") from None
+    if len(raw) > MAX_TOML_BYTES:
+        raise ValueError(f"{path}: too large for a TOML {what}; valid size: at most "
+                         f"{MAX_TOML_BYTES} bytes (1 MiB)")
+    try:
+        text = raw.decode("utf-8-sig")  # a leading byte-order mark (Windows editors) is skipped
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not valid TOML (not UTF-8 text: byte {exc.start})") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{path}: not valid TOML ({exc})") from None
+
+
+def os_reason(exc: OSError) -> str:
+    """The reason of an ``OSError`` in words, without its errno number or path: ``"no space
+    left on the device"``, ``"permission denied"``, ``"file name too long"``."""
+    import errno
+
+    words = {errno.ENOSPC: "no space left on the device",
+             errno.EDQUOT: "disk quota exceeded",
+             errno.EACCES: "permission denied", errno.EPERM: "operation not permitted",
+             errno.ENAMETOOLONG: "file name too long",
+             errno.EROFS: "read-only file system", errno.ENOENT: "no such file or folder",
+             errno.ENOTDIR: "a part of the path is not a folder",
+             errno.EISDIR: "is a folder", errno.EEXIST: "already exists",
+             errno.EXDEV: "on another file system"}
+    return words.get(exc.errno) or (exc.strerror or type(exc).__name__).lower()
 
 
 def ensure_writable_dir(path) -> Path:

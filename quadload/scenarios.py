@@ -177,8 +177,9 @@ def run_scenario(sc: Scenario, *, seeds=None, runs: int = 1, t_final: float | No
 
     if isinstance(runs, bool) or int(runs) != runs or runs < 1:
         raise ValueError(f"runs={show(runs)} is out of range; valid range: integers >= 1")
-    seeds = list(seeds) if seeds is not None else [sc.seed + i for i in range(int(runs))]
-    check_scenario(sc, t_final=t_final, runs=len(seeds))
+    n_runs = len(seeds) if seeds is not None else int(runs)
+    check_scenario(sc, t_final=t_final, runs=n_runs)  # before the seed list is built
+    seeds = list(seeds) if seeds is not None else [sc.seed + i for i in range(n_runs)]
     names = list(sc.controllers)
     tf = sc.t_final if t_final is None else float(t_final)
     win = (min(sc.window[0], tf), min(sc.window[1], tf))

@@ -168,7 +168,7 @@ def _misses_torque(t, s, ref, P, ds, aux):
 
 
 @pytest.mark.parametrize("law,match", [
-    (_writes_past, r"writes ds\[16\], past its declared sizes"),
+    (_writes_past, r"writes ds\[16\], past its 16 declared slots"),
     (_nonfinite, "non-finite outputs at t = 0"),
     (_not_nopython, "not nopython-compilable"),
     (_misses_torque, r"does not write aux\[3\]"),

@@ -89,12 +89,67 @@ class Controller:
         check_law(self, plant, reference, q0, qd0)
 
 
-_GUARD = 8  # slots past the declared sizes that a law must not write
+class _Named(np.ndarray):
+    """An array that names itself in an out-of-range index (for the trial's message only)."""
+
+    def _check(self, key, verb):
+        if isinstance(key, (int, np.integer)) and not -self.shape[0] <= key < self.shape[0]:
+            raise IndexError(f"{verb} {self._name}[{int(key)}], past its {self.shape[0]} "
+                             "declared slots")
+
+    def __getitem__(self, key):
+        self._check(key, "reads")
+        return np.ndarray.__getitem__(self, key)
+
+    def __setitem__(self, key, value):
+        self._check(key, "writes")
+        np.ndarray.__setitem__(self, key, value)
+
+
+def _named(a, name):
+    v = np.array(a, dtype=float).view(_Named)
+    v._name = name
+    return v
+
+
+_TRIALS: dict = {}
+
+
+def _trial_kernel(ctrl):
+    """The law compiled for the trial with numba's bounds checking (any index past an array's
+    end raises ``IndexError`` instead of writing memory), cached per law; the plain function
+    without numba."""
+    kern = ctrl.kernel
+    py = getattr(ctrl, "py_law", None) or getattr(kern, "py_func", None)
+    from .._jit import HAVE_NUMBA, numba
+
+    if py is None or not HAVE_NUMBA:
+        return py or kern, py
+    if py not in _TRIALS:
+        _TRIALS[py] = numba.njit(error_model="numpy", boundscheck=True)(py)
+    return _TRIALS[py], py
+
+
+def _index_culprit(py, args) -> str:
+    """Which array the law indexes past its end (a pure-Python call on self-naming arrays):
+    ``"writes aux[50], past its 6 declared slots"``, or ``""`` if that call does not show it."""
+    names = ("s", "ref", "P", "ds", "aux")
+    try:
+        py(args[0], *[_named(a, n) for a, n in zip(args[1:], names)])
+    except IndexError as exc:
+        msg = str(exc)
+        return msg if msg.startswith(("reads ", "writes ")) else ""
+    except Exception:  # noqa: BLE001 - only a better message is sought here
+        return ""
+    return ""
 
 
 def check_law(ctrl: Controller, plant: PlantParams, reference, q0=None, qd0=None) -> None:
-    """One trial evaluation of ``ctrl.kernel`` at t = 0: it compiles, writes exactly its declared
-    state rates and outputs, and they are finite."""
+    """One trial evaluation of the law at t = 0, compiled with bounds checking on arrays of
+    exactly the sizes the simulator gives it: it compiles, indexes nothing past the ends of
+    its arrays (whatever the offset; a negative index counts from the end, as in numpy and
+    in the simulator), writes all its declared state rates and outputs, and they are finite.
+    The simulator's kernel is never run on a law that fails here."""
     name = getattr(ctrl, "label", type(ctrl).__name__)
     n = ctrl.n_states
     outs = ctrl.outputs
@@ -118,10 +173,12 @@ def check_law(ctrl: Controller, plant: PlantParams, reference, q0=None, qd0=None
 
     helix_reference(0.0, reference.pack(), ref)
     sentinel = -7.77e307
-    ds = np.full(N_PLANT_STATES + n + _GUARD, sentinel)
-    aux = np.full(outs.size + _GUARD, sentinel)
+    ds = np.full(N_PLANT_STATES + n, sentinel)
+    aux = np.full(outs.size, sentinel)
+    trial, py = _trial_kernel(ctrl)
+    args = (0.0, s.copy(), ref.copy(), P.copy(), ds.copy(), aux.copy())
     try:
-        ctrl.kernel(0.0, s, ref, P, ds, aux)
+        trial(0.0, s, ref, P, ds, aux)
     except Exception as exc:  # noqa: BLE001
         first = str(exc).strip().splitlines()
         why = next((ln.strip() for ln in first if ln.strip()), type(exc).__name__)
@@ -129,15 +186,12 @@ def check_law(ctrl: Controller, plant: PlantParams, reference, q0=None, qd0=None
         if "Typing" in kind or "Lowering" in kind or "Unsupported" in kind:
             raise ControllerError(f"controller {name!r}: the law is not nopython-compilable "
                                   f"({kind}: {why[:160]}); {expect}") from None
+        if isinstance(exc, IndexError):
+            where = (_index_culprit(py, args) if py is not None else "") or (
+                f"indexes an array past its end ({why[:80]})")
+            raise ControllerError(f"controller {name!r}: the law {where}; {expect}") from None
         raise ControllerError(f"controller {name!r}: the law fails at t = 0 ({kind}: "
                               f"{why[:160]}); {expect}") from None
-    over = np.flatnonzero(ds[N_PLANT_STATES + n:] != sentinel)
-    overa = np.flatnonzero(aux[outs.size:] != sentinel)
-    if over.size or overa.size:
-        where = (f"ds[{N_PLANT_STATES + n + over[0]}]" if over.size
-                 else f"aux[{outs.size + overa[0]}]")
-        raise ControllerError(f"controller {name!r}: the law writes {where}, past its declared "
-                              f"sizes; {expect}")
     unset = [i for i in range(N_PLANT_STATES, N_PLANT_STATES + n) if ds[i] == sentinel]
     unseta = [i for i in range(outs.size) if aux[i] == sentinel]
     if unset or unseta:
