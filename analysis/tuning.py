@@ -100,12 +100,19 @@ class Limits:
             if f.name == "extra" or v is None:
                 continue
             if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v)):
-                raise ValueError(f"limits.{f.name}={v!r} is not a finite number (a bool or a "
+                raise ValueError(f"{f.name}={v!r} is not a finite number (a bool or a "
                                  "string is not a number)")
             if f.name != "condition_margin" and v <= 0 and f.name != "separation":
-                raise ValueError(f"limits.{f.name}={v!r} is out of range; valid range: (0, inf)")
+                raise ValueError(f"{f.name}={v!r} is out of range; valid range: (0, inf)")
             if f.name in ("separation", "condition_margin") and v < 0:
-                raise ValueError(f"limits.{f.name}={v!r} is out of range; valid range: [0, inf)")
+                raise ValueError(f"{f.name}={v!r} is out of range; valid range: [0, inf)")
+        # contradictory pairs: no search can meet both
+        if self.m_l_min is not None and self.m_l_min > self.m_l:
+            raise ValueError(f"m_l_min={self.m_l_min!r} kg is above m_l={self.m_l!r} kg (the "
+                             f"heaviest payload); valid range: (0, {self.m_l!r}] kg")
+        if self.K_min is not None and self.K_max is not None and self.K_min > self.K_max:
+            raise ValueError(f"K_min={self.K_min!r} is above K_max={self.K_max!r}; valid range: "
+                             f"(0, {self.K_max!r}]")
 
 
 def load_limits(path) -> Limits:

@@ -231,9 +231,15 @@ def check_scenario(sc, *, t_final: float | None = None, runs: int = 1,
             check_window(sc.window, tf, field="scenario.window", horizon="scenario.t_final")
         check_dt(sc.dt, sc.controllers, sc.plant, sc.reference, field="scenario.dt")
         n_steps = int(round(tf / sc.dt))
+        hz = "t_final" if t_final is not None else "scenario.t_final"
+        if n_steps < 1:  # the horizon, not log_every, is what is wrong
+            raise ValueError(f"{hz}={tf!r} s is shorter than one step (scenario.dt="
+                             f"{sc.dt!r} s); valid range: [{sc.dt!r}, inf) s")
         if sc.log_every > n_steps:
-            raise ValueError(f"scenario.log_every={sc.log_every!r} is more than the run's "
-                             f"{n_steps} steps; valid range: [1, {n_steps}]")
+            raise ValueError(f"scenario.log_every={sc.log_every!r} is more than the "
+                             f"{n_steps} steps of {hz}={tf!r} s at dt={sc.dt!r} s; valid: "
+                             f"log_every in [1, {n_steps}], or {hz} >= "
+                             f"{sc.log_every * sc.dt:g} s")
     except ValueError as exc:
         raise ValueError(f"{src}{exc}") from None
     batch = len(sc.controllers) * int(runs)

@@ -17,7 +17,8 @@ import numpy as np
 
 from ._layout import Layout
 
-__all__ = ["PlantParams", "WindParams", "Gains", "ASSUMPTIONS", "check_positive"]
+__all__ = ["PlantParams", "WindParams", "Gains", "ASSUMPTIONS", "check_positive",
+           "check_range", "RANGES"]
 
 
 def _show(value) -> str:
@@ -47,6 +48,53 @@ def check_positive(name: str, value, *, allow_zero: bool = False) -> float:
         rng = "[0, inf)" if allow_zero else "(0, inf)"
         raise ValueError(f"{name}={_show(v)} is out of range; valid range: {rng}")
     return v
+
+
+def check_range(name: str, value, lo: float, hi: float, unit: str = "", *,
+                lo_open: bool = False) -> float:
+    """``float(value)``, or ``ValueError`` naming ``name``, the value and the valid range
+    ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``) in ``unit``.
+
+    The ranges of the physical fields are wide on purpose (a tenth of a gram to tonnes): they
+    only refuse values no quadrotor, payload or wind has, which would otherwise run into
+    overflow or a stiff loop far from anything the model describes.
+
+    Examples
+    --------
+    >>> try:
+    ...     check_range("span", 1e9, 0.01, 100.0, "m")
+    ... except ValueError as e:
+    ...     print(e)
+    span=1000000000.0 m is out of range; valid range: [0.01, 100] m
+    """
+    v = _finite(name, value)
+    if v < lo or v > hi or (lo_open and v == lo):
+        u = f" {unit}" if unit else ""
+        rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]{u}"
+        raise ValueError(f"{name}={_show(v)}{u} is out of range; valid range: {rng}")
+    return v
+
+
+#: Physical ranges of the plant, wind and gain fields: (low, high, unit, low excluded).
+RANGES = {
+    "m_q": (1e-3, 1e4, "kg", False), "m_l": (1e-3, 1e4, "kg", False),
+    "l": (1e-6, 1e3, "m", False), "g": (0.1, 300.0, "m/s^2", False),
+    "inertia": (1e-7, 1e4, "kg m^2", False),
+    "w20": (0.0, 120.0, "m/s", False), "airspeed": (0.1, 400.0, "m/s", False),
+    "span": (0.01, 100.0, "m", False), "mean_wind": (0.0, 120.0, "m/s", False),
+    "drag": (0.0, 1e3, "", False), "rolloff_tau": (0.0, 100.0, "s", False),
+    "gain": (0.0, 1e9, "", True), "swing_gain": (-1e9, 1e9, "", False),
+}
+
+
+def _ranged(name: str, value, key: str | None = None) -> float:
+    lo, hi, unit, lo_open = RANGES[key or name]
+    return check_range(name, value, lo, hi, unit, lo_open=lo_open)
+
+
+def _ranged_vector(name: str, value, n: int, key: str) -> tuple:
+    vals = _vector(name, value, n, positive=False)
+    return tuple(_ranged(f"{name}[{i}]", v, key) for i, v in enumerate(vals))
 
 
 def _vector(name: str, value, n: int, *, positive=True, allow_zero=False) -> tuple:
@@ -124,11 +172,10 @@ class PlantParams(_Validated):
     inertia: tuple = (3e-2, 3e-2, 3e-2)
 
     def __post_init__(self):
-        object.__setattr__(self, "m_q", check_positive("m_q", self.m_q))
-        object.__setattr__(self, "m_l", check_positive("m_l", self.m_l))
-        object.__setattr__(self, "l", check_positive("l", self.l))
-        object.__setattr__(self, "g", check_positive("g", self.g))
-        object.__setattr__(self, "inertia", _vector("inertia", self.inertia, 3))
+        for name in ("m_q", "m_l", "l", "g"):
+            object.__setattr__(self, name, _ranged(name, getattr(self, name)))
+        object.__setattr__(self, "inertia", _ranged_vector("inertia", self.inertia, 3,
+                                                           "inertia"))
 
     @property
     def m_total(self) -> float:
@@ -215,29 +262,29 @@ class WindParams(_Validated):
 
     def __post_init__(self):
         s = object.__setattr__
-        s(self, "w20", check_positive("w20", self.w20, allow_zero=True))
+        s(self, "w20", _ranged("w20", self.w20))
         s(self, "altitude", check_positive("altitude", self.altitude))
         if self.altitude > LOW_ALTITUDE_MAX_M:
             raise ValueError(f"altitude={_show(self.altitude)} m is above 1000 ft, the top of the "
                              "low-altitude Dryden model (the medium/high-altitude model is not "
                              f"implemented); valid range: (0, {LOW_ALTITUDE_MAX_M:g}] m")
         if self.airspeed is not None:
-            s(self, "airspeed", check_positive("airspeed", self.airspeed))
+            s(self, "airspeed", _ranged("airspeed", self.airspeed))
         elif self.w20 == 0:
             pass  # no turbulence at all; the filters are not needed
-        s(self, "span", check_positive("span", self.span))
+        s(self, "span", _ranged("span", self.span))
         for name, allowed in (("form", SPECTRUM_FORMS), ("scales", SCALE_CONVENTIONS),
                               ("drag_form", DRAG_FORMS), ("low_altitude", LOW_ALTITUDE_RULES),
                               ("rate_form", RATE_FORMS)):
             val = getattr(self, name)
             if val not in allowed:
                 raise ValueError(f"{name}={val!r} is not valid; valid values: {list(allowed)}")
-        s(self, "mean_wind", check_positive("mean_wind", self.mean_wind, allow_zero=True))
+        s(self, "mean_wind", _ranged("mean_wind", self.mean_wind))
         s(self, "direction", _finite("direction", self.direction))
-        s(self, "drag_xi", _vector("drag_xi", self.drag_xi, 3, allow_zero=True))
-        s(self, "drag_eta", _vector("drag_eta", self.drag_eta, 3, allow_zero=True))
-        s(self, "drag_sigma", _vector("drag_sigma", self.drag_sigma, 2, allow_zero=True))
-        s(self, "rolloff_tau", check_positive("rolloff_tau", self.rolloff_tau, allow_zero=True))
+        s(self, "drag_xi", _ranged_vector("drag_xi", self.drag_xi, 3, "drag"))
+        s(self, "drag_eta", _ranged_vector("drag_eta", self.drag_eta, 3, "drag"))
+        s(self, "drag_sigma", _ranged_vector("drag_sigma", self.drag_sigma, 2, "drag"))
+        s(self, "rolloff_tau", _ranged("rolloff_tau", self.rolloff_tau))
 
     @property
     def airspeed_used(self) -> float:
@@ -287,12 +334,12 @@ class Gains(_Validated):
 
     def __post_init__(self):
         for name in ("c1", "k1", "c2", "k2", "k3", "k4"):
-            object.__setattr__(self, name, _vector(name, getattr(self, name), 3))
+            object.__setattr__(self, name, _ranged_vector(name, getattr(self, name), 3, "gain"))
         for name in ("swing_angle", "swing_rate"):
-            object.__setattr__(self, name, _vector(name, getattr(self, name), 2,
-                                                   positive=False))
-        object.__setattr__(self, "gamma1", check_positive("gamma1", self.gamma1))
-        object.__setattr__(self, "gamma2", check_positive("gamma2", self.gamma2, allow_zero=True))
+            object.__setattr__(self, name, _ranged_vector(name, getattr(self, name), 2,
+                                                          "swing_gain"))
+        object.__setattr__(self, "gamma1", _ranged("gamma1", self.gamma1, "gain"))
+        object.__setattr__(self, "gamma2", check_range("gamma2", self.gamma2, 0.0, 1e9))
 
     def as_vector(self) -> np.ndarray:
         """The paper's 20 gains as one array in ``GAINS_LAYOUT`` order: c1, k1, c2, k2, k3, k4

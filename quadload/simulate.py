@@ -500,6 +500,22 @@ def _batch_advance(run, serial=False):
 _ADVANCE = {False: _batch_advance(_advance_run), True: _batch_advance(_advance_run, True)}
 
 
+_FIRST_CHUNK = 64  # steps of a group's first chunk
+_CHUNK_WALL = 0.2  # target wall time of one chunk [s]
+
+
+def _law_failed(ctrl, exc, t: float) -> ValueError:
+    """A user's law that raised during the batch, as one line naming the controller."""
+    from .controllers.interface import ControllerError
+
+    why = next((ln.strip() for ln in str(exc).splitlines() if ln.strip()), "")
+    return ControllerError(f"controller {getattr(ctrl, 'label', type(ctrl).__name__)!r}: the law "
+                           f"raised {type(exc).__name__}"
+                           + (f" ({why[:160]})" if why else "")
+                           + f" during the run (in the chunk from t = {t:g} s); a law must "
+                             "return finite outputs and not raise")
+
+
 def _kernels_for(law, serial=False):
     """(advance, closed_loop_rhs) compiled for controller kernel ``law``; ``serial``: the runs
     one after the other on this thread."""
@@ -841,19 +857,31 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
             glogs = np.full((len(idx), n_log, gw), np.nan)
         work = (np.zeros((len(idx), work_size(n_run, c0.outputs.size, nx)))
                 if k0 <= n_total else None)  # the scalar path's scratch rows
+        cur = min(chunk, _FIRST_CHUNK)  # a short first chunk measures the law's speed
         while k0 <= n_total and np.any(gstatus == 0):
-            steps = min(chunk, n_total - k0 + 1)
+            steps = min(cur, n_total - k0 + 1)
             if streams is not None:
                 noise = np.empty((len(idx), steps, nx))
                 draw_noise([(streams[b], noise[j]) for j, b in enumerate(idx)],
                            1 if not HAVE_NUMBA else numba.get_num_threads())
             else:
                 noise = np.zeros((len(idx), steps, nx))
-            advance(S, gWX, P, traj[idx_a], plant_p[idx_a], sched_t[idx_a], sched_m[idx_a], noise,
-                    Ad, Ld, C, ymean, math.cos(direction), math.sin(direction), lam[0], lam[1],
-                    lam[2], signed, k0, steps, n_total, dt, log_every, glogs, gstatus, gt_end,
-                    glast, gmetrics, float(window[0]), float(window[1]), angle_limit,
-                    c0.outputs.size, sat, work)
+            t_call = _time.perf_counter()
+            try:
+                advance(S, gWX, P, traj[idx_a], plant_p[idx_a], sched_t[idx_a], sched_m[idx_a],
+                        noise, Ad, Ld, C, ymean, math.cos(direction), math.sin(direction),
+                        lam[0], lam[1], lam[2], signed, k0, steps, n_total, dt, log_every, glogs,
+                        gstatus, gt_end, glast, gmetrics, float(window[0]), float(window[1]),
+                        angle_limit, c0.outputs.size, sat, work)
+            except Exception as exc:  # noqa: BLE001 - a user's law raising mid-run
+                if c0.kernel is builtin_law:
+                    raise
+                raise _law_failed(c0, exc, k0 * dt) from None
+            # chunks short enough (about _CHUNK_WALL s) that Ctrl-C and SIGTERM, handled between
+            # them, are answered quickly even with a slow law; the numbers do not depend on the
+            # chunking (the noise streams are drawn in order)
+            el = _time.perf_counter() - t_call
+            cur = max(1, min(chunk, int(steps * _CHUNK_WALL / max(el, 1e-9))))
             k0 += steps
             if progress is not None:
                 progress(min(k0, n_total), n_total)

@@ -347,7 +347,8 @@ def test_clamped_altitude_is_reported_as_used():
 
 # ----------------------------------------------------------------------------- diverged runs
 def test_diverged_run_is_null_in_json_and_diverged_at_t_in_text(tmp_path):
-    p = _scenario_file(tmp_path, "[plant]\nm_l = 1e6\n", t_final=0.5, window=[0.0, 0.5])
+    # a 120 m/s wind (the top of the valid w20 range) makes every controller diverge in 0.1 s
+    p = _scenario_file(tmp_path, "[wind]\nw20 = 120.0\n", t_final=0.5, window=[0.0, 0.5])
     rc, out, err = run_main(["scenario", "1", "--config", str(p), "--json", "--quiet"])
     assert rc == 0  # the scenario ran: a diverged controller is a result ...
     c = json.loads(out)["controllers"]["designed"]
@@ -555,5 +556,5 @@ def test_loops_plot_folder_is_checked_before_any_work(tmp_path, capsys):
 def test_limits_refuse_a_bool_from_python_too():
     from analysis.tuning import Limits
 
-    with pytest.raises(ValueError, match=r"limits.gamma1=True is not a finite number"):
+    with pytest.raises(ValueError, match=r"^gamma1=True is not a finite number"):
         Limits(gamma1=True)

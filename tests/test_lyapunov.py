@@ -171,12 +171,13 @@ def test_theorem_not_applicable_with_dryden_wind_both_readings():
 
 def test_theorem_on_a_diverged_run_makes_no_bound_claim():
     # k3 = k4 = 1e9 is now refused before running (RK4 limit ~2.8e-9 s at dt = 1 ms); a run that
-    # diverges for a physical reason: Scenario 3 in a 300 m/s wind (diverges within 0.1 s)
+    # diverges for a physical reason: Scenario 3 in a 120 m/s wind (the top of the w20 range;
+    # diverges within 0.2 s)
     from quadload.scenarios import builtin_scenario
 
     with pytest.raises(ValueError, match="RK4 stability limit"):
         theorem_summary(gains=Gains(k3=(1e9,) * 3, k4=(1e9,) * 3), scenario=2, t_final=1.0)
-    sc = builtin_scenario(3).with_overrides(wind=WindParams(w20=300.0))
+    sc = builtin_scenario(3).with_overrides(wind=WindParams(w20=120.0))
     out = theorem_summary(gains=Gains(), scenario=sc, t_final=1.0)
     emp = out["empirical"]
     assert emp["status"] == "diverged" and emp["t"] < 1.0

@@ -85,6 +85,14 @@ class SwingDamping(_PaperParams, Controller):
     def label(self) -> str:
         return "swing_damping"
 
+    def modes(self, plant: PlantParams, reference=None) -> list:
+        """The paper's loop modes plus those of the swing feedback: per horizontal axis the
+        poles of the hover model (S4) of :mod:`analysis.swing` closed with ``K_s`` (position
+        loop, swing, observer), so that the pre-run RK4 check sees large swing gains."""
+        from .modes import paper_modes
+
+        return paper_modes(self, plant, reference) + swing_feedback_modes(self.gains, plant)
+
     def pack(self, plant: PlantParams) -> np.ndarray:
         """Packed parameters (``SWING_LAYOUT``) read by the built-in dispatcher."""
         return SWING_LAYOUT.pack(kind=BUILTIN_KINDS["swing_damping"],
@@ -92,6 +100,37 @@ class SwingDamping(_PaperParams, Controller):
                                  swing_rate=self.gains.swing_rate,
                                  swing_reference=SWING_REFERENCES[self.swing_reference],
                                  **self._paper_values(plant))
+
+
+def swing_feedback_modes(gains, plant: PlantParams) -> list:
+    """``[(description, eigenvalue), ...]`` of the hover model (S4) of :mod:`analysis.swing`
+    per horizontal axis: state ``(x, x_dot, sigma, sigma_dot, d_hat)``, the paper's position
+    loop with ``c1, k1``, the NDO's ``k3``, and ``u = -(k_angle sigma + k_rate sigma_dot)``.
+
+    Parameters
+    ----------
+    gains : Gains
+    plant : PlantParams
+
+    Returns
+    -------
+    list of (str, complex)
+    """
+    r, g, ll = plant.m_l / plant.m_q, plant.g, plant.l
+    out = []
+    for ax, (name, sig) in enumerate((("x", "beta"), ("y", "alpha"))):
+        c, k, k3 = gains.c1[ax], gains.k1[ax], gains.k3[ax]
+        ka, kr = gains.swing_angle[ax], gains.swing_rate[ax]
+        xdd = np.array([-(1 + c * k), -(c + k), r * g - ka, -kr, -1.0])
+        A = np.zeros((5, 5))
+        A[0, 1] = A[2, 3] = 1.0
+        A[1] = xdd
+        A[3] = -(xdd + np.array([0.0, 0.0, g, 0.0, 0.0])) / ll
+        A[4, 2], A[4, 4] = k3 * r * g, -k3
+        for lam in np.linalg.eigvals(A):
+            out.append((f"swing feedback on {name} ({sig}; swing_angle={ka:g}, swing_rate="
+                        f"{kr:g}, l={ll:g} m)", complex(lam)))
+    return out
 
 
 @kernel(inline=True)

@@ -180,10 +180,32 @@ class NumbaController(Controller):
         if bad:
             raise ControllerError(f"controller {self.label!r}: unknown parameter(s) {bad}; "
                                   f"valid: {names}")
+        for k, v in changes.items():
+            self._check_param(k, v)
         new = object.__new__(type(self))
         new.__dict__.update(self.__dict__)
         new.params = dataclasses.replace(self.params, **changes)
         return new
+
+    def _check_param(self, name: str, value) -> None:
+        """``ControllerError`` naming the parameter, its value and the type its default has
+        (a number, or an array of that many numbers) when ``value`` does not fit the layout."""
+        from ..schema import show
+
+        f = next(f for f in dataclasses.fields(self.params) if f.name == name)
+        default = getattr(self.params, f.name)
+        scalar = isinstance(default, (int, float)) and not isinstance(default, bool)
+        width = 1 if scalar else len(default)
+        want = "a number" if scalar else f"an array of {width} numbers"
+
+        def num(x):
+            return isinstance(x, (int, float)) and not isinstance(x, bool) and not math.isnan(x)
+
+        ok = num(value) if scalar else (isinstance(value, (list, tuple)) and len(value) == width
+                                        and all(num(x) for x in value))
+        if not ok:
+            raise ControllerError(f"controller {self.label!r}: parameter {name}={show(value)} "
+                                  f"does not fit; valid type: {want}")
 
     def replace(self, **changes) -> "NumbaController":
         return self.with_params(**changes)
