@@ -101,7 +101,8 @@ class Study:
                 raise ValueError(f"{name}={[lo, hi]!r} is out of range; valid: "
                                  f"{lo_ok:g} < low <= high < inf")
             object.__setattr__(self, name, (lo, hi))
-        if self.scenario not in (1, 2, 3):
+        if self.scenario not in (1, 2, 3) and not (self.config and isinstance(self.scenario, int)
+                                                   and self.scenario >= 1):  # a file's own
             raise ValueError(f"scenario={self.scenario!r} is not valid; valid values: [1, 2, 3]")
         if int(self.runs) != self.runs or self.runs < 1:
             raise ValueError(f"runs={self.runs!r} is out of range; valid range: integers >= 1")
@@ -471,8 +472,8 @@ def statistics(study: Study, acc: dict) -> dict:
                                   f"{study.controller} --vary {','.join(sorted(study.vary))} "
                                   f"--seed {study.seed} --runs {w + 1}{_horizon_args(study)} "
                                   f"(run index {w})"
-                                  + (f"; wind only: quadload scenario {study.scenario}"
-                                     f"{_config_arg(study)} --seed "
+                                  + (f"; wind only: quadload scenario "
+                                     f"{_config_arg(study)[1:] or study.scenario} --seed "
                                      f"{int(acc['seeds'][w])}{_horizon_args(study)}"
                                      if set(study.vary) == {"wind"} else "")}
     return out
@@ -527,6 +528,17 @@ def _horizon_args(study: Study) -> str:
     return out
 
 
+def _check_workers(workers) -> None:
+    """``--workers`` above the machine's cores is refused (the kernel would only oversubscribe
+    them: no run is faster, and the option is then silently ignored)."""
+    import os
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    if workers is not None and workers > (cores or 1):
+        raise ValueError(f"--workers={workers} is more than the {cores} core(s) this process "
+                         f"may use; valid range: [1, {cores}]")
+
+
 def montecarlo_cli(args, progress) -> dict:
     vary = tuple(v.strip() for v in args.vary.split(",") if v.strip())
     if not vary:
@@ -537,9 +549,28 @@ def montecarlo_cli(args, progress) -> dict:
 
         check_output_file(args.out, ".npz", "--out")
     config = getattr(args, "config", None)
+    if args.out:
+        from quadload.io import check_not_an_input
+
+        check_not_an_input(args.out, {"--config": config}, "--out")
+    number = getattr(args, "scenario", None)
+    if config and number is not None:
+        raise ValueError(f"--scenario {number} and --config {config} both name the scenario; "
+                         "give one (the file's [scenario] number labels its study)")
+    for opt, key, what in (("--m-l-range", "m_l_range", "payload"),
+                           ("--l-range", "l_range", "cable"), ("--w20-range", "w20_range", "w20")):
+        if getattr(args, key, None) is not None and what not in vary:
+            raise ValueError(f"{opt} sets the draw of --vary {what}, which --vary={args.vary!r} "
+                             f"does not include; add {what} to --vary or drop {opt}")
+    _check_workers(getattr(args, "workers", None))
+    if config:  # the study is labelled with the file's scenario number, not a default
+        from quadload.scenarios import load_scenario
+
+        number = load_scenario(config).number
     ranges = {k: tuple(getattr(args, k)) for k in ("m_l_range", "l_range", "w20_range")
               if getattr(args, k, None) is not None}
-    study = Study(scenario=args.scenario, controller=args.controller, runs=args.runs, vary=vary,
+    study = Study(scenario=3 if number is None else number, controller=args.controller,
+                  runs=args.runs, vary=vary,
                   seed=args.seed, t_final=args.t_final,
                   window=tuple(args.window) if getattr(args, "window", None) else None,
                   config=str(config) if config else None,

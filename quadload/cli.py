@@ -117,7 +117,8 @@ def cmd_scenario(args) -> int:
         check_output_dir(args.out, "--out")
     sc = load_scenario(args.config) if args.config else builtin_scenario(args.number)
     if args.config and args.number is not None and sc.number != args.number:
-        print(f"note: {args.config} defines scenario {sc.number}; running it", file=sys.stderr)
+        raise ValueError(f"scenario {args.number} conflicts with --config {args.config}, which "
+                         f"defines scenario {sc.number}; give the number of the file or none")
     if args.seed is not None:
         sc = sc.with_overrides(seed=args.seed)
     if getattr(args, "log_every", None) is not None:
@@ -218,6 +219,9 @@ def cmd_wind(args) -> int:
         from quadload.io import check_output_file
 
         check_output_file(args.plot, ".png", "--plot")
+    if args.dt is not None and args.samples is None and not args.plot:
+        raise ValueError(f"--dt={args.dt!r} is the step of the generated samples; it needs "
+                         "--samples N (or --plot)")
     wp = WindParams(w20=args.w20, altitude=args.altitude, airspeed=args.airspeed,
                     form=args.form, scales=args.scales, span=args.span)
     _check_wind_sampling(wp, args.samples, args.dt)
@@ -358,12 +362,13 @@ def cmd_tune(args) -> int:
 def _tune_swing(args) -> int:
     """``tune --objective swing``: swing-feedback gains over the payload/cable polytope."""
     from analysis.swing import gains_toml, load_swing_limits, print_summary, tune_swing
-    from quadload.io import atomic_path, check_output_file
+    from quadload.io import atomic_path, check_not_an_input, check_output_file
 
     lim = load_swing_limits(args.limits)
     design = bool(args.out) and str(args.out).endswith(".json")
     if args.out:
         check_output_file(args.out, ".json" if design else ".toml", "out")
+        check_not_an_input(args.out, {"--limits": args.limits}, "--out")
     out = tune_swing(lim)  # an infeasible spec raises (one line naming it, exit 2)
     if design:  # the stored design of the report chapter (analysis/swing_report.py)
         from analysis.swing_report import write_design
@@ -406,6 +411,9 @@ def cmd_report(args) -> int:
     from quadload.io import check_output_file
 
     check_output_file(args.out, ".pdf", "--out")
+    from quadload.io import check_not_an_input
+
+    check_not_an_input(args.out, {"--config": args.config}, "--out")
     if args.runs is not None:  # a seed count the memory cannot hold is refused before work
         from quadload.checks import check_scenario
         from quadload.scenarios import builtin_scenario
@@ -739,7 +747,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     mc = sub.add_parser("montecarlo", help="Monte Carlo batches over seeds, masses, gains")
     mc.add_argument("--runs", type=_positive_int("runs"), required=True, help="number of runs")
-    mc.add_argument("--scenario", type=int, choices=[1, 2, 3], default=3, help="scenario")
+    mc.add_argument("--scenario", type=int, choices=[1, 2, 3], default=None,
+                    help="built-in scenario (default 3); not with --config")
     mc.add_argument("--config", default=None,
                     help="scenario TOML file (as for `quadload scenario --config`) instead of "
                          "--scenario; its controllers may be users' (module:object)")

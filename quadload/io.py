@@ -8,7 +8,8 @@ import tempfile
 from pathlib import Path
 
 __all__ = ["atomic_path", "ensure_writable_dir", "read_toml", "remove_stale_temps",
-           "check_output_file", "check_output_dir"]
+           "check_output_file", "check_output_dir", "check_not_an_input", "os_reason",
+           "MAX_TOML_BYTES"]
 
 
 #: The largest TOML file read [bytes]: a scenario file is a few KiB; anything near this is not one.
@@ -150,6 +151,30 @@ def check_output_file(path, suffix: str, what: str = "out") -> Path:
         raise ValueError(f"{what}={str(p)!r} is a folder; valid: a {suffix} file path")
     _check_creatable(p, p.parent if str(p.parent) else Path("."), what)
     return p
+
+
+def check_not_an_input(out, inputs: dict, what: str = "out") -> None:
+    """``ValueError`` if the output ``out`` is one of the ``inputs`` (``{option: path}``),
+    compared as resolved paths (symlinks followed), so no command overwrites a file it reads.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> d = tempfile.mkdtemp(); p = os.path.join(d, "L.toml"); _ = open(p, "w").close()
+    >>> try:
+    ...     check_not_an_input(os.path.join(d, ".", "L.toml"), {"--limits": p}, "--out")
+    ... except ValueError as e:
+    ...     print(str(e).startswith("--out="), "is the input --limits" in str(e))
+    True True
+    """
+    o = Path(out).resolve()
+    for opt, src in inputs.items():
+        if not src:
+            continue
+        i = Path(src).resolve()
+        if o == i:
+            raise ValueError(f"{what}={str(out)!r} is the input {opt}={str(src)!r}; valid: "
+                             "an output path other than every input")
 
 
 def check_output_dir(path, what: str = "out") -> Path:
