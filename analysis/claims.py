@@ -523,9 +523,18 @@ def summaries(run: ScenarioRun) -> dict:
 
 def scenario_json(run: ScenarioRun) -> dict:
     """The machine-readable summary of a scenario run (the CLI's ``--json``)."""
+    from quadload.scenarios import definition_of, describe_definition
+
     sc = run.scenario
+    definition = dict(definition_of(sc), text=describe_definition(sc))
+    claims = check_claims(run)
+    if definition["kind"] != "paper":  # the paper's claims, tested on another setup: say so
+        tag = ("a variant of the paper's scenario" if definition["kind"] == "extends"
+               else "this file's own scenario, not the paper's")
+        claims = [dict(c, claim=f"{c['claim']} [tested on {tag}]") for c in claims]
     return {
         "scenario": sc.number,
+        "definition": definition,
         "name": sc.name,
         "seed": run.seeds[0],
         "seeds": run.seeds,
@@ -536,7 +545,7 @@ def scenario_json(run: ScenarioRun) -> dict:
         "window_s": list(run.result.window),
         "controllers": summaries(run),
         "paper": PAPER.get(sc.number, {}),
-        "claims": check_claims(run),
+        "claims": claims,
         "assumptions": list(sc.assumptions) + _global_assumptions(),
         "wall_time_s": run.result.wall_time_s,
     }

@@ -158,6 +158,8 @@ def _print_scenario(out) -> None:
     print(f"Scenario {out['scenario']}: {out['name']}  (seed {out['seed']}, runs {out['runs']}, "
           f"window {out['window_s'][0]:g}-{out['window_s'][1]:g} s, thrust model "
           f"{out['thrust_model']})")
+    if out.get("definition", {}).get("kind", "paper") != "paper":
+        print(f"  {out['definition']['text']}")
     print(f"{'controller':<22}{'status':<10}{'x [m]':>9}{'y [m]':>9}{'z [m]':>9}{'psi [rad]':>11}"
           f"{'alpha':>8}{'beta':>8}")
     from quadload.scenarios import describe_run
@@ -174,10 +176,12 @@ def _print_scenario(out) -> None:
             print(f"{'':<22}(first seed; {c['diverged_runs']}/{c['runs']} seeds diverged)")
     paper = out["paper"].get("table4_max_abs_error")
     if paper:
-        print("paper Table 4:")
+        own = out.get("definition", {}).get("kind", "paper") != "paper"
+        print("paper Table 4" + (" (the paper's setup, not this one):" if own else ":"))
         for name, e in paper.items():
             print(f"{name:<22}{'':<10}{e['x']:9.4f}{e['y']:9.4f}{e['z']:9.4f}{e['psi']:11.4f}")
-    print("claims:")
+    print("claims:" + ("" if out["claims"] else " none (the paper makes none about this "
+                                                 "scenario)"))
     for c in out["claims"]:
         print(f"  [{c['holds']}] {c['claim']}\n      {c['evidence']}")
     if "files" in out:

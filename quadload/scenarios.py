@@ -9,6 +9,7 @@ and the file. The built-in files are in ``quadload/scenario_data``.
 
 from __future__ import annotations
 
+import functools
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -23,7 +24,8 @@ from .simulate import THRUST_MODELS, SimResult, simulate
 from .trajectory import Helix, MassSchedule
 
 __all__ = ["Scenario", "load_scenario", "builtin_scenario", "run_scenario", "ScenarioRun",
-           "controller_summary", "describe_run"]
+           "controller_summary", "describe_run", "definition_of", "describe_definition",
+           "merge_tables", "DEFINING_FIELDS"]
 
 _NOT_IN_TABLE = {"toml": False}  # a Scenario field that is a table of its own, or internal
 
@@ -37,7 +39,7 @@ class Scenario:
     (:mod:`quadload.schema`), so a field added here is read from the file with no other code.
     """
 
-    number: int = field(metadata={"ge": 1})
+    number: int = field(metadata={"ge": 1, "optional": True})  # base's number with base
     name: str = field(metadata={"optional": True})
     description: str = field(metadata={"optional": True})
     controllers: dict = field(metadata={"toml": "strings", "min_length": 1})
@@ -55,6 +57,9 @@ class Scenario:
     log_every: int = field(default=10, metadata={"ge": 1})
     thrust_model: str = field(default="commanded", metadata={"choices": tuple(THRUST_MODELS)})
     assumptions: tuple = ()
+    #: ``[scenario] base = N``: the file extends the paper's Scenario N, its own tables and
+    #: fields overriding N's (table by table, key by key)
+    base: int | None = field(default=None, metadata={"ge": 1, "le": 3})
     source: str = field(default="", metadata=_NOT_IN_TABLE)
     raw: dict = field(default_factory=dict, compare=False, repr=False, metadata=_NOT_IN_TABLE)
 
@@ -77,8 +82,23 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
     """
     from .schema import build, check_file
 
+    head = data.get("scenario") if isinstance(data, dict) else None
+    base = head.get("base") if isinstance(head, dict) else None
+    if base is not None:  # extend the paper's Scenario `base`: its tables under the file's
+        if isinstance(base, bool) or base not in (1, 2, 3):
+            raise _err(source, f"scenario.base={show(base)} is not valid; valid values: "
+                               "[1, 2, 3] (the paper's scenario the file extends)")
+        num = head.get("number")
+        if num is not None and num != base:
+            raise _err(source, f"scenario.number={show(num)} differs from scenario.base={base}; "
+                               "a file that extends Scenario N has its number (leave number "
+                               "out)")
+        data = merge_tables(_builtin_data(base), data)
     tables = check_file(data, "scenario file", source=source)
     sc = tables["scenario"]
+    if "number" not in sc:
+        raise _err(source, "scenario.number is missing; valid type: integer >= 1 (or "
+                           "scenario.base = 1, 2 or 3 to extend the paper's Scenario N)")
     names = list(sc["controllers"])
     if len(set(names)) != len(names):
         raise _err(source, f"scenario.controllers={show(names)} names a controller twice")
@@ -130,6 +150,70 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
     return scen
 
 
+#: The fields that define a scenario (what the paper's claims are about); the run settings
+#: (t_final, window, seed, log_every, dt, name, ...) are not in it: the CLI changes them.
+DEFINING_FIELDS = ("plant", "wind", "mass_schedule", "reference", "controllers", "thrust_model")
+
+
+def definition_of(sc: "Scenario") -> dict:
+    """How ``sc`` relates to the paper's scenario of its number.
+
+    Returns
+    -------
+    dict
+        ``kind``: ``"paper"`` (the defining fields, :data:`DEFINING_FIELDS`, are the paper's
+        Scenario ``number``'s), ``"extends"`` (``[scenario] base = N`` with some of them
+        changed) or ``"own"`` (a file whose number is not the paper's, or which differs from it
+        without saying ``base``); ``base``; ``differs_from_paper_in`` (the fields that differ,
+        ``["number"]`` for a number the paper does not have).
+    """
+    if sc.number not in (1, 2, 3):
+        return {"kind": "own", "base": sc.base, "differs_from_paper_in": ["number"]}
+    ref = _paper_scenario(sc.number)
+    diff = [f for f in DEFINING_FIELDS if f != "controllers" and getattr(sc, f) != getattr(ref, f)]
+    if list(sc.controllers) != list(ref.controllers):
+        diff.append("controllers")
+    else:
+        diff += [f"controller.{n}" for n, c in sc.controllers.items() if c != ref.controllers[n]]
+    kind = "paper" if not diff else ("extends" if sc.base is not None else "own")
+    return {"kind": kind, "base": sc.base, "differs_from_paper_in": diff}
+
+
+def describe_definition(sc: "Scenario") -> str:
+    """One phrase for the scenario's relation to the paper (headers of the CLI and report)."""
+    d = definition_of(sc)
+    diff = ", ".join(d["differs_from_paper_in"])
+    if d["kind"] == "paper":
+        return f"the paper's Scenario {sc.number}"
+    if d["kind"] == "extends":
+        return f"extends the paper's Scenario {sc.base}, changing {diff}"
+    if d["differs_from_paper_in"] == ["number"]:
+        return f"own scenario {sc.number} (the paper has Scenarios 1-3: no claims of its own)"
+    return (f"own scenario, not the paper's Scenario {sc.number} (differs in {diff}; "
+            f"[scenario] base = {sc.number} extends it explicitly)")
+
+
+def merge_tables(base: dict, over: dict) -> dict:
+    """``base`` with ``over`` laid on it: tables merged key by key (recursively), any other
+    value replaced.
+
+    Examples
+    --------
+    >>> merge_tables({"wind": {"w20": 10.0, "altitude": 4.0}}, {"wind": {"w20": 0.0}})
+    {'wind': {'w20': 0.0, 'altitude': 4.0}}
+    """
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = merge_tables(out[k], v) if isinstance(v, dict) and isinstance(
+            out.get(k), dict) else v
+    return out
+
+
+def _builtin_data(number: int) -> dict:
+    res = resources.files("quadload").joinpath("scenario_data", f"scenario{number}.toml")
+    return tomllib.loads(res.read_text())
+
+
 def load_scenario(path) -> Scenario:
     """Load and validate a scenario TOML file; errors name the field and the file."""
     from .io import read_toml
@@ -141,8 +225,12 @@ def builtin_scenario(number: int) -> Scenario:
     """The paper's Scenario ``number`` (1, 2 or 3) as shipped in ``scenario_data``."""
     if number not in (1, 2, 3):
         raise ValueError(f"scenario={number!r} is not valid; valid values: [1, 2, 3]")
-    res = resources.files("quadload").joinpath("scenario_data", f"scenario{number}.toml")
-    return scenario_from_dict(tomllib.loads(res.read_text()), source=f"scenario{number}.toml")
+    return scenario_from_dict(_builtin_data(number), source=f"scenario{number}.toml")
+
+
+@functools.lru_cache(maxsize=3)
+def _paper_scenario(number: int) -> Scenario:
+    return builtin_scenario(number)
 
 
 @dataclass
