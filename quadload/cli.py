@@ -133,8 +133,10 @@ def cmd_scenario(args) -> int:
     out = scenario_json(run)
     if args.out:
         from analysis.figures import write_scenario_outputs
+        from quadload.io import made_dirs
 
-        out["files"] = write_scenario_outputs(run, Path(args.out))
+        with made_dirs(args.out):  # a failed write leaves no empty folder behind
+            out["files"] = write_scenario_outputs(run, Path(args.out))
     if args.json:
         emit_json(out)
     else:
@@ -191,21 +193,22 @@ def _print_scenario(out) -> None:
 # --------------------------------------------------------------------------- reproduce
 def cmd_reproduce(args) -> int:
     from analysis.reproduce import reproduce, text_lines
-    from quadload.io import atomic_path, ensure_writable_dir
+    from quadload.io import atomic_path, check_output_dir, made_dirs
     from quadload.readings import load_readings
 
     load_readings(args.readings)  # every reading checked before any run (exit 2 on error)
     if args.out:
-        ensure_writable_dir(args.out)
+        check_output_dir(args.out, "--out")  # created when the results are written
     log = None if args.quiet else (lambda m: print(m, file=sys.stderr))
     out = reproduce(args.readings, runs=args.runs, seed=args.seed, t_final=args.t_final, log=log)
     text = "\n".join(text_lines(out))
     if args.out:
         d = Path(args.out)
         js = json.dumps(_clean(json.loads(json.dumps(out, default=_json_default))), indent=2)
-        for name, content in (("reproduce.json", js), ("reproduce.txt", text)):
-            with atomic_path(d / name) as tmp:
-                Path(tmp).write_text(content + "\n")
+        with made_dirs(d):
+            for name, content in (("reproduce.json", js), ("reproduce.txt", text)):
+                with atomic_path(d / name) as tmp:
+                    Path(tmp).write_text(content + "\n")
         out["files"] = [str(d / "reproduce.json"), str(d / "reproduce.txt")]
     if args.json:
         emit_json(out)
@@ -842,7 +845,8 @@ def main(argv=None) -> int:
         if isinstance(exc, BrokenPipeError):
             _quiet_stdout()
             return 141
-        print(f"{name}: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"{name}: error: {_os_line(exc) if isinstance(exc, OSError) else _one_line(exc)}",
+              file=sys.stderr)
         return 2
     except MemoryError:
         print(f"{name}: error: out of memory; lower --runs (or the size of the study)",
@@ -857,6 +861,18 @@ def main(argv=None) -> int:
     finally:
         if prev is not None:
             signal.signal(signal.SIGTERM, prev)
+
+
+def _os_line(exc: OSError) -> str:
+    """An ``OSError`` as one line naming its path and the reason in words (no errno number):
+    ``"/full/disk/out.npz: no space left on the device"``."""
+    if exc.errno is None:  # ours: already a sentence naming the path
+        return _one_line(exc)
+    from quadload.io import os_reason
+
+    paths = [str(p) for p in (exc.filename, exc.filename2) if p is not None]
+    where = " -> ".join(paths) if paths else "a file"
+    return f"{where}: {os_reason(exc)}"
 
 
 def _one_line(exc) -> str:

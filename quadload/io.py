@@ -8,7 +8,7 @@ import tempfile
 from pathlib import Path
 
 __all__ = ["atomic_path", "ensure_writable_dir", "read_toml", "remove_stale_temps",
-           "check_output_file", "check_output_dir", "check_not_an_input", "os_reason",
+           "check_output_file", "check_output_dir", "check_not_an_input", "os_reason", "made_dirs",
            "MAX_TOML_BYTES"]
 
 
@@ -81,7 +81,7 @@ def ensure_writable_dir(path) -> Path:
     try:
         p.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise OSError(f"output folder {str(p)!r} cannot be created: {exc.strerror}") from None
+        raise OSError(f"output folder {str(p)!r} cannot be created: {os_reason(exc)}") from None
     if not os.access(p, os.W_OK):
         raise OSError(f"output folder {str(p)!r} is not writable")
     return p
@@ -195,6 +195,48 @@ def _check_creatable(p: Path, folder: Path, what: str) -> None:
                          "file")
     if not os.access(q, os.W_OK):
         raise ValueError(f"{what}={str(p)!r}: folder {str(q)!r} is not writable")
+    # make (and remove) a temporary like the one the write will make, in the nearest existing
+    # folder: it finds what access() does not see (/proc, a read-only mount, a name too long)
+    target = p if q == folder and p != folder else Path(q) / "x"
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=temp_name(target, ""), suffix=_TMP_TAG, dir=q)
+    except OSError as exc:
+        raise ValueError(f"{what}={str(p)!r} cannot be written ({os_reason(exc)})") from None
+    os.close(fd)
+    os.unlink(tmp)
+
+
+@contextlib.contextmanager
+def made_dirs(folder):
+    """Remove, if the block raises (also Ctrl-C and the CLI's SIGTERM), the folders of the
+    path ``folder`` that did not exist before it and are empty, deepest first: a failed or
+    interrupted command leaves no empty output folder behind.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> d = Path(tempfile.mkdtemp())
+    >>> try:
+    ...     with made_dirs(d / "a" / "b"):
+    ...         (d / "a" / "b").mkdir(parents=True)
+    ...         raise OSError("disk full")
+    ... except OSError:
+    ...     pass
+    >>> list(d.iterdir())
+    []
+    """
+    p = Path(folder).absolute()
+    missing = []
+    while not p.exists() and p != p.parent:
+        missing.append(p)
+        p = p.parent
+    try:
+        yield
+    except BaseException:
+        for q in missing:  # deepest first
+            with contextlib.suppress(OSError):
+                q.rmdir()  # only if empty
+        raise
 
 
 @contextlib.contextmanager
@@ -215,19 +257,26 @@ def atomic_path(path, suffix: str | None = None):
     ['a.npy']
     """
     target = Path(path)
-    ensure_writable_dir(target.parent if str(target.parent) else ".")
-    sfx = target.suffix if suffix is None else suffix
-    remove_stale_temps(target, sfx)
-    fd, tmp = tempfile.mkstemp(prefix=temp_name(target, sfx), suffix=f"{_TMP_TAG}{sfx}",
-                               dir=target.parent if str(target.parent) else ".")
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    try:
-        yield tmp
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual mode
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+    folder = target.parent if str(target.parent) else Path(".")
+    with made_dirs(folder):
+        ensure_writable_dir(folder)
+        sfx = target.suffix if suffix is None else suffix
+        remove_stale_temps(target, sfx)
+        try:
+            fd, tmp = tempfile.mkstemp(prefix=temp_name(target, sfx), suffix=f"{_TMP_TAG}{sfx}",
+                                       dir=folder)
+        except OSError as exc:
+            raise OSError(f"{target}: cannot be written ({os_reason(exc)})") from None
+        os.close(fd)
+        umask = os.umask(0)
+        os.umask(umask)
+        try:
+            yield tmp
+            os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual mode
+            os.replace(tmp, target)
+        except BaseException as exc:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+            if isinstance(exc, OSError) and exc.errno is not None:  # one line naming the file
+                raise OSError(f"{target}: cannot be written ({os_reason(exc)})") from None
+            raise

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from quadload import __version__
-from quadload.io import check_output_file, ensure_writable_dir, remove_stale_temps
+from quadload.io import check_output_file, remove_stale_temps
 from quadload.params import Gains, PlantParams, WindParams
 
 from .beyond import stage_swing
@@ -164,8 +164,11 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
             apply_config(builtin_scenario(3), cfg)  # the scenarios' own values, before work
         except ValueError as exc:
             raise ValueError(f"{config}: {exc}") from None
-    ensure_writable_dir(out.parent if str(out.parent) else ".")
-    remove_stale_temps(out, ".pdf")  # a temporary left by a killed run
+    from .typeset import check_space
+
+    check_space(out)  # room for the PDF and the scratch, before any work
+    remove_stale_temps(out, ".pdf")  # a temporary left by a killed run (the folder is made
+    # when the PDF is written: a failed run leaves none behind)
     runs = runs or (3 if quick else 20)
     t_final = 15.0 if quick else None
     plant = PlantParams.from_dict({**PlantParams().to_dict(), **cfg.get("plant", {})})

@@ -2,14 +2,17 @@
 
 The source is three files and a folder: ``report.typ`` (two lines: import the template, render
 the data), ``template.typ`` (the package's template), ``report.json`` (the document) and
-``figures/*.svg``. They are built in a temporary folder beside the target, compiled with the
-``typst`` package, and the PDF is written atomically; a failed compile raises
-:class:`TypesetError` with one line naming the source line, and leaves nothing behind.
+``figures/*.svg``. They are built in a scratch folder in the system's temporary folder (removed
+on every exit; one left by a killed run is removed by the next), compiled with the ``typst``
+package, and the PDF is written atomically; a failed compile raises :class:`TypesetError` with
+one line naming the source line, and leaves nothing behind.
 """
 
 from __future__ import annotations
 
+import glob
 import json
+import os
 import re
 import shutil
 import tempfile
@@ -23,7 +26,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from quadload.io import atomic_path  # noqa: E402
 
-__all__ = ["TEMPLATE", "TypesetError", "typeset", "write_source"]
+__all__ = ["TEMPLATE", "TypesetError", "typeset", "write_source", "check_space",
+           "remove_stale_scratch", "SCRATCH_TAG"]
 
 TEMPLATE = Path(__file__).with_name("template.typ")
 MAIN = '#import "template.typ": render\n#render(json("report.json"))\n'
@@ -95,7 +99,8 @@ def typeset(doc: dict, out, source_dir=None, template: Path | None = None,
     import typst
 
     out = Path(out)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.stem}-typst-", dir=out.parent))
+    remove_stale_scratch(out)
+    tmp = Path(tempfile.mkdtemp(prefix=f"{SCRATCH_TAG}{os.getpid()}-{out.stem}-"))
     try:
         t0 = time.perf_counter()
         main = write_source(doc, tmp, template)
@@ -114,6 +119,56 @@ def typeset(doc: dict, out, source_dir=None, template: Path | None = None,
         return {"figures_s": t1 - t0, "compile_s": t2 - t1}
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+#: Prefix of a report's scratch folder in the system's temporary folder, then the PID.
+SCRATCH_TAG = "quadload-typst-"
+#: Free space a report needs [bytes]: in the PDF's folder (the PDF and its temporary: a few
+#: MiB) and in the temporary folder (the figures and the Typst source, about 2 MiB), each with
+#: a margin of about 10x.
+PDF_SPACE = 32 * 2**20
+SCRATCH_SPACE = 32 * 2**20
+
+
+def check_space(out) -> None:
+    """``OSError`` (one line naming the folder, its free space and the need) unless the PDF's
+    folder and the temporary folder have the room of :data:`PDF_SPACE` and
+    :data:`SCRATCH_SPACE`; checked before any work."""
+    from quadload.checks import format_bytes
+
+    out = Path(out)
+    folder = out.parent if str(out.parent) else Path(".")
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    for where, need, what in ((folder, PDF_SPACE, "the PDF"),
+                              (Path(tempfile.gettempdir()), SCRATCH_SPACE,
+                               "the report's scratch (set TMPDIR to another folder)")):
+        free = shutil.disk_usage(where).free
+        if free < need:
+            raise OSError(f"{where}: {format_bytes(free)} free, {what} needs about "
+                          f"{format_bytes(need)}")
+
+
+def remove_stale_scratch(out) -> list:
+    """Remove the scratch folders of killed report runs: those in the temporary folder whose
+    process is gone, and the hidden ``.NAME-typst-*`` folders older versions made beside the
+    PDF ``out``; the folders removed."""
+    from quadload.io import _pid_alive
+
+    out = Path(out)
+    gone = []
+    for d in Path(tempfile.gettempdir()).glob(f"{SCRATCH_TAG}*"):
+        pid = d.name[len(SCRATCH_TAG):].split("-", 1)[0]
+        if d.is_dir() and pid.isdigit() and not _pid_alive(int(pid)):
+            shutil.rmtree(d, ignore_errors=True)
+            gone.append(d)
+    folder = out.parent if str(out.parent) else Path(".")
+    if folder.is_dir():
+        for d in folder.glob(f".{glob.escape(out.stem)}-typst-*"):
+            if d.is_dir():
+                shutil.rmtree(d, ignore_errors=True)
+                gone.append(d)
+    return gone
 
 
 def _replace_dir(src: Path, dst: Path):
