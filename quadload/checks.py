@@ -244,6 +244,7 @@ def check_scenario(sc, *, t_final: float | None = None, runs: int = 1,
         raise ValueError(f"{src}{exc}") from None
     batch = len(sc.controllers) * int(runs)
     need = simulation_bytes(batch, n_steps, sc.log_every)
-    check_memory(need, f"{src}the scenario ({batch} run(s) of {n_steps} steps, logging every "
+    steps = f"{n_steps}" if n_steps < 10**12 else f"{float(n_steps):.3g}"
+    check_memory(need, f"{src}the scenario ({batch} run(s) of {steps} steps, logging every "
                        f"{sc.log_every})", "--runs, a larger --log-every (scenario.log_every) "
                                            "or a shorter --t-final")

@@ -854,10 +854,10 @@ def main(argv=None) -> int:
         return 2
     except KeyboardInterrupt:
         print(f"{name}: interrupted", file=sys.stderr)
-        return 130
+        return _stopped(130, argv)
     except Terminated:
         print(f"{name}: terminated", file=sys.stderr)
-        return 143
+        return _stopped(143, argv)
     finally:
         if prev is not None:
             signal.signal(signal.SIGTERM, prev)
@@ -873,6 +873,22 @@ def _os_line(exc: OSError) -> str:
     paths = [str(p) for p in (exc.filename, exc.filename2) if p is not None]
     where = " -> ".join(paths) if paths else "a file"
     return f"{where}: {os_reason(exc)}"
+
+
+def _stopped(rc: int, argv) -> int:
+    """``rc`` of an interrupted command. Run as the ``quadload`` program (``argv`` None), exit
+    at once: every temporary and scratch folder was removed on the way here (``finally``
+    blocks), and the interpreter's teardown (numba, LLVM) would add about a second."""
+    if argv is None:
+        import os
+
+        for f in (sys.stdout, sys.stderr):
+            try:
+                f.flush()
+            except (OSError, ValueError):
+                pass
+        os._exit(rc)
+    return rc
 
 
 def _one_line(exc) -> str:
