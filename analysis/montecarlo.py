@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from quadload.io import atomic_path
+from quadload.params import RANGES
 from quadload.simulate import METRICS, N_METRICS, STATUS, simulate
 
 __all__ = ["Study", "run_chunk", "run_study", "statistics", "montecarlo_cli", "print_summary"]
@@ -100,6 +101,11 @@ class Study:
             if not (lo_ok < lo <= hi < float("inf")):
                 raise ValueError(f"{name}={[lo, hi]!r} is out of range; valid: "
                                  f"{lo_ok:g} < low <= high < inf")
+            # the draws must be physical values of their field (quadload.params.RANGES)
+            plo, phi, unit, _ = RANGES[_RANGE_FIELD[name]]
+            if lo < plo or hi > phi:
+                raise ValueError(f"{name}={[lo, hi]!r} {unit} reaches outside the valid range "
+                                 f"[{plo:g}, {phi:g}] {unit} of {_RANGE_FIELD[name]}")
             object.__setattr__(self, name, (lo, hi))
         if self.scenario not in (1, 2, 3) and not (self.config and isinstance(self.scenario, int)
                                                    and self.scenario >= 1):  # a file's own
@@ -140,6 +146,10 @@ class Study:
     @property
     def scenario_label(self) -> str:
         return f"file {self.config}" if self.config else f"scenario {self.scenario}"
+
+
+#: the field each draw range of a study sets
+_RANGE_FIELD = {"m_l_range": "m_l", "l_range": "l", "w20_range": "w20"}
 
 
 def study_scenario(study: Study):

@@ -290,7 +290,9 @@ def test_conflicting_and_ignored_options_are_refused(tmp_path):
             (["montecarlo", "--runs", "2", "--workers", str(cores + 1)],
              [f"--workers={cores + 1}", f"valid range: [1, {cores}]"]),
             (["scenario", "2", "--config", s1], ["scenario 2 conflicts", "defines scenario 1"]),
-            (["wind", "--altitude", "10", "--w20", "10", "--dt", "0.01"], ["--dt", "--samples"])):
+            (["wind", "--altitude", "10", "--w20", "10", "--dt", "0.01"], ["--dt", "--samples"]),
+            (["montecarlo", "--runs", "2", "--vary", "w20", "--w20-range", "5", "1e6"],
+             ["w20_range=[5.0, 1000000.0] m/s", "[0, 120] m/s of w20"])):
         one_line_refusal(argv, *needles)
 
 
