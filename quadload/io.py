@@ -61,7 +61,16 @@ def read_toml(path, what: str = "file") -> dict:
 
 def os_reason(exc: OSError) -> str:
     """The reason of an ``OSError`` in words, without its errno number or path: ``"no space
-    left on the device"``, ``"permission denied"``, ``"file name too long"``."""
+    left on the device"``, ``"permission denied"``, ``"file name too long"``.
+
+    Parameters
+    ----------
+    exc : OSError
+
+    Returns
+    -------
+    str
+    """
     import errno
 
     words = {errno.ENOSPC: "no space left on the device",
@@ -157,6 +166,15 @@ def check_not_an_input(out, inputs: dict, what: str = "out") -> None:
     """``ValueError`` if the output ``out`` is one of the ``inputs`` (``{option: path}``),
     compared as resolved paths (symlinks followed), so no command overwrites a file it reads.
 
+    Parameters
+    ----------
+    out : str or Path
+        The output path.
+    inputs : dict
+        ``{option: path or None}`` of the command's input files.
+    what : str
+        The output's option, for the message.
+
     Examples
     --------
     >>> import tempfile, os
@@ -211,6 +229,11 @@ def made_dirs(folder):
     """Remove, if the block raises (also Ctrl-C and the CLI's SIGTERM), the folders of the
     path ``folder`` that did not exist before it and are empty, deepest first: a failed or
     interrupted command leaves no empty output folder behind.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The output folder the block may create (with its missing parents).
 
     Examples
     --------

@@ -59,6 +59,22 @@ def check_range(name: str, value, lo: float, hi: float, unit: str = "", *,
     only refuse values no quadrotor, payload or wind has, which would otherwise run into
     overflow or a stiff loop far from anything the model describes.
 
+    Parameters
+    ----------
+    name : str
+        The field, for the message.
+    value : number
+    lo, hi : float
+        The valid range.
+    unit : str
+        Its unit, for the message.
+    lo_open : bool
+        ``lo`` itself excluded.
+
+    Returns
+    -------
+    float
+
     Examples
     --------
     >>> try:

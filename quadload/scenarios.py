@@ -180,7 +180,16 @@ def definition_of(sc: "Scenario") -> dict:
 
 
 def describe_definition(sc: "Scenario") -> str:
-    """One phrase for the scenario's relation to the paper (headers of the CLI and report)."""
+    """One phrase for the scenario's relation to the paper (headers of the CLI and report).
+
+    Parameters
+    ----------
+    sc : Scenario
+
+    Returns
+    -------
+    str
+    """
     d = definition_of(sc)
     diff = ", ".join(d["differs_from_paper_in"])
     if d["kind"] == "paper":
@@ -196,6 +205,16 @@ def describe_definition(sc: "Scenario") -> str:
 def merge_tables(base: dict, over: dict) -> dict:
     """``base`` with ``over`` laid on it: tables merged key by key (recursively), any other
     value replaced.
+
+    Parameters
+    ----------
+    base, over : dict
+        Parsed TOML tables.
+
+    Returns
+    -------
+    dict
+        A new dict (``base`` is not changed).
 
     Examples
     --------

@@ -237,7 +237,7 @@ def _check_value(spec: Spec, v, source, path):
             raise _fail(source, path, v, f"is {_kind_of(v)}", exp)
         if isinstance(v, int) and not -2**63 <= v < 2**63:  # TOML integers are 64-bit
             raise _fail(source, path, v, "is outside the 64-bit integer range of TOML",
-                        f"valid range: [-2^63, 2^63 - 1]"
+                        "valid range: [-2^63, 2^63 - 1]"
                         + (f" and {_range_text(meta)}" if _range_text(meta) else ""))
         if isinstance(v, float) and math.isnan(v):
             raise _fail(source, path, v, "is not a number", exp)

@@ -133,7 +133,13 @@ SCRATCH_SPACE = 32 * 2**20
 def check_space(out) -> None:
     """``OSError`` (one line naming the folder, its free space and the need) unless the PDF's
     folder and the temporary folder have the room of :data:`PDF_SPACE` and
-    :data:`SCRATCH_SPACE`; checked before any work."""
+    :data:`SCRATCH_SPACE`; checked before any work.
+
+    Parameters
+    ----------
+    out : str or Path
+        The PDF to be written.
+    """
     from quadload.checks import format_bytes
 
     out = Path(out)
@@ -152,7 +158,17 @@ def check_space(out) -> None:
 def remove_stale_scratch(out) -> list:
     """Remove the scratch folders of killed report runs: those in the temporary folder whose
     process is gone, and the hidden ``.NAME-typst-*`` folders older versions made beside the
-    PDF ``out``; the folders removed."""
+    PDF ``out``; the folders removed.
+
+    Parameters
+    ----------
+    out : str or Path
+        The PDF of this run.
+
+    Returns
+    -------
+    list of Path
+    """
     from quadload.io import _pid_alive
 
     out = Path(out)
