@@ -449,6 +449,26 @@ def test_chunking_does_not_change_the_numbers():
     assert np.array_equal(a.metrics, b.metrics)
 
 
+def test_a_slow_law_runs_in_short_chunks_so_signals_are_answered(monkeypatch):
+    # a stand-in batch step costing 1 ms of wall time per step (a slow law): after a first
+    # chunk of 64 steps the chunks shrink to about 0.2 s (200 steps), never the 4000 of the
+    # configured chunk, so Ctrl-C / SIGTERM (handled between chunks) wait at most about 0.2 s
+    import quadload.simulate as sim
+
+    calls = []
+
+    def advance(*a):
+        steps = a[19]
+        calls.append(steps)
+        time.sleep(1e-3 * steps)
+
+    monkeypatch.setattr(sim, "_kernels_for", lambda *a, **k: (advance, None))
+    sim.simulate(NumbaController(_last_by_minus_one, name="slow"), reference=HOVER,
+                 t_final=1.5, chunk_steps=4000)
+    assert calls[0] == 64 and sum(calls) == 1501
+    assert max(calls) <= 200 and len(calls) >= 8
+
+
 # ----------------------------------------------------------------------------- property test
 class WorkStarted(BaseException):
     """Raised where a command's work would start: its inputs were all accepted."""
