@@ -530,7 +530,7 @@ def scenario_json(run: ScenarioRun) -> dict:
     claims = check_claims(run)
     if definition["kind"] != "paper":  # the paper's claims, tested on another setup: say so
         tag = ("a variant of the paper's scenario" if definition["kind"] == "extends"
-               else "this file's own scenario, not the paper's")
+               else "a scenario of its own, not the paper's")
         claims = [dict(c, claim=f"{c['claim']} [tested on {tag}]") for c in claims]
     return {
         "scenario": sc.number,
