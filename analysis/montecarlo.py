@@ -348,6 +348,9 @@ def study_bytes(study: Study, chunk: int) -> float:
 
     sc = study_scenario(study)
     tf = sc.t_final if study.t_final is None else study.t_final
+    if not tf / sc.dt <= 2.0 ** 53:  # also inf
+        raise ValueError(f"t_final={tf!r} s is more than 2^53 steps of dt={sc.dt!r} s; valid "
+                         f"range: (0, {2.0 ** 53 * sc.dt:.3g}] s")
     n_steps = int(round(tf / sc.dt))
     per_run = 8.0 * (N_METRICS + 20 + 5)
     return 2 * study.runs * per_run + simulation_bytes(min(chunk, study.runs), n_steps, n_steps)

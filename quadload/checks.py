@@ -212,6 +212,9 @@ def check_memory(needed: float, what: str, lower: str) -> None:
                          f"{format_bytes(have)} available; lower it with {lower}")
 
 
+_MAX_STEPS = 2.0 ** 53  # steps of one run: beyond it a step count is not an exact integer
+
+
 def check_scenario(sc, *, t_final: float | None = None, runs: int = 1,
                    source: str | None = None) -> None:
     """Every pre-run check of a :class:`~quadload.scenarios.Scenario`: the file's dt, window and
@@ -230,8 +233,12 @@ def check_scenario(sc, *, t_final: float | None = None, runs: int = 1,
             # refuses one that empties it (check_window with --t-final)
             check_window(sc.window, tf, field="scenario.window", horizon="scenario.t_final")
         check_dt(sc.dt, sc.controllers, sc.plant, sc.reference, field="scenario.dt")
-        n_steps = int(round(tf / sc.dt))
         hz = "t_final" if t_final is not None else "scenario.t_final"
+        if not tf / sc.dt <= _MAX_STEPS:  # also inf: no step count, no run
+            raise ValueError(f"{hz}={tf!r} s is more than {_MAX_STEPS:.3g} steps of "
+                             f"scenario.dt={sc.dt!r} s; valid range: (0, "
+                             f"{_MAX_STEPS * sc.dt:.3g}] s")
+        n_steps = int(round(tf / sc.dt))
         if n_steps < 1:  # the horizon, not log_every, is what is wrong
             raise ValueError(f"{hz}={tf!r} s is shorter than one step (scenario.dt="
                              f"{sc.dt!r} s); valid range: [{sc.dt!r}, inf) s")

@@ -750,6 +750,9 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
     from .controllers import as_controller
 
     ctrl_list = [as_controller(c) for c in ctrl_list]
+    if not t_final / dt <= 2.0 ** 53:  # also inf: no exact step count
+        raise ValueError(f"t_final={t_final!r} s is more than 2^53 steps of dt={dt!r} s; valid "
+                         f"range: (0, {2.0 ** 53 * dt:.3g}] s")
     n_total = int(round(t_final / dt))
     log_every = int(log_every)
     if thrust_model not in THRUST_MODELS:

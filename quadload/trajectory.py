@@ -14,7 +14,7 @@ import numpy as np
 
 from ._jit import kernel
 from ._layout import Layout
-from .params import _finite, _Validated, check_positive
+from .params import RANGES, _finite, _Validated, check_range
 
 __all__ = ["Helix", "MassSchedule", "helix_reference", "REF_SIZE", "REF_LAYOUT", "HELIX_LAYOUT"]
 
@@ -53,9 +53,11 @@ class Helix(_Validated):
     psi: float = 2.0
 
     def __post_init__(self):
-        object.__setattr__(self, "radius", check_positive("radius", self.radius, allow_zero=True))
-        for name in ("rate", "z0", "climb", "psi"):
-            object.__setattr__(self, name, _finite(name, getattr(self, name)))
+        for name, (lo, hi, unit) in (("radius", (0.0, 1e4, "m")),
+                                     ("rate", (-1e3, 1e3, "rad/s")), ("z0", (-1e4, 1e4, "m")),
+                                     ("climb", (-1e3, 1e3, "m/s")),
+                                     ("psi", (-1e3, 1e3, "rad"))):  # physical ranges
+            object.__setattr__(self, name, check_range(name, getattr(self, name), lo, hi, unit))
 
     def pack(self) -> np.ndarray:
         return HELIX_LAYOUT.pack(radius=self.radius, rate=self.rate, z0=self.z0,
@@ -113,7 +115,8 @@ class MassSchedule(_Validated):
 
     def __post_init__(self):
         t = tuple(_finite(f"times[{i}]", v) for i, v in enumerate(np.atleast_1d(self.times)))
-        m = tuple(check_positive(f"masses[{i}]", v) for i, v in
+        lo, hi, unit, _ = RANGES["m_l"]
+        m = tuple(check_range(f"masses[{i}]", v, lo, hi, unit) for i, v in
                   enumerate(np.atleast_1d(self.masses)))
         if len(t) != len(m) or not t:
             raise ValueError(f"times has {len(t)} entries and masses {len(m)}; they must match "

@@ -35,7 +35,7 @@ from ..observers import (
     observer_estimate,
     observer_rate,
 )
-from ..params import Gains, PlantParams, _Validated, _vector, check_positive
+from ..params import RANGES, Gains, PlantParams, _Validated, _vector, check_range
 from ..trajectory import REF_LAYOUT
 from .common import desired_attitude, sat
 from .interface import MODEL_FIELDS, Controller, model_values, output_layout
@@ -123,13 +123,15 @@ class _PaperParams(_Validated):
         s = object.__setattr__
         for name in ("delta1", "delta2"):
             s(self, name, _vector(name, getattr(self, name), 3, allow_zero=True))
-        s(self, "nominal_mass", check_positive("nominal_mass", self.nominal_mass,
-                                               allow_zero=True))
-        s(self, "m_prior", check_positive("m_prior", self.m_prior, allow_zero=True))
+        hi_m = RANGES["m_l"][1]  # the physical ranges (quadload.params.RANGES)
+        s(self, "nominal_mass", check_range("nominal_mass", self.nominal_mass, 0.0, hi_m, "kg"))
+        s(self, "m_prior", check_range("m_prior", self.m_prior, 0.0, hi_m, "kg"))
         if self.m_hat0 is not None:
-            s(self, "m_hat0", check_positive("m_hat0", self.m_hat0, allow_zero=True))
-        s(self, "filter_wn", check_positive("filter_wn", self.filter_wn))
-        s(self, "filter_zeta", check_positive("filter_zeta", self.filter_zeta))
+            s(self, "m_hat0", check_range("m_hat0", self.m_hat0, 0.0, hi_m, "kg"))
+        s(self, "filter_wn", check_range("filter_wn", self.filter_wn, 0.0, 1e6, "rad/s",
+                                         lo_open=True))
+        s(self, "filter_zeta", check_range("filter_zeta", self.filter_zeta, 0.0, 1e3,
+                                           lo_open=True))
         tm = float(self.thrust_max)
         if not (tm > 0):
             raise ValueError(f"thrust_max={self.thrust_max!r} is out of range; valid range: "
