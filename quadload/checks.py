@@ -212,6 +212,9 @@ def check_memory(needed: float, what: str, lower: str) -> None:
                          f"{format_bytes(have)} available; lower it with {lower}")
 
 
+_MAX_STEPS = 2.0 ** 53  # steps of one run: beyond it a step count is not an exact integer
+
+
 def check_scenario(sc, *, t_final: float | None = None, runs: int = 1,
                    source: str | None = None) -> None:
     """Every pre-run check of a :class:`~quadload.scenarios.Scenario`: the file's dt, window and
@@ -230,14 +233,25 @@ def check_scenario(sc, *, t_final: float | None = None, runs: int = 1,
             # refuses one that empties it (check_window with --t-final)
             check_window(sc.window, tf, field="scenario.window", horizon="scenario.t_final")
         check_dt(sc.dt, sc.controllers, sc.plant, sc.reference, field="scenario.dt")
+        hz = "t_final" if t_final is not None else "scenario.t_final"
+        if not tf / sc.dt <= _MAX_STEPS:  # also inf: no step count, no run
+            raise ValueError(f"{hz}={tf!r} s is more than {_MAX_STEPS:.3g} steps of "
+                             f"scenario.dt={sc.dt!r} s; valid range: (0, "
+                             f"{_MAX_STEPS * sc.dt:.3g}] s")
         n_steps = int(round(tf / sc.dt))
+        if n_steps < 1:  # the horizon, not log_every, is what is wrong
+            raise ValueError(f"{hz}={tf!r} s is shorter than one step (scenario.dt="
+                             f"{sc.dt!r} s); valid range: [{sc.dt!r}, inf) s")
         if sc.log_every > n_steps:
-            raise ValueError(f"scenario.log_every={sc.log_every!r} is more than the run's "
-                             f"{n_steps} steps; valid range: [1, {n_steps}]")
+            raise ValueError(f"scenario.log_every={sc.log_every!r} is more than the "
+                             f"{n_steps} steps of {hz}={tf!r} s at dt={sc.dt!r} s; valid: "
+                             f"log_every in [1, {n_steps}], or {hz} >= "
+                             f"{sc.log_every * sc.dt:g} s")
     except ValueError as exc:
         raise ValueError(f"{src}{exc}") from None
     batch = len(sc.controllers) * int(runs)
     need = simulation_bytes(batch, n_steps, sc.log_every)
-    check_memory(need, f"{src}the scenario ({batch} run(s) of {n_steps} steps, logging every "
+    steps = f"{n_steps}" if n_steps < 10**12 else f"{float(n_steps):.3g}"
+    check_memory(need, f"{src}the scenario ({batch} run(s) of {steps} steps, logging every "
                        f"{sc.log_every})", "--runs, a larger --log-every (scenario.log_every) "
                                            "or a shorter --t-final")

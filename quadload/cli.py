@@ -117,7 +117,8 @@ def cmd_scenario(args) -> int:
         check_output_dir(args.out, "--out")
     sc = load_scenario(args.config) if args.config else builtin_scenario(args.number)
     if args.config and args.number is not None and sc.number != args.number:
-        print(f"note: {args.config} defines scenario {sc.number}; running it", file=sys.stderr)
+        raise ValueError(f"scenario {args.number} conflicts with --config {args.config}, which "
+                         f"defines scenario {sc.number}; give the number of the file or none")
     if args.seed is not None:
         sc = sc.with_overrides(seed=args.seed)
     if getattr(args, "log_every", None) is not None:
@@ -132,8 +133,10 @@ def cmd_scenario(args) -> int:
     out = scenario_json(run)
     if args.out:
         from analysis.figures import write_scenario_outputs
+        from quadload.io import made_dirs
 
-        out["files"] = write_scenario_outputs(run, Path(args.out))
+        with made_dirs(args.out):  # a failed write leaves no empty folder behind
+            out["files"] = write_scenario_outputs(run, Path(args.out))
     if args.json:
         emit_json(out)
     else:
@@ -157,6 +160,8 @@ def _print_scenario(out) -> None:
     print(f"Scenario {out['scenario']}: {out['name']}  (seed {out['seed']}, runs {out['runs']}, "
           f"window {out['window_s'][0]:g}-{out['window_s'][1]:g} s, thrust model "
           f"{out['thrust_model']})")
+    if out.get("definition", {}).get("kind", "paper") != "paper":
+        print(f"  {out['definition']['text']}")
     print(f"{'controller':<22}{'status':<10}{'x [m]':>9}{'y [m]':>9}{'z [m]':>9}{'psi [rad]':>11}"
           f"{'alpha':>8}{'beta':>8}")
     from quadload.scenarios import describe_run
@@ -173,10 +178,12 @@ def _print_scenario(out) -> None:
             print(f"{'':<22}(first seed; {c['diverged_runs']}/{c['runs']} seeds diverged)")
     paper = out["paper"].get("table4_max_abs_error")
     if paper:
-        print("paper Table 4:")
+        own = out.get("definition", {}).get("kind", "paper") != "paper"
+        print("paper Table 4" + (" (the paper's setup, not this one):" if own else ":"))
         for name, e in paper.items():
             print(f"{name:<22}{'':<10}{e['x']:9.4f}{e['y']:9.4f}{e['z']:9.4f}{e['psi']:11.4f}")
-    print("claims:")
+    print("claims:" + ("" if out["claims"] else " none (the paper makes none about this "
+                                                 "scenario)"))
     for c in out["claims"]:
         print(f"  [{c['holds']}] {c['claim']}\n      {c['evidence']}")
     if "files" in out:
@@ -197,12 +204,12 @@ def _skip_list(text: str) -> tuple:
 
 def cmd_reproduce(args) -> int:
     from analysis.reproduce import reproduce, text_lines
-    from quadload.io import atomic_path, ensure_writable_dir
+    from quadload.io import atomic_path, check_output_dir, made_dirs
     from quadload.readings import load_readings
 
     load_readings(args.readings)  # every reading checked before any run (exit 2 on error)
     if args.out:
-        ensure_writable_dir(args.out)
+        check_output_dir(args.out, "--out")  # created when the results are written
     log = None if args.quiet else (lambda m: print(m, file=sys.stderr))
     out = reproduce(args.readings, runs=args.runs, seed=args.seed, t_final=args.t_final, log=log,
                     skip=args.skip)
@@ -210,9 +217,10 @@ def cmd_reproduce(args) -> int:
     if args.out:
         d = Path(args.out)
         js = json.dumps(_clean(json.loads(json.dumps(out, default=_json_default))), indent=2)
-        for name, content in (("reproduce.json", js), ("reproduce.txt", text)):
-            with atomic_path(d / name) as tmp:
-                Path(tmp).write_text(content + "\n")
+        with made_dirs(d):
+            for name, content in (("reproduce.json", js), ("reproduce.txt", text)):
+                with atomic_path(d / name) as tmp:
+                    Path(tmp).write_text(content + "\n")
         out["files"] = [str(d / "reproduce.json"), str(d / "reproduce.txt")]
     if args.json:
         emit_json(out)
@@ -230,6 +238,9 @@ def cmd_wind(args) -> int:
         from quadload.io import check_output_file
 
         check_output_file(args.plot, ".png", "--plot")
+    if args.dt is not None and args.samples is None and not args.plot:
+        raise ValueError(f"--dt={args.dt!r} is the step of the generated samples; it needs "
+                         "--samples N (or --plot)")
     wp = WindParams(w20=args.w20, altitude=args.altitude, airspeed=args.airspeed,
                     form=args.form, scales=args.scales, span=args.span)
     _check_wind_sampling(wp, args.samples, args.dt)
@@ -370,12 +381,13 @@ def cmd_tune(args) -> int:
 def _tune_swing(args) -> int:
     """``tune --objective swing``: swing-feedback gains over the payload/cable polytope."""
     from analysis.swing import gains_toml, load_swing_limits, print_summary, tune_swing
-    from quadload.io import atomic_path, check_output_file
+    from quadload.io import atomic_path, check_not_an_input, check_output_file
 
     lim = load_swing_limits(args.limits)
     design = bool(args.out) and str(args.out).endswith(".json")
     if args.out:
         check_output_file(args.out, ".json" if design else ".toml", "out")
+        check_not_an_input(args.out, {"--limits": args.limits}, "--out")
     out = tune_swing(lim)  # an infeasible spec raises (one line naming it, exit 2)
     if design:  # the stored design of the report chapter (analysis/swing_report.py)
         from analysis.swing_report import write_design
@@ -418,6 +430,9 @@ def cmd_report(args) -> int:
     from quadload.io import check_output_file
 
     check_output_file(args.out, ".pdf", "--out")
+    from quadload.io import check_not_an_input
+
+    check_not_an_input(args.out, {"--config": args.config}, "--out")
     if args.runs is not None:  # a seed count the memory cannot hold is refused before work
         from quadload.checks import check_scenario
         from quadload.scenarios import builtin_scenario
@@ -755,7 +770,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     mc = sub.add_parser("montecarlo", help="Monte Carlo batches over seeds, masses, gains")
     mc.add_argument("--runs", type=_positive_int("runs"), required=True, help="number of runs")
-    mc.add_argument("--scenario", type=int, choices=[1, 2, 3], default=3, help="scenario")
+    mc.add_argument("--scenario", type=int, choices=[1, 2, 3], default=None,
+                    help="built-in scenario (default 3); not with --config")
     mc.add_argument("--config", default=None,
                     help="scenario TOML file (as for `quadload scenario --config`) instead of "
                          "--scenario; its controllers may be users' (module:object)")
@@ -845,7 +861,8 @@ def main(argv=None) -> int:
         if isinstance(exc, BrokenPipeError):
             _quiet_stdout()
             return 141
-        print(f"{name}: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"{name}: error: {_os_line(exc) if isinstance(exc, OSError) else _one_line(exc)}",
+              file=sys.stderr)
         return 2
     except MemoryError:
         print(f"{name}: error: out of memory; lower --runs (or the size of the study)",
@@ -853,13 +870,41 @@ def main(argv=None) -> int:
         return 2
     except KeyboardInterrupt:
         print(f"{name}: interrupted", file=sys.stderr)
-        return 130
+        return _stopped(130, argv)
     except Terminated:
         print(f"{name}: terminated", file=sys.stderr)
-        return 143
+        return _stopped(143, argv)
     finally:
         if prev is not None:
             signal.signal(signal.SIGTERM, prev)
+
+
+def _os_line(exc: OSError) -> str:
+    """An ``OSError`` as one line naming its path and the reason in words (no errno number):
+    ``"/full/disk/out.npz: no space left on the device"``."""
+    if exc.errno is None:  # ours: already a sentence naming the path
+        return _one_line(exc)
+    from quadload.io import os_reason
+
+    paths = [str(p) for p in (exc.filename, exc.filename2) if p is not None]
+    where = " -> ".join(paths) if paths else "a file"
+    return f"{where}: {os_reason(exc)}"
+
+
+def _stopped(rc: int, argv) -> int:
+    """``rc`` of an interrupted command. Run as the ``quadload`` program (``argv`` None), exit
+    at once: every temporary and scratch folder was removed on the way here (``finally``
+    blocks), and the interpreter's teardown (numba, LLVM) would add about a second."""
+    if argv is None:
+        import os
+
+        for f in (sys.stdout, sys.stderr):
+            try:
+                f.flush()
+            except (OSError, ValueError):
+                pass
+        os._exit(rc)
+    return rc
 
 
 def _one_line(exc) -> str:
