@@ -48,6 +48,8 @@ import cvxpy as cp
 import numpy as np
 from scipy import linalg, optimize
 
+from .premises import certificate_verdict, run_premises
+
 __all__ = ["axis_system", "lmi_ellipsoid", "reachable_peak", "lmi_check", "axis_states",
            "accel_mismatch", "l1_peak_bound", "free_response", "lmi_envelope",
            "axis_certificate"]
@@ -237,7 +239,45 @@ def lmi_envelope(cert: dict, x0, t) -> tuple:
     return cert["bound"] * (1 + max(v0 - 1, 0.0) * np.exp(-cert["alpha"] * t)), v0
 
 
-def l1_peak_bound(A, B, w_max, t_max: float | None = None, n: int = 8001) -> dict:
+def _held_sums(A, b, dt, t_max):
+    """``dt sup_tau sum_{n >= 0} |e_k' e^(A (tau + n dt)) b|`` per component k: the worst peak of
+    x' = A x + b u for an impulse train u = sum_n u_n delta(t - n dt), |u_n| <= 1 (the jumps of a
+    signal held over each step of dt, divided by dt).
+
+    For a component whose row of A is diagonal (h_k = b_k e^(A_kk s), monotone) it is exactly
+    the left Riemann sum ``|b_k| dt / (1 - e^(A_kk dt))`` (tau = 0). Otherwise the left sum
+    S_k plus ``dt ||e_k' e^(As) A b||_1`` (``|h(tau + n dt)| <= |h(n dt)| + int_cell |h'|``),
+    the derivative's L1 norm by a trapezoid on 8001 points.
+    """
+    n = int(math.ceil(t_max / dt)) + 1
+    Phi = linalg.expm(A * dt)
+    out = np.zeros(A.shape[0])
+    # the terms Phi^n b in blocks of Phi^0..Phi^(blk-1) applied to Phi^(done) b
+    v = np.asarray(b, float).copy()
+    blk = min(n, 4096)
+    powers = np.empty((blk, A.shape[0], A.shape[0]))
+    powers[0] = np.eye(A.shape[0])
+    for j in range(1, blk):
+        powers[j] = Phi @ powers[j - 1]
+    PhiB = powers[-1] @ Phi
+    done = 0
+    while done < n:
+        m = min(blk, n - done)
+        out += np.abs(powers[:m] @ v).sum(axis=0)
+        v = PhiB @ v
+        done += m
+    out *= dt
+    X, w = _impulse(A, (A @ b)[:, None], t_max, 8001)
+    deriv = np.tensordot(w, np.abs(X[:, :, 0]), axes=(0, 0))
+    for k in range(A.shape[0]):
+        if np.count_nonzero(np.delete(A[k], k)) == 0:
+            continue  # monotone: the left sum is the supremum
+        out[k] += dt * deriv[k]
+    return out
+
+
+def l1_peak_bound(A, B, w_max, t_max: float | None = None, n: int = 8001,
+                  held: dict | None = None) -> dict:
     """Per-component peak bound of ``x' = A x + B w``, ``|w_j| <= w_max[j]``, from x(0) = 0:
 
     ``sup_t |x_k(t)| <= p_k = sum_j w_max[j] ||e_k' e^(At) b_j||_1``, hence
@@ -247,10 +287,18 @@ def l1_peak_bound(A, B, w_max, t_max: float | None = None, n: int = 8001) -> dic
     models). The L1 norms are trapezoidal quadratures on [0, t_max] (default 40/decay, tail
     < e^-40), inflated by 1e-3 to cover the quadrature error of |h| at its sign changes.
 
+    ``held = {j: dt}``: input j is the rate of a signal held over each step of dt (the
+    simulator's wind: d jumps by at most w_max[j] dt at each step, so w_j is an impulse train).
+    Its worst case is then the left Riemann sum of |h| (:func:`_held_sums`), not the integral:
+    ``k dt / (1 - e^(-k dt))`` times the continuous L1 norm for a first-order component
+    (1.010 at k dt = 0.02), and no inflation is needed.
+
     Returns
     -------
     dict
-        ``peaks`` (p_k per component), ``bound`` (sum p_k^2).
+        ``peaks`` (p_k per component), ``bound`` (sum p_k^2), ``held_factor`` (per held input,
+        for each first-order component the held sum over the exact continuous L1 norm; None
+        for the others).
 
     Example
     -------
@@ -260,13 +308,26 @@ def l1_peak_bound(A, B, w_max, t_max: float | None = None, n: int = 8001) -> dic
     """
     A = np.asarray(A, float)
     B = np.asarray(B, float) * np.asarray(w_max, float)
+    held = held or {}
     decay = -np.linalg.eigvals(A).real.max()
     if decay <= 0:
-        return {"peaks": [math.inf] * A.shape[0], "bound": math.inf}
+        return {"peaks": [math.inf] * A.shape[0], "bound": math.inf, "held_factor": {}}
     t_max = 40.0 / decay if t_max is None else t_max
     X, w = _impulse(A, B, t_max, n)
-    peaks = (1.0 + 1e-3) * np.tensordot(w, np.abs(X), axes=(0, 0)).sum(axis=1)
-    return {"peaks": peaks.tolist(), "bound": float(np.sum(peaks**2))}
+    cont = np.tensordot(w, np.abs(X), axes=(0, 0))  # (nx, nu) continuous L1 norms
+    peaks = np.zeros(A.shape[0])
+    factors = {}
+    for j in range(B.shape[1]):
+        if j in held and np.any(B[:, j]):
+            hs = _held_sums(A, B[:, j], float(held[j]), t_max)
+            peaks += hs
+            # against the exact continuous L1 norm |b_k|/|A_kk| of a first-order component
+            factors[j] = [float(hs[k] * abs(A[k, k]) / abs(B[k, j]))
+                          if B[k, j] and np.count_nonzero(np.delete(A[k], k)) == 0 else None
+                          for k in range(A.shape[0])]
+        else:
+            peaks += (1.0 + 1e-3) * cont[:, j]
+    return {"peaks": peaks.tolist(), "bound": float(np.sum(peaks**2)), "held_factor": factors}
 
 
 def free_response(A, x0, t) -> np.ndarray:
@@ -333,7 +394,7 @@ def _rate_bounds(run, i: int, plant) -> tuple:
             np.abs(np.diff(d_eta, axis=0)).max(axis=0) / sc.dt)
 
 
-def axis_certificate(A, B, w_max, x, t) -> dict:
+def axis_certificate(A, B, w_max, x, t, held: dict | None = None) -> dict:
     """The L1 peak bound (primary) and the LMI ellipsoid (cross-check) of ``x' = A x + B w``,
     ``|w_j| <= w_max[j]``, against a logged trajectory ``x(t)`` (N, n) of that system.
 
@@ -365,7 +426,7 @@ def axis_certificate(A, B, w_max, x, t) -> dict:
         holds = bool(np.all(x2 <= env * (1 + 1e-9) + 1e-15))
     bound_run = float(np.max(env)) if env is not None else math.inf
     # the per-component L1 bound (primary): |x_k(t)| <= |(e^(At) x0)_k| + p_k
-    l1 = l1_peak_bound(A, B, wmax)
+    l1 = l1_peak_bound(A, B, wmax, held=held)
     free = np.abs(free_response(A, x[0], t - t[0]))
     env1 = np.sum((free + np.asarray(l1["peaks"])) ** 2, axis=1)
     l1_run = float(np.max(env1))
@@ -421,12 +482,18 @@ def lmi_check(run, i: int, ctrl, plant, E_xi=None, E_eta=None, W=None, only=None
             jj = j - 3
             A, B = axis_system(g.c2[jj], g.k2[jj], g.k4[jj], False)
             wmax = [float(E_eta[jj])]
-        axes[ax] = axis_certificate(A, B, wmax, a["x"], t)
+        # the wind is held over each step: its rate input (column 0) is an impulse train
+        axes[ax] = axis_certificate(A, B, wmax, a["x"], t, held={0: run.scenario.dt})
         axes[ax]["inputs"] = {"d_dot_max": wmax[0], **({"w_m_max": wmax[1]} if j < 3 else {})}
     tm = run.result.meta.get("thrust_model", getattr(run.scenario, "thrust_model", "commanded"))
     from .lyapunov import assumption4
 
     a4 = assumption4(run.scenario.wind)
+    wa = max((float(np.nanmax(np.abs(st["axes"][ax]["w_accel"]))) for ax in XI_AXES),
+             default=0.0)
+    prem = run_premises(run, i, plant, a4, {"holds": True, "value": wa, "threshold": None},
+                        accel_required=False)
+    pv = certificate_verdict(prem)
     label = ("after-the-fact, for inputs within the stated per-axis bounds (taken from this "
              "run)" + ("" if a4["holds"] else "; Assumption 4 fails (Dryden filters of "
                        "relative degree 1): sup|d_dot| is a property of the step dt, so this "
@@ -435,7 +502,8 @@ def lmi_check(run, i: int, ctrl, plant, E_xi=None, E_eta=None, W=None, only=None
     return {"holds": all(v["holds"] for v in axes.values()), "status": "finished",
             "primary": "l1_bound",
             "primary_note": "per-component L1 (impulse-response) peak bound, exact per "
-                            "component for peak-bounded inputs; the LMI ellipsoid ('bound') is "
+                            "component for peak-bounded inputs held over each step (the "
+                            "simulator's zero-order hold); the LMI ellipsoid ('bound') is "
                             "a cross-check (looser: an ellipsoid around a box-like set)",
             "model_applies": tm == "commanded",
             "model_note": "the error model takes the commanded thrust U as applied (Eq. 6 as "
@@ -445,5 +513,5 @@ def lmi_check(run, i: int, ctrl, plant, E_xi=None, E_eta=None, W=None, only=None
                                                     "is exact up to the held wind",
             "quantity": "|(e1, e2, d_tilde)|^2 per axis (the axis's part of Theorem 1's e)",
             "certified_for": label,
-            "certified": bool(a4["holds"] and tm == "commanded"),
+            "premises": prem, "certified": pv["certified"], "verdict": pv["text"],
             "axes": axes}

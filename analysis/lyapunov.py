@@ -74,9 +74,14 @@ from quadload.params import Gains, PlantParams, WindParams
 from quadload.simulate import SimResult
 from quadload.wind import generate, wind_force
 
+from .premises import certificate_verdict, run_premises
+from .theorem_sdp import METHOD as SDP_METHOD
+from .theorem_sdp import gamma_min, paper_v_threshold, sharp_constants
+
 __all__ = ["theorem_M", "conditions", "bound_constants", "K_series", "error_series",
            "disturbance_rate_bounds", "empirical_check", "theorem_summary", "print_summary",
            "true_regressor", "corrected_conditions", "corrected_constants", "assumption4",
+           "young_conditions", "young_constants",
            "relative_degrees", "THEOREM_ERRATA"]
 
 #: Corrections to Theorem 1 and its proof (printed on the report's errata page).
@@ -173,8 +178,10 @@ def bound_constants(gains: Gains, plant: PlantParams, K_min: float, K_max: float
             "M": M, "gamma": gam}
 
 
-def corrected_conditions(gains: Gains, m_min: float, ubar_form: str | None = None) -> list:
-    """Conditions of the corrected reading (module docstring), each with value, threshold, holds.
+def young_conditions(gains: Gains, m_min: float, ubar_form: str | None = None) -> list:
+    """Conditions of the corrected reading with the Young's-inequality weights of the module
+    docstring (sufficient, not sharp: :func:`corrected_conditions` has the sharp ones), each
+    with value, threshold, holds.
 
     ``m_min`` is the smallest total mass m_Q + m_L of the schedule [kg]. With ``ubar_form``
     (the controller's) a further condition: the mass law must use the regressor W + l a
@@ -198,6 +205,78 @@ def corrected_conditions(gains: Gains, m_min: float, ubar_form: str | None = Non
     return out
 
 
+def corrected_conditions(gains: Gains, m_min: float, ubar_form: str | None = None) -> list:
+    """The conditions of the corrected reading, sharp over the weighted Lyapunov functions of
+    :mod:`analysis.theorem_sdp`: every gain positive and ``gamma > gamma_min`` (the SDP's least
+    gamma at the lightest total mass). The one function ``theorem``, ``tune`` and the report
+    use.
+
+    Parameters
+    ----------
+    gains : Gains
+    m_min : float
+        Smallest total mass m_Q + m_L of the schedule [kg].
+    ubar_form : str or None
+        The controller's mass-law regressor; given, a condition that it is ``"proof"``
+        (W + l a), without which the e_xi2 m_tilde terms of V' do not cancel.
+
+    Returns
+    -------
+    list of dict
+        ``name, value, threshold, holds, margin`` each; the gamma condition also carries
+        ``method``, ``young_threshold`` (the fixed-weights figure) and ``paper_v_threshold``
+        (the exact threshold with the paper's V, every weight 1).
+    """
+    out = []
+    for name in ("c1", "c2", "k1", "k2", "k3", "k4"):
+        for i, v in enumerate(getattr(gains, name)):
+            out.append({"name": f"{name}[{i}] > 0", "value": v, "threshold": 0.0,
+                        "holds": bool(v > 0), "margin": v})
+    gam = gains.gamma2 / gains.gamma1
+    gm = gamma_min(gains, m_min)
+    k3min, k3max = min(gains.k3), max(gains.k3)
+    young = k3max / (2 * m_min * (1 - 1 / k3min)) if k3min > 1 else math.inf
+    out.append({"name": "gamma > gamma_min (SDP over the weights of V, sharp)", "value": gam,
+                "threshold": gm["gamma_min"], "holds": bool(gam > gm["gamma_min"]),
+                "margin": gam - gm["gamma_min"], "method": gm["method"],
+                "young_threshold": young,
+                "paper_v_threshold": paper_v_threshold(gains, m_min)})
+    if ubar_form is not None:
+        v = 1.0 if ubar_form == "proof" else 0.0
+        out.append({"name": "mass law regressor is W + l a (ubar_form = 'proof')", "value": v,
+                    "threshold": 1.0, "holds": v >= 1.0, "margin": v - 1.0})
+    return out
+
+
+def corrected_constants(gains: Gains, phi2_min: float, phi2_max: float, m_min: float,
+                        m_max: float, m_l_max: float, E_xi: float, E_eta: float) -> dict:
+    """a, b and the bound on e of the corrected reading with the best V of the weighted family
+    (:func:`analysis.theorem_sdp.sharp_constants`), beside the Young-weights figure
+    (:func:`young_constants`, key ``young``).
+
+    Parameters are those of :func:`young_constants`.
+
+    Returns
+    -------
+    dict
+        ``a, b, bound`` (e <= bound after a finite t'; inf when gamma <= gamma_min),
+        ``V_bound``, ``gamma_min``, ``method``, ``weight_ratio``, ``weights``, ``a_terms``,
+        ``a_limited_by``, ``K_max``, ``m_min``, ``m_max``, ``young``.
+    """
+    sh = sharp_constants(gains, phi2_min, phi2_max, m_min, m_max, m_l_max, E_xi, E_eta)
+    yg = young_constants(gains, phi2_min, phi2_max, m_min, m_max, m_l_max, E_xi, E_eta)
+    ok = math.isfinite(sh["bound"])
+    return {"a": sh["a"], "b": sh["b"], "bound": sh["bound"],
+            "V_bound": sh["bound"] / 2 if ok else math.inf,
+            "gamma_min": sh["gamma_min"], "gamma": sh["gamma"], "method": SDP_METHOD,
+            "bound_method": sh["method"],
+            "weight_ratio": sh["weight_ratio"], "weights": sh["weights"],
+            "a_terms": {"S-procedure LMI (a, weights scaled to min 1)": sh["a"]},
+            "a_limited_by": "the S-procedure LMI" if ok else "gamma <= gamma_min",
+            "rho": yg["rho"], "K_max": phi2_max / m_min, "m_min": m_min, "m_max": m_max,
+            "young": {k: yg[k] for k in ("a", "b", "bound", "rho", "a_limited_by")}}
+
+
 #: Largest |l (a_t - a_c)| [m/s^2] along a run for which the corrected reading still applies.
 ACCEL_MISMATCH_TOL = 1e-6
 
@@ -216,16 +295,18 @@ def accel_condition(res, i: int, plant: PlantParams, ctrl) -> dict:
 
     wa = np.abs(accel_mismatch(res, i, plant, ctrl))
     v = float(np.nanmax(wa)) if np.isfinite(wa).any() else math.inf
-    return {"name": "payload acceleration predicted exactly, max |l (a_t - a_c)| <= "
+    bad = np.nonzero(~(wa.max(axis=1) <= ACCEL_MISMATCH_TOL))[0] if wa.size else []
+    return {"t_fail": float(res.t[bad[0]]) if len(bad) else None,"name": "payload acceleration predicted exactly, max |l (a_t - a_c)| <= "
                     f"{ACCEL_MISMATCH_TOL:g} m/s^2 (the proof has no term for w_a)",
             "value": v, "threshold": ACCEL_MISMATCH_TOL, "holds": bool(v <= ACCEL_MISMATCH_TOL),
             "margin": ACCEL_MISMATCH_TOL - v}
 
 
-def corrected_constants(gains: Gains, phi2_min: float, phi2_max: float, m_min: float,
-                        m_max: float, m_l_max: float, E_xi: float, E_eta: float,
-                        n_rho: int = 4001) -> dict:
-    """a, b and 2b/a of the corrected reading (module docstring).
+def young_constants(gains: Gains, phi2_min: float, phi2_max: float, m_min: float,
+                    m_max: float, m_l_max: float, E_xi: float, E_eta: float,
+                    n_rho: int = 4001) -> dict:
+    """a, b and 2b/a of the corrected reading with the unit weights and Young's inequality of
+    the module docstring (a sufficient bound; :func:`corrected_constants` is the sharp one).
 
     Parameters
     ----------
@@ -247,8 +328,8 @@ def corrected_constants(gains: Gains, phi2_min: float, phi2_max: float, m_min: f
 
     Example
     -------
-    >>> c = corrected_constants(Gains(), 90.0, 110.0, 2.3, 3.3, 1.5, 0.0, 0.0)
-    >>> c["a"] < 0  # Table 3's gamma is below the corrected threshold
+    >>> c = young_constants(Gains(), 90.0, 110.0, 2.3, 3.3, 1.5, 0.0, 0.0)
+    >>> c["a"] < 0  # Table 3's gamma is below the Young-weights threshold
     True
     """
     gam = gains.gamma2 / gains.gamma1
@@ -428,9 +509,11 @@ def empirical_check(t, e, bound, status: str | None = None, t_end: float | None 
             "text": f"e <= {bound:.4g} from t' = {float(t[k]):.4g} s on"}
 
 
-def _verdict(assume4: dict, reading: dict, emp: dict, n_seeds: int = 1) -> str:
-    if not assume4["holds"]:
-        return "not applicable (Assumption 4 fails: " + assume4["why"].split(":")[0] + ")"
+def _verdict(premises: dict, reading: dict, emp: dict, n_seeds: int = 1) -> str:
+    """One rule: a failed premise of the run (:func:`analysis.premises.certificate_verdict`)
+    first, then a failed gain condition, a diverged run, the bound on the run."""
+    if not premises["certified"]:
+        return premises["text"]
     if not reading["satisfied"]:
         bad = [c["name"] for c in reading["conditions"] if not c["holds"]]
         return "not applicable (conditions fail: " + ", ".join(bad) + ")"
@@ -439,6 +522,10 @@ def _verdict(assume4: dict, reading: dict, emp: dict, n_seeds: int = 1) -> str:
     if emp["t_prime"] is None:
         return f"does not hold on this run ({n_seeds} seed)"
     return f"holds on this run ({n_seeds} seed)"
+
+
+def _gamma_cond(conds: list) -> dict:
+    return next(c for c in conds if c["name"].startswith("gamma"))
 
 
 def _scenario_of(scenario):
@@ -491,6 +578,13 @@ def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | Non
 
     status = STATUS[int(res.status[idx])]
     A4 = assumption4(sc.wind)
+    accel = accel_condition(res, idx, plant, ctrl)
+    prem = run_premises(run, idx, plant, A4, accel, accel_required=True)
+    pv = certificate_verdict(prem)
+    A4 = {**A4, "holds": prem[0]["holds"], "model_holds": A4["holds"],
+          "switch_jumps": prem[0]["switch_jumps"],
+          "why": A4["why"] if not A4["holds"] or prem[0]["holds"] else prem[0]["value"]
+          + " at t = " + f"{prem[0]['t_fail']:.4g} s: " + prem[0]["why"]}
     E = disturbance_rate_bounds(sc.wind, plant, sc.dt, tf, run.seeds[0], m_l_min=min(masses))
     es = error_series(res, idx, plant, gains)
     ok = np.isfinite(es["e"])
@@ -507,14 +601,14 @@ def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | Non
                "a_terms": consts["a_terms"], "a_limited_by": consts["a_limited_by"],
                "M": consts["M"], "M_at_m_l_kg": min(masses), "K": {"min": K_min, "max": K_max},
                "regressor": "logged U_bar + l a (the controller's ubar_form)"}
-    printed["verdict"] = _verdict(A4, printed, emp)
+    printed["premises"] = prem
+    printed["verdict"] = _verdict(pv, printed, emp)
     # corrected reading
     phi = true_regressor(res, idx, ctrl)
     p2 = np.sum(phi**2, axis=1)
     p2 = p2[np.isfinite(p2)]
     p2min, p2max = (float(p2.min()), float(p2.max())) if p2.size else (math.nan, math.nan)
     cc = corrected_conditions(gains, m_min, ctrl.ubar_form)
-    cc.append(accel_condition(res, idx, plant, ctrl))
     cons_c = corrected_constants(gains, p2min, p2max, m_min, m_max, max(masses), E["xi"],
                                  E["eta"])
     emp_c = empirical_check(es["t"][ok], es["e"][ok], cons_c["bound"], status,
@@ -522,11 +616,17 @@ def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | Non
     corrected = {"conditions": cc, "satisfied": all(c["holds"] for c in cc),
                  "a": cons_c["a"], "b": cons_c["b"], "bound": cons_c["bound"],
                  "a_terms": cons_c["a_terms"], "a_limited_by": cons_c["a_limited_by"],
+                 "gamma_min": cons_c["gamma_min"], "method": cons_c["method"],
+                 "bound_method": cons_c["bound_method"],
+                 "gamma_young": _gamma_cond(cc)["young_threshold"],
+                 "gamma_paper_v": _gamma_cond(cc)["paper_v_threshold"],
+                 "weight_ratio": cons_c["weight_ratio"], "weights": cons_c["weights"],
+                 "young": cons_c["young"], "premises": prem,
                  "rho": cons_c["rho"], "phi2": {"min": p2min, "max": p2max},
                  "K_max": cons_c["K_max"], "m_min_kg": m_min, "m_l_max_kg": max(masses),
                  "regressor": "W + l a (bracket of Eq. 18), recomputed from the logged series",
                  "empirical": emp_c}
-    corrected["verdict"] = _verdict(A4, corrected, emp_c)
+    corrected["verdict"] = _verdict(pv, corrected, emp_c)
     corrected["paper_gains_satisfy"] = all(
         c["holds"] for c in corrected_conditions(Gains(), m_min))
     corrected["controller_ubar_form"] = ctrl.ubar_form
@@ -535,6 +635,7 @@ def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | Non
                 "status": status, "t_end_s": float(res.t_end[idx]), "dt_s": sc.dt,
                 "n_seeds": 1},
         "assumptions": {"4": A4},
+        "premises": prem, "certified": pv["certified"], "premises_verdict": pv["text"],
         "printed": printed, "corrected": corrected,
         "verdict": {"printed": printed["verdict"], "corrected": corrected["verdict"]},
         "satisfied": printed["satisfied"],
@@ -593,7 +694,14 @@ def print_summary(out) -> None:
             if not c["holds"]:
                 print(f"      FAIL {c['name']}: value {c['value']:.4g}, threshold "
                       f"{c['threshold']:.4g}")
+        if key == "corrected":
+            print(f"      gamma_min = {_f(rd['gamma_min'])} (sharp, SDP over the weights of V); "
+                  f"paper's V {_f(rd['gamma_paper_v'])}; Young weights "
+                  f"{_f(rd['gamma_young'])}; gamma = {_f(out['gamma'])}")
         print(f"      verdict: {rd['verdict']}")
+    for p in out["premises"]:
+        print(f"  premise [{'ok' if p['holds'] else 'FAIL'}] {p['name']}"
+              + ("" if p["holds"] else f" (first at t = {_f(p['t_fail'])} s)"))
     print(f"  E_xi = {out['E']['xi']:.4g}, E_eta = {out['E']['eta']:.4g} at dt = "
           f"{out['E']['dt_s']:g} s ({out['E']['note']})")
     emp = out["empirical"]
@@ -638,7 +746,16 @@ def report_lines(out) -> list:
             if not c["holds"] or c["name"].startswith(("gamma", "k3[0]")):
                 L.append(f"    [{'ok' if c['holds'] else 'FAIL'}] {c['name']}: value "
                          f"{c['value']:.4g}, threshold {c['threshold']:.4g}")
+        if key == "corrected":
+            L.append(f"    gamma_min = {_f(rd['gamma_min'])}: the least gamma over the weights "
+                     f"of V (SDP, sharp for that family); with the paper's V (unit weights) "
+                     f"{_f(rd['gamma_paper_v'])}; with fixed Young weights "
+                     f"{_f(rd['gamma_young'])}")
         L.append(f"    verdict: {rd['verdict']}")
+    L.append("premises on this run (each certificate's verdict needs all):")
+    for p in out["premises"]:
+        L.append(f"    [{'ok' if p['holds'] else 'FAIL'}] {p['name']}: "
+                 + (f"first failed at t = {_f(p['t_fail'])} s" if not p["holds"] else "held"))
     L.append(f"Table 3's gains satisfy the corrected conditions: "
              f"{'yes' if out['corrected']['paper_gains_satisfy'] else 'no'}")
     emp = out["empirical"]
