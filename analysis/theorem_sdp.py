@@ -158,7 +158,8 @@ def required_gamma(gains: Gains, m_min: float, weights) -> float:
     out = 0.0
     for Q in q_matrices(gains, m_min, 0.0, weights):
         A, g = Q[:3, :3], Q[:3, 3]
-        if np.linalg.eigvalsh(A).max() >= 0:
+        ev = np.linalg.eigvalsh(A)
+        if ev.max() >= -1e-13 * max(1.0, abs(ev).max()):  # not (numerically) negative definite
             return math.inf
         out = max(out, float(g @ np.linalg.solve(-A, g)) / m_min)
     return out

@@ -54,7 +54,7 @@ from quadload.params import Gains, PlantParams
 from .lyapunov import bound_constants, conditions, theorem_M
 
 __all__ = ["Limits", "load_limits", "search_gains", "bound_of", "lmi_axis_bound",
-           "lmi_bound", "tune_summary", "print_summary", "InfeasibleLimits"]
+           "lmi_bound", "tune_summary", "print_summary", "InfeasibleLimits", "search_gains_corrected"]
 
 
 class InfeasibleLimits(ValueError):
@@ -386,6 +386,105 @@ def search_gains(lim: Limits, plant: PlantParams, K_min: float, K_max: float, E_
             if secondary else None}
 
 
+def _corrected_constraints(lim: Limits, rho: float, phi2_min: float, m_min: float):
+    """Rows and a-terms of the corrected (Young-weights) reading at a fixed rho, over
+    x = [gains(18), s, gamma] with s >= every k3_i (s stands for k3max): the a-terms
+    ``c1_i, c2_i, k1_i - 1/2, k2_i - 1/2, k3_i (1 - rho/2) - 1, k4_i - 1,
+    gamma1 phi2_min (gamma - s/(rho m_min))/2`` are affine in x."""
+    names = [f"{g}_{i}" for g in _GROUPS for i in range(3)] + ["s", "gamma"]
+    idx = {n: i for i, n in enumerate(names)}
+    n = len(names)
+    rows = []
+
+    def unit(name, c=1.0):
+        v = np.zeros(n)
+        v[idx[name]] = c
+        return v
+
+    for g in _GROUPS:
+        ub = getattr(lim, f"{g}_max")
+        for i in range(3):
+            rows.append((unit(f"{g}_{i}"), ub, f"{g}[{i}] <= {g}_max = {ub:g} (limit)"))
+            rows.append((-unit(f"{g}_{i}"), -lim.floor, f"{g}[{i}] >= {lim.floor:g} (floor)"))
+            rows.append((unit(f"k3_{i}") - unit("s"), 0.0, "s >= k3 (k3max)") if g == "k3"
+                        else None)
+    rows = [r for r in rows if r is not None]
+    rows.append((unit("gamma"), lim.gamma_max, f"gamma <= gamma_max = {lim.gamma_max:g} "
+                                               "(limit)"))
+    if lim.separation > 0:
+        for slow in ("c1", "k1"):
+            for i in range(2):
+                for fast in ("c2", "k2"):
+                    for j in range(2):
+                        rows.append((unit(f"{slow}_{i}", lim.separation) - unit(f"{fast}_{j}"),
+                                     0.0, f"{fast}[{j}] >= {lim.separation:g} {slow}[{i}] "
+                                          "(time-scale separation)"))
+    for k, e in enumerate(lim.extra):
+        if "<=" not in e:
+            raise ValueError(f"limits.extra[{k}]={e!r} must read 'lhs <= rhs'")
+        lhs, rhs = e.split("<=")
+        vl, cl = _parse_side(lhs, idx)
+        vr, cr = _parse_side(rhs, idx)
+        rows.append((vl - vr, cr - cl, f"{e} (user)"))
+    terms = []
+    for g, off, c in (("c1", 0.0, 1.0), ("c2", 0.0, 1.0), ("k1", -0.5, 1.0),
+                      ("k2", -0.5, 1.0), ("k3", -1.0, 1 - rho / 2), ("k4", -1.0, 1.0)):
+        for i in range(3):
+            terms.append((unit(f"{g}_{i}", c), off))
+    q = lim.gamma1 * phi2_min / 2
+    terms.append((unit("gamma", q) - unit("s", q / (rho * m_min)), 0.0))
+    return names, rows, terms
+
+
+def search_gains_corrected(lim: Limits, phi2_min: float, phi2_max: float, m_min: float,
+                           E_xi: float, E_eta: float, n_rho: int = 40) -> dict:
+    """Minimise the corrected reading's 2b/a with the Young weights (:func:`analysis.lyapunov.
+    young_constants`) over the gains under ``lim``: for each rho of a grid of (0, 2) the bound
+    is linear-fractional in (gains, gamma) (one Charnes-Cooper LP, HiGHS); the best rho wins.
+
+    Parameters
+    ----------
+    lim : Limits
+        ``m_l`` the heaviest payload (enters b).
+    phi2_min, phi2_max : float
+        Bounds of |W + l a|^2 [m^2/s^4] (from a reference run).
+    m_min : float
+        Lightest total mass [kg].
+    E_xi, E_eta : float
+        Bounds of |d_dot| [m/s^3], [rad/s^3].
+    n_rho : int
+        Points of the rho grid (0, 2), ends excluded.
+
+    Returns
+    -------
+    dict
+        ``gains``, ``bound`` (Young-weights 2b/a), ``rho``, ``solver``, ``status``,
+        ``by_rho`` (the optimum per rho), ``binding``.
+    """
+    beta0 = E_xi**2 / 2 + E_eta**2 / 2
+    beta1 = phi2_max / m_min * lim.m_l**2 / 2
+    scale = max(beta0, beta1, 1e-300)
+    best, by = None, []
+    for rho in np.linspace(0.0, 2.0, n_rho + 2)[1:-1]:
+        names, rows, terms = _corrected_constraints(lim, float(rho), phi2_min, m_min)
+        n = len(names)
+        prob, y, tau, _ = _solve_lp(beta0 / scale, beta1 / scale, rows, terms, n)
+        if prob.status not in ("optimal", "optimal_inaccurate") or not tau.value:
+            by.append({"rho": float(rho), "bound": math.inf})
+            continue
+        bound = 2 * prob.value * scale
+        by.append({"rho": float(rho), "bound": float(bound)})
+        if best is None or bound < best[0]:
+            best = (bound, float(rho), np.asarray(y.value) / float(tau.value), rows, names)
+    if best is None:
+        raise InfeasibleLimits("no gains satisfy the corrected reading (Young weights) within "
+                               "the limits at any rho")
+    bound, rho, x, rows, names = best
+    return {"gains": _gains_of(x, names, lim.gamma1), "bound": float(bound), "rho": rho,
+            "solver": f"HIGHS (Charnes-Cooper LP per rho, {n_rho} values of rho in (0, 2))",
+            "status": "optimal", "by_rho": by, "binding": _binding(rows, x)}
+
+
 def bound_of(gains: Gains, plant: PlantParams, K_min, K_max, E_xi, E_eta, m_l,
              m_l_M: float | None = None) -> float:
     """Printed 2b/a with m_L^2 at ``m_l`` and M at ``m_l_M`` (default ``m_l``)."""
@@ -502,7 +601,15 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
     """
     from quadload.scenarios import builtin_scenario, controller_summary, run_scenario
 
-    from .lyapunov import assumption4, corrected_conditions, error_series
+    from .lyapunov import (
+        accel_condition,
+        assumption4,
+        corrected_conditions,
+        corrected_constants,
+        error_series,
+        true_regressor,
+    )
+    from .premises import certificate_verdict, run_premises
 
     lim = lim or Limits()
     sc = builtin_scenario(3).with_overrides(seed=seed)
@@ -555,6 +662,32 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
     b_paper = bound_of(paper, plant, K_min, K_max, E_xi, E_eta, lim.m_l, lim.m_l_M)
     m_min = plant.m_q + min(masses)
     a4 = assumption4(sc.wind)
+    # the corrected reading: the same conditions as `theorem` (one function), the run's premises
+    ctrl_t = run_t.scenario.controllers["designed"]
+    cc_t = corrected_conditions(tuned, m_min, ctrl_t.ubar_form)
+    prem_t = run_premises(run_t, 0, plant, a4, accel_condition(run_t.result, 0, plant, ctrl_t))
+    phi = true_regressor(run_p.result, 0, run_p.scenario.controllers["designed"])
+    p2 = np.sum(phi**2, axis=1)
+    p2 = p2[np.isfinite(p2)]
+    p2min, p2max = float(p2.min()), float(p2.max())
+    m_max = plant.m_q + max(masses)
+    corr = search_gains_corrected(lim, p2min, p2max, m_min, E_xi, E_eta)
+
+    def corrected_bounds(g):
+        c = corrected_constants(g, p2min, p2max, m_min, m_max, lim.m_l, E_xi, E_eta)
+        return {"sharp": c["bound"], "young": c["young"]["bound"], "gamma_min": c["gamma_min"]}
+
+    corrected_search = {
+        "objective": "corrected reading's 2b/a with the Young weights (linear-fractional per "
+                     "rho: one LP per rho); phi = W + l a and E from the paper gains' run",
+        "gains": corr["gains"].to_dict(), "rho": corr["rho"], "bound_young": corr["bound"],
+        "solver": corr["solver"], "binding_constraints": corr["binding"],
+        "corrected_bounds": {"paper": corrected_bounds(paper),
+                             "printed_search": corrected_bounds(tuned),
+                             "corrected_search": corrected_bounds(corr["gains"])},
+        "phi2": {"min": p2min, "max": p2max},
+        "note": "'sharp' is the bound of the best weighted V (analysis.theorem_sdp); 'young' "
+                "the fixed-weights one the search minimises"}
     return {
         "gains": tuned.to_dict(),
         "primary_gains": found["primary_gains"].to_dict(),
@@ -563,8 +696,13 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
         "assumption_4": a4,
         "conditions_satisfied": all(c["holds"] for c in conditions(tuned, plant, lim.m_l_M)),
         "M": theorem_M(plant, lim.m_l_M), "M_at_m_l_kg": lim.m_l_M,
-        "corrected_conditions_satisfied": all(c["holds"] for c in
-                                              corrected_conditions(tuned, m_min)),
+        "corrected_conditions": cc_t,
+        "corrected_conditions_satisfied": all(c["holds"] for c in cc_t),
+        "corrected_premises": prem_t,
+        "corrected_verdict": (certificate_verdict(prem_t)["text"] if all(
+            c["holds"] for c in cc_t) else "not applicable (conditions fail: " + ", ".join(
+            c["name"] for c in cc_t if not c["holds"]) + ")"),
+        "corrected_search": corrected_search,
         "bound_paper": b_paper, "bound_tuned": found["bound"],
         "bound_tuned_substituted": found["bound_substituted"],
         "after_the_fact": {
@@ -622,6 +760,15 @@ def print_summary(out) -> None:
     print(f"  binding ({len(out['binding_constraints'])}): "
           + "; ".join(out["binding_constraints"]))
     print(f"  a limited by: {', '.join(out['binding_a_terms'])}")
+    cs = out["corrected_search"]
+    cb = cs["corrected_bounds"]
+    print(f"  corrected conditions (as `theorem`): "
+          f"{'satisfied' if out['corrected_conditions_satisfied'] else 'NOT satisfied'}; "
+          f"{out['corrected_verdict']}")
+    print(f"  corrected search (Young weights, rho = {cs['rho']:.3g}): 2b/a = "
+          f"{cs['bound_young']:.6g}; sharp bound: paper {cb['paper']['sharp']:.6g}, printed "
+          f"search {cb['printed_search']['sharp']:.6g}, corrected search "
+          f"{cb['corrected_search']['sharp']:.6g}")
 
 
 def report_lines(tu) -> list:
@@ -636,8 +783,15 @@ def report_lines(tu) -> list:
          "tuned gains: " + ", ".join(f"{k} = {[round(v, 3) for v in g[k]]}" for k in
                                      ("c1", "k1", "c2", "k2", "k3", "k4")),
          f"             gamma1 = {g['gamma1']:.4g}, gamma2 = {g['gamma2']:.4g}",
-         f"corrected conditions satisfied by the tuned gains: "
-         f"{tu['corrected_conditions_satisfied']}",
+         f"corrected conditions satisfied by the tuned gains (the same function as the "
+         f"theorem page): {tu['corrected_conditions_satisfied']}; {tu['corrected_verdict']}",
+         f"corrected search (Young weights, one LP per rho; best rho = "
+         f"{tu['corrected_search']['rho']:.3g}): 2b/a = "
+         f"{tu['corrected_search']['bound_young']:.4g}",
+         "sharp corrected bound (best weighted V) of the paper / printed-search / corrected-"
+         "search gains: " + " / ".join(
+             f"{tu['corrected_search']['corrected_bounds'][k]['sharp']:.4g}"
+             for k in ("paper", "printed_search", "corrected_search")),
          f"hover swing damping ratio: paper {hs['paper']:.3g}, tuned {hs['tuned']:.3g}, first "
          f"LP vertex {hs['primary_vertex']:.3g}",
          f"after the fact (tuned run's own K, E): 2b/a = {af['bound']:.4g}",

@@ -133,8 +133,10 @@ def test_assumption4_fails_for_dryden_by_relative_degree():
     assert smooth["holds"] is True and smooth["in_probability"] is True
 
 
-def test_corrected_conditions_and_constants_by_hand():
-    from analysis.lyapunov import corrected_conditions, corrected_constants
+def test_young_conditions_and_constants_by_hand():
+    # the fixed-weights (Young's inequality) figure, reported beside the sharp one
+    from analysis.lyapunov import young_conditions as corrected_conditions
+    from analysis.lyapunov import young_constants as corrected_constants
 
     # Table 3 with the lightest payload 0.5 kg: m_min = 2.3 kg; threshold on gamma
     # k3max / (2 m_min (1 - 1/k3min)) = 20 / (4.6 * 0.95) = 4.5767; gamma = 5/3 fails
@@ -165,8 +167,11 @@ def test_theorem_not_applicable_with_dryden_wind_both_readings():
         assert rd["verdict"].startswith("not applicable")
         assert "holds" not in rd["verdict"].split("(")[0]
     assert out["printed"]["satisfied"] is True
-    assert out["corrected"]["satisfied"] is False
-    assert out["corrected"]["paper_gains_satisfy"] is False
+    assert out["corrected"]["satisfied"] is False  # the printed U_bar in the mass law
+    # the sharp threshold (best weighted V) is 1/(8 k1_min m_min) = 0.054 < 5/3: Table 3's
+    # gains satisfy the gain conditions; the Young-weights figure 4.58 does not
+    assert out["corrected"]["paper_gains_satisfy"] is True
+    assert out["corrected"]["gamma_young"] > 5 / 3 > out["corrected"]["gamma_min"]
 
 
 def test_theorem_on_a_diverged_run_makes_no_bound_claim():
@@ -264,19 +269,22 @@ def test_corrected_reading_holds_where_its_conditions_do():
     base = sc.controllers["with_convergence"].replace(gains=Gains(gamma2=1.8))
     hover = sc.with_overrides(reference=hover_reference())
     for s0, form, ok, why in ((hover, "proof", True, ""), (hover, "printed", False, "mass law"),
-                              (sc, "proof", False, "payload acceleration")):
+                              (sc, "proof", True, "predicted payload acceleration")):
         s = s0.with_overrides(controllers={"with_convergence": base.replace(ubar_form=form)})
         out = theorem_summary(scenario=s, t_final=15.0)
         c = out["corrected"]
-        assert c["satisfied"] is ok
-        if ok:
+        assert c["satisfied"] is ok  # the gain conditions (and the mass-law regressor)
+        if not why:
             assert c["a"] > 0 and c["verdict"] == "holds on this run (1 seed)"
             assert c["empirical"]["max_e"] <= c["bound"]
-        else:
+            assert out["certified"] is True
+        elif not ok:
             assert c["verdict"].startswith("not applicable (conditions fail: " + why)
-            if why == "payload acceleration":
-                acc = next(x for x in c["conditions"] if x["name"].startswith(why))
-                assert 0.2 < acc["value"] < 0.4  # max |l (a_t - a_c)| on x, m/s^2
+        else:  # a run premise, not a gain condition: a_c != a_t from the start of the helix
+            assert c["verdict"].startswith("not applicable: " + why) and " failed at t = " in \
+                c["verdict"]
+            acc = next(x for x in c["premises"] if x["name"].startswith(why))
+            assert acc["holds"] is False and 0.2 < acc["value"] < 0.4  # m/s^2, on x
 
 
 def test_mean_wind_only_has_zero_rate_bound_and_the_bounds_hold():
@@ -313,8 +321,12 @@ def test_M_at_the_lightest_payload_everywhere_it_appears():
     assert out["m_l_used_in_b"] == 1.5
     c = out["corrected"]
     assert c["m_min_kg"] == pytest.approx(2.3)
-    thr = [x["threshold"] for x in c["conditions"] if x["name"].startswith("gamma")][0]
-    assert thr == pytest.approx(20.0 / (2 * 2.3 * (1 - 1 / 20.0)), rel=1e-12)  # 4.5767
+    gc = [x for x in c["conditions"] if x["name"].startswith("gamma")][0]
+    assert gc["young_threshold"] == pytest.approx(20.0 / (2 * 2.3 * (1 - 1 / 20.0)),
+                                                  rel=1e-12)  # 4.5767
+    # the sharp one at the lightest total mass: 1/(8 k1_min m_min), k1_min = 1 (Table 3);
+    # the SDP solver's accuracy (CLARABEL, ~1e-8 relative) sets the tolerance
+    assert gc["threshold"] == pytest.approx(1 / (8 * 2.3), rel=1e-6)
 
 
 def test_tuning_uses_M_at_the_lightest_payload():
