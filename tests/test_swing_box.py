@@ -1,0 +1,49 @@
+"""The swing-damping certificate over the continuum of the payload box (analysis/swing_box.py):
+checked against the full loop's own linearisation at points that are not grid points, and in
+both directions (a target above the true minimum must not be certified)."""
+
+import numpy as np
+import pytest
+
+from analysis.swing import SwingLimits
+from analysis.swing_box import box_certificate, identify_box_model, swing_damping_at
+from quadload.params import Gains, PlantParams
+
+KS = {"x": (-6.32, -2.0), "y": (-6.32, -2.0)}  # the stored design's gains
+SUB = ((0.2, 0.35), (1.5, 1.75))  # around the sampled minimum (lightest payload, interior l)
+
+
+@pytest.fixture(scope="module")
+def model():
+    return identify_box_model(KS, SwingLimits(), PlantParams(), Gains())
+
+
+def test_box_model_reproduces_the_linearisation(model):
+    # (B1) multi-affine in (m, 1/(m_Q + m), 1/l): the residual at the validation points is the
+    # linearisation's finite-difference noise (relative 1e-9), not a model error
+    assert model["r_fit_rel"] < 1e-7
+
+
+def test_certified_minimum_holds_between_the_certified_points(model):
+    out = box_certificate(KS, SwingLimits(), PlantParams(), Gains(), n0=1, max_depth=3,
+                          target=0.36, n_sample=3, box=SUB, model=model)
+    cert = out["certified_min_damping"]
+    assert cert is not None and cert >= 0.36 - 1e-12 and out["uncertified_cells"] == 0
+    assert cert <= out["sampled_min_damping"]
+    # points between certified cell centres (not grid points of either the cells or the
+    # samples), evaluated on the full loop's linearisation itself
+    pts = sorted(out["certified_points"], key=lambda p: (p["m_l"], p["l"]))
+    rng = np.random.default_rng(3)
+    for _ in range(6):
+        a, b = rng.choice(len(pts), 2, replace=False)
+        m = 0.5 * (pts[a]["m_l"] + pts[b]["m_l"])
+        l = 0.5 * (pts[a]["l"] + pts[b]["l"])
+        assert swing_damping_at(KS, PlantParams(), Gains(), m, l) >= cert
+
+
+def test_a_target_above_the_true_minimum_is_not_certified(model):
+    zmin = min(swing_damping_at(KS, PlantParams(), Gains(), m, l)
+               for m in np.linspace(*SUB[0], 4) for l in np.linspace(*SUB[1], 4))
+    out = box_certificate(KS, SwingLimits(), PlantParams(), Gains(), n0=1, max_depth=1,
+                          target=zmin + 0.01, n_sample=2, box=SUB, model=model)
+    assert out["certified_min_damping"] is None and out["uncertified_cells"] > 0
