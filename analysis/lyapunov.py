@@ -46,10 +46,17 @@ gamma1 |phi|^2_min (gamma - k3max/(rho m_min))/2}``,
 The mass term of a carries the factor ``gamma1 m`` (the printed ``K (gamma - 1)/2`` lacks it) and
 is worst at the lightest payload (m_min), b at the heaviest. Some rho in (0, 2) makes both the
 d_tilde and the m_tilde terms positive iff ``k3i > 1`` and
-``gamma > k3max / (2 m_min (1 - 1/k3min))``; rho is then chosen to maximise a. With Table 3
-(k3 = 20, m_min = 2.3 kg) the threshold is 4.6 > gamma = 1.67: **the paper's gains do not
-satisfy the corrected conditions**; nor does the mass law with the printed U_bar (the reading
-adds the condition ``ubar_form = "proof"``). ``V' <= -a e + b = -2 a V + b`` gives
+``gamma > k3max / (2 m_min (1 - 1/k3min))`` (4.58 with Table 3, k3 = 20, m_min = 2.3 kg).
+That threshold is only sufficient: it comes from the unit weights of V and Young's splits.
+The sharp one (:mod:`analysis.theorem_sdp`, :func:`corrected_conditions`) weights the blocks of
+V and asks the quadratic form of V' to be negative definite: ``gamma > gamma_min`` = the SDP's
+least gamma, ``1/(8 min k1 m_min)`` = 0.054 for Table 3 (2.20 with the paper's unit weights),
+with every gain positive. Table 3's gains satisfy it; the mass law with the printed U_bar does
+not (the reading adds the condition ``ubar_form = "proof"``). The reported a, b and bound are
+those of the best weighted V (:func:`corrected_constants`, an S-procedure LMI); the fixed-
+weights figures are kept beside them (:func:`young_constants`, key ``young``). With the unit
+weights ``V' <= -a e + b = -2 a V + b``; with weights ``e <= 2 (p_max/p_min) b/a`` after t'.
+For the unit weights: ``V' <= -a e + b = -2 a V + b`` gives
 ``V(t) <= b/(2a) + (V(0) - b/(2a)) e^(-2at)``: e tends to b/a and ``e(t) <= 2b/a`` after a finite
 t' (the paper's statement, kept). A payload that changes makes m_tilde jump: the bound applies
 between the jumps.
@@ -102,11 +109,13 @@ THEOREM_ERRATA = [
      "corrected": "gamma1 |W + l a|^2_min (gamma - k3max/(rho m_min))/2",
      "reason": "e weights m_tilde^2 by 1/(gamma1 (m_Q + m_L)); the k3 of the observer error "
                "enters Young's inequality (rho in (0, 2) free)"},
-    {"where": "Theorem 1, condition on k3",
-     "printed": "k3i > M = 1 + 1/(2 (m_Q + m_L))",
-     "corrected": "k3i > 1 and gamma > k3max/(2 m_min (1 - 1/k3min)); a-term "
-                  "k3i (1 - rho/2) - 1",
-     "reason": "Young's inequality on k3 m_tilde d_tilde' phi/m; m_min = m_Q + lightest payload "
+    {"where": "Theorem 1, condition on k3 and gamma",
+     "printed": "k3i > M = 1 + 1/(2 (m_Q + m_L)), gamma > 1",
+     "corrected": "every gain > 0 and gamma > gamma_min, the least gamma for which a V with "
+                  "weighted blocks (e1, e2, d_tilde per axis; m_tilde) has a negative definite "
+                  "derivative (an SDP; 1/(8 min k1 m_min) = 0.054 with Table 3); unit weights "
+                  "need 2.20, fixed Young weights k3max/(2 m_min (1 - 1/k3min)) = 4.58",
+     "reason": "the k3 m_tilde d_tilde' phi/m cross term of V'; m_min = m_Q + lightest payload "
                "is the worst case"},
     {"where": "Theorem 1, b",
      "printed": "K gamma m_L^2/2 + E_xi^2/2 + E_eta^2/2",

@@ -405,7 +405,7 @@ def full_state_lmi(systems, lim: SwingLimits):
 
 
 def synthesise(lim: SwingLimits | None = None, plant: PlantParams | None = None,
-               gains: Gains | None = None, axis: str = "x") -> dict:
+               gains: Gains | None = None, axis: str = "x", extra_points=()) -> dict:
     """Swing gains K_s = (k_angle, k_rate) of one axis meeting (S5)-(S6) over the polytope.
 
     The convex route for this fixed structure (the paper's position gains held, X block-diagonal
@@ -424,6 +424,9 @@ def synthesise(lim: SwingLimits | None = None, plant: PlantParams | None = None,
     gains : Gains
         The paper's gains, held fixed.
     axis : {"x", "y"}
+    extra_points : sequence of (m_l, l)
+        Points of the box added to the four vertices (where the box certificate of the full
+        loop failed, :func:`tune_swing`).
 
     Returns
     -------
@@ -447,7 +450,7 @@ def synthesise(lim: SwingLimits | None = None, plant: PlantParams | None = None,
     lim = lim or SwingLimits()
     plant = plant or PlantParams()
     gains = gains or Gains()
-    verts = vertices(lim)
+    verts = vertices(lim) + [tuple(p) for p in extra_points]
     systems = [reduced_model(m, l, plant, gains, axis)[:2] for m, l in verts]
     best, best_z, best_d = _grid_search(systems, lim)
     where = (f"over m_L in {list(lim.m_l_range)} kg, l in {list(lim.l_range)} m with "
@@ -599,8 +602,10 @@ def verify_full_loop(ks: dict, lim: SwingLimits, plant: PlantParams | None = Non
 
 
 def tune_swing(lim: SwingLimits | None = None, plant: PlantParams | None = None,
-               gains: Gains | None = None, verify: bool = True) -> dict:
-    """Everything ``quadload tune --objective swing --json`` reports.
+               gains: Gains | None = None, verify: bool = True, extra_points=()) -> dict:
+    """The swing design at the vertices (and ``extra_points``) with its verification;
+    :func:`analysis.swing_box.tune_swing_box` adds the certificate over the box (what
+    ``quadload tune --objective swing --json`` reports).
 
     Returns
     -------
@@ -615,7 +620,7 @@ def tune_swing(lim: SwingLimits | None = None, plant: PlantParams | None = None,
     lim = lim or SwingLimits()
     plant = plant or PlantParams()
     gains = gains or Gains()
-    syn = {ax: synthesise(lim, plant, gains, ax) for ax in AXES}
+    syn = {ax: synthesise(lim, plant, gains, ax, extra_points) for ax in AXES}
     ks = {ax: (syn[ax]["k_angle"], syn[ax]["k_rate"]) for ax in AXES}
     out = {"objective": "swing",
            "spec": {"zeta_min": lim.zeta_min, "decay_min_1_per_s": lim.decay_min,
@@ -685,6 +690,12 @@ def print_summary(out: dict) -> None:
         print(f"  axis {ax} ({g['angle']}): k_angle = {g['k_angle']:.4g} m/s^2/rad, "
               f"k_rate = {g['k_rate']:.4g} m/s^2/(rad/s)  [{s['lyapunov']} Lyapunov matrix]")
     if "vertices" in out:
+        if "box" in out:
+            b = out["box"]
+            print(f"  box (continuum): certified least swing damping "
+                  f"{b['certified_min_damping']:.4g}, sampled least {b['sampled_min_damping']:.4g}"
+                  f" at m_L = {b['argmin']['m_l']:.3g} kg, l = {b['argmin']['l']:.3g} m "
+                  f"({b['cells']} cells)")
         print(f"  full loop at the vertices (verified: {out['verified']}):")
         for v, p in zip(out["vertices"], out["paper"]):
             sw = v["swing_mode"]

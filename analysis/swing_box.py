@@ -43,7 +43,10 @@ import math
 import numpy as np
 from scipy import linalg
 
-__all__ = ["identify_box_model", "box_certificate", "swing_damping_at", "METHOD"]
+from .swing import InfeasibleSwingSpec, full_loop_hover, tune_swing
+
+__all__ = ["identify_box_model", "box_certificate", "swing_damping_at", "tune_swing_box",
+           "METHOD"]
 
 METHOD = ("structured small-gain bound per cell of the (m_L, 1/l) grid: the full loop's hover "
           "linearisation is multi-affine in (m_L, 1/(m_Q + m_L), 1/l) (identified from the "
@@ -58,8 +61,6 @@ def _basis(m, u, i):
 
 
 def _full(ks, plant, gains, m, l):
-    from .swing import full_loop_hover
-
     A, names = full_loop_hover(ks, plant.replace(m_l=float(m), l=float(l)), gains)
     return np.asarray(A, float), names
 
@@ -328,3 +329,54 @@ def box_certificate(ks: dict, lim, plant, gains, n0: int = 8, max_depth: int = 4
             "meets_spec": bool(cert is not None and cert >= lim.zeta_min),
             "zeta_min": lim.zeta_min, "target": target, "certified_points": pts,
             "box": {"m_l": [m0, m1], "l": [l0, l1]}}
+
+
+def tune_swing_box(lim=None, plant=None, gains=None, max_rounds: int = 3) -> dict:
+    """:func:`analysis.swing.tune_swing` with the full loop's hover swing damping certified
+    over the continuum of the payload box (:func:`box_certificate`, key ``box``): while the
+    certified minimum is below ``zeta_min`` the sampled minimiser is added to the synthesis
+    points and the gains are synthesised again, at most ``max_rounds`` rounds; then
+    :class:`~analysis.swing.InfeasibleSwingSpec` names the certified and sampled minima.
+
+    Parameters
+    ----------
+    lim : SwingLimits or None
+    plant : PlantParams or None
+    gains : Gains or None
+        The paper's gains (held).
+    max_rounds : int
+
+    Returns
+    -------
+    dict
+        :func:`~analysis.swing.tune_swing`'s record plus ``box``: ``certified_min_damping``,
+        ``sampled_min_damping``, ``argmin`` {m_l, l}, ``method``, ``target``, ``cells``,
+        ``synthesis_rounds``, ...
+    """
+    from quadload.params import Gains, PlantParams
+
+    from .swing import SwingLimits
+
+    lim = lim or SwingLimits()
+    plant = plant or PlantParams()
+    gains = gains or Gains()
+    extra = []
+    for _ in range(max_rounds):
+        out = tune_swing(lim, plant, gains, extra_points=extra)
+        ks = {ax: (g["k_angle"], g["k_rate"]) for ax, g in out["gains"].items()}
+        cert = box_certificate(ks, lim, plant, gains)
+        if cert["meets_spec"]:
+            break
+        extra.append((cert["argmin"]["m_l"], cert["argmin"]["l"]))
+    else:
+        raise InfeasibleSwingSpec(
+            f"swing spec not certified over the box: certified least damping "
+            f"{cert['certified_min_damping']} < zeta_min = {lim.zeta_min:g} after "
+            f"{max_rounds} rounds (sampled least {cert['sampled_min_damping']:.4g} at m_L = "
+            f"{cert['argmin']['m_l']:.3g} kg, l = {cert['argmin']['l']:.3g} m)")
+    out["box"] = {k: cert[k] for k in (
+        "certified_min_damping", "sampled_min_damping", "argmin", "method", "target",
+        "cells", "uncertified_cells", "fit_residual", "sample_grid", "meets_spec")}
+    out["box"]["synthesis_rounds"] = len(extra) + 1
+    out["box"]["synthesis_extra_points"] = [{"m_l": m, "l": l} for m, l in extra]
+    return out

@@ -1,7 +1,7 @@
 """The stored swing-damping design (package data) and the data of the report chapter "Beyond
 the paper" (:func:`report_data`).
 
-The design (:func:`analysis.swing.tune_swing`, ~30 s) and the hover decay check
+The design (:func:`analysis.swing_box.tune_swing_box`, ~60 s) and the hover decay check
 (:func:`analysis.swing.hover_decay`, ~15 s: a python-control linearisation of the 27-state
 loop) are too slow for the report's budget, so both are stored in
 ``quadload/scenario_data/swing_design.json``, written by ``quadload tune --objective swing --out
@@ -97,9 +97,10 @@ def design_data(tune: dict | None = None, decay: dict | None = None,
     dict
         ``{"generator", "tune", "decay", "certificate"}``, JSON-safe.
     """
-    from .swing import hover_decay, tune_swing
+    from .swing import hover_decay
+    from .swing_box import tune_swing_box
 
-    tune = tune_swing() if tune is None else tune
+    tune = tune_swing_box() if tune is None else tune
     decay = hover_decay() if decay is None else decay
     certificate = certificate_data() if certificate is None else certificate
     d = dict(decay)

@@ -357,14 +357,15 @@ def cmd_tune(args) -> int:
 
 def _tune_swing(args) -> int:
     """``tune --objective swing``: swing-feedback gains over the payload/cable polytope."""
-    from analysis.swing import gains_toml, load_swing_limits, print_summary, tune_swing
+    from analysis.swing import gains_toml, load_swing_limits, print_summary
+    from analysis.swing_box import tune_swing_box
     from quadload.io import atomic_path, check_output_file
 
     lim = load_swing_limits(args.limits)
     design = bool(args.out) and str(args.out).endswith(".json")
     if args.out:
         check_output_file(args.out, ".json" if design else ".toml", "out")
-    out = tune_swing(lim)  # an infeasible spec raises (one line naming it, exit 2)
+    out = tune_swing_box(lim)  # an infeasible or uncertified spec raises (one line, exit 2)
     if design:  # the stored design of the report chapter (analysis/swing_report.py)
         from analysis.swing_report import write_design
 

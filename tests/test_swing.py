@@ -207,8 +207,13 @@ def test_gains_toml_round_trips_as_a_gains_file(tmp_path, design):
 def test_stored_design_equals_a_fresh_synthesis(tune):
     # the report reads the design from package data (analysis/swing_report.py); a change of
     # the synthesis, the spec or the paper's gains without regenerating the file fails here.
-    # Tolerances: gains 1e-9 relative (a grid search: exact), poles and damping 1e-6 (numpy
-    # eigenvalues of the same linearisation).
+    # Tolerances: gains 1e-9 relative (a grid search: exact). Poles 1e-5: the loop has the
+    # command filter's critically damped double poles, which are defective, so a perturbation
+    # d of A moves them by ~sqrt(d ||A||); measured (analysis/swing_box.identify_box_model's
+    # fit): a spectral-norm change of 4e-11 moves the poles by up to 2.3e-6, and round-off
+    # differences between CPUs are of that order (they failed an atol of 1e-6 by 1.5e-7..1e-6).
+    # The swing mode is simple and well conditioned (the same change moves its damping by
+    # 4e-15): damping 1e-6.
     from analysis.swing_report import load_design
 
     stored = load_design()["tune"]
@@ -222,6 +227,6 @@ def test_stored_design_equals_a_fresh_synthesis(tune):
             assert (s["m_l"], s["l"]) == (f["m_l"], f["l"])
             ps = np.array(sorted(map(tuple, s["poles"])))
             pf = np.array(sorted(map(tuple, np.asarray(f["poles"]).tolist())))
-            assert np.allclose(ps, pf, atol=1e-6)
+            assert np.allclose(ps, pf, atol=1e-5)
             assert s["swing_mode"]["damping"] == pytest.approx(f["swing_mode"]["damping"],
                                                                abs=1e-6)

@@ -47,3 +47,18 @@ def test_a_target_above_the_true_minimum_is_not_certified(model):
     out = box_certificate(KS, SwingLimits(), PlantParams(), Gains(), n0=1, max_depth=1,
                           target=zmin + 0.01, n_sample=2, box=SUB, model=model)
     assert out["certified_min_damping"] is None and out["uncertified_cells"] > 0
+
+
+def test_stored_design_carries_the_box_certificate():
+    # the stored design (quadload tune --objective swing --out ...json) carries the box record;
+    # its sampled minimiser is re-evaluated on the linearisation (the swing mode is simple and
+    # well conditioned: 1e-6 covers round-off between CPUs, see tests/test_swing.py)
+    from analysis.swing_report import load_design
+
+    b = load_design()["tune"]["box"]
+    assert b["uncertified_cells"] == 0 and b["meets_spec"] is True
+    assert SwingLimits().zeta_min <= b["certified_min_damping"] <= b["sampled_min_damping"]
+    z = swing_damping_at(KS, PlantParams(), Gains(), b["argmin"]["m_l"], b["argmin"]["l"])
+    assert z == pytest.approx(b["sampled_min_damping"], abs=1e-6)
+    # the minimiser is inside the box (not a vertex): vertices cannot certify it
+    assert b["argmin"]["l"] not in SwingLimits().l_range

@@ -133,7 +133,10 @@ def _lmi_block(th):
                  "|(e1, e2, d_tilde)|^2 of each axis, "
                  "corrected error model, inputs taken from this run (after the fact): look at "
                  "the simulated peak against the bound; 'holds' asks it at every logged time. "
-                 f"{lm['certified_for']}.",
+                 "The wind is held over each step, so its rate input is an impulse train and "
+                 "its L1 term is the left Riemann sum of the impulse response (k dt/(1 - "
+                 f"e^(-k dt)) times the integral for d_tilde). {lm['certified_for']}. "
+                 f"Premises: {lm.get('verdict', '')}.",
                  units=["", "mixed", "mixed", "mixed", "mixed", "mixed", "per s", "m/s^2", ""],
                  align="lrrrrrrrl", size=7.5)
 
@@ -192,6 +195,24 @@ def _smoothed_comparison(sw) -> str:
     return txt + "."
 
 
+def _premises_table(th):
+    """The run's premises of every certificate on the page, each with its value and whether it
+    held (analysis/premises.py)."""
+    rows = []
+    for p in th["premises"]:
+        v = p["value"]
+        if isinstance(v, dict):
+            v = ", ".join(f"{k}: {x['saturated_steps']} steps" for k, x in v.items())
+        rows.append([p["name"], verdict_cell("holds" if p["holds"] else "does not hold"),
+                     fmt(p["t_fail"]) if p["t_fail"] is not None else "-",
+                     v if isinstance(v, str) else fmt(v)])
+    return table(["Premise", "Held", "First failed at", "Value"], rows,
+                 "The premises of Theorem 1 (both readings) on this run; a certificate is "
+                 f"'certified' only when all held. Here: {th['premises_verdict']}.",
+                 units=["", "", "s", ""], widths=["1fr", "auto", "auto", "1.2fr"],
+                 align="llrl", size=7.5)
+
+
 def chapter_theorem(r):
     """Theorem 1 in two readings: Assumption 4, conditions, constants, verdicts, the LMI and
     dt-free bounds beside simulation, and e(t)."""
@@ -237,12 +258,20 @@ def chapter_theorem(r):
         [m("b"), fmt(th["b"]), "mixed", "printed"],
         [m("2b/a"), fmt(th["bound"]), "mixed", "printed ultimate bound on e"],
         [m("b/a"), fmt(th["V_bound"]), "mixed", "printed ultimate bound on V"],
-        [m("rho"), fmt(co["rho"]), "-", "corrected: Young weight maximising a"],
+        [m("gamma_min"), fmt(co["gamma_min"]), "-", "corrected, sharp: least gamma over the "
+         "weights of V (SDP, analysis/theorem_sdp.py)"],
+        [m("gamma_paper_V"), fmt(co["gamma_paper_v"]), "-", "corrected, exact with the paper's "
+         "V (unit weights)"],
+        [m("gamma_Young"), fmt(co["gamma_young"]), "-", "corrected, fixed Young weights "
+         "(sufficient only)"],
+        [m("rho"), fmt(co["rho"]), "-", "Young weight maximising a of the fixed-weights figure"],
         [m("min|phi|^2"), fmt(co["phi2"]["min"]), "m^2/s^4", "corrected regressor W + l a"],
         [m("max|phi|^2"), fmt(co["phi2"]["max"]), "m^2/s^4", "corrected regressor W + l a"],
         [m("m_min"), fmt(co["m_min_kg"]), "kg", "corrected: lightest total mass"],
-        [m("a_c"), fmt(co["a"]), "1/s", f"corrected; limited by {co['a_limited_by']}"],
-        [m("2b_c/a_c"), fmt(co["bound"]), "mixed", "corrected ultimate bound on e"],
+        [m("a_c"), fmt(co["a"]), "1/s", "corrected, best weighted V (S-procedure LMI; weights "
+         "scaled to least 1)"],
+        [m("2b_c/a_c"), fmt(co["bound"]), "mixed", "corrected bound on e after t': "
+         "2 (p_max/p_min) b/a of the best weighted V"],
         [m("max e"), fmt(emp.get("max_e")), "mixed", f"simulated, whole run ({run['status']})"],
         [m("t'"), fmt(emp.get("t_prime")), "s", "e <= printed 2b/a from t' on"],
     ]
@@ -253,12 +282,18 @@ def chapter_theorem(r):
                   "has a bounded derivative (Assumption 4), the error e(t) of the closed loop "
                   "is ultimately bounded by 2b/a. It is checked in two readings: as printed, and "
                   "corrected (the observer-error equation carries k3, the mass law needs the "
-                  "regressor W + l a, the mass term of a the factor gamma1 (m_Q + m_L), M at "
-                  "the lightest payload, m_L^2 at the heaviest; derivation in "
-                  "analysis/lyapunov.py, equations in the Model and errata chapter). "
+                  "regressor W + l a, M at the lightest payload, m_L^2 at the heaviest; "
+                  "derivation in analysis/lyapunov.py, equations in the Model and errata "
+                  "chapter). The corrected gain threshold is sharp over Lyapunov functions "
+                  "that weight the blocks e1, e2, d_tilde (per axis) and m_tilde: the least "
+                  "gamma for which one of them has a negative definite derivative, found by an "
+                  "SDP and checked by a second method and a grid over the weights "
+                  "(tests/test_certificates.py); below it no V of that family gives a bound. "
+                  "The paper's V and fixed Young weights give larger, sufficient thresholds, "
+                  "listed beside it. "
                   f"Run: {run['source']}, {run['controller']} controller, seed {run['seed']} "
                   f"({run['n_seeds']} seed), {run['status']}."),
-        a4t, vt,
+        a4t, _premises_table(th), vt,
         paragraph(f"Empirical check against the printed 2b/a: {emp['text']}. Table 3's gains "
                   "satisfy the corrected conditions: "
                   f"{'yes' if co['paper_gains_satisfy'] else 'no'}; the controller's mass-law "
@@ -416,9 +451,18 @@ def chapter_tuning(r):
               "gains after the secondary objective.", align="lllll", size=8),
         paragraph(f"Secondary objective: {tu['secondary_objective']}. Tuned gains satisfy the "
                   f"printed conditions: {'yes' if tu['conditions_satisfied'] else 'no'}; the "
-                  "corrected ones: "
-                  f"{'yes' if tu['corrected_conditions_satisfied'] else 'no'}. a is limited "
-                  f"by: {', '.join(tu['binding_a_terms'])}."),
+                  "corrected ones (the same function as the Theorem 1 chapter, with the "
+                  "controller's mass-law regressor): "
+                  f"{'yes' if tu['corrected_conditions_satisfied'] else 'no'} "
+                  f"({tu['corrected_verdict']}). a is limited "
+                  f"by: {', '.join(tu['binding_a_terms'])}. A second search minimises the "
+                  "corrected reading's 2b/a with the fixed Young weights (one LP per rho, "
+                  f"best rho = {fmt(tu['corrected_search']['rho'], 3)}): 2b/a = "
+                  f"{fmt(tu['corrected_search']['bound_young'])}; the sharp corrected bound "
+                  "(best weighted V) of the paper's, the printed search's and the corrected "
+                  "search's gains: " + ", ".join(
+                      fmt(tu['corrected_search']['corrected_bounds'][k]['sharp'])
+                      for k in ("paper", "printed_search", "corrected_search")) + "."),
         heading(f"Binding constraints ({len(tu['binding_constraints'])})"),
         items(tu["binding_constraints"]) if tu["binding_constraints"] else
         paragraph("No constraint is binding."),
