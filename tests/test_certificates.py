@@ -171,3 +171,38 @@ def test_a_disturbance_jump_at_a_payload_switch_fails_assumption_4():
             assert lm["verdict"] == ("not applicable: Assumption 4 (|d_dot| <= E) failed at "
                                      "t = 0.5 s")
             assert lm["certified"] is False
+
+
+def test_corrected_gain_search_against_random_feasible_gains():
+    # one LP per rho: the optimum over the rho grid is never beaten by gains drawn inside the
+    # limits, each scored by the corrected (Young-weights) 2b/a written out here from the
+    # docstring formula, at the same rho grid
+    from analysis.tuning import Limits, search_gains_corrected
+
+    lim = Limits()
+    p2min, p2max, m_min, E_xi, E_eta = 90.0, 110.0, 2.3, 5.0, 3.0
+    out = search_gains_corrected(lim, p2min, p2max, m_min, E_xi, E_eta, n_rho=20)
+    rhos = np.linspace(0, 2, 22)[1:-1]
+
+    def bound(g, gam):
+        b = gam * p2max / m_min * lim.m_l**2 / 2 + E_xi**2 / 2 + E_eta**2 / 2
+        best = math.inf
+        for rho in rhos:
+            a = min(min(g["c1"]), min(g["c2"]), min(g["k1"]) - 0.5, min(g["k2"]) - 0.5,
+                    min(g["k3"]) * (1 - rho / 2) - 1, min(g["k4"]) - 1,
+                    lim.gamma1 * p2min * (gam - max(g["k3"]) / (rho * m_min)) / 2)
+            if a > 0:
+                best = min(best, 2 * b / a)
+        return best
+
+    g = out["gains"]
+    assert bound(g.to_dict(), g.gamma2 / g.gamma1) == pytest.approx(out["bound"], rel=1e-6)
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        x = {k: rng.uniform(lim.floor, getattr(lim, f"{k}_max"), 3) for k in
+             ("c1", "k1", "c2", "k2", "k3", "k4")}
+        if min(x["c2"][:2].min(), x["k2"][:2].min()) < lim.separation * max(
+                x["c1"][:2].max(), x["k1"][:2].max()):
+            continue  # outside the time-scale separation constraint
+        gam = rng.uniform(0.0, lim.gamma_max)
+        assert bound(x, gam) >= out["bound"] * (1 - 1e-7)
