@@ -41,12 +41,15 @@ is the weight of e) gives ``V' <= -a e + b`` with ``b = lambda_d E_xi^2 + lambda
 + lambda_m v_max^2``. With the weights in [sigma, kappa sigma], ``e >= 2V/p_max`` and
 ``e <= 2V/p_min`` give ``limsup e <= (p_max/p_min) b/a``, and ``e(t) <= 2 (p_max/p_min) b/a``
 after a finite t' (the paper's statement has p_max = p_min = 1). a = 1 fixes the scale; b is
-minimised for each kappa of a grid and the least bound kept.
+minimised for each kappa of a grid and the least bound kept. Each solution is substituted back
+and the LMI blocks' eigenvalues checked by numpy (largest <= 1e-7 of the block's norm: the
+solver's round-off), else that kappa gives no bound.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 
 import cvxpy as cp
 import numpy as np
@@ -171,7 +174,7 @@ def paper_v_threshold(gains: Gains, m_min: float) -> float:
     return required_gamma(gains, m_min, [[1.0, 1.0, 1.0]] * 3)
 
 
-def _att_block(q, c2, k2, k4, a, lam, with_input):
+def _att_block(q, c2, k2, k4, a, lam, with_input, build=cp.bmat):
     M = [[-q[0] * c2 + a, (q[0] - q[1]) / 2, 0],
          [(q[0] - q[1]) / 2, -q[1] * k2 + a, -q[1] / 2],
          [0, -q[1] / 2, -q[2] * k4 + a]]
@@ -179,10 +182,10 @@ def _att_block(q, c2, k2, k4, a, lam, with_input):
         M = [r + [0] for r in M]
         M[2][3] = q[2] / 2
         M.append([0, 0, q[2] / 2, -lam])
-    return cp.bmat(M)
+    return build(M)
 
 
-def _xi_block(p, p4, i, gains, gamma, m, s, a, lam_d, lam_m, use_d, use_m):
+def _xi_block(p, p4, i, gains, gamma, m, s, a, lam_d, lam_m, use_d, use_m, build=cp.bmat):
     c1, k1, k3 = gains.c1[i], gains.k1[i], gains.k3[i]
     Q = _q_axis(p[0], p[1], p[2], p4, p4 * gamma * m, c1, k1, k3)
     M = [list(r) for r in Q]
@@ -203,7 +206,7 @@ def _xi_block(p, p4, i, gains, gamma, m, s, a, lam_d, lam_m, use_d, use_m):
         M[3][n] = p4 * gamma * m / 2
         M.append([0] * n + [-lam_m])
         M[n][3] = p4 * gamma * m / 2
-    return cp.bmat(M)
+    return build(M)
 
 
 def _bound_problem(gains, gamma, verts, E_xi, E_eta, v_max):
@@ -230,8 +233,33 @@ def _bound_problem(gains, gamma, verts, E_xi, E_eta, v_max):
     return prob, kappa, p, q, p4, lam
 
 
-def _bound_result(p, q, p4, lam, E_xi, E_eta, v_max, kappa, status):
+#: Largest eigenvalue of an LMI block, relative to its norm, accepted as the solver's round-off
+LMI_TOL = 1e-7
+
+
+def _lmi_residual(gains, gamma, verts, p, q, p4, lam, use):
+    """Largest eigenvalue (relative to the block's norm) of the S-procedure LMI blocks with the
+    solver's values substituted (numpy): the certificate is re-checked, not taken on trust."""
+    num = lambda M: np.array(M, float)  # noqa: E731
+    worst = -math.inf
+    for i in range(3):
+        blocks = [_xi_block(p[i], p4, i, gains, gamma, m, s, 1.0, lam[0], lam[2], use[0], use[2],
+                            build=num) for m, s in verts]
+        blocks.append(_att_block(q[i], gains.c2[i], gains.k2[i], gains.k4[i], 1.0, lam[1],
+                                 use[1], build=num))
+        for X in blocks:
+            X = (X + X.T) / 2
+            worst = max(worst, float(np.linalg.eigvalsh(X).max()) / max(np.linalg.norm(X, 2),
+                                                                        1e-300))
+    return worst
+
+
+def _bound_result(p, q, p4, lam, E_xi, E_eta, v_max, kappa, status, check):
     if status not in ("optimal", "optimal_inaccurate"):
+        return None
+    res = check(np.asarray(p.value), np.asarray(q.value), float(p4.value),
+                np.asarray(lam.value))
+    if res > LMI_TOL:  # the substituted LMI is not negative semidefinite: no certificate
         return None
     w = np.concatenate([np.ravel(p.value), np.ravel(q.value), [float(p4.value)]])
     sigma = float(w.min())
@@ -245,7 +273,7 @@ def _bound_result(p, q, p4, lam, E_xi, E_eta, v_max, kappa, status):
             "weights": {"p": (np.asarray(p.value) / sigma).tolist(),
                         "q": (np.asarray(q.value) / sigma).tolist(),
                         "p4": float(p4.value) / sigma},
-            "lambda": (np.asarray(lam.value) / sigma).tolist()}
+            "lambda": (np.asarray(lam.value) / sigma).tolist(), "lmi_residual": res}
 
 
 def sharp_constants(gains: Gains, phi2_min: float, phi2_max: float, m_min: float, m_max: float,
@@ -287,14 +315,21 @@ def sharp_constants(gains: Gains, phi2_min: float, phi2_max: float, m_min: float
     v_max = m_l_max * math.sqrt(phi2_max) / m_min
     verts = [(m, 1.0 / p2) for m in (m_min, m_max) for p2 in (phi2_min, phi2_max)]
     prob, kpar, p, q, p4, lam = _bound_problem(gains, gam, verts, E_xi, E_eta, v_max)
+    use = (E_xi > 0, E_eta > 0, v_max > 0)
+
+    def check(pv, qv, p4v, lv):
+        return _lmi_residual(gains, gam, verts, pv, qv, p4v, lv, use)
+
     best = None
     for kap in kappas:
         kpar.value = kap
-        r = _bound_result(p, q, p4, lam, E_xi, E_eta, v_max, kap, _solve(prob))
+        with warnings.catch_warnings():  # an inaccurate solve is re-checked, not trusted
+            warnings.simplefilter("ignore")
+            r = _bound_result(p, q, p4, lam, E_xi, E_eta, v_max, kap, _solve(prob), check)
         if r is not None and (best is None or r["bound"] < best["bound"]):
             best = r
     if best is None:
         return none
     return {**base, "a": best["a"], "b": best["b"], "bound": best["bound"],
             "weight_ratio": best["ratio"], "kappa": best["kappa"], "weights": best["weights"],
-            "lambda": best["lambda"]}
+            "lambda": best["lambda"], "lmi_residual": best["lmi_residual"]}

@@ -260,9 +260,9 @@ def chapter_theorem(r):
         [m("b/a"), fmt(th["V_bound"]), "mixed", "printed ultimate bound on V"],
         [m("gamma_min"), fmt(co["gamma_min"]), "-", "corrected, sharp: least gamma over the "
          "weights of V (SDP, analysis/theorem_sdp.py)"],
-        [m("gamma_paper_V"), fmt(co["gamma_paper_v"]), "-", "corrected, exact with the paper's "
+        [m('gamma_"paper V"'), fmt(co["gamma_paper_v"]), "-", "corrected, exact with the paper's "
          "V (unit weights)"],
-        [m("gamma_Young"), fmt(co["gamma_young"]), "-", "corrected, fixed Young weights "
+        [m('gamma_"Young"'), fmt(co["gamma_young"]), "-", "corrected, fixed Young weights "
          "(sufficient only)"],
         [m("rho"), fmt(co["rho"]), "-", "Young weight maximising a of the fixed-weights figure"],
         [m("min|phi|^2"), fmt(co["phi2"]["min"]), "m^2/s^4", "corrected regressor W + l a"],
