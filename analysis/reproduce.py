@@ -289,7 +289,7 @@ def _precheck(rds, runs: int, t_final) -> None:
 
     for rd in rds:
         for n in (1, 2, 3):
-            sc = apply_reading(builtin_scenario(n), rd)
+            sc = reading_scenario(n, rd)
             if t_final is not None:
                 check_window(sc.window, float(t_final), field=f"scenario {n} window",
                              horizon="--t-final")

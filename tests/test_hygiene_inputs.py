@@ -538,6 +538,7 @@ WORK = [("quadload.scenarios", "simulate"), ("analysis.reproduce", "_one_reading
         ("analysis.spectra", "wind_summary"), ("analysis.spectra", "plot_wind"),
         ("analysis.loops", "loops_summary"), ("analysis.lyapunov", "theorem_summary"),
         ("analysis.tuning", "tune_summary"), ("analysis.swing", "tune_swing"),
+        ("analysis.swing_box", "tune_swing_box"),
         ("analysis.montecarlo", "run_chunk"), ("analysis.report", "stage_model")]
 
 
