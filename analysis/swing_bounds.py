@@ -210,9 +210,10 @@ def swing_check(run, i: int, ctrl, plant) -> dict:
     for j, ax in enumerate(("x", "y")):
         a = st["axes"][ax]
         wmax = [float(exi[j])] + [float(np.nanmax(np.abs(a[k]))) for k in INPUTS[1:]]
-        c = axis_certificate(a["A"], a["B"], wmax, a["x"], t)
+        held = {0: run.scenario.dt}  # the wind is held over each step: d_dot an impulse train
+        c = axis_certificate(a["A"], a["B"], wmax, a["x"], t, held=held)
         c["inputs"] = dict(zip((n + "_max" for n in INPUTS), wmax))
-        l1 = l1_peak_bound(a["A"], a["B"], wmax)
+        l1 = l1_peak_bound(a["A"], a["B"], wmax, held=held)
         free = np.abs(free_response(a["A"], a["x"][0], t - t[0]))
         for k, name, unit in ((0, "position_error", "m"), (3, "swing_error", "rad")):
             c[f"{name}_bound_{unit}"] = float(np.max(free[:, k]) + l1["peaks"][k])
