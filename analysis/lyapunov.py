@@ -305,7 +305,8 @@ def accel_condition(res, i: int, plant: PlantParams, ctrl) -> dict:
     wa = np.abs(accel_mismatch(res, i, plant, ctrl))
     v = float(np.nanmax(wa)) if np.isfinite(wa).any() else math.inf
     bad = np.nonzero(~(wa.max(axis=1) <= ACCEL_MISMATCH_TOL))[0] if wa.size else []
-    return {"t_fail": float(res.t[bad[0]]) if len(bad) else None,"name": "payload acceleration predicted exactly, max |l (a_t - a_c)| <= "
+    return {"t_fail": float(res.t[bad[0]]) if len(bad) else None,
+            "name": "payload acceleration predicted exactly, max |l (a_t - a_c)| <= "
                     f"{ACCEL_MISMATCH_TOL:g} m/s^2 (the proof has no term for w_a)",
             "value": v, "threshold": ACCEL_MISMATCH_TOL, "holds": bool(v <= ACCEL_MISMATCH_TOL),
             "margin": ACCEL_MISMATCH_TOL - v}
@@ -547,6 +548,37 @@ def _scenario_of(scenario):
     return load_scenario(scenario), f"config {scenario}"
 
 
+def _corrected_reading(res, idx, ctrl, gains, masses, plant, E, es, ok, status) -> dict:
+    """The corrected reading of :func:`theorem_summary` on run ``idx``: its conditions
+    (:func:`corrected_conditions`, the one function ``tune`` and the report use), the sharp
+    constants (:func:`corrected_constants`), the threshold figures and the empirical check."""
+    m_min, m_max = plant.m_q + min(masses), plant.m_q + max(masses)
+    phi = true_regressor(res, idx, ctrl)
+    p2 = np.sum(phi**2, axis=1)
+    p2 = p2[np.isfinite(p2)]
+    p2min, p2max = (float(p2.min()), float(p2.max())) if p2.size else (math.nan, math.nan)
+    cc = corrected_conditions(gains, m_min, ctrl.ubar_form)
+    cons_c = corrected_constants(gains, p2min, p2max, m_min, m_max, max(masses), E["xi"],
+                                 E["eta"])
+    emp_c = empirical_check(es["t"][ok], es["e"][ok], cons_c["bound"], status,
+                            float(res.t_end[idx]))
+    return {"conditions": cc, "satisfied": all(c["holds"] for c in cc),
+            "a": cons_c["a"], "b": cons_c["b"], "bound": cons_c["bound"],
+            "a_terms": cons_c["a_terms"], "a_limited_by": cons_c["a_limited_by"],
+            "gamma_min": cons_c["gamma_min"], "method": cons_c["method"],
+            "bound_method": cons_c["bound_method"],
+            "gamma_young": _gamma_cond(cc)["young_threshold"],
+            "gamma_paper_v": _gamma_cond(cc)["paper_v_threshold"],
+            "weight_ratio": cons_c["weight_ratio"], "weights": cons_c["weights"],
+            "young": cons_c["young"],
+            "rho": cons_c["rho"], "phi2": {"min": p2min, "max": p2max},
+            "K_max": cons_c["K_max"], "m_min_kg": m_min, "m_l_max_kg": max(masses),
+            "regressor": "W + l a (bracket of Eq. 18), recomputed from the logged series",
+            "empirical": emp_c,
+            "paper_gains_satisfy": all(c["holds"] for c in corrected_conditions(Gains(), m_min)),
+            "controller_ubar_form": ctrl.ubar_form}
+
+
 def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | None = None,
                     seed: int | None = None, run=None, lmi: bool = False,
                     controller: str | None = None) -> dict:
@@ -581,7 +613,6 @@ def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | Non
     idx = run.names.index(name) * len(run.seeds) if name in run.names else 0
     plant = sc.plant
     masses = sc.mass_schedule.masses
-    m_min, m_max = plant.m_q + min(masses), plant.m_q + max(masses)
     tf = res.meta["t_final"]
     from quadload.simulate import STATUS
 
@@ -612,33 +643,9 @@ def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | Non
                "regressor": "logged U_bar + l a (the controller's ubar_form)"}
     printed["premises"] = prem
     printed["verdict"] = _verdict(pv, printed, emp)
-    # corrected reading
-    phi = true_regressor(res, idx, ctrl)
-    p2 = np.sum(phi**2, axis=1)
-    p2 = p2[np.isfinite(p2)]
-    p2min, p2max = (float(p2.min()), float(p2.max())) if p2.size else (math.nan, math.nan)
-    cc = corrected_conditions(gains, m_min, ctrl.ubar_form)
-    cons_c = corrected_constants(gains, p2min, p2max, m_min, m_max, max(masses), E["xi"],
-                                 E["eta"])
-    emp_c = empirical_check(es["t"][ok], es["e"][ok], cons_c["bound"], status,
-                            float(res.t_end[idx]))
-    corrected = {"conditions": cc, "satisfied": all(c["holds"] for c in cc),
-                 "a": cons_c["a"], "b": cons_c["b"], "bound": cons_c["bound"],
-                 "a_terms": cons_c["a_terms"], "a_limited_by": cons_c["a_limited_by"],
-                 "gamma_min": cons_c["gamma_min"], "method": cons_c["method"],
-                 "bound_method": cons_c["bound_method"],
-                 "gamma_young": _gamma_cond(cc)["young_threshold"],
-                 "gamma_paper_v": _gamma_cond(cc)["paper_v_threshold"],
-                 "weight_ratio": cons_c["weight_ratio"], "weights": cons_c["weights"],
-                 "young": cons_c["young"], "premises": prem,
-                 "rho": cons_c["rho"], "phi2": {"min": p2min, "max": p2max},
-                 "K_max": cons_c["K_max"], "m_min_kg": m_min, "m_l_max_kg": max(masses),
-                 "regressor": "W + l a (bracket of Eq. 18), recomputed from the logged series",
-                 "empirical": emp_c}
-    corrected["verdict"] = _verdict(pv, corrected, emp_c)
-    corrected["paper_gains_satisfy"] = all(
-        c["holds"] for c in corrected_conditions(Gains(), m_min))
-    corrected["controller_ubar_form"] = ctrl.ubar_form
+    corrected = _corrected_reading(res, idx, ctrl, gains, masses, plant, E, es, ok, status)
+    corrected["premises"] = prem
+    corrected["verdict"] = _verdict(pv, corrected, corrected["empirical"])
     out = {
         "run": {"source": label, "controller": name, "seed": run.seeds[0], "t_final_s": tf,
                 "status": status, "t_end_s": float(res.t_end[idx]), "dt_s": sc.dt,

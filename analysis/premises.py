@@ -136,7 +136,8 @@ def run_premises(run, i: int, plant, a4: dict, accel: dict, accel_required: bool
     ac = accel
     out.append({"name": "predicted payload acceleration = true (a_c = a_t)",
                 "holds": bool(ac["holds"]) if accel_required else True,
-                "t_fail": ac.get("t_fail") if accel_required else None, "value": ac["value"], "threshold": ac["threshold"],
+                "t_fail": ac.get("t_fail") if accel_required else None, "value": ac["value"],
+                "threshold": ac["threshold"],
                 "why": ("the proof of Theorem 1 has no term for w_a = m_L l (a_t - a_c)/m"
                         if accel_required else "carried by the bound as the input w_a "
                         "(not required)")})

@@ -10,9 +10,12 @@ identification is validated on). So with ``u = 1/(m_Q + m_L)`` and ``i = 1/l``
 ``A(m, u, i) = A0 + m A_m + u A_u + i A_i + m i A_mi + u i A_ui``,               (B1)
 
 six matrices identified from the linearisation at six points (m in {lo, mid, hi}, i in
-{lo, hi}) and validated at six others; the largest validation residual ``r_fit`` (spectral
-norm), times 10, is carried as a perturbation everywhere (the certificate's premise: the
-linearisation is (B1) up to that residual).
+{lo, hi}) and validated at six others, all in the coordinates of one diagonal similarity
+(balancing at the box's middle point; eigenvalues unchanged, the fast states' large entries
+scaled down); the largest validation residual ``r_fit`` (spectral norm, those coordinates),
+times 10, is carried as a perturbation everywhere (the certificate's premise: the
+linearisation is (B1) up to that residual; it is the finite-difference noise of
+python-control's linearisation, ~1e-9 relative).
 
 The bound between grid points
 -----------------------------
@@ -24,7 +27,8 @@ of rank 2-5: ``d_j B_j = U_j D_j V_j^T`` (D_j diagonal, |D_j| <= 1), the dropped
 values and 10 r_fit an unstructured remainder r. z is no eigenvalue of any A(p) of the cell
 where the block-norm matrix ``N_jk = ||V_j^T R(z) U_k||`` (R(z) = (zI - A_c)^-1, the
 remainder a last block) has spectral radius below 1 (det(I - R U D V^T) = det(I - D V^T R U);
-small gain in the block max-norm weighted by N's Perron vector). Around each swing pole lambda_s of A_c a circle of radius rho on which
+small gain in the block max-norm weighted by N's Perron vector). Around each swing pole
+lambda_s of A_c a circle of radius rho on which
 this holds (sampled, made rigorous between the samples by the resolvent identity) holds no
 eigenvalue of any A(p) of the cell on it, so the number of eigenvalues inside it is constant
 over the (connected) cell: those of A_c inside it, the swing poles.

@@ -54,7 +54,8 @@ from quadload.params import Gains, PlantParams
 from .lyapunov import bound_constants, conditions, theorem_M
 
 __all__ = ["Limits", "load_limits", "search_gains", "bound_of", "lmi_axis_bound",
-           "lmi_bound", "tune_summary", "print_summary", "InfeasibleLimits", "search_gains_corrected"]
+           "lmi_bound", "tune_summary", "print_summary", "InfeasibleLimits",
+           "search_gains_corrected"]
 
 
 class InfeasibleLimits(ValueError):
@@ -591,6 +592,54 @@ def _lmi_total(lm, run, plant, gamma1, key="bound"):
     return float(sum(a[key] for a in lm["axes"].values()) + mt**2 / (gamma1 * m_min))
 
 
+def _corrected_tuning(lim, run_p, run_t, tuned, plant, masses, E_xi, E_eta, a4) -> dict:
+    """The corrected reading in ``tune``: the tuned gains' conditions by the function
+    ``theorem`` uses (:func:`analysis.lyapunov.corrected_conditions`, with the controller's
+    mass-law regressor), their run's premises, and the corrected gain search
+    (:func:`search_gains_corrected`) with the sharp bound of the paper's, the printed search's
+    and the corrected search's gains (phi and E from the paper gains' run)."""
+    from .lyapunov import (
+        accel_condition,
+        corrected_conditions,
+        corrected_constants,
+        true_regressor,
+    )
+    from .premises import certificate_verdict, run_premises
+
+    m_min, m_max = plant.m_q + min(masses), plant.m_q + max(masses)
+    ctrl_t = run_t.scenario.controllers["designed"]
+    cc_t = corrected_conditions(tuned, m_min, ctrl_t.ubar_form)
+    prem_t = run_premises(run_t, 0, plant, a4, accel_condition(run_t.result, 0, plant, ctrl_t))
+    phi = true_regressor(run_p.result, 0, run_p.scenario.controllers["designed"])
+    p2 = np.sum(phi**2, axis=1)
+    p2 = p2[np.isfinite(p2)]
+    p2min, p2max = float(p2.min()), float(p2.max())
+    corr = search_gains_corrected(lim, p2min, p2max, m_min, E_xi, E_eta)
+
+    def corrected_bounds(g):
+        c = corrected_constants(g, p2min, p2max, m_min, m_max, lim.m_l, E_xi, E_eta)
+        return {"sharp": c["bound"], "young": c["young"]["bound"], "gamma_min": c["gamma_min"]}
+
+    ok = all(c["holds"] for c in cc_t)
+    return {
+        "corrected_conditions": cc_t, "corrected_conditions_satisfied": ok,
+        "corrected_premises": prem_t,
+        "corrected_verdict": certificate_verdict(prem_t)["text"] if ok else
+        "not applicable (conditions fail: " + ", ".join(c["name"] for c in cc_t
+                                                         if not c["holds"]) + ")",
+        "corrected_search": {
+            "objective": "corrected reading's 2b/a with the Young weights (linear-fractional "
+                         "per rho: one LP per rho); phi = W + l a and E from the paper gains' run",
+            "gains": corr["gains"].to_dict(), "rho": corr["rho"], "bound_young": corr["bound"],
+            "solver": corr["solver"], "binding_constraints": corr["binding"],
+            "corrected_bounds": {"paper": corrected_bounds(Gains()),
+                                 "printed_search": corrected_bounds(tuned),
+                                 "corrected_search": corrected_bounds(corr["gains"])},
+            "phi2": {"min": p2min, "max": p2max},
+            "note": "'sharp' is the bound of the best weighted V (analysis.theorem_sdp); "
+                    "'young' the fixed-weights one the search minimises"}}
+
+
 def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: int = 1) -> dict:
     """Everything ``quadload tune --json`` reports: the searched gains, the bounds (paper's and
     LMI) for the paper's and the tuned gains, and Scenario 3 re-simulated with both.
@@ -601,15 +650,7 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
     """
     from quadload.scenarios import builtin_scenario, controller_summary, run_scenario
 
-    from .lyapunov import (
-        accel_condition,
-        assumption4,
-        corrected_conditions,
-        corrected_constants,
-        error_series,
-        true_regressor,
-    )
-    from .premises import certificate_verdict, run_premises
+    from .lyapunov import assumption4, error_series
 
     lim = lim or Limits()
     sc = builtin_scenario(3).with_overrides(seed=seed)
@@ -660,34 +701,8 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
     lmi_p = _lmi_total(inp_p["lmi"], run_p, plant, paper.gamma1)
     lmi_t = _lmi_total(inp_t["lmi"], run_t, plant, tuned.gamma1)
     b_paper = bound_of(paper, plant, K_min, K_max, E_xi, E_eta, lim.m_l, lim.m_l_M)
-    m_min = plant.m_q + min(masses)
     a4 = assumption4(sc.wind)
-    # the corrected reading: the same conditions as `theorem` (one function), the run's premises
-    ctrl_t = run_t.scenario.controllers["designed"]
-    cc_t = corrected_conditions(tuned, m_min, ctrl_t.ubar_form)
-    prem_t = run_premises(run_t, 0, plant, a4, accel_condition(run_t.result, 0, plant, ctrl_t))
-    phi = true_regressor(run_p.result, 0, run_p.scenario.controllers["designed"])
-    p2 = np.sum(phi**2, axis=1)
-    p2 = p2[np.isfinite(p2)]
-    p2min, p2max = float(p2.min()), float(p2.max())
-    m_max = plant.m_q + max(masses)
-    corr = search_gains_corrected(lim, p2min, p2max, m_min, E_xi, E_eta)
-
-    def corrected_bounds(g):
-        c = corrected_constants(g, p2min, p2max, m_min, m_max, lim.m_l, E_xi, E_eta)
-        return {"sharp": c["bound"], "young": c["young"]["bound"], "gamma_min": c["gamma_min"]}
-
-    corrected_search = {
-        "objective": "corrected reading's 2b/a with the Young weights (linear-fractional per "
-                     "rho: one LP per rho); phi = W + l a and E from the paper gains' run",
-        "gains": corr["gains"].to_dict(), "rho": corr["rho"], "bound_young": corr["bound"],
-        "solver": corr["solver"], "binding_constraints": corr["binding"],
-        "corrected_bounds": {"paper": corrected_bounds(paper),
-                             "printed_search": corrected_bounds(tuned),
-                             "corrected_search": corrected_bounds(corr["gains"])},
-        "phi2": {"min": p2min, "max": p2max},
-        "note": "'sharp' is the bound of the best weighted V (analysis.theorem_sdp); 'young' "
-                "the fixed-weights one the search minimises"}
+    corr = _corrected_tuning(lim, run_p, run_t, tuned, plant, masses, E_xi, E_eta, a4)
     return {
         "gains": tuned.to_dict(),
         "primary_gains": found["primary_gains"].to_dict(),
@@ -696,13 +711,7 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
         "assumption_4": a4,
         "conditions_satisfied": all(c["holds"] for c in conditions(tuned, plant, lim.m_l_M)),
         "M": theorem_M(plant, lim.m_l_M), "M_at_m_l_kg": lim.m_l_M,
-        "corrected_conditions": cc_t,
-        "corrected_conditions_satisfied": all(c["holds"] for c in cc_t),
-        "corrected_premises": prem_t,
-        "corrected_verdict": (certificate_verdict(prem_t)["text"] if all(
-            c["holds"] for c in cc_t) else "not applicable (conditions fail: " + ", ".join(
-            c["name"] for c in cc_t if not c["holds"]) + ")"),
-        "corrected_search": corrected_search,
+        **corr,
         "bound_paper": b_paper, "bound_tuned": found["bound"],
         "bound_tuned_substituted": found["bound_substituted"],
         "after_the_fact": {

@@ -35,7 +35,7 @@ def test_gamma_min_against_a_second_method_and_a_grid(g):
         gm_i = gamma_min(gi, m)["gamma_min"]
         # second method: the Schur-complement requirement minimised over the weights
         # (Nelder-Mead on log-weights from several starts)
-        nm = min(optimize.minimize(lambda lp: req_axis(gi, m, lp), rng.normal(size=3),
+        nm = min(optimize.minimize(req_axis, rng.normal(size=3), args=(gi, m),
                                    method="Nelder-Mead",
                                    options={"xatol": 1e-10, "fatol": 1e-14,
                                             "maxiter": 2000}).fun for _ in range(2))
@@ -43,14 +43,14 @@ def test_gamma_min_against_a_second_method_and_a_grid(g):
         # Nelder-Mead converges to ~1e-9 here
         assert nm == pytest.approx(gm_i, rel=1e-5)
         # a grid over the weights never beats it
-        vals = [req_axis(gi, m, np.array([a, b, c])) for a in grid for b in grid for c in grid]
+        vals = [req_axis(np.array([a, b, c]), gi, m) for a in grid for b in grid for c in grid]
         assert min(vals) >= gm_i * (1 - 1e-7)
         per_axis.append(gm_i)
     assert gm == pytest.approx(max(per_axis), rel=1e-6)  # the worst axis (of least k1)
     assert gm == pytest.approx(1 / (8 * min(g.k1) * m), rel=1e-5)  # the closed form found
 
 
-def req_axis(gi, m, lp):
+def req_axis(lp, gi, m):
     w = list(np.exp(np.clip(lp, -30, 30)))
     r = required_gamma(gi, m, [w] * 3)
     return r if math.isfinite(r) else 1e9
