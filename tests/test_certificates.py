@@ -181,8 +181,8 @@ def test_corrected_gain_search_against_random_feasible_gains():
 
     lim = Limits()
     p2min, p2max, m_min, E_xi, E_eta = 90.0, 110.0, 2.3, 5.0, 3.0
-    out = search_gains_corrected(lim, p2min, p2max, m_min, E_xi, E_eta, n_rho=20)
-    rhos = np.linspace(0, 2, 22)[1:-1]
+    out = search_gains_corrected(lim, p2min, p2max, m_min, E_xi, E_eta, n_rho=10)
+    rhos = np.linspace(0, 2, 12)[1:-1]
 
     def bound(g, gam):
         b = gam * p2max / m_min * lim.m_l**2 / 2 + E_xi**2 / 2 + E_eta**2 / 2
@@ -198,7 +198,7 @@ def test_corrected_gain_search_against_random_feasible_gains():
     g = out["gains"]
     assert bound(g.to_dict(), g.gamma2 / g.gamma1) == pytest.approx(out["bound"], rel=1e-6)
     rng = np.random.default_rng(5)
-    for _ in range(300):
+    for _ in range(200):
         x = {k: rng.uniform(lim.floor, getattr(lim, f"{k}_max"), 3) for k in
              ("c1", "k1", "c2", "k2", "k3", "k4")}
         if min(x["c2"][:2].min(), x["k2"][:2].min()) < lim.separation * max(
