@@ -802,6 +802,21 @@ def law_equations() -> list:
     ]
 
 
+def _box_paragraph(b: dict) -> str:
+    """The chapter's sentence on the certificate over the continuum of the box (the ``box``
+    record of :func:`analysis.swing_box.tune_swing_box`)."""
+    return ("Over the whole box, not only its vertices: the full loop's hover linearisation is "
+            "multi-affine in (m_L, 1/(m_Q + m_L), 1/l) (identified, residual carried), so over "
+            "each cell of an adaptive grid in (m_L, 1/l) a structured small-gain test on a "
+            "circle around each swing pole keeps the poles inside it; the least damping of the "
+            f"circles' extreme rays over {b['cells']} cells certifies the swing damping at least "
+            f"{b['certified_min_damping']:.3f} everywhere in the box. Sampled on a "
+            f"{b['sample_grid'][0]} x {b['sample_grid'][1]} grid the least is "
+            f"{b['sampled_min_damping']:.3f}, at m_L = {b['argmin']['m_l']:.3g} kg, l = "
+            f"{b['argmin']['l']:.3g} m: inside the box, so the vertices alone could not certify "
+            "it.")
+
+
 def chapter(tune: dict | None = None, scenarios: dict | None = None,
             montecarlo: dict | None = None, decay: dict | None = None,
             certificate: list | None = None) -> dict:
@@ -868,6 +883,9 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
         f"{min(v['body_thrust']['swing_mode']['damping'] for v in tune['vertices']):.3f} or more.",
     ]
     psec = [LAW, SYN, SYN, SYN]  # the section of each paragraph
+    if "box" in tune:  # the certificate over the continuum of the box (analysis/swing_box.py)
+        paras.append(_box_paragraph(tune["box"]))
+        psec.append(SYN)
 
     def para(text, section):
         paras.append(text)
