@@ -24,6 +24,8 @@ import functools
 import math
 import os
 
+from .plant import check_step
+
 __all__ = ["rk4_radius", "loop_modes", "rk4_step_limit", "check_dt", "check_window",
            "available_memory", "check_memory", "simulation_bytes", "check_scenario",
            "format_bytes"]
@@ -230,6 +232,7 @@ def check_scenario(sc, *, t_final: float | None = None, runs: int = 1,
             # refuses one that empties it (check_window with --t-final)
             check_window(sc.window, tf, field="scenario.window", horizon="scenario.t_final")
         check_dt(sc.dt, sc.controllers, sc.plant, sc.reference, field="scenario.dt")
+        check_step(sc.plant, sc.dt, field="scenario.dt")
         n_steps = int(round(tf / sc.dt))
         if sc.log_every > n_steps:
             raise ValueError(f"scenario.log_every={sc.log_every!r} is more than the run's "

@@ -33,6 +33,7 @@ __all__ = [
     "payload_accel",
     "swing_accel",
     "plant_accel",
+    "applied_thrust",
 ]
 
 Q_FIELDS = ("x", "y", "z", "alpha", "beta", "phi", "theta", "psi")
@@ -155,6 +156,23 @@ def attitude_accel(phid, thetad, psid, tx, ty, tz, ix, iy, iz):
     cy = psid * (ix * phid) - phid * (iz * psid)
     cz = phid * (iy * thetad) - thetad * (ix * phid)
     return (tx - cx) / ix, (ty - cy) / iy, (tz - cz) / iz
+
+
+@kernel
+def applied_thrust(ux, uy, uz, phi, theta, psi):
+    """Thrust the rotors produce: ``T R(phi, theta, psi) e3`` with ``T = |U|`` (paper Section 2.1).
+
+    The controller commands the inertial vector U; the vehicle can only point its thrust along
+    its body z axis, so the attitude error reaches the translational dynamics through here.
+    """
+    T = np.sqrt(ux * ux + uy * uy + uz * uz)
+    cph = np.cos(phi)
+    sph = np.sin(phi)
+    cth = np.cos(theta)
+    sth = np.sin(theta)
+    cps = np.cos(psi)
+    sps = np.sin(psi)
+    return (T * (cph * sth * cps + sph * sps), T * (cph * sth * sps - sph * cps), T * cph * cth)
 
 
 def _split(arr, n, name):

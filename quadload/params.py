@@ -11,13 +11,14 @@ Defaults come from the paper's Tables 1-3; the choices the paper leaves open are
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 
 import numpy as np
 
 from ._layout import Layout
 
-__all__ = ["PlantParams", "WindParams", "Gains", "ASSUMPTIONS", "check_positive"]
+__all__ = ["PlantParams", "RotorParams", "PLANT_LEVELS", "WindParams", "Gains", "ASSUMPTIONS",
+           "check_positive"]
 
 
 def _show(value) -> str:
@@ -93,6 +94,59 @@ class _Validated:
         return build(cls, data, source=source, path=path)
 
 
+#: Plant levels (:mod:`quadload.plant`): the paper's model, a rigid body, a rigid body on rotors.
+PLANT_LEVELS = ("paper", "rigid", "rotors")
+
+
+@dataclass(frozen=True)
+class RotorParams(_Validated):
+    """Four rotors in "+" configuration, read by the ``rotors`` plant level (``[plant.rotors]``).
+
+    Rotor i sits on the body axis at angle ``(i - 1) pi/2`` from body x (rotor 1 on +x, 2 on
+    +y, 3 on -x, 4 on -y), rotors 1 and 3 spin clockwise seen from above, 2 and 4
+    counter-clockwise. Defaults (a choice; the paper has no rotors): the arm length of the
+    1.78 kg, 0.225 m-arm quadrotor of the UPenn MEAM 620 ``flightsim`` parameters
+    (``drone_params.py``: k_thrust 4.45e-6, k_drag 2.225e-7, 1000 rad/s), with larger rotors
+    (k_thrust 1.1e-5, so four rotors at about 1350 rad/s lift 2.5 times the 3.3 kg of the
+    paper's vehicle with its 1.5 kg payload) and a drag-to-thrust ratio k_m/k_f of 0.016 m;
+    a 20 ms motor lag.
+
+    Parameters
+    ----------
+    arm_length : float
+        Distance from the centre of mass to each rotor axis [m]. Default 0.225 (the span A5).
+    k_thrust : float
+        Thrust coefficient k_f: rotor thrust ``k_f w^2`` [N s^2/rad^2]. Default 1.1e-5 (hover of
+        3.3 kg at about 865 rad/s per rotor).
+    k_drag : float
+        Drag-torque coefficient k_m: reaction torque ``k_m w^2`` [N m s^2/rad^2]. Default
+        1.76e-7 (k_m / k_f = 0.016 m).
+    tau_motor : float
+        First-order motor time constant of the rotor speed [s], > 0. Default 0.02. The
+        simulator refuses a step ``dt > 2.5 tau_motor`` (RK4's stability limit is 2.785).
+    thrust_max_per_rotor : float
+        Largest thrust of one rotor [N]; ``inf`` = no upper limit (thrust is never negative).
+        Default 20 (thrust-to-weight about 2.5 with a 1.5 kg payload).
+    """
+
+    arm_length: float = 0.225
+    k_thrust: float = 1.1e-5
+    k_drag: float = 1.76e-7
+    tau_motor: float = 0.02
+    thrust_max_per_rotor: float = 20.0
+
+    def __post_init__(self):
+        s = object.__setattr__
+        s(self, "arm_length", check_positive("arm_length", self.arm_length))
+        s(self, "k_thrust", check_positive("k_thrust", self.k_thrust))
+        s(self, "k_drag", check_positive("k_drag", self.k_drag))
+        s(self, "tau_motor", check_positive("tau_motor", self.tau_motor))
+        v = self.thrust_max_per_rotor
+        if not (isinstance(v, (int, float)) and not isinstance(v, bool) and v == math.inf):
+            v = check_positive("thrust_max_per_rotor", v)
+        s(self, "thrust_max_per_rotor", float(v))
+
+
 @dataclass(frozen=True)
 class PlantParams(_Validated):
     """Physical parameters of the quadrotor and payload (paper Table 1).
@@ -110,6 +164,13 @@ class PlantParams(_Validated):
         Gravitational acceleration [m/s^2]. Table 1: 9.81.
     inertia : tuple of 3 float
         Principal moments of inertia (I_x, I_y, I_z) [kg m^2]. Table 1: 0.03 each.
+    level : {"paper", "rigid", "rotors"}
+        Plant level (:mod:`quadload.plant`). ``"paper"`` (default): Eq. (5)-(6), the attitude
+        three Euler-angle double integrators. ``"rigid"``: the quadrotor a rigid body (thrust
+        ``|U|`` along body z, Euler's rotational equations in body rates). ``"rotors"``:
+        ``"rigid"`` driven by four rotors (``rotors``).
+    rotors : RotorParams
+        The rotors of the ``"rotors"`` level (``[plant.rotors]``); the other levels ignore it.
 
     Examples
     --------
@@ -122,8 +183,17 @@ class PlantParams(_Validated):
     l: float = 1.5
     g: float = 9.81
     inertia: tuple = (3e-2, 3e-2, 3e-2)
+    level: str = field(default="paper", metadata={"choices": PLANT_LEVELS})
+    rotors: RotorParams = RotorParams()
 
     def __post_init__(self):
+        if self.level not in PLANT_LEVELS:
+            raise ValueError(f"level={_show(self.level)} is not valid; valid values: "
+                             f"{list(PLANT_LEVELS)}")
+        if isinstance(self.rotors, dict):
+            object.__setattr__(self, "rotors", RotorParams(**self.rotors))
+        elif not isinstance(self.rotors, RotorParams):
+            raise ValueError(f"rotors={_show(self.rotors)} is not a RotorParams")
         object.__setattr__(self, "m_q", check_positive("m_q", self.m_q))
         object.__setattr__(self, "m_l", check_positive("m_l", self.m_l))
         object.__setattr__(self, "l", check_positive("l", self.l))

@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import time as _time
 import types
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
@@ -36,12 +37,14 @@ from .dynamics import (
     N_PLANT_STATES,
     PLANT_LAYOUT,
     STATE_LAYOUT,
+    applied_thrust,
     attitude_accel,
     pack_plant,
     plant_accel_sc,
 )
 from .io import atomic_path
 from .params import PlantParams, WindParams, check_positive
+from .plant import Level, check_step, level_of
 from .trajectory import REF_LAYOUT, REF_SIZE, Helix, MassSchedule, helix_reference
 from .wind import WindStream, discretise, drag_force, draw_noise, wind_step
 
@@ -56,12 +59,13 @@ WIND_FORCE_LAYOUT = Layout([("F_x", 1), ("F_y", 1), ("F_z", 1), ("F_alpha", 1), 
 GUST_LAYOUT = Layout([("V_x", 1), ("V_y", 1), ("V_z", 1), ("p", 1), ("q", 1), ("r", 1)])
 
 
-def log_layout(diagnostics, n_states: int) -> dict:
+def log_layout(diagnostics, n_states: int, n_level: int = 0) -> dict:
     """Logged channels (name -> slice of a log row) for a controller with these outputs.
 
     ``q``, ``qd``, then the law's outputs (``thrust``, ``torque``, its diagnostics), the payload
     mass ``m_l``, ``wind_force`` (8), ``gust`` (6: inertial V_x, V_y, V_z [m/s], p, q, r
-    [rad/s]), ``reference`` (``REF_LAYOUT``) and the controller state ``xc``.
+    [rad/s]), ``reference`` (``REF_LAYOUT``), the controller state ``xc`` and, on a plant level
+    with ``n_level`` states of its own (:mod:`quadload.plant`), ``level_states``.
     """
     fields = [("q", 8), ("qd", 8)] + list(output_layout(diagnostics).fields)
     fields += [("m_l", 1), ("wind_force", WIND_FORCE_LAYOUT.size), ("gust", GUST_LAYOUT.size),
@@ -72,6 +76,8 @@ def log_layout(diagnostics, n_states: int) -> dict:
     out = dict(lay.slices)
     if not n_states:
         out["xc"] = slice(lay.stop, lay.stop)
+    if n_level:
+        out["level_states"] = slice(lay.stop, lay.stop + n_level)
     return out
 
 
@@ -108,23 +114,6 @@ _U = output_layout({}).at
 _NPS = N_PLANT_STATES
 _NF = WIND_FORCE_LAYOUT.size
 _NG = GUST_LAYOUT.size
-
-
-@kernel
-def applied_thrust(ux, uy, uz, phi, theta, psi):
-    """Thrust the rotors produce: ``T R(phi, theta, psi) e3`` with ``T = |U|`` (paper Section 2.1).
-
-    The controller commands the inertial vector U; the vehicle can only point its thrust along
-    its body z axis, so the attitude error reaches the translational dynamics through here.
-    """
-    T = np.sqrt(ux * ux + uy * uy + uz * uz)
-    cph = np.cos(phi)
-    sph = np.sin(phi)
-    cth = np.cos(theta)
-    sth = np.sin(theta)
-    cps = np.cos(psi)
-    sps = np.sin(psi)
-    return (T * (cph * sth * cps + sph * sps), T * (cph * sth * sps - sph * cps), T * cph * cth)
 
 
 LAW = builtin_law  # the law the module-level (cached) kernels use; rebound for others
@@ -437,14 +426,25 @@ def _advance_run(b, S, WX, P, traj, plant_p, sched_t, sched_m, noise, Ad, Ld, C,
         wind_step(Ad, Ld, x, nb, k - k0, xn)
 
 
+def _rk4_synced(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, ref, aux, ref_tmp, aux_tmp, kk,
+                ksum, tmp):
+    """:func:`rk4_step` of a plant level, then the level's ``SYNC`` of the new state (its
+    output slots from its own states); compiled only rebound (:func:`_kernels_for`)."""
+    rk4_step(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, ref, aux, ref_tmp, aux_tmp, kk,
+             ksum, tmp)
+    SYNC(tmp)  # noqa: F821 (bound by _kernels_for)
+
+
 _REBOUND = {}
 _REBIND_COUNT = [0]
 
 
-def _rebind(fn, parallel=False, inline=False, nogil=False, **bindings):
+def _rebind(fn, parallel=False, inline=False, nogil=False, cache_as=None, **bindings):
     """``fn``'s source compiled with some of its globals rebound (a user controller's kernel
     for ``LAW``, and the kernels rebuilt on it): the built-in entry points are cached on disk,
-    these are compiled once per process."""
+    these are compiled once per process -- unless ``cache_as`` names the binding (a suffix
+    that stands for one fixed set of bindings, such as a plant level's kernels on the built-in
+    law): then that name is the function's and it is cached on disk too."""
     py = getattr(fn, "py_func", fn)
     g = dict(py.__globals__)
     g.update(bindings)
@@ -453,14 +453,15 @@ def _rebind(fn, parallel=False, inline=False, nogil=False, **bindings):
     # built-in kernel when that is loaded later in the process (seen: the built-in open loop
     # running a user's law)
     _REBIND_COUNT[0] += 1
-    name = f"{py.__name__}__user{_REBIND_COUNT[0]}"
+    name = (f"{py.__name__}__user{_REBIND_COUNT[0]}" if cache_as is None
+            else f"{py.__name__}__{cache_as}")
     code = py.__code__.replace(co_name=name, co_qualname=name)
     f = types.FunctionType(code, g, name)
     f.__qualname__ = name
     if not HAVE_NUMBA:
         return f
     return numba.njit(parallel=parallel, error_model="numpy", nogil=nogil,
-                      inline="always" if inline else "never")(f)
+                      cache=cache_as is not None, inline="always" if inline else "never")(f)
 
 
 def _batch_advance(run, serial=False):
@@ -500,9 +501,12 @@ def _batch_advance(run, serial=False):
 _ADVANCE = {False: _batch_advance(_advance_run), True: _batch_advance(_advance_run, True)}
 
 
-def _kernels_for(law, serial=False):
+def _kernels_for(law, serial=False, level: Level | None = None):
     """(advance, closed_loop_rhs) compiled for controller kernel ``law``; ``serial``: the runs
-    one after the other on this thread."""
+    one after the other on this thread; ``level``: a plant level of :mod:`quadload.plant`
+    (its own right-hand side), ``None`` for the paper's."""
+    if level is not None:
+        return _level_kernels(law, serial, level)
     if law is builtin_law:
         return _ADVANCE[bool(serial)], closed_loop_rhs
     key = (law, serial)
@@ -511,6 +515,21 @@ def _kernels_for(law, serial=False):
         rk4 = _rebind(rk4_step, _rhs=rhs)
         run = _rebind(_advance_run, nogil=True, rk4_step=rk4)
         _REBOUND[key] = (_batch_advance(run, serial), _rebind(closed_loop_rhs, _rhs=rhs))
+    return _REBOUND[key]
+
+
+def _level_kernels(law, serial, level: Level):
+    """:func:`_kernels_for` on plant level ``level`` (compiled once per process)."""
+    key = (law, serial, level.name)
+    if key not in _REBOUND:
+        # on the built-in law the bindings are fixed by the level's name: cached on disk
+        tag = f"{level.name}_builtin" if law is builtin_law else None
+        rhs = _rebind(level.rhs, cache_as=tag, LAW=law)
+        rk4 = _rebind(rk4_step, cache_as=tag, _rhs=rhs)
+        step = _rebind(_rk4_synced, cache_as=tag, rk4_step=rk4, SYNC=level.sync)
+        run = _rebind(_advance_run, nogil=True, cache_as=tag, rk4_step=step)
+        _REBOUND[key] = (_batch_advance(run, serial),
+                         _rebind(closed_loop_rhs, cache_as=tag, _rhs=rhs))
     return _REBOUND[key]
 
 
@@ -617,11 +636,11 @@ class SimResult:
             np.savetxt(tmp, data, delimiter=",", header=header, comments="", fmt="%.10g")
 
 
-def _union_layout(ctrls) -> dict:
+def _union_layout(ctrls, n_level: int = 0) -> dict:
     """One log layout for a batch of controllers: every channel any of them declares (a
     diagnostic declared by two controllers must have one width)."""
     if len(ctrls) == 1:
-        return log_layout(ctrls[0].diagnostics, ctrls[0].n_states)
+        return log_layout(ctrls[0].diagnostics, ctrls[0].n_states, n_level)
     diag = {}
     for c in ctrls:
         for name, w in c.diagnostics.items():
@@ -629,7 +648,7 @@ def _union_layout(ctrls) -> dict:
                 raise ControllerError(f"controllers in one batch declare diagnostic {name!r} "
                                       f"with widths {diag[name]} and {w}; the interface expects "
                                       "one width per name")
-    return log_layout(diag, max(c.n_states for c in ctrls))
+    return log_layout(diag, max(c.n_states for c in ctrls), n_level)
 
 
 def _as_list(x, n):
@@ -638,6 +657,24 @@ def _as_list(x, n):
             raise ValueError(f"a per-run list has {len(x)} entries; the batch has {n}")
         return list(x) * (n if len(x) == 1 else 1)
     return [x] * n
+
+
+_LEVEL_WARNED = set()
+
+
+def _check_level(plant: PlantParams, dt: float, engine: str) -> Level | None:
+    """The plant level of ``plant`` (``None``: the paper's), its step-size rule checked; the
+    lane engine runs the paper level only (another level falls back to the scalar path, said
+    once per level and process)."""
+    level = level_of(plant)
+    if level is None:
+        return None
+    check_step(plant, dt)
+    if engine == "lanes" and level.name not in _LEVEL_WARNED:
+        _LEVEL_WARNED.add(level.name)
+        warnings.warn(f"plant level {level.name!r} runs on the scalar path, not in lanes: the "
+                      "lane engine has the paper level only", RuntimeWarning, stacklevel=3)
+    return level
 
 
 def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams | None = None,
@@ -655,7 +692,9 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         a user's numba controller or a python-control system
         (:func:`quadload.controllers.as_controller` accepts a ``control.NonlinearIOSystem``).
     plant : PlantParams, optional
-        True plant (its ``m_l`` is the payload when ``mass_schedule`` is None).
+        True plant (its ``m_l`` is the payload when ``mass_schedule`` is None); its ``level``
+        selects the plant level (:mod:`quadload.plant`): ``"paper"`` (default), ``"rigid"``
+        or ``"rotors"`` (``thrust_model`` then does not apply: the thrust is along body z).
     wind : WindParams or None
         Dryden wind; ``None`` for no wind.
     reference : Helix, optional
@@ -690,7 +729,8 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         ``"scalar"`` (default; the stored numbers are this path's): one run per thread at a
         time. ``"lanes"``: blocks of ``lanes`` runs of one controller as structure of arrays
         (:mod:`quadload.lanes`), agreeing with the scalar path to about 1e-12; a controller
-        whose law cannot be mapped onto lanes runs on the scalar path (with one warning).
+        whose law cannot be mapped onto lanes runs on the scalar path (with one warning), and
+        so does a plant level other than ``"paper"`` (one warning per level).
     lanes : int
         Runs per lane block (``engine="lanes"``), >= 1.
 
@@ -759,7 +799,10 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
                                  f"{c.label!r} has {c.n_states} states")
             XC[b] = row.copy()
     traj = np.tile(reference.pack(), (B, 1))
-    plant_p = np.tile(pack_plant(plant, THRUST_MODELS[thrust_model]), (B, 1))
+    level = _check_level(plant, dt, engine)
+    n_level = 0 if level is None else level.states.size
+    plant_p = np.tile((pack_plant if level is None else level.pack)(
+        plant, THRUST_MODELS[thrust_model]), (B, 1))
     n_sched = max(len(s.times) for s in sched_list)
     sched_t = np.full((B, n_sched), np.inf)
     sched_m = np.zeros((B, n_sched))
@@ -796,9 +839,9 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         key = (id(c.kernel), c.n_states, tuple(c.outputs.fields))
         groups.setdefault(key, []).append(b)
     n_log = n_total // log_every + 1
-    layout = _union_layout([ctrl_list[idx[0]] for idx in groups.values()])
+    layout = _union_layout([ctrl_list[idx[0]] for idx in groups.values()], n_level)
     width = max(sl.stop for sl in layout.values())
-    n_max = N_PLANT_STATES + max(c.n_states for c in ctrl_list)
+    n_max = N_PLANT_STATES + max(c.n_states for c in ctrl_list) + n_level
     status = np.zeros(B, dtype=np.int64)
     t_end = np.full(B, np.nan)
     last_good = np.full((B, n_max), np.nan)
@@ -811,7 +854,7 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
     for idx in groups.values():
         c0 = ctrl_list[idx[0]]
         idx_a = np.asarray(idx)
-        n_run = N_PLANT_STATES + c0.n_states
+        n_run = N_PLANT_STATES + c0.n_states + n_level
         Pg = [np.asarray(ctrl_list[b].pack(plant), float) for b in idx]
         P = np.zeros((len(idx), max(p.size for p in Pg)))
         for j, p in enumerate(Pg):
@@ -819,8 +862,11 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         S = np.zeros((len(idx), n_run))
         for j, b in enumerate(idx):
             S[j, :N_PLANT_STATES] = np.concatenate([q0a[b], qd0a[b]])
-            S[j, N_PLANT_STATES:] = XC[b]
-        glay = log_layout(c0.diagnostics, c0.n_states)
+            S[j, N_PLANT_STATES:N_PLANT_STATES + c0.n_states] = XC[b]
+            if level is not None:
+                S[j, n_run - n_level:] = level.initial(plant, q0a[b], qd0a[b],
+                                                       sched_list[b].masses[0])
+        glay = log_layout(c0.diagnostics, c0.n_states, n_level)
         gw = max(sl.stop for sl in glay.values())
         gstatus = np.zeros(len(idx), dtype=np.int64)
         gt_end = np.full(len(idx), np.nan)
@@ -829,9 +875,9 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         sat = c0.outputs["saturated"].start if "saturated" in c0.outputs else -1
         # a batch runs over threads (a user's kernel is compiled on first use); python-control
         # systems always serially
-        advance = _kernels_for(c0.kernel, serial=getattr(c0, "serial", False))[0]
+        advance = _kernels_for(c0.kernel, serial=getattr(c0, "serial", False), level=level)[0]
         gWX = np.ascontiguousarray(WX[idx_a])
-        k0, glogs = (0, None) if engine == "scalar" else _lanes.simulate_group(
+        k0, glogs = (0, None) if engine == "scalar" or level is not None else _lanes.simulate_group(
             c0, int(lanes), S, gWX, P, traj[idx_a], plant_p[idx_a], sched_t[idx_a],
             sched_m[idx_a], None if streams is None else [streams[b] for b in idx],
             (Ad, Ld, C, ymean, math.cos(direction), math.sin(direction), lam[0], lam[1],
@@ -875,4 +921,4 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
                      [c.label for c in ctrl_list], layout=layout,
                      seeds=seed_list, wall_time_s=wall,
                      meta={"t_final": t_final, "n_steps": n_total, "log_every": log_every,
-                           "thrust_model": thrust_model})
+                           "thrust_model": thrust_model, "plant_level": plant.level})
