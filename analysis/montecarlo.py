@@ -270,7 +270,8 @@ def run_chunk(study: Study, indices) -> dict:
                        seeds=[setups[k].seed for k in ks],
                        mass_schedule=[setups[k].schedule for k in ks],
                        log_every=max(1, int(round(tf / sc.dt))), window=win,
-                       thrust_model=sc.thrust_model, engine=study.engine)
+                       thrust_model=sc.thrust_model, engine=study.engine,
+                       control=sc.control, sensors=sc.sensors)
         out["metrics"][ks] = res.metrics
         out["status"][ks] = res.status
         out["t_end"][ks] = res.t_end

@@ -25,6 +25,7 @@ import math
 import os
 
 from .plant import check_step
+from .plant.sampling import plan_sampling
 
 __all__ = ["rk4_radius", "loop_modes", "rk4_step_limit", "check_dt", "check_window",
            "available_memory", "check_memory", "simulation_bytes", "check_scenario",
@@ -233,6 +234,8 @@ def check_scenario(sc, *, t_final: float | None = None, runs: int = 1,
             check_window(sc.window, tf, field="scenario.window", horizon="scenario.t_final")
         check_dt(sc.dt, sc.controllers, sc.plant, sc.reference, field="scenario.dt")
         check_step(sc.plant, sc.dt, field="scenario.dt")
+        plan_sampling(getattr(sc, "control", None), getattr(sc, "sensors", None), sc.dt,
+                      int(round(tf / sc.dt)))
         n_steps = int(round(tf / sc.dt))
         if sc.log_every > n_steps:
             raise ValueError(f"scenario.log_every={sc.log_every!r} is more than the run's "

@@ -1,8 +1,10 @@
 """The paper's Scenarios 1-3 as data (TOML), their runs, and their summary metrics.
 
 A scenario file has a ``[scenario]`` table (number, name, description, controllers, t_final, dt,
-seed, window, log_every, thrust_model, assumptions) and optional ``[plant]``, ``[wind]``,
-``[mass_schedule]``, ``[reference]``, ``[gains]`` tables and ``[controller.NAME]`` tables of
+seed, window, log_every, thrust_model, assumptions) and optional ``[plant]`` (with
+``level`` and ``[plant.rotors]``, :mod:`quadload.plant`), ``[control]``, ``[sensors]``
+(:mod:`quadload.plant.sampling`), ``[wind]``, ``[mass_schedule]``, ``[reference]``,
+``[gains]`` tables and ``[controller.NAME]`` tables of
 per-controller overrides. Every field is checked before anything runs; an error names the field
 and the file. The built-in files are in ``quadload/scenario_data``.
 """
@@ -18,6 +20,7 @@ import numpy as np
 
 from .controllers import REGISTRY, ControllerError, make_controller, scenario_controller
 from .params import Gains, PlantParams, WindParams
+from .plant.sampling import ControlParams, SensorParams
 from .schema import show
 from .simulate import THRUST_MODELS, SimResult, simulate
 from .trajectory import Helix, MassSchedule
@@ -55,6 +58,8 @@ class Scenario:
     log_every: int = field(default=10, metadata={"ge": 1})
     thrust_model: str = field(default="commanded", metadata={"choices": tuple(THRUST_MODELS)})
     assumptions: tuple = ()
+    control: ControlParams = field(default=ControlParams(), metadata=_NOT_IN_TABLE)
+    sensors: SensorParams = field(default=SensorParams(), metadata=_NOT_IN_TABLE)
     source: str = field(default="", metadata=_NOT_IN_TABLE)
     raw: dict = field(default_factory=dict, compare=False, repr=False, metadata=_NOT_IN_TABLE)
 
@@ -99,6 +104,8 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
              else MassSchedule(times=(0.0,), masses=(plant.m_l,)))
     ref = table("reference", Helix)
     gains = table("gains", Gains)
+    control = table("control", ControlParams)
+    sensors = table("sensors", SensorParams)
     overrides = data.get("controller", {})
     for n in overrides:
         if n not in names:
@@ -123,7 +130,7 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
     settings.setdefault("name", "")
     settings.setdefault("description", "")
     scen = Scenario(controllers=ctrls, plant=plant, wind=wind, mass_schedule=sched, reference=ref,
-                    source=source, raw=data, **settings)
+                    control=control, sensors=sensors, source=source, raw=data, **settings)
     from .checks import check_scenario
 
     check_scenario(scen)
@@ -186,7 +193,8 @@ def run_scenario(sc: Scenario, *, seeds=None, runs: int = 1, t_final: float | No
     res = simulate(ctrls, plant=sc.plant, wind=sc.wind, reference=sc.reference, t_final=tf,
                    dt=sc.dt, seeds=seeds * len(names), mass_schedule=sc.mass_schedule,
                    log_every=sc.log_every, window=win, labels=[n for n in names for _ in seeds],
-                   progress=progress, thrust_model=thrust_model or sc.thrust_model)
+                   progress=progress, thrust_model=thrust_model or sc.thrust_model,
+                   control=sc.control, sensors=sc.sensors)
     return ScenarioRun(scenario=sc, result=res, names=names, seeds=seeds)
 
 

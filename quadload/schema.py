@@ -342,6 +342,8 @@ FILES = {
                                  "mass_schedule": "quadload.trajectory:MassSchedule",
                                  "reference": "quadload.trajectory:Helix",
                                  "gains": "quadload.params:Gains",
+                                 "control": "quadload.plant.sampling:ControlParams",
+                                 "sensors": "quadload.plant.sampling:SensorParams",
                                  "controller": ("map", None)},
                       "required": ("scenario",)},
     "gains file": {"tables": {"gains": "quadload.params:Gains"}, "bare": "gains"},

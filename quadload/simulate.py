@@ -45,6 +45,15 @@ from .dynamics import (
 from .io import atomic_path
 from .params import PlantParams, WindParams, check_positive
 from .plant import Level, check_step, level_of
+from .plant.sampling import (
+    ControlParams,
+    SensorParams,
+    held_law,
+    no_sync,
+    plan_sampling,
+    sample_step,
+    sampling_tail,
+)
 from .trajectory import REF_LAYOUT, REF_SIZE, Helix, MassSchedule, helix_reference
 from .wind import WindStream, discretise, drag_force, draw_noise, wind_step
 
@@ -533,6 +542,24 @@ def _level_kernels(law, serial, level: Level):
     return _REBOUND[key]
 
 
+def _sampled_kernels(law, serial, level: Level | None):
+    """:func:`_kernels_for` of a sampled run (:mod:`quadload.plant.sampling`): the level's
+    right-hand side on the held law, the RK4 step inside the sample step running ``law``."""
+    key = (law, serial, "sampled", None if level is None else level.name)
+    if key not in _REBOUND:
+        name = "paper" if level is None else level.name
+        tag = f"{name}_sampled_builtin" if law is builtin_law else None
+        held = _rebind(held_law, inline=True, cache_as=tag, REAL_LAW=law)
+        rhs = _rebind(_rhs if level is None else level.rhs, cache_as=tag, LAW=held)
+        rk4 = _rebind(rk4_step, cache_as=tag, _rhs=rhs)
+        step = _rebind(sample_step, cache_as=tag, rk4_step=rk4, REAL_LAW=law,
+                       SYNC=no_sync if level is None else level.sync, HELIX=helix_reference)
+        run = _rebind(_advance_run, nogil=True, cache_as=tag, rk4_step=step)
+        _REBOUND[key] = (_batch_advance(run, serial), _rebind(closed_loop_rhs, cache_as=tag,
+                                                              _rhs=rhs))
+    return _REBOUND[key]
+
+
 def rhs_for(controller: Controller):
     """``closed_loop_rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux)`` compiled for
     ``controller``'s kernel (the built-ins' is cached, a user's compiled on first use)."""
@@ -682,7 +709,8 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
              seeds=0, mass_schedule=None, q0=None, qd0=None, xc0=None, log_every: int = 10,
              window=(10.0, 40.0), angle_limit: float = math.pi / 2, chunk_steps: int = 4000,
              labels=None, progress=None, thrust_model: str = "commanded",
-             engine: str = "scalar", lanes: int = 8) -> SimResult:
+             engine: str = "scalar", lanes: int = 8, control: ControlParams | None = None,
+             sensors: SensorParams | None = None) -> SimResult:
     """Simulate a batch of closed-loop runs.
 
     Parameters
@@ -733,6 +761,11 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         so does a plant level other than ``"paper"`` (one warning per level).
     lanes : int
         Runs per lane block (``engine="lanes"``), >= 1.
+    control : ControlParams, optional
+        Sampled control (rate, delay; :mod:`quadload.plant.sampling`); default continuous.
+    sensors : SensorParams, optional
+        Sensor noise on what the controller reads (seeded by each run's seed); default none.
+        Sampled or noisy runs take the scalar path.
 
     Returns
     -------
@@ -800,6 +833,11 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
             XC[b] = row.copy()
     traj = np.tile(reference.pack(), (B, 1))
     level = _check_level(plant, dt, engine)
+    plan = plan_sampling(control, sensors, dt, n_total)
+    if plan is not None and engine == "lanes" and "sampled" not in _LEVEL_WARNED:
+        _LEVEL_WARNED.add("sampled")
+        warnings.warn("sampled control and sensor noise run on the scalar path, not in lanes",
+                      RuntimeWarning, stacklevel=2)
     n_level = 0 if level is None else level.states.size
     plant_p = np.tile((pack_plant if level is None else level.pack)(
         plant, THRUST_MODELS[thrust_model]), (B, 1))
@@ -859,6 +897,11 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         P = np.zeros((len(idx), max(p.size for p in Pg)))
         for j, p in enumerate(Pg):
             P[j, :p.size] = p
+        if plan is not None:  # the sampler's state after the law's parameters
+            tails = [sampling_tail(plan, sensors, c0.outputs.size, seed_list[b]) for b in idx]
+            tails = np.stack(tails)
+            tails[:, -4] = P.shape[1]
+            P = np.ascontiguousarray(np.concatenate([P, tails], axis=1))
         S = np.zeros((len(idx), n_run))
         for j, b in enumerate(idx):
             S[j, :N_PLANT_STATES] = np.concatenate([q0a[b], qd0a[b]])
@@ -875,9 +918,12 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         sat = c0.outputs["saturated"].start if "saturated" in c0.outputs else -1
         # a batch runs over threads (a user's kernel is compiled on first use); python-control
         # systems always serially
-        advance = _kernels_for(c0.kernel, serial=getattr(c0, "serial", False), level=level)[0]
+        serial = getattr(c0, "serial", False)
+        advance = (_kernels_for(c0.kernel, serial=serial, level=level) if plan is None else
+                   _sampled_kernels(c0.kernel, serial, level))[0]
         gWX = np.ascontiguousarray(WX[idx_a])
-        k0, glogs = (0, None) if engine == "scalar" or level is not None else _lanes.simulate_group(
+        scalar = engine == "scalar" or level is not None or plan is not None
+        k0, glogs = (0, None) if scalar else _lanes.simulate_group(
             c0, int(lanes), S, gWX, P, traj[idx_a], plant_p[idx_a], sched_t[idx_a],
             sched_m[idx_a], None if streams is None else [streams[b] for b in idx],
             (Ad, Ld, C, ymean, math.cos(direction), math.sin(direction), lam[0], lam[1],
@@ -921,4 +967,6 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
                      [c.label for c in ctrl_list], layout=layout,
                      seeds=seed_list, wall_time_s=wall,
                      meta={"t_final": t_final, "n_steps": n_total, "log_every": log_every,
-                           "thrust_model": thrust_model, "plant_level": plant.level})
+                           "thrust_model": thrust_model, "plant_level": plant.level,
+                           "control": (control or ControlParams()).to_dict(),
+                           "sensors": (sensors or SensorParams()).to_dict()})
