@@ -30,6 +30,10 @@ Sections:
   ``sincos``, ``asin``, ``atan2`` in compiled loops (with and without fastmath) against numpy's
   ufuncs and against a compiled loop calling numpy's function, on arrays of 8 (a lane block;
   repeated inside the compiled loop) and of 1e6 elements;
+* plant levels: a 40-s Scenario 3 run (designed, Dryden wind, payload schedule) on the
+  ``paper``, ``rigid`` and ``rotors`` levels, and on ``paper`` with 50-Hz sampled control,
+  5 ms delay and sensor noise (the designed law diverges on ``rotors`` at 50 Hz, so that
+  run would not last 40 s); best of 5, CPU time of one run (one thread), in one process;
 * lanes (issue 17): the lane engine (``simulate(engine="lanes")``) on Scenario 3 with wind:
   compile time, one block of 8 on one thread and a batch on both threads against the scalar
   path, the 1024-run study, runs per second, and the block right-hand side's GFLOP/s (its
@@ -684,6 +688,39 @@ def lanes_section(quick=False):
     return out
 
 
+def plant_levels(t_final=40.0, repeat=5) -> dict:
+    """Per-run CPU time [ms] of Scenario 3 (designed, wind) on each plant level, and on
+    ``rotors`` sampled at 50 Hz with delay and noise (best of ``repeat``, after a warm-up run
+    that compiles or loads the kernels)."""
+    from dataclasses import replace
+
+    from quadload.controllers import make_controller
+    from quadload.plant.sampling import ControlParams, SensorParams
+    from quadload.scenarios import builtin_scenario
+    from quadload.simulate import simulate
+
+    sc = builtin_scenario(3)
+    cases = {"paper": (sc.plant, None, None),
+             "rigid": (replace(sc.plant, level="rigid"), None, None),
+             "rotors": (replace(sc.plant, level="rotors"), None, None),
+             "paper_50hz_delay_noise": (sc.plant, ControlParams(rate_hz=50.0, delay_s=0.005),
+                                        SensorParams(position_std=0.01, attitude_std=0.002))}
+    out = {}
+    for name, (plant, control, sensors) in cases.items():
+        def one():
+            t0 = time.process_time()
+            r = simulate(make_controller("designed"), plant=plant, wind=sc.wind,
+                         reference=sc.reference, t_final=t_final, seeds=1,
+                         mass_schedule=sc.mass_schedule, control=control, sensors=sensors)
+            return time.process_time() - t0, float(r.t_end[0])
+
+        one()
+        best, t_end = min(one() for _ in range(repeat))
+        out[f"{name}_ms_per_run"] = best * 1e3
+        out[f"{name}_t_end_s"] = t_end  # 40.0 unless the run diverged
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter horizons and smaller batches")
@@ -691,7 +728,7 @@ def main(argv=None):
     ap.add_argument("--sizes", type=int, nargs="+", default=None)
     ap.add_argument("--sections", nargs="+",
                     default=["open_loop", "closed_loop", "scalar", "user", "batch",
-                             "cold_start", "report", "vecmath", "lanes"])
+                             "cold_start", "report", "vecmath", "lanes", "levels"])
     ap.add_argument("--baseline", default=None,
                     help="source folder of an older version to time beside this one (scalar, "
                          "cold_start)")
@@ -728,6 +765,9 @@ def main(argv=None):
     if "lanes" in a.sections:
         res["lanes"] = lanes_section(quick=a.quick)
         print(json.dumps({"lanes": res["lanes"]}, indent=1), flush=True)
+    if "levels" in a.sections:
+        res["levels"] = plant_levels(t_final=tf)
+        print(json.dumps({"levels": res["levels"]}, indent=1), flush=True)
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(res, fh, indent=1)
