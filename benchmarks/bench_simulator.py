@@ -707,7 +707,7 @@ def plant_levels(t_final=40.0, repeat=5) -> dict:
                                         SensorParams(position_std=0.01, attitude_std=0.002))}
     out = {}
     for name, (plant, control, sensors) in cases.items():
-        def one():
+        def one(plant=plant, control=control, sensors=sensors):
             t0 = time.process_time()
             r = simulate(make_controller("designed"), plant=plant, wind=sc.wind,
                          reference=sc.reference, t_final=t_final, seeds=1,

@@ -704,6 +704,22 @@ def _check_level(plant: PlantParams, dt: float, engine: str) -> Level | None:
     return level
 
 
+def _check_sampled_engine(plan, engine: str) -> None:
+    """Sampled or noisy runs take the scalar path: said once per process under lanes."""
+    if plan is not None and engine == "lanes" and "sampled" not in _LEVEL_WARNED:
+        _LEVEL_WARNED.add("sampled")
+        warnings.warn("sampled control and sensor noise run on the scalar path, not in lanes",
+                      RuntimeWarning, stacklevel=3)
+
+
+def _with_sampling_tail(P, plan, sensors, n_aux: int, seeds) -> np.ndarray:
+    """The group's packed rows ``P`` with each run's sampler tail
+    (:func:`quadload.plant.sampling.sampling_tail`) appended, its start recorded."""
+    tails = np.stack([sampling_tail(plan, sensors, n_aux, sd) for sd in seeds])
+    tails[:, -4] = P.shape[1]
+    return np.ascontiguousarray(np.concatenate([P, tails], axis=1))
+
+
 def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams | None = None,
              reference: Helix | None = None, t_final: float = 40.0, dt: float = 1e-3,
              seeds=0, mass_schedule=None, q0=None, qd0=None, xc0=None, log_every: int = 10,
@@ -832,12 +848,8 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
                                  f"{c.label!r} has {c.n_states} states")
             XC[b] = row.copy()
     traj = np.tile(reference.pack(), (B, 1))
-    level = _check_level(plant, dt, engine)
-    plan = plan_sampling(control, sensors, dt, n_total)
-    if plan is not None and engine == "lanes" and "sampled" not in _LEVEL_WARNED:
-        _LEVEL_WARNED.add("sampled")
-        warnings.warn("sampled control and sensor noise run on the scalar path, not in lanes",
-                      RuntimeWarning, stacklevel=2)
+    level, plan = _check_level(plant, dt, engine), plan_sampling(control, sensors, dt, n_total)
+    _check_sampled_engine(plan, engine)
     n_level = 0 if level is None else level.states.size
     plant_p = np.tile((pack_plant if level is None else level.pack)(
         plant, THRUST_MODELS[thrust_model]), (B, 1))
@@ -898,10 +910,8 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         for j, p in enumerate(Pg):
             P[j, :p.size] = p
         if plan is not None:  # the sampler's state after the law's parameters
-            tails = [sampling_tail(plan, sensors, c0.outputs.size, seed_list[b]) for b in idx]
-            tails = np.stack(tails)
-            tails[:, -4] = P.shape[1]
-            P = np.ascontiguousarray(np.concatenate([P, tails], axis=1))
+            P = _with_sampling_tail(P, plan, sensors, c0.outputs.size,
+                                    [seed_list[b] for b in idx])
         S = np.zeros((len(idx), n_run))
         for j, b in enumerate(idx):
             S[j, :N_PLANT_STATES] = np.concatenate([q0a[b], qd0a[b]])

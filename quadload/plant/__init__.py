@@ -49,8 +49,8 @@ from .rotors import (
     rotors_sync,
 )
 
-__all__ = ["Level", "LEVELS", "PLANT_LEVELS", "level_of", "check_step", "euler_rates", "body_rates", "mix",
-           "rotor_wrench", "ROTOR_PLANT_LAYOUT"]
+__all__ = ["Level", "LEVELS", "PLANT_LEVELS", "level_of", "check_step", "euler_rates",
+           "body_rates", "mix", "rotor_wrench", "ROTOR_PLANT_LAYOUT"]
 
 
 @dataclass(frozen=True)
