@@ -24,6 +24,9 @@ import functools
 import math
 import os
 
+from .plant import check_step
+from .plant.sampling import plan_sampling
+
 __all__ = ["rk4_radius", "loop_modes", "rk4_step_limit", "check_dt", "check_window",
            "available_memory", "check_memory", "simulation_bytes", "check_scenario",
            "format_bytes"]
@@ -238,6 +241,9 @@ def check_scenario(sc, *, t_final: float | None = None, runs: int = 1,
             raise ValueError(f"{hz}={tf!r} s is more than {_MAX_STEPS:.3g} steps of "
                              f"scenario.dt={sc.dt!r} s; valid range: (0, "
                              f"{_MAX_STEPS * sc.dt:.3g}] s")
+        check_step(sc.plant, sc.dt, field="scenario.dt")
+        plan_sampling(getattr(sc, "control", None), getattr(sc, "sensors", None), sc.dt,
+                      int(round(tf / sc.dt)))
         n_steps = int(round(tf / sc.dt))
         if n_steps < 1:  # the horizon, not log_every, is what is wrong
             raise ValueError(f"{hz}={tf!r} s is shorter than one step (scenario.dt="
