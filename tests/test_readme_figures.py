@@ -73,3 +73,20 @@ def test_l1_bound_of_scenario_3_z():
     for v, printed in ((z["l1_bound"], b), (z["simulated_peak"], p), (z["reachable_peak"], r)):
         assert _digits(v, printed)
     assert "444" not in TEXT
+
+
+def test_loop_margins_at_hover():
+    from analysis.loops import loops_summary
+
+    m = loops_summary()["margins"]
+    ux = m["U_x"]
+    (delay, disk, low, c1, c2) = _num(
+        r"delay margin of U_x ([0-9.]+) s .*?disk gain margin ([0-9.]+) dB, lower gain margin "
+        r"(-[0-9.]+) dB; the upper gain margins python-control finds at ([0-9]+) and ([0-9]+) dB")
+    assert _digits(ux["delay_s"], delay)
+    assert _digits(ux["disk"]["gain_db"], disk)
+    assert _digits(ux["gain_lower_db"], low)
+    # the candidates are the frequency response's, unconfirmed: none is a verified margin
+    cands = [round(c) for ch in ("U_x", "U_y") for c in m[ch]["gain_candidates_db"] if c > 60]
+    assert sorted(cands) == sorted([int(c1), int(c2)])
+    assert all(not (m[ch]["gain_upper_db"] or 0) < 60 for ch in ("U_x", "U_y"))
