@@ -62,3 +62,37 @@ def test_stored_design_carries_the_box_certificate():
     assert z == pytest.approx(b["sampled_min_damping"], abs=1e-6)
     # the minimiser is inside the box (not a vertex): vertices cannot certify it
     assert b["argmin"]["l"] not in SwingLimits().l_range
+
+
+def test_synthesis_is_repeated_with_the_sampled_minimiser_until_the_box_is_certified(
+        monkeypatch):
+    # the loop itself (the stored design certifies in its first round): a certificate below
+    # zeta_min adds its sampled minimiser to the synthesis points and synthesises again; one
+    # that never meets the spec ends in InfeasibleSwingSpec naming both minima
+    import analysis.swing_box as sb
+    from analysis.swing import InfeasibleSwingSpec, SwingLimits
+
+    calls = []
+
+    def fake_tune(lim, plant, gains, extra_points=()):
+        calls.append(list(extra_points))
+        return {"gains": {ax: {"k_angle": -1.0, "k_rate": -0.5} for ax in ("x", "y")}}
+
+    def cert(ok, m_l, l):
+        return {"meets_spec": ok, "certified_min_damping": 0.36 if ok else 0.2,
+                "sampled_min_damping": 0.38, "argmin": {"m_l": m_l, "l": l}, "method": "test",
+                "target": 0.35, "cells": 1, "uncertified_cells": 0, "fit_residual": 0.0,
+                "sample_grid": 3}
+
+    rounds = iter([cert(False, 0.2, 1.6), cert(True, 0.2, 1.6)])
+    monkeypatch.setattr(sb, "tune_swing", fake_tune)
+    monkeypatch.setattr(sb, "box_certificate", lambda *a, **k: next(rounds))
+    out = sb.tune_swing_box(SwingLimits())
+    assert calls == [[], [(0.2, 1.6)]]
+    assert out["box"]["synthesis_rounds"] == 2 and out["box"]["meets_spec"]
+    assert out["box"]["synthesis_extra_points"] == [{"m_l": 0.2, "l": 1.6}]
+    calls.clear()
+    monkeypatch.setattr(sb, "box_certificate", lambda *a, **k: cert(False, 2.5, 0.7))
+    with pytest.raises(InfeasibleSwingSpec, match="certified least damping 0.2 < zeta_min"):
+        sb.tune_swing_box(SwingLimits(), max_rounds=2)
+    assert len(calls) == 2
