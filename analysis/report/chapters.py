@@ -239,14 +239,19 @@ def chapter_parameters(r):
     gain_units = {"c1": "1/s", "k1": "1/s", "c2": "1/s", "k2": "1/s", "k3": "1/s", "k4": "1/s",
                   "gamma1": "Eq. (13)", "gamma2": "Eq. (13)"}
 
-    def rows(obj, cls, units=None):
+    def rows(obj, cls, units=None, prefix=""):
         doc = _doc_params(cls)
         out = []
-        for k, v in obj.to_dict().items():
+        items = obj.items() if isinstance(obj, dict) else obj.to_dict().items()
+        for k, v in items:
+            if isinstance(v, dict):  # a nested parameter table ([plant.rotors]): its own rows
+                sub = type(getattr(cls(), k))
+                out.extend(rows(v, sub, units, prefix=f"{prefix}{k}."))
+                continue
             meaning, unit = doc.get(k, ("", "-"))
             if units:
                 unit = units.get(k, unit)
-            out.append([k, _val(v) if v is not None else "V = w20", unit or "-",
+            out.append([prefix + k, _val(v) if v is not None else "V = w20", unit or "-",
                         meaning or "-"])
         return out
 
