@@ -43,6 +43,7 @@ from quadload.trajectory import REF_LAYOUT, MassSchedule
 from .claims import RunSet, claims_from_runsets, factorial_causes, stat
 
 __all__ = ["FACTORS", "TUNING", "factorial", "tune_baselines", "sensitivity", "start_state",
+           "cell_request",
            "cause_outcomes", "CAUSE_TARGET", "SENSITIVITY_CHOICES"]
 
 #: factor name -> (levels, main level first) per scenario
@@ -192,10 +193,33 @@ def cell_runs(n, sc, levels, seeds, t_final, cache, label="") -> RunSet:
     RunSet
         On ``seeds`` (a windless cell's one run standing for each).
     """
-    sc2, variants, start = _cell_setup(n, sc, levels)
-    run_seeds = seeds if sc2.wind is not None else seeds[:1]
+    sc2, variants, run_seeds, _, start = cell_request(n, sc, levels, seeds, t_final)
     rs = cache.get(sc2, variants, run_seeds, t_final, label, start=start)
     return _broadcast(rs, seeds) if sc2.wind is None else rs
+
+
+def cell_request(n, sc, levels, seeds, t_final) -> tuple:
+    """The runs one factorial cell needs, as the run cache's ``prefetch`` takes them.
+
+    Parameters
+    ----------
+    n : int
+        Scenario number.
+    sc : Scenario
+        The scenario under the reading.
+    levels : tuple of str
+        One level per factor of :data:`FACTORS` ``[n]``.
+    seeds : list of int
+    t_final : float or None
+
+    Returns
+    -------
+    tuple
+        ``(scenario, variants, seeds, t_final, start)``; a windless cell on the first seed only.
+    """
+    sc2, variants, start = _cell_setup(n, sc, levels)
+    run_seeds = seeds if sc2.wind is not None else seeds[:1]
+    return sc2, variants, run_seeds, t_final, start
 
 
 def cause_outcomes(claim: dict) -> list:
@@ -252,6 +276,7 @@ def factorial(n, sc, seeds, t_final, cache) -> dict:
     """
     factors = FACTORS[n]
     combos = list(itertools.product(*[lv for _, lv in factors]))
+    cache.prefetch([cell_request(n, sc, lv, seeds, t_final) for lv in combos])
     cells, outs, runsets = [], {}, {}
     for levels in combos:
         label = ", ".join(f"{f} {lv}" for (f, _), lv in zip(factors, levels))
@@ -330,14 +355,22 @@ def tune_baselines(rd, seed: int, t_final, cache, training_seeds: int | None = N
     k = TUNING["training_seeds"] if training_seeds is None else int(training_seeds)
     train = [base + i for i in range(k)]
     out = {"procedure": {**TUNING, "training_seeds": k}, "baselines": {}}
+    setups = {}
     for name, n in TUNING["scenario"].items():
         sc = reading_scenario(n, rd)
-        cfg = sc.controllers[name]
-        grid = TUNING["grids"][name]
-        cands = _candidates(grid)
+        cands = _candidates(TUNING["grids"][name])
         if len(cands) != TUNING["budget"]:
             raise ValueError(f"tuning grid of {name} has {len(cands)} candidates; the budget "
                              f"is {TUNING['budget']} for every baseline")
+        cfg = sc.controllers[name]
+        variants = {f"{name}#{i}": (_with(cfg, c), None) for i, c in enumerate(cands)}
+        setups[name] = (sc, cfg, cands, {**variants, name: (cfg, None)})
+    # every candidate of every baseline (and the configured gains: a candidate equal to them
+    # is the same run) in one batch per scenario
+    cache.prefetch([(sc, v, train, t_final, "rest") for sc, _, _, v in setups.values()])
+    for name, n in TUNING["scenario"].items():
+        sc, cfg, cands, _ = setups[name]
+        grid = TUNING["grids"][name]
         variants = {f"{name}#{i}": (_with(cfg, c), None) for i, c in enumerate(cands)}
         rs = cache.get(sc, variants, train, t_final, f"tuning {name}")
         scored = [{"gains": c, **_score(rs.runs[f"{name}#{i}"])} for i, c in enumerate(cands)]
@@ -421,14 +454,19 @@ def sensitivity(rd, base_claims: list, seeds, t_final, cache, tuning: dict,
     """
     base = {c["id"]: c for c in base_claims}
     verdicts, flips, table4 = {}, {}, {}
+    reqs = {}
+    for choice in choices:
+        for n in (1, 2, 3):
+            sc2, start = _choice_scenario(choice, reading_scenario(n, rd), tuning)
+            sd = seeds if sc2.wind is not None else seeds[:1]
+            reqs[choice, n] = (sc2, {k: (c, None) for k, c in sc2.controllers.items()}, sd,
+                               t_final, start)
+    cache.prefetch(reqs.values())  # a choice's runs that share a setup: one batch
     for choice in choices:
         row = {}
         for n in (1, 2, 3):
-            sc = reading_scenario(n, rd)
-            sc2, start = _choice_scenario(choice, sc, tuning)
-            sd = seeds if sc2.wind is not None else seeds[:1]
-            rs = cache.get(sc2, {k: (c, None) for k, c in sc2.controllers.items()}, sd,
-                           t_final, choice, start=start)
+            sc2, variants, sd, _, start = reqs[choice, n]
+            rs = cache.get(sc2, variants, sd, t_final, choice, start=start)
             for c in claims_from_runsets(rs):
                 row[c["id"]] = {k: c[k] for k in ("holds", "holds_fraction",
                                                   "holds_fraction_ci", "decided", "seeds")}

@@ -63,22 +63,31 @@ DEFAULT_RUNS = 20
 _OFF_BY = 2.0  # a Table 4 entry more than this factor from the paper's gets a cause
 
 
-def _batch(sc, variants: dict, seeds, t_final=None, start="rest") -> ScenarioRun:
-    """One ``simulate`` call over ``variants`` (name -> (ControllerConfig, MassSchedule or None))
-    x ``seeds``, as a ScenarioRun whose controllers are the variants; ``start``: ``"rest"`` (the
-    paper's zero state) or ``"reference"`` (:func:`analysis.experiment.start_state`)."""
-    names = list(variants)
+_MAX_BATCH = 64  # runs per simulate call: enough to keep both threads busy, logs bounded
+
+
+def _batch(sc, runs: list, t_final, start="rest") -> list:
+    """The summaries of ``runs`` (``[(ControllerConfig, MassSchedule or None, seed)]``) under
+    the setup of ``sc``, in ``simulate`` calls of at most ``_MAX_BATCH`` runs (a run's numbers do
+    not depend on the batch it is in); ``start``: ``"rest"`` (the paper's zero state) or
+    ``"reference"`` (:func:`analysis.experiment.start_state`)."""
     q0, qd0 = start_state(sc) if start == "reference" else (None, None)
-    tf = sc.t_final if t_final is None else float(t_final)
+    tf = float(t_final)
     win = (min(sc.window[0], tf), min(sc.window[1], tf))
-    ctrls = [variants[n][0] for n in names for _ in seeds]
-    sched = [variants[n][1] or sc.mass_schedule for n in names for _ in seeds]
-    res = simulate(ctrls, plant=sc.plant, wind=sc.wind, reference=sc.reference, t_final=tf,
-                   dt=sc.dt, seeds=list(seeds) * len(names), mass_schedule=sched,
-                   log_every=sc.log_every, window=win, labels=[n for n in names for _ in seeds],
-                   thrust_model=sc.thrust_model, q0=q0, qd0=qd0)
-    sc2 = sc.with_overrides(controllers={n: variants[n][0] for n in names})
-    return ScenarioRun(scenario=sc2, result=res, names=names, seeds=list(seeds))
+    out = []
+    for k in range(0, len(runs), _MAX_BATCH):
+        part = runs[k:k + _MAX_BATCH]
+        names = [f"run{i}" for i in range(len(part))]
+        res = simulate([c for c, _, _ in part], plant=sc.plant, wind=sc.wind,
+                       reference=sc.reference, t_final=tf, dt=sc.dt,
+                       seeds=[sd for _, _, sd in part],
+                       mass_schedule=[m or sc.mass_schedule for _, m, _ in part],
+                       log_every=sc.log_every, window=win, labels=names,
+                       thrust_model=sc.thrust_model, q0=q0, qd0=qd0)
+        sc2 = sc.with_overrides(controllers={n: c for n, (c, _, _) in zip(names, part)})
+        rs = runset(ScenarioRun(scenario=sc2, result=res, names=names, seeds=[None]))
+        out += [rs.runs[n][0] for n in names]
+    return out
 
 
 def _main(sc) -> dict:
@@ -86,8 +95,10 @@ def _main(sc) -> dict:
 
 
 class _Runs:
-    """Run summaries by what was run: a setup run once (for one reading) serves every reading
-    that runs it, and a scenario run made elsewhere (the report's) can be handed in."""
+    """Run summaries by what was run, one per (setup, controller, payload schedule, seed): a run
+    made once serves every reading, experiment and seed set that asks for it, and a scenario run
+    made elsewhere (the report's) can be handed in. The runs missing from a request (or from a
+    :meth:`prefetch` of many) are simulated together, one batch per setup."""
 
     def __init__(self, reuse=()):
         self.store = {}
@@ -95,28 +106,55 @@ class _Runs:
         for run in reuse:
             tf = float(run.result.meta["t_final"])
             rs = runset(run)
+            setup = self._setup(run.scenario, tf, "rest")
             for n in run.names:
-                self.store[self._key(run.scenario, run.scenario.controllers[n], None,
-                                     run.seeds, tf, "rest")] = rs.runs[n]
+                cfg = run.scenario.controllers[n]
+                for sd, summ in zip(run.seeds, rs.runs[n]):
+                    self.store[self._key(setup, run.scenario, cfg, None, sd)] = summ
 
     @staticmethod
-    def _key(sc, cfg, sched, seeds, tf, start):
+    def _setup(sc, tf, start):
         return (sc.number, sc.plant, sc.wind, sc.reference, sc.dt, sc.window, sc.log_every,
-                sc.thrust_model, float(tf), cfg, sched or sc.mass_schedule, tuple(seeds), start)
+                sc.thrust_model, sc.mass_schedule, float(tf), start)
+
+    @staticmethod
+    def _key(setup, sc, cfg, sched, seed):
+        return (setup, cfg, sched or sc.mass_schedule, int(seed))
+
+    def prefetch(self, requests) -> None:
+        """Simulate every run the ``requests`` (``(sc, variants, seeds, t_final, start)``, as
+        :meth:`get` takes them) need and the store lacks, one batch per setup.
+
+        Parameters
+        ----------
+        requests : iterable of tuple
+        """
+        todo = {}  # setup -> (sc, tf, start, {key: (cfg, sched, seed)})
+        for sc, variants, seeds, t_final, start in requests:
+            tf = sc.t_final if t_final is None else float(t_final)
+            setup = self._setup(sc, tf, start)
+            group = todo.setdefault(setup, (sc, tf, start, {}))[3]
+            for c, m in variants.values():
+                for sd in seeds:
+                    key = self._key(setup, sc, c, m, sd)
+                    if key not in self.store:
+                        group.setdefault(key, (c, m, int(sd)))
+        for sc, tf, start, group in todo.values():
+            if not group:
+                continue
+            summaries = _batch(sc, list(group.values()), tf, start)
+            self.simulated += len(group)
+            self.store.update(zip(group, summaries))
 
     def get(self, sc, variants: dict, seeds, t_final=None, label="", start="rest") -> RunSet:
-        """A RunSet of ``variants`` x ``seeds``; the missing ones in one ``simulate`` call."""
+        """A RunSet of ``variants`` x ``seeds``; the missing runs simulated in one batch."""
+        self.prefetch([(sc, variants, seeds, t_final, start)])
         tf = sc.t_final if t_final is None else float(t_final)
-        keys = {n: self._key(sc, c, m, seeds, tf, start) for n, (c, m) in variants.items()}
-        missing = {n: variants[n] for n, k in keys.items() if k not in self.store}
-        if missing:
-            rs = runset(_batch(sc, missing, seeds, tf, start))
-            self.simulated += len(missing) * len(seeds)
-            for n in missing:
-                self.store[keys[n]] = rs.runs[n]
+        setup = self._setup(sc, tf, start)
         win = (min(sc.window[0], tf), min(sc.window[1], tf))
-        return RunSet(seeds=list(seeds), runs={n: self.store[k] for n, k in keys.items()},
-                      info=scenario_info(sc, win, label))
+        runs = {n: [self.store[self._key(setup, sc, c, m, sd)] for sd in seeds]
+                for n, (c, m) in variants.items()}
+        return RunSet(seeds=list(seeds), runs=runs, info=scenario_info(sc, win, label))
 
 
 def _reading_runs(rd, seeds, t_final, log, cache: _Runs, causes: bool = True) -> dict:
