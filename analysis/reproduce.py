@@ -286,7 +286,7 @@ def _brief(c: dict) -> dict:
                               "decided", "undecided", "seeds")}
 
 
-def _one_reading(rd, seeds, t_final, log, cache, steps, tuning_seeds=None) -> dict:
+def _one_reading(rd, seeds, t_final, log, cache, steps, tuning_seeds=None, tune=True) -> dict:
     runs = _reading_runs(rd, seeds, t_final, log, cache, causes="causes" in steps)
     rs1, ctl1, _ = runs[1]
     t4 = _table4(rs1)
@@ -311,7 +311,7 @@ def _one_reading(rd, seeds, t_final, log, cache, steps, tuning_seeds=None) -> di
            "why": {"table4": why_t4, "claims": {c["id"]: c["why"] for c in claims}},
            "factorial": {str(n): f for n, f in factorials.items()}}
     tuning = None
-    if "tuning" in steps:
+    if "tuning" in steps and tune:
         tuning = tune_baselines(rd, seeds[0], t_final, cache, tuning_seeds)
         out["vs_tuned_baselines"] = _vs_tuned(rd, seeds, t_final, cache, tuning, claims)
     return out, tuning
@@ -322,7 +322,7 @@ STEPS = ("causes", "tuning", "sensitivity")
 
 def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1,
               t_final: float | None = None, log=None, reuse=(), skip=(),
-              tuning_seeds: int | None = None) -> dict:
+              tuning_seeds: int | None = None, tuning_readings: int | None = None) -> dict:
     """Table 4 and every claim under each reading, over ``runs`` wind seeds, with factorial
     causes, tuned baselines and the sensitivity of every verdict to the open choices.
 
@@ -352,6 +352,10 @@ def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1
     tuning_seeds : int, optional
         Training seeds of the tuning (default ``analysis.experiment.TUNING``'s; tests use
         fewer).
+    tuning_readings : int, optional
+        Tune the baselines under only the first ``tuning_readings`` readings (default: every
+        reading; the report's quick preview tunes under the first only). The others get no
+        ``vs_tuned_baselines``; ``settings["tuned_readings"]`` names the tuned ones.
 
     Returns
     -------
@@ -376,15 +380,20 @@ def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1
     if bad:
         raise ValueError(f"skip={bad!r} is not valid; valid values: {list(STEPS)}")
     steps = [k for k in STEPS if k not in skip]
+    if tuning_readings is not None and (int(tuning_readings) != tuning_readings
+                                        or tuning_readings < 1):
+        raise ValueError(f"tuning_readings={tuning_readings!r} is out of range; valid range: "
+                         "integers >= 1")
     rds = load_readings(readings)  # every reading checked before the first run
     seeds = [int(seed) + i for i in range(int(runs))]
     t0 = time.perf_counter()
     out = {"readings": {}}
     cache = _Runs(reuse)
     tunings = {}
-    for rd in rds:
-        out["readings"][rd.name], tunings[rd.name] = _one_reading(rd, seeds, t_final, log,
-                                                                  cache, steps, tuning_seeds)
+    n_tune = len(rds) if tuning_readings is None else int(tuning_readings)
+    for i, rd in enumerate(rds):
+        out["readings"][rd.name], tunings[rd.name] = _one_reading(
+            rd, seeds, t_final, log, cache, steps, tuning_seeds, tune=i < n_tune)
     first = next(iter(out["readings"].values()))
     sens = None
     if "sensitivity" in steps and tunings[rds[0].name] is not None:
@@ -396,6 +405,7 @@ def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1
     settings = {"readings": [r.name for r in rds], "runs": int(runs), "seed": int(seed),
                 "control_runs": int(runs), "t_final_s": t_final,
                 "simulated_runs": cache.simulated, "verdicts": list(VERDICTS),
+                "tuned_readings": [n for n, t in tunings.items() if t is not None],
                 "verdict_rule": dict(VERDICT_RULE), "steps": steps,
                 "bootstrap": {"resamples": N_BOOT, "seed": BOOT_SEED, "level": CI_LEVEL}}
     res = {"paper": paper, "readings": out["readings"], "settings": settings}

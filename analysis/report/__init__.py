@@ -199,7 +199,7 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
     scen = stage("scenarios", lambda: stage_scenarios(cfg, seed, runs, t_final, log))
     repro = stage("reproduction", lambda: stage_reproduction(
         seed, runs, t_final, log, [scen[n]["run"] for n in sorted(scen)],
-        tuning_seeds=2 if quick else None))
+        tuning_seeds=2 if quick else None, tuning_readings=1 if quick else None))
 
     from ..loops import loops_summary
     from ..lyapunov import theorem_summary

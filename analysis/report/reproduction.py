@@ -104,6 +104,22 @@ def _sens_table(data):
                   "under each choice.", align="l" * (2 + len(sens["choices"])), size=6.5)]
 
 
+def _preview(st) -> str:
+    """What a reduced study (the quick preview) left out, or nothing for the full one."""
+    tuned = st.get("tuned_readings")
+    untuned = [n for n in st.get("readings", []) if tuned is not None and n not in tuned]
+    if not untuned and st.get("t_final_s") is None:
+        return ""
+    parts = []
+    if st.get("t_final_s") is not None:
+        parts.append(f"horizon {st['t_final_s']:g} s (window clipped to it)")
+    if untuned:
+        parts.append("baselines tuned under reading " + ", ".join(tuned or ["none"])
+                     + " only (not under " + ", ".join(untuned) + ")")
+    return (" PREVIEW, not the study: " + "; ".join(parts) + ". Run quadload reproduce for the "
+            "full study.")
+
+
 def _num(v) -> str:
     return "n/a" if v is None else f"{v:.3g}"
 
@@ -139,7 +155,7 @@ def chapter_reproduction(r):
                   "same seeds; a factor is a cause when toggling it alone changes the per-seed "
                   "outcome, its bootstrap interval excluding 0). Baselines whose gains the paper "
                   "does not give are also reported as tuned by one procedure with one budget. "
-                  "The report's configuration does not apply to this study."),
+                  "The report's configuration does not apply to this study." + _preview(st)),
         table(["Reading", "File", "Description"], rd_rows, "The readings compared.",
               widths=["auto", "auto", "1fr"], align="lll", size=8),
         table(["Controller", "Axis", "Unit", "Paper"] + names, t4,

@@ -77,16 +77,18 @@ def stage_scenarios(cfg: dict, seed: int, runs: int, t_final, log):
     return out
 
 
-def stage_reproduction(seed: int, runs: int, t_final, log, reuse=(), tuning_seeds=None):
+def stage_reproduction(seed: int, runs: int, t_final, log, reuse=(), tuning_seeds=None,
+                       tuning_readings=None):
     """The reproduction study (:func:`analysis.reproduce.reproduce`) on the built-in scenarios
     under the built-in readings; the report's ``config`` does not apply to it (the scenario
     runs are reused for the reading ``project`` only where they ran exactly its setup);
-    ``tuning_seeds``: training seeds of the baselines' tuning (the quick preview uses 2)."""
+    ``tuning_seeds``, ``tuning_readings``: training seeds of the baselines' tuning and the
+    readings tuned under (the quick preview uses 2 and the first reading only)."""
     from ..reproduce import reproduce
 
     t0 = time.perf_counter()
     out = reproduce(runs=runs, seed=seed, t_final=t_final, log=log, reuse=reuse,
-                    tuning_seeds=tuning_seeds)
+                    tuning_seeds=tuning_seeds, tuning_readings=tuning_readings)
     log(f"  reproduction: {len(out['readings'])} readings x {runs} seeds "
         f"({time.perf_counter() - t0:.1f} s)")
     return out
