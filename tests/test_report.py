@@ -461,3 +461,22 @@ def test_mass_table_marks_a_diverged_controller():
     ok = {"status": "finished", "mass_estimate_error": {"final": 0.5, "max_after_switch": 0.51,
                                                          "after_s": 22.0}}
     assert _mass_row("designed", ok)[1:] == ["0.5", "0.51", "22"]
+
+
+def test_quick_reproduction_is_a_stated_preview(quick_report):
+    """The quick preview tunes the baselines under the first reading only and its Reproduction
+    chapter says so (and what else it left out); a full study's chapter carries no such note."""
+    from analysis.report.reproduction import _preview
+
+    path, _, results = quick_report
+    st = results["reproduction"]["settings"]
+    names = list(results["reproduction"]["readings"])
+    assert st["tuned_readings"] == names[:1] and len(names) > 1
+    for n in names[1:]:
+        assert "vs_tuned_baselines" not in results["reproduction"]["readings"][n]
+    flat = _flat(_text(path)[1])
+    assert _flat("PREVIEW, not the study") in flat
+    assert _flat(f"baselines tuned under reading {names[0]} only") in flat
+    full = {**st, "tuned_readings": names, "t_final_s": None}
+    assert _preview(full) == ""
+    assert "horizon 15 s" in _preview({**full, "t_final_s": 15.0})
