@@ -46,3 +46,17 @@ def pytest_collection_modifyitems(config, items):
         return rank.get(item.module.__name__.rsplit(".", 1)[-1], len(rank))
 
     items.sort(key=key)  # stable: the order within a module is kept
+
+
+def target_has(feature: str) -> bool:
+    """Whether the CPU numba compiles for has ``feature`` (``"+avx2"``, ...): numba's feature
+    string when one is set (``NUMBA_CPU_NAME``/``NUMBA_CPU_FEATURES``, as in an emulated other
+    CPU: an empty string is a baseline x86-64), else the host's."""
+    import numba
+
+    feats = numba.config.CPU_FEATURES
+    if feats is not None:
+        return feature in [f.strip() for f in feats.split(",")]
+    import llvmlite.binding as llvm
+
+    return feature in llvm.get_host_cpu_features().flatten()

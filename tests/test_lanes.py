@@ -267,7 +267,7 @@ def test_python_control_controller_takes_scalar_path():
 
 
 def _packed(asm, regs):
-    return len(re.findall(r"\bv(?:add|sub|mul|div|fmadd\w*|sqrt)pd\s+[^\n]*[" + regs + "]mm",
+    return len(re.findall(r"\bv?(?:add|sub|mul|div|fmadd\w*|sqrt)pd\s+[^\n]*[" + regs + "]mm",
                           asm))
 
 
@@ -287,7 +287,11 @@ def test_lane_kernel_is_vectorised():
     with lanes._quiet_llvm_remarks(lanes.ZMM_ACTIVE):
         rb.compile((numba.types.float64,) + (vec,) * 9)
     asm = rb.inspect_asm(rb.signatures[0])
-    assert _packed(asm, "yz") > 200, _packed(asm, "yz")
+    from conftest import target_has
+
+    # 256/512-bit registers where numba's target CPU has AVX, 128-bit (SSE2) on a baseline one
+    regs = "yz" if target_has("+avx") else "x"
+    assert _packed(asm, regs) > 200, _packed(asm, regs)
 
 
 #: an AVX-512 CPU for numba to compile for (not to run on): Skylake-SP's features

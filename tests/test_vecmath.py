@@ -335,9 +335,9 @@ def test_atan2_inverts_polar_coordinates():
 # --------------------------------------------------------------------------------------------
 
 def _host_has(feature):
-    import llvmlite.binding as llvm
+    from conftest import target_has
 
-    return feature in llvm.get_host_cpu_features().flatten()
+    return target_has(feature)
 
 
 @needs_numba
