@@ -100,6 +100,10 @@ RANGES = {
     "span": (0.01, 100.0, "m", False), "mean_wind": (0.0, 120.0, "m/s", False),
     "drag": (0.0, 1e3, "", False), "rolloff_tau": (0.0, 100.0, "s", False),
     "gain": (0.0, 1e9, "", True), "swing_gain": (-1e9, 1e9, "", False),
+    # the sliding-mode baseline: switching gains (position [m/s^2], attitude [rad/s^2]) and
+    # boundary layers ([m/s], [rad/s])
+    "smc_kappa": (0.0, 1e4, "m/s^2 (position) or rad/s^2 (attitude)", False),
+    "smc_eps": (1e-6, 1e3, "m/s (position) or rad/s (attitude)", False),
 }
 
 

@@ -209,3 +209,14 @@ def test_prior_mass_law_converges_to_the_prior():
         make_controller("designed", mass_law="prior", m_prior=-1.0)
     with pytest.raises(ValueError, match="composite"):
         make_controller("ado", mass_law="composite")
+
+
+@pytest.mark.parametrize("kw,field", [(dict(smc_kappa1=(1e6, 1.0, 1.0)), "smc_kappa1[0]"),
+                                      (dict(smc_kappa2=(1.0, -1.0, 1.0)), "smc_kappa2[1]"),
+                                      (dict(smc_eps1=0.0), "smc_eps1"),
+                                      (dict(smc_eps2=1e9), "smc_eps2")])
+def test_smc_gains_have_physical_ranges_named_with_their_units(kw, field):
+    with pytest.raises(ValueError, match=field.replace("[", r"\[").replace("]", r"\]")) as e:
+        make_controller("smc", **kw)
+    assert "valid range" in str(e.value) and "m/s" in str(e.value)
+    make_controller("smc", smc_kappa1=(10.0, 10.0, 10.0), smc_eps1=0.03)  # the tuned baseline

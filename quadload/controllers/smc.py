@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._jit import kernel
-from ..params import PlantParams, _vector, check_positive
+from ..params import PlantParams, _ranged, _ranged_vector
 from .backstepping import BUILTIN_KINDS, SMC_LAYOUT, _PaperParams, paper_law
 from .interface import Controller
 
@@ -48,9 +48,9 @@ class SlidingMode(_PaperParams, Controller):
         super().__post_init__()
         s = object.__setattr__
         for name in ("smc_kappa1", "smc_kappa2"):
-            s(self, name, _vector(name, getattr(self, name), 3, allow_zero=True))
-        s(self, "smc_eps1", check_positive("smc_eps1", self.smc_eps1))
-        s(self, "smc_eps2", check_positive("smc_eps2", self.smc_eps2))
+            s(self, name, _ranged_vector(name, getattr(self, name), 3, "smc_kappa"))
+        for name in ("smc_eps1", "smc_eps2"):
+            s(self, name, _ranged(name, getattr(self, name), "smc_eps"))
 
     @property
     def label(self) -> str:
