@@ -10,6 +10,7 @@ import re
 import shutil
 import subprocess
 import unicodedata
+from pathlib import Path
 
 import pypdf
 import pytest
@@ -31,9 +32,18 @@ def quick_report(tmp_path_factory):
     return path, lines, results
 
 
+_TEXTS = {}
+
+
 def _text(path):
-    r = pypdf.PdfReader(str(path))
-    return r, "\n".join(p.extract_text() for p in r.pages)
+    """The reader and the text of the PDF at ``path``, extracted once per file version (pypdf
+    takes seconds for the report; most tests read the same quick report)."""
+    st = Path(path).stat()
+    key = (str(path), st.st_mtime_ns, st.st_size)
+    if key not in _TEXTS:
+        r = pypdf.PdfReader(str(path))
+        _TEXTS[key] = (r, "\n".join(p.extract_text() for p in r.pages))
+    return _TEXTS[key]
 
 
 def _flat(s):
