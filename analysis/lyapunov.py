@@ -678,17 +678,33 @@ def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | Non
         out["V_bound"] = None
     if lmi:
         from .bounds import lmi_check
-        from .dtfree import dt_free_summary
 
         if ctrl.law == "swing_damping":  # its swing feedback is in the x/y error model
             from .swing_bounds import swing_check
 
             out["lmi"] = swing_check(run, idx, ctrl, plant)
-            out["dt_free"] = {"not_applicable": "the dt-free bounds use issue 11's axis model, "
-                                                "which has no swing feedback (Eq. S1)"}
+            out["dt_free"] = {"not_applicable": "the dt-free bounds use the per-axis error "
+                                                "model, which has no swing feedback (Eq. S1)"}
         else:
             out["lmi"] = lmi_check(run, idx, ctrl, plant)
-            out["dt_free"] = dt_free_summary(run, idx, ctrl, plant)
+            out["dt_free"] = _dt_free_with_premises(run, idx, ctrl, plant, sc)
+    return out
+
+
+def _dt_free_with_premises(run, idx, ctrl, plant, sc) -> dict:
+    """:func:`analysis.dtfree.dt_free_summary` with the premises it rests on, checked on the
+    run: those of the L1 / LMI bounds (thrust model, no actuator limit, the acceleration
+    mismatch carried as an input) without Assumption 4, which these bounds replace by the
+    wind model's own statistics."""
+    from .dtfree import dt_free_summary
+
+    out = dt_free_summary(run, idx, ctrl, plant)
+    accel = accel_condition(run.result, idx, plant, ctrl)
+    prem = [p for p in run_premises(run, idx, plant, assumption4(sc.wind), accel,
+                                    accel_required=False)
+            if not p["name"].startswith("Assumption 4")]
+    v = certificate_verdict(prem)
+    out.update(premises=prem, certified=v["certified"], verdict=v["text"])
     return out
 
 
@@ -793,7 +809,8 @@ def report_lines(out) -> list:
                      f"{v['simulated_peak']:16.4g}{v['reachable_peak']:16.4g}")
     d = out.get("dt_free")
     if d and d.get("peak_to_peak"):
-        L += ["", "dt-free bounds (analysis/dtfree.py), per axis, beside simulation:",
+        L += ["", "dt-free bounds (analysis/dtfree.py), per axis, beside simulation "
+              f"({d.get('verdict', 'premises not checked')}):",
               f"    {'axis':<7}{'peak-to-peak':>13}{'sim peak':>11}{'mean-square':>13}"
               f"{'sim mean':>11}"]
         ms = (d.get("mean_square") or {}).get("axes", {})

@@ -118,6 +118,24 @@ def test_cli_theorem_json_has_dt_free_bounds(capsys):
     for v in d["mean_square"]["axes"].values():
         assert v["bound"] >= v["simulated_time_mean"]
     assert d["smoothed_wind"]["tau_s"] == pytest.approx(0.045)
+    # its premises, checked on the run: Scenario 3 flies the commanded thrust without limits,
+    # and Assumption 4 is not among them (these bounds stand in for it)
+    names = [p["name"] for p in d["premises"]]
+    assert names and not any(n.startswith("Assumption 4") for n in names)
+    assert d["certified"] is all(p["holds"] for p in d["premises"]) is True
+
+
+def test_dt_free_bounds_not_applicable_when_a_tilt_limit_is_active(tmp_path, capsys):
+    import json
+
+    from quadload.cli import main
+
+    f = tmp_path / "limits.toml"
+    f.write_text('[scenario]\nbase = 3\ncontrollers = ["designed"]\n'
+                 '[controller.designed]\ntilt_max = 0.02\n')
+    assert main(["theorem", "--config", str(f), "--t-final", "4", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)["dt_free"]
+    assert d["certified"] is False and d["verdict"].startswith("not applicable: no actuator")
 
 
 def test_smoothed_wind_E_is_the_stated_quantile_of_the_sup_over_the_horizon():

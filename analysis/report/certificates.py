@@ -157,7 +157,10 @@ def _dtfree_blocks(th):
                      fmt(w["simulated_time_mean"]) if w else "not applicable",
                      (verdict_cell("holds" if w["holds"] else "does not hold")
                       if w and w["holds"] is not None else cell("not evaluated", "weak"))])
-    out = [table(["Axis", "Peak-to-peak bound", "Simulated peak", "Holds", "Mean-square bound",
+    out = [paragraph("Premises of the dt-free bounds on this run (thrust model, no actuator "
+                     "limit active, the acceleration mismatch carried as an input; Assumption 4 "
+                     f"is what they replace): {d.get('verdict', 'not checked')}."),
+           table(["Axis", "Peak-to-peak bound", "Simulated peak", "Holds", "Mean-square bound",
                   "Simulated time mean", "Holds"], rows,
                  "Bounds that do not depend on the step dt (analysis/dtfree.py) beside the "
                  "simulated values they bound: peak-to-peak for |d| <= sup|d| and |w_m| <= "
