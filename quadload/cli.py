@@ -127,6 +127,15 @@ def cmd_scenario(args) -> int:
         sc = sc.with_overrides(window=tuple(args.window))
     _check_horizon(sc.window, sc.t_final if args.t_final is None else args.t_final,
                    "--window" if getattr(args, "window", None) else "scenario.window")
+    if args.out:  # room for the traces and figures, before the work
+        from quadload.checks import check_scenario, simulation_bytes
+        from quadload.io import check_free_space
+
+        check_scenario(sc, t_final=args.t_final, runs=args.runs)
+        tf = sc.t_final if args.t_final is None else args.t_final
+        logs = simulation_bytes(len(sc.controllers) * args.runs, int(round(tf / sc.dt)),
+                                sc.log_every) / 2  # one copy of the logged series
+        check_free_space(args.out, 3 * logs + 4 * 2**20, "the traces (npz, csv) and figures")
     run = run_scenario(sc, runs=args.runs, t_final=args.t_final,
                        thrust_model=args.thrust_model,
                        progress=Progress(f"scenario {sc.number}", not args.quiet))

@@ -9,6 +9,7 @@ from pathlib import Path
 
 __all__ = ["atomic_path", "ensure_writable_dir", "read_toml", "remove_stale_temps",
            "check_output_file", "check_output_dir", "check_not_an_input", "os_reason", "made_dirs",
+           "check_free_space",
            "MAX_TOML_BYTES"]
 
 
@@ -193,6 +194,32 @@ def check_not_an_input(out, inputs: dict, what: str = "out") -> None:
         if o == i:
             raise ValueError(f"{what}={str(out)!r} is the input {opt}={str(src)!r}; valid: "
                              "an output path other than every input")
+
+
+def check_free_space(path, need: float, what: str) -> None:
+    """``OSError`` (one line naming the folder, its free space and the estimate) unless the
+    nearest existing folder of ``path`` has ``need`` bytes free; checked before the work.
+
+    Parameters
+    ----------
+    path : str or Path
+        The output (file or folder) to be written.
+    need : float
+        Estimated bytes it takes.
+    what : str
+        What is written, for the message.
+    """
+    import shutil
+
+    from .checks import format_bytes
+
+    q = Path(path)
+    while not q.exists() and q != q.parent:
+        q = q.parent
+    free = shutil.disk_usage(q if q.is_dir() else q.parent).free
+    if free < need:
+        raise OSError(f"{q}: {format_bytes(free)} free, about {format_bytes(need)} needed for "
+                      f"{what}")
 
 
 def check_output_dir(path, what: str = "out") -> Path:

@@ -424,7 +424,8 @@ def test_report_space_is_checked_before_work_and_stale_scratch_removed(tmp_path,
     real = shutil.disk_usage
     monkeypatch.setattr(ts.shutil, "disk_usage",
                         lambda p: real(p)._replace(free=1 << 20))
-    one_line_refusal(["report", "--out", tmp_path / "r.pdf"], "1 MiB free", "the PDF needs about")
+    one_line_refusal(["report", "--out", tmp_path / "r.pdf"], "1 MiB free",
+                     "about 32 MiB needed for the PDF")
     monkeypatch.setattr(ts.shutil, "disk_usage", real)
     # scratch of a killed run (its PID gone) and of an older version beside the PDF: removed;
     # a live process's scratch: kept
@@ -436,6 +437,19 @@ def test_report_space_is_checked_before_work_and_stale_scratch_removed(tmp_path,
         (d / "figures").mkdir(parents=True)
     assert sorted(ts.remove_stale_scratch(tmp_path / "r.pdf")) == sorted([dead, old])
     assert live.is_dir() and not dead.exists() and not old.exists()
+
+
+def test_scenario_out_checks_free_space_before_work(tmp_path, monkeypatch):
+    import shutil
+
+    import quadload.scenarios as scen
+
+    real = shutil.disk_usage
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: real(p)._replace(free=1 << 16))
+    monkeypatch.setattr(scen, "simulate", lambda *a, **k: 1 / 0)  # the work never starts
+    one_line_refusal(["scenario", "1", "--out", tmp_path / "o", "--quiet"], "64 KiB free",
+                     "needed for the traces (npz, csv) and figures")
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_chunking_does_not_change_the_numbers():

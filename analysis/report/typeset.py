@@ -151,8 +151,8 @@ def check_space(out) -> None:
                                "the report's scratch (set TMPDIR to another folder)")):
         free = shutil.disk_usage(where).free
         if free < need:
-            raise OSError(f"{where}: {format_bytes(free)} free, {what} needs about "
-                          f"{format_bytes(need)}")
+            raise OSError(f"{where}: {format_bytes(free)} free, about {format_bytes(need)} "
+                          f"needed for {what}")
 
 
 def remove_stale_scratch(out) -> list:
