@@ -34,9 +34,13 @@ def bang_bang_reached(A, B, w_max, k, n=20001):
 #: Modules that take longest from a fresh clone (compiling their own kernels, subprocesses),
 #: heaviest first: with ``--dist loadscope`` each worker takes whole modules in this order, so
 #: the long ones start at once and the short ones fill in behind them.
-HEAVY_FIRST = ("test_lane_cache", "test_reference", "test_lanes", "test_user_controllers",
-               "test_report", "test_hygiene", "test_loops", "test_bounds", "test_dynamics",
-               "test_montecarlo", "test_wind", "test_vecmath")
+#: ``test_plant_levels`` and ``test_sampling`` compile the rigid, rotors and sampled kernels
+#: early, so that the other modules on those levels (last, in file order) load them from the
+#: disk cache instead of compiling them a second time on the other worker.
+HEAVY_FIRST = ("test_lane_cache", "test_reference", "test_lanes", "test_plant_levels",
+               "test_user_controllers", "test_report", "test_sampling", "test_hygiene",
+               "test_loops", "test_bounds", "test_dynamics", "test_montecarlo", "test_wind",
+               "test_vecmath")
 
 
 def pytest_collection_modifyitems(config, items):
