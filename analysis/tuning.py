@@ -131,6 +131,20 @@ def _names():
     return [f"{g}_{i}" for g in _GROUPS for i in range(3)] + ["gamma"]
 
 
+def _user_rows(lim, idx: dict) -> list:
+    """The user's ``limits.extra`` constraints ``lhs <= rhs`` as rows ``(v, h, label)`` of
+    ``v . x <= h`` (shared by the printed and the corrected gain searches)."""
+    rows = []
+    for k, e in enumerate(lim.extra):
+        if "<=" not in e:
+            raise ValueError(f"limits.extra[{k}]={e!r} must read 'lhs <= rhs'")
+        lhs, rhs = e.split("<=")
+        vl, cl = _parse_side(lhs, idx)
+        vr, cr = _parse_side(rhs, idx)
+        rows.append((vl - vr, cr - cl, f"{e} (user)"))
+    return rows
+
+
 def _parse_side(expr: str, idx: dict):
     vec = np.zeros(len(idx))
     const = 0.0
@@ -189,13 +203,8 @@ def _constraints(lim: Limits, M: float, K_min: float):
                         v[idx[f"{fast}_{j}"]] = -1.0
                         add(v, 0.0, f"{fast}[{j}] >= {lim.separation:g} {slow}[{i}] "
                                     "(time-scale separation)")
-    for k, e in enumerate(lim.extra):
-        if "<=" not in e:
-            raise ValueError(f"limits.extra[{k}]={e!r} must read 'lhs <= rhs'")
-        lhs, rhs = e.split("<=")
-        vl, cl = _parse_side(lhs, idx)
-        vr, cr = _parse_side(rhs, idx)
-        add(vl - vr, cr - cl, f"{e} (user)")
+    for row in _user_rows(lim, idx):
+        add(*row)
     # terms of a: a <= term_j(x) = t_j . x + d_j
     terms = []
     for g, off in (("c1", 0.0), ("c2", 0.0), ("k1", -0.5), ("k2", -0.5), ("k3", -M),
@@ -427,13 +436,7 @@ def _corrected_constraints(lim: Limits, rho: float, phi2_min: float, m_min: floa
                         rows.append((unit(f"{slow}_{i}", lim.separation) - unit(f"{fast}_{j}"),
                                      0.0, f"{fast}[{j}] >= {lim.separation:g} {slow}[{i}] "
                                           "(time-scale separation)"))
-    for k, e in enumerate(lim.extra):
-        if "<=" not in e:
-            raise ValueError(f"limits.extra[{k}]={e!r} must read 'lhs <= rhs'")
-        lhs, rhs = e.split("<=")
-        vl, cl = _parse_side(lhs, idx)
-        vr, cr = _parse_side(rhs, idx)
-        rows.append((vl - vr, cr - cl, f"{e} (user)"))
+    rows.extend(_user_rows(lim, idx))
     terms = []
     for g, off, c in (("c1", 0.0, 1.0), ("c2", 0.0, 1.0), ("k1", -0.5, 1.0),
                       ("k2", -0.5, 1.0), ("k3", -1.0, 1 - rho / 2), ("k4", -1.0, 1.0)):

@@ -40,7 +40,7 @@ HERE = Path(__file__).resolve().parent
 
 SPREAD = json.loads((HERE / "data" / "spread.json").read_text())
 MODES = ("ulp_g", "ulp_x0", "emulated")
-#: Measured (``spread.json``, on an AMD Zen 5 host): a stable closed loop moves by at most
+#: Measured (``spread.json``, which names the host CPU): a stable closed loop moves by at most
 #: ~1e-11 under any of the three perturbations, over 40 s with wind included; the unstable run of
 #: ``scalar/diverges`` by 1.4e-9 under the emulated CPU. A real bug moves much more: a 1e-6
 #: relative change of k1_x moves Scenario 3's designed run by 2e-7, of the cable length by 2e-6.

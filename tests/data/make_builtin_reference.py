@@ -1,5 +1,5 @@
 """Record the built-in controllers' numbers from the code as it is on main, before the
-controller-interface refactor (issue 14), for ``tests/test_reference.py``.
+controller-interface refactor, for ``tests/test_reference.py``.
 
 Run it against the code of commit 3fcb5ba (before the refactor; the point is an independent
 reference) with one function replaced, the wind's noise factor ``quadload/wind.py:_sqrtm_psd``
