@@ -66,7 +66,7 @@ def _sim(names, ctrls, **kw):
 
 def _swing_quasi_static():
     """The swing-damping law of the reference commit: its quasi-static reference swing (the
-    conical one, issue 15's later default, changes the law, not the kernel plumbing)."""
+    conical one, the later default, changes the law, not the kernel plumbing)."""
     from quadload.controllers.swing_damping import SwingDamping
 
     if "swing_reference" in SwingDamping.__dataclass_fields__:
