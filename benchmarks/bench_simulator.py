@@ -12,7 +12,7 @@ Sections:
   right-hand side (the compiled ``closed_loop_rhs`` called through Python);
 * closed loop (issue 8): Scenario 3 without wind randomness differences (wind off, payload
   schedule on) for one run against ``solve_ivp`` and python-control's
-  ``input_output_response`` on the I/O system of :mod:`analysis.loops` (same equations);
+  ``input_output_response`` on the I/O system of :mod:`analysis.linear.loops` (same equations);
 * batch throughput of Scenario 3 with wind for 1, 16, 256, 1024 runs (simulated s per wall s),
   each size in a fresh subprocess for its peak memory (max RSS);
 * user controllers (issue 14): per-run cost of a user numba controller running the paper's law
@@ -140,7 +140,7 @@ def closed_loop_single(t_final=40.0, dt=1e-3, iosys=True):
     if iosys:
         import control
 
-        from analysis.loops import closed_loop_iosys, interconnected_loop
+        from analysis.linear.loops import closed_loop_iosys, interconnected_loop
 
         T = np.arange(0, t_final + dt / 2, dt)
         # one callback around the compiled right-hand side, and the loop as a python-control

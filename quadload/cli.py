@@ -106,7 +106,7 @@ def emit_json(obj) -> None:
 
 # --------------------------------------------------------------------------- scenario
 def cmd_scenario(args) -> int:
-    from analysis.claims import scenario_json
+    from analysis.study.claims import scenario_json
     from quadload.scenarios import builtin_scenario, load_scenario, run_scenario
 
     if args.number is None and not args.config:
@@ -141,7 +141,7 @@ def cmd_scenario(args) -> int:
                        progress=Progress(f"scenario {sc.number}", not args.quiet))
     out = scenario_json(run)
     if args.out:
-        from analysis.figures import write_scenario_outputs
+        from analysis.report.figures import write_scenario_outputs
         from quadload.io import made_dirs
 
         with made_dirs(args.out):  # a failed write leaves no empty folder behind
@@ -201,7 +201,7 @@ def _print_scenario(out) -> None:
 
 # --------------------------------------------------------------------------- reproduce
 def _skip_list(text: str) -> tuple:
-    from analysis.reproduce import STEPS
+    from analysis.study.reproduce import STEPS
 
     out = tuple(k.strip() for k in text.split(",") if k.strip())
     bad = [k for k in out if k not in STEPS]
@@ -212,7 +212,7 @@ def _skip_list(text: str) -> tuple:
 
 
 def cmd_reproduce(args) -> int:
-    from analysis.reproduce import reproduce, text_lines
+    from analysis.study.reproduce import reproduce, text_lines
     from quadload.io import atomic_path, check_output_dir, made_dirs
     from quadload.readings import load_readings
 
@@ -240,7 +240,7 @@ def cmd_reproduce(args) -> int:
 
 # --------------------------------------------------------------------------- wind
 def cmd_wind(args) -> int:
-    from analysis.spectra import wind_summary
+    from analysis.linear.spectra import wind_summary
     from quadload.params import WindParams
 
     if args.plot:
@@ -255,7 +255,7 @@ def cmd_wind(args) -> int:
     _check_wind_sampling(wp, args.samples, args.dt)
     out = wind_summary(wp, omega=args.omega, samples=args.samples, dt=args.dt, seed=args.seed)
     if args.plot:
-        from analysis.spectra import plot_wind
+        from analysis.linear.spectra import plot_wind
 
         plot_wind(wp, args.plot, samples=args.samples or 2**16, dt=args.dt or 1e-2,
                   seed=args.seed)
@@ -286,7 +286,7 @@ def cmd_wind(args) -> int:
 
 # --------------------------------------------------------------------------- other commands
 def cmd_loops(args) -> int:
-    from analysis.loops import loops_summary
+    from analysis.linear.loops import loops_summary
     from quadload.controllers import REGISTRY, resolve
 
     if args.plot:  # the figures' folder, before any work
@@ -298,7 +298,7 @@ def cmd_loops(args) -> int:
     if isinstance(REGISTRY.get(spec), dict):  # a built-in: its name, with --gains
         controller = spec
     else:  # a registered user controller or module:object (cwd searched first), checked once
-        from analysis.loops import hover_reference
+        from analysis.linear.loops import hover_reference
         from quadload.params import PlantParams
 
         controller = resolve(spec, base_dir=Path.cwd())
@@ -308,14 +308,14 @@ def cmd_loops(args) -> int:
     if args.json:
         emit_json(out)
     else:
-        from analysis.loops import print_summary
+        from analysis.linear.loops import print_summary
 
         print_summary(out)
     return 0
 
 
 def cmd_theorem(args) -> int:
-    from analysis.lyapunov import theorem_summary
+    from analysis.certificates.theorem1 import theorem_summary
 
     gains = _load_gains(args.gains) if args.gains is not None else None
     if args.config is not None:
@@ -328,7 +328,7 @@ def cmd_theorem(args) -> int:
         scenario = _theorem_scenario(scenario, args.controller)  # checked before any run
     if args.strict:
         # the conditions depend on the gains and the payloads only: refuse before any run
-        from analysis.lyapunov import _scenario_of, conditions
+        from analysis.certificates.theorem1 import _scenario_of, conditions
 
         sc, _ = _scenario_of(scenario)
         name = "designed" if "designed" in sc.controllers else list(sc.controllers)[0]
@@ -346,7 +346,7 @@ def cmd_theorem(args) -> int:
     if args.json:
         emit_json(out)
     else:
-        from analysis.lyapunov import print_summary
+        from analysis.certificates.theorem1 import print_summary
 
         print_summary(out)
     return 1 if (args.strict and not out["satisfied"]) else 0
@@ -355,7 +355,7 @@ def cmd_theorem(args) -> int:
 def _theorem_scenario(scenario, name: str):
     """The scenario of ``quadload theorem`` with controller ``name`` (a built-in of the paper's
     structure: gains, observers and mass law) added when it does not fly there."""
-    from analysis.lyapunov import _scenario_of
+    from analysis.certificates.theorem1 import _scenario_of
     from quadload.controllers import make_controller
 
     sc, _ = _scenario_of(scenario)
@@ -374,14 +374,14 @@ def cmd_tune(args) -> int:
         return _tune_swing(args)
     if args.out:
         raise ValueError(f"out={args.out!r}: --out writes swing gains; it needs --objective swing")
-    from analysis.tuning import load_limits, tune_summary
+    from analysis.design.tuning import load_limits, tune_summary
 
     limits = load_limits(args.limits)
     out = tune_summary(limits, t_final=args.t_final)
     if args.json:
         emit_json(out)
     else:
-        from analysis.tuning import print_summary
+        from analysis.design.tuning import print_summary
 
         print_summary(out)
     return 0 if out["status"] in ("optimal", "optimal_inaccurate") else 1
@@ -389,8 +389,8 @@ def cmd_tune(args) -> int:
 
 def _tune_swing(args) -> int:
     """``tune --objective swing``: swing-feedback gains over the payload/cable polytope."""
-    from analysis.swing import gains_toml, load_swing_limits, print_summary
-    from analysis.swing_box import tune_swing_box
+    from analysis.design.swing import gains_toml, load_swing_limits, print_summary
+    from analysis.design.swing_box import tune_swing_box
     from quadload.io import atomic_path, check_not_an_input, check_output_file
 
     lim = load_swing_limits(args.limits)
@@ -399,8 +399,8 @@ def _tune_swing(args) -> int:
         check_output_file(args.out, ".json" if design else ".toml", "out")
         check_not_an_input(args.out, {"--limits": args.limits}, "--out")
     out = tune_swing_box(lim)  # an infeasible or uncertified spec raises (one line, exit 2)
-    if design:  # the stored design of the report chapter (analysis/swing_report.py)
-        from analysis.swing_report import write_design
+    if design:  # the stored design of the report chapter (analysis/report/swing.py)
+        from analysis.report.swing import write_design
 
         write_design(args.out, tune=out)
         out["design_file"] = str(args.out)
@@ -418,13 +418,13 @@ def _tune_swing(args) -> int:
 
 
 def cmd_montecarlo(args) -> int:
-    from analysis.montecarlo import montecarlo_cli
+    from analysis.study.montecarlo import montecarlo_cli
 
     out = montecarlo_cli(args, Progress("montecarlo", not args.quiet))
     if args.json:
         emit_json(out)
     else:
-        from analysis.montecarlo import print_summary
+        from analysis.study.montecarlo import print_summary
 
         print_summary(out)
     if out.get("failures"):  # the study ran (exit 0); its diverged runs are results: say so
@@ -750,7 +750,7 @@ def build_parser() -> argparse.ArgumentParser:
     th.add_argument("--controller", default=None,
                     help="controller whose run is checked (default the scenario's designed); "
                          "swing_damping gets the bound with its swing feedback in the error "
-                         "model (analysis/swing_bounds.py)")
+                         "model (analysis/certificates/swing.py)")
     th.add_argument("--t-final", type=_positive_float("t_final"), default=None,
                     help="shorten the run [s]")
     th.add_argument("--strict", action="store_true",
@@ -767,7 +767,7 @@ def build_parser() -> argparse.ArgumentParser:
                          "verified on the full loop at every vertex")
     tu.add_argument("--limits", default=None,
                     help="TOML file of gain limits and constraints (with --objective swing: a "
-                         "[limits] table of analysis.swing.SwingLimits: zeta_min, decay_min, "
+                         "[limits] table of analysis.design.swing.SwingLimits: zeta_min, decay_min, "
                          "m_l_range, l_range, k_max, margin)")
     tu.add_argument("--out", default=None,
                     help="with --objective swing: FILE.toml writes the gains as a [gains] "

@@ -404,7 +404,7 @@ class Gains(_Validated):
     swing_angle, swing_rate : tuple of 2 float
         Not the paper's: swing-feedback gains (k_angle, k_rate) of the ``swing_damping``
         controller for the x axis (fed by beta) and the y axis (fed by alpha), Eq. (S1) of
-        :mod:`analysis.swing` [m/s^2 per rad, m/s^2 per rad/s]; designed by
+        :mod:`analysis.design.swing` [m/s^2 per rad, m/s^2 per rad/s]; designed by
         ``quadload tune --objective swing``. Default: that command's design at its default
         spec (damping >= 0.3, decay >= 0.3 1/s over m_L 0.2-2.5 kg, l 0.5-2 m), (-6.32, -2.0)
         per axis; the paper's controllers do not read them.

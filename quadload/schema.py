@@ -351,7 +351,7 @@ FILES = {
                                  "controller": ("map", None)},
                       "required": ("scenario",)},
     "gains file": {"tables": {"gains": "quadload.params:Gains"}, "bare": "gains"},
-    "limits file": {"tables": {"limits": "analysis.tuning:Limits"}, "bare": "limits"},
+    "limits file": {"tables": {"limits": "analysis.design.tuning:Limits"}, "bare": "limits"},
     "report config": {"tables": {"plant": "quadload.params:PlantParams",
                                  "wind": "quadload.params:WindParams",
                                  "gains": "quadload.params:Gains"}},

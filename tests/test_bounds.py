@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from conftest import bang_bang_reached
 
-from analysis.bounds import axis_system, lmi_check, lmi_ellipsoid, reachable_peak
-from analysis.loops import hover_reference
-from analysis.lyapunov import true_regressor
+from analysis.certificates.peak import axis_system, lmi_check, lmi_ellipsoid, reachable_peak
+from analysis.linear.loops import hover_reference
+from analysis.certificates.theorem1 import true_regressor
 from quadload.controllers import make_controller
 from quadload.params import Gains, PlantParams
 from quadload.scenarios import builtin_scenario, run_scenario
@@ -65,7 +65,7 @@ def test_error_model_fits_x_y_z_on_the_helix_with_the_accel_mismatch(wrong_mass_
     # numerically differentiated e2 and d_tilde of the simulation against the corrected model
     # x' = A x + B (0, w_m); w_m = m_tilde phi/m + m_L l (a_t - a_c)/m. Without the
     # acceleration-mismatch part the x/y residual is ~45 % of the rate (review finding 1).
-    from analysis.bounds import axis_states
+    from analysis.certificates.peak import axis_states
 
     run = wrong_mass_helix
     r, ctrl = run.result, run.scenario.controllers["c"]
@@ -88,7 +88,7 @@ def test_error_model_fits_x_y_z_on_the_helix_with_the_accel_mismatch(wrong_mass_
 
 
 def test_lmi_and_l1_bounds_hold_on_the_helix(wrong_mass_helix):
-    from analysis.dtfree import peak_to_peak_bound
+    from analysis.certificates.dtfree import peak_to_peak_bound
 
     run = wrong_mass_helix
     ctrl = run.scenario.controllers["c"]
@@ -186,7 +186,7 @@ def test_lmi_bound_against_the_reachable_peak_sound_and_tight():
 def test_axis_states_start_at_the_true_disturbance():
     # the observers start at d_hat(0) = 0, so d_tilde(0) = d(0) = F_w(0)/m or tau_w(0)/I,
     # taken from the wind draws independently of the logged estimates
-    from analysis.bounds import axis_states
+    from analysis.certificates.peak import axis_states
     from quadload.wind import generate, wind_force
 
     sc = builtin_scenario(3)
@@ -208,7 +208,7 @@ def test_l1_peak_bound_is_attained_by_a_bang_bang_input_and_tight(c, k, ko, w):
     # independent check: drive the axis model with w_j = w_max sign(h_kj(T - t)) (the input that
     # maximises x_k(T)) and integrate it with scipy's lsim; the reached |x_k(T)| must be <= p_k
     # and within 1 % of it, so a bound 2x too small (or a mass-input column scaled wrongly) fails.
-    from analysis.bounds import l1_peak_bound
+    from analysis.certificates.peak import l1_peak_bound
 
     A, B = axis_system(c, k, ko)
     wv = np.asarray(w)
@@ -231,7 +231,7 @@ def test_lmi_transient_from_outside_the_ellipsoid_against_the_exact_solution():
     # x' = -a x + w, w = +W (worst case), x0 = 20 W/a far outside the ellipsoid: the exact
     # x(t) = W/a + (x0 - W/a) e^(-a t) must stay under the envelope at every t; its cross term
     # decays like e^(-a t), so an envelope decaying at 2 alpha (alpha = a here) fails.
-    from analysis.bounds import lmi_envelope
+    from analysis.certificates.peak import lmi_envelope
 
     a, W = 2.0, 3.0
     cert = lmi_ellipsoid(np.array([[-a]]), np.array([[1.0]]), [W])
@@ -247,7 +247,7 @@ def test_lmi_transient_from_outside_the_ellipsoid_against_the_exact_solution():
     A, B = axis_system(1.0, 1.0, 20.0)
     cert = lmi_ellipsoid(A, B, [100.0, 2.6])
     x0 = np.array([30.0, -40.0, 500.0])
-    from analysis.bounds import free_response
+    from analysis.certificates.peak import free_response
 
     xs = free_response(A, x0, t)
     env, v0 = lmi_envelope(cert, x0, t)

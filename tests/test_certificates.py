@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy import linalg, optimize
 
-from analysis.theorem_sdp import (
+from analysis.certificates.sharp import (
     gamma_min,
     paper_v_threshold,
     q_matrices,
@@ -90,7 +90,7 @@ def test_l1_held_input_factor_against_the_impulse_train_worst_case():
     # the wind is held over each step: d jumps by at most E dt at each step, the worst
     # |x_k(N dt)| is E dt sum_n |h_k(n dt)| (signs matched to the time-reversed response);
     # built here by running the discrete system with that input sequence
-    from analysis.bounds import axis_system, l1_peak_bound
+    from analysis.certificates.peak import axis_system, l1_peak_bound
 
     A, B = axis_system(1.0, 1.0, 20.0, True)
     for dt, factor in ((1e-3, 0.02 / (1 - math.exp(-0.02))), (4e-3, 0.08 / (1 - math.exp(-0.08)))):
@@ -132,7 +132,7 @@ def saturated_run():
 
 
 def test_tilt_saturation_makes_the_bound_not_applicable(saturated_run):
-    from analysis.bounds import lmi_check
+    from analysis.certificates.peak import lmi_check
 
     run, c = saturated_run
     assert run.result.metric("saturated_steps")[0][1] > 0  # the tilt limit binds
@@ -146,7 +146,7 @@ def test_tilt_saturation_makes_the_bound_not_applicable(saturated_run):
 
 
 def test_a_disturbance_jump_at_a_payload_switch_fails_assumption_4():
-    from analysis.bounds import lmi_check
+    from analysis.certificates.peak import lmi_check
     from quadload.scenarios import builtin_scenario, run_scenario
     from quadload.trajectory import MassSchedule
 
@@ -177,7 +177,7 @@ def test_corrected_gain_search_against_random_feasible_gains():
     # one LP per rho: the optimum over the rho grid is never beaten by gains drawn inside the
     # limits, each scored by the corrected (Young-weights) 2b/a written out here from the
     # docstring formula, at the same rho grid
-    from analysis.tuning import Limits, search_gains_corrected
+    from analysis.design.tuning import Limits, search_gains_corrected
 
     lim = Limits()
     p2min, p2max, m_min, E_xi, E_eta = 90.0, 110.0, 2.3, 5.0, 3.0

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from analysis.claims import (
+from analysis.study.claims import (
     VERDICT_RULE,
     RunSet,
     claims_from_runsets,

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy import linalg
 
-from analysis.bounds import axis_states
-from analysis.dtfree import (
+from analysis.certificates.peak import axis_states
+from analysis.certificates.dtfree import (
     _exact_discretisation,
     _wind_model,
     mean_square_bound,
@@ -144,7 +144,7 @@ def test_smoothed_wind_E_is_the_stated_quantile_of_the_sup_over_the_horizon():
     # d_dot by differencing d = F_x/m. Over 20 s, sup|d_dot| must exceed the 0.99-quantile E
     # in ~1 % of 30 seeds, the medians of sup|d_dot| must agree, and the former "4.5 sigma of a
     # Gaussian d_dot" is exceeded in nearly every run (review finding 3).
-    from analysis.dtfree import rate_sup_samples
+    from analysis.certificates.dtfree import rate_sup_samples
     from quadload.wind import generate, wind_force
 
     w = WindParams()
@@ -175,7 +175,7 @@ def test_mean_square_axis_ito_term_against_the_stationary_covariance():
     # beta/alpha = E|sigma|^2 / -lambda_max(A + A') exactly, and it must lie above the exact
     # stationary E|x|^2 = trace(S), A S + S A' + sigma^2 e3 e3' = 0 (dropping the Ito term
     # gives 0 and fails)
-    from analysis.dtfree import mean_square_axis
+    from analysis.certificates.dtfree import mean_square_axis
 
     A = np.array([[-1.0, 1.0, 0.0], [-1.0, -1.0, -1.0], [0.0, 0.0, -20.0]])
     r = mean_square_axis(1.0, 1.0, 20.0, 0.0, 4.0, 0.0)
@@ -189,8 +189,8 @@ def test_smoothed_wind_bound_against_the_smoothed_run(wind_runs):
     """dt_free_summary runs the same scenario (seed, horizon) with the smoothed wind and puts
     Theorem 1's printed-reading bound 2b/a (smoothed E) beside e(t) of that run: on Scenario 1,
     6 s, the bound is at or above the simulated peak of e (transient included)."""
-    from analysis.dtfree import dt_free_summary
-    from analysis.lyapunov import error_series
+    from analysis.certificates.dtfree import dt_free_summary
+    from analysis.certificates.theorem1 import error_series
 
     run = wind_runs
     ctrl = run.scenario.controllers["designed"]
@@ -215,7 +215,7 @@ def test_smoothed_wind_bound_against_the_smoothed_run(wind_runs):
 def test_smoothed_wind_E_in_the_summary_does_not_depend_on_dt():
     """The smoothed E comes from the linear filters, not the step: halving the scenario's dt
     leaves it bit-identical (the finite-difference E of the plain wind grows instead)."""
-    from analysis.dtfree import dt_free_summary
+    from analysis.certificates.dtfree import dt_free_summary
 
     sc = builtin_scenario(1)
     sc = sc.with_overrides(controllers={"designed": sc.controllers["designed"]})

@@ -364,7 +364,7 @@ def test_diverged_run_is_null_in_json_and_diverged_at_t_in_text(tmp_path):
 
 
 def test_montecarlo_worst_diverged_run_has_no_numbers():
-    from analysis.montecarlo import Study, statistics
+    from analysis.study.montecarlo import Study, statistics
 
     study = Study(scenario=3, runs=2, t_final=2.0, window=(0.0, 2.0))
     acc = {"done": np.array([True, True]), "status": np.array([1, 3]),
@@ -497,7 +497,7 @@ def test_broken_pipe_exits_quietly():
 # ----------------------------------------------------------------------------- dask
 def test_dask_scheduler_without_workers_fails_within_the_timeout():
     distributed = pytest.importorskip("distributed")
-    from analysis.montecarlo import Study, run_study
+    from analysis.study.montecarlo import Study, run_study
 
     with distributed.LocalCluster(n_workers=0, host="127.0.0.1",
                                   dashboard_address=None) as cluster:
@@ -508,7 +508,7 @@ def test_dask_scheduler_without_workers_fails_within_the_timeout():
 
 def test_dask_unreachable_scheduler_fails_within_the_timeout():
     pytest.importorskip("distributed")
-    from analysis.montecarlo import Study, run_study
+    from analysis.study.montecarlo import Study, run_study
 
     with pytest.raises(ValueError, match="cannot reach the scheduler within 2 s"):
         run_study(Study(scenario=3, runs=2, t_final=1.0, window=(0.0, 1.0)),
@@ -554,7 +554,7 @@ def test_loops_plot_folder_is_checked_before_any_work(tmp_path, capsys):
 
 
 def test_limits_refuse_a_bool_from_python_too():
-    from analysis.tuning import Limits
+    from analysis.design.tuning import Limits
 
     with pytest.raises(ValueError, match=r"^gamma1=True is not a finite number"):
         Limits(gamma1=True)

@@ -226,8 +226,8 @@ def test_wind_cli_refuses_a_wind_no_surface_has():
 
 
 def test_swing_feedback_modes_are_the_reduced_model_closed_with_the_gains():
-    # a second construction of the same loop: (S4) of analysis.swing closed as A - B K C
-    from analysis.swing import reduced_model
+    # a second construction of the same loop: (S4) of analysis.design.swing closed as A - B K C
+    from analysis.design.swing import reduced_model
     from quadload.controllers.swing_damping import swing_feedback_modes
 
     g = Gains(swing_angle=(-3.0, -5.0), swing_rate=(-1.0, -2.5))
@@ -310,7 +310,7 @@ def test_an_output_is_never_an_input_also_through_a_symlink(tmp_path):
 
 
 def test_loops_gives_no_margins_for_an_unstable_loop():
-    from analysis.loops import loops_summary
+    from analysis.linear.loops import loops_summary
 
     # swing-angle feedback of the wrong sign: the reduced model (S4) puts a pole at +1.27 1/s
     g = Gains(swing_angle=(20.0, 20.0), swing_rate=(0.0, 0.0))
@@ -369,7 +369,7 @@ def test_claims_of_an_own_scenario_are_labelled_in_json(tmp_path):
 
 
 def test_montecarlo_on_a_file_is_labelled_with_the_file(tmp_path):
-    from analysis.montecarlo import print_summary
+    from analysis.study.montecarlo import print_summary
 
     s1 = _builtin_file(tmp_path)
     rc, out, err = run_main(["montecarlo", "--runs", "1", "--config", s1, "--t-final", "10.2",
@@ -548,12 +548,12 @@ def _argv(data, options, command):
     return argv
 
 
-WORK = [("quadload.scenarios", "simulate"), ("analysis.reproduce", "_one_reading"),
-        ("analysis.spectra", "wind_summary"), ("analysis.spectra", "plot_wind"),
-        ("analysis.loops", "loops_summary"), ("analysis.lyapunov", "theorem_summary"),
-        ("analysis.tuning", "tune_summary"), ("analysis.swing", "tune_swing"),
-        ("analysis.swing_box", "tune_swing_box"),
-        ("analysis.montecarlo", "run_chunk"), ("analysis.report", "stage_model")]
+WORK = [("quadload.scenarios", "simulate"), ("analysis.study.reproduce", "_one_reading"),
+        ("analysis.linear.spectra", "wind_summary"), ("analysis.linear.spectra", "plot_wind"),
+        ("analysis.linear.loops", "loops_summary"), ("analysis.certificates.theorem1", "theorem_summary"),
+        ("analysis.design.tuning", "tune_summary"), ("analysis.design.swing", "tune_swing"),
+        ("analysis.design.swing_box", "tune_swing_box"),
+        ("analysis.study.montecarlo", "run_chunk"), ("analysis.report", "stage_model")]
 
 
 @pytest.fixture(scope="module")

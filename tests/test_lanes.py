@@ -364,7 +364,7 @@ def test_wide_vector_switch_is_ignored_without_avx512(tmp_path):
 
 
 def test_montecarlo_engine_lanes_agrees_with_scalar():
-    from analysis.montecarlo import Study, run_chunk
+    from analysis.study.montecarlo import Study, run_chunk
 
     kw = dict(scenario=3, controller="designed", runs=3, vary=("wind", "mass"), t_final=0.6,
               window=(0.1, 0.6))

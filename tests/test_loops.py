@@ -7,7 +7,7 @@ import control
 import numpy as np
 import pytest
 
-from analysis.loops import (
+from analysis.linear.loops import (
     closed_loop_iosys,
     equilibrium,
     hover_reference,
@@ -281,7 +281,7 @@ def test_loop_breaking_on_a_coupled_plant_with_dynamic_controller(rng):
 
 
 def test_swing_mode_by_participation_factors():
-    from analysis.loops import participation_factors
+    from analysis.linear.loops import participation_factors
 
     # participation factors of a diagonalisable A in a scaled basis are unchanged by the scaling
     A = np.array([[0.0, 1.0, 0, 0], [-12.0, -0.2, 3.0, 0], [0, 0, 0, 1.0], [1.0, 0, -50.0, -5.0]])
@@ -332,7 +332,7 @@ def test_disk_phase_margin_closed_form_and_python_control(hover_Ux):
 def test_hover_equilibrium_mass_estimate_by_mass_law(law, m_ref):
     # at hover (e = 0) the prior law leaks to m_prior, the composite law to the true payload;
     # the z observer then carries the rest of the weight: (m_Q + m_hat)(g - d_hat_z) = m g
-    from analysis.loops import hover_mass_estimate
+    from analysis.linear.loops import hover_mass_estimate
 
     kw = {"prior": {"m_prior": m_ref}, "fixed": {"nominal_mass": m_ref}}.get(law, {})
     obs = "ndo"
@@ -383,7 +383,7 @@ def test_gain_margin_search_meets_its_tolerance_on_a_routh_hurwitz_closed_form()
     # s^3 + (3 - k) s^2 + k s + (k - 1/2) is stable (Routh-Hurwitz) exactly for
     # 1/2 < k < 1 + sqrt(3/2), so at k = 1 the margins are 20 log10(1/2) and
     # 20 log10(1 + sqrt(3/2)); the search promises 1e-4 relative in gain (8.7e-4 dB)
-    from analysis.loops import verified_gain_margins
+    from analysis.linear.loops import verified_gain_margins
 
     L = control.tf([-1.0, 1.0, 1.0], [1.0, 3.0, 0.0, -0.5])
     tol_db = 20 * math.log10(1 + 1e-4)

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from analysis.lyapunov import (
+from analysis.certificates.theorem1 import (
     bound_constants,
     conditions,
     disturbance_rate_bounds,
@@ -112,7 +112,7 @@ def test_cli_theorem_strict_with_a_violating_gains_file(tmp_path, capsys):
 # ------------------------------------------------------------------ issue 11: two readings,
 # Assumption 4 checked, diverged runs
 def test_assumption4_fails_for_dryden_by_relative_degree():
-    from analysis.lyapunov import assumption4, relative_degrees
+    from analysis.certificates.theorem1 import assumption4, relative_degrees
     from quadload.wind import filter_coefficients
 
     for form in ("exact", "paper"):
@@ -135,8 +135,8 @@ def test_assumption4_fails_for_dryden_by_relative_degree():
 
 def test_young_conditions_and_constants_by_hand():
     # the fixed-weights (Young's inequality) figure, reported beside the sharp one
-    from analysis.lyapunov import young_conditions as corrected_conditions
-    from analysis.lyapunov import young_constants as corrected_constants
+    from analysis.certificates.theorem1 import young_conditions as corrected_conditions
+    from analysis.certificates.theorem1 import young_constants as corrected_constants
 
     # Table 3 with the lightest payload 0.5 kg: m_min = 2.3 kg; threshold on gamma
     # k3max / (2 m_min (1 - 1/k3min)) = 20 / (4.6 * 0.95) = 4.5767; gamma = 5/3 fails
@@ -213,8 +213,8 @@ def test_cli_theorem_config_file_reports_lmi(capsys, tmp_path):
 
 
 def test_K_at_hover_against_its_closed_form():
-    from analysis.loops import equilibrium, hover_reference
-    from analysis.lyapunov import K_series, true_regressor
+    from analysis.linear.loops import equilibrium, hover_reference
+    from analysis.certificates.theorem1 import K_series, true_regressor
     from quadload.controllers import make_controller
     from quadload.simulate import simulate
 
@@ -237,7 +237,7 @@ def test_K_at_hover_against_its_closed_form():
 
 
 def test_rate_bounds_recomputed_from_the_logged_wind_force():
-    from analysis.bounds import _rate_bounds
+    from analysis.certificates.peak import _rate_bounds
     from quadload.scenarios import builtin_scenario, run_scenario
 
     sc = builtin_scenario(1)
@@ -263,7 +263,7 @@ def test_corrected_reading_holds_where_its_conditions_do():
     # hold on the simulated payload schedule; with the printed U_bar the corrected reading is
     # not applicable; on the helix the swing is not at rest, w_a != 0 (0.29 m/s^2 on x), which
     # the proof does not cover: not applicable either
-    from analysis.loops import hover_reference
+    from analysis.linear.loops import hover_reference
     from quadload.scenarios import builtin_scenario
 
     sc = builtin_scenario(2)
@@ -333,7 +333,7 @@ def test_M_at_the_lightest_payload_everywhere_it_appears():
 def test_tuning_uses_M_at_the_lightest_payload():
     # k3_max between M(heaviest) = 1 + 1/6.6 and M(lightest) = 1 + 1/4.6: no gains satisfy
     # k3 > M at the lightest payload, so the search must refuse
-    from analysis.tuning import InfeasibleLimits, Limits, search_gains
+    from analysis.design.tuning import InfeasibleLimits, Limits, search_gains
 
     lim = Limits(k3_max=1.19, m_l=1.5, m_l_min=0.5)
     assert lim.m_l_M == 0.5
@@ -347,7 +347,7 @@ def test_assumption4_with_the_smoothed_wind_model():
     """[wind] rolloff_tau > 0 adds one degree to every filter (checked on the frequency
     response of the library's own state space: -20 dB/decade more at high frequency), so
     Assumption 4 holds in probability; rolloff_tau = 0 keeps the "fails" verdict."""
-    from analysis.lyapunov import assumption4, relative_degrees
+    from analysis.certificates.theorem1 import assumption4, relative_degrees
     from quadload.wind import _combined_state_space
 
     w0, w1 = WindParams(), WindParams(rolloff_tau=0.045)

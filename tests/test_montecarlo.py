@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from analysis.montecarlo import Study, run_chunk, run_study, statistics
+from analysis.study.montecarlo import Study, run_chunk, run_study, statistics
 from quadload.cli import main
 
 STUDY = Study(scenario=3, controller="designed", runs=10, vary=("wind", "mass", "gains"),
@@ -85,7 +85,7 @@ def test_physical_draws_in_range_reproducible_and_flown():
     # a direct simulate() of PlantParams(m_l, l) in WindParams(w20) built from the draw
     from dataclasses import replace
 
-    from analysis.montecarlo import draw
+    from analysis.study.montecarlo import draw
     from quadload.controllers import make_controller
     from quadload.params import PlantParams
     from quadload.scenarios import builtin_scenario
@@ -128,7 +128,7 @@ def test_cli_refuses_a_bad_range_before_any_work(capsys):
 def test_diverged_run_is_reported_with_time_and_reason():
     # a run that leaves the angle limit: its metrics are not numbers in the percentiles, it
     # is listed as "diverged at t (reason)" with its draws
-    from analysis.montecarlo import diverged_runs
+    from analysis.study.montecarlo import diverged_runs
 
     acc = {"done": np.array([True, True]), "status": np.array([1, 2]),
            "t_end": np.array([1.0, 0.25]), "seeds": np.array([4, 5]),
@@ -157,7 +157,7 @@ def test_draws_are_uniform_independent_and_fixed_per_run():
 
     from scipy import stats
 
-    from analysis.montecarlo import Study, _run_setup, draw, study_scenario
+    from analysis.study.montecarlo import Study, _run_setup, draw, study_scenario
 
     study = Study(runs=600, vary=("wind", "mass", "gains", "payload", "cable", "w20"), seed=11)
     n = study.runs

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from analysis.theorem_sdp import gamma_min, paper_v_threshold
+from analysis.certificates.sharp import gamma_min, paper_v_threshold
 from quadload.params import Gains
 
 README = (Path(__file__).parents[1] / "README.md").read_text()
@@ -44,7 +44,7 @@ def test_held_wind_factor():
 
 
 def test_swing_box_figures():
-    from analysis.swing_report import load_design
+    from analysis.report.swing import load_design
 
     b = load_design()["tune"]["box"]
     (cert,) = _num(r"hover swing damping certified at least ([0-9.]+) over the whole box")
@@ -61,7 +61,7 @@ def test_swing_box_figures():
 def test_l1_bound_of_scenario_3_z():
     # the record `quadload theorem --json` prints under "lmi" (theorem_summary calls lmi_check
     # on the same run); built here without the dt-free bounds' second simulation
-    from analysis.bounds import lmi_check
+    from analysis.certificates.peak import lmi_check
     from quadload.scenarios import builtin_scenario, run_scenario
 
     sc = builtin_scenario(3)
@@ -76,7 +76,7 @@ def test_l1_bound_of_scenario_3_z():
 
 
 def test_loop_margins_at_hover():
-    from analysis.loops import loops_summary
+    from analysis.linear.loops import loops_summary
 
     m = loops_summary()["margins"]
     ux = m["U_x"]

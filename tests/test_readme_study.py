@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from analysis.claims import VERDICT_RULE
+from analysis.study.claims import VERDICT_RULE
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 VERDICT = re.compile(r"\b(HOLDS|DOES NOT HOLD|PARTLY|UNDECIDED) (\d+)/(\d+)"

@@ -217,7 +217,7 @@ def test_first_pages_render_to_png(quick_report, tmp_path):
 def test_figures_mark_divergence_with_a_cross_and_shade_the_window(quick_report):
     import matplotlib.pyplot as plt
 
-    from analysis.figures import fig_errors
+    from analysis.report.figures import fig_errors
 
     run = quick_report[2]["scenarios"][3]["run"]
     res = run.result
@@ -334,7 +334,7 @@ def _check_verdict_cell(got, want):
 def test_every_printed_verdict_equals_the_claim_functions(quick_report):
     """Summary and Reproduction tables against the claim functions called again on the same
     runs, and Theorem 1's verdicts against theorem_summary: equal, with their seeds."""
-    from analysis.claims import check_claims
+    from analysis.study.claims import check_claims
     from analysis.report.certificates import short_verdict
 
     path, _, results = quick_report
@@ -381,7 +381,7 @@ def test_every_printed_verdict_equals_the_claim_functions(quick_report):
 def test_theorem_chapter_tables_lmi_and_corrected_errata(quick_report):
     """Theorem 1: both readings' conditions, the LMI per axis beside the simulated peak, and the
     corrected equations of Theorem 1 in the errata chapter with their reasons."""
-    from analysis.lyapunov import THEOREM_ERRATA
+    from analysis.certificates.theorem1 import THEOREM_ERRATA
 
     path, _, results = quick_report
     doc = _doc(path)

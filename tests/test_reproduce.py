@@ -5,9 +5,9 @@ import json
 
 import pytest
 
-from analysis.claims import fraction_label, verdict
-from analysis.experiment import FACTORS, TUNING, start_state
-from analysis.reproduce import claim_lines, reading_verdicts, reproduce, text_lines
+from analysis.study.claims import fraction_label, verdict
+from analysis.study.experiment import FACTORS, TUNING, start_state
+from analysis.study.reproduce import claim_lines, reading_verdicts, reproduce, text_lines
 from quadload.cli import main
 from quadload.readings import BUILTIN_READINGS, apply_reading, load_reading
 from quadload.scenarios import builtin_scenario, load_scenario
@@ -264,8 +264,8 @@ def test_cli_json_and_files(tmp_path, capsys):
 
 
 def test_table_shows_a_diverged_row_as_its_time_never_a_number():
-    from analysis.claims import PAPER
-    from analysis.reproduce import table_lines
+    from analysis.study.claims import PAPER
+    from analysis.study.reproduce import table_lines
 
     row = {ax: None for ax in ("x", "y", "z", "psi")}
     row.update(band_5_95={ax: None for ax in ("x", "y", "z", "psi")}, runs=2, diverged_runs=2,

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from analysis.claims import scenario_json
+from analysis.study.claims import scenario_json
 from quadload.cli import main
 from quadload.scenarios import builtin_scenario, load_scenario, run_scenario
 

@@ -1,4 +1,4 @@
-"""Swing-damping synthesis (analysis/swing.py): the synthesis model against the full loop, the
+"""Swing-damping synthesis (analysis/design/swing.py): the synthesis model against the full loop, the
 synthesised poles against the spec by numpy eigenvalues, the LMIs against closed-form regions,
 and an over-tight spec refused naming the binding requirement."""
 
@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from analysis.swing import (
+from analysis.design.swing import (
     InfeasibleSwingSpec,
     SwingLimits,
     certify,
@@ -43,8 +43,8 @@ def _zeta(lam):
 
 def test_reduced_model_matches_full_loop_swing_pole():
     """(S4) with K_s = 0 against the swing pole of the full 27-state loop linearised from the
-    nonlinear kernels (analysis.loops), at two points of the polytope."""
-    from analysis.loops import (
+    nonlinear kernels (analysis.linear.loops), at two points of the polytope."""
+    from analysis.linear.loops import (
         Q_NAMES,
         QD_NAMES,
         XC_NAMES,
@@ -205,7 +205,7 @@ def test_gains_toml_round_trips_as_a_gains_file(tmp_path, design):
 
 
 def test_stored_design_equals_a_fresh_synthesis(tune):
-    # the report reads the design from package data (analysis/swing_report.py); a change of
+    # the report reads the design from package data (analysis/report/swing.py); a change of
     # the synthesis, the spec or the paper's gains without regenerating the file fails here.
     # Tolerances: gains 1e-9 relative (a grid search: exact). Poles 1e-5: the loop has the
     # command filter's critically damped double poles, which are defective, so a perturbation
@@ -214,7 +214,7 @@ def test_stored_design_equals_a_fresh_synthesis(tune):
     # differences between CPUs are of that order (they failed an atol of 1e-6 by 1.5e-7..1e-6).
     # The swing mode is simple and well conditioned (the same change moves its damping by
     # 4e-15): damping 1e-6.
-    from analysis.swing_report import load_design
+    from analysis.report.swing import load_design
 
     stored = load_design()["tune"]
     for ax in ("x", "y"):

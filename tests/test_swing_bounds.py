@@ -1,4 +1,4 @@
-"""The peak bounds of issue 11 applied to swing_damping (analysis/swing_bounds.py, Eq. S7-S12).
+"""The peak bounds of issue 11 applied to swing_damping (analysis/certificates/swing.py, Eq. S7-S12).
 
 Independent facts: the numerically differentiated states of a simulated run (the error model is
 an identity along it), scipy's lsim of the model under the bang-bang input that attains the L1
@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from conftest import bang_bang_reached
 
-from analysis.swing_bounds import INPUTS, swing_axis_states, swing_axis_system, swing_check
-from analysis.swing_report import CERT_RUNS
+from analysis.certificates.swing import INPUTS, swing_axis_states, swing_axis_system, swing_check
+from analysis.report.swing import CERT_RUNS
 from quadload.controllers import make_controller
 from quadload.params import Gains, PlantParams, WindParams
 from quadload.scenarios import builtin_scenario, run_scenario
@@ -70,7 +70,7 @@ def test_model_is_hurwitz_and_l1_peak_attained_by_bang_bang_input(m_l, l):
     # at the polytope's corners (the law's gains do not depend on m_L; l enters A): drive the
     # model with w_j = w_max sign(h_kj(T - t)) through scipy's lsim; |x_k(T)| must reach 99 %
     # of the L1 peak p_k and not exceed it, for the position error and the swing error.
-    from analysis.bounds import l1_peak_bound
+    from analysis.certificates.peak import l1_peak_bound
 
     A, B = swing_axis_system(G.c1[0], G.k1[0], G.k3[0], G.swing_angle[0], G.swing_rate[0], l)
     assert np.linalg.eigvals(A).real.max() < 0

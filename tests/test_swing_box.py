@@ -1,12 +1,12 @@
-"""The swing-damping certificate over the continuum of the payload box (analysis/swing_box.py):
+"""The swing-damping certificate over the continuum of the payload box (analysis/design/swing_box.py):
 checked against the full loop's own linearisation at points that are not grid points, and in
 both directions (a target above the true minimum must not be certified)."""
 
 import numpy as np
 import pytest
 
-from analysis.swing import SwingLimits
-from analysis.swing_box import box_certificate, identify_box_model, swing_damping_at
+from analysis.design.swing import SwingLimits
+from analysis.design.swing_box import box_certificate, identify_box_model, swing_damping_at
 from quadload.params import Gains, PlantParams
 
 KS = {"x": (-6.32, -2.0), "y": (-6.32, -2.0)}  # the stored design's gains
@@ -53,7 +53,7 @@ def test_stored_design_carries_the_box_certificate():
     # the stored design (quadload tune --objective swing --out ...json) carries the box record;
     # its sampled minimiser is re-evaluated on the linearisation (the swing mode is simple and
     # well conditioned: 1e-6 covers round-off between CPUs, see tests/test_swing.py)
-    from analysis.swing_report import load_design
+    from analysis.report.swing import load_design
 
     b = load_design()["tune"]["box"]
     assert b["uncertified_cells"] == 0 and b["meets_spec"] is True
@@ -69,8 +69,8 @@ def test_synthesis_is_repeated_with_the_sampled_minimiser_until_the_box_is_certi
     # the loop itself (the stored design certifies in its first round): a certificate below
     # zeta_min adds its sampled minimiser to the synthesis points and synthesises again; one
     # that never meets the spec ends in InfeasibleSwingSpec naming both minima
-    import analysis.swing_box as sb
-    from analysis.swing import InfeasibleSwingSpec, SwingLimits
+    import analysis.design.swing_box as sb
+    from analysis.design.swing import InfeasibleSwingSpec, SwingLimits
 
     calls = []
 

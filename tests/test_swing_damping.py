@@ -1,4 +1,4 @@
-"""The swing_damping controller (quadload.controllers, Eq. S1 of analysis/swing.py): its
+"""The swing_damping controller (quadload.controllers, Eq. S1 of analysis/design/swing.py): its
 nonlinear swing decay at hover against the linear prediction, its linearisation against the
 synthesis' verification loop, zero swing gains giving the paper's law bit for bit, and a
 scenario file naming it."""
@@ -6,7 +6,7 @@ scenario file naming it."""
 import numpy as np
 import pytest
 
-from analysis.swing import SwingLimits, full_loop_hover, hover_decay
+from analysis.design.swing import SwingLimits, full_loop_hover, hover_decay
 from quadload.controllers import REGISTRY, make_controller
 from quadload.params import Gains, PlantParams
 
@@ -32,10 +32,10 @@ def test_hover_decay_nonlinear_matches_linear_prediction():
 
 @pytest.mark.parametrize("name,designed_gains", [("designed", False), ("swing_damping", True)])
 def test_controller_linearisation_equals_the_verification_loop(name, designed_gains):
-    """The compiled controller linearised by analysis.loops against the synthesis' wrapper
+    """The compiled controller linearised by analysis.linear.loops against the synthesis' wrapper
     (the paper's law on a shifted reference acceleration; K_s = 0 for the paper's controller):
     the same 27 poles."""
-    from analysis.loops import equilibrium, hover_reference, linearize_loop
+    from analysis.linear.loops import equilibrium, hover_reference, linearize_loop
 
     plant = PlantParams(m_l=0.7, l=1.2)
     g = Gains()

@@ -1,4 +1,4 @@
-"""Data of the report chapter "Beyond the paper" (analysis/swing_report.py): plain data with
+"""Data of the report chapter "Beyond the paper" (analysis/report/swing.py): plain data with
 units, the Monte Carlo saying how many runs it rests on, the stored design consistent with the
 runs the tests stress."""
 
@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from analysis.swing_report import CERT_RUNS, load_design, report_data
+from analysis.report.swing import CERT_RUNS, load_design, report_data
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +36,7 @@ def test_chapter_blocks_render_the_report_data(data):
     import matplotlib
 
     matplotlib.use("Agg")
-    from analysis.swing import chapter_blocks
+    from analysis.design.swing import chapter_blocks
 
     assert chapter_blocks(data)["blocks"]
 

@@ -5,8 +5,8 @@ certified bounds against a simulation that meets their assumptions, infeasibilit
 import numpy as np
 import pytest
 
-from analysis.lyapunov import bound_constants, error_series
-from analysis.tuning import InfeasibleLimits, Limits, lmi_axis_bound, lmi_bound, search_gains
+from analysis.certificates.theorem1 import bound_constants, error_series
+from analysis.design.tuning import InfeasibleLimits, Limits, lmi_axis_bound, lmi_bound, search_gains
 from quadload.controllers import make_controller
 from quadload.params import PlantParams, WindParams
 from quadload.simulate import simulate

@@ -252,7 +252,7 @@ def test_python_control_system_with_wrong_inputs_named():
 
 def test_any_controller_as_iosys_closes_the_loop_with_the_textbook_poles():
     control = pytest.importorskip("control")
-    from analysis.loops import plant_iosys
+    from analysis.linear.loops import plant_iosys
 
     plant = PlantParams()
     K = to_iosys(EX.PD, plant, HOVER)
@@ -442,7 +442,7 @@ def test_loops_along_the_helix_for_a_user_controller_match_the_compiled_loop_jac
     # linearisation (python-control interconnection of plant and controller I/O systems) equals
     # a central-difference Jacobian of the simulator's own compiled right-hand side at the same
     # logged state (the PD has no states: the loop is the 16-state plant)
-    from analysis.loops import _state_at, loops_summary
+    from analysis.linear.loops import _state_at, loops_summary
     from quadload.simulate import rhs_for
     from quadload.trajectory import REF_SIZE
 
@@ -478,7 +478,7 @@ def test_loops_for_a_python_control_controller_match_the_numba_pd():
     # its hover poles and margins equal those of the numba PD (whose closed forms are checked
     # in test_cli_loops_for_a_user_controller_matches_the_pd_closed_form)
     pytest.importorskip("control")
-    from analysis.loops import loops_summary
+    from analysis.linear.loops import loops_summary
 
     a = loops_summary(controller=IOSystemController(_pd_iosys()))
     b = loops_summary(controller=EX.PD)
@@ -499,7 +499,7 @@ def test_montecarlo_of_a_user_controller_on_dask_equals_local_bit_for_bit():
     # imports its module from the file's folder and compiles it, with the same numbers; one
     # worker takes both chunks (test_montecarlo checks two workers on the built-ins)
     distributed = pytest.importorskip("distributed")
-    from analysis.montecarlo import Study, run_study
+    from analysis.study.montecarlo import Study, run_study
 
     study = Study(config=str(EXAMPLE.with_suffix(".toml")), controller="pd", runs=4,
                   t_final=1.0, window=(0.0, 1.0), seed=3)

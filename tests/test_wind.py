@@ -7,7 +7,7 @@ import os
 import numpy as np
 import pytest
 
-from analysis.spectra import (
+from analysis.linear.spectra import (
     filter_mismatch,
     filter_psd,
     psd_check,

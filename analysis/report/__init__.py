@@ -18,10 +18,10 @@ from quadload import __version__
 from quadload.io import check_output_file, remove_stale_temps
 from quadload.params import Gains, PlantParams, WindParams
 
-from .beyond import stage_swing
-from .chapters import CHAPTERS, ERRATA, claim_rows, theorem_verdict
-from .stages import apply_config, stage_model, stage_reproduction, stage_scenarios, stage_wind
-from .typeset import TEMPLATE, TypesetError, typeset
+from analysis.report.beyond import stage_swing
+from analysis.report.chapters import CHAPTERS, ERRATA, claim_rows, theorem_verdict
+from analysis.report.stages import apply_config, stage_model, stage_reproduction, stage_scenarios, stage_wind
+from analysis.report.typeset import TEMPLATE, TypesetError, typeset
 
 __all__ = ["build_report", "build_document", "CHAPTERS", "ERRATA", "SECTIONS", "TEMPLATE",
            "TypesetError", "FORMATS"]
@@ -132,8 +132,8 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
         write a builder with the constructors of :mod:`analysis.report.blocks` and append it to
         :data:`CHAPTERS` (or pass the list here); the template needs no edit.
 
-    Stages: model, wind, scenarios, reproduction (:func:`analysis.reproduce.reproduce`,
-    reusing the scenario runs), theorem (:func:`analysis.lyapunov.theorem_summary` with
+    Stages: model, wind, scenarios, reproduction (:func:`analysis.study.reproduce.reproduce`,
+    reusing the scenario runs), theorem (:func:`analysis.certificates.theorem1.theorem_summary` with
     ``lmi=True``), tuning, loops, swing (the chapter "Beyond the paper",
     :func:`analysis.report.beyond.stage_swing`), write.
 
@@ -164,7 +164,7 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
             apply_config(builtin_scenario(3), cfg)  # the scenarios' own values, before work
         except ValueError as exc:
             raise ValueError(f"{config}: {exc}") from None
-    from .typeset import check_space
+    from analysis.report.typeset import check_space
 
     check_space(out)  # room for the PDF and the scratch, before any work
     remove_stale_temps(out, ".pdf")  # a temporary left by a killed run (the folder is made
@@ -204,9 +204,9 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
         seed, runs, t_final, log, [scen[n]["run"] for n in sorted(scen)],
         tuning_seeds=2 if quick else None, tuning_readings=1 if quick else None))
 
-    from ..loops import loops_summary
-    from ..lyapunov import theorem_summary
-    from ..tuning import Limits, tune_summary
+    from analysis.linear.loops import loops_summary
+    from analysis.certificates.theorem1 import theorem_summary
+    from analysis.design.tuning import Limits, tune_summary
 
     th = stage("theorem", lambda: theorem_summary(gains=gains, scenario=3, seed=seed,
                                                   run=None, t_final=t_final, lmi=True))

@@ -1,8 +1,8 @@
 """Chapters of the report's certificates: Theorem 1 (two readings, Assumption 4, LMI and dt-free
 bounds beside simulation), the gain tuning, and the loop analysis.
 
-Each builder reads the dicts of :func:`analysis.lyapunov.theorem_summary` (``lmi=True``),
-:func:`analysis.tuning.tune_summary` and :func:`analysis.loops.loops_summary` and returns
+Each builder reads the dicts of :func:`analysis.certificates.theorem1.theorem_summary` (``lmi=True``),
+:func:`analysis.design.tuning.tune_summary` and :func:`analysis.linear.loops.loops_summary` and returns
 plain data (:mod:`analysis.report.blocks`): every figure a table cell with its unit, every
 diverged run a "diverged at t (reason)" cell, never a number.
 
@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import math
 
-from . import plots
-from .blocks import (
+from analysis.report import plots
+from analysis.report.blocks import (
     cell,
     chapter,
     definitions,
@@ -74,7 +74,7 @@ def _t1_verdict_cell(text: str):
 
 
 # (Typst math of the corrected equation, the printed one, tag): the order of
-# analysis.lyapunov.THEOREM_ERRATA, whose reasons are printed beside them
+# analysis.certificates.theorem1.THEOREM_ERRATA, whose reasons are printed beside them
 THEOREM1_EQUATIONS = [
     ("dot(tilde(d))_xi = dot(d)_xi - k_3 tilde(d)_xi + k_3 tilde(m)_L phi / (m_Q + m_L)",
      "dot(tilde(d))_xi = dot(d)_xi - k_3 tilde(d)_xi + tilde(m)_L (macron(U) + l a) / "
@@ -95,11 +95,11 @@ THEOREM1_EQUATIONS = [
 
 def theorem1_errata() -> list:
     """Equation blocks of the corrected Theorem 1, each with the printed form and its reason
-    (from :data:`analysis.lyapunov.THEOREM_ERRATA`)."""
-    from ..lyapunov import THEOREM_ERRATA
+    (from :data:`analysis.certificates.theorem1.THEOREM_ERRATA`)."""
+    from analysis.certificates.theorem1 import THEOREM_ERRATA
 
     if len(THEOREM_ERRATA) != len(THEOREM1_EQUATIONS):
-        raise ValueError("THEOREM1_EQUATIONS must follow analysis.lyapunov.THEOREM_ERRATA")
+        raise ValueError("THEOREM1_EQUATIONS must follow analysis.certificates.theorem1.THEOREM_ERRATA")
     out = []
     for e, (corr, printed, tag) in zip(THEOREM_ERRATA, THEOREM1_EQUATIONS):
         out.append(equation(corr, f"{esc(e['where'])}: printed ${printed}$. {esc(e['reason'])}.",
@@ -162,7 +162,7 @@ def _dtfree_blocks(th):
                      f"is what they replace): {d.get('verdict', 'not checked')}."),
            table(["Axis", "Peak-to-peak bound", "Simulated peak", "Holds", "Mean-square bound",
                   "Simulated time mean", "Holds"], rows,
-                 "Bounds that do not depend on the step dt (analysis/dtfree.py) beside the "
+                 "Bounds that do not depend on the step dt (analysis/certificates/dtfree.py) beside the "
                  "simulated values they bound: peak-to-peak for |d| <= sup|d| and |w_m| <= "
                  "sup|w_m| of this run; mean square of |x|^2 over wind realisations, compared "
                  "with this run's time average (one seed).",
@@ -200,7 +200,7 @@ def _smoothed_comparison(sw) -> str:
 
 def _premises_table(th):
     """The run's premises of every certificate on the page, each with its value and whether it
-    held (analysis/premises.py)."""
+    held (analysis/certificates/premises.py)."""
     rows = []
     for p in th["premises"]:
         v = p["value"]
@@ -241,7 +241,7 @@ def chapter_theorem(r):
                 widths=["auto", "auto", "1fr"], align="lll")
     vt = table(["Reading", "Conditions", "a", "a limited by", "b", "2b/a", "Verdict"], vrows,
                "Theorem 1 in both readings: conditions with the run's gains, the constants and "
-               "the verdict of analysis.lyapunov (a verdict is 'not applicable' when Assumption 4 "
+               "the verdict of analysis.certificates.theorem1 (a verdict is 'not applicable' when Assumption 4 "
                "or a condition fails, never 'holds').",
                units=["", "", "1/s", "", "mixed", "mixed", ""],
                widths=["auto", "auto", "auto", "1fr", "auto", "auto", "1.8fr"], align="llrlrrl",
@@ -262,7 +262,7 @@ def chapter_theorem(r):
         [m("2b/a"), fmt(th["bound"]), "mixed", "printed ultimate bound on e"],
         [m("b/a"), fmt(th["V_bound"]), "mixed", "printed ultimate bound on V"],
         [m("gamma_min"), fmt(co["gamma_min"]), "-", "corrected, sharp: least gamma over the "
-         "weights of V (SDP, analysis/theorem_sdp.py)"],
+         "weights of V (SDP, analysis/certificates/sharp.py)"],
         [m('gamma_"paper V"'), fmt(co["gamma_paper_v"]), "-", "corrected, exact with the paper's "
          "V (unit weights)"],
         [m('gamma_"Young"'), fmt(co["gamma_young"]), "-", "corrected, fixed Young weights "
@@ -286,7 +286,7 @@ def chapter_theorem(r):
                   "is ultimately bounded by 2b/a. It is checked in two readings: as printed, and "
                   "corrected (the observer-error equation carries k3, the mass law needs the "
                   "regressor W + l a, M at the lightest payload, m_L^2 at the heaviest; "
-                  "derivation in analysis/lyapunov.py, equations in the Model and errata "
+                  "derivation in analysis/certificates/theorem1.py, equations in the Model and errata "
                   "chapter). The corrected gain threshold is sharp over Lyapunov functions "
                   "that weight the blocks e1, e2, d_tilde (per axis) and m_tilde: the least "
                   "gamma for which one of them has a negative definite derivative, found by an "

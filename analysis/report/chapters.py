@@ -25,11 +25,11 @@ import re
 
 from quadload.params import ASSUMPTIONS, Gains, PlantParams, WindParams
 
-from ..claims import PAPER
-from ..figures import LABELS, figure_functions
-from . import plots
-from .beyond import chapter_beyond
-from .blocks import (
+from analysis.study.claims import PAPER
+from analysis.report.figures import LABELS, figure_functions
+from analysis.report import plots
+from analysis.report.beyond import chapter_beyond
+from analysis.report.blocks import (
     cell,
     chapter,
     diverged_cell,
@@ -42,7 +42,7 @@ from .blocks import (
     table,
     verdict_cell,
 )
-from .certificates import (
+from analysis.report.certificates import (
     chapter_loops,
     chapter_theorem,
     chapter_tuning,
@@ -50,7 +50,7 @@ from .certificates import (
     theorem1_errata,
     theorem_verdicts,
 )
-from .reproduction import chapter_reproduction, reading_cell
+from analysis.report.reproduction import chapter_reproduction, reading_cell
 
 __all__ = ["CHAPTERS", "ERRATA", "chapter_summary", "chapter_reproduction", "summary_rows",
            "chapter_parameters", "chapter_model",
@@ -328,7 +328,7 @@ def chapter_model(r):
               heading("Corrected equations")]
     for math_src, tag, why in ERRATA:
         blocks.append(equation(math_src, why, tag))
-    blocks += [heading("Theorem 1 corrected (analysis/lyapunov.py)"), *theorem1_errata()]
+    blocks += [heading("Theorem 1 corrected (analysis/certificates/theorem1.py)"), *theorem1_errata()]
     blocks += [
         heading("Checks in this run"),
         table(["Check", "Value", "Unit"],
@@ -555,7 +555,7 @@ def chapter_assumptions(r):
         if rrows else None,
         table(["Study choice", "Value used"], _study_rows(rp), "Choices of the reproduction "
               "study where the paper and the issue are silent (configurable in "
-              "analysis.claims and analysis.experiment).", widths=["auto", "1fr"], align="ll",
+              "analysis.study.claims and analysis.study.experiment).", widths=["auto", "1fr"], align="ll",
               size=8) if rp.get("settings") else None,
         table(["Stage", "Time"], times, "Wall time of each stage of this report.",
               units=["", "s"]),

@@ -1,6 +1,6 @@
 """The report's own figures (energy check, Theorem 1, bounds, loops); each returns a Figure.
 
-They share :data:`analysis.figures.STYLE` (one style for every figure of the toolkit).
+They share :data:`analysis.report.figures.STYLE` (one style for every figure of the toolkit).
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from analysis.figures import COLORS, WIDTH  # noqa: E402
+from analysis.report.figures import COLORS, WIDTH  # noqa: E402
 
 __all__ = ["fig_energy", "fig_theorem", "fig_bounds", "fig_loops", "fig_sensitivity",
            "fig_wind_psd"]
@@ -33,8 +33,8 @@ def fig_energy(m):
 
 
 def fig_wind_psd(wind, quick: bool):
-    """The six Dryden spectra against the filters and a Welch estimate (analysis.spectra)."""
-    from analysis.spectra import plot_wind
+    """The six Dryden spectra against the filters and a Welch estimate (analysis.linear.spectra)."""
+    from analysis.linear.spectra import plot_wind
 
     fig = plot_wind(wind, None, samples=2**15 if quick else 2**16, dt=1e-2, seed=1)
     fig.set_size_inches(WIDTH, 5.4)
@@ -149,7 +149,7 @@ def fig_sensitivity(Pl, Kl):
     """|L|, |S|, |T| with the loop broken at each actuator channel."""
     import control
 
-    from analysis.loops import U_NAMES, loop_transfer
+    from analysis.linear.loops import U_NAMES, loop_transfer
 
     om = np.logspace(-2, 3, 400)
     fig, axs = plt.subplots(2, 3, figsize=(WIDTH, 4.6), sharex=True, constrained_layout=True)

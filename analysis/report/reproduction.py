@@ -1,5 +1,5 @@
 """The report's Reproduction chapter and the per-reading verdict cells of the summary, from the
-data of :func:`analysis.reproduce.reproduce`.
+data of :func:`analysis.study.reproduce.reproduce`.
 
 Every verdict cell is the claim function's own verdict (``claim["holds"]``, upper case) followed
 by the seeds it holds on, of those that decided it: ``"PARTLY 3/5 *"`` (``*``: the per-seed
@@ -15,14 +15,14 @@ Example
 
 from __future__ import annotations
 
-from ..claims import AXES
-from ..reproduce import (
+from analysis.study.claims import AXES
+from analysis.study.reproduce import (
     factorial_lines,
     rule_text,
     tuning_lines,
     why_lines,
 )
-from .blocks import cell, chapter, heading, items, m, paragraph, table, verdict_cell
+from analysis.report.blocks import cell, chapter, heading, items, m, paragraph, table, verdict_cell
 
 __all__ = ["chapter_reproduction", "reading_cell", "seeds_text"]
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from quadload.params import Gains, PlantParams, WindParams
 
-from ..claims import check_claims, scenario_json
+from analysis.study.claims import check_claims, scenario_json
 
 __all__ = ["stage_model", "stage_wind", "stage_scenarios", "stage_reproduction", "apply_config"]
 
@@ -37,7 +37,7 @@ def stage_model(plant: PlantParams):
 
 
 def stage_wind(wind: WindParams, quick: bool):
-    from analysis.spectra import filter_mismatch, psd_check, sample_variance_band
+    from analysis.linear.spectra import filter_mismatch, psd_check, sample_variance_band
     from quadload.wind import generate, turbulence_intensities, turbulence_scales
 
     su, sv, sw = turbulence_intensities(wind.altitude, wind.w20, wind.low_altitude)
@@ -79,12 +79,12 @@ def stage_scenarios(cfg: dict, seed: int, runs: int, t_final, log):
 
 def stage_reproduction(seed: int, runs: int, t_final, log, reuse=(), tuning_seeds=None,
                        tuning_readings=None):
-    """The reproduction study (:func:`analysis.reproduce.reproduce`) on the built-in scenarios
+    """The reproduction study (:func:`analysis.study.reproduce.reproduce`) on the built-in scenarios
     under the built-in readings; the report's ``config`` does not apply to it (the scenario
     runs are reused for the reading ``project`` only where they ran exactly its setup);
     ``tuning_seeds``, ``tuning_readings``: training seeds of the baselines' tuning and the
     readings tuned under (the quick preview uses 2 and the first reading only)."""
-    from ..reproduce import reproduce
+    from analysis.study.reproduce import reproduce
 
     t0 = time.perf_counter()
     out = reproduce(runs=runs, seed=seed, t_final=t_final, log=log, reuse=reuse,
@@ -106,7 +106,7 @@ def apply_config(sc, cfg):
                                           source="report config [wind]")
     if "gains" in cfg:
         g = Gains.from_dict({**Gains().to_dict(), **cfg["gains"]}, source="report config [gains]")
-        from ..montecarlo import has_gains
+        from analysis.study.montecarlo import has_gains
 
         kw["controllers"] = {n: c.replace(gains=g) if has_gains(c) else c
                              for n, c in sc.controllers.items()}

@@ -98,7 +98,7 @@ _BUILTIN_REGISTRY = {
     # Scenario 3
     "adoa": dict(law="backstepping", observer="ado", mass_law="no_convergence"),
     "smc": dict(law="smc", observer="none", mass_law="fixed"),
-    # beyond the paper: the paper's law plus swing feedback (analysis/swing.py)
+    # beyond the paper: the paper's law plus swing feedback (analysis/design/swing.py)
     "swing_damping": dict(law="swing_damping", observer="ndo", mass_law="convergence"),
     # tests and benchmarks
     "open_loop": dict(law="open_loop"),

@@ -119,7 +119,7 @@ class IOSystemController(Controller):
 def to_iosys(ctrl: Controller, plant: PlantParams, reference, name: str = "controller"):
     """Any controller as a ``control.NonlinearIOSystem``: inputs the measured state
     (``q``, ``q_dot`` by name), outputs U and tau (``IOSYS_OUTPUTS``), states the controller's
-    own; the reference is ``reference`` evaluated at t (what :mod:`analysis.loops` closes the
+    own; the reference is ``reference`` evaluated at t (what :mod:`analysis.linear.loops` closes the
     loop with).
 
     Example

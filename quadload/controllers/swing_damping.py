@@ -1,7 +1,7 @@
 """The swing-damping controller: the paper's law (Eq. 10-18: backstepping, NDO, mass law) with
 swing-angle and swing-rate feedback into the position loop. Not the paper's.
 
-The law (derivation and gain synthesis in :mod:`analysis.swing`, Eq. S1)
+The law (derivation and gain synthesis in :mod:`analysis.design.swing`, Eq. S1)
 ------------------------------------------------------------------------
 The acceleration feedforward xi_d_ddot of Eq. (18) (and of the printed U_bar of Eq. 13)
 becomes, on x and y::
@@ -57,7 +57,7 @@ _R = REF_LAYOUT.at
 
 @dataclass(frozen=True)
 class SwingDamping(_PaperParams, Controller):
-    """The paper's controller plus swing feedback (Eq. S1 of :mod:`analysis.swing`): every field
+    """The paper's controller plus swing feedback (Eq. S1 of :mod:`analysis.design.swing`): every field
     of :class:`~quadload.controllers.Backstepping`; the swing gains are ``gains.swing_angle``
     and ``gains.swing_rate``.
 
@@ -87,7 +87,7 @@ class SwingDamping(_PaperParams, Controller):
 
     def modes(self, plant: PlantParams, reference=None) -> list:
         """The paper's loop modes plus those of the swing feedback: per horizontal axis the
-        poles of the hover model (S4) of :mod:`analysis.swing` closed with ``K_s`` (position
+        poles of the hover model (S4) of :mod:`analysis.design.swing` closed with ``K_s`` (position
         loop, swing, observer), so that the pre-run RK4 check sees large swing gains."""
         from .modes import paper_modes
 
@@ -103,7 +103,7 @@ class SwingDamping(_PaperParams, Controller):
 
 
 def swing_feedback_modes(gains, plant: PlantParams) -> list:
-    """``[(description, eigenvalue), ...]`` of the hover model (S4) of :mod:`analysis.swing`
+    """``[(description, eigenvalue), ...]`` of the hover model (S4) of :mod:`analysis.design.swing`
     per horizontal axis: state ``(x, x_dot, sigma, sigma_dot, d_hat)``, the paper's position
     loop with ``c1, k1``, the NDO's ``k3``, and ``u = -(k_angle sigma + k_rate sigma_dot)``.
 

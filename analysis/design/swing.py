@@ -6,7 +6,7 @@ Why
 ---
 With the paper's law the disturbance observer (Eq. 15) cancels the cable's pull on the vehicle,
 so the vehicle follows the commanded acceleration and the payload hangs from it as an undamped
-pendulum: the hover swing mode has damping 0.038 at 2.47 rad/s (:mod:`analysis.loops`).
+pendulum: the hover swing mode has damping 0.038 at 2.47 rad/s (:mod:`analysis.linear.loops`).
 
 The feedback
 ------------
@@ -30,7 +30,7 @@ the attitude loop) is the paper's, so with ``K_s = 0`` the law is the paper's ex
 The synthesis model (per horizontal axis, at hover)
 ---------------------------------------------------
 At the closed loop's hover equilibrium the mass law of Eq. (13) has leaked m_hat to 0 and the
-observer carries the payload (:func:`analysis.loops.equilibrium`), so ``U_x = m_Q (a_c -
+observer carries the payload (:func:`analysis.linear.loops.equilibrium`), so ``U_x = m_Q (a_c -
 d_hat)``. Linearising Eq. (5) at hover (the cable tension is m_L g), with ``r = m_L/m_Q``:
 
     m_Q x_ddot = U_x + m_L g beta,        x_ddot + l beta_ddot = -g beta,             (S2)
@@ -500,7 +500,7 @@ def _swing_controller_iosys(ctrl, plant, reference, ks: dict):
     constant reference (sigma_r = 0): the tests check that the two linearise alike."""
     import control
 
-    from analysis.loops import Q_NAMES, QD_NAMES, U_NAMES, XC_NAMES
+    from analysis.linear.loops import Q_NAMES, QD_NAMES, U_NAMES, XC_NAMES
     from quadload.controllers import N_AUX, control_law
     from quadload.dynamics import STATE_LAYOUT
     from quadload.simulate import STATE_SIZE
@@ -541,7 +541,7 @@ def full_loop_hover(ks: dict, plant: PlantParams, gains: Gains | None = None,
     """
     import control
 
-    from analysis.loops import (
+    from analysis.linear.loops import (
         F_NAMES,
         Q_NAMES,
         QD_NAMES,
@@ -575,7 +575,7 @@ def verify_full_loop(ks: dict, lim: SwingLimits, plant: PlantParams | None = Non
     swing mode's damping >= zeta_min; ``all_poles_in_region`` also asks the sector of every
     pole.
     """
-    from analysis.loops import modes
+    from analysis.linear.loops import modes
 
     plant = plant or PlantParams()
     points = vertices(lim) if points is None else points
@@ -604,7 +604,7 @@ def verify_full_loop(ks: dict, lim: SwingLimits, plant: PlantParams | None = Non
 def tune_swing(lim: SwingLimits | None = None, plant: PlantParams | None = None,
                gains: Gains | None = None, verify: bool = True, extra_points=()) -> dict:
     """The swing design at the vertices (and ``extra_points``) with its verification;
-    :func:`analysis.swing_box.tune_swing_box` adds the certificate over the box (what
+    :func:`analysis.design.swing_box.tune_swing_box` adds the certificate over the box (what
     ``quadload tune --objective swing --json`` reports).
 
     Returns
@@ -627,7 +627,7 @@ def tune_swing(lim: SwingLimits | None = None, plant: PlantParams | None = None,
                     "m_l_range_kg": list(lim.m_l_range), "l_range_m": list(lim.l_range),
                     "k_max": lim.k_max},
            "law": "xi_d_ddot -> xi_d_ddot - (k_angle * angle + k_rate * angle_dot) per axis "
-                  "(x: beta, y: alpha), Eq. (S1) of analysis/swing.py",
+                  "(x: beta, y: alpha), Eq. (S1) of analysis/design/swing.py",
            "gains": {ax: {"angle": syn[ax]["angle"], "k_angle": syn[ax]["k_angle"],
                           "k_rate": syn[ax]["k_rate"]} for ax in AXES},
            "units": {"k_angle": "m/s^2 per rad", "k_rate": "m/s^2 per rad/s"},
@@ -804,7 +804,7 @@ def law_equations() -> list:
 
 def _box_paragraph(b: dict) -> str:
     """The chapter's sentence on the certificate over the continuum of the box (the ``box``
-    record of :func:`analysis.swing_box.tune_swing_box`)."""
+    record of :func:`analysis.design.swing_box.tune_swing_box`)."""
     return ("Over the whole box, not only its vertices: the full loop's hover linearisation is "
             "multi-affine in (m_L, 1/(m_Q + m_L), 1/l) (identified, residual carried), so over "
             "each cell of an adaptive grid in (m_L, 1/l) a structured small-gain test on a "
@@ -828,14 +828,14 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
     tune : dict, optional
         :func:`tune_swing` (computed when None, about 30 s).
     scenarios : dict, optional
-        :func:`analysis.swing_compare.compare_scenarios` (its table is left out when None).
+        :func:`analysis.design.swing_compare.compare_scenarios` (its table is left out when None).
     montecarlo : dict, optional
-        ``{controller: statistics}`` of :func:`analysis.swing_report.montecarlo_pair` (left out
+        ``{controller: statistics}`` of :func:`analysis.report.swing.montecarlo_pair` (left out
         when None).
     decay : dict, optional
         :func:`hover_decay` (nonlinear swing decay against the linear prediction).
     certificate : list of dict, optional
-        :func:`analysis.swing_report.certificate_data` (the peak bounds on simulated runs).
+        :func:`analysis.report.swing.certificate_data` (the peak bounds on simulated runs).
 
     Returns
     -------
@@ -883,7 +883,7 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
         f"{min(v['body_thrust']['swing_mode']['damping'] for v in tune['vertices']):.3f} or more.",
     ]
     psec = [LAW, SYN, SYN, SYN]  # the section of each paragraph
-    if "box" in tune:  # the certificate over the continuum of the box (analysis/swing_box.py)
+    if "box" in tune:  # the certificate over the continuum of the box (analysis/design/swing_box.py)
         paras.append(_box_paragraph(tune["box"]))
         psec.append(SYN)
 
@@ -912,7 +912,7 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
                 "make": lambda: fig_damping_map()}]
     if certificate is not None:
         para(
-            "Certificate (analysis/swing_bounds.py, Eq. S7-S12): issue 11's corrected error "
+            "Certificate (analysis/certificates/swing.py, Eq. S7-S12): issue 11's corrected error "
             "model with the swing feedback in the loop, per horizontal axis the state (e1, e2, "
             "d_tilde, sigma - sigma_r, sigma_dot - rho) driven by d_dot, the mass and "
             "payload-acceleration input w_m, the reference-swing rate mismatch r and the "
@@ -1044,8 +1044,8 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
 def report_data(seed: int = 1, runs: int = 10, quick: bool = True) -> dict:
     """The chapter "Beyond the paper" as plain data from the stored design, with the Scenario
     1-3 comparison and a ``runs``-run Monte Carlo per controller run live
-    (:func:`analysis.swing_report.report_data`, which documents the parameters)."""
-    from .swing_report import report_data as _report_data
+    (:func:`analysis.report.swing.report_data`, which documents the parameters)."""
+    from analysis.report.swing import report_data as _report_data
 
     return _report_data(seed=seed, runs=runs, quick=quick)
 
@@ -1080,7 +1080,7 @@ def hover_decay(controller: str = "swing_damping", m_l: float = 1.5, l: float = 
     """
     from scipy.linalg import expm
 
-    from analysis.loops import equilibrium, hover_reference, modes
+    from analysis.linear.loops import equilibrium, hover_reference, modes
     from quadload.controllers import make_controller
     from quadload.simulate import LOG, simulate
 

@@ -1,8 +1,8 @@
 """The stored swing-damping design (package data) and the data of the report chapter "Beyond
 the paper" (:func:`report_data`).
 
-The design (:func:`analysis.swing_box.tune_swing_box`, ~60 s) and the hover decay check
-(:func:`analysis.swing.hover_decay`, ~15 s: a python-control linearisation of the 27-state
+The design (:func:`analysis.design.swing_box.tune_swing_box`, ~60 s) and the hover decay check
+(:func:`analysis.design.swing.hover_decay`, ~15 s: a python-control linearisation of the 27-state
 loop) are too slow for the report's budget, so both are stored in
 ``quadload/scenario_data/swing_design.json``, written by ``quadload tune --objective swing --out
 FILE.json`` (:func:`write_design`); ``tests/test_swing_report.py`` checks that a fresh synthesis
@@ -58,7 +58,7 @@ CERT_RUNS = {"stress: m_L 2.5 kg, l 2 m, m_hat0 0.2 kg, W20 15 m/s smoothed":
 
 
 def certificate_data() -> list:
-    """:func:`analysis.swing_bounds.swing_check` on the runs of :data:`CERT_RUNS` (Scenario 1's
+    """:func:`analysis.certificates.swing.swing_check` on the runs of :data:`CERT_RUNS` (Scenario 1's
     helix, the controller ``swing_damping``): per run the label, ``holds`` and the x/y axes
     (bounds, simulated peaks, position and swing error bounds)."""
     from quadload.controllers import make_controller
@@ -66,7 +66,7 @@ def certificate_data() -> list:
     from quadload.scenarios import builtin_scenario, run_scenario
     from quadload.trajectory import MassSchedule
 
-    from .swing_bounds import swing_check
+    from analysis.certificates.swing import swing_check
 
     out = []
     for label, (m, l, mh0, w20, tau, seed, tf) in CERT_RUNS.items():
@@ -88,9 +88,9 @@ def certificate_data() -> list:
 
 def design_data(tune: dict | None = None, decay: dict | None = None,
                 certificate: list | None = None) -> dict:
-    """The design as stored: :func:`~analysis.swing.tune_swing` (gains, reduced-model and
+    """The design as stored: :func:`~analysis.design.swing.tune_swing` (gains, reduced-model and
     full-loop poles at every vertex, damping per corner, the paper's law at the same corners)
-    :func:`~analysis.swing.hover_decay` (numbers, and its curves on ``_DECAY_POINTS``
+    :func:`~analysis.design.swing.hover_decay` (numbers, and its curves on ``_DECAY_POINTS``
     points) and :func:`certificate_data`, each computed when None (~60 s).
 
     Returns
@@ -98,8 +98,8 @@ def design_data(tune: dict | None = None, decay: dict | None = None,
     dict
         ``{"generator", "tune", "decay", "certificate"}``, JSON-safe.
     """
-    from .swing import hover_decay
-    from .swing_box import tune_swing_box
+    from analysis.design.swing import hover_decay
+    from analysis.design.swing_box import tune_swing_box
 
     tune = tune_swing_box() if tune is None else tune
     decay = hover_decay() if decay is None else decay
@@ -145,10 +145,10 @@ def montecarlo_pair(seed: int = 1, runs: int = 256, t_final: float | None = None
     Returns
     -------
     dict
-        ``{controller: statistics}`` (:func:`analysis.montecarlo.statistics`, with ``study``
+        ``{controller: statistics}`` (:func:`analysis.study.montecarlo.statistics`, with ``study``
         and ``command``).
     """
-    from .montecarlo import Study, run_study, statistics
+    from analysis.study.montecarlo import Study, run_study, statistics
 
     out = {}
     for c in controllers:
@@ -167,7 +167,7 @@ def montecarlo_pair(seed: int = 1, runs: int = 256, t_final: float | None = None
 
 def report_data(seed: int = 1, runs: int = 10, quick: bool = True) -> dict:
     """Everything the chapter "Beyond the paper" shows, as plain data
-    (:func:`analysis.swing.chapter`: title, paragraphs, tables with units, figures as
+    (:func:`analysis.design.swing.chapter`: title, paragraphs, tables with units, figures as
     functions), plus ``timing_s``.
 
     Parameters
@@ -192,8 +192,8 @@ def report_data(seed: int = 1, runs: int = 10, quick: bool = True) -> dict:
     >>> d["title"]  # doctest: +SKIP
     'Beyond the paper: a swing-damping controller'
     """
-    from .swing import chapter
-    from .swing_compare import compare_scenarios
+    from analysis.design.swing import chapter
+    from analysis.design.swing_compare import compare_scenarios
 
     t0 = time.perf_counter()
     design = load_design()

@@ -1,9 +1,9 @@
 """Bounds on the corrected per-axis error model that do not depend on the time step.
 
-Theorem 1 and the LMI bound of :mod:`analysis.bounds` need ``|d_dot| <= E``; with the Dryden
+Theorem 1 and the LMI bound of :mod:`analysis.certificates.peak` need ``|d_dot| <= E``; with the Dryden
 filters (relative degree 1) no such E exists and the finite-difference E grows like dt^-1/2.
 Three replacements, each stated with what it certifies (per axis, the error-model state
-``x = (e1, e2, d_tilde)`` of :mod:`analysis.bounds`, mass input
+``x = (e1, e2, d_tilde)`` of :mod:`analysis.certificates.peak`, mass input
 ``w_m = m_tilde phi_i/m + m_L l (a_t - a_c)_i/m``, mass and payload-acceleration mismatch):
 
 (a) :func:`mean_square_bound` -- Ito calculus on Theorem 1's own Lyapunov function restricted
@@ -284,7 +284,7 @@ def peak_to_peak_axis(c, k, ko, D_max, W=0.0, x0=None, t_max=None, n=8001) -> di
 def peak_to_peak_bound(run, i: int, ctrl, plant) -> dict:
     """Peak-to-peak bound per axis for run i with D = sup|d_i|, W = sup|w_m| of the run and the
     run's initial state, against the simulated peak of |x|^2."""
-    from .bounds import axis_states
+    from analysis.certificates.peak import axis_states
 
     st = axis_states(run.result, i, plant, ctrl)
     r = run.result
@@ -320,8 +320,8 @@ def dt_free_summary(run, i: int, ctrl, plant, gains=None) -> dict:
     """The three dt-free bounds of module docstring (a)-(c) for run i, each beside the
     simulated value it bounds (one run: the mean-square bound is compared with the run's time
     average of |x|^2 after 5/alpha, an estimate of the stationary mean from one seed)."""
-    from .bounds import axis_states
-    from .lyapunov import corrected_constants
+    from analysis.certificates.peak import axis_states
+    from analysis.certificates.theorem1 import corrected_constants
 
     sc = run.scenario
     r = run.result
@@ -351,7 +351,7 @@ def dt_free_summary(run, i: int, ctrl, plant, gains=None) -> dict:
                           "(stationary), for |w_m| <= sup|w_m| of the run", "n_seeds": 1}
     sm = smoothed_rate_bound(sc.wind, plant, m_min, horizon=float(r.meta["t_final"]))
     g = gains or ctrl.gains
-    from .lyapunov import true_regressor
+    from analysis.certificates.theorem1 import true_regressor
 
     phi = true_regressor(r, i, ctrl)
     p2 = np.sum(phi**2, axis=1)
@@ -376,9 +376,9 @@ def smoothed_wind_run(run, i: int, ctrl, plant, sm: dict, gains=None) -> dict:
     (:func:`smoothed_rate_bound`) against e(t) of the same scenario, seed and horizon run
     through the simulator with the smoothed wind (``wind.replace(rolloff_tau=tau)``).
 
-    The printed reading uses K of the smoothed run (:func:`analysis.lyapunov.K_series`); the
+    The printed reading uses K of the smoothed run (:func:`analysis.certificates.theorem1.K_series`); the
     corrected reading its regressor, and is compared only where its conditions hold. Each
-    reading gives ``bound``, ``empirical`` (:func:`analysis.lyapunov.empirical_check`: t',
+    reading gives ``bound``, ``empirical`` (:func:`analysis.certificates.theorem1.empirical_check`: t',
     max e after t'), ``simulated_peak`` (max e over the whole run, transient included) and
     ``holds`` (e <= bound from t' to the end; None where the conditions fail). A diverged
     smoothed run gives null numbers and its status.
@@ -396,7 +396,7 @@ def smoothed_wind_run(run, i: int, ctrl, plant, sm: dict, gains=None) -> dict:
     from quadload.scenarios import run_scenario
     from quadload.simulate import STATUS
 
-    from .lyapunov import (
+    from analysis.certificates.theorem1 import (
         K_series,
         bound_constants,
         conditions,

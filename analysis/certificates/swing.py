@@ -3,10 +3,10 @@ to the swing-damping controller (:mod:`quadload.controllers.swing_damping`, Eq. 
 
 The error model with the swing feedback (per horizontal axis)
 -------------------------------------------------------------
-Notation of :mod:`analysis.bounds` (corrected model of issue 11): ``e1 = xi_d - xi``,
+Notation of :mod:`analysis.certificates.peak` (corrected model of issue 11): ``e1 = xi_d - xi``,
 ``e2 = e1' + c1 e1``, ``d_tilde = d - d_hat`` and the mass input ``w_m = m_tilde phi/m +
 m_L l (a_t - a_c)/m`` (mass error and payload-acceleration mismatch, recomputed from the log by
-:func:`analysis.bounds.axis_states`). ``sigma`` is the swing angle that moves the payload along
+:func:`analysis.certificates.peak.axis_states`). ``sigma`` is the swing angle that moves the payload along
 the axis (beta on x, alpha on y, Eq. 1), ``sigma_r`` and ``rho`` the controller's reference
 swing and reference swing rate (Eq. S1', :func:`quadload.controllers.swing_damping.
 reference_swing`; zero at hover). The law (S1) adds
@@ -26,7 +26,7 @@ of ``-xi_ddot``. With the state ``x = (e1, e2, d_tilde, s1, s2)``, ``s1 = sigma 
 s1 (r: how far the law's rate reference is from the true rate of its reference swing; with the
 quasi-static reference rho = 0 and r is the reference swing's whole rate). (S11) is the
 linearised pendulum ``l sigma'' + g sigma = -xi''`` (Eq. 5 at small swing, the cable tension
-m_L g: it reproduces Eq. (S2) of :mod:`analysis.swing`) written in the error
+m_L g: it reproduces Eq. (S2) of :mod:`analysis.design.swing`) written in the error
 coordinates with ``xi'' = xi_d'' - e1''`` and ``g sigma_r + l rho' = -xi_d''`` (the reference
 swing solves the linear pendulum: exact in the linear model for the conical reference on the
 helix, approximate for the quasi-static one); everything the linearisation leaves out (the
@@ -38,8 +38,8 @@ residual
 recomputed exactly from the log (sigma'' and xi'' from Eq. (5)/(6) with the logged q, qd, U,
 F_w, :func:`quadload.dynamics.plant_accel`). So ``x' = A x + B w`` with ``w = (d_dot, w_m, r,
 w_s)`` is an identity along a run, not an approximation; the cable's pull on the vehicle is in
-w_m (through a_t - a_c), as in issue 11. The bounds of :mod:`analysis.bounds` then apply
-verbatim (:func:`analysis.bounds.axis_certificate`): for ``|w_j| <= w_j,max``,
+w_m (through a_t - a_c), as in issue 11. The bounds of :mod:`analysis.certificates.peak` then apply
+verbatim (:func:`analysis.certificates.peak.axis_certificate`): for ``|w_j| <= w_j,max``,
 ``|x_k(t)| <= |(e^(A t) x0)_k| + sum_j w_j,max ||e_k' e^(A t) b_j||_1`` (the L1 bound, exact
 per component), and the LMI ellipsoid as a cross-check. With the conical reference on the helix
 r and w_s are small (the reference swing is the pendulum's periodic solution), with the
@@ -48,7 +48,7 @@ quasi-static one they carry the fought swing: the bound shows the difference.
 The swing block of A has stiffness ``(g - k_angle)/l`` and damping ``-k_rate/l`` (with the
 design's negative gains): A is Hurwitz for every l > 0 when ``k_angle < g`` and
 ``k_rate < 0``. A does not contain the cable's pull (it is the exogenous w_m), so A's swing
-damping is not the closed loop's designed one (:mod:`analysis.swing`); the bound is a bound,
+damping is not the closed loop's designed one (:mod:`analysis.design.swing`); the bound is a bound,
 the design's damping is checked elsewhere.
 
 What is certified, and for what
@@ -63,7 +63,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .bounds import _rate_bounds, axis_certificate, axis_states, lmi_check
+from analysis.certificates.peak import _rate_bounds, axis_certificate, axis_states, lmi_check
 
 __all__ = ["swing_axis_system", "swing_axis_states", "swing_check", "INPUTS"]
 
@@ -183,10 +183,10 @@ def swing_axis_states(res, i: int, plant, ctrl, reference) -> dict:
 
 
 def swing_check(run, i: int, ctrl, plant) -> dict:
-    """:func:`analysis.bounds.lmi_check` for the swing-damping controller: x and y by the model
+    """:func:`analysis.certificates.peak.lmi_check` for the swing-damping controller: x and y by the model
     (S7)-(S11) with the swing feedback, z and the attitude axes by issue 11's models.
 
-    Per horizontal axis, beside the fields of :func:`analysis.bounds.axis_certificate`:
+    Per horizontal axis, beside the fields of :func:`analysis.certificates.peak.axis_certificate`:
     ``inputs`` (the four sup-bounds), ``position_error_bound_m`` (the L1 bound of |e1| over the
     run: ``max_t |(e^(A t) x0)_1| + p_1``) against ``position_error_simulated_m``, and the same
     for the swing error (``swing_error_bound_rad``, ``swing_error_simulated_rad``).
@@ -194,10 +194,10 @@ def swing_check(run, i: int, ctrl, plant) -> dict:
     Returns
     -------
     dict
-        The shape of :func:`analysis.bounds.lmi_check` (``holds``, ``status``, ``axes``, ...),
+        The shape of :func:`analysis.certificates.peak.lmi_check` (``holds``, ``status``, ``axes``, ...),
         with ``model`` naming the x/y model.
     """
-    from .bounds import free_response, l1_peak_bound
+    from analysis.certificates.peak import free_response, l1_peak_bound
 
     res = run.result
     if int(res.status[i]) != 1:
@@ -222,7 +222,7 @@ def swing_check(run, i: int, ctrl, plant) -> dict:
     out["axes"] = {**axes, **out["axes"]}
     out["holds"] = all(v["holds"] for v in out["axes"].values())
     out["model"] = ("x, y: (e1, e2, d_tilde, sigma - sigma_r, sigma_dot - rho), Eq. (S7)-(S11) of "
-                    "analysis/swing_bounds.py (swing feedback in the loop; inputs d_dot, w_m, "
+                    "analysis/certificates/swing.py (swing feedback in the loop; inputs d_dot, w_m, "
                     "r = sigma_r' - rho, w_s); z, phi, theta, psi: issue 11's (e1, e2, d_tilde)")
     out["quantity"] = ("x, y: |(e1, e2, d_tilde, sigma - sigma_r, sigma_dot - rho)|^2; z and "
                        "attitude: |(e1, e2, d_tilde)|^2")

@@ -1,6 +1,6 @@
 """Invariant-ellipsoid (LMI) bound on the corrected per-axis error model, applied to a run.
 
-Error model (derived in :mod:`analysis.lyapunov`, module docstring; checked against simulation
+Error model (derived in :mod:`analysis.certificates.theorem1`, module docstring; checked against simulation
 in ``tests/test_bounds.py``). Per translational axis i, with ``x = (e1, e2, d_tilde)``,
 ``m = m_Q + m_L`` and ``phi = W + l a`` (the bracket of Eq. 18 plus l a):
 
@@ -48,7 +48,7 @@ import cvxpy as cp
 import numpy as np
 from scipy import linalg, optimize
 
-from .premises import certificate_verdict, run_premises
+from analysis.certificates.premises import certificate_verdict, run_premises
 
 __all__ = ["axis_system", "lmi_ellipsoid", "reachable_peak", "lmi_check", "axis_states",
            "accel_mismatch", "l1_peak_bound", "free_response", "lmi_envelope",
@@ -182,12 +182,12 @@ def accel_mismatch(res, i: int, plant, ctrl) -> np.ndarray:
     wind force, with the logged m_L(t)) minus the controller's predicted one.
 
     The controller's ``l a_c`` follows from its logged outputs: ``U = (m_Q + m_hat) W +
-    m_hat l a_c`` and ``phi = W + l a_c`` (:func:`analysis.lyapunov.true_regressor`) give
+    m_hat l a_c`` and ``phi = W + l a_c`` (:func:`analysis.certificates.theorem1.true_regressor`) give
     ``l a_c = ((m_Q + m_hat) phi - U)/m_Q`` (without thrust saturation).
     """
     from quadload.dynamics import payload_accel, plant_accel
 
-    from .lyapunov import true_regressor
+    from analysis.certificates.theorem1 import true_regressor
 
     rows = res.valid_rows(i)
     s = lambda n: res.series(n)[i, :rows]  # noqa: E731
@@ -350,7 +350,7 @@ def axis_states(res, i: int, plant, ctrl) -> dict:
     """Per axis the error-model state ``x(t) = (e1, e2, d_tilde)`` (N, 3) of run i, and the mass
     input ``w_m(t) = m_tilde phi_i/m + m_L l (a_t - a_c)_i/m`` (N,) of the translational axes
     (module docstring; ``w_mass`` and ``w_accel`` are its two parts)."""
-    from .lyapunov import true_regressor
+    from analysis.certificates.theorem1 import true_regressor
 
     rows = res.valid_rows(i)
     s = lambda n: res.series(n)[i, :rows]  # noqa: E731
@@ -454,7 +454,7 @@ def lmi_check(run, i: int, ctrl, plant, E_xi=None, E_eta=None, W=None, only=None
     without inputs the Lyapunov decay of x(0)); ``holds`` asks |x(t)|^2 <= that at every logged
     t; ``bound`` is its largest value over the run, ``ultimate_bound`` its limit. ``holds``
     per axis is both (``l1_holds``, ``lmi_holds``). ``only``: the axes to compute (default all
-    six; :func:`analysis.swing_bounds.swing_check` computes x and y with its own model).
+    six; :func:`analysis.certificates.swing.swing_check` computes x and y with its own model).
     """
     from quadload.simulate import STATUS
 
@@ -486,7 +486,7 @@ def lmi_check(run, i: int, ctrl, plant, E_xi=None, E_eta=None, W=None, only=None
         axes[ax] = axis_certificate(A, B, wmax, a["x"], t, held={0: run.scenario.dt})
         axes[ax]["inputs"] = {"d_dot_max": wmax[0], **({"w_m_max": wmax[1]} if j < 3 else {})}
     tm = run.result.meta.get("thrust_model", getattr(run.scenario, "thrust_model", "commanded"))
-    from .lyapunov import assumption4
+    from analysis.certificates.theorem1 import assumption4
 
     a4 = assumption4(run.scenario.wind)
     wa = max((float(np.nanmax(np.abs(st["axes"][ax]["w_accel"]))) for ax in XI_AXES),

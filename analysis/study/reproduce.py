@@ -4,15 +4,15 @@ as tuned, and the open choices that flip a verdict.
 
 For each reading (:mod:`quadload.readings`) :func:`reproduce` runs, on the same seeds:
 
-* each scenario's main runs and its factorial control (:func:`analysis.experiment.factorial`):
+* each scenario's main runs and its factorial control (:func:`analysis.study.experiment.factorial`):
   Scenario 1 wind x mass law x rate stage, Scenario 2 (no wind: one run) observers x initial
   condition, Scenario 3 wind x payload change x drag form; the cells the why lines cite keep
   their names (``no_wind``, ``mass_fixed``, ``rate_form``, ``observer_off``,
   ``smc_constant_payload``);
-* the baselines tuned by :data:`analysis.experiment.TUNING` (training seeds of their own) and
+* the baselines tuned by :data:`analysis.study.experiment.TUNING` (training seeds of their own) and
   every claim against a baseline re-evaluated with the tuned ones on the main seeds;
 
-and, for the first reading, the sensitivity table (:func:`analysis.experiment.sensitivity`).
+and, for the first reading, the sensitivity table (:func:`analysis.study.experiment.sensitivity`).
 A setup that two readings or two experiments share runs once.
 
 The result is one dict (the JSON of ``quadload reproduce``):
@@ -31,7 +31,7 @@ from quadload.readings import BUILTIN_READINGS, load_readings
 from quadload.scenarios import ScenarioRun
 from quadload.simulate import simulate
 
-from .claims import (
+from analysis.study.claims import (
     AXES,
     BOOT_SEED,
     CI_LEVEL,
@@ -45,7 +45,7 @@ from .claims import (
     scenario_info,
     stat,
 )
-from .experiment import (
+from analysis.study.experiment import (
     cell_runs,
     factorial,
     reading_scenario,
@@ -70,7 +70,7 @@ def _batch(sc, runs: list, t_final, start="rest") -> list:
     """The summaries of ``runs`` (``[(ControllerConfig, MassSchedule or None, seed)]``) under
     the setup of ``sc``, in ``simulate`` calls of at most ``_MAX_BATCH`` runs (a run's numbers do
     not depend on the batch it is in); ``start``: ``"rest"`` (the paper's zero state) or
-    ``"reference"`` (:func:`analysis.experiment.start_state`)."""
+    ``"reference"`` (:func:`analysis.study.experiment.start_state`)."""
     q0, qd0 = start_state(sc) if start == "reference" else (None, None)
     tf = float(t_final)
     win = (min(sc.window[0], tf), min(sc.window[1], tf))
@@ -160,7 +160,7 @@ class _Runs:
 def _reading_runs(rd, seeds, t_final, log, cache: _Runs, causes: bool = True) -> dict:
     """Every run of one reading: {scenario: (RunSet, {control: RunSet}, factorial or None)}.
 
-    The control runs are cells of the factorial (:func:`analysis.experiment.factorial`), on the
+    The control runs are cells of the factorial (:func:`analysis.study.experiment.factorial`), on the
     main runs' seeds (a windless one runs once and stands for every seed); without ``causes``
     only the cells the why lines cite run.
     """
@@ -364,7 +364,7 @@ def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1
         ``"sensitivity"``: the table of open choices, which needs ``"tuning"`` for its
         "baselines tuned" column).
     tuning_seeds : int, optional
-        Training seeds of the tuning (default ``analysis.experiment.TUNING``'s; tests use
+        Training seeds of the tuning (default ``analysis.study.experiment.TUNING``'s; tests use
         fewer).
     tuning_readings : int, optional
         Tune the baselines under only the first ``tuning_readings`` readings (default: every
@@ -646,7 +646,7 @@ def rule_text(rule: dict) -> str:
     Parameters
     ----------
     rule : dict
-        :data:`analysis.claims.VERDICT_RULE`.
+        :data:`analysis.study.claims.VERDICT_RULE`.
 
     Returns
     -------

@@ -251,6 +251,6 @@ def plot_wind(wind: WindParams, path, samples: int = 2**16, dt: float = 1e-2, se
                  f"V = {wind.airspeed_used} m/s, {wind.scales}")
     if path is None:
         return fig
-    from analysis.figures import save_figure
+    from analysis.report.figures import save_figure
 
     return save_figure(fig, path)

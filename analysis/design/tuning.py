@@ -23,8 +23,8 @@ overridable from a TOML file):
 
 The LMI bound
 -------------
-Per axis the corrected error dynamics (:mod:`analysis.bounds`, derived in
-:mod:`analysis.lyapunov`) are linear: ``x = (e1, e2, d_tilde)``, ``e1' = -c e1 + e2``,
+Per axis the corrected error dynamics (:mod:`analysis.certificates.peak`, derived in
+:mod:`analysis.certificates.theorem1`) are linear: ``x = (e1, e2, d_tilde)``, ``e1' = -c e1 + e2``,
 ``e2' = -e1 - k e2 - d_tilde + w_m``, ``d_tilde' = -k_o d_tilde + d_dot + k_o w_m`` with
 ``|d_dot| <= E`` and the mass-coupling input ``w_m = (m_tilde (W + l a) + m_L l (a_t - a))_i/m``
 (m = m_Q + m_L; a the controller's predicted, a_t the true payload acceleration),
@@ -51,7 +51,7 @@ import numpy as np
 
 from quadload.params import Gains, PlantParams
 
-from .lyapunov import bound_constants, conditions, theorem_M
+from analysis.certificates.theorem1 import bound_constants, conditions, theorem_M
 
 __all__ = ["Limits", "load_limits", "search_gains", "bound_of", "lmi_axis_bound",
            "lmi_bound", "tune_summary", "print_summary", "InfeasibleLimits",
@@ -449,7 +449,7 @@ def _corrected_constraints(lim: Limits, rho: float, phi2_min: float, m_min: floa
 
 def search_gains_corrected(lim: Limits, phi2_min: float, phi2_max: float, m_min: float,
                            E_xi: float, E_eta: float, n_rho: int = 40) -> dict:
-    """Minimise the corrected reading's 2b/a with the Young weights (:func:`analysis.lyapunov.
+    """Minimise the corrected reading's 2b/a with the Young weights (:func:`analysis.certificates.theorem1.
     young_constants`) over the gains under ``lim``: for each rho of a grid of (0, 2) the bound
     is linear-fractional in (gains, gamma) (one Charnes-Cooper LP, HiGHS); the best rho wins.
 
@@ -506,10 +506,10 @@ def bound_of(gains: Gains, plant: PlantParams, K_min, K_max, E_xi, E_eta, m_l,
 def lmi_axis_bound(c: float, k: float, ko: float, E: float, W: float = 0.0,
                    alphas=None) -> dict:
     """Invariant-ellipsoid bound on |(e1, e2, d_tilde)|^2 for one axis of the corrected error
-    model (:mod:`analysis.bounds`: the mass input enters e2' with gain 1 and d_tilde' with gain
+    model (:mod:`analysis.certificates.peak`: the mass input enters e2' with gain 1 and d_tilde' with gain
     k_o). Returns ``{"bound", "alpha", "P", "eig_check"}``; ``eig_check`` holds the largest
     eigenvalue of the LMI matrix at the solution (<= ~0) and ``lambda_min(P)``."""
-    from .bounds import axis_system, lmi_ellipsoid
+    from analysis.certificates.peak import axis_system, lmi_ellipsoid
 
     A, B = axis_system(c, k, ko, mass_input=True)
     r = lmi_ellipsoid(A, B, [E, W], alphas=alphas)
@@ -526,7 +526,7 @@ def lmi_bound(gains: Gains, E_xi_axes, E_eta_axes, W_axes=(0.0, 0.0, 0.0), m_til
 
     ``E_*_axes``: per-axis bounds of |d_dot|; ``W_axes``: per-axis bounds of the mass-coupling
     input (m_tilde (W + l a) + m_L l (a_t - a))_i / (m_Q + m_L) (corrected model,
-    :mod:`analysis.bounds`);
+    :mod:`analysis.certificates.peak`);
     ``m_tilde_max``: bound of |m_tilde|.
     """
     axes = []
@@ -556,7 +556,7 @@ def _hover_swing(ctrl, plant):
     """Max real part of the hover closed-loop poles and the swing mode's damping ratio."""
     import control
 
-    from .loops import (
+    from analysis.linear.loops import (
         Q_NAMES,
         QD_NAMES,
         XC_NAMES,
@@ -579,8 +579,8 @@ def _hover_swing(ctrl, plant):
 
 def _run_inputs(run, plant, masses, seed, sc):
     """K (printed regressor), E (at the run's step) and the LMI check of one run."""
-    from .bounds import lmi_check
-    from .lyapunov import K_series, disturbance_rate_bounds
+    from analysis.certificates.peak import lmi_check
+    from analysis.certificates.theorem1 import K_series, disturbance_rate_bounds
 
     Ks = K_series(run.result, 0, plant)
     Ks = Ks[np.isfinite(Ks)]
@@ -604,17 +604,17 @@ def _lmi_total(lm, run, plant, gamma1, key="bound"):
 
 def _corrected_tuning(lim, run_p, run_t, tuned, plant, masses, E_xi, E_eta, a4) -> dict:
     """The corrected reading in ``tune``: the tuned gains' conditions by the function
-    ``theorem`` uses (:func:`analysis.lyapunov.corrected_conditions`, with the controller's
+    ``theorem`` uses (:func:`analysis.certificates.theorem1.corrected_conditions`, with the controller's
     mass-law regressor), their run's premises, and the corrected gain search
     (:func:`search_gains_corrected`) with the sharp bound of the paper's, the printed search's
     and the corrected search's gains (phi and E from the paper gains' run)."""
-    from .lyapunov import (
+    from analysis.certificates.theorem1 import (
         accel_condition,
         corrected_conditions,
         corrected_constants,
         true_regressor,
     )
-    from .premises import certificate_verdict, run_premises
+    from analysis.certificates.premises import certificate_verdict, run_premises
 
     m_min, m_max = plant.m_q + min(masses), plant.m_q + max(masses)
     ctrl_t = run_t.scenario.controllers["designed"]
@@ -646,7 +646,7 @@ def _corrected_tuning(lim, run_p, run_t, tuned, plant, masses, E_xi, E_eta, a4) 
                                  "printed_search": corrected_bounds(tuned),
                                  "corrected_search": corrected_bounds(corr["gains"])},
             "phi2": {"min": p2min, "max": p2max},
-            "note": "'sharp' is the bound of the best weighted V (analysis.theorem_sdp); "
+            "note": "'sharp' is the bound of the best weighted V (analysis.certificates.sharp); "
                     "'young' the fixed-weights one the search minimises"}}
 
 
@@ -660,7 +660,7 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
     """
     from quadload.scenarios import builtin_scenario, controller_summary, run_scenario
 
-    from .lyapunov import assumption4, error_series
+    from analysis.certificates.theorem1 import assumption4, error_series
 
     lim = lim or Limits()
     sc = builtin_scenario(3).with_overrides(seed=seed)
@@ -739,7 +739,7 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
                         "difference E is a property of the step") + ")",
         "lmi_detail": {"paper": inp_p["lmi"], "tuned": inp_t["lmi"],
                        "note": "each run's LMI bound with that run's own inputs (corrected "
-                               "error model, analysis.bounds); totals add the mass term"},
+                               "error model, analysis.certificates.peak); totals add the mass term"},
         "simulated_peak_error_paper": sp["peak_e_window"],
         "simulated_peak_error_tuned": st["peak_e_window"],
         "simulation": {"paper": sp, "tuned": st, "t_final_s": tf, "seed": seed, "n_seeds": 1},

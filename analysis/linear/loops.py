@@ -585,7 +585,7 @@ def plot_loops(Pl, Kl, lin_d, lin_n, omega, plot_dir):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from analysis.figures import save_figure
+    from analysis.report.figures import save_figure
     from quadload.io import ensure_writable_dir
 
     d = ensure_writable_dir(plot_dir)

@@ -3,7 +3,7 @@
 
 The model of the box
 --------------------
-The full 27-state loop linearised at hover (:func:`analysis.swing.full_loop_hover`) is affine
+The full 27-state loop linearised at hover (:func:`analysis.design.swing.full_loop_hover`) is affine
 in 1/l at fixed m_L and affine in (m_L, 1/(m_Q + m_L)) at fixed l (checked on the grid the
 identification is validated on). So with ``u = 1/(m_Q + m_L)`` and ``i = 1/l``
 
@@ -37,7 +37,7 @@ Hence every swing pole of the cell has damping at least that of the circle's ext
 (below the target damping) or fails are split in four, up to ``max_depth``.
 
 The swing poles are the two upper-half-plane poles of largest swing participation
-(:func:`analysis.loops.modes`): one per horizontal axis.
+(:func:`analysis.linear.loops.modes`): one per horizontal axis.
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ import math
 import numpy as np
 from scipy import linalg
 
-from .swing import InfeasibleSwingSpec, full_loop_hover, tune_swing
+from analysis.design.swing import InfeasibleSwingSpec, full_loop_hover, tune_swing
 
 __all__ = ["identify_box_model", "box_certificate", "swing_damping_at", "tune_swing_box",
            "METHOD"]
@@ -125,7 +125,7 @@ def _model(mod, m, u, i):
 
 
 def _swing_poles(A, names):
-    from .loops import modes
+    from analysis.linear.loops import modes
 
     md = [q for q in modes(A, names) if q["im"] > 0]
     md.sort(key=lambda q: -q["swing_participation"])
@@ -336,11 +336,11 @@ def box_certificate(ks: dict, lim, plant, gains, n0: int = 8, max_depth: int = 4
 
 
 def tune_swing_box(lim=None, plant=None, gains=None, max_rounds: int = 3) -> dict:
-    """:func:`analysis.swing.tune_swing` with the full loop's hover swing damping certified
+    """:func:`analysis.design.swing.tune_swing` with the full loop's hover swing damping certified
     over the continuum of the payload box (:func:`box_certificate`, key ``box``): while the
     certified minimum is below ``zeta_min`` the sampled minimiser is added to the synthesis
     points and the gains are synthesised again, at most ``max_rounds`` rounds; then
-    :class:`~analysis.swing.InfeasibleSwingSpec` names the certified and sampled minima.
+    :class:`~analysis.design.swing.InfeasibleSwingSpec` names the certified and sampled minima.
 
     Parameters
     ----------
@@ -353,13 +353,13 @@ def tune_swing_box(lim=None, plant=None, gains=None, max_rounds: int = 3) -> dic
     Returns
     -------
     dict
-        :func:`~analysis.swing.tune_swing`'s record plus ``box``: ``certified_min_damping``,
+        :func:`~analysis.design.swing.tune_swing`'s record plus ``box``: ``certified_min_damping``,
         ``sampled_min_damping``, ``argmin`` {m_l, l}, ``method``, ``target``, ``cells``,
         ``synthesis_rounds``, ...
     """
     from quadload.params import Gains, PlantParams
 
-    from .swing import SwingLimits
+    from analysis.design.swing import SwingLimits
 
     lim = lim or SwingLimits()
     plant = plant or PlantParams()

@@ -3,7 +3,7 @@ the baselines' unspecified gains tuned by one declared procedure, and the open c
 flip a verdict (sensitivity).
 
 Every function here takes a run cache (``cache.get(sc, variants, seeds, t_final, label,
-start)`` returning a :class:`~analysis.claims.RunSet`, see :mod:`analysis.reproduce`) so a
+start)`` returning a :class:`~analysis.study.claims.RunSet`, see :mod:`analysis.study.reproduce`) so a
 setup run once serves every experiment that runs it; all runs use the main runs' seeds unless
 said otherwise (tuning trains on its own seeds and is evaluated on the main ones).
 
@@ -19,7 +19,7 @@ with the main run's level first:
 
 Every combination runs on the main seeds (a windless cell is deterministic: it runs once and
 stands for every seed); each claim of the scenario is evaluated on every cell by the claim
-functions, and :func:`analysis.claims.factorial_causes` turns the per-seed outcomes into each
+functions, and :func:`analysis.study.claims.factorial_causes` turns the per-seed outcomes into each
 factor's effect alone and the pairwise interactions, with intervals.
 
 **Tuning** (:func:`tune_baselines`): the gains the paper does not give (SMC's position-loop
@@ -40,7 +40,7 @@ from quadload.readings import apply_reading
 from quadload.scenarios import builtin_scenario
 from quadload.trajectory import REF_LAYOUT, MassSchedule
 
-from .claims import RunSet, claims_from_runsets, factorial_causes, stat
+from analysis.study.claims import RunSet, claims_from_runsets, factorial_causes, stat
 
 __all__ = ["FACTORS", "TUNING", "factorial", "tune_baselines", "sensitivity", "start_state",
            "cell_request",
@@ -229,7 +229,7 @@ def cause_outcomes(claim: dict) -> list:
     Parameters
     ----------
     claim : dict
-        A claim of :func:`analysis.claims.claims_from_runsets`.
+        A claim of :func:`analysis.study.claims.claims_from_runsets`.
 
     Returns
     -------

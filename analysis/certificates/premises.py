@@ -1,10 +1,10 @@
 """The premises of the error-model certificates, each checked on the run it is applied to.
 
 Theorem 1 (both readings) and the L1 / LMI / dt-free bounds rest on the error model of
-:mod:`analysis.lyapunov` and :mod:`analysis.bounds`. It holds only where
+:mod:`analysis.certificates.theorem1` and :mod:`analysis.certificates.peak`. It holds only where
 
 * **Assumption 4**: the disturbance d has a bounded derivative. Checked from the wind model
-  (:func:`analysis.lyapunov.assumption4`) *and* at each payload switch inside the run: d_xi =
+  (:func:`analysis.certificates.theorem1.assumption4`) *and* at each payload switch inside the run: d_xi =
   F_w/(m_Q + m_L) jumps by ``|F_w| |1/m_before - 1/m_after|`` there, an impulse in d_dot (a
   mean wind with a payload switch fails it);
 * **thrust model**: the commanded U is applied (``thrust_model = "commanded"``); with the body
@@ -115,9 +115,9 @@ def run_premises(run, i: int, plant, a4: dict, accel: dict, accel_required: bool
         Row of the run in ``run.result``.
     plant : PlantParams
     a4 : dict
-        Assumption 4 from the wind model (:func:`analysis.lyapunov.assumption4`).
+        Assumption 4 from the wind model (:func:`analysis.certificates.theorem1.assumption4`).
     accel : dict
-        The a_c = a_t condition of the run (:func:`analysis.lyapunov.accel_condition`).
+        The a_c = a_t condition of the run (:func:`analysis.certificates.theorem1.accel_condition`).
     accel_required : bool
         True for Theorem 1 (the proof has no term for w_a); False for the L1 / LMI bounds,
         which carry w_a as an input (listed, always held).

@@ -2,7 +2,7 @@
 
 The family of V
 ---------------
-Per translational axis i the corrected error model (:mod:`analysis.lyapunov`) has the states
+Per translational axis i the corrected error model (:mod:`analysis.certificates.theorem1`) has the states
 ``e1_i, e2_i, d_i`` (d = d_tilde_xi), and one mass error m_tilde is shared by the three axes.
 V is a sum of weighted blocks (the paper's V has every weight 1):
 

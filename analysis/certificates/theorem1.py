@@ -13,7 +13,7 @@ give ``xi_ddot = W - g e3 + d - m_tilde phi/m`` when the plant's payload acceler
 the controller's prediction a. In general the plant moves with the true a_t, adding
 ``+ m_L l (a_t - a)/m`` to xi_ddot (an input entering exactly like ``-m_tilde phi/m``; zero at
 hover and at steady swing). The LMI, peak-to-peak and mean-square bounds of
-:mod:`analysis.bounds` and :mod:`analysis.dtfree` carry it; the constants a, b below (like the
+:mod:`analysis.certificates.peak` and :mod:`analysis.certificates.dtfree` carry it; the constants a, b below (like the
 paper's) assume a_t = a and so apply only where that holds. Hence
 
 * ``e_xi1' = e_xi2 - c1 e_xi1``, ``e_xi2' = -e_xi1 - k1 e_xi2 - d_tilde + m_tilde phi/m``;
@@ -48,7 +48,7 @@ is worst at the lightest payload (m_min), b at the heaviest. Some rho in (0, 2) 
 d_tilde and the m_tilde terms positive iff ``k3i > 1`` and
 ``gamma > k3max / (2 m_min (1 - 1/k3min))`` (4.58 with Table 3, k3 = 20, m_min = 2.3 kg).
 That threshold is only sufficient: it comes from the unit weights of V and Young's splits.
-The sharp one (:mod:`analysis.theorem_sdp`, :func:`corrected_conditions`) weights the blocks of
+The sharp one (:mod:`analysis.certificates.sharp`, :func:`corrected_conditions`) weights the blocks of
 V and asks the quadratic form of V' to be negative definite: ``gamma > gamma_min`` = the SDP's
 least gamma, ``1/(8 min k1 m_min)`` = 0.054 for Table 3 (2.20 with the paper's unit weights),
 with every gain positive. Table 3's gains satisfy it; the mass law with the printed U_bar does
@@ -81,9 +81,9 @@ from quadload.params import Gains, PlantParams, WindParams
 from quadload.simulate import SimResult
 from quadload.wind import generate, wind_force
 
-from .premises import certificate_verdict, run_premises
-from .theorem_sdp import METHOD as SDP_METHOD
-from .theorem_sdp import gamma_min, paper_v_threshold, sharp_constants
+from analysis.certificates.premises import certificate_verdict, run_premises
+from analysis.certificates.sharp import METHOD as SDP_METHOD
+from analysis.certificates.sharp import gamma_min, paper_v_threshold, sharp_constants
 
 __all__ = ["theorem_M", "conditions", "bound_constants", "K_series", "error_series",
            "disturbance_rate_bounds", "empirical_check", "theorem_summary", "print_summary",
@@ -216,7 +216,7 @@ def young_conditions(gains: Gains, m_min: float, ubar_form: str | None = None) -
 
 def corrected_conditions(gains: Gains, m_min: float, ubar_form: str | None = None) -> list:
     """The conditions of the corrected reading, sharp over the weighted Lyapunov functions of
-    :mod:`analysis.theorem_sdp`: every gain positive and ``gamma > gamma_min`` (the SDP's least
+    :mod:`analysis.certificates.sharp`: every gain positive and ``gamma > gamma_min`` (the SDP's least
     gamma at the lightest total mass). The one function ``theorem``, ``tune`` and the report
     use.
 
@@ -260,7 +260,7 @@ def corrected_conditions(gains: Gains, m_min: float, ubar_form: str | None = Non
 def corrected_constants(gains: Gains, phi2_min: float, phi2_max: float, m_min: float,
                         m_max: float, m_l_max: float, E_xi: float, E_eta: float) -> dict:
     """a, b and the bound on e of the corrected reading with the best V of the weighted family
-    (:func:`analysis.theorem_sdp.sharp_constants`), beside the Young-weights figure
+    (:func:`analysis.certificates.sharp.sharp_constants`), beside the Young-weights figure
     (:func:`young_constants`, key ``young``).
 
     Parameters are those of :func:`young_constants`.
@@ -293,14 +293,14 @@ ACCEL_MISMATCH_TOL = 1e-6
 def accel_condition(res, i: int, plant: PlantParams, ctrl) -> dict:
     """The corrected reading's run condition: the payload acceleration the controller predicts
     (a_c) is the true one (a_t), so that the input w_a = m_L l (a_t - a_c)/m of the error model
-    (:func:`analysis.bounds.accel_mismatch`) vanishes.
+    (:func:`analysis.certificates.peak.accel_mismatch`) vanishes.
 
     The proof (module docstring) has no term for w_a; where it is not zero (on the helix, in
     wind: the swing is not at rest) the corrected a and b do not bound the error and the
-    reading is "not applicable" on that run; the L1 and LMI bounds of :mod:`analysis.bounds`
+    reading is "not applicable" on that run; the L1 and LMI bounds of :mod:`analysis.certificates.peak`
     carry w_a and still apply. At hover without lateral motion a_t = a_c exactly.
     """
-    from .bounds import accel_mismatch
+    from analysis.certificates.peak import accel_mismatch
 
     wa = np.abs(accel_mismatch(res, i, plant, ctrl))
     v = float(np.nanmax(wa)) if np.isfinite(wa).any() else math.inf
@@ -406,7 +406,7 @@ def assumption4(wind: WindParams | None, tau: float | None = None) -> dict:
       given), d is C^1 in the translational rows and ``d_dot = 2 k |g_s| g_s'`` is a product
       of Gaussians (heavy-tailed, not Gaussian): bounded on a finite horizon with probability
       one, but by no deterministic E: holds only "in probability", E a stated quantile of
-      sup|d_dot| over the horizon (:func:`analysis.dtfree.smoothed_rate_bound`). A wind with
+      sup|d_dot| over the horizon (:func:`analysis.certificates.dtfree.smoothed_rate_bound`). A wind with
       ``rolloff_tau > 0`` is that model itself (``tau`` is then ignored).
 
     Returns ``{"holds": bool, "why": str, "relative_degrees": {...}}``.
@@ -520,7 +520,7 @@ def empirical_check(t, e, bound, status: str | None = None, t_end: float | None 
 
 
 def _verdict(premises: dict, reading: dict, emp: dict, n_seeds: int = 1) -> str:
-    """One rule: a failed premise of the run (:func:`analysis.premises.certificate_verdict`)
+    """One rule: a failed premise of the run (:func:`analysis.certificates.premises.certificate_verdict`)
     first, then a failed gain condition, a diverged run, the bound on the run."""
     if not premises["certified"]:
         return premises["text"]
@@ -589,7 +589,7 @@ def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | Non
     with ``conditions``, ``satisfied``, ``a``, ``b``, ``bound``; ``assumptions["4"]`` checked
     from the wind model; the run's ``empirical`` check ("diverged at t (reason)" for a diverged
     run); ``verdict`` per reading; with ``lmi`` the invariant-ellipsoid bound of
-    :func:`analysis.bounds.lmi_check` on the same run. The top-level ``conditions``, ``a``,
+    :func:`analysis.certificates.peak.lmi_check` on the same run. The top-level ``conditions``, ``a``,
     ``b``, ``bound`` repeat the printed reading.
     """
     from quadload.scenarios import run_scenario
@@ -677,10 +677,10 @@ def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | Non
             rd.update(a=None, b=None, bound=None)
         out["V_bound"] = None
     if lmi:
-        from .bounds import lmi_check
+        from analysis.certificates.peak import lmi_check
 
         if ctrl.law == "swing_damping":  # its swing feedback is in the x/y error model
-            from .swing_bounds import swing_check
+            from analysis.certificates.swing import swing_check
 
             out["lmi"] = swing_check(run, idx, ctrl, plant)
             out["dt_free"] = {"not_applicable": "the dt-free bounds use the per-axis error "
@@ -692,11 +692,11 @@ def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | Non
 
 
 def _dt_free_with_premises(run, idx, ctrl, plant, sc) -> dict:
-    """:func:`analysis.dtfree.dt_free_summary` with the premises it rests on, checked on the
+    """:func:`analysis.certificates.dtfree.dt_free_summary` with the premises it rests on, checked on the
     run: those of the L1 / LMI bounds (thrust model, no actuator limit, the acceleration
     mismatch carried as an input) without Assumption 4, which these bounds replace by the
     wind model's own statistics."""
-    from .dtfree import dt_free_summary
+    from analysis.certificates.dtfree import dt_free_summary
 
     out = dt_free_summary(run, idx, ctrl, plant)
     accel = accel_condition(run.result, idx, plant, ctrl)
@@ -769,7 +769,7 @@ def report_lines(out) -> list:
          f"Assumption 4 (|d_dot| <= E): {'holds' if a4['holds'] else 'FAILS'} -- {a4['why']}",
          ""]
     for key, title in (("printed", "As printed"), ("corrected", "Corrected (derivation in "
-                                                              "analysis/lyapunov.py)")):
+                                                              "analysis/certificates/theorem1.py)")):
         rd = out[key]
         L.append(f"{title}: conditions {'satisfied' if rd['satisfied'] else 'NOT satisfied'}; "
                  f"a = {_f(rd['a'])} (limited by {rd['a_limited_by']}), b = {_f(rd['b'])}, "
@@ -809,7 +809,7 @@ def report_lines(out) -> list:
                      f"{v['simulated_peak']:16.4g}{v['reachable_peak']:16.4g}")
     d = out.get("dt_free")
     if d and d.get("peak_to_peak"):
-        L += ["", "dt-free bounds (analysis/dtfree.py), per axis, beside simulation "
+        L += ["", "dt-free bounds (analysis/certificates/dtfree.py), per axis, beside simulation "
               f"({d.get('verdict', 'premises not checked')}):",
               f"    {'axis':<7}{'peak-to-peak':>13}{'sim peak':>11}{'mean-square':>13}"
               f"{'sim mean':>11}"]
