@@ -7,18 +7,18 @@ Usage::
 
 Sections:
 
-* open loop (issue 2): 40 s at dt = 1e-3 with a swinging payload under hover thrust, one run
+* open loop: 40 s at dt = 1e-3 with a swinging payload under hover thrust, one run
   and a batch of 256, against ``scipy.integrate.solve_ivp`` (RK45, rtol = 1e-9) on the same
   right-hand side (the compiled ``closed_loop_rhs`` called through Python);
-* closed loop (issue 8): Scenario 3 without wind randomness differences (wind off, payload
+* closed loop: Scenario 3 without wind randomness differences (wind off, payload
   schedule on) for one run against ``solve_ivp`` and python-control's
   ``input_output_response`` on the I/O system of :mod:`analysis.linear.loops` (same equations);
 * batch throughput of Scenario 3 with wind for 1, 16, 256, 1024 runs (simulated s per wall s),
   each size in a fresh subprocess for its peak memory (max RSS);
-* user controllers (issue 14): per-run cost of a user numba controller running the paper's law
+* user controllers: per-run cost of a user numba controller running the paper's law
   (the same arithmetic as the built-in), of the example's PD law, and of a python-control
   ``NonlinearIOSystem`` PD through the slower path, against the built-in, Scenario 3 dynamics;
-* scalar path (issue 17): a 40-s Scenario 3 run (designed, dt = 1 ms, payload schedule), wind
+* scalar path: a 40-s Scenario 3 run (designed, dt = 1 ms, payload schedule), wind
   off and on, one run and a batch of 16, best of 5 per process, per-run wall time; with
   ``--baseline DIR`` (a copy of an older version, e.g. ``git archive 5dc3794 | tar -x -C DIR``)
   the same measurement of that version in alternating subprocesses, and the ratio old / new;
@@ -26,7 +26,7 @@ Sections:
   CPU time of compiling the default kernels (one run, then a batch of 2; with ``--baseline``
   also that version's);
 * the default ``quadload report``: total and per-stage wall time;
-* vector maths (issue 17): ns per element of :mod:`quadload.vecmath`'s ``sin``, ``cos``,
+* vector maths: ns per element of :mod:`quadload.vecmath`'s ``sin``, ``cos``,
   ``sincos``, ``asin``, ``atan2`` in compiled loops (with and without fastmath) against numpy's
   ufuncs and against a compiled loop calling numpy's function, on arrays of 8 (a lane block;
   repeated inside the compiled loop) and of 1e6 elements;
@@ -34,7 +34,7 @@ Sections:
   ``paper``, ``rigid`` and ``rotors`` levels, and on ``paper`` with 50-Hz sampled control,
   5 ms delay and sensor noise (the designed law diverges on ``rotors`` at 50 Hz, so that
   run would not last 40 s); best of 5, CPU time of one run (one thread), in one process;
-* lanes (issue 17): the lane engine (``simulate(engine="lanes")``) on Scenario 3 with wind:
+* lanes: the lane engine (``simulate(engine="lanes")``) on Scenario 3 with wind:
   compile time, one block of 8 on one thread and a batch on both threads against the scalar
   path, the 1024-run study, runs per second, and the block right-hand side's GFLOP/s (its
   packed operations counted in its assembly) against one core's FMA-loop peak.
@@ -598,7 +598,7 @@ def _noise_ms_per_run(wind, dt, steps=40001, runs=16, chunk=4000):
 
 
 def lanes_section(quick=False):
-    """The lane engine (issue 17) on Scenario 3 with wind: compile time (cold and from the
+    """The lane engine on Scenario 3 with wind: compile time (cold and from the
     disk cache), one block of 8 on one thread, a batch on both threads, the 1024-run study,
     against the scalar path; where a lane-run's time goes (block right-hand side, the rest of
     the step loop, the noise draws); GFLOP/s of the block right-hand side against the FMA peak

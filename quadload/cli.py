@@ -212,7 +212,8 @@ def _skip_list(text: str) -> tuple:
 
 
 def cmd_reproduce(args) -> int:
-    from analysis.study.reproduce import reproduce, text_lines
+    from analysis.report.study_text import text_lines
+    from analysis.study.reproduce import reproduce
     from quadload.io import atomic_path, check_output_dir, made_dirs
     from quadload.readings import load_readings
 
@@ -308,14 +309,14 @@ def cmd_loops(args) -> int:
     if args.json:
         emit_json(out)
     else:
-        from analysis.linear.loops import print_summary
+        from analysis.report.terminal import print_loops as print_summary
 
         print_summary(out)
     return 0
 
 
 def cmd_theorem(args) -> int:
-    from analysis.certificates.theorem1 import theorem_summary
+    from analysis.certificates.summary import theorem_summary
 
     gains = _load_gains(args.gains) if args.gains is not None else None
     if args.config is not None:
@@ -328,9 +329,10 @@ def cmd_theorem(args) -> int:
         scenario = _theorem_scenario(scenario, args.controller)  # checked before any run
     if args.strict:
         # the conditions depend on the gains and the payloads only: refuse before any run
-        from analysis.certificates.theorem1 import _scenario_of, conditions
+        from analysis.certificates.summary import scenario_of
+        from analysis.certificates.theorem1 import conditions
 
-        sc, _ = _scenario_of(scenario)
+        sc, _ = scenario_of(scenario)
         name = "designed" if "designed" in sc.controllers else list(sc.controllers)[0]
         g = gains or sc.controllers[name].gains
         bad = [c for c in conditions(g, sc.plant, min(sc.mass_schedule.masses))
@@ -346,7 +348,7 @@ def cmd_theorem(args) -> int:
     if args.json:
         emit_json(out)
     else:
-        from analysis.certificates.theorem1 import print_summary
+        from analysis.report.terminal import print_theorem as print_summary
 
         print_summary(out)
     return 1 if (args.strict and not out["satisfied"]) else 0
@@ -355,10 +357,10 @@ def cmd_theorem(args) -> int:
 def _theorem_scenario(scenario, name: str):
     """The scenario of ``quadload theorem`` with controller ``name`` (a built-in of the paper's
     structure: gains, observers and mass law) added when it does not fly there."""
-    from analysis.certificates.theorem1 import _scenario_of
+    from analysis.certificates.summary import scenario_of
     from quadload.controllers import make_controller
 
-    sc, _ = _scenario_of(scenario)
+    sc, _ = scenario_of(scenario)
     if name in sc.controllers:
         return sc
     ctrl = make_controller(name)
@@ -381,7 +383,7 @@ def cmd_tune(args) -> int:
     if args.json:
         emit_json(out)
     else:
-        from analysis.design.tuning import print_summary
+        from analysis.report.terminal import print_tuning as print_summary
 
         print_summary(out)
     return 0 if out["status"] in ("optimal", "optimal_inaccurate") else 1
@@ -389,8 +391,9 @@ def cmd_tune(args) -> int:
 
 def _tune_swing(args) -> int:
     """``tune --objective swing``: swing-feedback gains over the payload/cable polytope."""
-    from analysis.design.swing import gains_toml, load_swing_limits, print_summary
+    from analysis.design.swing import gains_toml, load_swing_limits
     from analysis.design.swing_box import tune_swing_box
+    from analysis.report.terminal import print_swing as print_summary
     from quadload.io import atomic_path, check_not_an_input, check_output_file
 
     lim = load_swing_limits(args.limits)
@@ -400,7 +403,7 @@ def _tune_swing(args) -> int:
         check_not_an_input(args.out, {"--limits": args.limits}, "--out")
     out = tune_swing_box(lim)  # an infeasible or uncertified spec raises (one line, exit 2)
     if design:  # the stored design of the report chapter (analysis/report/swing.py)
-        from analysis.report.swing import write_design
+        from analysis.design.swing_study import write_design
 
         write_design(args.out, tune=out)
         out["design_file"] = str(args.out)
@@ -424,7 +427,7 @@ def cmd_montecarlo(args) -> int:
     if args.json:
         emit_json(out)
     else:
-        from analysis.study.montecarlo import print_summary
+        from analysis.report.terminal import print_montecarlo as print_summary
 
         print_summary(out)
     if out.get("failures"):  # the study ran (exit 0); its diverged runs are results: say so
@@ -767,12 +770,13 @@ def build_parser() -> argparse.ArgumentParser:
                          "verified on the full loop at every vertex")
     tu.add_argument("--limits", default=None,
                     help="TOML file of gain limits and constraints (with --objective swing: a "
-                         "[limits] table of analysis.design.swing.SwingLimits: zeta_min, decay_min, "
+                         "[limits] table of analysis.design.swing.SwingLimits: zeta_min, "
+                         "decay_min, "
                          "m_l_range, l_range, k_max, margin)")
     tu.add_argument("--out", default=None,
                     help="with --objective swing: FILE.toml writes the gains as a [gains] "
                          "TOML file; FILE.json the stored design of the report chapter (gains, "
-                         "vertex poles, hover decay, certificate; ~60 s more)")
+                         "vertex poles, hover decay, certificate; takes a minute or more)")
     tu.add_argument("--t-final", type=_positive_float("t_final"), default=None,
                     help="shorten the Scenario 3 re-simulations [s]")
     tu.add_argument("--json", action="store_true", help="machine-readable output")

@@ -120,7 +120,7 @@ def functions(packages=PACKAGES):
     for path in source_files(packages):
         tree = ast.parse(path.read_text(), str(path))
 
-        def walk(node, prefix):
+        def walk(node, prefix, path=path):
             for ch in ast.iter_child_nodes(node):
                 if isinstance(ch, (ast.FunctionDef, ast.AsyncFunctionDef)):
                     name = f"{prefix}{ch.name}"
@@ -130,9 +130,9 @@ def functions(packages=PACKAGES):
                         npos -= 1
                     out.append((path.relative_to(ROOT).as_posix(), name,
                                 ch.end_lineno - ch.lineno + 1, npos))
-                    walk(ch, name + ".")
+                    walk(ch, name + ".", path)
                 elif isinstance(ch, ast.ClassDef):
-                    walk(ch, f"{prefix}{ch.name}.")
+                    walk(ch, f"{prefix}{ch.name}.", path)
 
         walk(tree, "")
     return out

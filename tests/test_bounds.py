@@ -1,4 +1,4 @@
-"""The corrected error model and the LMI bound built on it, against simulation (issue 11).
+"""The corrected error model and the LMI bound built on it, against simulation.
 
 Each test checks against an independent fact: the numerically differentiated observer error of a
 simulated run, the exact reachable peak of the impulse response (L1 norm), a scalar closed form,
@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from conftest import bang_bang_reached
 
+from analysis.certificates.errors import true_regressor
 from analysis.certificates.peak import axis_system, lmi_check, lmi_ellipsoid, reachable_peak
 from analysis.linear.loops import hover_reference
-from analysis.certificates.theorem1 import true_regressor
 from quadload.controllers import make_controller
 from quadload.params import Gains, PlantParams
 from quadload.scenarios import builtin_scenario, run_scenario
@@ -65,7 +65,7 @@ def test_error_model_fits_x_y_z_on_the_helix_with_the_accel_mismatch(wrong_mass_
     # numerically differentiated e2 and d_tilde of the simulation against the corrected model
     # x' = A x + B (0, w_m); w_m = m_tilde phi/m + m_L l (a_t - a_c)/m. Without the
     # acceleration-mismatch part the x/y residual is ~45 % of the rate (review finding 1).
-    from analysis.certificates.peak import axis_states
+    from analysis.certificates.errors import axis_states
 
     run = wrong_mass_helix
     r, ctrl = run.result, run.scenario.controllers["c"]
@@ -186,7 +186,7 @@ def test_lmi_bound_against_the_reachable_peak_sound_and_tight():
 def test_axis_states_start_at_the_true_disturbance():
     # the observers start at d_hat(0) = 0, so d_tilde(0) = d(0) = F_w(0)/m or tau_w(0)/I,
     # taken from the wind draws independently of the logged estimates
-    from analysis.certificates.peak import axis_states
+    from analysis.certificates.errors import axis_states
     from quadload.wind import generate, wind_force
 
     sc = builtin_scenario(3)

@@ -1,4 +1,4 @@
-"""dt-free bounds (issue 11): closed forms, sample means over seeds, and independence of dt."""
+"""dt-free bounds: closed forms, sample means over seeds, and independence of dt."""
 
 import math
 
@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from scipy import linalg
 
-from analysis.certificates.peak import axis_states
 from analysis.certificates.dtfree import (
     _exact_discretisation,
     _wind_model,
@@ -15,6 +14,7 @@ from analysis.certificates.dtfree import (
     peak_to_peak_bound,
     smoothed_rate_bound,
 )
+from analysis.certificates.errors import axis_states
 from quadload.params import PlantParams, WindParams
 from quadload.scenarios import builtin_scenario, run_scenario
 

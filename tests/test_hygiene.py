@@ -1,4 +1,4 @@
-"""Honest failures and input hygiene (issue 13): one schema for every TOML file, refusals before
+"""Honest failures and input hygiene: one schema for every TOML file, refusals before
 any work, diverged runs as results, signals, atomic files, Dask timeouts, CLI plumbing."""
 
 import contextlib

@@ -369,7 +369,7 @@ def test_claims_of_an_own_scenario_are_labelled_in_json(tmp_path):
 
 
 def test_montecarlo_on_a_file_is_labelled_with_the_file(tmp_path):
-    from analysis.study.montecarlo import print_summary
+    from analysis.report.terminal import print_montecarlo as print_summary
 
     s1 = _builtin_file(tmp_path)
     rc, out, err = run_main(["montecarlo", "--runs", "1", "--config", s1, "--t-final", "10.2",
@@ -550,7 +550,8 @@ def _argv(data, options, command):
 
 WORK = [("quadload.scenarios", "simulate"), ("analysis.study.reproduce", "_one_reading"),
         ("analysis.linear.spectra", "wind_summary"), ("analysis.linear.spectra", "plot_wind"),
-        ("analysis.linear.loops", "loops_summary"), ("analysis.certificates.theorem1", "theorem_summary"),
+        ("analysis.linear.loops", "loops_summary"),
+        ("analysis.certificates.summary", "theorem_summary"),
         ("analysis.design.tuning", "tune_summary"), ("analysis.design.swing", "tune_swing"),
         ("analysis.design.swing_box", "tune_swing_box"),
         ("analysis.study.montecarlo", "run_chunk"), ("analysis.report", "stage_model")]

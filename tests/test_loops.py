@@ -194,7 +194,7 @@ def test_cli_loops_json(capsys, tmp_path):
 
 
 # ------------------------------------------------------------------ margins checked by closing
-# the loop through the perturbation they claim to tolerate (issue 11)
+# the loop through the perturbation they claim to tolerate
 def _closed_loop_stable(L) -> bool:
     return bool(np.all(control.feedback(L, 1).poles().real < 0))
 

@@ -6,13 +6,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from analysis.certificates.summary import theorem_summary
 from analysis.certificates.theorem1 import (
     bound_constants,
     conditions,
     disturbance_rate_bounds,
     empirical_check,
     theorem_M,
-    theorem_summary,
 )
 from quadload.params import Gains, PlantParams, WindParams
 
@@ -109,10 +109,10 @@ def test_cli_theorem_strict_with_a_violating_gains_file(tmp_path, capsys):
     assert "k1[0]" in capsys.readouterr().err
 
 
-# ------------------------------------------------------------------ issue 11: two readings,
+# ---------------------------------------------------------------------- two readings,
 # Assumption 4 checked, diverged runs
 def test_assumption4_fails_for_dryden_by_relative_degree():
-    from analysis.certificates.theorem1 import assumption4, relative_degrees
+    from analysis.certificates.errors import assumption4, relative_degrees
     from quadload.wind import filter_coefficients
 
     for form in ("exact", "paper"):
@@ -213,8 +213,9 @@ def test_cli_theorem_config_file_reports_lmi(capsys, tmp_path):
 
 
 def test_K_at_hover_against_its_closed_form():
+    from analysis.certificates.errors import true_regressor
+    from analysis.certificates.theorem1 import K_series
     from analysis.linear.loops import equilibrium, hover_reference
-    from analysis.certificates.theorem1 import K_series, true_regressor
     from quadload.controllers import make_controller
     from quadload.simulate import simulate
 
@@ -347,7 +348,7 @@ def test_assumption4_with_the_smoothed_wind_model():
     """[wind] rolloff_tau > 0 adds one degree to every filter (checked on the frequency
     response of the library's own state space: -20 dB/decade more at high frequency), so
     Assumption 4 holds in probability; rolloff_tau = 0 keeps the "fails" verdict."""
-    from analysis.certificates.theorem1 import assumption4, relative_degrees
+    from analysis.certificates.errors import assumption4, relative_degrees
     from quadload.wind import _combined_state_space
 
     w0, w1 = WindParams(), WindParams(rolloff_tau=0.045)

@@ -44,7 +44,7 @@ def test_held_wind_factor():
 
 
 def test_swing_box_figures():
-    from analysis.report.swing import load_design
+    from analysis.design.swing_study import load_design
 
     b = load_design()["tune"]["box"]
     (cert,) = _num(r"hover swing damping certified at least ([0-9.]+) over the whole box")

@@ -67,7 +67,7 @@ def test_every_printed_verdict_is_the_rules_verdict_of_its_fraction():
 
 def test_every_printed_interval_is_the_wilson_interval_of_its_fraction():
     checked = 0
-    for v, k, d, ci, s in _printed():
+    for _v, k, d, ci, s in _printed():
         if ci is None:
             continue
         lo, hi = _wilson(k, d)

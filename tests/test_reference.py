@@ -25,7 +25,6 @@ never against the stored numbers.
 """
 
 import json
-import os
 import subprocess
 import sys
 from dataclasses import replace
@@ -33,7 +32,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 import reference as R
 
 HERE = Path(__file__).resolve().parent

@@ -277,34 +277,6 @@ def test_report_format_must_be_pdf_or_typ(capsys):
         build_report(out="x.pdf", fmt="docx")
 
 
-def test_assumption4_check_tells_a_smooth_disturbance_from_a_white_noise_driven_one():
-    """sup|Delta d|/dt at steps 1, 10, 100 ms: it converges for a smooth d (bounded derivative,
-    the theorem applies) and grows like dt^(-1/2) for an Ornstein-Uhlenbeck d (first-order
-    filter of white noise, as the Dryden filters): then Theorem 1 is "not applicable"."""
-    import numpy as np
-
-    from analysis.report.chapters import assumption4_fails, theorem_verdict
-
-    dt, n = 1e-3, 200_001
-    t = np.arange(n) * dt
-    rng = np.random.default_rng(0)
-    a = np.exp(-dt / 0.5)  # exact discretisation of a 0.5 s first-order filter
-    ou = np.empty(n)
-    ou[0] = 0.0
-    w = rng.standard_normal(n) * np.sqrt(1 - a * a)
-    for k in range(1, n):
-        ou[k] = a * ou[k - 1] + w[k]
-
-    def by_step(d):
-        return {f"{dt * f:g}": {"xi": float(np.abs(np.diff(d[::f])).max() / (dt * f)),
-                                "eta": 0.0} for f in (1, 10, 100)}
-
-    base = {"satisfied": True, "empirical": {"t_prime": 0.0}}
-    smooth = {**base, "E": {"by_step": by_step(np.sin(2 * t))}}
-    rough = {**base, "E": {"by_step": by_step(ou)}}
-    assert not assumption4_fails(smooth) and theorem_verdict(smooth) == "holds"
-    assert assumption4_fails(rough) and theorem_verdict(rough) == "not applicable"
-    assert theorem_verdict({**smooth, "satisfied": False}) == "not applicable"
 
 
 def _chapter_input(results):
@@ -334,8 +306,8 @@ def _check_verdict_cell(got, want):
 def test_every_printed_verdict_equals_the_claim_functions(quick_report):
     """Summary and Reproduction tables against the claim functions called again on the same
     runs, and Theorem 1's verdicts against theorem_summary: equal, with their seeds."""
-    from analysis.study.claims import check_claims
     from analysis.report.certificates import short_verdict
+    from analysis.study.claims import check_claims
 
     path, _, results = quick_report
     doc = _doc(path)

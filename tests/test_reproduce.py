@@ -5,9 +5,10 @@ import json
 
 import pytest
 
+from analysis.report.study_text import claim_lines, reading_verdicts, text_lines
 from analysis.study.claims import fraction_label, verdict
 from analysis.study.experiment import FACTORS, TUNING, start_state
-from analysis.study.reproduce import claim_lines, reading_verdicts, reproduce, text_lines
+from analysis.study.reproduce import reproduce
 from quadload.cli import main
 from quadload.readings import BUILTIN_READINGS, apply_reading, load_reading
 from quadload.scenarios import builtin_scenario, load_scenario
@@ -264,8 +265,8 @@ def test_cli_json_and_files(tmp_path, capsys):
 
 
 def test_table_shows_a_diverged_row_as_its_time_never_a_number():
+    from analysis.report.study_text import table_lines
     from analysis.study.claims import PAPER
-    from analysis.study.reproduce import table_lines
 
     row = {ax: None for ax in ("x", "y", "z", "psi")}
     row.update(band_5_95={ax: None for ax in ("x", "y", "z", "psi")}, runs=2, diverged_runs=2,
@@ -292,7 +293,7 @@ def test_table_shows_a_diverged_row_as_its_time_never_a_number():
     ('[controller.designed]\nfoo = 1\n', "foo"),
 ])
 def test_reading_files_go_through_the_one_schema(tmp_path, text, field):
-    """A reading file gets the same strict types as every other TOML file (issue 13): a
+    """A reading file gets the same strict types as every other TOML file: a
     string or a bool is not a number, a table is a table; the message names file and field."""
     from quadload.readings import load_reading
 

@@ -1,4 +1,5 @@
-"""Swing-damping synthesis (analysis/design/swing.py): the synthesis model against the full loop, the
+"""Swing-damping synthesis (analysis/design/swing.py): the synthesis model against the full
+loop, the
 synthesised poles against the spec by numpy eigenvalues, the LMIs against closed-form regions,
 and an over-tight spec refused naming the binding requirement."""
 
@@ -13,8 +14,6 @@ from analysis.design.swing import (
     InfeasibleSwingSpec,
     SwingLimits,
     certify,
-    chapter,
-    chapter_blocks,
     gains_toml,
     hover_decay,
     load_swing_limits,
@@ -24,6 +23,7 @@ from analysis.design.swing import (
     tune_swing,
     vertices,
 )
+from analysis.report.swing import chapter, chapter_blocks
 from quadload.params import Gains, PlantParams
 
 
@@ -214,7 +214,7 @@ def test_stored_design_equals_a_fresh_synthesis(tune):
     # differences between CPUs are of that order (they failed an atol of 1e-6 by 1.5e-7..1e-6).
     # The swing mode is simple and well conditioned (the same change moves its damping by
     # 4e-15): damping 1e-6.
-    from analysis.report.swing import load_design
+    from analysis.design.swing_study import load_design
 
     stored = load_design()["tune"]
     for ax in ("x", "y"):

@@ -1,4 +1,4 @@
-"""The peak bounds of issue 11 applied to swing_damping (analysis/certificates/swing.py, Eq. S7-S12).
+"""The peak bounds applied to swing_damping (analysis/certificates/swing.py, Eq. S7-S12).
 
 Independent facts: the numerically differentiated states of a simulated run (the error model is
 an identity along it), scipy's lsim of the model under the bang-bang input that attains the L1
@@ -10,7 +10,7 @@ import pytest
 from conftest import bang_bang_reached
 
 from analysis.certificates.swing import INPUTS, swing_axis_states, swing_axis_system, swing_check
-from analysis.report.swing import CERT_RUNS
+from analysis.design.swing_study import CERT_RUNS
 from quadload.controllers import make_controller
 from quadload.params import Gains, PlantParams, WindParams
 from quadload.scenarios import builtin_scenario, run_scenario
@@ -38,7 +38,7 @@ def helix_run(request):
 def test_error_model_with_swing_feedback_is_an_identity_along_a_run(helix_run):
     # d x/dt of the logged states (central differences, dt = 1 ms) against A x + B w with the
     # recomputed inputs: every row within 1e-4 of its scale. Without the swing feedback in
-    # (S8) (issue 11's model) the e2 row misses by more than 10 %: the test fails on a model
+    # (S8) the e2 row misses by more than 10 %: the test fails on a model
     # that forgets the law's extra term, or gets its sign wrong. Reference models: the conical
     # swing is the pendulum's periodic solution on the helix, so its rate reference matches
     # the true rate of its swing (r ~ 0); the quasi-static one has no rate (r = its rate,

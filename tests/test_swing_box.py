@@ -1,4 +1,5 @@
-"""The swing-damping certificate over the continuum of the payload box (analysis/design/swing_box.py):
+"""The swing-damping certificate over the continuum of the payload box
+(analysis/design/swing_box.py):
 checked against the full loop's own linearisation at points that are not grid points, and in
 both directions (a target above the true minimum must not be certified)."""
 
@@ -53,7 +54,7 @@ def test_stored_design_carries_the_box_certificate():
     # the stored design (quadload tune --objective swing --out ...json) carries the box record;
     # its sampled minimiser is re-evaluated on the linearisation (the swing mode is simple and
     # well conditioned: 1e-6 covers round-off between CPUs, see tests/test_swing.py)
-    from analysis.report.swing import load_design
+    from analysis.design.swing_study import load_design
 
     b = load_design()["tune"]["box"]
     assert b["uncertified_cells"] == 0 and b["meets_spec"] is True

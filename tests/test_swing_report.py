@@ -6,7 +6,8 @@ import json
 
 import pytest
 
-from analysis.report.swing import CERT_RUNS, load_design, report_data
+from analysis.design.swing_study import CERT_RUNS, load_design
+from analysis.report.swing import report_data
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +37,7 @@ def test_chapter_blocks_render_the_report_data(data):
     import matplotlib
 
     matplotlib.use("Agg")
-    from analysis.design.swing import chapter_blocks
+    from analysis.report.swing import chapter_blocks
 
     assert chapter_blocks(data)["blocks"]
 

@@ -1,7 +1,7 @@
 """Bounds on the corrected per-axis error model that do not depend on the time step.
 
-Theorem 1 and the LMI bound of :mod:`analysis.certificates.peak` need ``|d_dot| <= E``; with the Dryden
-filters (relative degree 1) no such E exists and the finite-difference E grows like dt^-1/2.
+Theorem 1 and the LMI bound of :mod:`analysis.certificates.peak` need ``|d_dot| <= E``; with the
+Dryden filters (relative degree 1) no such E exists and the finite-difference E grows like dt^-1/2.
 Three replacements, each stated with what it certifies (per axis, the error-model state
 ``x = (e1, e2, d_tilde)`` of :mod:`analysis.certificates.peak`, mass input
 ``w_m = m_tilde phi_i/m + m_L l (a_t - a_c)_i/m``, mass and payload-acceleration mismatch):
@@ -48,12 +48,26 @@ from dataclasses import replace as _replace
 import numpy as np
 from scipy import linalg
 
+from analysis.certificates.errors import assumption4, axis_states, true_regressor
+from analysis.certificates.premises import certificate_verdict, run_premises
+from analysis.certificates.theorem1 import (
+    K_series,
+    accel_condition,
+    bound_constants,
+    conditions,
+    corrected_conditions,
+    corrected_constants,
+    empirical_check,
+    error_series,
+)
 from quadload.params import PlantParams, WindParams
-from quadload.wind import van_loan
+from quadload.scenarios import run_scenario
+from quadload.simulate import STATUS
+from quadload.wind import _combined_state_space, van_loan
 
 __all__ = ["wind_rate_moments", "mean_square_bound", "smoothed_rate_bound", "rate_sup_samples",
            "peak_to_peak_axis", "peak_to_peak_bound", "level_system", "dt_free_summary",
-           "smoothed_wind_run"]
+           "dt_free_with_premises", "smoothed_wind_run"]
 
 XI = ("x", "y", "z")
 ETA = ("phi", "theta", "psi")
@@ -62,7 +76,6 @@ ETA = ("phi", "theta", "psi")
 def _wind_model(wind: WindParams, tau: float | None = None):
     """(A, B_n, C) of the Dryden filters with inertial outputs [V_x, V_y, V_z, p, q, r];
     with ``tau`` an extra first-order roll-off on every output (states appended)."""
-    from quadload.wind import _combined_state_space
 
     if tau is not None and wind.rolloff_tau > 0:  # the roll-off is added here, not twice
         wind = _replace(wind, rolloff_tau=0.0)
@@ -284,7 +297,6 @@ def peak_to_peak_axis(c, k, ko, D_max, W=0.0, x0=None, t_max=None, n=8001) -> di
 def peak_to_peak_bound(run, i: int, ctrl, plant) -> dict:
     """Peak-to-peak bound per axis for run i with D = sup|d_i|, W = sup|w_m| of the run and the
     run's initial state, against the simulated peak of |x|^2."""
-    from analysis.certificates.peak import axis_states
 
     st = axis_states(run.result, i, plant, ctrl)
     r = run.result
@@ -320,8 +332,6 @@ def dt_free_summary(run, i: int, ctrl, plant, gains=None) -> dict:
     """The three dt-free bounds of module docstring (a)-(c) for run i, each beside the
     simulated value it bounds (one run: the mean-square bound is compared with the run's time
     average of |x|^2 after 5/alpha, an estimate of the stationary mean from one seed)."""
-    from analysis.certificates.peak import axis_states
-    from analysis.certificates.theorem1 import corrected_constants
 
     sc = run.scenario
     r = run.result
@@ -351,7 +361,6 @@ def dt_free_summary(run, i: int, ctrl, plant, gains=None) -> dict:
                           "(stationary), for |w_m| <= sup|w_m| of the run", "n_seeds": 1}
     sm = smoothed_rate_bound(sc.wind, plant, m_min, horizon=float(r.meta["t_final"]))
     g = gains or ctrl.gains
-    from analysis.certificates.theorem1 import true_regressor
 
     phi = true_regressor(r, i, ctrl)
     p2 = np.sum(phi**2, axis=1)
@@ -376,10 +385,11 @@ def smoothed_wind_run(run, i: int, ctrl, plant, sm: dict, gains=None) -> dict:
     (:func:`smoothed_rate_bound`) against e(t) of the same scenario, seed and horizon run
     through the simulator with the smoothed wind (``wind.replace(rolloff_tau=tau)``).
 
-    The printed reading uses K of the smoothed run (:func:`analysis.certificates.theorem1.K_series`); the
-    corrected reading its regressor, and is compared only where its conditions hold. Each
-    reading gives ``bound``, ``empirical`` (:func:`analysis.certificates.theorem1.empirical_check`: t',
-    max e after t'), ``simulated_peak`` (max e over the whole run, transient included) and
+    The printed reading uses K of the smoothed run
+    (:func:`analysis.certificates.theorem1.K_series`); the corrected reading its regressor, and is
+    compared only where its conditions hold. Each
+    reading gives ``bound``, ``empirical`` (:func:`analysis.certificates.theorem1.empirical_check`:
+    t', max e after t'), ``simulated_peak`` (max e over the whole run, transient included) and
     ``holds`` (e <= bound from t' to the end; None where the conditions fail). A diverged
     smoothed run gives null numbers and its status.
 
@@ -393,19 +403,7 @@ def smoothed_wind_run(run, i: int, ctrl, plant, sm: dict, gains=None) -> dict:
     >>> sm = smoothed_rate_bound(run.scenario.wind, plant, m_min)        # doctest: +SKIP
     >>> smoothed_wind_run(run, 0, ctrl, plant, sm)["printed"]["holds"]    # doctest: +SKIP
     """
-    from quadload.scenarios import run_scenario
-    from quadload.simulate import STATUS
 
-    from analysis.certificates.theorem1 import (
-        K_series,
-        bound_constants,
-        conditions,
-        corrected_conditions,
-        corrected_constants,
-        empirical_check,
-        error_series,
-        true_regressor,
-    )
 
     sc = run.scenario
     r = run.result
@@ -451,4 +449,21 @@ def smoothed_wind_run(run, i: int, ctrl, plant, sm: dict, gains=None) -> dict:
                     "holds_everywhere": bool(peak <= bound) if sat else None}
     out["printed"]["a"] = pc["a"]
     out["corrected"]["a"] = cc["a"]
+    return out
+
+
+def dt_free_with_premises(run, idx, ctrl, plant, sc) -> dict:
+    """:func:`analysis.certificates.dtfree.dt_free_summary` with the premises it rests on,
+    checked on the
+    run: those of the L1 / LMI bounds (thrust model, no actuator limit, the acceleration
+    mismatch carried as an input) without Assumption 4, which these bounds replace by the
+    wind model's own statistics."""
+
+    out = dt_free_summary(run, idx, ctrl, plant)
+    accel = accel_condition(run.result, idx, plant, ctrl)
+    prem = [p for p in run_premises(run, idx, plant, assumption4(sc.wind), accel,
+                                    accel_required=False)
+            if not p["name"].startswith("Assumption 4")]
+    v = certificate_verdict(prem)
+    out.update(premises=prem, certified=v["certified"], verdict=v["text"])
     return out

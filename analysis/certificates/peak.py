@@ -1,7 +1,7 @@
 """Invariant-ellipsoid (LMI) bound on the corrected per-axis error model, applied to a run.
 
-Error model (derived in :mod:`analysis.certificates.theorem1`, module docstring; checked against simulation
-in ``tests/test_bounds.py``). Per translational axis i, with ``x = (e1, e2, d_tilde)``,
+Error model (derived in :mod:`analysis.certificates.theorem1`, module docstring; checked against
+simulation in ``tests/test_bounds.py``). Per translational axis i, with ``x = (e1, e2, d_tilde)``,
 ``m = m_Q + m_L`` and ``phi = W + l a`` (the bracket of Eq. 18 plus l a):
 
 ``e1' = -c1 e1 + e2``, ``e2' = -e1 - k1 e2 - d_tilde + w_m``,
@@ -48,14 +48,15 @@ import cvxpy as cp
 import numpy as np
 from scipy import linalg, optimize
 
+from analysis.certificates.errors import ETA_AXES, XI_AXES, accel_mismatch, assumption4, axis_states
 from analysis.certificates.premises import certificate_verdict, run_premises
+from quadload.simulate import STATUS
+from quadload.wind import generate, wind_force
 
 __all__ = ["axis_system", "lmi_ellipsoid", "reachable_peak", "lmi_check", "axis_states",
            "accel_mismatch", "l1_peak_bound", "free_response", "lmi_envelope",
            "axis_certificate"]
 
-XI_AXES = ("x", "y", "z")
-ETA_AXES = ("phi", "theta", "psi")
 
 
 def axis_system(c: float, k: float, ko: float, mass_input: bool = True):
@@ -176,33 +177,6 @@ def reachable_peak(A, B, w_max, t_max: float | None = None, n: int = 4001,
     return float(np.max(l1) ** 2)
 
 
-def accel_mismatch(res, i: int, plant, ctrl) -> np.ndarray:
-    """``l (a_t - a_c)`` (N, 3) along run i: the payload's true relative acceleration (Eq. (6)'s
-    a from the swing accelerations of Eq. (5)/(6), recomputed from the logged q, qd, thrust and
-    wind force, with the logged m_L(t)) minus the controller's predicted one.
-
-    The controller's ``l a_c`` follows from its logged outputs: ``U = (m_Q + m_hat) W +
-    m_hat l a_c`` and ``phi = W + l a_c`` (:func:`analysis.certificates.theorem1.true_regressor`) give
-    ``l a_c = ((m_Q + m_hat) phi - U)/m_Q`` (without thrust saturation).
-    """
-    from quadload.dynamics import payload_accel, plant_accel
-
-    from analysis.certificates.theorem1 import true_regressor
-
-    rows = res.valid_rows(i)
-    s = lambda n: res.series(n)[i, :rows]  # noqa: E731
-    q, qd, u, fw = s("q"), s("qd"), s("thrust"), s("wind_force")
-    m_l = s("m_l")[:, 0]
-    al, be = q[:, 3], q[:, 4]
-    _, _, _, add, bdd = plant_accel.py_func(al, be, qd[:, 3], qd[:, 4], u[:, 0], u[:, 1],
-                                            u[:, 2], fw[:, 0], fw[:, 1], fw[:, 2], fw[:, 3],
-                                            fw[:, 4], plant.m_q, m_l, plant.l, plant.g)
-    a_t = np.column_stack(payload_accel.py_func(np.sin(al), np.cos(al), np.sin(be), np.cos(be),
-                                                qd[:, 3], qd[:, 4], add, bdd))
-    phi = true_regressor(res, i, ctrl)
-    m_hat = s("m_hat")[:, 0]
-    la_c = ((plant.m_q + m_hat)[:, None] * phi - u) / plant.m_q
-    return plant.l * a_t - la_c
 
 
 def _impulse(A, B, t_max, n):
@@ -346,39 +320,11 @@ def free_response(A, x0, t) -> np.ndarray:
     return out
 
 
-def axis_states(res, i: int, plant, ctrl) -> dict:
-    """Per axis the error-model state ``x(t) = (e1, e2, d_tilde)`` (N, 3) of run i, and the mass
-    input ``w_m(t) = m_tilde phi_i/m + m_L l (a_t - a_c)_i/m`` (N,) of the translational axes
-    (module docstring; ``w_mass`` and ``w_accel`` are its two parts)."""
-    from analysis.certificates.theorem1 import true_regressor
-
-    rows = res.valid_rows(i)
-    s = lambda n: res.series(n)[i, :rows]  # noqa: E731
-    m_l = s("m_l")[:, 0]
-    m = plant.m_q + m_l
-    fw = s("wind_force")
-    d_xi = fw[:, :3] / m[:, None]
-    d_eta = fw[:, 5:8] / np.asarray(plant.inertia)
-    dt_xi = d_xi - s("d_hat_xi")
-    dt_eta = d_eta - s("d_hat_eta")
-    phi = true_regressor(res, i, ctrl)
-    mt = m_l - s("m_hat")[:, 0]
-    w_a = m_l[:, None] * accel_mismatch(res, i, plant, ctrl) / m[:, None]
-    out = {}
-    for j, ax in enumerate(XI_AXES):
-        wm = mt * phi[:, j] / m
-        out[ax] = {"x": np.column_stack([s("e_xi1")[:, j], s("e_xi2")[:, j], dt_xi[:, j]]),
-                   "w_m": wm + w_a[:, j], "w_mass": wm, "w_accel": w_a[:, j]}
-    for j, ax in enumerate(ETA_AXES):
-        out[ax] = {"x": np.column_stack([s("e_eta1")[:, j], s("e_eta2")[:, j], dt_eta[:, j]]),
-                   "w_m": None}
-    return {"t": res.t[:rows], "axes": out}
 
 
 def _rate_bounds(run, i: int, plant) -> tuple:
     """Per-axis sup |d_dot| of run i at its step: the same wind draws as the simulator (seed,
     dt) and d = F_w/(m_Q + m_L(t)) with the schedule's masses."""
-    from quadload.wind import generate, wind_force
 
     sc = run.scenario
     res = run.result
@@ -456,7 +402,6 @@ def lmi_check(run, i: int, ctrl, plant, E_xi=None, E_eta=None, W=None, only=None
     per axis is both (``l1_holds``, ``lmi_holds``). ``only``: the axes to compute (default all
     six; :func:`analysis.certificates.swing.swing_check` computes x and y with its own model).
     """
-    from quadload.simulate import STATUS
 
     res = run.result
     if int(res.status[i]) != 1:
@@ -486,7 +431,6 @@ def lmi_check(run, i: int, ctrl, plant, E_xi=None, E_eta=None, W=None, only=None
         axes[ax] = axis_certificate(A, B, wmax, a["x"], t, held={0: run.scenario.dt})
         axes[ax]["inputs"] = {"d_dot_max": wmax[0], **({"w_m_max": wmax[1]} if j < 3 else {})}
     tm = run.result.meta.get("thrust_model", getattr(run.scenario, "thrust_model", "commanded"))
-    from analysis.certificates.theorem1 import assumption4
 
     a4 = assumption4(run.scenario.wind)
     wa = max((float(np.nanmax(np.abs(st["axes"][ax]["w_accel"]))) for ax in XI_AXES),

@@ -4,8 +4,8 @@ Theorem 1 (both readings) and the L1 / LMI / dt-free bounds rest on the error mo
 :mod:`analysis.certificates.theorem1` and :mod:`analysis.certificates.peak`. It holds only where
 
 * **Assumption 4**: the disturbance d has a bounded derivative. Checked from the wind model
-  (:func:`analysis.certificates.theorem1.assumption4`) *and* at each payload switch inside the run: d_xi =
-  F_w/(m_Q + m_L) jumps by ``|F_w| |1/m_before - 1/m_after|`` there, an impulse in d_dot (a
+  (:func:`analysis.certificates.errors.assumption4`) *and* at each payload switch inside the run:
+  d_xi = F_w/(m_Q + m_L) jumps by ``|F_w| |1/m_before - 1/m_after|`` there, an impulse in d_dot (a
   mean wind with a payload switch fails it);
 * **thrust model**: the commanded U is applied (``thrust_model = "commanded"``); with the body
   model the attitude lag enters the translation;
@@ -115,7 +115,7 @@ def run_premises(run, i: int, plant, a4: dict, accel: dict, accel_required: bool
         Row of the run in ``run.result``.
     plant : PlantParams
     a4 : dict
-        Assumption 4 from the wind model (:func:`analysis.certificates.theorem1.assumption4`).
+        Assumption 4 from the wind model (:func:`analysis.certificates.errors.assumption4`).
     accel : dict
         The a_c = a_t condition of the run (:func:`analysis.certificates.theorem1.accel_condition`).
     accel_required : bool

@@ -2,8 +2,9 @@
 
 The family of V
 ---------------
-Per translational axis i the corrected error model (:mod:`analysis.certificates.theorem1`) has the states
-``e1_i, e2_i, d_i`` (d = d_tilde_xi), and one mass error m_tilde is shared by the three axes.
+Per translational axis i the corrected error model (:mod:`analysis.certificates.theorem1`) has the
+states ``e1_i, e2_i, d_i`` (d = d_tilde_xi), and one mass error m_tilde is shared by the three
+axes.
 V is a sum of weighted blocks (the paper's V has every weight 1):
 
 ``V = sum_i (p1_i e1_i^2 + p2_i e2_i^2 + p3_i d_i^2)/2 + p4 m_tilde^2/(2 gamma1 m)
@@ -185,7 +186,11 @@ def _att_block(q, c2, k2, k4, a, lam, with_input, build=cp.bmat):
     return build(M)
 
 
-def _xi_block(p, p4, i, gains, gamma, m, s, a, lam_d, lam_m, use_d, use_m, build=cp.bmat):
+def _xi_block(p, p4, i, gains, gamma, m, s, a, *, lam, use, build=cp.bmat):
+    """Block of translational axis ``i``; ``lam = (lam_d, lam_m)`` and ``use = (use_d, use_m)``
+    the multipliers and switches of the disturbance-rate and mass inputs."""
+    lam_d, lam_m = lam
+    use_d, use_m = use
     c1, k1, k3 = gains.c1[i], gains.k1[i], gains.k3[i]
     Q = _q_axis(p[0], p[1], p[2], p4, p4 * gamma * m, c1, k1, k3)
     M = [list(r) for r in Q]
@@ -224,7 +229,8 @@ def _bound_problem(gains, gamma, verts, E_xi, E_eta, v_max):
     cons = [allw >= sig, allw <= kappa * sig]
     for i in range(3):
         for m, s in verts:
-            X = _xi_block(p[i], p4, i, gains, gamma, m, s, 1.0, lam[0], lam[2], use_d, use_m)
+            X = _xi_block(p[i], p4, i, gains, gamma, m, s, 1.0, lam=(lam[0], lam[2]),
+                          use=(use_d, use_m))
             cons.append((X + X.T) / 2 << 0)
         Y = _att_block(q[i], gains.c2[i], gains.k2[i], gains.k4[i], 1.0, lam[1], use_e)
         cons.append((Y + Y.T) / 2 << 0)
@@ -243,8 +249,8 @@ def _lmi_residual(gains, gamma, verts, p, q, p4, lam, use):
     num = lambda M: np.array(M, float)  # noqa: E731
     worst = -math.inf
     for i in range(3):
-        blocks = [_xi_block(p[i], p4, i, gains, gamma, m, s, 1.0, lam[0], lam[2], use[0], use[2],
-                            build=num) for m, s in verts]
+        blocks = [_xi_block(p[i], p4, i, gains, gamma, m, s, 1.0, lam=(lam[0], lam[2]),
+                            use=(use[0], use[2]), build=num) for m, s in verts]
         blocks.append(_att_block(q[i], gains.c2[i], gains.k2[i], gains.k4[i], 1.0, lam[1],
                                  use[1], build=num))
         for X in blocks:

@@ -1,13 +1,15 @@
-"""Peak bounds of issue 11 (L1 impulse-response bound primary, LMI ellipsoid cross-check) applied
-to the swing-damping controller (:mod:`quadload.controllers.swing_damping`, Eq. S1).
+"""The peak bounds of :mod:`analysis.certificates.peak` (L1 impulse-response bound primary, LMI
+ellipsoid cross-check) applied to the swing-damping controller
+(:mod:`quadload.controllers.swing_damping`, Eq. S1).
 
 The error model with the swing feedback (per horizontal axis)
 -------------------------------------------------------------
-Notation of :mod:`analysis.certificates.peak` (corrected model of issue 11): ``e1 = xi_d - xi``,
+Notation of :mod:`analysis.certificates.peak` (the corrected error model): ``e1 = xi_d - xi``,
 ``e2 = e1' + c1 e1``, ``d_tilde = d - d_hat`` and the mass input ``w_m = m_tilde phi/m +
 m_L l (a_t - a_c)/m`` (mass error and payload-acceleration mismatch, recomputed from the log by
-:func:`analysis.certificates.peak.axis_states`). ``sigma`` is the swing angle that moves the payload along
-the axis (beta on x, alpha on y, Eq. 1), ``sigma_r`` and ``rho`` the controller's reference
+:func:`analysis.certificates.errors.axis_states`). ``sigma`` is the swing angle that moves the
+payload along the axis (beta on x, alpha on y, Eq. 1), ``sigma_r`` and ``rho`` the controller's
+reference
 swing and reference swing rate (Eq. S1', :func:`quadload.controllers.swing_damping.
 reference_swing`; zero at hover). The law (S1) adds
 ``u_s = -(k_angle (sigma - sigma_r) + k_rate (sigma_dot - rho))`` to the acceleration feedforward
@@ -22,8 +24,9 @@ of ``-xi_ddot``. With the state ``x = (e1, e2, d_tilde, s1, s2)``, ``s1 = sigma 
     s1'      = s2 - r,                  r = sigma_r' - rho                          (S10)
     l s2'    = -g s1 + e1'' + w_s,      e1'' = e2' - c1 e2 + c1^2 e1                (S11)
 
-(S7)-(S9) are issue 11's axis model plus the swing feedback in (S8). (S10) is the definition of
-s1 (r: how far the law's rate reference is from the true rate of its reference swing; with the
+(S7)-(S9) are the per-axis model of :mod:`analysis.certificates.peak` plus the swing feedback in
+(S8). (S10) is the definition of s1 (r: how far the law's rate reference is from the true rate of
+its reference swing; with the
 quasi-static reference rho = 0 and r is the reference swing's whole rate). (S11) is the
 linearised pendulum ``l sigma'' + g sigma = -xi''`` (Eq. 5 at small swing, the cable tension
 m_L g: it reproduces Eq. (S2) of :mod:`analysis.design.swing`) written in the error
@@ -38,8 +41,9 @@ residual
 recomputed exactly from the log (sigma'' and xi'' from Eq. (5)/(6) with the logged q, qd, U,
 F_w, :func:`quadload.dynamics.plant_accel`). So ``x' = A x + B w`` with ``w = (d_dot, w_m, r,
 w_s)`` is an identity along a run, not an approximation; the cable's pull on the vehicle is in
-w_m (through a_t - a_c), as in issue 11. The bounds of :mod:`analysis.certificates.peak` then apply
-verbatim (:func:`analysis.certificates.peak.axis_certificate`): for ``|w_j| <= w_j,max``,
+w_m (through a_t - a_c), as in :mod:`analysis.certificates.peak`. The bounds of
+:mod:`analysis.certificates.peak` then apply verbatim
+(:func:`analysis.certificates.peak.axis_certificate`): for ``|w_j| <= w_j,max``,
 ``|x_k(t)| <= |(e^(A t) x0)_k| + sum_j w_j,max ||e_k' e^(A t) b_j||_1`` (the L1 bound, exact
 per component), and the LMI ellipsoid as a cross-check. With the conical reference on the helix
 r and w_s are small (the reference swing is the pendulum's periodic solution), with the
@@ -53,17 +57,28 @@ the design's damping is checked elsewhere.
 
 What is certified, and for what
 -------------------------------
-As in issue 11 the input bounds are taken from the run (after-the-fact): d_dot from the run's
-own wind draws at its step (Assumption 4 fails for the Dryden filters, so this is a property
+As in :mod:`analysis.certificates.peak` the input bounds are taken from the run (after-the-fact):
+d_dot from the run's own wind draws at its step (Assumption 4 fails for the Dryden filters, so this
+is a property
 of the step), w_m, r and w_s as the sup of their logged values. The z axis and the attitude
-axes have no swing feedback and keep issue 11's three-state models.
+axes have no swing feedback and keep the three-state models of :mod:`analysis.certificates.peak`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from analysis.certificates.peak import _rate_bounds, axis_certificate, axis_states, lmi_check
+from analysis.certificates.errors import axis_states
+from analysis.certificates.peak import (
+    _rate_bounds,
+    axis_certificate,
+    free_response,
+    l1_peak_bound,
+    lmi_check,
+)
+from quadload.controllers.swing_damping import reference_swing
+from quadload.dynamics import plant_accel
+from quadload.trajectory import REF_LAYOUT
 
 __all__ = ["swing_axis_system", "swing_axis_states", "swing_check", "INPUTS"]
 
@@ -118,7 +133,6 @@ def swing_axis_system(c1: float, k1: float, k3: float, k_angle: float, k_rate: f
 def _reference_swing(reference, t, P):
     """(beta_r, alpha_r, rate_x, rate_y), each (N,), of the controller's Eq. (S1') at times t
     (:func:`quadload.controllers.swing_damping.reference_swing`, its Python function)."""
-    from quadload.controllers.swing_damping import reference_swing
 
     refs = reference.evaluate(np.asarray(t, float))
     return np.array([reference_swing.py_func(r, P) for r in refs]).T
@@ -146,8 +160,6 @@ def swing_axis_states(res, i: int, plant, ctrl, reference) -> dict:
     dict
         ``{"t", "axes": {"x": {"x", "w_m", "r", "w_s", "A", "B"}, "y": {...}}}``.
     """
-    from quadload.dynamics import plant_accel
-    from quadload.trajectory import REF_LAYOUT
 
     P = ctrl.pack(plant)
     base = axis_states(res, i, plant, ctrl)
@@ -183,8 +195,10 @@ def swing_axis_states(res, i: int, plant, ctrl, reference) -> dict:
 
 
 def swing_check(run, i: int, ctrl, plant) -> dict:
-    """:func:`analysis.certificates.peak.lmi_check` for the swing-damping controller: x and y by the model
-    (S7)-(S11) with the swing feedback, z and the attitude axes by issue 11's models.
+    """:func:`analysis.certificates.peak.lmi_check` for the swing-damping controller: x and y by
+    the model
+    (S7)-(S11) with the swing feedback, z and the attitude axes by the per-axis models of
+    :mod:`analysis.certificates.peak`.
 
     Per horizontal axis, beside the fields of :func:`analysis.certificates.peak.axis_certificate`:
     ``inputs`` (the four sup-bounds), ``position_error_bound_m`` (the L1 bound of |e1| over the
@@ -194,10 +208,9 @@ def swing_check(run, i: int, ctrl, plant) -> dict:
     Returns
     -------
     dict
-        The shape of :func:`analysis.certificates.peak.lmi_check` (``holds``, ``status``, ``axes``, ...),
-        with ``model`` naming the x/y model.
+        The shape of :func:`analysis.certificates.peak.lmi_check` (``holds``, ``status``, ``axes``,
+        ...), with ``model`` naming the x/y model.
     """
-    from analysis.certificates.peak import free_response, l1_peak_bound
 
     res = run.result
     if int(res.status[i]) != 1:
@@ -222,8 +235,9 @@ def swing_check(run, i: int, ctrl, plant) -> dict:
     out["axes"] = {**axes, **out["axes"]}
     out["holds"] = all(v["holds"] for v in out["axes"].values())
     out["model"] = ("x, y: (e1, e2, d_tilde, sigma - sigma_r, sigma_dot - rho), Eq. (S7)-(S11) of "
-                    "analysis/certificates/swing.py (swing feedback in the loop; inputs d_dot, w_m, "
-                    "r = sigma_r' - rho, w_s); z, phi, theta, psi: issue 11's (e1, e2, d_tilde)")
+                    "analysis/certificates/swing.py (swing feedback in the loop; inputs d_dot, "
+                    "w_m, "
+                    "r = sigma_r' - rho, w_s); z, phi, theta, psi: the per-axis (e1, e2, d_tilde)")
     out["quantity"] = ("x, y: |(e1, e2, d_tilde, sigma - sigma_r, sigma_dot - rho)|^2; z and "
                        "attitude: |(e1, e2, d_tilde)|^2")
     return out

@@ -13,8 +13,8 @@ give ``xi_ddot = W - g e3 + d - m_tilde phi/m`` when the plant's payload acceler
 the controller's prediction a. In general the plant moves with the true a_t, adding
 ``+ m_L l (a_t - a)/m`` to xi_ddot (an input entering exactly like ``-m_tilde phi/m``; zero at
 hover and at steady swing). The LMI, peak-to-peak and mean-square bounds of
-:mod:`analysis.certificates.peak` and :mod:`analysis.certificates.dtfree` carry it; the constants a, b below (like the
-paper's) assume a_t = a and so apply only where that holds. Hence
+:mod:`analysis.certificates.peak` and :mod:`analysis.certificates.dtfree` carry it; the constants
+a, b below (like the paper's) assume a_t = a and so apply only where that holds. Hence
 
 * ``e_xi1' = e_xi2 - c1 e_xi1``, ``e_xi2' = -e_xi1 - k1 e_xi2 - d_tilde + m_tilde phi/m``;
 * the observer (15) gives ``d_hat' = k3 (xi_ddot - W + g e3 - d_hat)``, so
@@ -48,8 +48,8 @@ is worst at the lightest payload (m_min), b at the heaviest. Some rho in (0, 2) 
 d_tilde and the m_tilde terms positive iff ``k3i > 1`` and
 ``gamma > k3max / (2 m_min (1 - 1/k3min))`` (4.58 with Table 3, k3 = 20, m_min = 2.3 kg).
 That threshold is only sufficient: it comes from the unit weights of V and Young's splits.
-The sharp one (:mod:`analysis.certificates.sharp`, :func:`corrected_conditions`) weights the blocks of
-V and asks the quadratic form of V' to be negative definite: ``gamma > gamma_min`` = the SDP's
+The sharp one (:mod:`analysis.certificates.sharp`, :func:`corrected_conditions`) weights the blocks
+of V and asks the quadratic form of V' to be negative definite: ``gamma > gamma_min`` = the SDP's
 least gamma, ``1/(8 min k1 m_min)`` = 0.054 for Table 3 (2.20 with the paper's unit weights),
 with every gain positive. Table 3's gains satisfy it; the mass law with the printed U_bar does
 not (the reading adds the condition ``ubar_form = "proof"``). The reported a, b and bound are
@@ -77,19 +77,19 @@ import math
 
 import numpy as np
 
+from analysis.certificates.errors import (
+    accel_mismatch,
+)
+from analysis.certificates.sharp import METHOD as SDP_METHOD
+from analysis.certificates.sharp import gamma_min, paper_v_threshold, sharp_constants
 from quadload.params import Gains, PlantParams, WindParams
 from quadload.simulate import SimResult
 from quadload.wind import generate, wind_force
 
-from analysis.certificates.premises import certificate_verdict, run_premises
-from analysis.certificates.sharp import METHOD as SDP_METHOD
-from analysis.certificates.sharp import gamma_min, paper_v_threshold, sharp_constants
-
 __all__ = ["theorem_M", "conditions", "bound_constants", "K_series", "error_series",
-           "disturbance_rate_bounds", "empirical_check", "theorem_summary", "print_summary",
-           "true_regressor", "corrected_conditions", "corrected_constants", "assumption4",
-           "young_conditions", "young_constants",
-           "relative_degrees", "THEOREM_ERRATA"]
+           "disturbance_rate_bounds", "empirical_check", "corrected_conditions",
+           "corrected_constants", "young_conditions", "young_constants", "accel_condition",
+           "THEOREM_ERRATA"]
 
 #: Corrections to Theorem 1 and its proof (printed on the report's errata page).
 THEOREM_ERRATA = [
@@ -216,8 +216,8 @@ def young_conditions(gains: Gains, m_min: float, ubar_form: str | None = None) -
 
 def corrected_conditions(gains: Gains, m_min: float, ubar_form: str | None = None) -> list:
     """The conditions of the corrected reading, sharp over the weighted Lyapunov functions of
-    :mod:`analysis.certificates.sharp`: every gain positive and ``gamma > gamma_min`` (the SDP's least
-    gamma at the lightest total mass). The one function ``theorem``, ``tune`` and the report
+    :mod:`analysis.certificates.sharp`: every gain positive and ``gamma > gamma_min`` (the SDP's
+    least gamma at the lightest total mass). The one function ``theorem``, ``tune`` and the report
     use.
 
     Parameters
@@ -297,10 +297,10 @@ def accel_condition(res, i: int, plant: PlantParams, ctrl) -> dict:
 
     The proof (module docstring) has no term for w_a; where it is not zero (on the helix, in
     wind: the swing is not at rest) the corrected a and b do not bound the error and the
-    reading is "not applicable" on that run; the L1 and LMI bounds of :mod:`analysis.certificates.peak`
-    carry w_a and still apply. At hover without lateral motion a_t = a_c exactly.
+    reading is "not applicable" on that run; the L1 and LMI bounds of
+    :mod:`analysis.certificates.peak` carry w_a and still apply. At hover without lateral motion
+    a_t = a_c exactly.
     """
-    from analysis.certificates.peak import accel_mismatch
 
     wa = np.abs(accel_mismatch(res, i, plant, ctrl))
     v = float(np.nanmax(wa)) if np.isfinite(wa).any() else math.inf
@@ -362,76 +362,6 @@ def young_constants(gains: Gains, phi2_min: float, phi2_max: float, m_min: float
             "K_max": K_max, "m_min": m_min, "m_max": m_max}
 
 
-def true_regressor(res: SimResult, i: int, ctrl) -> np.ndarray:
-    """phi = W + l a along run i (N, 3), the regressor of the corrected error model.
-
-    The simulator logs ``ubar_la`` = (the controller's U_bar) + l a. With ``ubar_form =
-    "proof"`` that is phi; with the printed U_bar, ``W - U_bar = (1 - 2 c1^2) e1 - d_hat``
-    (compare Eq. (18) with Eq. (13)), so ``phi = ubar_la + (1 - 2 c1^2) e1 - d_hat``.
-    """
-    rows = res.valid_rows(i)
-    v = res.series("ubar_la")[i, :rows]
-    if ctrl.ubar_form == "proof":
-        return v.copy()
-    c = np.asarray(ctrl.gains.c1, float)
-    cross = 0.0 if ctrl.law == "smc" else 1.0
-    return (v + (cross - 2 * c**2) * res.series("e_xi1")[i, :rows]
-            - res.series("d_hat_xi")[i, :rows])
-
-
-def relative_degrees(wind: WindParams) -> dict:
-    """Relative degree (den order - num order) of each Dryden filter of Eq. (8) in use, +1 with
-    the smoothed wind's roll-off (``wind.rolloff_tau > 0``)."""
-    from quadload.wind import filter_coefficients
-
-    co = filter_coefficients(wind)
-    extra = 1 if wind.rolloff_tau > 0 else 0  # the smoothed wind's roll-off (A21)
-    out = {}
-    for k in ("u", "v", "w", "p", "q", "r"):
-        num, den = (np.trim_zeros(np.asarray(x, float), "f") for x in co[k])
-        out[k] = int(len(den) - len(num)) + extra
-    return out
-
-
-def assumption4(wind: WindParams | None, tau: float | None = None) -> dict:
-    """Assumption 4 (|d_dot| <= E) checked from the disturbance model, not assumed.
-
-    * no wind, or a constant mean wind: d is constant, holds with E = 0;
-    * Dryden turbulence: white noise through the Eq. (8) filters. A filter of relative degree 1
-      gives a gust that is continuous but nowhere differentiable (its "derivative" has a white-
-      noise part), and the translational drag map of Eq. (9) (lambda V|V|) is C^1, so d has no
-      derivative: fails. (The swing rows of Eq. (9), sign(V_y) sqrt(V_y^2 + V_z^2), are not
-      even continuous in V; a payload switch makes d = F_w/(m_Q + m_L) jump, so A4 also fails
-      at each switch.) With relative degree >= 2 (an extra roll-off ``1/(tau s + 1)``, ``tau``
-      given), d is C^1 in the translational rows and ``d_dot = 2 k |g_s| g_s'`` is a product
-      of Gaussians (heavy-tailed, not Gaussian): bounded on a finite horizon with probability
-      one, but by no deterministic E: holds only "in probability", E a stated quantile of
-      sup|d_dot| over the horizon (:func:`analysis.certificates.dtfree.smoothed_rate_bound`). A wind with
-      ``rolloff_tau > 0`` is that model itself (``tau`` is then ignored).
-
-    Returns ``{"holds": bool, "why": str, "relative_degrees": {...}}``.
-    """
-    if wind is None or wind.w20 == 0:
-        return {"holds": True, "in_probability": False, "relative_degrees": {},
-                "why": "no turbulence: d is constant (mean wind or none), d_dot = 0, E = 0"}
-    rd = relative_degrees(wind)  # includes the model's own roll-off (rolloff_tau > 0)
-    if wind.rolloff_tau > 0:
-        tau, extra = wind.rolloff_tau, 0
-    else:
-        extra = 1 if tau is not None and tau > 0 else 0
-    rmin = min(rd.values()) + extra
-    if rmin < 2:
-        bad = sorted(k for k, v in rd.items() if v + extra < 2)
-        return {"holds": False, "in_probability": False, "relative_degrees": rd,
-                "why": f"Dryden filters {bad} have relative degree 1: the gusts (and d, through "
-                       "the C^1 translational drag map of Eq. 9) are continuous but nowhere "
-                       "differentiable, "
-                       "so no E bounds |d_dot|; a finite-difference E grows like dt^-1/2"}
-    return {"holds": True, "in_probability": True, "relative_degrees": rd,
-            "why": f"with the extra roll-off (tau = {tau:g} s) every filter has relative degree "
-                   ">= 2: d is C^1 (translational rows), d_dot = 2k|g_s|g_s' a product of "
-                   "Gaussians (heavy-tailed); E is a stated quantile (0.99) of sup|d_dot| over "
-                   "the horizon, exceeded with probability ~1 %: not a deterministic bound"}
 
 
 def K_series(res: SimResult, i: int, plant: PlantParams) -> np.ndarray:
@@ -517,314 +447,3 @@ def empirical_check(t, e, bound, status: str | None = None, t_end: float | None 
     return {**base, "t_prime": float(t[k]), "max_e_after_t_prime": float(e[k:].max()),
             "holds_at_end": True, "max_e": float(e.max()),
             "text": f"e <= {bound:.4g} from t' = {float(t[k]):.4g} s on"}
-
-
-def _verdict(premises: dict, reading: dict, emp: dict, n_seeds: int = 1) -> str:
-    """One rule: a failed premise of the run (:func:`analysis.certificates.premises.certificate_verdict`)
-    first, then a failed gain condition, a diverged run, the bound on the run."""
-    if not premises["certified"]:
-        return premises["text"]
-    if not reading["satisfied"]:
-        bad = [c["name"] for c in reading["conditions"] if not c["holds"]]
-        return "not applicable (conditions fail: " + ", ".join(bad) + ")"
-    if emp["status"] != "finished":
-        return f"contradicted: {emp['text']}"
-    if emp["t_prime"] is None:
-        return f"does not hold on this run ({n_seeds} seed)"
-    return f"holds on this run ({n_seeds} seed)"
-
-
-def _gamma_cond(conds: list) -> dict:
-    return next(c for c in conds if c["name"].startswith("gamma"))
-
-
-def _scenario_of(scenario):
-    from quadload.scenarios import Scenario, builtin_scenario, load_scenario
-
-    if isinstance(scenario, Scenario):
-        return scenario, f"scenario {scenario.number}" if hasattr(scenario, "number") else ""
-    if isinstance(scenario, (int, np.integer)):
-        return builtin_scenario(int(scenario)), f"scenario {int(scenario)}"
-    return load_scenario(scenario), f"config {scenario}"
-
-
-def _corrected_reading(res, idx, ctrl, gains, masses, plant, E, es, ok, status) -> dict:
-    """The corrected reading of :func:`theorem_summary` on run ``idx``: its conditions
-    (:func:`corrected_conditions`, the one function ``tune`` and the report use), the sharp
-    constants (:func:`corrected_constants`), the threshold figures and the empirical check."""
-    m_min, m_max = plant.m_q + min(masses), plant.m_q + max(masses)
-    phi = true_regressor(res, idx, ctrl)
-    p2 = np.sum(phi**2, axis=1)
-    p2 = p2[np.isfinite(p2)]
-    p2min, p2max = (float(p2.min()), float(p2.max())) if p2.size else (math.nan, math.nan)
-    cc = corrected_conditions(gains, m_min, ctrl.ubar_form)
-    cons_c = corrected_constants(gains, p2min, p2max, m_min, m_max, max(masses), E["xi"],
-                                 E["eta"])
-    emp_c = empirical_check(es["t"][ok], es["e"][ok], cons_c["bound"], status,
-                            float(res.t_end[idx]))
-    return {"conditions": cc, "satisfied": all(c["holds"] for c in cc),
-            "a": cons_c["a"], "b": cons_c["b"], "bound": cons_c["bound"],
-            "a_terms": cons_c["a_terms"], "a_limited_by": cons_c["a_limited_by"],
-            "gamma_min": cons_c["gamma_min"], "method": cons_c["method"],
-            "bound_method": cons_c["bound_method"],
-            "gamma_young": _gamma_cond(cc)["young_threshold"],
-            "gamma_paper_v": _gamma_cond(cc)["paper_v_threshold"],
-            "weight_ratio": cons_c["weight_ratio"], "weights": cons_c["weights"],
-            "young": cons_c["young"],
-            "rho": cons_c["rho"], "phi2": {"min": p2min, "max": p2max},
-            "K_max": cons_c["K_max"], "m_min_kg": m_min, "m_l_max_kg": max(masses),
-            "regressor": "W + l a (bracket of Eq. 18), recomputed from the logged series",
-            "empirical": emp_c,
-            "paper_gains_satisfy": all(c["holds"] for c in corrected_conditions(Gains(), m_min)),
-            "controller_ubar_form": ctrl.ubar_form}
-
-
-def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | None = None,
-                    seed: int | None = None, run=None, lmi: bool = False,
-                    controller: str | None = None) -> dict:
-    """Everything ``quadload theorem --json`` reports for one run of ``scenario`` (a number, a
-    Scenario, or a scenario TOML path) with the designed controller (or ``controller``).
-
-    Returns Theorem 1 in two readings, ``printed`` and ``corrected`` (module docstring), each
-    with ``conditions``, ``satisfied``, ``a``, ``b``, ``bound``; ``assumptions["4"]`` checked
-    from the wind model; the run's ``empirical`` check ("diverged at t (reason)" for a diverged
-    run); ``verdict`` per reading; with ``lmi`` the invariant-ellipsoid bound of
-    :func:`analysis.certificates.peak.lmi_check` on the same run. The top-level ``conditions``, ``a``,
-    ``b``, ``bound`` repeat the printed reading.
-    """
-    from quadload.scenarios import run_scenario
-
-    sc, label = _scenario_of(scenario)
-    names = list(sc.controllers)
-    name = controller or ("designed" if "designed" in names else names[0])
-    if name not in sc.controllers:
-        raise ValueError(f"controller={name!r} is not in the scenario; valid: {names}")
-    if gains is not None:
-        sc = sc.with_overrides(controllers={name: sc.controllers[name].replace(gains=gains)})
-    else:
-        gains = sc.controllers[name].gains
-    sc = sc.with_overrides(controllers={name: sc.controllers[name]})
-    if seed is not None:
-        sc = sc.with_overrides(seed=seed)
-    if run is None:
-        run = run_scenario(sc, t_final=t_final)
-    ctrl = sc.controllers[name]
-    res = run.result
-    idx = run.names.index(name) * len(run.seeds) if name in run.names else 0
-    plant = sc.plant
-    masses = sc.mass_schedule.masses
-    tf = res.meta["t_final"]
-    from quadload.simulate import STATUS
-
-    status = STATUS[int(res.status[idx])]
-    A4 = assumption4(sc.wind)
-    accel = accel_condition(res, idx, plant, ctrl)
-    prem = run_premises(run, idx, plant, A4, accel, accel_required=True)
-    pv = certificate_verdict(prem)
-    A4 = {**A4, "holds": prem[0]["holds"], "model_holds": A4["holds"],
-          "switch_jumps": prem[0]["switch_jumps"],
-          "why": A4["why"] if not A4["holds"] or prem[0]["holds"] else prem[0]["value"]
-          + " at t = " + f"{prem[0]['t_fail']:.4g} s: " + prem[0]["why"]}
-    E = disturbance_rate_bounds(sc.wind, plant, sc.dt, tf, run.seeds[0], m_l_min=min(masses))
-    es = error_series(res, idx, plant, gains)
-    ok = np.isfinite(es["e"])
-    # printed reading
-    conds = conditions(gains, plant, m_l_max=min(masses))
-    Ks = K_series(res, idx, plant)
-    Ks = Ks[np.isfinite(Ks)]
-    K_min, K_max = (float(Ks.min()), float(Ks.max())) if Ks.size else (math.nan, math.nan)
-    consts = bound_constants(gains, plant, K_min, K_max, E["xi"], E["eta"], m_l=max(masses),
-                             m_l_M=min(masses))
-    emp = empirical_check(es["t"][ok], es["e"][ok], consts["bound"], status, float(res.t_end[idx]))
-    printed = {"conditions": conds, "satisfied": all(c["holds"] for c in conds),
-               "a": consts["a"], "b": consts["b"], "bound": consts["bound"],
-               "a_terms": consts["a_terms"], "a_limited_by": consts["a_limited_by"],
-               "M": consts["M"], "M_at_m_l_kg": min(masses), "K": {"min": K_min, "max": K_max},
-               "regressor": "logged U_bar + l a (the controller's ubar_form)"}
-    printed["premises"] = prem
-    printed["verdict"] = _verdict(pv, printed, emp)
-    corrected = _corrected_reading(res, idx, ctrl, gains, masses, plant, E, es, ok, status)
-    corrected["premises"] = prem
-    corrected["verdict"] = _verdict(pv, corrected, corrected["empirical"])
-    out = {
-        "run": {"source": label, "controller": name, "seed": run.seeds[0], "t_final_s": tf,
-                "status": status, "t_end_s": float(res.t_end[idx]), "dt_s": sc.dt,
-                "n_seeds": 1},
-        "assumptions": {"4": A4},
-        "premises": prem, "certified": pv["certified"], "premises_verdict": pv["text"],
-        "printed": printed, "corrected": corrected,
-        "verdict": {"printed": printed["verdict"], "corrected": corrected["verdict"]},
-        "satisfied": printed["satisfied"],
-        "conditions": conds,
-        "a": consts["a"], "b": consts["b"], "bound": consts["bound"],
-        "V_bound": consts["V_bound"], "a_limited_by": consts["a_limited_by"],
-        "a_terms": consts["a_terms"], "M": consts["M"], "gamma": consts["gamma"],
-        "K": {"min": K_min, "max": K_max,
-              "source": f"{label} run, {name} controller, seed {run.seeds[0]}"},
-        "E": {"xi": E["xi"], "eta": E["eta"], "by_step": E["by_step"],
-              "xi_axes": [float(v) for v in E["xi_axes"]],
-              "eta_axes": [float(v) for v in E["eta_axes"]],
-              "note": E.get("note", ""), "dt_s": sc.dt,
-              "meaningful": A4["holds"]},
-        "m_l_used_in_b": max(masses),
-        "empirical": {**emp, "bound": consts["bound"] if emp["status"] == "finished" else None},
-        "series": {"t": es["t"][::10].tolist(), "e": es["e"][::10].tolist()},
-        "gains": gains.to_dict(),
-    }
-    if emp["status"] != "finished":
-        # K, W and E of a diverged run are not bounds of anything: no bound claim, null numbers
-        for rd in (out["printed"], out["corrected"], out):
-            rd.update(a=None, b=None, bound=None)
-        out["V_bound"] = None
-    if lmi:
-        from analysis.certificates.peak import lmi_check
-
-        if ctrl.law == "swing_damping":  # its swing feedback is in the x/y error model
-            from analysis.certificates.swing import swing_check
-
-            out["lmi"] = swing_check(run, idx, ctrl, plant)
-            out["dt_free"] = {"not_applicable": "the dt-free bounds use the per-axis error "
-                                                "model, which has no swing feedback (Eq. S1)"}
-        else:
-            out["lmi"] = lmi_check(run, idx, ctrl, plant)
-            out["dt_free"] = _dt_free_with_premises(run, idx, ctrl, plant, sc)
-    return out
-
-
-def _dt_free_with_premises(run, idx, ctrl, plant, sc) -> dict:
-    """:func:`analysis.certificates.dtfree.dt_free_summary` with the premises it rests on, checked on the
-    run: those of the L1 / LMI bounds (thrust model, no actuator limit, the acceleration
-    mismatch carried as an input) without Assumption 4, which these bounds replace by the
-    wind model's own statistics."""
-    from analysis.certificates.dtfree import dt_free_summary
-
-    out = dt_free_summary(run, idx, ctrl, plant)
-    accel = accel_condition(run.result, idx, plant, ctrl)
-    prem = [p for p in run_premises(run, idx, plant, assumption4(sc.wind), accel,
-                                    accel_required=False)
-            if not p["name"].startswith("Assumption 4")]
-    v = certificate_verdict(prem)
-    out.update(premises=prem, certified=v["certified"], verdict=v["text"])
-    return out
-
-
-def _f(x, fmt=".4g"):
-    return "null" if x is None else format(x, fmt)
-
-
-def print_summary(out) -> None:
-    r = out["run"]
-    print(f"Theorem 1 on {r['source']} ({r['controller']}, seed {r['seed']}): run {r['status']}")
-    a4 = out["assumptions"]["4"]
-    print(f"  Assumption 4 {'holds' if a4['holds'] else 'FAILS'}: {a4['why']}")
-    for key in ("printed", "corrected"):
-        rd = out[key]
-        print(f"  [{key}] conditions {'satisfied' if rd['satisfied'] else 'NOT satisfied'}; "
-              f"a = {_f(rd['a'])} (limited by {rd['a_limited_by']}), b = {_f(rd['b'])}, "
-              f"2b/a = {_f(rd['bound'])}")
-        for c in rd["conditions"]:
-            if not c["holds"]:
-                print(f"      FAIL {c['name']}: value {c['value']:.4g}, threshold "
-                      f"{c['threshold']:.4g}")
-        if key == "corrected":
-            print(f"      gamma_min = {_f(rd['gamma_min'])} (sharp, SDP over the weights of V); "
-                  f"paper's V {_f(rd['gamma_paper_v'])}; Young weights "
-                  f"{_f(rd['gamma_young'])}; gamma = {_f(out['gamma'])}")
-        print(f"      verdict: {rd['verdict']}")
-    for p in out["premises"]:
-        print(f"  premise [{'ok' if p['holds'] else 'FAIL'}] {p['name']}"
-              + ("" if p["holds"] else f" (first at t = {_f(p['t_fail'])} s)"))
-    print(f"  E_xi = {out['E']['xi']:.4g}, E_eta = {out['E']['eta']:.4g} at dt = "
-          f"{out['E']['dt_s']:g} s ({out['E']['note']})")
-    emp = out["empirical"]
-    if emp["status"] != "finished":
-        print(f"  run {emp['text']}: no bound claim")
-    elif emp["t_prime"] is None:
-        print(f"  e(t) exceeds the printed 2b/a at the end of the run (max e = {emp['max_e']:.4g})")
-    else:
-        print(f"  e(t) <= printed 2b/a from t' = {emp['t_prime']:.3g} s on; max e after t' = "
-              f"{emp['max_e_after_t_prime']:.4g} (max e overall {emp['max_e']:.4g})")
-    if "lmi" in out:
-        lm = out["lmi"]
-        print(f"  L1 peak bound (primary) and LMI bound (cross-check), after-the-fact inputs "
-              f"({lm['status']}): holds = {lm['holds']}")
-        for ax, v in lm["axes"].items():
-            print(f"      {ax}: L1 {_f(v.get('l1_bound'))}, LMI {v['bound']:.4g}, simulated "
-                  f"peak {v['simulated_peak']:.4g}")
-
-
-def errata_lines() -> list:
-    """The corrections of Theorem 1 as report lines (errata page)."""
-    return [f"{e['where']}: printed {e['printed']} -> {e['corrected']} ({e['reason']})"
-            for e in THEOREM_ERRATA]
-
-
-def report_lines(out) -> list:
-    """The Theorem 1 page of the report as text lines (both readings, Assumption 4, the
-    empirical check, the LMI and the dt-free bounds beside simulation)."""
-    r = out["run"]
-    a4 = out["assumptions"]["4"]
-    L = [f"run: {r['source']}, {r['controller']} controller, seed {r['seed']} "
-         f"({r['n_seeds']} seed), {r['status']}",
-         f"Assumption 4 (|d_dot| <= E): {'holds' if a4['holds'] else 'FAILS'} -- {a4['why']}",
-         ""]
-    for key, title in (("printed", "As printed"), ("corrected", "Corrected (derivation in "
-                                                              "analysis/certificates/theorem1.py)")):
-        rd = out[key]
-        L.append(f"{title}: conditions {'satisfied' if rd['satisfied'] else 'NOT satisfied'}; "
-                 f"a = {_f(rd['a'])} (limited by {rd['a_limited_by']}), b = {_f(rd['b'])}, "
-                 f"2b/a = {_f(rd['bound'])}")
-        for c in rd["conditions"]:
-            if not c["holds"] or c["name"].startswith(("gamma", "k3[0]")):
-                L.append(f"    [{'ok' if c['holds'] else 'FAIL'}] {c['name']}: value "
-                         f"{c['value']:.4g}, threshold {c['threshold']:.4g}")
-        if key == "corrected":
-            L.append(f"    gamma_min = {_f(rd['gamma_min'])}: the least gamma over the weights "
-                     f"of V (SDP, sharp for that family); with the paper's V (unit weights) "
-                     f"{_f(rd['gamma_paper_v'])}; with fixed Young weights "
-                     f"{_f(rd['gamma_young'])}")
-        L.append(f"    verdict: {rd['verdict']}")
-    L.append("premises on this run (each certificate's verdict needs all):")
-    for p in out["premises"]:
-        L.append(f"    [{'ok' if p['holds'] else 'FAIL'}] {p['name']}: "
-                 + (f"first failed at t = {_f(p['t_fail'])} s" if not p["holds"] else "held"))
-    L.append(f"Table 3's gains satisfy the corrected conditions: "
-             f"{'yes' if out['corrected']['paper_gains_satisfy'] else 'no'}")
-    emp = out["empirical"]
-    L.append(f"empirical (printed 2b/a): {emp['text']}")
-    E = out["E"]
-    L.append(f"finite-difference E at dt = {E['dt_s']:g} s: E_xi {_f(E['xi'])}, E_eta "
-             f"{_f(E['eta'])} (" + ", ".join(f"{s} s: {_f(v['xi'], '.3g')}/{_f(v['eta'], '.3g')}"
-                                            for s, v in E["by_step"].items()) + ")")
-    if "lmi" in out and out["lmi"]["axes"]:
-        lm = out["lmi"]
-        L += ["", "Peak bounds on |(e1, e2, d_tilde)|^2 per axis, corrected error model "
-                  "(mass and payload-acceleration mismatch inputs): L1 impulse-response bound "
-                  "(primary), LMI ellipsoid (cross-check); after-the-fact, for inputs within "
-                  f"the bounds taken from this run: holds = {lm['holds']}",
-              f"    {'axis':<7}{'L1 bound':>12}{'LMI bound':>12}{'simulated peak':>16}"
-              f"{'reachable peak':>16}"]
-        for ax, v in lm["axes"].items():
-            L.append(f"    {ax:<7}{_f(v.get('l1_bound')):>12}{v['bound']:12.4g}"
-                     f"{v['simulated_peak']:16.4g}{v['reachable_peak']:16.4g}")
-    d = out.get("dt_free")
-    if d and d.get("peak_to_peak"):
-        L += ["", "dt-free bounds (analysis/certificates/dtfree.py), per axis, beside simulation "
-              f"({d.get('verdict', 'premises not checked')}):",
-              f"    {'axis':<7}{'peak-to-peak':>13}{'sim peak':>11}{'mean-square':>13}"
-              f"{'sim mean':>11}"]
-        ms = (d.get("mean_square") or {}).get("axes", {})
-        for ax, v in d["peak_to_peak"]["axes"].items():
-            m = ms.get(ax)
-            L.append(f"    {ax:<7}{v['bound']:13.4g}{v['simulated_peak']:11.4g}"
-                     + (f"{m['bound']:13.4g}{_f(m['simulated_time_mean']):>11}" if m else ""))
-        sw = d.get("smoothed_wind")
-        if sw:
-            L.append(f"    smoothed wind (tau = {sw['tau_s']:.3g} s): E_xi {sw['E_xi']:.4g}, "
-                     f"E_eta {sw['E_eta']:.4g} = the {sw.get('quantile', 0.99):g} quantile "
-                     f"of sup|d_dot| over {_f(sw.get('horizon_s'), 'g')} s (model property, "
-                     f"dt-free; exceeded with probability "
-                     f"~{_f(sw.get('exceedance_probability'), '.2g')}); corrected 2b/a with "
-                     f"it {_f(sw['corrected_bound'])}: probabilistic, certifies nothing "
-                     "deterministic")
-    return L

@@ -89,11 +89,28 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from analysis.linear.loops import (
+    F_NAMES,
+    Q_NAMES,
+    QD_NAMES,
+    U_NAMES,
+    XC_NAMES,
+    equilibrium,
+    hover_reference,
+    modes,
+    plant_iosys,
+)
+from quadload.controllers import N_AUX, control_law, make_controller
+from quadload.dynamics import STATE_LAYOUT
+from quadload.io import read_toml
 from quadload.params import Gains, PlantParams
+from quadload.schema import SchemaError, build
+from quadload.simulate import LOG, STATE_SIZE, simulate
+from quadload.trajectory import REF_LAYOUT, REF_SIZE, helix_reference
 
-__all__ = ["SwingLimits", "InfeasibleSwingSpec", "load_swing_limits", "reduced_model",
-           "vertices", "synthesise", "region_ok", "full_loop_hover", "verify_full_loop",
-           "tune_swing", "gains_toml", "AXES", "report_data", "chapter", "hover_decay"]
+__all__ = ["SwingLimits", "InfeasibleSwingSpec", "load_swing_limits", "reduced_model", "vertices",
+           "synthesise", "region_ok", "full_loop_hover", "verify_full_loop", "tune_swing",
+           "gains_toml", "AXES", "hover_decay"]
 
 #: horizontal axis -> (gain index into Gains vectors, swing angle name): x is moved by beta,
 #: y by alpha (Eq. 1)
@@ -113,7 +130,7 @@ class SwingLimits:
     Parameters
     ----------
     zeta_min : float
-        Damping of every pole of the synthesis model, in (0, 1). Default 0.3 (the issue's
+        Damping of every pole of the synthesis model, in (0, 1). Default 0.3 (the specification's
         target).
     decay_min : float
         Decay rate h: every pole has ``Re <= -h`` [1/s], >= 0. Default 0.3 1/s (the paper's
@@ -176,8 +193,6 @@ def load_swing_limits(path) -> SwingLimits:
     """
     if path is None:
         return SwingLimits()
-    from quadload.io import read_toml
-    from quadload.schema import SchemaError, build
 
     data = read_toml(path, "swing limits file")
     if "limits" not in data:
@@ -500,11 +515,6 @@ def _swing_controller_iosys(ctrl, plant, reference, ks: dict):
     constant reference (sigma_r = 0): the tests check that the two linearise alike."""
     import control
 
-    from analysis.linear.loops import Q_NAMES, QD_NAMES, U_NAMES, XC_NAMES
-    from quadload.controllers import N_AUX, control_law
-    from quadload.dynamics import STATE_LAYOUT
-    from quadload.simulate import STATE_SIZE
-    from quadload.trajectory import REF_LAYOUT, REF_SIZE, helix_reference
 
     _ST = STATE_LAYOUT.at
     _XDD = REF_LAYOUT.at.xi_d_ddot
@@ -541,17 +551,6 @@ def full_loop_hover(ks: dict, plant: PlantParams, gains: Gains | None = None,
     """
     import control
 
-    from analysis.linear.loops import (
-        F_NAMES,
-        Q_NAMES,
-        QD_NAMES,
-        U_NAMES,
-        XC_NAMES,
-        equilibrium,
-        hover_reference,
-        plant_iosys,
-    )
-    from quadload.controllers import make_controller
 
     gains = gains or Gains()
     ctrl = make_controller("designed", gains=gains)
@@ -575,7 +574,6 @@ def verify_full_loop(ks: dict, lim: SwingLimits, plant: PlantParams | None = Non
     swing mode's damping >= zeta_min; ``all_poles_in_region`` also asks the sector of every
     pole.
     """
-    from analysis.linear.loops import modes
 
     plant = plant or PlantParams()
     points = vertices(lim) if points is None else points
@@ -681,29 +679,6 @@ def gains_toml(out: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def print_summary(out: dict) -> None:
-    sp = out["spec"]
-    print(f"Swing-damping synthesis: zeta >= {sp['zeta_min']:g}, Re <= -{sp['decay_min_1_per_s']:g}"
-          f" 1/s over m_L {sp['m_l_range_kg']} kg x l {sp['l_range_m']} m")
-    for ax, g in out["gains"].items():
-        s = out["synthesis"][ax]
-        print(f"  axis {ax} ({g['angle']}): k_angle = {g['k_angle']:.4g} m/s^2/rad, "
-              f"k_rate = {g['k_rate']:.4g} m/s^2/(rad/s)  [{s['lyapunov']} Lyapunov matrix]")
-    if "vertices" in out:
-        if "box" in out:
-            b = out["box"]
-            print(f"  box (continuum): certified least swing damping "
-                  f"{b['certified_min_damping']:.4g}, sampled least {b['sampled_min_damping']:.4g}"
-                  f" at m_L = {b['argmin']['m_l']:.3g} kg, l = {b['argmin']['l']:.3g} m "
-                  f"({b['cells']} cells)")
-        print(f"  full loop at the vertices (verified: {out['verified']}):")
-        for v, p in zip(out["vertices"], out["paper"]):
-            sw = v["swing_mode"]
-            print(f"    m_L = {v['m_l']:g} kg, l = {v['l']:g} m: swing {sw['wn_rad_s']:.3g} rad/s "
-                  f"damping {sw['damping']:.3f} (paper {p['swing_mode']['damping']:.3f}); "
-                  f"max Re = {v['max_real']:.3g} 1/s; min damping {v['min_damping']:.3f}")
-
-
 # ----------------------------------------------------------------------------- report chapter
 def damping_map(lim: SwingLimits | None = None, gains: Gains | None = None, n: int = 15,
                 plant: PlantParams | None = None):
@@ -722,332 +697,6 @@ def damping_map(lim: SwingLimits | None = None, gains: Gains | None = None, n: i
             zp[i, j] = _margins(sy, np.zeros(2))[0]
             zs[i, j] = _margins(sy, K)[0]
     return ms, ls, zp, zs
-
-
-def fig_vertex_poles(tune: dict):
-    """Full-loop poles at the four vertices, paper's law and swing damping, with the spec's
-    sector and half-plane."""
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.5, 4.5), constrained_layout=True)
-    sp = tune["spec"]
-    marks = "os^D"
-    for k, (v, p) in enumerate(zip(tune["vertices"], tune.get("paper", tune["vertices"]))):
-        lab = f"m_L={v['m_l']:g} kg, l={v['l']:g} m"
-        pp = np.array(p.get("poles", [p["swing_mode"]["pole"]]))
-        ax.plot(pp[:, 0], pp[:, 1], marks[k % 4], mfc="none", color="0.5", ms=5)
-        vv = np.array(v["poles"])
-        ax.plot(vv[:, 0], vv[:, 1], marks[k % 4], color=f"C{k}", ms=5, label=lab)
-    ymax = 6.0
-    th = math.acos(sp["zeta_min"])
-    ax.plot([0, -ymax / math.tan(th)], [0, ymax], "k--", lw=0.8)
-    ax.plot([0, -ymax / math.tan(th)], [0, -ymax], "k--", lw=0.8,
-            label=f"damping {sp['zeta_min']:g}")
-    ax.axvline(-sp["decay_min_1_per_s"], color="k", lw=0.8, ls=":",
-               label=f"Re = -{sp['decay_min_1_per_s']:g} 1/s")
-    ax.set_xlim(-8, 0.5)
-    ax.set_ylim(-ymax, ymax)
-    ax.set_xlabel("Re [1/s]")
-    ax.set_ylabel("Im [rad/s]")
-    ax.set_title("Hover poles at the polytope's vertices (grey: paper's law)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left")
-    return fig
-
-
-def fig_damping_map(lim: SwingLimits | None = None, gains: Gains | None = None):
-    """Worst pole damping over the (m_L, l) box, paper's law and swing damping (model S4)."""
-    import matplotlib.pyplot as plt
-
-    ms, ls, zp, zs = damping_map(lim, gains)
-    fig, axs = plt.subplots(1, 2, figsize=(9, 3.6), constrained_layout=True, sharey=True)
-    for a, z, t in zip(axs, (zp, zs), ("paper's law", "swing damping")):
-        c = a.contourf(ms, ls, z.T, levels=np.linspace(0, 0.8, 17), cmap="viridis")
-        a.contour(ms, ls, z.T, levels=[0.3], colors="w", linewidths=1.2)
-        a.set_title(f"{t}: worst pole damping (white: 0.3)")
-        a.set_xlabel("payload mass m_L [kg]")
-    axs[0].set_ylabel("cable length l [m]")
-    fig.colorbar(c, ax=axs, label="damping [-]")
-    return fig
-
-
-def _fmt(v, n=3):
-    return None if v is None else float(f"{v:.{n}g}")
-
-
-#: The chapter's sections, in order (each paragraph, table and figure names its own).
-LAW, SYN, DECAY, CERT, SCEN, MC = SECTIONS = (
-    "The law", "Synthesis over the payload and cable box", "Nonlinear check at hover",
-    "Certificate", "Scenarios 1-3", "Monte Carlo over payload, cable and wind")
-
-
-def law_equations() -> list:
-    """Eq. (S1) and (S1') typeset (Typst math), each with the reason it is as written."""
-    return [
-        {"section": LAW, "tag": "S1",
-         "math": "dot.double(xi)_(d,x) & <- dot.double(xi)_(d,x) - (k_\"angle\" (beta - "
-                 "beta_r) + k_\"rate\" (dot(beta) - rho_beta)) \\\n"
-                 "dot.double(xi)_(d,y) & <- dot.double(xi)_(d,y) - (k_\"angle\" (alpha - "
-                 "alpha_r) + k_\"rate\" (dot(alpha) - rho_alpha))",
-         "reason": "swing feedback into the acceleration feedforward of Eq. (18) and of the "
-                   "printed $overline(U)$ of Eq. (13); $beta$ displaces the payload along x, "
-                   "$alpha$ along y (Eq. 1); everything else is the paper's law"},
-        {"section": LAW, "tag": "S1'",
-         "math": "beta_r = A arcsin(-a_x / norm(a + g e_3)), quad alpha_r = A op(\"atan2\")(-a_y, "
-                 "a_z + g), quad A = min(1 / (1 - l omega^2 / g), 2), quad "
-                 "omega^2 = norm(a_h)^2 / norm(v_h)^2",
-         "reason": "the conical pendulum's periodic swing on the reference's osculating circle "
-                   "(exact on the helix, zero at hover); its rates $rho = A omega^2 v_h / "
-                   "(a_z + g)$; $a$, $v$: the reference acceleration and velocity"},
-    ]
-
-
-def _box_paragraph(b: dict) -> str:
-    """The chapter's sentence on the certificate over the continuum of the box (the ``box``
-    record of :func:`analysis.design.swing_box.tune_swing_box`)."""
-    return ("Over the whole box, not only its vertices: the full loop's hover linearisation is "
-            "multi-affine in (m_L, 1/(m_Q + m_L), 1/l) (identified, residual carried), so over "
-            "each cell of an adaptive grid in (m_L, 1/l) a structured small-gain test on a "
-            "circle around each swing pole keeps the poles inside it; the least damping of the "
-            f"circles' extreme rays over {b['cells']} cells certifies the swing damping at least "
-            f"{b['certified_min_damping']:.3f} everywhere in the box. Sampled on a "
-            f"{b['sample_grid'][0]} x {b['sample_grid'][1]} grid the least is "
-            f"{b['sampled_min_damping']:.3f}, at m_L = {b['argmin']['m_l']:.3g} kg, l = "
-            f"{b['argmin']['l']:.3g} m: inside the box, so the vertices alone could not certify "
-            "it.")
-
-
-def chapter(tune: dict | None = None, scenarios: dict | None = None,
-            montecarlo: dict | None = None, decay: dict | None = None,
-            certificate: list | None = None) -> dict:
-    """The report chapter "Beyond the paper" as data: title, paragraphs, tables (each column
-    with its unit) and figures (functions returning matplotlib Figures).
-
-    Parameters
-    ----------
-    tune : dict, optional
-        :func:`tune_swing` (computed when None, about 30 s).
-    scenarios : dict, optional
-        :func:`analysis.design.swing_compare.compare_scenarios` (its table is left out when None).
-    montecarlo : dict, optional
-        ``{controller: statistics}`` of :func:`analysis.report.swing.montecarlo_pair` (left out
-        when None).
-    decay : dict, optional
-        :func:`hover_decay` (nonlinear swing decay against the linear prediction).
-    certificate : list of dict, optional
-        :func:`analysis.report.swing.certificate_data` (the peak bounds on simulated runs).
-
-    Returns
-    -------
-    dict
-        ``{"title", "paragraphs": [str], "tables": [{"caption", "columns": [{"name", "unit"}],
-        "rows"}], "figures": [{"caption", "make"}]}``.
-    """
-    tune = tune or tune_swing()
-    sp = tune["spec"]
-    gx = tune["gains"]["x"]
-    syn = tune["synthesis"]["x"]
-    pv = {(p["m_l"], p["l"]): p for p in tune["paper"]}
-    zp = [p["swing_mode"]["damping"] for p in tune["paper"]]
-    zs = [v["swing_mode"]["damping"] for v in tune["vertices"]]
-    paras = [
-        "The paper's disturbance observer cancels the cable's pull on the vehicle, so the vehicle "
-        "follows the commanded acceleration and the payload hangs from it as an almost undamped "
-        f"pendulum: at the polytope's vertices the hover swing damping of the paper's law is "
-        f"{min(zp):.3f} to {max(zp):.3f}. The swing-damping controller keeps every part of the "
-        "paper's law (backstepping, NDO, mass law, attitude loop) and adds swing-angle and "
-        "swing-rate feedback to the acceleration feedforward (Eq. S1), measured from the "
-        "reference swing and its rate (Eq. S1'; zero at hover).",
-        "Synthesis model: per horizontal axis, the hover loop with the paper's position gains, "
-        "the swing and the NDO as a first-order lag (Eq. S2-S4; attitude loop instantaneous). "
-        "With no swing feedback it reproduces the full loop's swing pole to four digits. Its "
-        "entries are multi-affine in (m_L/m_Q, 1/l), so the box m_L in "
-        f"{sp['m_l_range_kg']} kg, l in {sp['l_range_m']} m is the convex hull of its vertices.",
-        f"Specification: every pole with damping >= {sp['zeta_min']:g} (conic sector) and "
-        f"Re <= -{sp['decay_min_1_per_s']:g} 1/s (half-plane), the Chilali-Gahinet LMIs (S5-S6). "
-        "With the paper's gains fixed the gain synthesis is a static output-feedback problem; "
-        "its convexification with a block-diagonal Lyapunov matrix is infeasible even for plain "
-        "stability (the matrix must couple vehicle and payload), and no common Lyapunov matrix "
-        "certifies the whole box for any gain tried. So the two gains come from a search that "
-        "maximises the worst-case damping over the vertices, and the LMIs with the gains fixed "
-        f"certify them with a {syn['lyapunov']} Lyapunov matrix (per vertex); the interior is "
-        f"checked by eigenvalues on a {syn['interior_grid']['points']}-point grid (worst damping "
-        f"{syn['interior_grid']['worst_damping']:.3f}).",
-        f"Result: k_angle = {gx['k_angle']:.3g} m/s^2/rad, k_rate = {gx['k_rate']:.3g} "
-        "m/s^2/(rad/s) on both axes (negative: the vehicle moves towards the payload's "
-        "displacement). Verified on the full 27-state loop (python-control linearisation of the "
-        "nonlinear kernels, numpy eigenvalues): swing damping "
-        f"{min(zs):.3f} to {max(zs):.3f} at the vertices, slowest pole "
-        f"{max(v['max_real'] for v in tune['vertices']):.3f} 1/s; with the physical body-thrust "
-        "model the swing damping is "
-        f"{min(v['body_thrust']['swing_mode']['damping'] for v in tune['vertices']):.3f} or more.",
-    ]
-    psec = [LAW, SYN, SYN, SYN]  # the section of each paragraph
-    if "box" in tune:  # the certificate over the continuum of the box (analysis/design/swing_box.py)
-        paras.append(_box_paragraph(tune["box"]))
-        psec.append(SYN)
-
-    def para(text, section):
-        paras.append(text)
-        psec.append(section)
-    tables = [{
-        "section": SYN,
-        "caption": "Hover swing mode at the polytope's vertices (full loop, commanded thrust)",
-        "columns": [{"name": "m_L", "unit": "kg"}, {"name": "l", "unit": "m"},
-                    {"name": "paper: swing damping", "unit": "-"},
-                    {"name": "swing damping", "unit": "-"},
-                    {"name": "swing frequency", "unit": "rad/s"},
-                    {"name": "slowest pole Re", "unit": "1/s"},
-                    {"name": "body thrust: swing damping", "unit": "-"}],
-        "rows": [[v["m_l"], v["l"], _fmt(pv[(v["m_l"], v["l"])]["swing_mode"]["damping"]),
-                  _fmt(v["swing_mode"]["damping"]), _fmt(v["swing_mode"]["wn_rad_s"]),
-                  _fmt(v["max_real"]), _fmt(v["body_thrust"]["swing_mode"]["damping"])]
-                 for v in tune["vertices"]]}]
-    figures = [{"section": SYN,
-                "caption": "Full-loop hover poles at the four vertices with the spec's sector "
-                           "and half-plane (grey: the paper's law)",
-                "make": lambda: fig_vertex_poles(tune)},
-               {"section": SYN,
-                "caption": "Worst pole damping of the synthesis model over the (m_L, l) box",
-                "make": lambda: fig_damping_map()}]
-    if certificate is not None:
-        para(
-            "Certificate (analysis/certificates/swing.py, Eq. S7-S12): issue 11's corrected error "
-            "model with the swing feedback in the loop, per horizontal axis the state (e1, e2, "
-            "d_tilde, sigma - sigma_r, sigma_dot - rho) driven by d_dot, the mass and "
-            "payload-acceleration input w_m, the reference-swing rate mismatch r and the "
-            "pendulum's linearisation residual w_s (an identity along a run, checked against "
-            "the differentiated simulation). The L1 impulse-response bound (primary) and the "
-            "LMI ellipsoid (cross-check) with input bounds taken from the run (after-the-fact: "
-            "Assumption 4 fails for the Dryden filters, so d_dot is a property of the step; "
-            "the stress runs use the smoothed wind of A21).", CERT)
-        rows = []
-        for cr in certificate:
-            for ax in ("x", "y"):
-                v = cr["axes"][ax]
-                rows.append([cr["label"], ax, _fmt(v["l1_bound"]), _fmt(v["bound"]),
-                             _fmt(v["simulated_peak"]), _fmt(v["position_error_bound_m"]),
-                             _fmt(v["position_error_simulated_m"]),
-                             "holds" if v["holds"] else "FAILS"])
-        tables.append({"section": CERT,
-                       "caption": "Peak bounds for swing_damping on simulated runs (|x|^2 of "
-                                  "the 5-state axis model; |e1| = position error)",
-                       "columns": [{"name": "run", "unit": ""}, {"name": "axis", "unit": ""},
-                                   {"name": "L1 bound", "unit": "-"},
-                                   {"name": "LMI bound", "unit": "-"},
-                                   {"name": "simulated peak", "unit": "-"},
-                                   {"name": "|e1| bound", "unit": "m"},
-                                   {"name": "|e1| simulated", "unit": "m"},
-                                   {"name": "verdict", "unit": ""}],
-                       "rows": rows})
-    if decay is not None:
-        para(
-            f"Nonlinear check: from an initial swing of {decay['beta0_rad']:g} rad at hover "
-            f"(no wind, m_L = {decay['m_l']:g} kg, l = {decay['l']:g} m) the simulated beta "
-            f"follows the linearised loop's response within {decay['max_dev_rad']:.2g} rad; "
-            f"the envelope of beta decays at {decay['measured_decay_1_per_s']:.3g} 1/s "
-            f"(simulation) against {decay['linear_decay_1_per_s']:.3g} 1/s (linearised loop, "
-            "the same RMS-window measure); the swing pole alone has "
-            f"{decay['predicted_decay_1_per_s']:.3g} 1/s, the envelope also carries the "
-            "loop's slower modes that the initial swing excites.", DECAY)
-        figures.append({"section": DECAY,
-                        "caption": "Swing decay at hover: nonlinear simulation and linear "
-                                   "prediction", "make": lambda: fig_decay(decay)})
-    if scenarios is not None and "3" in scenarios:
-        c3 = scenarios["3"]["controllers"]
-        a, bb = c3.get("designed"), c3.get("swing_damping")
-        if a and bb and a["status"] == bb["status"] == "finished":
-            ratios = []
-            for n, sc in scenarios.items():
-                p, q = sc["controllers"].get("designed"), sc["controllers"].get("swing_damping")
-                if p and q and p["status"] == q["status"] == "finished":
-                    ratios.append(f"{q['max_error_m'] / p['max_error_m']:.2f}x on Scenario {n}")
-                elif p and q:  # no ratio against a diverged run
-                    ratios.append(f"no ratio on Scenario {n} (a run diverged)")
-            para(
-                "Reference swing (Eq. S1'): the feedback acts on the swing error from the "
-                "conical pendulum's periodic swing on the reference's osculating circle (the "
-                "quasi-static swing times 1/(1 - l w^2/g), and its rate), so it damps the "
-                "payload's own oscillation without fighting the swing the helix needs; with "
-                "the quasi-static swing and no rate reference (the first design) the max "
-                "position error was 2.3-7x the paper controller's. Scenario 3: the swing over "
-                f"the whole run drops from {a['max_swing_rad']:.3f} to {bb['max_swing_rad']:.3f} "
-                f"rad (over the window {a['max_swing_window_rad']:.3f} to "
-                f"{bb['max_swing_window_rad']:.3f} rad); the max position error against the "
-                "paper controller's, one run each with the scenario's own wind seed: "
-                + ", ".join(ratios) + " (the Monte Carlo below spreads it over draws).", SCEN)
-    if scenarios is not None:
-        rows = []
-        for n, sc in scenarios.items():
-            for c, m in sc["controllers"].items():
-                if m["status"] != "finished":
-                    rows.append([int(n), c, None, None, None, None, None,
-                                 f"diverged at {m['t_end_s']:.2f} s ({m['reason']})"])
-                    continue
-                e = m["max_abs_error_m"]
-                rows.append([int(n), c, _fmt(e["x"]), _fmt(e["y"]), _fmt(e["z"]),
-                             _fmt(m["max_swing_rad"]), _fmt(m.get("max_swing_window_rad")),
-                             _fmt(m["rms_thrust_N"]), "finished"])
-        tables.append({"section": SCEN,
-                       "caption": "Scenarios 1-3: paper's controller (designed) and "
-                                  "swing_damping, one run each with the scenario's own wind "
-                                  "seed (errors over the scenario's window, swing over the "
-                                  "whole run and over the window)",
-                       "columns": [{"name": "scenario", "unit": ""},
-                                   {"name": "controller", "unit": ""},
-                                   {"name": "max |e_x|", "unit": "m"},
-                                   {"name": "max |e_y|", "unit": "m"},
-                                   {"name": "max |e_z|", "unit": "m"},
-                                   {"name": "max swing (run)", "unit": "rad"},
-                                   {"name": "max swing (window)", "unit": "rad"},
-                                   {"name": "RMS thrust", "unit": "N"},
-                                   {"name": "status", "unit": ""}],
-                       "rows": rows})
-    if montecarlo is not None:
-        rows = []
-        first = next(iter(montecarlo.values()))
-        sd = first["study"]
-        for c, st in montecarlo.items():
-            pc = st["percentiles"]
-            for key, unit in (("max_error_m", "m"), ("max_swing_rad", "rad"),
-                              ("rms_thrust_N", "N")):
-                rows.append([c, key[:-len(unit) - 1], unit]
-                            + [_fmt(pc[key][p]) for p in ("p50", "p90", "p99", "max")]
-                            + [f"{pc['finished']}/{st['completed']}"])
-            for d in st["diverged_runs"]:
-                para(f"Monte Carlo, {c}: run {d['index']} (m_L {d.get('m_l', 0):.3g} "
-                             f"kg, l {d.get('l', 0):.3g} m, W20 {d.get('w20', 0):.3g} m/s, "
-                             f"wind seed {d['wind_seed']}) {d['text']}.", MC)
-        tf = sd.get("t_final") or 40.0
-        win = sd.get("window") or [10.0, 40.0]
-        tables.append({"section": MC,
-                       "caption": f"Monte Carlo, {sd['runs']} draws per controller (seed "
-                                  f"{sd['seed']}, the same draws for both): m_L in "
-                                  f"{sd['m_l_range']} kg, l in {sd['l_range']} m, W20 in "
-                                  f"{sd['w20_range']} m/s, Scenario 3's helix, {tf:g} s, "
-                                  f"errors and RMS thrust over [{win[0]:g}, {win[1]:g}] s, "
-                                  "swing over the whole run; percentiles over the finished "
-                                  "runs (diverged runs are listed, never averaged)",
-                       "columns": [{"name": "controller", "unit": ""},
-                                   {"name": "metric", "unit": ""}, {"name": "unit", "unit": ""},
-                                   {"name": "p50", "unit": "(unit)"},
-                                   {"name": "p90", "unit": "(unit)"},
-                                   {"name": "p99", "unit": "(unit)"},
-                                   {"name": "max", "unit": "(unit)"},
-                                   {"name": "finished", "unit": "runs"}],
-                       "rows": rows})
-    return {"title": "Beyond the paper: a swing-damping controller", "paragraphs": paras,
-            "paragraph_sections": psec, "equations": law_equations(), "tables": tables,
-            "figures": figures, "sections": list(SECTIONS)}
-
-
-def report_data(seed: int = 1, runs: int = 10, quick: bool = True) -> dict:
-    """The chapter "Beyond the paper" as plain data from the stored design, with the Scenario
-    1-3 comparison and a ``runs``-run Monte Carlo per controller run live
-    (:func:`analysis.report.swing.report_data`, which documents the parameters)."""
-    from analysis.report.swing import report_data as _report_data
-
-    return _report_data(seed=seed, runs=runs, quick=quick)
 
 
 def _rms_decay(t, y, t1: float, t2: float, span: float) -> float:
@@ -1080,9 +729,6 @@ def hover_decay(controller: str = "swing_damping", m_l: float = 1.5, l: float = 
     """
     from scipy.linalg import expm
 
-    from analysis.linear.loops import equilibrium, hover_reference, modes
-    from quadload.controllers import make_controller
-    from quadload.simulate import LOG, simulate
 
     gains = gains or Gains()
     plant = PlantParams(m_l=m_l, l=l)
@@ -1120,44 +766,3 @@ def hover_decay(controller: str = "swing_damping", m_l: float = 1.5, l: float = 
             "linear_decay_1_per_s": _rms_decay(t, beta_lin, t1, t2, span),
             "predicted_decay_1_per_s": -sw["re"], "swing_damping": sw["zeta"],
             "swing_rad_s": sw["wn_rad_s"]}
-
-
-def fig_decay(decay: dict):
-    """beta(t) at hover: nonlinear run and linear prediction."""
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.5, 3.2), constrained_layout=True)
-    ax.plot(decay["t"], decay["beta"], label=f"nonlinear ({decay['controller']})")
-    ax.plot(decay["t"], decay["beta_linear"], "--", label="linearised loop")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("beta [rad]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    return fig
-
-
-def chapter_blocks(data: dict) -> dict:
-    """:func:`chapter`'s data in the report's document model (:mod:`analysis.report.blocks`):
-    ``{"title", "blocks"}``, a heading per section with its paragraphs, equations (typeset),
-    tables (units under the header) and figures, in :data:`SECTIONS` order."""
-    from analysis.report import blocks as b
-
-    secs = data.get("sections") or [None]
-    psec = data.get("paragraph_sections") or [secs[0]] * len(data["paragraphs"])
-    out = []
-    for sec in secs:
-        part = [b.paragraph(p) for p, s in zip(data["paragraphs"], psec) if s == sec]
-        part += [b.equation(e["math"], e.get("reason"), e.get("tag"))
-                 for e in data.get("equations", []) if e.get("section", secs[0]) == sec]
-        for t in data["tables"]:
-            if t.get("section", secs[0]) == sec:
-                rows = [[b.fmt(c) if not isinstance(c, str) else c for c in r]
-                        for r in t["rows"]]
-                part.append(b.table([c["name"] for c in t["columns"]], rows, t["caption"],
-                                    units=[c["unit"] for c in t["columns"]]))
-        for k, f in enumerate(data["figures"]):
-            if f.get("section", secs[0]) == sec:
-                part.append(b.figure(f["make"], f["caption"], stem=f"swing_{k}"))
-        if part:
-            out += ([b.heading(sec)] if sec else []) + part
-    return b.chapter(data["title"], *out)

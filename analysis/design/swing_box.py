@@ -47,7 +47,9 @@ import math
 import numpy as np
 from scipy import linalg
 
-from analysis.design.swing import InfeasibleSwingSpec, full_loop_hover, tune_swing
+from analysis.design.swing import InfeasibleSwingSpec, SwingLimits, full_loop_hover, tune_swing
+from analysis.linear.loops import modes
+from quadload.params import Gains, PlantParams
 
 __all__ = ["identify_box_model", "box_certificate", "swing_damping_at", "tune_swing_box",
            "METHOD"]
@@ -125,7 +127,6 @@ def _model(mod, m, u, i):
 
 
 def _swing_poles(A, names):
-    from analysis.linear.loops import modes
 
     md = [q for q in modes(A, names) if q["im"] > 0]
     md.sort(key=lambda q: -q["swing_participation"])
@@ -357,9 +358,7 @@ def tune_swing_box(lim=None, plant=None, gains=None, max_rounds: int = 3) -> dic
         ``sampled_min_damping``, ``argmin`` {m_l, l}, ``method``, ``target``, ``cells``,
         ``synthesis_rounds``, ...
     """
-    from quadload.params import Gains, PlantParams
 
-    from analysis.design.swing import SwingLimits
 
     lim = lim or SwingLimits()
     plant = plant or PlantParams()

@@ -1,8 +1,8 @@
 """The swing-damping controller against the paper's on Scenarios 1-3.
 
 The Monte Carlo over payload mass, cable length and wind intensity is ``quadload montecarlo
---vary wind,payload,cable,w20`` (:mod:`analysis.study.montecarlo`), one study per controller with the
-same seed (the same draws); :func:`analysis.design.swing.report_data` runs both.
+--vary wind,payload,cable,w20`` (:mod:`analysis.study.montecarlo`), one study per controller with
+the same seed (the same draws); :func:`analysis.design.swing.report_data` runs both.
 """
 
 from __future__ import annotations

@@ -49,13 +49,11 @@ from dataclasses import dataclass, field, fields
 import cvxpy as cp
 import numpy as np
 
+from analysis.certificates.theorem1 import bound_constants, conditions, theorem_M
 from quadload.params import Gains, PlantParams
 
-from analysis.certificates.theorem1 import bound_constants, conditions, theorem_M
-
-__all__ = ["Limits", "load_limits", "search_gains", "bound_of", "lmi_axis_bound",
-           "lmi_bound", "tune_summary", "print_summary", "InfeasibleLimits",
-           "search_gains_corrected"]
+__all__ = ["Limits", "load_limits", "search_gains", "bound_of", "lmi_axis_bound", "lmi_bound",
+           "tune_summary", "InfeasibleLimits", "search_gains_corrected"]
 
 
 class InfeasibleLimits(ValueError):
@@ -449,7 +447,8 @@ def _corrected_constraints(lim: Limits, rho: float, phi2_min: float, m_min: floa
 
 def search_gains_corrected(lim: Limits, phi2_min: float, phi2_max: float, m_min: float,
                            E_xi: float, E_eta: float, n_rho: int = 40) -> dict:
-    """Minimise the corrected reading's 2b/a with the Young weights (:func:`analysis.certificates.theorem1.
+    """Minimise the corrected reading's 2b/a with the Young weights
+    (:func:`analysis.certificates.theorem1.
     young_constants`) over the gains under ``lim``: for each rho of a grid of (0, 2) the bound
     is linear-fractional in (gains, gamma) (one Charnes-Cooper LP, HiGHS); the best rho wins.
 
@@ -506,8 +505,9 @@ def bound_of(gains: Gains, plant: PlantParams, K_min, K_max, E_xi, E_eta, m_l,
 def lmi_axis_bound(c: float, k: float, ko: float, E: float, W: float = 0.0,
                    alphas=None) -> dict:
     """Invariant-ellipsoid bound on |(e1, e2, d_tilde)|^2 for one axis of the corrected error
-    model (:mod:`analysis.certificates.peak`: the mass input enters e2' with gain 1 and d_tilde' with gain
-    k_o). Returns ``{"bound", "alpha", "P", "eig_check"}``; ``eig_check`` holds the largest
+    model (:mod:`analysis.certificates.peak`: the mass input enters e2' with gain 1 and d_tilde'
+    with gain k_o). Returns ``{"bound", "alpha", "P", "eig_check"}``; ``eig_check`` holds the
+    largest
     eigenvalue of the LMI matrix at the solution (<= ~0) and ``lambda_min(P)``."""
     from analysis.certificates.peak import axis_system, lmi_ellipsoid
 
@@ -604,17 +604,17 @@ def _lmi_total(lm, run, plant, gamma1, key="bound"):
 
 def _corrected_tuning(lim, run_p, run_t, tuned, plant, masses, E_xi, E_eta, a4) -> dict:
     """The corrected reading in ``tune``: the tuned gains' conditions by the function
-    ``theorem`` uses (:func:`analysis.certificates.theorem1.corrected_conditions`, with the controller's
-    mass-law regressor), their run's premises, and the corrected gain search
+    ``theorem`` uses (:func:`analysis.certificates.theorem1.corrected_conditions`, with the
+    controller's mass-law regressor), their run's premises, and the corrected gain search
     (:func:`search_gains_corrected`) with the sharp bound of the paper's, the printed search's
     and the corrected search's gains (phi and E from the paper gains' run)."""
+    from analysis.certificates.errors import true_regressor
+    from analysis.certificates.premises import certificate_verdict, run_premises
     from analysis.certificates.theorem1 import (
         accel_condition,
         corrected_conditions,
         corrected_constants,
-        true_regressor,
     )
-    from analysis.certificates.premises import certificate_verdict, run_premises
 
     m_min, m_max = plant.m_q + min(masses), plant.m_q + max(masses)
     ctrl_t = run_t.scenario.controllers["designed"]
@@ -658,9 +658,9 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
     own run then supplies K, E, W and m_tilde again, and 2b/a and the LMI bound are recomputed
     on it (``after_the_fact``: bounds of that run, not a priori guarantees).
     """
+    from analysis.certificates.errors import assumption4
+    from analysis.certificates.theorem1 import error_series
     from quadload.scenarios import builtin_scenario, controller_summary, run_scenario
-
-    from analysis.certificates.theorem1 import assumption4, error_series
 
     lim = lim or Limits()
     sc = builtin_scenario(3).with_overrides(seed=seed)
@@ -739,7 +739,8 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
                         "difference E is a property of the step") + ")",
         "lmi_detail": {"paper": inp_p["lmi"], "tuned": inp_t["lmi"],
                        "note": "each run's LMI bound with that run's own inputs (corrected "
-                               "error model, analysis.certificates.peak); totals add the mass term"},
+                               "error model, analysis.certificates.peak); totals add the mass "
+                               "term"},
         "simulated_peak_error_paper": sp["peak_e_window"],
         "simulated_peak_error_tuned": st["peak_e_window"],
         "simulation": {"paper": sp, "tuned": st, "t_final_s": tf, "seed": seed, "n_seeds": 1},
@@ -755,66 +756,3 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
         "K": {"min": K_min, "max": K_max}, "E": {"xi": E_xi, "eta": E_eta, "dt_s": sc.dt},
         "limits": {f.name: getattr(lim, f.name) for f in fields(Limits)},
     }
-
-
-def print_summary(out) -> None:
-    print(f"Gain search ({out['solver']}): status {out['status']}, DQCP check "
-          f"{out['dqcp_check']['bound']:.6g} (gap {out['dqcp_check']['relative_gap']:.2e})")
-    g = out["gains"]
-    for k in ("c1", "k1", "c2", "k2", "k3", "k4"):
-        print(f"  {k} = {[round(v, 4) for v in g[k]]}")
-    print(f"  gamma1 = {g['gamma1']:.4g}, gamma2 = {g['gamma2']:.4g}")
-    print(f"  2b/a: paper {out['bound_paper']:.6g}, tuned {out['bound_tuned']:.6g}")
-    print(f"  L1 peak bound (primary): paper {out['l1_bound_paper']:.6g}, tuned "
-          f"{out['l1_bound_tuned']:.6g}; LMI bound (cross-check): paper "
-          f"{out['lmi_bound_paper']:.6g}, tuned {out['lmi_bound_tuned']:.6g}; "
-          f"{out['bounds_label']}")
-    print(f"  simulated peak e (window): paper {out['simulated_peak_error_paper']:.6g}, tuned "
-          f"{out['simulated_peak_error_tuned']:.6g}")
-    print(f"  secondary objective: {out['secondary_objective']}")
-    print(f"  after the fact (tuned run's own K, E): 2b/a = {out['after_the_fact']['bound']:.6g}")
-    hs = out["hover_swing_damping"]
-    print(f"  hover swing damping: paper {hs['paper']:.4g}, tuned {hs['tuned']:.4g}, LP vertex "
-          f"{hs['primary_vertex']:.4g}")
-    print(f"  binding ({len(out['binding_constraints'])}): "
-          + "; ".join(out["binding_constraints"]))
-    print(f"  a limited by: {', '.join(out['binding_a_terms'])}")
-    cs = out["corrected_search"]
-    cb = cs["corrected_bounds"]
-    print(f"  corrected conditions (as `theorem`): "
-          f"{'satisfied' if out['corrected_conditions_satisfied'] else 'NOT satisfied'}; "
-          f"{out['corrected_verdict']}")
-    print(f"  corrected search (Young weights, rho = {cs['rho']:.3g}): 2b/a = "
-          f"{cs['bound_young']:.6g}; sharp bound: paper {cb['paper']['sharp']:.6g}, printed "
-          f"search {cb['printed_search']['sharp']:.6g}, corrected search "
-          f"{cb['corrected_search']['sharp']:.6g}")
-
-
-def report_lines(tu) -> list:
-    """The gain-tuning page of the report as text lines."""
-    g = tu["gains"]
-    af = tu["after_the_fact"]
-    hs = tu["hover_swing_damping"]
-    L = [f"objective: {tu['objective']}; Assumption 4 "
-         f"{'holds' if tu['assumption_4']['holds'] else 'fails'} for this wind, so the "
-         "objective is a figure of merit at dt, not a guarantee",
-         f"secondary objective: {tu['secondary_objective']}",
-         "tuned gains: " + ", ".join(f"{k} = {[round(v, 3) for v in g[k]]}" for k in
-                                     ("c1", "k1", "c2", "k2", "k3", "k4")),
-         f"             gamma1 = {g['gamma1']:.4g}, gamma2 = {g['gamma2']:.4g}",
-         f"corrected conditions satisfied by the tuned gains (the same function as the "
-         f"theorem page): {tu['corrected_conditions_satisfied']}; {tu['corrected_verdict']}",
-         f"corrected search (Young weights, one LP per rho; best rho = "
-         f"{tu['corrected_search']['rho']:.3g}): 2b/a = "
-         f"{tu['corrected_search']['bound_young']:.4g}",
-         "sharp corrected bound (best weighted V) of the paper / printed-search / corrected-"
-         "search gains: " + " / ".join(
-             f"{tu['corrected_search']['corrected_bounds'][k]['sharp']:.4g}"
-             for k in ("paper", "printed_search", "corrected_search")),
-         f"hover swing damping ratio: paper {hs['paper']:.3g}, tuned {hs['tuned']:.3g}, first "
-         f"LP vertex {hs['primary_vertex']:.3g}",
-         f"after the fact (tuned run's own K, E): 2b/a = {af['bound']:.4g}",
-         f"a limited by: {', '.join(tu['binding_a_terms'])}",
-         f"binding constraints ({len(tu['binding_constraints'])}):"]
-    L += ["  " + b for b in tu["binding_constraints"]]
-    return L

@@ -29,7 +29,7 @@ from quadload.trajectory import REF_SIZE, Helix, MassSchedule
 __all__ = ["Q_NAMES", "plant_iosys", "controller_iosys", "interconnected_loop",
            "closed_loop_iosys", "hover_reference", "equilibrium", "linearize_loop",
            "loop_transfer", "margins", "modes", "participation_factors", "loops_summary",
-           "print_summary", "verified_gain_margins", "hover_mass_estimate"]
+           "verified_gain_margins", "hover_mass_estimate"]
 
 Q_NAMES = ["x", "y", "z", "alpha", "beta", "phi", "theta", "psi"]
 QD_NAMES = [n + "_dot" for n in Q_NAMES]
@@ -627,50 +627,3 @@ def plot_loops(Pl, Kl, lin_d, lin_n, omega, plot_dir):
     a.legend(fontsize=8)
     files.append(save_figure(fig, d / "loops_poles.png"))
     return files
-
-
-def _db(v) -> str:
-    """A gain margin for a table: 'none' beyond the +/-60 dB scan (inf), '-' when unknown."""
-    if v is None:
-        return "-"
-    return "none" if math.isinf(v) else f"{v:.2f}"
-
-
-def margin_table(out) -> list:
-    """The margin table of :func:`loops_summary`'s first point as text lines (report, CLI)."""
-    lines = [f"{'channel':<11}{'GM- [dB]':>9}{'GM+ [dB]':>9}{'PM [deg]':>9}{'delay [s]':>10}"
-             f"{'at [rad/s]':>11}{'min|1+L|':>9}{'disk a':>8}{'disk GM':>9}{'disk PM':>8}"]
-    for ch, m in out["margins"].items():
-        wd = m["delay_crossover_rad_s"]
-        lines.append(f"{ch:<11}{_db(m['gain_lower_db']):>9}{_db(m['gain_upper_db']):>9}"
-                     f"{m['phase_deg']:9.2f}{m['delay_s']:10.4g}"
-                     f"{(f'{wd:.4g}' if wd else '-'):>11}{m['min_abs_1_plus_L']:9.3f}"
-                     f"{m['disk']['alpha']:8.3f}{m['disk']['gain_db']:9.2f}"
-                     f"{m['disk']['phase_deg']:8.2f}")
-    lines.append("GM-: gain reduction (lower margin) and GM+: gain increase (upper margin) that "
-                 "destabilise, verified by closed-loop eigenvalues ('none': none within "
-                 "+/-60 dB); delay: minimum over all gain crossovers (binding one 'at'); "
-                 "disk GM in dB as control.disk_margins returns it")
-    return lines
-
-
-def print_summary(out) -> None:
-    print(f"Loop analysis ({out['controller']}, at {out['at']}, thrust model "
-          f"{out.get('thrust_model', 'commanded')}): stable = {out['stable']}")
-    if out["at"] != "hover":
-        print(f"  ({out['linearisation']})")
-    for pt in out["points"]:
-        sw = pt["swing_mode"]
-        print(f"  {pt['label']}: max Re(pole) = {pt['max_real_pole']:.4g} 1/s; swing mode "
-              f"{sw['closed_loop_rad_s']:.4g} rad/s, damping {sw['closed_loop_damping']:.4g} "
-              f"(open loop {sw['open_loop_rad_s']:.4g} rad/s)")
-        if pt.get("margins_note"):
-            print(f"    {pt['margins_note']}")
-            continue
-        print(f"    {'channel':<10}{'GM- [dB]':>9}{'GM+ [dB]':>9}{'PM [deg]':>10}{'delay [s]':>11}"
-              f"{'min|1+L|':>10}{'disk a':>8}{'disk GM [dB]':>13}")
-        for ch, m in pt["margins"].items():
-            print(f"    {ch:<10}{_db(m['gain_lower_db']):>9}{_db(m['gain_upper_db']):>9}"
-                  f"{m['phase_deg']:10.2f}{m['delay_s']:11.4g}"
-                  f"{m['min_abs_1_plus_L']:10.3f}{m['disk']['alpha']:8.3f}"
-                  f"{m['disk']['gain_db']:13.2f}")

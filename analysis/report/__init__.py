@@ -14,14 +14,20 @@ import subprocess
 import time
 from pathlib import Path
 
+from analysis.report.beyond import stage_swing
+from analysis.report.certificates import short_verdict, theorem_verdicts
+from analysis.report.chapters import CHAPTERS, ERRATA, claim_rows
+from analysis.report.stages import (
+    apply_config,
+    stage_model,
+    stage_reproduction,
+    stage_scenarios,
+    stage_wind,
+)
+from analysis.report.typeset import TEMPLATE, TypesetError, typeset
 from quadload import __version__
 from quadload.io import check_output_file, remove_stale_temps
 from quadload.params import Gains, PlantParams, WindParams
-
-from analysis.report.beyond import stage_swing
-from analysis.report.chapters import CHAPTERS, ERRATA, claim_rows, theorem_verdict
-from analysis.report.stages import apply_config, stage_model, stage_reproduction, stage_scenarios, stage_wind
-from analysis.report.typeset import TEMPLATE, TypesetError, typeset
 
 __all__ = ["build_report", "build_document", "CHAPTERS", "ERRATA", "SECTIONS", "TEMPLATE",
            "TypesetError", "FORMATS"]
@@ -62,7 +68,7 @@ def build_document(r: dict, chapters=None) -> dict:
     quick = ctx["quick"]
     js1 = r["scenarios"][next(iter(r["scenarios"]))]["json"]
     verdicts = [c["holds"] for _, c, _, _ in claim_rows(r)] + [
-        theorem_verdict(r["theorem"], k) for k in ("printed", "corrected")
+        short_verdict(theorem_verdicts(r["theorem"])[k]) for k in ("printed", "corrected")
         if isinstance(r["theorem"].get("verdict"), dict) or k == "printed"]
     tally = ", ".join(f"{verdicts.count(v)} {v}" for v in dict.fromkeys(verdicts))
     banner = ("QUICK PREVIEW: shortened horizon and few seeds, not the full analysis"
@@ -133,7 +139,7 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
         :data:`CHAPTERS` (or pass the list here); the template needs no edit.
 
     Stages: model, wind, scenarios, reproduction (:func:`analysis.study.reproduce.reproduce`,
-    reusing the scenario runs), theorem (:func:`analysis.certificates.theorem1.theorem_summary` with
+    reusing the scenario runs), theorem (:func:`analysis.certificates.summary.theorem_summary` with
     ``lmi=True``), tuning, loops, swing (the chapter "Beyond the paper",
     :func:`analysis.report.beyond.stage_swing`), write.
 
@@ -204,9 +210,9 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
         seed, runs, t_final, log, [scen[n]["run"] for n in sorted(scen)],
         tuning_seeds=2 if quick else None, tuning_readings=1 if quick else None))
 
-    from analysis.linear.loops import loops_summary
-    from analysis.certificates.theorem1 import theorem_summary
+    from analysis.certificates.summary import theorem_summary
     from analysis.design.tuning import Limits, tune_summary
+    from analysis.linear.loops import loops_summary
 
     th = stage("theorem", lambda: theorem_summary(gains=gains, scenario=3, seed=seed,
                                                   run=None, t_final=t_final, lmi=True))

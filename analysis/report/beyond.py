@@ -1,5 +1,6 @@
 """The chapter "Beyond the paper": the swing-damping controller's design, certificate and
-comparison (:mod:`analysis.design.swing`, :mod:`analysis.report.swing`), from the ``swing`` stage."""
+comparison (:mod:`analysis.design.swing`, :mod:`analysis.report.swing`), from the ``swing``
+stage."""
 
 from __future__ import annotations
 
@@ -17,6 +18,6 @@ def stage_swing(seed: int, quick: bool) -> dict:
 
 def chapter_beyond(r):
     """Design, certificate and comparison of the swing-damping controller."""
-    from analysis.design.swing import chapter_blocks
+    from analysis.report.swing import chapter_blocks
 
     return chapter_blocks(r["swing"])

@@ -1,9 +1,10 @@
 """Chapters of the report's certificates: Theorem 1 (two readings, Assumption 4, LMI and dt-free
 bounds beside simulation), the gain tuning, and the loop analysis.
 
-Each builder reads the dicts of :func:`analysis.certificates.theorem1.theorem_summary` (``lmi=True``),
-:func:`analysis.design.tuning.tune_summary` and :func:`analysis.linear.loops.loops_summary` and returns
-plain data (:mod:`analysis.report.blocks`): every figure a table cell with its unit, every
+Each builder reads the dicts of :func:`analysis.certificates.summary.theorem_summary`
+(``lmi=True``),
+:func:`analysis.design.tuning.tune_summary` and :func:`analysis.linear.loops.loops_summary` and
+returns plain data (:mod:`analysis.report.blocks`): every figure a table cell with its unit, every
 diverged run a "diverged at t (reason)" cell, never a number.
 
 Example
@@ -99,7 +100,8 @@ def theorem1_errata() -> list:
     from analysis.certificates.theorem1 import THEOREM_ERRATA
 
     if len(THEOREM_ERRATA) != len(THEOREM1_EQUATIONS):
-        raise ValueError("THEOREM1_EQUATIONS must follow analysis.certificates.theorem1.THEOREM_ERRATA")
+        raise ValueError("THEOREM1_EQUATIONS must follow "
+                         "analysis.certificates.theorem1.THEOREM_ERRATA")
     out = []
     for e, (corr, printed, tag) in zip(THEOREM_ERRATA, THEOREM1_EQUATIONS):
         out.append(equation(corr, f"{esc(e['where'])}: printed ${printed}$. {esc(e['reason'])}.",
@@ -162,7 +164,8 @@ def _dtfree_blocks(th):
                      f"is what they replace): {d.get('verdict', 'not checked')}."),
            table(["Axis", "Peak-to-peak bound", "Simulated peak", "Holds", "Mean-square bound",
                   "Simulated time mean", "Holds"], rows,
-                 "Bounds that do not depend on the step dt (analysis/certificates/dtfree.py) beside the "
+                 "Bounds that do not depend on the step dt (analysis/certificates/dtfree.py) "
+                 "beside the "
                  "simulated values they bound: peak-to-peak for |d| <= sup|d| and |w_m| <= "
                  "sup|w_m| of this run; mean square of |x|^2 over wind realisations, compared "
                  "with this run's time average (one seed).",
@@ -241,7 +244,8 @@ def chapter_theorem(r):
                 widths=["auto", "auto", "1fr"], align="lll")
     vt = table(["Reading", "Conditions", "a", "a limited by", "b", "2b/a", "Verdict"], vrows,
                "Theorem 1 in both readings: conditions with the run's gains, the constants and "
-               "the verdict of analysis.certificates.theorem1 (a verdict is 'not applicable' when Assumption 4 "
+               "the verdict of analysis.certificates.theorem1 (a verdict is 'not applicable' "
+               "when Assumption 4 "
                "or a condition fails, never 'holds').",
                units=["", "", "1/s", "", "mixed", "mixed", ""],
                widths=["auto", "auto", "auto", "1fr", "auto", "auto", "1.8fr"], align="llrlrrl",
@@ -286,7 +290,8 @@ def chapter_theorem(r):
                   "is ultimately bounded by 2b/a. It is checked in two readings: as printed, and "
                   "corrected (the observer-error equation carries k3, the mass law needs the "
                   "regressor W + l a, M at the lightest payload, m_L^2 at the heaviest; "
-                  "derivation in analysis/certificates/theorem1.py, equations in the Model and errata "
+                  "derivation in analysis/certificates/theorem1.py, equations in the Model and "
+                  "errata "
                   "chapter). The corrected gain threshold is sharp over Lyapunov functions "
                   "that weight the blocks e1, e2, d_tilde (per axis) and m_tilde: the least "
                   "gamma for which one of them has a negative definite derivative, found by an "

@@ -20,13 +20,8 @@ Example
 
 from __future__ import annotations
 
-import math
 import re
 
-from quadload.params import ASSUMPTIONS, Gains, PlantParams, WindParams
-
-from analysis.study.claims import PAPER
-from analysis.report.figures import LABELS, figure_functions
 from analysis.report import plots
 from analysis.report.beyond import chapter_beyond
 from analysis.report.blocks import (
@@ -50,13 +45,15 @@ from analysis.report.certificates import (
     theorem1_errata,
     theorem_verdicts,
 )
+from analysis.report.figures import LABELS, figure_functions
 from analysis.report.reproduction import chapter_reproduction, reading_cell
+from analysis.study.claims import PAPER
+from quadload.params import ASSUMPTIONS, Gains, PlantParams, WindParams
 
 __all__ = ["CHAPTERS", "ERRATA", "chapter_summary", "chapter_reproduction", "summary_rows",
            "chapter_parameters", "chapter_model",
            "chapter_wind", "chapter_scenario", "chapter_theorem", "chapter_tuning",
-           "chapter_loops", "chapter_assumptions", "claim_rows", "theorem_verdict",
-           "assumption4_fails"]
+           "chapter_loops", "chapter_assumptions", "claim_rows"]
 
 AXES = ("x", "y", "z", "psi")
 AXIS_UNIT = {"x": "m", "y": "m", "z": "m", "psi": "rad"}
@@ -81,33 +78,6 @@ def claim_rows(r) -> list:
     return out
 
 
-def assumption4_fails(th) -> bool:
-    """Assumption 4 (|d_dot| <= E) fails when E grows as the step shrinks: the finite-difference
-    bound rises by more than a factor 2 per decade of dt (a bounded derivative would converge;
-    white-noise-driven filters give about sqrt(10) = 3.16 per decade)."""
-    by = th["E"].get("by_step", {})
-    steps = sorted((float(k), v) for k, v in by.items())
-    for (h0, e0), (h1, e1) in zip(steps, steps[1:]):
-        per_decade = (max(e0["xi"], e0["eta"]) / max(e1["xi"], e1["eta"], 1e-300)) \
-            ** (1.0 / max(math.log10(h1 / h0), 1e-12))
-        if per_decade > 2.0:
-            return True
-    return False
-
-
-def theorem_verdict(th, reading: str = "printed") -> str:
-    """"not applicable" when a gain condition or Assumption 4 fails (the theorem then
-    guarantees nothing, whatever e does); else whether e stays below 2b/a. A verdict supplied
-    by the Theorem 1 analysis itself (``th["verdict"]``, per reading) wins, as its class
-    (:func:`analysis.report.certificates.short_verdict`)."""
-    v = th.get("verdict")
-    if isinstance(v, dict):
-        return short_verdict(v[reading])
-    if v:
-        return v
-    if not th["satisfied"] or assumption4_fails(th):
-        return "not applicable"
-    return "holds" if th["empirical"]["t_prime"] is not None else "does not hold"
 
 
 def _value_or_diverged(c: dict, ax: str, key: str = "max_abs_error"):
@@ -196,7 +166,7 @@ def chapter_summary(r):
     t1 = []
     for key, title in (("printed", "as printed"), ("corrected", "corrected")):
         rd = th.get(key) or th
-        full = vs.get(key) or theorem_verdict(th)
+        full = vs[key]
         t1.append([f"Theorem 1 {title}", verdict_cell(short_verdict(full)),
                    "yes" if rd["satisfied"] else "no",
                    ("holds" if a4["holds"] else "fails") if a4 else "not checked",
@@ -328,7 +298,8 @@ def chapter_model(r):
               heading("Corrected equations")]
     for math_src, tag, why in ERRATA:
         blocks.append(equation(math_src, why, tag))
-    blocks += [heading("Theorem 1 corrected (analysis/certificates/theorem1.py)"), *theorem1_errata()]
+    blocks += [heading("Theorem 1 corrected (analysis/certificates/theorem1.py)"),
+               *theorem1_errata()]
     blocks += [
         heading("Checks in this run"),
         table(["Check", "Value", "Unit"],
@@ -554,8 +525,9 @@ def chapter_assumptions(r):
               "choices (Reproduction chapter).", widths=["auto", "1fr"], align="ll", size=8)
         if rrows else None,
         table(["Study choice", "Value used"], _study_rows(rp), "Choices of the reproduction "
-              "study where the paper and the issue are silent (configurable in "
-              "analysis.study.claims and analysis.study.experiment).", widths=["auto", "1fr"], align="ll",
+              "study where the paper is silent (configurable in "
+              "analysis.study.claims and analysis.study.experiment).",
+              widths=["auto", "1fr"], align="ll",
               size=8) if rp.get("settings") else None,
         table(["Stage", "Time"], times, "Wall time of each stage of this report.",
               units=["", "s"]),

@@ -15,14 +15,9 @@ Example
 
 from __future__ import annotations
 
-from analysis.study.claims import AXES
-from analysis.study.reproduce import (
-    factorial_lines,
-    rule_text,
-    tuning_lines,
-    why_lines,
-)
 from analysis.report.blocks import cell, chapter, heading, items, m, paragraph, table, verdict_cell
+from analysis.report.study_text import factorial_lines, rule_text, tuning_lines, why_lines
+from analysis.study.claims import AXES
 
 __all__ = ["chapter_reproduction", "reading_cell", "seeds_text"]
 

@@ -12,9 +12,8 @@ import time
 
 import numpy as np
 
-from quadload.params import Gains, PlantParams, WindParams
-
 from analysis.study.claims import check_claims, scenario_json
+from quadload.params import Gains, PlantParams, WindParams
 
 __all__ = ["stage_model", "stage_wind", "stage_scenarios", "stage_reproduction", "apply_config"]
 

@@ -3,8 +3,8 @@ the baselines' unspecified gains tuned by one declared procedure, and the open c
 flip a verdict (sensitivity).
 
 Every function here takes a run cache (``cache.get(sc, variants, seeds, t_final, label,
-start)`` returning a :class:`~analysis.study.claims.RunSet`, see :mod:`analysis.study.reproduce`) so a
-setup run once serves every experiment that runs it; all runs use the main runs' seeds unless
+start)`` returning a :class:`~analysis.study.claims.RunSet`, see :mod:`analysis.study.reproduce`)
+so a setup run once serves every experiment that runs it; all runs use the main runs' seeds unless
 said otherwise (tuning trains on its own seeds and is evaluated on the main ones).
 
 **Factorial controls** (:func:`factorial`): per scenario a list of candidate factors, each
@@ -36,11 +36,10 @@ import json
 
 import numpy as np
 
+from analysis.study.claims import RunSet, claims_from_runsets, factorial_causes, stat
 from quadload.readings import apply_reading
 from quadload.scenarios import builtin_scenario
 from quadload.trajectory import REF_LAYOUT, MassSchedule
-
-from analysis.study.claims import RunSet, claims_from_runsets, factorial_causes, stat
 
 __all__ = ["FACTORS", "TUNING", "factorial", "tune_baselines", "sensitivity", "start_state",
            "cell_request",

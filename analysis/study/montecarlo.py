@@ -29,7 +29,7 @@ from quadload.io import atomic_path
 from quadload.params import RANGES
 from quadload.simulate import METRICS, N_METRICS, STATUS, simulate
 
-__all__ = ["Study", "run_chunk", "run_study", "statistics", "montecarlo_cli", "print_summary"]
+__all__ = ["montecarlo_pair", "Study", "run_chunk", "run_study", "statistics", "montecarlo_cli"]
 
 VARY = ("wind", "mass", "gains", "payload", "cable", "w20")
 #: vary entries that change the plant or the wind of a run (one simulated batch per draw)
@@ -66,8 +66,8 @@ class Study:
         A scenario TOML file (``quadload scenario --config``) used instead of the built-in
         ``scenario``; its controllers may be users' (``module:object``).
     m_l_range, l_range, w20_range : (float, float)
-        Ranges of the ``payload`` [kg], ``cable`` [m] and ``w20`` [m/s] draws. Defaults: the
-        issue's (0.2, 2.5) kg, (0.5, 2.0) m, (5, 15) m/s.
+        Ranges of the ``payload`` [kg], ``cable`` [m] and ``w20`` [m/s] draws. Defaults:
+        (0.2, 2.5) kg, (0.5, 2.0) m, (5, 15) m/s.
     engine : {"scalar", "lanes"}
         The simulator's engine (:func:`quadload.simulate.simulate`); "lanes" agrees with the
         stored "scalar" numbers to about 1e-12.
@@ -305,7 +305,7 @@ def _save(path, study, acc):
 
 _ACC_KEYS = ("metrics", "status", "t_end", "seeds", "mass_scale", "gain_scale", "done")
 #: per-run draws of the physical parameters (absent from study files written before them)
-_DRAW_KEYS = ("m_l", "l", "w20")
+DRAW_KEYS = ("m_l", "l", "w20")
 
 
 def _load(path, study):
@@ -326,7 +326,7 @@ def _load(path, study):
                 raise ValueError(f"--out={str(p)!r} holds a different study; choose another "
                                  "--out or delete it")
             acc = {k: d[k].copy() for k in _ACC_KEYS}
-            for k in _DRAW_KEYS:
+            for k in DRAW_KEYS:
                 acc[k] = d[k].copy() if k in files else np.full(study.runs, np.nan)
     except ValueError as exc:
         if str(exc).startswith("--out="):
@@ -398,7 +398,7 @@ def run_study(study: Study, *, chunk: int = 64, workers: int | None = None,
 
     def absorb(r, n_chunks_done):
         ii = r["indices"]
-        for k in ("metrics", "status", "t_end", "seeds", "mass_scale", "gain_scale") + _DRAW_KEYS:
+        for k in ("metrics", "status", "t_end", "seeds", "mass_scale", "gain_scale") + DRAW_KEYS:
             acc[k][ii] = r[k]
         acc["done"][ii] = True
         if out:
@@ -519,7 +519,7 @@ def diverged_runs(acc: dict) -> list:
         d = {"index": int(i), "wind_seed": int(acc["seeds"][i]),
              "t_s": float(acc["t_end"][i]), "reason": reason,
              "text": f"diverged at t = {acc['t_end'][i]:.3f} s ({reason})"}
-        for k in _DRAW_KEYS:
+        for k in DRAW_KEYS:
             if k in acc and np.isfinite(acc[k][i]):
                 d[k] = float(acc[k][i])
         out.append(d)
@@ -617,31 +617,30 @@ def montecarlo_cli(args, progress) -> dict:
     return st
 
 
-def print_summary(st) -> None:
-    s = st["study"]
-    print(f"Monte Carlo: scenario {s['scenario']}, {s['controller']}, vary {s['vary']}, "
-          f"{st['completed']}/{st['runs']} runs ({st['executor']}, {st['wall_s']:.1f} s, "
-          f"{st['simulated_s_per_wall_s']:.0f} simulated s per s)")
-    print(f"  failures: {st['failures']} ({100 * st['failure_rate']:.1f} %)")
-    for d in st.get("diverged_runs", []):
-        draws = ", ".join(f"{k} {d[k]:.3g}" for k in _DRAW_KEYS if k in d)
-        print(f"    run {d['index']} (wind seed {d['wind_seed']}{', ' + draws if draws else ''})"
-              f": {d['text']}")
-    pc = st.get("percentiles")
-    if pc and pc["finished"]:
-        for k, unit in (("max_error_m", "m"), ("max_swing_rad", "rad"), ("rms_thrust_N", "N")):
-            v = pc[k]
-            print(f"  {k[:-len(unit) - 1]} [{unit}] over {pc['finished']} finished runs: "
-                  f"p50 {v['p50']:.4g}, p90 {v['p90']:.4g}, p99 {v['p99']:.4g}, "
-                  f"max {v['max']:.4g}")
-    for note in st.get("notes", []):
-        print(f"  note: {note}")
-    for a, v in st["max_abs_error"].items():
-        if v:
-            print(f"  max |e_{a}|: median {v['median']:.4g}, 5-95 % [{v['p5']:.4g}, "
-                  f"{v['p95']:.4g}], max {v['max']:.4g}")
-    if "worst" in st:
-        w = st["worst"]
-        what = (f"diverged at t = {w['t_end_s']:.4f} s ({w['reason'].replace('diverged: ', '')})"
-                if w["status"] != "finished" else "finished")
-        print(f"  worst: run {w['index']}, {what}, replay: {w['replay']}")
+def montecarlo_pair(seed: int = 1, runs: int = 256, t_final: float | None = None,
+                    window=None, controllers=("designed", "swing_damping")) -> dict:
+    """The Monte Carlo of the comparison for each controller: Scenario 3, ``vary = wind,
+    payload, cable, w20`` with the default ranges (m_L 0.2-2.5 kg, l 0.5-2 m, W20 5-15 m/s), the
+    same seed, hence the same draws; what ``quadload montecarlo --scenario 3 --vary
+    wind,payload,cable,w20 --controller C --seed S --runs N`` gives.
+
+    Returns
+    -------
+    dict
+        ``{controller: statistics}`` (:func:`analysis.study.montecarlo.statistics`, with ``study``
+        and ``command``).
+    """
+
+    out = {}
+    for c in controllers:
+        st = Study(scenario=3, controller=c, runs=runs, seed=seed, t_final=t_final,
+                   window=None if window is None else tuple(window),
+                   vary=("wind", "payload", "cable", "w20"))
+        s = statistics(st, run_study(st))
+        s["study"] = json.loads(st.key())
+        s["command"] = (f"quadload montecarlo --scenario 3 --vary wind,payload,cable,w20 "
+                        f"--controller {c} --seed {seed} --runs {runs}"
+                        + (f" --t-final {t_final:g}" if t_final is not None else "")
+                        + (f" --window {window[0]:g} {window[1]:g}" if window else ""))
+        out[c] = s
+    return out
