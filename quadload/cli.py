@@ -77,6 +77,11 @@ class Progress:
 def _json_default(o):
     import numpy as np
 
+    from quadload.records import Record
+
+    if isinstance(o, Record):
+        return o.to_json()
+
     if isinstance(o, (np.floating,)):
         return float(o)
     if isinstance(o, (np.integer,)):
@@ -254,7 +259,9 @@ def cmd_wind(args) -> int:
     wp = WindParams(w20=args.w20, altitude=args.altitude, airspeed=args.airspeed,
                     form=args.form, scales=args.scales, span=args.span)
     _check_wind_sampling(wp, args.samples, args.dt)
-    out = wind_summary(wp, omega=args.omega, samples=args.samples, dt=args.dt, seed=args.seed)
+    # the record plus what this command adds (the plot file, the altitude the model used)
+    out = dict(wind_summary(wp, omega=args.omega, samples=args.samples, dt=args.dt,
+                            seed=args.seed))
     if args.plot:
         from analysis.linear.spectra import plot_wind
 

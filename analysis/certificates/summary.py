@@ -6,6 +6,7 @@ reading, premises checked on the same run.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -24,8 +25,74 @@ from analysis.certificates.theorem1 import (
     error_series,
 )
 from quadload.params import Gains
+from quadload.records import ABSENT, Record
 from quadload.scenarios import Scenario, builtin_scenario, load_scenario, run_scenario
 from quadload.simulate import STATUS
+
+__all__ = ["theorem_summary", "TheoremRecord", "scenario_of"]
+
+
+@dataclass(frozen=True)
+class TheoremRecord(Record):
+    """Theorem 1 on one run with the certificates of the registry (:func:`theorem_summary`;
+    ``quadload theorem --json`` prints its :meth:`~quadload.records.Record.to_json`).
+
+    Attributes
+    ----------
+    run : dict
+        Source, controller, seed, horizon and status of the run.
+    assumptions : dict
+        ``{"4": ...}``: Assumption 4 from the wind model and on the run.
+    premises : list of dict
+        Each premise of the certificates, checked on the run.
+    certified : bool
+        Whether every premise held.
+    premises_verdict : str
+        The premises' verdict in words.
+    printed, corrected : dict
+        The two readings of Theorem 1 (conditions, a, b, bound, verdict, ...).
+    verdict : dict
+        ``{"printed": str, "corrected": str}``.
+    satisfied, conditions, a, b, bound, V_bound, a_limited_by, a_terms, M, gamma, K, E
+        The printed reading's figures at the top level, as the paper states them.
+    m_l_used_in_b : float
+        Payload in b [kg].
+    empirical : dict
+        e(t) of the run against the bound.
+    series : dict
+        e(t), decimated.
+    gains : dict
+        The controller's gains.
+    lmi, dt_free : dict, optional
+        Records of the registry's certificates (with ``lmi=True``).
+    """
+
+    run: dict
+    assumptions: dict
+    premises: list
+    certified: bool
+    premises_verdict: str
+    printed: dict
+    corrected: dict
+    verdict: dict
+    satisfied: bool
+    conditions: list
+    a: float
+    b: float
+    bound: float
+    V_bound: float
+    a_limited_by: str
+    a_terms: dict
+    M: float
+    gamma: float
+    K: dict
+    E: dict
+    m_l_used_in_b: float
+    empirical: dict
+    series: dict
+    gains: dict
+    lmi: dict = ABSENT
+    dt_free: dict = ABSENT
 
 
 def _verdict(premises: dict, reading: dict, emp: dict, n_seeds: int = 1) -> str:
@@ -90,7 +157,7 @@ def _corrected_reading(res, idx, ctrl, gains, masses, plant, E, es, ok, status) 
 
 def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | None = None,
                     seed: int | None = None, run=None, lmi: bool = False,
-                    controller: str | None = None) -> dict:
+                    controller: str | None = None) -> TheoremRecord:
     """Everything ``quadload theorem --json`` reports for one run of ``scenario`` (a number, a
     Scenario, or a scenario TOML path) with the designed controller (or ``controller``).
 
@@ -185,4 +252,4 @@ def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | Non
         out["V_bound"] = None
     if lmi:
         out.update(run_certificates(run, idx, ctrl, plant, sc))
-    return out
+    return TheoremRecord.of(out)

@@ -14,6 +14,7 @@ minimum of |1 + L| on a dense grid.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import control
 import numpy as np
@@ -23,10 +24,11 @@ from quadload._layout import Layout
 from quadload.controllers import Controller, to_iosys
 from quadload.dynamics import N_PLANT_STATES, STATE_LAYOUT, forward_dynamics
 from quadload.params import Gains, PlantParams
+from quadload.records import ABSENT, Record
 from quadload.simulate import THRUST_MODELS, applied_thrust, rhs_for
 from quadload.trajectory import REF_SIZE, Helix, MassSchedule
 
-__all__ = ["Q_NAMES", "plant_iosys", "controller_iosys", "interconnected_loop",
+__all__ = ["LoopsRecord", "Q_NAMES", "plant_iosys", "controller_iosys", "interconnected_loop",
            "closed_loop_iosys", "hover_reference", "equilibrium", "linearize_loop",
            "loop_transfer", "margins", "modes", "participation_factors", "loops_summary",
            "verified_gain_margins", "hover_mass_estimate"]
@@ -44,6 +46,47 @@ _S = STATE_LAYOUT.at
 XC_NAMES = ["m_hat", "obs_x", "obs_y", "obs_z", "obs_phi", "obs_theta", "obs_psi",
             "phi_f", "phi_f_dot", "theta_f", "theta_f_dot"]
 
+
+
+@dataclass(frozen=True)
+class LoopsRecord(Record):
+    """The loop analysis of one controller (:func:`loops_summary`; ``quadload loops --json``).
+
+    Attributes
+    ----------
+    at : str
+        ``"hover"`` or the frozen-time points along the trajectory.
+    controller : str
+    gains : dict
+    thrust_model : str
+    linearisation : str
+    open_loop_poles : list
+        ``[re, im]`` of the plant's poles [rad/s].
+    points : list of dict
+        Per linearisation point: poles, modes, swing mode, margins, stability.
+    closed_loop_poles, swing_mode, margins, stable
+        The first point's (``stable``: every point's).
+    wind_to_error, observer_vs_loop : dict, optional
+        At hover: the wind-to-error responses with and without the observers, and the
+        observer bandwidths beside the loops' natural frequencies.
+    plots : list of str, optional
+        Files written with ``plot_dir``.
+    """
+
+    at: str
+    controller: str
+    gains: dict
+    thrust_model: str
+    linearisation: str
+    open_loop_poles: list
+    points: list
+    closed_loop_poles: list
+    swing_mode: dict
+    margins: dict
+    stable: bool
+    wind_to_error: dict = ABSENT
+    observer_vs_loop: dict = ABSENT
+    plots: list = ABSENT
 
 def hover_reference(z0: float = 2.0, psi: float = 2.0) -> Helix:
     """A constant reference: hover at altitude ``z0`` with yaw ``psi``."""
@@ -561,7 +604,8 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
             "attitude_loop_wn_rad_s": [math.sqrt(c * k + 1) for c, k in zip(gains.c2, gains.k2)]}
         if plot_dir:
             out["plots"] = plot_loops(Pl, Kl, lin_d, lin_n, omega, plot_dir)
-    return (out, systems) if return_systems else out
+    rec = LoopsRecord.of(out)
+    return (rec, systems) if return_systems else rec
 
 
 def _equilibrium_states(ctrl, xeq) -> dict:

@@ -8,12 +8,14 @@ Hz, from scipy) are converted inside :func:`welch_psd`: ``Phi(w) = S(f) / (2 * 2
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import control
 import numpy as np
 from scipy import signal, stats
 
 from quadload.params import WindParams
+from quadload.records import ABSENT, Record
 from quadload.wind import (
     COMPONENTS,
     PSD_CONVENTION,
@@ -26,10 +28,46 @@ from quadload.wind import (
     turbulence_scales,
 )
 
-__all__ = ["transfer_functions", "filter_psd", "filter_mismatch", "filter_variances",
+__all__ = ["WindRecord", "transfer_functions", "filter_psd", "filter_mismatch", "filter_variances",
            "welch_psd", "aliased_spectrum", "sample_variance_band", "psd_check", "wind_summary",
            "plot_wind"]
 
+
+
+@dataclass(frozen=True)
+class WindRecord(Record):
+    """The Dryden wind model's figures (:func:`wind_summary`; ``quadload wind --json``).
+
+    Attributes
+    ----------
+    altitude_m, w20_m_s, airspeed_m_s, span_m : float
+        Altitude [m], wind speed at 20 ft [m/s], airspeed [m/s], span [m].
+    scales_convention, form : str
+    sigma, sigma_rates, scale : dict
+        Intensities [m/s], rate intensities [rad/s], scale lengths [m] per component.
+    psd_convention, psd_units : str
+    psd : dict
+        ``omega`` [rad/s] and each component's PSD.
+    filter_mismatch : dict
+        The printed filters against the standard's.
+    samples : dict, optional
+        Standard deviations of a generated record against ``sigma``.
+    """
+
+    altitude_m: float
+    w20_m_s: float
+    airspeed_m_s: float
+    span_m: float
+    scales_convention: str
+    form: str
+    sigma: dict
+    sigma_rates: dict
+    scale: dict
+    psd_convention: str
+    psd_units: str
+    psd: dict
+    filter_mismatch: dict
+    samples: dict = ABSENT
 
 def transfer_functions(wind: WindParams, form: str | None = None) -> dict:
     """Each Eq. (8) filter as a ``control.TransferFunction`` (input: white noise of two-sided
@@ -185,7 +223,7 @@ def sample_variance_band(wind: WindParams, dt: float, n: int, batch: int = 1,
             for i, k in enumerate(COMPONENTS)}
 
 
-def wind_summary(wind: WindParams, omega=None, samples=None, dt=None, seed: int = 0) -> dict:
+def wind_summary(wind: WindParams, omega=None, samples=None, dt=None, seed: int = 0) -> WindRecord:
     """What ``quadload wind --json`` prints (SI units)."""
     su, sv, sw = turbulence_intensities(wind.altitude, wind.w20, wind.low_altitude)
     lu, lv, lw = turbulence_scales(wind.altitude, wind.scales, wind.low_altitude)
@@ -214,7 +252,7 @@ def wind_summary(wind: WindParams, omega=None, samples=None, dt=None, seed: int 
         x = generate(wind, int(samples), dt, seed)
         out["samples"] = {"n": int(samples), "dt": dt, "seed": seed, "form": wind.form,
                           "std": {k: float(x[:, i].std()) for i, k in enumerate(COMPONENTS)}}
-    return out
+    return WindRecord.of(out)
 
 
 def plot_wind(wind: WindParams, path, samples: int = 2**16, dt: float = 1e-2, seed: int = 0,
