@@ -408,7 +408,8 @@ def _tune_swing(args) -> int:
     if args.out:
         check_output_file(args.out, ".json" if design else ".toml", "out")
         check_not_an_input(args.out, {"--limits": args.limits}, "--out")
-    out = tune_swing_box(lim)  # an infeasible or uncertified spec raises (one line, exit 2)
+    # the design record plus the file this command wrote
+    out = dict(tune_swing_box(lim))  # an infeasible or uncertified spec raises (exit 2)
     if design:  # the stored design of the report chapter (analysis/report/swing.py)
         from analysis.design.swing_study import write_design
 

@@ -71,13 +71,16 @@ def test_synthesis_is_repeated_with_the_sampled_minimiser_until_the_box_is_certi
     # zeta_min adds its sampled minimiser to the synthesis points and synthesises again; one
     # that never meets the spec ends in InfeasibleSwingSpec naming both minima
     import analysis.design.swing_box as sb
-    from analysis.design.swing import InfeasibleSwingSpec, SwingLimits
+    from analysis.design.swing import InfeasibleSwingSpec, SwingDesignRecord, SwingLimits
 
     calls = []
 
     def fake_tune(lim, plant, gains, extra_points=()):
         calls.append(list(extra_points))
-        return {"gains": {ax: {"k_angle": -1.0, "k_rate": -0.5} for ax in ("x", "y")}}
+        return SwingDesignRecord(
+            objective="swing", spec={}, law="", units={}, synthesised="", synthesis={},
+            paper_gains={},
+            gains={ax: {"k_angle": -1.0, "k_rate": -0.5} for ax in ("x", "y")})
 
     def cert(ok, m_l, l):
         return {"meets_spec": ok, "certified_min_damping": 0.36 if ok else 0.2,

@@ -104,11 +104,13 @@ from quadload.controllers import N_AUX, control_law, make_controller
 from quadload.dynamics import STATE_LAYOUT
 from quadload.io import read_toml
 from quadload.params import Gains, PlantParams
+from quadload.records import ABSENT, Record
 from quadload.schema import SchemaError, build
 from quadload.simulate import LOG, STATE_SIZE, simulate
 from quadload.trajectory import REF_LAYOUT, REF_SIZE, helix_reference
 
-__all__ = ["SwingLimits", "InfeasibleSwingSpec", "load_swing_limits", "reduced_model", "vertices",
+__all__ = ["SwingDesignRecord", "SwingLimits", "InfeasibleSwingSpec", "load_swing_limits",
+           "reduced_model", "vertices",
            "synthesise", "region_ok", "full_loop_hover", "verify_full_loop", "tune_swing",
            "gains_toml", "AXES", "hover_decay"]
 
@@ -117,6 +119,46 @@ __all__ = ["SwingLimits", "InfeasibleSwingSpec", "load_swing_limits", "reduced_m
 AXES = {"x": (0, "beta"), "y": (1, "alpha")}
 #: indices of the fed-back states (angle, angle_dot) in the state of (S4)
 SWING_FB = (2, 3)
+
+
+@dataclass(frozen=True)
+class SwingDesignRecord(Record):
+    """A swing-feedback design (:func:`tune_swing`; with its box certificate,
+    :func:`analysis.design.swing_box.tune_swing_box`; ``quadload tune --objective swing --json``).
+
+    Attributes
+    ----------
+    objective : str
+    spec : dict
+        The specification: damping, decay [1/s], payload [kg] and cable [m] ranges, gain bound.
+    law : str
+    gains : dict
+        Per axis ``k_angle`` [m/s^2 per rad] and ``k_rate`` [m/s^2 per rad/s].
+    units : dict
+    synthesised : str
+    synthesis : dict
+        Per axis the LMI synthesis' figures.
+    paper_gains : dict
+    verified_on, vertices, verified, verified_body_thrust, paper : optional
+        The full loop at each vertex of the box (with ``verify``).
+    box : dict, optional
+        The certificate over the continuum of the box (:func:`tune_swing_box`).
+    """
+
+    objective: str
+    spec: dict
+    law: str
+    gains: dict
+    units: dict
+    synthesised: str
+    synthesis: dict
+    paper_gains: dict
+    verified_on: str = ABSENT
+    vertices: list = ABSENT
+    verified: bool = ABSENT
+    verified_body_thrust: bool = ABSENT
+    paper: list = ABSENT
+    box: dict = ABSENT
 
 
 class InfeasibleSwingSpec(ValueError):
@@ -654,7 +696,7 @@ def tune_swing(lim: SwingLimits | None = None, plant: PlantParams | None = None,
         out["paper"] = [{"m_l": v["m_l"], "l": v["l"], "swing_mode": v["swing_mode"],
                          "max_real": v["max_real"], "poles": v["poles"]}
                         for v in verify_full_loop(zero, lim, plant, gains)]
-    return out
+    return SwingDesignRecord.of(out)
 
 
 def gains_toml(out: dict) -> str:

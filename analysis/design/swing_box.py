@@ -47,7 +47,12 @@ import math
 import numpy as np
 from scipy import linalg
 
-from analysis.design.swing import InfeasibleSwingSpec, SwingLimits, full_loop_hover, tune_swing
+from analysis.design.swing import (
+    InfeasibleSwingSpec,
+    SwingLimits,
+    full_loop_hover,
+    tune_swing,
+)
 from analysis.linear.loops import modes
 from quadload.params import Gains, PlantParams
 
@@ -377,9 +382,9 @@ def tune_swing_box(lim=None, plant=None, gains=None, max_rounds: int = 3) -> dic
             f"{cert['certified_min_damping']} < zeta_min = {lim.zeta_min:g} after "
             f"{max_rounds} rounds (sampled least {cert['sampled_min_damping']:.4g} at m_L = "
             f"{cert['argmin']['m_l']:.3g} kg, l = {cert['argmin']['l']:.3g} m)")
-    out["box"] = {k: cert[k] for k in (
+    box = {k: cert[k] for k in (
         "certified_min_damping", "sampled_min_damping", "argmin", "method", "target",
         "cells", "uncertified_cells", "fit_residual", "sample_grid", "meets_spec")}
-    out["box"]["synthesis_rounds"] = len(extra) + 1
-    out["box"]["synthesis_extra_points"] = [{"m_l": m, "l": l} for m, l in extra]
-    return out
+    box["synthesis_rounds"] = len(extra) + 1
+    box["synthesis_extra_points"] = [{"m_l": m, "l": l} for m, l in extra]
+    return out.replace(box=box)

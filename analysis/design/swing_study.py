@@ -12,7 +12,6 @@ equals the stored one. The scenario comparison and a small Monte Carlo are run l
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +26,7 @@ from analysis.design.swing_box import tune_swing_box
 from quadload.controllers import make_controller
 from quadload.io import atomic_path
 from quadload.params import PlantParams, WindParams
+from quadload.records import jsonable
 from quadload.scenarios import builtin_scenario, run_scenario
 from quadload.trajectory import MassSchedule
 
@@ -36,21 +36,6 @@ DESIGN_PATH = Path(quadload.__file__).resolve().parent / "scenario_data" / "swin
 _DECAY_POINTS = 301
 
 
-def _plain(obj):
-    """JSON-safe copy: arrays to lists, numpy scalars to floats, non-finite floats to None."""
-    if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _plain(obj.tolist())
-    if isinstance(obj, (np.floating, float)):
-        return float(obj) if math.isfinite(obj) else None
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (np.bool_,)):
-        return bool(obj)
-    return obj
 
 
 #: the runs the stored certificate is computed on: label -> (m_L, l, m_hat0, W20, rolloff_tau,
@@ -109,7 +94,7 @@ def design_data(tune: dict | None = None, decay: dict | None = None,
     k = np.unique(np.linspace(0, len(d["t"]) - 1, _DECAY_POINTS).round().astype(int))
     for key in ("t", "beta", "beta_linear"):
         d[key] = np.asarray(d[key])[k]
-    return _plain({"generator": "quadload tune --objective swing --out "
+    return jsonable({"generator": "quadload tune --objective swing --out "
                                 "quadload/scenario_data/swing_design.json",
                    "tune": tune, "decay": d, "certificate": certificate})
 

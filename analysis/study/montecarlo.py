@@ -27,9 +27,11 @@ import numpy as np
 
 from quadload.io import atomic_path
 from quadload.params import RANGES
+from quadload.records import ABSENT, Record
 from quadload.simulate import METRICS, N_METRICS, STATUS, simulate
 
-__all__ = ["montecarlo_pair", "Study", "run_chunk", "run_study", "statistics", "montecarlo_cli"]
+__all__ = ["MonteCarloRecord", "montecarlo_pair", "Study", "run_chunk", "run_study", "statistics",
+           "montecarlo_cli"]
 
 VARY = ("wind", "mass", "gains", "payload", "cable", "w20")
 #: vary entries that change the plant or the wind of a run (one simulated batch per draw)
@@ -150,6 +152,51 @@ class Study:
 
 #: the field each draw range of a study sets
 _RANGE_FIELD = {"m_l_range": "m_l", "l_range": "l", "w20_range": "w20"}
+
+
+@dataclass(frozen=True)
+class MonteCarloRecord(Record):
+    """The statistics of a Monte Carlo study (:func:`statistics`; ``quadload montecarlo
+    --json`` adds how it ran).
+
+    Attributes
+    ----------
+    runs, completed, failures : int
+        Draws asked for, done, and diverged.
+    failure_rate : float
+        Diverged over done.
+    max_abs_error, rms_error : dict
+        Per axis (x, y, z [m], psi [rad]) the median, p5, p95 and max over the finished runs.
+    max_swing_rad : dict
+        Per swing angle (alpha, beta) [rad], the same.
+    percentiles : dict
+        The percentiles the number of draws supports.
+    diverged_runs : list
+        Each diverged run, replayable.
+    worst : dict, optional
+        The worst run (a diverged one first) and how to replay it.
+    study, command, wall_s, resumed_from_runs, simulated_s_per_wall_s, executor, notes, out
+        Optional: the study's key, the command that reproduces it, and how it ran.
+    """
+
+    runs: int
+    completed: int
+    failures: int
+    failure_rate: float
+    max_abs_error: dict
+    rms_error: dict
+    max_swing_rad: dict
+    percentiles: dict
+    diverged_runs: list
+    worst: dict = ABSENT
+    study: dict = ABSENT
+    command: str = ABSENT
+    wall_s: float = ABSENT
+    resumed_from_runs: int = ABSENT
+    simulated_s_per_wall_s: float = ABSENT
+    executor: str = ABSENT
+    notes: list = ABSENT
+    out: str = ABSENT
 
 
 def study_scenario(study: Study):
@@ -440,7 +487,7 @@ def run_study(study: Study, *, chunk: int = 64, workers: int | None = None,
     return acc
 
 
-def statistics(study: Study, acc: dict) -> dict:
+def statistics(study: Study, acc: dict) -> "MonteCarloRecord":
     """Median, 5/95 % percentiles, failure rate and the worst run (replayable) of a study."""
     done = acc["done"]
     ok = done & (acc["status"] == 1)
@@ -490,7 +537,7 @@ def statistics(study: Study, acc: dict) -> dict:
                                      f"{_config_arg(study)[1:] or study.scenario} --seed "
                                      f"{int(acc['seeds'][w])}{_horizon_args(study)}"
                                      if set(study.vary) == {"wind"} else "")}
-    return out
+    return MonteCarloRecord.of(out)
 
 
 def percentiles(acc: dict, q=(50, 90, 99, 100)) -> dict:
@@ -602,7 +649,7 @@ def montecarlo_cli(args, progress) -> dict:
     acc = run_study(study, chunk=args.chunk, workers=args.workers, scheduler=args.scheduler,
                     out=args.out, progress=progress,
                     timeout=getattr(args, "scheduler_timeout", 60.0))
-    st = statistics(study, acc)
+    st = dict(statistics(study, acc))
     tf = study.t_final or 40.0
     st.update({"study": json.loads(study.key()), "wall_s": acc["wall_s"],
                "resumed_from_runs": acc["resumed_from"],
@@ -614,7 +661,7 @@ def montecarlo_cli(args, progress) -> dict:
         st.setdefault("notes", []).append(NO_GAINS_NOTE.format(name=study.controller, rest=rest))
     if args.out:
         st["out"] = args.out
-    return st
+    return MonteCarloRecord.of(st)
 
 
 def montecarlo_pair(seed: int = 1, runs: int = 256, t_final: float | None = None,
@@ -637,10 +684,9 @@ def montecarlo_pair(seed: int = 1, runs: int = 256, t_final: float | None = None
                    window=None if window is None else tuple(window),
                    vary=("wind", "payload", "cable", "w20"))
         s = statistics(st, run_study(st))
-        s["study"] = json.loads(st.key())
-        s["command"] = (f"quadload montecarlo --scenario 3 --vary wind,payload,cable,w20 "
-                        f"--controller {c} --seed {seed} --runs {runs}"
-                        + (f" --t-final {t_final:g}" if t_final is not None else "")
-                        + (f" --window {window[0]:g} {window[1]:g}" if window else ""))
-        out[c] = s
+        command = (f"quadload montecarlo --scenario 3 --vary wind,payload,cable,w20 "
+                   f"--controller {c} --seed {seed} --runs {runs}"
+                   + (f" --t-final {t_final:g}" if t_final is not None else "")
+                   + (f" --window {window[0]:g} {window[1]:g}" if window else ""))
+        out[c] = s.replace(study=json.loads(st.key()), command=command)
     return out

@@ -55,7 +55,6 @@ def emulated_env(cache_dir):
 
 def _perturbed(kind):
     """Patch ``simulate`` where the cases call it so that every run is perturbed by ``kind``."""
-    import quadload.scenarios as sc_mod
     import quadload.simulate as sim_mod
     from quadload.params import PlantParams
 
