@@ -18,7 +18,7 @@ import numpy as np
 from ._layout import Layout
 
 __all__ = ["PlantParams", "RotorParams", "PLANT_LEVELS", "WindParams", "Gains",
-           "ASSUMPTIONS", "check_positive", "check_range", "RANGES"]
+           "ASSUMPTIONS", "CABLE_MODELS", "check_positive", "check_range", "RANGES"]
 
 
 def _show(value) -> str:
@@ -163,6 +163,8 @@ class _Validated:
 
 #: Plant levels (:mod:`quadload.plant`): the paper's model, a rigid body, a rigid body on rotors.
 PLANT_LEVELS = ("paper", "rigid", "rotors")
+#: Cable models (:mod:`quadload.plant.slack`): rigid (Eq. 5-6), or taut/slack (a hybrid).
+CABLE_MODELS = ("rigid", "taut_slack")
 
 
 @dataclass(frozen=True)
@@ -238,6 +240,11 @@ class PlantParams(_Validated):
         ``"rigid"`` driven by four rotors (``rotors``).
     rotors : RotorParams
         The rotors of the ``"rotors"`` level (``[plant.rotors]``); the other levels ignore it.
+    cable : {"rigid", "taut_slack"}
+        Cable model (``[cable] model`` in a scenario file), on every level. ``"rigid"``
+        (default): Eq. (5)-(6), the payload at distance ``l``. ``"taut_slack"``: the rigid cable
+        while its tension is positive, a free point-mass payload while slack
+        (:mod:`quadload.plant.slack`).
 
     Examples
     --------
@@ -252,11 +259,15 @@ class PlantParams(_Validated):
     inertia: tuple = (3e-2, 3e-2, 3e-2)
     level: str = field(default="paper", metadata={"choices": PLANT_LEVELS})
     rotors: RotorParams = RotorParams()
+    cable: str = field(default="rigid", metadata={"choices": CABLE_MODELS})
 
     def __post_init__(self):
         if self.level not in PLANT_LEVELS:
             raise ValueError(f"level={_show(self.level)} is not valid; valid values: "
                              f"{list(PLANT_LEVELS)}")
+        if self.cable not in CABLE_MODELS:
+            raise ValueError(f"cable={_show(self.cable)} is not valid; valid values: "
+                             f"{list(CABLE_MODELS)}")
         if isinstance(self.rotors, dict):
             object.__setattr__(self, "rotors", RotorParams(**self.rotors))
         elif not isinstance(self.rotors, RotorParams):

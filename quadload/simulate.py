@@ -45,6 +45,8 @@ from .dynamics import (
 from .io import atomic_path
 from .params import PlantParams, WindParams, check_positive
 from .plant import Level, check_step, level_of
+from .plant.cable import cable_series
+from .plant.slack import CABLE_STATES, N_CABLE, bind_cable_kernels, cable_initial
 from .plant.sampling import (
     ControlParams,
     SensorParams,
@@ -68,13 +70,15 @@ WIND_FORCE_LAYOUT = Layout([("F_x", 1), ("F_y", 1), ("F_z", 1), ("F_alpha", 1), 
 GUST_LAYOUT = Layout([("V_x", 1), ("V_y", 1), ("V_z", 1), ("p", 1), ("q", 1), ("r", 1)])
 
 
-def log_layout(diagnostics, n_states: int, n_level: int = 0) -> dict:
+def log_layout(diagnostics, n_states: int, n_level: int = 0, n_cable: int = 0) -> dict:
     """Logged channels (name -> slice of a log row) for a controller with these outputs.
 
     ``q``, ``qd``, then the law's outputs (``thrust``, ``torque``, its diagnostics), the payload
     mass ``m_l``, ``wind_force`` (8), ``gust`` (6: inertial V_x, V_y, V_z [m/s], p, q, r
-    [rad/s]), ``reference`` (``REF_LAYOUT``), the controller state ``xc`` and, on a plant level
-    with ``n_level`` states of its own (:mod:`quadload.plant`), ``level_states``.
+    [rad/s]), ``reference`` (``REF_LAYOUT``), the controller state ``xc``, with the taut/slack
+    cable (``n_cable`` states, :mod:`quadload.plant.slack`) ``cable_states`` and its
+    ``payload_position`` (3, m) and ``tension`` (N), and, on a plant level with ``n_level``
+    states of its own (:mod:`quadload.plant`), ``level_states``.
     """
     fields = [("q", 8), ("qd", 8)] + list(output_layout(diagnostics).fields)
     fields += [("m_l", 1), ("wind_force", WIND_FORCE_LAYOUT.size), ("gust", GUST_LAYOUT.size),
@@ -85,8 +89,14 @@ def log_layout(diagnostics, n_states: int, n_level: int = 0) -> dict:
     out = dict(lay.slices)
     if not n_states:
         out["xc"] = slice(lay.stop, lay.stop)
+    if n_cable:
+        c = lay.stop
+        out["cable_states"] = slice(c, c + n_cable)
+        out["payload_position"] = slice(c + CABLE_STATES.at.payload_position,
+                                        c + CABLE_STATES.at.payload_position + 3)
+        out["tension"] = slice(c + CABLE_STATES.at.tension, c + CABLE_STATES.at.tension + 1)
     if n_level:
-        out["level_states"] = slice(lay.stop, lay.stop + n_level)
+        out["level_states"] = slice(lay.stop + n_cable, lay.stop + n_cable + n_level)
     return out
 
 
@@ -526,12 +536,13 @@ def _law_failed(ctrl, exc, t: float) -> ValueError:
                              "return finite outputs and not raise")
 
 
-def _kernels_for(law, serial=False, level: Level | None = None):
+def _kernels_for(law, serial=False, level: Level | None = None, cable: bool = False):
     """(advance, closed_loop_rhs) compiled for controller kernel ``law``; ``serial``: the runs
     one after the other on this thread; ``level``: a plant level of :mod:`quadload.plant`
-    (its own right-hand side), ``None`` for the paper's."""
-    if level is not None:
-        return _level_kernels(law, serial, level)
+    (its own right-hand side), ``None`` for the paper's; ``cable``: the taut/slack cable
+    (:mod:`quadload.plant.slack`) around the level."""
+    if level is not None or cable:
+        return _level_kernels(law, serial, level or _PAPER_LEVEL, cable)
     if law is builtin_law:
         return _ADVANCE[bool(serial)], closed_loop_rhs
     key = (law, serial)
@@ -543,31 +554,42 @@ def _kernels_for(law, serial=False, level: Level | None = None):
     return _REBOUND[key]
 
 
-def _level_kernels(law, serial, level: Level):
+def _level_kernels(law, serial, level: Level, cable: bool = False):
     """:func:`_kernels_for` on plant level ``level`` (compiled once per process)."""
-    key = (law, serial, level.name)
+    key = (law, serial, level.name, cable)
     if key not in _REBOUND:
         # on the built-in law the bindings are fixed by the level's name: cached on disk
-        tag = f"{level.name}_builtin" if law is builtin_law else None
-        rhs = _rebind(level.rhs, cache_as=tag, LAW=law)
+        tag = (f"{level.name}{'_ts' if cable else ''}_builtin" if law is builtin_law
+               else None)
+        rhs, wrap = _cabled(_rebind(level.rhs, cache_as=tag, LAW=law), level, cable, tag)
         rk4 = _rebind(rk4_step, cache_as=tag, _rhs=rhs)
-        step = _rebind(_rk4_synced, cache_as=tag, rk4_step=rk4, SYNC=level.sync)
+        step = wrap(_rebind(_rk4_synced, cache_as=tag, rk4_step=rk4, SYNC=level.sync))
         run = _rebind(_advance_run, nogil=True, cache_as=tag, rk4_step=step)
         _REBOUND[key] = (_batch_advance(run, serial),
                          _rebind(closed_loop_rhs, cache_as=tag, _rhs=rhs))
     return _REBOUND[key]
 
 
-def _sampled_kernels(law, serial, level: Level | None):
+def _cabled(rhs, level: Level | None, cable: bool, tag):
+    """``(rhs, wrap_step)`` with the taut/slack cable around the level (``cable``;
+    :func:`quadload.plant.slack.bind_cable_kernels`), else ``rhs`` and no wrapping."""
+    if not cable:
+        return rhs, lambda step: step
+    return bind_cable_kernels(lambda fn, **kw: _rebind(fn, cache_as=tag, **kw), rhs,
+                              0 if level is None else level.states.size)
+
+
+def _sampled_kernels(law, serial, level: Level | None, cable: bool = False):
     """:func:`_kernels_for` of a sampled run (:mod:`quadload.plant.sampling`): the level's
     right-hand side on the held law, the RK4 step inside the sample step running ``law``."""
-    key = (law, serial, "sampled", None if level is None else level.name)
+    key = (law, serial, "sampled", None if level is None else level.name, cable)
     if key not in _REBOUND:
-        name = "paper" if level is None else level.name
+        name = ("paper" if level is None else level.name) + ("_ts" if cable else "")
         tag = f"{name}_sampled_builtin" if law is builtin_law else None
         held = _rebind(held_law, inline=True, cache_as=tag, REAL_LAW=law)
         rhs = _rebind(_rhs if level is None else level.rhs, cache_as=tag, LAW=held)
-        rk4 = _rebind(rk4_step, cache_as=tag, _rhs=rhs)
+        rhs, wrap = _cabled(rhs, level, cable, tag)
+        rk4 = wrap(_rebind(rk4_step, cache_as=tag, _rhs=rhs))
         step = _rebind(sample_step, cache_as=tag, rk4_step=rk4, REAL_LAW=law,
                        SYNC=no_sync if level is None else level.sync, HELIX=helix_reference)
         run = _rebind(_advance_run, nogil=True, cache_as=tag, rk4_step=step)
@@ -629,10 +651,22 @@ class SimResult:
         return self.logs.shape[0]
 
     def series(self, name: str) -> np.ndarray:
-        """Named channel, shape (batch, n_log, width)."""
+        """Named channel, shape (batch, n_log, width). ``tension`` and ``payload_position``
+        are logged channels with the taut/slack cable; with the rigid cable they are derived
+        from the logs (:func:`quadload.plant.cable.cable_series`)."""
+        if name in _DERIVED and name not in self.layout:
+            return self._derived(name)
         if name not in self.layout:
             raise KeyError(f"unknown series {name!r}; known: {sorted(self.layout)}")
         return self.logs[:, :, self.layout[name]]
+
+    def _derived(self, name: str) -> np.ndarray:
+        plant = PlantParams(**self.meta["plant"]) if "plant" in self.meta else PlantParams()
+        out = []
+        for run in range(self.batch):
+            c = cable_series(self, plant, run)
+            out.append(c.tension[:, None] if name == "tension" else c.payload_position)
+        return np.stack(out)
 
     def metric(self, name: str) -> np.ndarray:
         return self.metrics[:, METRICS[name]]
@@ -652,7 +686,7 @@ class SimResult:
 
     def to_npz(self, path) -> None:
         """Write every series, metric and status to ``path`` (atomically)."""
-        arrays = {name: self.series(name) for name in self.layout}
+        arrays = {name: self.series(name) for name in (*self.layout, *_DERIVED)}
         arrays.update(t=self.t, status=self.status, t_end=self.t_end,
                       last_state=self.last_state, metrics=self.metrics,
                       labels=np.array(self.labels), seeds=np.array(self.seeds),
@@ -679,11 +713,15 @@ class SimResult:
             np.savetxt(tmp, data, delimiter=",", header=header, comments="", fmt="%.10g")
 
 
-def _union_layout(ctrls, n_level: int = 0) -> dict:
+#: Channels every result has: logged with the taut/slack cable, derived with the rigid one.
+_DERIVED = ("tension", "payload_position")
+
+
+def _union_layout(ctrls, n_level: int = 0, n_cable: int = 0) -> dict:
     """One log layout for a batch of controllers: every channel any of them declares (a
     diagnostic declared by two controllers must have one width)."""
     if len(ctrls) == 1:
-        return log_layout(ctrls[0].diagnostics, ctrls[0].n_states, n_level)
+        return log_layout(ctrls[0].diagnostics, ctrls[0].n_states, n_level, n_cable)
     diag = {}
     for c in ctrls:
         for name, w in c.diagnostics.items():
@@ -691,7 +729,7 @@ def _union_layout(ctrls, n_level: int = 0) -> dict:
                 raise ControllerError(f"controllers in one batch declare diagnostic {name!r} "
                                       f"with widths {diag[name]} and {w}; the interface expects "
                                       "one width per name")
-    return log_layout(diag, max(c.n_states for c in ctrls), n_level)
+    return log_layout(diag, max(c.n_states for c in ctrls), n_level, n_cable)
 
 
 def _as_list(x, n):
@@ -703,6 +741,29 @@ def _as_list(x, n):
 
 
 _LEVEL_WARNED = set()
+
+
+def _paper_initial(plant, q0, qd0, m_l0):
+    return np.zeros(0)
+
+
+#: The paper level as a :class:`~quadload.plant.Level` (the cable's kernels wrap its step).
+_PAPER_LEVEL = Level("paper", Layout([]), _rhs, no_sync, pack_plant, _paper_initial)
+
+
+def _payload_velocities(payload_velocity, cable: bool, B: int) -> list:
+    """Each run's initial payload velocity relative to the quadrotor (``None``: on the cable at
+    rest relative to the swing), checked."""
+    if payload_velocity is None:
+        return [None] * B
+    if not cable:
+        raise ValueError(f"payload_velocity={np.asarray(payload_velocity).tolist()!r} needs "
+                         "plant.cable='taut_slack' (a rigid cable holds no velocity along it)")
+    v = np.asarray(payload_velocity, dtype=float)
+    if v.shape not in ((3,), (B, 3)) or not np.all(np.isfinite(v)):
+        raise ValueError(f"payload_velocity={v.tolist()!r} is not valid; valid: 3 finite "
+                         f"numbers [m/s] (or one row of 3 per run, {B} runs)")
+    return [row for row in np.broadcast_to(v, (B, 3))]
 
 
 def _check_level(plant: PlantParams, dt: float, engine: str) -> Level | None:
@@ -742,7 +803,7 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
              window=(10.0, 40.0), angle_limit: float = math.pi / 2, chunk_steps: int = 4000,
              labels=None, progress=None, thrust_model: str = "commanded",
              engine: str = "scalar", lanes: int = 8, control: ControlParams | None = None,
-             sensors: SensorParams | None = None) -> SimResult:
+             sensors: SensorParams | None = None, payload_velocity=None) -> SimResult:
     """Simulate a batch of closed-loop runs.
 
     Parameters
@@ -798,6 +859,9 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
     sensors : SensorParams, optional
         Sensor noise on what the controller reads (seeded by each run's seed); default none.
         Sampled or noisy runs take the scalar path.
+    payload_velocity : array (3,) or (batch, 3), optional
+        Initial velocity of the payload relative to the quadrotor [m/s] (a toss): the cable
+        starts slack at length ``l``; only with ``plant.cable = "taut_slack"``.
 
     Returns
     -------
@@ -869,7 +933,11 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
     traj = np.tile(reference.pack(), (B, 1))
     level, plan = _check_level(plant, dt, engine), plan_sampling(control, sensors, dt, n_total)
     _check_sampled_engine(plan, engine)
-    n_level = 0 if level is None else level.states.size
+    cable = plant.cable == "taut_slack"
+    pvel = _payload_velocities(payload_velocity, cable, B)
+    n_own = 0 if level is None else level.states.size
+    n_cable = N_CABLE if cable else 0
+    n_level = n_own + n_cable
     plant_p = np.tile((pack_plant if level is None else level.pack)(
         plant, THRUST_MODELS[thrust_model]), (B, 1))
     n_sched = max(len(s.times) for s in sched_list)
@@ -908,7 +976,7 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         key = (id(c.kernel), c.n_states, tuple(c.outputs.fields))
         groups.setdefault(key, []).append(b)
     n_log = n_total // log_every + 1
-    layout = _union_layout([ctrl_list[idx[0]] for idx in groups.values()], n_level)
+    layout = _union_layout([ctrl_list[idx[0]] for idx in groups.values()], n_own, n_cable)
     width = max(sl.stop for sl in layout.values())
     n_max = N_PLANT_STATES + max(c.n_states for c in ctrl_list) + n_level
     status = np.zeros(B, dtype=np.int64)
@@ -936,9 +1004,12 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
             S[j, :N_PLANT_STATES] = np.concatenate([q0a[b], qd0a[b]])
             S[j, N_PLANT_STATES:N_PLANT_STATES + c0.n_states] = XC[b]
             if level is not None:
-                S[j, n_run - n_level:] = level.initial(plant, q0a[b], qd0a[b],
-                                                       sched_list[b].masses[0])
-        glay = log_layout(c0.diagnostics, c0.n_states, n_level)
+                S[j, n_run - n_own:] = level.initial(plant, q0a[b], qd0a[b],
+                                                     sched_list[b].masses[0])
+            if cable:
+                S[j, n_run - n_level:n_run - n_own] = cable_initial(plant, q0a[b], qd0a[b],
+                                                                    pvel[b])
+        glay = log_layout(c0.diagnostics, c0.n_states, n_own, n_cable)
         gw = max(sl.stop for sl in glay.values())
         gstatus = np.zeros(len(idx), dtype=np.int64)
         gt_end = np.full(len(idx), np.nan)
@@ -948,10 +1019,10 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         # a batch runs over threads (a user's kernel is compiled on first use); python-control
         # systems always serially
         serial = getattr(c0, "serial", False)
-        advance = (_kernels_for(c0.kernel, serial=serial, level=level) if plan is None else
-                   _sampled_kernels(c0.kernel, serial, level))[0]
+        advance = (_kernels_for(c0.kernel, serial=serial, level=level, cable=cable)
+                   if plan is None else _sampled_kernels(c0.kernel, serial, level, cable))[0]
         gWX = np.ascontiguousarray(WX[idx_a])
-        scalar = engine == "scalar" or level is not None or plan is not None
+        scalar = engine == "scalar" or level is not None or plan is not None or cable
         k0, glogs = (0, None) if scalar else _lanes.simulate_group(
             c0, int(lanes), S, gWX, P, traj[idx_a], plant_p[idx_a], sched_t[idx_a],
             sched_m[idx_a], None if streams is None else [streams[b] for b in idx],
@@ -1009,5 +1080,6 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
                      seeds=seed_list, wall_time_s=wall,
                      meta={"t_final": t_final, "n_steps": n_total, "log_every": log_every,
                            "thrust_model": thrust_model, "plant_level": plant.level,
+                           "cable": plant.cable, "plant": plant.to_dict(),
                            "control": (control or ControlParams()).to_dict(),
                            "sensors": (sensors or SensorParams()).to_dict()})
