@@ -829,6 +829,8 @@ def scenario_json(run: ScenarioRun) -> dict:
         "t_final_s": float(run.result.meta["t_final"]),
         "dt_s": sc.dt,
         "thrust_model": run.result.meta["thrust_model"],
+        "plant_level": run.result.meta.get("plant_level", "paper"),
+        "cable_model": run.result.meta.get("cable", "rigid"),
         "window_s": list(run.result.window),
         "controllers": summaries(run),
         "paper": PAPER.get(sc.number, {}),

@@ -282,7 +282,8 @@ def run_chunk(study: Study, indices) -> dict:
                        mass_schedule=[setups[k].schedule for k in ks],
                        log_every=max(1, int(round(tf / sc.dt))), window=win,
                        thrust_model=sc.thrust_model, engine=study.engine,
-                       control=sc.control, sensors=sc.sensors)
+                       control=sc.control, sensors=sc.sensors,
+                       payload_velocity=sc.initial.payload_velocity)
         out["metrics"][ks] = res.metrics
         out["status"][ks] = res.status
         out["t_end"][ks] = res.t_end

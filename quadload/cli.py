@@ -165,10 +165,19 @@ def _note_diverged(run) -> None:
                   f"{describe_run(run.summary(bad[0]))}", file=sys.stderr)
 
 
+def _plant_words(out) -> str:
+    """The plant a scenario ran on, as the run header says it: the thrust model on the paper
+    level (the only level it applies to), the level otherwise; the cable model when not rigid."""
+    level = out.get("plant_level", "paper")
+    words = (f"thrust model {out['thrust_model']}" if level == "paper" else
+             f"plant level {level} (thrust along body z)")
+    cable = out.get("cable_model", "rigid")
+    return words + (f", cable {cable}" if cable != "rigid" else "")
+
+
 def _print_scenario(out) -> None:
     print(f"Scenario {out['scenario']}: {out['name']}  (seed {out['seed']}, runs {out['runs']}, "
-          f"window {out['window_s'][0]:g}-{out['window_s'][1]:g} s, thrust model "
-          f"{out['thrust_model']})")
+          f"window {out['window_s'][0]:g}-{out['window_s'][1]:g} s, {_plant_words(out)})")
     if out.get("definition", {}).get("kind", "paper") != "paper":
         print(f"  {out['definition']['text']}")
     print(f"{'controller':<22}{'status':<10}{'x [m]':>9}{'y [m]':>9}{'z [m]':>9}{'psi [rad]':>11}"

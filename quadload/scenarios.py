@@ -3,7 +3,8 @@
 A scenario file has a ``[scenario]`` table (number, name, description, controllers, t_final, dt,
 seed, window, log_every, thrust_model, assumptions) and optional ``[plant]`` (with
 ``level`` and ``[plant.rotors]``, :mod:`quadload.plant`), ``[control]``, ``[sensors]``
-(:mod:`quadload.plant.sampling`), ``[wind]``, ``[mass_schedule]``, ``[reference]``,
+(:mod:`quadload.plant.sampling`), ``[cable]``, ``[initial]`` (:mod:`quadload.plant.slack`),
+``[wind]``, ``[mass_schedule]``, ``[reference]``,
 ``[gains]`` tables and ``[controller.NAME]`` tables of
 per-controller overrides. Every field is checked before anything runs; an error names the field
 and the file. The built-in files are in ``quadload/scenario_data``.
@@ -22,6 +23,7 @@ import numpy as np
 from .controllers import REGISTRY, ControllerError, make_controller, scenario_controller
 from .params import Gains, PlantParams, WindParams
 from .plant.sampling import ControlParams, SensorParams
+from .plant.slack import CableTable, InitialTable
 from .schema import show
 from .simulate import THRUST_MODELS, SimResult, simulate
 from .trajectory import Helix, MassSchedule
@@ -65,6 +67,7 @@ class Scenario:
     base: int | None = field(default=None, metadata={"ge": 1, "le": 3})
     control: ControlParams = field(default=ControlParams(), metadata=_NOT_IN_TABLE)
     sensors: SensorParams = field(default=SensorParams(), metadata=_NOT_IN_TABLE)
+    initial: InitialTable = field(default=InitialTable(), metadata=_NOT_IN_TABLE)
     source: str = field(default="", metadata=_NOT_IN_TABLE)
     raw: dict = field(default_factory=dict, compare=False, repr=False, metadata=_NOT_IN_TABLE)
 
@@ -119,6 +122,18 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
         return build(cls, data.get(key, {}), source=source, path=f"{key}.")
 
     plant = table("plant", PlantParams)
+    if "cable" in data:  # [cable] model: the plant's cable model
+        model = table("cable", CableTable).model
+        if "cable" in data.get("plant", {}) and data["plant"]["cable"] != model:
+            raise _err(source, f"cable.model={show(model)} differs from plant.cable="
+                               f"{show(data['plant']['cable'])}; valid: one of them, or both "
+                               "the same")
+        plant = plant.replace(cable=model)
+    initial = table("initial", InitialTable)
+    if initial.payload_velocity is not None and plant.cable != "taut_slack":
+        raise _err(source, f"initial.payload_velocity={show(list(initial.payload_velocity))} "
+                           f"needs cable.model = \"taut_slack\" (cable model is "
+                           f"{show(plant.cable)}: a rigid cable holds no velocity along it)")
     wind = table("wind", WindParams) if "wind" in data else None
     sched = (table("mass_schedule", MassSchedule) if "mass_schedule" in data
              else MassSchedule(times=(0.0,), masses=(plant.m_l,)))
@@ -150,7 +165,8 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
     settings.setdefault("name", "")
     settings.setdefault("description", "")
     scen = Scenario(controllers=ctrls, plant=plant, wind=wind, mass_schedule=sched, reference=ref,
-                    control=control, sensors=sensors, source=source, raw=data, **settings)
+                    control=control, sensors=sensors, initial=initial, source=source, raw=data,
+                    **settings)
     from .checks import check_scenario
 
     check_scenario(scen)
@@ -302,7 +318,8 @@ def run_scenario(sc: Scenario, *, seeds=None, runs: int = 1, t_final: float | No
                    dt=sc.dt, seeds=seeds * len(names), mass_schedule=sc.mass_schedule,
                    log_every=sc.log_every, window=win, labels=[n for n in names for _ in seeds],
                    progress=progress, thrust_model=thrust_model or sc.thrust_model,
-                   control=sc.control, sensors=sc.sensors)
+                   control=sc.control, sensors=sc.sensors,
+                   payload_velocity=sc.initial.payload_velocity)
     return ScenarioRun(scenario=sc, result=res, names=names, seeds=seeds)
 
 

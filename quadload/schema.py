@@ -348,6 +348,8 @@ FILES = {
                                  "gains": "quadload.params:Gains",
                                  "control": "quadload.plant.sampling:ControlParams",
                                  "sensors": "quadload.plant.sampling:SensorParams",
+                                 "cable": "quadload.plant.slack:CableTable",
+                                 "initial": "quadload.plant.slack:InitialTable",
                                  "controller": ("map", None)},
                       "required": ("scenario",)},
     "gains file": {"tables": {"gains": "quadload.params:Gains"}, "bare": "gains"},

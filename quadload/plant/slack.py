@@ -42,12 +42,55 @@ import math
 
 import numpy as np
 
+from dataclasses import dataclass, field
+
 from .._jit import kernel
 from .._layout import Layout
 from ..dynamics import PLANT_LAYOUT, STATE_LAYOUT, payload_accel
+from ..params import CABLE_MODELS, _Validated, _vector
 
-__all__ = ["CABLE_STATES", "N_CABLE", "EVENT_TOL_S", "cable_rhs", "cable_step",
+__all__ = ["CableTable", "InitialTable", "CABLE_STATES", "N_CABLE", "EVENT_TOL_S", "cable_rhs", "cable_step",
            "cable_initial", "jerk_impulse", "bind_cable_kernels"]
+
+@dataclass(frozen=True)
+class CableTable(_Validated):
+    """The ``[cable]`` table of a scenario file: ``model`` sets ``PlantParams.cable``.
+
+    Parameters
+    ----------
+    model : {"rigid", "taut_slack"}
+    """
+
+    model: str = field(default="rigid", metadata={"choices": CABLE_MODELS})
+
+    def __post_init__(self):
+        if self.model not in CABLE_MODELS:
+            raise ValueError(f"model={self.model!r} is not valid; valid values: "
+                             f"{list(CABLE_MODELS)}")
+
+
+@dataclass(frozen=True)
+class InitialTable(_Validated):
+    """The ``[initial]`` table of a scenario file.
+
+    Parameters
+    ----------
+    payload_velocity : tuple of 3 float or None
+        The payload's velocity relative to the quadrotor at t = 0 [m/s] (a toss: the cable
+        starts slack at length ``l``); needs ``[cable] model = "taut_slack"``. ``None``
+        (default): the payload on the cable, at rest relative to the swing.
+    """
+
+    payload_velocity: tuple | None = field(default=None, metadata={"length": 3,
+                                                                     "toml": "numbers",
+                                                                     "finite": True})
+
+    def __post_init__(self):
+        if self.payload_velocity is not None:
+            object.__setattr__(self, "payload_velocity",
+                               _vector("payload_velocity", self.payload_velocity, 3,
+                                       positive=False))
+
 
 #: The taut/slack cable's states, after the controller's and before the level's own.
 CABLE_STATES = Layout([("payload_position", 3), ("payload_velocity", 3), ("taut", 1),
