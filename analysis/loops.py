@@ -24,6 +24,8 @@ from quadload.controllers import Controller, to_iosys
 from quadload.dynamics import N_PLANT_STATES, STATE_LAYOUT, forward_dynamics
 from quadload.params import Gains, PlantParams
 from quadload.simulate import THRUST_MODELS, applied_thrust, rhs_for
+
+from analysis.level_loops import level_equilibrium, level_plant_iosys
 from quadload.trajectory import REF_SIZE, Helix, MassSchedule
 
 __all__ = ["Q_NAMES", "plant_iosys", "controller_iosys", "interconnected_loop",
@@ -52,7 +54,14 @@ def hover_reference(z0: float = 2.0, psi: float = 2.0) -> Helix:
 
 def plant_iosys(plant: PlantParams, thrust_model: str = "commanded", mass_schedule=None,
                 name: str = "plant") -> control.NonlinearIOSystem:
-    """The plant, Eq. (5)/(6): inputs U (inertial thrust), tau, F_w; outputs q and q_dot."""
+    """The plant, Eq. (5)/(6): inputs U (inertial thrust), tau, F_w; outputs q and q_dot. On
+    the ``rigid`` and ``rotors`` levels (``plant.level``) the level's plant
+    (:func:`analysis.level_loops.level_plant_iosys`; ``thrust_model`` does not apply)."""
+    if plant.level != "paper":
+        if mass_schedule is not None:
+            raise ValueError(f"mass_schedule is not supported on plant level {plant.level!r} "
+                             "by the loop analysis; valid: None")
+        return level_plant_iosys(plant, Q_NAMES, QD_NAMES, U_NAMES, F_NAMES, name=name)
     body = THRUST_MODELS[thrust_model] == 0
 
     def upd(t, x, u, params):
@@ -149,11 +158,15 @@ def equilibrium(ctrl: Controller, plant: PlantParams, reference: Helix,
                 thrust_model="commanded") -> np.ndarray:
     """Closed-loop equilibrium at a constant (hover) reference: load straight down, the
     controller's states at their fixed point (found by a root solve of the compiled loop).
+    On the ``rigid`` and ``rotors`` levels, the paper level's with the body thrust model (at
+    level attitude the same equilibrium; :func:`linearize_loop` adds the level's states).
 
     The initial guess: the plant at the reference; for a controller with a mass estimate
     (state ``m_hat``) the estimate's fixed point of :func:`hover_mass_estimate` and, with an
     observer (``observer`` "ndo"/"ado", state ``obs_z``), the disturbance it then carries; any
     other controller state starts at 0."""
+    if plant.level != "paper":
+        plant, thrust_model = plant.replace(level="paper"), "body"
     f0 = _compiled_loop(ctrl, plant, reference, thrust_model)
     fw = np.zeros(len(F_NAMES))
     g = plant.g
@@ -182,19 +195,29 @@ def equilibrium(ctrl: Controller, plant: PlantParams, reference: Helix,
     return sol.x
 
 
-def linearize_loop(ctrl, plant, reference, xeq, t=0.0, thrust_model="commanded"):
-    """Linearise the interconnected loop at ``xeq``; returns (closed-loop StateSpace from F_w to
-    q and commands, plant StateSpace, controller StateSpace) with signal names kept."""
+def linearize_loop(ctrl, plant, reference, xeq, t=0.0, thrust_model="commanded", own=None):
+    """Linearise the interconnected loop at ``xeq`` (``[q, q_dot, controller states]``); returns
+    (closed-loop StateSpace from F_w to q and commands, plant StateSpace, controller StateSpace)
+    with signal names kept. On the ``rigid``/``rotors`` levels the level's plant, its states
+    ``own`` (body rates, rotor speeds; default: hover, :func:`analysis.level_loops.
+    level_equilibrium`)."""
     cl = interconnected_loop(ctrl, plant, reference, thrust_model)
-    lin = control.linearize(cl, xeq, np.zeros(8), t=t, copy_names=True)
     Pn = plant_iosys(plant, thrust_model)
     Kn = controller_iosys(ctrl, plant, reference)
     # the plant input at the equilibrium is the controller's output there
     xp, xc = xeq[:N_PLANT_STATES], xeq[N_PLANT_STATES:]
     u_eq = Kn.output(t, xc, xp)
+    if plant.level != "paper":
+        xl = level_equilibrium(plant, xp, u_eq)
+        if own is not None:
+            xl[len(xl) - len(own):] = own
+        xp = xl
+        xeq = np.concatenate([xp, xc])
+    lin = control.linearize(cl, xeq, np.zeros(8), t=t, copy_names=True)
     Pl = control.linearize(Pn, xp, np.concatenate([u_eq, np.zeros(len(F_NAMES))]), t=t,
                            copy_names=True)
-    Kl = control.linearize(Kn, xc, xp, t=t, copy_names=True)
+    Kl = control.linearize(Kn, xc, Pn.output(t, xp, np.zeros(Pn.ninputs)), t=t,
+                           copy_names=True)
     return lin, Pl, Kl
 
 
@@ -404,7 +427,10 @@ def participation_factors(A) -> tuple:
     (Perez-Arriaga, Verghese, Schweppe 1982).
     """
     lam, V = np.linalg.eig(A)
-    W = np.linalg.inv(V)
+    try:
+        W = np.linalg.inv(V)
+    except np.linalg.LinAlgError:  # a defective A (chains of integrators): exactly singular V
+        W = np.linalg.pinv(V)
     p = np.abs(V * W.T)
     p = p / np.maximum(p.sum(axis=0, keepdims=True), 1e-300)
     return lam, p
@@ -439,11 +465,14 @@ def _swing_mode(mode_list):
 
 
 def open_loop_hover(plant: PlantParams):
-    """Open-loop plant linearised at hover (U = (m_Q + m_L) g e3): StateSpace 16 states."""
+    """Open-loop plant linearised at hover (U = (m_Q + m_L) g e3): StateSpace 16 states (on
+    the ``rigid``/``rotors`` levels the level plant's states)."""
     P = plant_iosys(plant)
     u = np.zeros(PLANT_INPUTS.size)
     u[_IN["thrust"].start + 2] = plant.m_total * plant.g  # U_z: hover thrust
     x = np.zeros(N_PLANT_STATES)
+    if plant.level != "paper":
+        x = level_equilibrium(plant, x, u[:6])
     return control.linearize(P, x, u, copy_names=True)
 
 
@@ -486,11 +515,11 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
         ctrl = make_controller(controller, gains=gains)
     omega = np.logspace(-2, 3, 600) if omega is None else omega
     ol = open_loop_hover(plant)
-    ol_modes = modes(ol.A, Q_NAMES + QD_NAMES)
+    ol_modes = modes(ol.A, list(ol.state_labels))
     points = []
     if at == "hover":
         ref = hover_reference()
-        points.append(("hover", 0.0, ref, equilibrium(ctrl, plant, ref, thrust_model)))
+        points.append(("hover", 0.0, ref, equilibrium(ctrl, plant, ref, thrust_model), None))
     elif at == "helix":
         from quadload.simulate import simulate
 
@@ -499,21 +528,24 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
                      thrust_model=thrust_model)
         for tk in times:
             xs = _state_at(r, tk)
-            points.append((f"helix t={tk:g} s (frozen-time)", tk, ref, xs))
+            points.append((f"helix t={tk:g} s (frozen-time)", tk, ref, xs,
+                           _level_at(r, tk)))
     else:
         raise ValueError(f"at={at!r} is not valid; valid values: ['hover', 'helix']")
     out = {"at": at, "controller": controller, "gains": gains.to_dict(),
-           "thrust_model": thrust_model,
+           "thrust_model": thrust_model if plant.level == "paper" else None,
+           "plant_level": plant.level,
            "linearisation": "equilibrium (time-invariant)" if at == "hover" else
            "frozen-time: the time-varying loop linearised about the nominal run and frozen at "
            "each t; poles/margins do not certify the time-varying loop",
            "open_loop_poles": [[m["re"], m["im"]] for m in ol_modes],
            "points": []}
     systems = None
-    for label, tk, ref, xeq in points:
-        lin, Pl, Kl = linearize_loop(ctrl, plant, ref, xeq, t=tk, thrust_model=thrust_model)
+    for label, tk, ref, xeq, own in points:
+        lin, Pl, Kl = linearize_loop(ctrl, plant, ref, xeq, t=tk, thrust_model=thrust_model,
+                                     own=own)
         systems = systems or (lin, Pl, Kl)
-        names = Q_NAMES + QD_NAMES + list(ctrl.states)
+        names = list(Pl.state_labels) + list(ctrl.states)
         cl_modes = modes(lin.A, names)
         sw = _swing_mode(cl_modes)
         stable = bool(np.all(lin.poles().real < -1e-9))
@@ -571,6 +603,14 @@ def _equilibrium_states(ctrl, xeq) -> dict:
     if "m_hat" in own and "obs_z" in own:
         return {"m_hat": own["m_hat"], "d_hat_z": own["obs_z"]}
     return own
+
+
+def _level_at(r, tk):
+    """The level's own states logged at time tk (``None`` on the paper level)."""
+    if "level_states" not in r.layout:
+        return None
+    k = int(np.argmin(np.abs(r.t - tk)))
+    return r.logs[0, k, r.layout["level_states"]]
 
 
 def _state_at(r, tk):
@@ -655,8 +695,11 @@ def margin_table(out) -> list:
 
 
 def print_summary(out) -> None:
-    print(f"Loop analysis ({out['controller']}, at {out['at']}, thrust model "
-          f"{out.get('thrust_model', 'commanded')}): stable = {out['stable']}")
+    level = out.get("plant_level", "paper")
+    plant = (f"thrust model {out.get('thrust_model') or 'commanded'}" if level == "paper"
+             else f"plant level {level}")
+    print(f"Loop analysis ({out['controller']}, at {out['at']}, {plant}): stable = "
+          f"{out['stable']}")
     if out["at"] != "hover":
         print(f"  ({out['linearisation']})")
     for pt in out["points"]:

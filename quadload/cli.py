@@ -312,8 +312,11 @@ def cmd_loops(args) -> int:
 
         controller = resolve(spec, base_dir=Path.cwd())
         controller.check(PlantParams(), hover_reference())  # bad law: one line, exit 2
+    from quadload.params import PlantParams
+
     out = loops_summary(gains=gains, at=args.at, plot_dir=args.plot,
-                        thrust_model=args.thrust_model, controller=controller)
+                        thrust_model=args.thrust_model, controller=controller,
+                        plant=PlantParams(level=args.level))
     if args.json:
         emit_json(out)
     else:
@@ -741,6 +744,9 @@ def build_parser() -> argparse.ArgumentParser:
     lo.add_argument("--thrust-model", choices=["commanded", "body"], default="commanded",
                     help="plant thrust: the commanded inertial vector U (the paper's analysis) "
                          "or |U| along the body z axis (physical)")
+    lo.add_argument("--level", choices=["paper", "rigid", "rotors"], default="paper",
+                    help="plant level to linearise (rigid, rotors: thrust along body z, so "
+                         "--thrust-model does not apply; rotors with [plant.rotors] defaults)")
     lo.add_argument("--controller", default="designed",
                     help="controller to analyse: a registered name (built-ins: designed, ado, "
                          "none, adoa, smc, ...) or module:object of a user controller "

@@ -598,10 +598,12 @@ def _sampled_kernels(law, serial, level: Level | None, cable: bool = False):
     return _REBOUND[key]
 
 
-def rhs_for(controller: Controller):
+def rhs_for(controller: Controller, plant: PlantParams | None = None):
     """``closed_loop_rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux)`` compiled for
-    ``controller``'s kernel (the built-ins' is cached, a user's compiled on first use)."""
-    return _kernels_for(controller.kernel)[1]
+    ``controller``'s kernel (the built-ins' is cached, a user's compiled on first use), on the
+    plant level of ``plant`` (default the paper's; on another level ``s`` ends with the level's
+    states and ``plant_p`` is the level's ``pack``, :mod:`quadload.plant`)."""
+    return _kernels_for(controller.kernel, level=None if plant is None else level_of(plant))[1]
 
 
 @dataclass
