@@ -1,0 +1,57 @@
+"""The "Beyond the paper" chapter's plant-level part: its record and its blocks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from analysis.claims import check_claims
+from analysis.levels_study import levels_record, toss_record
+from analysis.report.beyond import level_blocks
+from quadload.scenarios import builtin_scenario, controller_summary, run_scenario
+
+T_FINAL = 11.0  # the windows start at 10 s
+
+
+@pytest.fixture(scope="module")
+def record():
+    return levels_record(seed=1, runs=1, t_final=T_FINAL)
+
+
+def test_record_is_the_scenario_run_on_each_level_with_the_claims_rule(record):
+    sc = builtin_scenario(3)
+    sc = sc.with_overrides(plant=sc.plant.replace(level="rotors"))
+    run = run_scenario(sc, seeds=[1], t_final=T_FINAL)
+    entry = record["scenarios"][3]
+    for name in run.names:
+        s = controller_summary(run, run.runs_of(name)[0])
+        cell = entry["table"]["rotors"][name]["first_seed"]
+        assert cell["status"] == s["status"]
+        if s["status"] == "finished":
+            assert cell["max_abs_error"] == s["max_abs_error"]
+    assert [c["holds"] for c in entry["claims"]["rotors"]] == [c["holds"] for c in
+                                                                check_claims(run)]
+    # the levels differ: the body-z thrust couples the attitude into the translation
+    e = {lv: entry["table"][lv]["designed"]["first_seed"]["max_abs_error"]["x"]
+         for lv in ("paper", "rigid")}
+    assert e["paper"] != e["rigid"]
+
+
+def test_blocks_are_valid_tables_and_a_figure(record):
+    toss = toss_record(t_final=1.0)
+    assert toss["min_tension"] >= 0.0 and toss["transitions"]
+    bl = level_blocks(record, toss)
+    kinds = [x["kind"] for x in bl]
+    assert kinds.count("table") == 4 and kinds[-1] == "figure"
+    fig = bl[-1]["make"]()
+    assert len(fig.axes) == 2
+    t4 = [x for x in bl if x["kind"] == "table"][:3]
+    for tab, (number, entry) in zip(t4, record["scenarios"].items()):
+        assert len(tab["rows"]) == len(entry["controllers"]) * len(record["levels"])
+    # a diverged run is a diverged cell, never a number
+    for number, entry in record["scenarios"].items():
+        for lv, cells in entry["table"].items():
+            for name, c in cells.items():
+                if c["first_seed"]["status"] != "finished":
+                    assert c["first_seed"]["max_abs_error"] is None
+    assert np.isfinite(record["t_final_s"])
