@@ -817,7 +817,9 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
     plant : PlantParams, optional
         True plant (its ``m_l`` is the payload when ``mass_schedule`` is None); its ``level``
         selects the plant level (:mod:`quadload.plant`): ``"paper"`` (default), ``"rigid"``
-        or ``"rotors"`` (``thrust_model`` then does not apply: the thrust is along body z).
+        or ``"rotors"`` (``thrust_model`` then does not apply: the thrust is along body z);
+        its ``cable`` the cable model, ``"rigid"`` (default) or ``"taut_slack"``
+        (:mod:`quadload.plant.slack`; logs ``cable_states``).
     wind : WindParams or None
         Dryden wind; ``None`` for no wind.
     reference : Helix, optional
@@ -853,7 +855,8 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
         time. ``"lanes"``: blocks of ``lanes`` runs of one controller as structure of arrays
         (:mod:`quadload.lanes`), agreeing with the scalar path to about 1e-12; a controller
         whose law cannot be mapped onto lanes runs on the scalar path (with one warning), and
-        so does a plant level other than ``"paper"`` (one warning per level).
+        so does a plant level other than ``"paper"`` (one warning per level) and the
+        taut/slack cable.
     lanes : int
         Runs per lane block (``engine="lanes"``), >= 1.
     control : ControlParams, optional

@@ -12,7 +12,10 @@ the same on every level:
   outputs of every law); the ``paper`` level applies them as Eq. (6) reads (``thrust_model``
   "commanded" or "body"), ``rigid`` applies ``|U|`` along the body z axis and tau as a body
   torque, ``rotors`` turns (|U|, tau) into four rotor speed commands (:mod:`.rotors`);
-* **the level's own states** follow the controller's, logged as the ``level_states`` channel.
+* **the level's own states** follow the controller's, logged as the ``level_states`` channel;
+  with the taut/slack cable (``PlantParams.cable``, :mod:`.slack`) the cable's states sit
+  between the controller's and the level's (``cable_states``), and its step is bound around the
+  level's step, so a level reads its own states from the end of the state as before.
 
 Levels (:data:`LEVELS`; chosen by :attr:`quadload.params.PlantParams.level`, ``[plant] level``
 in TOML):
