@@ -1,9 +1,9 @@
 """Cost of the plant levels and the taut/slack cable per 40-s run, side by side in one process.
 
 Scenario 3 (designed controller, payload 1.5/1/0.5 kg, Dryden wind seed 1, dt = 1 ms, 40 s),
-one run per call, kernels loaded from the disk cache by a warm-up call; each case timed best of
-``--repeat`` over ``--rounds`` alternating rounds, reported as the ratio to the paper level
-timed in the same rounds.
+one run per call (one thread), kernels loaded from the disk cache by a warm-up call; each case's
+CPU time, best of ``--repeat`` over ``--rounds`` alternating rounds, reported as the ratio to
+the paper level timed in the same rounds.
 
     python benchmarks/bench_levels.py [--repeat 5] [--rounds 3] [--json out.json]
 """
@@ -38,11 +38,12 @@ def _run(case: dict, t_final: float):
     control, sensors = kw.pop("control", None), kw.pop("sensors", None)
     toss = kw.pop("toss", None)
     plant = sc.plant.replace(**kw)
-    t = time.perf_counter()
+    t = time.process_time()  # CPU time: one run is one thread; steadier than wall on a
+    # shared machine
     r = simulate(sc.controllers["designed"], plant=plant, wind=sc.wind,
                  mass_schedule=sc.mass_schedule, t_final=t_final, seeds=1, control=control,
                  sensors=sensors, payload_velocity=toss)
-    return time.perf_counter() - t, r
+    return time.process_time() - t, r
 
 
 def main(argv=None) -> int:
@@ -63,10 +64,10 @@ def main(argv=None) -> int:
                 best[name] = min(best[name], dt)
                 status[name] = r.reason(0)
     base = best["paper"]
-    out = {name: {"wall_s": best[name], "ratio_to_paper": best[name] / base,
+    out = {name: {"cpu_s": best[name], "ratio_to_paper": best[name] / base,
                   "status": status[name]} for name in CASES}
     for name, v in out.items():
-        print(f"{name:<30} {v['wall_s'] * 1e3:8.1f} ms  {v['ratio_to_paper']:5.2f}x  "
+        print(f"{name:<30} {v['cpu_s'] * 1e3:8.1f} ms  {v['ratio_to_paper']:5.2f}x  "
               f"{v['status']}")
     if a.json:
         with open(a.json, "w") as f:
