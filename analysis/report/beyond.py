@@ -71,10 +71,11 @@ def _claims_table(rec: dict) -> dict:
     rows = []
     for number, entry in rec["scenarios"].items():
         base = entry["claims"][levels[0]]
-        for i, c in enumerate(base):
+        by_id = {lv: {c["id"]: c for c in entry["claims"][lv]} for lv in levels}
+        for c in base:
             row = [f"S{number}: {c['claim']}"]
             for level in levels:
-                v = entry["claims"][level][i]
+                v = by_id[level][c["id"]]
                 row.append(b.verdict_cell(v["holds"]))
                 row.append(f"{v['holds_count']}/{v['seeds']}" if v.get("seeds") else "-")
             rows.append(row)
