@@ -170,10 +170,19 @@ def _note_diverged(run) -> None:
                   f"{describe_run(run.summary(bad[0]))}", file=sys.stderr)
 
 
+def _plant_words(out) -> str:
+    """The plant a scenario ran on, as the run header says it: the thrust model on the paper
+    level (the only level it applies to), the level otherwise; the cable model when not rigid."""
+    level = out.get("plant_level", "paper")
+    words = (f"thrust model {out['thrust_model']}" if level == "paper" else
+             f"plant level {level} (thrust along body z)")
+    cable = out.get("cable_model", "rigid")
+    return words + (f", cable {cable}" if cable != "rigid" else "")
+
+
 def _print_scenario(out) -> None:
     print(f"Scenario {out['scenario']}: {out['name']}  (seed {out['seed']}, runs {out['runs']}, "
-          f"window {out['window_s'][0]:g}-{out['window_s'][1]:g} s, thrust model "
-          f"{out['thrust_model']})")
+          f"window {out['window_s'][0]:g}-{out['window_s'][1]:g} s, {_plant_words(out)})")
     if out.get("definition", {}).get("kind", "paper") != "paper":
         print(f"  {out['definition']['text']}")
     print(f"{'controller':<22}{'status':<10}{'x [m]':>9}{'y [m]':>9}{'z [m]':>9}{'psi [rad]':>11}"
@@ -311,8 +320,11 @@ def cmd_loops(args) -> int:
 
         controller = resolve(spec, base_dir=Path.cwd())
         controller.check(PlantParams(), hover_reference())  # bad law: one line, exit 2
+    from quadload.params import PlantParams
+
     out = loops_summary(gains=gains, at=args.at, plot_dir=args.plot,
-                        thrust_model=args.thrust_model, controller=controller)
+                        thrust_model=args.thrust_model, controller=controller,
+                        plant=PlantParams(level=args.level))
     if args.json:
         emit_json(out)
     else:
@@ -743,6 +755,9 @@ def build_parser() -> argparse.ArgumentParser:
     lo.add_argument("--thrust-model", choices=["commanded", "body"], default="commanded",
                     help="plant thrust: the commanded inertial vector U (the paper's analysis) "
                          "or |U| along the body z axis (physical)")
+    lo.add_argument("--level", choices=["paper", "rigid", "rotors"], default="paper",
+                    help="plant level to linearise (rigid, rotors: thrust along body z, so "
+                         "--thrust-model does not apply; rotors with [plant.rotors] defaults)")
     lo.add_argument("--controller", default="designed",
                     help="controller to analyse: a registered name (built-ins: designed, ado, "
                          "none, adoa, smc, ...) or module:object of a user controller "

@@ -56,8 +56,11 @@ def print_theorem(out) -> None:
 
 
 def print_loops(out) -> None:
-    print(f"Loop analysis ({out['controller']}, at {out['at']}, thrust model "
-          f"{out.get('thrust_model', 'commanded')}): stable = {out['stable']}")
+    level = out.get("plant_level", "paper")
+    plant = (f"thrust model {out.get('thrust_model') or 'commanded'}" if level == "paper"
+             else f"plant level {level}")
+    print(f"Loop analysis ({out['controller']}, at {out['at']}, {plant}): stable = "
+          f"{out['stable']}")
     if out["at"] != "hover":
         print(f"  ({out['linearisation']})")
     for pt in out["points"]:

@@ -57,8 +57,8 @@ _R = REF_LAYOUT.at
 
 @dataclass(frozen=True)
 class SwingDamping(_PaperParams, Controller):
-    """The paper's controller plus swing feedback (Eq. S1 of :mod:`analysis.design.swing`): every field
-    of :class:`~quadload.controllers.Backstepping`; the swing gains are ``gains.swing_angle``
+    """The paper's controller plus swing feedback (Eq. S1 of :mod:`analysis.design.swing`): every
+    field of :class:`~quadload.controllers.Backstepping`; the swing gains are ``gains.swing_angle``
     and ``gains.swing_rate``.
 
     Parameters
