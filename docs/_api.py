@@ -1,0 +1,162 @@
+"""The one list of the public API the docs and the docs test read.
+
+The public modules are found by walking the packages ``quadload`` and ``analysis`` recursively,
+skipping every module or package whose name starts with ``_``; a module's public names are its
+``__all__`` when it has one, otherwise the classes and functions it defines whose names do not
+start with ``_``. Moving a module inside these packages changes nothing here.
+"""
+
+import importlib
+import inspect
+import pkgutil
+
+#: The packages whose modules make the public API.
+PACKAGES = ("quadload", "analysis")
+
+
+def public_modules(packages=PACKAGES):
+    """Names of the public modules of `packages`, walked recursively, sorted.
+
+    Parameters
+    ----------
+    packages : tuple of str
+        Top-level package names.
+
+    Returns
+    -------
+    list of str
+        Dotted module names, none with a component starting with ``_``.
+    """
+    names = []
+    for top in packages:
+        pkg = importlib.import_module(top)
+        names.append(top)
+        for info in pkgutil.walk_packages(pkg.__path__, prefix=top + "."):
+            if any(part.startswith("_") for part in info.name.split(".")):
+                continue
+            names.append(info.name)
+    return sorted(names)
+
+
+def public_names(module):
+    """Public names of `module`: its ``__all__``, or the classes and functions it defines.
+
+    Parameters
+    ----------
+    module : module
+        An imported module.
+
+    Returns
+    -------
+    list of str
+        Names, in ``__all__`` order or sorted.
+    """
+    if hasattr(module, "__all__"):
+        return list(module.__all__)
+    out = []
+    for name, obj in vars(module).items():
+        if name.startswith("_") or not (inspect.isclass(obj) or inspect.isfunction(obj)):
+            continue
+        if getattr(obj, "__module__", None) == module.__name__:
+            out.append(name)
+    return sorted(out)
+
+
+def public_functions(packages=PACKAGES):
+    """Every public function of the public modules, where it is defined.
+
+    A name re-exported by a package (``quadload.controllers``) is listed once, under the
+    module that defines it.
+
+    Parameters
+    ----------
+    packages : tuple of str
+        Top-level package names.
+
+    Returns
+    -------
+    dict
+        ``{"module.function": function}``, functions (and compiled kernels that wrap a
+        Python function) only.
+    """
+    found = {}
+    for modname in public_modules(packages):
+        mod = importlib.import_module(modname)
+        for name in public_names(mod):
+            obj = getattr(mod, name, None)
+            func = getattr(obj, "py_func", obj)  # a numba dispatcher wraps its Python function
+            if not inspect.isfunction(func):
+                continue
+            home = getattr(func, "__module__", modname)
+            if home.split(".")[0] not in packages:
+                continue
+            found.setdefault(f"{home}.{func.__name__}", obj)
+    return dict(sorted(found.items()))
+
+
+def _returns_value(func):
+    """Whether `func`'s own body has a ``return <value>`` or a ``yield``."""
+    import ast
+    import textwrap
+
+    try:
+        tree = ast.parse(textwrap.dedent(inspect.getsource(func)))
+    except (OSError, TypeError, SyntaxError):
+        return True
+    body = tree.body[0]
+    stack = list(ast.iter_child_nodes(body))
+    while stack:
+        node = stack.pop()
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda, ast.ClassDef)):
+            continue
+        if isinstance(node, (ast.Yield, ast.YieldFrom)):
+            return True
+        if isinstance(node, ast.Return) and node.value is not None and not (
+                isinstance(node.value, ast.Constant) and node.value.value is None):
+            return True
+        stack.extend(ast.iter_child_nodes(node))
+    return False
+
+
+def docstring_problems(obj):
+    """What a public function's numpydoc docstring lacks.
+
+    The rule: a docstring; a Parameters section naming every parameter of the signature
+    (``self``, ``*args`` and ``**kwargs`` excepted, and the section may be absent when there is
+    none); a Returns (or Yields) section when the function's body returns a value.
+
+    Parameters
+    ----------
+    obj : callable
+        A function, or a compiled kernel wrapping one (``py_func``).
+
+    Returns
+    -------
+    list of str
+        One line per problem; empty when the docstring passes.
+    """
+    from numpydoc.docscrape import FunctionDoc
+
+    func = getattr(obj, "py_func", obj)
+    doc = inspect.getdoc(func)
+    if not doc:
+        return ["no docstring"]
+    problems = []
+    try:
+        parsed = FunctionDoc(func, doc=doc)
+    except Exception as exc:  # numpydoc refuses a malformed section
+        return [f"not numpydoc: {exc}"]
+    params = [p.name for p in inspect.signature(func).parameters.values()
+              if p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD) and p.name not in ("self", "cls")]
+    documented = set()
+    for entry in list(parsed["Parameters"]) + list(parsed["Other Parameters"]):
+        for name in entry.name.split(","):
+            documented.add(name.strip().lstrip("*"))
+    missing = [p for p in params if p not in documented]
+    if params and not parsed["Parameters"]:
+        problems.append("no Parameters section")
+    elif missing:
+        problems.append("Parameters lacks " + ", ".join(missing))
+    if _returns_value(func) and not (parsed["Returns"] or parsed["Yields"]):
+        problems.append("no Returns section")
+    return problems
