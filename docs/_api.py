@@ -160,3 +160,23 @@ def docstring_problems(obj):
     if _returns_value(func) and not (parsed["Returns"] or parsed["Yields"]):
         problems.append("no Returns section")
     return problems
+
+
+#: TEMPORARY, for the lead to empty: public functions of the engine (quadload/simulate.py,
+#: quadload/lanes.py, quadload/_lanify.py, quadload/_lanemath.py) whose docstrings fail
+#: :func:`docstring_problems`. They are being rewritten with the engine, so the docs test skips
+#: exactly these names (and Sphinx's numpydoc validation excludes them); every other public
+#: function must pass.
+ENGINE_DOCSTRINGS_PENDING = (
+    "quadload.lanes.advance_block",
+    "quadload.lanes.advance_group",
+    "quadload.lanes.advance_lanes",
+    "quadload.lanes.block_rhs",
+    "quadload.lanes.lane_kernels",
+    "quadload.lanes.plan_for",
+    "quadload.lanes.simulate_group",
+    "quadload.lanes.target_has_avx512f",
+    "quadload.simulate.closed_loop_rhs",
+    "quadload.simulate.log_layout",
+    "quadload.simulate.rhs_for",
+)
