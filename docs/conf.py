@@ -89,11 +89,10 @@ html_show_sourcelink = False
 # ---- docstrings are plain text that writes |x| for a magnitude: keep it literal (outside
 # ``code``), not a reStructuredText substitution
 def _literal_bars(app, what, name, obj, options, lines):
-    for k, line in enumerate(lines):
-        parts = line.split("``")
-        for j in range(0, len(parts), 2):
-            parts[j] = re.sub(r"(?<!\\)\|", r"\\|", parts[j])
-        lines[k] = "``".join(parts)
+    parts = "\n".join(lines).split("``")  # a literal may span lines
+    for j in range(0, len(parts), 2):
+        parts[j] = re.sub(r"(?<!\\)\|", r"\\|", parts[j])
+    lines[:] = "``".join(parts).split("\n")
 
 
 def setup(app):
