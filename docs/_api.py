@@ -95,7 +95,7 @@ def public_functions(packages=PACKAGES):
 
 
 def _returns_value(func):
-    """Whether `func`'s own body has a ``return <value>`` or a ``yield``."""
+    """Whether `func`'s own body returns or yields a value (a bare ``yield`` does not)."""
     import ast
     import textwrap
 
@@ -109,7 +109,8 @@ def _returns_value(func):
         node = stack.pop()
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda, ast.ClassDef)):
             continue
-        if isinstance(node, (ast.Yield, ast.YieldFrom)):
+        if isinstance(node, ast.YieldFrom) or (isinstance(node, ast.Yield)
+                                                and node.value is not None):
             return True
         if isinstance(node, ast.Return) and node.value is not None and not (
                 isinstance(node.value, ast.Constant) and node.value.value is None):
@@ -122,8 +123,8 @@ def docstring_problems(obj):
     """What a public function's numpydoc docstring lacks.
 
     The rule: a docstring; a Parameters section naming every parameter of the signature
-    (``self``, ``*args`` and ``**kwargs`` excepted, and the section may be absent when there is
-    none); a Returns (or Yields) section when the function's body returns a value.
+    (``self``, ``*args``, ``**kwargs`` and private ``_name`` test hooks excepted; the section
+    may be absent when there is none); a Returns (or Yields) section when the function's body returns a value.
 
     Parameters
     ----------
@@ -147,7 +148,8 @@ def docstring_problems(obj):
     except Exception as exc:  # numpydoc refuses a malformed section
         return [f"not numpydoc: {exc}"]
     params = [p.name for p in inspect.signature(func).parameters.values()
-              if p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD) and p.name not in ("self", "cls")]
+              if p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD) and p.name not in ("self", "cls")
+              and not p.name.startswith("_")]
     documented = set()
     for entry in list(parsed["Parameters"]) + list(parsed["Other Parameters"]):
         for name in entry.name.split(","):

@@ -96,6 +96,22 @@ def rk4_step_limit(ctrl, plant, reference=None) -> tuple[float, str]:
     """The largest RK4 step [s] that keeps every mode of :func:`loop_modes` stable, and the
     mode that sets it.
 
+    Parameters
+    ----------
+    ctrl : Controller
+        The controller (its declared modes, or the payload swing only).
+    plant : PlantParams
+        The true plant.
+    reference : Helix, optional
+        The reference (default the paper's helix).
+
+    Returns
+    -------
+    dt_max : float
+        The step limit [s].
+    mode : str
+        The mode that sets it.
+
     Examples
     --------
     >>> from quadload.controllers import make_controller
@@ -121,7 +137,21 @@ def modes_sorted(modes):
 
 def check_dt(dt: float, controllers: dict, plant, reference=None, *, field: str = "dt") -> None:
     """``ValueError`` naming ``dt``, the limit and the mode if ``dt`` exceeds the RK4 limit of
-    any controller's loop."""
+    any controller's loop.
+
+    Parameters
+    ----------
+    dt : float
+        Integration step [s].
+    controllers : dict
+        ``{name: Controller}`` of the run.
+    plant : PlantParams
+        The true plant.
+    reference : Helix, optional
+        The reference (default the paper's helix).
+    field : str
+        Name of the step in the message.
+    """
     for name, ctrl in controllers.items():
         lim, mode = rk4_step_limit(ctrl, plant, reference)
         if dt > lim:
@@ -162,7 +192,13 @@ def check_window(window, t_final: float, *, field: str = "window",
 
 
 def available_memory() -> int:
-    """Bytes of memory available now (``MemAvailable``), else the physical memory."""
+    """Bytes of memory available now (``MemAvailable``), else the physical memory.
+
+    Returns
+    -------
+    int
+        Bytes.
+    """
     try:
         with open("/proc/meminfo") as fh:
             for line in fh:
@@ -178,6 +214,16 @@ def available_memory() -> int:
 
 def format_bytes(n: float) -> str:
     """A byte count for a message.
+
+    Parameters
+    ----------
+    n : float
+        Bytes.
+
+    Returns
+    -------
+    str
+        ``n`` in binary units (KiB, MiB, GiB, ...).
 
     Examples
     --------
@@ -201,14 +247,43 @@ def simulation_bytes(batch: int, n_steps: int, log_every: int, chunk_steps: int 
                      n_wind: int = 16) -> float:
     """Estimated peak bytes of :func:`quadload.simulate.simulate` for a batch: the log
     ``batch x (n_steps // log_every + 1) x LOG_WIDTH`` doubles, twice (the summaries and
-    figures take copies of series), plus the noise buffer of one chunk."""
+    figures take copies of series), plus the noise buffer of one chunk.
+
+    Parameters
+    ----------
+    batch : int
+        Runs.
+    n_steps : int
+        Steps per run.
+    log_every : int
+        Steps per log row.
+    chunk_steps : int
+        Steps per compiled call.
+    n_wind : int
+        Noise channels per run.
+
+    Returns
+    -------
+    float
+        Bytes.
+    """
     n_log = n_steps // max(int(log_every), 1) + 1
     return 8.0 * batch * (2.0 * n_log * _log_width() + min(chunk_steps, n_steps + 1) * n_wind)
 
 
 def check_memory(needed: float, what: str, lower: str) -> None:
     """``ValueError`` naming the estimate, the memory available and the options that lower it
-    (``lower``) if ``needed`` bytes exceed what the machine has."""
+    (``lower``) if ``needed`` bytes exceed what the machine has.
+
+    Parameters
+    ----------
+    needed : float
+        Estimated bytes.
+    what : str
+        What needs them, for the message.
+    lower : str
+        The options that lower the estimate, for the message.
+    """
     have = available_memory()
     if needed > have:
         raise ValueError(f"{what} needs about {format_bytes(needed)} of memory, more than the "
@@ -222,7 +297,19 @@ def check_scenario(sc, *, t_final: float | None = None, runs: int = 1,
                    source: str | None = None) -> None:
     """Every pre-run check of a :class:`~quadload.scenarios.Scenario`: the file's dt, window and
     log_every against its horizon (or the shortened ``t_final``), the RK4 step limit, and the
-    memory of ``runs`` seeds of every controller (messages name ``scenario.FIELD``)."""
+    memory of ``runs`` seeds of every controller (messages name ``scenario.FIELD``).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario to check.
+    t_final : float, optional
+        A shortened horizon [s] (default the scenario's).
+    runs : int
+        Seeds per controller.
+    source : str, optional
+        The file's name, for the messages.
+    """
     src = f"{source or sc.source}: " if (source or sc.source) else ""
     tf = sc.t_final if t_final is None else float(t_final)
     try:

@@ -849,6 +849,16 @@ def main(argv=None) -> int:
     command's own negative outcome (``theorem --strict``, ``tune`` without an optimum); 2 bad
     input, one line on stderr, nothing written; 130 interrupted (Ctrl-C); 143 terminated
     (SIGTERM); 141 the reader of stdout went away (broken pipe, no message).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status.
     """
     import signal
 

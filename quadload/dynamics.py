@@ -47,7 +47,19 @@ PLANT_LAYOUT = Layout([("m_q", 1), ("l", 1), ("g", 1), ("inertia", 3), ("thrust_
 
 
 def pack_plant(plant: PlantParams, thrust_model_code: int) -> np.ndarray:
-    """The true plant packed by :data:`PLANT_LAYOUT` (the payload mass is passed per step)."""
+    """The true plant packed by :data:`PLANT_LAYOUT` (the payload mass is passed per step).
+
+    Parameters
+    ----------
+    plant : PlantParams
+    thrust_model_code : int
+        ``THRUST_MODELS`` code (0 body, 1 commanded).
+
+    Returns
+    -------
+    ndarray
+        The packed row.
+    """
     return PLANT_LAYOUT.pack(m_q=plant.m_q, l=plant.l, g=plant.g, inertia=plant.inertia,
                              thrust_model=thrust_model_code)
 
@@ -121,6 +133,17 @@ def plant_accel(alpha, beta, ad, bd, ux, uy, uz, fx, fy, fz, fa, fb, m_q, m_l, l
     Returns
     -------
     xdd, ydd, zdd, alpha_ddot, beta_ddot : float or array
+
+    Parameters
+    ----------
+    alpha, beta, ad, bd : float or array
+        Swing angles [rad] and rates [rad/s].
+    ux, uy, uz : float or array
+        Applied thrust [N].
+    fx, fy, fz, fa, fb : float or array
+        Generalised wind force: translation [N], swing [N m].
+    m_q, m_l, l, g : float
+        Masses [kg], cable length [m], gravity [m/s^2].
     """
     return plant_accel_sc(np.sin(alpha), np.cos(alpha), np.sin(beta), np.cos(beta), ad, bd, ux,
                           uy, uz, fx, fy, fz, fa, fb, m_q, m_l, l, g)
@@ -164,6 +187,18 @@ def applied_thrust(ux, uy, uz, phi, theta, psi):
 
     The controller commands the inertial vector U; the vehicle can only point its thrust along
     its body z axis, so the attitude error reaches the translational dynamics through here.
+
+    Parameters
+    ----------
+    ux, uy, uz : float or array
+        Commanded inertial thrust U [N].
+    phi, theta, psi : float or array
+        Euler angles [rad].
+
+    Returns
+    -------
+    fx, fy, fz : float or array
+        Applied force [N], inertial frame.
     """
     T = np.sqrt(ux * ux + uy * uy + uz * uz)
     cph = np.cos(phi)
@@ -230,6 +265,16 @@ def mass_matrix(q, plant: PlantParams):
 
     ``M11 = (m_Q + m_L) I3``, ``M12 = m_L l [[0, c_b], [c_a c_b, -s_a s_b], [s_a c_b, c_a s_b]]``,
     ``M22 = m_L l^2 diag(c_b^2, 1)``, attitude block ``diag(I_x, I_y, I_z)``.
+
+    Parameters
+    ----------
+    q : array (..., 8)
+        Generalised coordinates.
+    plant : PlantParams
+
+    Returns
+    -------
+    ndarray (..., 8, 8)
     """
     q = _split(q, 8, "q")
     sa, ca = np.sin(q[..., 3]), np.cos(q[..., 3])
@@ -255,6 +300,17 @@ def mechanical_energy(q, qd, plant: PlantParams):
 
     The attitude block contributes 1/2 eta_dot^T I eta_dot, which Eq. (6) conserves on its own.
     With U = tau = F_w = 0 the energy is conserved; with constant U, ``E - U . xi`` is.
+
+    Parameters
+    ----------
+    q, qd : array (..., 8)
+        Generalised coordinates and their rates.
+    plant : PlantParams
+
+    Returns
+    -------
+    float or ndarray
+        Energy [J].
     """
     q = _split(q, 8, "q")
     qd = _split(qd, 8, "qd")
@@ -266,7 +322,18 @@ def mechanical_energy(q, qd, plant: PlantParams):
 
 
 def payload_position(q, plant: PlantParams):
-    """Payload position xi_L of Eq. (1), shape (..., 3) [m]."""
+    """Payload position xi_L of Eq. (1), shape (..., 3) [m].
+
+    Parameters
+    ----------
+    q : array (..., 8)
+        Generalised coordinates.
+    plant : PlantParams
+
+    Returns
+    -------
+    ndarray (..., 3)
+    """
     q = _split(q, 8, "q")
     a, b = q[..., 3], q[..., 4]
     l = plant.l

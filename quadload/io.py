@@ -23,6 +23,18 @@ def read_toml(path, what: str = "file") -> dict:
     Refused before reading: a folder, anything that is not a regular file (a FIFO, a device
     such as ``/dev/zero``, a socket: reading one could block or never end) and a file larger
     than :data:`MAX_TOML_BYTES`. A UTF-8 byte-order mark at the start is accepted (skipped).
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    what : str
+        What it is, for the message.
+
+    Returns
+    -------
+    dict
+        The parsed tables.
     """
     import stat
     import tomllib
@@ -86,7 +98,16 @@ def os_reason(exc: OSError) -> str:
 
 
 def ensure_writable_dir(path) -> Path:
-    """Create ``path`` (a directory) if needed; raise ``OSError`` naming it if not writable."""
+    """Create ``path`` (a directory) if needed; raise ``OSError`` naming it if not writable.
+
+    Parameters
+    ----------
+    path : path-like
+
+    Returns
+    -------
+    pathlib.Path
+    """
     p = Path(path)
     try:
         p.mkdir(parents=True, exist_ok=True)
@@ -119,6 +140,18 @@ def _pid_alive(pid: int) -> bool:
 def remove_stale_temps(target, suffix: str | None = None) -> list:
     """Remove temporary files of ``target`` left by a killed run (their owner process is gone);
     the paths removed.
+
+    Parameters
+    ----------
+    target : path-like
+        The output whose temporaries to look for.
+    suffix : str, optional
+        The temporaries' suffix (default the target's).
+
+    Returns
+    -------
+    list of str
+        The names removed.
 
     Examples
     --------
@@ -153,7 +186,21 @@ def glob_escape(s: str) -> str:
 def check_output_file(path, suffix: str, what: str = "out") -> Path:
     """Check, before any work, that ``path`` can be written as a ``suffix`` file: the right
     suffix, not an existing folder, its folder creatable and writable. ``ValueError`` naming
-    ``what`` and the path otherwise."""
+    ``what`` and the path otherwise.
+
+    Parameters
+    ----------
+    path : path-like
+        The file.
+    suffix : str
+        Its required suffix (``".pdf"``).
+    what : str
+        The option's name, for the message.
+
+    Returns
+    -------
+    pathlib.Path
+    """
     p = Path(path)
     if p.suffix.lower() != suffix:
         raise ValueError(f"{what}={str(p)!r} must end in {suffix}")
@@ -223,7 +270,19 @@ def check_free_space(path, need: float, what: str) -> None:
 
 
 def check_output_dir(path, what: str = "out") -> Path:
-    """Check, before any work, that ``path`` is (or can be created as) a writable folder."""
+    """Check, before any work, that ``path`` is (or can be created as) a writable folder.
+
+    Parameters
+    ----------
+    path : path-like
+        The folder.
+    what : str
+        The option's name, for the message.
+
+    Returns
+    -------
+    pathlib.Path
+    """
     p = Path(path)
     _check_creatable(p, p, what)
     return p
@@ -296,6 +355,18 @@ def atomic_path(path, suffix: str | None = None):
     The temporary name is ``.NAME.PID.RANDOM.tmpSUFFIX``; it is removed if the block raises
     (also on ``KeyboardInterrupt`` and the CLI's SIGTERM), and a temporary left by a killed
     process (its PID gone) is removed by the next write of the same target.
+
+    Parameters
+    ----------
+    path : path-like
+        The target.
+    suffix : str, optional
+        The temporary's suffix (default the target's).
+
+    Yields
+    ------
+    pathlib.Path
+        The temporary path to write.
 
     Examples
     --------

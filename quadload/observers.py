@@ -16,7 +16,22 @@ __all__ = ["ndo_estimate", "ndo_rate", "ado_rate", "mass_law_rate", "mass_error_
 
 @kernel
 def ndo_estimate(z, k, v):
-    """``d_hat = z + p``, ``p = k * velocity`` (Eq. 15/16, first line), one axis."""
+    """``d_hat = z + p``, ``p = k * velocity`` (Eq. 15/16, first line), one axis.
+
+    Parameters
+    ----------
+    z : float
+        Observer state.
+    k : float
+        Gain.
+    v : float
+        Velocity (or angular rate).
+
+    Returns
+    -------
+    float
+        ``d_hat``.
+    """
     return z + k * v
 
 
@@ -27,13 +42,42 @@ def ndo_rate(z, k, v, model_accel):
     ``z_dot = -k z - k (f_model + k v)`` with ``f_model`` the model acceleration without the
     disturbance: for Eq. (15) ``U/(m_Q + m_hat) - g e3 - m_hat l a/(m_Q + m_hat)``, for Eq. (16)
     ``I^-1 (tau - eta_dot x I eta_dot)``. Then ``d_hat_dot = k (d - d_hat)`` for the true model.
+
+    Parameters
+    ----------
+    z : float
+        Observer state.
+    k : float
+        Gain.
+    v : float
+        Velocity (or angular rate).
+    model_accel : float
+        ``f_model`` of the axis.
+
+    Returns
+    -------
+    float
+        ``z_dot``.
     """
     return -k * z - k * (model_accel + k * v)
 
 
 @kernel
 def ado_rate(delta, e2):
-    """Scenario 1's adaptive disturbance observer: ``d_hat_dot = -delta e_2``, one axis."""
+    """Scenario 1's adaptive disturbance observer: ``d_hat_dot = -delta e_2``, one axis.
+
+    Parameters
+    ----------
+    delta : float
+        Observer gain.
+    e2 : float
+        Backstepping error e_2 of the axis.
+
+    Returns
+    -------
+    float
+        ``d_hat_dot``.
+    """
     return -delta * e2
 
 
@@ -49,6 +93,22 @@ def mass_law_rate(m_hat, e2w, ww, gamma1, gamma2):
     with ``m_hat - m_ref`` in place of ``m_hat``, i.e. a leakage towards ``m_ref`` rather than
     towards 0: ``m_ref = m_prior`` ("prior") or ``m_ref = m_hat + m_tilde_hat`` ("composite",
     :func:`mass_error_estimate`).
+
+    Parameters
+    ----------
+    m_hat : float
+        Estimate [kg] (or ``m_hat - m_ref`` for the variants).
+    e2w : float
+        ``e_xi2 . (U_bar + l a)``.
+    ww : float
+        ``|U_bar + l a|^2``.
+    gamma1, gamma2 : float
+        Adaptation and convergence gains.
+
+    Returns
+    -------
+    float
+        ``m_hat_dot`` [kg/s].
     """
     return gamma1 * e2w - gamma2 * m_hat * ww
 
@@ -111,7 +171,20 @@ _PRIOR = MASS_LAWS["prior"]
 @kernel
 def mass_observer(obs, mass_law):
     """Kind of the position observer's states: ``obs``, except that the composite mass law with
-    no observer runs an Eq. (15) observer of its own (its estimate not fed to U)."""
+    no observer runs an Eq. (15) observer of its own (its estimate not fed to U).
+
+    Parameters
+    ----------
+    obs : int
+        ``OBSERVERS`` code of the position observer.
+    mass_law : int
+        ``MASS_LAWS`` code.
+
+    Returns
+    -------
+    int
+        ``OBSERVERS`` code of the states it runs.
+    """
     if obs == _NONE and mass_law == _COMPOSITE:
         return _NDO
     return obs
@@ -121,7 +194,28 @@ def mass_observer(obs, mass_law):
 def mass_reference(mass_law, m_hat, m_model, dw, ww, m_prior):
     """The leakage target m_ref of the variants: ``m_hat + m_tilde_hat`` (composite, with
     ``m_model = m_Q + m_hat``, ``dw = d_hat . (W + l a)``, ``ww = |W + l a|^2``) or
-    ``m_prior`` (prior); 0 for the paper's laws."""
+    ``m_prior`` (prior); 0 for the paper's laws.
+
+    Parameters
+    ----------
+    mass_law : int
+        ``MASS_LAWS`` code.
+    m_hat : float
+        Estimate [kg].
+    m_model : float
+        ``m_Q + m_hat`` [kg].
+    dw : float
+        ``d_hat . (W + l a)``.
+    ww : float
+        ``|W + l a|^2``.
+    m_prior : float
+        The prior's mass [kg].
+
+    Returns
+    -------
+    float
+        ``m_ref`` [kg].
+    """
     if mass_law == _COMPOSITE:
         return m_hat + mass_error_estimate(m_model, dw, ww)
     if mass_law == _PRIOR:
@@ -133,7 +227,24 @@ def mass_reference(mass_law, m_hat, m_model, dw, ww, m_prior):
 def observer_estimate(kind, z1, z2, z3, k1, k2, k3, v1, v2, v3):
     """Disturbance estimate of observer ``kind`` (``OBSERVERS``) on three axes from its states
     ``z``: NDO ``z + k v`` (Eq. 15/16, :func:`ndo_estimate`), adaptive ``z`` itself, none 0.
-    (One branch for the three axes: the compiled batch kernel stays small.)"""
+    (One branch for the three axes: the compiled batch kernel stays small.)
+
+    Parameters
+    ----------
+    kind : int
+        ``OBSERVERS`` code.
+    z1, z2, z3 : float
+        States.
+    k1, k2, k3 : float
+        NDO gains.
+    v1, v2, v3 : float
+        Velocities (or rates).
+
+    Returns
+    -------
+    d1, d2, d3 : float
+        Estimates.
+    """
     if kind == _NDO:
         return ndo_estimate(z1, k1, v1), ndo_estimate(z2, k2, v2), ndo_estimate(z3, k3, v3)
     if kind == _ADO:
@@ -145,7 +256,30 @@ def observer_estimate(kind, z1, z2, z3, k1, k2, k3, v1, v2, v3):
 def observer_rate(kind, z1, z2, z3, k1, k2, k3, v1, v2, v3, f1, f2, f3, d1, d2, d3, e1, e2, e3):
     """State rates of observer ``kind`` on three axes: :func:`ndo_rate` (Eq. 15/16, gains ``k``,
     velocities ``v``, model accelerations ``f``), :func:`ado_rate` (gains ``d``, errors ``e``),
-    or 0."""
+    or 0.
+
+    Parameters
+    ----------
+    kind : int
+        ``OBSERVERS`` code.
+    z1, z2, z3 : float
+        States.
+    k1, k2, k3 : float
+        NDO gains.
+    v1, v2, v3 : float
+        Velocities (or rates).
+    f1, f2, f3 : float
+        Model accelerations.
+    d1, d2, d3 : float
+        Adaptive observer gains.
+    e1, e2, e3 : float
+        Backstepping errors e_2.
+
+    Returns
+    -------
+    r1, r2, r3 : float
+        State rates.
+    """
     if kind == _NDO:
         return ndo_rate(z1, k1, v1, f1), ndo_rate(z2, k2, v2, f2), ndo_rate(z3, k3, v3, f3)
     if kind == _ADO:
@@ -155,7 +289,22 @@ def observer_rate(kind, z1, z2, z3, k1, k2, k3, v1, v2, v3, f1, f2, f3, d1, d2, 
 
 @kernel
 def mass_estimate(kind, state, nominal):
-    """Payload mass the law uses: its state, or ``nominal`` for the fixed law."""
+    """Payload mass the law uses: its state, or ``nominal`` for the fixed law.
+
+    Parameters
+    ----------
+    kind : int
+        ``MASS_LAWS`` code.
+    state : float
+        The law's state.
+    nominal : float
+        The fixed law's mass [kg].
+
+    Returns
+    -------
+    float
+        Mass [kg].
+    """
     if kind == _FIXED:
         return nominal
     return state
@@ -166,7 +315,26 @@ def mass_rate(kind, m_hat, e2w, ww, gamma1, gamma2, m_ref):
     """Rate of the payload-mass estimate under law ``kind`` (``MASS_LAWS``): Eq. (13)
     (:func:`mass_law_rate`), the same with gamma2 = 0, 0 for the fixed mass, or the variants'
     leakage towards ``m_ref`` (:func:`mass_reference`):
-    ``gamma1 e_xi2 . v - gamma2 (m_hat - m_ref) |v|^2``."""
+    ``gamma1 e_xi2 . v - gamma2 (m_hat - m_ref) |v|^2``.
+
+    Parameters
+    ----------
+    kind : int
+        ``MASS_LAWS`` code.
+    m_hat : float
+        Estimate [kg].
+    e2w, ww : float
+        As in :func:`mass_law_rate`.
+    gamma1, gamma2 : float
+        Gains.
+    m_ref : float
+        Leakage target of the variants [kg].
+
+    Returns
+    -------
+    float
+        ``m_hat_dot`` [kg/s].
+    """
     if kind == _FIXED:
         return 0.0
     if kind == _NO_CONV:

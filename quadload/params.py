@@ -42,7 +42,20 @@ def _finite(name: str, value) -> float:
 
 
 def check_positive(name: str, value, *, allow_zero: bool = False) -> float:
-    """``float(value)``, or ``ValueError`` naming ``name`` if it is not (strictly) positive."""
+    """``float(value)``, or ``ValueError`` naming ``name`` if it is not (strictly) positive.
+
+    Parameters
+    ----------
+    name : str
+        The field, for the message.
+    value : number
+    allow_zero : bool
+        Accept 0.
+
+    Returns
+    -------
+    float
+    """
     v = _finite(name, value)
     if v < 0 or (v == 0 and not allow_zero):
         rng = "[0, inf)" if allow_zero else "(0, inf)"

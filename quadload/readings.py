@@ -166,7 +166,17 @@ def load_reading(name_or_path) -> Reading:
 
 def load_readings(names) -> list:
     """:func:`load_reading` of each name (a list, or a comma-separated string); all are checked
-    before the first is returned."""
+    before the first is returned.
+
+    Parameters
+    ----------
+    names : str or list of str
+        Reading names or files.
+
+    Returns
+    -------
+    list of Reading
+    """
     if isinstance(names, str):
         names = [n.strip() for n in names.split(",") if n.strip()]
     if not names:

@@ -173,6 +173,10 @@ def definition_of(sc: "Scenario") -> dict:
         changed) or ``"own"`` (a file whose number is not the paper's, or which differs from it
         without saying ``base``); ``base``; ``differs_from_paper_in`` (the fields that differ,
         ``["number"]`` for a number the paper does not have).
+
+    Parameters
+    ----------
+    sc : Scenario
     """
     if sc.number not in (1, 2, 3):
         return {"kind": "own", "base": sc.base, "differs_from_paper_in": ["number"]}
@@ -241,14 +245,34 @@ def _builtin_data(number: int) -> dict:
 
 
 def load_scenario(path) -> Scenario:
-    """Load and validate a scenario TOML file; errors name the field and the file."""
+    """Load and validate a scenario TOML file; errors name the field and the file.
+
+    Parameters
+    ----------
+    path : path-like
+        A scenario file.
+
+    Returns
+    -------
+    Scenario
+    """
     from .io import read_toml
 
     return scenario_from_dict(read_toml(path, "scenario file"), source=str(Path(path)))
 
 
 def builtin_scenario(number: int) -> Scenario:
-    """The paper's Scenario ``number`` (1, 2 or 3) as shipped in ``scenario_data``."""
+    """The paper's Scenario ``number`` (1, 2 or 3) as shipped in ``scenario_data``.
+
+    Parameters
+    ----------
+    number : int
+        1, 2 or 3.
+
+    Returns
+    -------
+    Scenario
+    """
     if number not in (1, 2, 3):
         raise ValueError(f"scenario={number!r} is not valid; valid values: [1, 2, 3]")
     return scenario_from_dict(_builtin_data(number), source=f"scenario{number}.toml")
@@ -286,7 +310,26 @@ class ScenarioRun:
 def run_scenario(sc: Scenario, *, seeds=None, runs: int = 1, t_final: float | None = None,
                  progress=None, thrust_model: str | None = None) -> ScenarioRun:
     """Run every controller of ``sc`` over ``runs`` wind seeds (``sc.seed``, ``sc.seed + 1``, ...)
-    in one batch. ``t_final`` shortens the horizon (tests); the window is clipped to it."""
+    in one batch. ``t_final`` shortens the horizon (tests); the window is clipped to it.
+
+    Parameters
+    ----------
+    sc : Scenario
+    seeds : list of int, optional
+        Wind seeds (default ``runs`` of them from ``sc.seed``).
+    runs : int
+        Seeds when ``seeds`` is not given.
+    t_final : float, optional
+        A shorter horizon [s].
+    progress : callable, optional
+        ``progress(done, total)``.
+    thrust_model : {"commanded", "body"}, optional
+        Overrides the scenario's.
+
+    Returns
+    -------
+    ScenarioRun
+    """
     from .checks import check_scenario
 
     if isinstance(runs, bool) or int(runs) != runs or runs < 1:
@@ -307,7 +350,19 @@ def run_scenario(sc: Scenario, *, seeds=None, runs: int = 1, t_final: float | No
 
 
 def controller_summary(run: ScenarioRun, i: int) -> dict:
-    """Metrics of run ``i`` in SI units (errors in m and rad) as the scenario JSON holds them."""
+    """Metrics of run ``i`` in SI units (errors in m and rad) as the scenario JSON holds them.
+
+    Parameters
+    ----------
+    run : ScenarioRun
+    i : int
+        Run index (controller x seed, :meth:`ScenarioRun.index`).
+
+    Returns
+    -------
+    dict
+        ``status``, ``reason``, ``t_end_s``, ``max_abs_error``, ``rms_error``, swing, effort.
+    """
     r = run.result
     ax = ("x", "y", "z", "psi")
     mx = r.metric("max_abs_error")[i]
@@ -387,7 +442,17 @@ def _as_diverged(out: dict) -> dict:
 
 def describe_run(summary: dict) -> str:
     """``"finished"`` or ``"diverged at t = 0.0370 s (angle limit)"`` for a summary of
-    :func:`controller_summary`."""
+    :func:`controller_summary`.
+
+    Parameters
+    ----------
+    summary : dict
+        A :func:`controller_summary`.
+
+    Returns
+    -------
+    str
+    """
     if summary["status"] == "finished":
         return "finished"
     why = summary.get("reason", "diverged").split(" at t = ")[0]

@@ -54,7 +54,16 @@ class SchemaError(ValueError):
 
 # ----------------------------------------------------------------------------- plain values
 def show(v) -> str:
-    """``v`` as TOML spells it: ``true``, ``"abc"``, ``0.5``, ``[1, 2]`` (never a numpy repr)."""
+    """``v`` as TOML spells it: ``true``, ``"abc"``, ``0.5``, ``[1, 2]`` (never a numpy repr).
+
+    Parameters
+    ----------
+    v : object
+
+    Returns
+    -------
+    str
+    """
     if hasattr(v, "item") and not isinstance(v, (list, tuple, dict, str)):
         try:
             v = v.item()  # numpy scalar -> Python scalar
@@ -313,6 +322,23 @@ def build(cls, data, *, source: str = "", path: str = "", base=None):
 
     A ``ValueError`` of the dataclass's own range checks (``"m_l=-1.0 is out of range ..."``) is
     re-raised as ``"FILE: plant.m_l=-1.0 is out of range ..."``.
+
+    Parameters
+    ----------
+    cls : type
+        A dataclass.
+    data : dict
+        Its TOML table.
+    source : str
+        The file, for messages.
+    path : str
+        The table's dotted prefix (``"plant."``), for messages.
+    base : dataclass instance, optional
+        Values of the fields ``data`` leaves out.
+
+    Returns
+    -------
+    instance of cls
     """
     vals = check_table(cls, data, source=source, path=path)
     for name, spec in field_specs(cls).items():  # nested tables become their dataclasses
@@ -408,7 +434,19 @@ def check_file(data: dict, kind: str, *, source: str = "") -> dict:
 def load_file(path, kind: str) -> dict:
     """Read the TOML file ``path`` and check it as a ``kind`` file (see :func:`check_file`).
 
-    Returns the raw tables (as parsed; :func:`build` turns one into its dataclass)."""
+    Returns the raw tables (as parsed; :func:`build` turns one into its dataclass).
+
+    Parameters
+    ----------
+    path : path-like
+    kind : str
+        A key of :data:`FILES`.
+
+    Returns
+    -------
+    dict
+        ``{table: dict}``.
+    """
     from .io import read_toml
 
     data = read_toml(path, kind)
@@ -422,6 +460,16 @@ def load_file(path, kind: str) -> dict:
 
 def load_table(path, kind: str):
     """The dataclass of a one-table file (``gains file``, ``limits file``), checked and built.
+
+    Parameters
+    ----------
+    path : path-like
+    kind : str
+        ``"gains file"`` or ``"limits file"``.
+
+    Returns
+    -------
+    dataclass instance
 
     Examples
     --------

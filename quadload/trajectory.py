@@ -81,7 +81,17 @@ class Helix(_Validated):
 @kernel(inline=True)
 def helix_reference(t, p, out):
     """Fill ``out`` (``REF_LAYOUT``) with the helix reference and its analytic derivatives at
-    time t."""
+    time t.
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    p : ndarray
+        The packed helix (``HELIX_LAYOUT``).
+    out : ndarray
+        The reference, written.
+    """
     r = p[_H.radius]
     w = p[_H.rate]
     z0 = p[_H.z0]

@@ -84,6 +84,18 @@ def altitude_used(h: float, low_altitude: str = "clamp") -> float:
     """The altitude [m] at which the intensities and scales are evaluated for altitude ``h``:
     ``h`` itself, or 10 ft (3.048 m) when ``h`` is below it and ``low_altitude="clamp"``.
 
+    Parameters
+    ----------
+    h : float
+        Altitude [m].
+    low_altitude : {"clamp", "extrapolate", "error"}
+        What to do below 10 ft: evaluate at 10 ft, use ``h``, or refuse.
+
+    Returns
+    -------
+    float
+        Altitude [m].
+
     Examples
     --------
     >>> altitude_used(1.0)
@@ -457,6 +469,8 @@ def generate(wind: WindParams, n: int, dt: float, seed=0, *, batch: int | None =
         ``numpy.random.default_rng(seed)``, in the same order as the simulator does.
     batch : int or None
         Number of independent realisations; ``None`` for a single one (no batch axis).
+    form : {"exact", "paper"}, optional
+        The filters (default ``wind.form``).
 
     Returns
     -------
@@ -611,7 +625,20 @@ def to_inertial(gust, direction):
 
 
 def wind_force(gust, wind: WindParams):
-    """Generalised wind force F_w (..., 8) of Eq. (9) for gusts (..., 6) in the wind frame."""
+    """Generalised wind force F_w (..., 8) of Eq. (9) for gusts (..., 6) in the wind frame.
+
+    Parameters
+    ----------
+    gust : array (..., 6)
+        ``[u, v, w, p, q, r]`` [m/s, rad/s].
+    wind : WindParams
+        Its drag coefficients and drag form.
+
+    Returns
+    -------
+    ndarray (..., 8)
+        ``[F_x, F_y, F_z, F_alpha, F_beta, tau_phi, tau_theta, tau_psi]`` [N, N m].
+    """
     v = to_inertial(gust, wind.direction)
     lx, le, ls = (np.asarray(wind.drag_xi), np.asarray(wind.drag_eta),
                   np.asarray(wind.drag_sigma))

@@ -144,6 +144,17 @@ ControllerConfig.__module__ = __name__
 def make_controller(name: str, **overrides) -> Controller:
     """The controller registered as ``name``, with field (or parameter) overrides.
 
+    Parameters
+    ----------
+    name : str
+        A registered controller (``REGISTRY``).
+    **overrides
+        Fields (built-ins) or parameters (a user's controller) to change.
+
+    Returns
+    -------
+    Controller
+
     Examples
     --------
     >>> make_controller("adoa").mass_law
@@ -167,6 +178,20 @@ def register(name: str, law, **kw) -> Controller:
     ``control.NonlinearIOSystem``, or a law function, in which case ``kw`` are the arguments of
     :class:`NumbaController` (``params``, ``states``, ``diagnostics``, ``initial_state``).
 
+    Parameters
+    ----------
+    name : str
+        A new name (not a built-in's).
+    law : Controller, control.NonlinearIOSystem or callable
+        The controller or its law.
+    **kw
+        Arguments of :class:`NumbaController` when ``law`` is a function.
+
+    Returns
+    -------
+    Controller
+        The registered controller.
+
     Example
     -------
     >>> register("my_pd", my_pd_law, params=MyPD())  # doctest: +SKIP
@@ -180,7 +205,21 @@ def register(name: str, law, **kw) -> Controller:
 
 def as_controller(obj, name=None, **kw) -> Controller:
     """``obj`` as a :class:`Controller`: itself, a python-control system wrapped by
-    :class:`IOSystemController`, or a law function wrapped by :class:`NumbaController`."""
+    :class:`IOSystemController`, or a law function wrapped by :class:`NumbaController`.
+
+    Parameters
+    ----------
+    obj : Controller, control.NonlinearIOSystem or callable
+        What to wrap.
+    name : str, optional
+        Its label in results.
+    **kw
+        Arguments of :class:`NumbaController` when ``obj`` is a law function.
+
+    Returns
+    -------
+    Controller
+    """
     if isinstance(obj, Controller):
         if kw:
             raise ControllerError(f"controller {name or obj.label!r}: arguments {sorted(kw)} "
@@ -198,7 +237,19 @@ def as_controller(obj, name=None, **kw) -> Controller:
 
 def resolve(spec: str, base_dir=None) -> Controller:
     """The controller ``spec`` names: a registered name, or ``"module:object"`` (imported,
-    with ``base_dir`` -- the scenario file's folder -- searched first)."""
+    with ``base_dir`` -- the scenario file's folder -- searched first).
+
+    Parameters
+    ----------
+    spec : str
+        A registered name or ``"module:object"``.
+    base_dir : path-like, optional
+        A folder searched first for the module.
+
+    Returns
+    -------
+    Controller
+    """
     if spec in REGISTRY:
         return make_controller(spec)
     if ":" not in spec:
@@ -231,7 +282,23 @@ def scenario_controller(name: str, table: dict, gains: Gains, source: str = "") 
     """The controller a scenario names as ``name`` with its ``[controller.NAME]`` table:
     a built-in with field overrides (``gains`` merged with the scenario's), a registered user
     controller, or ``module:object`` (in ``name`` or in the table's ``object`` field) with its
-    parameters."""
+    parameters.
+
+    Parameters
+    ----------
+    name : str
+        The controller's name in the scenario.
+    table : dict
+        Its ``[controller.NAME]`` table (may be empty).
+    gains : Gains
+        The scenario's gains.
+    source : str
+        The file, for messages.
+
+    Returns
+    -------
+    Controller
+    """
     table = dict(table or {})
     spec = table.pop("object", None)
     base = Path(source).parent if source and Path(source).is_file() else None
@@ -263,6 +330,21 @@ N_PARAMS = PAPER_LAYOUT.size
 
 
 def _control_law_py(s, ref, P, ds, aux):
+    """The built-in law at any time (the laws are autonomous given the reference).
+
+    Parameters
+    ----------
+    s : ndarray
+        Closed-loop state.
+    ref : ndarray
+        Reference.
+    P : ndarray
+        Packed parameters of a built-in.
+    ds : ndarray
+        State rates, written.
+    aux : ndarray
+        Outputs, written.
+    """
     builtin_law(0.0, s, ref, P, ds, aux)
 
 

@@ -256,6 +256,25 @@ def paper_law(s, ref, P, ds, aux, smc, swing, cx, cy):
     A called kernel, not inlined at numba's level: the arrays arrive borrowed (null reference
     counts, :func:`quadload._jit.borrowed`), and inlining its IR into the dispatcher cost 2.3
     CPU-s of the cold compile (16.2 against 13.9) for a 7 % faster run (64 against 69 ms).
+
+    Parameters
+    ----------
+    s : ndarray
+        Closed-loop state (plant, then the law's own states).
+    ref : ndarray
+        Reference (``REF`` offsets).
+    P : ndarray
+        Packed parameters (``PAPER_LAYOUT`` or a layout extending it).
+    ds : ndarray
+        State rates, written at the law's own states.
+    aux : ndarray
+        Outputs, written.
+    smc : bool
+        The SMC baseline's reaching term in place of the ``e1`` cross term.
+    swing : bool
+        The swing-damping correction (Eq. S1) added to xi_d_ddot.
+    cx, cy : float
+        That correction on x and y [m/s^2] (read only with ``swing``).
     """
     mq = P[_P.m_q]
     l = P[_P.l]
@@ -469,7 +488,24 @@ def paper_law(s, ref, P, ds, aux, smc, swing, cx, cy):
 
 @kernel
 def backstepping_law(t, s, ref, P, ds, aux):
-    """The paper's law on the controller interface (:func:`paper_law` without the SMC term)."""
+    """The paper's law on the controller interface (:func:`paper_law` without the SMC term).
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    s : ndarray
+        Closed-loop state: the plant's 16 entries (``STATE`` offsets), then the controller's own
+        states.
+    ref : ndarray
+        Reference at ``t`` (``REF`` offsets).
+    P : ndarray
+        The controller's packed parameters, the plant model appended.
+    ds : ndarray
+        State rates, written at the controller's own states.
+    aux : ndarray
+        Outputs, written: thrust U [N] (3), torque tau [N m] (3), then the declared diagnostics.
+    """
     paper_law(s, ref, P, ds, aux, False, False, 0.0, 0.0)
 
 

@@ -34,6 +34,22 @@ def builtin_law(t, s, ref, P, ds, aux):
     The backstepping law and the SMC baseline are one :func:`paper_law` with the SMC term
     switched by a flag (what :func:`backstepping_law` and :func:`smc_law` fix): one copy of it
     in the batch kernel, not two, keeps the compile time of the default set.
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    s : ndarray
+        Closed-loop state: the plant's 16 entries (``STATE`` offsets), then the controller's own
+        states.
+    ref : ndarray
+        Reference at ``t`` (``REF`` offsets).
+    P : ndarray
+        The controller's packed parameters, the plant model appended.
+    ds : ndarray
+        State rates, written at the controller's own states.
+    aux : ndarray
+        Outputs, written: thrust U [N] (3), torque tau [N m] (3), then the declared diagnostics.
     """
     kind = int(P[_KIND])
     if kind == _BS or kind == _SMC or kind == _SW:

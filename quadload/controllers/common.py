@@ -17,6 +17,18 @@ def desired_attitude(ux, uy, uz, psi):
     U_z)``. The paper's printed form lacks the division by T and has the signs of another frame.
     Returns ``(0, 0)`` for T = 0 (python-control's interconnect calls with zero inputs).
 
+    Parameters
+    ----------
+    ux, uy, uz : float
+        The inertial thrust vector U [N].
+    psi : float
+        Yaw [rad].
+
+    Returns
+    -------
+    phi_d, theta_d : float
+        Desired roll and pitch [rad].
+
     Example
     -------
     >>> desired_attitude(0.0, 0.0, 1.0, 0.3)
@@ -37,7 +49,17 @@ def desired_attitude(ux, uy, uz, psi):
 
 @kernel
 def sat(x):
-    """Saturation ``sat(x) = clip(x, -1, 1)`` of the SMC reaching law."""
+    """Saturation ``sat(x) = clip(x, -1, 1)`` of the SMC reaching law.
+
+    Parameters
+    ----------
+    x : float
+
+    Returns
+    -------
+    float
+        ``x`` clipped to [-1, 1].
+    """
     if x > 1.0:
         return 1.0
     if x < -1.0:

@@ -29,12 +29,32 @@ class ControllerError(ValueError):
 
 
 def model_values(plant: PlantParams) -> dict:
-    """Values of :data:`MODEL_FIELDS` for ``plant``."""
+    """Values of :data:`MODEL_FIELDS` for ``plant``.
+
+    Parameters
+    ----------
+    plant : PlantParams
+
+    Returns
+    -------
+    dict
+        ``{field: value}``: ``m_q``, ``m_l``, ``l``, ``g``, ``inertia``.
+    """
     return dict(m_q=plant.m_q, m_l=plant.m_l, l=plant.l, g=plant.g, inertia=plant.inertia)
 
 
 def output_layout(diagnostics) -> Layout:
-    """The law's output vector: thrust (3), torque (3), then the declared diagnostics."""
+    """The law's output vector: thrust (3), torque (3), then the declared diagnostics.
+
+    Parameters
+    ----------
+    diagnostics : dict
+        ``{name: width}`` of the declared diagnostics.
+
+    Returns
+    -------
+    Layout
+    """
     return Layout(OUTPUT_FIELDS + tuple((str(n), int(w)) for n, w in dict(diagnostics).items()))
 
 

@@ -122,6 +122,21 @@ def to_iosys(ctrl: Controller, plant: PlantParams, reference, name: str = "contr
     own; the reference is ``reference`` evaluated at t (what :mod:`analysis.loops` closes the
     loop with).
 
+    Parameters
+    ----------
+    ctrl : Controller
+        Any controller.
+    plant : PlantParams
+        The plant model its parameters are packed with.
+    reference : Helix
+        The reference evaluated at t.
+    name : str
+        The system's name.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+
     Example
     -------
     >>> from quadload.controllers import make_controller  # doctest: +SKIP

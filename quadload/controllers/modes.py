@@ -24,6 +24,16 @@ __all__ = ["paper_modes", "second_order", "with_ado", "leakage_w2"]
 def second_order(c: float, k: float) -> np.ndarray:
     """Eigenvalues of one backstepping axis ``e1' = -c e1 + e2, e2' = -e1 - k e2``.
 
+    Parameters
+    ----------
+    c, k : float
+        The axis's gains.
+
+    Returns
+    -------
+    ndarray
+        The two eigenvalues [1/s] (complex).
+
     Example
     -------
     >>> sorted(second_order(1.0, 1.0).imag.round(6).tolist())
@@ -34,14 +44,42 @@ def second_order(c: float, k: float) -> np.ndarray:
 
 def with_ado(c: float, k: float, delta: float) -> np.ndarray:
     """Eigenvalues of one axis with the adaptive observer: states e1, e1', d_tilde with
-    ``e1'' = -(c k + 1) e1 - (c + k) e1' - d_tilde`` and ``d_tilde' = delta e2``."""
+    ``e1'' = -(c k + 1) e1 - (c + k) e1' - d_tilde`` and ``d_tilde' = delta e2``.
+
+    Parameters
+    ----------
+    c, k : float
+        The axis's backstepping gains.
+    delta : float
+        The adaptive observer's gain.
+
+    Returns
+    -------
+    ndarray
+        The three eigenvalues [1/s] (complex).
+    """
     return np.linalg.eigvals(np.array([[0.0, 1.0, 0.0], [-(c * k + 1), -(c + k), -1.0],
                                        [delta * c, delta, 0.0]]))
 
 
 def leakage_w2(ctrl, plant, reference) -> tuple[float, str]:
     """``|U_bar + l a|^2`` of Eq. (13) at the start (vehicle at rest at the origin, the paper's
-    initial state, ``a = 0``), at least its hover value ``g^2``; and where it was taken."""
+    initial state, ``a = 0``), at least its hover value ``g^2``; and where it was taken.
+
+    Parameters
+    ----------
+    ctrl : Controller
+        A paper-family controller.
+    plant : PlantParams
+    reference : Helix
+
+    Returns
+    -------
+    w2 : float
+        ``|U_bar + l a|^2`` [m^2/s^4].
+    where : str
+        Where it was taken.
+    """
     if reference is None:
         return plant.g ** 2, "at hover"
     r = reference.evaluate(0.0)

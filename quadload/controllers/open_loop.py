@@ -67,7 +67,24 @@ class OpenLoop(_Validated, Controller):
 
 @kernel
 def open_loop_law(t, s, ref, P, ds, aux):
-    """Constant inputs on the controller interface."""
+    """Constant inputs on the controller interface.
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    s : ndarray
+        Closed-loop state: the plant's 16 entries (``STATE`` offsets), then the controller's own
+        states.
+    ref : ndarray
+        Reference at ``t`` (``REF`` offsets).
+    P : ndarray
+        The controller's packed parameters, the plant model appended.
+    ds : ndarray
+        State rates, written at the controller's own states.
+    aux : ndarray
+        Outputs, written: thrust U [N] (3), torque tau [N m] (3), then the declared diagnostics.
+    """
     for i in range(3):
         aux[_A.thrust + i] = P[_P.thrust + i]
         aux[_A.torque + i] = P[_P.torque + i]

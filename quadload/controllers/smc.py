@@ -72,7 +72,24 @@ class SlidingMode(_PaperParams, Controller):
 
 @kernel
 def smc_law(t, s, ref, P, ds, aux):
-    """The SMC baseline on the controller interface (:func:`paper_law` with the reaching term)."""
+    """The SMC baseline on the controller interface (:func:`paper_law` with the reaching term).
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    s : ndarray
+        Closed-loop state: the plant's 16 entries (``STATE`` offsets), then the controller's own
+        states.
+    ref : ndarray
+        Reference at ``t`` (``REF`` offsets).
+    P : ndarray
+        The controller's packed parameters, the plant model appended.
+    ds : ndarray
+        State rates, written at the controller's own states.
+    aux : ndarray
+        Outputs, written: thrust U [N] (3), torque tau [N m] (3), then the declared diagnostics.
+    """
     paper_law(s, ref, P, ds, aux, True, False, 0.0, 0.0)
 
 

@@ -142,6 +142,20 @@ def reference_swing(ref, P):
     ``w^2 = |a_h|^2/|v_h|^2`` the rate of the reference's osculating circle (exact on the helix),
     and the rate ``amp w^2 v_h/(a_z + g)`` (the derivative of the linearised swing along that
     circle, jerk ``-w^2 v_h``); at hover (v_h = 0) both models give zero.
+
+    Parameters
+    ----------
+    ref : ndarray
+        Reference (``REF`` offsets).
+    P : ndarray
+        Packed ``SWING_LAYOUT`` parameters.
+
+    Returns
+    -------
+    beta_r, alpha_r : float
+        Reference swing angles [rad].
+    rate_x, rate_y : float
+        Their rates [rad/s].
     """
     nx = ref[_R.xi_d_ddot]
     ny = ref[_R.xi_d_ddot + 1]
@@ -167,7 +181,22 @@ def reference_swing(ref, P):
 
 @kernel(inline=True)
 def swing_correction(s, ref, P):
-    """The corrections of Eq. (S1) to xi_d_ddot on x and y [m/s^2]."""
+    """The corrections of Eq. (S1) to xi_d_ddot on x and y [m/s^2].
+
+    Parameters
+    ----------
+    s : ndarray
+        Closed-loop state.
+    ref : ndarray
+        Reference.
+    P : ndarray
+        Packed ``SWING_LAYOUT`` parameters.
+
+    Returns
+    -------
+    cx, cy : float
+        Corrections [m/s^2].
+    """
     beta_r, alpha_r, rate_x, rate_y = reference_swing(ref, P)
     cx = -(P[_W.swing_angle] * (s[_S.beta] - beta_r)
            + P[_W.swing_rate] * (s[_S.beta_dot] - rate_x))

@@ -58,6 +58,10 @@ def _field_width(cls, f) -> int:
 def param_layout(cls) -> Layout:
     """Packed layout of a parameter dataclass: its fields in order, then ``MODEL_FIELDS``.
 
+    Returns
+    -------
+    Layout
+
     Example
     -------
     >>> from dataclasses import dataclass
@@ -77,17 +81,45 @@ def param_layout(cls) -> Layout:
 
 
 def param_offsets(cls):
-    """Offsets (a namedtuple of ints, compile-time constants in a kernel) of ``param_layout``."""
+    """Offsets (a namedtuple of ints, compile-time constants in a kernel) of ``param_layout``.
+
+    Returns
+    -------
+    namedtuple
+        ``{field: offset}`` as attributes.
+    """
     return param_layout(cls).at
 
 
 def state_offsets(names):
-    """Offsets of a controller's own states in the closed-loop state ``s``."""
+    """Offsets of a controller's own states in the closed-loop state ``s``.
+
+    Parameters
+    ----------
+    names : sequence of str
+        The controller's states, in order.
+
+    Returns
+    -------
+    namedtuple
+        Their offsets in ``s`` (after the plant's 16 entries).
+    """
     return Layout([(n, 1) for n in names], start=N_PLANT_STATES).at
 
 
 def output_offsets(diagnostics=None):
-    """Offsets of ``thrust``, ``torque`` and the declared diagnostics in ``aux``."""
+    """Offsets of ``thrust``, ``torque`` and the declared diagnostics in ``aux``.
+
+    Parameters
+    ----------
+    diagnostics : dict, optional
+        ``{name: width}`` of the declared diagnostics.
+
+    Returns
+    -------
+    namedtuple
+        The offsets.
+    """
     return output_layout(diagnostics or {}).at
 
 

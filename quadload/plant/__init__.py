@@ -95,7 +95,16 @@ LEVELS = {
 
 def level_of(plant: PlantParams) -> Level | None:
     """The :class:`Level` of ``plant.level``; ``None`` for ``"paper"`` (the simulator's own
-    right-hand side)."""
+    right-hand side).
+
+    Parameters
+    ----------
+    plant : PlantParams
+
+    Returns
+    -------
+    Level or None
+    """
     return LEVELS.get(plant.level)
 
 

@@ -76,6 +76,13 @@ def body_rates(phi, theta, phid, thetad, psid):
     -------
     p, q, r : float or array
         [rad/s].
+
+    Parameters
+    ----------
+    phi, theta : float or array
+        Roll and pitch [rad].
+    phid, thetad, psid : float or array
+        Euler-angle rates [rad/s].
     """
     sph = np.sin(phi)
     cph = np.cos(phi)
@@ -87,7 +94,15 @@ def body_rates(phi, theta, phid, thetad, psid):
 
 @kernel(inline=True)
 def sync_euler_rates(s, o):
-    """Write the Euler-angle rates of ``s`` from its body rates at offset ``o``."""
+    """Write the Euler-angle rates of ``s`` from its body rates at offset ``o``.
+
+    Parameters
+    ----------
+    s : ndarray
+        Closed-loop state, written in its Euler-rate slots.
+    o : int
+        Offset of the body rates p, q, r in ``s``.
+    """
     pd, td, sd = euler_rates(s[_S.phi], s[_S.theta], s[o], s[o + 1], s[o + 2])
     s[_S.phi_dot] = pd
     s[_S.theta_dot] = td
@@ -121,6 +136,29 @@ def rigid_rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
     :func:`quadload.simulate._rhs`); the body rates are the last 3 entries of ``s``.
 
     ``s``'s Euler-rate slots are written from the body rates first (the law reads them).
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    s : ndarray
+        Closed-loop state (plant, controller, level states).
+    m_l : float
+        Payload mass over the step [kg].
+    fw : ndarray
+        Generalised wind force of the step (8).
+    P : ndarray
+        The controller's packed parameters.
+    traj : ndarray
+        The packed reference trajectory.
+    plant_p : ndarray
+        The level's packed true plant row.
+    ref : ndarray
+        Work array for the reference at ``t``.
+    ds : ndarray
+        Rates of ``s``, written.
+    aux : ndarray
+        The law's outputs, written.
     """
     s = borrowed(s)
     ref = borrowed(ref)

@@ -58,6 +58,19 @@ def mix(thrust, tx, ty, tz, arm, k_f, k_m, f_max):
     Returns
     -------
     f1, f2, f3, f4 : float
+
+    Parameters
+    ----------
+    thrust : float
+        Collective thrust [N].
+    tx, ty, tz : float
+        Body torques [N m].
+    arm : float
+        Arm length [m].
+    k_f, k_m : float
+        Thrust [N s^2/rad^2] and drag [N m s^2/rad^2] coefficients.
+    f_max : float
+        Largest thrust per rotor [N].
     """
     c = k_m / k_f
     a = 0.25 * thrust
@@ -76,6 +89,15 @@ def rotor_wrench(w1, w2, w3, w4, arm, k_f, k_m):
     Returns
     -------
     thrust, tx, ty, tz : float
+
+    Parameters
+    ----------
+    w1, w2, w3, w4 : float
+        Rotor speeds [rad/s].
+    arm : float
+        Arm length [m].
+    k_f, k_m : float
+        Thrust and drag coefficients.
     """
     f1 = k_f * w1 * abs(w1)
     f2 = k_f * w2 * abs(w2)
@@ -90,7 +112,31 @@ def rotors_rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
     """Right-hand side of the closed loop on the ``rotors`` level (the signature of
     :func:`quadload.simulate._rhs`); ``s`` ends with the body rates and the rotor speeds, and
     ``plant_p`` is a :data:`ROTOR_PLANT_LAYOUT` row. ``s``'s Euler-rate slots are written from
-    the body rates first (the law reads them)."""
+    the body rates first (the law reads them).
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    s : ndarray
+        Closed-loop state (plant, controller, level states).
+    m_l : float
+        Payload mass over the step [kg].
+    fw : ndarray
+        Generalised wind force of the step (8).
+    P : ndarray
+        The controller's packed parameters.
+    traj : ndarray
+        The packed reference trajectory.
+    plant_p : ndarray
+        The level's packed true plant row.
+    ref : ndarray
+        Work array for the reference at ``t``.
+    ds : ndarray
+        Rates of ``s``, written.
+    aux : ndarray
+        The law's outputs, written.
+    """
     s = borrowed(s)
     ref = borrowed(ref)
     P = borrowed(P)
@@ -128,12 +174,31 @@ def rotors_rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
 
 @kernel(inline=True)
 def rotors_sync(s):
-    """After a step: the Euler-rate slots from the body rates."""
+    """After a step: the Euler-rate slots from the body rates.
+
+    Parameters
+    ----------
+    s : ndarray
+        Closed-loop state, written in its Euler-rate slots.
+    """
     sync_euler_rates(s, s.shape[0] - N_ROTOR)
 
 
 def pack_rotors(plant: PlantParams, thrust_model_code: int) -> np.ndarray:
-    """The true plant as a :data:`ROTOR_PLANT_LAYOUT` row."""
+    """The true plant as a :data:`ROTOR_PLANT_LAYOUT` row.
+
+    Parameters
+    ----------
+    plant : PlantParams
+        With ``level = "rotors"``.
+    thrust_model_code : int
+        ``THRUST_MODELS`` code, packed as on the paper level (the thrust is along body z on
+        this level whatever it says).
+
+    Returns
+    -------
+    ndarray
+    """
     r = plant.rotors
     return ROTOR_PLANT_LAYOUT.pack(m_q=plant.m_q, l=plant.l, g=plant.g, inertia=plant.inertia,
                                    thrust_model=thrust_model_code, arm_length=r.arm_length,

@@ -147,6 +147,21 @@ def plan_sampling(control: ControlParams | None, sensors: SensorParams | None, d
                   n_total: int) -> SamplingPlan | None:
     """The sampling of a run, or ``None`` for continuous control on the true state.
 
+    Parameters
+    ----------
+    control : ControlParams or None
+        Rate and delay; None for continuous control.
+    sensors : SensorParams or None
+        Noise; None for none.
+    dt : float
+        Step [s].
+    n_total : int
+        Steps of the run.
+
+    Returns
+    -------
+    SamplingPlan or None
+
     Raises
     ------
     ValueError
@@ -206,7 +221,24 @@ def sampling_tail(plan: SamplingPlan, sensors: SensorParams | None, n_aux: int,
 def held_law(t, s, ref, P, ds, aux):
     """The law of a sampled run's right-hand side (compiled only rebound, ``REAL_LAW`` the
     controller's): the controller's law on the held measurement gives its states' rates, the
-    held outputs drive the plant."""
+    held outputs drive the plant.
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    s : ndarray
+        Closed-loop state: the plant's 16 entries (``STATE`` offsets), then the controller's own
+        states.
+    ref : ndarray
+        Reference at ``t`` (``REF`` offsets).
+    P : ndarray
+        The controller's packed parameters, the plant model appended.
+    ds : ndarray
+        State rates, written at the controller's own states.
+    aux : ndarray
+        Outputs, written: thrust U [N] (3), torque tau [N m] (3), then the declared diagnostics.
+    """
     n_p = P.shape[0]
     o = int(P[n_p - 4])
     n_aux = aux.shape[0]
