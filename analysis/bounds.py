@@ -62,6 +62,20 @@ def axis_system(c: float, k: float, ko: float, mass_input: bool = True):
     """(A, B) of one axis of the corrected error model; B columns ``(d_dot, w_m)`` or
     ``(d_dot,)`` without the mass input (attitude axes).
 
+    Parameters
+    ----------
+    c, k : float
+        The axis's backstepping gains.
+    ko : float
+        Its observer gain.
+    mass_input : bool
+        Include the mass input column (translational axes).
+
+    Returns
+    -------
+    A : ndarray (3, 3)
+    B : ndarray (3, 2) or (3, 1)
+
     Example
     -------
     >>> A, B = axis_system(1.0, 1.0, 20.0)
@@ -84,6 +98,19 @@ def lmi_ellipsoid(A, B, w_max, alphas=None, refine: bool = True) -> dict:
         ``lmi_max_eig`` (<= ~0 after substitution). ``bound = 0`` without inputs. alpha: best
         of a 20-point geometric grid on (0, 2 decay rate), refined (``refine``) by a bounded
         golden-section search between its grid neighbours.
+
+    Parameters
+    ----------
+    A : ndarray (n, n)
+        State matrix (Hurwitz).
+    B : ndarray (n, m)
+        Input matrix.
+    w_max : array (m,)
+        Peak of each input.
+    alphas : sequence of float, optional
+        Decay rates to try (default a geometric grid).
+    refine : bool
+        Refine the best grid alpha by a golden-section search.
     """
     A = np.asarray(A, float)
     w_max = np.asarray(w_max, float)
@@ -163,7 +190,29 @@ def reachable_peak(A, B, w_max, t_max: float | None = None, n: int = 4001,
     """``max_c (sum_j w_j ||c' e^(At) b_j||_1)^2`` over unit directions c (the coordinate axes
     and ``n_dir`` seeded random ones): the square of the largest reachable c'x under
     ``|w_j| <= w_max[j]`` from x(0) = 0, hence a lower bound of sup |x|^2 and of any valid bound
-    on it; by trapezoidal quadrature of the impulse response on [0, t_max]."""
+    on it; by trapezoidal quadrature of the impulse response on [0, t_max].
+
+    Parameters
+    ----------
+    A : ndarray (n, n)
+        State matrix (Hurwitz).
+    B : ndarray (n, m)
+        Input matrix.
+    w_max : array (m,)
+        Peak of each input.
+    t_max : float, optional
+        Quadrature horizon [s].
+    n : int
+        Quadrature points.
+    n_dir : int
+        Random directions beside the coordinate axes.
+    seed : int
+        Seed of the directions.
+
+    Returns
+    -------
+    float
+    """
     A = np.asarray(A, float)
     B = np.asarray(B, float) * np.asarray(w_max, float)
     decay = -np.linalg.eigvals(A).real.max()
@@ -184,6 +233,22 @@ def accel_mismatch(res, i: int, plant, ctrl) -> np.ndarray:
     The controller's ``l a_c`` follows from its logged outputs: ``U = (m_Q + m_hat) W +
     m_hat l a_c`` and ``phi = W + l a_c`` (:func:`analysis.lyapunov.true_regressor`) give
     ``l a_c = ((m_Q + m_hat) phi - U)/m_Q`` (without thrust saturation).
+
+    Parameters
+    ----------
+    res : SimResult
+        The runs.
+    i : int
+        Run index.
+    plant : PlantParams
+        The true plant.
+    ctrl : Controller
+        The run's controller.
+
+    Returns
+    -------
+    ndarray (N, 3)
+        ``l (a_t - a_c)`` [m/s^2] at the log times.
     """
     from quadload.dynamics import payload_accel, plant_accel
 
@@ -224,6 +289,22 @@ def lmi_envelope(cert: dict, x0, t) -> tuple:
     """Bound on |x(t)|^2 from the LMI certificate for a start x0 (module docstring):
     ``bound (1 + (V(0) - 1)_+ e^(-alpha t))`` with ``V(0) = x0'P x0`` (P scaled so that the
     ellipsoid is V <= 1); returns (envelope over t, V(0)).
+
+    Parameters
+    ----------
+    cert : dict
+        A result of :func:`lmi_ellipsoid`.
+    x0 : array (n,)
+        Initial state.
+    t : array (N,)
+        Times [s].
+
+    Returns
+    -------
+    envelope : ndarray (N,)
+        Bound on |x(t)|^2.
+    V0 : float
+        ``x0' P x0``.
 
     Example
     -------
@@ -300,6 +381,21 @@ def l1_peak_bound(A, B, w_max, t_max: float | None = None, n: int = 8001,
         for each first-order component the held sum over the exact continuous L1 norm; None
         for the others).
 
+    Parameters
+    ----------
+    A : ndarray (n, n)
+        State matrix (Hurwitz).
+    B : ndarray (n, m)
+        Input matrix.
+    w_max : array (m,)
+        Peak of each input.
+    t_max : float, optional
+        Quadrature horizon [s].
+    n : int
+        Quadrature points.
+    held : dict, optional
+        ``{input index: dt}``: inputs held over each step.
+
     Example
     -------
     >>> r = l1_peak_bound(np.array([[-2.0]]), np.array([[1.0]]), [3.0])
@@ -331,7 +427,21 @@ def l1_peak_bound(A, B, w_max, t_max: float | None = None, n: int = 8001,
 
 
 def free_response(A, x0, t) -> np.ndarray:
-    """``e^(A (t - t_0)) x0`` on the logged times t (N, nx), stepping one expm per distinct step."""
+    """``e^(A (t - t_0)) x0`` on the logged times t (N, nx), stepping one expm per distinct step.
+
+    Parameters
+    ----------
+    A : ndarray (n, n)
+        State matrix.
+    x0 : array (n,)
+        Initial state.
+    t : array (N,)
+        Times [s].
+
+    Returns
+    -------
+    ndarray (N, n)
+    """
     t = np.asarray(t, float)
     out = np.empty((t.size, len(x0)))
     out[0] = x0
@@ -349,7 +459,24 @@ def free_response(A, x0, t) -> np.ndarray:
 def axis_states(res, i: int, plant, ctrl) -> dict:
     """Per axis the error-model state ``x(t) = (e1, e2, d_tilde)`` (N, 3) of run i, and the mass
     input ``w_m(t) = m_tilde phi_i/m + m_L l (a_t - a_c)_i/m`` (N,) of the translational axes
-    (module docstring; ``w_mass`` and ``w_accel`` are its two parts)."""
+    (module docstring; ``w_mass`` and ``w_accel`` are its two parts).
+
+    Parameters
+    ----------
+    res : SimResult
+        The runs.
+    i : int
+        Run index.
+    plant : PlantParams
+        The true plant.
+    ctrl : Controller
+        The run's controller.
+
+    Returns
+    -------
+    dict
+        Per axis name: ``x`` (N, 3) and, on x, y, z, ``w_m``, ``w_mass``, ``w_accel`` (N,).
+    """
     from .lyapunov import true_regressor
 
     rows = res.valid_rows(i)
@@ -404,6 +531,27 @@ def axis_certificate(A, B, w_max, x, t, held: dict | None = None) -> dict:
     logged t, ``holds`` both; ``simulated_peak`` is max_t |x(t)|^2, ``reachable_peak`` the
     reachable sup of the model under the input bounds (:func:`reachable_peak`, a lower bound of
     every valid bound).
+
+    Parameters
+    ----------
+    A : ndarray (n, n)
+        State matrix (Hurwitz).
+    B : ndarray (n, m)
+        Input matrix.
+    w_max : array (m,)
+        Peak of each input.
+    x : ndarray (N, n)
+        The logged trajectory.
+    t : ndarray (N,)
+        Its times [s].
+    held : dict, optional
+        ``{input index: dt}``: inputs held over each step (see :func:`l1_peak_bound`).
+
+    Returns
+    -------
+    dict
+        ``l1_bound``, ``bound``, ``ultimate_bound``, ``l1_holds``, ``lmi_holds``, ``holds``,
+        ``simulated_peak``, ``reachable_peak`` and the certificate's own numbers.
     """
     wmax = [float(v) for v in w_max]
     cert = lmi_ellipsoid(A, B, wmax)
@@ -455,6 +603,29 @@ def lmi_check(run, i: int, ctrl, plant, E_xi=None, E_eta=None, W=None, only=None
     t; ``bound`` is its largest value over the run, ``ultimate_bound`` its limit. ``holds``
     per axis is both (``l1_holds``, ``lmi_holds``). ``only``: the axes to compute (default all
     six; :func:`analysis.swing_bounds.swing_check` computes x and y with its own model).
+
+    Parameters
+    ----------
+    run : ScenarioRun
+        The runs.
+    i : int
+        Run index.
+    ctrl : Controller
+        The run's controller.
+    plant : PlantParams
+        The true plant.
+    E_xi, E_eta : array (3,), optional
+        Per-axis disturbance-rate bounds (default the run's own).
+    W : array (3,), optional
+        Per-axis mass-input bounds (default the run's own).
+    only : sequence of str, optional
+        The axes to compute.
+
+    Returns
+    -------
+    dict
+        ``axes`` (per axis the numbers of :func:`axis_certificate`), ``holds``, the premises and
+        the verdict.
     """
     from quadload.simulate import STATUS
 

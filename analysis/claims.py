@@ -100,7 +100,20 @@ def _extra(run: ScenarioRun, i: int) -> dict:
 
 
 def runset(run: ScenarioRun, names=None, label: str = "") -> RunSet:
-    """The :class:`RunSet` of ``run`` (optionally only the controllers ``names``)."""
+    """The :class:`RunSet` of ``run`` (optionally only the controllers ``names``).
+
+    Parameters
+    ----------
+    run : ScenarioRun
+    names : list of str, optional
+        Controllers to keep.
+    label : str
+        A label for the set.
+
+    Returns
+    -------
+    RunSet
+    """
     sc = run.scenario
     out = {}
     for n in (run.names if names is None else names):
@@ -117,7 +130,20 @@ def runset(run: ScenarioRun, names=None, label: str = "") -> RunSet:
 
 
 def scenario_info(sc, window, label: str = "") -> dict:
-    """The scenario facts a :class:`RunSet` carries (see its ``info``)."""
+    """The scenario facts a :class:`RunSet` carries (see its ``info``).
+
+    Parameters
+    ----------
+    sc : Scenario
+    window : (float, float)
+        The metric window [s].
+    label : str
+        A label.
+
+    Returns
+    -------
+    dict
+    """
     return {"number": sc.number, "window": tuple(window),
             "switch_times": list(sc.mass_schedule.switch_times),
             "masses": list(sc.mass_schedule.masses), "wind": sc.wind is not None,
@@ -139,8 +165,18 @@ def _div_text(s) -> str:
 def stat(summaries, metric) -> dict:
     """Median and 5-95 % band of ``metric(summary)`` over the finished runs; diverged ones listed.
 
-    Returns ``{"median", "p5", "p95", "finished", "diverged", "diverged_at"}``; the numbers are
-    ``None`` when no run finished (never 0 or inf).
+    Parameters
+    ----------
+    summaries : list of dict
+        Run summaries.
+    metric : callable
+        ``metric(summary) -> float``.
+
+    Returns
+    -------
+    dict
+        ``{"median", "p5", "p95", "finished", "diverged", "diverged_at"}``; the numbers are
+        ``None`` when no run finished (never 0 or inf).
     """
     v = np.array([metric(s) for s in summaries if _finished(s)], dtype=float)
     v = v[np.isfinite(v)]
@@ -354,7 +390,32 @@ def compare_part(label, a_name, a_runs, b_name, b_runs, metric, seeds, unit="",
 
 def condition_part(label, name, runs, metric, test, on_diverged: bool, seeds, unit="") -> dict:
     """"``test(metric(summary))`` holds for ``name``", seed by seed; a diverged run counts as
-    ``on_diverged`` (True for "fails to track", False for "tracks")."""
+    ``on_diverged`` (True for "fails to track", False for "tracks").
+
+    Parameters
+    ----------
+    label : str
+        The part's text.
+    name : str
+        The controller.
+    runs : list of dict
+        Its run summaries, one per seed.
+    metric : callable
+        ``metric(summary) -> float``.
+    test : callable
+        ``test(value) -> bool``.
+    on_diverged : bool
+        The outcome of a diverged run.
+    seeds : list of int
+        The seeds, in the order of ``runs``.
+    unit : str
+        Unit of the metric, for the text.
+
+    Returns
+    -------
+    dict
+        The part: label, per-seed outcomes, statistics.
+    """
     per_seed = []
     for s in runs:
         ok = on_diverged if not _finished(s) else bool(test(metric(s)))
@@ -778,14 +839,37 @@ def claims_from_runsets(rs: RunSet, controls: dict | None = None) -> list:
 
 def check_claims(run: ScenarioRun, controls: dict | None = None) -> list:
     """Verdicts on the paper's claims for the scenario of ``run`` (see
-    :func:`claims_from_runsets`); ``controls`` maps control names to ScenarioRuns or RunSets."""
+    :func:`claims_from_runsets`); ``controls`` maps control names to ScenarioRuns or RunSets.
+
+    Parameters
+    ----------
+    run : ScenarioRun
+        The scenario's runs.
+    controls : dict, optional
+        ``{control name: ScenarioRun or RunSet}``.
+
+    Returns
+    -------
+    list of dict
+        One record per claim (see :func:`claims_from_runsets`).
+    """
     ctl = {k: (v if isinstance(v, RunSet) else runset(v)) for k, v in (controls or {}).items()}
     return claims_from_runsets(runset(run), ctl)
 
 
 # ----------------------------------------------------------------------------- scenario JSON
 def summaries(run: ScenarioRun) -> dict:
-    """Per controller: the first seed's summary and, with several seeds, median and 5-95 %."""
+    """Per controller: the first seed's summary and, with several seeds, median and 5-95 %.
+
+    Parameters
+    ----------
+    run : ScenarioRun
+
+    Returns
+    -------
+    dict
+        ``{controller: summary}``.
+    """
     out = {}
     for name in run.names:
         idx = run.runs_of(name)
@@ -809,7 +893,16 @@ def summaries(run: ScenarioRun) -> dict:
 
 
 def scenario_json(run: ScenarioRun) -> dict:
-    """The machine-readable summary of a scenario run (the CLI's ``--json``)."""
+    """The machine-readable summary of a scenario run (the CLI's ``--json``).
+
+    Parameters
+    ----------
+    run : ScenarioRun
+
+    Returns
+    -------
+    dict
+    """
     from quadload.scenarios import definition_of, describe_definition
 
     sc = run.scenario

@@ -96,7 +96,26 @@ def wind_rate_moments(wind: WindParams, plant: PlantParams, m: float, n: int = 2
     """Stationary moments of the disturbance's Ito drift and diffusion per axis (module
     docstring (a)): ``E mu^2`` and ``E |sigma|^2`` for d_i = k_i g_i|g_i| (signed drag), g the
     inertial gust plus the mean wind, sampled from the filters' stationary Gaussian state with
-    a seeded generator; with ``tau`` also ``std_rate`` of d_dot of the smoothed wind."""
+    a seeded generator; with ``tau`` also ``std_rate`` of d_dot of the smoothed wind.
+
+    Parameters
+    ----------
+    wind : WindParams
+    plant : PlantParams
+    m : float
+        Total mass [kg].
+    n : int
+        Samples.
+    seed : int
+        Seed.
+    tau : float, optional
+        Roll-off time constant [s].
+
+    Returns
+    -------
+    dict
+        Per axis the moments.
+    """
     A, Bn, C = _wind_model(wind, tau)
     S = linalg.solve_continuous_lyapunov(A, -Bn @ Bn.T)
     S = 0.5 * (S + S.T)
@@ -148,7 +167,25 @@ def mean_square_axis(c, k, ko, E_mu2, E_sigma2, W=0.0, n_grid: int = 60) -> dict
 
 def mean_square_bound(gains, wind: WindParams, plant: PlantParams, m: float,
                       W=(0.0, 0.0, 0.0), seed: int = 0) -> dict:
-    """Per axis the ultimate mean-square bound on |x|^2 (module docstring (a)), SI units."""
+    """Per axis the ultimate mean-square bound on |x|^2 (module docstring (a)), SI units.
+
+    Parameters
+    ----------
+    gains : Gains
+    wind : WindParams
+    plant : PlantParams
+    m : float
+        Total mass [kg].
+    W : array (3,)
+        Mass-input bounds per translational axis.
+    seed : int
+        Seed of the moments' samples.
+
+    Returns
+    -------
+    dict
+        Per axis the bound and its parts.
+    """
     mom = wind_rate_moments(wind, plant, m, seed=seed)
     out = {}
     for i, ax in enumerate(XI):
@@ -176,7 +213,29 @@ def rate_sup_samples(wind: WindParams, plant: PlantParams, m: float, tau: float,
     exact discretisation at step ``h`` (default tau/40; the sampled sup is within ~3 % of
     the continuous one there) from their stationary state, and
     ``d_dot = 2 k |g_s| g_s'`` with ``g_s' = (C_g x_w - g_s)/tau`` read from the state (no
-    differencing, so no dt in it). No closed-loop simulation is involved."""
+    differencing, so no dt in it). No closed-loop simulation is involved.
+
+    Parameters
+    ----------
+    wind : WindParams
+    plant : PlantParams
+    m : float
+        Total mass [kg].
+    tau : float
+        Roll-off time constant [s].
+    horizon : float
+        Horizon of each realisation [s].
+    n_rep : int
+        Realisations.
+    h : float, optional
+        Step [s].
+    seed : int
+        Base seed.
+
+    Returns
+    -------
+    ndarray (n_rep, 6)
+    """
     A, Bn, C = _wind_model(wind, tau)
     h = tau / 40.0 if h is None else float(h)
     Ad, Ld = _exact_discretisation(A, Bn, h)
@@ -214,6 +273,25 @@ def smoothed_rate_bound(wind: WindParams, plant: PlantParams, m: float,
         ``E_xi``, ``E_eta``, per-axis ``E_xi_axes``, ``E_eta_axes``, ``exceedance_probability``
         (= 1 - quantile, that sup|d_dot_i| over the horizon exceeds E_i), ``std_rate``,
         ``note``.
+
+    Parameters
+    ----------
+    wind : WindParams
+    plant : PlantParams
+    m : float
+        Total mass [kg].
+    tau : float, optional
+        Roll-off time constant [s].
+    z : float, optional
+        Ignored (deprecated).
+    seed : int
+        Base seed.
+    horizon : float
+        Horizon [s].
+    quantile : float
+        Quantile of the sup over realisations.
+    n_rep : int
+        Realisations.
     """
     if tau is None:
         tau = wind.rolloff_tau if wind.rolloff_tau > 0 else wind.span / wind.airspeed_used
@@ -240,7 +318,21 @@ def smoothed_rate_bound(wind: WindParams, plant: PlantParams, m: float,
 
 def level_system(c, k, ko, mass_input: bool = True):
     """Axis error model with the disturbance level as input (module docstring (c)): state
-    (e1, e2, d_hat), inputs (d, w_m), outputs (e1, e2, d_tilde); returns (A, B, C, D)."""
+    (e1, e2, d_hat), inputs (d, w_m), outputs (e1, e2, d_tilde); returns (A, B, C, D).
+
+    Parameters
+    ----------
+    c, k : float
+        Backstepping gains of the axis.
+    ko : float
+        Observer gain.
+    mass_input : bool
+        Include the mass input.
+
+    Returns
+    -------
+    A, B, C, D : ndarray
+    """
     A = np.array([[-c, 1.0, 0.0], [-1.0, -k, 1.0], [0.0, 0.0, -ko]])
     B = np.array([[0.0, 0.0], [-1.0, 1.0], [ko, -ko]])
     C = np.array([[1.0, 0, 0], [0, 1.0, 0], [0, 0, -1.0]])
@@ -252,7 +344,30 @@ def level_system(c, k, ko, mass_input: bool = True):
 
 def peak_to_peak_axis(c, k, ko, D_max, W=0.0, x0=None, t_max=None, n=8001) -> dict:
     """Per output of one axis the peak bound ``sup_t |C_j e^(At) x0| + sum_k ||h_jk||_1 u_k``
-    and the bound on |x|^2 (sum of their squares). ``x0`` is the initial (e1, e2, d_hat)."""
+    and the bound on |x|^2 (sum of their squares). ``x0`` is the initial (e1, e2, d_hat).
+
+    Parameters
+    ----------
+    c, k : float
+        Backstepping gains of the axis.
+    ko : float
+        Observer gain.
+    D_max : float
+        Peak of the disturbance level.
+    W : float
+        Peak of the mass input.
+    x0 : array (3,), optional
+        Initial (e1, e2, d_hat).
+    t_max : float, optional
+        Quadrature horizon [s].
+    n : int
+        Quadrature points.
+
+    Returns
+    -------
+    dict
+        ``per_output`` peaks and ``bound`` on |x|^2.
+    """
     A, B, C, D = level_system(c, k, ko, mass_input=True)
     u = np.array([D_max, W])
     decay = -np.linalg.eigvals(A).real.max()
@@ -283,7 +398,24 @@ def peak_to_peak_axis(c, k, ko, D_max, W=0.0, x0=None, t_max=None, n=8001) -> di
 
 def peak_to_peak_bound(run, i: int, ctrl, plant) -> dict:
     """Peak-to-peak bound per axis for run i with D = sup|d_i|, W = sup|w_m| of the run and the
-    run's initial state, against the simulated peak of |x|^2."""
+    run's initial state, against the simulated peak of |x|^2.
+
+    Parameters
+    ----------
+    run : ScenarioRun
+        The runs.
+    i : int
+        Run index.
+    ctrl : Controller
+        The run's controller.
+    plant : PlantParams
+        The true plant.
+
+    Returns
+    -------
+    dict
+        Per axis the bound and the simulated peak, the premises and the verdict.
+    """
     from .bounds import axis_states
 
     st = axis_states(run.result, i, plant, ctrl)
@@ -319,7 +451,26 @@ def peak_to_peak_bound(run, i: int, ctrl, plant) -> dict:
 def dt_free_summary(run, i: int, ctrl, plant, gains=None) -> dict:
     """The three dt-free bounds of module docstring (a)-(c) for run i, each beside the
     simulated value it bounds (one run: the mean-square bound is compared with the run's time
-    average of |x|^2 after 5/alpha, an estimate of the stationary mean from one seed)."""
+    average of |x|^2 after 5/alpha, an estimate of the stationary mean from one seed).
+
+    Parameters
+    ----------
+    run : ScenarioRun
+        The runs.
+    i : int
+        Run index.
+    ctrl : Controller
+        The run's controller.
+    plant : PlantParams
+        The true plant.
+    gains : Gains, optional
+        The gains (default the controller's).
+
+    Returns
+    -------
+    dict
+        The three bounds with their premises and verdicts, each beside its simulated value.
+    """
     from .bounds import axis_states
     from .lyapunov import corrected_constants
 
@@ -387,6 +538,21 @@ def smoothed_wind_run(run, i: int, ctrl, plant, sm: dict, gains=None) -> dict:
     -------
     dict
         ``smoothed_run`` (status, seed, t_final_s, t_end_s), ``printed``, ``corrected``.
+
+    Parameters
+    ----------
+    run : ScenarioRun
+        The runs.
+    i : int
+        Run index.
+    ctrl : Controller
+        The run's controller.
+    plant : PlantParams
+        The true plant.
+    sm : dict
+        A result of :func:`smoothed_rate_bound`.
+    gains : Gains, optional
+        The gains (default the controller's).
 
     Example
     -------

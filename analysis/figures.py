@@ -66,7 +66,18 @@ def _series(run, name, i):
 
 
 def run_label(run, name: str) -> str:
-    """The legend label of a controller's first run: "diverged at t = ... s" if it diverged."""
+    """The legend label of a controller's first run: "diverged at t = ... s" if it diverged.
+
+    Parameters
+    ----------
+    run : ScenarioRun
+    name : str
+        The controller.
+
+    Returns
+    -------
+    str
+    """
     i = run.index(name)
     lab = LABELS.get(name, name)
     if run.result.status[i] != 1:
@@ -75,7 +86,19 @@ def run_label(run, name: str) -> str:
 
 
 def mark_divergence(ax, run, name: str, x, y, z=None):
-    """A cross at the last finite point of a diverged run (nothing for a finished one)."""
+    """A cross at the last finite point of a diverged run (nothing for a finished one).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    run : ScenarioRun
+    name : str
+        The controller.
+    x, y : ndarray
+        The plotted series of its first run.
+    z : ndarray, optional
+        The third coordinate of a 3-D plot.
+    """
     i = run.index(name)
     if run.result.status[i] == 1 or len(x) == 0:
         return
@@ -87,7 +110,13 @@ def mark_divergence(ax, run, name: str, x, y, z=None):
 
 
 def shade_window(ax, run):
-    """Shade the metric window (the interval the tables' maxima are taken over)."""
+    """Shade the metric window (the interval the tables' maxima are taken over).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    run : ScenarioRun
+    """
     ax.axvspan(*run.result.window, color="0.92", zorder=-1, lw=0)
 
 
@@ -238,7 +267,17 @@ def fig_estimates(run: ScenarioRun, name="designed",
 
 
 def figure_functions(run: ScenarioRun) -> dict:
-    """The paper-equivalent figures of the scenario of ``run``: {file stem: callable}."""
+    """The paper-equivalent figures of the scenario of ``run``: {file stem: callable}.
+
+    Parameters
+    ----------
+    run : ScenarioRun
+
+    Returns
+    -------
+    dict
+        ``{file stem: callable returning a Figure}``.
+    """
     n = run.scenario.number
     figs = {}
     if n == 1:
@@ -269,7 +308,18 @@ def _meta(path):
 
 
 def save_figure(fig, path) -> str:
-    """Save atomically and close."""
+    """Save atomically and close.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    path : path-like
+
+    Returns
+    -------
+    str
+        The path written.
+    """
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=130, format=Path(path).suffix.lstrip("."), metadata=_meta(path))
     plt.close(fig)
@@ -277,7 +327,19 @@ def save_figure(fig, path) -> str:
 
 
 def write_scenario_outputs(run: ScenarioRun, out_dir: Path) -> list:
-    """Traces (one npz for the batch, one csv per controller's first seed) and figures (PNG)."""
+    """Traces (one npz for the batch, one csv per controller's first seed) and figures (PNG).
+
+    Parameters
+    ----------
+    run : ScenarioRun
+    out_dir : pathlib.Path
+        The output folder.
+
+    Returns
+    -------
+    list of str
+        The files written.
+    """
     d = ensure_writable_dir(out_dir)
     n = run.scenario.number
     files = []

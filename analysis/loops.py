@@ -46,13 +46,38 @@ XC_NAMES = ["m_hat", "obs_x", "obs_y", "obs_z", "obs_phi", "obs_theta", "obs_psi
 
 
 def hover_reference(z0: float = 2.0, psi: float = 2.0) -> Helix:
-    """A constant reference: hover at altitude ``z0`` with yaw ``psi``."""
+    """A constant reference: hover at altitude ``z0`` with yaw ``psi``.
+
+    Parameters
+    ----------
+    z0 : float
+        Altitude [m].
+    psi : float
+        Yaw [rad].
+
+    Returns
+    -------
+    Helix
+    """
     return Helix(radius=0.0, rate=0.0, z0=z0, climb=0.0, psi=psi)
 
 
 def plant_iosys(plant: PlantParams, thrust_model: str = "commanded", mass_schedule=None,
                 name: str = "plant") -> control.NonlinearIOSystem:
-    """The plant, Eq. (5)/(6): inputs U (inertial thrust), tau, F_w; outputs q and q_dot."""
+    """The plant, Eq. (5)/(6): inputs U (inertial thrust), tau, F_w; outputs q and q_dot.
+
+    Parameters
+    ----------
+    plant : PlantParams
+    thrust_model : {"commanded", "body"}
+    mass_schedule : MassSchedule, optional
+    name : str
+        The system's name.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+    """
     body = THRUST_MODELS[thrust_model] == 0
 
     def upd(t, x, u, params):
@@ -71,14 +96,40 @@ def controller_iosys(ctrl: Controller, plant: PlantParams, reference: Helix,
                      name: str = "controller") -> control.NonlinearIOSystem:
     """Any controller (the paper's Eq. (10)-(18) with its observers, mass law and command
     filter, a baseline or a user's) as an I/O system: inputs q and q_dot, outputs U and tau,
-    its own states (``quadload.controllers.to_iosys``)."""
+    its own states (``quadload.controllers.to_iosys``).
+
+    Parameters
+    ----------
+    ctrl : Controller
+    plant : PlantParams
+    reference : Helix
+    name : str
+        The system's name.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+    """
     return to_iosys(ctrl, plant, reference, name=name)
 
 
 def interconnected_loop(ctrl: Controller, plant: PlantParams, reference: Helix,
                         thrust_model: str = "commanded", mass_schedule=None):
     """Plant and controller joined by signal name with ``control.interconnect``; input F_w,
-    outputs q (and the thrust/torque commands)."""
+    outputs q (and the thrust/torque commands).
+
+    Parameters
+    ----------
+    ctrl : Controller
+    plant : PlantParams
+    reference : Helix
+    thrust_model : {"commanded", "body"}
+    mass_schedule : MassSchedule, optional
+
+    Returns
+    -------
+    control.InterconnectedSystem
+    """
     P = plant_iosys(plant, thrust_model, mass_schedule)
     K = controller_iosys(ctrl, plant, reference)
     return control.interconnect([P, K], inplist=F_NAMES, outlist=Q_NAMES + U_NAMES,
@@ -107,7 +158,20 @@ def _compiled_loop(ctrl: Controller, plant: PlantParams, reference: Helix, thrus
 def closed_loop_iosys(ctrl: Controller, plant: PlantParams, reference: Helix,
                       mass_schedule: MassSchedule | None = None, thrust_model="commanded"):
     """The closed loop as one ``NonlinearIOSystem`` around the simulator's compiled right-hand
-    side (the same equations as :func:`interconnected_loop`, one callback per evaluation)."""
+    side (the same equations as :func:`interconnected_loop`, one callback per evaluation).
+
+    Parameters
+    ----------
+    ctrl : Controller
+    plant : PlantParams
+    reference : Helix
+    mass_schedule : MassSchedule, optional
+    thrust_model : {"commanded", "body"}
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+    """
     f = _compiled_loop(ctrl, plant, reference, thrust_model)
 
     def upd(t, x, u, params):
@@ -127,6 +191,16 @@ def hover_mass_estimate(ctrl: Controller, plant: PlantParams) -> float:
     prior law (sigma-modification) to ``m_prior``; the composite law to the true payload
     ``m_l``; a fixed law sits at ``nominal_mass``; the gradient law alone (no_convergence) keeps
     any value, taken as ``m_l``.
+
+    Parameters
+    ----------
+    ctrl : Controller
+    plant : PlantParams
+
+    Returns
+    -------
+    float
+        Mass [kg].
 
     Example
     -------
@@ -153,7 +227,21 @@ def equilibrium(ctrl: Controller, plant: PlantParams, reference: Helix,
     The initial guess: the plant at the reference; for a controller with a mass estimate
     (state ``m_hat``) the estimate's fixed point of :func:`hover_mass_estimate` and, with an
     observer (``observer`` "ndo"/"ado", state ``obs_z``), the disturbance it then carries; any
-    other controller state starts at 0."""
+    other controller state starts at 0.
+
+    Parameters
+    ----------
+    ctrl : Controller
+    plant : PlantParams
+    reference : Helix
+        A constant reference.
+    thrust_model : {"commanded", "body"}
+
+    Returns
+    -------
+    ndarray
+        The closed-loop state at equilibrium.
+    """
     f0 = _compiled_loop(ctrl, plant, reference, thrust_model)
     fw = np.zeros(len(F_NAMES))
     g = plant.g
@@ -184,7 +272,23 @@ def equilibrium(ctrl: Controller, plant: PlantParams, reference: Helix,
 
 def linearize_loop(ctrl, plant, reference, xeq, t=0.0, thrust_model="commanded"):
     """Linearise the interconnected loop at ``xeq``; returns (closed-loop StateSpace from F_w to
-    q and commands, plant StateSpace, controller StateSpace) with signal names kept."""
+    q and commands, plant StateSpace, controller StateSpace) with signal names kept.
+
+    Parameters
+    ----------
+    ctrl : Controller
+    plant : PlantParams
+    reference : Helix
+    xeq : ndarray
+        The operating point (closed-loop state).
+    t : float
+        Time of the reference [s].
+    thrust_model : {"commanded", "body"}
+
+    Returns
+    -------
+    lin, Pl, Kl : control.StateSpace
+    """
     cl = interconnected_loop(ctrl, plant, reference, thrust_model)
     lin = control.linearize(cl, xeq, np.zeros(8), t=t, copy_names=True)
     Pn = plant_iosys(plant, thrust_model)
@@ -200,7 +304,22 @@ def linearize_loop(ctrl, plant, reference, xeq, t=0.0, thrust_model="commanded")
 
 def loop_transfer(Pl: control.StateSpace, Kl: control.StateSpace, channel: int):
     """``L_i`` broken at plant input ``channel`` (0-5: U_x, U_y, U_z, tau_phi, tau_theta,
-    tau_psi) with the other channels closed; negative-feedback convention."""
+    tau_psi) with the other channels closed; negative-feedback convention.
+
+    Parameters
+    ----------
+    Pl : control.StateSpace
+        The linearised plant.
+    Kl : control.StateSpace
+        The linearised controller.
+    channel : int
+        The plant input the loop is broken at.
+
+    Returns
+    -------
+    control.StateSpace
+        ``L_i``.
+    """
     Ap, Bp, Cp = Pl.A, Pl.B[:, :6], Pl.C
     Ak, Bk, Ck, Dk = Kl.A, Kl.B, Kl.C, Kl.D
     e = np.zeros((6, 1))
@@ -268,7 +387,24 @@ def verified_gain_margins(L, candidates_db=(), span_db: float = 60.0, n: int = 2
     stability, scanned on a log grid of ``n`` points per side within ``+/- span_db`` and refined
     by bisection to 1e-4 relative; a frequency-response candidate (``candidates_db``) within
     0.1 dB of the refined gain replaces it (more precise). ``-inf``/``inf``: none within the
-    span. ``nominal_stable`` False (the loop at k = 1 is unstable): both None."""
+    span. ``nominal_stable`` False (the loop at k = 1 is unstable): both None.
+
+    Parameters
+    ----------
+    L : control.LTI
+        The loop.
+    candidates_db : sequence of float
+        Gain margins from the frequency response [dB].
+    span_db : float
+        Search span [dB].
+    n : int
+        Grid points per side.
+
+    Returns
+    -------
+    dict
+        ``lower_db``, ``upper_db`` and how each was found.
+    """
     if _cl_unstable(L, 1.0):
         return {"lower_db": None, "upper_db": None, "nominal_stable": False}
     out = {"nominal_stable": True}
@@ -316,6 +452,17 @@ def margins(L, omega=None) -> dict:
     * ``min_abs_1_plus_L``: the vector margin min |1 + L(j w)| on the grid ``omega``.
 
     A margin that does not exist (no crossover) is ``inf``; ``note`` explains degenerate cases.
+
+    Parameters
+    ----------
+    L : control.LTI
+        The loop.
+    omega : array, optional
+        Frequency grid [rad/s].
+
+    Returns
+    -------
+    dict
 
     Example
     -------
@@ -402,6 +549,16 @@ def participation_factors(A) -> tuple:
     (``W = V^-1``, so ``sum_i w_k[i] v_k[i] = 1``), scaled so each mode's column sums to 1.
     Unlike eigenvector magnitudes, participation factors do not depend on the units of the states
     (Perez-Arriaga, Verghese, Schweppe 1982).
+
+    Parameters
+    ----------
+    A : ndarray (n, n)
+
+    Returns
+    -------
+    eigenvalues : ndarray (n,)
+    factors : ndarray (n, n)
+        Scaled so that each mode's factors sum to 1 in magnitude.
     """
     lam, V = np.linalg.eig(A)
     W = np.linalg.inv(V)
@@ -416,6 +573,19 @@ def modes(A, state_names, swing=SWING_STATES) -> list:
     ``swing_participation`` is the sum of the scaled participation factors
     (:func:`participation_factors`) of the swing angles and their rates: the share of the mode
     that lives in the payload swing (1 = pure swing).
+
+    Parameters
+    ----------
+    A : ndarray (n, n)
+        Closed-loop state matrix.
+    state_names : list of str
+    swing : tuple of str
+        The states that mark the swing mode.
+
+    Returns
+    -------
+    list of dict
+        Per eigenvalue: its value, natural frequency [rad/s], damping, main states.
     """
     lam, p = participation_factors(A)
     out = []
@@ -474,6 +644,31 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
 
     With ``return_systems`` also the linearised closed loop, plant and controller of the first
     point, ``(summary, (lin, Pl, Kl))``, so a caller need not linearise again.
+
+    Parameters
+    ----------
+    gains : Gains, optional
+        The paper's by default.
+    plant : PlantParams, optional
+        The paper's by default.
+    at : {"hover", "helix"}
+        Where to linearise.
+    plot_dir : path-like, optional
+        Write the figures there.
+    controller : str or Controller
+        The controller.
+    times : sequence of float
+        Points along the helix [s] (``at="helix"``).
+    omega : array, optional
+        Frequency grid [rad/s].
+    return_systems : bool
+        Also return the systems.
+    thrust_model : {"commanded", "body"}
+
+    Returns
+    -------
+    dict or (dict, tuple)
+        The summary, with ``return_systems`` also ``(lin, Pl, Kl)``.
     """
     from quadload.controllers import make_controller
 
@@ -655,6 +850,13 @@ def margin_table(out) -> list:
 
 
 def print_summary(out) -> None:
+    """Print a :func:`loops_summary` as text on stdout.
+
+    Parameters
+    ----------
+    out : dict
+        A :func:`loops_summary`.
+    """
     print(f"Loop analysis ({out['controller']}, at {out['at']}, thrust model "
           f"{out.get('thrust_model', 'commanded')}): stable = {out['stable']}")
     if out["at"] != "hover":

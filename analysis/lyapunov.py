@@ -131,7 +131,18 @@ THEOREM_ERRATA = [
 
 
 def theorem_M(plant: PlantParams, m_l: float | None = None) -> float:
-    """M = 1 + 1 / (2 (m_Q + m_L)) of Theorem 1."""
+    """M = 1 + 1 / (2 (m_Q + m_L)) of Theorem 1.
+
+    Parameters
+    ----------
+    plant : PlantParams
+    m_l : float, optional
+        Payload mass [kg] (default the plant's).
+
+    Returns
+    -------
+    float
+    """
     m = plant.m_q + (plant.m_l if m_l is None else m_l)
     return 1.0 + 1.0 / (2.0 * m)
 
@@ -142,6 +153,17 @@ def conditions(gains: Gains, plant: PlantParams, m_l_max: float | None = None) -
     ``k1i > 1/2``, ``k2i > 1/2``, ``k3i > M``, ``k4i > 1`` (i = 1, 2, 3) and
     ``gamma = gamma2/gamma1 > 1``. M is evaluated at the smallest total mass (the payload at its
     lightest is the worst case for k3 > M); with ``m_l_max`` None the plant's payload is used.
+
+    Parameters
+    ----------
+    gains : Gains
+    plant : PlantParams
+    m_l_max : float, optional
+        Heaviest payload [kg].
+
+    Returns
+    -------
+    list of dict
     """
     M = theorem_M(plant, m_l_max)
     out = []
@@ -166,6 +188,24 @@ def bound_constants(gains: Gains, plant: PlantParams, K_min: float, K_max: float
     the bound on V. ``a <= 0`` (a condition fails) gives ``bound = inf``. ``m_l`` is the payload
     of ``m_L^2`` in b (its heaviest), ``m_l_M`` the payload of M (its lightest, the worst case
     for k3 - M, as in :func:`conditions`); ``m_l_M`` None uses ``m_l`` (one payload).
+
+    Parameters
+    ----------
+    gains : Gains
+    plant : PlantParams
+    K_min, K_max : float
+        Bounds of K along the run.
+    E_xi, E_eta : float
+        Disturbance-rate bounds.
+    m_l : float, optional
+        Payload mass for m_L^2 in b [kg].
+    m_l_M : float, optional
+        Payload mass for M [kg].
+
+    Returns
+    -------
+    dict
+        ``a``, ``b``, ``bound`` and their terms.
 
     Examples
     --------
@@ -195,6 +235,18 @@ def young_conditions(gains: Gains, m_min: float, ubar_form: str | None = None) -
     ``m_min`` is the smallest total mass m_Q + m_L of the schedule [kg]. With ``ubar_form``
     (the controller's) a further condition: the mass law must use the regressor W + l a
     (``"proof"``), or the cancellation of the e_xi2 m_tilde terms fails (value 1 if it does).
+
+    Parameters
+    ----------
+    gains : Gains
+    m_min : float
+        Lightest total mass [kg].
+    ubar_form : {"printed", "proof"}, optional
+        The mass law's regressor (default the gains' controller's).
+
+    Returns
+    -------
+    list of dict
     """
     out = []
     for name, vals, thr in (("c1", gains.c1, 0.0), ("c2", gains.c2, 0.0), ("k1", gains.k1, 0.5),
@@ -271,6 +323,18 @@ def corrected_constants(gains: Gains, phi2_min: float, phi2_max: float, m_min: f
         ``a, b, bound`` (e <= bound after a finite t'; inf when gamma <= gamma_min),
         ``V_bound``, ``gamma_min``, ``method``, ``weight_ratio``, ``weights``, ``a_terms``,
         ``a_limited_by``, ``K_max``, ``m_min``, ``m_max``, ``young``.
+
+    Parameters
+    ----------
+    gains : Gains
+    phi2_min, phi2_max : float
+        Bounds of |phi|^2 along the run.
+    m_min, m_max : float
+        Total-mass bounds [kg].
+    m_l_max : float
+        Heaviest payload [kg].
+    E_xi, E_eta : float
+        Disturbance-rate bounds.
     """
     sh = sharp_constants(gains, phi2_min, phi2_max, m_min, m_max, m_l_max, E_xi, E_eta)
     yg = young_constants(gains, phi2_min, phi2_max, m_min, m_max, m_l_max, E_xi, E_eta)
@@ -329,6 +393,8 @@ def young_constants(gains: Gains, phi2_min: float, phi2_max: float, m_min: float
         Heaviest payload [kg] (enters b).
     E_xi, E_eta : float
         Bounds of |d_xi_dot| [m/s^3], |d_eta_dot| [rad/s^3].
+    n_rho : int
+        Grid points of the Young weight rho.
 
     Returns
     -------
@@ -368,6 +434,18 @@ def true_regressor(res: SimResult, i: int, ctrl) -> np.ndarray:
     The simulator logs ``ubar_la`` = (the controller's U_bar) + l a. With ``ubar_form =
     "proof"`` that is phi; with the printed U_bar, ``W - U_bar = (1 - 2 c1^2) e1 - d_hat``
     (compare Eq. (18) with Eq. (13)), so ``phi = ubar_la + (1 - 2 c1^2) e1 - d_hat``.
+
+    Parameters
+    ----------
+    res : SimResult
+        The runs.
+    i : int
+        Run index.
+    ctrl : Controller
+
+    Returns
+    -------
+    ndarray (N, 3)
     """
     rows = res.valid_rows(i)
     v = res.series("ubar_la")[i, :rows]
@@ -381,7 +459,17 @@ def true_regressor(res: SimResult, i: int, ctrl) -> np.ndarray:
 
 def relative_degrees(wind: WindParams) -> dict:
     """Relative degree (den order - num order) of each Dryden filter of Eq. (8) in use, +1 with
-    the smoothed wind's roll-off (``wind.rolloff_tau > 0``)."""
+    the smoothed wind's roll-off (``wind.rolloff_tau > 0``).
+
+    Parameters
+    ----------
+    wind : WindParams
+
+    Returns
+    -------
+    dict
+        ``{component: degree}``.
+    """
     from quadload.wind import filter_coefficients
 
     co = filter_coefficients(wind)
@@ -410,6 +498,17 @@ def assumption4(wind: WindParams | None, tau: float | None = None) -> dict:
       ``rolloff_tau > 0`` is that model itself (``tau`` is then ignored).
 
     Returns ``{"holds": bool, "why": str, "relative_degrees": {...}}``.
+
+    Parameters
+    ----------
+    wind : WindParams or None
+    tau : float, optional
+        Roll-off time constant [s] (default the wind's).
+
+    Returns
+    -------
+    dict
+        ``holds``, ``why`` and the filters' relative degrees.
     """
     if wind is None or wind.w20 == 0:
         return {"holds": True, "in_probability": False, "relative_degrees": {},
@@ -435,7 +534,20 @@ def assumption4(wind: WindParams | None, tau: float | None = None) -> dict:
 
 
 def K_series(res: SimResult, i: int, plant: PlantParams) -> np.ndarray:
-    """K(t) = |U_bar + l a|^2 / (m_Q + m_L(t)) along run i (from the logged U_bar + l a)."""
+    """K(t) = |U_bar + l a|^2 / (m_Q + m_L(t)) along run i (from the logged U_bar + l a).
+
+    Parameters
+    ----------
+    res : SimResult
+        The runs.
+    i : int
+        Run index.
+    plant : PlantParams
+
+    Returns
+    -------
+    ndarray (N,)
+    """
     rows = res.valid_rows(i)
     w = res.series("ubar_la")[i, :rows]
     m = plant.m_q + res.series("m_l")[i, :rows, 0]
@@ -447,6 +559,20 @@ def error_series(res: SimResult, i: int, plant: PlantParams, gains: Gains) -> di
 
     ``e = |e_xi1|^2 + |e_xi2|^2 + |e_eta1|^2 + |e_eta2|^2 + m_tilde^2/(gamma1 (m_Q + m_L))
     + |d_tilde_xi|^2 + |d_tilde_eta|^2`` with d_xi = F_w_xi/(m_Q + m_L), d_eta = I^-1 tau_w.
+
+    Parameters
+    ----------
+    res : SimResult
+        The runs.
+    i : int
+        Run index.
+    plant : PlantParams
+    gains : Gains
+
+    Returns
+    -------
+    dict
+        ``t``, ``e``, ``V`` and the parts of e.
     """
     rows = res.valid_rows(i)
     s = lambda n: res.series(n)[i, :rows]  # noqa: E731
@@ -469,7 +595,27 @@ def disturbance_rate_bounds(wind: WindParams | None, plant: PlantParams, dt: flo
                             seed: int, m_l_min: float | None = None, factors=(1, 10, 100)) -> dict:
     """sup |d_dot| of the run's wind (same seed, same draws as the simulator) at step dt and at
     coarser steps (the series subsampled by ``factors``): E_xi, E_eta [per s^3, rad/s^3], the
-    norms Theorem 1 uses, and ``xi_axes``/``eta_axes``, the per-axis bounds the LMIs use."""
+    norms Theorem 1 uses, and ``xi_axes``/``eta_axes``, the per-axis bounds the LMIs use.
+
+    Parameters
+    ----------
+    wind : WindParams or None
+    plant : PlantParams
+    dt : float
+        Step [s].
+    t_final : float
+        Horizon [s].
+    seed : int
+        Wind seed.
+    m_l_min : float, optional
+        Lightest payload [kg].
+    factors : sequence of int
+        Subsampling factors.
+
+    Returns
+    -------
+    dict
+    """
     if wind is None or wind.w20 == 0:  # no turbulence: d constant (mean wind or none)
         return {"xi": 0.0, "eta": 0.0, "xi_axes": np.zeros(3), "eta_axes": np.zeros(3),
                 "by_step": {}}
@@ -499,6 +645,23 @@ def empirical_check(t, e, bound, status: str | None = None, t_end: float | None 
     A diverged run (``status`` not "finished") makes no bound claim at all: the result is
     ``{"status": "diverged", "t": t_end, "reason": status, "t_prime": None, ...}`` and
     ``text`` reads "diverged at t (reason)".
+
+    Parameters
+    ----------
+    t : array (N,)
+        Times [s].
+    e : array (N,)
+        The error.
+    bound : float
+    status : str, optional
+        The run's status.
+    t_end : float, optional
+        Its end time [s].
+
+    Returns
+    -------
+    dict
+        ``t_prime``, ``max_e_after_t_prime``, ``holds_at_end``, ``max_e``, ``text``.
     """
     if status is not None and status != "finished":
         return {"status": "diverged", "t": t_end, "reason": status, "t_prime": None,
@@ -591,6 +754,26 @@ def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | Non
     run); ``verdict`` per reading; with ``lmi`` the invariant-ellipsoid bound of
     :func:`analysis.bounds.lmi_check` on the same run. The top-level ``conditions``, ``a``,
     ``b``, ``bound`` repeat the printed reading.
+
+    Parameters
+    ----------
+    gains : Gains, optional
+        The scenario's by default.
+    scenario : int, Scenario or path-like
+    t_final : float, optional
+        A shorter horizon [s].
+    seed : int, optional
+        Wind seed (default the scenario's).
+    run : ScenarioRun, optional
+        A run to reuse.
+    lmi : bool
+        Also the L1/LMI and dt-free certificates.
+    controller : str, optional
+        The controller (default ``designed``).
+
+    Returns
+    -------
+    dict
     """
     from quadload.scenarios import run_scenario
 
@@ -713,6 +896,13 @@ def _f(x, fmt=".4g"):
 
 
 def print_summary(out) -> None:
+    """Print a :func:`theorem_summary` as text on stdout.
+
+    Parameters
+    ----------
+    out : dict
+        A :func:`theorem_summary`.
+    """
     r = out["run"]
     print(f"Theorem 1 on {r['source']} ({r['controller']}, seed {r['seed']}): run {r['status']}")
     a4 = out["assumptions"]["4"]

@@ -256,7 +256,19 @@ def _run_setup(study: Study, sc, i: int):
 def run_chunk(study: Study, indices) -> dict:
     """Simulate runs ``indices`` of ``study``: one compiled batch per distinct (plant, wind)
     (the whole chunk unless ``vary`` draws payload, cable or W20); plain arrays out
-    (picklable)."""
+    (picklable).
+
+    Parameters
+    ----------
+    study : Study
+    indices : sequence of int
+        Run indices.
+
+    Returns
+    -------
+    dict
+        Per-run arrays: ``metrics``, ``status``, ``t_end``, ``seeds`` and the draws.
+    """
     sc = study_scenario(study)
     idx = [int(i) for i in indices]
     setups = [_run_setup(study, sc, i) for i in idx]
@@ -379,6 +391,27 @@ def run_study(study: Study, *, chunk: int = 64, workers: int | None = None,
     the chunks to a Dask distributed cluster at that address instead (``workers`` is then
     refused: the cluster's workers are set when it is started). ``timeout`` [s] bounds the wait
     for the scheduler and for its first worker: past it, ``ValueError`` names the address.
+
+    Parameters
+    ----------
+    study : Study
+    chunk : int
+        Runs per chunk.
+    workers : int, optional
+        Local threads.
+    scheduler : str, optional
+        A Dask scheduler address.
+    out : path-like, optional
+        An ``.npz`` to resume from and write.
+    progress : callable, optional
+        ``progress(done, total)``.
+    timeout : float
+        Wait for the scheduler and its first worker [s].
+
+    Returns
+    -------
+    dict
+        The per-run arrays of :func:`run_chunk`, ``done``, ``wall_s``, ``resumed_from``.
     """
     if int(chunk) != chunk or chunk < 1:
         raise ValueError(f"chunk={chunk!r} is out of range; valid range: integers >= 1")
@@ -441,7 +474,18 @@ def run_study(study: Study, *, chunk: int = 64, workers: int | None = None,
 
 
 def statistics(study: Study, acc: dict) -> dict:
-    """Median, 5/95 % percentiles, failure rate and the worst run (replayable) of a study."""
+    """Median, 5/95 % percentiles, failure rate and the worst run (replayable) of a study.
+
+    Parameters
+    ----------
+    study : Study
+    acc : dict
+        A :func:`run_study` result.
+
+    Returns
+    -------
+    dict
+    """
     done = acc["done"]
     ok = done & (acc["status"] == 1)
     m = acc["metrics"]
@@ -554,6 +598,20 @@ def _check_workers(workers) -> None:
 
 
 def montecarlo_cli(args, progress) -> dict:
+    """Run ``quadload montecarlo`` from its parsed arguments (checked before any work).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The sub-command's arguments.
+    progress : callable
+        ``progress(done, total)``.
+
+    Returns
+    -------
+    dict
+        The study's :func:`statistics`.
+    """
     vary = tuple(v.strip() for v in args.vary.split(",") if v.strip())
     if not vary:
         raise ValueError(f"--vary={args.vary!r} is empty; valid: a comma list of "
@@ -618,6 +676,13 @@ def montecarlo_cli(args, progress) -> dict:
 
 
 def print_summary(st) -> None:
+    """Print a study's :func:`statistics` as text on stdout.
+
+    Parameters
+    ----------
+    st : dict
+        A :func:`statistics` result.
+    """
     s = st["study"]
     print(f"Monte Carlo: scenario {s['scenario']}, {s['controller']}, vary {s['vary']}, "
           f"{st['completed']}/{st['runs']} runs ({st['executor']}, {st['wall_s']:.1f} s, "

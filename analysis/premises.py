@@ -35,7 +35,20 @@ JUMP_TOL = 1e-12
 def switch_jumps(run, i: int, plant) -> list:
     """The jump of d_xi = F_w_xi/(m_Q + m_L) at each payload switch inside run i:
     ``[{"t": t_s, "jump": |F_w(t_s)| |1/m_before - 1/m_after|}]`` (F_w from the logged row at
-    the switch, the masses from the schedule)."""
+    the switch, the masses from the schedule).
+
+    Parameters
+    ----------
+    run : ScenarioRun
+        The runs.
+    i : int
+        Run index.
+    plant : PlantParams
+
+    Returns
+    -------
+    list of dict
+    """
     res = run.result
     rows = res.valid_rows(i)
     t = res.t[:rows]
@@ -146,7 +159,17 @@ def run_premises(run, i: int, plant, a4: dict, accel: dict, accel_required: bool
 
 def certificate_verdict(premises: list) -> dict:
     """``{"certified": all held, "text": "certified" or "not applicable: PREMISE failed at t
-    = ..."}``; the failed premise named is the one that failed first (ties: list order)."""
+    = ..."}``; the failed premise named is the one that failed first (ties: list order).
+
+    Parameters
+    ----------
+    premises : list of dict
+        Each with ``name``, ``holds``, ``t_fail``.
+
+    Returns
+    -------
+    dict
+    """
     bad = [p for p in premises if not p["holds"]]
     if not bad:
         return {"certified": True, "text": "certified (every premise held on the run)"}
