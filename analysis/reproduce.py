@@ -627,7 +627,17 @@ def sensitivity_lines(data) -> list:
 
 
 def text_lines(data) -> list:
-    """The whole study as text lines (terminal and report)."""
+    """The whole study as text lines (terminal and report).
+
+    Parameters
+    ----------
+    data : dict
+        The study's record.
+
+    Returns
+    -------
+    list of str
+    """
     lines = ["Table 4 (max |error| over 10-40 s, medians [5 %, 95 %] over "
              f"{data['settings']['runs']} seed(s) from {data['settings']['seed']}):"]
     rule = data["settings"].get("verdict_rule", VERDICT_RULE)
@@ -677,7 +687,18 @@ def why_lines(reading) -> list:
 
 def reading_verdicts(data, claim_id: str) -> str:
     """"project HOLDS (1.00), printed ..." for one claim: its verdict and holds fraction under
-    each reading."""
+    each reading.
+
+    Parameters
+    ----------
+    data : dict
+        The study's record.
+    claim_id : str
+
+    Returns
+    -------
+    str
+    """
     cells = []
     for n, r in data["readings"].items():
         c = next((c for c in r["claims"] if c["id"] == claim_id), None)
@@ -690,7 +711,17 @@ def reading_verdicts(data, claim_id: str) -> str:
 
 
 def reading_lines(data) -> list:
-    """The readings' files, descriptions and assumptions (the report's assumption page)."""
+    """The readings' files, descriptions and assumptions (the report's assumption page).
+
+    Parameters
+    ----------
+    data : dict
+        The study's record.
+
+    Returns
+    -------
+    list of str
+    """
     lines = []
     for n, r in data["readings"].items():
         lines.append(f"{n} ({r['source']}): {r['description']}")

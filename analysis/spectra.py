@@ -35,6 +35,17 @@ def transfer_functions(wind: WindParams, form: str | None = None) -> dict:
     """Each Eq. (8) filter as a ``control.TransferFunction`` (input: white noise of two-sided
     density 1; output: gust [m/s] or [rad/s]).
 
+    Parameters
+    ----------
+    wind : WindParams
+    form : {"exact", "paper"}, optional
+        The filters (default ``wind.form``).
+
+    Returns
+    -------
+    dict
+        ``{component: control.TransferFunction}``.
+
     Examples
     --------
     >>> G = transfer_functions(WindParams())
@@ -47,7 +58,21 @@ def transfer_functions(wind: WindParams, form: str | None = None) -> dict:
 
 
 def filter_psd(wind: WindParams, omega, form: str | None = None) -> dict:
-    """``|G(j w)|^2`` of each filter from ``control.frequency_response``."""
+    """``|G(j w)|^2`` of each filter from ``control.frequency_response``.
+
+    Parameters
+    ----------
+    wind : WindParams
+    omega : array
+        Frequencies [rad/s].
+    form : {"exact", "paper"}, optional
+        The filters (default ``wind.form``).
+
+    Returns
+    -------
+    dict
+        ``{component: array}``.
+    """
     omega = np.asarray(omega, float)
     out = {}
     for k, G in transfer_functions(wind, form).items():
@@ -58,7 +83,18 @@ def filter_psd(wind: WindParams, omega, form: str | None = None) -> dict:
 
 def filter_variances(wind: WindParams, form: str | None = None) -> np.ndarray:
     """Stationary variances of the six filter outputs, ``diag(C P C^T)`` with P from the
-    Lyapunov equation (exact, no frequency grid)."""
+    Lyapunov equation (exact, no frequency grid).
+
+    Parameters
+    ----------
+    wind : WindParams
+    form : {"exact", "paper"}, optional
+        The filters (default ``wind.form``).
+
+    Returns
+    -------
+    ndarray (6,)
+    """
     from scipy import linalg
 
     A, B, C = _combined_state_space(wind, form)
@@ -72,6 +108,19 @@ def filter_mismatch(wind: WindParams, form: str = "paper", omega=None) -> dict:
     Returns ``{comp: {"max_db", "min_db", "worst_omega_rad_s", "variance_ratio"}}``, where
     ``max_db`` is the largest |10 log10(|G|^2 / Phi)| on the grid (signed value in ``worst_db``)
     and ``variance_ratio`` the filter's output variance over the spectrum's (exact).
+
+    Parameters
+    ----------
+    wind : WindParams
+    form : {"exact", "paper"}
+        The filters.
+    omega : array, optional
+        Frequencies [rad/s].
+
+    Returns
+    -------
+    dict
+        Per component the largest mismatch [dB] and the variance ratio.
     """
     omega = np.logspace(-3, 3, 2001) if omega is None else np.asarray(omega, float)
     phi = spectra(omega, wind)
@@ -93,6 +142,21 @@ def aliased_spectrum(omega, wind: WindParams, dt: float, n_alias: int = 200) -> 
 
     Samples of a continuous process (which the exact discretisation gives) have this density on
     (-pi/dt, pi/dt); it equals Phi far below the Nyquist frequency.
+
+    Parameters
+    ----------
+    omega : array
+        Frequencies [rad/s].
+    wind : WindParams
+    dt : float
+        Sampling step [s].
+    n_alias : int
+        Aliases summed on each side.
+
+    Returns
+    -------
+    dict
+        ``{component: array}``.
     """
     ws = 2 * math.pi / dt
     omega = np.asarray(omega, float)
@@ -110,6 +174,24 @@ def welch_psd(x, dt: float, nperseg: int):
     With no overlap each of the K segments contributes 2 degrees of freedom per frequency bin,
     so ``nu = 2 K`` (chi-square). Returns ``(omega, Phi_hat, nu)``; ``x`` may be (..., n): the
     estimates of the leading realisations are averaged and their dofs added.
+
+    Parameters
+    ----------
+    x : array (..., n)
+        Samples.
+    dt : float
+        Step [s].
+    nperseg : int
+        Segment length.
+
+    Returns
+    -------
+    omega : ndarray
+        Frequencies [rad/s].
+    Phi_hat : ndarray
+        Two-sided density.
+    nu : int
+        Degrees of freedom.
     """
     x = np.atleast_2d(np.asarray(x, float))
     f, S = signal.welch(x, fs=1 / dt, window="hann", nperseg=nperseg, noverlap=0,
@@ -128,6 +210,30 @@ def psd_check(wind: WindParams, dt: float, *, n: int = 2**17, batch: int = 8, np
     The fraction of frequencies at which the analytic density lies inside the ``level``
     chi-square confidence interval of the estimate is reported per component. The band defaults
     to [4 resolution bins, 0.25 Nyquist].
+
+    Parameters
+    ----------
+    wind : WindParams
+    dt : float
+        Step [s].
+    n : int
+        Samples per realisation.
+    batch : int
+        Realisations.
+    nperseg : int, optional
+        Welch segment length.
+    seed : int
+    form : {"exact", "paper"}, optional
+        The filters (default ``wind.form``).
+    level : float
+        Confidence level.
+    band : (float, float)
+        Frequency band [rad/s] (None: the default ends).
+
+    Returns
+    -------
+    dict
+        Per component ``fraction_inside``, ``n_freq``, ``dof``, ``level``.
     """
     form = wind.form if form is None else form
     x = generate(wind.replace(form=form), n, dt, seed, batch=batch)
@@ -164,6 +270,25 @@ def sample_variance_band(wind: WindParams, dt: float, n: int, batch: int = 1,
     has variance ``(2/N) sum_{|k|<N} (1 - |k|/N) R(k)^2`` (to leading order); with ``batch``
     independent series it is divided by ``batch``. R(k) = C Ad^k P C^T is exact for the
     discretised filters.
+
+    Parameters
+    ----------
+    wind : WindParams
+    dt : float
+        Step [s].
+    n : int
+        Samples per realisation.
+    batch : int
+        Realisations.
+    form : {"exact", "paper"}, optional
+        The filters (default ``wind.form``).
+    z : float
+        Width of the band in standard deviations.
+
+    Returns
+    -------
+    dict
+        Per component ``variance`` and ``band``.
     """
     dw = discretise(wind, dt, form)
     P = dw.L0 @ dw.L0.T
@@ -186,7 +311,23 @@ def sample_variance_band(wind: WindParams, dt: float, n: int, batch: int = 1,
 
 
 def wind_summary(wind: WindParams, omega=None, samples=None, dt=None, seed: int = 0) -> dict:
-    """What ``quadload wind --json`` prints (SI units)."""
+    """What ``quadload wind --json`` prints (SI units).
+
+    Parameters
+    ----------
+    wind : WindParams
+    omega : array, optional
+        Frequencies [rad/s].
+    samples : int, optional
+        Generate and check that many samples.
+    dt : float, optional
+        Their step [s].
+    seed : int
+
+    Returns
+    -------
+    dict
+    """
     su, sv, sw = turbulence_intensities(wind.altitude, wind.w20, wind.low_altitude)
     lu, lv, lw = turbulence_scales(wind.altitude, wind.scales, wind.low_altitude)
     om = np.logspace(-2, 2, 41) if omega is None else np.asarray(omega, float)
@@ -219,7 +360,26 @@ def wind_summary(wind: WindParams, omega=None, samples=None, dt=None, seed: int 
 
 def plot_wind(wind: WindParams, path, samples: int = 2**16, dt: float = 1e-2, seed: int = 0,
               fig=None):
-    """Phi, |G|^2 (exact and paper forms) and a Welch estimate per component, log-log."""
+    """Phi, |G|^2 (exact and paper forms) and a Welch estimate per component, log-log.
+
+    Parameters
+    ----------
+    wind : WindParams
+    path : path-like or None
+        The figure's file; None returns the figure instead of writing it.
+    samples : int
+        Samples of the Welch estimate.
+    dt : float
+        Their step [s].
+    seed : int
+    fig : object, optional
+        Not used (the figure is made here).
+
+    Returns
+    -------
+    str or matplotlib.figure.Figure
+        The path written, or the figure when ``path`` is None.
+    """
     import matplotlib
 
     matplotlib.use("Agg")

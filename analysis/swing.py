@@ -169,6 +169,14 @@ def load_swing_limits(path) -> SwingLimits:
     level); ``None`` gives the defaults. Unknown keys and wrong types are refused naming the file
     and the field.
 
+    Parameters
+    ----------
+    path : path-like or None
+
+    Returns
+    -------
+    SwingLimits
+
     Example
     -------
     >>> load_swing_limits(None).zeta_min
@@ -245,13 +253,37 @@ def reduced_model(m_l: float, l: float, plant: PlantParams | None = None,
 
 
 def vertices(lim: SwingLimits) -> list:
-    """The four (m_L, l) corners of the polytope [kg, m]."""
+    """The four (m_L, l) corners of the polytope [kg, m].
+
+    Parameters
+    ----------
+    lim : SwingLimits
+
+    Returns
+    -------
+    list of (float, float)
+    """
     return [(m, l) for m in lim.m_l_range for l in lim.l_range]
 
 
 def region_ok(poles, zeta_min: float, decay_min: float, tol: float = 1e-9) -> bool:
     """Whether every pole has ``Re <= -decay_min`` and damping ``>= zeta_min`` (numpy check,
-    independent of the LMI)."""
+    independent of the LMI).
+
+    Parameters
+    ----------
+    poles : array of complex
+    zeta_min : float
+        Least damping.
+    decay_min : float
+        Least decay rate [1/s].
+    tol : float
+        Tolerance.
+
+    Returns
+    -------
+    bool
+    """
     p = np.asarray(poles, dtype=complex)
     wn = np.abs(p)
     zeta = np.where(wn > 0, -p.real / np.maximum(wn, 1e-300), 1.0)
@@ -538,6 +570,19 @@ def full_loop_hover(ks: dict, plant: PlantParams, gains: Gains | None = None,
     loop's (the correction vanishes with the swing). ``thrust_model``: ``"commanded"`` (the
     plant receives U, as the paper's analysis assumes) or ``"body"`` (|U| along the body z axis,
     so the attitude loop and the command filter sit inside the position loop).
+
+    Parameters
+    ----------
+    ks : dict
+        Swing gains.
+    plant : PlantParams
+    gains : Gains, optional
+    thrust_model : {"commanded", "body"}
+
+    Returns
+    -------
+    A : ndarray
+    state_names : list of str
     """
     import control
 
@@ -574,6 +619,22 @@ def verify_full_loop(ks: dict, lim: SwingLimits, plant: PlantParams | None = Non
     ``max_real`` over all poles, and ``meets_spec``: every pole with Re <= -decay_min and the
     swing mode's damping >= zeta_min; ``all_poles_in_region`` also asks the sector of every
     pole.
+
+    Parameters
+    ----------
+    ks : dict
+        Swing gains.
+    lim : SwingLimits
+    plant : PlantParams, optional
+    gains : Gains, optional
+    points : sequence of (float, float), optional
+        (m_L, l) points (default the vertices).
+    thrust_model : {"commanded", "body"}
+
+    Returns
+    -------
+    list of dict
+        Per point its poles and whether they meet the spec.
     """
     from analysis.loops import modes
 
@@ -616,6 +677,17 @@ def tune_swing(lim: SwingLimits | None = None, plant: PlantParams | None = None,
         (whether every vertex meets the spec on the full loop), ``paper`` (the paper's
         controller at the same vertices, swing-mode damping), ``synthesised`` / ``verified_on``
         (what each step covers).
+
+    Parameters
+    ----------
+    lim : SwingLimits, optional
+    plant : PlantParams, optional
+    gains : Gains, optional
+        The paper's gains (held).
+    verify : bool
+        Verify on the full loop.
+    extra_points : sequence of (float, float)
+        (m_L, l) points beside the vertices.
     """
     lim = lim or SwingLimits()
     plant = plant or PlantParams()
@@ -661,7 +733,17 @@ def tune_swing(lim: SwingLimits | None = None, plant: PlantParams | None = None,
 
 def gains_toml(out: dict) -> str:
     """The synthesised swing gains as a ``[gains]`` TOML table (with the paper's gains they
-    were designed around)."""
+    were designed around).
+
+    Parameters
+    ----------
+    out : dict
+        A :func:`tune_swing` result.
+
+    Returns
+    -------
+    str
+    """
     g = out["paper_gains"]
     sp = out["spec"]
     lines = ["# swing-damping gains from `quadload tune --objective swing`",
@@ -1044,7 +1126,21 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
 def report_data(seed: int = 1, runs: int = 10, quick: bool = True) -> dict:
     """The chapter "Beyond the paper" as plain data from the stored design, with the Scenario
     1-3 comparison and a ``runs``-run Monte Carlo per controller run live
-    (:func:`analysis.swing_report.report_data`, which documents the parameters)."""
+    (:func:`analysis.swing_report.report_data`, which documents the parameters).
+
+    Parameters
+    ----------
+    seed : int
+        Base seed.
+    runs : int
+        Monte Carlo runs per controller.
+    quick : bool
+        The short horizon.
+
+    Returns
+    -------
+    dict
+    """
     from .swing_report import report_data as _report_data
 
     return _report_data(seed=seed, runs=runs, quick=quick)
@@ -1077,6 +1173,25 @@ def hover_decay(controller: str = "swing_damping", m_l: float = 1.5, l: float = 
         ``t``, ``beta`` (nonlinear), ``beta_linear``, ``max_dev_rad``,
         ``measured_decay_1_per_s``, ``linear_decay_1_per_s``, ``predicted_decay_1_per_s``
         (the swing pole), ``swing_damping`` (the pole's), and the settings.
+
+    Parameters
+    ----------
+    controller : str
+    m_l : float
+        Payload [kg].
+    l : float
+        Cable [m].
+    beta0 : float
+        Initial swing [rad].
+    t_final : float
+        Horizon [s].
+    dt : float
+        Step [s].
+    windows : (float, float)
+        Fit window [s].
+    span : float
+        Plotted span [s].
+    gains : Gains, optional
     """
     from scipy.linalg import expm
 

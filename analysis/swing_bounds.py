@@ -196,6 +196,15 @@ def swing_check(run, i: int, ctrl, plant) -> dict:
     dict
         The shape of :func:`analysis.bounds.lmi_check` (``holds``, ``status``, ``axes``, ...),
         with ``model`` naming the x/y model.
+
+    Parameters
+    ----------
+    run : ScenarioRun
+    i : int
+        Run index.
+    ctrl : Controller
+        A ``swing_damping`` controller.
+    plant : PlantParams
     """
     from .bounds import free_response, l1_peak_bound
 

@@ -134,7 +134,23 @@ def _swing_poles(A, names):
 
 def swing_damping_at(ks: dict, plant, gains, m_l: float, l: float) -> float:
     """The least damping of the two swing poles of the full loop at hover at (m_L, l),
-    from the linearisation itself (not the identified model)."""
+    from the linearisation itself (not the identified model).
+
+    Parameters
+    ----------
+    ks : dict
+        Swing gains.
+    plant : PlantParams
+    gains : Gains
+    m_l : float
+        Payload [kg].
+    l : float
+        Cable [m].
+
+    Returns
+    -------
+    float
+    """
     A, names = _full(ks, plant, gains, m_l, l)
     return min(-z.real / abs(z) for z in _swing_poles(A, names))
 

@@ -39,7 +39,21 @@ def _metrics(r, k: int) -> dict:
 def compare_scenarios(numbers=(1, 2, 3), t_final=None, controllers=(PAPER, SWING)) -> dict:
     """Each built-in scenario flown by ``controllers`` (its own wind seed, payload schedule and
     horizon): per controller the max position error over the window [m] per axis, the max swing
-    over the whole run [rad], RMS thrust [N] and the run's status."""
+    over the whole run [rad], RMS thrust [N] and the run's status.
+
+    Parameters
+    ----------
+    numbers : sequence of int
+        Scenarios.
+    t_final : float, optional
+        A shorter horizon [s].
+    controllers : sequence of str
+
+    Returns
+    -------
+    dict
+        Per scenario and controller the metrics.
+    """
     from quadload.controllers import make_controller
     from quadload.scenarios import builtin_scenario
     from quadload.simulate import simulate

@@ -60,7 +60,12 @@ CERT_RUNS = {"stress: m_L 2.5 kg, l 2 m, m_hat0 0.2 kg, W20 15 m/s smoothed":
 def certificate_data() -> list:
     """:func:`analysis.swing_bounds.swing_check` on the runs of :data:`CERT_RUNS` (Scenario 1's
     helix, the controller ``swing_damping``): per run the label, ``holds`` and the x/y axes
-    (bounds, simulated peaks, position and swing error bounds)."""
+    (bounds, simulated peaks, position and swing error bounds).
+
+    Returns
+    -------
+    list of dict
+    """
     from quadload.controllers import make_controller
     from quadload.params import PlantParams, WindParams
     from quadload.scenarios import builtin_scenario, run_scenario
@@ -97,6 +102,15 @@ def design_data(tune: dict | None = None, decay: dict | None = None,
     -------
     dict
         ``{"generator", "tune", "decay", "certificate"}``, JSON-safe.
+
+    Parameters
+    ----------
+    tune : dict, optional
+        A :func:`~analysis.swing.tune_swing` result.
+    decay : dict, optional
+        A :func:`~analysis.swing.hover_decay` result.
+    certificate : list, optional
+        A :func:`certificate_data` result.
     """
     from .swing import hover_decay
     from .swing_box import tune_swing_box
@@ -115,7 +129,19 @@ def design_data(tune: dict | None = None, decay: dict | None = None,
 
 def write_design(path, tune: dict | None = None, decay: dict | None = None,
                  certificate: list | None = None) -> dict:
-    """Write :func:`design_data` to ``path`` atomically; returns it."""
+    """Write :func:`design_data` to ``path`` atomically; returns it.
+
+    Parameters
+    ----------
+    path : path-like
+    tune, decay, certificate : optional
+        As in :func:`design_data`.
+
+    Returns
+    -------
+    dict
+        The design written.
+    """
     from quadload.io import atomic_path
 
     data = design_data(tune, decay, certificate)
@@ -126,6 +152,14 @@ def write_design(path, tune: dict | None = None, decay: dict | None = None,
 
 def load_design(path=None) -> dict:
     """The stored design (``DESIGN_PATH`` unless ``path``).
+
+    Parameters
+    ----------
+    path : path-like, optional
+
+    Returns
+    -------
+    dict
 
     Example
     -------
@@ -147,6 +181,18 @@ def montecarlo_pair(seed: int = 1, runs: int = 256, t_final: float | None = None
     dict
         ``{controller: statistics}`` (:func:`analysis.montecarlo.statistics`, with ``study``
         and ``command``).
+
+    Parameters
+    ----------
+    seed : int
+        Base seed.
+    runs : int
+        Runs per controller.
+    t_final : float, optional
+        Horizon [s].
+    window : (float, float), optional
+        Metric window [s].
+    controllers : sequence of str
     """
     from .montecarlo import Study, run_study, statistics
 

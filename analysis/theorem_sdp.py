@@ -138,6 +138,13 @@ def weights_at(gains: Gains, m_min: float, gamma: float) -> dict:
     dict
         ``t``, ``weights`` (3 x 3), ``max_eig`` (numpy's largest eigenvalue of the Q_i built
         from the weights), ``status``.
+
+    Parameters
+    ----------
+    gains : Gains
+    m_min : float
+        Lightest total mass [kg].
+    gamma : float
     """
     c1, k1, k3 = (np.asarray(getattr(gains, n), float) for n in ("c1", "k1", "k3"))
     p = cp.Variable((3, 3), nonneg=True)
@@ -157,7 +164,20 @@ def weights_at(gains: Gains, m_min: float, gamma: float) -> dict:
 def required_gamma(gains: Gains, m_min: float, weights) -> float:
     """The least gamma for which fixed weights (p1, p2, p3 per axis, p4 = 1) make every Q_i
     negative definite, by the Schur complement on w: ``max_i g_i'(-A_i)^-1 g_i / m_min`` (inf
-    when an A_i, the e1, e2, d block, is not negative definite). Used to check the SDP."""
+    when an A_i, the e1, e2, d block, is not negative definite). Used to check the SDP.
+
+    Parameters
+    ----------
+    gains : Gains
+    m_min : float
+        Lightest total mass [kg].
+    weights : dict
+        ``p1``, ``p2``, ``p3`` per axis.
+
+    Returns
+    -------
+    float
+    """
     out = 0.0
     for Q in q_matrices(gains, m_min, 0.0, weights):
         A, g = Q[:3, :3], Q[:3, 3]
@@ -170,7 +190,18 @@ def required_gamma(gains: Gains, m_min: float, weights) -> float:
 
 def paper_v_threshold(gains: Gains, m_min: float) -> float:
     """The exact threshold with the paper's V (every weight 1): ``max_i k3_i^2 k1_i /
-    (4 m_min (k1_i k3_i - 1/4))`` (Schur complement of Q_i at unit weights)."""
+    (4 m_min (k1_i k3_i - 1/4))`` (Schur complement of Q_i at unit weights).
+
+    Parameters
+    ----------
+    gains : Gains
+    m_min : float
+        Lightest total mass [kg].
+
+    Returns
+    -------
+    float
+    """
     return required_gamma(gains, m_min, [[1.0, 1.0, 1.0]] * 3)
 
 

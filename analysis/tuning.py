@@ -117,6 +117,16 @@ class Limits:
 
 
 def load_limits(path) -> Limits:
+    """The :class:`Limits` of a TOML file (``None``: the defaults), checked by the schema.
+
+    Parameters
+    ----------
+    path : path-like or None
+
+    Returns
+    -------
+    Limits
+    """
     if path is None:
         return Limits()
     from quadload.schema import load_table
@@ -355,6 +365,22 @@ def search_gains(lim: Limits, plant: PlantParams, K_min: float, K_max: float, E_
     Returns the gains, the bound, the solver, status, the DQCP bound and their gap, every
     binding constraint of the returned gains, and ``primary_gains``. Raises
     :class:`InfeasibleLimits` naming the conflicting constraints.
+
+    Parameters
+    ----------
+    lim : Limits
+    plant : PlantParams
+    K_min, K_max : float
+        Bounds of K.
+    E_xi, E_eta : float
+        Disturbance-rate bounds.
+    secondary : str
+        Tie-break among optimal gains.
+
+    Returns
+    -------
+    dict
+        The gains, the bound and the binding constraints.
     """
     M = theorem_M(plant, lim.m_l_M)
     names, rows, terms = _constraints(lim, M, K_min)
@@ -498,7 +524,25 @@ def search_gains_corrected(lim: Limits, phi2_min: float, phi2_max: float, m_min:
 
 def bound_of(gains: Gains, plant: PlantParams, K_min, K_max, E_xi, E_eta, m_l,
              m_l_M: float | None = None) -> float:
-    """Printed 2b/a with m_L^2 at ``m_l`` and M at ``m_l_M`` (default ``m_l``)."""
+    """Printed 2b/a with m_L^2 at ``m_l`` and M at ``m_l_M`` (default ``m_l``).
+
+    Parameters
+    ----------
+    gains : Gains
+    plant : PlantParams
+    K_min, K_max : float
+        Bounds of K.
+    E_xi, E_eta : float
+        Disturbance-rate bounds.
+    m_l : float
+        Payload for m_L^2 [kg].
+    m_l_M : float, optional
+        Payload for M [kg].
+
+    Returns
+    -------
+    float
+    """
     return bound_constants(gains, plant.replace(m_l=m_l), K_min, K_max, E_xi, E_eta,
                            m_l_M=m_l_M)["bound"]
 
@@ -508,7 +552,25 @@ def lmi_axis_bound(c: float, k: float, ko: float, E: float, W: float = 0.0,
     """Invariant-ellipsoid bound on |(e1, e2, d_tilde)|^2 for one axis of the corrected error
     model (:mod:`analysis.bounds`: the mass input enters e2' with gain 1 and d_tilde' with gain
     k_o). Returns ``{"bound", "alpha", "P", "eig_check"}``; ``eig_check`` holds the largest
-    eigenvalue of the LMI matrix at the solution (<= ~0) and ``lambda_min(P)``."""
+    eigenvalue of the LMI matrix at the solution (<= ~0) and ``lambda_min(P)``.
+
+    Parameters
+    ----------
+    c, k : float
+        Backstepping gains.
+    ko : float
+        Observer gain.
+    E : float
+        Disturbance-rate bound.
+    W : float
+        Mass-input bound.
+    alphas : sequence of float, optional
+        Decay rates to try.
+
+    Returns
+    -------
+    dict
+    """
     from .bounds import axis_system, lmi_ellipsoid
 
     A, B = axis_system(c, k, ko, mass_input=True)
@@ -528,6 +590,22 @@ def lmi_bound(gains: Gains, E_xi_axes, E_eta_axes, W_axes=(0.0, 0.0, 0.0), m_til
     input (m_tilde (W + l a) + m_L l (a_t - a))_i / (m_Q + m_L) (corrected model,
     :mod:`analysis.bounds`);
     ``m_tilde_max``: bound of |m_tilde|.
+
+    Parameters
+    ----------
+    gains : Gains
+    E_xi_axes, E_eta_axes : array (3,)
+        Per-axis disturbance-rate bounds.
+    W_axes : array (3,)
+        Per-axis mass-input bounds.
+    m_tilde_max : float
+        Largest mass error [kg].
+    m_total : float
+        Total mass [kg].
+
+    Returns
+    -------
+    dict
     """
     axes = []
     for i in range(3):
@@ -657,6 +735,18 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
     K and E for the search come from the paper gains' run (before the fact); the tuned gains'
     own run then supplies K, E, W and m_tilde again, and 2b/a and the LMI bound are recomputed
     on it (``after_the_fact``: bounds of that run, not a priori guarantees).
+
+    Parameters
+    ----------
+    lim : Limits, optional
+    t_final : float, optional
+        A shorter horizon [s].
+    seed : int
+        Wind seed.
+
+    Returns
+    -------
+    dict
     """
     from quadload.scenarios import builtin_scenario, controller_summary, run_scenario
 
@@ -758,6 +848,13 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
 
 
 def print_summary(out) -> None:
+    """Print a :func:`tune_summary` as text on stdout.
+
+    Parameters
+    ----------
+    out : dict
+        A :func:`tune_summary`.
+    """
     print(f"Gain search ({out['solver']}): status {out['status']}, DQCP check "
           f"{out['dqcp_check']['bound']:.6g} (gap {out['dqcp_check']['relative_gap']:.2e})")
     g = out["gains"]

@@ -20,6 +20,17 @@ __all__ = ["stage_model", "stage_wind", "stage_scenarios", "stage_reproduction",
 
 
 def stage_model(plant: PlantParams):
+    """The model stage: the energy drift of an open-loop run under constant thrust (10 s).
+
+    Parameters
+    ----------
+    plant : PlantParams
+
+    Returns
+    -------
+    dict
+        ``t``, ``drift`` (relative drift of ``E - U . xi``), ``max_drift``, ``swing_wn``, ``q``.
+    """
     from quadload.controllers import make_controller
     from quadload.dynamics import mechanical_energy
     from quadload.simulate import simulate
@@ -37,6 +48,20 @@ def stage_model(plant: PlantParams):
 
 
 def stage_wind(wind: WindParams, quick: bool):
+    """The wind stage: intensities, scales, filter mismatch, sample statistics and PSD checks.
+
+    Parameters
+    ----------
+    wind : WindParams
+    quick : bool
+        Fewer and shorter sample series.
+
+    Returns
+    -------
+    dict
+        ``sigma``, ``L``, ``mismatch``, ``samples`` (per step and filter form), ``psd`` (per
+        step).
+    """
     from analysis.spectra import filter_mismatch, psd_check, sample_variance_band
     from quadload.wind import generate, turbulence_intensities, turbulence_scales
 
@@ -61,6 +86,26 @@ def stage_wind(wind: WindParams, quick: bool):
 
 
 def stage_scenarios(cfg: dict, seed: int, runs: int, t_final, log):
+    """The scenario stage: Scenarios 1-3 with every controller, commanded and body thrust.
+
+    Parameters
+    ----------
+    cfg : dict or None
+        The report config's tables.
+    seed : int
+        Base wind seed.
+    runs : int
+        Seeds per scenario.
+    t_final : float or None
+        A shorter horizon [s].
+    log : callable
+        ``log(text)``, progress lines.
+
+    Returns
+    -------
+    dict
+        Per scenario number: ``run``, ``json``, ``body_claims``, ``body_json``.
+    """
     from quadload.scenarios import builtin_scenario, run_scenario
 
     out = {}
@@ -83,7 +128,30 @@ def stage_reproduction(seed: int, runs: int, t_final, log, reuse=(), tuning_seed
     under the built-in readings; the report's ``config`` does not apply to it (the scenario
     runs are reused for the reading ``project`` only where they ran exactly its setup);
     ``tuning_seeds``, ``tuning_readings``: training seeds of the baselines' tuning and the
-    readings tuned under (the quick preview uses 2 and the first reading only)."""
+    readings tuned under (the quick preview uses 2 and the first reading only).
+
+    Parameters
+    ----------
+    seed : int
+        Base seed.
+    runs : int
+        Seeds per setup.
+    t_final : float or None
+        A shorter horizon [s].
+    log : callable
+        ``log(text)``, progress lines.
+    reuse : sequence
+        Scenario runs to reuse.
+    tuning_seeds : int, optional
+        Training seeds of the baselines' tuning.
+    tuning_readings : sequence of str, optional
+        Readings tuned under.
+
+    Returns
+    -------
+    dict
+        The study's record.
+    """
     from ..reproduce import reproduce
 
     t0 = time.perf_counter()
@@ -95,6 +163,21 @@ def stage_reproduction(seed: int, runs: int, t_final, log, reuse=(), tuning_seed
 
 
 def apply_config(sc, cfg):
+    """The scenario ``sc`` with a report config's ``[plant]``, ``[wind]`` and ``[gains]`` applied.
+
+    Gains reach only the controllers with a ``gains`` field; the others are named in the
+    scenario's assumptions.
+
+    Parameters
+    ----------
+    sc : Scenario
+    cfg : dict or None
+        The report config's tables.
+
+    Returns
+    -------
+    Scenario
+    """
     if not cfg:
         return sc
     kw = {}

@@ -51,6 +51,19 @@ def write_source(doc: dict, folder: Path, template: Path | None = None) -> Path:
 
     Figure blocks carry a ``make`` callable; it is called here, the figure written as SVG, and
     the block given the file's relative path. Returns the path of report.typ.
+
+    Parameters
+    ----------
+    doc : dict
+        The document.
+    folder : pathlib.Path
+    template : pathlib.Path, optional
+        The Typst template (default the package's).
+
+    Returns
+    -------
+    pathlib.Path
+        ``report.typ``.
     """
     folder = Path(folder)
     (folder / "figures").mkdir(parents=True, exist_ok=True)
@@ -90,6 +103,8 @@ def typeset(doc: dict, out, source_dir=None, template: Path | None = None,
         Folder for report.typ, template.typ, report.json, figures/ (replaced as a whole).
     template : Path or None
         Another template (tests use a broken one).
+    log : callable
+        ``log(text)``, progress lines.
 
     Returns
     -------
