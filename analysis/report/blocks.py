@@ -26,7 +26,18 @@ class BadCell(ValueError):
 
 
 def fmt(v, n: int = 4) -> str:
-    """A number as table text: ``n`` significant digits; None -> "n/a", inf -> "unbounded"."""
+    """A number as table text: ``n`` significant digits; None -> "n/a", inf -> "unbounded".
+
+    Parameters
+    ----------
+    v : number or None
+    n : int
+        Significant digits.
+
+    Returns
+    -------
+    str
+    """
     if v is None:
         return "n/a"
     if isinstance(v, bool):
@@ -42,38 +53,116 @@ def fmt(v, n: int = 4) -> str:
 
 
 def chapter(title: str, *blocks) -> dict:
-    """A chapter: a level-1 heading (a PDF bookmark and a contents entry) and its blocks."""
+    """A chapter: a level-1 heading (a PDF bookmark and a contents entry) and its blocks.
+
+    Parameters
+    ----------
+    title : str
+    *blocks : dict or None
+        Its blocks (None ones are dropped).
+
+    Returns
+    -------
+    dict
+        The chapter.
+    """
     return {"title": title, "blocks": [b for b in blocks if b is not None]}
 
 
 def paragraph(text: str) -> dict:
-    """Literal text (no markup is interpreted: safe for generated evidence strings)."""
+    """Literal text (no markup is interpreted: safe for generated evidence strings).
+
+    Parameters
+    ----------
+    text : str
+
+    Returns
+    -------
+    dict
+        The block.
+    """
     return {"kind": "paragraph", "text": str(text)}
 
 
 def markup(text: str) -> dict:
-    """Typst markup (inline ``$math$``, ``_emphasis_``); for hand-written text only."""
+    """Typst markup (inline ``$math$``, ``_emphasis_``); for hand-written text only.
+
+    Parameters
+    ----------
+    text : str
+        Typst markup.
+
+    Returns
+    -------
+    dict
+        The block.
+    """
     return {"kind": "markup", "text": text}
 
 
 def heading(text: str) -> dict:
-    """A section heading inside a chapter (level 2, in the outline)."""
+    """A section heading inside a chapter (level 2, in the outline).
+
+    Parameters
+    ----------
+    text : str
+
+    Returns
+    -------
+    dict
+        The block.
+    """
     return {"kind": "heading", "text": text}
 
 
 def items(entries) -> dict:
-    """A bulleted list of literal strings (or cells)."""
+    """A bulleted list of literal strings (or cells).
+
+    Parameters
+    ----------
+    entries : sequence of str or dict
+
+    Returns
+    -------
+    dict
+        The block.
+    """
     return {"kind": "list", "items": [e if isinstance(e, dict) else str(e) for e in entries]}
 
 
 def definitions(pairs) -> dict:
-    """Symbol definitions: ``[(Typst math symbol, meaning with unit as Typst markup), ...]``."""
+    """Symbol definitions: ``[(Typst math symbol, meaning with unit as Typst markup), ...]``.
+
+    Parameters
+    ----------
+    pairs : sequence of (str, str)
+
+    Returns
+    -------
+    dict
+        The block.
+    """
     return {"kind": "definitions", "items": [{"symbol": s, "meaning": t} for s, t in pairs]}
 
 
 def cell(text, mark: str | None = None, rowspan: int = 1):
     """A table cell; ``mark`` in {"diverged", "bad", "good", "partly", "weak"} styles it;
-    ``rowspan`` > 1 spans that many rows (the rows below then omit this column)."""
+    ``rowspan`` > 1 spans that many rows (the rows below then omit this column).
+
+    Parameters
+    ----------
+    text : object
+        The cell's text.
+    mark : str, optional
+        Its style.
+    rowspan : int
+        Rows it spans.
+
+    Returns
+    -------
+    str or dict
+        The plain text, or the styled cell.
+    """
     if mark is None and rowspan == 1:
         return str(text)
     c = {"text": str(text)}
@@ -85,12 +174,36 @@ def cell(text, mark: str | None = None, rowspan: int = 1):
 
 
 def m(math_src: str) -> dict:
-    """A table cell (or header) typeset as inline Typst math."""
+    """A table cell (or header) typeset as inline Typst math.
+
+    Parameters
+    ----------
+    math_src : str
+        Typst math.
+
+    Returns
+    -------
+    dict
+        The cell.
+    """
     return {"math": math_src}
 
 
 def diverged_cell(t_end: float, reason: str = "") -> dict:
-    """The cell of a diverged run: never a number."""
+    """The cell of a diverged run: never a number.
+
+    Parameters
+    ----------
+    t_end : float
+        The divergence time [s].
+    reason : str
+        Why.
+
+    Returns
+    -------
+    dict
+        The cell.
+    """
     return cell(f"diverged at {t_end:.2f} s" + (f" ({reason})" if reason else ""), "diverged")
 
 
@@ -100,7 +213,18 @@ VERDICT_MARK = {"holds": "good", "partly": "partly", "does not hold": "bad",
 
 def verdict_cell(v: str) -> dict:
     """A verdict ("holds", "partly", "does not hold", "not applicable", "undecided") in upper
-    case, coloured."""
+    case, coloured.
+
+    Parameters
+    ----------
+    v : str
+        The verdict.
+
+    Returns
+    -------
+    dict
+        The cell.
+    """
     return cell(v.upper(), VERDICT_MARK.get(v, "weak"))
 
 
@@ -166,13 +290,44 @@ def table(header, rows, caption: str, units=None, widths=None, align=None,
 
 
 def figure(make, caption: str, stem: str, width: str = "100%") -> dict:
-    """A numbered figure; ``make()`` returns a matplotlib Figure, written as SVG at render."""
+    """A numbered figure; ``make()`` returns a matplotlib Figure, written as SVG at render.
+
+    Parameters
+    ----------
+    make : callable
+        ``make() -> matplotlib.figure.Figure``.
+    caption : str
+    stem : str
+        The SVG file's stem.
+    width : str
+        Typst width.
+
+    Returns
+    -------
+    dict
+        The block.
+    """
     return {"kind": "figure", "make": make, "stem": stem, "caption": caption, "width": width}
 
 
 def equation(math_src: str, reason: str | None = None, tag: str | None = None) -> dict:
     """A display equation in Typst math, the reason it is as written (Typst markup, inline
-    ``$math$``) and its tag in the paper (shown as "(tag)")."""
+    ``$math$``) and its tag in the paper (shown as "(tag)").
+
+    Parameters
+    ----------
+    math_src : str
+        Typst math.
+    reason : str, optional
+        Why it is as written.
+    tag : str, optional
+        Its tag in the paper.
+
+    Returns
+    -------
+    dict
+        The block.
+    """
     b = {"kind": "equation", "math": math_src}
     if reason:
         b["reason"] = reason

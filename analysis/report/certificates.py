@@ -43,7 +43,16 @@ READINGS = (("printed", "As printed"), ("corrected", "Corrected"))
 
 
 def esc(text: str) -> str:
-    """Plain text as Typst markup that shows it literally (for generated strings)."""
+    """Plain text as Typst markup that shows it literally (for generated strings).
+
+    Parameters
+    ----------
+    text : str
+
+    Returns
+    -------
+    str
+    """
     out = []
     for ch in str(text):
         out.append("\\" + ch if ch in "\\#$*_`<>@[]~/=-+" else ch)
@@ -52,7 +61,17 @@ def esc(text: str) -> str:
 
 def short_verdict(v: str) -> str:
     """The class of a Theorem 1 verdict text: "holds", "does not hold", "not applicable" or
-    "contradicted" (the run diverged: no bound claim survives it)."""
+    "contradicted" (the run diverged: no bound claim survives it).
+
+    Parameters
+    ----------
+    v : str
+        A verdict text.
+
+    Returns
+    -------
+    str
+    """
     for k in ("not applicable", "does not hold", "holds", "contradicted"):
         if v.startswith(k):
             return k
@@ -60,7 +79,17 @@ def short_verdict(v: str) -> str:
 
 
 def theorem_verdicts(th) -> dict:
-    """``{"printed": text, "corrected": text}``: the verdicts of Theorem 1's analysis itself."""
+    """``{"printed": text, "corrected": text}``: the verdicts of Theorem 1's analysis itself.
+
+    Parameters
+    ----------
+    th : dict
+        The Theorem 1 stage's result.
+
+    Returns
+    -------
+    dict
+    """
     v = th.get("verdict")
     if isinstance(v, dict):
         return dict(v)
@@ -95,7 +124,12 @@ THEOREM1_EQUATIONS = [
 
 def theorem1_errata() -> list:
     """Equation blocks of the corrected Theorem 1, each with the printed form and its reason
-    (from :data:`analysis.lyapunov.THEOREM_ERRATA`)."""
+    (from :data:`analysis.lyapunov.THEOREM_ERRATA`).
+
+    Returns
+    -------
+    list of dict
+    """
     from ..lyapunov import THEOREM_ERRATA
 
     if len(THEOREM_ERRATA) != len(THEOREM1_EQUATIONS):
@@ -218,7 +252,18 @@ def _premises_table(th):
 
 def chapter_theorem(r):
     """Theorem 1 in two readings: Assumption 4, conditions, constants, verdicts, the LMI and
-    dt-free bounds beside simulation, and e(t)."""
+    dt-free bounds beside simulation, and e(t).
+
+    Parameters
+    ----------
+    r : dict
+        The stage results and run context (:func:`analysis.report.build_report`).
+
+    Returns
+    -------
+    dict
+        The chapter (:func:`analysis.report.blocks.chapter`).
+    """
     th = r["theorem"]
     a4 = th["assumptions"]["4"]
     run = th["run"]
@@ -388,7 +433,18 @@ def _sim_cells(s, get):
 
 def chapter_tuning(r):
     """The cvxpy gain search: gains, every binding constraint, bounds before and after the
-    fact, the secondary objective, and both gain sets simulated (None-safe on divergence)."""
+    fact, the secondary objective, and both gain sets simulated (None-safe on divergence).
+
+    Parameters
+    ----------
+    r : dict
+        The stage results and run context (:func:`analysis.report.build_report`).
+
+    Returns
+    -------
+    dict
+        The chapter (:func:`analysis.report.blocks.chapter`).
+    """
     tu = r["tuning"]
     g = tu["gains"]
     pg = r["params"]["gains"].to_dict()
@@ -502,7 +558,18 @@ def _margin_rows(margins):
 
 def chapter_loops(r):
     """Linearised loop: poles, swing mode, margins (lower/upper gain, delay over all
-    crossovers, disk), wind-to-error gains, frozen-time points and the thrust model."""
+    crossovers, disk), wind-to-error gains, frozen-time points and the thrust model.
+
+    Parameters
+    ----------
+    r : dict
+        The stage results and run context (:func:`analysis.report.build_report`).
+
+    Returns
+    -------
+    dict
+        The chapter (:func:`analysis.report.blocks.chapter`).
+    """
     lp = r["loops"]
     pts = lp["points"]
     pt = pts[0]

@@ -71,7 +71,17 @@ def _paper_ref(claim: str) -> str:
 
 
 def claim_rows(r) -> list:
-    """(scenario, claim dict, body-thrust claim dict or None, number of seeds) per claim."""
+    """(scenario, claim dict, body-thrust claim dict or None, number of seeds) per claim.
+
+    Parameters
+    ----------
+    r : dict
+        The stage results and run context (:func:`analysis.report.build_report`).
+
+    Returns
+    -------
+    list of tuple
+    """
     out = []
     for n, s in r["scenarios"].items():
         js = s["json"]
@@ -84,7 +94,17 @@ def claim_rows(r) -> list:
 def assumption4_fails(th) -> bool:
     """Assumption 4 (|d_dot| <= E) fails when E grows as the step shrinks: the finite-difference
     bound rises by more than a factor 2 per decade of dt (a bounded derivative would converge;
-    white-noise-driven filters give about sqrt(10) = 3.16 per decade)."""
+    white-noise-driven filters give about sqrt(10) = 3.16 per decade).
+
+    Parameters
+    ----------
+    th : dict
+        The Theorem 1 stage's result.
+
+    Returns
+    -------
+    bool
+    """
     by = th["E"].get("by_step", {})
     steps = sorted((float(k), v) for k, v in by.items())
     for (h0, e0), (h1, e1) in zip(steps, steps[1:]):
@@ -99,7 +119,18 @@ def theorem_verdict(th, reading: str = "printed") -> str:
     """"not applicable" when a gain condition or Assumption 4 fails (the theorem then
     guarantees nothing, whatever e does); else whether e stays below 2b/a. A verdict supplied
     by the Theorem 1 analysis itself (``th["verdict"]``, per reading) wins, as its class
-    (:func:`analysis.report.certificates.short_verdict`)."""
+    (:func:`analysis.report.certificates.short_verdict`).
+
+    Parameters
+    ----------
+    th : dict
+        The Theorem 1 stage's result.
+    reading : {"printed", "corrected"}
+
+    Returns
+    -------
+    str
+    """
     v = th.get("verdict")
     if isinstance(v, dict):
         return short_verdict(v[reading])
@@ -171,7 +202,18 @@ def _repro_claim(r, name: str, cid: str):
 def summary_rows(r) -> tuple:
     """(header, rows) of the summary's verdict table: per claim, the paper's figure, the
     verdict of the report's runs under each thrust model and under each reading of the
-    reproduction study, each with the seeds it holds on."""
+    reproduction study, each with the seeds it holds on.
+
+    Parameters
+    ----------
+    r : dict
+        The stage results and run context (:func:`analysis.report.build_report`).
+
+    Returns
+    -------
+    header : list
+    rows : list
+    """
     rp = r.get("reproduction") or {"readings": {}}
     names = list(rp["readings"])
     rows = []
@@ -186,7 +228,18 @@ def summary_rows(r) -> tuple:
 
 def chapter_summary(r):
     """One page: every claim, the paper's figure, the verdict under each reading with the
-    seeds it holds on, and Theorem 1 in its two readings."""
+    seeds it holds on, and Theorem 1 in its two readings.
+
+    Parameters
+    ----------
+    r : dict
+        The stage results and run context (:func:`analysis.report.build_report`).
+
+    Returns
+    -------
+    dict
+        The chapter (:func:`analysis.report.blocks.chapter`).
+    """
     ctx = r["context"]
     th = r["theorem"]
     header, rows = summary_rows(r)
@@ -234,7 +287,18 @@ def chapter_summary(r):
 
 # ----------------------------------------------------------------------------- parameters
 def chapter_parameters(r):
-    """Plant, gains and wind as used, each with its unit and meaning (from the docstrings)."""
+    """Plant, gains and wind as used, each with its unit and meaning (from the docstrings).
+
+    Parameters
+    ----------
+    r : dict
+        The stage results and run context (:func:`analysis.report.build_report`).
+
+    Returns
+    -------
+    dict
+        The chapter (:func:`analysis.report.blocks.chapter`).
+    """
     p = r["params"]
     gain_units = {"c1": "1/s", "k1": "1/s", "c2": "1/s", "k2": "1/s", "k3": "1/s", "k4": "1/s",
                   "gamma1": "Eq. (13)", "gamma2": "Eq. (13)"}
@@ -318,7 +382,18 @@ ERRATA = [
 
 
 def chapter_model(r):
-    """The corrected equations, each with its reason, and the checks of this run."""
+    """The corrected equations, each with its reason, and the checks of this run.
+
+    Parameters
+    ----------
+    r : dict
+        The stage results and run context (:func:`analysis.report.build_report`).
+
+    Returns
+    -------
+    dict
+        The chapter (:func:`analysis.report.blocks.chapter`).
+    """
     mo = r["model"]
     blocks = [paragraph("The 8-DOF model of Section 2.1 is implemented with the corrections "
                         "below (/work/shared/ERRATA.md), checked in the test suite against an "
@@ -347,7 +422,18 @@ def chapter_model(r):
 
 # ----------------------------------------------------------------------------- wind
 def chapter_wind(r):
-    """Dryden intensities, filter mismatch, sample statistics and the PSD figure."""
+    """Dryden intensities, filter mismatch, sample statistics and the PSD figure.
+
+    Parameters
+    ----------
+    r : dict
+        The stage results and run context (:func:`analysis.report.build_report`).
+
+    Returns
+    -------
+    dict
+        The chapter (:func:`analysis.report.blocks.chapter`).
+    """
     w = r["wind"]
     wp = r["params"]["wind"]
     su, sv, sw = w["sigma"]
@@ -474,7 +560,18 @@ def _mass_row(name: str, c: dict) -> list:
 
 
 def chapter_scenario(n: int):
-    """The builder of the chapter of Scenario ``n``."""
+    """The builder of the chapter of Scenario ``n``.
+
+    Parameters
+    ----------
+    n : int
+        1, 2 or 3.
+
+    Returns
+    -------
+    callable
+        ``build(r) -> dict``, the chapter builder.
+    """
 
     def build(r):
         s = r["scenarios"][n]
@@ -531,7 +628,18 @@ def _study_rows(rp) -> list:
 
 
 def chapter_assumptions(r):
-    """Every choice where the paper is silent, per scenario, and the stage times."""
+    """Every choice where the paper is silent, per scenario, and the stage times.
+
+    Parameters
+    ----------
+    r : dict
+        The stage results and run context (:func:`analysis.report.build_report`).
+
+    Returns
+    -------
+    dict
+        The chapter (:func:`analysis.report.blocks.chapter`).
+    """
     ctx = r["context"]
     arows = [[a.key, a.text, a.value] for a in ASSUMPTIONS]
     srows = []

@@ -18,7 +18,17 @@ __all__ = ["fig_energy", "fig_theorem", "fig_bounds", "fig_loops", "fig_sensitiv
 
 
 def fig_energy(m):
-    """Swing angles and the relative drift of E - U.xi under constant thrust."""
+    """Swing angles and the relative drift of E - U.xi under constant thrust.
+
+    Parameters
+    ----------
+    m : dict
+        The model stage's result.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig, axs = plt.subplots(2, 1, figsize=(WIDTH, 4.0), sharex=True, constrained_layout=True)
     axs[0].plot(m["t"], m["q"][:, 3], label=r"$\alpha$")
     axs[0].plot(m["t"], m["q"][:, 4], label=r"$\beta$")
@@ -33,7 +43,18 @@ def fig_energy(m):
 
 
 def fig_wind_psd(wind, quick: bool):
-    """The six Dryden spectra against the filters and a Welch estimate (analysis.spectra)."""
+    """The six Dryden spectra against the filters and a Welch estimate (analysis.spectra).
+
+    Parameters
+    ----------
+    wind : WindParams
+    quick : bool
+        Fewer samples.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     from analysis.spectra import plot_wind
 
     fig = plot_wind(wind, None, samples=2**15 if quick else 2**16, dt=1e-2, seed=1)
@@ -59,7 +80,17 @@ def _sparse_log_ticks(ax, numticks=5):
 
 
 def fig_theorem(th):
-    """Theorem 1's e(t) along a run against its ultimate bound 2b/a."""
+    """Theorem 1's e(t) along a run against its ultimate bound 2b/a.
+
+    Parameters
+    ----------
+    th : dict
+        The Theorem 1 stage's result.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig, ax = plt.subplots(figsize=(WIDTH, 3.2), constrained_layout=True)
     t = np.asarray(th["series"]["t"])
     e = np.asarray(th["series"]["e"])
@@ -80,7 +111,17 @@ def fig_theorem(th):
 
 
 def fig_bounds(tu):
-    """Bounds on e (2b/a, LMI) and the simulated peak, paper against tuned gains."""
+    """Bounds on e (2b/a, LMI) and the simulated peak, paper against tuned gains.
+
+    Parameters
+    ----------
+    tu : dict
+        The tuning stage's result.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig, ax = plt.subplots(figsize=(WIDTH, 3.0), constrained_layout=True)
     labels = ["2b/a", "L1 peak bound", "LMI bound", "simulated peak e"]
     p = [tu["bound_paper"], tu.get("l1_bound_paper"), tu["lmi_bound_paper"],
@@ -114,7 +155,17 @@ def _symlog_ticks(ax, values, linthresh=1.0):
 
 
 def fig_loops(lp):
-    """Poles at hover (symmetric-log real axis) and wind force to position error."""
+    """Poles at hover (symmetric-log real axis) and wind force to position error.
+
+    Parameters
+    ----------
+    lp : dict
+        The loops stage's result.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig, axs = plt.subplots(1, 2, figsize=(WIDTH, 3.3), constrained_layout=True)
     p = np.array(lp["closed_loop_poles"])
     o = np.array(lp["open_loop_poles"])
@@ -146,7 +197,19 @@ def fig_loops(lp):
 
 
 def fig_sensitivity(Pl, Kl):
-    """|L|, |S|, |T| with the loop broken at each actuator channel."""
+    """|L|, |S|, |T| with the loop broken at each actuator channel.
+
+    Parameters
+    ----------
+    Pl : control.StateSpace
+        The linearised plant.
+    Kl : control.StateSpace
+        The linearised controller.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     import control
 
     from analysis.loops import U_NAMES, loop_transfer

@@ -31,7 +31,17 @@ AXIS_MATH = {"x": "e_x", "y": "e_y", "z": "e_z", "psi": "e_psi"}
 
 
 def seeds_text(c: dict) -> str:
-    """"k/d": the seeds on which the claim holds out of those that decided it."""
+    """"k/d": the seeds on which the claim holds out of those that decided it.
+
+    Parameters
+    ----------
+    c : dict
+        The claim's record.
+
+    Returns
+    -------
+    str
+    """
     per = c.get("per_seed_verdicts")
     if per is None:
         hf = c.get("holds_fraction")
@@ -45,7 +55,18 @@ def seeds_text(c: dict) -> str:
 
 
 def reading_cell(c: dict | None):
-    """A verdict of one claim under one reading: the claim function's verdict and its seeds."""
+    """A verdict of one claim under one reading: the claim function's verdict and its seeds.
+
+    Parameters
+    ----------
+    c : dict or None
+        The claim's record under the reading (None: not evaluated).
+
+    Returns
+    -------
+    str or dict
+        The cell.
+    """
     if c is None:
         return cell("not evaluated", "weak")
     v = verdict_cell(c["holds"])
@@ -126,7 +147,18 @@ def _num(v) -> str:
 
 def chapter_reproduction(r):
     """Table 4 side by side (paper and each reading), verdicts per reading with their seeds,
-    and the 'why it differs' lines that cite the control runs."""
+    and the 'why it differs' lines that cite the control runs.
+
+    Parameters
+    ----------
+    r : dict
+        The stage results and run context (:func:`analysis.report.build_report`).
+
+    Returns
+    -------
+    dict
+        The chapter (:func:`analysis.report.blocks.chapter`).
+    """
     data = r.get("reproduction")
     if not data:
         return chapter("Reproduction", paragraph("The reproduction study was not run."))
