@@ -31,14 +31,14 @@ The synthesis model (per horizontal axis, at hover)
 ---------------------------------------------------
 At the closed loop's hover equilibrium the mass law of Eq. (13) has leaked m_hat to 0 and the
 observer carries the payload (:func:`analysis.loops.equilibrium`), so ``U_x = m_Q (a_c -
-d_hat)``. Linearising Eq. (5) at hover (the cable tension is m_L g), with ``r = m_L/m_Q``:
+d_hat)``. Linearising Eq. (5) at hover (the cable tension is m_L g), with ``r = m_L/m_Q``::
 
     m_Q x_ddot = U_x + m_L g beta,        x_ddot + l beta_ddot = -g beta,             (S2)
     d_hat_dot = k3 (r g beta - d_hat)        (the NDO of Eq. 15 is a first-order lag on
                                              d = x_ddot - U_x/m_Q = r g beta),        (S3)
 
 and the paper's position loop at a constant reference is ``a_c = -(1 + c1 k1) x - (c1 + k1)
-x_dot``. With the state ``s = (x, x_dot, beta, beta_dot, d_hat)`` and input ``u = -K_s sigma``:
+x_dot``. With the state ``s = (x, x_dot, beta, beta_dot, d_hat)`` and input ``u = -K_s sigma``::
 
     x_ddot    = -(1 + c1 k1) x - (c1 + k1) x_dot + r g beta - d_hat + u
     beta_ddot = -(x_ddot + g beta)/l
@@ -56,7 +56,7 @@ The LMIs (Chilali and Gahinet 1996)
 -----------------------------------
 The closed loop ``A_cl = A - B K_s C`` (C picks sigma) has its poles in the region
 ``{Re z <= -h} and {damping >= zeta}`` (a conic sector of half-angle theta = arccos zeta) iff
-there is ``X > 0`` with
+there is ``X > 0`` with::
 
     A_cl X + X A_cl^T + 2 h X < 0,                                                    (S5)
     [[sin(theta) (A_cl X + X A_cl^T), cos(theta) (A_cl X - X A_cl^T)],

@@ -193,7 +193,7 @@ def mass_observer(obs, mass_law):
 @kernel
 def mass_reference(mass_law, m_hat, m_model, dw, ww, m_prior):
     """The leakage target m_ref of the variants: ``m_hat + m_tilde_hat`` (composite, with
-    ``m_model = m_Q + m_hat``, ``dw = d_hat . (W + l a)``, ``ww = |W + l a|^2``) or
+    ``m_model = m_Q + m_hat``, ``dw = d_hat^T (W + l a)``, ``ww = |W + l a|^2``) or
     ``m_prior`` (prior); 0 for the paper's laws.
 
     Parameters
