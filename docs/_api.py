@@ -9,6 +9,7 @@ start with ``_``. Moving a module inside these packages changes nothing here.
 import importlib
 import inspect
 import pkgutil
+import warnings
 
 #: The packages whose modules make the public API.
 PACKAGES = ("quadload", "analysis")
@@ -124,7 +125,8 @@ def docstring_problems(obj):
 
     The rule: a docstring; a Parameters section naming every parameter of the signature
     (``self``, ``*args``, ``**kwargs`` and private ``_name`` test hooks excepted; the section
-    may be absent when there is none); a Returns (or Yields) section when the function's body returns a value.
+    may be absent when there is none); a Returns (or Yields) section when the function's body
+    returns a value.
 
     Parameters
     ----------
@@ -144,7 +146,9 @@ def docstring_problems(obj):
         return ["no docstring"]
     problems = []
     try:
-        parsed = FunctionDoc(func, doc=doc)
+        with warnings.catch_warnings():  # an unknown section name is numpydoc's own warning
+            warnings.simplefilter("ignore", UserWarning)
+            parsed = FunctionDoc(func, doc=doc)
     except Exception as exc:  # numpydoc refuses a malformed section
         return [f"not numpydoc: {exc}"]
     params = [p.name for p in inspect.signature(func).parameters.values()
