@@ -126,7 +126,7 @@ def _default(f):
     elif f.default_factory is not dataclasses.MISSING:
         v = f.default_factory()
     else:
-        return "(required)"
+        return "(no default; may be absent)"
     if dataclasses.is_dataclass(v):
         return "(table)"
     if isinstance(v, float) and math.isinf(v):

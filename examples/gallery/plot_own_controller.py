@@ -22,8 +22,15 @@ import control
 import matplotlib.pyplot as plt
 import numpy as np
 
-from quadload.controllers import (REF, STATE, IOSystemController, NumbaController,
-                                  make_controller, output_offsets, param_offsets)
+from quadload.controllers import (
+    REF,
+    STATE,
+    IOSystemController,
+    NumbaController,
+    make_controller,
+    output_offsets,
+    param_offsets,
+)
 from quadload.controllers.iosys import IOSYS_INPUTS
 from quadload.params import PlantParams
 from quadload.simulate import simulate
@@ -93,10 +100,11 @@ res = simulate([make_controller("designed"), pd_numba, pd_io], plant=plant, t_fi
 lay = res.layout
 fig, axes = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
 for i, label in enumerate(res.labels):
-    err = res.logs[i][:, lay["e_xi1"]]
+    # measured from the state and the reference, whatever diagnostics the law declares
+    err = res.logs[i][:, lay["reference"]][:, :3] - res.logs[i][:, lay["q"]][:, :3]
     axes[0].plot(res.t, np.linalg.norm(err, axis=1), label=label, ls="--" if i == 2 else "-")
     axes[1].plot(res.t, res.logs[i][:, lay["thrust"]][:, 2], ls="--" if i == 2 else "-")
-axes[0].set_ylabel(r"$\|e_\xi\|$ [m]")
+axes[0].set_ylabel(r"$\|\xi_d - \xi\|$ [m]")
 axes[1].set_ylabel("$U_z$ [N]")
 axes[1].set_xlabel("t [s]")
 axes[0].legend(fontsize=8)
