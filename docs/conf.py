@@ -40,6 +40,8 @@ templates_path = ["_templates"]
 exclude_patterns = ["_build", "**.ipynb_checkpoints", "auto_examples/*.ipynb",
                     "auto_examples/*.py", "auto_examples/*.zip"]
 root_doc = "index"
+# option names such as --config stay two hyphens (no en dash)
+smartquotes = False
 
 # ---- API from the docstrings
 autosummary_generate = True
