@@ -84,6 +84,7 @@ class RunSet:
     info: dict = field(default_factory=dict)
 
     def has(self, *names) -> bool:
+        """Whether every controller of ``names`` has runs in the set."""
         return all(n in self.runs for n in names)
 
 

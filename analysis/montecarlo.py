@@ -126,6 +126,7 @@ class Study:
             raise ValueError(f"t_final={self.t_final!r} is out of range; valid range: (0, inf)")
 
     def key(self) -> str:
+        """The study's identity as JSON (a resumed ``--out`` file must match it)."""
         d = asdict(self)
         d["vary"] = sorted(d["vary"])
         if d["window"] is None:
@@ -145,6 +146,7 @@ class Study:
 
     @property
     def scenario_label(self) -> str:
+        """``scenario N`` or ``file PATH``, for messages."""
         return f"file {self.config}" if self.config else f"scenario {self.scenario}"
 
 

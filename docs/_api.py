@@ -186,3 +186,45 @@ ENGINE_DOCSTRINGS_PENDING = (
     "quadload.simulate.log_layout",
     "quadload.simulate.rhs_for",
 )
+
+#: TEMPORARY, for the lead to empty: methods of the engine's public classes
+#: (quadload/simulate.py) without a docstring; Sphinx's numpydoc check excludes exactly these.
+ENGINE_METHODS_UNDOCUMENTED = (
+    "quadload.simulate.SimResult.batch",
+    "quadload.simulate.SimResult.column_names",
+    "quadload.simulate.SimResult.metric",
+    "quadload.simulate.SimResult.reason",
+    "quadload.simulate.SimResult.valid_rows",
+)
+
+
+def public_methods(packages=PACKAGES):
+    """Every public method and property of the public classes, under the class that defines it.
+
+    Parameters
+    ----------
+    packages : tuple of str
+        Top-level package names.
+
+    Returns
+    -------
+    dict
+        ``{"module.Class.member": member}``, for members defined in these packages.
+    """
+    found = {}
+    for modname in public_modules(packages):
+        mod = importlib.import_module(modname)
+        for name in public_names(mod):
+            cls = getattr(mod, name, None)
+            if not inspect.isclass(cls) or cls.__module__.split(".")[0] not in packages:
+                continue
+            for owner in cls.__mro__:
+                if owner.__module__.split(".")[0] not in packages:
+                    continue
+                for member, obj in vars(owner).items():
+                    if member.startswith("_"):
+                        continue
+                    func = obj.fget if isinstance(obj, property) else getattr(obj, "__func__", obj)
+                    if inspect.isfunction(func):
+                        found.setdefault(f"{owner.__module__}.{owner.__qualname__}.{member}", func)
+    return dict(sorted(found.items()))

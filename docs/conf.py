@@ -19,7 +19,7 @@ sys.path.insert(0, str(ROOT))
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 import _generate  # noqa: E402
-from _api import ENGINE_DOCSTRINGS_PENDING  # noqa: E402
+from _api import ENGINE_DOCSTRINGS_PENDING, ENGINE_METHODS_UNDOCUMENTED  # noqa: E402
 
 _generate.write_all(HERE)
 
@@ -55,9 +55,11 @@ numpydoc_xref_param_type = False
 # the checks the fast docs test also applies (tests/test_docs.py): every documented object has
 # a docstring; a function documents its parameters and its return value
 numpydoc_validation_checks = {"GL08"}
-# (methods of the public classes, ``Class.method``, are not checked yet: many lack a docstring)
-numpydoc_validation_exclude = {r"\.__init__$", r"\.[A-Z]\w*\.\w+$"} | {"^" + re.escape(name) + "$"
-                                                    for name in ENGINE_DOCSTRINGS_PENDING}
+# (a class's __init__ is documented by the class; the engine's pending names are the docs
+# test's temporary lists, which the lead empties)
+numpydoc_validation_exclude = {r"\.__init__$"} | {
+    "^" + re.escape(name) + "$"
+    for name in ENGINE_DOCSTRINGS_PENDING + ENGINE_METHODS_UNDOCUMENTED}
 
 # ---- gallery: examples/gallery/plot_*.py, executed at every build
 sphinx_gallery_conf = {
@@ -74,6 +76,8 @@ sphinx_gallery_conf = {
 }
 warnings.filterwarnings("ignore", category=UserWarning,
                         message="Matplotlib is currently using agg")
+# numpydoc's Python warning for a section it does not know ("Example"): the text still renders
+warnings.filterwarnings("ignore", category=UserWarning, message="Unknown section")
 
 # ---- HTML
 html_theme = "pydata_sphinx_theme"

@@ -155,6 +155,7 @@ class _Validated:
     """Mixin: ``replace`` and ``to_dict`` for frozen, validated dataclasses."""
 
     def replace(self, **changes):
+        """A copy with ``changes``, checked again; an unknown field is refused, naming it."""
         names = {f.name for f in fields(self)}
         for k in changes:
             if k not in names:
@@ -163,6 +164,7 @@ class _Validated:
         return replace(self, **changes)
 
     def to_dict(self) -> dict:
+        """The fields as a plain dict (tuples as lists), as a TOML table holds them."""
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
 
     @classmethod

@@ -52,6 +52,7 @@ class Reading:
     source: str
 
     def to_dict(self) -> dict:
+        """The reading as a plain dict (name, description, assumptions, overlay, source)."""
         return {"name": self.name, "description": self.description,
                 "assumptions": list(self.assumptions), "overlay": copy.deepcopy(self.overlay),
                 "source": self.source}

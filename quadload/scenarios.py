@@ -69,6 +69,7 @@ class Scenario:
     raw: dict = field(default_factory=dict, compare=False, repr=False, metadata=_NOT_IN_TABLE)
 
     def with_overrides(self, **kw) -> "Scenario":
+        """A copy with the fields of ``kw`` replaced."""
         from dataclasses import replace
         return replace(self, **kw)
 
@@ -300,9 +301,11 @@ class ScenarioRun:
         return self._summaries[i]
 
     def index(self, name: str, seed_index: int = 0) -> int:
+        """Index of the run of controller ``name`` on the seed at ``seed_index``."""
         return self.names.index(name) * len(self.seeds) + seed_index
 
     def runs_of(self, name: str) -> list:
+        """Indices of every run of controller ``name``, in seed order."""
         k = self.names.index(name)
         return list(range(k * len(self.seeds), (k + 1) * len(self.seeds)))
 

@@ -60,6 +60,7 @@ class Helix(_Validated):
             object.__setattr__(self, name, check_range(name, getattr(self, name), lo, hi, unit))
 
     def pack(self) -> np.ndarray:
+        """The helix packed by ``HELIX_LAYOUT`` for the compiled reference."""
         return HELIX_LAYOUT.pack(radius=self.radius, rate=self.rate, z0=self.z0,
                                  climb=self.climb, psi=self.psi)
 
@@ -75,6 +76,7 @@ class Helix(_Validated):
         return out
 
     def altitude_range(self, t_final: float):
+        """Altitudes [m] at the start and at ``t_final``."""
         return (self.z0, self.z0 + self.climb * t_final)
 
 
@@ -139,9 +141,11 @@ class MassSchedule(_Validated):
         object.__setattr__(self, "masses", m)
 
     def at(self, t) -> np.ndarray:
+        """Payload mass [kg] at times ``t`` (piecewise constant, right-continuous)."""
         idx = np.searchsorted(np.asarray(self.times), np.asarray(t, float), side="right") - 1
         return np.asarray(self.masses)[idx]
 
     @property
     def switch_times(self) -> tuple:
+        """Times [s] at which the payload mass changes."""
         return self.times[1:]

@@ -378,6 +378,7 @@ class DiscreteWind:
 
     @property
     def n_states(self) -> int:
+        """Number of filter states."""
         return self.Ad.shape[0]
 
 

@@ -362,3 +362,16 @@ def test_docs_build_command_is_the_same_in_readme_tox_and_ci():
     cmd = "python -m sphinx -W -b html docs docs/_build/html"
     for name in ("README.md", "tox.ini", ".ci/run"):
         assert cmd in (ROOT / name).read_text(encoding="utf-8"), name
+
+
+def test_every_public_method_has_a_docstring():
+    """What Sphinx's numpydoc check (GL08) asks of the classes' pages, without building them;
+    the engine's temporary list only shrinks."""
+    import inspect
+
+    methods = _api.public_methods()
+    missing = [name for name, func in methods.items()
+               if name not in _api.ENGINE_METHODS_UNDOCUMENTED and not inspect.getdoc(func)]
+    assert not missing, missing
+    for name in _api.ENGINE_METHODS_UNDOCUMENTED:
+        assert name in methods and not inspect.getdoc(methods[name]), f"{name}: remove it"

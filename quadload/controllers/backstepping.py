@@ -145,6 +145,7 @@ class _PaperParams(_Validated):
 
     @property
     def label(self) -> str:
+        """``observer/mass_law``, the label of the run in results."""
         return f"{self.observer}/{self.mass_law}"
 
     def _paper_values(self, plant: PlantParams) -> dict:

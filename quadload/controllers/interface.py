@@ -84,16 +84,20 @@ class Controller:
 
     @property
     def n_states(self) -> int:
+        """Number of the controller's own states."""
         return len(self.states)
 
     @property
     def outputs(self) -> Layout:
+        """Layout of the law's outputs: thrust, torque, then the declared diagnostics."""
         return output_layout(self.diagnostics)
 
     def pack(self, plant: PlantParams) -> np.ndarray:  # pragma: no cover - abstract
+        """The packed parameter row the law reads, the plant model of ``plant`` appended."""
         raise NotImplementedError
 
     def initial_state(self, q0, qd0, plant: PlantParams, m_l0: float) -> np.ndarray:
+        """The controller's own states at t = 0 (zeros unless a controller says otherwise)."""
         return np.zeros(self.n_states)
 
     def modes(self, plant: PlantParams, reference=None) -> list:

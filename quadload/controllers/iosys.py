@@ -106,13 +106,16 @@ class IOSystemController(Controller):
             self.kernel = _callback
 
     def with_params(self, **changes) -> "IOSystemController":
+        """The same system with its ``params`` updated by ``changes``."""
         return IOSystemController(self.sys, x0=self.x0, params={**self.params, **changes},
                                   name=self.label) if changes else self
 
     def pack(self, plant: PlantParams) -> np.ndarray:
+        """A placeholder row: the system keeps its own parameters."""
         return np.zeros(1)
 
     def initial_state(self, q0, qd0, plant, m_l0) -> np.ndarray:
+        """The system's initial state ``x0``."""
         return self.x0.copy()
 
 

@@ -54,10 +54,12 @@ class OpenLoop(_Validated, Controller):
                                             positive=False))
 
     def pack(self, plant: PlantParams) -> np.ndarray:
+        """The packed row: the constant thrust and torque."""
         return OPEN_LOOP_LAYOUT.pack(kind=BUILTIN_KINDS["open_loop"],
                                      thrust=self.open_loop_thrust, torque=self.open_loop_torque)
 
     def initial_state(self, q0, qd0, plant, m_l0) -> np.ndarray:
+        """No states: an empty array."""
         return np.zeros(0)
 
     def modes(self, plant, reference=None) -> list:

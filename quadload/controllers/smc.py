@@ -54,6 +54,7 @@ class SlidingMode(_PaperParams, Controller):
 
     @property
     def label(self) -> str:
+        """``smc``, the label of the run in results."""
         return "smc"
 
     def switching_gain(self, loop: str) -> tuple:

@@ -83,6 +83,7 @@ class SwingDamping(_PaperParams, Controller):
 
     @property
     def label(self) -> str:
+        """``swing_damping``, the label of the run in results."""
         return "swing_damping"
 
     def modes(self, plant: PlantParams, reference=None) -> list:

@@ -240,9 +240,11 @@ class NumbaController(Controller):
                                   f"does not fit; valid type: {want}")
 
     def replace(self, **changes) -> "NumbaController":
+        """Same as :meth:`with_params`."""
         return self.with_params(**changes)
 
     def pack(self, plant: PlantParams) -> np.ndarray:
+        """The parameters packed by their layout, the plant model of ``plant`` appended."""
         vals = {} if self.params is None else {f.name: getattr(self.params, f.name)
                                                for f in dataclasses.fields(self.params)}
         for k, v in vals.items():
@@ -256,6 +258,7 @@ class NumbaController(Controller):
             raise ControllerError(f"controller {self.label!r}: {exc}") from None
 
     def initial_state(self, q0, qd0, plant, m_l0) -> np.ndarray:
+        """The law's states at t = 0: its ``initial_state`` function's, else zeros."""
         if self._init is None:
             return np.zeros(self.n_states)
         return np.asarray(self._init(q0, qd0, plant, m_l0, self.params), dtype=float)

@@ -47,6 +47,7 @@ class CableSeries:
     first_slack_time: float | None
 
     def to_json(self) -> dict:
+        """The least and largest tension [N] and the first slack time [s] (None if none)."""
         return {"tension_min_N": float(np.nanmin(self.tension)),
                 "tension_max_N": float(np.nanmax(self.tension)),
                 "first_slack_time_s": self.first_slack_time}

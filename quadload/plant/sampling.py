@@ -71,6 +71,7 @@ class ControlParams(_Validated):
 
     @property
     def continuous(self) -> bool:
+        """Whether the law runs continuously on the true state (no rate, no delay)."""
         return self.rate_hz is None and self.delay_s == 0.0
 
 
@@ -120,6 +121,7 @@ class SensorParams(_Validated):
 
     @property
     def active(self) -> bool:
+        """Whether any noise or bias is set."""
         return any(v > 0 for v in self.to_dict().values())
 
 
