@@ -52,12 +52,14 @@ autodoc_typehints = "none"
 numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False
 numpydoc_xref_param_type = False
-# the checks the fast docs test also applies (tests/test_docs.py): every documented object has
-# a docstring; a function documents its parameters and its return value
+# every documented object has a docstring (GL08); that every public function documents its
+# parameters and its return value is checked by the fast docs test (tests/test_docs.py), which
+# applies GL08's rule to the public methods too
 numpydoc_validation_checks = {"GL08"}
 # (a class's __init__ is documented by the class; the engine's pending names are the docs
 # test's temporary lists, which the lead empties)
-numpydoc_validation_exclude = {r"\.__init__$"} | {
+# (and a dataclass field documented by a ``#:`` comment, which numpydoc's validator cannot read)
+numpydoc_validation_exclude = {r"\.__init__$", r"^quadload\.scenarios\.Scenario\.base$"} | {
     "^" + re.escape(name) + "$"
     for name in ENGINE_DOCSTRINGS_PENDING + ENGINE_METHODS_UNDOCUMENTED}
 
