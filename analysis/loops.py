@@ -631,44 +631,33 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
                   omega=None, return_systems: bool = False, thrust_model: str = "commanded"):
     """Everything ``quadload loops --json`` reports, at hover or at points along the helix.
 
-    ``thrust_model``: ``"commanded"`` (the plant receives the inertial vector U, as the paper's
-    analysis assumes) or ``"body"`` (the rotors push along the body z axis with |U|, so the
-    attitude loop sits inside the translational one). Along the helix the loop is linearised at
-    the logged state of a nominal run at each time: a *frozen-time* linearisation of a
-    time-varying loop, whose poles and margins describe the loop frozen at that instant; they
-    do not certify the time-varying loop (slowly varying, it is only heuristic).
-
-    ``controller``: a registered name (built-ins take ``gains``) or a :class:`Controller`
-    (a user's, used as it is: ``gains`` then set only the ``observer_vs_loop`` figures and the
-    observer-free built-in ``none`` that ``wind_to_error`` compares against).
-
-    With ``return_systems`` also the linearised closed loop, plant and controller of the first
-    point, ``(summary, (lin, Pl, Kl))``, so a caller need not linearise again.
+    Along the helix the loop is linearised at the logged state of a nominal run at each time: a
+    *frozen-time* linearisation of a time-varying loop, whose poles and margins describe the
+    loop frozen at that instant; they do not certify the time-varying loop (slowly varying, it
+    is only heuristic).
 
     Parameters
     ----------
-    gains : Gains, optional
-        The paper's by default.
-    plant : PlantParams, optional
+    gains, plant : Gains, PlantParams, optional
         The paper's by default.
     at : {"hover", "helix"}
-        Where to linearise.
     plot_dir : path-like, optional
         Write the figures there.
     controller : str or Controller
-        The controller.
-    times : sequence of float
-        Points along the helix [s] (``at="helix"``).
-    omega : array, optional
-        Frequency grid [rad/s].
+        A registered name (built-ins take ``gains``) or a user's :class:`Controller`, used as it
+        is (``gains`` then set only the ``observer_vs_loop`` figures and the built-in ``none``).
+    times, omega : sequence of float, optional
+        Points along the helix [s] (``at="helix"``); frequency grid [rad/s].
     return_systems : bool
-        Also return the systems.
+        Also the linearised closed loop, plant and controller of the first point.
     thrust_model : {"commanded", "body"}
+        The plant receives the inertial vector U (as the paper's analysis assumes), or the
+        rotors push along the body z axis with |U| (the attitude loop inside the translation).
 
     Returns
     -------
     dict or (dict, tuple)
-        The summary, with ``return_systems`` also ``(lin, Pl, Kl)``.
+        The summary; with ``return_systems`` ``(summary, (lin, Pl, Kl))``.
     """
     from quadload.controllers import make_controller
 

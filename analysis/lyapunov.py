@@ -745,35 +745,25 @@ def _corrected_reading(res, idx, ctrl, gains, masses, plant, E, es, ok, status) 
 def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | None = None,
                     seed: int | None = None, run=None, lmi: bool = False,
                     controller: str | None = None) -> dict:
-    """Everything ``quadload theorem --json`` reports for one run of ``scenario`` (a number, a
-    Scenario, or a scenario TOML path) with the designed controller (or ``controller``).
-
-    Returns Theorem 1 in two readings, ``printed`` and ``corrected`` (module docstring), each
-    with ``conditions``, ``satisfied``, ``a``, ``b``, ``bound``; ``assumptions["4"]`` checked
-    from the wind model; the run's ``empirical`` check ("diverged at t (reason)" for a diverged
-    run); ``verdict`` per reading; with ``lmi`` the invariant-ellipsoid bound of
-    :func:`analysis.bounds.lmi_check` on the same run. The top-level ``conditions``, ``a``,
-    ``b``, ``bound`` repeat the printed reading.
+    """Everything ``quadload theorem --json`` reports for one run of ``scenario``.
 
     Parameters
     ----------
-    gains : Gains, optional
-        The scenario's by default.
+    gains, run : Gains, ScenarioRun, optional
+        The scenario's gains by default; a run to reuse.
     scenario : int, Scenario or path-like
-    t_final : float, optional
-        A shorter horizon [s].
-    seed : int, optional
-        Wind seed (default the scenario's).
-    run : ScenarioRun, optional
-        A run to reuse.
+    t_final, seed : float, int, optional
+        A shorter horizon [s]; the wind seed (default the scenario's).
     lmi : bool
-        Also the L1/LMI and dt-free certificates.
+        Also the invariant-ellipsoid bound of :func:`analysis.bounds.lmi_check` on the run.
     controller : str, optional
-        The controller (default ``designed``).
+        Default ``designed``.
 
     Returns
     -------
     dict
+        Theorem 1 ``printed`` and ``corrected``: ``conditions``, ``satisfied``, ``a``, ``b``,
+        ``bound``, ``verdict``; ``assumptions["4"]``, ``empirical``; the top level as printed.
     """
     from quadload.scenarios import run_scenario
 
