@@ -30,10 +30,13 @@ plt.figure(figsize=(7, 6))
 control.bode_plot(list(loops.values()), omega, label=list(loops))
 
 # %%
-# Nyquist curve of the U_x loop (the -1 point is marked by python-control).
+# Nyquist curve of the U_x loop on python-control's own contour: the loop has poles at the
+# origin (to round-off), so the contour goes round them and the parts of
+# large magnitude are drawn compressed onto a circle (dashed and dotted); the -1 point is
+# the red cross.
 
 plt.figure(figsize=(6, 5))
-control.nyquist_plot(loops["U_x"], omega, label="U_x")
+control.nyquist_plot(loops["U_x"], label="U_x")
 
 # %%
 # The margins of each loop, as the report tabulates them.
