@@ -9,7 +9,6 @@ start with ``_``. Moving a module inside these packages changes nothing here.
 import importlib
 import inspect
 import pkgutil
-import warnings
 
 #: The packages whose modules make the public API.
 PACKAGES = ("quadload", "analysis")
@@ -120,6 +119,45 @@ def _returns_value(func):
     return False
 
 
+def numpydoc_sections(doc):
+    """The sections of a numpydoc docstring: a title line underlined by dashes opens one.
+
+    A plain parser (no Sphinx, no numpydoc import), so the docs test runs in the test venv.
+
+    Parameters
+    ----------
+    doc : str
+        A cleaned docstring (:func:`inspect.getdoc`).
+
+    Returns
+    -------
+    dict
+        ``{title: [lines]}``; the text before the first section under ``""``.
+    """
+    lines = doc.splitlines()
+    out, title, k = {"": []}, "", 0
+    while k < len(lines):
+        nxt = lines[k + 1].strip() if k + 1 < len(lines) else ""
+        if lines[k].strip() and nxt and set(nxt) == {"-"} and not lines[k].startswith(" "):
+            title = lines[k].strip()
+            out[title] = []
+            k += 2
+            continue
+        out[title].append(lines[k])
+        k += 1
+    return out
+
+
+def _entry_names(section):
+    """Parameter names of a Parameters section: its unindented lines, before any `` : ``."""
+    names = set()
+    for line in section:
+        if line.strip() and not line[:1].isspace():
+            for name in line.split(" : ")[0].split(","):
+                names.add(name.strip().lstrip("*"))
+    return names
+
+
 def docstring_problems(obj):
     """What a public function's numpydoc docstring lacks.
 
@@ -138,32 +176,24 @@ def docstring_problems(obj):
     list of str
         One line per problem; empty when the docstring passes.
     """
-    from numpydoc.docscrape import FunctionDoc
-
     func = getattr(obj, "py_func", obj)
     doc = inspect.getdoc(func)
     if not doc:
         return ["no docstring"]
     problems = []
-    try:
-        with warnings.catch_warnings():  # an unknown section name is numpydoc's own warning
-            warnings.simplefilter("ignore", UserWarning)
-            parsed = FunctionDoc(func, doc=doc)
-    except Exception as exc:  # numpydoc refuses a malformed section
-        return [f"not numpydoc: {exc}"]
+    sections = numpydoc_sections(doc)
     params = [p.name for p in inspect.signature(func).parameters.values()
               if p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD) and p.name not in ("self", "cls")
               and not p.name.startswith("_")]
-    documented = set()
-    for entry in list(parsed["Parameters"]) + list(parsed["Other Parameters"]):
-        for name in entry.name.split(","):
-            documented.add(name.strip().lstrip("*"))
+    documented = _entry_names(sections.get("Parameters", []) + sections.get("Other Parameters", []))
     missing = [p for p in params if p not in documented]
-    if params and not parsed["Parameters"]:
+    if params and not documented:
         problems.append("no Parameters section")
     elif missing:
         problems.append("Parameters lacks " + ", ".join(missing))
-    if _returns_value(func) and not (parsed["Returns"] or parsed["Yields"]):
+    has_returns = any(line.strip() for name in ("Returns", "Yields")
+                      for line in sections.get(name, []))
+    if _returns_value(func) and not has_returns:
         problems.append("no Returns section")
     return problems
 
