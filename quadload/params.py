@@ -42,7 +42,20 @@ def _finite(name: str, value) -> float:
 
 
 def check_positive(name: str, value, *, allow_zero: bool = False) -> float:
-    """``float(value)``, or ``ValueError`` naming ``name`` if it is not (strictly) positive."""
+    """``float(value)``, or ``ValueError`` naming ``name`` if it is not (strictly) positive.
+
+    Parameters
+    ----------
+    name : str
+        The field, for the message.
+    value : number
+    allow_zero : bool
+        Accept 0.
+
+    Returns
+    -------
+    float
+    """
     v = _finite(name, value)
     if v < 0 or (v == 0 and not allow_zero):
         rng = "[0, inf)" if allow_zero else "(0, inf)"
@@ -142,6 +155,7 @@ class _Validated:
     """Mixin: ``replace`` and ``to_dict`` for frozen, validated dataclasses."""
 
     def replace(self, **changes):
+        """A copy with ``changes``, checked again; an unknown field is refused, naming it."""
         names = {f.name for f in fields(self)}
         for k in changes:
             if k not in names:
@@ -150,6 +164,7 @@ class _Validated:
         return replace(self, **changes)
 
     def to_dict(self) -> dict:
+        """The fields as a plain dict (tuples as lists), as a TOML table holds them."""
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
 
     @classmethod

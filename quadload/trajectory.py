@@ -60,6 +60,7 @@ class Helix(_Validated):
             object.__setattr__(self, name, check_range(name, getattr(self, name), lo, hi, unit))
 
     def pack(self) -> np.ndarray:
+        """The helix packed by ``HELIX_LAYOUT`` for the compiled reference."""
         return HELIX_LAYOUT.pack(radius=self.radius, rate=self.rate, z0=self.z0,
                                  climb=self.climb, psi=self.psi)
 
@@ -75,13 +76,24 @@ class Helix(_Validated):
         return out
 
     def altitude_range(self, t_final: float):
+        """Altitudes [m] at the start and at ``t_final``."""
         return (self.z0, self.z0 + self.climb * t_final)
 
 
 @kernel(inline=True)
 def helix_reference(t, p, out):
     """Fill ``out`` (``REF_LAYOUT``) with the helix reference and its analytic derivatives at
-    time t."""
+    time t.
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    p : ndarray
+        The packed helix (``HELIX_LAYOUT``).
+    out : ndarray
+        The reference, written.
+    """
     r = p[_H.radius]
     w = p[_H.rate]
     z0 = p[_H.z0]
@@ -129,9 +141,11 @@ class MassSchedule(_Validated):
         object.__setattr__(self, "masses", m)
 
     def at(self, t) -> np.ndarray:
+        """Payload mass [kg] at times ``t`` (piecewise constant, right-continuous)."""
         idx = np.searchsorted(np.asarray(self.times), np.asarray(t, float), side="right") - 1
         return np.asarray(self.masses)[idx]
 
     @property
     def switch_times(self) -> tuple:
+        """Times [s] at which the payload mass changes."""
         return self.times[1:]

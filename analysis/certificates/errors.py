@@ -28,6 +28,18 @@ def true_regressor(res: SimResult, i: int, ctrl) -> np.ndarray:
     The simulator logs ``ubar_la`` = (the controller's U_bar) + l a. With ``ubar_form =
     "proof"`` that is phi; with the printed U_bar, ``W - U_bar = (1 - 2 c1^2) e1 - d_hat``
     (compare Eq. (18) with Eq. (13)), so ``phi = ubar_la + (1 - 2 c1^2) e1 - d_hat``.
+
+    Parameters
+    ----------
+    res : SimResult
+        The runs.
+    i : int
+        Run index.
+    ctrl : Controller
+
+    Returns
+    -------
+    ndarray (N, 3)
     """
     rows = res.valid_rows(i)
     v = res.series("ubar_la")[i, :rows]
@@ -41,7 +53,17 @@ def true_regressor(res: SimResult, i: int, ctrl) -> np.ndarray:
 
 def relative_degrees(wind: WindParams) -> dict:
     """Relative degree (den order - num order) of each Dryden filter of Eq. (8) in use, +1 with
-    the smoothed wind's roll-off (``wind.rolloff_tau > 0``)."""
+    the smoothed wind's roll-off (``wind.rolloff_tau > 0``).
+
+    Parameters
+    ----------
+    wind : WindParams
+
+    Returns
+    -------
+    dict
+        ``{component: degree}``.
+    """
 
     co = filter_coefficients(wind)
     extra = 1 if wind.rolloff_tau > 0 else 0  # the smoothed wind's roll-off (A21)
@@ -69,6 +91,17 @@ def assumption4(wind: WindParams | None, tau: float | None = None) -> dict:
       wind with ``rolloff_tau > 0`` is that model itself (``tau`` is then ignored).
 
     Returns ``{"holds": bool, "why": str, "relative_degrees": {...}}``.
+
+    Parameters
+    ----------
+    wind : WindParams or None
+    tau : float, optional
+        Roll-off time constant [s] (default the wind's).
+
+    Returns
+    -------
+    dict
+        ``holds``, ``why`` and the filters' relative degrees.
     """
     if wind is None or wind.w20 == 0:
         return {"holds": True, "in_probability": False, "relative_degrees": {},
@@ -101,6 +134,22 @@ def accel_mismatch(res, i: int, plant, ctrl) -> np.ndarray:
     The controller's ``l a_c`` follows from its logged outputs: ``U = (m_Q + m_hat) W +
     m_hat l a_c`` and ``phi = W + l a_c`` (:func:`analysis.certificates.errors.true_regressor`) give
     ``l a_c = ((m_Q + m_hat) phi - U)/m_Q`` (without thrust saturation).
+
+    Parameters
+    ----------
+    res : SimResult
+        The runs.
+    i : int
+        Run index.
+    plant : PlantParams
+        The true plant.
+    ctrl : Controller
+        The run's controller.
+
+    Returns
+    -------
+    ndarray (N, 3)
+        ``l (a_t - a_c)`` [m/s^2] at the log times.
     """
 
 
@@ -123,7 +172,24 @@ def accel_mismatch(res, i: int, plant, ctrl) -> np.ndarray:
 def axis_states(res, i: int, plant, ctrl) -> dict:
     """Per axis the error-model state ``x(t) = (e1, e2, d_tilde)`` (N, 3) of run i, and the mass
     input ``w_m(t) = m_tilde phi_i/m + m_L l (a_t - a_c)_i/m`` (N,) of the translational axes
-    (module docstring; ``w_mass`` and ``w_accel`` are its two parts)."""
+    (module docstring; ``w_mass`` and ``w_accel`` are its two parts).
+
+    Parameters
+    ----------
+    res : SimResult
+        The runs.
+    i : int
+        Run index.
+    plant : PlantParams
+        The true plant.
+    ctrl : Controller
+        The run's controller.
+
+    Returns
+    -------
+    dict
+        Per axis name: ``x`` (N, 3) and, on x, y, z, ``w_m``, ``w_mass``, ``w_accel`` (N,).
+    """
 
     rows = res.valid_rows(i)
     s = lambda n: res.series(n)[i, :rows]  # noqa: E731

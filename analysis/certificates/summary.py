@@ -117,6 +117,18 @@ def _gamma_cond(conds: list) -> dict:
 
 def scenario_of(scenario):
 
+    """The scenario of ``quadload theorem`` and its label.
+
+    Parameters
+    ----------
+    scenario : int, Scenario or str
+        A built-in scenario number, a Scenario, or a scenario TOML path.
+
+    Returns
+    -------
+    (Scenario, str)
+        The scenario and a label naming its source.
+    """
     if isinstance(scenario, Scenario):
         return scenario, f"scenario {scenario.number}" if hasattr(scenario, "number") else ""
     if isinstance(scenario, (int, np.integer)):
@@ -158,15 +170,26 @@ def _corrected_reading(res, idx, ctrl, gains, masses, plant, E, es, ok, status) 
 def theorem_summary(gains: Gains | None = None, scenario=3, t_final: float | None = None,
                     seed: int | None = None, run=None, lmi: bool = False,
                     controller: str | None = None) -> TheoremRecord:
-    """Everything ``quadload theorem --json`` reports for one run of ``scenario`` (a number, a
-    Scenario, or a scenario TOML path) with the designed controller (or ``controller``).
+    """Everything ``quadload theorem --json`` reports for one run of ``scenario``.
 
-    Returns Theorem 1 in two readings, ``printed`` and ``corrected`` (module docstring), each
-    with ``conditions``, ``satisfied``, ``a``, ``b``, ``bound``; ``assumptions["4"]`` checked
-    from the wind model; the run's ``empirical`` check ("diverged at t (reason)" for a diverged
-    run); ``verdict`` per reading; with ``lmi`` the invariant-ellipsoid bound of
-    :func:`analysis.certificates.peak.lmi_check` on the same run. The top-level ``conditions``,
-    ``a``, ``b``, ``bound`` repeat the printed reading.
+    Parameters
+    ----------
+    gains, run : Gains, ScenarioRun, optional
+        The scenario's gains by default; a run to reuse.
+    scenario : int, Scenario or path-like
+    t_final, seed : float, int, optional
+        A shorter horizon [s]; the wind seed (default the scenario's).
+    lmi : bool
+        Also the invariant-ellipsoid bound of :func:`analysis.certificates.peak.lmi_check` on the
+        run.
+    controller : str, optional
+        Default ``designed``.
+
+    Returns
+    -------
+    dict
+        Theorem 1 ``printed`` and ``corrected``: ``conditions``, ``satisfied``, ``a``, ``b``,
+        ``bound``, ``verdict``; ``assumptions["4"]``, ``empirical``; the top level as printed.
     """
 
     sc, label = scenario_of(scenario)

@@ -210,6 +210,17 @@ def swing_check(run, i: int, ctrl, plant) -> dict:
     dict
         The shape of :func:`analysis.certificates.peak.lmi_check` (``holds``, ``status``, ``axes``,
         ...), with ``model`` naming the x/y model.
+
+    Parameters
+    ----------
+    run : ScenarioRun
+        The runs.
+    i : int
+        Run index.
+    ctrl : Controller
+        A ``swing_damping`` controller.
+    plant : PlantParams
+        The true plant.
     """
 
     res = run.result

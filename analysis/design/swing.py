@@ -38,7 +38,7 @@ d_hat)``. Linearising Eq. (5) at hover (the cable tension is m_L g), with ``r = 
                                              d = x_ddot - U_x/m_Q = r g beta),        (S3)
 
 and the paper's position loop at a constant reference is ``a_c = -(1 + c1 k1) x - (c1 + k1)
-x_dot``. With the state ``s = (x, x_dot, beta, beta_dot, d_hat)`` and input ``u = -K_s sigma``:
+x_dot``. With the state ``s = (x, x_dot, beta, beta_dot, d_hat)`` and input ``u = -K_s sigma``::
 
     x_ddot    = -(1 + c1 k1) x - (c1 + k1) x_dot + r g beta - d_hat + u
     beta_ddot = -(x_ddot + g beta)/l
@@ -56,7 +56,7 @@ The LMIs (Chilali and Gahinet 1996)
 -----------------------------------
 The closed loop ``A_cl = A - B K_s C`` (C picks sigma) has its poles in the region
 ``{Re z <= -h} and {damping >= zeta}`` (a conic sector of half-angle theta = arccos zeta) iff
-there is ``X > 0`` with
+there is ``X > 0`` with::
 
     A_cl X + X A_cl^T + 2 h X < 0,                                                    (S5)
     [[sin(theta) (A_cl X + X A_cl^T), cos(theta) (A_cl X - X A_cl^T)],
@@ -228,6 +228,14 @@ def load_swing_limits(path) -> SwingLimits:
     level); ``None`` gives the defaults. Unknown keys and wrong types are refused naming the file
     and the field.
 
+    Parameters
+    ----------
+    path : path-like or None
+
+    Returns
+    -------
+    SwingLimits
+
     Example
     -------
     >>> load_swing_limits(None).zeta_min
@@ -302,13 +310,37 @@ def reduced_model(m_l: float, l: float, plant: PlantParams | None = None,
 
 
 def vertices(lim: SwingLimits) -> list:
-    """The four (m_L, l) corners of the polytope [kg, m]."""
+    """The four (m_L, l) corners of the polytope [kg, m].
+
+    Parameters
+    ----------
+    lim : SwingLimits
+
+    Returns
+    -------
+    list of (float, float)
+    """
     return [(m, l) for m in lim.m_l_range for l in lim.l_range]
 
 
 def region_ok(poles, zeta_min: float, decay_min: float, tol: float = 1e-9) -> bool:
     """Whether every pole has ``Re <= -decay_min`` and damping ``>= zeta_min`` (numpy check,
-    independent of the LMI)."""
+    independent of the LMI).
+
+    Parameters
+    ----------
+    poles : array of complex
+    zeta_min : float
+        Least damping.
+    decay_min : float
+        Least decay rate [1/s].
+    tol : float
+        Tolerance.
+
+    Returns
+    -------
+    bool
+    """
     p = np.asarray(poles, dtype=complex)
     wn = np.abs(p)
     zeta = np.where(wn > 0, -p.real / np.maximum(wn, 1e-300), 1.0)
@@ -590,6 +622,19 @@ def full_loop_hover(ks: dict, plant: PlantParams, gains: Gains | None = None,
     loop's (the correction vanishes with the swing). ``thrust_model``: ``"commanded"`` (the
     plant receives U, as the paper's analysis assumes) or ``"body"`` (|U| along the body z axis,
     so the attitude loop and the command filter sit inside the position loop).
+
+    Parameters
+    ----------
+    ks : dict
+        Swing gains.
+    plant : PlantParams
+    gains : Gains, optional
+    thrust_model : {"commanded", "body"}
+
+    Returns
+    -------
+    A : ndarray
+    state_names : list of str
     """
     import control
 
@@ -615,6 +660,22 @@ def verify_full_loop(ks: dict, lim: SwingLimits, plant: PlantParams | None = Non
     ``max_real`` over all poles, and ``meets_spec``: every pole with Re <= -decay_min and the
     swing mode's damping >= zeta_min; ``all_poles_in_region`` also asks the sector of every
     pole.
+
+    Parameters
+    ----------
+    ks : dict
+        Swing gains.
+    lim : SwingLimits
+    plant : PlantParams, optional
+    gains : Gains, optional
+    points : sequence of (float, float), optional
+        (m_L, l) points (default the vertices).
+    thrust_model : {"commanded", "body"}
+
+    Returns
+    -------
+    list of dict
+        Per point its poles and whether they meet the spec.
     """
 
     plant = plant or PlantParams()
@@ -656,6 +717,17 @@ def tune_swing(lim: SwingLimits | None = None, plant: PlantParams | None = None,
         (whether every vertex meets the spec on the full loop), ``paper`` (the paper's
         controller at the same vertices, swing-mode damping), ``synthesised`` / ``verified_on``
         (what each step covers).
+
+    Parameters
+    ----------
+    lim : SwingLimits, optional
+    plant : PlantParams, optional
+    gains : Gains, optional
+        The paper's gains (held).
+    verify : bool
+        Verify on the full loop.
+    extra_points : sequence of (float, float)
+        (m_L, l) points beside the vertices.
     """
     lim = lim or SwingLimits()
     plant = plant or PlantParams()
@@ -701,7 +773,17 @@ def tune_swing(lim: SwingLimits | None = None, plant: PlantParams | None = None,
 
 def gains_toml(out: dict) -> str:
     """The synthesised swing gains as a ``[gains]`` TOML table (with the paper's gains they
-    were designed around)."""
+    were designed around).
+
+    Parameters
+    ----------
+    out : dict
+        A :func:`tune_swing` result.
+
+    Returns
+    -------
+    str
+    """
     g = out["paper_gains"]
     sp = out["spec"]
     lines = ["# swing-damping gains from `quadload tune --objective swing`",
@@ -768,6 +850,25 @@ def hover_decay(controller: str = "swing_damping", m_l: float = 1.5, l: float = 
         ``t``, ``beta`` (nonlinear), ``beta_linear``, ``max_dev_rad``,
         ``measured_decay_1_per_s``, ``linear_decay_1_per_s``, ``predicted_decay_1_per_s``
         (the swing pole), ``swing_damping`` (the pole's), and the settings.
+
+    Parameters
+    ----------
+    controller : str
+    m_l : float
+        Payload [kg].
+    l : float
+        Cable [m].
+    beta0 : float
+        Initial swing [rad].
+    t_final : float
+        Horizon [s].
+    dt : float
+        Step [s].
+    windows : (float, float)
+        Fit window [s].
+    span : float
+        Plotted span [s].
+    gains : Gains, optional
     """
     from scipy.linalg import expm
 

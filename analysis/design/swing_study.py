@@ -51,9 +51,13 @@ CERT_RUNS = {"stress: m_L 2.5 kg, l 2 m, m_hat0 0.2 kg, W20 15 m/s smoothed":
 
 def certificate_data() -> list:
     """:func:`analysis.certificates.swing.swing_check` on the runs of :data:`CERT_RUNS`
-    (Scenario 1's
-    helix, the controller ``swing_damping``): per run the label, ``holds`` and the x/y axes
-    (bounds, simulated peaks, position and swing error bounds)."""
+    (Scenario 1's helix, the controller ``swing_damping``): per run the label, ``holds`` and the
+    x/y axes (bounds, simulated peaks, position and swing error bounds).
+
+    Returns
+    -------
+    list of dict
+    """
 
 
     out = []
@@ -85,6 +89,15 @@ def design_data(tune: dict | None = None, decay: dict | None = None,
     -------
     dict
         ``{"generator", "tune", "decay", "certificate"}``, JSON-safe.
+
+    Parameters
+    ----------
+    tune : dict, optional
+        A :func:`~analysis.design.swing_box.tune_swing_box` record.
+    decay : dict, optional
+        A :func:`~analysis.design.swing.hover_decay` result.
+    certificate : list, optional
+        A :func:`certificate_data` result.
     """
 
     tune = tune_swing_box() if tune is None else tune
@@ -101,7 +114,19 @@ def design_data(tune: dict | None = None, decay: dict | None = None,
 
 def write_design(path, tune: dict | None = None, decay: dict | None = None,
                  certificate: list | None = None) -> dict:
-    """Write :func:`design_data` to ``path`` atomically; returns it."""
+    """Write :func:`design_data` to ``path`` atomically; returns it.
+
+    Parameters
+    ----------
+    path : path-like
+    tune, decay, certificate : optional
+        As in :func:`design_data`.
+
+    Returns
+    -------
+    dict
+        The design written.
+    """
 
     data = design_data(tune, decay, certificate)
     with atomic_path(path) as tmp:
@@ -111,6 +136,14 @@ def write_design(path, tune: dict | None = None, decay: dict | None = None,
 
 def load_design(path=None) -> dict:
     """The stored design (``DESIGN_PATH`` unless ``path``).
+
+    Parameters
+    ----------
+    path : path-like, optional
+
+    Returns
+    -------
+    dict
 
     Example
     -------

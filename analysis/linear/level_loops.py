@@ -34,7 +34,17 @@ _OPEN_LOOP = make_controller("open_loop")
 
 
 def level_state_names(level: str) -> list:
-    """The level's own state names (``p, q_rate, r`` body rates, ``w1..w4`` rotor speeds)."""
+    """The level's own state names (``p, q_rate, r`` body rates, ``w1..w4`` rotor speeds).
+
+    Parameters
+    ----------
+    level : str
+        A plant level of :data:`quadload.plant.LEVELS`.
+
+    Returns
+    -------
+    list of str
+    """
     lay = LEVELS[level].states
     names = []
     for n, w in lay.fields:

@@ -24,7 +24,19 @@ def stage_swing(seed: int, quick: bool) -> dict:
     (:func:`analysis.report.swing.report_data`); under ``levels`` Scenarios 1-3 on the paper,
     rigid and rotors levels (3 wind seeds, the paper's 40 s; quick: 2 seeds, 15 s;
     :func:`analysis.study.levels.levels_record`) and under ``toss`` the toss
-    (:func:`analysis.study.levels.toss_record`)."""
+    (:func:`analysis.study.levels.toss_record`).
+
+    Parameters
+    ----------
+    seed : int
+        Base seed.
+    quick : bool
+        The quick preview.
+
+    Returns
+    -------
+    dict
+    """
 
     data = report_data(seed=seed, runs=4 if quick else 10, quick=True)
     data["levels"] = levels_record(seed=seed, runs=LEVEL_SEEDS[bool(quick)],
@@ -35,7 +47,18 @@ def stage_swing(seed: int, quick: bool) -> dict:
 
 def chapter_beyond(r):
     """Design, certificate and comparison of the swing-damping controller; the plant levels;
-    the toss."""
+    the toss.
+
+    Parameters
+    ----------
+    r : dict
+        The stage results and run context (:func:`analysis.report.build_report`).
+
+    Returns
+    -------
+    dict
+        The chapter (:func:`analysis.report.blocks.chapter`).
+    """
 
     ch = chapter_blocks(r["swing"])
     if "levels" in r["swing"]:

@@ -10,7 +10,17 @@ __all__ = ["text_lines", "table_lines", "claim_lines", "cause_lines", "factorial
 
 
 def table_lines(data) -> list:
-    """Table 4 side by side: the paper, then each reading (medians over the seeds)."""
+    """Table 4 side by side: the paper, then each reading (medians over the seeds).
+
+    Parameters
+    ----------
+    data : dict
+        A :func:`analysis.study.reproduce.reproduce` record.
+
+    Returns
+    -------
+    list of str
+    """
     names = list(data["readings"])
     lines = [f"{'controller':<11}{'axis':<5}{'paper':>9}" + "".join(f"{n[:22]:>24}"
                                                                    for n in names)]
@@ -37,7 +47,17 @@ def table_lines(data) -> list:
 
 def claim_lines(data) -> list:
     """Each claim's verdict under each reading: the verdict, its seeds, holds fraction with its
-    interval, undecided seeds and the flags."""
+    interval, undecided seeds and the flags.
+
+    Parameters
+    ----------
+    data : dict
+        A :func:`analysis.study.reproduce.reproduce` record.
+
+    Returns
+    -------
+    list of str
+    """
     lines = []
     names = list(data["readings"])
     for i, pc in enumerate(data["paper"]["claims"]):
@@ -178,7 +198,17 @@ def sensitivity_lines(data) -> list:
 
 
 def text_lines(data) -> list:
-    """The whole study as text lines (terminal and report)."""
+    """The whole study as text lines (terminal and report).
+
+    Parameters
+    ----------
+    data : dict
+        The study's record.
+
+    Returns
+    -------
+    list of str
+    """
     lines = ["Table 4 (max |error| over 10-40 s, medians [5 %, 95 %] over "
              f"{data['settings']['runs']} seed(s) from {data['settings']['seed']}):"]
     rule = data["settings"].get("verdict_rule", VERDICT_RULE)
@@ -214,7 +244,17 @@ def rule_text(rule: dict) -> str:
 def why_lines(reading) -> list:
     """Why one reading's Table 4 rows and verdicts differ from the paper's: a line per row,
     then per claim its verdict with the evidence, the correction and the reason (terminal and
-    report)."""
+    report).
+
+    Parameters
+    ----------
+    reading : dict
+        One reading of a :func:`analysis.study.reproduce.reproduce` record.
+
+    Returns
+    -------
+    list of str
+    """
     lines = [f"Table 4 {w}" for w in reading["why"]["table4"].values()]
     for c in reading["claims"]:
         lines.append(f"[{c['id']}] {_mark(c['holds'])}: {c['evidence']}")
@@ -258,7 +298,18 @@ def _elsewhere(z) -> str:
 
 def reading_verdicts(data, claim_id: str) -> str:
     """"project HOLDS (1.00), printed ..." for one claim: its verdict and holds fraction under
-    each reading."""
+    each reading.
+
+    Parameters
+    ----------
+    data : dict
+        The study's record.
+    claim_id : str
+
+    Returns
+    -------
+    str
+    """
     cells = []
     for n, r in data["readings"].items():
         c = next((c for c in r["claims"] if c["id"] == claim_id), None)

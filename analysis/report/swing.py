@@ -25,7 +25,7 @@ LAW, SYN, DECAY, CERT, SCEN, MC = SECTIONS = (
 
 def report_data(seed: int = 1, runs: int = 10, quick: bool = True) -> dict:
     """Everything the chapter "Beyond the paper" shows, as plain data
-    (:func:`analysis.design.swing.chapter`: title, paragraphs, tables with units, figures as
+    (:func:`chapter`: title, paragraphs, tables with units, figures as
     functions), plus ``timing_s``.
 
     Parameters
@@ -120,7 +120,13 @@ def _fmt(v, n=3):
 
 
 def law_equations() -> list:
-    """Eq. (S1) and (S1') typeset (Typst math), each with the reason it is as written."""
+    """Eq. (S1) and (S1') typeset (Typst math), each with the reason it is as written.
+
+    Returns
+    -------
+    list of dict
+        ``{"math", "tag", "reason", "section"}`` per equation.
+    """
     return [
         {"section": LAW, "tag": "S1",
          "math": "dot.double(xi)_(d,x) & <- dot.double(xi)_(d,x) - (k_\"angle\" (beta - "
@@ -397,7 +403,18 @@ def fig_decay(decay: dict):
 def chapter_blocks(data: dict) -> dict:
     """:func:`chapter`'s data in the report's document model (:mod:`analysis.report.blocks`):
     ``{"title", "blocks"}``, a heading per section with its paragraphs, equations (typeset),
-    tables (units under the header) and figures, in :data:`SECTIONS` order."""
+    tables (units under the header) and figures, in :data:`SECTIONS` order.
+
+    Parameters
+    ----------
+    data : dict
+        A :func:`chapter` result.
+
+    Returns
+    -------
+    dict
+        The chapter (:func:`analysis.report.blocks.chapter`).
+    """
 
     secs = data.get("sections") or [None]
     psec = data.get("paragraph_sections") or [secs[0]] * len(data["paragraphs"])

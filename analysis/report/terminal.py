@@ -15,6 +15,17 @@ def _f(x, fmt=".4g"):
 
 
 def print_theorem(out) -> None:
+    """Print a Theorem 1 record as text on stdout.
+
+    Parameters
+    ----------
+    out : TheoremRecord
+        A :func:`analysis.certificates.summary.theorem_summary` record.
+
+    Returns
+    -------
+    None
+    """
     r = out["run"]
     print(f"Theorem 1 on {r['source']} ({r['controller']}, seed {r['seed']}): run {r['status']}")
     a4 = out["assumptions"]["4"]
@@ -56,6 +67,17 @@ def print_theorem(out) -> None:
 
 
 def print_loops(out) -> None:
+    """Print a loop-analysis record as text on stdout.
+
+    Parameters
+    ----------
+    out : LoopsRecord
+        A :func:`analysis.linear.loops.loops_summary` record.
+
+    Returns
+    -------
+    None
+    """
     level = out.get("plant_level", "paper")
     plant = (f"thrust model {out.get('thrust_model') or 'commanded'}" if level == "paper"
              else f"plant level {level}")
@@ -81,6 +103,17 @@ def print_loops(out) -> None:
 
 
 def print_tuning(out) -> None:
+    """Print a gain-tuning record as text on stdout.
+
+    Parameters
+    ----------
+    out : dict
+        A :func:`analysis.design.tuning.tune_summary` record.
+
+    Returns
+    -------
+    None
+    """
     print(f"Gain search ({out['solver']}): status {out['status']}, DQCP check "
           f"{out['dqcp_check']['bound']:.6g} (gap {out['dqcp_check']['relative_gap']:.2e})")
     g = out["gains"]
@@ -114,6 +147,17 @@ def print_tuning(out) -> None:
 
 
 def print_swing(out: dict) -> None:
+    """Print a swing design record as text on stdout.
+
+    Parameters
+    ----------
+    out : SwingDesignRecord
+        A :func:`analysis.design.swing_box.tune_swing_box` record.
+
+    Returns
+    -------
+    None
+    """
     sp = out["spec"]
     print(f"Swing-damping synthesis: zeta >= {sp['zeta_min']:g}, Re <= -{sp['decay_min_1_per_s']:g}"
           f" 1/s over m_L {sp['m_l_range_kg']} kg x l {sp['l_range_m']} m")
@@ -137,6 +181,17 @@ def print_swing(out: dict) -> None:
 
 
 def print_montecarlo(st) -> None:
+    """Print a Monte Carlo record as text on stdout.
+
+    Parameters
+    ----------
+    st : MonteCarloRecord
+        A :func:`analysis.study.montecarlo.montecarlo_cli` record.
+
+    Returns
+    -------
+    None
+    """
     s = st["study"]
     print(f"Monte Carlo: scenario {s['scenario']}, {s['controller']}, vary {s['vary']}, "
           f"{st['completed']}/{st['runs']} runs ({st['executor']}, {st['wall_s']:.1f} s, "

@@ -128,6 +128,7 @@ class Study:
             raise ValueError(f"t_final={self.t_final!r} is out of range; valid range: (0, inf)")
 
     def key(self) -> str:
+        """The study's identity as JSON (a resumed ``--out`` file must match it)."""
         d = asdict(self)
         d["vary"] = sorted(d["vary"])
         if d["window"] is None:
@@ -147,6 +148,7 @@ class Study:
 
     @property
     def scenario_label(self) -> str:
+        """``scenario N`` or ``file PATH``, for messages."""
         return f"file {self.config}" if self.config else f"scenario {self.scenario}"
 
 
@@ -303,7 +305,19 @@ def _run_setup(study: Study, sc, i: int):
 def run_chunk(study: Study, indices) -> dict:
     """Simulate runs ``indices`` of ``study``: one compiled batch per distinct (plant, wind)
     (the whole chunk unless ``vary`` draws payload, cable or W20); plain arrays out
-    (picklable)."""
+    (picklable).
+
+    Parameters
+    ----------
+    study : Study
+    indices : sequence of int
+        Run indices.
+
+    Returns
+    -------
+    dict
+        Per-run arrays: ``metrics``, ``status``, ``t_end``, ``seeds`` and the draws.
+    """
     sc = study_scenario(study)
     idx = [int(i) for i in indices]
     setups = [_run_setup(study, sc, i) for i in idx]
@@ -427,6 +441,27 @@ def run_study(study: Study, *, chunk: int = 64, workers: int | None = None,
     the chunks to a Dask distributed cluster at that address instead (``workers`` is then
     refused: the cluster's workers are set when it is started). ``timeout`` [s] bounds the wait
     for the scheduler and for its first worker: past it, ``ValueError`` names the address.
+
+    Parameters
+    ----------
+    study : Study
+    chunk : int
+        Runs per chunk.
+    workers : int, optional
+        Local threads.
+    scheduler : str, optional
+        A Dask scheduler address.
+    out : path-like, optional
+        An ``.npz`` to resume from and write.
+    progress : callable, optional
+        ``progress(done, total)``.
+    timeout : float
+        Wait for the scheduler and its first worker [s].
+
+    Returns
+    -------
+    dict
+        The per-run arrays of :func:`run_chunk`, ``done``, ``wall_s``, ``resumed_from``.
     """
     if int(chunk) != chunk or chunk < 1:
         raise ValueError(f"chunk={chunk!r} is out of range; valid range: integers >= 1")
@@ -489,7 +524,18 @@ def run_study(study: Study, *, chunk: int = 64, workers: int | None = None,
 
 
 def statistics(study: Study, acc: dict) -> "MonteCarloRecord":
-    """Median, 5/95 % percentiles, failure rate and the worst run (replayable) of a study."""
+    """Median, 5/95 % percentiles, failure rate and the worst run (replayable) of a study.
+
+    Parameters
+    ----------
+    study : Study
+    acc : dict
+        A :func:`run_study` result.
+
+    Returns
+    -------
+    dict
+    """
     done = acc["done"]
     ok = done & (acc["status"] == 1)
     m = acc["metrics"]
@@ -602,6 +648,20 @@ def _check_workers(workers) -> None:
 
 
 def montecarlo_cli(args, progress) -> dict:
+    """Run ``quadload montecarlo`` from its parsed arguments (checked before any work).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The sub-command's arguments.
+    progress : callable
+        ``progress(done, total)``.
+
+    Returns
+    -------
+    dict
+        The study's :func:`statistics`.
+    """
     vary = tuple(v.strip() for v in args.vary.split(",") if v.strip())
     if not vary:
         raise ValueError(f"--vary={args.vary!r} is empty; valid: a comma list of "
@@ -677,6 +737,19 @@ def montecarlo_pair(seed: int = 1, runs: int = 256, t_final: float | None = None
     dict
         ``{controller: statistics}`` (:func:`analysis.study.montecarlo.statistics`, with ``study``
         and ``command``).
+
+    Parameters
+    ----------
+    seed : int
+        Base seed (the same draws for every controller).
+    runs : int
+        Draws per controller.
+    t_final : float, optional
+        Horizon [s] (default Scenario 3's).
+    window : (float, float), optional
+        Metric window [s].
+    controllers : sequence of str
+        Built-in controller names.
     """
 
     out = {}

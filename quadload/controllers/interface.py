@@ -29,12 +29,32 @@ class ControllerError(ValueError):
 
 
 def model_values(plant: PlantParams) -> dict:
-    """Values of :data:`MODEL_FIELDS` for ``plant``."""
+    """Values of :data:`MODEL_FIELDS` for ``plant``.
+
+    Parameters
+    ----------
+    plant : PlantParams
+
+    Returns
+    -------
+    dict
+        ``{field: value}``: ``m_q``, ``m_l``, ``l``, ``g``, ``inertia``.
+    """
     return dict(m_q=plant.m_q, m_l=plant.m_l, l=plant.l, g=plant.g, inertia=plant.inertia)
 
 
 def output_layout(diagnostics) -> Layout:
-    """The law's output vector: thrust (3), torque (3), then the declared diagnostics."""
+    """The law's output vector: thrust (3), torque (3), then the declared diagnostics.
+
+    Parameters
+    ----------
+    diagnostics : dict
+        ``{name: width}`` of the declared diagnostics.
+
+    Returns
+    -------
+    Layout
+    """
     return Layout(OUTPUT_FIELDS + tuple((str(n), int(w)) for n, w in dict(diagnostics).items()))
 
 
@@ -64,16 +84,20 @@ class Controller:
 
     @property
     def n_states(self) -> int:
+        """Number of the controller's own states."""
         return len(self.states)
 
     @property
     def outputs(self) -> Layout:
+        """Layout of the law's outputs: thrust, torque, then the declared diagnostics."""
         return output_layout(self.diagnostics)
 
     def pack(self, plant: PlantParams) -> np.ndarray:  # pragma: no cover - abstract
+        """The packed parameter row the law reads, the plant model of ``plant`` appended."""
         raise NotImplementedError
 
     def initial_state(self, q0, qd0, plant: PlantParams, m_l0: float) -> np.ndarray:
+        """The controller's own states at t = 0 (zeros unless a controller says otherwise)."""
         return np.zeros(self.n_states)
 
     def modes(self, plant: PlantParams, reference=None) -> list:

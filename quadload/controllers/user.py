@@ -58,6 +58,10 @@ def _field_width(cls, f) -> int:
 def param_layout(cls) -> Layout:
     """Packed layout of a parameter dataclass: its fields in order, then ``MODEL_FIELDS``.
 
+    Returns
+    -------
+    Layout
+
     Example
     -------
     >>> from dataclasses import dataclass
@@ -77,17 +81,45 @@ def param_layout(cls) -> Layout:
 
 
 def param_offsets(cls):
-    """Offsets (a namedtuple of ints, compile-time constants in a kernel) of ``param_layout``."""
+    """Offsets (a namedtuple of ints, compile-time constants in a kernel) of ``param_layout``.
+
+    Returns
+    -------
+    namedtuple
+        ``{field: offset}`` as attributes.
+    """
     return param_layout(cls).at
 
 
 def state_offsets(names):
-    """Offsets of a controller's own states in the closed-loop state ``s``."""
+    """Offsets of a controller's own states in the closed-loop state ``s``.
+
+    Parameters
+    ----------
+    names : sequence of str
+        The controller's states, in order.
+
+    Returns
+    -------
+    namedtuple
+        Their offsets in ``s`` (after the plant's 16 entries).
+    """
     return Layout([(n, 1) for n in names], start=N_PLANT_STATES).at
 
 
 def output_offsets(diagnostics=None):
-    """Offsets of ``thrust``, ``torque`` and the declared diagnostics in ``aux``."""
+    """Offsets of ``thrust``, ``torque`` and the declared diagnostics in ``aux``.
+
+    Parameters
+    ----------
+    diagnostics : dict, optional
+        ``{name: width}`` of the declared diagnostics.
+
+    Returns
+    -------
+    namedtuple
+        The offsets.
+    """
     return output_layout(diagnostics or {}).at
 
 
@@ -208,9 +240,11 @@ class NumbaController(Controller):
                                   f"does not fit; valid type: {want}")
 
     def replace(self, **changes) -> "NumbaController":
+        """Same as :meth:`with_params`."""
         return self.with_params(**changes)
 
     def pack(self, plant: PlantParams) -> np.ndarray:
+        """The parameters packed by their layout, the plant model of ``plant`` appended."""
         vals = {} if self.params is None else {f.name: getattr(self.params, f.name)
                                                for f in dataclasses.fields(self.params)}
         for k, v in vals.items():
@@ -224,6 +258,7 @@ class NumbaController(Controller):
             raise ControllerError(f"controller {self.label!r}: {exc}") from None
 
     def initial_state(self, q0, qd0, plant, m_l0) -> np.ndarray:
+        """The law's states at t = 0: its ``initial_state`` function's, else zeros."""
         if self._init is None:
             return np.zeros(self.n_states)
         return np.asarray(self._init(q0, qd0, plant, m_l0, self.params), dtype=float)

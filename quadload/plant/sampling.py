@@ -71,6 +71,7 @@ class ControlParams(_Validated):
 
     @property
     def continuous(self) -> bool:
+        """Whether the law runs continuously on the true state (no rate, no delay)."""
         return self.rate_hz is None and self.delay_s == 0.0
 
 
@@ -120,6 +121,7 @@ class SensorParams(_Validated):
 
     @property
     def active(self) -> bool:
+        """Whether any noise or bias is set."""
         return any(v > 0 for v in self.to_dict().values())
 
 
@@ -146,6 +148,21 @@ def _whole(name, value, seconds, unit, dt):
 def plan_sampling(control: ControlParams | None, sensors: SensorParams | None, dt: float,
                   n_total: int) -> SamplingPlan | None:
     """The sampling of a run, or ``None`` for continuous control on the true state.
+
+    Parameters
+    ----------
+    control : ControlParams or None
+        Rate and delay; None for continuous control.
+    sensors : SensorParams or None
+        Noise; None for none.
+    dt : float
+        Step [s].
+    n_total : int
+        Steps of the run.
+
+    Returns
+    -------
+    SamplingPlan or None
 
     Raises
     ------
@@ -206,7 +223,24 @@ def sampling_tail(plan: SamplingPlan, sensors: SensorParams | None, n_aux: int,
 def held_law(t, s, ref, P, ds, aux):
     """The law of a sampled run's right-hand side (compiled only rebound, ``REAL_LAW`` the
     controller's): the controller's law on the held measurement gives its states' rates, the
-    held outputs drive the plant."""
+    held outputs drive the plant.
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    s : ndarray
+        Closed-loop state: the plant's 16 entries (``STATE`` offsets), then the controller's own
+        states.
+    ref : ndarray
+        Reference at ``t`` (``REF`` offsets).
+    P : ndarray
+        The controller's packed parameters, the plant model appended.
+    ds : ndarray
+        State rates, written at the controller's own states.
+    aux : ndarray
+        Outputs, written: thrust U [N] (3), torque tau [N m] (3), then the declared diagnostics.
+    """
     n_p = P.shape[0]
     o = int(P[n_p - 4])
     n_aux = aux.shape[0]

@@ -208,7 +208,13 @@ def cable_rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
     """The closed loop's right-hand side with the taut/slack cable (signature of
     :func:`quadload.simulate._rhs`): the level's (``LEVEL_RHS``) while taut; while slack the
     swing slots written from the payload first, the rows then replaced (:func:`slack_rows`).
-    Compiled only rebound."""
+    Compiled only rebound.
+
+    Parameters
+    ----------
+    t, s, m_l, fw, P, traj, plant_p, ref, ds, aux
+        Those of the closed-loop right-hand side (the level's ``rhs``, :mod:`quadload.plant`).
+    """
     o = s.shape[0] - N_AFTER - N_CABLE
     taut = s[o + _C.taut] > 0.5
     if not taut:
@@ -314,7 +320,13 @@ def cable_step(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, ref, aux, ref_tmp,
                ksum, tmp):
     """The step with the taut/slack cable (signature of :func:`quadload.simulate.rk4_step`):
     the level's step ``INNER`` from ``s`` into ``tmp``; a transition within it is located, applied
-    and the rest of the step integrated (module docstring). Compiled only rebound."""
+    and the rest of the step integrated (module docstring). Compiled only rebound.
+
+    Parameters
+    ----------
+    t, s, dt, n_stages, m_l, fw, P, traj, plant_p, ref, aux, ref_tmp, aux_tmp, kk, ksum, tmp
+        Those of the RK4 step it wraps.
+    """
     o = s.shape[0] - N_AFTER - N_CABLE
     if n_stages < 4:
         INNER(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, ref, aux,  # noqa: F821 (bound)
