@@ -26,7 +26,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from quadload.io import atomic_path  # noqa: E402
 
-__all__ = ["TEMPLATE", "TypesetError", "typeset", "write_source", "check_space",
+__all__ = ["TEMPLATE", "TypesetError", "typeset", "write_source", "figure_overflow",
+           "check_space",
            "remove_stale_scratch", "SCRATCH_TAG"]
 
 TEMPLATE = Path(__file__).with_name("template.typ")
@@ -46,11 +47,33 @@ def _error_line(exc) -> str:
     return f"typesetting failed at {where}: {msg.splitlines()[0] if msg else 'error'}"
 
 
+def figure_overflow(fig) -> dict:
+    """How far [pt] the drawn artists (titles, labels, legends) reach beyond a figure's canvas
+    on each side, after it was drawn; empty when everything is inside (a clipped title shows
+    here). Sides reached by less than half a point are left out.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+
+    Returns
+    -------
+    dict
+        ``{"left"|"right"|"bottom"|"top": pt}``.
+    """
+    r = fig.canvas.get_renderer()
+    tb = fig.get_tightbbox(r)  # inches
+    w, h = fig.get_size_inches()
+    over = {"left": -tb.x0, "bottom": -tb.y0, "right": tb.x1 - w, "top": tb.y1 - h}
+    return {k: round(72 * v, 1) for k, v in over.items() if 72 * v > 0.5}
+
+
 def write_source(doc: dict, folder: Path, template: Path | None = None) -> Path:
     """Write report.typ, template.typ, report.json and figures/*.svg into ``folder``.
 
     Figure blocks carry a ``make`` callable; it is called here, the figure written as SVG, and
-    the block given the file's relative path. Returns the path of report.typ.
+    the block given the file's relative path (and ``overflow_pt``, :func:`figure_overflow`,
+    when a drawn element reaches beyond the canvas). Returns the path of report.typ.
     """
     folder = Path(folder)
     (folder / "figures").mkdir(parents=True, exist_ok=True)
@@ -64,8 +87,11 @@ def write_source(doc: dict, folder: Path, template: Path | None = None) -> Path:
                 rel = f"figures/fig{k:02d}-{b['stem']}.svg"
                 fig = b["make"]()
                 fig.savefig(folder / rel, format="svg", metadata={"Date": None})
+                over = figure_overflow(fig)
                 plt.close(fig)
                 b = {key: v for key, v in b.items() if key != "make"} | {"path": rel}
+                if over:
+                    b["overflow_pt"] = over
             blocks.append(b)
         chapters.append({**ch, "blocks": blocks})
     data = {**doc, "chapters": chapters}
