@@ -15,10 +15,11 @@ Example
 from __future__ import annotations
 
 import math
+import re
 
 __all__ = ["chapter", "paragraph", "markup", "heading", "items", "definitions", "table",
            "figure", "equation", "cell", "m", "fmt", "verdict_cell", "diverged_cell",
-           "BadCell"]
+           "BadCell", "unit_markup", "unit_cell", "BREAK_ROWS"]
 
 
 class BadCell(ValueError):
@@ -84,6 +85,13 @@ def cell(text, mark: str | None = None, rowspan: int = 1):
     return c
 
 
+def unit_cell(u: str):
+    """A table cell holding a unit, typeset (exponents raised, :func:`unit_markup`); "-" and ""
+    stay as they are."""
+    mk = unit_markup(u)
+    return u if mk in ("", "-") or mk == u else {"markup": mk}
+
+
 def m(math_src: str) -> dict:
     """A table cell (or header) typeset as inline Typst math."""
     return {"math": math_src}
@@ -105,7 +113,7 @@ def verdict_cell(v: str) -> dict:
 
 
 def _check_cell(c, where):
-    text = c.get("text", c.get("math", "")) if isinstance(c, dict) else c
+    text = c.get("text", c.get("math", c.get("markup", ""))) if isinstance(c, dict) else c
     if not isinstance(text, str) or not text.strip() or text.strip().lower() in (
             "-inf", "inf", "nan"):
         raise BadCell(f"{where}: cell {c!r} is empty or not a finite number")
@@ -138,6 +146,11 @@ def table(header, rows, caption: str, units=None, widths=None, align=None,
     """
     n = len(header)
     rows = [list(r) for r in rows]
+    for k, h in enumerate(header):  # a "Unit" column's units typeset (exponents raised)
+        if h == "Unit":
+            for r in rows:
+                if k < len(r) and isinstance(r[k], str) and len(r) == n:
+                    r[k] = unit_cell(r[k])
     spans = [0] * n  # rows still covered by a rowspan, per column
     for i, r in enumerate(rows):
         free = [k for k in range(n) if spans[k] == 0]
@@ -151,9 +164,10 @@ def table(header, rows, caption: str, units=None, widths=None, align=None,
                 spans[k] = c["rowspan"] - 1
     if units is not None and len(units) != n:
         raise ValueError(f"table {caption[:40]!r}: {len(units)} units for {n} columns")
-    b = {"kind": "table", "header": list(header), "rows": rows, "caption": caption}
+    b = {"kind": "table", "header": list(header), "rows": rows, "caption": caption,
+         "breakable": len(rows) > BREAK_ROWS}
     if units is not None:
-        b["units"] = list(units)
+        b["units"] = [unit_markup(u) for u in units]
     if widths is not None:
         b["widths"] = list(widths)
     if align is not None:
@@ -163,6 +177,34 @@ def table(header, rows, caption: str, units=None, widths=None, align=None,
     if size is not None:
         b["size"] = size
     return b
+
+
+#: a table of more rows than this may break across pages (its caption stays with its first
+#: rows); a shorter one is kept on one page
+BREAK_ROWS = 24
+
+#: unit words written as Typst markup: exponents raised, "1/s" as s^-1
+_UNIT_WORDS = {"1/s": "s^-1", "per s": "s^-1", "-": "-"}
+
+
+def unit_markup(u: str) -> str:
+    """A unit as Typst markup with raised exponents: "m/s^3" -> ``m/s#super[3]``, "1/s" ->
+    ``s#super[-1]``, "m^2/s^4"; "" stays empty (no unit row).
+
+    Example
+    -------
+    >>> unit_markup("rad/s^3")
+    'rad/s#super[3]'
+    >>> unit_markup("1/s")
+    's#super[−1]'
+    """
+    u = _UNIT_WORDS.get(u.strip(), u.strip())
+    if not u:
+        return ""
+    esc = "".join("\\" + ch if ch in "\\#$*_`<>@[]~=+" else ch for ch in u)
+    return re.sub(r"\^(?:\((-?[\d/.]+)\)|(-?[\d.]+))",
+                  lambda mt: "#super[" + (mt.group(1) or mt.group(2)).replace("-", "\u2212") + "]",
+                  esc)
 
 
 def figure(make, caption: str, stem: str, width: str = "100%") -> dict:

@@ -40,6 +40,17 @@ __all__ = ["chapter_theorem", "chapter_tuning", "chapter_loops", "short_verdict"
            "theorem_verdicts", "THEOREM1_EQUATIONS", "theorem1_errata", "esc"]
 
 READINGS = (("printed", "As printed"), ("corrected", "Corrected"))
+#: the mass law's regressor, by the controller's ``ubar_form``
+UBAR_FORMS = {"printed": "the printed regressor (Ū + l a), not the proof's W + l a",
+              "proof": "the proof's regressor W + l a"}
+#: the unit of Theorem 1's e and its bounds: a sum of squared errors, each in SI units
+E_UNIT = "SI^2"
+#: the unit of K = |Ū + l a|^2 / (m_Q + m_L) and of b (e per second)
+K_UNIT = "m^2/(s^4 kg)"
+B_UNIT = "SI^2/s"
+#: how E_UNIT is read, said in the captions that use it
+E_NORM = ("e and its bounds are sums of squared errors each in SI units (m^2, m^2/s^2, rad^2, "
+          "rad^2/s^2, kg^2, m^2/s^4), written SI^2; b is in SI^2/s")
 
 
 def esc(text: str) -> str:
@@ -137,7 +148,7 @@ def _lmi_block(th):
                  "its L1 term is the left Riemann sum of the impulse response (k dt/(1 - "
                  f"e^(-k dt)) times the integral for d_tilde). {lm['certified_for']}. "
                  f"Premises: {lm.get('verdict', '')}.",
-                 units=["", "mixed", "mixed", "mixed", "mixed", "mixed", "per s", "m/s^2", ""],
+                 units=["", E_UNIT, E_UNIT, E_UNIT, E_UNIT, E_UNIT, "m/s^3", "m/s^2", ""],
                  align="lrrrrrrrl", size=7.5)
 
 
@@ -162,11 +173,11 @@ def _dtfree_blocks(th):
                      f"is what they replace): {d.get('verdict', 'not checked')}."),
            table(["Axis", "Peak-to-peak bound", "Simulated peak", "Holds", "Mean-square bound",
                   "Simulated time mean", "Holds"], rows,
-                 "Bounds that do not depend on the step dt (analysis/dtfree.py) beside the "
+                 "Bounds that do not depend on the step dt beside the "
                  "simulated values they bound: peak-to-peak for |d| <= sup|d| and |w_m| <= "
                  "sup|w_m| of this run; mean square of |x|^2 over wind realisations, compared "
                  "with this run's time average (one seed).",
-                 units=["", "mixed", "mixed", "", "mixed", "mixed", ""], align="lrrlrrl",
+                 units=["", E_UNIT, E_UNIT, "", E_UNIT, E_UNIT, ""], align="lrrlrrl",
                  size=7.5)]
     sw = d.get("smoothed_wind")
     if sw:
@@ -188,11 +199,12 @@ def _smoothed_comparison(sw) -> str:
         return f" Smoothed-wind run: diverged at t = {run['t_end_s']:.4g} s ({run['status']})."
     txt = (f" Smoothed-wind run (seed {run['seed']}): printed-reading 2b/a = "
            f"{fmt(pr['bound'])} against max e = {fmt(pr['simulated_peak'])} "
-           f"(holds: {pr['holds']})")
+           f"({'holds' if pr['holds'] else 'does not hold'})")
     co = sw.get("corrected") or {}
     if co.get("conditions_hold"):
         txt += (f"; corrected 2b/a = {fmt(co['bound'])} against max e after t' = "
-                f"{fmt(co['max_e_after_t_prime'])} (holds: {co['holds']})")
+                f"{fmt(co['max_e_after_t_prime'])} "
+                f"({'holds' if co['holds'] else 'does not hold'})")
     else:
         txt += "; corrected reading not applicable (its conditions fail)"
     return txt + "."
@@ -243,7 +255,7 @@ def chapter_theorem(r):
                "Theorem 1 in both readings: conditions with the run's gains, the constants and "
                "the verdict of analysis.lyapunov (a verdict is 'not applicable' when Assumption 4 "
                "or a condition fails, never 'holds').",
-               units=["", "", "1/s", "", "mixed", "mixed", ""],
+               units=["", "", "1/s", "", E_UNIT, E_UNIT, ""],
                widths=["auto", "auto", "auto", "1fr", "auto", "auto", "1.8fr"], align="llrlrrl",
                size=7.5)
     pr, co = th["printed"], th["corrected"]
@@ -252,17 +264,17 @@ def chapter_theorem(r):
         [m("M"), fmt(th["M"]), "-", f"1 + 1/(2 (m_Q + m_L)); the k3 conditions use the "
          f"lightest payload; m_L = {fmt(th['m_l_used_in_b'])} kg in b"],
         [m("gamma"), fmt(th["gamma"]), "-", "gamma_2 / gamma_1"],
-        [m("K_min"), fmt(th["K"]["min"]), "mixed", th["K"]["source"]],
-        [m("K_max"), fmt(th["K"]["max"]), "mixed", th["K"]["source"]],
+        [m("K_min"), fmt(th["K"]["min"]), K_UNIT, th["K"]["source"]],
+        [m("K_max"), fmt(th["K"]["max"]), K_UNIT, th["K"]["source"]],
         [m("E_xi"), fmt(th["E"]["xi"]), "m/s^3", f"sup |d_xi_dot| at dt = {th['E']['dt_s']:g} s"],
         [m("E_eta"), fmt(th["E"]["eta"]), "rad/s^3",
          f"sup |d_eta_dot| at dt = {th['E']['dt_s']:g} s"],
         [m("a"), fmt(th["a"]), "1/s", f"printed; limited by {th['a_limited_by']}"],
-        [m("b"), fmt(th["b"]), "mixed", "printed"],
-        [m("2b/a"), fmt(th["bound"]), "mixed", "printed ultimate bound on e"],
-        [m("b/a"), fmt(th["V_bound"]), "mixed", "printed ultimate bound on V"],
+        [m("b"), fmt(th["b"]), B_UNIT, "printed"],
+        [m("2b/a"), fmt(th["bound"]), E_UNIT, "printed ultimate bound on e"],
+        [m("b/a"), fmt(th["V_bound"]), E_UNIT, "printed ultimate bound on V"],
         [m("gamma_min"), fmt(co["gamma_min"]), "-", "corrected, sharp: least gamma over the "
-         "weights of V (SDP, analysis/theorem_sdp.py)"],
+         "weights of V (SDP)"],
         [m('gamma_"paper V"'), fmt(co["gamma_paper_v"]), "-", "corrected, exact with the paper's "
          "V (unit weights)"],
         [m('gamma_"Young"'), fmt(co["gamma_young"]), "-", "corrected, fixed Young weights "
@@ -273,9 +285,9 @@ def chapter_theorem(r):
         [m("m_min"), fmt(co["m_min_kg"]), "kg", "corrected: lightest total mass"],
         [m("a_c"), fmt(co["a"]), "1/s", "corrected, best weighted V (S-procedure LMI; weights "
          "scaled to least 1)"],
-        [m("2b_c/a_c"), fmt(co["bound"]), "mixed", "corrected bound on e after t': "
+        [m("2b_c/a_c"), fmt(co["bound"]), E_UNIT, "corrected bound on e after t': "
          "2 (p_max/p_min) b/a of the best weighted V"],
-        [m("max e"), fmt(emp.get("max_e")), "mixed", f"simulated, whole run ({run['status']})"],
+        [m("max e"), fmt(emp.get("max_e")), E_UNIT, f"simulated, whole run ({run['status']})"],
         [m("t'"), fmt(emp.get("t_prime")), "s", "e <= printed 2b/a from t' on"],
     ]
     brows = [[k, fmt(v["xi"], 3), fmt(v["eta"], 3)] for k, v in by.items()]
@@ -286,12 +298,11 @@ def chapter_theorem(r):
                   "is ultimately bounded by 2b/a. It is checked in two readings: as printed, and "
                   "corrected (the observer-error equation carries k3, the mass law needs the "
                   "regressor W + l a, M at the lightest payload, m_L^2 at the heaviest; "
-                  "derivation in analysis/lyapunov.py, equations in the Model and errata "
-                  "chapter). The corrected gain threshold is sharp over Lyapunov functions "
+                  "derivation and equations in the Model and errata chapter). The corrected gain threshold is sharp over Lyapunov functions "
                   "that weight the blocks e1, e2, d_tilde (per axis) and m_tilde: the least "
                   "gamma for which one of them has a negative definite derivative, found by an "
                   "SDP and checked by a second method and a grid over the weights "
-                  "(tests/test_certificates.py); below it no V of that family gives a bound. "
+                  "(in the test suite); below it no V of that family gives a bound. "
                   "The paper's V and fixed Young weights give larger, sufficient thresholds, "
                   "listed beside it. "
                   f"Run: {run['source']}, {run['controller']} controller, seed {run['seed']} "
@@ -299,8 +310,9 @@ def chapter_theorem(r):
         a4t, _premises_table(th), vt,
         paragraph(f"Empirical check against the printed 2b/a: {emp['text']}. Table 3's gains "
                   "satisfy the corrected conditions: "
-                  f"{'yes' if co['paper_gains_satisfy'] else 'no'}; the controller's mass-law "
-                  f"regressor is ubar_form = '{co['controller_ubar_form']}'."),
+                  f"{'yes' if co['paper_gains_satisfy'] else 'no'}; the controller's mass law "
+                  f"uses {UBAR_FORMS.get(co['controller_ubar_form'], co['controller_ubar_form'])}"
+                  "."),
         heading("Conditions and constants as printed"),
         equation("k_(1 i) > 1/2, quad k_(2 i) > 1/2, quad k_(3 i) > M, quad k_(4 i) > 1, quad "
                  "gamma = gamma_2 / gamma_1 > 1, quad i = 1, 2, 3",
@@ -348,9 +360,9 @@ def chapter_theorem(r):
               "Conditions as printed with the run's gains; the threshold of k3 is M at the "
               "lightest payload. Look at the margins: the smallest limits a.", align="lrrrl"),
         heading("Conditions of the corrected reading"),
-        equation("k_(3 i) > 1, quad gamma > k_(3,max) / (2 m_min (1 - 1 / k_(3,min))), quad "
+        equation("k_(3 i) > 1, quad gamma > k_(3,max) / (2 m_min (1 - 1 / k_(3,min))), \\ "
                  "a = min{c_(1 i), c_(2 i), k_(1 i) - 1/2, k_(2 i) - 1/2, "
-                 "k_(3 i) (1 - rho/2) - 1, k_(4 i) - 1, "
+                 "k_(3 i) (1 - rho/2) - 1, k_(4 i) - 1, \\ "
                  "gamma_1 / 2 abs(phi)^2_min (gamma - k_(3,max) / (rho m_min))}",
                  "Young's inequality on the $k_3 tilde(m)_L tilde(d)$ term with a free weight "
                  "$rho in (0, 2)$; the lightest total mass $m_min$ is the worst case.", "Th. 1c"),
@@ -360,8 +372,7 @@ def chapter_theorem(r):
               "mass law must use the regressor W + l a for the proof's cancellation).",
               align="lrrrl"),
         table(["Symbol", "Value", "Unit", "Note"], consts,
-              "Constants of both readings along the run. 'mixed': Theorem 1 adds quantities of "
-              "different units, so a, b and e carry none of their own.",
+              "Constants of both readings along the run. Units: " + E_NORM + ".",
               widths=["auto", "auto", "auto", "1fr"], align="lrll"),
         table(["dt", m("E_xi"), m("E_eta")], brows,
               "E from the run's own wind draws at coarser steps. Look at the growth as dt "
@@ -402,14 +413,14 @@ def chapter_tuning(r):
         grows.append([k, fmt(pg[k]), fmt(pv[k]), fmt(g[k]), "Eq. (13)"])
     sp, st = tu["simulation"]["paper"], tu["simulation"]["tuned"]
     af = tu["after_the_fact"]
-    crow = [["2b/a (search's K, E)", fmt(tu["bound_paper"]), fmt(tu["bound_tuned"]), "mixed"],
-            ["2b/a after the fact (tuned run's own K, E)", "-", fmt(af["bound"]), "mixed"],
+    crow = [["2b/a (search's K, E)", fmt(tu["bound_paper"]), fmt(tu["bound_tuned"]), E_UNIT],
+            ["2b/a after the fact (tuned run's own K, E)", "-", fmt(af["bound"]), E_UNIT],
             ["L1 peak bound (after the fact, run's inputs)", fmt(tu.get("l1_bound_paper")),
-             fmt(tu.get("l1_bound_tuned")), "mixed"],
+             fmt(tu.get("l1_bound_tuned")), E_UNIT],
             ["LMI bound (cross-check; after the fact)", fmt(tu["lmi_bound_paper"]),
-             fmt(tu["lmi_bound_tuned"]), "mixed"],
+             fmt(tu["lmi_bound_tuned"]), E_UNIT],
             ["simulated peak e (window)", fmt(tu["simulated_peak_error_paper"]),
-             fmt(tu["simulated_peak_error_tuned"]), "mixed"]]
+             fmt(tu["simulated_peak_error_tuned"]), E_UNIT]]
     for ax in ("x", "y", "z"):
         crow.append([f"max |e_{ax}|", _sim_cells(sp, lambda s, ax=ax: s["max_abs_error"][ax]),
                      _sim_cells(st, lambda s, ax=ax: s["max_abs_error"][ax]), "m"])
@@ -427,11 +438,11 @@ def chapter_tuning(r):
     crow.append(["hover max Re(pole)", fmt(hv["paper"]), fmt(hv["tuned"]), "1/s"])
     crow.append(["hover swing damping ratio", fmt(hs["paper"]), fmt(hs["tuned"]), "-"])
     arow = [["K min / max", f"{fmt(tu['K']['min'])} / {fmt(tu['K']['max'])}",
-             f"{fmt(af['K']['min'])} / {fmt(af['K']['max'])}", "mixed"],
+             f"{fmt(af['K']['min'])} / {fmt(af['K']['max'])}", K_UNIT],
             [m("E_xi"), fmt(tu["E"]["xi"]), fmt(af["E"]["xi"]), "m/s^3"],
             [m("E_eta"), fmt(tu["E"]["eta"]), fmt(af["E"]["eta"]), "rad/s^3"],
-            ["a", "-", fmt(af["a"]), "1/s"], ["b", "-", fmt(af["b"]), "mixed"],
-            ["2b/a", fmt(tu["bound_tuned"]), fmt(af["bound"]), "mixed"]]
+            ["a", "-", fmt(af["a"]), "1/s"], ["b", "-", fmt(af["b"]), B_UNIT],
+            ["2b/a", fmt(tu["bound_tuned"]), fmt(af["bound"]), E_UNIT]]
     a4 = tu["assumption_4"]
     return chapter(
         "Gain tuning",

@@ -143,13 +143,18 @@ def _doc_params(cls) -> dict:
             if not nxt.startswith(" " * 8):
                 break
             desc.append(nxt.strip())
-        text = " ".join(desc)
+        text = re.sub(r"``(\w+)``", lambda mt: _LITERAL.get(mt.group(1), mt.group(1)),
+                      " ".join(desc))
         first = text.split(". ")[0]
         unit = re.search(r"\[([^\]]+)\]", first)
         meaning = re.sub(r"\s*\[[^\]]+\]", "", first).rstrip(".")
         for name in mt.group(1).split(","):
             out[name.strip()] = (meaning, unit.group(1) if unit else "-")
     return out
+
+
+#: literals of the docstrings as a reader writes them
+_LITERAL = {"inf": "infinity", "None": "not set", "True": "yes", "False": "no"}
 
 
 def _val(v):
@@ -321,14 +326,14 @@ def chapter_model(r):
     """The corrected equations, each with its reason, and the checks of this run."""
     mo = r["model"]
     blocks = [paragraph("The 8-DOF model of Section 2.1 is implemented with the corrections "
-                        "below (/work/shared/ERRATA.md), checked in the test suite against an "
+                        "below (the toolkit's errata list), checked in the test suite against an "
                         "independent sympy derivation of the Euler-Lagrange equations of "
                         "Eq. (1)-(3) at 120 random states and parameter sets (relative error "
                         "< 1e-10), by energy conservation, and by the hover swing frequency."),
               heading("Corrected equations")]
     for math_src, tag, why in ERRATA:
         blocks.append(equation(math_src, why, tag))
-    blocks += [heading("Theorem 1 corrected (analysis/lyapunov.py)"), *theorem1_errata()]
+    blocks += [heading("Theorem 1 corrected"), *theorem1_errata()]
     blocks += [
         heading("Checks in this run"),
         table(["Check", "Value", "Unit"],
@@ -514,19 +519,35 @@ def chapter_scenario(n: int):
 
 
 # ----------------------------------------------------------------------------- assumptions
+def _grids(grids) -> str:
+    """A tuning grid {baseline: {gain: [values]}} as text: "ado: delta1 1, 2, 5; smc: ..."."""
+    if not isinstance(grids, dict):
+        return str(grids)
+    out = []
+    for k, v in grids.items():
+        if isinstance(v, dict):
+            out.append(f"{k}: " + "; ".join(f"{g} {_val(x)}" for g, x in v.items()))
+        else:
+            out.append(f"{k} {_val(v)}")
+    return "; ".join(out)
+
+
 def _study_rows(rp) -> list:
     """The reproduction study's own choices: verdict rule, bootstrap, tuning procedure."""
     st = rp["settings"]
     rule = st.get("verdict_rule", {})
-    rows = [["verdict rule", ", ".join(f"{k} = {v}" for k, v in rule.items())],
-            ["bootstrap", ", ".join(f"{k} = {v}" for k, v in st.get("bootstrap", {}).items())]]
+    rows = [["verdict rule", ", ".join(f"{k.replace('_', ' ')} {_val(v)}"
+                                       for k, v in rule.items())],
+            ["bootstrap", ", ".join(f"{k.replace('_', ' ')} {_val(v)}"
+                                    for k, v in st.get("bootstrap", {}).items())]]
     vt = next((rd["vs_tuned_baselines"] for rd in rp["readings"].values()
                if "vs_tuned_baselines" in rd), None)
     if vt:
         pr = vt["procedure"]
         rows.append(["tuning", f"budget {pr['budget']} candidates per baseline, "
                      f"{pr['training_seeds']} training seeds (seed + {pr['training_seed_offset']}"
-                     f"...), objective: {pr['objective']}; grids {pr['grids']}; {pr['note']}"])
+                     f"...), objective: {pr['objective']}; grids: {_grids(pr['grids'])}; "
+                     f"{pr['note']}"])
     return rows
 
 

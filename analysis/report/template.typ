@@ -17,7 +17,9 @@
 // a string is shown literally; {text, mark} gets a style; {math} is typeset as inline math
 #let cell-content(c) = {
   if type(c) == dictionary {
-    if "math" in c { eval(c.math, mode: "math") } else {
+    if "math" in c { eval(c.math, mode: "math") } else if "markup" in c {
+      eval(c.markup, mode: "markup")
+    } else {
       let s = marks.at(c.at("mark", default: "none"), default: none)
       if s == none { c.text } else { text(..s, c.text) }
     }
@@ -35,7 +37,7 @@
   let head = range(n).map(i => {
     let h = strong(cell-content(b.header.at(i)))
     let u = if units == none { "" } else { units.at(i) }
-    if u == "" { h } else { [#h \ #text(size: 0.85em, "[" + u + "]")] }
+    if u == "" { h } else { [#h \ #text(size: 0.85em, [\[#eval(u, mode: "markup")\]])] }
   })
   let widths = b.at("widths", default: none)
   let cols = if widths == none { n } else { widths.map(w => eval(w)) }
@@ -43,6 +45,8 @@
   let aligns = if al == none { (left,) + (right,) * (n - 1) } else {
     al.map(a => if a == "l" { left } else if a == "c" { center } else { right })
   }
+  // a short table is kept on one page with its caption; a long one breaks across pages
+  show figure: set block(breakable: b.at("breakable", default: false))
   figure(
     kind: table,
     caption: figure.caption(position: top, b.caption),
@@ -125,7 +129,6 @@
     pagebreak(weak: true)
     block(below: 1em, text(size: 16pt, fill: accent, it))
   }
-  show figure.where(kind: table): set block(breakable: true)
   show figure: set block(above: 1.2em, below: 1.2em)
   show figure.caption: set text(size: 9pt)
   set page(
