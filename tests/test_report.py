@@ -7,8 +7,6 @@ failures (a stage, a broken template) leaving no file and, for Typst, one line n
 
 import json
 import re
-import shutil
-import subprocess
 import unicodedata
 from pathlib import Path
 
@@ -17,6 +15,8 @@ import pytest
 
 from analysis.report import CHAPTERS, SECTIONS, TypesetError, build_report
 from analysis.report.blocks import BadCell, table
+from analysis.report.evidence import labels_by_id, plain
+from analysis.report.layout import check_pdf
 from analysis.report.typeset import TEMPLATE
 from quadload.cli import main
 
@@ -116,7 +116,8 @@ def test_no_table_cell_empty_or_minus_inf(quick_report):
                 continue
             for row in b["rows"]:
                 for c in row:
-                    t = c.get("text", c.get("math")) if isinstance(c, dict) else c
+                    t = c.get("text", c.get("math", c.get("markup"))) if isinstance(c, dict) \
+                        else c
                     assert t.strip() and t.strip().lower() not in ("-inf", "inf", "nan"), \
                         (b["caption"], row)
     with pytest.raises(BadCell):
@@ -205,13 +206,17 @@ def test_unwritable_output_folder_is_a_clear_error(tmp_path, capsys):
     assert "cannot be created" in capsys.readouterr().err
 
 
-@pytest.mark.skipif(shutil.which("pdftoppm") is None, reason="pdftoppm not installed")
-def test_first_pages_render_to_png(quick_report, tmp_path):
+def test_every_page_renders_to_png(quick_report, tmp_path):
+    """Every page rasterised (pymupdf) to a PNG with ink on it: no blank or broken page."""
+    import pymupdf
+
     path, _, _ = quick_report
-    subprocess.run(["pdftoppm", "-r", "40", "-png", "-f", "1", "-l", "3", str(path),
-                    str(tmp_path / "p")], check=True)
-    pngs = sorted(tmp_path.glob("p-*.png"))
-    assert len(pngs) == 3 and all(p.stat().st_size > 1000 for p in pngs)
+    with pymupdf.open(str(path)) as doc:
+        for k, pg in enumerate(doc):
+            pix = pg.get_pixmap(dpi=30, colorspace=pymupdf.csGRAY)
+            out = tmp_path / f"p-{k + 1:02d}.png"
+            pix.save(str(out))
+            assert out.stat().st_size > 500 and min(pix.samples) < 100, k + 1
 
 
 def test_figures_mark_divergence_with_a_cross_and_shade_the_window(quick_report):
@@ -317,7 +322,7 @@ def _chapter_input(results):
 
 
 def _cell_text(c):
-    return c["text"] if isinstance(c, dict) else c
+    return c.get("text", c.get("markup", c.get("math"))) if isinstance(c, dict) else c
 
 
 def _check_verdict_cell(got, want):
@@ -366,9 +371,11 @@ def test_every_printed_verdict_equals_the_claim_functions(quick_report):
             assert v == "not applicable"
     # the Reproduction chapter's verdict table
     rep = next(ch for ch in doc["chapters"] if ch["title"] == "Reproduction")
-    vt = next(b for b in rep["blocks"] if b["kind"] == "table" and b["header"][0] == "Id")
+    vt = next(b for b in rep["blocks"] if b["kind"] == "table" and b["header"][:2] ==
+              ["Claim", "Statement"])
+    labels = labels_by_id(rp["paper"]["claims"])
     for row, pc in zip(vt["rows"], rp["paper"]["claims"], strict=True):
-        assert row[0] == pc["id"]
+        assert row[0] == labels[pc["id"]] and row[1] == pc["claim"]
         for got, n in zip(row[2:], names, strict=True):
             _check_verdict_cell(got, next(x for x in rp["readings"][n]["claims"]
                                           if x["id"] == pc["id"]))
@@ -390,7 +397,8 @@ def test_theorem_chapter_tables_lmi_and_corrected_errata(quick_report):
     tabs = [b for b in ch["blocks"] if b["kind"] == "table"]
     conds = [t for t in tabs if t["header"][:3] == ["Condition", "Value", "Threshold"]]
     assert [[r[0] for r in t["rows"]] for t in conds] == \
-        [[c["name"] for c in th[k]["conditions"]] for k in ("printed", "corrected")]
+        [[plain(c["name"]) for c in th[k]["conditions"]] for k in ("printed", "corrected")]
+    assert "k1,x > 0.5" in [r[0] for r in conds[0]["rows"]]  # k1[0]: the x axis entry
     if th["lmi"]["axes"]:
         lmi = next(t for t in tabs if t["header"][1:3] == ["L1 bound", "LMI bound"])
         ip = lmi["header"].index("Simulated peak")
@@ -490,3 +498,55 @@ def test_quick_reproduction_is_a_stated_preview(quick_report):
     full = {**st, "tuned_readings": names, "t_final_s": None}
     assert _preview(full) == ""
     assert "horizon 15 s" in _preview({**full, "t_final_s": 15.0})
+
+
+def test_layout_has_no_defect_on_any_page(quick_report):
+    """Every page of the typeset report through the layout checks (analysis.report.layout:
+    text or ink outside the text area, overprinted glyphs, placeholders, paths, internal ids,
+    Python reprs, captions apart from their figure or table, sparse pages), and no figure
+    drawing beyond its own canvas (a clipped title)."""
+    path, _, _ = quick_report
+    found = [d for d in check_pdf(path) if d.page not in _foreign_pages(path)]
+    assert not found, "\n".join(f"p{d.page} {d.kind}: {d.detail}" for d in found[:20])
+    over = [(b["path"], b["overflow_pt"]) for ch in _doc(path)["chapters"] for b in ch["blocks"]
+            if b.get("overflow_pt")]
+    assert not over, over
+
+
+def _foreign_pages(path) -> set:
+    """Pages of the chapter "Beyond the paper", written elsewhere (analysis.report.beyond) and
+    checked by its own tests: left out here."""
+    import pymupdf
+
+    with pymupdf.open(str(path)) as doc:
+        toc = [(lvl, title, page) for lvl, title, page in doc.get_toc() if lvl == 1]
+        n = len(doc)
+    out = set()
+    for k, (_, title, page) in enumerate(toc):
+        if "Beyond the paper" in title:
+            end = toc[k + 1][2] - 1 if k + 1 < len(toc) else n
+            out |= set(range(page, end + 1))
+    return out
+
+
+def test_claims_are_named_by_the_papers_figures_never_by_their_ids(quick_report):
+    """No internal claim id anywhere in the PDF; every claim's paper figure or table in the
+    evidence tables of its scenario chapter."""
+    path, _, results = quick_report
+    _, text = _text(path)
+    ids = {c["id"] for s in results["scenarios"].values() for c in s["json"]["claims"]}
+    assert ids and not [i for i in ids if i in text]
+    doc = _doc(path)
+    for n, s in results["scenarios"].items():
+        ch = next(c for c in doc["chapters"] if c["title"] == f"Scenario {n}")
+        ev = next(b for b in ch["blocks"] if b["kind"] == "table" and b["header"][:2] ==
+                  ["Claim", "Part"])
+        labels = labels_by_id(s["json"]["claims"])
+        got = [_cell_text(r[0]) for r in ev["rows"] if len(r) == len(ev["header"])]
+        assert got == [labels[c["id"]] for c in s["json"]["claims"]]  # a claim's first row
+        # one row per part; each part's seeds decided / undecided as the claim function counted
+        parts = [p for c in s["json"]["claims"] for p in c["parts"]]
+        assert len(ev["rows"]) == len(parts)
+        for row, p in zip(ev["rows"], parts):
+            dec = p["per_seed"].count("won") + p["per_seed"].count("lost")
+            assert f"{dec} / {len(p['per_seed']) - dec}" in [_cell_text(c) for c in row]

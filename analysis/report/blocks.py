@@ -19,7 +19,7 @@ import re
 
 __all__ = ["chapter", "paragraph", "markup", "heading", "items", "definitions", "table",
            "figure", "equation", "cell", "m", "fmt", "verdict_cell", "diverged_cell",
-           "BadCell", "unit_markup", "unit_cell", "BREAK_ROWS"]
+           "BadCell", "unit_markup", "unit_cell", "BREAK_ROWS", "BREAK_CHARS"]
 
 
 class BadCell(ValueError):
@@ -165,7 +165,8 @@ def table(header, rows, caption: str, units=None, widths=None, align=None,
     if units is not None and len(units) != n:
         raise ValueError(f"table {caption[:40]!r}: {len(units)} units for {n} columns")
     b = {"kind": "table", "header": list(header), "rows": rows, "caption": caption,
-         "breakable": len(rows) > BREAK_ROWS}
+         "breakable": len(rows) > BREAK_ROWS or
+         sum(len(str(c)) for r in rows for c in r) > BREAK_CHARS}
     if units is not None:
         b["units"] = [unit_markup(u) for u in units]
     if widths is not None:
@@ -181,7 +182,9 @@ def table(header, rows, caption: str, units=None, widths=None, align=None,
 
 #: a table of more rows than this may break across pages (its caption stays with its first
 #: rows); a shorter one is kept on one page
-BREAK_ROWS = 24
+BREAK_ROWS = 14
+#: nor one of more characters than this (about half a page of table text)
+BREAK_CHARS = 1500
 
 #: unit words written as Typst markup: exponents raised, "1/s" as s^-1
 _UNIT_WORDS = {"1/s": "s^-1", "per s": "s^-1", "-": "-"}

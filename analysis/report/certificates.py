@@ -35,6 +35,7 @@ from .blocks import (
     table,
     verdict_cell,
 )
+from .evidence import plain
 
 __all__ = ["chapter_theorem", "chapter_tuning", "chapter_loops", "short_verdict",
            "theorem_verdicts", "THEOREM1_EQUATIONS", "theorem1_errata", "esc"]
@@ -120,7 +121,7 @@ def theorem1_errata() -> list:
 
 # ----------------------------------------------------------------------------- theorem 1
 def _cond_rows(conds):
-    return [[c["name"], fmt(c["value"]), fmt(c["threshold"]),
+    return [[plain(c["name"]), fmt(c["value"]), fmt(c["threshold"]),
              fmt(c["margin"]) if math.isfinite(c["margin"]) else "below the threshold",
              verdict_cell("holds" if c["holds"] else "does not hold")] for c in conds]
 
@@ -146,8 +147,8 @@ def _lmi_block(th):
                  "the simulated peak against the bound; 'holds' asks it at every logged time. "
                  "The wind is held over each step, so its rate input is an impulse train and "
                  "its L1 term is the left Riemann sum of the impulse response (k dt/(1 - "
-                 f"e^(-k dt)) times the integral for d_tilde). {lm['certified_for']}. "
-                 f"Premises: {lm.get('verdict', '')}.",
+                 f"e^(-k dt)) times the integral for d_tilde). {plain(lm['certified_for'])}. "
+                 f"Premises: {plain(lm.get('verdict', ''))}.",
                  units=["", E_UNIT, E_UNIT, E_UNIT, E_UNIT, E_UNIT, "m/s^3", "m/s^2", ""],
                  align="lrrrrrrrl", size=7.5)
 
@@ -170,7 +171,7 @@ def _dtfree_blocks(th):
                       if w and w["holds"] is not None else cell("not evaluated", "weak"))])
     out = [paragraph("Premises of the dt-free bounds on this run (thrust model, no actuator "
                      "limit active, the acceleration mismatch carried as an input; Assumption 4 "
-                     f"is what they replace): {d.get('verdict', 'not checked')}."),
+                     f"is what they replace): {plain(d.get('verdict', 'not checked'))}."),
            table(["Axis", "Peak-to-peak bound", "Simulated peak", "Holds", "Mean-square bound",
                   "Simulated time mean", "Holds"], rows,
                  "Bounds that do not depend on the step dt beside the "
@@ -185,7 +186,7 @@ def _dtfree_blocks(th):
             f"Smoothed wind (an extra roll-off tau = {sw['tau_s']:.3g} s makes Assumption 4 "
             f"hold in probability): E_xi = {fmt(sw['E_xi'])} m/s^3, E_eta = {fmt(sw['E_eta'])} "
             f"rad/s^3 (model property, dt-free); the corrected 2b/a with them is "
-            f"{fmt(sw['corrected_bound'])} (a = {fmt(sw['corrected_a'])} 1/s). {sw['note']}."
+            f"{fmt(sw['corrected_bound'])} (a = {fmt(sw['corrected_a'])} 1/s). {plain(sw['note'])}."
             + _smoothed_comparison(sw)))
     return out
 
@@ -218,12 +219,12 @@ def _premises_table(th):
         v = p["value"]
         if isinstance(v, dict):
             v = ", ".join(f"{k}: {x['saturated_steps']} steps" for k, x in v.items())
-        rows.append([p["name"], verdict_cell("holds" if p["holds"] else "does not hold"),
+        rows.append([plain(p["name"]), verdict_cell("holds" if p["holds"] else "does not hold"),
                      fmt(p["t_fail"]) if p["t_fail"] is not None else "-",
-                     v if isinstance(v, str) else fmt(v)])
+                     plain(v) if isinstance(v, str) else fmt(v)])
     return table(["Premise", "Held", "First failed at", "Value"], rows,
                  "The premises of Theorem 1 (both readings) on this run; a certificate is "
-                 f"'certified' only when all held. Here: {th['premises_verdict']}.",
+                 f"'certified' only when all held. Here: {plain(th['premises_verdict'])}.",
                  units=["", "", "s", ""], widths=["1fr", "auto", "auto", "1.2fr"],
                  align="llrl", size=7.5)
 
@@ -240,11 +241,11 @@ def chapter_theorem(r):
     for key, title in READINGS:
         rd = th[key]
         vrows.append([title, verdict_cell("holds" if rd["satisfied"] else "does not hold"),
-                      fmt(rd["a"]), rd["a_limited_by"], fmt(rd["b"]), fmt(rd["bound"]),
+                      fmt(rd["a"]), plain(rd["a_limited_by"]), fmt(rd["b"]), fmt(rd["bound"]),
                       _t1_verdict_cell(vs.get(key, "not evaluated"))])
     a4t = table(["Assumption", "Holds", "Why"],
                 [[cell("4: |d_dot| <= E"), verdict_cell("holds" if a4["holds"] else
-                                                        "does not hold"), a4["why"]]]
+                                                        "does not hold"), plain(a4["why"])]]
                 + ([["relative degree of each filter", "-",
                      ", ".join(f"{k}: {v}" for k, v in a4["relative_degrees"].items())]]
                    if a4.get("relative_degrees") else []),
@@ -269,7 +270,7 @@ def chapter_theorem(r):
         [m("E_xi"), fmt(th["E"]["xi"]), "m/s^3", f"sup |d_xi_dot| at dt = {th['E']['dt_s']:g} s"],
         [m("E_eta"), fmt(th["E"]["eta"]), "rad/s^3",
          f"sup |d_eta_dot| at dt = {th['E']['dt_s']:g} s"],
-        [m("a"), fmt(th["a"]), "1/s", f"printed; limited by {th['a_limited_by']}"],
+        [m("a"), fmt(th["a"]), "1/s", f"printed; limited by {plain(th['a_limited_by'])}"],
         [m("b"), fmt(th["b"]), B_UNIT, "printed"],
         [m("2b/a"), fmt(th["bound"]), E_UNIT, "printed ultimate bound on e"],
         [m("b/a"), fmt(th["V_bound"]), E_UNIT, "printed ultimate bound on V"],
@@ -298,7 +299,8 @@ def chapter_theorem(r):
                   "is ultimately bounded by 2b/a. It is checked in two readings: as printed, and "
                   "corrected (the observer-error equation carries k3, the mass law needs the "
                   "regressor W + l a, M at the lightest payload, m_L^2 at the heaviest; "
-                  "derivation and equations in the Model and errata chapter). The corrected gain threshold is sharp over Lyapunov functions "
+                  "derivation and equations in the Model and errata chapter). The corrected "
+                  "gain threshold is sharp over Lyapunov functions "
                   "that weight the blocks e1, e2, d_tilde (per axis) and m_tilde: the least "
                   "gamma for which one of them has a negative definite derivative, found by an "
                   "SDP and checked by a second method and a grid over the weights "
@@ -308,8 +310,8 @@ def chapter_theorem(r):
                   f"Run: {run['source']}, {run['controller']} controller, seed {run['seed']} "
                   f"({run['n_seeds']} seed), {run['status']}."),
         a4t, _premises_table(th), vt,
-        paragraph(f"Empirical check against the printed 2b/a: {emp['text']}. Table 3's gains "
-                  "satisfy the corrected conditions: "
+        paragraph(f"Empirical check against the printed 2b/a: {plain(emp['text'])}. Table 3's "
+                  "gains satisfy the corrected conditions: "
                   f"{'yes' if co['paper_gains_satisfy'] else 'no'}; the controller's mass law "
                   f"uses {UBAR_FORMS.get(co['controller_ubar_form'], co['controller_ubar_form'])}"
                   "."),
@@ -463,13 +465,14 @@ def chapter_tuning(r):
         table(["Gain", "Paper (Table 3)", "First LP vertex", "Tuned", "Unit"], grows,
               "Gains per axis: the paper's, the primary optimum (first LP vertex) and the tuned "
               "gains after the secondary objective.", align="lllll", size=8),
-        paragraph(f"Secondary objective: {tu['secondary_objective']}. Tuned gains satisfy the "
-                  f"printed conditions: {'yes' if tu['conditions_satisfied'] else 'no'}; the "
+        paragraph(f"Secondary objective: {plain(tu['secondary_objective'])}. Tuned gains "
+                  "satisfy the printed conditions: "
+                  f"{'yes' if tu['conditions_satisfied'] else 'no'}; the "
                   "corrected ones (the same function as the Theorem 1 chapter, with the "
                   "controller's mass-law regressor): "
                   f"{'yes' if tu['corrected_conditions_satisfied'] else 'no'} "
-                  f"({tu['corrected_verdict']}). a is limited "
-                  f"by: {', '.join(tu['binding_a_terms'])}. A second search minimises the "
+                  f"({plain(tu['corrected_verdict'])}). a is limited "
+                  f"by: {plain(', '.join(tu['binding_a_terms']))}. A second search minimises the "
                   "corrected reading's 2b/a with the fixed Young weights (one LP per rho, "
                   f"best rho = {fmt(tu['corrected_search']['rho'], 3)}): 2b/a = "
                   f"{fmt(tu['corrected_search']['bound_young'])}; the sharp corrected bound "
@@ -478,10 +481,10 @@ def chapter_tuning(r):
                       fmt(tu['corrected_search']['corrected_bounds'][k]['sharp'])
                       for k in ("paper", "printed_search", "corrected_search")) + "."),
         heading(f"Binding constraints ({len(tu['binding_constraints'])})"),
-        items(tu["binding_constraints"]) if tu["binding_constraints"] else
+        items([plain(b) for b in tu["binding_constraints"]]) if tu["binding_constraints"] else
         paragraph("No constraint is binding."),
         table(["Quantity", "Search (paper gains' run)", "Tuned gains' own run", "Unit"], arow,
-              f"After the fact: {af['note']}.", widths=["1fr", "auto", "auto", "auto"],
+              f"After the fact: {plain(af['note'])}.", widths=["1fr", "auto", "auto", "auto"],
               align="lrrl"),
         table(["Quantity", "Paper gains", "Tuned gains", "Unit"], crow,
               "Bounds and the simulated Scenario 3 run "
@@ -570,6 +573,7 @@ def chapter_loops(r):
             "Observer bandwidths against the loops they serve (x, y, z or phi, theta, psi).",
             units=["", "rad/s"], widths=["auto", "1fr"], align="ll"))
     notes = sorted({mg["note"] for mg in lp["margins"].values() if mg.get("note")})
+    notes = [plain(n) for n in notes]
     body = r.get("loops_body")  # the physical thrust model, if a stage computed it
     if body:
         blocks += [heading("Body thrust model (|U| R(eta) e3)"),

@@ -50,6 +50,7 @@ from .certificates import (
     theorem1_errata,
     theorem_verdicts,
 )
+from .evidence import evidence_blocks, labels_by_id, plain
 from .reproduction import chapter_reproduction, reading_cell
 
 __all__ = ["CHAPTERS", "ERRATA", "chapter_summary", "chapter_reproduction", "summary_rows",
@@ -500,15 +501,18 @@ def chapter_scenario(n: int):
                 f"{j['seed']}: final value and largest value after each switch settles.",
                 units=["", "kg", "kg", "s"]))
         vrows = []
+        labels = labels_by_id(j["claims"])
         for c in j["claims"]:
             body = next((b for b in s["body_claims"] if b["claim"] == c["claim"]), None)
-            vrows.append([c["claim"], reading_cell(c), reading_cell(body),
-                          c["evidence"]])
+            vrows.append([labels[c["id"]], c["claim"], reading_cell(c), reading_cell(body)])
         if vrows:
-            blocks.append(table(["Claim", "Paper's reading", "Body thrust", "Evidence"], vrows,
-                                "Verdicts with their evidence (paper's reading of Eq. 6); the "
-                                "body-thrust column repeats the check with |U| R(eta) e3.",
-                                widths=["2fr", "auto", "auto", "3fr"], align="llll", size=7.5))
+            blocks.append(table(["Claim", "Statement", "Paper's reading", "Body thrust"], vrows,
+                                "Verdicts (paper's reading of Eq. 6); the body-thrust column "
+                                "repeats the check with the thrust along the body axis.",
+                                widths=["auto", "1fr", "auto", "auto"], align="llll", size=7.5))
+            blocks += evidence_blocks(j["claims"], reading_cell,
+                                      f"Evidence of the claims of Scenario {n} (paper's reading "
+                                      f"of Eq. 6, {j['runs']} seeds).", labels)
         for stem, make in figure_functions(run).items():
             blocks.append(figure(make, f"Scenario {n}: {FIG_CAPTIONS.get(stem, stem)} "
                                  f"Seed {run.seeds[0]}.", f"s{n}-{stem}"))
@@ -546,22 +550,22 @@ def _study_rows(rp) -> list:
         pr = vt["procedure"]
         rows.append(["tuning", f"budget {pr['budget']} candidates per baseline, "
                      f"{pr['training_seeds']} training seeds (seed + {pr['training_seed_offset']}"
-                     f"...), objective: {pr['objective']}; grids: {_grids(pr['grids'])}; "
-                     f"{pr['note']}"])
+                     f"...), objective: {plain(pr['objective'])}; grids: {_grids(pr['grids'])}; "
+                     f"{plain(pr['note'])}"])
     return rows
 
 
 def chapter_assumptions(r):
     """Every choice where the paper is silent, per scenario, and the stage times."""
     ctx = r["context"]
-    arows = [[a.key, a.text, a.value] for a in ASSUMPTIONS]
+    arows = [[a.key, plain(a.text), plain(a.value)] for a in ASSUMPTIONS]
     srows = []
     for n, s in r["scenarios"].items():
         for a in s["run"].scenario.assumptions:
-            srows.append([f"S{n}", a])
+            srows.append([f"Scenario {n}", plain(a)])
     times = [[k, f"{v:.1f}"] for k, v in ctx["timings"].items()]
     rp = r.get("reproduction") or {"readings": {}}
-    rrows = [[n, a] for n, rd in rp["readings"].items() for a in rd["assumptions"]]
+    rrows = [[n, plain(a)] for n, rd in rp["readings"].items() for a in rd["assumptions"]]
     return chapter(
         "Assumptions",
         paragraph("Where the paper is silent the toolkit makes a defensible, configurable "

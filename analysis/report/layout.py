@@ -38,6 +38,8 @@ TEXT_AREA = (2.2 * CM, 2.6 * CM, 595.28 - 2.2 * CM, 841.89 - 2.4 * CM)
 #: point beyond the advance widths Typst lays out with
 TOL = 1.0
 
+#: the page footer, the only text of the bottom margin
+FOOTER = re.compile(r"page\s+\d+\s+of\s+\d+")
 #: kind -> regular expressions that must not occur in the text of any page
 PATTERNS = {
     "placeholder": [r"\[\(unit\)\]", r"\(unit\)", r"\{\{|\}\}", r"\bTODO\b", r"\bFIXME\b",
@@ -178,6 +180,9 @@ def check_outside(p: Page, area=TEXT_AREA) -> list:
                               or b[3] > y1 + 3 * TOL and b[1] < y1 - TOL):
             out.append(f"text {ln.text[:50]!r} crosses the text area's edge at y "
                        f"{b[1]:.1f}-{b[3]:.1f} pt")
+        elif b[1] >= y1 - TOL and not FOOTER.search(ln.text):
+            out.append(f"text {ln.text[:50]!r} in the bottom margin at y {b[1]:.1f} pt "
+                       "(only the page footer belongs there)")
     if p.ink_outside:
         xs = [x for x, _ in p.ink_outside]
         out.append(f"ink beside the text area at x {min(xs)}-{max(xs)} pt (from y "
@@ -227,6 +232,17 @@ _FIG = re.compile(r"^Figure\s+\d+\s*:")
 _TAB = re.compile(r"^Table\s+\d+\s*:")
 
 
+def _block_end(p: Page, first: Line) -> float:
+    """The bottom [pt] of the paragraph that starts with ``first``: the lines below it in its
+    font size, each starting within half a size of the previous one's foot."""
+    end = first.bbox[3]
+    for o in sorted(p.lines, key=lambda o: o.bbox[1]):
+        if o.bbox[1] > first.bbox[1] and abs(o.size - first.size) < 0.5 \
+                and o.bbox[1] - end < 0.5 * first.size:
+            end = max(end, o.bbox[3])
+    return end
+
+
 def check_captions(p: Page) -> list:
     """A figure caption needs its figure (drawings ending just above it, at least 40 pt tall)
     on its page; a table caption needs its table's first row below it on its page."""
@@ -238,9 +254,9 @@ def check_captions(p: Page) -> list:
             if not above or max(top - d[1] for d in above) < 40:
                 out.append(f"{ln.text[:40]!r}: no figure above it on its page")
         elif _TAB.match(ln.text):
-            below = [o for o in p.lines if o.bbox[1] > ln.bbox[3] - TOL
-                     and o.bbox[1] < ln.bbox[3] + 80 and not o.text.startswith(ln.text[:12])]
-            rules = [d for d in p.drawings if ln.bbox[3] - TOL < d[1] < ln.bbox[3] + 80]
+            end = _block_end(p, ln)  # the caption's last line
+            below = [o for o in p.lines if end < o.bbox[1] < end + 40]
+            rules = [d for d in p.drawings if end - TOL < d[1] < end + 40]
             if not below or not rules:
                 out.append(f"{ln.text[:40]!r}: its table is not on its page")
     return out

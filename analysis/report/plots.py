@@ -72,7 +72,7 @@ def fig_theorem(th):
             na = "" if a4 else ", not applicable: Assumption 4 fails"
             ax.axhline(b, color=color, ls=ls, label=f"{key} 2b/a = {b:.4g}{na}")
     ax.set_xlabel("time t [s]")
-    ax.set_ylabel("e(t) [mixed units, Theorem 1]")
+    ax.set_ylabel(r"e(t) [SI$^2$: sum of squared SI errors]")
     ax.grid(alpha=0.3, which="both")
     ax.legend(loc="center right")
     ax.set_title("Theorem 1: error along a run against the ultimate bound")
@@ -93,12 +93,11 @@ def fig_bounds(tu):
     ax.bar(x + 0.2, q, 0.4, label="tuned gains", color=COLORS["smc"])
     ax.set_yscale("log")
     ax.set_xticks(x, labels)
-    ax.set_ylabel("bound on / peak of e [-]")
+    ax.set_ylabel(r"bound on / peak of e [SI$^2$]")
     ax.grid(False)
     ax.grid(alpha=0.3, axis="y", which="major")
     ax.legend()
-    ax.set_title("Bounds (after the fact, for inputs within the stated bounds) and simulated "
-                 "peak (Scenario 3, metric window)")
+    ax.set_title("Bounds after the fact and simulated peak, Scenario 3")
     return fig
 
 

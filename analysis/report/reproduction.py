@@ -16,13 +16,17 @@ Example
 from __future__ import annotations
 
 from ..claims import AXES
-from ..reproduce import (
-    factorial_lines,
-    rule_text,
-    tuning_lines,
-    why_lines,
+from ..reproduce import rule_text
+from .blocks import cell, chapter, heading, m, paragraph, table, verdict_cell
+from .evidence import (
+    causes_blocks,
+    evidence_blocks,
+    factorial_blocks,
+    labels_by_id,
+    plain,
+    table4_gap_blocks,
+    tuning_blocks,
 )
-from .blocks import cell, chapter, heading, items, m, paragraph, table, verdict_cell
 
 __all__ = ["chapter_reproduction", "reading_cell", "seeds_text"]
 
@@ -79,9 +83,10 @@ def _sens_table(data):
     if not sens:
         return []
     base = data["readings"][sens["base"]]["claims"]
+    labels = labels_by_id(base)
     rows = []
     for c in base:
-        row = [c["id"], reading_cell(c)]
+        row = [labels[c["id"]], reading_cell(c)]
         for ch in sens["choices"]:
             v = sens["verdicts"][ch].get(c["id"])
             if v is None:
@@ -93,11 +98,11 @@ def _sens_table(data):
         rows.append(row)
     t4 = data["readings"][sens["base"]]["table4"].get("designed")
     for ax in AXES if t4 else ():
-        row = [f"Table 4 designed {ax} [{AXIS_UNIT[ax]}]", _num(t4[ax])]
+        row = [f"Table 4 designed {ax} ({AXIS_UNIT[ax]})", _num(t4[ax])]
         for ch in sens["choices"]:
             row.append(_num(sens.get("table4", {}).get(ch, {}).get("designed", {}).get(ax)))
         rows.append(row)
-    return [table(["Id", f"Base ({sens['base']})"] + list(sens["choices"]), rows,
+    return [table(["Claim", f"Base ({sens['base']})"] + list(sens["choices"]), rows,
                   "Sensitivity: each verdict with one open choice toggled alone from the base "
                   f"reading, on the same {data['settings']['runs']} seeds; FLIPS: the verdict "
                   "differs from the base; last rows: the designed controller's Table 4 medians "
@@ -132,7 +137,8 @@ def chapter_reproduction(r):
         return chapter("Reproduction", paragraph("The reproduction study was not run."))
     names = list(data["readings"])
     st = data["settings"]
-    rd_rows = [[n, rd["source"], rd["description"]] for n, rd in data["readings"].items()]
+    labels = labels_by_id(data["paper"]["claims"])
+    rd_rows = [[n, plain(rd["description"])] for n, rd in data["readings"].items()]
     t4 = []
     for ctrl, prow in data["paper"]["table4"].items():
         for ax in AXES:
@@ -142,12 +148,12 @@ def chapter_reproduction(r):
             t4.append(row)
     vrows = []
     for pc in data["paper"]["claims"]:
-        vrows.append([pc["id"], pc["claim"]] + [reading_cell(
+        vrows.append([labels[pc["id"]], pc["claim"]] + [reading_cell(
             next((c for c in data["readings"][n]["claims"] if c["id"] == pc["id"]), None))
             for n in names])
     blocks = [
         paragraph("Table 4 and the paper's claims under each reading of the paper's open "
-                  "choices (files in quadload/scenario_data/readings). Every windy number rests "
+                  "choices (the readings shipped with the toolkit). Every windy number rests "
                   f"on the same {st['runs']} seed(s) from {st['seed']}, main and control runs "
                   "alike (a windless run is deterministic and runs once). The verdict rule: "
                   + rule_text(st.get("verdict_rule") or {}) + ". Causes come only from a "
@@ -156,39 +162,37 @@ def chapter_reproduction(r):
                   "outcome, its bootstrap interval excluding 0). Baselines whose gains the paper "
                   "does not give are also reported as tuned by one procedure with one budget. "
                   "The report's configuration does not apply to this study." + _preview(st)),
-        table(["Reading", "File", "Description"], rd_rows, "The readings compared.",
-              widths=["auto", "auto", "1fr"], align="lll", size=8),
+        table(["Reading", "Description"], rd_rows, "The readings compared.",
+              widths=["auto", "1fr"], align="ll", size=8),
         table(["Controller", "Axis", "Unit", "Paper"] + names, t4,
               "Table 4 side by side: maximum |error| over the window, median [5 %, 95 %] over "
               "the seeds under each reading; a diverged median is 'diverged at t', and the "
               "count of diverged seeds follows the numbers.",
               align="llcr" + "r" * len(names), size=7.5),
-        table(["Id", "Claim"] + names, vrows,
+        table(["Claim", "Statement"] + names, vrows,
               "Verdicts under each reading, as returned by the claim functions; k/d: the claim "
               "holds on k of the d seeds that decided it (undecided seeds counted); *: the "
               "per-seed verdicts differ (seed-dependent).",
               widths=["auto", "1fr"] + ["2.2cm"] * len(names), align="ll" + "l" * len(names),
               size=7),
     ]
-    crow = []
-    for pc in data["paper"]["claims"]:
-        for n in names:
-            c = next((c for c in data["readings"][n]["claims"] if c["id"] == pc["id"]), None)
-            if c is None:
-                continue
-            causes = [z["factor"] for z in c.get("causes", []) if z["is_cause"]]
-            crow.append([pc["id"], n, reading_cell(c), _ci(c),
-                         ", ".join(causes) if causes else ("none named" if "causes" in c
-                                                           else "not run")])
-    blocks.append(table(["Id", "Reading", "Verdict", "95 % interval", "Causes (factorial)"],
-                        crow, "Each verdict with the interval of its holds fraction and the "
-                        "factors that, toggled alone, change its per-seed outcome.",
-                        align="lllll", size=7))
     blocks += _sens_table(data)
+    first = names[0]
+    rd0 = data["readings"][first]
+    blocks += [heading(f"Evidence under reading {first}"),
+               *evidence_blocks(rd0["claims"], reading_cell,
+                                f"The parts of each claim under reading {first}.", labels)]
+    notes = [[labels.get(cid, cid), plain(w)] for cid, w in rd0["why"].get("claims", {}).items()
+             if w]
+    if notes:
+        blocks += [table(["Claim", "What the control runs show"], notes,
+                         f"Control runs beside the claims (reading {first}): each toggles one "
+                         "factor on the same seeds.", widths=["auto", "1fr"], align="ll",
+                         size=7.5)]
     for n, rd in data["readings"].items():
-        blocks += [heading(f"Why it differs, reading {n}"),
-                   items(why_lines(rd) + tuning_lines(rd) + factorial_lines(rd))]
-        if rd["assumptions"]:
-            blocks.append(paragraph(f"Assumptions of reading {n}: "
-                                    + "; ".join(rd["assumptions"]) + "."))
+        blocks += [heading(f"Why reading {n} differs from the paper"),
+                   *table4_gap_blocks(rd, data["paper"]["table4"], n, AXES, AXIS_UNIT),
+                   *causes_blocks(rd["claims"], labels, n),
+                   *tuning_blocks(rd.get("vs_tuned_baselines"), labels, n),
+                   *factorial_blocks(rd, n)]
     return chapter("Reproduction", *blocks)

@@ -45,8 +45,14 @@
   let aligns = if al == none { (left,) + (right,) * (n - 1) } else {
     al.map(a => if a == "l" { left } else if a == "c" { center } else { right })
   }
-  // a short table is kept on one page with its caption; a long one breaks across pages
-  show figure: set block(breakable: b.at("breakable", default: false))
+  // a short table is kept on one page with its caption; a long one breaks across pages,
+  // starting on a new page unless its caption and first rows (10em) fit on this one
+  let brk = b.at("breakable", default: false)
+  if brk {
+    block(breakable: false, height: 10em, above: 1.2em, below: 0pt, [])
+    v(-10em)
+  }
+  show figure: set block(breakable: brk)
   figure(
     kind: table,
     caption: figure.caption(position: top, b.caption),
