@@ -590,8 +590,11 @@ def plot_loops(Pl, Kl, lin_d, lin_n, omega, plot_dir):
 
     d = ensure_writable_dir(plot_dir)
     files = []
-    fig, axs = plt.subplots(2, 3, figsize=(11, 6), constrained_layout=True)
-    for ch, a in zip(range(6), axs.flat):
+    fig, axs = plt.subplots(4, 3, figsize=(11, 10), sharex=True, constrained_layout=True)
+    fig_n, axs_n = plt.subplots(2, 3, figsize=(11, 7), constrained_layout=True)
+    circle = np.exp(1j * np.linspace(0, 2 * np.pi, 200))
+    for ch in range(6):
+        a, ap = axs[2 * (ch // 3), ch % 3], axs[2 * (ch // 3) + 1, ch % 3]
         L = loop_transfer(Pl, Kl, ch)
         r = np.asarray(control.frequency_response(L, omega).complex).reshape(-1)
         S = 1 / (1 + r)
@@ -601,10 +604,31 @@ def plot_loops(Pl, Kl, lin_d, lin_n, omega, plot_dir):
         a.loglog(omega, np.abs(T), label="|T|")
         a.axhline(1, color="0.7", lw=0.7)
         a.set_title(f"loop broken at {U_NAMES[ch]}")
-        a.set_xlabel("omega [rad/s]")
+        a.set_ylabel("magnitude [-]")
         a.grid(alpha=0.3, which="both")
+        ph = np.degrees(np.unwrap(np.angle(r)))
+        ap.semilogx(omega, ph - 360.0 * np.ceil(ph[0] / 360.0), color="k")
+        for turn in range(-4, 2):
+            ap.axhline(-180 + 360 * turn, color="0.75", lw=0.6)
+        ap.set_ylabel("phase of L [deg]")
+        ap.grid(alpha=0.3, which="both")
+        an = axs_n.flat[ch]
+        an.plot(r.real, r.imag, color="k", lw=0.9)
+        an.plot(r.real, -r.imag, color="k", lw=0.6, ls="--")
+        an.plot(circle.real, circle.imag, color="0.7", lw=0.6)
+        an.plot([-1], [0], "+", color="#d62728", ms=9)
+        an.set_xlim(-3, 3)
+        an.set_ylim(-3, 3)
+        an.set_aspect("equal")
+        an.set_xlabel("Re L [-]")
+        an.set_ylabel("Im L [-]")
+        an.set_title(f"Nyquist, loop broken at {U_NAMES[ch]}")
+        an.grid(alpha=0.3)
+    for a in axs[-1]:
+        a.set_xlabel("omega [rad/s]")
     axs[0, 0].legend(fontsize=8)
     files.append(save_figure(fig, d / "loops_sensitivity.png"))
+    files.append(save_figure(fig_n, d / "loops_nyquist.png"))
     fig, axs = plt.subplots(1, 3, figsize=(11, 3.5), constrained_layout=True)
     wd, wn_ = wind_to_error(lin_d, omega), wind_to_error(lin_n, omega)
     for a, ax in zip(axs, "xyz"):

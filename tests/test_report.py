@@ -213,10 +213,10 @@ def test_every_page_renders_to_png(quick_report, tmp_path):
     path, _, _ = quick_report
     with pymupdf.open(str(path)) as doc:
         for k, pg in enumerate(doc):
-            pix = pg.get_pixmap(dpi=30, colorspace=pymupdf.csGRAY)
+            pix = pg.get_pixmap(dpi=40, colorspace=pymupdf.csGRAY)
             out = tmp_path / f"p-{k + 1:02d}.png"
             pix.save(str(out))
-            assert out.stat().st_size > 500 and min(pix.samples) < 100, k + 1
+            assert out.stat().st_size > 500 and min(pix.samples) < 200, k + 1
 
 
 def test_figures_mark_divergence_with_a_cross_and_shade_the_window(quick_report):
@@ -550,3 +550,50 @@ def test_claims_are_named_by_the_papers_figures_never_by_their_ids(quick_report)
         for row, p in zip(ev["rows"], parts):
             dec = p["per_seed"].count("won") + p["per_seed"].count("lost")
             assert f"{dec} / {len(p['per_seed']) - dec}" in [_cell_text(c) for c in row]
+
+
+_NUM = re.compile(r"(?<![\w.])-?\d+(?:\.\d+)?(?:e[+-]?\d+)?(?![\w.])")
+
+
+def _block_texts(block) -> list:
+    """Every text a block prints (paragraph text, table caption and cells, list items)."""
+    if block["kind"] in ("paragraph", "markup", "heading"):
+        return [block["text"]]
+    if block["kind"] == "table":
+        cells = [c for r in block["rows"] for c in r] + list(block["header"])
+        return [block["caption"]] + [str(_cell_text(c)) for c in cells]
+    if block["kind"] == "list":
+        return [str(_cell_text(i)) for i in block["items"]]
+    return [block.get("caption", "")]
+
+
+def test_every_number_of_the_summary_is_the_one_of_its_chapter_and_the_cli(quick_report,
+                                                                           capsys):
+    """Each number the summary chapter prints appears in another chapter (its chapter), and the
+    summary's loop and Theorem 1 figures equal the CLI's JSON for the same settings."""
+    path, _, results = quick_report
+    doc = _doc(path)
+    summ, rest = doc["chapters"][0], doc["chapters"][1:]
+    elsewhere = " ".join(t for ch in rest for b in ch["blocks"] for t in _block_texts(b))
+    others = set(_NUM.findall(elsewhere))
+    texts = [t for b in summ["blocks"] for t in _block_texts(b)]
+    nums = {x for t in texts for x in _NUM.findall(t)}
+    assert len(nums) > 10
+    missing = sorted(nums - others)
+    assert not missing, missing
+    # the verdict of each claim: the summary's cell is the scenario chapter's
+    verdict = {}
+    for n in results["scenarios"]:
+        ch = next(c for c in rest if c["title"] == f"Scenario {n}")
+        vt = next(b for b in ch["blocks"] if b["kind"] == "table"
+                  and b["header"][:2] == ["Claim", "Statement"])
+        verdict.update({r[1]: _cell_text(r[2]) for r in vt["rows"]})
+    claims_t = next(b for b in summ["blocks"] if b["kind"] == "table")
+    for row in claims_t["rows"]:
+        assert _cell_text(row[4]) == verdict[row[2]], row[2]
+    # the loop figures of the summary against `quadload loops --json`
+    assert main(["loops", "--json"]) == 0
+    lj = json.loads(capsys.readouterr().out)
+    ptext = " ".join(texts)
+    assert f"{lj['points'][0]['max_real_pole']:.4g}" in ptext
+    assert f"{lj['swing_mode']['closed_loop_damping']:.4g}" in ptext

@@ -20,7 +20,14 @@ from quadload.params import Gains, PlantParams, WindParams
 
 from .beyond import stage_swing
 from .chapters import CHAPTERS, ERRATA, claim_rows, theorem_verdict
-from .stages import apply_config, stage_model, stage_reproduction, stage_scenarios, stage_wind
+from .stages import (
+    apply_config,
+    stage_loop_response,
+    stage_model,
+    stage_reproduction,
+    stage_scenarios,
+    stage_wind,
+)
 from .typeset import TEMPLATE, TypesetError, typeset
 
 __all__ = ["build_report", "build_document", "CHAPTERS", "ERRATA", "SECTIONS", "TEMPLATE",
@@ -71,7 +78,8 @@ def build_document(r: dict, chapters=None) -> dict:
         ["Paper", PAPER_REF],
         ["Toolkit", f"quadload {__version__}, git commit {ctx['commit']}"],
         ["Generated", ctx["generated"]],
-        ["Seeds", f"base seed {ctx['seed']}, {ctx['runs']} wind seeds per scenario"],
+        ["Seeds", f"base seed {ctx['seed']}, {ctx['runs']} wind seeds per windy scenario "
+                  "(the windless Scenario 2 is deterministic and runs once)"],
         ["Horizon", ("15 s (quick preview)" if quick else "the paper's") +
          f", step {js1['dt_s']:g} s"],
         ["Thrust model", f"{js1['thrust_model']} (the paper's reading of Eq. (6): U drives "
@@ -214,7 +222,7 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
 
     def _loops():
         lp, (_, Pl, Kl) = loops_summary(gains=gains, plant=plant, return_systems=True)
-        return lp, Pl, Kl
+        return {**lp, "responses": stage_loop_response(Pl, Kl)}, Pl, Kl
 
     lp, Pl, Kl = stage("loops", _loops)
     sw = stage("swing", lambda: stage_swing(seed, quick))

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 
-from . import plots
+from . import loopplots, plots
 from .blocks import (
     cell,
     chapter,
@@ -399,6 +399,33 @@ def _sim_cells(s, get):
     return fmt(get(s), 4)
 
 
+def tuning_verdict(tu) -> str:
+    """One rule over the tuning's figures: the tuned gains are better when they lower every
+    bound that applies to the run (the L1 and LMI bounds; the printed 2b/a does not apply while
+    Assumption 4 fails) and the simulated errors; worse when they raise all of them; mixed
+    otherwise. Returns the sentence with the ratios (tuned over paper)."""
+    sp, st = tu["simulation"]["paper"], tu["simulation"]["tuned"]
+    if st["status"] != "finished":
+        return "Verdict on the tuning: worse: the tuned gains' run diverged."
+    pairs = [("L1 bound", tu.get("l1_bound_paper"), tu.get("l1_bound_tuned")),
+             ("LMI bound", tu["lmi_bound_paper"], tu["lmi_bound_tuned"])]
+    if sp["status"] == "finished":
+        pairs += [(f"max |e_{ax}|", sp["max_abs_error"][ax], st["max_abs_error"][ax])
+                  for ax in ("x", "y", "z")]
+    ratios = [(k, b / a) for k, a, b in pairs if a and b]
+    if not ratios:
+        return "Verdict on the tuning: undecided (no bound or error of both gain sets)."
+    up = [k for k, q in ratios if q > 1]
+    verdict = "better" if not up else ("worse" if len(up) == len(ratios) else "mixed")
+    pb = tu["bound_tuned"] / tu["bound_paper"] if tu["bound_paper"] else None
+    a4 = tu["assumption_4"]["holds"]
+    return (f"Verdict on the tuning: {verdict.upper()}. The search lowers the printed 2b/a "
+            + (f"{1 / pb:.2g}-fold" if pb and pb < 1 else "not at all")
+            + ("" if a4 else " (a bound that does not apply here: Assumption 4 fails)")
+            + "; tuned over paper gains: " + ", ".join(f"{k} {q:.2g}x" for k, q in ratios)
+            + (". The tuned gains are not recommended." if verdict == "worse" else "."))
+
+
 def chapter_tuning(r):
     """The cvxpy gain search: gains, every binding constraint, bounds before and after the
     fact, the secondary objective, and both gain sets simulated (None-safe on divergence)."""
@@ -492,6 +519,7 @@ def chapter_tuning(r):
               "gain sets: look at whether the tuned gains lower the bound without raising the "
               "effort; a diverged run is shown as such.",
               widths=["1fr", "auto", "auto", "auto"], align="lrrl"),
+        paragraph(tuning_verdict(tu)),
         figure(lambda: plots.fig_bounds(tu), "Bounds on e from Theorem 1 and from the LMIs, "
                "and the simulated peak of e over the window, paper against tuned gains "
                "(log scale; a diverged run has no bar).", "bounds"),
@@ -512,6 +540,28 @@ def _margin_rows(margins):
                      fmt(mg["min_abs_1_plus_L"], 3), fmt(mg["disk"]["alpha"], 3),
                      fmt(mg["disk"]["gain_db"], 4), fmt(mg["disk"]["phase_deg"], 4)])
     return rows
+
+
+def _response_figures(lp) -> list:
+    """Bode (magnitude and phase), Nyquist and |L|, |S|, |T| of the recorded loop responses,
+    each channel with its margins marked (none without the record)."""
+    resp = lp.get("responses")
+    if not resp:
+        return []
+    mg = lp["margins"]
+    return [
+        figure(lambda: loopplots.fig_bode(resp, mg), "Bode magnitude and phase of the loop "
+               "transfer L with the loop broken at each actuator channel: the circle marks the "
+               "gain crossover where the phase margin of the margin table is read, the square "
+               "the phase crossover of its lower gain margin.", "bode"),
+        figure(lambda: loopplots.fig_nyquist(resp, mg), "Nyquist plots of L near the critical "
+               "point -1: the closest approach of the curve to -1 is min|1 + L| of the margin "
+               "table (dotted circle); an encirclement count that changes with a gain change "
+               "is what the gain margins measure.", "nyquist"),
+        figure(lambda: plots.fig_sensitivity(resp), "Loop transfer |L|, sensitivity |S| and "
+               "complementary sensitivity |T| with the loop broken at each actuator channel; "
+               "peaks of |S| above 1 mark small margins.", "sensitivity"),
+    ]
 
 
 def chapter_loops(r):
@@ -583,7 +633,6 @@ def chapter_loops(r):
                          "loop sits inside the translational one.",
                          units=["", "dB", "dB", "deg", "s", "rad/s", "-", "-", "dB", "deg"],
                          size=7.5)]
-    Pl, Kl = r["systems"]
     return chapter(
         "Loop analysis",
         paragraph("The plant, the controller (observers, mass law, command filter) and the "
@@ -598,7 +647,5 @@ def chapter_loops(r):
         figure(lambda: plots.fig_loops(lp), "Left: open- and closed-loop poles at hover (swing "
                "mode boxed; symmetric-log real axis). Right: wind force to position error with "
                "and without the observer; look at the low-frequency end.", "loops"),
-        figure(lambda: plots.fig_sensitivity(Pl, Kl), "Loop transfer |L|, sensitivity |S| and "
-               "complementary sensitivity |T| with the loop broken at each actuator channel; "
-               "peaks of |S| above 1 mark small margins.", "sensitivity"),
+        *_response_figures(lp),
     )

@@ -27,7 +27,7 @@ from quadload.params import ASSUMPTIONS, Gains, PlantParams, WindParams
 
 from ..claims import PAPER
 from ..figures import LABELS, figure_functions
-from . import plots
+from . import histories, plots
 from .beyond import chapter_beyond
 from .blocks import (
     cell,
@@ -209,7 +209,8 @@ def chapter_summary(r):
                    fmt(rd["bound"]), full])
     return chapter(
         "Summary of the paper's claims",
-        paragraph(f"Each claim of the paper checked on {ctx['runs']} wind seeds per scenario "
+        paragraph(f"Each claim of the paper checked on {ctx['runs']} wind seeds per windy "
+                  "scenario (Scenario 2 is windless: deterministic, one run) "
                   f"(base seed {ctx['seed']}). One verdict rule: on each seed a claim holds "
                   "when every part is won (a diverged subject loses; a diverged comparator with "
                   "a finished subject leaves the seed undecided, counted), and the verdict is "
@@ -432,10 +433,15 @@ FIG_CAPTIONS = {
 }
 
 
-def _error_table(n, j):
+def _error_table(n, j, run=None):
+    """Table 4's rows of one scenario: seed value, median and band over the seeds (a single
+    deterministic run has no band), diverged seeds, and whether the error envelope grows over
+    the window (a growing oscillation in a run that finished)."""
     paper = PAPER.get(n, {}).get("table4_max_abs_error", {})
+    many = j["runs"] > 1
     rows = []
     for name, c in j["controllers"].items():
+        grow = histories.envelope_growth(run, name) if run is not None else None
         for ax in AXES:
             med, band = _band(c, ax)
             row = ([cell(_ctl(name), rowspan=len(AXES))] if ax == AXES[0] else []) + \
@@ -443,17 +449,31 @@ def _error_table(n, j):
             if paper:
                 row.append(fmt(paper[name][ax]) if name in paper else "not in paper")
             div = c.get("diverged_runs", 0)
-            row += [_value_or_diverged(c, ax), med, band,
-                    cell(f"{div}/{c.get('runs', 1)}", "diverged" if div else None)]
+            row += [_value_or_diverged(c, ax)] + ([med, band] if many else []) + \
+                [cell(f"{div}/{c.get('runs', 1)}", "diverged" if div else None)]
+            if ax == AXES[0]:
+                row.append(_growth_cell(c, grow, len(AXES)))
             rows.append(row)
     hdr = ["Controller", "Axis", "Unit"] + (["Paper, Table 4"] if paper else []) + \
-        [f"Seed {j['seed']}", "Median", "5-95 % band", "Diverged seeds"]
+        [f"Seed {j['seed']}"] + (["Median", "5-95 % band"] if many else []) + \
+        ["Diverged seeds", "Error envelope"]
+    spread = (f"median and 5-95 % band over {j['runs']} seeds, finished seeds only; "
+              if many else "one deterministic run (windless: no seed to vary); ")
     return table(hdr, rows,
                  f"Maximum |error| over the window {j['window_s'][0]:g}-{j['window_s'][1]:g} s"
-                 f" ({'side by side with the paper, ' if paper else ''}median and 5-95 % band "
-                 f"over {j['runs']} seeds, finished seeds only; the last column counts the "
-                 "diverged ones). A diverged seed is never a number.",
-                 align="llcrrrrr" if paper else "llcrrrr", size=8)
+                 f" ({'side by side with the paper, ' if paper else ''}{spread}the diverged "
+                 "seeds are counted). A diverged seed is never a number. Error envelope: the "
+                 f"largest |e| in the last quarter of the window over that in its first quarter "
+                 f"(seed {j['seed']}); above {histories.GROWTH:g} the run finished with a growing "
+                 "error.", align="llcr" + "r" * (len(hdr) - 5) + "l", size=8)
+
+
+def _growth_cell(c, grow, span):
+    if c["status"] != "finished" or grow is None:
+        return cell("-", rowspan=span)
+    if grow > histories.GROWTH:
+        return cell(f"grows {grow:.2g}x", "bad", rowspan=span)
+    return cell(f"steady ({grow:.2g}x)", rowspan=span)
 
 
 def _effort_table(j):
@@ -479,6 +499,29 @@ def _mass_row(name: str, c: dict) -> list:
     return [_ctl(name), fmt(me["final"]), fmt(me["max_after_switch"]), fmt(me["after_s"])]
 
 
+def _history_figures(n: int, run) -> list:
+    """Errors and swing over every seed of the chapter's runs (median and band), and the
+    control effort against the rotor set's limits."""
+    ns = len(run.seeds)
+    out = []
+    if ns > 1:
+        out += [figure(lambda: histories.fig_error_bands(run), f"Scenario {n}: tracking errors "
+                       f"over the {ns} seeds of the tables (median line, 5-95 % band; diverged "
+                       "seeds left out and counted in the legend). Log scale.",
+                       f"s{n}-error-bands"),
+                figure(lambda: histories.fig_swing_bands(run), f"Scenario {n}: swing angles of "
+                       f"every controller over the {ns} seeds (median line, 5-95 % band).",
+                       f"s{n}-swing-bands")]
+    lim = histories.rotor_limits(run.scenario.plant)
+    out.append(figure(lambda: histories.fig_effort(run), f"Scenario {n}: thrust |U| and the "
+                      f"torques on seed {run.seeds[0]} against the limits of the rotor set (total "
+                      f"thrust up to {lim['thrust_N'][1]:g} N, roll and pitch torque "
+                      f"{lim['torque_rp_Nm']:.3g} N m, yaw {lim['torque_yaw_Nm']:.3g} N m; "
+                      f"enforced at the plant level 'rotors', this run: '{lim['level']}').",
+                      f"s{n}-effort"))
+    return out
+
+
 def chapter_scenario(n: int):
     """The builder of the chapter of Scenario ``n``."""
 
@@ -486,11 +529,13 @@ def chapter_scenario(n: int):
         s = r["scenarios"][n]
         j = s["json"]
         run = s["run"]
-        blocks = [paragraph(f"{j['name']}: {j['runs']} seeds from {j['seed']}, metric window "
+        seeds = (f"{j['runs']} seeds from {j['seed']}" if run.scenario.wind is not None else
+                 "windless: deterministic, one run (no seed to vary)")
+        blocks = [paragraph(f"{j['name']}: {seeds}, metric window "
                             f"{j['window_s'][0]:g}-{j['window_s'][1]:g} s, horizon "
                             f"{j['t_final_s']:g} s, step {j['dt_s']:g} s, thrust model "
                             f"{j['thrust_model']}."),
-                  _error_table(n, j), _effort_table(j)]
+                  _error_table(n, j, run), _effort_table(j)]
         mass = [(name, c) for name, c in j["controllers"].items()
                 if "mass_estimate_error" in c]
         if mass:
@@ -516,6 +561,7 @@ def chapter_scenario(n: int):
         for stem, make in figure_functions(run).items():
             blocks.append(figure(make, f"Scenario {n}: {FIG_CAPTIONS.get(stem, stem)} "
                                  f"Seed {run.seeds[0]}.", f"s{n}-{stem}"))
+        blocks += _history_figures(n, run)
         return chapter(f"Scenario {n}", *blocks)
 
     build.__name__ = f"chapter_scenario{n}"

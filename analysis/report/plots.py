@@ -144,23 +144,19 @@ def fig_loops(lp):
     return fig
 
 
-def fig_sensitivity(Pl, Kl):
-    """|L|, |S|, |T| with the loop broken at each actuator channel."""
-    import control
-
-    from analysis.loops import U_NAMES, loop_transfer
-
-    om = np.logspace(-2, 3, 400)
+def fig_sensitivity(resp):
+    """|L|, |S|, |T| with the loop broken at each actuator channel, from the recorded loop
+    responses (:func:`analysis.report.stages.stage_loop_response`)."""
+    om = np.asarray(resp["omega_rad_s"])
     fig, axs = plt.subplots(2, 3, figsize=(WIDTH, 4.6), sharex=True, constrained_layout=True)
-    for ch, a in zip(range(6), axs.flat):
-        L = loop_transfer(Pl, Kl, ch)
-        r = np.asarray(control.frequency_response(L, om).complex).reshape(-1)
+    for (ch, rr), a in zip(resp["channels"].items(), axs.flat):
+        r = np.asarray(rr["re"]) + 1j * np.asarray(rr["im"])
         a.loglog(om, np.abs(r), label="|L|", color="k")
         a.loglog(om, np.abs(1 / (1 + r)), label="|S|", color="#1f77b4")
         a.loglog(om, np.abs(r / (1 + r)), label="|T|", color="#ff7f0e")
         a.axhline(1, color="0.6", lw=0.6)
         _sparse_log_ticks(a, 5)
-        a.set_title(f"broken at {U_NAMES[ch]}", fontsize=8)
+        a.set_title(f"broken at {ch.replace('_', ' ')}", fontsize=8)
         a.grid(alpha=0.3, which="both")
     for a in axs[-1]:
         a.set_xlabel(r"$\omega$ [rad/s]")

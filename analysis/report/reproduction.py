@@ -17,7 +17,8 @@ from __future__ import annotations
 
 from ..claims import AXES
 from ..reproduce import rule_text
-from .blocks import cell, chapter, heading, m, paragraph, table, verdict_cell
+from . import histories
+from .blocks import cell, chapter, figure, heading, m, paragraph, table, verdict_cell
 from .evidence import (
     causes_blocks,
     evidence_blocks,
@@ -176,6 +177,9 @@ def chapter_reproduction(r):
               widths=["auto", "1fr"] + ["2.2cm"] * len(names), align="ll" + "l" * len(names),
               size=7),
     ]
+    blocks.append(figure(lambda: histories.fig_readings(data), "Table 4 under each reading "
+                         "divided by the paper's value, per controller and axis (log scale): a "
+                         "dot inside the grey band is within 0.5-2x of the paper.", "readings"))
     blocks += _sens_table(data)
     first = names[0]
     rd0 = data["readings"][first]

@@ -16,7 +16,8 @@ from quadload.params import Gains, PlantParams, WindParams
 
 from ..claims import check_claims, scenario_json
 
-__all__ = ["stage_model", "stage_wind", "stage_scenarios", "stage_reproduction", "apply_config"]
+__all__ = ["stage_model", "stage_wind", "stage_scenarios", "stage_reproduction", "apply_config",
+           "stage_loop_response"]
 
 
 def stage_model(plant: PlantParams):
@@ -61,15 +62,19 @@ def stage_wind(wind: WindParams, quick: bool):
 
 
 def stage_scenarios(cfg: dict, seed: int, runs: int, t_final, log):
+    """Every built-in scenario on ``runs`` wind seeds from ``seed`` (a windless scenario is
+    deterministic and runs once), under the paper's reading of Eq. (6) and with body thrust;
+    the runs, their JSON (:func:`analysis.claims.scenario_json`) and the claims."""
     from quadload.scenarios import builtin_scenario, run_scenario
 
     out = {}
     for n in (1, 2, 3):
         sc = apply_config(builtin_scenario(n), cfg).with_overrides(seed=seed)
         t0 = time.perf_counter()
-        run = run_scenario(sc, runs=runs, t_final=t_final)
+        k = runs if sc.wind is not None else 1  # windless: deterministic, one run stands for all
+        run = run_scenario(sc, runs=k, t_final=t_final)
         js = scenario_json(run)
-        body = run_scenario(sc, runs=runs, t_final=t_final, thrust_model="body")
+        body = run_scenario(sc, runs=k, t_final=t_final, thrust_model="body")
         out[n] = {"run": run, "json": js, "body_claims": check_claims(body),
                   "body_json": scenario_json(body)}
         log(f"  scenario {n}: {len(run.seeds)} seeds x {len(run.names)} controllers "
@@ -116,3 +121,33 @@ def apply_config(sc, cfg):
                 f"report config [gains] not applied to {', '.join(kept)}: no gains field "
                 "(user or open-loop controller); run with its own parameters",)
     return sc.with_overrides(**kw)
+
+
+def stage_loop_response(Pl, Kl, omega=None) -> dict:
+    """The loop transfer L(j omega) with the loop broken at each actuator channel (the others
+    closed), on a log grid: the record the Bode, Nyquist and sensitivity figures are drawn
+    from.
+
+    Parameters
+    ----------
+    Pl, Kl : control.StateSpace
+        The linearised plant and controller of :func:`analysis.loops.loops_summary`.
+    omega : array or None
+        Frequencies [rad/s] (default 600 points from 0.01 to 1000 rad/s).
+
+    Returns
+    -------
+    dict
+        ``{"omega_rad_s": [...], "channels": {name: {"re": [...], "im": [...]}}}``.
+    """
+    import control
+
+    from ..loops import U_NAMES, loop_transfer
+
+    om = np.logspace(-2, 3, 600) if omega is None else np.asarray(omega, float)
+    ch = {}
+    for k, name in enumerate(U_NAMES):
+        r = np.asarray(control.frequency_response(loop_transfer(Pl, Kl, k), om).complex)
+        r = r.reshape(-1)
+        ch[name] = {"re": r.real.tolist(), "im": r.imag.tolist()}
+    return {"omega_rad_s": om.tolist(), "channels": ch}

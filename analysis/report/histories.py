@@ -1,0 +1,206 @@
+"""Time histories over all the seeds a scenario ran (median and 5-95 % band), control effort
+against the rotors' limits, and the readings compared, drawn from the report's records.
+
+Each function takes a :class:`quadload.scenarios.ScenarioRun` (every seed of every controller
+is in its result) or the reproduction record and returns a Figure; nothing is simulated here.
+"""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from analysis.figures import COLORS, LABELS, WIDTH, shade_window  # noqa: E402
+
+__all__ = ["envelope_growth", "GROWTH", "seed_band", "fig_error_bands", "fig_swing_bands",
+           "fig_effort", "rotor_limits", "fig_readings"]
+
+_ERR = {"x": ("e_xi1", 0, "m"), "y": ("e_xi1", 1, "m"), "z": ("e_xi1", 2, "m"),
+        "psi": ("e_eta1", 2, "rad")}
+
+
+#: an error envelope that grows by more than this factor over the metric window is reported as
+#: a growing error (an oscillation the window's maximum alone does not show)
+GROWTH = 2.0
+
+
+def envelope_growth(run, name: str, seed_index: int = 0):
+    """The largest tracking error |(e_x, e_y, e_z)| in the last quarter of the metric window
+    over the largest in its first quarter, for one controller's run; None for a diverged run
+    or an empty window.
+
+    Parameters
+    ----------
+    run : ScenarioRun
+    name : str
+    seed_index : int
+
+    Returns
+    -------
+    float or None
+    """
+    res = run.result
+    i = run.index(name, seed_index)
+    if res.status[i] != 1:
+        return None
+    t0, t1 = res.window
+    q = (t1 - t0) / 4.0
+    e = np.linalg.norm(res.series("e_xi1")[i], axis=-1)
+    first = e[(res.t >= t0) & (res.t <= t0 + q)]
+    last = e[(res.t >= t1 - q) & (res.t <= t1)]
+    if first.size == 0 or last.size == 0 or first.max() <= 0:
+        return None
+    return float(last.max() / first.max())
+
+
+def seed_band(run, name: str, series: str, col: int):
+    """Median and 5-95 % band over the finished seeds of one controller's ``series[:, col]``
+    (absolute value), and the number of seeds it rests on.
+
+    Returns
+    -------
+    (t, median, p5, p95, n) or None when no seed finished
+    """
+    res = run.result
+    rows = [i for i in run.runs_of(name) if res.status[i] == 1]
+    if not rows:
+        return None
+    x = np.abs(res.series(series)[rows, :, col])
+    p5, med, p95 = np.percentile(x, [5, 50, 95], axis=0)
+    return res.t, med, p5, p95, len(rows)
+
+
+def _diverged(run, name):
+    return sum(run.result.status[i] != 1 for i in run.runs_of(name))
+
+
+def _band_plot(a, run, name, series, col):
+    b = seed_band(run, name, series, col)
+    c = COLORS.get(name, "k")
+    nd = _diverged(run, name)
+    lab = LABELS.get(name, name) + (f" ({nd} seed(s) diverged, left out)" if nd else "")
+    if b is None:
+        a.plot([], [], color=c, label=LABELS.get(name, name) + ": every seed diverged")
+        return
+    t, med, lo, hi, n = b
+    a.fill_between(t, lo, hi, color=c, alpha=0.18, lw=0)
+    a.plot(t, med, color=c, lw=0.9, label=lab)
+
+
+def fig_error_bands(run, axes=("x", "y", "z", "psi")):
+    """|e| per axis over time: median (line) and 5-95 % band (shaded) over the seeds."""
+    fig, axs = plt.subplots(len(axes), 1, figsize=(WIDTH, 1.35 * len(axes) + 1.0), sharex=True,
+                            constrained_layout=True, squeeze=False)
+    for a, ax in zip(axs[:, 0], axes):
+        ser, k, unit = _ERR[ax]
+        for name in run.names:
+            _band_plot(a, run, name, ser, k)
+        a.set_yscale("log")
+        a.set_ylabel(f"|e_{ax}| [{unit}]")
+        shade_window(a, run)
+    axs[0, 0].legend(fontsize=6.5, loc="lower right")
+    axs[-1, 0].set_xlabel("time t [s] (grey: metric window)")
+    axs[0, 0].set_title(f"Tracking errors over {len(run.seeds)} seeds: median and 5-95 % band")
+    return fig
+
+
+def fig_swing_bands(run):
+    """|alpha| and |beta| of every controller: median and 5-95 % band over the seeds."""
+    fig, axs = plt.subplots(2, 1, figsize=(WIDTH, 3.6), sharex=True, constrained_layout=True)
+    for a, (col, sym) in zip(axs, ((3, r"\alpha"), (4, r"\beta"))):
+        for name in run.names:
+            _band_plot(a, run, name, "q", col)
+        a.set_ylabel(f"$|{sym}|$ [rad]")
+        shade_window(a, run)
+    axs[0].legend(fontsize=6.5, loc="upper right")
+    axs[-1].set_xlabel("time t [s] (grey: metric window)")
+    axs[0].set_title(f"Swing angles over {len(run.seeds)} seeds: median and 5-95 % band")
+    return fig
+
+
+def rotor_limits(plant) -> dict:
+    """The limits of the "+" rotor set of ``plant.rotors``: total thrust [N] in [0, 4 T_max];
+    roll and pitch torque |tau| <= arm T_max [N m] (one rotor pair at full differential);
+    yaw |tau_psi| <= 2 (k_m / k_f) T_max [N m] (the two rotors of one spin direction at full
+    thrust, the others stopped)."""
+    r = plant.rotors
+    tm = r.thrust_max_per_rotor
+    return {"thrust_N": (0.0, 4 * tm), "torque_rp_Nm": r.arm_length * tm,
+            "torque_yaw_Nm": 2 * r.k_drag / r.k_thrust * tm, "level": plant.level}
+
+
+def fig_effort(run):
+    """Thrust |U| and the three torques of every controller on the first seed, with the rotor
+    set's limits (enforced only at the plant level "rotors"; said in the legend)."""
+    res = run.result
+    lim = rotor_limits(run.scenario.plant)
+    note = "" if lim["level"] == "rotors" else " (not enforced at plant level " \
+        f"{lim['level']})"
+    fig, axs = plt.subplots(4, 1, figsize=(WIDTH, 6.0), sharex=True, constrained_layout=True)
+    for name in run.names:
+        i = run.index(name)
+        n = res.valid_rows(i)
+        t = res.t[:n]
+        c = COLORS.get(name, "k")
+        axs[0].plot(t, np.linalg.norm(res.series("thrust")[i, :n], axis=-1), color=c,
+                    label=LABELS.get(name, name))
+        for k in range(3):
+            axs[k + 1].plot(t, res.series("torque")[i, :n, k], color=c)
+    axs[0].axhline(lim["thrust_N"][1], color="#d62728", ls="--", lw=0.8,
+                   label=f"rotor limit 4 x {lim['thrust_N'][1] / 4:g} N{note}")
+    for k, (sym, v) in enumerate(((r"\tau_\phi", lim["torque_rp_Nm"]),
+                                  (r"\tau_\theta", lim["torque_rp_Nm"]),
+                                  (r"\tau_\psi", lim["torque_yaw_Nm"]))):
+        for s in (-1, 1):
+            axs[k + 1].axhline(s * v, color="#d62728", ls="--", lw=0.8)
+        axs[k + 1].set_ylabel(f"${sym}$ [N m]")
+        top = max(abs(x) for ln in axs[k + 1].get_lines()[:-2] for x in ln.get_ydata()) \
+            if axs[k + 1].get_lines()[:-2] else v
+        axs[k + 1].set_ylim(-1.15 * max(v, top), 1.15 * max(v, top))
+    axs[0].set_ylabel("|U| [N]")
+    for a in axs:
+        shade_window(a, run)
+    axs[0].legend(fontsize=6.5, loc="lower right", ncol=2)
+    axs[-1].set_xlabel("time t [s] (grey: metric window)")
+    axs[0].set_title(f"Thrust and torques, seed {run.seeds[0]}, against the rotor set's limits "
+                     "(dashed)")
+    return fig
+
+
+def fig_readings(data, axes=("x", "y", "z", "psi")):
+    """Table 4 under each reading over the paper's value (log scale): a dot per controller and
+    axis, the band 0.5-2x shaded; a diverged median is a cross at the top."""
+    names = list(data["readings"])
+    paper = data["paper"]["table4"]
+    rows = [(c, ax) for c in paper for ax in axes]
+    fig, a = plt.subplots(figsize=(WIDTH, 3.4), constrained_layout=True)
+    a.axhspan(0.5, 2.0, color="0.92", lw=0)
+    a.axhline(1.0, color="0.5", lw=0.6)
+    width = 0.8 / max(len(names), 1)
+    top = 1.0
+    for j, n in enumerate(names):
+        xs, ys, xd = [], [], []
+        for k, (c, ax) in enumerate(rows):
+            row = data["readings"][n]["table4"].get(c)
+            x = k - 0.4 + width * (j + 0.5)
+            if row is None:
+                continue
+            if row[ax] is None:
+                xd.append(x)
+            else:
+                xs.append(x)
+                ys.append(row[ax] / paper[c][ax])
+        top = max([top] + ys)
+        h = a.plot(xs, ys, "o", ms=3.5, label=f"reading {n}")[0]
+        if xd:
+            a.plot(xd, [top * 2] * len(xd), "x", color=h.get_color(), ms=5)
+    a.set_yscale("log")
+    a.set_xticks(range(len(rows)), [f"{c}\n{ax}" for c, ax in rows], fontsize=6)
+    a.set_ylabel("reading / paper [-]")
+    a.legend(fontsize=6.5, ncol=len(names), loc="upper left")
+    a.set_title("Table 4 under each reading against the paper (grey: within 0.5-2x; x: the "
+                "median diverged)", fontsize=8)
+    return fig
