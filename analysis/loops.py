@@ -590,8 +590,16 @@ def plot_loops(Pl, Kl, lin_d, lin_n, omega, plot_dir):
 
     d = ensure_writable_dir(plot_dir)
     files = []
-    fig, axs = plt.subplots(4, 3, figsize=(11, 10), sharex=True, constrained_layout=True)
-    fig_n, axs_n = plt.subplots(2, 3, figsize=(11, 7), constrained_layout=True)
+    # per channel group: magnitude, phase (shared frequency axis), then Nyquist
+    fig = plt.figure(figsize=(11, 16), constrained_layout=True)
+    gs = fig.add_gridspec(6, 3, height_ratios=[1, 1, 1.4, 1, 1, 1.4])
+    axs = np.empty((4, 3), dtype=object)
+    axs_n = np.empty((2, 3), dtype=object)
+    for g in range(2):
+        for c in range(3):
+            axs[2 * g, c] = fig.add_subplot(gs[3 * g, c])
+            axs[2 * g + 1, c] = fig.add_subplot(gs[3 * g + 1, c], sharex=axs[2 * g, c])
+            axs_n[g, c] = fig.add_subplot(gs[3 * g + 2, c])
     circle = np.exp(1j * np.linspace(0, 2 * np.pi, 200))
     for ch in range(6):
         a, ap = axs[2 * (ch // 3), ch % 3], axs[2 * (ch // 3) + 1, ch % 3]
@@ -624,11 +632,10 @@ def plot_loops(Pl, Kl, lin_d, lin_n, omega, plot_dir):
         an.set_ylabel("Im L [-]")
         an.set_title(f"Nyquist, loop broken at {U_NAMES[ch]}")
         an.grid(alpha=0.3)
-    for a in axs[-1]:
+    for a in axs[[1, 3]].flat:
         a.set_xlabel("omega [rad/s]")
     axs[0, 0].legend(fontsize=8)
     files.append(save_figure(fig, d / "loops_sensitivity.png"))
-    files.append(save_figure(fig_n, d / "loops_nyquist.png"))
     fig, axs = plt.subplots(1, 3, figsize=(11, 3.5), constrained_layout=True)
     wd, wn_ = wind_to_error(lin_d, omega), wind_to_error(lin_n, omega)
     for a, ax in zip(axs, "xyz"):

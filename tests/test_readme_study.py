@@ -89,3 +89,43 @@ def test_wilson_closed_form_against_a_known_value():
     """Wilson 95 % of 0/20 is [0, 0.161] and of 20/20 [0.839, 1] (tabulated values)."""
     assert _wilson(0, 20) == pytest.approx((0.0, 0.1611), abs=1e-4)
     assert _wilson(20, 20) == pytest.approx((0.8389, 1.0), abs=1e-4)
+
+
+_WITHIN = re.compile(r"([a-z, ]+?) within 2x of the paper under `[\w+]+` \(([\d.]+) / ([\d.]+) / "
+                     r"([\d.]+)\s+m against ([\d.]+) / ([\d.]+) / ([\d.]+)\)")
+_TIMES = re.compile(r"([\d.]+) (?:rad |m )?under `[\w+]+` against the paper's ([\d.]+) \((\d+)x\)")
+
+
+def _ratio_ok(ours: float, paper: float) -> bool:
+    return 0.5 <= ours / paper <= 2.0
+
+
+def test_within_2x_sentences_agree_with_the_numbers_they_print():
+    """A "x, y, z within 2x of the paper under R (a / b / c m against d / e / f)" sentence:
+    every named axis's printed value is within 0.5-2x of the printed paper value (so "within 2x
+    under every reading" beside a 0.37x row cannot be printed), and each "(56x)" ratio is the
+    quotient of the two printed numbers to their printed precision."""
+    sec = " ".join(_section().split())
+    found = list(_WITHIN.finditer(sec))
+    assert found, "no 'within 2x' sentence parsed"
+    for mt in found:
+        axes = [a.strip() for a in mt.group(1).split(",")][-3:]
+        ours = [float(x) for x in mt.group(2, 3, 4)]
+        paper = [float(x) for x in mt.group(5, 6, 7)]
+        named = [k for k, a in enumerate(("x", "y", "z")) if a in axes]
+        bad = [("xyz"[k], ours[k], paper[k]) for k in named if not _ratio_ok(ours[k], paper[k])]
+        assert not bad, f"{mt.group(0)}: not within 2x: {bad}"
+    times = list(_TIMES.finditer(sec))
+    assert times
+    for mt in times:
+        ours, paper, x = float(mt.group(1)), float(mt.group(2)), int(mt.group(3))
+        # the printed values carry 2-3 digits: the quotient within 5 % of the printed ratio
+        assert abs(ours / paper - x) <= 0.05 * x + 0.5, mt.group(0)
+
+
+def test_the_within_2x_check_rejects_a_planted_contradiction():
+    assert not _ratio_ok(0.0301, 0.0814)  # the 0.37x row under "within 2x"
+    assert _ratio_ok(0.058, 0.049)
+    mt = _WITHIN.search("x, y, z within 2x of the paper under `printed` (0.063 / 0.0301 / 0.0067 "
+                        "m against 0.049 / 0.081 / 0.012)")
+    assert mt and not _ratio_ok(float(mt.group(3)), float(mt.group(6)))

@@ -19,7 +19,8 @@ import re
 
 __all__ = ["chapter", "paragraph", "markup", "heading", "items", "definitions", "table",
            "figure", "equation", "cell", "m", "fmt", "verdict_cell", "diverged_cell",
-           "BadCell", "unit_markup", "unit_cell", "BREAK_ROWS", "BREAK_CHARS"]
+           "BadCell", "unit_markup", "unit_cell", "BREAK_ROWS", "BREAK_CHARS",
+           "typeset_text"]
 
 
 class BadCell(ValueError):
@@ -47,9 +48,40 @@ def chapter(title: str, *blocks) -> dict:
     return {"title": title, "blocks": [b for b in blocks if b is not None]}
 
 
+_SUP = str.maketrans("0123456789-+/.()", "\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077"
+                     "\u2078\u2079\u207b\u207a\u141f\u22c5\u207d\u207e")
+_GREEK = {"alpha": "\u03b1", "beta": "\u03b2", "gamma": "\u03b3", "eta": "\u03b7",
+          "xi": "\u03be", "rho": "\u03c1", "sigma": "\u03c3", "phi": "\u03c6",
+          "theta": "\u03b8", "psi": "\u03c8", "tau": "\u03c4", "lambda": "\u03bb",
+          "omega": "\u03c9", "Phi": "\u03a6", "Delta": "\u0394", "pi": "\u03c0"}
+_ACCENT = {"tilde": "\u0303", "dot": "\u0307", "hat": "\u0302"}
+
+
+def typeset_text(text: str) -> str:
+    """Plain-text maths as a reader reads it: exponents raised (``dt^(-1/2)`` -> dt⁻¹ᐟ²,
+    ``m/s^3`` -> m/s³), Greek names as letters, ``d_tilde`` / ``d_dot`` / ``m_hat`` accented,
+    ``sqrt`` as √, ``<=`` / ``>=`` as ≤ / ≥.
+
+    Example
+    -------
+    >>> typeset_text("|d| <= E grows like dt^-1/2; sigma^2 in m^2/s^2")
+    '|d| ≤ E grows like dt⁻¹ᐟ²; σ² in m²/s²'
+    >>> typeset_text("d_tilde") == "d" + chr(0x303)
+    True
+    """
+    t = str(text)
+    t = re.sub(r"\b([A-Za-z]+)_(tilde|dot|hat)\b",
+               lambda mt: _GREEK.get(mt.group(1), mt.group(1)) + _ACCENT[mt.group(2)], t)
+    t = re.sub(r"\b(" + "|".join(_GREEK) + r")\b", lambda mt: _GREEK[mt.group(1)], t)
+    t = re.sub(r"\^\((-?[\d/.]+)\)|\^(-?\d+(?:/\d+)?)",
+               lambda mt: (mt.group(1) or mt.group(2)).translate(_SUP), t)
+    return t.replace("sqrt(", "\u221a(").replace("<=", "\u2264").replace(">=", "\u2265")
+
+
 def paragraph(text: str) -> dict:
-    """Literal text (no markup is interpreted: safe for generated evidence strings)."""
-    return {"kind": "paragraph", "text": str(text)}
+    """Literal text (no markup is interpreted: safe for generated evidence strings), its
+    plain-text maths typeset (:func:`typeset_text`)."""
+    return {"kind": "paragraph", "text": typeset_text(text)}
 
 
 def markup(text: str) -> dict:
@@ -164,7 +196,7 @@ def table(header, rows, caption: str, units=None, widths=None, align=None,
                 spans[k] = c["rowspan"] - 1
     if units is not None and len(units) != n:
         raise ValueError(f"table {caption[:40]!r}: {len(units)} units for {n} columns")
-    b = {"kind": "table", "header": list(header), "rows": rows, "caption": caption,
+    b = {"kind": "table", "header": list(header), "rows": rows, "caption": typeset_text(caption),
          "breakable": len(rows) > BREAK_ROWS or
          sum(len(str(c)) for r in rows for c in r) > BREAK_CHARS}
     if units is not None:
@@ -212,7 +244,8 @@ def unit_markup(u: str) -> str:
 
 def figure(make, caption: str, stem: str, width: str = "100%") -> dict:
     """A numbered figure; ``make()`` returns a matplotlib Figure, written as SVG at render."""
-    return {"kind": "figure", "make": make, "stem": stem, "caption": caption, "width": width}
+    return {"kind": "figure", "make": make, "stem": stem, "caption": typeset_text(caption),
+            "width": width}
 
 
 def equation(math_src: str, reason: str | None = None, tag: str | None = None) -> dict:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 
-from . import loopplots, plots
+from . import histories, loopplots, plots
 from .blocks import (
     cell,
     chapter,
@@ -229,6 +229,23 @@ def _premises_table(th):
                  align="llrl", size=7.5)
 
 
+def _theorem_caption(th) -> str:
+    """The caption of e(t) against the bounds the figure draws (a reading without a finite
+    bound has no line, and the caption says so)."""
+    drawn, none = [], []
+    for key in ("printed", "corrected"):
+        b = (th.get(key) or {}).get("bound")
+        (drawn if b is not None and math.isfinite(b) else none).append(key)
+    txt = "e(t) of Theorem 1 along Scenario 3 (designed controller) against 2b/a "
+    txt += ("of the " + " and the ".join(drawn) + " reading" + ("s" if len(drawn) > 1 else "")
+            if drawn else "(no finite bound in either reading)")
+    if none and drawn:
+        txt += "; the " + " and ".join(none) + " reading has no finite bound, so no line"
+    if not th["assumptions"]["4"]["holds"]:
+        txt += ". Not applicable: Assumption 4 fails, so the lines bound nothing"
+    return txt + "; look at the gap between the curve and the bound."
+
+
 def chapter_theorem(r):
     """Theorem 1 in two readings: Assumption 4, conditions, constants, verdicts, the LMI and
     dt-free bounds beside simulation, and e(t)."""
@@ -385,9 +402,7 @@ def chapter_theorem(r):
                 "bounds)"),
         _lmi_block(th),
         *_dtfree_blocks(th),
-        figure(lambda: plots.fig_theorem(th), "e(t) of Theorem 1 along Scenario 3 (designed "
-               "controller) against 2b/a of each reading (not applicable while Assumption 4 "
-               "fails): look at the gap between the curve and the dashed bound.", "theorem1"),
+        figure(lambda: plots.fig_theorem(th), _theorem_caption(th), "theorem1"),
     )
 
 
@@ -564,6 +579,21 @@ def _response_figures(lp) -> list:
     ]
 
 
+def _psd_figure(r) -> list:
+    """Scenario 1's measured error PSD against the loop's predicted wind-to-error response."""
+    sc = (r.get("scenarios") or {}).get(1)
+    w2e = r["loops"].get("wind_to_error")
+    if not sc or not w2e:
+        return []
+    run = sc["run"]
+    return [figure(lambda: histories.fig_error_psd(run, w2e), "Scenario 1, designed "
+                   "controller: PSD of the tracking error in the metric window (Welch, Hann, "
+                   "mean over the seeds) against the hover loop's prediction |G|^2 Phi_F, the "
+                   "wind-to-error gain of the loop analysis applied to the PSD of the run's own "
+                   "wind force. Where they part, the helix (not hover) and the nonlinearity "
+                   "shape the error.", "error-psd")]
+
+
 def chapter_loops(r):
     """Linearised loop: poles, swing mode, margins (lower/upper gain, delay over all
     crossovers, disk), wind-to-error gains, frozen-time points and the thrust model."""
@@ -648,4 +678,5 @@ def chapter_loops(r):
                "mode boxed; symmetric-log real axis). Right: wind force to position error with "
                "and without the observer; look at the low-frequency end.", "loops"),
         *_response_figures(lp),
+        *_psd_figure(r),
     )

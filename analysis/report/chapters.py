@@ -509,6 +509,10 @@ def _history_figures(n: int, run) -> list:
                        f"over the {ns} seeds of the tables (median line, 5-95 % band; diverged "
                        "seeds left out and counted in the legend). Log scale.",
                        f"s{n}-error-bands"),
+                figure(lambda: histories.fig_ecdf(run), f"Scenario {n}: the distribution over "
+                       f"the {ns} seeds of each controller's maximum |error| in the window "
+                       "(the numbers of the error table's median and band): a curve to the "
+                       "left is a smaller error on more seeds.", f"s{n}-ecdf"),
                 figure(lambda: histories.fig_swing_bands(run), f"Scenario {n}: swing angles of "
                        f"every controller over the {ns} seeds (median line, 5-95 % band).",
                        f"s{n}-swing-bands")]

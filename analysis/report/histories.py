@@ -16,7 +16,8 @@ import numpy as np  # noqa: E402
 from analysis.figures import COLORS, LABELS, WIDTH, shade_window  # noqa: E402
 
 __all__ = ["envelope_growth", "GROWTH", "seed_band", "fig_error_bands", "fig_swing_bands",
-           "fig_effort", "rotor_limits", "fig_readings"]
+           "fig_effort", "rotor_limits", "fig_readings", "fig_ecdf", "error_psd",
+           "fig_error_psd"]
 
 _ERR = {"x": ("e_xi1", 0, "m"), "y": ("e_xi1", 1, "m"), "z": ("e_xi1", 2, "m"),
         "psi": ("e_eta1", 2, "rad")}
@@ -203,4 +204,97 @@ def fig_readings(data, axes=("x", "y", "z", "psi")):
     a.legend(fontsize=6.5, ncol=len(names), loc="upper left")
     a.set_title("Table 4 under each reading against the paper (grey: within 0.5-2x; x: the "
                 "median diverged)", fontsize=8)
+    return fig
+
+
+def fig_ecdf(run, axes=("x", "y", "z", "psi")):
+    """Empirical distribution over the seeds of each controller's max |e| in the window, per
+    axis (a step per seed; a diverged seed is left out and counted in the legend)."""
+    fig, axs = plt.subplots(1, len(axes), figsize=(WIDTH, 2.6), constrained_layout=True,
+                            sharey=True)
+    for a, ax in zip(axs, axes):
+        unit = _ERR[ax][2]
+        for name in run.names:
+            v = np.sort([run.summary(i)["max_abs_error"][ax] for i in run.runs_of(name)
+                         if run.result.status[i] == 1])
+            nd = len(run.runs_of(name)) - len(v)
+            if v.size == 0:
+                continue
+            a.step(np.r_[v[0], v], np.r_[0.0, np.arange(1, v.size + 1) / v.size], where="post",
+                   color=COLORS.get(name, "k"), lw=0.9,
+                   label=LABELS.get(name, name) + (f" ({nd} diverged)" if nd else ""))
+        a.set_xscale("log")
+        a.set_xlabel(f"max |e_{ax}| [{unit}]", fontsize=7)
+        a.tick_params(labelsize=6.5)
+    axs[0].set_ylabel("fraction of seeds [-]", fontsize=7)
+    axs[0].legend(fontsize=5.5, loc="upper left")
+    fig.suptitle(f"Distribution of the window's max |e| over {len(run.seeds)} seeds (ECDF)",
+                 fontsize=8)
+    return fig
+
+
+def error_psd(run, wind_to_error: dict, name: str = "designed", axis: int = 0) -> dict:
+    """The measured PSD of one tracking-error axis in the metric window (Welch, Hann, averaged
+    over the finished seeds) and the one the linearised loop predicts from the run's own wind
+    force: |G_F->e(j omega)|^2 times the measured PSD of that force component (one-sided, per
+    Hz, both by the same estimator).
+
+    Parameters
+    ----------
+    run : ScenarioRun
+    wind_to_error : dict
+        ``loops_summary(...)["wind_to_error"]`` (``omega_rad_s``, ``with_observer``).
+    name : str
+        Controller.
+    axis : int
+        0, 1, 2 for x, y, z.
+
+    Returns
+    -------
+    dict
+        ``{"f_hz", "error", "predicted", "force", "seeds", "nperseg"}`` (None without a
+        finished seed or a window shorter than 64 samples).
+    """
+    from scipy.signal import welch
+
+    res = run.result
+    dt = float(res.t[1] - res.t[0])
+    sel = (res.t >= res.window[0]) & (res.t <= res.window[1])
+    rows = [i for i in run.runs_of(name) if res.status[i] == 1]
+    n = int(sel.sum())
+    if not rows or n < 64:
+        return None
+    nper = min(512, 2 ** int(np.log2(n // 2)))
+    e = res.series("e_xi1")[rows][:, sel, axis]
+    F = res.series("wind_force")[rows][:, sel, axis]
+    f, pe = welch(e, fs=1 / dt, nperseg=nper, axis=-1)
+    _, pf = welch(F, fs=1 / dt, nperseg=nper, axis=-1)
+    pe, pf = pe.mean(axis=0), pf.mean(axis=0)
+    w = np.asarray(wind_to_error["omega_rad_s"])
+    g = np.asarray(wind_to_error["with_observer"]["xyz"[axis]])
+    keep = f > 0
+    G = np.exp(np.interp(np.log(2 * np.pi * f[keep]), np.log(w), np.log(g)))
+    return {"f_hz": f[keep], "error": pe[keep], "predicted": G ** 2 * pf[keep],
+            "force": pf[keep], "seeds": len(rows), "nperseg": nper}
+
+
+def fig_error_psd(run, wind_to_error: dict, name: str = "designed"):
+    """:func:`error_psd` of x, y, z: measured error PSD against the loop's prediction."""
+    fig, axs = plt.subplots(1, 3, figsize=(WIDTH, 2.7), constrained_layout=True, sharey=True)
+    for k, a in enumerate(axs):
+        d = error_psd(run, wind_to_error, name, k)
+        if d is None:
+            a.text(0.5, 0.5, "window too short", ha="center", transform=a.transAxes)
+            continue
+        a.loglog(d["f_hz"], d["error"], color=COLORS.get(name, "k"), lw=0.9,
+                 label=f"measured, {d['seeds']} seed(s)")
+        a.loglog(d["f_hz"], d["predicted"], color="k", ls="--", lw=0.8,
+                 label=r"$|G_{F\to e}|^2\,\Phi_F$ predicted")
+        a.set_xlabel("frequency f [Hz]", fontsize=7)
+        a.set_title(f"e_{'xyz'[k]}", fontsize=8)
+        a.tick_params(labelsize=6.5)
+    axs[0].set_ylabel("PSD of e [m$^2$/Hz]", fontsize=7)
+    axs[0].legend(fontsize=6, loc="lower left")
+    fig.suptitle(f"Error spectrum in the metric window ({LABELS.get(name, name)}) against the "
+                 "hover loop's wind-to-error response", fontsize=8)
     return fig
