@@ -93,7 +93,8 @@ def shade_window(ax, run):
 
 def _legend_title(run):
     tm = run.result.meta.get("thrust_model", "")
-    return f"seed {run.seeds[0]}, thrust model {tm}"
+    who = f"seed {run.seeds[0]}" if run.scenario.wind is not None else "windless (one run)"
+    return f"{who}, thrust model {tm}"
 
 
 def _finish(fig, axs, run, title, legend_ax=None, ncol=1):

@@ -615,9 +615,13 @@ def plot_loops(Pl, Kl, lin_d, lin_n, omega, plot_dir):
         a.set_ylabel("magnitude [-]")
         a.grid(alpha=0.3, which="both")
         ph = np.degrees(np.unwrap(np.angle(r)))
-        ap.semilogx(omega, ph - 360.0 * np.ceil(ph[0] / 360.0), color="k")
-        for turn in range(-4, 2):
-            ap.axhline(-180 + 360 * turn, color="0.75", lw=0.6)
+        ph = ph - 360.0 * np.ceil(ph[0] / 360.0)
+        ap.semilogx(omega, ph, color="k")
+        lo, hi = float(ph.min()) - 30.0, float(ph.max()) + 30.0
+        for c in np.arange(-180.0 + 360.0 * np.floor((lo + 180.0) / 360.0), hi, 360.0):
+            if lo <= c <= hi:
+                ap.axhline(c, color="0.6", lw=0.6, ls="--")  # the -180 deg line(s)
+        ap.set_ylim(lo, hi)
         ap.set_ylabel("phase of L [deg]")
         ap.grid(alpha=0.3, which="both")
         an = axs_n.flat[ch]

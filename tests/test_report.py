@@ -14,7 +14,7 @@ import pypdf
 import pytest
 
 from analysis.report import CHAPTERS, SECTIONS, TypesetError, build_report
-from analysis.report.blocks import BadCell, table
+from analysis.report.blocks import BadCell, table, typeset_text
 from analysis.report.evidence import labels_by_id, plain
 from analysis.report.layout import check_pdf
 from analysis.report.typeset import TEMPLATE
@@ -348,7 +348,7 @@ def test_every_printed_verdict_equals_the_claim_functions(quick_report):
     names = list(rp["readings"])
     summ = next(ch for ch in doc["chapters"] if ch["title"] == SECTIONS[0])
     claims_t, t1_t = [b for b in summ["blocks"] if b["kind"] == "table"][:2]
-    assert claims_t["header"][-len(names):] == [f"Reading {n}" for n in names]
+    assert claims_t["header"][-len(names):] == [f"Reading {n.replace('+', '+ ')}" for n in names]
     k = 0
     for s in results["scenarios"].values():
         fresh = check_claims(s["run"])
@@ -356,17 +356,17 @@ def test_every_printed_verdict_equals_the_claim_functions(quick_report):
         for c in fresh:
             row = claims_t["rows"][k]
             k += 1
-            assert row[2] == c["claim"]
+            assert row[2] == typeset_text(c["claim"])
             want = [c, next(b for b in s["body_claims"] if b["id"] == c["id"])] + [
                 next(x for x in rp["readings"][n]["claims"] if x["id"] == c["id"])
                 for n in names]
-            for got, w in zip(row[4:], want, strict=True):
+            for got, w in zip(row[3:], want, strict=True):
                 _check_verdict_cell(got, w)
     assert k == len(claims_t["rows"])
     th = results["theorem"]
     for row, key in zip(t1_t["rows"], ("printed", "corrected"), strict=True):
         v = short_verdict(th["verdict"][key])
-        assert _cell_text(row[1]) == v.upper() and row[-1] == th["verdict"][key]
+        assert _cell_text(row[1]) == v.upper() and row[-1] == typeset_text(th["verdict"][key])
         if not th["assumptions"]["4"]["holds"]:  # never "holds" when an assumption fails
             assert v == "not applicable"
     # the Reproduction chapter's verdict table
@@ -375,7 +375,7 @@ def test_every_printed_verdict_equals_the_claim_functions(quick_report):
               ["Claim", "Statement"])
     labels = labels_by_id(rp["paper"]["claims"])
     for row, pc in zip(vt["rows"], rp["paper"]["claims"], strict=True):
-        assert row[0] == labels[pc["id"]] and row[1] == pc["claim"]
+        assert row[0] == labels[pc["id"]] and row[1] == typeset_text(pc["claim"])
         for got, n in zip(row[2:], names, strict=True):
             _check_verdict_cell(got, next(x for x in rp["readings"][n]["claims"]
                                           if x["id"] == pc["id"]))
@@ -397,13 +397,14 @@ def test_theorem_chapter_tables_lmi_and_corrected_errata(quick_report):
     tabs = [b for b in ch["blocks"] if b["kind"] == "table"]
     conds = [t for t in tabs if t["header"][:3] == ["Condition", "Value", "Threshold"]]
     assert [[r[0] for r in t["rows"]] for t in conds] == \
-        [[plain(c["name"]) for c in th[k]["conditions"]] for k in ("printed", "corrected")]
+        [[typeset_text(plain(c["name"])) for c in th[k]["conditions"]]
+         for k in ("printed", "corrected")]
     assert "k1,x > 0.5" in [r[0] for r in conds[0]["rows"]]  # k1[0]: the x axis entry
     if th["lmi"]["axes"]:
         lmi = next(t for t in tabs if t["header"][1:3] == ["L1 bound", "LMI bound"])
         ip = lmi["header"].index("Simulated peak")
         for row, (ax, v) in zip(lmi["rows"], th["lmi"]["axes"].items(), strict=True):
-            assert row[0] == ax and row[ip] == f"{v['simulated_peak']:.4g}"
+            assert row[0] == typeset_text(ax) and row[ip] == f"{v['simulated_peak']:.4g}"
             assert row[1] == f"{v['l1_bound']:.4g}"
             assert _cell_text(row[-1]) == ("HOLDS" if v["holds"] else "DOES NOT HOLD")
     model = next(c for c in doc["chapters"] if c["title"] == "Model and errata")
@@ -411,8 +412,11 @@ def test_theorem_chapter_tables_lmi_and_corrected_errata(quick_report):
     _, text = _text(path)
     flat = _flat(text).replace("\u2019", "'")  # typeset quotes
     for e in THEOREM_ERRATA:
-        assert any(_flat(e["where"][:30]) in _flat(r.replace("\\", "")) for r in reasons)
-        assert _flat(e["reason"][:40]) in flat, e["reason"]
+        where, why = typeset_text(e["where"]), typeset_text(e["reason"])  # maths as typeset
+        assert any(_flat(where[:30]) in _flat(r.replace("\\", "")) for r in reasons)
+        # up to the first typeset symbol (text extraction repeats an accented letter)
+        key = max(re.split(r"[^\x00-\x7f]", why), key=len)[:40]
+        assert len(key) >= 12 and _flat(key) in flat, why
 
 
 def test_loop_chapter_margins_frozen_time_points_and_body_thrust(quick_report):
@@ -426,7 +430,7 @@ def test_loop_chapter_margins_frozen_time_points_and_body_thrust(quick_report):
     mt = next(b for b in base["blocks"] if b["kind"] == "table" and b["header"][1] == "GM-")
     assert mt["units"][1:5] == ["dB", "dB", "deg", "s"]
     for row, (ch, mg) in zip(mt["rows"], lp["margins"].items(), strict=True):
-        assert row[0] == ch and row[4] == f"{mg['delay_s']:.4g}"
+        assert row[0] == typeset_text(ch) and row[4] == f"{mg['delay_s']:.4g}"
         assert row[1] == (f"{mg['gain_lower_db']:.4g}" if mg["gain_lower_db"] > -1e300
                           else "none")
     pts = [dict(lp["points"][0], label=f"helix t={t:g} s (frozen-time)") for t in (10, 20)]
@@ -590,7 +594,7 @@ def test_every_number_of_the_summary_is_the_one_of_its_chapter_and_the_cli(quick
         verdict.update({r[1]: _cell_text(r[2]) for r in vt["rows"]})
     claims_t = next(b for b in summ["blocks"] if b["kind"] == "table")
     for row in claims_t["rows"]:
-        assert _cell_text(row[4]) == verdict[row[2]], row[2]
+        assert _cell_text(row[3]) == verdict[row[2]], row[2]
     # the loop figures of the summary against `quadload loops --json`
     assert main(["loops", "--json"]) == 0
     lj = json.loads(capsys.readouterr().out)

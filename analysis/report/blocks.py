@@ -54,7 +54,7 @@ _GREEK = {"alpha": "\u03b1", "beta": "\u03b2", "gamma": "\u03b3", "eta": "\u03b7
           "xi": "\u03be", "rho": "\u03c1", "sigma": "\u03c3", "phi": "\u03c6",
           "theta": "\u03b8", "psi": "\u03c8", "tau": "\u03c4", "lambda": "\u03bb",
           "omega": "\u03c9", "Phi": "\u03a6", "Delta": "\u0394", "pi": "\u03c0"}
-_ACCENT = {"tilde": "\u0303", "dot": "\u0307", "hat": "\u0302"}
+_ACCENT = {"tilde": "\u0303", "dot": "\u0307", "hat": "\u0302", "ddot": "\u0308"}
 
 
 def typeset_text(text: str) -> str:
@@ -70,9 +70,10 @@ def typeset_text(text: str) -> str:
     True
     """
     t = str(text)
-    t = re.sub(r"\b([A-Za-z]+)_(tilde|dot|hat)\b",
+    t = re.sub(r"\b([A-Za-z]+)_(tilde|dot|hat|ddot)(?=\b|_)",
                lambda mt: _GREEK.get(mt.group(1), mt.group(1)) + _ACCENT[mt.group(2)], t)
-    t = re.sub(r"\b(" + "|".join(_GREEK) + r")\b", lambda mt: _GREEK[mt.group(1)], t)
+    t = re.sub(r"(?<![A-Za-z0-9])(" + "|".join(_GREEK) + r")(?![A-Za-z0-9])",
+               lambda mt: _GREEK[mt.group(1)], t)  # "_" separates: tau_phi -> τ_φ
     t = re.sub(r"\^\((-?[\d/.]+)\)|\^(-?\d+(?:/\d+)?)",
                lambda mt: (mt.group(1) or mt.group(2)).translate(_SUP), t)
     return t.replace("sqrt(", "\u221a(").replace("<=", "\u2264").replace(">=", "\u2265")
@@ -121,7 +122,7 @@ def unit_cell(u: str):
     """A table cell holding a unit, typeset (exponents raised, :func:`unit_markup`); "-" and ""
     stay as they are."""
     mk = unit_markup(u)
-    return u if mk in ("", "-") or mk == u else {"markup": mk}
+    return u if mk in ("", "\\-") or mk == u else {"markup": mk}
 
 
 def m(math_src: str) -> dict:
@@ -177,7 +178,10 @@ def table(header, rows, caption: str, units=None, widths=None, align=None,
     dict
     """
     n = len(header)
-    rows = [list(r) for r in rows]
+    rows = [[typeset_text(c) if isinstance(c, str) else
+             ({**c, "text": typeset_text(c["text"])} if isinstance(c, dict) and "text" in c
+              else c) for c in r] for r in rows]
+    header = [typeset_text(h) if isinstance(h, str) else h for h in header]
     for k, h in enumerate(header):  # a "Unit" column's units typeset (exponents raised)
         if h == "Unit":
             for r in rows:
@@ -236,6 +240,8 @@ def unit_markup(u: str) -> str:
     u = _UNIT_WORDS.get(u.strip(), u.strip())
     if not u:
         return ""
+    if u == "-":  # dimensionless; escaped, or markup reads a list item
+        return "\\-"
     esc = "".join("\\" + ch if ch in "\\#$*_`<>@[]~=+" else ch for ch in u)
     return re.sub(r"\^(?:\((-?[\d/.]+)\)|(-?[\d.]+))",
                   lambda mt: "#super[" + (mt.group(1) or mt.group(2)).replace("-", "\u2212") + "]",

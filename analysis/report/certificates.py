@@ -33,6 +33,7 @@ from .blocks import (
     markup,
     paragraph,
     table,
+    typeset_text,
     verdict_cell,
 )
 from .evidence import plain
@@ -114,8 +115,8 @@ def theorem1_errata() -> list:
         raise ValueError("THEOREM1_EQUATIONS must follow analysis.lyapunov.THEOREM_ERRATA")
     out = []
     for e, (corr, printed, tag) in zip(THEOREM_ERRATA, THEOREM1_EQUATIONS):
-        out.append(equation(corr, f"{esc(e['where'])}: printed ${printed}$. {esc(e['reason'])}.",
-                            tag))
+        out.append(equation(corr, f"{esc(typeset_text(e['where']))}: printed ${printed}$. "
+                            f"{esc(typeset_text(e['reason']))}.", tag))
     return out
 
 
@@ -328,10 +329,12 @@ def chapter_theorem(r):
                   f"({run['n_seeds']} seed), {run['status']}."),
         a4t, _premises_table(th), vt,
         paragraph(f"Empirical check against the printed 2b/a: {plain(emp['text'])}. Table 3's "
-                  "gains satisfy the corrected conditions: "
-                  f"{'yes' if co['paper_gains_satisfy'] else 'no'}; the controller's mass law "
-                  f"uses {UBAR_FORMS.get(co['controller_ubar_form'], co['controller_ubar_form'])}"
-                  "."),
+                  "gains satisfy the corrected gain conditions (k3 and gamma): "
+                  f"{'yes' if co['paper_gains_satisfy'] else 'no'}; the corrected reading as a "
+                  f"whole {'holds' if co['satisfied'] else 'does not hold'} (table above)"
+                  + ("" if co["satisfied"] else ", because the controller's mass law uses "
+                     + UBAR_FORMS.get(co["controller_ubar_form"], co["controller_ubar_form"]))
+                  + "."),
         heading("Conditions and constants as printed"),
         equation("k_(1 i) > 1/2, quad k_(2 i) > 1/2, quad k_(3 i) > M, quad k_(4 i) > 1, quad "
                  "gamma = gamma_2 / gamma_1 > 1, quad i = 1, 2, 3",
@@ -372,7 +375,8 @@ def chapter_theorem(r):
             ("e_(eta 1), e_(eta 2)", "attitude and rate errors [rad], [rad/s]"),
             ("tilde(m)_L, tilde(d)", "mass and disturbance estimation errors [kg], "
                                      "[m/s#super[2]]"),
-            ("e, V = e slash 2", "the error and Lyapunov function of Theorem 1 (mixed units)"),
+            ("e, V = e slash 2", "the error and Lyapunov function of Theorem 1, sums of squared "
+                                 "errors each in SI units (written SI#super[2])"),
             ("a, b", "decay rate [1/s] and the constant of $dot(V) <= -a V + b$"),
         ]),
         table(["Condition", "Value", "Threshold", "Margin", "Holds"], _cond_rows(pr["conditions"]),

@@ -43,6 +43,8 @@ from .blocks import (
     verdict_cell,
 )
 from .certificates import (
+    E_NORM,
+    E_UNIT,
     chapter_loops,
     chapter_theorem,
     chapter_tuning,
@@ -65,12 +67,6 @@ AXIS_MATH = {"x": "e_x", "y": "e_y", "z": "e_z", "psi": "e_psi"}
 
 
 # ----------------------------------------------------------------------------- helpers
-def _paper_ref(claim: str) -> str:
-    """The paper's figure/table a claim cites, from its trailing parenthesis."""
-    mt = re.search(r"\(((?:Table|Figs?\.|Section)[^()]*)\)\s*$", claim)
-    return mt.group(1) if mt else "text"
-
-
 def claim_rows(r) -> list:
     """(scenario, claim dict, body-thrust claim dict or None, number of seeds) per claim."""
     out = []
@@ -144,9 +140,10 @@ def _doc_params(cls) -> dict:
             if not nxt.startswith(" " * 8):
                 break
             desc.append(nxt.strip())
-        text = re.sub(r"``(\w+)``", lambda mt: _LITERAL.get(mt.group(1), mt.group(1)),
+        text = re.sub(r"``([^`]+)``", lambda mt: _LITERAL.get(mt.group(1), mt.group(1)),
                       " ".join(desc))
-        first = text.split(". ")[0]
+        text = re.sub(r":\w+:`([^`]+)`", r"\1", text)  # a Sphinx role: its target
+        first = re.split(r"\.\s+(?=[A-Z\"])", text)[0]  # the first sentence ("Eq. (13)" kept)
         unit = re.search(r"\[([^\]]+)\]", first)
         meaning = re.sub(r"\s*\[[^\]]+\]", "", first).rstrip(".")
         for name in mt.group(1).split(","):
@@ -182,11 +179,11 @@ def summary_rows(r) -> tuple:
     names = list(rp["readings"])
     rows = []
     for k, (n, c, body, _) in enumerate(claim_rows(r), 1):
-        rows.append([str(k), f"S{n}", c["claim"], _paper_ref(c["claim"]), reading_cell(c),
+        rows.append([str(k), f"S{n}", c["claim"], reading_cell(c),
                      reading_cell(body)] + [reading_cell(_repro_claim(r, nm, c["id"]))
                                             for nm in names])
-    header = ["#", "", "Claim", "Paper", "This report's runs", "Body thrust"] + \
-        [f"Reading {nm}" for nm in names]
+    header = ["#", "", "Claim (the paper's figure)", "This report's runs", "Body thrust"] + \
+        [f"Reading {nm.replace('+', '+ ')}" for nm in names]
     return header, rows
 
 
@@ -196,7 +193,7 @@ def chapter_summary(r):
     ctx = r["context"]
     th = r["theorem"]
     header, rows = summary_rows(r)
-    nr = len(header) - 6
+    nr = len(header) - 5
     vs = theorem_verdicts(th)
     a4 = th.get("assumptions", {}).get("4")
     t1 = []
@@ -226,12 +223,12 @@ def chapter_summary(r):
               "claim holds on k of the d seeds that decided it; *: the per-seed verdicts differ "
               "(seed-dependent). Where the columns differ, the claim depends on how the paper "
               "is read.",
-              widths=["auto", "auto", "1fr", "1.4cm"] + ["2.05cm"] * (2 + nr),
-              align="rlll" + "l" * (2 + nr), size=7),
+              widths=["auto", "auto", "1fr"] + ["1.75cm"] * (2 + nr),
+              align="rll" + "l" * (2 + nr), size=6.5),
         table(["Theorem", "Verdict", "Conditions hold", "Assumption 4", "2b/a", "Why"], t1,
               f"Theorem 1 on Scenario 3, designed controller, {th.get('run', {}).get('n_seeds', 1)}"
               f" seed (seed {ctx['seed']}): 'not applicable' when Assumption 4 or a condition "
-              "fails, never 'holds'.", units=["", "", "", "", "mixed", ""],
+              f"fails, never 'holds'. Units: {E_NORM}.", units=["", "", "", "", E_UNIT, ""],
               widths=["auto", "auto", "auto", "auto", "auto", "1fr"], align="llllrl", size=7.5),
         paragraph("The theorem ignores the swing; the linearised hover loop has max Re(pole) = "
                   f"{fmt(r['loops']['points'][0]['max_real_pole'])} 1/s and swing damping ratio "
@@ -324,6 +321,35 @@ ERRATA = [
 ]
 
 
+#: the paper's control law, mass law and observers, as printed (two typographical slips
+#: fixed, said in the reasons): (Typst math, tag, reason)
+CONTROL_LAW = [
+    ("U = (m_Q + m_L) (dot.double(xi)_d + (c_1 + k_1) e_(xi 2) + e_(xi 1) - c_1^T c_1 "
+     "e_(xi 1) + g e_3 - d_xi) + m_L l a, \\ "
+     "tau = I (dot.double(eta)_d + (c_2 + k_2) e_(eta 2) + e_(eta 1) - c_2^T c_2 e_(eta 1) - "
+     "d_eta) + dot(eta) times I dot(eta)", "12",
+     "the position and attitude laws with the payload mass known; $e_(xi 1) = xi_d - xi$, "
+     "$e_(xi 2)$ the velocity error of the backstepping, $a$ the payload acceleration term of "
+     "Eq. (6)."),
+    ("dot(hat(m))_L = gamma_1 e_(xi 2)^T (macron(U) + l a) - gamma_2 hat(m)_L "
+     "(macron(U) + l a)^T (macron(U) + l a), \\ "
+     "macron(U) = dot.double(xi)_d + k_1 e_(xi 2) + c_1 (e_(xi 2) + c_1 e_(xi 1)) + g e_3",
+     "13", "the mass law; its second term is the convergence term Scenario 2 tests (without "
+     "it: $gamma_2 = 0$)."),
+    ("hat(d)_(w xi) = z_xi + k_3 dot(xi), \\ dot(z)_xi = -k_3 z_xi - k_3 (U / (m_Q + "
+     "hat(m)_L) - g e_3 - (hat(m)_L l a) / (m_Q + hat(m)_L) + k_3 dot(xi))", "15",
+     "the translational disturbance observer; the printed $-k_3 z$ is $-k_3 z_xi$."),
+    ("hat(d)_(w eta) = z_eta + k_4 dot(eta), \\ dot(z)_eta = -k_4 z_eta - k_4 (I^(-1) "
+     "(tau - dot(eta) times I dot(eta)) + k_4 dot(eta))", "16",
+     "the attitude disturbance observer; the printed $eta times I eta$ is the gyroscopic term "
+     "$dot(eta) times I dot(eta)$ of Eq. (6)."),
+    ("U = (m_Q + hat(m)_L) (dot.double(xi)_d + (c_1 + k_1) e_(xi 2) + e_(xi 1) - c_1^T c_1 "
+     "e_(xi 1) + g e_3 - hat(d)_(w xi)) + hat(m)_L l a", "18",
+     "the designed controller: Eq. (12) with the estimates of Eqs. (13), (15) and (16); $tau$ "
+     "as in Eq. (12) with $hat(d)_(w eta)$."),
+]
+
+
 def chapter_model(r):
     """The corrected equations, each with its reason, and the checks of this run."""
     mo = r["model"]
@@ -335,6 +361,8 @@ def chapter_model(r):
               heading("Corrected equations")]
     for math_src, tag, why in ERRATA:
         blocks.append(equation(math_src, why, tag))
+    blocks += [heading("Control law, mass law and observers (cited in this report)")]
+    blocks += [equation(src, why, tag) for src, tag, why in CONTROL_LAW]
     blocks += [heading("Theorem 1 corrected"), *theorem1_errata()]
     blocks += [
         heading("Checks in this run"),
@@ -455,8 +483,8 @@ def _error_table(n, j, run=None):
                 row.append(_growth_cell(c, grow, len(AXES)))
             rows.append(row)
     hdr = ["Controller", "Axis", "Unit"] + (["Paper, Table 4"] if paper else []) + \
-        [f"Seed {j['seed']}"] + (["Median", "5-95 % band"] if many else []) + \
-        ["Diverged seeds", "Error envelope"]
+        ([f"Seed {j['seed']}", "Median", "5-95 % band", "Diverged seeds"] if many else
+         ["The run", "Diverged"]) + ["Error envelope"]
     spread = (f"median and 5-95 % band over {j['runs']} seeds, finished seeds only; "
               if many else "one deterministic run (windless: no seed to vary); ")
     return table(hdr, rows,
@@ -480,9 +508,12 @@ def _effort_table(j):
     rows = []
     for name, c in j["controllers"].items():
         s, e = c["max_swing_rad"], c["effort"]
-        rows.append([_ctl(name), fmt(s["alpha"], 3), fmt(s["beta"], 3), fmt(e["thrust_rms_N"], 3),
-                     fmt(e["thrust_peak_N"], 3), fmt(e["torque_rms_Nm"], 3),
-                     fmt(e["torque_peak_Nm"], 3)])
+        vals = [s["alpha"], s["beta"], e["thrust_rms_N"], e["thrust_peak_N"], e["torque_rms_Nm"],
+                e["torque_peak_Nm"]]
+        if c["status"] != "finished" and all(v is None or v != v for v in vals):
+            rows.append([_ctl(name)] + [_value_or_diverged(c, "x")] * len(vals))
+            continue
+        rows.append([_ctl(name)] + [fmt(v, 3) for v in vals])
     return table(["Controller", m("max|alpha|"), m("max|beta|"), "thrust rms", "thrust peak",
                   "torque rms", "torque peak"], rows,
                  f"Swing and control effort over the window, seed {j['seed']} (up to the "
@@ -561,7 +592,8 @@ def chapter_scenario(n: int):
                                 widths=["auto", "1fr", "auto", "auto"], align="llll", size=7.5))
             blocks += evidence_blocks(j["claims"], reading_cell,
                                       f"Evidence of the claims of Scenario {n} (paper's reading "
-                                      f"of Eq. 6, {j['runs']} seeds).", labels)
+                                      f"of Eq. 6, " + (f"{j['runs']} seeds)." if j["runs"] > 1
+                                                       else "one deterministic run)."), labels)
         for stem, make in figure_functions(run).items():
             blocks.append(figure(make, f"Scenario {n}: {FIG_CAPTIONS.get(stem, stem)} "
                                  f"Seed {run.seeds[0]}.", f"s{n}-{stem}"))

@@ -129,12 +129,12 @@ def evidence_blocks(claims, verdict_of, caption: str, labels=None) -> list:
                 row.append(cell(v["text"], v.get("mark"), rowspan=len(parts)))
             rows.append(row)
     t = table(["Claim", "Part", "Subject", "Comparator", "Effect [95 % interval]",
-               "Seeds decided / undecided", "Part", "Verdict"], rows,
+               "Seeds decided / undecided", "Outcome", "Verdict"], rows,
               caption + " Effect of a comparison: the geometric mean over the decided seeds of "
               "the subject's metric divided by the comparator's, with its bootstrap interval; "
               "of a condition: the subject's median [5 %, 95 %].",
-              units=["", "", "", "", "-", "seeds", "", ""],
-              widths=["auto", "1.3fr", "auto", "auto", "1.2fr", "auto", "auto", "1.3fr"],
+              units=["", "", "", "", "-", "", "", ""],
+              widths=["auto", "1fr", "auto", "auto", "2.6cm", "1.5cm", "auto", "1.7cm"],
               align="llllrcll", size=7)
     n = len(claims)
     held = sum(c["holds"] == "holds" for c in claims)

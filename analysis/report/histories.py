@@ -12,6 +12,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import LogLocator, NullFormatter  # noqa: E402
 
 from analysis.figures import COLORS, LABELS, WIDTH, shade_window  # noqa: E402
 
@@ -223,7 +224,13 @@ def fig_ecdf(run, axes=("x", "y", "z", "psi")):
             a.step(np.r_[v[0], v], np.r_[0.0, np.arange(1, v.size + 1) / v.size], where="post",
                    color=COLORS.get(name, "k"), lw=0.9,
                    label=LABELS.get(name, name) + (f" ({nd} diverged)" if nd else ""))
-        a.set_xscale("log")
+        lo, hi = a.dataLim.x0, a.dataLim.x1
+        if lo > 0 and hi / lo > 10:  # over decades: log, labelled at the decades only
+            a.set_xscale("log")
+            a.xaxis.set_minor_formatter(NullFormatter())
+            a.xaxis.set_major_locator(LogLocator(base=10, numticks=4))
+        else:
+            a.locator_params(axis="x", nbins=3)
         a.set_xlabel(f"max |e_{ax}| [{unit}]", fontsize=7)
         a.tick_params(labelsize=6.5)
     axs[0].set_ylabel("fraction of seeds [-]", fontsize=7)
@@ -295,6 +302,6 @@ def fig_error_psd(run, wind_to_error: dict, name: str = "designed"):
         a.tick_params(labelsize=6.5)
     axs[0].set_ylabel("PSD of e [m$^2$/Hz]", fontsize=7)
     axs[0].legend(fontsize=6, loc="lower left")
-    fig.suptitle(f"Error spectrum in the metric window ({LABELS.get(name, name)}) against the "
-                 "hover loop's wind-to-error response", fontsize=8)
+    fig.suptitle(f"Error PSD in the metric window, {name}, against the hover loop's prediction",
+                 fontsize=8)
     return fig

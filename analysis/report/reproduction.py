@@ -139,6 +139,7 @@ def chapter_reproduction(r):
     names = list(data["readings"])
     st = data["settings"]
     labels = labels_by_id(data["paper"]["claims"])
+    heads = [n.replace("+", "+ ") for n in names]  # a header may break after the "+"
     rd_rows = [[n, plain(rd["description"])] for n, rd in data["readings"].items()]
     t4 = []
     for ctrl, prow in data["paper"]["table4"].items():
@@ -165,12 +166,12 @@ def chapter_reproduction(r):
                   "The report's configuration does not apply to this study." + _preview(st)),
         table(["Reading", "Description"], rd_rows, "The readings compared.",
               widths=["auto", "1fr"], align="ll", size=8),
-        table(["Controller", "Axis", "Unit", "Paper"] + names, t4,
+        table(["Controller", "Axis", "Unit", "Paper"] + heads, t4,
               "Table 4 side by side: maximum |error| over the window, median [5 %, 95 %] over "
               "the seeds under each reading; a diverged median is 'diverged at t', and the "
               "count of diverged seeds follows the numbers.",
               align="llcr" + "r" * len(names), size=7.5),
-        table(["Claim", "Statement"] + names, vrows,
+        table(["Claim", "Statement"] + heads, vrows,
               "Verdicts under each reading, as returned by the claim functions; k/d: the claim "
               "holds on k of the d seeds that decided it (undecided seeds counted); *: the "
               "per-seed verdicts differ (seed-dependent).",
