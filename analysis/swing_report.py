@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["DESIGN_PATH", "design_data", "write_design", "load_design", "report_data",
-           "montecarlo_pair", "certificate_data", "CERT_RUNS"]
+           "montecarlo_pair", "certificate_data", "CERT_RUNS", "percentile_supported",
+           "supported_percentiles"]
 
 import quadload
 
@@ -165,6 +166,49 @@ def montecarlo_pair(seed: int = 1, runs: int = 256, t_final: float | None = None
     return out
 
 
+def percentile_supported(p: float, n: int) -> bool:
+    """Whether ``n`` draws support printing the ``p``-th percentile: at least one draw lies
+    above it, ``n (1 - p/100) >= 1`` (the 99th needs 100 draws, the 90th 10); the maximum
+    (p = 100) and the median always are (for ``n >= 1``).
+
+    Parameters
+    ----------
+    p : float
+        Percentile in [0, 100].
+    n : int
+        Finished draws.
+
+    Returns
+    -------
+    bool
+    """
+    if n < 1:
+        return False
+    return p >= 100 or p <= 50 or n * (1.0 - p / 100.0) >= 1.0 - 1e-9
+
+
+def supported_percentiles(stats: dict) -> dict:
+    """A Monte Carlo's statistics (:func:`analysis.montecarlo.statistics`) with every percentile
+    its finished draws do not support (:func:`percentile_supported`) set to None (printed
+    "n/a"), and ``percentiles["unsupported"]`` listing them."""
+    pc = dict(stats["percentiles"])
+    n = int(pc.get("finished", 0))
+    dropped = set()
+    for key, v in list(pc.items()):
+        if isinstance(v, dict):
+            keep = {}
+            for q, x in v.items():
+                p = 100.0 if q == "max" else float(q[1:])
+                if percentile_supported(p, n):
+                    keep[q] = x
+                else:
+                    keep[q] = None
+                    dropped.add(q)
+            pc[key] = keep
+    pc["unsupported"] = sorted(dropped)
+    return {**stats, "percentiles": pc}
+
+
 def report_data(seed: int = 1, runs: int = 10, quick: bool = True) -> dict:
     """Everything the chapter "Beyond the paper" shows, as plain data
     (:func:`analysis.swing.chapter`: title, paragraphs, tables with units, figures as
@@ -203,6 +247,7 @@ def report_data(seed: int = 1, runs: int = 10, quick: bool = True) -> dict:
         v.pop("result", None)
     t2 = time.perf_counter()
     mc = montecarlo_pair(seed, runs, 20.0 if quick else None, (10.0, 20.0) if quick else None)
+    mc = {c: supported_percentiles(st) for c, st in mc.items()}  # only what the draws support
     t3 = time.perf_counter()
     data = chapter(tune=design["tune"], scenarios=scen, montecarlo=mc, decay=design["decay"],
                    certificate=design["certificate"])

@@ -601,3 +601,19 @@ def test_every_number_of_the_summary_is_the_one_of_its_chapter_and_the_cli(quick
     ptext = " ".join(texts)
     assert f"{lj['points'][0]['max_real_pole']:.4g}" in ptext
     assert f"{lj['swing_mode']['closed_loop_damping']:.4g}" in ptext
+
+
+def test_a_percentile_is_printed_only_when_the_draws_support_it():
+    """p-th percentile of n draws: printed when at least one draw lies above it, n (1 - p/100)
+    >= 1; so 10 draws give p50, p90 and the max, not p99 (which needs 100)."""
+    from analysis.swing_report import percentile_supported, supported_percentiles
+
+    assert percentile_supported(90, 10) and not percentile_supported(99, 10)
+    assert percentile_supported(99, 100) and not percentile_supported(99, 99)
+    assert percentile_supported(100, 1) and percentile_supported(50, 1)
+    assert not percentile_supported(50, 0)
+    st = {"percentiles": {"finished": 10, "max_error_m": {"p50": 1.0, "p90": 2.0, "p99": 3.0,
+                                                          "max": 4.0}}}
+    out = supported_percentiles(st)["percentiles"]
+    assert out["max_error_m"] == {"p50": 1.0, "p90": 2.0, "p99": None, "max": 4.0}
+    assert out["unsupported"] == ["p99"]

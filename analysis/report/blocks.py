@@ -20,7 +20,7 @@ import re
 __all__ = ["chapter", "paragraph", "markup", "heading", "items", "definitions", "table",
            "figure", "equation", "cell", "m", "fmt", "verdict_cell", "diverged_cell",
            "BadCell", "unit_markup", "unit_cell", "BREAK_ROWS", "BREAK_CHARS",
-           "typeset_text"]
+           "typeset_text", "literal"]
 
 
 class BadCell(ValueError):
@@ -118,6 +118,12 @@ def cell(text, mark: str | None = None, rowspan: int = 1):
     return c
 
 
+def literal(text: str) -> dict:
+    """A table cell shown exactly as written (a field name a user types: ``drag_xi``), its
+    plain-text maths not typeset."""
+    return {"text": str(text), "literal": True}
+
+
 def unit_cell(u: str):
     """A table cell holding a unit, typeset (exponents raised, :func:`unit_markup`); "-" and ""
     stay as they are."""
@@ -180,7 +186,7 @@ def table(header, rows, caption: str, units=None, widths=None, align=None,
     n = len(header)
     rows = [[typeset_text(c) if isinstance(c, str) else
              ({**c, "text": typeset_text(c["text"])} if isinstance(c, dict) and "text" in c
-              else c) for c in r] for r in rows]
+              and not c.get("literal") else c) for c in r] for r in rows]
     header = [typeset_text(h) if isinstance(h, str) else h for h in header]
     for k, h in enumerate(header):  # a "Unit" column's units typeset (exponents raised)
         if h == "Unit":

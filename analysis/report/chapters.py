@@ -37,6 +37,7 @@ from .blocks import (
     figure,
     fmt,
     heading,
+    literal,
     m,
     paragraph,
     table,
@@ -255,8 +256,8 @@ def chapter_parameters(r):
             meaning, unit = doc.get(k, ("", "-"))
             if units:
                 unit = units.get(k, unit)
-            out.append([prefix + k, _val(v) if v is not None else "V = w20", unit or "-",
-                        meaning or "-"])
+            out.append([literal(prefix + k), _val(v) if v is not None else "V = w20",
+                        unit or "-", meaning or "-"])
         return out
 
     hdr = ["Name", "Value", "Unit", "Meaning"]
