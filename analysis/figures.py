@@ -43,6 +43,7 @@ COLORS = {
     "without_convergence": "#9467bd",
     "smc": "#2ca02c",
     "paper": "#8c564b",
+    "swing_damping": "#e377c2",
 }
 LABELS = {
     "designed": "designed (NDO + mass law)",
@@ -52,6 +53,7 @@ LABELS = {
     "adoa": "ADOA",
     "none": "no observer",
     "smc": "SMC",
+    "swing_damping": "swing damping (beyond the paper)",
 }
 AXIS_LABELS = {"x": "x [m]", "y": "y [m]", "z": "z [m]", "psi": "psi [rad]"}
 

@@ -531,7 +531,7 @@ def _mass_row(name: str, c: dict) -> list:
     return [_ctl(name), fmt(me["final"]), fmt(me["max_after_switch"]), fmt(me["after_s"])]
 
 
-def _history_figures(n: int, run) -> list:
+def _history_figures(n: int, run, extra=()) -> list:
     """Errors and swing over every seed of the chapter's runs (median and band), and the
     control effort against the rotor set's limits."""
     ns = len(run.seeds)
@@ -544,10 +544,13 @@ def _history_figures(n: int, run) -> list:
                 figure(lambda: histories.fig_ecdf(run), f"Scenario {n}: the distribution over "
                        f"the {ns} seeds of each controller's maximum |error| in the window "
                        "(the numbers of the error table's median and band): a curve to the "
-                       "left is a smaller error on more seeds.", f"s{n}-ecdf"),
-                figure(lambda: histories.fig_swing_bands(run), f"Scenario {n}: swing angles of "
-                       f"every controller over the {ns} seeds (median line, 5-95 % band).",
-                       f"s{n}-swing-bands")]
+                       "left is a smaller error on more seeds.", f"s{n}-ecdf")]
+    over = (f"over the {ns} seeds (median line, 5-95 % band)" if ns > 1 else
+            "in the one deterministic run")
+    out.append(figure(lambda: histories.fig_swing_bands(run, extra), f"Scenario {n}: swing "
+                      f"angles of every controller {over}" + (
+                          ", with the swing-damping controller of the chapter Beyond the paper "
+                          "on the same seeds" if extra else "") + ".", f"s{n}-swing-bands"))
     lim = histories.rotor_limits(run.scenario.plant)
     out.append(figure(lambda: histories.fig_effort(run), f"Scenario {n}: thrust |U| and the "
                       f"torques on seed {run.seeds[0]} against the limits of the rotor set (total "
@@ -598,7 +601,8 @@ def chapter_scenario(n: int):
         for stem, make in figure_functions(run).items():
             blocks.append(figure(make, f"Scenario {n}: {FIG_CAPTIONS.get(stem, stem)} "
                                  f"Seed {run.seeds[0]}.", f"s{n}-{stem}"))
-        blocks += _history_figures(n, run)
+        blocks += _history_figures(n, run, [s["swing_damping"]] if s.get("swing_damping")
+                                   else [])
         return chapter(f"Scenario {n}", *blocks)
 
     build.__name__ = f"chapter_scenario{n}"

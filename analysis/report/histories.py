@@ -109,17 +109,20 @@ def fig_error_bands(run, axes=("x", "y", "z", "psi")):
     return fig
 
 
-def fig_swing_bands(run):
-    """|alpha| and |beta| of every controller: median and 5-95 % band over the seeds."""
+def fig_swing_bands(run, extra=()):
+    """|alpha| and |beta| of every controller: median and 5-95 % band over the seeds;
+    ``extra``: more runs on the same seeds (the swing-damping controller) drawn beside."""
     fig, axs = plt.subplots(2, 1, figsize=(WIDTH, 3.6), sharex=True, constrained_layout=True)
     for a, (col, sym) in zip(axs, ((3, r"\alpha"), (4, r"\beta"))):
-        for name in run.names:
-            _band_plot(a, run, name, "q", col)
+        for rr in (run, *extra):
+            for name in rr.names:
+                _band_plot(a, rr, name, "q", col)
         a.set_ylabel(f"$|{sym}|$ [rad]")
         shade_window(a, run)
     axs[0].legend(fontsize=6.5, loc="upper right")
     axs[-1].set_xlabel("time t [s] (grey: metric window)")
-    axs[0].set_title(f"Swing angles over {len(run.seeds)} seeds: median and 5-95 % band")
+    axs[0].set_title(f"Swing angles over {len(run.seeds)} seeds: median and 5-95 % band"
+                     if len(run.seeds) > 1 else "Swing angles, the one deterministic run")
     return fig
 
 

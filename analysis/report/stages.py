@@ -64,7 +64,9 @@ def stage_wind(wind: WindParams, quick: bool):
 def stage_scenarios(cfg: dict, seed: int, runs: int, t_final, log):
     """Every built-in scenario on ``runs`` wind seeds from ``seed`` (a windless scenario is
     deterministic and runs once), under the paper's reading of Eq. (6) and with body thrust;
-    the runs, their JSON (:func:`analysis.claims.scenario_json`) and the claims."""
+    the runs, their JSON (:func:`analysis.claims.scenario_json`) and the claims, and the
+    swing-damping controller flown on the same seeds (``"swing_damping"``)."""
+    from quadload.controllers import make_controller
     from quadload.scenarios import builtin_scenario, run_scenario
 
     out = {}
@@ -75,8 +77,13 @@ def stage_scenarios(cfg: dict, seed: int, runs: int, t_final, log):
         run = run_scenario(sc, runs=k, t_final=t_final)
         js = scenario_json(run)
         body = run_scenario(sc, runs=k, t_final=t_final, thrust_model="body")
+        # the swing-damping controller of "Beyond the paper" on the same seeds, for the swing
+        # histories of every controller (not part of the paper's claims)
+        sd = run_scenario(sc.with_overrides(
+            controllers={"swing_damping": make_controller("swing_damping")}), runs=k,
+            t_final=t_final)
         out[n] = {"run": run, "json": js, "body_claims": check_claims(body),
-                  "body_json": scenario_json(body)}
+                  "body_json": scenario_json(body), "swing_damping": sd}
         log(f"  scenario {n}: {len(run.seeds)} seeds x {len(run.names)} controllers "
             f"({time.perf_counter() - t0:.1f} s)")
     return out
