@@ -57,6 +57,16 @@ _GREEK = {"alpha": "\u03b1", "beta": "\u03b2", "gamma": "\u03b3", "eta": "\u03b7
 _ACCENT = {"tilde": "\u0303", "dot": "\u0307", "hat": "\u0302", "ddot": "\u0308"}
 
 
+def _symbol(mt) -> str:
+    """A word or a subscripted symbol with its Greek names as letters ("tau_phi" -> τ_φ,
+    "theta" -> θ); an identifier whose head is a longer word ("rolloff_tau", "drag_xi": a
+    field a user types) is left as written."""
+    parts = mt.group(0).split("_")
+    if len(parts) > 1 and len(parts[0]) > 1 and parts[0] not in _GREEK:
+        return mt.group(0)
+    return "_".join(_GREEK.get(p, p) for p in parts)
+
+
 def typeset_text(text: str) -> str:
     """Plain-text maths as a reader reads it: exponents raised (``dt^(-1/2)`` -> dt⁻¹ᐟ²,
     ``m/s^3`` -> m/s³), Greek names as letters, ``d_tilde`` / ``d_dot`` / ``m_hat`` accented,
@@ -72,8 +82,7 @@ def typeset_text(text: str) -> str:
     t = str(text)
     t = re.sub(r"\b([A-Za-z]+)_(tilde|dot|hat|ddot)(?=\b|_)",
                lambda mt: _GREEK.get(mt.group(1), mt.group(1)) + _ACCENT[mt.group(2)], t)
-    t = re.sub(r"(?<![A-Za-z0-9])(" + "|".join(_GREEK) + r")(?![A-Za-z0-9])",
-               lambda mt: _GREEK[mt.group(1)], t)  # "_" separates: tau_phi -> τ_φ
+    t = re.sub(r"(?<![\w.])[A-Za-z][A-Za-z0-9]*(?:_[A-Za-z0-9]+)*(?![\w])", _symbol, t)
     t = re.sub(r"\^\((-?[\d/.]+)\)|\^(-?\d+(?:/\d+)?)",
                lambda mt: (mt.group(1) or mt.group(2)).translate(_SUP), t)
     return t.replace("sqrt(", "\u221a(").replace("<=", "\u2264").replace(">=", "\u2265")

@@ -493,8 +493,9 @@ def _error_table(n, j, run=None):
                  f" ({'side by side with the paper, ' if paper else ''}{spread}the diverged "
                  "seeds are counted). A diverged seed is never a number. Error envelope: the "
                  f"largest |e| in the last quarter of the window over that in its first quarter "
-                 f"(seed {j['seed']}); above {histories.GROWTH:g} the run finished with a growing "
-                 "error.", align="llcr" + "r" * (len(hdr) - 5) + "l", size=8)
+                 f"({'seed ' + str(j['seed']) if many else 'the run'}); above "
+                 f"{histories.GROWTH:g} the run finished with a growing error.",
+                 align="llcr" + "r" * (len(hdr) - 5) + "l", size=8)
 
 
 def _growth_cell(c, grow, span):
@@ -505,19 +506,20 @@ def _growth_cell(c, grow, span):
     return cell(f"steady ({grow:.2g}x)", rowspan=span)
 
 
-def _effort_table(j):
+def _effort_table(j, who: str):
     rows = []
     for name, c in j["controllers"].items():
         s, e = c["max_swing_rad"], c["effort"]
         vals = [s["alpha"], s["beta"], e["thrust_rms_N"], e["thrust_peak_N"], e["torque_rms_Nm"],
                 e["torque_peak_Nm"]]
         if c["status"] != "finished" and all(v is None or v != v for v in vals):
-            rows.append([_ctl(name)] + [_value_or_diverged(c, "x")] * len(vals))
+            rows.append([_ctl(name), _value_or_diverged(c, "x")]
+                        + [cell("diverged", "diverged")] * (len(vals) - 1))
             continue
         rows.append([_ctl(name)] + [fmt(v, 3) for v in vals])
     return table(["Controller", m("max|alpha|"), m("max|beta|"), "thrust rms", "thrust peak",
                   "torque rms", "torque peak"], rows,
-                 f"Swing and control effort over the window, seed {j['seed']} (up to the "
+                 f"Swing and control effort over the window, {who} (up to the "
                  "divergence time for a diverged run).",
                  units=["", "rad", "rad", "N", "N", "N m", "N m"])
 
@@ -568,21 +570,23 @@ def chapter_scenario(n: int):
         s = r["scenarios"][n]
         j = s["json"]
         run = s["run"]
-        seeds = (f"{j['runs']} seeds from {j['seed']}" if run.scenario.wind is not None else
+        windy = run.scenario.wind is not None
+        seeds = (f"{j['runs']} seeds from {j['seed']}" if windy else
                  "windless: deterministic, one run (no seed to vary)")
+        who = f"seed {j['seed']}" if windy else "the one (windless) run"
         blocks = [paragraph(f"{j['name']}: {seeds}, metric window "
                             f"{j['window_s'][0]:g}-{j['window_s'][1]:g} s, horizon "
                             f"{j['t_final_s']:g} s, step {j['dt_s']:g} s, thrust model "
                             f"{j['thrust_model']}."),
-                  _error_table(n, j, run), _effort_table(j)]
+                  _error_table(n, j, run), _effort_table(j, who)]
         mass = [(name, c) for name, c in j["controllers"].items()
                 if "mass_estimate_error" in c]
         if mass:
             blocks.append(table(
                 ["Controller", "final", "max after switch", "after"],
                 [_mass_row(name, c) for name, c in mass],
-                f"Payload-mass estimation error (true minus estimated payload mass), seed "
-                f"{j['seed']}: final value and largest value after each switch settles.",
+                f"Payload-mass estimation error (true minus estimated payload mass), {who}: "
+                "final value and largest value after each switch settles.",
                 units=["", "kg", "kg", "s"]))
         vrows = []
         labels = labels_by_id(j["claims"])
@@ -600,7 +604,8 @@ def chapter_scenario(n: int):
                                                        else "one deterministic run)."), labels)
         for stem, make in figure_functions(run).items():
             blocks.append(figure(make, f"Scenario {n}: {FIG_CAPTIONS.get(stem, stem)} "
-                                 f"Seed {run.seeds[0]}.", f"s{n}-{stem}"))
+                                 + (f"Seed {run.seeds[0]}." if windy else "The one run."),
+                                 f"s{n}-{stem}"))
         blocks += _history_figures(n, run, [s["swing_damping"]] if s.get("swing_damping")
                                    else [])
         return chapter(f"Scenario {n}", *blocks)
