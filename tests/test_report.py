@@ -7,8 +7,6 @@ failures (a stage, a broken template) leaving no file and, for Typst, one line n
 
 import json
 import re
-import shutil
-import subprocess
 import unicodedata
 from pathlib import Path
 
@@ -16,7 +14,9 @@ import pypdf
 import pytest
 
 from analysis.report import CHAPTERS, SECTIONS, TypesetError, build_report
-from analysis.report.blocks import BadCell, table
+from analysis.report.blocks import BadCell, table, typeset_text
+from analysis.report.evidence import labels_by_id, plain
+from analysis.report.layout import check_pdf
 from analysis.report.typeset import TEMPLATE
 from quadload.cli import main
 
@@ -116,7 +116,8 @@ def test_no_table_cell_empty_or_minus_inf(quick_report):
                 continue
             for row in b["rows"]:
                 for c in row:
-                    t = c.get("text", c.get("math")) if isinstance(c, dict) else c
+                    t = c.get("text", c.get("math", c.get("markup"))) if isinstance(c, dict) \
+                        else c
                     assert t.strip() and t.strip().lower() not in ("-inf", "inf", "nan"), \
                         (b["caption"], row)
     with pytest.raises(BadCell):
@@ -205,13 +206,17 @@ def test_unwritable_output_folder_is_a_clear_error(tmp_path, capsys):
     assert "cannot be created" in capsys.readouterr().err
 
 
-@pytest.mark.skipif(shutil.which("pdftoppm") is None, reason="pdftoppm not installed")
-def test_first_pages_render_to_png(quick_report, tmp_path):
+def test_every_page_renders_to_png(quick_report, tmp_path):
+    """Every page rasterised (pymupdf) to a PNG with ink on it: no blank or broken page."""
+    import pymupdf
+
     path, _, _ = quick_report
-    subprocess.run(["pdftoppm", "-r", "40", "-png", "-f", "1", "-l", "3", str(path),
-                    str(tmp_path / "p")], check=True)
-    pngs = sorted(tmp_path.glob("p-*.png"))
-    assert len(pngs) == 3 and all(p.stat().st_size > 1000 for p in pngs)
+    with pymupdf.open(str(path)) as doc:
+        for k, pg in enumerate(doc):
+            pix = pg.get_pixmap(dpi=40, colorspace=pymupdf.csGRAY)
+            out = tmp_path / f"p-{k + 1:02d}.png"
+            pix.save(str(out))
+            assert out.stat().st_size > 500 and min(pix.samples) < 200, k + 1
 
 
 def test_figures_mark_divergence_with_a_cross_and_shade_the_window(quick_report):
@@ -289,7 +294,7 @@ def _chapter_input(results):
 
 
 def _cell_text(c):
-    return c["text"] if isinstance(c, dict) else c
+    return c.get("text", c.get("markup", c.get("math"))) if isinstance(c, dict) else c
 
 
 def _check_verdict_cell(got, want):
@@ -315,7 +320,7 @@ def test_every_printed_verdict_equals_the_claim_functions(quick_report):
     names = list(rp["readings"])
     summ = next(ch for ch in doc["chapters"] if ch["title"] == SECTIONS[0])
     claims_t, t1_t = [b for b in summ["blocks"] if b["kind"] == "table"][:2]
-    assert claims_t["header"][-len(names):] == [f"Reading {n}" for n in names]
+    assert claims_t["header"][-len(names):] == [f"Reading {n.replace('+', '+ ')}" for n in names]
     k = 0
     for s in results["scenarios"].values():
         fresh = check_claims(s["run"])
@@ -323,24 +328,26 @@ def test_every_printed_verdict_equals_the_claim_functions(quick_report):
         for c in fresh:
             row = claims_t["rows"][k]
             k += 1
-            assert row[2] == c["claim"]
+            assert row[2] == typeset_text(c["claim"])
             want = [c, next(b for b in s["body_claims"] if b["id"] == c["id"])] + [
                 next(x for x in rp["readings"][n]["claims"] if x["id"] == c["id"])
                 for n in names]
-            for got, w in zip(row[4:], want, strict=True):
+            for got, w in zip(row[3:], want, strict=True):
                 _check_verdict_cell(got, w)
     assert k == len(claims_t["rows"])
     th = results["theorem"]
     for row, key in zip(t1_t["rows"], ("printed", "corrected"), strict=True):
         v = short_verdict(th["verdict"][key])
-        assert _cell_text(row[1]) == v.upper() and row[-1] == th["verdict"][key]
+        assert _cell_text(row[1]) == v.upper() and row[-1] == typeset_text(th["verdict"][key])
         if not th["assumptions"]["4"]["holds"]:  # never "holds" when an assumption fails
             assert v == "not applicable"
     # the Reproduction chapter's verdict table
     rep = next(ch for ch in doc["chapters"] if ch["title"] == "Reproduction")
-    vt = next(b for b in rep["blocks"] if b["kind"] == "table" and b["header"][0] == "Id")
+    vt = next(b for b in rep["blocks"] if b["kind"] == "table" and b["header"][:2] ==
+              ["Claim", "Statement"])
+    labels = labels_by_id(rp["paper"]["claims"])
     for row, pc in zip(vt["rows"], rp["paper"]["claims"], strict=True):
-        assert row[0] == pc["id"]
+        assert row[0] == labels[pc["id"]] and row[1] == typeset_text(pc["claim"])
         for got, n in zip(row[2:], names, strict=True):
             _check_verdict_cell(got, next(x for x in rp["readings"][n]["claims"]
                                           if x["id"] == pc["id"]))
@@ -362,12 +369,14 @@ def test_theorem_chapter_tables_lmi_and_corrected_errata(quick_report):
     tabs = [b for b in ch["blocks"] if b["kind"] == "table"]
     conds = [t for t in tabs if t["header"][:3] == ["Condition", "Value", "Threshold"]]
     assert [[r[0] for r in t["rows"]] for t in conds] == \
-        [[c["name"] for c in th[k]["conditions"]] for k in ("printed", "corrected")]
+        [[typeset_text(plain(c["name"])) for c in th[k]["conditions"]]
+         for k in ("printed", "corrected")]
+    assert "k1,x > 0.5" in [r[0] for r in conds[0]["rows"]]  # k1[0]: the x axis entry
     if th["lmi"]["axes"]:
         lmi = next(t for t in tabs if t["header"][1:3] == ["L1 bound", "LMI bound"])
         ip = lmi["header"].index("Simulated peak")
         for row, (ax, v) in zip(lmi["rows"], th["lmi"]["axes"].items(), strict=True):
-            assert row[0] == ax and row[ip] == f"{v['simulated_peak']:.4g}"
+            assert row[0] == typeset_text(ax) and row[ip] == f"{v['simulated_peak']:.4g}"
             assert row[1] == f"{v['l1_bound']:.4g}"
             assert _cell_text(row[-1]) == ("HOLDS" if v["holds"] else "DOES NOT HOLD")
     model = next(c for c in doc["chapters"] if c["title"] == "Model and errata")
@@ -375,8 +384,11 @@ def test_theorem_chapter_tables_lmi_and_corrected_errata(quick_report):
     _, text = _text(path)
     flat = _flat(text).replace("\u2019", "'")  # typeset quotes
     for e in THEOREM_ERRATA:
-        assert any(_flat(e["where"][:30]) in _flat(r.replace("\\", "")) for r in reasons)
-        assert _flat(e["reason"][:40]) in flat, e["reason"]
+        where, why = typeset_text(e["where"]), typeset_text(e["reason"])  # maths as typeset
+        assert any(_flat(where[:30]) in _flat(r.replace("\\", "")) for r in reasons)
+        # up to the first typeset symbol (text extraction repeats an accented letter)
+        key = max(re.split(r"[^\x00-\x7f]", why), key=len)[:40]
+        assert len(key) >= 12 and _flat(key) in flat, why
 
 
 def test_loop_chapter_margins_frozen_time_points_and_body_thrust(quick_report):
@@ -390,7 +402,7 @@ def test_loop_chapter_margins_frozen_time_points_and_body_thrust(quick_report):
     mt = next(b for b in base["blocks"] if b["kind"] == "table" and b["header"][1] == "GM-")
     assert mt["units"][1:5] == ["dB", "dB", "deg", "s"]
     for row, (ch, mg) in zip(mt["rows"], lp["margins"].items(), strict=True):
-        assert row[0] == ch and row[4] == f"{mg['delay_s']:.4g}"
+        assert row[0] == typeset_text(ch) and row[4] == f"{mg['delay_s']:.4g}"
         assert row[1] == (f"{mg['gain_lower_db']:.4g}" if mg["gain_lower_db"] > -1e300
                           else "none")
     pts = [dict(lp["points"][0], label=f"helix t={t:g} s (frozen-time)") for t in (10, 20)]
@@ -462,3 +474,118 @@ def test_quick_reproduction_is_a_stated_preview(quick_report):
     full = {**st, "tuned_readings": names, "t_final_s": None}
     assert _preview(full) == ""
     assert "horizon 15 s" in _preview({**full, "t_final_s": 15.0})
+
+
+def test_layout_has_no_defect_on_any_page(quick_report):
+    """Every page of the typeset report through the layout checks (analysis.report.layout:
+    text or ink outside the text area, overprinted glyphs, placeholders, paths, internal ids,
+    Python reprs, captions apart from their figure or table, sparse pages), and no figure
+    drawing beyond its own canvas (a clipped title)."""
+    path, _, _ = quick_report
+    found = [d for d in check_pdf(path) if d.page not in _foreign_pages(path)]
+    assert not found, "\n".join(f"p{d.page} {d.kind}: {d.detail}" for d in found[:20])
+    over = [(b["path"], b["overflow_pt"]) for ch in _doc(path)["chapters"] for b in ch["blocks"]
+            if b.get("overflow_pt")]
+    assert not over, over
+
+
+def _foreign_pages(path) -> set:
+    """Pages of the chapter "Beyond the paper", written elsewhere (analysis.report.beyond) and
+    checked by its own tests: left out here."""
+    import pymupdf
+
+    with pymupdf.open(str(path)) as doc:
+        toc = [(lvl, title, page) for lvl, title, page in doc.get_toc() if lvl == 1]
+        n = len(doc)
+    out = set()
+    for k, (_, title, page) in enumerate(toc):
+        if "Beyond the paper" in title:
+            end = toc[k + 1][2] - 1 if k + 1 < len(toc) else n
+            out |= set(range(page, end + 1))
+    return out
+
+
+def test_claims_are_named_by_the_papers_figures_never_by_their_ids(quick_report):
+    """No internal claim id anywhere in the PDF; every claim's paper figure or table in the
+    evidence tables of its scenario chapter."""
+    path, _, results = quick_report
+    _, text = _text(path)
+    ids = {c["id"] for s in results["scenarios"].values() for c in s["json"]["claims"]}
+    assert ids and not [i for i in ids if i in text]
+    doc = _doc(path)
+    for n, s in results["scenarios"].items():
+        ch = next(c for c in doc["chapters"] if c["title"] == f"Scenario {n}")
+        ev = next(b for b in ch["blocks"] if b["kind"] == "table" and b["header"][:2] ==
+                  ["Claim", "Part"])
+        labels = labels_by_id(s["json"]["claims"])
+        got = [_cell_text(r[0]) for r in ev["rows"] if len(r) == len(ev["header"])]
+        assert got == [labels[c["id"]] for c in s["json"]["claims"]]  # a claim's first row
+        # one row per part; each part's seeds decided / undecided as the claim function counted
+        parts = [p for c in s["json"]["claims"] for p in c["parts"]]
+        assert len(ev["rows"]) == len(parts)
+        for row, p in zip(ev["rows"], parts):
+            dec = p["per_seed"].count("won") + p["per_seed"].count("lost")
+            assert f"{dec} / {len(p['per_seed']) - dec}" in [_cell_text(c) for c in row]
+
+
+_NUM = re.compile(r"(?<![\w.])-?\d+(?:\.\d+)?(?:e[+-]?\d+)?(?![\w.])")
+
+
+def _block_texts(block) -> list:
+    """Every text a block prints (paragraph text, table caption and cells, list items)."""
+    if block["kind"] in ("paragraph", "markup", "heading"):
+        return [block["text"]]
+    if block["kind"] == "table":
+        cells = [c for r in block["rows"] for c in r] + list(block["header"])
+        return [block["caption"]] + [str(_cell_text(c)) for c in cells]
+    if block["kind"] == "list":
+        return [str(_cell_text(i)) for i in block["items"]]
+    return [block.get("caption", "")]
+
+
+def test_every_number_of_the_summary_is_the_one_of_its_chapter_and_the_cli(quick_report,
+                                                                           capsys):
+    """Each number the summary chapter prints appears in another chapter (its chapter), and the
+    summary's loop and Theorem 1 figures equal the CLI's JSON for the same settings."""
+    path, _, results = quick_report
+    doc = _doc(path)
+    summ, rest = doc["chapters"][0], doc["chapters"][1:]
+    elsewhere = " ".join(t for ch in rest for b in ch["blocks"] for t in _block_texts(b))
+    others = set(_NUM.findall(elsewhere))
+    texts = [t for b in summ["blocks"] for t in _block_texts(b)]
+    nums = {x for t in texts for x in _NUM.findall(t)}
+    assert len(nums) > 10
+    missing = sorted(nums - others)
+    assert not missing, missing
+    # the verdict of each claim: the summary's cell is the scenario chapter's
+    verdict = {}
+    for n in results["scenarios"]:
+        ch = next(c for c in rest if c["title"] == f"Scenario {n}")
+        vt = next(b for b in ch["blocks"] if b["kind"] == "table"
+                  and b["header"][:2] == ["Claim", "Statement"])
+        verdict.update({r[1]: _cell_text(r[2]) for r in vt["rows"]})
+    claims_t = next(b for b in summ["blocks"] if b["kind"] == "table")
+    for row in claims_t["rows"]:
+        assert _cell_text(row[3]) == verdict[row[2]], row[2]
+    # the loop figures of the summary against `quadload loops --json`
+    assert main(["loops", "--json"]) == 0
+    lj = json.loads(capsys.readouterr().out)
+    ptext = " ".join(texts)
+    assert f"{lj['points'][0]['max_real_pole']:.4g}" in ptext
+    assert f"{lj['swing_mode']['closed_loop_damping']:.4g}" in ptext
+
+
+def test_a_percentile_is_printed_only_when_the_draws_support_it():
+    """p-th percentile of n draws: printed when at least one draw lies above it, n (1 - p/100)
+    >= 1; so 10 draws give p50, p90 and the max, not p99 (which needs 100)."""
+    from analysis.study.montecarlo import percentile_supported, supported_percentiles
+
+    assert percentile_supported(90, 10) and not percentile_supported(99, 10)
+    assert percentile_supported(99, 100) and not percentile_supported(99, 99)
+    assert percentile_supported(100, 1) and percentile_supported(50, 1)
+    assert not percentile_supported(50, 0)
+    st = {"percentiles": {"finished": 10, "max_error_m": {"p50": 1.0, "p90": 2.0, "p99": 3.0,
+                                                          "max": 4.0}}}
+    out = supported_percentiles(st)["percentiles"]
+    assert out["max_error_m"] == {"p50": 1.0, "p90": 2.0, "p99": None, "max": 4.0}
+    assert out["unsupported"] == ["p99"]

@@ -701,6 +701,24 @@ def wind_to_error(lin, omega):
     return out
 
 
+def _observer_effect(lin_d, lin_n, omega, gains) -> dict:
+    """``wind_to_error`` with and without the observers (hover loops ``lin_d``, ``lin_n``) and
+    ``observer_vs_loop``: the observers' bandwidths beside the loops' natural frequencies."""
+    wd, wn_ = wind_to_error(lin_d, omega), wind_to_error(lin_n, omega)
+    return {"wind_to_error": {
+        "omega_rad_s": omega.tolist(),
+        "with_observer": {k: v.tolist() for k, v in wd.items()},
+        "without_observer": {k: v.tolist() for k, v in wn_.items()},
+        "dc_gain_m_per_N": {"with_observer": {k: float(v[0]) for k, v in wd.items()},
+                            "without_observer": {k: float(v[0]) for k, v in wn_.items()}}},
+        "observer_vs_loop": {
+            "observer_bandwidth_xi_rad_s": list(gains.k3),
+            "observer_bandwidth_eta_rad_s": list(gains.k4),
+            "position_loop_wn_rad_s": [math.sqrt(c * k + 1) for c, k in zip(gains.c1, gains.k1)],
+            "attitude_loop_wn_rad_s": [math.sqrt(c * k + 1)
+                                       for c, k in zip(gains.c2, gains.k2)]}}
+
+
 def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, at="hover",
                   plot_dir=None, controller="designed", times=(10.0, 20.0, 30.0),
                   omega=None, return_systems: bool = False, thrust_model: str = "commanded"):
@@ -809,18 +827,7 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
         lin_d, Pl, Kl = systems
         lin_n = linearize_loop(nctrl, plant, ref, equilibrium(nctrl, plant, ref, thrust_model),
                                thrust_model=thrust_model)[0]
-        wd, wn_ = wind_to_error(lin_d, omega), wind_to_error(lin_n, omega)
-        out["wind_to_error"] = {
-            "omega_rad_s": omega.tolist(),
-            "with_observer": {k: v.tolist() for k, v in wd.items()},
-            "without_observer": {k: v.tolist() for k, v in wn_.items()},
-            "dc_gain_m_per_N": {"with_observer": {k: float(v[0]) for k, v in wd.items()},
-                                "without_observer": {k: float(v[0]) for k, v in wn_.items()}}}
-        out["observer_vs_loop"] = {
-            "observer_bandwidth_xi_rad_s": list(gains.k3),
-            "observer_bandwidth_eta_rad_s": list(gains.k4),
-            "position_loop_wn_rad_s": [math.sqrt(c * k + 1) for c, k in zip(gains.c1, gains.k1)],
-            "attitude_loop_wn_rad_s": [math.sqrt(c * k + 1) for c, k in zip(gains.c2, gains.k2)]}
+        out.update(_observer_effect(lin_d, lin_n, omega, gains))
         if plot_dir:
             out["plots"] = plot_loops(Pl, Kl, lin_d, lin_n, omega, plot_dir)
     rec = LoopsRecord.of(out)
@@ -861,8 +868,19 @@ def plot_loops(Pl, Kl, lin_d, lin_n, omega, plot_dir):
 
     d = ensure_writable_dir(plot_dir)
     files = []
-    fig, axs = plt.subplots(2, 3, figsize=(11, 6), constrained_layout=True)
-    for ch, a in zip(range(6), axs.flat):
+    # per channel group: magnitude, phase (shared frequency axis), then Nyquist
+    fig = plt.figure(figsize=(11, 16), constrained_layout=True)
+    gs = fig.add_gridspec(6, 3, height_ratios=[1, 1, 1.4, 1, 1, 1.4])
+    axs = np.empty((4, 3), dtype=object)
+    axs_n = np.empty((2, 3), dtype=object)
+    for g in range(2):
+        for c in range(3):
+            axs[2 * g, c] = fig.add_subplot(gs[3 * g, c])
+            axs[2 * g + 1, c] = fig.add_subplot(gs[3 * g + 1, c], sharex=axs[2 * g, c])
+            axs_n[g, c] = fig.add_subplot(gs[3 * g + 2, c])
+    circle = np.exp(1j * np.linspace(0, 2 * np.pi, 200))
+    for ch in range(6):
+        a, ap = axs[2 * (ch // 3), ch % 3], axs[2 * (ch // 3) + 1, ch % 3]
         L = loop_transfer(Pl, Kl, ch)
         r = np.asarray(control.frequency_response(L, omega).complex).reshape(-1)
         S = 1 / (1 + r)
@@ -872,8 +890,32 @@ def plot_loops(Pl, Kl, lin_d, lin_n, omega, plot_dir):
         a.loglog(omega, np.abs(T), label="|T|")
         a.axhline(1, color="0.7", lw=0.7)
         a.set_title(f"loop broken at {U_NAMES[ch]}")
-        a.set_xlabel("omega [rad/s]")
+        a.set_ylabel("magnitude [-]")
         a.grid(alpha=0.3, which="both")
+        ph = np.degrees(np.unwrap(np.angle(r)))
+        ph = ph - 360.0 * np.ceil(ph[0] / 360.0)
+        ap.semilogx(omega, ph, color="k")
+        lo, hi = float(ph.min()) - 30.0, float(ph.max()) + 30.0
+        for c in np.arange(-180.0 + 360.0 * np.floor((lo + 180.0) / 360.0), hi, 360.0):
+            if lo <= c <= hi:
+                ap.axhline(c, color="0.6", lw=0.6, ls="--")  # the -180 deg line(s)
+        ap.set_ylim(lo, hi)
+        ap.set_ylabel("phase of L [deg]")
+        ap.grid(alpha=0.3, which="both")
+        an = axs_n.flat[ch]
+        an.plot(r.real, r.imag, color="k", lw=0.9)
+        an.plot(r.real, -r.imag, color="k", lw=0.6, ls="--")
+        an.plot(circle.real, circle.imag, color="0.7", lw=0.6)
+        an.plot([-1], [0], "+", color="#d62728", ms=9)
+        an.set_xlim(-3, 3)
+        an.set_ylim(-3, 3)
+        an.set_aspect("equal")
+        an.set_xlabel("Re L [-]")
+        an.set_ylabel("Im L [-]")
+        an.set_title(f"Nyquist, loop broken at {U_NAMES[ch]}")
+        an.grid(alpha=0.3)
+    for a in axs[[1, 3]].flat:
+        a.set_xlabel("omega [rad/s]")
     axs[0, 0].legend(fontsize=8)
     files.append(save_figure(fig, d / "loops_sensitivity.png"))
     fig, axs = plt.subplots(1, 3, figsize=(11, 3.5), constrained_layout=True)

@@ -14,20 +14,26 @@ import subprocess
 import time
 from pathlib import Path
 
+from analysis.certificates.summary import theorem_summary
+from analysis.design.tuning import Limits, tune_summary
+from analysis.linear.loops import loops_summary
 from analysis.report.beyond import stage_swing
 from analysis.report.certificates import short_verdict, theorem_verdicts
 from analysis.report.chapters import CHAPTERS, ERRATA, claim_rows
 from analysis.report.stages import (
     apply_config,
+    stage_loop_response,
     stage_model,
     stage_reproduction,
     stage_scenarios,
     stage_wind,
 )
-from analysis.report.typeset import TEMPLATE, TypesetError, typeset
+from analysis.report.typeset import TEMPLATE, TypesetError, check_space, typeset
 from quadload import __version__
 from quadload.io import check_output_file, remove_stale_temps
 from quadload.params import Gains, PlantParams, WindParams
+from quadload.scenarios import builtin_scenario
+from quadload.schema import load_file
 
 __all__ = ["build_report", "build_document", "CHAPTERS", "ERRATA", "SECTIONS", "TEMPLATE",
            "TypesetError", "FORMATS"]
@@ -77,7 +83,8 @@ def build_document(r: dict, chapters=None) -> dict:
         ["Paper", PAPER_REF],
         ["Toolkit", f"quadload {__version__}, git commit {ctx['commit']}"],
         ["Generated", ctx["generated"]],
-        ["Seeds", f"base seed {ctx['seed']}, {ctx['runs']} wind seeds per scenario"],
+        ["Seeds", f"base seed {ctx['seed']}, {ctx['runs']} wind seeds per windy scenario "
+                  "(the windless Scenario 2 is deterministic and runs once)"],
         ["Horizon", ("15 s (quick preview)" if quick else "the paper's") +
          f", step {js1['dt_s']:g} s"],
         ["Thrust model", f"{js1['thrust_model']} (the paper's reading of Eq. (6): U drives "
@@ -106,7 +113,7 @@ def build_document(r: dict, chapters=None) -> dict:
     }
 
 
-def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: int = 1,
+def build_report(out="reports/quadload-report.pdf", *, quick: bool = False, seed: int = 1,
                  runs: int | None = None, config=None, log=print, fmt: str = "pdf",
                  chapters=None, _fail_at: str | None = None, _results: dict | None = None,
                  _template: Path | None = None):
@@ -156,86 +163,25 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
     if fmt not in FORMATS:
         raise ValueError(f"format={fmt!r} is not valid; valid values: {list(FORMATS)}")
     out = check_output_file(out, ".pdf", "out")  # suffix, not a folder, writable: before work
-    cfg = {}
-    if config:
-        from quadload.scenarios import builtin_scenario
-        from quadload.schema import load_file
-
-        cfg = load_file(config, "report config")  # types, tables, unknown keys
-        for name, cls in (("plant", PlantParams), ("wind", WindParams), ("gains", Gains)):
-            if name in cfg:  # ranges, over the defaults, naming the file and the field
-                cls.from_dict({**cls().to_dict(), **cfg[name]}, source=str(config),
-                              path=f"{name}.")
-        try:
-            apply_config(builtin_scenario(3), cfg)  # the scenarios' own values, before work
-        except ValueError as exc:
-            raise ValueError(f"{config}: {exc}") from None
-    from analysis.report.typeset import check_space
-
+    cfg = _checked_config(config)
     check_space(out)  # room for the PDF and the scratch, before any work
     remove_stale_temps(out, ".pdf")  # a temporary left by a killed run (the folder is made
     # when the PDF is written: a failed run leaves none behind)
     runs = runs or (3 if quick else 20)
-    t_final = 15.0 if quick else None
-    plant = PlantParams.from_dict({**PlantParams().to_dict(), **cfg.get("plant", {})})
-    wind = WindParams.from_dict({**WindParams().to_dict(), **cfg.get("wind", {})})
-    gains = Gains.from_dict({**Gains().to_dict(), **cfg.get("gains", {})})
+    params = {name: cls.from_dict({**cls().to_dict(), **cfg.get(name, {})})
+              for name, cls in (("plant", PlantParams), ("wind", WindParams), ("gains", Gains))}
     T0 = time.perf_counter()
-    timings = {}
-    stages = ["model", "wind", "scenarios", "reproduction", "theorem", "tuning", "loops",
-              "swing", "write"]
-
-    results = dict(_results or {})
-
-    def stage(name, fn):
-        i = stages.index(name) + 1
-        log(f"[{i}/{len(stages)}] {name} ...")
-        t = time.perf_counter()
-        if _fail_at == name:
-            raise RuntimeError(f"injected failure in stage {name}")
-        if name in results:
-            res = results[name]
-        else:
-            res = fn()
-            if name != "write":  # the stage results, not the file, are what can be reused
-                results[name] = res
-        timings[name] = time.perf_counter() - t
-        log(f"[{i}/{len(stages)}] {name} done in {timings[name]:.1f} s")
-        return res
-
-    model = stage("model", lambda: stage_model(plant))
-    windres = stage("wind", lambda: stage_wind(wind, quick))
-    scen = stage("scenarios", lambda: stage_scenarios(cfg, seed, runs, t_final, log))
-    repro = stage("reproduction", lambda: stage_reproduction(
-        seed, runs, t_final, log, [scen[n]["run"] for n in sorted(scen)],
-        tuning_seeds=2 if quick else None, tuning_readings=1 if quick else None))
-
-    from analysis.certificates.summary import theorem_summary
-    from analysis.design.tuning import Limits, tune_summary
-    from analysis.linear.loops import loops_summary
-
-    th = stage("theorem", lambda: theorem_summary(gains=gains, scenario=3, seed=seed,
-                                                  run=None, t_final=t_final, lmi=True))
-    tu = stage("tuning", lambda: tune_summary(Limits(), t_final=t_final, seed=seed))
-
-    def _loops():
-        lp, (_, Pl, Kl) = loops_summary(gains=gains, plant=plant, return_systems=True)
-        return lp, Pl, Kl
-
-    lp, Pl, Kl = stage("loops", _loops)
-    sw = stage("swing", lambda: stage_swing(seed, quick))
+    st = _Stages(log, _fail_at, _results)
+    results = _compute(st, cfg, params, quick=quick, seed=seed, runs=runs)
+    context = {"seed": seed, "runs": runs, "quick": quick, "commit": _git_commit(),
+               "version": __version__,
+               "generated": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")}
 
     def _write():
         # every stage's result under its name (a new stage is seen by every chapter), the
         # loop systems apart
-        r = {**results, "model": model, "wind": windres, "scenarios": scen, "reproduction": repro,
-             "theorem": th,
-             "tuning": tu, "loops": lp, "swing": sw, "systems": (Pl, Kl),
-             "params": {"plant": plant, "wind": wind, "gains": gains},
-             "context": {"seed": seed, "runs": runs, "quick": quick, "timings": dict(timings),
-                         "commit": _git_commit(), "version": __version__,
-                         "generated": _dt.datetime.now(_dt.timezone.utc).strftime(
-                             "%Y-%m-%d %H:%M UTC")}}
+        r = {**st.results, **results, "params": params,
+             "context": {**context, "timings": dict(st.timings)}}
         doc = build_document(r, chapters)
         if _fail_at == "pages":
             raise RuntimeError("injected failure while writing pages")
@@ -243,9 +189,81 @@ def build_report(out="reports/quadload-report.pdf", quick: bool = False, seed: i
         typeset(doc, out, source_dir=src, template=_template, log=log)
         return out
 
-    stage("write", _write)
+    st("write", _write)
     log(f"report written to {out} in {time.perf_counter() - T0:.1f} s")
-    return out, results
+    return out, st.results
+
+
+def _checked_config(config) -> dict:
+    """The report config's tables, checked before any work: types, tables and unknown keys
+    (:func:`quadload.schema.load_file`), each table's ranges over the defaults, and the
+    scenarios' own values with it applied (``ValueError`` naming the file and the field)."""
+    if not config:
+        return {}
+    cfg = load_file(config, "report config")
+    for name, cls in (("plant", PlantParams), ("wind", WindParams), ("gains", Gains)):
+        if name in cfg:
+            cls.from_dict({**cls().to_dict(), **cfg[name]}, source=str(config), path=f"{name}.")
+    try:
+        apply_config(builtin_scenario(3), cfg)
+    except ValueError as exc:
+        raise ValueError(f"{config}: {exc}") from None
+    return cfg
+
+
+class _Stages:
+    """Runs the report's stages in order, one progress line before and after each, keeping
+    every result (``results``: reused when given back) and its wall time (``timings``)."""
+
+    NAMES = ("model", "wind", "scenarios", "reproduction", "theorem", "tuning", "loops",
+             "swing", "write")
+
+    def __init__(self, log, fail_at=None, results=None):
+        self.log, self.fail_at = log, fail_at
+        self.results = dict(results or {})
+        self.timings = {}
+
+    def __call__(self, name, fn):
+        i, n = self.NAMES.index(name) + 1, len(self.NAMES)
+        self.log(f"[{i}/{n}] {name} ...")
+        t = time.perf_counter()
+        if self.fail_at == name:
+            raise RuntimeError(f"injected failure in stage {name}")
+        if name in self.results:
+            res = self.results[name]
+        else:
+            res = fn()
+            if name != "write":  # the stage results, not the file, are what can be reused
+                self.results[name] = res
+        self.timings[name] = time.perf_counter() - t
+        self.log(f"[{i}/{n}] {name} done in {self.timings[name]:.1f} s")
+        return res
+
+
+def _compute(st: _Stages, cfg: dict, params: dict, *, quick: bool, seed: int, runs: int) -> dict:
+    """Every computing stage through ``st``: the results the chapters read, by name."""
+    t_final = 15.0 if quick else None
+    plant, wind, gains = params["plant"], params["wind"], params["gains"]
+    log = st.log
+    r = {"model": st("model", lambda: stage_model(plant)),
+         "wind": st("wind", lambda: stage_wind(wind, quick))}
+    scen = r["scenarios"] = st("scenarios", lambda: stage_scenarios(cfg, seed, runs, t_final,
+                                                                     log))
+    r["reproduction"] = st("reproduction", lambda: stage_reproduction(
+        seed, runs, t_final, log, [scen[n]["run"] for n in sorted(scen)],
+        tuning_seeds=2 if quick else None, tuning_readings=1 if quick else None))
+    r["theorem"] = st("theorem", lambda: theorem_summary(gains=gains, scenario=3, seed=seed,
+                                                         run=None, t_final=t_final, lmi=True))
+    r["tuning"] = st("tuning", lambda: tune_summary(Limits(), t_final=t_final, seed=seed))
+
+    def _loops():
+        lp, (_, Pl, Kl) = loops_summary(gains=gains, plant=plant, return_systems=True)
+        return {**lp, "responses": stage_loop_response(Pl, Kl)}, Pl, Kl
+
+    r["loops"], Pl, Kl = st("loops", _loops)
+    r["systems"] = (Pl, Kl)
+    r["swing"] = st("swing", lambda: stage_swing(seed, quick))
+    return r
 
 
 SECTIONS = ("Summary of the paper's claims", "Parameters", "Model and errata", "Dryden wind",

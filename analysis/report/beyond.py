@@ -152,9 +152,9 @@ def level_blocks(rec: dict, toss: dict) -> list:
     Parameters
     ----------
     rec : dict
-        :func:`analysis.levels_study.levels_record`.
+        :func:`analysis.study.levels.levels_record`.
     toss : dict
-        :func:`analysis.levels_study.toss_record`.
+        :func:`analysis.study.levels.toss_record`.
 
     Returns
     -------

@@ -15,10 +15,12 @@ Example
 from __future__ import annotations
 
 import math
+import re
 
 __all__ = ["chapter", "paragraph", "markup", "heading", "items", "definitions", "table",
            "figure", "equation", "cell", "m", "fmt", "verdict_cell", "diverged_cell",
-           "BadCell"]
+           "BadCell", "unit_markup", "unit_cell", "BREAK_ROWS", "BREAK_CHARS",
+           "typeset_text", "literal"]
 
 
 class BadCell(ValueError):
@@ -69,8 +71,59 @@ def chapter(title: str, *blocks) -> dict:
     return {"title": title, "blocks": [b for b in blocks if b is not None]}
 
 
+_SUP = str.maketrans("0123456789-+/.()", "\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077"
+                     "\u2078\u2079\u207b\u207a\u141f\u22c5\u207d\u207e")
+_GREEK = {"alpha": "\u03b1", "beta": "\u03b2", "gamma": "\u03b3", "eta": "\u03b7",
+          "xi": "\u03be", "rho": "\u03c1", "sigma": "\u03c3", "phi": "\u03c6",
+          "theta": "\u03b8", "psi": "\u03c8", "tau": "\u03c4", "lambda": "\u03bb",
+          "omega": "\u03c9", "Phi": "\u03a6", "Delta": "\u0394", "pi": "\u03c0"}
+_ACCENT = {"tilde": "\u0303", "dot": "\u0307", "hat": "\u0302", "ddot": "\u0308"}
+
+
+def _symbol(mt) -> str:
+    """A word or a subscripted symbol with its Greek names as letters ("tau_phi" -> τ_φ,
+    "theta" -> θ); an identifier whose head is a longer word ("rolloff_tau", "drag_xi": a
+    field a user types) is left as written."""
+    parts = mt.group(0).split("_")
+    if len(parts) > 1 and len(parts[0]) > 1 and parts[0] not in _GREEK:
+        return mt.group(0)
+    return "_".join(_GREEK.get(p, p) for p in parts)
+
+
+def typeset_text(text: str) -> str:
+    """Plain-text maths as a reader reads it: exponents raised (``dt^(-1/2)`` -> dt⁻¹ᐟ²,
+    ``m/s^3`` -> m/s³), Greek names as letters, ``d_tilde`` / ``d_dot`` / ``m_hat`` accented,
+    ``sqrt`` as √, ``<=`` / ``>=`` as ≤ / ≥.
+
+    Parameters
+    ----------
+    text : object
+        The text (converted with ``str``).
+
+    Returns
+    -------
+    str
+        The text with its maths typeset as Unicode.
+
+    Example
+    -------
+    >>> typeset_text("|d| <= E grows like dt^-1/2; sigma^2 in m^2/s^2")
+    '|d| ≤ E grows like dt⁻¹ᐟ²; σ² in m²/s²'
+    >>> typeset_text("d_tilde") == "d" + chr(0x303)
+    True
+    """
+    t = str(text)
+    t = re.sub(r"\b([A-Za-z]+)_(tilde|dot|hat|ddot)(?=\b|_)",
+               lambda mt: _GREEK.get(mt.group(1), mt.group(1)) + _ACCENT[mt.group(2)], t)
+    t = re.sub(r"(?<![\w.])[A-Za-z][A-Za-z0-9]*(?:_[A-Za-z0-9]+)*(?![\w])", _symbol, t)
+    t = re.sub(r"\^\((-?[\d/.]+)\)|\^(-?\d+(?:/\d+)?)",
+               lambda mt: (mt.group(1) or mt.group(2)).translate(_SUP), t)
+    return t.replace("sqrt(", "\u221a(").replace("<=", "\u2264").replace(">=", "\u2265")
+
+
 def paragraph(text: str) -> dict:
-    """Literal text (no markup is interpreted: safe for generated evidence strings).
+    """Literal text (no markup is interpreted: safe for generated evidence strings), its
+    plain-text maths typeset (:func:`typeset_text`).
 
     Parameters
     ----------
@@ -81,7 +134,7 @@ def paragraph(text: str) -> dict:
     dict
         The block.
     """
-    return {"kind": "paragraph", "text": str(text)}
+    return {"kind": "paragraph", "text": typeset_text(text)}
 
 
 def markup(text: str) -> dict:
@@ -173,6 +226,41 @@ def cell(text, mark: str | None = None, rowspan: int = 1):
     return c
 
 
+def literal(text: str) -> dict:
+    """A table cell shown exactly as written (a field name a user types: ``drag_xi``), its
+    plain-text maths not typeset.
+
+    Parameters
+    ----------
+    text : object
+        The cell's text (converted with ``str``).
+
+    Returns
+    -------
+    dict
+        The cell: ``{"text": str, "literal": True}``.
+    """
+    return {"text": str(text), "literal": True}
+
+
+def unit_cell(u: str):
+    """A table cell holding a unit, typeset (exponents raised, :func:`unit_markup`); "-" and ""
+    stay as they are.
+
+    Parameters
+    ----------
+    u : str
+        The unit as plain text ("m/s^3", "1/s", "-", "").
+
+    Returns
+    -------
+    str or dict
+        ``u`` itself when it is "", "-" or needs no markup; else ``{"markup": str}``.
+    """
+    mk = unit_markup(u)
+    return u if mk in ("", "\\-") or mk == u else {"markup": mk}
+
+
 def m(math_src: str) -> dict:
     """A table cell (or header) typeset as inline Typst math.
 
@@ -229,7 +317,7 @@ def verdict_cell(v: str) -> dict:
 
 
 def _check_cell(c, where):
-    text = c.get("text", c.get("math", "")) if isinstance(c, dict) else c
+    text = c.get("text", c.get("math", c.get("markup", ""))) if isinstance(c, dict) else c
     if not isinstance(text, str) or not text.strip() or text.strip().lower() in (
             "-inf", "inf", "nan"):
         raise BadCell(f"{where}: cell {c!r} is empty or not a finite number")
@@ -261,7 +349,15 @@ def table(header, rows, caption: str, units=None, widths=None, align=None,
     dict
     """
     n = len(header)
-    rows = [list(r) for r in rows]
+    rows = [[typeset_text(c) if isinstance(c, str) else
+             ({**c, "text": typeset_text(c["text"])} if isinstance(c, dict) and "text" in c
+              and not c.get("literal") else c) for c in r] for r in rows]
+    header = [typeset_text(h) if isinstance(h, str) else h for h in header]
+    for k, h in enumerate(header):  # a "Unit" column's units typeset (exponents raised)
+        if h == "Unit":
+            for r in rows:
+                if k < len(r) and isinstance(r[k], str) and len(r) == n:
+                    r[k] = unit_cell(r[k])
     spans = [0] * n  # rows still covered by a rowspan, per column
     for i, r in enumerate(rows):
         free = [k for k in range(n) if spans[k] == 0]
@@ -275,9 +371,11 @@ def table(header, rows, caption: str, units=None, widths=None, align=None,
                 spans[k] = c["rowspan"] - 1
     if units is not None and len(units) != n:
         raise ValueError(f"table {caption[:40]!r}: {len(units)} units for {n} columns")
-    b = {"kind": "table", "header": list(header), "rows": rows, "caption": caption}
+    b = {"kind": "table", "header": list(header), "rows": rows, "caption": typeset_text(caption),
+         "breakable": len(rows) > BREAK_ROWS or
+         sum(len(str(c)) for r in rows for c in r) > BREAK_CHARS}
     if units is not None:
-        b["units"] = list(units)
+        b["units"] = [unit_markup(u) for u in units]
     if widths is not None:
         b["widths"] = list(widths)
     if align is not None:
@@ -287,6 +385,49 @@ def table(header, rows, caption: str, units=None, widths=None, align=None,
     if size is not None:
         b["size"] = size
     return b
+
+
+#: a table of more rows than this may break across pages (its caption stays with its first
+#: rows); a shorter one is kept on one page
+BREAK_ROWS = 14
+#: nor one of more characters than this (about half a page of table text)
+BREAK_CHARS = 1500
+
+#: unit words written as Typst markup: exponents raised, "1/s" as s^-1
+_UNIT_WORDS = {"1/s": "s^-1", "per s": "s^-1", "-": "-"}
+
+
+def unit_markup(u: str) -> str:
+    """A unit as Typst markup with raised exponents: "m/s^3" -> ``m/s#super[3]``, "1/s" ->
+    ``s#super[-1]``, "m^2/s^4"; "" stays empty (no unit row).
+
+    Parameters
+    ----------
+    u : str
+        The unit as plain text; surrounding whitespace is ignored.
+
+    Returns
+    -------
+    str
+        Typst markup: "" for no unit, ``\\-`` for "-" (dimensionless), else the unit with
+        markup characters escaped and exponents as ``#super[...]`` (minus as U+2212).
+
+    Example
+    -------
+    >>> unit_markup("rad/s^3")
+    'rad/s#super[3]'
+    >>> unit_markup("1/s")
+    's#super[−1]'
+    """
+    u = _UNIT_WORDS.get(u.strip(), u.strip())
+    if not u:
+        return ""
+    if u == "-":  # dimensionless; escaped, or markup reads a list item
+        return "\\-"
+    esc = "".join("\\" + ch if ch in "\\#$*_`<>@[]~=+" else ch for ch in u)
+    return re.sub(r"\^(?:\((-?[\d/.]+)\)|(-?[\d.]+))",
+                  lambda mt: "#super[" + (mt.group(1) or mt.group(2)).replace("-", "\u2212") + "]",
+                  esc)
 
 
 def figure(make, caption: str, stem: str, width: str = "100%") -> dict:
@@ -307,7 +448,8 @@ def figure(make, caption: str, stem: str, width: str = "100%") -> dict:
     dict
         The block.
     """
-    return {"kind": "figure", "make": make, "stem": stem, "caption": caption, "width": width}
+    return {"kind": "figure", "make": make, "stem": stem, "caption": typeset_text(caption),
+            "width": width}
 
 
 def equation(math_src: str, reason: str | None = None, tag: str | None = None) -> dict:

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 
-from analysis.report import plots
+from analysis.report import histories, loopplots, plots
 from analysis.report.blocks import (
     cell,
     chapter,
@@ -34,13 +34,26 @@ from analysis.report.blocks import (
     markup,
     paragraph,
     table,
+    typeset_text,
     verdict_cell,
 )
+from analysis.report.evidence import plain
 
 __all__ = ["chapter_theorem", "chapter_tuning", "chapter_loops", "short_verdict",
            "theorem_verdicts", "THEOREM1_EQUATIONS", "theorem1_errata", "esc"]
 
 READINGS = (("printed", "As printed"), ("corrected", "Corrected"))
+#: the mass law's regressor, by the controller's ``ubar_form``
+UBAR_FORMS = {"printed": "the printed regressor (Ū + l a), not the proof's W + l a",
+              "proof": "the proof's regressor W + l a"}
+#: the unit of Theorem 1's e and its bounds: a sum of squared errors, each in SI units
+E_UNIT = "SI^2"
+#: the unit of K = |Ū + l a|^2 / (m_Q + m_L) and of b (e per second)
+K_UNIT = "m^2/(s^4 kg)"
+B_UNIT = "SI^2/s"
+#: how E_UNIT is read, said in the captions that use it
+E_NORM = ("e and its bounds are sums of squared errors each in SI units (m^2, m^2/s^2, rad^2, "
+          "rad^2/s^2, kg^2, m^2/s^4), written SI^2; b is in SI^2/s")
 
 
 def esc(text: str) -> str:
@@ -138,14 +151,14 @@ def theorem1_errata() -> list:
                          "analysis.certificates.theorem1.THEOREM_ERRATA")
     out = []
     for e, (corr, printed, tag) in zip(THEOREM_ERRATA, THEOREM1_EQUATIONS):
-        out.append(equation(corr, f"{esc(e['where'])}: printed ${printed}$. {esc(e['reason'])}.",
-                            tag))
+        out.append(equation(corr, f"{esc(typeset_text(e['where']))}: printed ${printed}$. "
+                            f"{esc(typeset_text(e['reason']))}.", tag))
     return out
 
 
 # ----------------------------------------------------------------------------- theorem 1
 def _cond_rows(conds):
-    return [[c["name"], fmt(c["value"]), fmt(c["threshold"]),
+    return [[plain(c["name"]), fmt(c["value"]), fmt(c["threshold"]),
              fmt(c["margin"]) if math.isfinite(c["margin"]) else "below the threshold",
              verdict_cell("holds" if c["holds"] else "does not hold")] for c in conds]
 
@@ -171,9 +184,9 @@ def _lmi_block(th):
                  "the simulated peak against the bound; 'holds' asks it at every logged time. "
                  "The wind is held over each step, so its rate input is an impulse train and "
                  "its L1 term is the left Riemann sum of the impulse response (k dt/(1 - "
-                 f"e^(-k dt)) times the integral for d_tilde). {lm['certified_for']}. "
-                 f"Premises: {lm.get('verdict', '')}.",
-                 units=["", "mixed", "mixed", "mixed", "mixed", "mixed", "per s", "m/s^2", ""],
+                 f"e^(-k dt)) times the integral for d_tilde). {plain(lm['certified_for'])}. "
+                 f"Premises: {plain(lm.get('verdict', ''))}.",
+                 units=["", E_UNIT, E_UNIT, E_UNIT, E_UNIT, E_UNIT, "m/s^3", "m/s^2", ""],
                  align="lrrrrrrrl", size=7.5)
 
 
@@ -195,15 +208,14 @@ def _dtfree_blocks(th):
                       if w and w["holds"] is not None else cell("not evaluated", "weak"))])
     out = [paragraph("Premises of the dt-free bounds on this run (thrust model, no actuator "
                      "limit active, the acceleration mismatch carried as an input; Assumption 4 "
-                     f"is what they replace): {d.get('verdict', 'not checked')}."),
+                     f"is what they replace): {plain(d.get('verdict', 'not checked'))}."),
            table(["Axis", "Peak-to-peak bound", "Simulated peak", "Holds", "Mean-square bound",
                   "Simulated time mean", "Holds"], rows,
-                 "Bounds that do not depend on the step dt (analysis/certificates/dtfree.py) "
-                 "beside the "
+                 "Bounds that do not depend on the step dt beside the "
                  "simulated values they bound: peak-to-peak for |d| <= sup|d| and |w_m| <= "
                  "sup|w_m| of this run; mean square of |x|^2 over wind realisations, compared "
                  "with this run's time average (one seed).",
-                 units=["", "mixed", "mixed", "", "mixed", "mixed", ""], align="lrrlrrl",
+                 units=["", E_UNIT, E_UNIT, "", E_UNIT, E_UNIT, ""], align="lrrlrrl",
                  size=7.5)]
     sw = d.get("smoothed_wind")
     if sw:
@@ -211,7 +223,7 @@ def _dtfree_blocks(th):
             f"Smoothed wind (an extra roll-off tau = {sw['tau_s']:.3g} s makes Assumption 4 "
             f"hold in probability): E_xi = {fmt(sw['E_xi'])} m/s^3, E_eta = {fmt(sw['E_eta'])} "
             f"rad/s^3 (model property, dt-free); the corrected 2b/a with them is "
-            f"{fmt(sw['corrected_bound'])} (a = {fmt(sw['corrected_a'])} 1/s). {sw['note']}."
+            f"{fmt(sw['corrected_bound'])} (a = {fmt(sw['corrected_a'])} 1/s). {plain(sw['note'])}."
             + _smoothed_comparison(sw)))
     return out
 
@@ -225,11 +237,12 @@ def _smoothed_comparison(sw) -> str:
         return f" Smoothed-wind run: diverged at t = {run['t_end_s']:.4g} s ({run['status']})."
     txt = (f" Smoothed-wind run (seed {run['seed']}): printed-reading 2b/a = "
            f"{fmt(pr['bound'])} against max e = {fmt(pr['simulated_peak'])} "
-           f"(holds: {pr['holds']})")
+           f"({'holds' if pr['holds'] else 'does not hold'})")
     co = sw.get("corrected") or {}
     if co.get("conditions_hold"):
         txt += (f"; corrected 2b/a = {fmt(co['bound'])} against max e after t' = "
-                f"{fmt(co['max_e_after_t_prime'])} (holds: {co['holds']})")
+                f"{fmt(co['max_e_after_t_prime'])} "
+                f"({'holds' if co['holds'] else 'does not hold'})")
     else:
         txt += "; corrected reading not applicable (its conditions fail)"
     return txt + "."
@@ -243,14 +256,31 @@ def _premises_table(th):
         v = p["value"]
         if isinstance(v, dict):
             v = ", ".join(f"{k}: {x['saturated_steps']} steps" for k, x in v.items())
-        rows.append([p["name"], verdict_cell("holds" if p["holds"] else "does not hold"),
+        rows.append([plain(p["name"]), verdict_cell("holds" if p["holds"] else "does not hold"),
                      fmt(p["t_fail"]) if p["t_fail"] is not None else "-",
-                     v if isinstance(v, str) else fmt(v)])
+                     plain(v) if isinstance(v, str) else fmt(v)])
     return table(["Premise", "Held", "First failed at", "Value"], rows,
                  "The premises of Theorem 1 (both readings) on this run; a certificate is "
-                 f"'certified' only when all held. Here: {th['premises_verdict']}.",
+                 f"'certified' only when all held. Here: {plain(th['premises_verdict'])}.",
                  units=["", "", "s", ""], widths=["1fr", "auto", "auto", "1.2fr"],
                  align="llrl", size=7.5)
+
+
+def _theorem_caption(th) -> str:
+    """The caption of e(t) against the bounds the figure draws (a reading without a finite
+    bound has no line, and the caption says so)."""
+    drawn, none = [], []
+    for key in ("printed", "corrected"):
+        b = (th.get(key) or {}).get("bound")
+        (drawn if b is not None and math.isfinite(b) else none).append(key)
+    txt = "e(t) of Theorem 1 along Scenario 3 (designed controller) against 2b/a "
+    txt += ("of the " + " and the ".join(drawn) + " reading" + ("s" if len(drawn) > 1 else "")
+            if drawn else "(no finite bound in either reading)")
+    if none and drawn:
+        txt += "; the " + " and ".join(none) + " reading has no finite bound, so no line"
+    if not th["assumptions"]["4"]["holds"]:
+        txt += ". Not applicable: Assumption 4 fails, so the lines bound nothing"
+    return txt + "; look at the gap between the curve and the bound."
 
 
 def chapter_theorem(r):
@@ -276,11 +306,11 @@ def chapter_theorem(r):
     for key, title in READINGS:
         rd = th[key]
         vrows.append([title, verdict_cell("holds" if rd["satisfied"] else "does not hold"),
-                      fmt(rd["a"]), rd["a_limited_by"], fmt(rd["b"]), fmt(rd["bound"]),
+                      fmt(rd["a"]), plain(rd["a_limited_by"]), fmt(rd["b"]), fmt(rd["bound"]),
                       _t1_verdict_cell(vs.get(key, "not evaluated"))])
     a4t = table(["Assumption", "Holds", "Why"],
                 [[cell("4: |d_dot| <= E"), verdict_cell("holds" if a4["holds"] else
-                                                        "does not hold"), a4["why"]]]
+                                                        "does not hold"), plain(a4["why"])]]
                 + ([["relative degree of each filter", "-",
                      ", ".join(f"{k}: {v}" for k, v in a4["relative_degrees"].items())]]
                    if a4.get("relative_degrees") else []),
@@ -292,7 +322,7 @@ def chapter_theorem(r):
                "the verdict of analysis.certificates.theorem1 (a verdict is 'not applicable' "
                "when Assumption 4 "
                "or a condition fails, never 'holds').",
-               units=["", "", "1/s", "", "mixed", "mixed", ""],
+               units=["", "", "1/s", "", E_UNIT, E_UNIT, ""],
                widths=["auto", "auto", "auto", "1fr", "auto", "auto", "1.8fr"], align="llrlrrl",
                size=7.5)
     pr, co = th["printed"], th["corrected"]
@@ -301,17 +331,17 @@ def chapter_theorem(r):
         [m("M"), fmt(th["M"]), "-", f"1 + 1/(2 (m_Q + m_L)); the k3 conditions use the "
          f"lightest payload; m_L = {fmt(th['m_l_used_in_b'])} kg in b"],
         [m("gamma"), fmt(th["gamma"]), "-", "gamma_2 / gamma_1"],
-        [m("K_min"), fmt(th["K"]["min"]), "mixed", th["K"]["source"]],
-        [m("K_max"), fmt(th["K"]["max"]), "mixed", th["K"]["source"]],
+        [m("K_min"), fmt(th["K"]["min"]), K_UNIT, th["K"]["source"]],
+        [m("K_max"), fmt(th["K"]["max"]), K_UNIT, th["K"]["source"]],
         [m("E_xi"), fmt(th["E"]["xi"]), "m/s^3", f"sup |d_xi_dot| at dt = {th['E']['dt_s']:g} s"],
         [m("E_eta"), fmt(th["E"]["eta"]), "rad/s^3",
          f"sup |d_eta_dot| at dt = {th['E']['dt_s']:g} s"],
-        [m("a"), fmt(th["a"]), "1/s", f"printed; limited by {th['a_limited_by']}"],
-        [m("b"), fmt(th["b"]), "mixed", "printed"],
-        [m("2b/a"), fmt(th["bound"]), "mixed", "printed ultimate bound on e"],
-        [m("b/a"), fmt(th["V_bound"]), "mixed", "printed ultimate bound on V"],
+        [m("a"), fmt(th["a"]), "1/s", f"printed; limited by {plain(th['a_limited_by'])}"],
+        [m("b"), fmt(th["b"]), B_UNIT, "printed"],
+        [m("2b/a"), fmt(th["bound"]), E_UNIT, "printed ultimate bound on e"],
+        [m("b/a"), fmt(th["V_bound"]), E_UNIT, "printed ultimate bound on V"],
         [m("gamma_min"), fmt(co["gamma_min"]), "-", "corrected, sharp: least gamma over the "
-         "weights of V (SDP, analysis/certificates/sharp.py)"],
+         "weights of V (SDP)"],
         [m('gamma_"paper V"'), fmt(co["gamma_paper_v"]), "-", "corrected, exact with the paper's "
          "V (unit weights)"],
         [m('gamma_"Young"'), fmt(co["gamma_young"]), "-", "corrected, fixed Young weights "
@@ -322,9 +352,9 @@ def chapter_theorem(r):
         [m("m_min"), fmt(co["m_min_kg"]), "kg", "corrected: lightest total mass"],
         [m("a_c"), fmt(co["a"]), "1/s", "corrected, best weighted V (S-procedure LMI; weights "
          "scaled to least 1)"],
-        [m("2b_c/a_c"), fmt(co["bound"]), "mixed", "corrected bound on e after t': "
+        [m("2b_c/a_c"), fmt(co["bound"]), E_UNIT, "corrected bound on e after t': "
          "2 (p_max/p_min) b/a of the best weighted V"],
-        [m("max e"), fmt(emp.get("max_e")), "mixed", f"simulated, whole run ({run['status']})"],
+        [m("max e"), fmt(emp.get("max_e")), E_UNIT, f"simulated, whole run ({run['status']})"],
         [m("t'"), fmt(emp.get("t_prime")), "s", "e <= printed 2b/a from t' on"],
     ]
     brows = [[k, fmt(v["xi"], 3), fmt(v["eta"], 3)] for k, v in by.items()]
@@ -335,22 +365,24 @@ def chapter_theorem(r):
                   "is ultimately bounded by 2b/a. It is checked in two readings: as printed, and "
                   "corrected (the observer-error equation carries k3, the mass law needs the "
                   "regressor W + l a, M at the lightest payload, m_L^2 at the heaviest; "
-                  "derivation in analysis/certificates/theorem1.py, equations in the Model and "
-                  "errata "
-                  "chapter). The corrected gain threshold is sharp over Lyapunov functions "
+                  "derivation and equations in the Model and errata chapter). The corrected "
+                  "gain threshold is sharp over Lyapunov functions "
                   "that weight the blocks e1, e2, d_tilde (per axis) and m_tilde: the least "
                   "gamma for which one of them has a negative definite derivative, found by an "
                   "SDP and checked by a second method and a grid over the weights "
-                  "(tests/test_certificates.py); below it no V of that family gives a bound. "
+                  "(in the test suite); below it no V of that family gives a bound. "
                   "The paper's V and fixed Young weights give larger, sufficient thresholds, "
                   "listed beside it. "
                   f"Run: {run['source']}, {run['controller']} controller, seed {run['seed']} "
                   f"({run['n_seeds']} seed), {run['status']}."),
         a4t, _premises_table(th), vt,
-        paragraph(f"Empirical check against the printed 2b/a: {emp['text']}. Table 3's gains "
-                  "satisfy the corrected conditions: "
-                  f"{'yes' if co['paper_gains_satisfy'] else 'no'}; the controller's mass-law "
-                  f"regressor is ubar_form = '{co['controller_ubar_form']}'."),
+        paragraph(f"Empirical check against the printed 2b/a: {plain(emp['text'])}. Table 3's "
+                  "gains satisfy the corrected gain conditions (k3 and gamma): "
+                  f"{'yes' if co['paper_gains_satisfy'] else 'no'}; the corrected reading as a "
+                  f"whole {'holds' if co['satisfied'] else 'does not hold'} (table above)"
+                  + ("" if co["satisfied"] else ", because the controller's mass law uses "
+                     + UBAR_FORMS.get(co["controller_ubar_form"], co["controller_ubar_form"]))
+                  + "."),
         heading("Conditions and constants as printed"),
         equation("k_(1 i) > 1/2, quad k_(2 i) > 1/2, quad k_(3 i) > M, quad k_(4 i) > 1, quad "
                  "gamma = gamma_2 / gamma_1 > 1, quad i = 1, 2, 3",
@@ -391,16 +423,17 @@ def chapter_theorem(r):
             ("e_(eta 1), e_(eta 2)", "attitude and rate errors [rad], [rad/s]"),
             ("tilde(m)_L, tilde(d)", "mass and disturbance estimation errors [kg], "
                                      "[m/s#super[2]]"),
-            ("e, V = e slash 2", "the error and Lyapunov function of Theorem 1 (mixed units)"),
+            ("e, V = e slash 2", "the error and Lyapunov function of Theorem 1, sums of squared "
+                                 "errors each in SI units (written SI#super[2])"),
             ("a, b", "decay rate [1/s] and the constant of $dot(V) <= -a V + b$"),
         ]),
         table(["Condition", "Value", "Threshold", "Margin", "Holds"], _cond_rows(pr["conditions"]),
               "Conditions as printed with the run's gains; the threshold of k3 is M at the "
               "lightest payload. Look at the margins: the smallest limits a.", align="lrrrl"),
         heading("Conditions of the corrected reading"),
-        equation("k_(3 i) > 1, quad gamma > k_(3,max) / (2 m_min (1 - 1 / k_(3,min))), quad "
+        equation("k_(3 i) > 1, quad gamma > k_(3,max) / (2 m_min (1 - 1 / k_(3,min))), \\ "
                  "a = min{c_(1 i), c_(2 i), k_(1 i) - 1/2, k_(2 i) - 1/2, "
-                 "k_(3 i) (1 - rho/2) - 1, k_(4 i) - 1, "
+                 "k_(3 i) (1 - rho/2) - 1, k_(4 i) - 1, \\ "
                  "gamma_1 / 2 abs(phi)^2_min (gamma - k_(3,max) / (rho m_min))}",
                  "Young's inequality on the $k_3 tilde(m)_L tilde(d)$ term with a free weight "
                  "$rho in (0, 2)$; the lightest total mass $m_min$ is the worst case.", "Th. 1c"),
@@ -410,8 +443,7 @@ def chapter_theorem(r):
               "mass law must use the regressor W + l a for the proof's cancellation).",
               align="lrrrl"),
         table(["Symbol", "Value", "Unit", "Note"], consts,
-              "Constants of both readings along the run. 'mixed': Theorem 1 adds quantities of "
-              "different units, so a, b and e carry none of their own.",
+              "Constants of both readings along the run. Units: " + E_NORM + ".",
               widths=["auto", "auto", "auto", "1fr"], align="lrll"),
         table(["dt", m("E_xi"), m("E_eta")], brows,
               "E from the run's own wind draws at coarser steps. Look at the growth as dt "
@@ -422,9 +454,7 @@ def chapter_theorem(r):
                 "bounds)"),
         _lmi_block(th),
         *_dtfree_blocks(th),
-        figure(lambda: plots.fig_theorem(th), "e(t) of Theorem 1 along Scenario 3 (designed "
-               "controller) against 2b/a of each reading (not applicable while Assumption 4 "
-               "fails): look at the gap between the curve and the dashed bound.", "theorem1"),
+        figure(lambda: plots.fig_theorem(th), _theorem_caption(th), "theorem1"),
     )
 
 
@@ -434,6 +464,33 @@ def _sim_cells(s, get):
     if s["status"] != "finished":
         return diverged_cell(s["t_end_s"], str(s.get("reason") or s["status"]))
     return fmt(get(s), 4)
+
+
+def tuning_verdict(tu) -> str:
+    """One rule over the tuning's figures: the tuned gains are better when they lower every
+    bound that applies to the run (the L1 and LMI bounds; the printed 2b/a does not apply while
+    Assumption 4 fails) and the simulated errors; worse when they raise all of them; mixed
+    otherwise. Returns the sentence with the ratios (tuned over paper)."""
+    sp, st = tu["simulation"]["paper"], tu["simulation"]["tuned"]
+    if st["status"] != "finished":
+        return "Verdict on the tuning: worse: the tuned gains' run diverged."
+    pairs = [("L1 bound", tu.get("l1_bound_paper"), tu.get("l1_bound_tuned")),
+             ("LMI bound", tu["lmi_bound_paper"], tu["lmi_bound_tuned"])]
+    if sp["status"] == "finished":
+        pairs += [(f"max |e_{ax}|", sp["max_abs_error"][ax], st["max_abs_error"][ax])
+                  for ax in ("x", "y", "z")]
+    ratios = [(k, b / a) for k, a, b in pairs if a and b]
+    if not ratios:
+        return "Verdict on the tuning: undecided (no bound or error of both gain sets)."
+    up = [k for k, q in ratios if q > 1]
+    verdict = "better" if not up else ("worse" if len(up) == len(ratios) else "mixed")
+    pb = tu["bound_tuned"] / tu["bound_paper"] if tu["bound_paper"] else None
+    a4 = tu["assumption_4"]["holds"]
+    return (f"Verdict on the tuning: {verdict.upper()}. The search lowers the printed 2b/a "
+            + (f"{1 / pb:.2g}-fold" if pb and pb < 1 else "not at all")
+            + ("" if a4 else " (a bound that does not apply here: Assumption 4 fails)")
+            + "; tuned over paper gains: " + ", ".join(f"{k} {q:.2g}x" for k, q in ratios)
+            + (". The tuned gains are not recommended." if verdict == "worse" else "."))
 
 
 def chapter_tuning(r):
@@ -463,14 +520,14 @@ def chapter_tuning(r):
         grows.append([k, fmt(pg[k]), fmt(pv[k]), fmt(g[k]), "Eq. (13)"])
     sp, st = tu["simulation"]["paper"], tu["simulation"]["tuned"]
     af = tu["after_the_fact"]
-    crow = [["2b/a (search's K, E)", fmt(tu["bound_paper"]), fmt(tu["bound_tuned"]), "mixed"],
-            ["2b/a after the fact (tuned run's own K, E)", "-", fmt(af["bound"]), "mixed"],
+    crow = [["2b/a (search's K, E)", fmt(tu["bound_paper"]), fmt(tu["bound_tuned"]), E_UNIT],
+            ["2b/a after the fact (tuned run's own K, E)", "-", fmt(af["bound"]), E_UNIT],
             ["L1 peak bound (after the fact, run's inputs)", fmt(tu.get("l1_bound_paper")),
-             fmt(tu.get("l1_bound_tuned")), "mixed"],
+             fmt(tu.get("l1_bound_tuned")), E_UNIT],
             ["LMI bound (cross-check; after the fact)", fmt(tu["lmi_bound_paper"]),
-             fmt(tu["lmi_bound_tuned"]), "mixed"],
+             fmt(tu["lmi_bound_tuned"]), E_UNIT],
             ["simulated peak e (window)", fmt(tu["simulated_peak_error_paper"]),
-             fmt(tu["simulated_peak_error_tuned"]), "mixed"]]
+             fmt(tu["simulated_peak_error_tuned"]), E_UNIT]]
     for ax in ("x", "y", "z"):
         crow.append([f"max |e_{ax}|", _sim_cells(sp, lambda s, ax=ax: s["max_abs_error"][ax]),
                      _sim_cells(st, lambda s, ax=ax: s["max_abs_error"][ax]), "m"])
@@ -488,11 +545,11 @@ def chapter_tuning(r):
     crow.append(["hover max Re(pole)", fmt(hv["paper"]), fmt(hv["tuned"]), "1/s"])
     crow.append(["hover swing damping ratio", fmt(hs["paper"]), fmt(hs["tuned"]), "-"])
     arow = [["K min / max", f"{fmt(tu['K']['min'])} / {fmt(tu['K']['max'])}",
-             f"{fmt(af['K']['min'])} / {fmt(af['K']['max'])}", "mixed"],
+             f"{fmt(af['K']['min'])} / {fmt(af['K']['max'])}", K_UNIT],
             [m("E_xi"), fmt(tu["E"]["xi"]), fmt(af["E"]["xi"]), "m/s^3"],
             [m("E_eta"), fmt(tu["E"]["eta"]), fmt(af["E"]["eta"]), "rad/s^3"],
-            ["a", "-", fmt(af["a"]), "1/s"], ["b", "-", fmt(af["b"]), "mixed"],
-            ["2b/a", fmt(tu["bound_tuned"]), fmt(af["bound"]), "mixed"]]
+            ["a", "-", fmt(af["a"]), "1/s"], ["b", "-", fmt(af["b"]), B_UNIT],
+            ["2b/a", fmt(tu["bound_tuned"]), fmt(af["bound"]), E_UNIT]]
     a4 = tu["assumption_4"]
     return chapter(
         "Gain tuning",
@@ -513,13 +570,14 @@ def chapter_tuning(r):
         table(["Gain", "Paper (Table 3)", "First LP vertex", "Tuned", "Unit"], grows,
               "Gains per axis: the paper's, the primary optimum (first LP vertex) and the tuned "
               "gains after the secondary objective.", align="lllll", size=8),
-        paragraph(f"Secondary objective: {tu['secondary_objective']}. Tuned gains satisfy the "
-                  f"printed conditions: {'yes' if tu['conditions_satisfied'] else 'no'}; the "
+        paragraph(f"Secondary objective: {plain(tu['secondary_objective'])}. Tuned gains "
+                  "satisfy the printed conditions: "
+                  f"{'yes' if tu['conditions_satisfied'] else 'no'}; the "
                   "corrected ones (the same function as the Theorem 1 chapter, with the "
                   "controller's mass-law regressor): "
                   f"{'yes' if tu['corrected_conditions_satisfied'] else 'no'} "
-                  f"({tu['corrected_verdict']}). a is limited "
-                  f"by: {', '.join(tu['binding_a_terms'])}. A second search minimises the "
+                  f"({plain(tu['corrected_verdict'])}). a is limited "
+                  f"by: {plain(', '.join(tu['binding_a_terms']))}. A second search minimises the "
                   "corrected reading's 2b/a with the fixed Young weights (one LP per rho, "
                   f"best rho = {fmt(tu['corrected_search']['rho'], 3)}): 2b/a = "
                   f"{fmt(tu['corrected_search']['bound_young'])}; the sharp corrected bound "
@@ -528,10 +586,10 @@ def chapter_tuning(r):
                       fmt(tu['corrected_search']['corrected_bounds'][k]['sharp'])
                       for k in ("paper", "printed_search", "corrected_search")) + "."),
         heading(f"Binding constraints ({len(tu['binding_constraints'])})"),
-        items(tu["binding_constraints"]) if tu["binding_constraints"] else
+        items([plain(b) for b in tu["binding_constraints"]]) if tu["binding_constraints"] else
         paragraph("No constraint is binding."),
         table(["Quantity", "Search (paper gains' run)", "Tuned gains' own run", "Unit"], arow,
-              f"After the fact: {af['note']}.", widths=["1fr", "auto", "auto", "auto"],
+              f"After the fact: {plain(af['note'])}.", widths=["1fr", "auto", "auto", "auto"],
               align="lrrl"),
         table(["Quantity", "Paper gains", "Tuned gains", "Unit"], crow,
               "Bounds and the simulated Scenario 3 run "
@@ -539,6 +597,7 @@ def chapter_tuning(r):
               "gain sets: look at whether the tuned gains lower the bound without raising the "
               "effort; a diverged run is shown as such.",
               widths=["1fr", "auto", "auto", "auto"], align="lrrl"),
+        paragraph(tuning_verdict(tu)),
         figure(lambda: plots.fig_bounds(tu), "Bounds on e from Theorem 1 and from the LMIs, "
                "and the simulated peak of e over the window, paper against tuned gains "
                "(log scale; a diverged run has no bar).", "bounds"),
@@ -559,6 +618,43 @@ def _margin_rows(margins):
                      fmt(mg["min_abs_1_plus_L"], 3), fmt(mg["disk"]["alpha"], 3),
                      fmt(mg["disk"]["gain_db"], 4), fmt(mg["disk"]["phase_deg"], 4)])
     return rows
+
+
+def _response_figures(lp) -> list:
+    """Bode (magnitude and phase), Nyquist and |L|, |S|, |T| of the recorded loop responses,
+    each channel with its margins marked (none without the record)."""
+    resp = lp.get("responses")
+    if not resp:
+        return []
+    mg = lp["margins"]
+    return [
+        figure(lambda: loopplots.fig_bode(resp, mg), "Bode magnitude and phase of the loop "
+               "transfer L with the loop broken at each actuator channel: the circle marks the "
+               "gain crossover where the phase margin of the margin table is read, the square "
+               "the phase crossover of its lower gain margin.", "bode"),
+        figure(lambda: loopplots.fig_nyquist(resp, mg), "Nyquist plots of L near the critical "
+               "point -1: the closest approach of the curve to -1 is min|1 + L| of the margin "
+               "table (dotted circle); an encirclement count that changes with a gain change "
+               "is what the gain margins measure.", "nyquist"),
+        figure(lambda: plots.fig_sensitivity(resp), "Loop transfer |L|, sensitivity |S| and "
+               "complementary sensitivity |T| with the loop broken at each actuator channel; "
+               "peaks of |S| above 1 mark small margins.", "sensitivity"),
+    ]
+
+
+def _psd_figure(r) -> list:
+    """Scenario 1's measured error PSD against the loop's predicted wind-to-error response."""
+    sc = (r.get("scenarios") or {}).get(1)
+    w2e = r["loops"].get("wind_to_error")
+    if not sc or not w2e:
+        return []
+    run = sc["run"]
+    return [figure(lambda: histories.fig_error_psd(run, w2e), "Scenario 1, designed "
+                   "controller: PSD of the tracking error in the metric window (Welch, Hann, "
+                   "mean over the seeds) against the hover loop's prediction |G|^2 Phi_F, the "
+                   "wind-to-error gain of the loop analysis applied to the PSD of the run's own "
+                   "wind force. Where they part, the helix (not hover) and the nonlinearity "
+                   "shape the error.", "error-psd")]
 
 
 def chapter_loops(r):
@@ -631,6 +727,7 @@ def chapter_loops(r):
             "Observer bandwidths against the loops they serve (x, y, z or phi, theta, psi).",
             units=["", "rad/s"], widths=["auto", "1fr"], align="ll"))
     notes = sorted({mg["note"] for mg in lp["margins"].values() if mg.get("note")})
+    notes = [plain(n) for n in notes]
     body = r.get("loops_body")  # the physical thrust model, if a stage computed it
     if body:
         blocks += [heading("Body thrust model (|U| R(eta) e3)"),
@@ -640,7 +737,6 @@ def chapter_loops(r):
                          "loop sits inside the translational one.",
                          units=["", "dB", "dB", "deg", "s", "rad/s", "-", "-", "dB", "deg"],
                          size=7.5)]
-    Pl, Kl = r["systems"]
     return chapter(
         "Loop analysis",
         paragraph("The plant, the controller (observers, mass law, command filter) and the "
@@ -655,7 +751,6 @@ def chapter_loops(r):
         figure(lambda: plots.fig_loops(lp), "Left: open- and closed-loop poles at hover (swing "
                "mode boxed; symmetric-log real axis). Right: wind force to position error with "
                "and without the observer; look at the low-frequency end.", "loops"),
-        figure(lambda: plots.fig_sensitivity(Pl, Kl), "Loop transfer |L|, sensitivity |S| and "
-               "complementary sensitivity |T| with the loop broken at each actuator channel; "
-               "peaks of |S| above 1 mark small margins.", "sensitivity"),
+        *_response_figures(lp),
+        *_psd_figure(r),
     )

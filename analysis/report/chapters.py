@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import re
 
-from analysis.report import plots
+from analysis.report import histories, plots
 from analysis.report.beyond import chapter_beyond
 from analysis.report.blocks import (
     cell,
@@ -32,12 +32,15 @@ from analysis.report.blocks import (
     figure,
     fmt,
     heading,
+    literal,
     m,
     paragraph,
     table,
     verdict_cell,
 )
 from analysis.report.certificates import (
+    E_NORM,
+    E_UNIT,
     chapter_loops,
     chapter_theorem,
     chapter_tuning,
@@ -45,6 +48,7 @@ from analysis.report.certificates import (
     theorem1_errata,
     theorem_verdicts,
 )
+from analysis.report.evidence import evidence_blocks, labels_by_id, plain
 from analysis.report.figures import LABELS, figure_functions
 from analysis.report.reproduction import chapter_reproduction, reading_cell
 from analysis.study.claims import PAPER
@@ -61,12 +65,6 @@ AXIS_MATH = {"x": "e_x", "y": "e_y", "z": "e_z", "psi": "e_psi"}
 
 
 # ----------------------------------------------------------------------------- helpers
-def _paper_ref(claim: str) -> str:
-    """The paper's figure/table a claim cites, from its trailing parenthesis."""
-    mt = re.search(r"\(((?:Table|Figs?\.|Section)[^()]*)\)\s*$", claim)
-    return mt.group(1) if mt else "text"
-
-
 def claim_rows(r) -> list:
     """(scenario, claim dict, body-thrust claim dict or None, number of seeds) per claim.
 
@@ -123,13 +121,19 @@ def _doc_params(cls) -> dict:
             if not nxt.startswith(" " * 8):
                 break
             desc.append(nxt.strip())
-        text = " ".join(desc)
-        first = text.split(". ")[0]
+        text = re.sub(r"``([^`]+)``", lambda mt: _LITERAL.get(mt.group(1), mt.group(1)),
+                      " ".join(desc))
+        text = re.sub(r":\w+:`([^`]+)`", r"\1", text)  # a Sphinx role: its target
+        first = re.split(r"\.\s+(?=[A-Z\"])", text)[0]  # the first sentence ("Eq. (13)" kept)
         unit = re.search(r"\[([^\]]+)\]", first)
         meaning = re.sub(r"\s*\[[^\]]+\]", "", first).rstrip(".")
         for name in mt.group(1).split(","):
             out[name.strip()] = (meaning, unit.group(1) if unit else "-")
     return out
+
+
+#: literals of the docstrings as a reader writes them
+_LITERAL = {"inf": "infinity", "None": "not set", "True": "yes", "False": "no"}
 
 
 def _val(v):
@@ -167,11 +171,11 @@ def summary_rows(r) -> tuple:
     names = list(rp["readings"])
     rows = []
     for k, (n, c, body, _) in enumerate(claim_rows(r), 1):
-        rows.append([str(k), f"S{n}", c["claim"], _paper_ref(c["claim"]), reading_cell(c),
+        rows.append([str(k), f"S{n}", c["claim"], reading_cell(c),
                      reading_cell(body)] + [reading_cell(_repro_claim(r, nm, c["id"]))
                                             for nm in names])
-    header = ["#", "", "Claim", "Paper", "This report's runs", "Body thrust"] + \
-        [f"Reading {nm}" for nm in names]
+    header = ["#", "", "Claim (the paper's figure)", "This report's runs", "Body thrust"] + \
+        [f"Reading {nm.replace('+', '+ ')}" for nm in names]
     return header, rows
 
 
@@ -192,7 +196,7 @@ def chapter_summary(r):
     ctx = r["context"]
     th = r["theorem"]
     header, rows = summary_rows(r)
-    nr = len(header) - 6
+    nr = len(header) - 5
     vs = theorem_verdicts(th)
     a4 = th.get("assumptions", {}).get("4")
     t1 = []
@@ -205,7 +209,8 @@ def chapter_summary(r):
                    fmt(rd["bound"]), full])
     return chapter(
         "Summary of the paper's claims",
-        paragraph(f"Each claim of the paper checked on {ctx['runs']} wind seeds per scenario "
+        paragraph(f"Each claim of the paper checked on {ctx['runs']} wind seeds per windy "
+                  "scenario (Scenario 2 is windless: deterministic, one run) "
                   f"(base seed {ctx['seed']}). One verdict rule: on each seed a claim holds "
                   "when every part is won (a diverged subject loses; a diverged comparator with "
                   "a finished subject leaves the seed undecided, counted), and the verdict is "
@@ -221,12 +226,12 @@ def chapter_summary(r):
               "claim holds on k of the d seeds that decided it; *: the per-seed verdicts differ "
               "(seed-dependent). Where the columns differ, the claim depends on how the paper "
               "is read.",
-              widths=["auto", "auto", "1fr", "1.4cm"] + ["2.05cm"] * (2 + nr),
-              align="rlll" + "l" * (2 + nr), size=7),
+              widths=["auto", "auto", "1fr"] + ["1.75cm"] * (2 + nr),
+              align="rll" + "l" * (2 + nr), size=6.5),
         table(["Theorem", "Verdict", "Conditions hold", "Assumption 4", "2b/a", "Why"], t1,
               f"Theorem 1 on Scenario 3, designed controller, {th.get('run', {}).get('n_seeds', 1)}"
               f" seed (seed {ctx['seed']}): 'not applicable' when Assumption 4 or a condition "
-              "fails, never 'holds'.", units=["", "", "", "", "mixed", ""],
+              f"fails, never 'holds'. Units: {E_NORM}.", units=["", "", "", "", E_UNIT, ""],
               widths=["auto", "auto", "auto", "auto", "auto", "1fr"], align="llllrl", size=7.5),
         paragraph("The theorem ignores the swing; the linearised hover loop has max Re(pole) = "
                   f"{fmt(r['loops']['points'][0]['max_real_pole'])} 1/s and swing damping ratio "
@@ -264,8 +269,8 @@ def chapter_parameters(r):
             meaning, unit = doc.get(k, ("", "-"))
             if units:
                 unit = units.get(k, unit)
-            out.append([prefix + k, _val(v) if v is not None else "V = w20", unit or "-",
-                        meaning or "-"])
+            out.append([literal(prefix + k), _val(v) if v is not None else "V = w20",
+                        unit or "-", meaning or "-"])
         return out
 
     hdr = ["Name", "Value", "Unit", "Meaning"]
@@ -330,6 +335,35 @@ ERRATA = [
 ]
 
 
+#: the paper's control law, mass law and observers, as printed (two typographical slips
+#: fixed, said in the reasons): (Typst math, tag, reason)
+CONTROL_LAW = [
+    ("U = (m_Q + m_L) (dot.double(xi)_d + (c_1 + k_1) e_(xi 2) + e_(xi 1) - c_1^T c_1 "
+     "e_(xi 1) + g e_3 - d_xi) + m_L l a, \\ "
+     "tau = I (dot.double(eta)_d + (c_2 + k_2) e_(eta 2) + e_(eta 1) - c_2^T c_2 e_(eta 1) - "
+     "d_eta) + dot(eta) times I dot(eta)", "12",
+     "the position and attitude laws with the payload mass known; $e_(xi 1) = xi_d - xi$, "
+     "$e_(xi 2)$ the velocity error of the backstepping, $a$ the payload acceleration term of "
+     "Eq. (6)."),
+    ("dot(hat(m))_L = gamma_1 e_(xi 2)^T (macron(U) + l a) - gamma_2 hat(m)_L "
+     "(macron(U) + l a)^T (macron(U) + l a), \\ "
+     "macron(U) = dot.double(xi)_d + k_1 e_(xi 2) + c_1 (e_(xi 2) + c_1 e_(xi 1)) + g e_3",
+     "13", "the mass law; its second term is the convergence term Scenario 2 tests (without "
+     "it: $gamma_2 = 0$)."),
+    ("hat(d)_(w xi) = z_xi + k_3 dot(xi), \\ dot(z)_xi = -k_3 z_xi - k_3 (U / (m_Q + "
+     "hat(m)_L) - g e_3 - (hat(m)_L l a) / (m_Q + hat(m)_L) + k_3 dot(xi))", "15",
+     "the translational disturbance observer; the printed $-k_3 z$ is $-k_3 z_xi$."),
+    ("hat(d)_(w eta) = z_eta + k_4 dot(eta), \\ dot(z)_eta = -k_4 z_eta - k_4 (I^(-1) "
+     "(tau - dot(eta) times I dot(eta)) + k_4 dot(eta))", "16",
+     "the attitude disturbance observer; the printed $eta times I eta$ is the gyroscopic term "
+     "$dot(eta) times I dot(eta)$ of Eq. (6)."),
+    ("U = (m_Q + hat(m)_L) (dot.double(xi)_d + (c_1 + k_1) e_(xi 2) + e_(xi 1) - c_1^T c_1 "
+     "e_(xi 1) + g e_3 - hat(d)_(w xi)) + hat(m)_L l a", "18",
+     "the designed controller: Eq. (12) with the estimates of Eqs. (13), (15) and (16); $tau$ "
+     "as in Eq. (12) with $hat(d)_(w eta)$."),
+]
+
+
 def chapter_model(r):
     """The corrected equations, each with its reason, and the checks of this run.
 
@@ -345,15 +379,16 @@ def chapter_model(r):
     """
     mo = r["model"]
     blocks = [paragraph("The 8-DOF model of Section 2.1 is implemented with the corrections "
-                        "below (/work/shared/ERRATA.md), checked in the test suite against an "
+                        "below (the toolkit's errata list), checked in the test suite against an "
                         "independent sympy derivation of the Euler-Lagrange equations of "
                         "Eq. (1)-(3) at 120 random states and parameter sets (relative error "
                         "< 1e-10), by energy conservation, and by the hover swing frequency."),
               heading("Corrected equations")]
     for math_src, tag, why in ERRATA:
         blocks.append(equation(math_src, why, tag))
-    blocks += [heading("Theorem 1 corrected (analysis/certificates/theorem1.py)"),
-               *theorem1_errata()]
+    blocks += [heading("Control law, mass law and observers (cited in this report)")]
+    blocks += [equation(src, why, tag) for src, tag, why in CONTROL_LAW]
+    blocks += [heading("Theorem 1 corrected"), *theorem1_errata()]
     blocks += [
         heading("Checks in this run"),
         table(["Check", "Value", "Unit"],
@@ -462,10 +497,15 @@ FIG_CAPTIONS = {
 }
 
 
-def _error_table(n, j):
+def _error_table(n, j, run=None):
+    """Table 4's rows of one scenario: seed value, median and band over the seeds (a single
+    deterministic run has no band), diverged seeds, and whether the error envelope grows over
+    the window (a growing oscillation in a run that finished)."""
     paper = PAPER.get(n, {}).get("table4_max_abs_error", {})
+    many = j["runs"] > 1
     rows = []
     for name, c in j["controllers"].items():
+        grow = histories.envelope_growth(run, name) if run is not None else None
         for ax in AXES:
             med, band = _band(c, ax)
             row = ([cell(_ctl(name), rowspan=len(AXES))] if ax == AXES[0] else []) + \
@@ -473,29 +513,48 @@ def _error_table(n, j):
             if paper:
                 row.append(fmt(paper[name][ax]) if name in paper else "not in paper")
             div = c.get("diverged_runs", 0)
-            row += [_value_or_diverged(c, ax), med, band,
-                    cell(f"{div}/{c.get('runs', 1)}", "diverged" if div else None)]
+            row += [_value_or_diverged(c, ax)] + ([med, band] if many else []) + \
+                [cell(f"{div}/{c.get('runs', 1)}", "diverged" if div else None)]
+            if ax == AXES[0]:
+                row.append(_growth_cell(c, grow, len(AXES)))
             rows.append(row)
     hdr = ["Controller", "Axis", "Unit"] + (["Paper, Table 4"] if paper else []) + \
-        [f"Seed {j['seed']}", "Median", "5-95 % band", "Diverged seeds"]
+        ([f"Seed {j['seed']}", "Median", "5-95 % band", "Diverged seeds"] if many else
+         ["The run", "Diverged"]) + ["Error envelope"]
+    spread = (f"median and 5-95 % band over {j['runs']} seeds, finished seeds only; "
+              if many else "one deterministic run (windless: no seed to vary); ")
     return table(hdr, rows,
                  f"Maximum |error| over the window {j['window_s'][0]:g}-{j['window_s'][1]:g} s"
-                 f" ({'side by side with the paper, ' if paper else ''}median and 5-95 % band "
-                 f"over {j['runs']} seeds, finished seeds only; the last column counts the "
-                 "diverged ones). A diverged seed is never a number.",
-                 align="llcrrrrr" if paper else "llcrrrr", size=8)
+                 f" ({'side by side with the paper, ' if paper else ''}{spread}the diverged "
+                 "seeds are counted). A diverged seed is never a number. Error envelope: the "
+                 f"largest |e| in the last quarter of the window over that in its first quarter "
+                 f"({'seed ' + str(j['seed']) if many else 'the run'}); above "
+                 f"{histories.GROWTH:g} the run finished with a growing error.",
+                 align="llcr" + "r" * (len(hdr) - 5) + "l", size=8)
 
 
-def _effort_table(j):
+def _growth_cell(c, grow, span):
+    if c["status"] != "finished" or grow is None:
+        return cell("-", rowspan=span)
+    if grow > histories.GROWTH:
+        return cell(f"grows {grow:.2g}x", "bad", rowspan=span)
+    return cell(f"steady ({grow:.2g}x)", rowspan=span)
+
+
+def _effort_table(j, who: str):
     rows = []
     for name, c in j["controllers"].items():
         s, e = c["max_swing_rad"], c["effort"]
-        rows.append([_ctl(name), fmt(s["alpha"], 3), fmt(s["beta"], 3), fmt(e["thrust_rms_N"], 3),
-                     fmt(e["thrust_peak_N"], 3), fmt(e["torque_rms_Nm"], 3),
-                     fmt(e["torque_peak_Nm"], 3)])
+        vals = [s["alpha"], s["beta"], e["thrust_rms_N"], e["thrust_peak_N"], e["torque_rms_Nm"],
+                e["torque_peak_Nm"]]
+        if c["status"] != "finished" and all(v is None or v != v for v in vals):
+            rows.append([_ctl(name), _value_or_diverged(c, "x")]
+                        + [cell("diverged", "diverged")] * (len(vals) - 1))
+            continue
+        rows.append([_ctl(name)] + [fmt(v, 3) for v in vals])
     return table(["Controller", m("max|alpha|"), m("max|beta|"), "thrust rms", "thrust peak",
                   "torque rms", "torque peak"], rows,
-                 f"Swing and control effort over the window, seed {j['seed']} (up to the "
+                 f"Swing and control effort over the window, {who} (up to the "
                  "divergence time for a diverged run).",
                  units=["", "rad", "rad", "N", "N", "N m", "N m"])
 
@@ -507,6 +566,36 @@ def _mass_row(name: str, c: dict) -> list:
         return [_ctl(name), _value_or_diverged(c, "x"), cell("diverged", "diverged"),
                 cell("diverged", "diverged")]
     return [_ctl(name), fmt(me["final"]), fmt(me["max_after_switch"]), fmt(me["after_s"])]
+
+
+def _history_figures(n: int, run, extra=()) -> list:
+    """Errors and swing over every seed of the chapter's runs (median and band), and the
+    control effort against the rotor set's limits."""
+    ns = len(run.seeds)
+    out = []
+    if ns > 1:
+        out += [figure(lambda: histories.fig_error_bands(run), f"Scenario {n}: tracking errors "
+                       f"over the {ns} seeds of the tables (median line, 5-95 % band; diverged "
+                       "seeds left out and counted in the legend). Log scale.",
+                       f"s{n}-error-bands"),
+                figure(lambda: histories.fig_ecdf(run), f"Scenario {n}: the distribution over "
+                       f"the {ns} seeds of each controller's maximum |error| in the window "
+                       "(the numbers of the error table's median and band): a curve to the "
+                       "left is a smaller error on more seeds.", f"s{n}-ecdf")]
+    over = (f"over the {ns} seeds (median line, 5-95 % band)" if ns > 1 else
+            "in the one deterministic run")
+    out.append(figure(lambda: histories.fig_swing_bands(run, extra), f"Scenario {n}: swing "
+                      f"angles of every controller {over}" + (
+                          ", with the swing-damping controller of the chapter Beyond the paper "
+                          "on the same seeds" if extra else "") + ".", f"s{n}-swing-bands"))
+    lim = histories.rotor_limits(run.scenario.plant)
+    out.append(figure(lambda: histories.fig_effort(run), f"Scenario {n}: thrust |U| and the "
+                      f"torques on seed {run.seeds[0]} against the limits of the rotor set (total "
+                      f"thrust up to {lim['thrust_N'][1]:g} N, roll and pitch torque "
+                      f"{lim['torque_rp_Nm']:.3g} N m, yaw {lim['torque_yaw_Nm']:.3g} N m; "
+                      f"enforced at the plant level 'rotors', this run: '{lim['level']}').",
+                      f"s{n}-effort"))
+    return out
 
 
 def chapter_scenario(n: int):
@@ -527,33 +616,44 @@ def chapter_scenario(n: int):
         s = r["scenarios"][n]
         j = s["json"]
         run = s["run"]
-        blocks = [paragraph(f"{j['name']}: {j['runs']} seeds from {j['seed']}, metric window "
+        windy = run.scenario.wind is not None
+        seeds = (f"{j['runs']} seeds from {j['seed']}" if windy else
+                 "windless: deterministic, one run (no seed to vary)")
+        who = f"seed {j['seed']}" if windy else "the one (windless) run"
+        blocks = [paragraph(f"{j['name']}: {seeds}, metric window "
                             f"{j['window_s'][0]:g}-{j['window_s'][1]:g} s, horizon "
                             f"{j['t_final_s']:g} s, step {j['dt_s']:g} s, thrust model "
                             f"{j['thrust_model']}."),
-                  _error_table(n, j), _effort_table(j)]
+                  _error_table(n, j, run), _effort_table(j, who)]
         mass = [(name, c) for name, c in j["controllers"].items()
                 if "mass_estimate_error" in c]
         if mass:
             blocks.append(table(
                 ["Controller", "final", "max after switch", "after"],
                 [_mass_row(name, c) for name, c in mass],
-                f"Payload-mass estimation error (true minus estimated payload mass), seed "
-                f"{j['seed']}: final value and largest value after each switch settles.",
+                f"Payload-mass estimation error (true minus estimated payload mass), {who}: "
+                "final value and largest value after each switch settles.",
                 units=["", "kg", "kg", "s"]))
         vrows = []
+        labels = labels_by_id(j["claims"])
         for c in j["claims"]:
             body = next((b for b in s["body_claims"] if b["claim"] == c["claim"]), None)
-            vrows.append([c["claim"], reading_cell(c), reading_cell(body),
-                          c["evidence"]])
+            vrows.append([labels[c["id"]], c["claim"], reading_cell(c), reading_cell(body)])
         if vrows:
-            blocks.append(table(["Claim", "Paper's reading", "Body thrust", "Evidence"], vrows,
-                                "Verdicts with their evidence (paper's reading of Eq. 6); the "
-                                "body-thrust column repeats the check with |U| R(eta) e3.",
-                                widths=["2fr", "auto", "auto", "3fr"], align="llll", size=7.5))
+            blocks.append(table(["Claim", "Statement", "Paper's reading", "Body thrust"], vrows,
+                                "Verdicts (paper's reading of Eq. 6); the body-thrust column "
+                                "repeats the check with the thrust along the body axis.",
+                                widths=["auto", "1fr", "auto", "auto"], align="llll", size=7.5))
+            blocks += evidence_blocks(j["claims"], reading_cell,
+                                      f"Evidence of the claims of Scenario {n} (paper's reading "
+                                      f"of Eq. 6, " + (f"{j['runs']} seeds)." if j["runs"] > 1
+                                                       else "one deterministic run)."), labels)
         for stem, make in figure_functions(run).items():
             blocks.append(figure(make, f"Scenario {n}: {FIG_CAPTIONS.get(stem, stem)} "
-                                 f"Seed {run.seeds[0]}.", f"s{n}-{stem}"))
+                                 + (f"Seed {run.seeds[0]}." if windy else "The one run."),
+                                 f"s{n}-{stem}"))
+        blocks += _history_figures(n, run, [s["swing_damping"]] if s.get("swing_damping")
+                                   else [])
         return chapter(f"Scenario {n}", *blocks)
 
     build.__name__ = f"chapter_scenario{n}"
@@ -561,19 +661,35 @@ def chapter_scenario(n: int):
 
 
 # ----------------------------------------------------------------------------- assumptions
+def _grids(grids) -> str:
+    """A tuning grid {baseline: {gain: [values]}} as text: "ado: delta1 1, 2, 5; smc: ..."."""
+    if not isinstance(grids, dict):
+        return str(grids)
+    out = []
+    for k, v in grids.items():
+        if isinstance(v, dict):
+            out.append(f"{k}: " + "; ".join(f"{g} {_val(x)}" for g, x in v.items()))
+        else:
+            out.append(f"{k} {_val(v)}")
+    return "; ".join(out)
+
+
 def _study_rows(rp) -> list:
     """The reproduction study's own choices: verdict rule, bootstrap, tuning procedure."""
     st = rp["settings"]
     rule = st.get("verdict_rule", {})
-    rows = [["verdict rule", ", ".join(f"{k} = {v}" for k, v in rule.items())],
-            ["bootstrap", ", ".join(f"{k} = {v}" for k, v in st.get("bootstrap", {}).items())]]
+    rows = [["verdict rule", ", ".join(f"{k.replace('_', ' ')} {_val(v)}"
+                                       for k, v in rule.items())],
+            ["bootstrap", ", ".join(f"{k.replace('_', ' ')} {_val(v)}"
+                                    for k, v in st.get("bootstrap", {}).items())]]
     vt = next((rd["vs_tuned_baselines"] for rd in rp["readings"].values()
                if "vs_tuned_baselines" in rd), None)
     if vt:
         pr = vt["procedure"]
         rows.append(["tuning", f"budget {pr['budget']} candidates per baseline, "
                      f"{pr['training_seeds']} training seeds (seed + {pr['training_seed_offset']}"
-                     f"...), objective: {pr['objective']}; grids {pr['grids']}; {pr['note']}"])
+                     f"...), objective: {plain(pr['objective'])}; grids: {_grids(pr['grids'])}; "
+                     f"{plain(pr['note'])}"])
     return rows
 
 
@@ -591,14 +707,14 @@ def chapter_assumptions(r):
         The chapter (:func:`analysis.report.blocks.chapter`).
     """
     ctx = r["context"]
-    arows = [[a.key, a.text, a.value] for a in ASSUMPTIONS]
+    arows = [[a.key, plain(a.text), plain(a.value)] for a in ASSUMPTIONS]
     srows = []
     for n, s in r["scenarios"].items():
         for a in s["run"].scenario.assumptions:
-            srows.append([f"S{n}", a])
+            srows.append([f"Scenario {n}", plain(a)])
     times = [[k, f"{v:.1f}"] for k, v in ctx["timings"].items()]
     rp = r.get("reproduction") or {"readings": {}}
-    rrows = [[n, a] for n, rd in rp["readings"].items() for a in rd["assumptions"]]
+    rrows = [[n, plain(a)] for n, rd in rp["readings"].items() for a in rd["assumptions"]]
     return chapter(
         "Assumptions",
         paragraph("Where the paper is silent the toolkit makes a defensible, configurable "

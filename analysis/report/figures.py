@@ -43,6 +43,7 @@ COLORS = {
     "without_convergence": "#9467bd",
     "smc": "#2ca02c",
     "paper": "#8c564b",
+    "swing_damping": "#e377c2",
 }
 LABELS = {
     "designed": "designed (NDO + mass law)",
@@ -52,6 +53,7 @@ LABELS = {
     "adoa": "ADOA",
     "none": "no observer",
     "smc": "SMC",
+    "swing_damping": "swing damping (beyond the paper)",
 }
 AXIS_LABELS = {"x": "x [m]", "y": "y [m]", "z": "z [m]", "psi": "psi [rad]"}
 
@@ -122,7 +124,8 @@ def shade_window(ax, run):
 
 def _legend_title(run):
     tm = run.result.meta.get("thrust_model", "")
-    return f"seed {run.seeds[0]}, thrust model {tm}"
+    who = f"seed {run.seeds[0]}" if run.scenario.wind is not None else "windless (one run)"
+    return f"{who}, thrust model {tm}"
 
 
 def _finish(fig, axs, run, title, legend_ax=None, ncol=1):

@@ -103,7 +103,7 @@ def fig_theorem(th):
             na = "" if a4 else ", not applicable: Assumption 4 fails"
             ax.axhline(b, color=color, ls=ls, label=f"{key} 2b/a = {b:.4g}{na}")
     ax.set_xlabel("time t [s]")
-    ax.set_ylabel("e(t) [mixed units, Theorem 1]")
+    ax.set_ylabel(r"e(t) [SI$^2$: sum of squared SI errors]")
     ax.grid(alpha=0.3, which="both")
     ax.legend(loc="center right")
     ax.set_title("Theorem 1: error along a run against the ultimate bound")
@@ -134,12 +134,11 @@ def fig_bounds(tu):
     ax.bar(x + 0.2, q, 0.4, label="tuned gains", color=COLORS["smc"])
     ax.set_yscale("log")
     ax.set_xticks(x, labels)
-    ax.set_ylabel("bound on / peak of e [-]")
+    ax.set_ylabel(r"bound on / peak of e [SI$^2$]")
     ax.grid(False)
     ax.grid(alpha=0.3, axis="y", which="major")
     ax.legend()
-    ax.set_title("Bounds (after the fact, for inputs within the stated bounds) and simulated "
-                 "peak (Scenario 3, metric window)")
+    ax.set_title("Bounds after the fact and simulated peak, Scenario 3")
     return fig
 
 
@@ -196,35 +195,29 @@ def fig_loops(lp):
     return fig
 
 
-def fig_sensitivity(Pl, Kl):
-    """|L|, |S|, |T| with the loop broken at each actuator channel.
+def fig_sensitivity(resp):
+    """|L|, |S|, |T| with the loop broken at each actuator channel, from the recorded loop
+    responses (:func:`analysis.report.stages.stage_loop_response`).
 
     Parameters
     ----------
-    Pl : control.StateSpace
-        The linearised plant.
-    Kl : control.StateSpace
-        The linearised controller.
+    resp : dict
+        The recorded loop responses.
 
     Returns
     -------
     matplotlib.figure.Figure
     """
-    import control
-
-    from analysis.linear.loops import U_NAMES, loop_transfer
-
-    om = np.logspace(-2, 3, 400)
+    om = np.asarray(resp["omega_rad_s"])
     fig, axs = plt.subplots(2, 3, figsize=(WIDTH, 4.6), sharex=True, constrained_layout=True)
-    for ch, a in zip(range(6), axs.flat):
-        L = loop_transfer(Pl, Kl, ch)
-        r = np.asarray(control.frequency_response(L, om).complex).reshape(-1)
+    for (ch, rr), a in zip(resp["channels"].items(), axs.flat):
+        r = np.asarray(rr["re"]) + 1j * np.asarray(rr["im"])
         a.loglog(om, np.abs(r), label="|L|", color="k")
         a.loglog(om, np.abs(1 / (1 + r)), label="|S|", color="#1f77b4")
         a.loglog(om, np.abs(r / (1 + r)), label="|T|", color="#ff7f0e")
         a.axhline(1, color="0.6", lw=0.6)
         _sparse_log_ticks(a, 5)
-        a.set_title(f"broken at {U_NAMES[ch]}", fontsize=8)
+        a.set_title(f"broken at {ch.replace('_', ' ')}", fontsize=8)
         a.grid(alpha=0.3, which="both")
     for a in axs[-1]:
         a.set_xlabel(r"$\omega$ [rad/s]")

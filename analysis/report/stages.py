@@ -15,7 +15,8 @@ import numpy as np
 from analysis.study.claims import check_claims, scenario_json
 from quadload.params import Gains, PlantParams, WindParams
 
-__all__ = ["stage_model", "stage_wind", "stage_scenarios", "stage_reproduction", "apply_config"]
+__all__ = ["stage_model", "stage_wind", "stage_scenarios", "stage_reproduction", "apply_config",
+           "stage_loop_response"]
 
 
 def stage_model(plant: PlantParams):
@@ -85,7 +86,10 @@ def stage_wind(wind: WindParams, quick: bool):
 
 
 def stage_scenarios(cfg: dict, seed: int, runs: int, t_final, log):
-    """The scenario stage: Scenarios 1-3 with every controller, commanded and body thrust.
+    """Every built-in scenario on ``runs`` wind seeds from ``seed`` (a windless scenario is
+    deterministic and runs once), under the paper's reading of Eq. (6) and with body thrust;
+    the runs, their JSON (:func:`analysis.study.claims.scenario_json`) and the claims, and the
+    swing-damping controller flown on the same seeds (``"swing_damping"``).
 
     Parameters
     ----------
@@ -103,19 +107,27 @@ def stage_scenarios(cfg: dict, seed: int, runs: int, t_final, log):
     Returns
     -------
     dict
-        Per scenario number: ``run``, ``json``, ``body_claims``, ``body_json``.
+        Per scenario number: ``run``, ``json``, ``body_claims``, ``body_json``, and
+        ``swing_damping``.
     """
+    from quadload.controllers import make_controller
     from quadload.scenarios import builtin_scenario, run_scenario
 
     out = {}
     for n in (1, 2, 3):
         sc = apply_config(builtin_scenario(n), cfg).with_overrides(seed=seed)
         t0 = time.perf_counter()
-        run = run_scenario(sc, runs=runs, t_final=t_final)
+        k = runs if sc.wind is not None else 1  # windless: deterministic, one run stands for all
+        run = run_scenario(sc, runs=k, t_final=t_final)
         js = scenario_json(run)
-        body = run_scenario(sc, runs=runs, t_final=t_final, thrust_model="body")
+        body = run_scenario(sc, runs=k, t_final=t_final, thrust_model="body")
+        # the swing-damping controller of "Beyond the paper" on the same seeds, for the swing
+        # histories of every controller (not part of the paper's claims)
+        sd = run_scenario(sc.with_overrides(
+            controllers={"swing_damping": make_controller("swing_damping")}), runs=k,
+            t_final=t_final)
         out[n] = {"run": run, "json": js, "body_claims": check_claims(body),
-                  "body_json": scenario_json(body)}
+                  "body_json": scenario_json(body), "swing_damping": sd}
         log(f"  scenario {n}: {len(run.seeds)} seeds x {len(run.names)} controllers "
             f"({time.perf_counter() - t0:.1f} s)")
     return out
@@ -198,3 +210,33 @@ def apply_config(sc, cfg):
                 f"report config [gains] not applied to {', '.join(kept)}: no gains field "
                 "(user or open-loop controller); run with its own parameters",)
     return sc.with_overrides(**kw)
+
+
+def stage_loop_response(Pl, Kl, omega=None) -> dict:
+    """The loop transfer L(j omega) with the loop broken at each actuator channel (the others
+    closed), on a log grid: the record the Bode, Nyquist and sensitivity figures are drawn
+    from.
+
+    Parameters
+    ----------
+    Pl, Kl : control.StateSpace
+        The linearised plant and controller of :func:`analysis.linear.loops.loops_summary`.
+    omega : array or None
+        Frequencies [rad/s] (default 600 points from 0.01 to 1000 rad/s).
+
+    Returns
+    -------
+    dict
+        ``{"omega_rad_s": [...], "channels": {name: {"re": [...], "im": [...]}}}``.
+    """
+    import control
+
+    from analysis.linear.loops import U_NAMES, loop_transfer
+
+    om = np.logspace(-2, 3, 600) if omega is None else np.asarray(omega, float)
+    ch = {}
+    for k, name in enumerate(U_NAMES):
+        r = np.asarray(control.frequency_response(loop_transfer(Pl, Kl, k), om).complex)
+        r = r.reshape(-1)
+        ch[name] = {"re": r.real.tolist(), "im": r.imag.tolist()}
+    return {"omega_rad_s": om.tolist(), "channels": ch}

@@ -13,7 +13,7 @@ from analysis.design.swing import SwingLimits, damping_map, tune_swing
 from analysis.design.swing_compare import compare_scenarios
 from analysis.design.swing_study import load_design
 from analysis.report import blocks as b
-from analysis.study.montecarlo import montecarlo_pair
+from analysis.study.montecarlo import montecarlo_pair, supported_percentiles
 from quadload.params import Gains
 
 __all__ = ["report_data", "chapter", "chapter_blocks", "law_equations", "SECTIONS"]
@@ -59,6 +59,7 @@ def report_data(seed: int = 1, runs: int = 10, quick: bool = True) -> dict:
         v.pop("result", None)
     t2 = time.perf_counter()
     mc = montecarlo_pair(seed, runs, 20.0 if quick else None, (10.0, 20.0) if quick else None)
+    mc = {c: supported_percentiles(st) for c, st in mc.items()}  # only what the draws support
     t3 = time.perf_counter()
     data = chapter(tune=design["tune"], scenarios=scen, montecarlo=mc, decay=design["decay"],
                    certificate=design["certificate"])
@@ -203,12 +204,12 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
         "swing-rate feedback to the acceleration feedforward (Eq. S1), measured from the "
         "reference swing and its rate (Eq. S1'; zero at hover).",
         "Synthesis model: per horizontal axis, the hover loop with the paper's position gains, "
-        "the swing and the NDO as a first-order lag (Eq. S2-S4; attitude loop instantaneous). "
+        "the swing and the NDO as a first-order lag (attitude loop instantaneous). "
         "With no swing feedback it reproduces the full loop's swing pole to four digits. Its "
         "entries are multi-affine in (m_L/m_Q, 1/l), so the box m_L in "
         f"{sp['m_l_range_kg']} kg, l in {sp['l_range_m']} m is the convex hull of its vertices.",
         f"Specification: every pole with damping >= {sp['zeta_min']:g} (conic sector) and "
-        f"Re <= -{sp['decay_min_1_per_s']:g} 1/s (half-plane), the Chilali-Gahinet LMIs (S5-S6). "
+        f"Re <= -{sp['decay_min_1_per_s']:g} 1/s (half-plane), the Chilali-Gahinet LMIs. "
         "With the paper's gains fixed the gain synthesis is a static output-feedback problem; "
         "its convexification with a block-diagonal Lyapunov matrix is infeasible even for plain "
         "stability (the matrix must couple vehicle and payload), and no common Lyapunov matrix "
@@ -257,7 +258,7 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
                 "make": lambda: fig_damping_map()}]
     if certificate is not None:
         para(
-            "Certificate (analysis/certificates/swing.py, Eq. S7-S12): the corrected error "
+            "Certificate: the corrected error "
             "model with the swing feedback in the loop, per horizontal axis the state (e1, e2, "
             "d_tilde, sigma - sigma_r, sigma_dot - rho) driven by d_dot, the mass and "
             "payload-acceleration input w_m, the reference-swing rate mismatch r and the "
@@ -372,13 +373,14 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
                                   f"{sd['w20_range']} m/s, Scenario 3's helix, {tf:g} s, "
                                   f"errors and RMS thrust over [{win[0]:g}, {win[1]:g}] s, "
                                   "swing over the whole run; percentiles over the finished "
-                                  "runs (diverged runs are listed, never averaged)",
+                                  "runs, each in the unit of its row (diverged runs are listed, "
+                                  "never averaged)",
                        "columns": [{"name": "controller", "unit": ""},
                                    {"name": "metric", "unit": ""}, {"name": "unit", "unit": ""},
-                                   {"name": "p50", "unit": "(unit)"},
-                                   {"name": "p90", "unit": "(unit)"},
-                                   {"name": "p99", "unit": "(unit)"},
-                                   {"name": "max", "unit": "(unit)"},
+                                   {"name": "p50", "unit": ""},
+                                   {"name": "p90", "unit": ""},
+                                   {"name": "p99", "unit": ""},
+                                   {"name": "max", "unit": ""},
                                    {"name": "finished", "unit": "runs"}],
                        "rows": rows})
     return {"title": "Beyond the paper: a swing-damping controller", "paragraphs": paras,

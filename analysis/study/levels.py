@@ -2,8 +2,8 @@
 that slackens the cable: the record the report's "Beyond the paper" chapter renders.
 
 Compute only (no prose): :func:`levels_record` runs each scenario on each level over the same
-wind seeds and applies the claims' verdict rule (:func:`analysis.claims.check_claims`) to each;
-:func:`toss_record` flies the designed controller at hover with the taut/slack cable after a
+wind seeds and applies the claims' verdict rule (:func:`analysis.study.claims.check_claims`) to
+each; :func:`toss_record` flies the designed controller at hover with the taut/slack cable after a
 toss of the payload.
 """
 

@@ -31,7 +31,7 @@ from quadload.records import ABSENT, Record
 from quadload.simulate import METRICS, N_METRICS, STATUS, simulate
 
 __all__ = ["MonteCarloRecord", "montecarlo_pair", "Study", "run_chunk", "run_study", "statistics",
-           "montecarlo_cli"]
+           "montecarlo_cli", "percentile_supported", "supported_percentiles"]
 
 VARY = ("wind", "mass", "gains", "payload", "cable", "w20")
 #: vary entries that change the plant or the wind of a run (one simulated batch per draw)
@@ -764,3 +764,57 @@ def montecarlo_pair(seed: int = 1, runs: int = 256, t_final: float | None = None
                    + (f" --window {window[0]:g} {window[1]:g}" if window else ""))
         out[c] = s.replace(study=json.loads(st.key()), command=command)
     return out
+
+
+def percentile_supported(p: float, n: int) -> bool:
+    """Whether ``n`` draws support printing the ``p``-th percentile: at least one draw lies
+    above it, ``n (1 - p/100) >= 1`` (the 99th needs 100 draws, the 90th 10); the maximum
+    (p = 100) and the median always are (for ``n >= 1``).
+
+    Parameters
+    ----------
+    p : float
+        Percentile in [0, 100].
+    n : int
+        Finished draws.
+
+    Returns
+    -------
+    bool
+    """
+    if n < 1:
+        return False
+    return p >= 100 or p <= 50 or n * (1.0 - p / 100.0) >= 1.0 - 1e-9
+
+
+def supported_percentiles(stats) -> dict:
+    """A Monte Carlo's statistics (:func:`statistics`) with every percentile its finished draws
+    do not support (:func:`percentile_supported`) set to None (printed "n/a"), and
+    ``percentiles["unsupported"]`` listing them.
+
+    Parameters
+    ----------
+    stats : MonteCarloRecord or dict
+        A :func:`statistics` result.
+
+    Returns
+    -------
+    dict
+        ``stats`` with its ``percentiles`` restricted.
+    """
+    pc = dict(stats["percentiles"])
+    n = int(pc.get("finished", 0))
+    dropped = set()
+    for key, v in list(pc.items()):
+        if isinstance(v, dict):
+            keep = {}
+            for q, x in v.items():
+                p = 100.0 if q == "max" else float(q[1:])
+                if percentile_supported(p, n):
+                    keep[q] = x
+                else:
+                    keep[q] = None
+                    dropped.add(q)
+            pc[key] = keep
+    pc["unsupported"] = sorted(dropped)
+    return {**stats, "percentiles": pc}
