@@ -1,8 +1,8 @@
 """Linearised loop analysis with python-control: the plant, the controller and the closed loop as
 ``control.NonlinearIOSystem`` objects with named signals, built on the toolkit's own kernels
-(:func:`quadload.dynamics.forward_dynamics`, :func:`quadload.controllers.control_law`), their
-linearisation at hover and along the helix, poles, swing damping, loop margins at the actuators,
-sensitivities and the wind-to-error transfer.
+(:func:`quadload.dynamics.forward_dynamics`, the controllers' kernels), their linearisation at
+hover and along the helix, poles, swing damping, loop margins at the actuators, sensitivities
+and the wind-to-error transfer.
 
 Conventions: loops are broken at one plant input channel at a time (the other five closed);
 ``L_i = -w/v`` for an injection v at the plant input i and the controller's output w on that

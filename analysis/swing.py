@@ -501,7 +501,9 @@ def _swing_controller_iosys(ctrl, plant, reference, ks: dict):
     import control
 
     from analysis.loops import Q_NAMES, QD_NAMES, U_NAMES, XC_NAMES
-    from quadload.controllers import N_AUX, control_law
+    from quadload.controllers import builtin_law
+    from quadload.controllers.backstepping import PAPER_DIAGNOSTICS
+    from quadload.controllers.interface import output_layout
     from quadload.dynamics import STATE_LAYOUT
     from quadload.simulate import STATE_SIZE
     from quadload.trajectory import REF_LAYOUT, REF_SIZE, helix_reference
@@ -520,8 +522,8 @@ def _swing_controller_iosys(ctrl, plant, reference, ks: dict):
         ref[_XDD + 1] -= ky[0] * q[_ST.alpha] + ky[1] * q[_ST.alpha_dot]  # y axis
         s = np.concatenate([q[:16], np.asarray(x, dtype=float)])
         ds = np.empty(STATE_SIZE)
-        aux = np.empty(N_AUX)
-        control_law(s, ref, P, ds, aux)
+        aux = np.empty(output_layout(PAPER_DIAGNOSTICS).size)
+        builtin_law(0.0, s, ref, P, ds, aux)
         return ds[16:], aux
 
     return control.nlsys(lambda t, x, u, p: _eval(t, x, u)[0],

@@ -538,24 +538,27 @@ def _block_kernel_ms(c, kw, steps=40000):
     drawing, no Python): the arguments of a real call, replayed for ``steps`` steps."""
     import numba
 
-    from quadload import lanes
+    from quadload.engine import lanes
+    from quadload.engine.args import Outputs, RunArrays
     from quadload.simulate import N_METRICS
 
     seen = {}
     real = lanes._advance_blocks
 
-    def spy(adv, *a, **k):
-        seen["adv"], seen["args"] = adv, a
-        return real(adv, *a, **k)
+    def spy(adv, L, group):
+        seen["adv"], seen["L"], seen["group"] = adv, L, group
+        return real(adv, L, group)
 
     lanes._advance_blocks = spy
     try:
         simulate([c] * 8, seeds=list(range(8)), engine="lanes", **{**kw, "t_final": 0.01})
     finally:
         lanes._advance_blocks = real
-    (L, S, WX, P, traj, plant_p, sched_t, sched_m, _streams, wind_args, _n, dt, log_every,
-     _nl, width, window, angle_limit, n_aux, sat_index, _chunk, _prog) = seen["args"]
-    adv = seen["adv"]
+    L, group, adv = seen["L"], seen["group"], seen["adv"]
+    run = group.run
+    S, WX = run.S, run.WX
+    width = group.log_shape[1]
+    log_every = group.rules.log_every
 
     def soa(x):
         return np.ascontiguousarray(np.transpose(x[None], (0, 2, 1)))
@@ -564,12 +567,13 @@ def _block_kernel_ms(c, kw, steps=40000):
 
     def go(k):
         logs = np.full((1, L, k // log_every + 1, width), np.nan)
-        adv(soa(S).reshape(1, -1), soa(WX), soa(P).reshape(1, -1), soa(traj).reshape(1, -1),
-            soa(plant_p).reshape(1, -1), soa(sched_t), soa(sched_m),
-            np.ascontiguousarray(noise[:, :, :k]), *wind_args, 0, k, k, dt, log_every, logs,
-            np.zeros((1, L), dtype=np.int64), np.full((1, L), np.nan),
-            np.zeros((1, S.shape[1], L)), np.zeros((1, N_METRICS, L)), float(window[0]),
-            float(window[1]), angle_limit, n_aux, sat_index)
+        blocks = RunArrays(soa(S).reshape(1, -1), soa(WX), soa(run.P).reshape(1, -1),
+                           soa(run.traj).reshape(1, -1), soa(run.plant_p).reshape(1, -1),
+                           soa(run.sched_t), soa(run.sched_m))
+        out = Outputs(logs, np.zeros((1, L), dtype=np.int64), np.full((1, L), np.nan),
+                      np.zeros((1, S.shape[1], L)), np.zeros((1, N_METRICS, L)))
+        adv(blocks, group.wind, np.ascontiguousarray(noise[:, :, :k]), 0, k,
+            group.rules._replace(n_total=k), out)
 
     n0 = numba.get_num_threads()
     numba.set_num_threads(1)
@@ -605,9 +609,9 @@ def lanes_section(quick=False):
     of one core."""
     import numba
 
-    from quadload import lanes
-    from quadload import simulate as sim
-    from quadload._lanify import lane_block
+    from quadload.engine import closed_loop as sim
+    from quadload.engine import lanes
+    from quadload.engine._lanify import lane_block
     from quadload.scenarios import builtin_scenario
 
     sc = builtin_scenario(3)

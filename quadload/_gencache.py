@@ -3,7 +3,7 @@
 numba caches a compiled function (``njit(cache=True)``) only when its source lives in a file,
 and it keys the cache on the function's qualified name and that file's time stamp -- not on the
 values of the globals the function reads, which it compiles in as constants. The lane kernels
-(:mod:`quadload.lanes`) are generated at run time from the controllers' own sources, so here
+(:mod:`quadload.engine.lanes`) are generated at run time from the controllers' own sources, so here
 they get both things numba needs:
 
 * the generated source is written once to ``<NUMBA_CACHE_DIR>/generated/<name>.py`` (the

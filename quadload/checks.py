@@ -24,6 +24,8 @@ import functools
 import math
 import os
 
+from .engine.layout import LOG
+from .io import format_bytes
 from .plant import check_step
 from .plant.sampling import plan_sampling
 
@@ -176,24 +178,8 @@ def available_memory() -> int:
         return 2**63
 
 
-def format_bytes(n: float) -> str:
-    """A byte count for a message.
-
-    Examples
-    --------
-    >>> format_bytes(8.55e9)
-    '7.96 GiB'
-    """
-    for unit, k in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
-        if n >= k:
-            return f"{n / k:.3g} {unit}"
-    return f"{int(n)} B"
-
-
 def _log_width() -> int:
     """Width of a log row of the paper's controllers (the widest built-in layout)."""
-    from .simulate import LOG
-
     return max(sl.stop for sl in LOG.values())
 
 

@@ -77,7 +77,7 @@ def payload_accel(sa, ca, sb, cb, ad, bd, add, bdd):
 
 
 @kernel
-def swing_accel(sa, ca, sb, cb, ad, bd, xdd, ydd, zdd, f_alpha, f_beta, m_l, l, g):
+def swing_accel(trig, rates, acc, f_sigma, m_l, l, g):
     """Swing rows of Eq. (5)/(6): sigma_ddot given the quadrotor's acceleration xi_ddot.
 
     ``sigma_ddot = M22^-1 (F_w_sigma - M12^T xi_ddot - m_L l C2 sigma_dot - G2)``, with
@@ -86,13 +86,13 @@ def swing_accel(sa, ca, sb, cb, ad, bd, xdd, ydd, zdd, f_alpha, f_beta, m_l, l, 
 
     Parameters
     ----------
-    sa, ca, sb, cb : float or array
+    trig : tuple (sa, ca, sb, cb) of float or array
         sin/cos of alpha and beta.
-    ad, bd : float or array
+    rates : tuple (ad, bd)
         Swing rates [rad/s].
-    xdd, ydd, zdd : float or array
+    acc : tuple (xdd, ydd, zdd)
         Quadrotor acceleration [m/s^2] (inertial, z up; gravity is not included in it).
-    f_alpha, f_beta : float or array
+    f_sigma : tuple (f_alpha, f_beta)
         Generalised wind forces on the swing coordinates [N m].
     m_l, l, g : float
         Payload mass [kg], cable length [m], gravity [m/s^2].
@@ -102,6 +102,10 @@ def swing_accel(sa, ca, sb, cb, ad, bd, xdd, ydd, zdd, f_alpha, f_beta, m_l, l, 
     alpha_ddot, beta_ddot : float or array
         [rad/s^2].
     """
+    sa, ca, sb, cb = trig
+    ad, bd = rates
+    xdd, ydd, zdd = acc
+    f_alpha, f_beta = f_sigma
     j1 = cb * ca * ydd + cb * sa * zdd
     j2 = cb * xdd - sb * sa * ydd + sb * ca * zdd
     add = (f_alpha / (m_l * l) - j1 + 2.0 * l * sb * cb * ad * bd - g * sa * cb) / (l * cb * cb)
@@ -122,20 +126,26 @@ def plant_accel(alpha, beta, ad, bd, ux, uy, uz, fx, fy, fz, fa, fb, m_q, m_l, l
     -------
     xdd, ydd, zdd, alpha_ddot, beta_ddot : float or array
     """
-    return plant_accel_sc(np.sin(alpha), np.cos(alpha), np.sin(beta), np.cos(beta), ad, bd, ux,
-                          uy, uz, fx, fy, fz, fa, fb, m_q, m_l, l, g)
+    return plant_accel_sc((np.sin(alpha), np.cos(alpha), np.sin(beta), np.cos(beta)), (ad, bd),
+                          (ux, uy, uz), (fx, fy, fz, fa, fb), m_q, m_l, l, g)
 
 
 @kernel
-def plant_accel_sc(sa, ca, sb, cb, ad, bd, ux, uy, uz, fx, fy, fz, fa, fb, m_q, m_l, l, g):
-    """:func:`plant_accel` given ``sin``/``cos`` of alpha and beta (the simulator computes them
-    once per evaluation, ahead of the law, which then shares them)."""
+def plant_accel_sc(trig, rates, thrust, f_w, m_q, m_l, l, g):
+    """:func:`plant_accel` given ``trig = (sin alpha, cos alpha, sin beta, cos beta)`` (the
+    simulator computes them once per evaluation, ahead of the law, which then shares them);
+    ``rates = (alpha_dot, beta_dot)``, ``thrust = (ux, uy, uz)``, ``f_w`` the wind's
+    ``(F_x, F_y, F_z, F_alpha, F_beta)``."""
+    sa, ca, sb, cb = trig
+    ad, bd = rates
+    ux, uy, uz = thrust
+    fx, fy, fz, fa, fb = f_w
     m = m_q + m_l
     h1, h2, h3 = payload_accel(sa, ca, sb, cb, ad, bd, 0.0, 0.0)
     rx = (ux + fx - m_l * l * h1) / m
     ry = (uy + fy - m_l * l * h2) / m
     rz = (uz + fz - m_l * l * h3) / m - g
-    add0, bdd0 = swing_accel(sa, ca, sb, cb, ad, bd, rx, ry, rz, fa, fb, m_l, l, g)
+    add0, bdd0 = swing_accel(trig, rates, (rx, ry, rz), (fa, fb), m_l, l, g)
     add = add0 * (m / m_q)
     bdd = bdd0 * (m / m_q)
     a1, a2, a3 = payload_accel(sa, ca, sb, cb, ad, bd, add, bdd)

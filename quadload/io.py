@@ -7,7 +7,7 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["atomic_path", "ensure_writable_dir", "read_toml", "remove_stale_temps",
+__all__ = ["atomic_path", "format_bytes", "ensure_writable_dir", "read_toml", "remove_stale_temps",
            "check_output_file", "check_output_dir", "check_not_an_input", "os_reason", "made_dirs",
            "check_free_space",
            "MAX_TOML_BYTES"]
@@ -196,6 +196,20 @@ def check_not_an_input(out, inputs: dict, what: str = "out") -> None:
                              "an output path other than every input")
 
 
+def format_bytes(n: float) -> str:
+    """A byte count for a message.
+
+    Examples
+    --------
+    >>> format_bytes(8.55e9)
+    '7.96 GiB'
+    """
+    for unit, k in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if n >= k:
+            return f"{n / k:.3g} {unit}"
+    return f"{int(n)} B"
+
+
 def check_free_space(path, need: float, what: str) -> None:
     """``OSError`` (one line naming the folder, its free space and the estimate) unless the
     nearest existing folder of ``path`` has ``need`` bytes free; checked before the work.
@@ -210,8 +224,6 @@ def check_free_space(path, need: float, what: str) -> None:
         What is written, for the message.
     """
     import shutil
-
-    from .checks import format_bytes
 
     q = Path(path)
     while not q.exists() and q != q.parent:

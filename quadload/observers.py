@@ -142,14 +142,16 @@ def observer_estimate(kind, z1, z2, z3, k1, k2, k3, v1, v2, v3):
 
 
 @kernel
-def observer_rate(kind, z1, z2, z3, k1, k2, k3, v1, v2, v3, f1, f2, f3, d1, d2, d3, e1, e2, e3):
-    """State rates of observer ``kind`` on three axes: :func:`ndo_rate` (Eq. 15/16, gains ``k``,
-    velocities ``v``, model accelerations ``f``), :func:`ado_rate` (gains ``d``, errors ``e``),
-    or 0."""
+def observer_rate(kind, z, k, v, f, d, e):
+    """State rates of observer ``kind`` on three axes: :func:`ndo_rate` (Eq. 15/16, states
+    ``z``, gains ``k``, velocities ``v``, model accelerations ``f``), :func:`ado_rate` (gains
+    ``d``, errors ``e``), or 0; each argument after ``kind`` is a 3-tuple, one entry per
+    axis."""
     if kind == _NDO:
-        return ndo_rate(z1, k1, v1, f1), ndo_rate(z2, k2, v2, f2), ndo_rate(z3, k3, v3, f3)
+        return (ndo_rate(z[0], k[0], v[0], f[0]), ndo_rate(z[1], k[1], v[1], f[1]),
+                ndo_rate(z[2], k[2], v[2], f[2]))
     if kind == _ADO:
-        return ado_rate(d1, e1), ado_rate(d2, e2), ado_rate(d3, e3)
+        return ado_rate(d[0], e[0]), ado_rate(d[1], e[1]), ado_rate(d[2], e[2])
     return 0.0, 0.0, 0.0
 
 

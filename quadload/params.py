@@ -16,14 +16,13 @@ from dataclasses import asdict, dataclass, field, fields, replace
 import numpy as np
 
 from ._layout import Layout
+from .schema import build, show
 
 __all__ = ["PlantParams", "RotorParams", "PLANT_LEVELS", "WindParams", "Gains",
            "ASSUMPTIONS", "check_positive", "check_range", "RANGES"]
 
 
 def _show(value) -> str:
-    from .schema import show
-
     return show(value)
 
 
@@ -156,8 +155,6 @@ class _Validated:
     def from_dict(cls, data: dict, *, source: str = "", path: str = "") -> "_Validated":
         """Build from a parsed TOML table, checked by :mod:`quadload.schema` (strict types,
         unknown keys refused); errors read ``"SOURCE: PATHfield=value ...; valid ..."``."""
-        from .schema import build
-
         return build(cls, data, source=source, path=path)
 
 

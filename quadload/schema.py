@@ -44,6 +44,8 @@ import math
 import typing
 from pathlib import Path  # noqa: F401 (used by the doctests)
 
+from .io import read_toml
+
 __all__ = ["SchemaError", "show", "field_specs", "check_table", "build", "load_table",
            "load_file", "FILES"]
 
@@ -409,8 +411,6 @@ def load_file(path, kind: str) -> dict:
     """Read the TOML file ``path`` and check it as a ``kind`` file (see :func:`check_file`).
 
     Returns the raw tables (as parsed; :func:`build` turns one into its dataclass)."""
-    from .io import read_toml
-
     data = read_toml(path, kind)
     lay = FILES[kind]
     check_file(data, kind, source=str(path))

@@ -2,7 +2,7 @@
 
 Why it exists
 -------------
-The lane kernel of the simulator (issue 17) runs a block of runs as structure of arrays with the
+The lane kernel of the simulator runs a block of runs as structure of arrays with the
 lane loop innermost; LLVM vectorises that loop only when every call in its body is inlined and
 free of data-dependent branches. numba 0.68 has no SVML, so ``np.sin`` and friends inside the
 loop are scalar libm calls and block vectorisation. The functions here are written so that they

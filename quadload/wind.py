@@ -36,8 +36,16 @@ WIND_OUTPUT_LAYOUT = Layout([("u", 1), ("v", 1), ("w", 1), ("p", 1), ("q", 1), (
 DRAG_XI = Layout([("x", 1), ("y", 1), ("z", 1)]).at
 DRAG_ETA = Layout([("phi", 1), ("theta", 1), ("psi", 1)]).at
 DRAG_SIGMA = Layout([("alpha", 1), ("beta", 1)]).at
+#: The wind force F_w of Eq. (9) as the simulator holds and logs it (generalised forces on
+#: x, y, z, alpha, beta and the body torques).
+WIND_FORCE_LAYOUT = Layout([("F_x", 1), ("F_y", 1), ("F_z", 1), ("F_alpha", 1), ("F_beta", 1),
+                            ("tau_phi", 1), ("tau_theta", 1), ("tau_psi", 1)])
+#: The gust as the simulator logs it: inertial V_x, V_y, V_z [m/s] and p, q, r [rad/s].
+GUST_LAYOUT = Layout([("V_x", 1), ("V_y", 1), ("V_z", 1), ("p", 1), ("q", 1), ("r", 1)])
 
 __all__ = [
+    "WIND_FORCE_LAYOUT",
+    "GUST_LAYOUT",
     "FT",
     "COMPONENTS",
     "PSD_CONVENTION",

@@ -6,10 +6,7 @@ import numpy as np
 import pytest
 
 from quadload.controllers import (
-    N_AUX,
-    N_CTRL_STATES,
     N_PLANT_STATES,
-    control_law,
     desired_attitude,
     make_controller,
 )
@@ -101,10 +98,6 @@ def test_control_law_is_callable_from_python_and_finite():
             law(0.0, s, ref, P, ds, aux)
             assert np.all(np.isfinite(ds[N_PLANT_STATES:])) and np.all(np.isfinite(aux))
             assert aux[c.outputs["thrust"]][2] > 0  # thrust up towards the reference above
-        # the single-kernel name kept for older callers gives the same numbers
-        ds2, aux2 = np.zeros(N_PLANT_STATES + N_CTRL_STATES), np.zeros(N_AUX)
-        control_law(s, ref, P, ds2, aux2)
-        assert np.array_equal(aux2, aux) and np.array_equal(ds2, ds)
 
 
 def test_thrust_and_tilt_limits_bind_and_are_counted():

@@ -472,7 +472,7 @@ def test_a_slow_law_runs_in_short_chunks_so_signals_are_answered(monkeypatch):
     calls = []
 
     def advance(*a):
-        steps = a[19]
+        steps = a[4]  # advance(run, wind, noise, k0, nsteps, rules, out, work)
         calls.append(steps)
         time.sleep(1e-3 * steps)
 

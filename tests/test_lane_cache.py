@@ -48,8 +48,8 @@ import json, sys, warnings
 sys.path.insert(0, {user_dir!r})
 warnings.simplefilter("error")  # a fallback to the scalar path would be a warning
 import numpy as np
-from quadload import lanes, simulate as sim
-from quadload._lanify import lane_block
+from quadload.engine import closed_loop as sim, lanes
+from quadload.engine._lanify import lane_block
 from quadload.controllers import NumbaController
 from quadload.params import PlantParams, WindParams
 from quadload.simulate import simulate
@@ -108,7 +108,7 @@ def test_second_process_loads_lane_kernel_and_a_changed_constant_is_a_new_kernel
     assert None not in (a["generic"], c["generic"], a["key"], c["key"])
     assert c["generic"] != a["generic"] and c["key"] != a["key"]
     files = sorted(p.name for p in (tmp_path / "cache" / "generated").iterdir())
-    assert f"_rhs__block_{a['key']}.py" in files and f"_rhs__block_{c['key']}.py" in files
+    assert f"paper_rhs__block_{a['key']}.py" in files and f"paper_rhs__block_{c['key']}.py" in files
     pb, pd = _start(tmp_path, 4.0), _start(tmp_path, 6.0)
     b, d = _result(pb), _result(pd)
     for x, ref in ((b, a), (d, c)):
@@ -129,8 +129,8 @@ def test_second_process_loads_lane_kernel_and_a_changed_constant_is_a_new_kernel
 def test_generated_source_and_digest_do_not_depend_on_the_hash_seed():
     # set and dict orders vary with PYTHONHASHSEED; the cache key must not
     code = textwrap.dedent("""
-        from quadload import lanes, simulate as sim
-        from quadload._lanify import lane_block
+        from quadload.engine import closed_loop as sim, lanes
+        from quadload.engine._lanify import lane_block
         from quadload.controllers import make_controller
         law = make_controller("designed").kernel
         b = lane_block(sim._rhs, lanes._RHS_LANE_ARRAYS, ["m_l"], lanes=8,
@@ -200,15 +200,16 @@ def test_kernels_made_at_run_time_are_not_trusted_by_name():
     # simulator's user kernels) would share its name with other ones across processes
     import numba
 
-    from quadload import simulate as sim
     from quadload.controllers import make_controller
+    from quadload.engine import closed_loop as sim
+    from quadload.engine.binding import rebind
 
     g = {}
     exec("def law(x):\n    return x\n", g)
     assert _gencache._value_key(g["law"]) is None
     assert _gencache._value_key(numba.njit(g["law"])) is None
-    rebound = sim._rebind(sim._rhs, LAW=make_controller("designed").kernel)
-    assert rebound.__module__ == "quadload.simulate"
+    rebound = rebind(sim._rhs, LAW=make_controller("designed").kernel)
+    assert rebound.__module__ == "quadload.plant.paper"
     assert _gencache._value_key(rebound) is None
     # module-level kernels of the package are: by module and name
     assert _gencache._value_key(sim.drag_force) == "quadload.wind:drag_force"

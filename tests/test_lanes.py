@@ -21,9 +21,9 @@ import numba
 import numpy as np
 import pytest
 
-from quadload import lanes
-from quadload._lanify import NotLanifiable, lane_block
 from quadload.controllers import NumbaController, make_controller, output_offsets
+from quadload.engine import lanes
+from quadload.engine._lanify import NotLanifiable, lane_block
 from quadload.params import PlantParams, WindParams
 from quadload.simulate import METRICS, simulate
 from quadload.trajectory import MassSchedule
@@ -302,7 +302,8 @@ AVX512_FEATURES = ("+64bit,+adx,+aes,+avx,+avx2,+avx512bw,+avx512cd,+avx512dq,+a
 
 _ZMM_CHILD = """
 import json, numba
-from quadload import _gencache, lanes
+from quadload import _gencache
+from quadload.engine import lanes
 from quadload.controllers import make_controller
 out = dict(active=lanes.ZMM_ACTIVE, avx512f=lanes.target_has_avx512f(),
            llvm_options=list(_gencache._LLVM_OPTIONS))

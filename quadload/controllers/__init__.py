@@ -58,16 +58,10 @@ from pathlib import Path
 from ..dynamics import N_PLANT_STATES, STATE_LAYOUT
 from ..params import Gains
 from ..trajectory import REF_LAYOUT
-from .backstepping import (
-    PAPER_DIAGNOSTICS,
-    PAPER_LAYOUT,
-    PAPER_STATES,
-    Backstepping,
-    backstepping_law,
-)
+from .backstepping import Backstepping, backstepping_law
 from .builtin import BUILTINS, builtin_law
 from .common import desired_attitude
-from .interface import MODEL_FIELDS, Controller, ControllerError, output_layout
+from .interface import MODEL_FIELDS, Controller, ControllerError
 from .iosys import IOSystemController, to_iosys
 from .open_loop import OpenLoop, open_loop_law
 from .smc import SlidingMode, smc_law
@@ -79,7 +73,7 @@ __all__ = [
     "register", "as_controller", "resolve", "scenario_controller", "to_iosys", "param_layout",
     "param_offsets", "state_offsets", "output_offsets", "STATE", "REF", "MODEL_FIELDS",
     "N_PLANT_STATES", "builtin_law", "backstepping_law", "smc_law", "open_loop_law",
-    "desired_attitude", "control_law", "N_CTRL_STATES", "AUX", "N_AUX",
+    "desired_attitude",
 ]
 
 #: Offsets of the plant's states in ``s`` (``STATE.x``, ..., ``STATE.psi_dot``).
@@ -253,21 +247,3 @@ def _relabel(ctrl, name):
     new.__dict__.update(ctrl.__dict__)
     new.label = name
     return new
-
-
-# --- names of the single-kernel design, kept for callers not yet on the interface --------------
-N_CTRL_STATES = len(PAPER_STATES)
-AUX = dict(output_layout(PAPER_DIAGNOSTICS).slices)
-N_AUX = output_layout(PAPER_DIAGNOSTICS).size
-N_PARAMS = PAPER_LAYOUT.size
-
-
-def _control_law_py(s, ref, P, ds, aux):
-    builtin_law(0.0, s, ref, P, ds, aux)
-
-
-from .._jit import kernel as _kernel  # noqa: E402
-
-#: ``control_law(s, ref, P, ds, aux)``: the built-in law at any time (the laws are autonomous
-#: given the reference); new code calls ``controller.kernel(t, s, ref, P, ds, aux)``.
-control_law = _kernel(_control_law_py)

@@ -39,6 +39,7 @@ from ..params import RANGES, Gains, PlantParams, _Validated, _vector, check_rang
 from ..trajectory import REF_LAYOUT
 from .common import desired_attitude, sat
 from .interface import MODEL_FIELDS, Controller, model_values, output_layout
+from .modes import paper_modes
 
 __all__ = ["Backstepping", "backstepping_law", "paper_law", "PAPER_STATES", "PAPER_DIAGNOSTICS",
            "PAPER_LAYOUT", "SMC_LAYOUT", "UBAR_FORMS", "EXTRACTION_YAW", "BUILTIN_KINDS"]
@@ -165,8 +166,6 @@ class _PaperParams(_Validated):
 
     def modes(self, plant: PlantParams, reference=None) -> list:
         """The loop's modes (:func:`~quadload.controllers.modes.paper_modes`)."""
-        from .modes import paper_modes
-
         return paper_modes(self, plant, reference)
 
     def initial_state(self, q0, qd0, plant: PlantParams, m_l0: float) -> np.ndarray:
@@ -240,32 +239,16 @@ class Backstepping(_PaperParams, Controller):
 
 
 @kernel
-def paper_law(s, ref, P, ds, aux, smc, swing, cx, cy):
-    """One evaluation of the paper's law on the closed-loop state ``s``: writes the state rates
-    ``ds[N_PLANT_STATES:]`` and the outputs ``aux`` (thrust, torque, ``PAPER_DIAGNOSTICS``).
-
-    Position law Eq. (10), (18): ``U = (m_Q + m_hat) W + m_hat l a`` with
-    ``W = xi_d_ddot + (c1 + k1) e2 + e1 - c1^2 e1 + g e3 - d_hat`` (c1 diagonal, so c1^T c1 =
-    c1^2); attitude law Eq. (11), (18): ``tau = I (eta_d_ddot + (c2 + k2) e2 + e1 - c2^2 e1 -
-    d_hat) + eta_dot x I eta_dot``; mass law Eq. (13); observers Eq. (15)-(16) or the adaptive
-    observer of Scenario 1. ``smc`` (the SMC baseline) replaces the ``e1`` cross term by
-    ``kappa sat(e2/eps)``; the kappa/eps slots are read only then. ``swing`` (the swing-damping
-    law, Eq. S1) adds ``cx, cy`` to xi_d_ddot's x and y (``ref`` itself is not written: the
-    law's inputs stay read-only).
-
-    A called kernel, not inlined at numba's level: the arrays arrive borrowed (null reference
-    counts, :func:`quadload._jit.borrowed`), and inlining its IR into the dispatcher cost 2.3
-    CPU-s of the cold compile (16.2 against 13.9) for a 7 % faster run (64 against 69 ms).
-    """
+def _position_stage(s, ref, P, aux, smc, swing, cx, cy):
+    """The paper's law, position stage (Eq. 10, 18): errors, disturbance estimate, the thrust
+    U with its optional limits; writes thrust, ``m_hat``, ``d_hat_xi``, ``saturated``,
+    ``e_xi1``, ``e_xi2`` into ``aux`` and returns ``W`` (3), the payload term ``a`` (3) and
+    the x, y reference accelerations (with the swing correction)."""
     mq = P[_P.m_q]
     l = P[_P.l]
     g = P[_P.g]
-    ix = P[_P.inertia]
-    iy = P[_P.inertia + 1]
-    iz = P[_P.inertia + 2]
     obs = int(P[_P.observer])
     mlaw = int(P[_P.mass_law])
-    obs_m = mass_observer(obs, mlaw)  # kind of the position observer's states
     m_hat = mass_estimate(mlaw, s[_X.m_hat], P[_P.nominal_mass])
     cross = 0.0 if smc else 1.0
     c1x = P[_P.c1]
@@ -310,7 +293,7 @@ def paper_law(s, ref, P, ds, aux, smc, swing, cx, cy):
         az += P[_P.kappa1 + 2] * sat(e2z / P[_P.eps1])
     # (ax, ay, az) is the commanded acceleration xi_ddot_c: with U below, the model gives
     # xi_ddot = xi_ddot_c whatever a is, so sigma_ddot (hence a) is predicted from it.
-    add, bdd = swing_accel(sa, ca, sb, cb, ad, bd, ax, ay, az, 0.0, 0.0, 1.0, l, g)
+    add, bdd = swing_accel((sa, ca, sb, cb), (ad, bd), (ax, ay, az), (0.0, 0.0), 1.0, l, g)
     a1, a2, a3 = payload_accel(sa, ca, sb, cb, ad, bd, add, bdd)
     wx = ax - dx
     wy = ay - dy
@@ -340,6 +323,63 @@ def paper_law(s, ref, P, ds, aux, smc, swing, cx, cy):
             uy *= fac
             sat_tilt = 1.0
 
+    aux[_A.thrust] = ux
+    aux[_A.thrust + 1] = uy
+    aux[_A.thrust + 2] = uz
+    aux[_A.m_hat] = m_hat
+    aux[_A.d_hat_xi] = dx
+    aux[_A.d_hat_xi + 1] = dy
+    aux[_A.d_hat_xi + 2] = dz
+    aux[_A.saturated] = sat_t
+    aux[_A.saturated + 1] = sat_tilt
+    aux[_A.e_xi1] = e1x
+    aux[_A.e_xi1 + 1] = e1y
+    aux[_A.e_xi1 + 2] = e1z
+    aux[_A.e_xi2] = e2x
+    aux[_A.e_xi2 + 1] = e2y
+    aux[_A.e_xi2 + 2] = e2z
+    return wx, wy, wz, a1, a2, a3, xdd_dx, xdd_dy
+
+
+@kernel
+def _mass_stage(s, ref, P, ds, aux, w, a, xdd_dx, xdd_dy):
+    """The paper's law, mass stage: the mass law (Eq. 13) and the position observer (Eq. 15 or
+    adaptive) rates into ``ds``, ``ubar_la`` into ``aux``; ``w`` = W and ``a`` the payload term
+    of :func:`_position_stage`, which wrote the thrust and the errors read here."""
+    wx, wy, wz = w
+    a1, a2, a3 = a
+    mq = P[_P.m_q]
+    l = P[_P.l]
+    g = P[_P.g]
+    obs = int(P[_P.observer])
+    mlaw = int(P[_P.mass_law])
+    obs_m = mass_observer(obs, mlaw)  # kind of the position observer's states
+    m_hat = aux[_A.m_hat]
+    c1x = P[_P.c1]
+    c1y = P[_P.c1 + 1]
+    c1z = P[_P.c1 + 2]
+    k1x = P[_P.k1]
+    k1y = P[_P.k1 + 1]
+    k1z = P[_P.k1 + 2]
+    vx0 = s[_S.x_dot]
+    vy0 = s[_S.y_dot]
+    vz0 = s[_S.z_dot]
+    e1x = aux[_A.e_xi1]
+    e1y = aux[_A.e_xi1 + 1]
+    e1z = aux[_A.e_xi1 + 2]
+    e2x = aux[_A.e_xi2]
+    e2y = aux[_A.e_xi2 + 1]
+    e2z = aux[_A.e_xi2 + 2]
+    ux = aux[_A.thrust]
+    uy = aux[_A.thrust + 1]
+    uz = aux[_A.thrust + 2]
+    zx = s[_X.obs_x]
+    zy = s[_X.obs_y]
+    zz = s[_X.obs_z]
+    k3x = P[_P.k3]
+    k3y = P[_P.k3 + 1]
+    k3z = P[_P.k3 + 2]
+
     # --- mass law (Eq. 13)
     if P[_P.ubar_form] > 0.5:  # U_bar as the bracket of Eq. (18)
         bx, by, bz = wx, wy, wz
@@ -364,9 +404,30 @@ def paper_law(s, ref, P, ds, aux, smc, swing, cx, cy):
     # --- position observer (Eq. 15 or adaptive)
     inv_m = 1.0 / (mq + m_hat)
     ds[_X.obs_x], ds[_X.obs_y], ds[_X.obs_z] = observer_rate(
-        obs_m, zx, zy, zz, k3x, k3y, k3z, vx0, vy0, vz0, (ux - m_hat * l * a1) * inv_m,
-        (uy - m_hat * l * a2) * inv_m, (uz - m_hat * l * a3) * inv_m - g, P[_P.delta1],
-        P[_P.delta1 + 1], P[_P.delta1 + 2], e2x, e2y, e2z)
+        obs_m, (zx, zy, zz), (k3x, k3y, k3z), (vx0, vy0, vz0),
+        ((ux - m_hat * l * a1) * inv_m, (uy - m_hat * l * a2) * inv_m,
+         (uz - m_hat * l * a3) * inv_m - g),
+        (P[_P.delta1], P[_P.delta1 + 1], P[_P.delta1 + 2]), (e2x, e2y, e2z))
+
+    aux[_A.ubar_la] = vx
+    aux[_A.ubar_la + 1] = vy
+    aux[_A.ubar_la + 2] = vz
+
+
+@kernel
+def _attitude_stage(s, ref, P, ds, aux, smc):
+    """The paper's law, attitude stage: desired attitude from the thrust in ``aux``, the command
+    filter, the attitude law (Eq. 11, 18) and the attitude observer (Eq. 16 or adaptive); writes
+    the filter's and the observer's rates into ``ds`` and the torque, ``d_hat_eta``, the
+    attitude command and reference and the attitude errors into ``aux``."""
+    ix = P[_P.inertia]
+    iy = P[_P.inertia + 1]
+    iz = P[_P.inertia + 2]
+    obs = int(P[_P.observer])
+    cross = 0.0 if smc else 1.0
+    ux = aux[_A.thrust]
+    uy = aux[_A.thrust + 1]
+    uz = aux[_A.thrust + 2]
 
     # --- desired attitude and command filter
     psi = s[_S.psi]
@@ -427,19 +488,13 @@ def paper_law(s, ref, P, ds, aux, smc, swing, cx, cy):
 
     # --- attitude observer (Eq. 16 or adaptive)
     ds[_X.obs_phi], ds[_X.obs_theta], ds[_X.obs_psi] = observer_rate(
-        obs, zp, zt, zs, k4x, k4y, k4z, pd, td, sd, (tx - cx) / ix, (ty - cy) / iy,
-        (tz - cz) / iz, P[_P.delta2], P[_P.delta2 + 1], P[_P.delta2 + 2], g1, g2, g3)
+        obs, (zp, zt, zs), (k4x, k4y, k4z), (pd, td, sd),
+        ((tx - cx) / ix, (ty - cy) / iy, (tz - cz) / iz),
+        (P[_P.delta2], P[_P.delta2 + 1], P[_P.delta2 + 2]), (g1, g2, g3))
 
-    aux[_A.thrust] = ux
-    aux[_A.thrust + 1] = uy
-    aux[_A.thrust + 2] = uz
     aux[_A.torque] = tx
     aux[_A.torque + 1] = ty
     aux[_A.torque + 2] = tz
-    aux[_A.m_hat] = m_hat
-    aux[_A.d_hat_xi] = dx
-    aux[_A.d_hat_xi + 1] = dy
-    aux[_A.d_hat_xi + 2] = dz
     aux[_A.d_hat_eta] = hx
     aux[_A.d_hat_eta + 1] = hy
     aux[_A.d_hat_eta + 2] = hz
@@ -448,23 +503,40 @@ def paper_law(s, ref, P, ds, aux, smc, swing, cx, cy):
     aux[_A.attitude_ref] = phi_f
     aux[_A.attitude_ref + 1] = th_f
     aux[_A.attitude_ref + 2] = psi_d
-    aux[_A.saturated] = sat_t
-    aux[_A.saturated + 1] = sat_tilt
-    aux[_A.ubar_la] = vx
-    aux[_A.ubar_la + 1] = vy
-    aux[_A.ubar_la + 2] = vz
-    aux[_A.e_xi1] = e1x
-    aux[_A.e_xi1 + 1] = e1y
-    aux[_A.e_xi1 + 2] = e1z
-    aux[_A.e_xi2] = e2x
-    aux[_A.e_xi2 + 1] = e2y
-    aux[_A.e_xi2 + 2] = e2z
     aux[_A.e_eta1] = f1
     aux[_A.e_eta1 + 1] = f2
     aux[_A.e_eta1 + 2] = e_psi
     aux[_A.e_eta2] = g1
     aux[_A.e_eta2 + 1] = g2
     aux[_A.e_eta2 + 2] = g3
+
+
+@kernel
+def paper_law(s, ref, P, ds, aux, smc, swing, cx, cy):
+    """One evaluation of the paper's law on the closed-loop state ``s``: writes the state rates
+    ``ds[N_PLANT_STATES:]`` and the outputs ``aux`` (thrust, torque, ``PAPER_DIAGNOSTICS``).
+
+    Position law Eq. (10), (18): ``U = (m_Q + m_hat) W + m_hat l a`` with
+    ``W = xi_d_ddot + (c1 + k1) e2 + e1 - c1^2 e1 + g e3 - d_hat`` (c1 diagonal, so c1^T c1 =
+    c1^2); attitude law Eq. (11), (18): ``tau = I (eta_d_ddot + (c2 + k2) e2 + e1 - c2^2 e1 -
+    d_hat) + eta_dot x I eta_dot``; mass law Eq. (13); observers Eq. (15)-(16) or the adaptive
+    observer of Scenario 1. ``smc`` (the SMC baseline) replaces the ``e1`` cross term by
+    ``kappa sat(e2/eps)``; the kappa/eps slots are read only then. ``swing`` (the swing-damping
+    law, Eq. S1) adds ``cx, cy`` to xi_d_ddot's x and y (``ref`` itself is not written: the
+    law's inputs stay read-only).
+
+    Three named stages, each a called kernel: :func:`_position_stage` (Eq. 10, 18: the
+    thrust U and its limits), :func:`_mass_stage` (Eq. 13 and the position observer) and
+    :func:`_attitude_stage` (the command filter, Eq. 11, 18: the torque, and the attitude
+    observer); each reads what an earlier one wrote from ``aux``.
+
+    A called kernel, not inlined at numba's level: the arrays arrive borrowed (null reference
+    counts, :func:`quadload._jit.borrowed`), and inlining its IR into the dispatcher costs more
+    cold-compile time than it saves in a run (``benchmarks/README.md``).
+    """
+    wx, wy, wz, a1, a2, a3, xdd_dx, xdd_dy = _position_stage(s, ref, P, aux, smc, swing, cx, cy)
+    _mass_stage(s, ref, P, ds, aux, (wx, wy, wz), (a1, a2, a3), xdd_dx, xdd_dy)
+    _attitude_stage(s, ref, P, ds, aux, smc)
 
 
 @kernel

@@ -41,6 +41,7 @@ from ..params import PlantParams
 from ..trajectory import REF_LAYOUT
 from .backstepping import BUILTIN_KINDS, PAPER_LAYOUT, _PaperParams
 from .interface import Controller
+from .modes import paper_modes
 
 __all__ = ["SwingDamping", "SWING_LAYOUT", "SWING_REFERENCES", "swing_correction",
            "reference_swing"]
@@ -89,8 +90,6 @@ class SwingDamping(_PaperParams, Controller):
         """The paper's loop modes plus those of the swing feedback: per horizontal axis the
         poles of the hover model (S4) of :mod:`analysis.swing` closed with ``K_s`` (position
         loop, swing, observer), so that the pre-run RK4 check sees large swing gains."""
-        from .modes import paper_modes
-
         return paper_modes(self, plant, reference) + swing_feedback_modes(self.gains, plant)
 
     def pack(self, plant: PlantParams) -> np.ndarray:

@@ -33,6 +33,7 @@ from .._jit import HAVE_NUMBA, numba
 from .._layout import Layout
 from ..dynamics import N_PLANT_STATES
 from ..params import PlantParams
+from ..schema import show
 from .interface import MODEL_FIELDS, Controller, ControllerError, model_values, output_layout
 
 __all__ = ["NumbaController", "param_layout", "param_offsets", "state_offsets",
@@ -190,8 +191,6 @@ class NumbaController(Controller):
     def _check_param(self, name: str, value) -> None:
         """``ControllerError`` naming the parameter, its value and the type its default has
         (a number, or an array of that many numbers) when ``value`` does not fit the layout."""
-        from ..schema import show
-
         f = next(f for f in dataclasses.fields(self.params) if f.name == name)
         default = getattr(self.params, f.name)
         scalar = isinstance(default, (int, float)) and not isinstance(default, bool)

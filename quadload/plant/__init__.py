@@ -1,32 +1,34 @@
-"""Plant levels beyond the paper's model, behind one interface.
+"""The plant levels: the true plant the simulator integrates, behind one interface.
 
-A level is the true plant the simulator integrates; the controller's side of the interface is
-the same on every level:
+The interface (the same on every level, :class:`Level`):
 
-* **what the controller reads**: the closed-loop state ``s = [q (8), q_dot (8), controller
-  states, level states]`` with the layout of :data:`quadload.dynamics.STATE_LAYOUT` for its first
-  16 entries (Euler angles and their rates included, whatever the level's own attitude states
-  are: a level writes those slots from its states before the law runs), so a controller's
-  states sit at the same offsets on every level;
-* **what it drives**: the inertial thrust vector U [N] and the torque tau [N m] (the first
-  outputs of every law); the ``paper`` level applies them as Eq. (6) reads (``thrust_model``
-  "commanded" or "body"), ``rigid`` applies ``|U|`` along the body z axis and tau as a body
-  torque, ``rotors`` turns (|U|, tau) into four rotor speed commands (:mod:`.rotors`);
-* **the level's own states** follow the controller's, logged as the ``level_states`` channel.
+* **what the controller reads** (:data:`READS`): the closed-loop state ``s = [q (8), q_dot (8),
+  controller states, level states]`` with the layout of :data:`quadload.dynamics.STATE_LAYOUT`
+  for its first 16 entries (Euler angles and their rates included, whatever the level's own
+  attitude states are: a level writes those slots from its states before the law runs), so a
+  controller's states sit at the same offsets on every level, and a level with more states puts
+  them after the controller's;
+* **what it drives** (:data:`DRIVES`): the inertial thrust vector U [N] and the torque tau
+  [N m] (the first outputs of every law); the ``paper`` level applies them as Eq. (6) reads
+  (``thrust_model`` "commanded" or "body"), ``rigid`` applies ``|U|`` along the body z axis and
+  tau as a body torque, ``rotors`` turns (|U|, tau) into four rotor speed commands
+  (:mod:`.rotors`);
+* **the level's own states** (``Level.states``) follow the controller's, logged as the
+  ``level_states`` channel.
 
 Levels (:data:`LEVELS`; chosen by :attr:`quadload.params.PlantParams.level`, ``[plant] level``
 in TOML):
 
 ``paper``
-    Eq. (5)-(6), :mod:`quadload.dynamics`; no states of its own. The default.
+    Eq. (5)-(6), :mod:`.paper` (:mod:`quadload.dynamics`); no states of its own. The default.
 ``rigid``
     :mod:`.rigid`: body rates (3).
 ``rotors``
     :mod:`.rotors`: body rates (3) and rotor speeds (4).
 
-Each non-paper level is its own compiled right-hand side with the signature of
-:func:`quadload.simulate._rhs`, selected when the simulator builds a controller's kernels, so the
-paper level's compiled code is the one it always was.
+Each level is its own compiled right-hand side ``rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds,
+aux)`` calling the global ``LAW``, which the engine binds to each controller's kernel
+(:mod:`quadload.engine.binding`).
 """
 
 from __future__ import annotations
@@ -35,8 +37,10 @@ from dataclasses import dataclass
 from typing import Callable
 
 from .._layout import Layout
-from ..dynamics import pack_plant
+from ..controllers.interface import output_layout
+from ..dynamics import STATE_LAYOUT, pack_plant
 from ..params import PLANT_LEVELS, PlantParams
+from .paper import PAPER_STATES, paper_initial, paper_rhs, paper_sync
 from .rigid import RIGID_STATES, body_rates, euler_rates, rigid_initial, rigid_rhs, rigid_sync
 from .rotors import (
     ROTOR_PLANT_LAYOUT,
@@ -49,8 +53,13 @@ from .rotors import (
     rotors_sync,
 )
 
-__all__ = ["Level", "LEVELS", "PLANT_LEVELS", "level_of", "check_step", "euler_rates",
-           "body_rates", "mix", "rotor_wrench", "ROTOR_PLANT_LAYOUT"]
+__all__ = ["Level", "LEVELS", "READS", "DRIVES", "PLANT_LEVELS", "level_of", "check_step",
+           "euler_rates", "body_rates", "mix", "rotor_wrench", "ROTOR_PLANT_LAYOUT"]
+
+#: What a controller may read of the closed-loop state on every level (its first 16 slots).
+READS = STATE_LAYOUT
+#: What a controller drives on every level: the first outputs of its law.
+DRIVES = output_layout({})
 
 
 @dataclass(frozen=True)
@@ -63,8 +72,9 @@ class Level:
     states : Layout
         The level's own states (after the controller's).
     rhs : kernel
-        Closed-loop right-hand side, the signature of :func:`quadload.simulate._rhs`, calling
-        the global ``LAW`` (rebound to each controller's kernel).
+        Closed-loop right-hand side ``rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux)``
+        (:data:`READS` of ``s`` for the law, :data:`DRIVES` of ``aux`` from it), calling the
+        global ``LAW`` (bound to each controller's kernel).
     sync : kernel
         ``sync(s)``: the output slots of the state (Euler-angle rates) from the level's states,
         applied after every step.
@@ -87,16 +97,16 @@ def _rigid_initial(plant, q0, qd0, m_l0):
 
 
 LEVELS = {
+    "paper": Level("paper", PAPER_STATES, paper_rhs, paper_sync, pack_plant, paper_initial),
     "rigid": Level("rigid", RIGID_STATES, rigid_rhs, rigid_sync, pack_plant, _rigid_initial),
     "rotors": Level("rotors", ROTOR_STATES, rotors_rhs, rotors_sync, pack_rotors,
                     rotors_initial),
 }
 
 
-def level_of(plant: PlantParams) -> Level | None:
-    """The :class:`Level` of ``plant.level``; ``None`` for ``"paper"`` (the simulator's own
-    right-hand side)."""
-    return LEVELS.get(plant.level)
+def level_of(plant: PlantParams) -> Level:
+    """The :class:`Level` of ``plant.level``."""
+    return LEVELS[plant.level]
 
 
 def check_step(plant: PlantParams, dt: float, field: str = "dt") -> None:

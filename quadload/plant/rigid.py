@@ -99,8 +99,8 @@ def translation_rows(s, sa, ca, sb, cb, thrust, m_l, fw, plant_p, ds):
     """Translation and swing rows of ``ds`` (and ``ds[:8] = q_dot``) for a body-z thrust of
     magnitude ``thrust`` [N]; the attitude rows are left to the caller."""
     ux, uy, uz = applied_thrust(0.0, 0.0, thrust, s[_S.phi], s[_S.theta], s[_S.psi])
-    xdd, ydd, zdd, add, bdd = plant_accel_sc(sa, ca, sb, cb, s[_S.alpha_dot], s[_S.beta_dot],
-                                             ux, uy, uz, fw[0], fw[1], fw[2], fw[3], fw[4],
+    xdd, ydd, zdd, add, bdd = plant_accel_sc((sa, ca, sb, cb), (s[_S.alpha_dot], s[_S.beta_dot]),
+                                             (ux, uy, uz), (fw[0], fw[1], fw[2], fw[3], fw[4]),
                                              plant_p[_PL.m_q], m_l, plant_p[_PL.l],
                                              plant_p[_PL.g])
     for i in range(_S.x_dot):
@@ -118,7 +118,7 @@ def translation_rows(s, sa, ca, sb, cb, thrust, m_l, fw, plant_p, ds):
 @kernel
 def rigid_rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
     """Right-hand side of the closed loop on the ``rigid`` level (the signature of
-    :func:`quadload.simulate._rhs`); the body rates are the last 3 entries of ``s``.
+    :func:`quadload.plant.paper.paper_rhs`); the body rates are the last 3 entries of ``s``.
 
     ``s``'s Euler-rate slots are written from the body rates first (the law reads them).
     """

@@ -88,8 +88,8 @@ def rotor_wrench(w1, w2, w3, w4, arm, k_f, k_m):
 @kernel
 def rotors_rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
     """Right-hand side of the closed loop on the ``rotors`` level (the signature of
-    :func:`quadload.simulate._rhs`); ``s`` ends with the body rates and the rotor speeds, and
-    ``plant_p`` is a :data:`ROTOR_PLANT_LAYOUT` row. ``s``'s Euler-rate slots are written from
+    :func:`quadload.plant.paper.paper_rhs`); ``s`` ends with the body rates and the rotor speeds,
+    and ``plant_p`` is a :data:`ROTOR_PLANT_LAYOUT` row. ``s``'s Euler-rate slots are written from
     the body rates first (the law reads them)."""
     s = borrowed(s)
     ref = borrowed(ref)

@@ -32,7 +32,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._jit import kernel
 from ..dynamics import N_PLANT_STATES
 from ..params import _Validated, check_positive
 
@@ -222,12 +221,17 @@ def held_law(t, s, ref, P, ds, aux):
         aux[i] = P[o + i]
 
 
-def sample_step(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, ref, aux, ref_tmp, aux_tmp, kk,
-                ksum, tmp):
+def sample_step(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, w):
     """The RK4 step of a sampled run: at a sample instant the measurement is taken and the law
     ``REAL_LAW`` runs once on it for the outputs, the delay line moves, then
     ``rk4_step`` (bound to the held law) and the level's ``SYNC``. Compiled only rebound; the
-    scratch ``tmp``, ``kk``, ``aux_tmp``, ``ref_tmp`` are free before the step."""
+    scratch (:class:`quadload.engine.args.Scratch` ``w``) ``tmp``, ``kk``, ``aux_tmp``,
+    ``ref_tmp`` are free before the step."""
+    aux = w.aux
+    ref_tmp = w.ref_tmp
+    aux_tmp = w.aux_tmp
+    kk = w.kk
+    tmp = w.tmp
     n_p = P.shape[0]
     o = int(P[n_p - 4])
     every = int(P[n_p - 3])
@@ -262,12 +266,5 @@ def sample_step(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, ref, aux, ref_tmp
         for i in range(n_aux):
             P[o + i] = P[slot + i]
             P[slot + i] = P[o_cur + i]
-    rk4_step(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, ref, aux, ref_tmp,  # noqa: F821
-             aux_tmp, kk, ksum, tmp)
+    rk4_step(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, w)  # noqa: F821 (bound)
     SYNC(tmp)  # noqa: F821 (bound)
-
-
-@kernel(inline=True)
-def no_sync(s):
-    """The paper level's ``SYNC``: nothing to write."""
-    return None

@@ -20,7 +20,7 @@ The transform is an AST rewrite of the kernels' ``py_func`` sources:
   the mode codes a block holds one value of) becomes ``a[idx, 0]``, a loop invariant LLVM can
   unswitch; a lane scalar ``x`` becomes ``x[l]``;
 * ``np.sin``, ``np.cos``, ``np.arcsin``, ``np.arctan2``, ``np.tan`` and ``%`` become the
-  branch-free kernels of ``math_ns`` (default :mod:`quadload._lanemath`).
+  branch-free kernels of ``math_ns`` (default :mod:`quadload.engine._lanemath`).
 
 The generated source is kept (``kernel.lane_source``) for inspection. A construct the transform
 cannot map (a lane array used whole, sliced or aliased, a return inside a loop, a closure, a
@@ -37,8 +37,9 @@ import inspect
 import textwrap
 import types
 
-from . import _gencache
-from ._jit import HAVE_NUMBA, numba
+from .. import _gencache, _jit
+from .._jit import HAVE_NUMBA, numba
+from . import _lanemath
 
 __all__ = ["lane_block", "uniform_plan", "NotLanifiable", "DEFAULT_FASTMATH", "MATH_NAMES"]
 
@@ -126,8 +127,6 @@ class _Unborrow(ast.NodeTransformer):
 def _unborrow(fdef, py):
     """``fdef`` without :func:`~quadload._jit.borrowed` calls, and without the ``a = a``
     statements that leaves."""
-    from . import _jit
-
     names = {n for n, v in py.__globals__.items() if v is _jit.borrowed}
     if not names:
         return fdef
@@ -653,8 +652,7 @@ def uniform_plan(fn, param_arrays, *, bindings=None):
     list of (str, int)
         ``(array parameter, slot)``, sorted.
     """
-    from . import _lanemath as math_ns
-
+    math_ns = _lanemath
     py, gen, fdef, stmts = _flatten(fn, param_arrays, (), math_ns, bindings)
     tf = _ToLanes(py.__qualname__, param_arrays, (), None, gen.globals)
     mod = ast.Module(body=stmts, type_ignores=[])
@@ -713,7 +711,7 @@ def lane_block(fn, lane_arrays, lane_scalars=(), *, lanes=8, uniform=None, math_
         kernel for every value, the branches left to LLVM).
     math_ns : namespace, optional
         ``sin``, ``cos``, ``asin``, ``atan2``, ``tan``, ``fmod_py`` as numba kernels (default
-        :mod:`quadload._lanemath`).
+        :mod:`quadload.engine._lanemath`).
     fastmath : set of str or bool
         LLVM fast-math flags.
     bindings : dict, optional
@@ -731,7 +729,7 @@ def lane_block(fn, lane_arrays, lane_scalars=(), *, lanes=8, uniform=None, math_
     >>> ref_block = lane_block(helix_reference, ["p", "out"])  # doctest: +SKIP
     """
     if math_ns is None:
-        from . import _lanemath as math_ns
+        math_ns = _lanemath
     py, gen, fdef, stmts = _flatten(fn, lane_arrays, lane_scalars, math_ns, bindings)
     stmts = _unroll(stmts, gen.globals, py.__qualname__)
     loop = ast.For(target=ast.Name(id=_LANE, ctx=ast.Store()),

@@ -1,16 +1,18 @@
 """The lane engine: blocks of L runs of one controller advanced together as structure of arrays.
 
 Each state variable of a block is an array of L (``S[n_state, L]``), every loop over lanes is
-innermost, and the closed-loop right-hand side is the scalar path's own :func:`_rhs
-<quadload.simulate._rhs>` (with the controller's law, the reference and the plant) turned into a
-lane kernel by :func:`quadload._lanify.lanify` -- one source for each equation. The lane loop
-``for l in range(L): rhs_lane(..., l)`` is straight-line code LLVM can vectorise when the maths
-is branch-free (:mod:`quadload._lanemath`).
+innermost, and the closed-loop right-hand side is the scalar path's own
+(:mod:`quadload.engine.closed_loop`: the plant level's right-hand side with the controller's law,
+the reference and the plant) turned into a lane kernel by
+:func:`quadload.engine._lanify.lane_block` -- one source for each equation; so are the metrics and
+the step's phases (held payload mass, gust and wind force, divergence test).
+The lane loop ``for l in range(L): rhs_lane(..., l)`` is straight-line code LLVM can vectorise
+when the maths is branch-free (:mod:`quadload.engine._lanemath`).
 
-Semantics are the scalar path's (:func:`quadload.simulate._advance`): RK4 with wind force and
-payload mass held over a step, metrics and logs of the stage-1 quantities, a run that diverges
-(status 2: non-finite state, 3: angle limit) stops at ``t + dt`` with its last finite state. In a
-block a diverged lane is *frozen* by a mask: its state stops changing and it no longer
+Semantics are the scalar path's (:func:`quadload.engine.scalar.advance_run`): RK4 with wind
+force and payload mass held over a step, metrics and logs of the stage-1 quantities, a run that
+diverges (status 2: non-finite state, 3: angle limit) stops at ``t + dt`` with its last finite
+state. In a block a diverged lane is *frozen* by a mask: its state stops changing and it no longer
 contributes to metrics or logs, while the other lanes go on; the block stops when no lane is
 running.
 
@@ -26,34 +28,40 @@ machines; on AVX-512 machines it usually still prefers 256 bits). Set ``QUADLOAD
 (before ``quadload.simulate`` is imported: it is read then) to force 8-double (512-bit) vectors
 in the vectorised loops (LLVM's ``-force-vector-width=8``, process-wide): it takes effect only
 when numba's target CPU has AVX-512F (``ZMM_ACTIVE``, :func:`target_has_avx512f`); elsewhere it
-is ignored, with no change to the code or the numbers. Compiled for Skylake-SP (never run: this
-machine, an AMD Zen 1, has no AVX-512) the designed controller's block right-hand side has 610
-packed zmm instructions with the switch, 610 ymm ones without it; ``tests/test_lanes.py``
-checks the same for the open loop's (272 and 272).
+is ignored, with no change to the code or the numbers. ``tests/test_lanes.py`` checks the
+switch on the open loop's block right-hand side compiled for an AVX-512 CPU.
 
 Compiled kernels are cached on disk (:mod:`quadload._gencache`): the first lane call of a
-controller and set of mode codes on a machine compiles (about 30 s here), later processes load
-it (under 2 s). Not when the law reads a value the digest cannot fix (a user's object) or the
-cache folder cannot be written: that kernel is compiled once per process.
+controller and set of mode codes on a machine compiles, later processes load it
+(``benchmarks/README.md`` has the times). Not when the law reads a value the digest cannot fix
+(a user's object) or the cache folder cannot be written: that kernel is compiled once per
+process.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import os
 import sys
 import tempfile
-import types
 import warnings
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from ._jit import HAVE_NUMBA, numba, prange
+from .. import _gencache
+from .._jit import HAVE_NUMBA, numba, prange
+from ..dynamics import N_PLANT_STATES, STATE_LAYOUT, pack_plant
+from ..params import PlantParams
+from ..trajectory import REF_LAYOUT, REF_SIZE, Helix
+from ..wind import drag_force, draw_noise  # noqa: F401 (drag_force: read by advance_block)
+from . import closed_loop
 from ._lanify import DEFAULT_FASTMATH, NotLanifiable, lane_block, uniform_plan
-from .dynamics import N_PLANT_STATES, STATE_LAYOUT
-from .trajectory import REF_LAYOUT, REF_SIZE
-from .wind import draw_noise
+from .args import Group, Outputs, RunArrays
+from .binding import bind
+from .closed_loop import _rhs
+from .layout import N_METRICS, THRUST_MODELS
 
 __all__ = ["lane_kernels", "block_rhs", "target_has_avx512f", "advance_group",
            "simulate_group", "plan_for", "NotLanifiable", "DEFAULT_LANES", "advance_lanes",
@@ -84,8 +92,6 @@ def _wide_vectors() -> bool:
     import llvmlite.binding as llvm
 
     llvm.set_option("quadload", "-force-vector-width=8")
-    from . import _gencache
-
     _gencache.note_llvm_option("-force-vector-width=8")
     return True
 
@@ -127,45 +133,65 @@ _S = STATE_LAYOUT.at
 _R = REF_LAYOUT.at
 _NPS = N_PLANT_STATES
 
-# names the template reads (rebound per controller); set below from quadload.simulate
+# names the templates read, bound per compiled kernel (:func:`lane_kernels`)
 RHS_BLOCK = None
 METRICS_BLOCK = None
+MASS_BLOCK = None
+GUST_BLOCK = None
+DIVERGENCE_BLOCK = None
 _advance_block = None
-_LANES = DEFAULT_LANES  # rebound per compiled kernel (its block width)
-drag_force = None
-_NF = 8
-_NG = 6
-_G = None
+_LANES = DEFAULT_LANES  # its block width
+_NF = closed_loop._NF
+_NG = closed_loop._NG
+_G = closed_loop._G
 
 
-def advance_lanes(S, WX, P, TRAJ, PL, SCHED_T, SCHED_M, NOISE, Ad, Ld, C, ymean, cdir, sdir,
-                  lam_xi, lam_eta, lam_sig, signed, k0, nsteps, n_total, dt, log_every, LOGS,
-                  STATUS, T_END, LAST, METRICS, win0, win1, angle_limit, n_aux, sat_index):
+def advance_lanes(run, wind, noise, k0, nsteps, rules, out):
     """Advance every block by up to ``nsteps`` steps from step ``k0`` (the lane form of
-    :func:`quadload.simulate._advance`), blocks over threads.
+    :func:`quadload.engine.scalar.advance_run`), blocks over threads.
 
     Arrays are block-major with the lane last. The right-hand side's arrays are flat per
-    block, ``S[block, i * L + l]`` (C order of ``(n, L)``; so are ``P``, ``TRAJ``, ``PL``);
-    ``WX[block, j, l]``, ``NOISE[block, l, step, j]`` (each run's draws as drawn),
-    ``LAST[block, i, l]``,
-    ``METRICS[block, m, l]``, ``LOGS[block, l, row, channel]``, ``STATUS[block, l]``.
+    block, ``run.S[block, i * L + l]`` (C order of ``(n, L)``; so are ``P``, ``traj``,
+    ``plant_p``); ``run.WX[block, j, l]``, ``noise[block, l, step, j]`` (each run's draws as
+    drawn), ``out.last[block, i, l]``, ``out.metrics[block, m, l]``,
+    ``out.logs[block, l, row, channel]``, ``out.status[block, l]``.
     """
-    for b in prange(S.shape[0]):
-        _advance_block(S[b], WX[b], P[b], TRAJ[b], PL[b], SCHED_T[b], SCHED_M[b], NOISE[b], Ad,
-                       Ld, C, ymean, cdir, sdir, lam_xi, lam_eta, lam_sig, signed, k0, nsteps,
-                       n_total, dt, log_every, LOGS[b], STATUS[b], T_END[b], LAST[b],
-                       METRICS[b], win0, win1, angle_limit, n_aux, sat_index)
+    for b in prange(run.S.shape[0]):
+        _advance_block(b, run, wind, noise, k0, nsteps, rules, out)
 
 
-def advance_block(s, x, Pb, tb, pb, sched_t, sched_m, noise, Ad, Ld, C, ymean, cdir, sdir,
-                  lam_xi, lam_eta, lam_sig, signed, k0, nsteps, n_total, dt, log_every, logs,
-                  st, t_end, last, mb, win0, win1, angle_limit, n_aux, sat_index):
-    """One block (``s[i * L + l]``) through up to ``nsteps`` steps; see :func:`advance_lanes`.
+def advance_block(b, run, wind, noise, k0, nsteps, rules, out):
+    """Block ``b`` (``s[i * L + l]``) through up to ``nsteps`` steps; see :func:`advance_lanes`.
     """
+    s = run.S[b]
+    x = run.WX[b]
+    xf = x.reshape(-1)  # the same memory, flat for the generated phases
+    Pb = run.P[b]
+    tb = run.traj[b]
+    pb = run.plant_p[b]
+    ns = run.sched_t.shape[1]
+    sched_t = run.sched_t[b].reshape(-1)
+    sched_m = run.sched_m[b].reshape(-1)
+    noise = noise[b]
+    Ad = wind.Ad
+    Ld = wind.Ld
+    C = wind.C
+    ymean = wind.ymean
+    lam_xi = wind.lam_xi
+    lam_eta = wind.lam_eta
+    lam_sig = wind.lam_sig
+    n_total = rules.n_total
+    dt = rules.dt
+    log_every = rules.log_every
+    n_aux = rules.n_aux
+    logs = out.logs[b]
+    st = out.status[b]
+    t_end = out.t_end[b]
+    last = out.last[b]
+    mb = out.metrics[b]
     L = _LANES  # a compile-time constant: the short lane loops unroll and vectorise
     n = s.shape[0] // L
     nx = x.shape[0]
-    ns = sched_t.shape[0]
     n_alive = 0
     for l in range(L):
         if st[l] == 0:
@@ -178,7 +204,7 @@ def advance_block(s, x, Pb, tb, pb, sched_t, sched_m, noise, Ad, Ld, C, ymean, c
     TMP = np.empty(n * L)
     AUX = np.zeros((2, n_aux * L))
     FW = np.zeros(_NF * L)
-    GUST = np.zeros((_NG, L))
+    GUST = np.zeros(_NG * L)
     XN = np.empty((nx, L))
     NZ = np.empty((nx, L))
     ML = np.empty(L)
@@ -190,35 +216,9 @@ def advance_block(s, x, Pb, tb, pb, sched_t, sched_m, noise, Ad, Ld, C, ymean, c
     for k in range(k0, min(k0 + nsteps, n_total + 1)):
         t = k * dt
         final = k == n_total
-        for l in range(L):
-            ML[l] = sched_m[0, l]
-        for j in range(1, ns):
-            for l in range(L):
-                ML[l] = sched_m[j, l] if t >= sched_t[j, l] else ML[l]
-        for i in range(_NG):
-            for l in range(L):
-                GUST[i, l] = ymean[i]
-            for j in range(nx):
-                cij = C[i, j]
-                for l in range(L):
-                    GUST[i, l] += cij * x[j, l]
-        for l in range(L):
-            u = GUST[_G.V_x, l]
-            v = GUST[_G.V_y, l]
-            GUST[_G.V_x, l] = cdir * u - sdir * v
-            GUST[_G.V_y, l] = sdir * u + cdir * v
-        for l in range(L):
-            f0, f1, f2, f3, f4, f5, f6, f7 = drag_force(
-                GUST[_G.V_x, l], GUST[_G.V_y, l], GUST[_G.V_z, l], GUST[_G.p, l],
-                GUST[_G.q, l], GUST[_G.r, l], lam_xi, lam_eta, lam_sig, signed)
-            FW[0 * L + l] = f0
-            FW[1 * L + l] = f1
-            FW[2 * L + l] = f2
-            FW[3 * L + l] = f3
-            FW[4 * L + l] = f4
-            FW[5 * L + l] = f5
-            FW[6 * L + l] = f6
-            FW[7 * L + l] = f7
+        MASS_BLOCK(t, sched_t, sched_m, ns, ML)
+        GUST_BLOCK(xf, C, ymean, wind.cdir, wind.sdir, lam_xi, lam_eta, lam_sig, wind.signed,
+                   GUST, FW)
         ref1 = REF[0]
         aux1 = AUX[0]
         # classical RK4: one right-hand side, four stages (at the final step only the first,
@@ -253,21 +253,9 @@ def advance_block(s, x, Pb, tb, pb, sched_t, sched_m, noise, Ad, Ld, C, ymean, c
         k4 = K[3]
         for i in range(n * L):
             TMP[i] = s[i] + c6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        in_win = 1.0 if (t >= win0 and t <= win1) else 0.0
-        METRICS_BLOCK(mflat, s, ref1, aux1, ALIVE, in_win, sat_index)
-        # divergence per lane: non-finite (status 2) before the angle limit (status 3)
-        for l in range(L):
-            BAD[l] = 0.0
-        for i in range(n):
-            for l in range(L):
-                v = TMP[i * L + l]
-                BAD[l] = 2.0 if not (v - v == 0.0) else BAD[l]
-        for l in range(L):
-            over = (abs(TMP[_S.alpha * L + l]) >= angle_limit
-                    or abs(TMP[_S.beta * L + l]) >= angle_limit
-                    or abs(TMP[_S.phi * L + l]) >= angle_limit
-                    or abs(TMP[_S.theta * L + l]) >= angle_limit)
-            BAD[l] = 3.0 if (BAD[l] == 0.0 and over) else BAD[l]
+        in_win = 1.0 if (t >= rules.win0 and t <= rules.win1) else 0.0
+        METRICS_BLOCK(mflat, s, ref1, aux1, ALIVE, in_win, rules.sat_index)
+        DIVERGENCE_BLOCK(TMP, n, rules.angle_limit, BAD)
         n_alive = 0
         for l in range(L):
             if ALIVE[l] > 0.5 and BAD[l] != 0.0:
@@ -307,9 +295,9 @@ def _log_rows(logs, row, s, aux, ML, FW, GUST, ref, ALIVE):
             for i in range(_NF):
                 r[o + 1 + i] = FW[i * L + l]
             o += 1 + _NF
-            for i in range(GUST.shape[0]):
-                r[o + i] = GUST[i, l]
-            o += GUST.shape[0]
+            for i in range(_NG):
+                r[o + i] = GUST[i * L + l]
+            o += _NG
             for i in range(REF_SIZE):
                 r[o + i] = ref[i * L + l]
             o2 = o + REF_SIZE
@@ -337,20 +325,6 @@ def _wind_lanes(Ad, Ld, x, nz, xn):
 _KERNELS = {}
 
 
-def _compile(fn, g, name, parallel=False, inline=False, fastmath=DEFAULT_FASTMATH,
-             cache=False, nogil=False):
-    """``fn``'s code as a kernel ``name`` on the globals ``g``. ``cache``: on disk, which is
-    sound only when ``name`` is unique to ``g`` (numba keys its cache on the name and the
-    source file, not on the globals)."""
-    code = fn.__code__.replace(co_name=name, co_qualname=name)
-    f = types.FunctionType(code, g, name)
-    f.__qualname__ = name
-    if not HAVE_NUMBA:  # pragma: no cover
-        return f
-    return numba.njit(parallel=parallel, error_model="numpy", fastmath=set(fastmath),
-                      inline="always" if inline else "never", cache=cache, nogil=nogil)(f)
-
-
 _RHS_LANE_ARRAYS = ["s", "fw", "P", "traj", "plant_p", "ref", "ds", "aux"]
 _RHS_PARAM_ARRAYS = ("P", "traj", "plant_p")  # per-run parameters (the rest is state)
 _PLANS = {}
@@ -365,13 +339,10 @@ def _mode_codes(plan, packed):
 
 def plan_for(law):
     """The slots of the right-hand side's parameter arrays that decide its branches for
-    controller kernel ``law`` (:func:`quadload._lanify.uniform_plan`): runs agreeing on them
+    controller kernel ``law`` (:func:`quadload.engine._lanify.uniform_plan`): runs agreeing on them
     share a block and a kernel compiled for their values."""
     if law not in _PLANS:
-        from . import simulate as sim
-
-        _PLANS[law] = uniform_plan(sim._rhs, _RHS_PARAM_ARRAYS,
-                                   bindings={sim._rhs.py_func: {"LAW": law}})
+        _PLANS[law] = uniform_plan(_rhs, _RHS_PARAM_ARRAYS, bindings={_rhs.py_func: {"LAW": law}})
     return _PLANS[law]
 
 
@@ -389,21 +360,15 @@ def block_rhs(controller, plant=None, reference=None, thrust_model="commanded",
     >>> vec = numba.types.float64[::1]  # doctest: +SKIP
     >>> rb.compile((numba.types.float64,) + (vec,) * 9)  # doctest: +SKIP
     """
-    from . import simulate as sim
-    from ._lanify import lane_block
-    from .dynamics import pack_plant
-    from .params import PlantParams
-    from .trajectory import Helix
-
     plant = plant or PlantParams()
     per_run = {"P": np.asarray(controller.pack(plant), float),
                "traj": (reference or Helix()).pack(),
-               "plant_p": pack_plant(plant, sim.THRUST_MODELS[thrust_model])}
+               "plant_p": pack_plant(plant, THRUST_MODELS[thrust_model])}
     law = controller.kernel
     plan = plan_for(law)
     consts = dict(zip(plan, _mode_codes(plan, per_run) if SPECIALISE else [None] * len(plan)))
-    return lane_block(sim._rhs, _RHS_LANE_ARRAYS, ["m_l"], lanes=lanes, uniform=consts,
-                      bindings={sim._rhs.py_func: {"LAW": law}}, cache=cache)
+    return lane_block(_rhs, _RHS_LANE_ARRAYS, ["m_l"], lanes=lanes, uniform=consts,
+                      bindings={_rhs.py_func: {"LAW": law}}, cache=cache)
 
 
 def lane_kernels(law, lanes=DEFAULT_LANES, uniform=None, fastmath=DEFAULT_FASTMATH,
@@ -418,61 +383,82 @@ def lane_kernels(law, lanes=DEFAULT_LANES, uniform=None, fastmath=DEFAULT_FASTMA
     key = (law, int(lanes), tuple(sorted(uniform.items())), frozenset(fastmath), math_ns)
     if key in _KERNELS:
         return _KERNELS[key]
-    from . import simulate as sim
-
-    rhs_block = lane_block(sim._rhs, _RHS_LANE_ARRAYS, ["m_l"], lanes=lanes, uniform=uniform,
-                           fastmath=fastmath, bindings={sim._rhs.py_func: {"LAW": law}},
+    rhs_block = lane_block(_rhs, _RHS_LANE_ARRAYS, ["m_l"], lanes=lanes, uniform=uniform,
+                           fastmath=fastmath, bindings={_rhs.py_func: {"LAW": law}},
                            math_ns=math_ns)
     # the metrics: the scalar path's own kernel, run in lanes (a stopped lane's mask is its
     # "alive" flag)
-    metrics_block = lane_block(sim.accumulate_metrics, ["m", "s", "ref", "aux"], ["alive"],
+    metrics_block = lane_block(closed_loop.accumulate_metrics, ["m", "s", "ref", "aux"], ["alive"],
                                lanes=lanes, fastmath=fastmath, math_ns=math_ns)
+    # the step's other phases: the scalar path's kernels, run in lanes
+    phases = dict(
+        MASS_BLOCK=lane_block(closed_loop.mass_into, ["sched_t", "sched_m", "ml"], lanes=lanes,
+                              fastmath=fastmath, math_ns=math_ns),
+        GUST_BLOCK=lane_block(closed_loop.gust_and_force, ["x", "gust", "fw"], lanes=lanes,
+                              fastmath=fastmath, math_ns=math_ns),
+        DIVERGENCE_BLOCK=lane_block(closed_loop.divergence_into, ["tmp", "bad"], lanes=lanes,
+                                    fastmath=fastmath, math_ns=math_ns))
     g = dict(globals())
-    g.update(RHS_BLOCK=rhs_block, METRICS_BLOCK=metrics_block, drag_force=sim.drag_force,
-             _LANES=int(lanes), _G=sim._G, _NF=sim._NF, _NG=sim._NG)
-    # named by the block right-hand side's digest (and this block's width, maths flags and
-    # vector width) when that one is cached on disk: then these are cached too, and a later
-    # process loads all of it without compiling
-    cache = rhs_block.lane_key is not None and metrics_block.lane_key is not None
+    g.update(RHS_BLOCK=rhs_block, METRICS_BLOCK=metrics_block, _LANES=int(lanes), **phases)
+    # named by the block kernels' digests (and this block's width, maths flags and vector
+    # width) when those are cached on disk: then these are cached too, and a later process
+    # loads all of it without compiling
+    keys = [rhs_block.lane_key, metrics_block.lane_key] + [
+        phases[k].lane_key for k in sorted(phases)]
+    cache = None not in keys
     if cache:
-        import hashlib
-
-        tag = hashlib.sha256(repr((rhs_block.lane_key, metrics_block.lane_key, int(lanes),
-                                   sorted(fastmath), ZMM_ACTIVE, sim._NF, sim._NG)
+        tag = hashlib.sha256(repr((keys, int(lanes), sorted(fastmath), ZMM_ACTIVE, _NF, _NG)
                                   ).encode()).hexdigest()[:20]
     else:
         tag = f"{len(_KERNELS) + 1}"
     for helper in ("_log_rows", "_wind_lanes"):
-        g[helper] = _compile(globals()[helper], g, f"{helper}__k{tag}", inline=True,
-                             fastmath=fastmath)
-    g["_advance_block"] = _compile(advance_block, g, f"advance_block__k{tag}",
-                                   fastmath=fastmath, cache=cache)
-    adv = _compile(advance_lanes, g, f"advance_lanes__k{tag}", parallel=True, fastmath=fastmath,
-                   cache=cache, nogil=True)
+        g[helper] = bind(globals()[helper], f"{helper}__k{tag}", g, inline=True,
+                         fastmath=set(fastmath))
+    g["_advance_block"] = bind(advance_block, f"advance_block__k{tag}", g,
+                               fastmath=set(fastmath), cache=cache)
+    adv = bind(advance_lanes, f"advance_lanes__k{tag}", g, parallel=True,
+               fastmath=set(fastmath), cache=cache, nogil=True)
     adv.rhs_block = rhs_block
     adv.block = g["_advance_block"]
     _KERNELS[key] = adv
     return adv
 
 
-def advance_group(law, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams, wind_args,
-                  n_total, dt, log_every, n_log, width, window, angle_limit, n_aux, sat_index,
-                  chunk, progress=None, fastmath=DEFAULT_FASTMATH):
+def _subgroup(group: Group, runs, progress) -> Group:
+    """The runs ``runs`` of ``group`` as a group of their own."""
+    return Group(run=RunArrays(*(a[runs] for a in group.run)),
+                 streams=None if group.streams is None else [group.streams[j] for j in runs],
+                 wind=group.wind, rules=group.rules, log_shape=group.log_shape,
+                 chunk=group.chunk, progress=progress)
+
+
+def advance_group(law, lanes, group: Group, fastmath=DEFAULT_FASTMATH):
     """Run one group of the simulator (runs of one controller kernel ``law``) on the lanes.
 
-    ``S`` (runs, n), ``WX`` (runs, nx), ``P``, ``traj``, ``plant_p``, ``sched_t``, ``sched_m``
-    are the scalar path's per-run arrays; ``streams`` the runs' :class:`WindStream` (or None);
-    ``wind_args`` = (Ad, Ld, C, ymean, cos dir, sin dir, lam_xi, lam_eta, lam_sigma, signed).
-    Runs sharing the mode codes of :func:`plan_for` go into blocks of ``lanes`` (the last one
-    padded). Returns ``(status, t_end, last_state, metrics, logs)`` per run, as the scalar
-    path fills them.
-    """
-    G, n = S.shape
-    plan = plan_for(law)
-    per_run = {"P": P, "traj": traj, "plant_p": plant_p}
-    keys = [_mode_codes(plan, {a: v[j] for a, v in per_run.items()}) for j in range(G)]
-    from .simulate import N_METRICS
+    Parameters
+    ----------
+    law : numba dispatcher
+        The controller's kernel.
+    lanes : int
+        Block width.
+    group : Group
+        The scalar path's per-run arrays (run-major), the runs' noise streams, the wind, the
+        rules, the log shape, the chunk length and the progress callback.
+    fastmath : set of str
+        LLVM fast-math flags of the lane kernels.
 
+    Returns
+    -------
+    tuple
+        ``(status, t_end, last_state, metrics, logs)`` per run, as the scalar path fills them.
+        Runs sharing the mode codes of :func:`plan_for` go into blocks of ``lanes`` (the last
+        one padded).
+    """
+    run = group.run
+    G, n = run.S.shape
+    plan = plan_for(law)
+    per_run = {"P": run.P, "traj": run.traj, "plant_p": run.plant_p}
+    keys = [_mode_codes(plan, {a: v[j] for a, v in per_run.items()}) for j in range(G)]
     groups = {}
     for j, kk in enumerate(keys):
         groups.setdefault(kk, []).append(j)
@@ -481,30 +467,28 @@ def advance_group(law, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams
         t_end = np.full(G, np.nan)
         last = np.zeros((G, n))
         metrics = np.zeros((G, N_METRICS))
-        logs = np.full((G, n_log, width), np.nan)
+        logs = np.full((G,) + tuple(group.log_shape), np.nan)
     for kk, runs in groups.items():
         consts = dict(zip(plan, kk if SPECIALISE else [None] * len(plan)))
         adv = lane_kernels(law, lanes, consts, fastmath=fastmath)
         runs = np.asarray(runs)
-        sub = _advance_blocks(adv, int(lanes), S[runs], WX[runs], P[runs], traj[runs],
-                              plant_p[runs], sched_t[runs], sched_m[runs],
-                              None if streams is None else [streams[j] for j in runs],
-                              wind_args, n_total, dt, log_every, n_log, width, window,
-                              angle_limit, n_aux, sat_index, chunk,
-                              progress if len(groups) == 1 else None)
+        sub = _advance_blocks(adv, int(lanes), _subgroup(
+            group, runs, group.progress if len(groups) == 1 else None))
         if len(groups) == 1:  # the runs in order: the block outputs as they are
             return sub
         status[runs], t_end[runs], last[runs], metrics[runs], logs[runs] = sub
-    if progress is not None and len(groups) > 1:
-        progress(n_total, n_total)
+    if group.progress is not None and len(groups) > 1:
+        group.progress(group.rules.n_total, group.rules.n_total)
     return status, t_end, last, metrics, logs
 
 
-def _advance_blocks(adv, L, S, WX, P, traj, plant_p, sched_t, sched_m, streams, wind_args,
-                    n_total, dt, log_every, n_log, width, window, angle_limit, n_aux, sat_index,
-                    chunk, progress):
-    G, n = S.shape
-    nx = WX.shape[1]
+def _advance_blocks(adv, L, group: Group):
+    """The group's runs in blocks of ``L`` through the lane kernel ``adv``, chunk by chunk."""
+    run, streams, chunk, progress = group.run, group.streams, group.chunk, group.progress
+    n_total = group.rules.n_total
+    n_log, width = group.log_shape
+    G, n = run.S.shape
+    nx = run.WX.shape[1]
     nb = -(-G // L)
     # block-major, lane last; the last block padded with copies of its first run
     idx = np.arange(nb * L).reshape(nb, L)
@@ -517,24 +501,17 @@ def _advance_blocks(adv, L, S, WX, P, traj, plant_p, sched_t, sched_m, streams, 
     def flat(a):  # (runs, k) -> (blocks, k * L), C order of (k, L)
         return soa(a).reshape(nb, -1)
 
-    BS, BP, BT, BPL = flat(S), flat(P), flat(traj), flat(plant_p)
-    BWX, BST, BSM = soa(WX), soa(sched_t), soa(sched_m)
-    from .simulate import N_METRICS
-
-    LOGS = np.full((nb, L, n_log, width), np.nan)
-    STATUS = np.zeros((nb, L), dtype=np.int64)
-    T_END = np.full((nb, L), np.nan)
-    LAST = np.zeros((nb, n, L))
-    MET = np.zeros((nb, N_METRICS, L))
-    args = tuple(wind_args)
-    tail = (dt, log_every, LOGS, STATUS, T_END, LAST, MET, float(window[0]), float(window[1]),
-            angle_limit, n_aux, sat_index)
+    blocks = RunArrays(S=flat(run.S), WX=soa(run.WX), P=flat(run.P), traj=flat(run.traj),
+                       plant_p=flat(run.plant_p), sched_t=soa(run.sched_t),
+                       sched_m=soa(run.sched_m))
+    out = Outputs(logs=np.full((nb, L, n_log, width), np.nan),
+                  status=np.zeros((nb, L), dtype=np.int64), t_end=np.full((nb, L), np.nan),
+                  last=np.zeros((nb, n, L)), metrics=np.zeros((nb, N_METRICS, L)))
     # compile (no step taken) before any noise is drawn (a law that fails to compile in lanes
     # leaves this group's random streams untouched; simulate_group restores those of groups
     # already run)
     with _quiet_llvm_remarks(ZMM_ACTIVE):
-        adv(BS, BWX, BP, BT, BPL, BST, BSM, np.zeros((nb, L, 1, nx)), *args, 0, 0, n_total,
-            *tail)
+        adv(blocks, group.wind, np.zeros((nb, L, 1, nx)), 0, 0, group.rules, out)
     threads = max(1, numba.get_num_threads()) if HAVE_NUMBA else 1
 
     def draw(k0):  # this chunk's noise, each run's own draws (a padding lane: its run's)
@@ -553,12 +530,12 @@ def _advance_blocks(adv, L, S, WX, P, traj, plant_p, sched_t, sched_m, streams, 
     try:
         k0 = 0
         noise = draw(k0)
-        while k0 <= n_total and np.any(STATUS[real] == 0):
+        while k0 <= n_total and np.any(out.status[real] == 0):
             steps = noise.shape[2]
             k1 = k0 + steps
             more = k1 <= n_total
             nxt = pool.submit(draw, k1) if pool is not None and more else None
-            adv(BS, BWX, BP, BT, BPL, BST, BSM, noise, *args, k0, steps, n_total, *tail)
+            adv(blocks, group.wind, noise, k0, steps, group.rules, out)
             k0 = k1
             if progress is not None:
                 progress(min(k0, n_total), n_total)
@@ -571,10 +548,11 @@ def _advance_blocks(adv, L, S, WX, P, traj, plant_p, sched_t, sched_m, streams, 
     rb, rl = np.nonzero(real)  # row-major: run order
     # run j is lane j % L of block j // L, so the (blocks, L, ...) logs are the runs in order
     # (then the padding): a view, not a copy, unless the padding is most of it
-    logs = LOGS.reshape(nb * L, n_log, width)[:G]
+    logs = out.logs.reshape(nb * L, n_log, width)[:G]
     if 2 * G < nb * L:
         logs = logs.copy()
-    return (STATUS[rb, rl], T_END[rb, rl], LAST[rb, :, rl], MET[rb, :, rl], logs)
+    return (out.status[rb, rl], out.t_end[rb, rl], out.last[rb, :, rl],
+            out.metrics[rb, :, rl], logs)
 
 
 _WARNED = set()
@@ -589,16 +567,26 @@ def _fallback(c0, why):
                       RuntimeWarning, stacklevel=4)
 
 
-def simulate_group(c0, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams, wind_args,
-                   n_total, dt, log_every, log_shape, gstatus, gt_end, glast, gmetrics, window,
-                   angle_limit, n_aux, sat, chunk, progress):
+def simulate_group(c0, lanes, group: Group, out: Outputs):
     """The simulator's group on the lane engine, filling the group's outputs in place.
 
-    Returns ``(k0, logs)``: the step the scalar path goes on from and the group's logs
-    (``log_shape`` = (rows, channels) per run): ``(n_total + 1, logs)`` when the lanes ran the
-    group, ``(0, None)`` when the controller falls back to the scalar path (said once, with
-    the reason: a python-control system, or a law the lane transform or numba cannot compile
-    in lanes).
+    Parameters
+    ----------
+    c0 : Controller
+        The group's controller (its kernel, its label for a warning).
+    lanes : int
+        Block width.
+    group : Group
+    out : Outputs
+        The group's status, end time, last state and metrics (filled); ``out.logs`` unused.
+
+    Returns
+    -------
+    (int, ndarray or None)
+        The step the scalar path goes on from and the group's logs: ``(n_total + 1, logs)``
+        when the lanes ran the group, ``(0, None)`` when the controller falls back to the
+        scalar path (said once, with the reason: a python-control system, or a law the lane
+        transform or numba cannot compile in lanes).
     """
     if getattr(c0, "serial", False) or not HAVE_NUMBA:
         _fallback(c0, "a python-control system (or numba absent) is evaluated by Python "
@@ -606,6 +594,7 @@ def simulate_group(c0, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams
         return 0, None
     # a later group's kernel may fail to compile after an earlier group drew its noise: the
     # scalar path then starts every run from its seed's first draw again
+    streams = group.streams
     states = None if streams is None else [st.rng.bit_generator.state for st in streams]
 
     def restore():
@@ -614,10 +603,7 @@ def simulate_group(c0, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams
                 st.rng.bit_generator.state = state
 
     try:
-        out = advance_group(c0.kernel, lanes, S, WX, P, traj, plant_p, sched_t, sched_m,
-                            streams, wind_args, n_total, dt, log_every, log_shape[0],
-                            log_shape[1], window, angle_limit, n_aux, sat, chunk,
-                            progress=progress)
+        res = advance_group(c0.kernel, lanes, group)
     except NotLanifiable as exc:
         restore()
         _fallback(c0, f"its law cannot be mapped onto lanes ({exc})")
@@ -627,7 +613,5 @@ def simulate_group(c0, lanes, S, WX, P, traj, plant_p, sched_t, sched_m, streams
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         _fallback(c0, f"its lane kernel does not compile ({first})")
         return 0, None
-    gstatus[:], gt_end[:], glast[:], gmetrics[:], logs = out
-    return n_total + 1, logs
-
-
+    out.status[:], out.t_end[:], out.last[:], out.metrics[:], logs = res
+    return group.rules.n_total + 1, logs

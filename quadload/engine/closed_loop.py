@@ -1,0 +1,258 @@
+"""The closed loop both engines run: right-hand side, RK4 step, log row, metrics, and the
+phases of one step (held payload mass, gust and wind force, divergence test).
+
+Each is written once as a scalar kernel on 1-D arrays; the scalar step loop
+(:mod:`quadload.engine.scalar`) calls them, the lane engine (:mod:`quadload.engine.lanes`) runs
+the same sources in lanes (:func:`quadload.engine._lanify.lane_block`). The right-hand side is
+the plant level's (:mod:`quadload.plant`; the paper's here) with the controller's law ``LAW``
+bound into it (:mod:`quadload.engine.binding`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._jit import kernel
+from ..controllers.interface import output_layout
+from ..dynamics import N_PLANT_STATES, STATE_LAYOUT
+from ..plant.paper import paper_rhs as _rhs
+from ..trajectory import REF_LAYOUT, REF_SIZE
+from ..wind import GUST_LAYOUT, WIND_FORCE_LAYOUT, drag_force
+from .layout import METRICS_LAYOUT
+
+__all__ = ["closed_loop_rhs", "rk4_step", "accumulate_metrics", "held_mass", "mass_into",
+           "gust_and_force", "divergence", "divergence_into"]
+
+_S = STATE_LAYOUT.at
+_R = REF_LAYOUT.at
+_G = GUST_LAYOUT.at
+_M = METRICS_LAYOUT.at
+_U = output_layout({}).at
+_NPS = N_PLANT_STATES
+_NF = WIND_FORCE_LAYOUT.size
+_NG = GUST_LAYOUT.size
+
+
+@kernel
+def closed_loop_rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
+    """The paper level's right-hand side for the built-in controllers (callable from Python);
+    :func:`quadload.engine.scalar.rhs_for` gives the same for any controller."""
+    _rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux)
+
+
+@kernel
+def rk4_step(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, w):
+    """Classical RK4 from ``s`` at time ``t``: the new state into ``tmp``.
+
+    The four stages run through one evaluation of :func:`_rhs` in a loop (the law is inlined
+    once, not four times: compile time), with the stage slopes summed as they come, in the
+    order ``((k1 + 2 k2) + 2 k3) + k4`` of the textbook formula (same rounding). ``ref`` and
+    ``aux`` get the stage-1 evaluation (time t), ``ksum`` the slope sum. ``n_stages = 1``
+    evaluates stage 1 only (the final state, logged but not advanced). ``w`` is the run's
+    :class:`~quadload.engine.args.Scratch`.
+    """
+    ref = w.ref
+    aux = w.aux
+    ref_tmp = w.ref_tmp
+    aux_tmp = w.aux_tmp
+    kk = w.kk
+    ksum = w.ksum
+    tmp = w.tmp
+    n = s.shape[0]
+    for st in range(n_stages):
+        if st == 0:
+            ts = t
+            for i in range(n):
+                tmp[i] = s[i]
+        elif st == 3:
+            ts = t + dt
+            for i in range(n):
+                tmp[i] = s[i] + dt * kk[i]
+        else:
+            ts = t + 0.5 * dt
+            for i in range(n):
+                tmp[i] = s[i] + 0.5 * dt * kk[i]
+        _rhs(ts, tmp, m_l, fw, P, traj, plant_p, ref_tmp, kk, aux_tmp)
+        if st == 0:
+            for i in range(n):
+                ksum[i] = kk[i]
+            for i in range(ref.shape[0]):
+                ref[i] = ref_tmp[i]
+            for i in range(aux.shape[0]):
+                aux[i] = aux_tmp[i]
+        elif st == 3:
+            for i in range(n):
+                ksum[i] += kk[i]
+        else:
+            for i in range(n):
+                ksum[i] += 2.0 * kk[i]
+    if n_stages == 4:
+        for i in range(n):
+            tmp[i] = s[i] + dt / 6.0 * ksum[i]
+
+
+@kernel(inline=True)
+def _log_row(logs, b, r, s, aux, m_l, fw, gust, ref):
+    """Write log row ``logs[b, r]`` (indices, not a row view: no reference counting)."""
+    for i in range(_NPS):
+        logs[b, r, i] = s[i]
+    for i in range(aux.shape[0]):
+        logs[b, r, _NPS + i] = aux[i]
+    o = _NPS + aux.shape[0]
+    logs[b, r, o] = m_l
+    for i in range(fw.shape[0]):
+        logs[b, r, o + 1 + i] = fw[i]
+    o += 1 + fw.shape[0]
+    for i in range(gust.shape[0]):
+        logs[b, r, o + i] = gust[i]
+    o += gust.shape[0]
+    for i in range(ref.shape[0]):
+        logs[b, r, o + i] = ref[i]
+    o2 = o + ref.shape[0]
+    for i in range(s.shape[0] - _NPS):
+        logs[b, r, o2 + i] = s[_NPS + i]
+
+
+@kernel
+def _psi_error(psi_d, psi):
+    """``psi_d - psi`` wrapped to [-pi, pi) (as the paper's law computes it)."""
+    e_psi = psi_d - psi
+    if e_psi > np.pi or e_psi < -np.pi:
+        e_psi = (e_psi + np.pi) % (2.0 * np.pi) - np.pi
+    return e_psi
+
+
+@kernel(inline=True)
+def accumulate_metrics(m, s, ref, aux, alive, in_win, sat_index):
+    """One step's contribution to a run's metrics (``METRICS``), from the stage-1 state ``s``,
+    reference ``ref`` and controller outputs ``aux``: errors and swing over the whole run,
+    and inside the window (``in_win`` 1.0) also their squares, the thrust and the torque.
+    ``alive`` 0.0 leaves ``m`` unchanged (a stopped lane of a block). Written with selects, not
+    branches, so that the lane engine runs this same source in lanes
+    (:func:`quadload.engine._lanify.lane_block`)."""
+    a = alive > 0.5
+    w = a and in_win > 0.5
+    ex = abs(ref[_R.xi_d] - s[_S.x])
+    ey = abs(ref[_R.xi_d + 1] - s[_S.y])
+    ez = abs(ref[_R.xi_d + 2] - s[_S.z])
+    ep = abs(_psi_error(ref[_R.psi_d], s[_S.psi]))
+    sw_a = abs(s[_S.alpha])
+    sw_b = abs(s[_S.beta])
+    o = _M.max_abs_error_all
+    m[o] = max(m[o], ex) if a else m[o]
+    m[o + 1] = max(m[o + 1], ey) if a else m[o + 1]
+    m[o + 2] = max(m[o + 2], ez) if a else m[o + 2]
+    m[o + 3] = max(m[o + 3], ep) if a else m[o + 3]
+    o = _M.max_swing_all
+    m[o] = max(m[o], sw_a) if a else m[o]
+    m[o + 1] = max(m[o + 1], sw_b) if a else m[o + 1]
+    if sat_index >= 0:
+        o = _M.saturated_steps
+        m[o] = m[o] + aux[sat_index] if a else m[o]
+        m[o + 1] = m[o + 1] + aux[sat_index + 1] if a else m[o + 1]
+    o = _M.max_abs_error
+    m[o] = max(m[o], ex) if w else m[o]
+    m[o + 1] = max(m[o + 1], ey) if w else m[o + 1]
+    m[o + 2] = max(m[o + 2], ez) if w else m[o + 2]
+    m[o + 3] = max(m[o + 3], ep) if w else m[o + 3]
+    o = _M.sum_sq_error
+    m[o] = m[o] + ex * ex if w else m[o]
+    m[o + 1] = m[o + 1] + ey * ey if w else m[o + 1]
+    m[o + 2] = m[o + 2] + ez * ez if w else m[o + 2]
+    m[o + 3] = m[o + 3] + ep * ep if w else m[o + 3]
+    o = _M.n_window
+    m[o] = m[o] + 1.0 if w else m[o]
+    o = _M.max_swing
+    m[o] = max(m[o], sw_a) if w else m[o]
+    m[o + 1] = max(m[o + 1], sw_b) if w else m[o + 1]
+    th2 = (aux[_U.thrust] * aux[_U.thrust] + aux[_U.thrust + 1] * aux[_U.thrust + 1]
+           + aux[_U.thrust + 2] * aux[_U.thrust + 2])
+    tq2 = (aux[_U.torque] * aux[_U.torque] + aux[_U.torque + 1] * aux[_U.torque + 1]
+           + aux[_U.torque + 2] * aux[_U.torque + 2])
+    o = _M.sum_sq_thrust
+    m[o] = m[o] + th2 if w else m[o]
+    o = _M.max_thrust
+    m[o] = max(m[o], np.sqrt(th2)) if w else m[o]
+    o = _M.sum_sq_torque
+    m[o] = m[o] + tq2 if w else m[o]
+    o = _M.max_torque
+    m[o] = max(m[o], np.sqrt(tq2)) if w else m[o]
+
+
+@kernel(inline=True)
+def _work_offsets(n, n_aux):
+    """Named offsets into a run's scratch row: ref, ref_tmp, kk, ksum, tmp, aux, aux_tmp, fw,
+    gust, xn (:func:`quadload.engine.scalar.work_size`)."""
+    o_reft = REF_SIZE
+    o_kk = o_reft + REF_SIZE
+    o_ks = o_kk + n
+    o_tmp = o_ks + n
+    o_aux = o_tmp + n
+    o_auxt = o_aux + n_aux
+    o_fw = o_auxt + n_aux
+    o_g = o_fw + _NF
+    o_xn = o_g + _NG
+    return o_reft, o_kk, o_ks, o_tmp, o_aux, o_auxt, o_fw, o_g, o_xn
+
+
+
+
+@kernel(inline=True)
+def held_mass(t, sched_t, sched_m, n_sched):
+    """The payload mass at time ``t`` of a schedule (``n_sched`` times ``sched_t``, inf-padded;
+    masses ``sched_m``), held over the step."""
+    m_l = sched_m[0]
+    for j in range(1, n_sched):
+        if t >= sched_t[j]:
+            m_l = sched_m[j]
+    return m_l
+
+
+@kernel(inline=True)
+def mass_into(t, sched_t, sched_m, n_sched, ml):
+    """:func:`held_mass` into ``ml[0]`` (the source of the lane engine's mass phase)."""
+    ml[0] = held_mass(t, sched_t, sched_m, n_sched)
+
+
+@kernel(inline=True)
+def gust_and_force(x, C, ymean, cdir, sdir, lam_xi, lam_eta, lam_sig, signed, gust, fw):
+    """The gust of the wind filters' state ``x`` (``ymean + C x``, turned from the wind frame
+    by the mean-wind direction) into ``gust`` and its drag force (Eq. 9) into ``fw``, held over
+    the step (the wind's fields of :class:`~quadload.engine.args.WindArgs`). Sizes come from
+    ``C`` and the layouts, not from the arrays it writes (the lane form's arrays are flat)."""
+    nx = C.shape[1]
+    for i in range(_NG):
+        acc = ymean[i]
+        for j in range(nx):
+            acc += C[i, j] * x[j]
+        gust[i] = acc
+    u = gust[_G.V_x]
+    v = gust[_G.V_y]
+    gust[_G.V_x] = cdir * u - sdir * v
+    gust[_G.V_y] = sdir * u + cdir * v
+    f = drag_force(gust[_G.V_x], gust[_G.V_y], gust[_G.V_z], gust[_G.p], gust[_G.q],
+                   gust[_G.r], lam_xi, lam_eta, lam_sig, signed)
+    for i in range(_NF):
+        fw[i] = f[i]
+
+
+@kernel(inline=True)
+def divergence(tmp, n, angle_limit):
+    """The status a step's new state ``tmp`` (``n`` entries) ends its run with: 0 (goes on), 2
+    (a non-finite entry) or 3 (|alpha|, |beta|, |phi| or |theta| at ``angle_limit`` or over;
+    tested after finiteness)."""
+    bad = 0
+    for i in range(n):
+        if not np.isfinite(tmp[i]):
+            bad = 2
+    if bad == 0:
+        if (abs(tmp[_S.alpha]) >= angle_limit or abs(tmp[_S.beta]) >= angle_limit
+                or abs(tmp[_S.phi]) >= angle_limit or abs(tmp[_S.theta]) >= angle_limit):
+            bad = 3
+    return bad
+
+
+@kernel(inline=True)
+def divergence_into(tmp, n, angle_limit, bad):
+    """:func:`divergence` into ``bad[0]`` (the source of the lane engine's divergence phase)."""
+    bad[0] = divergence(tmp, n, angle_limit)
