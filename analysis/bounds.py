@@ -194,9 +194,8 @@ def accel_mismatch(res, i: int, plant, ctrl) -> np.ndarray:
     q, qd, u, fw = s("q"), s("qd"), s("thrust"), s("wind_force")
     m_l = s("m_l")[:, 0]
     al, be = q[:, 3], q[:, 4]
-    _, _, _, add, bdd = plant_accel.py_func(al, be, qd[:, 3], qd[:, 4], u[:, 0], u[:, 1],
-                                            u[:, 2], fw[:, 0], fw[:, 1], fw[:, 2], fw[:, 3],
-                                            fw[:, 4], plant.m_q, m_l, plant.l, plant.g)
+    _, _, _, add, bdd = plant_accel.py_func((al, be), (qd[:, 3], qd[:, 4]), tuple(u[:, :3].T),
+                                            tuple(fw[:, :5].T), plant.m_q, m_l, plant.l, plant.g)
     a_t = np.column_stack(payload_accel.py_func(np.sin(al), np.cos(al), np.sin(be), np.cos(be),
                                                 qd[:, 3], qd[:, 4], add, bdd))
     phi = true_regressor(res, i, ctrl)

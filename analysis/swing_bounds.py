@@ -158,8 +158,8 @@ def swing_axis_states(res, i: int, plant, ctrl, reference) -> dict:
     m_l = s("m_l")[:, 0]
     g, l = plant.g, plant.l
     xdd, ydd, _, add, bdd = plant_accel.py_func(
-        q[:, 3], q[:, 4], qd[:, 3], qd[:, 4], u[:, 0], u[:, 1], u[:, 2], fw[:, 0], fw[:, 1],
-        fw[:, 2], fw[:, 3], fw[:, 4], plant.m_q, m_l, l, g)
+        (q[:, 3], q[:, 4]), (qd[:, 3], qd[:, 4]), tuple(u[:, :3].T), tuple(fw[:, :5].T),
+        plant.m_q, m_l, l, g)
     a_ref = reference.evaluate(t)[:, REF_LAYOUT["xi_d_ddot"]]
     h = 1e-5
     sig_r = _reference_swing(reference, t, P)

@@ -114,7 +114,7 @@ def swing_accel(trig, rates, acc, f_sigma, m_l, l, g):
 
 
 @kernel
-def plant_accel(alpha, beta, ad, bd, ux, uy, uz, fx, fy, fz, fa, fb, m_q, m_l, l, g):
+def plant_accel(angles, rates, thrust, f_w, m_q, m_l, l, g):
     """Solve the coupled translational and swing rows of Eq. (5) in closed form.
 
     Rows 1-3: ``m xi_ddot + m_L l (J sigma_ddot + h) = U + F_w_xi - m g e3``; rows 4-5: the swing
@@ -122,12 +122,26 @@ def plant_accel(alpha, beta, ad, bd, ux, uy, uz, fx, fy, fz, fa, fb, m_q, m_l, l
     ``sigma_ddot = (m / m_Q) S(R / m)`` where ``S`` is the swing equation and
     ``R = U + F_w_xi - m g e3 - m_L l h`` the translational force without the unknown term.
 
+    Parameters
+    ----------
+    angles : tuple (alpha, beta) of float or array
+        Swing angles [rad].
+    rates : tuple (alpha_dot, beta_dot)
+        [rad/s].
+    thrust : tuple (ux, uy, uz)
+        Inertial thrust U [N].
+    f_w : tuple (F_x, F_y, F_z, F_alpha, F_beta)
+        Generalised wind forces [N, N m].
+    m_q, m_l, l, g : float
+        Quadrotor and payload mass [kg], cable length [m], gravity [m/s^2].
+
     Returns
     -------
     xdd, ydd, zdd, alpha_ddot, beta_ddot : float or array
     """
-    return plant_accel_sc((np.sin(alpha), np.cos(alpha), np.sin(beta), np.cos(beta)), (ad, bd),
-                          (ux, uy, uz), (fx, fy, fz, fa, fb), m_q, m_l, l, g)
+    alpha, beta = angles
+    return plant_accel_sc((np.sin(alpha), np.cos(alpha), np.sin(beta), np.cos(beta)), rates,
+                          thrust, f_w, m_q, m_l, l, g)
 
 
 @kernel
@@ -224,8 +238,8 @@ def forward_dynamics(q, qd, thrust, torque, wind_force, plant: PlantParams):
     tau = _split(torque, 3, "torque")
     fw = _split(wind_force, 8, "wind_force")
     xdd, ydd, zdd, add, bdd = plant_accel.py_func(
-        q[..., 3], q[..., 4], qd[..., 3], qd[..., 4], u[..., 0], u[..., 1], u[..., 2],
-        fw[..., 0], fw[..., 1], fw[..., 2], fw[..., 3], fw[..., 4],
+        (q[..., 3], q[..., 4]), (qd[..., 3], qd[..., 4]), (u[..., 0], u[..., 1], u[..., 2]),
+        (fw[..., 0], fw[..., 1], fw[..., 2], fw[..., 3], fw[..., 4]),
         plant.m_q, plant.m_l, plant.l, plant.g)
     ix, iy, iz = plant.inertia
     pdd, tdd, sdd = attitude_accel.py_func(qd[..., 5], qd[..., 6], qd[..., 7],

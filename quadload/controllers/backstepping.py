@@ -238,7 +238,7 @@ class Backstepping(_PaperParams, Controller):
         return PAPER_LAYOUT.pack(kind=BUILTIN_KINDS["backstepping"], **self._paper_values(plant))
 
 
-@kernel
+@kernel(inline=True)
 def _position_stage(s, ref, P, aux, smc, swing, cx, cy):
     """The paper's law, position stage (Eq. 10, 18): errors, disturbance estimate, the thrust
     U with its optional limits; writes thrust, ``m_hat``, ``d_hat_xi``, ``saturated``,
@@ -341,7 +341,7 @@ def _position_stage(s, ref, P, aux, smc, swing, cx, cy):
     return wx, wy, wz, a1, a2, a3, xdd_dx, xdd_dy
 
 
-@kernel
+@kernel(inline=True)
 def _mass_stage(s, ref, P, ds, aux, w, a, xdd_dx, xdd_dy):
     """The paper's law, mass stage: the mass law (Eq. 13) and the position observer (Eq. 15 or
     adaptive) rates into ``ds``, ``ubar_la`` into ``aux``; ``w`` = W and ``a`` the payload term
@@ -414,7 +414,7 @@ def _mass_stage(s, ref, P, ds, aux, w, a, xdd_dx, xdd_dy):
     aux[_A.ubar_la + 2] = vz
 
 
-@kernel
+@kernel(inline=True)
 def _attitude_stage(s, ref, P, ds, aux, smc):
     """The paper's law, attitude stage: desired attitude from the thrust in ``aux``, the command
     filter, the attitude law (Eq. 11, 18) and the attitude observer (Eq. 16 or adaptive); writes
@@ -525,10 +525,11 @@ def paper_law(s, ref, P, ds, aux, smc, swing, cx, cy):
     law, Eq. S1) adds ``cx, cy`` to xi_d_ddot's x and y (``ref`` itself is not written: the
     law's inputs stay read-only).
 
-    Three named stages, each a called kernel: :func:`_position_stage` (Eq. 10, 18: the
-    thrust U and its limits), :func:`_mass_stage` (Eq. 13 and the position observer) and
-    :func:`_attitude_stage` (the command filter, Eq. 11, 18: the torque, and the attitude
-    observer); each reads what an earlier one wrote from ``aux``.
+    Three named stages: :func:`_position_stage` (Eq. 10, 18: the thrust U and its limits),
+    :func:`_mass_stage` (Eq. 13 and the position observer) and :func:`_attitude_stage` (the
+    command filter, Eq. 11, 18: the torque, and the attitude observer); each reads what an
+    earlier one wrote from ``aux``. The stages are inlined into this kernel at numba's level:
+    as called kernels they made the scalar path measurably slower (``benchmarks/README.md``).
 
     A called kernel, not inlined at numba's level: the arrays arrive borrowed (null reference
     counts, :func:`quadload._jit.borrowed`), and inlining its IR into the dispatcher costs more

@@ -92,8 +92,8 @@ def cable_series(result, plant: PlantParams, run: int = 0) -> CableSeries:
     m_l = result.series("m_l")[run][:, 0]
     u = _applied(result, run, plant)
     xdd, ydd, zdd, add, bdd = plant_accel.py_func(
-        q[:, 3], q[:, 4], qd[:, 3], qd[:, 4], u[:, 0], u[:, 1], u[:, 2], fw[:, 0], fw[:, 1],
-        fw[:, 2], fw[:, 3], fw[:, 4], plant.m_q, m_l, plant.l, plant.g)
+        (q[:, 3], q[:, 4]), (qd[:, 3], qd[:, 4]), tuple(u[:, :3].T), tuple(fw[:, :5].T),
+        plant.m_q, m_l, plant.l, plant.g)
     sa, ca, sb, cb = np.sin(q[:, 3]), np.cos(q[:, 3]), np.sin(q[:, 4]), np.cos(q[:, 4])
     a1, a2, a3 = payload_accel.py_func(sa, ca, sb, cb, qd[:, 3], qd[:, 4], add, bdd)
     n = np.stack([sb, cb * sa, -cb * ca], axis=1)  # quadrotor -> payload, unit
