@@ -203,29 +203,11 @@ def docstring_problems(obj):
 #: :func:`docstring_problems`. They are being rewritten with the engine, so the docs test skips
 #: exactly these names (and Sphinx's numpydoc validation excludes them); every other public
 #: function must pass.
-ENGINE_DOCSTRINGS_PENDING = (
-    "quadload.lanes.advance_block",
-    "quadload.lanes.advance_group",
-    "quadload.lanes.advance_lanes",
-    "quadload.lanes.block_rhs",
-    "quadload.lanes.lane_kernels",
-    "quadload.lanes.plan_for",
-    "quadload.lanes.simulate_group",
-    "quadload.lanes.target_has_avx512f",
-    "quadload.simulate.closed_loop_rhs",
-    "quadload.simulate.log_layout",
-    "quadload.simulate.rhs_for",
-)
+ENGINE_DOCSTRINGS_PENDING = ()
 
 #: TEMPORARY, for the lead to empty: methods of the engine's public classes
 #: (quadload/simulate.py) without a docstring; Sphinx's numpydoc check excludes exactly these.
-ENGINE_METHODS_UNDOCUMENTED = (
-    "quadload.simulate.SimResult.batch",
-    "quadload.simulate.SimResult.column_names",
-    "quadload.simulate.SimResult.metric",
-    "quadload.simulate.SimResult.reason",
-    "quadload.simulate.SimResult.valid_rows",
-)
+ENGINE_METHODS_UNDOCUMENTED = ()
 
 
 def public_methods(packages=PACKAGES):

@@ -116,6 +116,8 @@ def cli_page():
 
 # ----------------------------------------------------------------------------- TOML
 def _load(ref):
+    if not isinstance(ref, str):  # a kind declared by its module (schema.register_file)
+        return ref
     mod, _, name = ref.partition(":")
     return getattr(importlib.import_module(mod), name)
 
@@ -178,6 +180,7 @@ def toml_page():
     str
         reStructuredText.
     """
+    import analysis.design.tuning  # noqa: F401  (declares the limits file to the schema)
     from quadload.schema import FILES
 
     lines = [_title("TOML reference", "="),
@@ -206,8 +209,7 @@ def toml_page():
                              "see :mod:`quadload.controllers`).\n")
                 continue
             cls = _load(ref)
-            mod, _, name = ref.partition(":")
-            lines.append(f"``[{table}]``: :class:`{mod}.{name}`\n")
+            lines.append(f"``[{table}]``: :class:`{cls.__module__}.{cls.__qualname__}`\n")
             lines.append(_table(["key", "type and range", "default"],
                                 [row for _, row in table_rows(cls, table)]))
     return "\n".join(lines) + "\n"

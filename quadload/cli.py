@@ -272,7 +272,7 @@ def cmd_wind(args) -> int:
     out = dict(wind_summary(wp, omega=args.omega, samples=args.samples, dt=args.dt,
                             seed=args.seed))
     if args.plot:
-        from analysis.linear.spectra import plot_wind
+        from analysis.report.plots import plot_wind
 
         plot_wind(wp, args.plot, samples=args.samples or 2**16, dt=args.dt or 1e-2,
                   seed=args.seed)
@@ -320,11 +320,17 @@ def cmd_loops(args) -> int:
 
         controller = resolve(spec, base_dir=Path.cwd())
         controller.check(PlantParams(), hover_reference())  # bad law: one line, exit 2
-    from quadload.params import PlantParams
+    from quadload.params import Gains, PlantParams
 
-    out = loops_summary(gains=gains, at=args.at, plot_dir=args.plot,
-                        thrust_model=args.thrust_model, controller=controller,
-                        plant=PlantParams(level=args.level))
+    plant = PlantParams(level=args.level)
+    rec, systems = loops_summary(gains=gains, at=args.at, thrust_model=args.thrust_model,
+                                 controller=controller, plant=plant, return_systems=True)
+    out = dict(rec)  # the record plus the figures this command writes
+    if args.plot and args.at == "hover":
+        from analysis.report.loopplots import write_loop_plots
+
+        out["plots"] = write_loop_plots(systems, gains or Gains(), plant, args.thrust_model,
+                                        rec["wind_to_error"]["omega_rad_s"], args.plot)
     if args.json:
         emit_json(out)
     else:

@@ -89,7 +89,7 @@ def payload_accel(sa, ca, sb, cb, ad, bd, add, bdd):
 
 
 @kernel
-def swing_accel(sa, ca, sb, cb, ad, bd, xdd, ydd, zdd, f_alpha, f_beta, m_l, l, g):
+def swing_accel(trig, rates, acc, f_sigma, m_l, l, g):
     """Swing rows of Eq. (5)/(6): sigma_ddot given the quadrotor's acceleration xi_ddot.
 
     ``sigma_ddot = M22^-1 (F_w_sigma - M12^T xi_ddot - m_L l C2 sigma_dot - G2)``, with
@@ -98,13 +98,13 @@ def swing_accel(sa, ca, sb, cb, ad, bd, xdd, ydd, zdd, f_alpha, f_beta, m_l, l, 
 
     Parameters
     ----------
-    sa, ca, sb, cb : float or array
+    trig : tuple (sa, ca, sb, cb) of float or array
         sin/cos of alpha and beta.
-    ad, bd : float or array
+    rates : tuple (ad, bd)
         Swing rates [rad/s].
-    xdd, ydd, zdd : float or array
+    acc : tuple (xdd, ydd, zdd)
         Quadrotor acceleration [m/s^2] (inertial, z up; gravity is not included in it).
-    f_alpha, f_beta : float or array
+    f_sigma : tuple (f_alpha, f_beta)
         Generalised wind forces on the swing coordinates [N m].
     m_l, l, g : float
         Payload mass [kg], cable length [m], gravity [m/s^2].
@@ -114,6 +114,10 @@ def swing_accel(sa, ca, sb, cb, ad, bd, xdd, ydd, zdd, f_alpha, f_beta, m_l, l, 
     alpha_ddot, beta_ddot : float or array
         [rad/s^2].
     """
+    sa, ca, sb, cb = trig
+    ad, bd = rates
+    xdd, ydd, zdd = acc
+    f_alpha, f_beta = f_sigma
     j1 = cb * ca * ydd + cb * sa * zdd
     j2 = cb * xdd - sb * sa * ydd + sb * ca * zdd
     add = (f_alpha / (m_l * l) - j1 + 2.0 * l * sb * cb * ad * bd - g * sa * cb) / (l * cb * cb)
@@ -122,7 +126,7 @@ def swing_accel(sa, ca, sb, cb, ad, bd, xdd, ydd, zdd, f_alpha, f_beta, m_l, l, 
 
 
 @kernel
-def plant_accel(alpha, beta, ad, bd, ux, uy, uz, fx, fy, fz, fa, fb, m_q, m_l, l, g):
+def plant_accel(angles, rates, thrust, f_w, m_q, m_l, l, g):
     """Solve the coupled translational and swing rows of Eq. (5) in closed form.
 
     Rows 1-3: ``m xi_ddot + m_L l (J sigma_ddot + h) = U + F_w_xi - m g e3``; rows 4-5: the swing
@@ -130,35 +134,45 @@ def plant_accel(alpha, beta, ad, bd, ux, uy, uz, fx, fy, fz, fa, fb, m_q, m_l, l
     ``sigma_ddot = (m / m_Q) S(R / m)`` where ``S`` is the swing equation and
     ``R = U + F_w_xi - m g e3 - m_L l h`` the translational force without the unknown term.
 
+    Parameters
+    ----------
+    angles : tuple (alpha, beta) of float or array
+        Swing angles [rad].
+    rates : tuple (alpha_dot, beta_dot)
+        [rad/s].
+    thrust : tuple (ux, uy, uz)
+        Inertial thrust U [N].
+    f_w : tuple (F_x, F_y, F_z, F_alpha, F_beta)
+        Generalised wind forces [N, N m].
+    m_q, m_l, l, g : float
+        Quadrotor and payload mass [kg], cable length [m], gravity [m/s^2].
+
     Returns
     -------
     xdd, ydd, zdd, alpha_ddot, beta_ddot : float or array
-
-    Parameters
-    ----------
-    alpha, beta, ad, bd : float or array
-        Swing angles [rad] and rates [rad/s].
-    ux, uy, uz : float or array
-        Applied thrust [N].
-    fx, fy, fz, fa, fb : float or array
-        Generalised wind force: translation [N], swing [N m].
-    m_q, m_l, l, g : float
-        Masses [kg], cable length [m], gravity [m/s^2].
+        Quadrotor translational acceleration [m/s^2] and swing angular accelerations [rad/s^2].
     """
-    return plant_accel_sc(np.sin(alpha), np.cos(alpha), np.sin(beta), np.cos(beta), ad, bd, ux,
-                          uy, uz, fx, fy, fz, fa, fb, m_q, m_l, l, g)
+    alpha, beta = angles
+    return plant_accel_sc((np.sin(alpha), np.cos(alpha), np.sin(beta), np.cos(beta)), rates,
+                          thrust, f_w, m_q, m_l, l, g)
 
 
 @kernel
-def plant_accel_sc(sa, ca, sb, cb, ad, bd, ux, uy, uz, fx, fy, fz, fa, fb, m_q, m_l, l, g):
-    """:func:`plant_accel` given ``sin``/``cos`` of alpha and beta (the simulator computes them
-    once per evaluation, ahead of the law, which then shares them)."""
+def plant_accel_sc(trig, rates, thrust, f_w, m_q, m_l, l, g):
+    """:func:`plant_accel` given ``trig = (sin alpha, cos alpha, sin beta, cos beta)`` (the
+    simulator computes them once per evaluation, ahead of the law, which then shares them);
+    ``rates = (alpha_dot, beta_dot)``, ``thrust = (ux, uy, uz)``, ``f_w`` the wind's
+    ``(F_x, F_y, F_z, F_alpha, F_beta)``."""
+    sa, ca, sb, cb = trig
+    ad, bd = rates
+    ux, uy, uz = thrust
+    fx, fy, fz, fa, fb = f_w
     m = m_q + m_l
     h1, h2, h3 = payload_accel(sa, ca, sb, cb, ad, bd, 0.0, 0.0)
     rx = (ux + fx - m_l * l * h1) / m
     ry = (uy + fy - m_l * l * h2) / m
     rz = (uz + fz - m_l * l * h3) / m - g
-    add0, bdd0 = swing_accel(sa, ca, sb, cb, ad, bd, rx, ry, rz, fa, fb, m_l, l, g)
+    add0, bdd0 = swing_accel(trig, rates, (rx, ry, rz), (fa, fb), m_l, l, g)
     add = add0 * (m / m_q)
     bdd = bdd0 * (m / m_q)
     a1, a2, a3 = payload_accel(sa, ca, sb, cb, ad, bd, add, bdd)
@@ -249,8 +263,8 @@ def forward_dynamics(q, qd, thrust, torque, wind_force, plant: PlantParams):
     tau = _split(torque, 3, "torque")
     fw = _split(wind_force, 8, "wind_force")
     xdd, ydd, zdd, add, bdd = plant_accel.py_func(
-        q[..., 3], q[..., 4], qd[..., 3], qd[..., 4], u[..., 0], u[..., 1], u[..., 2],
-        fw[..., 0], fw[..., 1], fw[..., 2], fw[..., 3], fw[..., 4],
+        (q[..., 3], q[..., 4]), (qd[..., 3], qd[..., 4]), (u[..., 0], u[..., 1], u[..., 2]),
+        (fw[..., 0], fw[..., 1], fw[..., 2], fw[..., 3], fw[..., 4]),
         plant.m_q, plant.m_l, plant.l, plant.g)
     ix, iy, iz = plant.inertia
     pdd, tdd, sdd = attitude_accel.py_func(qd[..., 5], qd[..., 6], qd[..., 7],

@@ -44,8 +44,10 @@ import math
 import typing
 from pathlib import Path  # noqa: F401 (used by the doctests)
 
+from .io import read_toml
+
 __all__ = ["SchemaError", "show", "field_specs", "check_table", "build", "load_table",
-           "load_file", "FILES"]
+           "load_file", "FILES", "register_file"]
 
 
 class SchemaError(ValueError):
@@ -379,7 +381,6 @@ FILES = {
                                  "controller": ("map", None)},
                       "required": ("scenario",)},
     "gains file": {"tables": {"gains": "quadload.params:Gains"}, "bare": "gains"},
-    "limits file": {"tables": {"limits": "analysis.design.tuning:Limits"}, "bare": "limits"},
     "report config": {"tables": {"plant": "quadload.params:PlantParams",
                                  "wind": "quadload.params:WindParams",
                                  "gains": "quadload.params:Gains"}},
@@ -393,6 +394,24 @@ FILES = {
                                 "controller": ("map", None)}},
 }
 
+
+
+def register_file(kind: str, layout: dict) -> None:
+    """Add a file kind to :data:`FILES`: how a module outside the core (the analysis' gain
+    limits) declares its TOML file, so the core never names it.
+
+    Parameters
+    ----------
+    kind : str
+        The file kind (used in messages, e.g. ``"limits file"``).
+    layout : dict
+        ``{"tables": {name: dataclass}, "bare": name}`` as the entries of :data:`FILES`.
+
+    Returns
+    -------
+    None
+    """
+    FILES[kind] = layout
 
 def check_file(data: dict, kind: str, *, source: str = "") -> dict:
     """Check the layout of a parsed TOML file of ``kind`` (a key of :data:`FILES`) and the
@@ -449,8 +468,6 @@ def load_file(path, kind: str) -> dict:
     dict
         ``{table: dict}``.
     """
-    from .io import read_toml
-
     data = read_toml(path, kind)
     lay = FILES[kind]
     check_file(data, kind, source=str(path))

@@ -185,6 +185,7 @@ def _toml_keys(cls, prefix):
 
 
 def test_toml_reference_covers_every_field_of_every_file():
+    import analysis.design.tuning  # noqa: F401  (declares the limits file to the schema)
     from quadload.schema import FILES
 
     page = _generate.toml_page()
@@ -195,8 +196,11 @@ def test_toml_reference_covers_every_field_of_every_file():
             if isinstance(ref, tuple):  # [controller.NAME]: each controller's own dataclass
                 assert f"``[{table}.NAME]``" in page
                 continue
-            mod, _, name = ref.partition(":")
-            cls = getattr(importlib.import_module(mod), name)
+            if isinstance(ref, str):
+                mod, _, name = ref.partition(":")
+                cls = getattr(importlib.import_module(mod), name)
+            else:  # a kind declared by its module (schema.register_file)
+                cls = ref
             missing += [k for k in _toml_keys(cls, table) if f"``{k}``" not in page]
     assert not missing, missing
 

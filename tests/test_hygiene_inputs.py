@@ -472,7 +472,7 @@ def test_a_slow_law_runs_in_short_chunks_so_signals_are_answered(monkeypatch):
     calls = []
 
     def advance(*a):
-        steps = a[19]
+        steps = a[4]  # advance(run, wind, noise, k0, nsteps, rules, out, work)
         calls.append(steps)
         time.sleep(1e-3 * steps)
 
@@ -549,7 +549,7 @@ def _argv(data, options, command):
 
 
 WORK = [("quadload.scenarios", "simulate"), ("analysis.study.reproduce", "_one_reading"),
-        ("analysis.linear.spectra", "wind_summary"), ("analysis.linear.spectra", "plot_wind"),
+        ("analysis.linear.spectra", "wind_summary"), ("analysis.report.plots", "plot_wind"),
         ("analysis.linear.loops", "loops_summary"),
         ("analysis.certificates.summary", "theorem_summary"),
         ("analysis.design.tuning", "tune_summary"), ("analysis.design.swing", "tune_swing"),

@@ -100,7 +100,9 @@ from analysis.linear.loops import (
     modes,
     plant_iosys,
 )
-from quadload.controllers import N_AUX, control_law, make_controller
+from quadload.controllers import builtin_law, make_controller
+from quadload.controllers.backstepping import PAPER_DIAGNOSTICS
+from quadload.controllers.interface import output_layout
 from quadload.dynamics import STATE_LAYOUT
 from quadload.io import read_toml
 from quadload.params import Gains, PlantParams
@@ -604,8 +606,8 @@ def _swing_controller_iosys(ctrl, plant, reference, ks: dict):
         ref[_XDD + 1] -= ky[0] * q[_ST.alpha] + ky[1] * q[_ST.alpha_dot]  # y axis
         s = np.concatenate([q[:16], np.asarray(x, dtype=float)])
         ds = np.empty(STATE_SIZE)
-        aux = np.empty(N_AUX)
-        control_law(s, ref, P, ds, aux)
+        aux = np.empty(output_layout(PAPER_DIAGNOSTICS).size)
+        builtin_law(0.0, s, ref, P, ds, aux)
         return ds[16:], aux
 
     return control.nlsys(lambda t, x, u, p: _eval(t, x, u)[0],

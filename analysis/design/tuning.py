@@ -51,6 +51,7 @@ import numpy as np
 
 from analysis.certificates.theorem1 import bound_constants, conditions, theorem_M
 from quadload.params import Gains, PlantParams
+from quadload.schema import register_file
 
 __all__ = ["Limits", "load_limits", "search_gains", "bound_of", "lmi_axis_bound", "lmi_bound",
            "tune_summary", "InfeasibleLimits", "search_gains_corrected"]
@@ -112,6 +113,10 @@ class Limits:
         if self.K_min is not None and self.K_max is not None and self.K_min > self.K_max:
             raise ValueError(f"K_min={self.K_min!r} is above K_max={self.K_max!r}; valid range: "
                              f"(0, {self.K_max!r}]")
+
+
+#: the gain-limits TOML file (``quadload tune --limits``) declared to the core's schema
+register_file("limits file", {"tables": {"limits": Limits}, "bare": "limits"})
 
 
 def load_limits(path) -> Limits:

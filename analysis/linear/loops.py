@@ -1,8 +1,8 @@
 """Linearised loop analysis with python-control: the plant, the controller and the closed loop as
 ``control.NonlinearIOSystem`` objects with named signals, built on the toolkit's own kernels
-(:func:`quadload.dynamics.forward_dynamics`, :func:`quadload.controllers.control_law`), their
-linearisation at hover and along the helix, poles, swing damping, loop margins at the actuators,
-sensitivities and the wind-to-error transfer.
+(:func:`quadload.dynamics.forward_dynamics`, the controllers' kernels), their linearisation at
+hover and along the helix, poles, swing damping, loop margins at the actuators, sensitivities
+and the wind-to-error transfer.
 
 Conventions: loops are broken at one plant input channel at a time (the other five closed);
 ``L_i = -w/v`` for an injection v at the plant input i and the controller's output w on that
@@ -72,8 +72,6 @@ class LoopsRecord(Record):
     wind_to_error, observer_vs_loop : dict, optional
         At hover: the wind-to-error responses with and without the observers, and the
         observer bandwidths beside the loops' natural frequencies.
-    plots : list of str, optional
-        Files written with ``plot_dir``.
     """
 
     at: str
@@ -90,7 +88,6 @@ class LoopsRecord(Record):
     stable: bool
     wind_to_error: dict = ABSENT
     observer_vs_loop: dict = ABSENT
-    plots: list = ABSENT
 
 def hover_reference(z0: float = 2.0, psi: float = 2.0) -> Helix:
     """A constant reference: hover at altitude ``z0`` with yaw ``psi``.
@@ -720,7 +717,7 @@ def _observer_effect(lin_d, lin_n, omega, gains) -> dict:
 
 
 def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, at="hover",
-                  plot_dir=None, controller="designed", times=(10.0, 20.0, 30.0),
+                  controller="designed", times=(10.0, 20.0, 30.0),
                   omega=None, return_systems: bool = False, thrust_model: str = "commanded"):
     """Everything ``quadload loops --json`` reports, at hover or at points along the helix.
 
@@ -734,8 +731,6 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
     gains, plant : Gains, PlantParams, optional
         The paper's by default.
     at : {"hover", "helix"}
-    plot_dir : path-like, optional
-        Write the figures there.
     controller : str or Controller
         A registered name (built-ins take ``gains``) or a user's :class:`Controller`, used as it
         is (``gains`` then set only the ``observer_vs_loop`` figures and the built-in ``none``).
@@ -828,8 +823,6 @@ def loops_summary(gains: Gains | None = None, plant: PlantParams | None = None, 
         lin_n = linearize_loop(nctrl, plant, ref, equilibrium(nctrl, plant, ref, thrust_model),
                                thrust_model=thrust_model)[0]
         out.update(_observer_effect(lin_d, lin_n, omega, gains))
-        if plot_dir:
-            out["plots"] = plot_loops(Pl, Kl, lin_d, lin_n, omega, plot_dir)
     rec = LoopsRecord.of(out)
     return (rec, systems) if return_systems else rec
 
@@ -855,88 +848,3 @@ def _state_at(r, tk):
     """The full closed-loop state (plant and controller) logged at time tk."""
     k = int(np.argmin(np.abs(r.t - tk)))
     return np.concatenate([r.logs[0, k, :N_PLANT_STATES], r.logs[0, k, r.layout["xc"]]])
-
-
-def plot_loops(Pl, Kl, lin_d, lin_n, omega, plot_dir):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from analysis.report.figures import save_figure
-    from quadload.io import ensure_writable_dir
-
-    d = ensure_writable_dir(plot_dir)
-    files = []
-    # per channel group: magnitude, phase (shared frequency axis), then Nyquist
-    fig = plt.figure(figsize=(11, 16), constrained_layout=True)
-    gs = fig.add_gridspec(6, 3, height_ratios=[1, 1, 1.4, 1, 1, 1.4])
-    axs = np.empty((4, 3), dtype=object)
-    axs_n = np.empty((2, 3), dtype=object)
-    for g in range(2):
-        for c in range(3):
-            axs[2 * g, c] = fig.add_subplot(gs[3 * g, c])
-            axs[2 * g + 1, c] = fig.add_subplot(gs[3 * g + 1, c], sharex=axs[2 * g, c])
-            axs_n[g, c] = fig.add_subplot(gs[3 * g + 2, c])
-    circle = np.exp(1j * np.linspace(0, 2 * np.pi, 200))
-    for ch in range(6):
-        a, ap = axs[2 * (ch // 3), ch % 3], axs[2 * (ch // 3) + 1, ch % 3]
-        L = loop_transfer(Pl, Kl, ch)
-        r = np.asarray(control.frequency_response(L, omega).complex).reshape(-1)
-        S = 1 / (1 + r)
-        T = r / (1 + r)
-        a.loglog(omega, np.abs(r), label="|L|")
-        a.loglog(omega, np.abs(S), label="|S|")
-        a.loglog(omega, np.abs(T), label="|T|")
-        a.axhline(1, color="0.7", lw=0.7)
-        a.set_title(f"loop broken at {U_NAMES[ch]}")
-        a.set_ylabel("magnitude [-]")
-        a.grid(alpha=0.3, which="both")
-        ph = np.degrees(np.unwrap(np.angle(r)))
-        ph = ph - 360.0 * np.ceil(ph[0] / 360.0)
-        ap.semilogx(omega, ph, color="k")
-        lo, hi = float(ph.min()) - 30.0, float(ph.max()) + 30.0
-        for c in np.arange(-180.0 + 360.0 * np.floor((lo + 180.0) / 360.0), hi, 360.0):
-            if lo <= c <= hi:
-                ap.axhline(c, color="0.6", lw=0.6, ls="--")  # the -180 deg line(s)
-        ap.set_ylim(lo, hi)
-        ap.set_ylabel("phase of L [deg]")
-        ap.grid(alpha=0.3, which="both")
-        an = axs_n.flat[ch]
-        an.plot(r.real, r.imag, color="k", lw=0.9)
-        an.plot(r.real, -r.imag, color="k", lw=0.6, ls="--")
-        an.plot(circle.real, circle.imag, color="0.7", lw=0.6)
-        an.plot([-1], [0], "+", color="#d62728", ms=9)
-        an.set_xlim(-3, 3)
-        an.set_ylim(-3, 3)
-        an.set_aspect("equal")
-        an.set_xlabel("Re L [-]")
-        an.set_ylabel("Im L [-]")
-        an.set_title(f"Nyquist, loop broken at {U_NAMES[ch]}")
-        an.grid(alpha=0.3)
-    for a in axs[[1, 3]].flat:
-        a.set_xlabel("omega [rad/s]")
-    axs[0, 0].legend(fontsize=8)
-    files.append(save_figure(fig, d / "loops_sensitivity.png"))
-    fig, axs = plt.subplots(1, 3, figsize=(11, 3.5), constrained_layout=True)
-    wd, wn_ = wind_to_error(lin_d, omega), wind_to_error(lin_n, omega)
-    for a, ax in zip(axs, "xyz"):
-        a.loglog(omega, wd[ax], color="#1f77b4", label="with observer (designed)")
-        a.loglog(omega, wn_[ax], color="#7f7f7f", label="without observer")
-        a.set_title(f"F_{ax} -> e_{ax}")
-        a.set_xlabel("omega [rad/s]")
-        a.set_ylabel("|e / F| [m/N]")
-        a.grid(alpha=0.3, which="both")
-    axs[0].legend(fontsize=8)
-    files.append(save_figure(fig, d / "loops_wind_to_error.png"))
-    fig, a = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
-    p = lin_d.poles()
-    a.plot(p.real, p.imag, "x", color="#1f77b4", label="closed loop (designed)")
-    a.axvline(0, color="k", lw=0.6)
-    a.set_xlabel("Re [1/s]")
-    a.set_ylabel("Im [rad/s]")
-    a.set_xscale("symlog", linthresh=1)
-    a.grid(alpha=0.3)
-    a.legend(fontsize=8)
-    files.append(save_figure(fig, d / "loops_poles.png"))
-    return files

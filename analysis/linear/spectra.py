@@ -28,9 +28,9 @@ from quadload.wind import (
     turbulence_scales,
 )
 
-__all__ = ["WindRecord", "transfer_functions", "filter_psd", "filter_mismatch", "filter_variances",
-           "welch_psd", "aliased_spectrum", "sample_variance_band", "psd_check", "wind_summary",
-           "plot_wind"]
+__all__ = ["WindRecord", "transfer_functions", "filter_psd", "filter_mismatch",
+           "filter_variances", "welch_psd", "aliased_spectrum", "sample_variance_band",
+           "psd_check", "wind_summary"]
 
 
 
@@ -394,61 +394,3 @@ def wind_summary(wind: WindParams, omega=None, samples=None, dt=None, seed: int 
         out["samples"] = {"n": int(samples), "dt": dt, "seed": seed, "form": wind.form,
                           "std": {k: float(x[:, i].std()) for i, k in enumerate(COMPONENTS)}}
     return WindRecord.of(out)
-
-
-def plot_wind(wind: WindParams, path, samples: int = 2**16, dt: float = 1e-2, seed: int = 0,
-              fig=None):
-    """Phi, |G|^2 (exact and paper forms) and a Welch estimate per component, log-log.
-
-    Parameters
-    ----------
-    wind : WindParams
-    path : path-like or None
-        The figure's file; None returns the figure instead of writing it.
-    samples : int
-        Samples of the Welch estimate.
-    dt : float
-        Their step [s].
-    seed : int
-    fig : object, optional
-        Not used (the figure is made here).
-
-    Returns
-    -------
-    str or matplotlib.figure.Figure
-        The path written, or the figure when ``path`` is None.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    om = np.logspace(-3, 3, 600)
-    ph = spectra(om, wind)
-    ge = filter_psd(wind, om, "exact")
-    gp = filter_psd(wind, om, "paper")
-    x = generate(wind, samples, dt, seed)
-    fig, axs = plt.subplots(2, 3, figsize=(11, 6.5), constrained_layout=True)
-    units = {"u": "m^2/s^2/(rad/s)", "v": "m^2/s^2/(rad/s)", "w": "m^2/s^2/(rad/s)",
-             "p": "rad^2/s^2/(rad/s)", "q": "rad^2/s^2/(rad/s)", "r": "rad^2/s^2/(rad/s)"}
-    for a, (i, k) in zip(axs.flat, enumerate(COMPONENTS)):
-        w_, p_, nu = welch_psd(x[:, i], dt, min(samples, 2**12))
-        a.loglog(w_[1:], p_[1:], color="0.6", lw=0.8, label=f"Welch ({wind.form}, dt={dt:g} s)")
-        a.loglog(om, ph[k], "k", lw=1.5, label="Phi (Eq. 7, two-sided)")
-        a.loglog(om, ge[k], "--", color="#1f77b4", lw=1, label="|G|^2 exact")
-        a.loglog(om, gp[k], ":", color="#d62728", lw=1.2, label="|G|^2 paper")
-        a.axvline(math.pi / dt, color="0.8", lw=0.8)
-        a.set_title(k)
-        a.set_xlabel("omega [rad/s]")
-        a.set_ylabel(units[k])
-        a.grid(alpha=0.3, which="both")
-        lo = max(ph[k][ph[k] > 0].min(), ph[k].max() * 1e-8)
-        a.set_ylim(lo, ph[k].max() * 10)
-    axs[0, 0].legend(fontsize=7)
-    fig.suptitle(f"Dryden PSD: h = {wind.altitude} m, w20 = {wind.w20} m/s, "
-                 f"V = {wind.airspeed_used} m/s, {wind.scales}")
-    if path is None:
-        return fig
-    from analysis.report.figures import save_figure
-
-    return save_figure(fig, path)

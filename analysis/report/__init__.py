@@ -268,4 +268,5 @@ def _compute(st: _Stages, cfg: dict, params: dict, *, quick: bool, seed: int, ru
 
 SECTIONS = ("Summary of the paper's claims", "Parameters", "Model and errata", "Dryden wind",
             "Scenario 1", "Scenario 2", "Scenario 3", "Reproduction", "Theorem 1", "Gain tuning",
-            "Loop analysis", "Beyond the paper: a swing-damping controller", "Assumptions")
+            "Loop analysis", "Beyond the paper: swing damping, plant levels, a slack cable",
+            "Assumptions")

@@ -327,7 +327,70 @@ def chapter_theorem(r):
                size=7.5)
     pr, co = th["printed"], th["corrected"]
     by = th["E"]["by_step"]
-    consts = [
+    consts = _constants_rows(th)
+    brows = [[k, fmt(v["xi"], 3), fmt(v["eta"], 3)] for k, v in by.items()]
+    return chapter(
+        "Theorem 1",
+        paragraph("Theorem 1 states that, if its gain conditions hold and the wind disturbance "
+                  "has a bounded derivative (Assumption 4), the error e(t) of the closed loop "
+                  "is ultimately bounded by 2b/a. It is checked in two readings: as printed, and "
+                  "corrected (the observer-error equation carries k3, the mass law needs the "
+                  "regressor W + l a, M at the lightest payload, m_L^2 at the heaviest; "
+                  "derivation and equations in the Model and errata chapter). The corrected "
+                  "gain threshold is sharp over Lyapunov functions "
+                  "that weight the blocks e1, e2, d_tilde (per axis) and m_tilde: the least "
+                  "gamma for which one of them has a negative definite derivative, found by an "
+                  "SDP and checked by a second method and a grid over the weights "
+                  "(in the test suite); below it no V of that family gives a bound. "
+                  "The paper's V and fixed Young weights give larger, sufficient thresholds, "
+                  "listed beside it. "
+                  f"Run: {run['source']}, {run['controller']} controller, seed {run['seed']} "
+                  f"({run['n_seeds']} seed), {run['status']}."),
+        a4t, _premises_table(th), vt,
+        paragraph(f"Empirical check against the printed 2b/a: {plain(emp['text'])}. Table 3's "
+                  "gains satisfy the corrected gain conditions (k3 and gamma): "
+                  f"{'yes' if co['paper_gains_satisfy'] else 'no'}; the corrected reading as a "
+                  f"whole {'holds' if co['satisfied'] else 'does not hold'} (table above)"
+                  + ("" if co["satisfied"] else ", because the controller's mass law uses "
+                     + UBAR_FORMS.get(co["controller_ubar_form"], co["controller_ubar_form"]))
+                  + "."),
+        *_printed_equations(),
+        table(["Condition", "Value", "Threshold", "Margin", "Holds"], _cond_rows(pr["conditions"]),
+              "Conditions as printed with the run's gains; the threshold of k3 is M at the "
+              "lightest payload. Look at the margins: the smallest limits a.", align="lrrrl"),
+        heading("Conditions of the corrected reading"),
+        equation("k_(3 i) > 1, quad gamma > k_(3,max) / (2 m_min (1 - 1 / k_(3,min))), \\ "
+                 "a = min{c_(1 i), c_(2 i), k_(1 i) - 1/2, k_(2 i) - 1/2, "
+                 "k_(3 i) (1 - rho/2) - 1, k_(4 i) - 1, \\ "
+                 "gamma_1 / 2 abs(phi)^2_min (gamma - k_(3,max) / (rho m_min))}",
+                 "Young's inequality on the $k_3 tilde(m)_L tilde(d)$ term with a free weight "
+                 "$rho in (0, 2)$; the lightest total mass $m_min$ is the worst case.", "Th. 1c"),
+        table(["Condition", "Value", "Threshold", "Margin", "Holds"],
+              _cond_rows(co["conditions"]),
+              "Conditions of the corrected reading with the run's gains (the last row: the "
+              "mass law must use the regressor W + l a for the proof's cancellation).",
+              align="lrrrl"),
+        table(["Symbol", "Value", "Unit", "Note"], consts,
+              "Constants of both readings along the run. Units: " + E_NORM + ".",
+              widths=["auto", "auto", "auto", "1fr"], align="lrll"),
+        table(["dt", m("E_xi"), m("E_eta")], brows,
+              "E from the run's own wind draws at coarser steps. Look at the growth as dt "
+              "shrinks (about sqrt(10) per decade): d has no bounded derivative, Assumption 4 "
+              "fails, and 2b/a is as large as the step makes it.",
+              units=["s", "m/s^3", "rad/s^3"]),
+        heading("Bounds beside simulation (after the fact, for inputs within the stated "
+                "bounds)"),
+        _lmi_block(th),
+        *_dtfree_blocks(th),
+        figure(lambda: plots.fig_theorem(th), _theorem_caption(th), "theorem1"),
+    )
+
+
+
+def _constants_rows(th) -> list:
+    """The Symbol/Value/Unit/Note rows of both readings' constants along the run."""
+    co, emp, run = th["corrected"], th["empirical"], th["run"]
+    return [
         [m("M"), fmt(th["M"]), "-", f"1 + 1/(2 (m_Q + m_L)); the k3 conditions use the "
          f"lightest payload; m_L = {fmt(th['m_l_used_in_b'])} kg in b"],
         [m("gamma"), fmt(th["gamma"]), "-", "gamma_2 / gamma_1"],
@@ -357,32 +420,11 @@ def chapter_theorem(r):
         [m("max e"), fmt(emp.get("max_e")), E_UNIT, f"simulated, whole run ({run['status']})"],
         [m("t'"), fmt(emp.get("t_prime")), "s", "e <= printed 2b/a from t' on"],
     ]
-    brows = [[k, fmt(v["xi"], 3), fmt(v["eta"], 3)] for k, v in by.items()]
-    return chapter(
-        "Theorem 1",
-        paragraph("Theorem 1 states that, if its gain conditions hold and the wind disturbance "
-                  "has a bounded derivative (Assumption 4), the error e(t) of the closed loop "
-                  "is ultimately bounded by 2b/a. It is checked in two readings: as printed, and "
-                  "corrected (the observer-error equation carries k3, the mass law needs the "
-                  "regressor W + l a, M at the lightest payload, m_L^2 at the heaviest; "
-                  "derivation and equations in the Model and errata chapter). The corrected "
-                  "gain threshold is sharp over Lyapunov functions "
-                  "that weight the blocks e1, e2, d_tilde (per axis) and m_tilde: the least "
-                  "gamma for which one of them has a negative definite derivative, found by an "
-                  "SDP and checked by a second method and a grid over the weights "
-                  "(in the test suite); below it no V of that family gives a bound. "
-                  "The paper's V and fixed Young weights give larger, sufficient thresholds, "
-                  "listed beside it. "
-                  f"Run: {run['source']}, {run['controller']} controller, seed {run['seed']} "
-                  f"({run['n_seeds']} seed), {run['status']}."),
-        a4t, _premises_table(th), vt,
-        paragraph(f"Empirical check against the printed 2b/a: {plain(emp['text'])}. Table 3's "
-                  "gains satisfy the corrected gain conditions (k3 and gamma): "
-                  f"{'yes' if co['paper_gains_satisfy'] else 'no'}; the corrected reading as a "
-                  f"whole {'holds' if co['satisfied'] else 'does not hold'} (table above)"
-                  + ("" if co["satisfied"] else ", because the controller's mass law uses "
-                     + UBAR_FORMS.get(co["controller_ubar_form"], co["controller_ubar_form"]))
-                  + "."),
+
+
+def _printed_equations() -> list:
+    """The heading, equations and symbol definitions of Theorem 1 as printed."""
+    return [
         heading("Conditions and constants as printed"),
         equation("k_(1 i) > 1/2, quad k_(2 i) > 1/2, quad k_(3 i) > M, quad k_(4 i) > 1, quad "
                  "gamma = gamma_2 / gamma_1 > 1, quad i = 1, 2, 3",
@@ -427,36 +469,7 @@ def chapter_theorem(r):
                                  "errors each in SI units (written SI#super[2])"),
             ("a, b", "decay rate [1/s] and the constant of $dot(V) <= -a V + b$"),
         ]),
-        table(["Condition", "Value", "Threshold", "Margin", "Holds"], _cond_rows(pr["conditions"]),
-              "Conditions as printed with the run's gains; the threshold of k3 is M at the "
-              "lightest payload. Look at the margins: the smallest limits a.", align="lrrrl"),
-        heading("Conditions of the corrected reading"),
-        equation("k_(3 i) > 1, quad gamma > k_(3,max) / (2 m_min (1 - 1 / k_(3,min))), \\ "
-                 "a = min{c_(1 i), c_(2 i), k_(1 i) - 1/2, k_(2 i) - 1/2, "
-                 "k_(3 i) (1 - rho/2) - 1, k_(4 i) - 1, \\ "
-                 "gamma_1 / 2 abs(phi)^2_min (gamma - k_(3,max) / (rho m_min))}",
-                 "Young's inequality on the $k_3 tilde(m)_L tilde(d)$ term with a free weight "
-                 "$rho in (0, 2)$; the lightest total mass $m_min$ is the worst case.", "Th. 1c"),
-        table(["Condition", "Value", "Threshold", "Margin", "Holds"],
-              _cond_rows(co["conditions"]),
-              "Conditions of the corrected reading with the run's gains (the last row: the "
-              "mass law must use the regressor W + l a for the proof's cancellation).",
-              align="lrrrl"),
-        table(["Symbol", "Value", "Unit", "Note"], consts,
-              "Constants of both readings along the run. Units: " + E_NORM + ".",
-              widths=["auto", "auto", "auto", "1fr"], align="lrll"),
-        table(["dt", m("E_xi"), m("E_eta")], brows,
-              "E from the run's own wind draws at coarser steps. Look at the growth as dt "
-              "shrinks (about sqrt(10) per decade): d has no bounded derivative, Assumption 4 "
-              "fails, and 2b/a is as large as the step makes it.",
-              units=["s", "m/s^3", "rad/s^3"]),
-        heading("Bounds beside simulation (after the fact, for inputs within the stated "
-                "bounds)"),
-        _lmi_block(th),
-        *_dtfree_blocks(th),
-        figure(lambda: plots.fig_theorem(th), _theorem_caption(th), "theorem1"),
-    )
-
+    ]
 
 # ----------------------------------------------------------------------------- tuning
 def _sim_cells(s, get):

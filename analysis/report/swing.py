@@ -1,4 +1,4 @@
-"""The report chapter "Beyond the paper: a swing-damping controller": the stored design
+"""The swing-damping part of the report chapter "Beyond the paper": the stored design
 (:mod:`analysis.design.swing_study`), the Scenario 1-3 comparison and a Monte Carlo rendered as
 paragraphs, tables (units under the header), equations and figures."""
 
@@ -48,7 +48,7 @@ def report_data(seed: int = 1, runs: int = 10, quick: bool = True) -> dict:
     -------
     >>> d = report_data(runs=2)  # doctest: +SKIP
     >>> d["title"]  # doctest: +SKIP
-    'Beyond the paper: a swing-damping controller'
+    'Beyond the paper: swing damping, plant levels, a slack cable'
     """
 
     t0 = time.perf_counter()
@@ -189,13 +189,42 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
         "rows"}], "figures": [{"caption", "make"}]}``.
     """
     tune = tune or tune_swing()
+    ch = _Parts()
+    _synthesis_part(ch, tune)
+    if certificate is not None:
+        _certificate_part(ch, certificate)
+    if decay is not None:
+        _decay_part(ch, decay)
+    if scenarios is not None:
+        _scenarios_part(ch, scenarios)
+    if montecarlo is not None:
+        _montecarlo_part(ch, montecarlo)
+    return {"title": "Beyond the paper: swing damping, plant levels, a slack cable",
+            "paragraphs": ch.paras,
+            "paragraph_sections": ch.psec, "equations": law_equations(), "tables": ch.tables,
+            "figures": ch.figures, "sections": list(SECTIONS)}
+
+
+class _Parts:
+    """The chapter's paragraphs (each with its section), tables and figures, in order."""
+
+    def __init__(self):
+        self.paras, self.psec, self.tables, self.figures = [], [], [], []
+
+    def para(self, text: str, section: str) -> None:
+        self.paras.append(text)
+        self.psec.append(section)
+
+
+def _synthesis_part(ch: _Parts, tune) -> None:
+    """The law, the synthesis and its result, the box certificate, the vertices' table."""
     sp = tune["spec"]
     gx = tune["gains"]["x"]
     syn = tune["synthesis"]["x"]
     pv = {(p["m_l"], p["l"]): p for p in tune["paper"]}
     zp = [p["swing_mode"]["damping"] for p in tune["paper"]]
     zs = [v["swing_mode"]["damping"] for v in tune["vertices"]]
-    paras = [
+    ch.paras += [
         "The paper's disturbance observer cancels the cable's pull on the vehicle, so the vehicle "
         "follows the commanded acceleration and the payload hangs from it as an almost undamped "
         f"pendulum: at the polytope's vertices the hover swing damping of the paper's law is "
@@ -227,16 +256,11 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
         "model the swing damping is "
         f"{min(v['body_thrust']['swing_mode']['damping'] for v in tune['vertices']):.3f} or more.",
     ]
-    psec = [LAW, SYN, SYN, SYN]  # the section of each paragraph
+    ch.psec += [LAW, SYN, SYN, SYN]  # the section of each paragraph
     # the certificate over the continuum of the box (analysis/design/swing_box.py)
     if "box" in tune:
-        paras.append(_box_paragraph(tune["box"]))
-        psec.append(SYN)
-
-    def para(text, section):
-        paras.append(text)
-        psec.append(section)
-    tables = [{
+        ch.para(_box_paragraph(tune["box"]), SYN)
+    ch.tables.append({
         "section": SYN,
         "caption": "Hover swing mode at the polytope's vertices (full loop, commanded thrust)",
         "columns": [{"name": "m_L", "unit": "kg"}, {"name": "l", "unit": "m"},
@@ -248,58 +272,68 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
         "rows": [[v["m_l"], v["l"], _fmt(pv[(v["m_l"], v["l"])]["swing_mode"]["damping"]),
                   _fmt(v["swing_mode"]["damping"]), _fmt(v["swing_mode"]["wn_rad_s"]),
                   _fmt(v["max_real"]), _fmt(v["body_thrust"]["swing_mode"]["damping"])]
-                 for v in tune["vertices"]]}]
-    figures = [{"section": SYN,
+                 for v in tune["vertices"]]})
+    ch.figures += [{"section": SYN,
                 "caption": "Full-loop hover poles at the four vertices with the spec's sector "
                            "and half-plane (grey: the paper's law)",
                 "make": lambda: fig_vertex_poles(tune)},
                {"section": SYN,
                 "caption": "Worst pole damping of the synthesis model over the (m_L, l) box",
                 "make": lambda: fig_damping_map()}]
-    if certificate is not None:
-        para(
-            "Certificate: the corrected error "
-            "model with the swing feedback in the loop, per horizontal axis the state (e1, e2, "
-            "d_tilde, sigma - sigma_r, sigma_dot - rho) driven by d_dot, the mass and "
-            "payload-acceleration input w_m, the reference-swing rate mismatch r and the "
-            "pendulum's linearisation residual w_s (an identity along a run, checked against "
-            "the differentiated simulation). The L1 impulse-response bound (primary) and the "
-            "LMI ellipsoid (cross-check) with input bounds taken from the run (after-the-fact: "
-            "Assumption 4 fails for the Dryden filters, so d_dot is a property of the step; "
-            "the stress runs use the smoothed wind of A21).", CERT)
-        rows = []
-        for cr in certificate:
-            for ax in ("x", "y"):
-                v = cr["axes"][ax]
-                rows.append([cr["label"], ax, _fmt(v["l1_bound"]), _fmt(v["bound"]),
-                             _fmt(v["simulated_peak"]), _fmt(v["position_error_bound_m"]),
-                             _fmt(v["position_error_simulated_m"]),
-                             "holds" if v["holds"] else "FAILS"])
-        tables.append({"section": CERT,
-                       "caption": "Peak bounds for swing_damping on simulated runs (|x|^2 of "
-                                  "the 5-state axis model; |e1| = position error)",
-                       "columns": [{"name": "run", "unit": ""}, {"name": "axis", "unit": ""},
-                                   {"name": "L1 bound", "unit": "-"},
-                                   {"name": "LMI bound", "unit": "-"},
-                                   {"name": "simulated peak", "unit": "-"},
-                                   {"name": "|e1| bound", "unit": "m"},
-                                   {"name": "|e1| simulated", "unit": "m"},
-                                   {"name": "verdict", "unit": ""}],
-                       "rows": rows})
-    if decay is not None:
-        para(
-            f"Nonlinear check: from an initial swing of {decay['beta0_rad']:g} rad at hover "
-            f"(no wind, m_L = {decay['m_l']:g} kg, l = {decay['l']:g} m) the simulated beta "
-            f"follows the linearised loop's response within {decay['max_dev_rad']:.2g} rad; "
-            f"the envelope of beta decays at {decay['measured_decay_1_per_s']:.3g} 1/s "
-            f"(simulation) against {decay['linear_decay_1_per_s']:.3g} 1/s (linearised loop, "
-            "the same RMS-window measure); the swing pole alone has "
-            f"{decay['predicted_decay_1_per_s']:.3g} 1/s, the envelope also carries the "
-            "loop's slower modes that the initial swing excites.", DECAY)
-        figures.append({"section": DECAY,
-                        "caption": "Swing decay at hover: nonlinear simulation and linear "
-                                   "prediction", "make": lambda: fig_decay(decay)})
-    if scenarios is not None and "3" in scenarios:
+
+
+def _certificate_part(ch: _Parts, certificate) -> None:
+    """The peak bounds on simulated runs."""
+    ch.para(
+        "Certificate: the corrected error "
+        "model with the swing feedback in the loop, per horizontal axis the state (e1, e2, "
+        "d_tilde, sigma - sigma_r, sigma_dot - rho) driven by d_dot, the mass and "
+        "payload-acceleration input w_m, the reference-swing rate mismatch r and the "
+        "pendulum's linearisation residual w_s (an identity along a run, checked against "
+        "the differentiated simulation). The L1 impulse-response bound (primary) and the "
+        "LMI ellipsoid (cross-check) with input bounds taken from the run (after-the-fact: "
+        "Assumption 4 fails for the Dryden filters, so d_dot is a property of the step; "
+        "the stress runs use the smoothed wind of A21).", CERT)
+    rows = []
+    for cr in certificate:
+        for ax in ("x", "y"):
+            v = cr["axes"][ax]
+            rows.append([cr["label"], ax, _fmt(v["l1_bound"]), _fmt(v["bound"]),
+                         _fmt(v["simulated_peak"]), _fmt(v["position_error_bound_m"]),
+                         _fmt(v["position_error_simulated_m"]),
+                         "holds" if v["holds"] else "FAILS"])
+    ch.tables.append({"section": CERT,
+                   "caption": "Peak bounds for swing_damping on simulated runs (|x|^2 of "
+                              "the 5-state axis model; |e1| = position error)",
+                   "columns": [{"name": "run", "unit": ""}, {"name": "axis", "unit": ""},
+                               {"name": "L1 bound", "unit": "-"},
+                               {"name": "LMI bound", "unit": "-"},
+                               {"name": "simulated peak", "unit": "-"},
+                               {"name": "|e1| bound", "unit": "m"},
+                               {"name": "|e1| simulated", "unit": "m"},
+                               {"name": "verdict", "unit": ""}],
+                   "rows": rows})
+
+
+def _decay_part(ch: _Parts, decay) -> None:
+    """The nonlinear swing decay at hover against the linear prediction."""
+    ch.para(
+        f"Nonlinear check: from an initial swing of {decay['beta0_rad']:g} rad at hover "
+        f"(no wind, m_L = {decay['m_l']:g} kg, l = {decay['l']:g} m) the simulated beta "
+        f"follows the linearised loop's response within {decay['max_dev_rad']:.2g} rad; "
+        f"the envelope of beta decays at {decay['measured_decay_1_per_s']:.3g} 1/s "
+        f"(simulation) against {decay['linear_decay_1_per_s']:.3g} 1/s (linearised loop, "
+        "the same RMS-window measure); the swing pole alone has "
+        f"{decay['predicted_decay_1_per_s']:.3g} 1/s, the envelope also carries the "
+        "loop's slower modes that the initial swing excites.", DECAY)
+    ch.figures.append({"section": DECAY,
+                    "caption": "Swing decay at hover: nonlinear simulation and linear "
+                               "prediction", "make": lambda: fig_decay(decay)})
+
+
+def _scenarios_part(ch: _Parts, scenarios) -> None:
+    """Scenarios 1-3, the paper's controller against swing_damping."""
+    if "3" in scenarios:
         c3 = scenarios["3"]["controllers"]
         a, bb = c3.get("designed"), c3.get("swing_damping")
         if a and bb and a["status"] == bb["status"] == "finished":
@@ -310,7 +344,7 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
                     ratios.append(f"{q['max_error_m'] / p['max_error_m']:.2f}x on Scenario {n}")
                 elif p and q:  # no ratio against a diverged run
                     ratios.append(f"no ratio on Scenario {n} (a run diverged)")
-            para(
+            ch.para(
                 "Reference swing (Eq. S1'): the feedback acts on the swing error from the "
                 "conical pendulum's periodic swing on the reference's osculating circle (the "
                 "quasi-static swing times 1/(1 - l w^2/g), and its rate), so it damps the "
@@ -322,70 +356,69 @@ def chapter(tune: dict | None = None, scenarios: dict | None = None,
                 f"{bb['max_swing_window_rad']:.3f} rad); the max position error against the "
                 "paper controller's, one run each with the scenario's own wind seed: "
                 + ", ".join(ratios) + " (the Monte Carlo below spreads it over draws).", SCEN)
-    if scenarios is not None:
-        rows = []
-        for n, sc in scenarios.items():
-            for c, m in sc["controllers"].items():
-                if m["status"] != "finished":
-                    rows.append([int(n), c, None, None, None, None, None,
-                                 f"diverged at {m['t_end_s']:.2f} s ({m['reason']})"])
-                    continue
-                e = m["max_abs_error_m"]
-                rows.append([int(n), c, _fmt(e["x"]), _fmt(e["y"]), _fmt(e["z"]),
-                             _fmt(m["max_swing_rad"]), _fmt(m.get("max_swing_window_rad")),
-                             _fmt(m["rms_thrust_N"]), "finished"])
-        tables.append({"section": SCEN,
-                       "caption": "Scenarios 1-3: paper's controller (designed) and "
-                                  "swing_damping, one run each with the scenario's own wind "
-                                  "seed (errors over the scenario's window, swing over the "
-                                  "whole run and over the window)",
-                       "columns": [{"name": "scenario", "unit": ""},
-                                   {"name": "controller", "unit": ""},
-                                   {"name": "max |e_x|", "unit": "m"},
-                                   {"name": "max |e_y|", "unit": "m"},
-                                   {"name": "max |e_z|", "unit": "m"},
-                                   {"name": "max swing (run)", "unit": "rad"},
-                                   {"name": "max swing (window)", "unit": "rad"},
-                                   {"name": "RMS thrust", "unit": "N"},
-                                   {"name": "status", "unit": ""}],
-                       "rows": rows})
-    if montecarlo is not None:
-        rows = []
-        first = next(iter(montecarlo.values()))
-        sd = first["study"]
-        for c, st in montecarlo.items():
-            pc = st["percentiles"]
-            for key, unit in (("max_error_m", "m"), ("max_swing_rad", "rad"),
-                              ("rms_thrust_N", "N")):
-                rows.append([c, key[:-len(unit) - 1], unit]
-                            + [_fmt(pc[key][p]) for p in ("p50", "p90", "p99", "max")]
-                            + [f"{pc['finished']}/{st['completed']}"])
-            for d in st["diverged_runs"]:
-                para(f"Monte Carlo, {c}: run {d['index']} (m_L {d.get('m_l', 0):.3g} "
-                             f"kg, l {d.get('l', 0):.3g} m, W20 {d.get('w20', 0):.3g} m/s, "
-                             f"wind seed {d['wind_seed']}) {d['text']}.", MC)
-        tf = sd.get("t_final") or 40.0
-        win = sd.get("window") or [10.0, 40.0]
-        tables.append({"section": MC,
-                       "caption": f"Monte Carlo, {sd['runs']} draws per controller (seed "
-                                  f"{sd['seed']}, the same draws for both): m_L in "
-                                  f"{sd['m_l_range']} kg, l in {sd['l_range']} m, W20 in "
-                                  f"{sd['w20_range']} m/s, Scenario 3's helix, {tf:g} s, "
-                                  f"errors and RMS thrust over [{win[0]:g}, {win[1]:g}] s, "
-                                  "swing over the whole run; percentiles over the finished "
-                                  "runs, each in the unit of its row (diverged runs are listed, "
-                                  "never averaged)",
-                       "columns": [{"name": "controller", "unit": ""},
-                                   {"name": "metric", "unit": ""}, {"name": "unit", "unit": ""},
-                                   {"name": "p50", "unit": ""},
-                                   {"name": "p90", "unit": ""},
-                                   {"name": "p99", "unit": ""},
-                                   {"name": "max", "unit": ""},
-                                   {"name": "finished", "unit": "runs"}],
-                       "rows": rows})
-    return {"title": "Beyond the paper: a swing-damping controller", "paragraphs": paras,
-            "paragraph_sections": psec, "equations": law_equations(), "tables": tables,
-            "figures": figures, "sections": list(SECTIONS)}
+    rows = []
+    for n, sc in scenarios.items():
+        for c, m in sc["controllers"].items():
+            if m["status"] != "finished":
+                rows.append([int(n), c, None, None, None, None, None,
+                             f"diverged at {m['t_end_s']:.2f} s ({m['reason']})"])
+                continue
+            e = m["max_abs_error_m"]
+            rows.append([int(n), c, _fmt(e["x"]), _fmt(e["y"]), _fmt(e["z"]),
+                         _fmt(m["max_swing_rad"]), _fmt(m.get("max_swing_window_rad")),
+                         _fmt(m["rms_thrust_N"]), "finished"])
+    ch.tables.append({"section": SCEN,
+                   "caption": "Scenarios 1-3: paper's controller (designed) and "
+                              "swing_damping, one run each with the scenario's own wind "
+                              "seed (errors over the scenario's window, swing over the "
+                              "whole run and over the window)",
+                   "columns": [{"name": "scenario", "unit": ""},
+                               {"name": "controller", "unit": ""},
+                               {"name": "max |e_x|", "unit": "m"},
+                               {"name": "max |e_y|", "unit": "m"},
+                               {"name": "max |e_z|", "unit": "m"},
+                               {"name": "max swing (run)", "unit": "rad"},
+                               {"name": "max swing (window)", "unit": "rad"},
+                               {"name": "RMS thrust", "unit": "N"},
+                               {"name": "status", "unit": ""}],
+                   "rows": rows})
+
+
+def _montecarlo_part(ch: _Parts, montecarlo) -> None:
+    """The Monte Carlo over payload, cable and wind."""
+    rows = []
+    first = next(iter(montecarlo.values()))
+    sd = first["study"]
+    for c, st in montecarlo.items():
+        pc = st["percentiles"]
+        for key, unit in (("max_error_m", "m"), ("max_swing_rad", "rad"),
+                          ("rms_thrust_N", "N")):
+            rows.append([c, key[:-len(unit) - 1], unit]
+                        + [_fmt(pc[key][p]) for p in ("p50", "p90", "p99", "max")]
+                        + [f"{pc['finished']}/{st['completed']}"])
+        for d in st["diverged_runs"]:
+            ch.para(f"Monte Carlo, {c}: run {d['index']} (m_L {d.get('m_l', 0):.3g} "
+                         f"kg, l {d.get('l', 0):.3g} m, W20 {d.get('w20', 0):.3g} m/s, "
+                         f"wind seed {d['wind_seed']}) {d['text']}.", MC)
+    tf = sd.get("t_final") or 40.0
+    win = sd.get("window") or [10.0, 40.0]
+    ch.tables.append({"section": MC,
+                   "caption": f"Monte Carlo, {sd['runs']} draws per controller (seed "
+                              f"{sd['seed']}, the same draws for both): m_L in "
+                              f"{sd['m_l_range']} kg, l in {sd['l_range']} m, W20 in "
+                              f"{sd['w20_range']} m/s, Scenario 3's helix, {tf:g} s, "
+                              f"errors and RMS thrust over [{win[0]:g}, {win[1]:g}] s, "
+                              "swing over the whole run; percentiles over the finished "
+                              "runs, each in the unit of its row (diverged runs are listed, "
+                              "never averaged)",
+                   "columns": [{"name": "controller", "unit": ""},
+                               {"name": "metric", "unit": ""}, {"name": "unit", "unit": ""},
+                               {"name": "p50", "unit": ""},
+                               {"name": "p90", "unit": ""},
+                               {"name": "p99", "unit": ""},
+                               {"name": "max", "unit": ""},
+                               {"name": "finished", "unit": "runs"}],
+                   "rows": rows})
 
 
 def fig_decay(decay: dict):

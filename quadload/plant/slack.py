@@ -46,6 +46,7 @@ import numpy as np
 from .._jit import kernel
 from .._layout import Layout
 from ..dynamics import PLANT_LAYOUT, STATE_LAYOUT, payload_accel
+from ..engine.args import Scratch
 from ..params import CABLE_MODELS, _Validated, _vector
 
 __all__ = ["CableTable", "InitialTable", "CABLE_STATES", "N_CABLE", "EVENT_TOL_S", "cable_rhs",
@@ -316,21 +317,25 @@ def _finish(taut, t, x, o, m_l, fw, P, traj, plant_p, ref_tmp, aux_tmp, kk):
         swing_from_relative(x, o)
 
 
-def cable_step(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, ref, aux, ref_tmp, aux_tmp, kk,
-               ksum, tmp):
-    """The step with the taut/slack cable (signature of :func:`quadload.simulate.rk4_step`):
+def cable_step(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, w):
+    """The step with the taut/slack cable (signature of
+    :func:`quadload.engine.closed_loop.rk4_step`, ``w`` the run's
+    :class:`~quadload.engine.args.Scratch`):
     the level's step ``INNER`` from ``s`` into ``tmp``; a transition within it is located, applied
     and the rest of the step integrated (module docstring). Compiled only rebound.
 
     Parameters
     ----------
-    t, s, dt, n_stages, m_l, fw, P, traj, plant_p, ref, aux, ref_tmp, aux_tmp, kk, ksum, tmp
+    t, s, dt, n_stages, m_l, fw, P, traj, plant_p, w
         Those of the RK4 step it wraps.
     """
+    ref_tmp = w.ref_tmp
+    aux_tmp = w.aux_tmp
+    kk = w.kk
+    tmp = w.tmp
     o = s.shape[0] - N_AFTER - N_CABLE
     if n_stages < 4:
-        INNER(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, ref, aux,  # noqa: F821 (bound)
-              ref_tmp, aux_tmp, kk, ksum, tmp)
+        INNER(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, w)  # noqa: F821 (bound)
         return
     taut = s[o + _C.taut] > 0.5
     if not taut:  # the swing slots the law reads at the step's start
@@ -350,8 +355,7 @@ def cable_step(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, ref, aux, ref_tmp,
             taut = True
             s[o + _C.tension] = _tension_now(t, s, m_l, fw, P, traj, plant_p, ref_tmp, aux_tmp,
                                              kk)
-    INNER(t, s, dt, 4, m_l, fw, P, traj, plant_p, ref, aux, ref_tmp,  # noqa: F821 (bound)
-          aux_tmp, kk, ksum, tmp)
+    INNER(t, s, dt, 4, m_l, fw, P, traj, plant_p, w)  # noqa: F821 (bound)
     h1 = _event_value(taut, t + dt, tmp, o, m_l, fw, P, traj, plant_p, ref_tmp, aux_tmp, kk)
     if not h1 > 0.0:  # no transition (a nan state is left to the caller's check)
         if taut:
@@ -371,8 +375,7 @@ def cable_step(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, ref, aux, ref_tmp,
         f = (a * hb - b * ha) / (hb - ha) if hb != ha else 0.5 * (a + b)
         if not (a < f < b):
             f = 0.5 * (a + b)
-        INNER(t, s, f * dt, 4, m_l, fw, P, traj, plant_p, ref, aux,  # noqa: F821 (bound)
-              ref_tmp, aux_tmp, kk, ksum, tmp)
+        INNER(t, s, f * dt, 4, m_l, fw, P, traj, plant_p, w)  # noqa: F821 (bound)
         hf = _event_value(taut, t + f * dt, tmp, o, m_l, fw, P, traj, plant_p, ref_tmp,
                           aux_tmp, kk)
         if hf > 0.0:
@@ -386,8 +389,7 @@ def cable_step(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, ref, aux, ref_tmp,
                 hb *= 0.5
             side = -1
     # the transition at the bracket's end b (the first fraction past it), then the remainder
-    INNER(t, s, b * dt, 4, m_l, fw, P, traj, plant_p, ref, aux,  # noqa: F821 (bound)
-          ref_tmp, aux_tmp, kk, ksum, tmp)
+    INNER(t, s, b * dt, 4, m_l, fw, P, traj, plant_p, w)  # noqa: F821 (bound)
     mid = tmp.copy()
     te = t + b * dt
     if taut:
@@ -395,8 +397,9 @@ def cable_step(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, ref, aux, ref_tmp,
     else:
         go_taut(mid, o, plant_p[_PL.m_q], m_l, plant_p[_PL.l])
     mid[o + _C.event_time] = te
-    INNER(te, mid, (1.0 - b) * dt, 4, m_l, fw, P, traj, plant_p,  # noqa: F821 (bound)
-          ref_tmp, aux_tmp, ref_tmp, aux_tmp, kk, ksum, tmp)
+    # the remainder's stage-1 evaluation goes to the stage copies: ref and aux keep the step's
+    w2 = Scratch(w.ref_tmp, w.aux_tmp, w.ref_tmp, w.aux_tmp, w.kk, w.ksum, w.tmp)
+    INNER(te, mid, (1.0 - b) * dt, 4, m_l, fw, P, traj, plant_p, w2)  # noqa: F821 (bound)
     _finish(not taut, t + dt, tmp, o, m_l, fw, P, traj, plant_p, ref_tmp, aux_tmp, kk)
     # ref and aux hold the stage-1 evaluation at (t, s) of the sub-steps from s, as the caller
     # logs them
