@@ -58,8 +58,11 @@ numpydoc_xref_param_type = False
 numpydoc_validation_checks = {"GL08"}
 # (a class's __init__ is documented by the class; the engine's pending names are the docs
 # test's temporary lists, which the lead empties)
-# (and a dataclass field documented by a ``#:`` comment, which numpydoc's validator cannot read)
-numpydoc_validation_exclude = {r"\.__init__$", r"^quadload\.scenarios\.Scenario\.base$"} | {
+# (and a dataclass field documented by a ``#:`` comment, which numpydoc's validator cannot read;
+# and the mapping methods a record inherits from collections.abc.Mapping, whose source Python
+# does not ship: documented by quadload.records.Record)
+numpydoc_validation_exclude = {r"\.__init__$", r"^quadload\.scenarios\.Scenario\.base$",
+                               r"Record\.(get|items|keys|values)$"} | {
     "^" + re.escape(name) + "$"
     for name in ENGINE_DOCSTRINGS_PENDING + ENGINE_METHODS_UNDOCUMENTED}
 

@@ -55,3 +55,22 @@ def test_blocks_are_valid_tables_and_a_figure(record):
                 if c["first_seed"]["status"] != "finished":
                     assert c["first_seed"]["max_abs_error"] is None
     assert np.isfinite(record["t_final_s"])
+
+
+def test_claims_table_prints_each_verdict_with_the_k_of_d_it_comes_from(record):
+    """Each cell's verdict is the rule's verdict of the printed k/d (the decided seeds, not
+    all seeds): a cell reading HOLDS 2/3 would contradict the 0.8 threshold."""
+    from analysis.study.claims import fraction_label
+
+    bl = level_blocks(record, toss_record(t_final=1.0))
+    table = [x for x in bl if x["kind"] == "table"][3]
+    levels = record["levels"]
+    for entry in record["scenarios"].values():
+        for lv in levels:
+            for c in entry["claims"][lv]:
+                if c["decided"]:
+                    assert c["holds"] == fraction_label(c["holds_count"] / c["decided"])
+                else:
+                    assert c["holds"] == fraction_label(None)
+    printed = [cell for row in table["rows"] for cell in row[2::2]]
+    assert printed and all(p == "-" or "/" in str(p) for p in printed)

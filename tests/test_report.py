@@ -482,27 +482,11 @@ def test_layout_has_no_defect_on_any_page(quick_report):
     Python reprs, captions apart from their figure or table, sparse pages), and no figure
     drawing beyond its own canvas (a clipped title)."""
     path, _, _ = quick_report
-    found = [d for d in check_pdf(path) if d.page not in _foreign_pages(path)]
+    found = check_pdf(path)
     assert not found, "\n".join(f"p{d.page} {d.kind}: {d.detail}" for d in found[:20])
     over = [(b["path"], b["overflow_pt"]) for ch in _doc(path)["chapters"] for b in ch["blocks"]
             if b.get("overflow_pt")]
     assert not over, over
-
-
-def _foreign_pages(path) -> set:
-    """Pages of the chapter "Beyond the paper", written elsewhere (analysis.report.beyond) and
-    checked by its own tests: left out here."""
-    import pymupdf
-
-    with pymupdf.open(str(path)) as doc:
-        toc = [(lvl, title, page) for lvl, title, page in doc.get_toc() if lvl == 1]
-        n = len(doc)
-    out = set()
-    for k, (_, title, page) in enumerate(toc):
-        if "Beyond the paper" in title:
-            end = toc[k + 1][2] - 1 if k + 1 < len(toc) else n
-            out |= set(range(page, end + 1))
-    return out
 
 
 def test_claims_are_named_by_the_papers_figures_never_by_their_ids(quick_report):

@@ -2,8 +2,9 @@
 mismatch between the plant's payload and the controller's prediction, the per-axis error
 states of a run, and Assumption 4 (relative degrees of the wind filters).
 
-One source for these, shared by Theorem 1 (:mod:`.theorem1`), the peak bounds
-(:mod:`.peak`), the dt-free bounds (:mod:`.dtfree`) and the swing bounds (:mod:`.swing`).
+One source for these, shared by Theorem 1 (:mod:`analysis.certificates.theorem1`), the peak
+bounds (:mod:`analysis.certificates.peak`), the dt-free bounds
+(:mod:`analysis.certificates.dtfree`) and the swing bounds (:mod:`analysis.certificates.swing`).
 """
 
 from __future__ import annotations

@@ -31,7 +31,7 @@ The synthesis model (per horizontal axis, at hover)
 ---------------------------------------------------
 At the closed loop's hover equilibrium the mass law of Eq. (13) has leaked m_hat to 0 and the
 observer carries the payload (:func:`analysis.linear.loops.equilibrium`), so ``U_x = m_Q (a_c -
-d_hat)``. Linearising Eq. (5) at hover (the cable tension is m_L g), with ``r = m_L/m_Q``:
+d_hat)``. Linearising Eq. (5) at hover (the cable tension is m_L g), with ``r = m_L/m_Q``::
 
     m_Q x_ddot = U_x + m_L g beta,        x_ddot + l beta_ddot = -g beta,             (S2)
     d_hat_dot = k3 (r g beta - d_hat)        (the NDO of Eq. 15 is a first-order lag on

@@ -479,8 +479,8 @@ def _corrected_constraints(lim: Limits, rho: float, phi2_min: float, m_min: floa
 def search_gains_corrected(lim: Limits, phi2_min: float, phi2_max: float, m_min: float,
                            E_xi: float, E_eta: float, n_rho: int = 40) -> dict:
     """Minimise the corrected reading's 2b/a with the Young weights
-    (:func:`analysis.certificates.theorem1.
-    young_constants`) over the gains under ``lim``: for each rho of a grid of (0, 2) the bound
+    (:func:`analysis.certificates.theorem1.young_constants`) over the gains under ``lim``: for
+    each rho of a grid of (0, 2) the bound
     is linear-fractional in (gains, gamma) (one Charnes-Cooper LP, HiGHS); the best rho wins.
 
     Parameters

@@ -99,15 +99,17 @@ def _claims_table(rec: dict) -> dict:
             for level in levels:
                 v = by_id[level][c["id"]]
                 row.append(b.verdict_cell(v["holds"]))
-                row.append(f"{v['holds_count']}/{v['seeds']}" if v.get("seeds") else "-")
+                row.append(f"{v['holds_count']}/{v['decided']}" if v.get("decided") else "-")
             rows.append(row)
     header = ["claim"]
     for level in levels:
-        header += [level, "seeds"]
+        header += [level, "k/d"]
     return b.table(header, rows,
                    "The paper's claims on each plant level, by the verdict rule of the "
                    "scenario chapters (one rule over the seeds; a diverged subject loses); "
-                   "'seeds': on how many seeds the claim held, of those decided.",
+                   "'k/d': the claim held on k of the d seeds that decided it (as in the "
+                   "summary; a seed where a comparator diverged and the subject finished decides "
+                   "nothing).",
                    widths=["3fr"] + ["auto"] * (2 * len(levels)), size=7.5)
 
 

@@ -84,7 +84,7 @@ def levels_record(seed: int = 1, runs: int = 3, t_final: float | None = None,
             entry["table"][level] = {n: _cell(run, n) for n in run.names}
             entry["claims"][level] = [
                 {k: c.get(k) for k in ("id", "claim", "holds", "holds_count", "seeds",
-                                       "holds_fraction_ci")}
+                                       "decided", "holds_fraction_ci")}
                 for c in check_claims(run)]
         out["scenarios"][number] = entry
     out["t_final_s"] = entry["t_final_s"]

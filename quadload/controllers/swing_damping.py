@@ -2,7 +2,7 @@
 swing-angle and swing-rate feedback into the position loop. Not the paper's.
 
 The law (derivation and gain synthesis in :mod:`analysis.design.swing`, Eq. S1)
-------------------------------------------------------------------------
+-------------------------------------------------------------------------------
 The acceleration feedforward xi_d_ddot of Eq. (18) (and of the printed U_bar of Eq. 13)
 becomes, on x and y::
 

@@ -207,7 +207,7 @@ def slack_rows(s, o, m_l, fw, plant_p, ds):
 
 def cable_rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
     """The closed loop's right-hand side with the taut/slack cable (signature of
-    :func:`quadload.simulate._rhs`): the level's (``LEVEL_RHS``) while taut; while slack the
+    :func:`quadload.plant.paper.paper_rhs`): the level's (``LEVEL_RHS``) while taut; while slack the
     swing slots written from the payload first, the rows then replaced (:func:`slack_rows`).
     Compiled only rebound.
 
@@ -231,7 +231,7 @@ def cable_rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
 @kernel
 def jerk_impulse(mq, ml, nx, ny, nz, vqx, vqy, vqz, vlx, vly, vlz):
     """The impulse ``J`` [N s] along ``n`` (from the quadrotor to the payload) of an inelastic
-    re-tautening: ``mu (v_L - v_Q) . n`` (positive at a located re-tautening, where the payload
+    re-tautening: ``mu n^T (v_L - v_Q)`` (positive at a located re-tautening, where the payload
     moves away), which leaves no relative velocity along ``n``. The quadrotor gains ``J n``, the
     payload ``-J n``.
 
