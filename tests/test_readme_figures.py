@@ -90,3 +90,19 @@ def test_loop_margins_at_hover():
     cands = [round(c) for ch in ("U_x", "U_y") for c in m[ch]["gain_candidates_db"] if c > 60]
     assert sorted(cands) == sorted([int(c1), int(c2)])
     assert all(not (m[ch]["gain_upper_db"] or 0) < 60 for ch in ("U_x", "U_y"))
+
+
+def test_the_reports_monte_carlo_runs_at_the_readme_figures_settings():
+    """The swing chapter's Monte Carlo (the full report) has the README figure's number of
+    draws (so the two print the same study: seed 1, Scenario 3's 40 s), enough for the p99 it
+    prints; the quick preview's few draws print only the percentiles they support."""
+    import re
+
+    from analysis.report.beyond import MC_DRAWS
+    from analysis.study.montecarlo import percentile_supported
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    n = int(re.search(r"(\d+)\s+draws of payload", text).group(1))
+    assert MC_DRAWS[False] == n
+    assert percentile_supported(99, MC_DRAWS[False])
+    assert not percentile_supported(90, MC_DRAWS[True])

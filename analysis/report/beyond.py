@@ -11,6 +11,9 @@ from analysis.study.levels import levels_record, toss_record
 
 __all__ = ["chapter_beyond", "stage_swing", "level_blocks"]
 
+#: Draws per controller of the swing chapter's Monte Carlo: the README's 256 (enough for the
+#: p99 it prints), 4 in the quick preview (which prints only the percentiles 4 draws support).
+MC_DRAWS = {False: 256, True: 4}
 #: Seeds and horizon of the levels' record (quick preview: fewer seeds, the quick horizon).
 LEVEL_SEEDS = {False: 3, True: 2}
 _LEVEL_WORDS = {"paper": "paper (Eq. 5-6, commanded thrust)",
@@ -20,9 +23,10 @@ _LEVEL_WORDS = {"paper": "paper (Eq. 5-6, commanded thrust)",
 
 def stage_swing(seed: int, quick: bool) -> dict:
     """The chapter's data: the stored design and certificate, the Scenario 1-3 comparison and
-    a Monte Carlo of 10 draws per controller (4 in the quick preview) on a 20-s horizon
-    (:func:`analysis.report.swing.report_data`); under ``levels`` Scenarios 1-3 on the paper,
-    rigid and rotors levels (3 wind seeds, the paper's 40 s; quick: 2 seeds, 15 s;
+    a Monte Carlo of :data:`MC_DRAWS` draws per controller at the settings of the README's
+    figure (Scenario 3's 40 s and window, seed ``seed``; the quick preview: 4 draws on a 20-s
+    horizon) (:func:`analysis.report.swing.report_data`); under ``levels`` Scenarios 1-3 on the
+    paper, rigid and rotors levels (3 wind seeds, the paper's 40 s; quick: 2 seeds, 15 s;
     :func:`analysis.study.levels.levels_record`) and under ``toss`` the toss
     (:func:`analysis.study.levels.toss_record`).
 
@@ -38,7 +42,7 @@ def stage_swing(seed: int, quick: bool) -> dict:
     dict
     """
 
-    data = report_data(seed=seed, runs=4 if quick else 10, quick=True)
+    data = report_data(seed=seed, runs=MC_DRAWS[bool(quick)], quick=quick)
     data["levels"] = levels_record(seed=seed, runs=LEVEL_SEEDS[bool(quick)],
                                    t_final=15.0 if quick else None)
     data["toss"] = toss_record()
