@@ -58,19 +58,23 @@ def test_blocks_are_valid_tables_and_a_figure(record):
 
 
 def test_claims_table_prints_each_verdict_with_the_k_of_d_it_comes_from(record):
-    """Each cell's verdict is the rule's verdict of the printed k/d (the decided seeds, not
-    all seeds): a cell reading HOLDS 2/3 would contradict the 0.8 threshold."""
+    """Read back from the rendered table: each verdict cell is the rule's verdict of the k/d
+    printed beside it (a cell reading HOLDS 2/3 would contradict the 0.8 threshold), and d is
+    never more than the seeds run."""
     from analysis.study.claims import fraction_label
 
     bl = level_blocks(record, toss_record(t_final=1.0))
     table = [x for x in bl if x["kind"] == "table"][3]
-    levels = record["levels"]
-    for entry in record["scenarios"].values():
-        for lv in levels:
-            for c in entry["claims"][lv]:
-                if c["decided"]:
-                    assert c["holds"] == fraction_label(c["holds_count"] / c["decided"])
-                else:
-                    assert c["holds"] == fraction_label(None)
-    printed = [cell for row in table["rows"] for cell in row[2::2]]
-    assert printed and all(p == "-" or "/" in str(p) for p in printed)
+    n_seeds = len(record["seeds"]) if "seeds" in record else None
+    checked = 0
+    for row in table["rows"]:
+        for verdict, kd in zip(row[1::2], row[2::2]):
+            text = verdict["text"] if isinstance(verdict, dict) else str(verdict)
+            if kd == "-":
+                assert text == "UNDECIDED"
+                continue
+            k, d = (int(v) for v in kd.split("/"))
+            assert 0 <= k <= d and (n_seeds is None or d <= n_seeds)
+            assert text == fraction_label(k / d).upper(), (row[0], text, kd)
+            checked += 1
+    assert checked > 0

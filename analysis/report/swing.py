@@ -303,16 +303,16 @@ def _certificate_part(ch: _Parts, certificate) -> None:
                          _fmt(v["position_error_simulated_m"]),
                          "holds" if v["holds"] else "FAILS"])
     ch.tables.append({"section": CERT,
-                   "caption": "Peak bounds for swing_damping on simulated runs (|x|^2 of "
-                              "the 5-state axis model; |e1| = position error)",
-                   "columns": [{"name": "run", "unit": ""}, {"name": "axis", "unit": ""},
-                               {"name": "L1 bound", "unit": "-"},
-                               {"name": "LMI bound", "unit": "-"},
-                               {"name": "simulated peak", "unit": "-"},
-                               {"name": "|e1| bound", "unit": "m"},
-                               {"name": "|e1| simulated", "unit": "m"},
-                               {"name": "verdict", "unit": ""}],
-                   "rows": rows})
+                      "caption": "Peak bounds for swing_damping on simulated runs (|x|^2 of "
+                                 "the 5-state axis model; |e1| = position error)",
+                      "columns": [{"name": "run", "unit": ""}, {"name": "axis", "unit": ""},
+                                  {"name": "L1 bound", "unit": "-"},
+                                  {"name": "LMI bound", "unit": "-"},
+                                  {"name": "simulated peak", "unit": "-"},
+                                  {"name": "|e1| bound", "unit": "m"},
+                                  {"name": "|e1| simulated", "unit": "m"},
+                                  {"name": "verdict", "unit": ""}],
+                      "rows": rows})
 
 
 def _decay_part(ch: _Parts, decay) -> None:
@@ -327,8 +327,8 @@ def _decay_part(ch: _Parts, decay) -> None:
         f"{decay['predicted_decay_1_per_s']:.3g} 1/s, the envelope also carries the "
         "loop's slower modes that the initial swing excites.", DECAY)
     ch.figures.append({"section": DECAY,
-                    "caption": "Swing decay at hover: nonlinear simulation and linear "
-                               "prediction", "make": lambda: fig_decay(decay)})
+                       "caption": "Swing decay at hover: nonlinear simulation and linear "
+                                  "prediction", "make": lambda: fig_decay(decay)})
 
 
 def _scenarios_part(ch: _Parts, scenarios) -> None:
@@ -368,20 +368,20 @@ def _scenarios_part(ch: _Parts, scenarios) -> None:
                          _fmt(m["max_swing_rad"]), _fmt(m.get("max_swing_window_rad")),
                          _fmt(m["rms_thrust_N"]), "finished"])
     ch.tables.append({"section": SCEN,
-                   "caption": "Scenarios 1-3: paper's controller (designed) and "
-                              "swing_damping, one run each with the scenario's own wind "
-                              "seed (errors over the scenario's window, swing over the "
-                              "whole run and over the window)",
-                   "columns": [{"name": "scenario", "unit": ""},
-                               {"name": "controller", "unit": ""},
-                               {"name": "max |e_x|", "unit": "m"},
-                               {"name": "max |e_y|", "unit": "m"},
-                               {"name": "max |e_z|", "unit": "m"},
-                               {"name": "max swing (run)", "unit": "rad"},
-                               {"name": "max swing (window)", "unit": "rad"},
-                               {"name": "RMS thrust", "unit": "N"},
-                               {"name": "status", "unit": ""}],
-                   "rows": rows})
+                      "caption": "Scenarios 1-3: paper's controller (designed) and "
+                                 "swing_damping, one run each with the scenario's own wind "
+                                 "seed (errors over the scenario's window, swing over the "
+                                 "whole run and over the window)",
+                      "columns": [{"name": "scenario", "unit": ""},
+                                  {"name": "controller", "unit": ""},
+                                  {"name": "max |e_x|", "unit": "m"},
+                                  {"name": "max |e_y|", "unit": "m"},
+                                  {"name": "max |e_z|", "unit": "m"},
+                                  {"name": "max swing (run)", "unit": "rad"},
+                                  {"name": "max swing (window)", "unit": "rad"},
+                                  {"name": "RMS thrust", "unit": "N"},
+                                  {"name": "status", "unit": ""}],
+                      "rows": rows})
 
 
 def _montecarlo_part(ch: _Parts, montecarlo) -> None:
@@ -403,22 +403,22 @@ def _montecarlo_part(ch: _Parts, montecarlo) -> None:
     tf = sd.get("t_final") or 40.0
     win = sd.get("window") or [10.0, 40.0]
     ch.tables.append({"section": MC,
-                   "caption": f"Monte Carlo, {sd['runs']} draws per controller (seed "
-                              f"{sd['seed']}, the same draws for both): m_L in "
-                              f"{sd['m_l_range']} kg, l in {sd['l_range']} m, W20 in "
-                              f"{sd['w20_range']} m/s, Scenario 3's helix, {tf:g} s, "
-                              f"errors and RMS thrust over [{win[0]:g}, {win[1]:g}] s, "
-                              "swing over the whole run; percentiles over the finished "
-                              "runs, each in the unit of its row (diverged runs are listed, "
-                              "never averaged)",
-                   "columns": [{"name": "controller", "unit": ""},
-                               {"name": "metric", "unit": ""}, {"name": "unit", "unit": ""},
-                               {"name": "p50", "unit": ""},
-                               {"name": "p90", "unit": ""},
-                               {"name": "p99", "unit": ""},
-                               {"name": "max", "unit": ""},
-                               {"name": "finished", "unit": "runs"}],
-                   "rows": rows})
+                      "caption": f"Monte Carlo, {sd['runs']} draws per controller (seed "
+                                 f"{sd['seed']}, the same draws for both): m_L in "
+                                 f"{sd['m_l_range']} kg, l in {sd['l_range']} m, W20 in "
+                                 f"{sd['w20_range']} m/s, Scenario 3's helix, {tf:g} s, "
+                                 f"errors and RMS thrust over [{win[0]:g}, {win[1]:g}] s, "
+                                 "swing over the whole run; percentiles over the finished "
+                                 "runs, each in the unit of its row (diverged runs are listed, "
+                                 "never averaged)",
+                      "columns": [{"name": "controller", "unit": ""},
+                                  {"name": "metric", "unit": ""}, {"name": "unit", "unit": ""},
+                                  {"name": "p50", "unit": ""},
+                                  {"name": "p90", "unit": ""},
+                                  {"name": "p99", "unit": ""},
+                                  {"name": "max", "unit": ""},
+                                  {"name": "finished", "unit": "runs"}],
+                      "rows": rows})
 
 
 def fig_decay(decay: dict):

@@ -64,7 +64,7 @@ def levels_record(seed: int = 1, runs: int = 3, t_final: float | None = None,
     dict
         ``seeds``, ``t_final_s``, ``levels``, ``scenarios``: {number: {"controllers": [...],
         "window_s", "table": {level: {controller: cell}}, "claims": {level: [{"id", "claim",
-        "holds", "holds_count", "seeds"}]}}}, ``wall_time_s`` per level.
+        "holds", "holds_count", "seeds", "decided"}]}}}, ``wall_time_s`` per level.
     """
     import time
 
