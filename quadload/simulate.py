@@ -56,7 +56,7 @@ from .engine.scalar import rhs_for, work_size  # noqa: F401 (rhs_for: public nam
 from .params import PlantParams, WindParams, check_positive
 from .plant import Level, check_step, level_of
 from .plant.sampling import ControlParams, SensorParams, plan_sampling, sampling_tail
-from .plant.slack import CABLE_STATES, cable_initial
+from .plant.slack import CABLE_STATES, cable_initial, payload_velocities
 from .trajectory import Helix, MassSchedule
 from .wind import WindStream, discretise, draw_noise
 
@@ -104,19 +104,6 @@ def _as_list(x, n):
 _LEVEL_WARNED = set()
 
 
-def _payload_velocities(payload_velocity, cable: bool, B: int) -> list:
-    """Each run's initial payload velocity relative to the quadrotor (``None``: on the cable at
-    rest relative to the swing), checked."""
-    if payload_velocity is None:
-        return [None] * B
-    if not cable:
-        raise ValueError(f"payload_velocity={np.asarray(payload_velocity).tolist()!r} needs "
-                         "plant.cable='taut_slack' (a rigid cable holds no velocity along it)")
-    v = np.asarray(payload_velocity, dtype=float)
-    if v.shape not in ((3,), (B, 3)) or not np.all(np.isfinite(v)):
-        raise ValueError(f"payload_velocity={v.tolist()!r} is not valid; valid: 3 finite "
-                         f"numbers [m/s] (or one row of 3 per run, {B} runs)")
-    return [row for row in np.broadcast_to(v, (B, 3))]
 
 
 def _check_level(plant: PlantParams, dt: float, engine: str) -> Level:
@@ -530,7 +517,7 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
                    plant_p=np.tile(level.pack(plant, THRUST_MODELS[thrust_model]), (B, 1)),
                    sched_t=sched_t, sched_m=sched_m, level=level,
                    cable=CABLE_STATES if plant.cable == "taut_slack" else None,
-                   pvel=_payload_velocities(payload_velocity, plant.cable == "taut_slack", B),
+                   pvel=payload_velocities(payload_velocity, plant.cable == "taut_slack", B),
                    plan=plan, sensors=sensors,
                    streams=streams, WX=WX, wind=wind_args, n_total=n_total, dt=dt,
                    log_every=log_every, window=(float(window[0]), float(window[1])),

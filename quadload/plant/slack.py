@@ -50,8 +50,8 @@ from ..engine.args import Scratch
 from ..params import CABLE_MODELS, _Validated, _vector
 
 __all__ = ["CableTable", "InitialTable", "CABLE_STATES", "N_CABLE", "EVENT_TOL_S", "cable_rhs",
-           "cable_step",
-           "cable_initial", "jerk_impulse", "bind_cable_kernels"]
+           "cable_step", "cable_initial", "payload_velocities", "jerk_impulse",
+           "bind_cable_kernels"]
 
 @dataclass(frozen=True)
 class CableTable(_Validated):
@@ -463,3 +463,37 @@ def cable_initial(plant, q0, qd0, payload_velocity=None) -> np.ndarray:
         x[16 + _C.taut] = 0.0
         x[16 + _C.tension] = 0.0
     return x[16:]
+
+
+def payload_velocities(payload_velocity, cable: bool, B: int) -> list:
+    """Each run's initial payload velocity relative to the quadrotor, checked before any work.
+
+    Parameters
+    ----------
+    payload_velocity : array (3,) or (B, 3), or None
+        The toss [m/s] (``None``: the payload on the cable at rest relative to the swing).
+    cable : bool
+        Whether the cable is taut/slack (a rigid cable holds no velocity along it).
+    B : int
+        Runs in the batch.
+
+    Returns
+    -------
+    list
+        One (3,) array or ``None`` per run.
+
+    Raises
+    ------
+    ValueError
+        Naming ``payload_velocity``, its value and what is valid.
+    """
+    if payload_velocity is None:
+        return [None] * B
+    if not cable:
+        raise ValueError(f"payload_velocity={np.asarray(payload_velocity).tolist()!r} needs "
+                         "plant.cable='taut_slack' (a rigid cable holds no velocity along it)")
+    v = np.asarray(payload_velocity, dtype=float)
+    if v.shape not in ((3,), (B, 3)) or not np.all(np.isfinite(v)):
+        raise ValueError(f"payload_velocity={v.tolist()!r} is not valid; valid: 3 finite "
+                         f"numbers [m/s] (or one row of 3 per run, {B} runs)")
+    return [row for row in np.broadcast_to(v, (B, 3))]
