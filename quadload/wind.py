@@ -500,17 +500,36 @@ def generate(wind: WindParams, n: int, dt: float, seed=0, *, batch: int | None =
 
 
 @kernel(inline=True)
-def wind_step(Ad, Ld, x, noise, k, xn):
-    """Exact discrete update of the filter state: ``x <- Ad x + Ld n`` with ``n = noise[k]``
-    (``xn`` is scratch; the row is indexed, not passed as a view: no reference counting)."""
+def filter_update(Ad, Ld, x, nz, xn):
+    """Exact discrete update of the filter state, ``x <- Ad x + Ld nz``, with this step's
+    draws ``nz`` (the one source of the update: the step loops and the lane engine's wind
+    phase run it).
+
+    Parameters
+    ----------
+    Ad, Ld : ndarray
+        The filters' discrete transition and noise matrices (:class:`DiscreteWind`).
+    x : ndarray
+        The filter state, updated in place.
+    nz : ndarray
+        This step's standard normal draws.
+    xn : ndarray
+        Scratch of ``len(x)``.
+    """
     nx = x.shape[0]
     for i in range(nx):
         acc = 0.0
         for j in range(nx):
-            acc += Ad[i, j] * x[j] + Ld[i, j] * noise[k, j]
+            acc += Ad[i, j] * x[j] + Ld[i, j] * nz[j]
         xn[i] = acc
     for i in range(nx):
         x[i] = xn[i]
+
+
+@kernel(inline=True)
+def wind_step(Ad, Ld, x, noise, k, xn):
+    """:func:`filter_update` with the draws ``noise[k]`` (``xn`` is scratch)."""
+    filter_update(Ad, Ld, x, noise[k], xn)
 
 
 @kernel

@@ -39,7 +39,7 @@ import types
 
 from .. import _gencache, _jit
 from .._jit import HAVE_NUMBA, numba
-from . import _lanemath
+from . import _innermost, _lanemath
 
 __all__ = ["lane_block", "uniform_plan", "NotLanifiable", "DEFAULT_FASTMATH", "MATH_NAMES"]
 
@@ -689,8 +689,26 @@ def uniform_plan(fn, param_arrays, *, bindings=None):
     return sorted(found)
 
 
+def _lane_loop(stmts, lanes_tf, lane_arrays, math_ns, glb):
+    """``for l in range(L): <stmts, lane-mapped>``, its constant branches folded and its
+    transcendental functions shared."""
+    body = [lanes_tf.visit(s) for s in stmts]
+    for _ in range(4):  # a folded branch can make more locals single-assignment constants
+        n_before = sum(1 for st in body for _ in ast.walk(st))
+        body = _prune(body, glb)
+        if sum(1 for st in body for _ in ast.walk(st)) == n_before:
+            break
+    if hasattr(math_ns, "sincos"):
+        body = _share_maths(body, lane_arrays, glb)
+    return ast.For(target=ast.Name(id=_LANE, ctx=ast.Store()),
+                   iter=ast.Call(func=ast.Name(id="range", ctx=ast.Load()),
+                                 args=[ast.Name(id=_WIDTH, ctx=ast.Load())], keywords=[]),
+                   body=body or [ast.Pass()], orelse=[])
+
+
 def lane_block(fn, lane_arrays, lane_scalars=(), *, lanes=8, uniform=None, math_ns=None,
-               fastmath=DEFAULT_FASTMATH, bindings=None, cache=True):
+               fastmath=DEFAULT_FASTMATH, bindings=None, cache=True, innermost=False,
+               lane_index=()):
     """Block version of kernel ``fn``: the same parameters, its body run for every lane.
 
     Parameters
@@ -717,6 +735,14 @@ def lane_block(fn, lane_arrays, lane_scalars=(), *, lanes=8, uniform=None, math_
     bindings : dict, optional
         ``{py_function: {global name: value}}``: globals rebound before the transform (the
         ``LAW`` the right-hand side calls).
+    cache : bool
+        Whether the compiled kernel may be cached on disk.
+    innermost : bool
+        Write the lanes out inside the innermost loops instead of one lane loop around the
+        body (:mod:`quadload.engine._innermost`): for the array phases of a step.
+    lane_index : sequence of str
+        With ``innermost``: scalar parameters that stand for the lane's position (the scalar
+        path's run index ``b``; ``status[b]`` becomes lane ``l``'s entry).
 
     Returns
     -------
@@ -732,25 +758,23 @@ def lane_block(fn, lane_arrays, lane_scalars=(), *, lanes=8, uniform=None, math_
         math_ns = _lanemath
     py, gen, fdef, stmts = _flatten(fn, lane_arrays, lane_scalars, math_ns, bindings)
     stmts = _unroll(stmts, gen.globals, py.__qualname__)
-    loop = ast.For(target=ast.Name(id=_LANE, ctx=ast.Store()),
-                   iter=ast.Call(func=ast.Name(id="range", ctx=ast.Load()),
-                                 args=[ast.Name(id=_WIDTH, ctx=ast.Load())], keywords=[]),
-                   body=stmts or [ast.Pass()], orelse=[])
     lanes_tf = _ToLanes(py.__qualname__, lane_arrays, lane_scalars, uniform, gen.globals)
-    body = [lanes_tf.visit(s) for s in loop.body]
-    for _ in range(4):  # a folded branch can make more locals single-assignment constants
-        n_before = sum(1 for st in body for _ in ast.walk(st))
-        body = _prune(body, gen.globals)
-        if sum(1 for st in body for _ in ast.walk(st)) == n_before:
-            break
-    if hasattr(math_ns, "sincos"):
-        body = _share_maths(body, lane_arrays, gen.globals)
-    loop.body = body or [ast.Pass()]
+    if innermost:
+        try:
+            lane_loop = _innermost.innermost(
+                stmts, lanes=lanes, lane_arrays=lane_arrays, lane_scalars=lane_scalars,
+                lane_index=lane_index, to_lanes=lanes_tf, lane_var=_LANE, width_name=_WIDTH,
+                owner=py.__qualname__)
+        except _innermost.NotMapped as exc:
+            raise NotLanifiable(str(exc)) from None
+    else:
+        lane_loop = [_lane_loop(stmts, lanes_tf, lane_arrays, math_ns, gen.globals)]
     # the lane arrays arrive flat (n * L,), C order of (n, L): a reshape inside would be an
     # opaque call through which LLVM loses the arrays' noalias
     prologue = [ast.Assign(targets=[ast.Name(id=a + _FLAT, ctx=ast.Store())],
                            value=ast.Name(id=a, ctx=ast.Load())) for a in lane_arrays]
-    new = ast.FunctionDef(name="_", args=copy.deepcopy(fdef.args), body=prologue + [loop],
+    new = ast.FunctionDef(name="_", args=copy.deepcopy(fdef.args),
+                          body=prologue + (lane_loop or [ast.Pass()]),
                           decorator_list=[], returns=None, type_comment=None)
     mod = ast.fix_missing_locations(ast.Module(body=[new], type_ignores=[]))
     g = dict(gen.globals)

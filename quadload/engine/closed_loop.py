@@ -1,5 +1,6 @@
-"""The closed loop both engines run: right-hand side, RK4 step, log row, metrics, and the
-phases of one step (held payload mass, gust and wind force, divergence test).
+"""The closed loop both engines run: right-hand side, RK4 step and its stage combination, log
+row, metrics, and the other phases of one step (held payload mass, gust and wind force,
+divergence test, the step's end: advance or stop).
 
 Each is written once as a scalar kernel on 1-D arrays; the scalar step loop
 (:mod:`quadload.engine.scalar`) calls them, the lane engine (:mod:`quadload.engine.lanes`) runs
@@ -20,8 +21,8 @@ from ..trajectory import REF_LAYOUT, REF_SIZE
 from ..wind import GUST_LAYOUT, WIND_FORCE_LAYOUT, drag_force
 from .layout import METRICS_LAYOUT
 
-__all__ = ["closed_loop_rhs", "rk4_step", "accumulate_metrics", "held_mass", "mass_into",
-           "gust_and_force", "divergence", "divergence_into"]
+__all__ = ["closed_loop_rhs", "rk4_step", "rk4_advance", "settle", "accumulate_metrics",
+           "held_mass", "mass_into", "gust_and_force", "divergence", "divergence_into"]
 
 _S = STATE_LAYOUT.at
 _R = REF_LAYOUT.at
@@ -64,13 +65,56 @@ def closed_loop_rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
     _rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux)
 
 
+@kernel(inline=True)
+def rk4_advance(s, kk, ksum, tmp, st, dt, n):
+    """After RK4 stage ``st``'s slope ``kk``: add it to the slope sum, in the order
+    ``((k1 + 2 k2) + 2 k3) + k4`` of the textbook formula, and write the state the next stage
+    is evaluated at, or after the fourth stage the new state ``s + dt / 6 * ksum``.
+
+    The one source of the stage combination: :func:`rk4_step` calls it, the lane engine runs
+    it in lanes.
+
+    Parameters
+    ----------
+    s : ndarray
+        The state at the step's start; read only.
+    kk : ndarray
+        Stage ``st``'s slope.
+    ksum : ndarray
+        The slope sum, updated (set at ``st = 0``).
+    tmp : ndarray
+        Written: ``s + dt/2 k1``, ``s + dt/2 k2``, ``s + dt k3``, then the new state.
+    st : int
+        The stage, 0 to 3.
+    dt : float
+        Step [s].
+    n : int
+        Entries of the state.
+    """
+    if st == 0:
+        for i in range(n):
+            ksum[i] = kk[i]
+            tmp[i] = s[i] + 0.5 * dt * kk[i]
+    elif st == 3:
+        for i in range(n):
+            ksum[i] += kk[i]
+            tmp[i] = s[i] + dt / 6.0 * ksum[i]
+    elif st == 2:
+        for i in range(n):
+            ksum[i] += 2.0 * kk[i]
+            tmp[i] = s[i] + dt * kk[i]
+    else:
+        for i in range(n):
+            ksum[i] += 2.0 * kk[i]
+            tmp[i] = s[i] + 0.5 * dt * kk[i]
+
+
 @kernel
 def rk4_step(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, w):
     """Classical RK4 from ``s`` at time ``t``: the new state into ``tmp``.
 
     The four stages run through one evaluation of :func:`_rhs` in a loop (the law is inlined
-    once, not four times: compile time), with the stage slopes summed as they come, in the
-    order ``((k1 + 2 k2) + 2 k3) + k4`` of the textbook formula (same rounding). ``ref`` and
+    once, not four times: compile time), each followed by :func:`rk4_advance`. ``ref`` and
     ``aux`` get the stage-1 evaluation (time t), ``ksum`` the slope sum. ``n_stages = 1``
     evaluates stage 1 only (the final state, logged but not advanced). ``w`` is the run's
     :class:`~quadload.engine.args.Scratch`.
@@ -107,58 +151,83 @@ def rk4_step(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, w):
     ksum = w.ksum
     tmp = w.tmp
     n = s.shape[0]
+    for i in range(n):
+        tmp[i] = s[i]
     for st in range(n_stages):
-        if st == 0:
-            ts = t
-            for i in range(n):
-                tmp[i] = s[i]
-        elif st == 3:
-            ts = t + dt
-            for i in range(n):
-                tmp[i] = s[i] + dt * kk[i]
-        else:
-            ts = t + 0.5 * dt
-            for i in range(n):
-                tmp[i] = s[i] + 0.5 * dt * kk[i]
+        ts = t if st == 0 else (t + dt if st == 3 else t + 0.5 * dt)
         _rhs(ts, tmp, m_l, fw, P, traj, plant_p, ref_tmp, kk, aux_tmp)
         if st == 0:
-            for i in range(n):
-                ksum[i] = kk[i]
             for i in range(ref.shape[0]):
                 ref[i] = ref_tmp[i]
             for i in range(aux.shape[0]):
                 aux[i] = aux_tmp[i]
-        elif st == 3:
-            for i in range(n):
-                ksum[i] += kk[i]
-        else:
-            for i in range(n):
-                ksum[i] += 2.0 * kk[i]
-    if n_stages == 4:
-        for i in range(n):
-            tmp[i] = s[i] + dt / 6.0 * ksum[i]
+        if n_stages == 4:
+            rk4_advance(s, kk, ksum, tmp, st, dt, n)
 
 
 @kernel(inline=True)
-def _log_row(logs, b, r, s, aux, m_l, fw, gust, ref):
-    """Write log row ``logs[b, r]`` (indices, not a row view: no reference counting)."""
-    for i in range(_NPS):
-        logs[b, r, i] = s[i]
-    for i in range(aux.shape[0]):
-        logs[b, r, _NPS + i] = aux[i]
-    o = _NPS + aux.shape[0]
-    logs[b, r, o] = m_l
-    for i in range(fw.shape[0]):
-        logs[b, r, o + 1 + i] = fw[i]
-    o += 1 + fw.shape[0]
-    for i in range(gust.shape[0]):
-        logs[b, r, o + i] = gust[i]
-    o += gust.shape[0]
-    for i in range(ref.shape[0]):
-        logs[b, r, o + i] = ref[i]
-    o2 = o + ref.shape[0]
-    for i in range(s.shape[0] - _NPS):
-        logs[b, r, o2 + i] = s[_NPS + i]
+def _log_row(logs, b, r, s, aux, m_l, fw, gust, ref, alive):
+    """Write log row ``logs[b, r]`` of a running run (``alive`` 1.0; indices, not a row view:
+    no reference counting), in the layout of :func:`quadload.engine.layout.log_layout`: the
+    plant's states, the law's outputs, the payload mass, the wind force, the gust, the
+    reference, the controller's states. The lane engine runs this source in lanes."""
+    if alive > 0.5:
+        for i in range(_NPS):
+            logs[b, r, i] = s[i]
+        for i in range(aux.shape[0]):
+            logs[b, r, _NPS + i] = aux[i]
+        o = _NPS + aux.shape[0]
+        logs[b, r, o] = m_l
+        for i in range(fw.shape[0]):
+            logs[b, r, o + 1 + i] = fw[i]
+        o2 = o + 1 + fw.shape[0]
+        for i in range(gust.shape[0]):
+            logs[b, r, o2 + i] = gust[i]
+        o3 = o2 + gust.shape[0]
+        for i in range(ref.shape[0]):
+            logs[b, r, o3 + i] = ref[i]
+        o4 = o3 + ref.shape[0]
+        for i in range(s.shape[0] - _NPS):
+            logs[b, r, o4 + i] = s[_NPS + i]
+
+
+@kernel(inline=True)
+def settle(status, t_end, last, s, tmp, b, code, t_stop, n):
+    """The end of a step for run ``b``, unless it has stopped: with ``code`` 0 its new state
+    ``tmp`` becomes ``s``; else it stops with status ``code`` at ``t_stop``, its last finite
+    state ``s`` recorded (``code`` 1 at the horizon, 2 or 3 from :func:`divergence`). The lane
+    engine runs this source in lanes (a stopped lane keeps its state: it is frozen).
+
+    Parameters
+    ----------
+    status : ndarray of int
+        The runs' status (0 running), ``status[b]`` set when the run stops.
+    t_end : ndarray
+        The runs' end times [s], ``t_end[b]`` set when it stops.
+    last : ndarray (runs, n)
+        The runs' last finite states, row ``b`` set when it stops.
+    s : ndarray
+        The run's state at the step's start.
+    tmp : ndarray
+        The state at the step's end.
+    b : int
+        The run.
+    code : int
+        0 (go on), 1 (the horizon), 2 or 3 (diverged).
+    t_stop : float
+        The time it stops at [s].
+    n : int
+        Entries of the state.
+    """
+    if status[b] == 0:
+        if code == 0:
+            for i in range(n):
+                s[i] = tmp[i]
+        else:
+            t_end[b] = t_stop
+            for i in range(n):
+                last[b, i] = s[i]
+            status[b] = int(code)
 
 
 @kernel

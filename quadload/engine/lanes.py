@@ -4,10 +4,16 @@ Each state variable of a block is an array of L (``S[n_state, L]``), every loop 
 innermost, and the closed-loop right-hand side is the scalar path's own
 (:mod:`quadload.engine.closed_loop`: the plant level's right-hand side with the controller's law,
 the reference and the plant) turned into a lane kernel by
-:func:`quadload.engine._lanify.lane_block` -- one source for each equation; so are the metrics and
-the step's phases (held payload mass, gust and wind force, divergence test).
-The lane loop ``for l in range(L): rhs_lane(..., l)`` is straight-line code LLVM can vectorise
-when the maths is branch-free (:mod:`quadload.engine._lanemath`).
+:func:`quadload.engine._lanify.lane_block` -- one source for each equation; so is every other
+phase of the step: the held payload mass, the gust and wind force, the RK4 stage combination
+(:func:`~quadload.engine.closed_loop.rk4_advance`), the log row, the metrics, the divergence
+test, the step's end (:func:`~quadload.engine.closed_loop.settle`: advance, stop, or stay
+frozen) and the wind filters' update (:func:`quadload.wind.filter_update`). What the lane loop
+writes itself is only the order of the phases (the scalar loop's), this step's draws gathered
+lane last, and the mask of running lanes. The right-hand side's lane loop
+``for l in range(L): rhs_lane(..., l)`` is straight-line code LLVM can vectorise when the maths
+is branch-free (:mod:`quadload.engine._lanemath`); the array phases have their lanes written
+out inside their innermost loops (:mod:`quadload.engine._innermost`).
 
 Semantics are the scalar path's (:func:`quadload.engine.scalar.advance_run`): RK4 with wind
 force and payload mass held over a step, metrics and logs of the stage-1 quantities, a run that
@@ -55,7 +61,7 @@ from .._jit import HAVE_NUMBA, numba, prange
 from ..dynamics import N_PLANT_STATES, STATE_LAYOUT, pack_plant
 from ..params import PlantParams
 from ..trajectory import REF_LAYOUT, REF_SIZE, Helix
-from ..wind import drag_force, draw_noise  # noqa: F401 (drag_force: read by advance_block)
+from ..wind import draw_noise, filter_update
 from . import closed_loop
 from ._lanify import DEFAULT_FASTMATH, NotLanifiable, lane_block, uniform_plan
 from .args import Group, Outputs, RunArrays
@@ -145,6 +151,10 @@ METRICS_BLOCK = None
 MASS_BLOCK = None
 GUST_BLOCK = None
 DIVERGENCE_BLOCK = None
+RK4_BLOCK = None
+LOG_BLOCK = None
+SETTLE_BLOCK = None
+WIND_BLOCK = None
 _advance_block = None
 _LANES = DEFAULT_LANES  # its block width
 _NF = closed_loop._NF
@@ -159,7 +169,7 @@ def advance_lanes(run, wind, noise, k0, nsteps, rules, out):
     Arrays are block-major with the lane last. The right-hand side's arrays are flat per
     block, ``run.S[block, i * L + l]`` (C order of ``(n, L)``; so are ``P``, ``traj``,
     ``plant_p``); ``run.WX[block, j, l]``, ``noise[block, l, step, j]`` (each run's draws as
-    drawn), ``out.last[block, i, l]``, ``out.metrics[block, m, l]``,
+    drawn), ``out.last[block, l, i]``, ``out.metrics[block, m, l]``,
     ``out.logs[block, l, row, channel]``, ``out.status[block, l]``.
 
     Parameters
@@ -186,14 +196,17 @@ def advance_lanes(run, wind, noise, k0, nsteps, rules, out):
 def advance_block(b, run, wind, noise, k0, nsteps, rules, out):
     """Block ``b`` (``s[i * L + l]``) through up to ``nsteps`` steps; see :func:`advance_lanes`.
 
+    The step is the scalar path's (:func:`quadload.engine.scalar.advance_run`), phase by
+    phase, each phase the scalar kernel run in lanes; what is the lane engine's own is the
+    data's layout (this step's draws gathered lane last) and the mask of running lanes.
+
     Parameters
     ----------
     b, run, wind, noise, k0, nsteps, rules, out
         The block's index, then as :func:`advance_lanes`.
     """
     s = run.S[b]
-    x = run.WX[b]
-    xf = x.reshape(-1)  # the same memory, flat for the generated phases
+    xf = run.WX[b].reshape(-1)  # the same memory, flat (nx * L), C order of (nx, L)
     Pb = run.P[b]
     tb = run.traj[b]
     pb = run.plant_p[b]
@@ -201,11 +214,6 @@ def advance_block(b, run, wind, noise, k0, nsteps, rules, out):
     sched_t = run.sched_t[b].reshape(-1)
     sched_m = run.sched_m[b].reshape(-1)
     noise = noise[b]
-    Ad = wind.Ad
-    Ld = wind.Ld
-    C = wind.C
-    ymean = wind.ymean
-    lam_xi, lam_eta, lam_sig = wind.lam_xi, wind.lam_eta, wind.lam_sig
     n_total = rules.n_total
     dt = rules.dt
     log_every = rules.log_every
@@ -217,25 +225,27 @@ def advance_block(b, run, wind, noise, k0, nsteps, rules, out):
     mb = out.metrics[b]
     L = _LANES  # a compile-time constant: the short lane loops unroll and vectorise
     n = s.shape[0] // L
-    nx = x.shape[0]
+    nx = run.WX.shape[1]
     n_alive = 0
     for l in range(L):
         if st[l] == 0:
             n_alive += 1
     if n_alive == 0:
         return
-    # flat (n * L) buffers, each one distinct: the block right-hand side takes them noalias
+    # flat (n * L) buffers, each one distinct: the block kernels take them noalias
     REF = np.empty((2, REF_SIZE * L))
-    K = np.zeros((4, n * L))
+    KK = np.zeros(n * L)
+    KSUM = np.zeros(n * L)
     TMP = np.empty(n * L)
     AUX = np.zeros((2, n_aux * L))
     FW = np.zeros(_NF * L)
     GUST = np.zeros(_NG * L)
-    XN = np.empty((nx, L))
-    NZ = np.empty((nx, L))
+    XN = np.empty(nx * L)
+    NZ = np.empty(nx * L)
     ML = np.empty(L)
     ALIVE = np.empty(L)
     BAD = np.empty(L)
+    HORIZON = np.ones(L)  # the status code of a run that reaches the horizon
     for l in range(L):
         ALIVE[l] = 1.0 if st[l] == 0 else 0.0
     mflat = mb.reshape(-1)  # (N_METRICS, L), C order: metric i of lane l at i * L + l
@@ -243,109 +253,41 @@ def advance_block(b, run, wind, noise, k0, nsteps, rules, out):
         t = k * dt
         final = k == n_total
         MASS_BLOCK(t, sched_t, sched_m, ns, ML)
-        GUST_BLOCK(xf, C, ymean, wind.cdir, wind.sdir, lam_xi, lam_eta, lam_sig, wind.signed,
-                   GUST, FW)
+        GUST_BLOCK(xf, wind.C, wind.ymean, wind.cdir, wind.sdir, wind.lam_xi, wind.lam_eta,
+                   wind.lam_sig, wind.signed, GUST, FW)
         ref1 = REF[0]
         aux1 = AUX[0]
-        # classical RK4: one right-hand side, four stages (at the final step only the first,
-        # the state's own evaluation, for its log row)
+        # RK4 (rk4_step's stages): one right-hand side, four stages (at the final step only
+        # the first, the state's own evaluation, for its log row)
         for stage in range(4):
-            h = 0.0 if stage == 0 else (dt if stage == 3 else 0.5 * dt)
-            kk = K[stage]
             if stage == 0:
-                RHS_BLOCK(t, s, ML, FW, Pb, tb, pb, ref1, kk, aux1)
+                RHS_BLOCK(t, s, ML, FW, Pb, tb, pb, ref1, KK, aux1)
             else:
-                RHS_BLOCK(t + h, TMP, ML, FW, Pb, tb, pb, REF[1], kk, AUX[1])
+                h = dt if stage == 3 else 0.5 * dt
+                RHS_BLOCK(t + h, TMP, ML, FW, Pb, tb, pb, REF[1], KK, AUX[1])
             if final:
                 break
-            if stage < 3:
-                hn = dt if stage == 2 else 0.5 * dt
-                for i in range(n * L):
-                    TMP[i] = s[i] + hn * kk[i]
+            RK4_BLOCK(s, KK, KSUM, TMP, stage, dt, n)
         if k % log_every == 0:
-            _log_rows(logs, k // log_every, s, aux1, ML, FW, GUST, ref1, ALIVE)
+            LOG_BLOCK(logs, 0, k // log_every, s, aux1, ML, FW, GUST, ref1, ALIVE)
         if final:  # final state: logged; the running lanes finish
-            for l in range(L):
-                if ALIVE[l] > 0.5:
-                    st[l] = 1
-                    t_end[l] = t
-                    for i in range(n):
-                        last[i, l] = s[i * L + l]
+            SETTLE_BLOCK(st, t_end, last, s, TMP, 0, HORIZON, t, n)
             break
-        c6 = dt / 6.0
-        k1 = K[0]
-        k2 = K[1]
-        k3 = K[2]
-        k4 = K[3]
-        for i in range(n * L):
-            TMP[i] = s[i] + c6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         in_win = 1.0 if (t >= rules.win0 and t <= rules.win1) else 0.0
         METRICS_BLOCK(mflat, s, ref1, aux1, ALIVE, in_win, rules.sat_index)
         DIVERGENCE_BLOCK(TMP, n, rules.angle_limit, BAD)
+        SETTLE_BLOCK(st, t_end, last, s, TMP, 0, BAD, t + dt, n)  # a stopped lane is frozen
         n_alive = 0
         for l in range(L):
-            if ALIVE[l] > 0.5 and BAD[l] != 0.0:
-                st[l] = int(BAD[l])
-                t_end[l] = t + dt
-                for i in range(n):
-                    last[i, l] = s[i * L + l]
-                ALIVE[l] = 0.0
-            if ALIVE[l] > 0.5:
+            ALIVE[l] = 1.0 if st[l] == 0 else 0.0
+            if st[l] == 0:
                 n_alive += 1
-        # a frozen lane keeps its last finite state
-        for i in range(n):
-            for l in range(L):
-                s[i * L + l] = TMP[i * L + l] if ALIVE[l] > 0.5 else s[i * L + l]
         for j in range(nx):  # this step's draws, lane last
             for l in range(L):
-                NZ[j, l] = noise[l, k - k0, j]
-        _wind_lanes(Ad, Ld, x, NZ, XN)
+                NZ[j * L + l] = noise[l, k - k0, j]
+        WIND_BLOCK(wind.Ad, wind.Ld, xf, NZ, XN)
         if n_alive == 0:
             break
-
-
-def _log_rows(logs, row, s, aux, ML, FW, GUST, ref, ALIVE):
-    """One log row per running lane, in the scalar path's layout (``log_layout``)."""
-    L = _LANES
-    n = s.shape[0] // L
-    n_aux = aux.shape[0] // L
-    for l in range(L):
-        if ALIVE[l] > 0.5:
-            r = logs[l, row]
-            for i in range(_NPS):
-                r[i] = s[i * L + l]
-            for i in range(n_aux):
-                r[_NPS + i] = aux[i * L + l]
-            o = _NPS + n_aux
-            r[o] = ML[l]
-            for i in range(_NF):
-                r[o + 1 + i] = FW[i * L + l]
-            o += 1 + _NF
-            for i in range(_NG):
-                r[o + i] = GUST[i * L + l]
-            o += _NG
-            for i in range(REF_SIZE):
-                r[o + i] = ref[i * L + l]
-            o2 = o + REF_SIZE
-            for i in range(n - _NPS):
-                r[o2 + i] = s[(_NPS + i) * L + l]
-
-
-def _wind_lanes(Ad, Ld, x, nz, xn):
-    """``x <- Ad x + Ld n`` per lane (:func:`quadload.wind.wind_step`, same summation order)."""
-    nx = x.shape[0]
-    L = _LANES
-    for i in range(nx):
-        for l in range(L):
-            xn[i, l] = 0.0
-        for j in range(nx):
-            a = Ad[i, j]
-            d = Ld[i, j]
-            for l in range(L):
-                xn[i, l] += a * x[j, l] + d * nz[j, l]
-    for i in range(nx):
-        for l in range(L):
-            x[i, l] = xn[i, l]
 
 
 _KERNELS = {}
@@ -470,13 +412,21 @@ def lane_kernels(law, lanes=DEFAULT_LANES, uniform=None, fastmath=DEFAULT_FASTMA
     metrics_block = lane_block(closed_loop.accumulate_metrics, ["m", "s", "ref", "aux"], ["alive"],
                                lanes=lanes, fastmath=fastmath, math_ns=math_ns)
     # the step's other phases: the scalar path's kernels, run in lanes
+    inner = dict(lanes=lanes, fastmath=fastmath, math_ns=math_ns, innermost=True)
     phases = dict(
         MASS_BLOCK=lane_block(closed_loop.mass_into, ["sched_t", "sched_m", "ml"], lanes=lanes,
                               fastmath=fastmath, math_ns=math_ns),
         GUST_BLOCK=lane_block(closed_loop.gust_and_force, ["x", "gust", "fw"], lanes=lanes,
                               fastmath=fastmath, math_ns=math_ns),
         DIVERGENCE_BLOCK=lane_block(closed_loop.divergence_into, ["tmp", "bad"], lanes=lanes,
-                                    fastmath=fastmath, math_ns=math_ns))
+                                    fastmath=fastmath, math_ns=math_ns),
+        # the array phases, the lanes innermost (quadload.engine._innermost)
+        RK4_BLOCK=lane_block(closed_loop.rk4_advance, ["s", "kk", "ksum", "tmp"], **inner),
+        LOG_BLOCK=lane_block(closed_loop._log_row, ["s", "aux", "fw", "gust", "ref"],
+                             ["m_l", "alive"], lane_index=["b"], **inner),
+        SETTLE_BLOCK=lane_block(closed_loop.settle, ["s", "tmp"], ["code"], lane_index=["b"],
+                                **inner),
+        WIND_BLOCK=lane_block(filter_update, ["x", "nz", "xn"], **inner))
     g = dict(globals())
     g.update(RHS_BLOCK=rhs_block, METRICS_BLOCK=metrics_block, _LANES=int(lanes), **phases)
     # named by the block kernels' digests (and this block's width, maths flags and vector
@@ -490,9 +440,6 @@ def lane_kernels(law, lanes=DEFAULT_LANES, uniform=None, fastmath=DEFAULT_FASTMA
                                   ).encode()).hexdigest()[:20]
     else:
         tag = f"{len(_KERNELS) + 1}"
-    for helper in ("_log_rows", "_wind_lanes"):
-        g[helper] = bind(globals()[helper], f"{helper}__k{tag}", g, inline=True,
-                         fastmath=set(fastmath))
     g["_advance_block"] = bind(advance_block, f"advance_block__k{tag}", g,
                                fastmath=set(fastmath), cache=cache)
     adv = bind(advance_lanes, f"advance_lanes__k{tag}", g, parallel=True,
@@ -585,7 +532,7 @@ def _advance_blocks(adv, L, group: Group):
                        sched_m=soa(run.sched_m))
     out = Outputs(logs=np.full((nb, L, n_log, width), np.nan),
                   status=np.zeros((nb, L), dtype=np.int64), t_end=np.full((nb, L), np.nan),
-                  last=np.zeros((nb, n, L)), metrics=np.zeros((nb, N_METRICS, L)))
+                  last=np.zeros((nb, L, n)), metrics=np.zeros((nb, N_METRICS, L)))
     # compile (no step taken) before any noise is drawn (a law that fails to compile in lanes
     # leaves this group's random streams untouched; simulate_group restores those of groups
     # already run)
@@ -630,7 +577,7 @@ def _advance_blocks(adv, L, group: Group):
     logs = out.logs.reshape(nb * L, n_log, width)[:G]
     if 2 * G < nb * L:
         logs = logs.copy()
-    return (out.status[rb, rl], out.t_end[rb, rl], out.last[rb, :, rl],
+    return (out.status[rb, rl], out.t_end[rb, rl], out.last[rb, rl],
             out.metrics[rb, :, rl], logs)
 
 

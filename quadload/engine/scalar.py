@@ -4,9 +4,10 @@ chunk of steps.
 A step is a short sequence of the shared phases of :mod:`quadload.engine.closed_loop`: the held
 payload mass, the gust and its wind force, the RK4 step (the plant level's right-hand side with
 the controller's law bound into it), the log row and the metrics of the stage-1 quantities, the
-divergence test, the wind filters' exact discrete update. Everything the loop touches is a
-borrowed array (:func:`~quadload._jit.borrowed`: rows of the arguments and of the run's scratch
-row), so the inlined right-hand side, law, logging and wind update cost no reference counting.
+divergence test, the step's end (advance or stop), the wind filters' exact discrete update
+(:func:`quadload.wind.filter_update`). Everything the loop touches is a borrowed array
+(:func:`~quadload._jit.borrowed`: rows of the arguments and of the run's scratch row), so the
+inlined right-hand side, law, logging and wind update cost no reference counting.
 
 Kernel selection (:func:`kernels_for`): the module-level kernels run the built-in law on the
 paper level and are cached on disk; any other law, plant level or sampler is bound into copies
@@ -23,7 +24,7 @@ from ..plant import LEVELS, Level, level_of
 from ..plant.sampling import held_law, sample_step
 from ..plant.slack import bind_cable_kernels
 from ..trajectory import REF_SIZE, helix_reference
-from ..wind import wind_step
+from ..wind import filter_update
 from .args import Scratch
 from .binding import rebind
 from .closed_loop import (
@@ -38,6 +39,7 @@ from .closed_loop import (
     gust_and_force,
     held_mass,
     rk4_step,
+    settle,
 )
 
 __all__ = ["kernels_for", "rhs_for", "work_size", "advance_run"]
@@ -139,26 +141,17 @@ def advance_run(b, run, wind, noise, k0, nsteps, rules, out, work):
         rk4_step(t, s, dt, 1 if last else 4, m_l, fw, Pb, tb, pb, scratch)
         # stage-1 quantities are those at time t: log and accumulate them
         if k % log_every == 0:
-            _log_row(logs, b, k // log_every, s, aux, m_l, fw, gust, ref)
+            _log_row(logs, b, k // log_every, s, aux, m_l, fw, gust, ref, 1.0)
         if last:
-            status[b] = 1
-            t_end[b] = t
-            for i in range(n):
-                last_good[b, i] = s[i]
+            settle(status, t_end, last_good, s, tmp, b, 1, t, n)
             break
         accumulate_metrics(m, s, ref, aux, 1.0,
                            1.0 if (t >= win0 and t <= win1) else 0.0, sat_index)
         bad = divergence(tmp, n, angle_limit)
+        settle(status, t_end, last_good, s, tmp, b, bad, t + dt, n)
         if bad != 0:
-            status[b] = bad
-            t_end[b] = t + dt
-            for i in range(n):
-                last_good[b, i] = s[i]
-                s[i] = tmp[i]
             break
-        for i in range(n):
-            s[i] = tmp[i]
-        wind_step(Ad, Ld, x, nb, k - k0, xn)
+        filter_update(Ad, Ld, x, borrowed(nb[k - k0]), xn)
 
 
 def _rk4_synced(t, s, dt, n_stages, m_l, fw, P, traj, plant_p, w):
