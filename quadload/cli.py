@@ -245,7 +245,7 @@ def cmd_reproduce(args) -> int:
             for name, content in (("reproduce.json", js), ("reproduce.txt", text)):
                 with atomic_path(d / name) as tmp:
                     Path(tmp).write_text(content + "\n")
-        out["files"] = [str(d / "reproduce.json"), str(d / "reproduce.txt")]
+        out = out.replace(files=[str(d / "reproduce.json"), str(d / "reproduce.txt")])
     if args.json:
         emit_json(out)
     else:

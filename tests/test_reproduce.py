@@ -48,7 +48,7 @@ def test_json_shape_and_strictness(study):
             # the verdict is the one the parts give (the claim function's own rule)
             assert c["holds"] == verdict(c["parts"], list(range(c["seeds"])))["holds"]
         assert set(r["why"]["table4"]) == {"designed", "ado", "none"}
-    json.dumps(study, allow_nan=False)
+    json.dumps(study, allow_nan=False, default=dict)  # records as their fields, no NaN
     ids = [c["id"] for c in study["paper"]["claims"]]
     assert "s3_mass_estimate" in ids  # the Fig. 11 claim
 

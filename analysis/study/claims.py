@@ -38,10 +38,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.stats import binomtest
 
+from quadload.records import ABSENT, Record
 from quadload.scenarios import ScenarioRun
 
-__all__ = ["PAPER", "RunSet", "runset", "scenario_info", "compare_part", "condition_part",
-           "verdict", "scenario_json", "check_claims", "claims_from_runsets", "summaries", "stat",
+__all__ = ["PAPER", "ClaimRecord", "RunSet", "runset", "scenario_info", "compare_part",
+           "condition_part", "verdict", "scenario_json", "check_claims", "claims_from_runsets",
+           "summaries", "stat",
            "VERDICTS", "VERDICT_RULE", "TRACK_TOL_M", "effect", "seed_verdicts", "headline",
            "wilson_interval", "bootstrap_mean", "factorial_causes", "fraction_label"]
 
@@ -68,6 +70,74 @@ VERDICT_RULE = {"holds": 0.8, "does_not_hold": 0.2, "markedly": 0.8, "level": CI
                 "interval": "Wilson score"}
 N_BOOT = 2000  # bootstrap resamples of every effect interval
 BOOT_SEED = 20240  # resampling seed: the same runs give the same intervals
+
+
+# ----------------------------------------------------------------------------- claims
+@dataclass(frozen=True)
+class ClaimRecord(Record):
+    """One claim of the paper with its verdict over seeds (:func:`claims_from_runsets`).
+
+    Attributes
+    ----------
+    id, claim : str
+        The claim's key and its text.
+    holds : str
+        One of :data:`VERDICTS`, by the one rule (:func:`verdict`).
+    seeds, decided, undecided, holds_count : int
+        Seeds in all, decided, undecided (every comparator diverged), and those it holds on.
+    holds_fraction : float or None
+        ``holds_count / decided`` (None when no seed decided).
+    holds_fraction_ci : list or None
+        Its interval (:data:`VERDICT_RULE`'s ``interval`` at ``level``).
+    seed_dependent : bool
+        The decided seeds disagree.
+    per_seed_verdicts : list
+        ``"holds"``, ``"does not hold"`` or None per seed.
+    comparator_diverged : list
+        The parts' diverged comparators.
+    verdict_rule : dict
+        The rule the verdict was taken by.
+    headline : str
+        "HOLDS on 17/18 decided seeds (...)".
+    parts : list of dict
+        The comparisons and conditions the verdict is made of.
+    effects : list of dict
+        Each comparison's effect with its bootstrap interval.
+    evidence, why : str
+        The verdict with every part's numbers; what the control runs say.
+    controls : list of str
+        The control runs the ``why`` cites.
+    correction : str, optional
+        How the claim is restated where the paper's form cannot be tested as printed.
+    causes, interactions, cause_target, causes_seeds : optional
+        From the factorial control (:func:`analysis.study.experiment.factorial`): each factor's
+        effect alone, the pairwise interactions, what the causes are of, and on how many seeds.
+    """
+
+    id: str
+    claim: str
+    holds: str
+    seeds: int
+    decided: int
+    undecided: int
+    holds_count: int
+    holds_fraction: float
+    holds_fraction_ci: list
+    seed_dependent: bool
+    per_seed_verdicts: list
+    comparator_diverged: list
+    verdict_rule: dict
+    headline: str
+    parts: list
+    effects: list
+    evidence: str
+    why: str
+    controls: list
+    correction: str = ABSENT
+    causes: list = ABSENT
+    interactions: list = ABSENT
+    cause_target: str = ABSENT
+    causes_seeds: int = ABSENT
 
 
 # ----------------------------------------------------------------------------- run sets
@@ -520,7 +590,7 @@ def headline(v: dict) -> str:
     return out
 
 
-def _claim(cid, text, parts, seeds, *, why="", controls=(), correction="", tag="") -> dict:
+def _claim(cid, text, parts, seeds, *, why="", controls=(), correction="", tag="") -> ClaimRecord:
     v = verdict(parts, seeds)
     ev = v["headline"] + "; " + "; ".join(p["text"] for p in parts)
     out = {"id": cid, "claim": text, **v, "parts": parts,
@@ -529,7 +599,7 @@ def _claim(cid, text, parts, seeds, *, why="", controls=(), correction="", tag="
            "controls": list(controls)}
     if correction:
         out["correction"] = correction
-    return out
+    return ClaimRecord.of(out)
 
 
 # ----------------------------------------------------------------------------- causes
@@ -807,7 +877,7 @@ def claims_from_runsets(rs: RunSet, controls: dict | None = None) -> list:
 
     Returns
     -------
-    list of dict
+    list of ClaimRecord
         One per claim: ``id``, ``claim``, ``holds`` (one of ``VERDICTS``), ``headline``,
         ``seeds``, ``decided``, ``undecided``, ``holds_count``, ``holds_fraction``,
         ``holds_fraction_ci``, ``verdict_rule``, ``seed_dependent``, ``per_seed_verdicts``,
@@ -851,8 +921,8 @@ def check_claims(run: ScenarioRun, controls: dict | None = None) -> list:
 
     Returns
     -------
-    list of dict
-        One record per claim (see :func:`claims_from_runsets`).
+    list of ClaimRecord
+        One per claim (see :func:`claims_from_runsets`).
     """
     ctl = {k: (v if isinstance(v, RunSet) else runset(v)) for k, v in (controls or {}).items()}
     return claims_from_runsets(runset(run), ctl)
@@ -912,7 +982,7 @@ def scenario_json(run: ScenarioRun) -> dict:
     if definition["kind"] != "paper":  # the paper's claims, tested on another setup: say so
         tag = ("a variant of the paper's scenario" if definition["kind"] == "extends"
                else "a scenario of its own, not the paper's")
-        claims = [dict(c, claim=f"{c['claim']} [tested on {tag}]") for c in claims]
+        claims = [c.replace(claim=f"{c['claim']} [tested on {tag}]") for c in claims]
     return {
         "scenario": sc.number,
         "definition": definition,

@@ -15,17 +15,19 @@ For each reading (:mod:`quadload.readings`) :func:`reproduce` runs, on the same 
 and, for the first reading, the sensitivity table (:func:`analysis.study.experiment.sensitivity`).
 A setup that two readings or two experiments share runs once.
 
-The result is one dict (the JSON of ``quadload reproduce``):
-``{"paper": {...}, "readings": {NAME: {"table4": {CONTROLLER: {"x", "y", "z", "psi", ...}},
-"claims": [...], "why": {...}, "factorial": {...}, "vs_tuned_baselines": {...}}},
-"sensitivity": {...}, "settings": {...}}``. :func:`text_lines` renders it for the terminal and
-the report's Reproduction chapter.
+The result is one :class:`ReproductionRecord` (its ``to_json()`` is the JSON of ``quadload
+reproduce``): ``{"paper": {...}, "readings": {NAME: ReadingRecord {"table4": {CONTROLLER: {"x",
+"y", "z", "psi", ...}}, "claims": [ClaimRecord, ...], "why": {...}, "factorial": {...},
+"vs_tuned_baselines": {...}}}, "settings": {...}, "sensitivity": {...}, "wall_time_s"}``.
+:func:`analysis.report.study_text.text_lines` renders it for the terminal and the report's
+Reproduction chapter.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass, field
 
 from analysis.study.claims import (
     AXES,
@@ -51,10 +53,80 @@ from analysis.study.experiment import (
     tuned_scenario,
 )
 from quadload.readings import BUILTIN_READINGS, load_readings
+from quadload.records import ABSENT, Record
 from quadload.scenarios import ScenarioRun
 from quadload.simulate import simulate
 
-__all__ = ["reproduce", "STEPS", "DEFAULT_RUNS"]
+__all__ = ["reproduce", "ReproductionRecord", "ReadingRecord", "STEPS", "DEFAULT_RUNS"]
+
+
+@dataclass(frozen=True)
+class ReadingRecord(Record):
+    """The study under one reading (``reproduce(...)["readings"][NAME]``).
+
+    Attributes
+    ----------
+    description, source : str
+        What the reading is and where it is defined.
+    assumptions : list of str
+        Its assumptions.
+    seeds : list of int
+        The main runs' wind seeds.
+    table4 : dict
+        Per controller of Scenario 1: the median over seeds of each axis' maximum error
+        (x, y, z [m], psi [rad]) or None, ``band_5_95``, ``runs``, ``diverged_runs``,
+        ``diverged_at``.
+    controls_table4 : dict
+        The same for the control runs ``no_wind``, ``mass_fixed``, ``rate_form``.
+    claims : list of ClaimRecord
+        Every claim with its verdict (and its factorial causes with the ``causes`` step).
+    why : dict
+        ``{"table4": {CONTROLLER: text}, "claims": {ID: text}}``.
+    factorial : dict
+        Per scenario number (a string) the factorial control (its RunSets left out).
+    vs_tuned_baselines : dict, optional
+        Every claim against a baseline with the baselines as configured and as tuned
+        (the ``tuning`` step, for the readings tuned under).
+    """
+
+    description: str
+    assumptions: list
+    source: str
+    seeds: list
+    table4: dict
+    controls_table4: dict
+    claims: list
+    why: dict
+    factorial: dict
+    vs_tuned_baselines: dict = ABSENT
+
+
+@dataclass(frozen=True)
+class ReproductionRecord(Record):
+    """The reproduction study (:func:`reproduce`; ``quadload reproduce --json``).
+
+    Attributes
+    ----------
+    paper : dict
+        The paper's Table 4 and its claims (each asserted to hold).
+    readings : dict of str to ReadingRecord
+        The study under each reading, in the order given.
+    settings : dict
+        Readings, seeds, horizon, runs simulated, verdict rule, steps, bootstrap.
+    sensitivity : dict, optional
+        Each claim's verdict under each open choice (the ``sensitivity`` step).
+    wall_time_s : float
+        Wall time of the study [s].
+    files : list of str, optional
+        The files the command line wrote (``quadload reproduce --out``).
+    """
+
+    paper: dict
+    readings: dict
+    settings: dict
+    sensitivity: dict = ABSENT
+    wall_time_s: float = field(kw_only=True)
+    files: list = ABSENT
 
 DEFAULT_RUNS = 20
 _OFF_BY = 2.0  # a Table 4 entry more than this factor from the paper's gets a cause
@@ -283,7 +355,15 @@ def _brief(c: dict) -> dict:
                               "decided", "undecided", "seeds")}
 
 
-def _one_reading(rd, seeds, t_final, log, cache, steps, tuning_seeds=None, tune=True) -> dict:
+def _with_causes(c, fac: dict):
+    """Claim ``c`` with its causes from the factorial ``fac`` of its scenario."""
+    f = fac["claims"][c["id"]]
+    return c.replace(causes=f["causes"], interactions=f["interactions"],
+                     cause_target=f["target"], causes_seeds=fac["seeds"])
+
+
+def _one_reading(rd, seeds, t_final, log, cache, steps, tuning_seeds=None, tune=True) -> tuple:
+    """(ReadingRecord, the baselines' tuning or None) of reading ``rd``."""
     runs = _reading_runs(rd, seeds, t_final, log, cache, causes="causes" in steps)
     rs1, ctl1, _ = runs[1]
     t4 = _table4(rs1)
@@ -295,22 +375,19 @@ def _one_reading(rd, seeds, t_final, log, cache, steps, tuning_seeds=None, tune=
         cl = claims_from_runsets(rs, ctl)
         if fac is not None:
             factorials[n] = _strip(fac)
-            for c in cl:
-                f = fac["claims"][c["id"]]
-                c.update(causes=f["causes"], interactions=f["interactions"],
-                         cause_target=f["target"], causes_seeds=fac["seeds"])
+            cl = [_with_causes(c, fac) for c in cl]
         claims += cl
     why_t4 = {name: _why_row(name, row, paper[name], ctl_t4) for name, row in t4.items()
               if name in paper}
-    out = {"description": rd.description, "assumptions": list(rd.assumptions),
-           "source": rd.source, "seeds": list(seeds),
-           "table4": t4, "controls_table4": ctl_t4, "claims": claims,
-           "why": {"table4": why_t4, "claims": {c["id"]: c["why"] for c in claims}},
-           "factorial": {str(n): f for n, f in factorials.items()}}
-    tuning = None
+    tuning, vs_tuned = None, ABSENT
     if "tuning" in steps and tune:
         tuning = tune_baselines(rd, seeds[0], t_final, cache, tuning_seeds)
-        out["vs_tuned_baselines"] = _vs_tuned(rd, seeds, t_final, cache, tuning, claims)
+        vs_tuned = _vs_tuned(rd, seeds, t_final, cache, tuning, claims)
+    out = ReadingRecord(
+        description=rd.description, assumptions=list(rd.assumptions), source=rd.source,
+        seeds=list(seeds), table4=t4, controls_table4=ctl_t4, claims=claims,
+        why={"table4": why_t4, "claims": {c["id"]: c["why"] for c in claims}},
+        factorial={str(n): f for n, f in factorials.items()}, vs_tuned_baselines=vs_tuned)
     return out, tuning
 
 
@@ -333,7 +410,8 @@ def _precheck(rds, runs: int, t_final) -> None:
 
 def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1,
               t_final: float | None = None, log=None, reuse=(), skip=(),
-              tuning_seeds: int | None = None, tuning_readings: int | None = None) -> dict:
+              tuning_seeds: int | None = None,
+              tuning_readings: int | None = None) -> ReproductionRecord:
     """Table 4 and every claim under each reading, over ``runs`` wind seeds, with factorial
     causes, tuned baselines and the sensitivity of every verdict to the open choices.
 
@@ -370,9 +448,9 @@ def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1
 
     Returns
     -------
-    dict
-        ``{"paper", "readings": {NAME: {"table4", "claims", "why", "factorial",
-        "vs_tuned_baselines", ...}}, "sensitivity", "settings", "wall_time_s"}``; diverged
+    ReproductionRecord
+        ``{"paper", "readings": {NAME: ReadingRecord {"table4", "claims", "why", "factorial",
+        "vs_tuned_baselines", ...}}, "settings", "sensitivity", "wall_time_s"}``; diverged
         entries are ``None`` with their "diverged at t" texts.
 
     Example
@@ -399,15 +477,15 @@ def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1
     _precheck(rds, int(runs), t_final)  # sizes, horizon and memory before the seed list
     seeds = [int(seed) + i for i in range(int(runs))]
     t0 = time.perf_counter()
-    out = {"readings": {}}
+    readings = {}
     cache = _Runs(reuse)
     tunings = {}
     n_tune = len(rds) if tuning_readings is None else int(tuning_readings)
     for i, rd in enumerate(rds):
-        out["readings"][rd.name], tunings[rd.name] = _one_reading(
+        readings[rd.name], tunings[rd.name] = _one_reading(
             rd, seeds, t_final, log, cache, steps, tuning_seeds, tune=i < n_tune)
-    first = next(iter(out["readings"].values()))
-    sens = None
+    first = next(iter(readings.values()))
+    sens = ABSENT
     if "sensitivity" in steps and tunings[rds[0].name] is not None:
         sens = sensitivity(rds[0], first["claims"], seeds, t_final, cache,
                            tunings[rds[0].name])
@@ -420,8 +498,5 @@ def reproduce(readings=BUILTIN_READINGS, runs: int = DEFAULT_RUNS, seed: int = 1
                 "tuned_readings": [n for n, t in tunings.items() if t is not None],
                 "verdict_rule": dict(VERDICT_RULE), "steps": steps,
                 "bootstrap": {"resamples": N_BOOT, "seed": BOOT_SEED, "level": CI_LEVEL}}
-    res = {"paper": paper, "readings": out["readings"], "settings": settings}
-    if sens is not None:
-        res["sensitivity"] = sens
-    res["wall_time_s"] = time.perf_counter() - t0
-    return res
+    return ReproductionRecord(paper=paper, readings=readings, settings=settings,
+                              sensitivity=sens, wall_time_s=time.perf_counter() - t0)
