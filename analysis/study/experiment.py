@@ -33,16 +33,18 @@ from __future__ import annotations
 
 import itertools
 import json
+from dataclasses import dataclass
 
 import numpy as np
 
 from analysis.study.claims import RunSet, claims_from_runsets, factorial_causes, stat
 from quadload.readings import apply_reading
+from quadload.records import Record
 from quadload.scenarios import builtin_scenario
 from quadload.trajectory import REF_LAYOUT, MassSchedule
 
 __all__ = ["FACTORS", "TUNING", "factorial", "tune_baselines", "sensitivity", "start_state",
-           "cell_request",
+           "cell_request", "BaselineTuningRecord", "TunedBaselineRecord",
            "cause_outcomes", "CAUSE_TARGET", "SENSITIVITY_CHOICES"]
 
 #: factor name -> (levels, main level first) per scenario
@@ -221,13 +223,13 @@ def cell_request(n, sc, levels, seeds, t_final) -> tuple:
     return sc2, variants, run_seeds, t_final, start
 
 
-def cause_outcomes(claim: dict) -> list:
+def cause_outcomes(claim) -> list:
     """Per seed 1 / 0 / None: the claim (or its :data:`CAUSE_TARGET` part) holds, does not,
     is undecided.
 
     Parameters
     ----------
-    claim : dict
+    claim : ClaimRecord
         A claim of :func:`analysis.study.claims.claims_from_runsets`.
 
     Returns
@@ -329,7 +331,61 @@ def _with(cfg, cand: dict):
     return cfg.replace(**kw)
 
 
-def tune_baselines(rd, seed: int, t_final, cache, training_seeds: int | None = None) -> dict:
+@dataclass(frozen=True)
+class TunedBaselineRecord(Record):
+    """One baseline's tuning (:func:`tune_baselines`).
+
+    Attributes
+    ----------
+    scenario : int
+        The scenario it is tuned on (:data:`TUNING` ``["scenario"]``).
+    configured, tuned : dict
+        The tuned gains as configured and as chosen.
+    objective_configured, objective_tuned : float or None
+        The objective of each on the training seeds (None: most training runs diverged).
+    candidates : list of dict
+        Every candidate's gains, objective and diverged training runs.
+    training_seeds : list of int
+    config : ControllerConfig
+        The tuned controller (for the runs; not part of the JSON form).
+    """
+
+    scenario: int
+    configured: dict
+    tuned: dict
+    objective_configured: float
+    objective_tuned: float
+    candidates: list
+    training_seeds: list
+    config: object
+
+    def to_json(self) -> dict:
+        """The record in strict JSON form, without the tuned controller ``config``.
+
+        Returns
+        -------
+        dict
+        """
+        return {k: v for k, v in super().to_json().items() if k != "config"}
+
+
+@dataclass(frozen=True)
+class BaselineTuningRecord(Record):
+    """The baselines' unspecified gains tuned under one reading (:func:`tune_baselines`).
+
+    Attributes
+    ----------
+    procedure : dict
+        :data:`TUNING` with the training seeds per candidate used.
+    baselines : dict of str to TunedBaselineRecord
+    """
+
+    procedure: dict
+    baselines: dict
+
+
+def tune_baselines(rd, seed: int, t_final, cache,
+                   training_seeds: int | None = None) -> BaselineTuningRecord:
     """Each baseline's unspecified gains under reading ``rd`` by the :data:`TUNING` procedure.
 
     Parameters
@@ -345,16 +401,16 @@ def tune_baselines(rd, seed: int, t_final, cache, training_seeds: int | None = N
 
     Returns
     -------
-    dict
-        ``{"procedure": TUNING, "baselines": {NAME: {"scenario", "configured", "tuned",
-        "objective_configured", "objective_tuned", "candidates": [{"gains", "objective"}],
-        "training_seeds", "config"}}}`` (``config``: the tuned controller, not JSON).
+    BaselineTuningRecord
+        ``{"procedure": TUNING, "baselines": {NAME: TunedBaselineRecord {"scenario",
+        "configured", "tuned", "objective_configured", "objective_tuned", "candidates":
+        [{"gains", "objective"}], "training_seeds", "config"}}}`` (``config``: the tuned
+        controller, not JSON).
     """
     base = int(seed) + TUNING["training_seed_offset"]
     k = TUNING["training_seeds"] if training_seeds is None else int(training_seeds)
     train = [base + i for i in range(k)]
-    out = {"procedure": {**TUNING, "training_seeds": k}, "baselines": {}}
-    setups = {}
+    baselines, setups = {}, {}
     for name, n in TUNING["scenario"].items():
         sc = reading_scenario(n, rd)
         cands = _candidates(TUNING["grids"][name])
@@ -378,20 +434,21 @@ def tune_baselines(rd, seed: int, t_final, cache, training_seeds: int | None = N
         conf = {k: (getattr(cfg, k)[0] if isinstance(getattr(cfg, k), tuple)
                     else getattr(cfg, k)) for k in grid}
         conf_rs = cache.get(sc, {name: (cfg, None)}, train, t_final, f"tuning {name}")
-        out["baselines"][name] = {"scenario": n, "configured": conf, "tuned": scored[best]["gains"],
-                     "objective_configured": _score(conf_rs.runs[name])["objective"],
-                     "objective_tuned": scored[best]["objective"], "candidates": scored,
-                     "training_seeds": train, "config": _with(cfg, scored[best]["gains"])}
-    return out
+        baselines[name] = TunedBaselineRecord(
+            scenario=n, configured=conf, tuned=scored[best]["gains"],
+            objective_configured=_score(conf_rs.runs[name])["objective"],
+            objective_tuned=scored[best]["objective"], candidates=scored,
+            training_seeds=train, config=_with(cfg, scored[best]["gains"]))
+    return BaselineTuningRecord(procedure={**TUNING, "training_seeds": k}, baselines=baselines)
 
 
-def tuned_scenario(sc, tuning: dict):
+def tuned_scenario(sc, tuning):
     """``sc`` with each of its tuned baselines replaced by its tuned configuration.
 
     Parameters
     ----------
     sc : Scenario
-    tuning : dict
+    tuning : BaselineTuningRecord
         :func:`tune_baselines`.
 
     Returns
@@ -425,7 +482,7 @@ def _choice_scenario(choice, sc, tuning):
     return sc, "rest"
 
 
-def sensitivity(rd, base_claims: list, seeds, t_final, cache, tuning: dict,
+def sensitivity(rd, base_claims: list, seeds, t_final, cache, tuning,
                 choices=SENSITIVITY_CHOICES) -> dict:
     """Each claim's verdict under each open choice toggled alone from reading ``rd``.
 
@@ -433,12 +490,12 @@ def sensitivity(rd, base_claims: list, seeds, t_final, cache, tuning: dict,
     ----------
     rd : Reading
         The base reading.
-    base_claims : list of dict
+    base_claims : list of ClaimRecord
         Its claims (the verdicts a choice may flip).
     seeds : list of int
     t_final : float or None
     cache : run cache
-    tuning : dict
+    tuning : BaselineTuningRecord
         :func:`tune_baselines` of ``rd`` (the "baselines tuned" choice).
     choices : sequence of str
         Of :data:`SENSITIVITY_CHOICES`.
