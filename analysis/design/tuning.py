@@ -51,10 +51,11 @@ import numpy as np
 
 from analysis.certificates.theorem1 import bound_constants, conditions, theorem_M
 from quadload.params import Gains, PlantParams
+from quadload.records import Record
 from quadload.schema import register_file
 
 __all__ = ["Limits", "load_limits", "search_gains", "bound_of", "lmi_axis_bound", "lmi_bound",
-           "tune_summary", "InfeasibleLimits", "search_gains_corrected"]
+           "tune_summary", "TuneRecord", "InfeasibleLimits", "search_gains_corrected"]
 
 
 class InfeasibleLimits(ValueError):
@@ -733,7 +734,90 @@ def _corrected_tuning(lim, run_p, run_t, tuned, plant, masses, E_xi, E_eta, a4) 
                     "'young' the fixed-weights one the search minimises"}}
 
 
-def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: int = 1) -> dict:
+@dataclass(frozen=True)
+class TuneRecord(Record):
+    """The gain search of Theorem 1's 2b/a with its checks (:func:`tune_summary`; ``quadload
+    tune --json``).
+
+    Attributes
+    ----------
+    gains, primary_gains : dict
+        The tuned gains (after the secondary objective) and the primary LP's vertex.
+    secondary_objective, objective : str
+    assumption_4 : dict
+        Whether Assumption 4 holds for the scenario's wind.
+    conditions_satisfied : bool
+        Theorem 1's conditions on the tuned gains.
+    M, M_at_m_l_kg : float
+        Theorem 1's M and the payload mass [kg] it is taken at.
+    corrected_conditions, corrected_conditions_satisfied, corrected_premises,
+    corrected_verdict, corrected_search
+        The corrected reading: the tuned gains' conditions, their run's premises and verdict,
+        and the corrected gain search with its bounds.
+    bound_paper, bound_tuned, bound_tuned_substituted : float
+        2b/a with the search's K, E for the paper's and the tuned gains.
+    after_the_fact : dict
+        K, E, a, b, 2b/a and the LMI bound on the tuned gains' own run.
+    lmi_bound_paper, lmi_bound_tuned, l1_bound_paper, l1_bound_tuned : float
+        Each run's LMI and L1 bounds (with the mass term).
+    bounds_label : str
+    lmi_detail : dict
+    simulated_peak_error_paper, simulated_peak_error_tuned : float or None
+        Peak error over the window of each run.
+    simulation : dict
+        Each run's status and figures, horizon [s], seed.
+    hover_linear_max_real_pole, hover_swing_damping : dict
+        The linearised hover loop of the paper's, tuned and primary-vertex gains.
+    solver, status : str
+    dqcp_check : dict
+        The quasiconvex cross-check of the LP's optimum.
+    min_constraint_slack : float
+    binding_constraints, binding_a_terms : list
+    K, E, limits : dict
+        The thrust range [N], the error-model bounds and the limits searched under.
+    """
+
+    gains: dict
+    primary_gains: dict
+    secondary_objective: str
+    objective: str
+    assumption_4: dict
+    conditions_satisfied: bool
+    M: float
+    M_at_m_l_kg: float
+    corrected_conditions: list
+    corrected_conditions_satisfied: bool
+    corrected_premises: list
+    corrected_verdict: str
+    corrected_search: dict
+    bound_paper: float
+    bound_tuned: float
+    bound_tuned_substituted: float
+    after_the_fact: dict
+    lmi_bound_paper: float
+    lmi_bound_tuned: float
+    l1_bound_paper: float
+    l1_bound_tuned: float
+    bounds_label: str
+    lmi_detail: dict
+    simulated_peak_error_paper: float
+    simulated_peak_error_tuned: float
+    simulation: dict
+    hover_linear_max_real_pole: dict
+    hover_swing_damping: dict
+    solver: str
+    status: str
+    dqcp_check: dict
+    min_constraint_slack: float
+    binding_constraints: list
+    binding_a_terms: list
+    K: dict
+    E: dict
+    limits: dict
+
+
+def tune_summary(lim: Limits | None = None, t_final: float | None = None,
+                 seed: int = 1) -> TuneRecord:
     """Everything ``quadload tune --json`` reports: the searched gains, the bounds (paper's and
     LMI) for the paper's and the tuned gains, and Scenario 3 re-simulated with both.
 
@@ -751,7 +835,7 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
 
     Returns
     -------
-    dict
+    TuneRecord
     """
     from analysis.certificates.errors import assumption4
     from analysis.certificates.theorem1 import error_series
@@ -808,7 +892,7 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
     b_paper = bound_of(paper, plant, K_min, K_max, E_xi, E_eta, lim.m_l, lim.m_l_M)
     a4 = assumption4(sc.wind)
     corr = _corrected_tuning(lim, run_p, run_t, tuned, plant, masses, E_xi, E_eta, a4)
-    return {
+    return TuneRecord.of({
         "gains": tuned.to_dict(),
         "primary_gains": found["primary_gains"].to_dict(),
         "secondary_objective": found["secondary_objective"],
@@ -850,4 +934,4 @@ def tune_summary(lim: Limits | None = None, t_final: float | None = None, seed: 
         "binding_a_terms": found["a_binding"],
         "K": {"min": K_min, "max": K_max}, "E": {"xi": E_xi, "eta": E_eta, "dt_s": sc.dt},
         "limits": {f.name: getattr(lim, f.name) for f in fields(Limits)},
-    }
+    })
