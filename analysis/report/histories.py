@@ -246,7 +246,7 @@ def fig_readings(data, axes=("x", "y", "z", "psi")):
 
     Parameters
     ----------
-    data : dict
+    data : ReproductionRecord or Mapping
         The reproduction record (:func:`analysis.study.reproduce.reproduce`): ``"paper"``
         ``["table4"]`` ({controller: {axis: maximum absolute error}}) and ``"readings"``
         ({name: {``"table4"``: the same, None where the median diverged}}).

@@ -160,7 +160,7 @@ def stage_reproduction(seed: int, runs: int, t_final, log, reuse=(), tuning_seed
 
     Returns
     -------
-    dict
+    ReproductionRecord
         The study's record.
     """
     from analysis.study.reproduce import reproduce

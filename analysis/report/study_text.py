@@ -14,7 +14,7 @@ def table_lines(data) -> list:
 
     Parameters
     ----------
-    data : dict
+    data : ReproductionRecord or Mapping
         A :func:`analysis.study.reproduce.reproduce` record.
 
     Returns
@@ -51,7 +51,7 @@ def claim_lines(data) -> list:
 
     Parameters
     ----------
-    data : dict
+    data : ReproductionRecord or Mapping
         A :func:`analysis.study.reproduce.reproduce` record.
 
     Returns
@@ -112,7 +112,7 @@ def factorial_lines(reading) -> list:
 
     Parameters
     ----------
-    reading : dict
+    reading : ReadingRecord or Mapping
         One reading of :func:`reproduce`.
 
     Returns
@@ -135,7 +135,7 @@ def tuning_lines(reading) -> list:
 
     Parameters
     ----------
-    reading : dict
+    reading : ReadingRecord or Mapping
         One reading of :func:`reproduce`.
 
     Returns
@@ -165,7 +165,7 @@ def sensitivity_lines(data) -> list:
 
     Parameters
     ----------
-    data : dict
+    data : ReproductionRecord or Mapping
         :func:`reproduce`.
 
     Returns
@@ -202,7 +202,7 @@ def text_lines(data) -> list:
 
     Parameters
     ----------
-    data : dict
+    data : ReproductionRecord or Mapping
         The study's record.
 
     Returns
@@ -248,7 +248,7 @@ def why_lines(reading) -> list:
 
     Parameters
     ----------
-    reading : dict
+    reading : ReadingRecord or Mapping
         One reading of a :func:`analysis.study.reproduce.reproduce` record.
 
     Returns
@@ -302,7 +302,7 @@ def reading_verdicts(data, claim_id: str) -> str:
 
     Parameters
     ----------
-    data : dict
+    data : ReproductionRecord or Mapping
         The study's record.
     claim_id : str
 

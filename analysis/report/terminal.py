@@ -107,7 +107,7 @@ def print_tuning(out) -> None:
 
     Parameters
     ----------
-    out : dict
+    out : TuneRecord or Mapping
         A :func:`analysis.design.tuning.tune_summary` record.
 
     Returns
