@@ -18,6 +18,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import analysis.design.tuning  # noqa: F401 - declares the "limits file" to the schema (_fields reads it)
 from quadload import schema
 from quadload.checks import rk4_radius, rk4_step_limit
 from quadload.cli import Progress, build_parser, main
