@@ -6,22 +6,30 @@ combination, the wind filters' update, the log row, the end-of-step bookkeeping)
 code. A phase that loops over the state (``for i in range(n): tmp[i] = s[i] + h * kk[i]``)
 would then run its loop inside the lane loop, one lane at a time, with the lanes ``L`` apart
 in memory. Here the lanes are written out instead, inside the innermost loop: every leaf
-statement (an assignment) becomes ``L`` copies, one per lane (a constant), next to each other,
-which LLVM's straight-line vectoriser packs into vector instructions::
+statement (an assignment) becomes ``L`` copies, one per lane (a constant), next to each other;
+an elementwise loop runs over the block's flat entries::
 
-    for i in range(n):                  for i in range(n):
-        tmp[i] = s[i] + h * kk[i]   ->      tmp__flat[i * L + 0] = s__flat[i * L + 0] + h * ...
-                                            ...
-                                            tmp__flat[i * L + 7] = s__flat[i * L + 7] + h * ...
+    for i in range(nx):                     for i in range(nx):
+        acc = 0.0                               acc__L0 = 0.0  ...  acc__L7 = 0.0
+        for j in range(nx):           ->        for j in range(nx):
+            acc += A[i, j] * x[j]                   acc__L0 += A[i, j] * x__flat[j * L + 0]
+        xn[i] = acc                                 ...
+                                                xn__flat[i * L + 0] = acc__L0  ...
+    for i in range(n):                      for i in range(n * L):
+        tmp[i] = s[i] + h * kk[i]     ->        tmp__flat[i] = s__flat[i] + h * kk__flat[i]
 
 The order of one lane's operations is the scalar kernel's, so the numbers are its numbers.
-This is valid because lanes share nothing they write: loop bounds and ``if`` tests that do not
-depend on the lane stay as they are; a local that depends on the lane gets one copy per lane
-(``acc`` -> ``acc__L0 ... acc__L7``); an ``if`` whose test depends on the lane is evaluated once
-per lane into a guard local and guards that lane's copies of the statements under it; an array
-that is neither a lane array nor indexed by the lane index (``lane_index``, the scalar path's
-run index ``b``: ``status[b]`` -> ``status[l]``) must not be written. Anything else raises
-:class:`~quadload.engine._lanify.NotLanifiable`.
+This is valid because lanes share nothing they write: loop bounds and ``if`` tests that do
+not depend on the lane stay as they are; a local that depends on the lane gets one copy per lane
+(``acc`` -> ``acc__L0 ... acc__L7``); an ``if`` whose test depends on the lane is written out
+whole once per lane (each lane's scalar code: where such a branch is rare, as a run stopping, a
+branch is cheaper than a select on every entry); an array that is neither a lane array nor
+indexed by the lane index (``lane_index``, the scalar path's run index ``b``: ``status[b]`` ->
+``status[l]``) must not be written. An elementwise loop (``for i in range(n)`` storing only
+``a[i]`` of lane arrays) runs over the block's flat entries, ``range(n * L)``: LLVM's loop
+vectoriser takes such a loop whole, while it leaves short, fully unrolled lane copies scalar.
+Anything else raises :class:`NotMapped` (the lane transform's
+:class:`~quadload.engine._lanify.NotLanifiable`).
 """
 
 from __future__ import annotations
@@ -80,7 +88,9 @@ class _PerLane(ast.NodeTransformer):
 
 
 class _Innermost:
-    def __init__(self, lanes, lane_arrays, lane_scalars, lane_index, to_lanes, lane_var):
+    def __init__(self, lanes, lane_arrays, lane_scalars, lane_index, to_lanes, lane_var,
+                 width):
+        self.width = width
         self.lanes = int(lanes)
         self.lane_arrays = set(lane_arrays)
         self.lane_scalars = set(lane_scalars)
@@ -88,7 +98,6 @@ class _Innermost:
         self.to_lanes = to_lanes
         self.lane_var = lane_var
         self.dependent = set()
-        self.n_guards = 0
 
     # which locals depend on the lane ---------------------------------------------------
     def _depends(self, expr) -> bool:
@@ -130,13 +139,13 @@ class _Innermost:
                 yield from self._assignments(st.orelse, g)
 
     # the transform ----------------------------------------------------------------------
-    def block(self, stmts, guard):
+    def block(self, stmts):
         out = []
         for st in stmts:
-            out.extend(self.stmt(st, guard))
+            out.extend(self.stmt(st))
         return out
 
-    def stmt(self, st, guard):
+    def stmt(self, st):
         if isinstance(st, (ast.While, ast.Break, ast.Continue, ast.Return, ast.With, ast.Try)):
             raise NotMapped(f"a {type(st).__name__.lower()} statement")
         if isinstance(st, ast.For):
@@ -144,79 +153,92 @@ class _Innermost:
                 raise NotMapped("a loop with a tuple target or an else")
             if self._depends(st.iter):
                 raise NotMapped("a loop whose bounds depend on the lane")
+            flat = self._flat_loop(st)
+            if flat is not None:
+                return [flat]
             new = copy.copy(st)
             new.iter = self.to_lanes.visit(copy.deepcopy(st.iter))
-            new.body = self.block(st.body, guard) or [ast.Pass()]
+            new.body = self.block(st.body) or [ast.Pass()]
             return [new]
         if isinstance(st, ast.If):
             if not self._depends(st.test):
                 new = copy.copy(st)
                 new.test = self.to_lanes.visit(copy.deepcopy(st.test))
-                new.body = self.block(st.body, guard) or [ast.Pass()]
-                new.orelse = self.block(st.orelse, guard)
+                new.body = self.block(st.body) or [ast.Pass()]
+                new.orelse = self.block(st.orelse)
                 return [new]
-            return self._guarded_if(st, guard)
+            # a test that depends on the lane: the whole statement once per lane, in lane
+            # order (the scalar code of each lane; a branch is cheap where it is rare)
+            self._check_stores(st)
+            return self._copies(self.to_lanes.visit(copy.deepcopy(st)))
         if isinstance(st, (ast.Assign, ast.AugAssign, ast.Expr)):
-            return self.leaf(st, guard)
+            return self.leaf(st)
         raise NotMapped(f"a {type(st).__name__} statement")
 
-    def _guarded_if(self, st, guard):
-        """An ``if`` whose test depends on the lane: its test once per lane into two guard
-        locals (taken, not taken; each and-ed with the enclosing guard), then both branches
-        with those guards."""
-        self.n_guards += 1
-        yes, no = f"_guard{self.n_guards}_y", f"_guard{self.n_guards}_n"
-        self.dependent.update((yes, no))
-        test = self.to_lanes.visit(copy.deepcopy(st.test))
-        outer = ast.Name(id=guard, ctx=ast.Load()) if guard else None
-        out = []
-        tests = [(yes, test)]
-        if st.orelse:
-            tests.append((no, ast.UnaryOp(op=ast.Not(), operand=copy.deepcopy(test))))
-        for tgt, value in tests:
-            if outer is not None:
-                value = ast.BoolOp(op=ast.And(), values=[copy.deepcopy(outer), value])
-            out.extend(self._copies(ast.Assign(targets=[ast.Name(id=tgt, ctx=ast.Store())],
-                                               value=value), None))
-        return out + self.block(st.body, yes) + self.block(st.orelse, no)
+    def _check_stores(self, st):
+        for node in ast.walk(st):
+            if isinstance(node, ast.Subscript) and isinstance(node.ctx, ast.Store):
+                arr = node.value.id if isinstance(node.value, ast.Name) else None
+                if arr not in self.lane_arrays and not (_names(node.slice) & self.lane_index):
+                    raise NotMapped(f"a store to {ast.unparse(node)}, an array no lane owns")
+            if isinstance(node, (ast.While, ast.Break, ast.Continue, ast.Return)):
+                raise NotMapped(f"a {type(node).__name__.lower()} statement")
 
-    def leaf(self, st, guard):
+    def _flat_loop(self, st):
+        """``for i in range(n)`` whose body only stores ``a[i]`` of lane arrays from ``b[i]``
+        of lane arrays and lane-invariant values (an elementwise phase): the lanes' entries
+        are the block's flat entries ``i * L + l``, so the loop runs over ``range(n * L)``
+        on the flat arrays -- one long loop LLVM's loop vectoriser takes whole."""
+        i = st.target.id
+        if len(st.iter.args) != 1 or not isinstance(st.iter.func, ast.Name):
+            return None
+        for leaf in st.body:
+            if not isinstance(leaf, (ast.Assign, ast.AugAssign)):
+                return None
+            tgt = leaf.target if isinstance(leaf, ast.AugAssign) else leaf.targets[0]
+            if not (isinstance(tgt, ast.Subscript) and isinstance(tgt.value, ast.Name)
+                    and tgt.value.id in self.lane_arrays):
+                return None
+        uses = {"ok": True}
+
+        class Flat(ast.NodeTransformer):
+            def visit_Subscript(s_, node):
+                if (isinstance(node.value, ast.Name) and node.value.id in self.lane_arrays
+                        and isinstance(node.slice, ast.Name) and node.slice.id == i):
+                    return ast.copy_location(ast.Subscript(
+                        value=ast.Name(id=node.value.id + "__flat", ctx=ast.Load()),
+                        slice=ast.Name(id=i, ctx=ast.Load()), ctx=node.ctx), node)
+                s_.generic_visit(node)
+                return node
+
+            def visit_Name(s_, node):
+                if (node.id == i or node.id in self.lane_arrays or node.id in self.lane_scalars
+                        or node.id in self.lane_index or node.id in self.dependent):
+                    uses["ok"] = False
+                return node
+
+        body = [Flat().visit(copy.deepcopy(b)) for b in st.body]
+        if not uses["ok"]:
+            return None
+        body = [self.to_lanes.visit(b) for b in body]
+        n_flat = ast.BinOp(left=self.to_lanes.visit(copy.deepcopy(st.iter.args[0])),
+                           op=ast.Mult(), right=ast.Name(id=self.width, ctx=ast.Load()))
+        return ast.For(target=ast.Name(id=i, ctx=ast.Store()),
+                       iter=ast.Call(func=ast.Name(id="range", ctx=ast.Load()), args=[n_flat],
+                                     keywords=[]), body=body, orelse=[])
+
+    def leaf(self, st):
         tgt = st.target if isinstance(st, ast.AugAssign) else (
             st.targets[0] if isinstance(st, ast.Assign) else None)
         if isinstance(tgt, ast.Name) and tgt.id not in self.dependent:
             # a lane-invariant local: once, for every lane
             return [self.to_lanes.visit(copy.deepcopy(st))]
-        if isinstance(tgt, ast.Subscript):
-            arr = tgt.value.id if isinstance(tgt.value, ast.Name) else None
-            if arr not in self.lane_arrays and not (_names(tgt.slice) & self.lane_index):
-                raise NotMapped(f"a store to {ast.unparse(tgt)}, an array no lane owns")
-        mapped = self.to_lanes.visit(copy.deepcopy(st))
-        return self._copies(mapped, guard)
+        self._check_stores(st)
+        return self._copies(self.to_lanes.visit(copy.deepcopy(st)))
 
-    def _copies(self, st, guard):
-        out = []
-        for lane in range(self.lanes):
-            c = _PerLane(lane, self.lane_var, self.lane_index, self.dependent).visit(
-                copy.deepcopy(st))
-            if guard:
-                c = _guarded(c, ast.Name(id=f"{guard}__L{lane}", ctx=ast.Load()))
-            out.append(c)
-        return out
-
-
-def _guarded(st, g):
-    """``st`` done only where guard ``g`` holds: a store to an array as a select (``a[i] = v
-    if g else a[i]``, the same value written back where it does not hold: branch-free, so the
-    lanes' copies vectorise), anything else under ``if g``."""
-    tgt = st.target if isinstance(st, ast.AugAssign) else (
-        st.targets[0] if isinstance(st, ast.Assign) else None)
-    if not isinstance(tgt, ast.Subscript):
-        return ast.If(test=g, body=[st], orelse=[])
-    old = copy.deepcopy(tgt)
-    old.ctx = ast.Load()
-    value = st.value if isinstance(st, ast.Assign) else ast.BinOp(
-        left=copy.deepcopy(old), op=st.op, right=st.value)
-    return ast.Assign(targets=[tgt], value=ast.IfExp(test=g, body=value, orelse=old))
+    def _copies(self, st):
+        return [_PerLane(lane, self.lane_var, self.lane_index, self.dependent).visit(
+            copy.deepcopy(st)) for lane in range(self.lanes)]
 
 
 def innermost(stmts, *, lanes, lane_arrays, lane_scalars, lane_index, to_lanes, lane_var,
@@ -253,9 +275,10 @@ def innermost(stmts, *, lanes, lane_arrays, lane_scalars, lane_index, to_lanes, 
         Naming the kernel and the construct the transform cannot map.
     """
     stmts = [_Shape(set(lane_arrays), width_name).visit(s) for s in stmts]
-    tf = _Innermost(lanes, lane_arrays, lane_scalars, lane_index, to_lanes, lane_var)
+    tf = _Innermost(lanes, lane_arrays, lane_scalars, lane_index, to_lanes, lane_var,
+                    width_name)
     try:
         tf.find_dependent(stmts)
-        return tf.block(stmts, None)
+        return tf.block(stmts)
     except NotMapped as exc:
         raise NotMapped(f"{owner}: {exc} (lanes innermost)") from None
