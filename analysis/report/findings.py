@@ -806,8 +806,8 @@ def _table4(c: _Ctx) -> list:
         f" (the earliest at {c['body.ado.first_t']} s) and `none` on {c['body.none.diverged']} of "
         f"{c['runs']}; the designed row stays close ({c['t4.body.designed.x']} / "
         f"{c['t4.body.designed.y']} / {c['t4.body.designed.z']} m).",
-        "Verdicts under project / printed / printed+composite / body, each as `VERDICT k/d [95 "
-        "% Wilson interval]`: the claim holds on k of the d decided seeds "
+        "Verdicts under project / printed / printed+composite / body, each as `VERDICT k/d "
+        f"[{c['rule.level']} % Wilson interval]`: the claim holds on k of the d decided seeds "
         f"({c['runs']} wind seeds from {c['seed']} for the windy scenarios 1 and 3; Scenario 2 "
         f"is windless, {c['s2.seeds']} run):",
     ]
@@ -1078,7 +1078,8 @@ def _bounds(c: _Ctx) -> list:
         f"the printed 2b/a holds on the simulated run but is about {_exp(ratio, 1)} times its "
         f"peak (Scenario {c['th.scenario']}: {c['sm.bound']} against {c['sm.peak']}, "
         "`quadload theorem --json`, `dt_free.smoothed_wind.printed`), and the corrected "
-        "reading is not applicable on Scenario 3 (its mass law uses the printed U_bar; the "
+        f"reading is not applicable on Scenario {c['th.scenario']} (its mass law uses the "
+        "printed U_bar; the "
         "predicted payload acceleration is not the true one on the helix).",
         "- The corrected reading also needs the payload acceleration the controller predicts "
         "to be the true one (the proof has no term for the mismatch): true at hover, not on "
