@@ -779,6 +779,8 @@ def _rule(c: _Ctx) -> list:
 def _table4(c: _Ctx) -> list:
     v = c.v
     psi_min, where = _min_psi(c)
+    _guard(all(0.5 <= v(f"rate.{n}.psi") / v(f"paper.{n}.psi") <= 2 for n in ("ado", "none")),
+           "the paper's ado and none psi are within 2x of the printed rate stage's")
     _guard(v("body.none.diverged") > 0, "under `body`, `none` diverges on some seeds")
     return [
         f"Table 4 (medians over {c['runs']} seeds, base seed {c['seed']}; the 5-95 % band is in "
@@ -832,6 +834,9 @@ def _verdicts_s1(c: _Ctx) -> list:
     _guard(om["effect"] > 0 and om["ci"][0] <= 0 <= om["ci"][1],
            "the fixed mass law raises the fraction, its interval touching 0")
     _guard(omp["ci"][0] > 0, "under `printed` the mass law is a cause (interval above 0)")
+    _guard(all(v(f"obs.{a}")["ratio"] < 1 for a in "xy")
+           and v("v.project.s1_observer_helps")["k"] < v("v.project.s1_observer_helps")["d"],
+           "under `project` x and y are lower with the observer, not on every seed markedly")
     first = [
         f"- Table 4 ranking (designed best on x, y, z, psi): {c['v.project.s1_designed_best']} "
         f"({_plural(und, 'seed', 'seeds')} undecided where `none` diverged) / "
@@ -864,6 +869,8 @@ def _verdicts_s1_figs(c: _Ctx) -> list:
            "neither the observers nor the initial condition changes Fig. 6")
     _guard(all(v(f"v.{r}.s2_altitude")["d"] == 0 for r in READINGS),
            "Fig. 7 is undecided under all four readings")
+    _guard(v("sens.start on the reference.s2_altitude")["d"] == 1,
+           "started on the reference, Fig. 7's comparator finishes (the run is decided)")
     return [
         f"- Fig. 5 (the designed observer estimates the wind better): "
         f"{c['v.project.s1_wind_estimate']} under each commanded reading on x and y; the z "
