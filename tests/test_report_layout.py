@@ -90,10 +90,10 @@ def test_each_pattern_finds_its_planted_defect(kind, text):
 
 
 def test_clean_prose_matches_no_pattern():
-    lines = ["The tracking error e_x stays below 0.05 m over the window 10-40 s.",
+    lines = ["The tracking error along x stays below 0.05 m over the window 10-40 s.",
              "Scenario 2 is windless: one deterministic run, seed-independent.",
              "Theorem 1 (Eq. 14) holds on 20 of 20 seeds; Figure 4 of the paper.",
-             "Units: m, rad, N, 1/s; spectra in m^2/s per rad/s; see Table 4.",
+             "Units: m, rad, N, 1/s; spectra in m\u00b2/s per rad/s; see Table 4.",
              "None of the 20 seeds diverged.", "Notes: m/s, rad/s, N m."]
     p = _page(lambda pg: [_text(pg, X0 + 5, Y0 + 40 + 14 * k, s, 9)
                           for k, s in enumerate(lines)])
@@ -121,7 +121,7 @@ def test_figure_caption_needs_its_figure_and_table_caption_its_table():
 
 
 def test_a_sparse_page_is_a_defect_unless_a_chapter_follows():
-    sparse = _page(lambda pg: _text(pg, X0, Y0 + 60, "one figure's worth of text"))
+    sparse = _page(lambda pg: _text(pg, X0, Y0 + 0.25 * (Y1 - Y0), "one figure's worth of text"))
     full = _page(lambda pg: _text(pg, X0, Y1 - 10, "text down to the foot"))
     chapter = _page(lambda pg: _text(pg, X0, Y0 + 20, "9 Theorem 1", 16))
     assert fill(sparse) < 1 / 3 < fill(full)
@@ -144,3 +144,41 @@ def test_check_pdf_reports_page_numbers(tmp_path):
     found = check_pdf(path)
     assert [(d.page, d.kind) for d in found] == [(2, "path")]
     assert found[0].to_json()["page"] == 2
+
+
+@pytest.mark.parametrize("kind, text", [
+    ("ascii", "Quadrotor mass m_Q and payload m_L"),
+    ("ascii", "the finite-difference E grows like dt^-1/2"),
+    ("ascii", "k1,x <= k1_max = 2 (limit)"),
+    ("ascii", "c2,phi >= 2 k1,x"),
+    ("ascii", "observer error d_tilde_xi"),
+    ("internal", "the verdict of analysis.certificates.theorem1"),
+    ("internal", "Assumptions of the toolkit (quadload.params.ASSUMPTIONS)"),
+    ("internal", "the mass error that V = e/2 requires (ERRATA)"),
+    ("internal", "regressor is W + l a (ubar form proof)"),
+    ("repr", "counts the seeds [1, 2, 3] that did not diverge"),
+    ("repr", "on the same 20 seed(s) from 1"),
+])
+def test_the_second_reader_s_patterns_find_their_planted_defects(kind, text):
+    p = _page(lambda pg: _text(pg, X0 + 5, Y0 + 40, text, 9))
+    assert kind in check_patterns(p), (kind, text)
+
+
+def test_the_second_reader_s_patterns_pass_what_a_reader_writes():
+    lines = ["Quadrotor mass mQ and payload mL as subscripts (the typeset form).",
+             "Field m_q as typed; swing_damping, drag_xi and rotors.k_thrust as typed.",
+             "errors over [10, 40] s, interval [0.043, 0.091]; 20 seeds, 1 seed.",
+             "The toolkit's parameter classes; Model and errata chapter; Eq. (13)."]
+    p = _page(lambda pg: [_text(pg, X0 + 5, Y0 + 40 + 14 * k, s, 9)
+                          for k, s in enumerate(lines)])
+    assert check_patterns(p) == {}
+
+
+def test_a_nearly_empty_page_is_a_defect_even_where_a_chapter_follows():
+    tail = _page(lambda pg: [pg.draw_line((X0, Y0 + 10), (X1, Y0 + 10)),
+                             _text(pg, X0 + 5, Y0 + 30, "rolloff_tau 0 s the last row", 8.5)])
+    quarter = _page(lambda pg: _text(pg, X0, Y0 + 0.25 * (Y1 - Y0), "a chapter's last lines"))
+    chapter = _page(lambda pg: _text(pg, X0, Y0 + 20, "3 Model and errata", 16))
+    assert [d.kind for d in check_page(tail, nxt=chapter)] == ["sparse"]
+    assert check_page(quarter, nxt=chapter) == []  # a short chapter end: not nearly empty
+    assert check_page(tail, nxt=None) == []        # the last page may be short

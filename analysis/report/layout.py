@@ -9,9 +9,15 @@ defects it finds; :func:`check_pdf` runs them all over a PDF. The checks, as a r
 * ``placeholder``: a template placeholder (``[(unit)]``, ``{{``, ``TODO``);
 * ``path``: a path of a machine (``/work``, ``/home``, ``/tmp``, ``C:\\``) or of a source file;
 * ``internal``: an issue number or an internal claim id;
-* ``repr``: a Python repr (``{'``, ``['``, ``array(``, ``np.float64``, ``None``, ``True``);
+* ``internal``: also a module path (``analysis.study.claims``), the errata file's name, a
+  record's field value (``ubar``);
+* ``repr``: a Python repr (``{'``, ``['``, ``array(``, ``np.float64``, ``None``, ``True``, a
+  list of integers ``[1, 2, 3]``), a plural left to the reader (``seed(s)``);
+* ``ascii``: plain-text maths among typeset maths: a subscript written with an underscore
+  (``m_Q``), a caret, ``<=`` / ``->``, a Greek letter spelled out;
 * ``caption``: a figure whose caption is not on its page, a table caption without its table;
-* ``sparse``: a page less than a third full that does not end a chapter.
+* ``sparse``: a page less than a third full that does not end a chapter, or less than
+  :data:`NEARLY_EMPTY` full anywhere but at the end (a table's last row alone on a page).
 
 Only the test suite imports this module (pymupdf is a test dependency).
 
@@ -38,8 +44,13 @@ TEXT_AREA = (2.2 * CM, 2.6 * CM, 595.28 - 2.2 * CM, 841.89 - 2.4 * CM)
 #: point beyond the advance widths Typst lays out with
 TOL = 1.0
 
+#: a page filled less than this is a defect even where it ends a chapter
+NEARLY_EMPTY = 0.15
 #: the page footer, the only text of the bottom margin
 FOOTER = re.compile(r"page\s+\d+\s+of\s+\d+")
+#: field names the report shows as a user types them (a one-letter head and an underscore,
+#: not maths: the parameter table's names)
+TYPED = ("m_q", "m_l")
 #: kind -> regular expressions that must not occur in the text of any page
 PATTERNS = {
     "placeholder": [r"\[\(unit\)\]", r"\(unit\)", r"\{\{|\}\}", r"\bTODO\b", r"\bFIXME\b",
@@ -47,10 +58,17 @@ PATTERNS = {
     "path": [r"(?<![\w.~-])/(?:work|home|tmp|Users|var|opt|root|mnt|usr|private|scratch|srv)"
              r"(?:/|\b)", r"\b[A-Za-z]:\\", r"\b[\w/]+\.(?:py|toml|md)\b"],
     "internal": [r"\bissues?\s*#?\s*\d+", r"(?<![\w&])#\d+\b", r"\b(?:S\d)-[a-z][\w-]*\b",
-                 r"\[[a-z]+_[a-z_]+\]"],
+                 r"\[[a-z]+_[a-z_]+\]", r"\b(?:quadload|analysis|control)\.[a-z_]\w*",
+                 r"\bERRATA\b", r"\bubar\b"],
     "repr": [r"\{'", r"\['", r"'\]", r"'\}", r"\barray\(", r"\bnp\.\w+", r"\bdtype\b",
              r"<\w+ object at", r"\bNone\b(?! of)", r"\bTrue\b", r"\bFalse\b", r"\b\w+\[\d+\]",
-             r"\w = '", r"\bnan\b", r"(?<![\w-])-?inf\b"],
+             r"\w = '", r"\bnan\b", r"(?<![\w-])-?inf\b", r"\[\d+(?:, \d+){2,}\]",
+             r"\w\(s\)"],
+    "ascii": [r"(?<![\w.])(?!(?:%s)\b)[A-Za-z\u0370-\u03ff][\u0300-\u036f]*_[A-Za-z0-9\u0370-\u03ff]"
+              r"{1,5}(?!\w)" % "|".join(TYPED), r"_(?:tilde|hat|dot|ddot|bar)(?![A-Za-z0-9])",
+              r"[\^\u2303]", r"<=|>=|<-|->",
+              r"\b(?:alpha|beta|gamma|delta|eta|xi|rho|sigma|phi|theta|psi|tau|lambda|omega|"
+              r"kappa|zeta)\b"],
 }
 
 
@@ -220,7 +238,7 @@ def check_overlap(p: Page, share: float = 0.15) -> list:
     return out
 
 
-def check_patterns(p: Page, kinds=("placeholder", "path", "internal", "repr")) -> dict:
+def check_patterns(p: Page, kinds=("placeholder", "path", "internal", "repr", "ascii")) -> dict:
     """{kind: [match, ...]} of :data:`PATTERNS` in the page's text (lines joined, a
     hyphenation break undone)."""
     text = "\n".join(ln.text for ln in p.lines)
@@ -292,8 +310,8 @@ def check_page(p: Page, nxt: Page | None = None, first: bool = False) -> list:
     p : Page
         The page checked.
     nxt : Page or None
-        The following page; the fill check applies only when there is one and it does not
-        start a chapter.
+        The following page; the fill check applies only when there is one: a third when it
+        does not start a chapter, :data:`NEARLY_EMPTY` when it does.
     first : bool
         True for the title page: no fill check.
 
@@ -311,10 +329,14 @@ def check_page(p: Page, nxt: Page | None = None, first: bool = False) -> list:
     if not first and nxt is not None and not starts_chapter(nxt) and fill(p) < 1 / 3:
         out.append(Defect(p.number, "sparse", f"{fill(p):.0%} full and the chapter goes on "
                                               "on the next page"))
+    elif not first and nxt is not None and fill(p) < NEARLY_EMPTY:
+        out.append(Defect(p.number, "sparse", f"{fill(p):.0%} full: nearly empty (a "
+                                              "table's tail or a line alone)"))
     return out
 
 
-CHECKS = ("outside", "overlap", "placeholder", "path", "internal", "repr", "caption", "sparse")
+CHECKS = ("outside", "overlap", "placeholder", "path", "internal", "repr", "ascii", "caption",
+          "sparse")
 
 
 def read_pdf(path) -> list:
