@@ -19,6 +19,7 @@ from analysis.design.tuning import Limits, tune_summary
 from analysis.linear.loops import loops_summary
 from analysis.report.beyond import stage_swing
 from analysis.report.certificates import short_verdict, theorem_verdicts
+from analysis.report.blocks import typeset_text
 from analysis.report.chapters import CHAPTERS, ERRATA, claim_rows
 from analysis.report.stages import (
     apply_config,
@@ -105,7 +106,8 @@ def build_document(r: dict, chapters=None) -> dict:
         "title_page": {"title": "quadload analysis report",
                        "subtitle": "The paper's claims, model, wind, Theorem 1, gains and loops, "
                                    "re-derived and checked",
-                       "banner": banner, "fields": fields,
+                       "banner": banner,
+                       "fields": [[k, typeset_text(v)] for k, v in fields],
                        "note": "Every number in this document is computed by the toolkit in "
                                "this run; the same seed gives the same numbers. Tables and "
                                "figures are numbered; each caption says what to look at."},

@@ -20,7 +20,7 @@ import re
 __all__ = ["chapter", "paragraph", "markup", "heading", "items", "definitions", "table",
            "figure", "equation", "cell", "m", "fmt", "verdict_cell", "diverged_cell",
            "BadCell", "unit_markup", "unit_cell", "BREAK_ROWS", "BREAK_CHARS",
-           "typeset_text", "literal"]
+           "typeset_text", "literal", "SUB", "END"]
 
 
 class BadCell(ValueError):
@@ -76,8 +76,22 @@ _SUP = str.maketrans("0123456789-+/.()", "\u2070\u00b9\u00b2\u00b3\u2074\u2075\u
 _GREEK = {"alpha": "\u03b1", "beta": "\u03b2", "gamma": "\u03b3", "eta": "\u03b7",
           "xi": "\u03be", "rho": "\u03c1", "sigma": "\u03c3", "phi": "\u03c6",
           "theta": "\u03b8", "psi": "\u03c8", "tau": "\u03c4", "lambda": "\u03bb",
-          "omega": "\u03c9", "Phi": "\u03a6", "Delta": "\u0394", "pi": "\u03c0"}
-_ACCENT = {"tilde": "\u0303", "dot": "\u0307", "hat": "\u0302", "ddot": "\u0308"}
+          "omega": "\u03c9", "Phi": "\u03a6", "Delta": "\u0394", "pi": "\u03c0",
+          "delta": "\u03b4", "kappa": "\u03ba", "zeta": "\u03b6", "mu": "\u03bc",
+          "epsilon": "\u03b5", "chi": "\u03c7", "nu": "\u03bd"}
+_ACCENT = {"tilde": "\u0303", "dot": "\u0307", "hat": "\u0302", "ddot": "\u0308",
+           "bar": "\u0304"}
+#: the marks around a subscript in typeset text: the template sets what is between them as a
+#: subscript (``m_Q`` -> m, SUB, "Q", END); a text extractor reads "mQ"
+SUB, END = "\ue000", "\ue001"
+_ACC = "(?:tilde|dot|hat|ddot|bar)"
+_NAMES = "(?:" + "|".join(sorted(_GREEK, key=len, reverse=True)) + ")"
+
+
+def _sub(s: str) -> str:
+    """A subscript's Greek name (with its digits) as the letter: xi2 -> ξ2."""
+    mt = re.fullmatch(rf"({_NAMES})(\d*)", s)
+    return _GREEK[mt.group(1)] + mt.group(2) if mt else s
 
 
 def _symbol(mt) -> str:
@@ -92,8 +106,10 @@ def _symbol(mt) -> str:
 
 def typeset_text(text: str) -> str:
     """Plain-text maths as a reader reads it: exponents raised (``dt^(-1/2)`` -> dt⁻¹ᐟ²,
-    ``m/s^3`` -> m/s³), Greek names as letters, ``d_tilde`` / ``d_dot`` / ``m_hat`` accented,
-    ``sqrt`` as √, ``<=`` / ``>=`` as ≤ / ≥.
+    ``m/s^3`` -> m/s³), Greek names as letters, ``d_tilde`` / ``d_dot`` / ``m_hat`` /
+    ``U_bar`` accented (``d_xi_dot``: the dot on d), a one-letter symbol's subscript marked
+    for the template to set (``m_Q``: :data:`SUB` ... :data:`END`), ``sqrt`` as √, ``<=`` /
+    ``>=`` as ≤ / ≥, ``0.8 x`` as 0.8 ×.
 
     Parameters
     ----------
@@ -111,13 +127,30 @@ def typeset_text(text: str) -> str:
     '|d| ≤ E grows like dt⁻¹ᐟ²; σ² in m²/s²'
     >>> typeset_text("d_tilde") == "d" + chr(0x303)
     True
+    >>> typeset_text("m_Q + m_L") == f"m{SUB}Q{END} + m{SUB}L{END}"
+    True
     """
     t = str(text)
-    t = re.sub(r"\b([A-Za-z]+)_(tilde|dot|hat|ddot)(?=\b|_)",
-               lambda mt: _GREEK.get(mt.group(1), mt.group(1)) + _ACCENT[mt.group(2)], t)
+    # a derivative of a subscripted symbol: d_xi_dot -> d with the dot, subscript xi
+    t = re.sub(rf"(?<![\w.])([A-Za-z]|{_NAMES})_(?!{_ACC}_)([A-Za-z]+\d*)_({_ACC})\b",
+               lambda mt: f"{_GREEK.get(mt.group(1), mt.group(1))}{_ACCENT[mt.group(3)]}_"
+                          f"{mt.group(2)}", t)
+    t = re.sub(rf"\b([A-Za-z]+)((?:_{_ACC})+)(?=\b|_)",
+               lambda mt: _GREEK.get(mt.group(1), mt.group(1)) + "".join(
+                   _ACCENT[a] for a in mt.group(2).split("_")[1:]), t)
     t = re.sub(r"(?<![\w.])[A-Za-z][A-Za-z0-9]*(?:_[A-Za-z0-9]+)*(?![\w])", _symbol, t)
     t = re.sub(r"\^\((-?[\d/.]+)\)|\^(-?\d+(?:/\d+)?)",
                lambda mt: (mt.group(1) or mt.group(2)).translate(_SUP), t)
+    # a one-letter (or Greek, accented) symbol's subscript set as a subscript: m_Q, e_x, d_w
+    t = re.sub(rf"(?<![\w.])([A-Za-z\u0370-\u03ff][\u0300-\u036f]*|[A-Za-z]\d(?=_[a-z]{{3}}\b))_"
+               rf"({_NAMES}\d*|[A-Za-z0-9\u0370-\u03ff]{{1,5}})(?![\w\u0300-\u036f])",
+               lambda mt: f"{mt.group(1)}{SUB}{_sub(mt.group(2))}{END}", t)
+    t = re.sub(r"\be\^\(([^()]*)\)", r"exp(\1)", t)
+    # a Greek gain with its index: gamma1 -> γ with 1 below (a typed field stays literal)
+    t = re.sub(rf"(?<![\w.])({_NAMES})(\d)(?!\w)", lambda mt: f"{_GREEK[mt.group(1)]}{SUB}"
+               f"{mt.group(2)}{END}", t)
+    t = re.sub(r"(?<=\d) x (?=[\d(]|the\b)", " \u00d7 ", t)  # a product: 0.8 x, 9 x 9
+    t = t.replace(" <- ", " \u2190 ").replace(" -> ", " \u2192 ")
     return t.replace("sqrt(", "\u221a(").replace("<=", "\u2264").replace(">=", "\u2265")
 
 
@@ -169,7 +202,7 @@ def heading(text: str) -> dict:
 
 
 def items(entries) -> dict:
-    """A bulleted list of literal strings (or cells).
+    """A bulleted list of literal strings (their plain-text maths typeset) or cells.
 
     Parameters
     ----------
@@ -180,7 +213,8 @@ def items(entries) -> dict:
     dict
         The block.
     """
-    return {"kind": "list", "items": [e if isinstance(e, dict) else str(e) for e in entries]}
+    return {"kind": "list", "items": [e if isinstance(e, dict) else typeset_text(e)
+                                      for e in entries]}
 
 
 def definitions(pairs) -> dict:

@@ -137,6 +137,11 @@
   }
   show figure: set block(above: 1.2em, below: 1.2em)
   show figure.caption: set text(size: 9pt)
+  // an option's two hyphens stay two (the font's ligature would set an en dash)
+  show "--": set text(ligatures: false)
+  // a subscript the generated text marks (U+E000 ... U+E001 around it): m_Q as m with Q below
+  show regex("\u{E000}[^\u{E001}]*\u{E001}"): it => sub(
+    it.text.replace("\u{E000}", "").replace("\u{E001}", ""))
   set page(
     paper: "a4",
     margin: (x: 2.2cm, top: 2.6cm, bottom: 2.4cm),
