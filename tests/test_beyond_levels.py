@@ -78,3 +78,19 @@ def test_claims_table_prints_each_verdict_with_the_k_of_d_it_comes_from(record):
             assert text == fraction_label(k / d).upper(), (row[0], text, kd)
             checked += 1
     assert checked > 0
+
+
+def test_the_windless_scenario_runs_once_on_every_level_and_its_claims_rest_on_one_run():
+    """Scenario 2 has no wind: its runs are the same on every seed, so the levels' record runs
+    it once (as the scenario chapters do) and its claims count one run, while the windy
+    scenarios run on every seed asked for; its table's caption says one run, not seeds."""
+    rec = levels_record(seed=1, runs=2, t_final=T_FINAL, levels=("paper",))
+    for n, entry in rec["scenarios"].items():
+        want = 1 if n == 2 else 2
+        assert entry["windless"] == (n == 2)
+        assert {c["runs"] for c in entry["table"]["paper"].values()} == {want}, n
+        assert {c["seeds"] for c in entry["claims"]["paper"]} == {want}, n
+    caps = [bl["caption"] for bl in level_blocks(rec, toss_record(t_final=0.5))
+            if bl["kind"] == "table"
+            and bl["caption"].startswith("Scenario 2")]
+    assert caps and "one (windless, deterministic) run" in caps[0] and "seeds" not in caps[0]

@@ -6,6 +6,7 @@ the cable (:mod:`analysis.study.levels`), all from the ``swing`` stage."""
 from __future__ import annotations
 
 from analysis.report import blocks as b
+from analysis.report.evidence import ctl_name
 from analysis.report.swing import chapter_blocks, report_data
 from analysis.study.levels import levels_record, toss_record
 
@@ -77,18 +78,26 @@ def _error_cells(cell) -> list:
     return [b.fmt(first["max_abs_error"][ax]) for ax in ("x", "y", "z", "psi")]
 
 
+def _span(seeds) -> str:
+    """Consecutive seeds as a reader writes them: 1-3 (one seed: 1)."""
+    return f"{seeds[0]}-{seeds[-1]}" if len(seeds) > 1 else f"{seeds[0]}"
+
+
 def _table4(number: int, entry: dict, levels, seeds) -> dict:
     rows = []
     for name in entry["controllers"]:
         for k, level in enumerate(levels):
             c = entry["table"][level][name]
-            head = [b.cell(name, rowspan=len(levels))] if k == 0 else []
+            head = [b.cell(ctl_name(name), rowspan=len(levels))] if k == 0 else []
             rows.append(head + [level] + _error_cells(c) + [f"{c['finished']}/{c['runs']}"])
+    span = _span(seeds)
+    who = ("of the one (windless, deterministic) run, on each plant level; 'finished': whether "
+           "it did not diverge" if entry.get("windless") else
+           f"of the first wind seed ({seeds[0]}), as the paper's Table 4 gives one run, on each "
+           f"plant level; 'finished' counts the seeds {span} that did not diverge")
     return b.table(["controller", "level", "x", "y", "z", "psi", "finished"], rows,
                    f"Scenario {number}: maximum |error| over the window "
-                   f"{entry['window_s'][0]:g}-{entry['window_s'][1]:g} s of the first wind "
-                   f"seed ({seeds[0]}), as the paper's Table 4 gives one run, on each plant "
-                   f"level; 'finished' counts the seeds {seeds} that did not diverge.",
+                   f"{entry['window_s'][0]:g}-{entry['window_s'][1]:g} s {who}.",
                    units=["", "", "m", "m", "m", "rad", ""], align="llrrrrr")
 
 
@@ -173,7 +182,8 @@ def level_blocks(rec: dict, toss: dict) -> list:
                "Every number above and in the scenario chapters is for the paper's plant. Here "
                "the same scenarios (controllers, payload schedules, Dryden wind) run on each "
                "plant level: " + "; ".join(_LEVEL_WORDS.get(lv, lv) for lv in levels) +
-               f". Wind seeds {rec['seeds']} (the same draws on every level), horizon "
+               f". Wind seeds {_span(rec['seeds'])} (the same draws on every "
+               "level; the windless Scenario 2 runs once), horizon "
                f"{rec['t_final_s']:g} s, continuous control on the true state, rigid cable. "
                "The controllers are the paper's, unchanged: on the rigid-body levels they see "
                "their commanded inertial thrust U applied as |U| along the body z axis.")]

@@ -72,11 +72,14 @@ def levels_record(seed: int = 1, runs: int = 3, t_final: float | None = None,
     out = {"seeds": seeds, "levels": list(levels), "scenarios": {}, "wall_time_s": {}}
     for number in (1, 2, 3):
         base = builtin_scenario(number)
-        entry = {"controllers": list(base.controllers), "table": {}, "claims": {}}
+        entry = {"controllers": list(base.controllers), "table": {}, "claims": {},
+                 "windless": base.wind is None}
         for level in levels:
             sc = base.with_overrides(plant=base.plant.replace(level=level))
             t0 = time.perf_counter()
-            run = run_scenario(sc, seeds=seeds, t_final=t_final)
+            # a windless scenario is deterministic: one run, as in the scenario chapters
+            run = run_scenario(sc, seeds=seeds if sc.wind is not None else seeds[:1],
+                               t_final=t_final)
             out["wall_time_s"][level] = out["wall_time_s"].get(level, 0.0) + (
                 time.perf_counter() - t0)
             entry["window_s"] = list(run.result.window)
