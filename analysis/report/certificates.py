@@ -151,16 +151,27 @@ def theorem1_errata() -> list:
                          "analysis.certificates.theorem1.THEOREM_ERRATA")
     out = []
     for e, (corr, printed, tag) in zip(THEOREM_ERRATA, THEOREM1_EQUATIONS):
-        out.append(equation(corr, f"{esc(typeset_text(e['where']))}: printed ${printed}$. "
+        out.append(equation(corr, f"{esc(typeset_text(e['where']))}: printed ${printed}$; "
                             f"{esc(typeset_text(e['reason']))}.", tag))
     return out
 
 
 # ----------------------------------------------------------------------------- theorem 1
 def _cond_rows(conds):
-    return [[plain(c["name"]), fmt(c["value"]), fmt(c["threshold"]),
-             fmt(c["margin"]) if math.isfinite(c["margin"]) else "below the threshold",
-             verdict_cell("holds" if c["holds"] else "does not hold")] for c in conds]
+    def row(c):
+        if "regressor" in c["name"]:  # a yes/no condition recorded as 1/0 against 1
+            return [plain(c["name"]), "yes" if c["value"] else "no", "yes", "-",
+                    verdict_cell("holds" if c["holds"] else "does not hold")]
+        return [plain(c["name"]), fmt(c["value"]), fmt(c["threshold"]),
+                fmt(c["margin"]) if math.isfinite(c["margin"]) else "below the threshold",
+                verdict_cell("holds" if c["holds"] else "does not hold")]
+    return [row(c) for c in conds]
+
+
+def _sentence(text) -> str:
+    """A record's phrase as a sentence of the text: its first letter a capital."""
+    t = plain(text)
+    return t[:1].upper() + t[1:]
 
 
 def _lmi_block(th):
@@ -184,7 +195,7 @@ def _lmi_block(th):
                  "the simulated peak against the bound; 'holds' asks it at every logged time. "
                  "The wind is held over each step, so its rate input is an impulse train and "
                  "its L1 term is the left Riemann sum of the impulse response (k dt/(1 - "
-                 f"e^(-k dt)) times the integral for d_tilde). {plain(lm['certified_for'])}. "
+                 f"e^(-k dt)) times the integral for d_tilde). {_sentence(lm['certified_for'])}. "
                  f"Premises: {plain(lm.get('verdict', ''))}.",
                  units=["", E_UNIT, E_UNIT, E_UNIT, E_UNIT, E_UNIT, "m/s^3", "m/s^2", ""],
                  align="lrrrrrrrl", size=7.5)
@@ -319,9 +330,8 @@ def chapter_theorem(r):
                 widths=["auto", "auto", "1fr"], align="lll")
     vt = table(["Reading", "Conditions", "a", "a limited by", "b", "2b/a", "Verdict"], vrows,
                "Theorem 1 in both readings: conditions with the run's gains, the constants and "
-               "the verdict of analysis.certificates.theorem1 (a verdict is 'not applicable' "
-               "when Assumption 4 "
-               "or a condition fails, never 'holds').",
+               "the verdict (a verdict is 'not applicable' when Assumption 4 or a condition "
+               "fails, never 'holds').",
                units=["", "", "1/s", "", E_UNIT, E_UNIT, ""],
                widths=["auto", "auto", "auto", "1fr", "auto", "auto", "1.8fr"], align="llrlrrl",
                size=7.5)
@@ -409,7 +419,7 @@ def _constants_rows(th) -> list:
          "V (unit weights)"],
         [m('gamma_"Young"'), fmt(co["gamma_young"]), "-", "corrected, fixed Young weights "
          "(sufficient only)"],
-        [m("rho"), fmt(co["rho"]), "-", "Young weight maximising a of the fixed-weights figure"],
+        [m("rho"), fmt(co["rho"], 5), "-", "Young weight maximising a of the fixed-weights figure"],
         [m("min|phi|^2"), fmt(co["phi2"]["min"]), "m^2/s^4", "corrected regressor W + l a"],
         [m("max|phi|^2"), fmt(co["phi2"]["max"]), "m^2/s^4", "corrected regressor W + l a"],
         [m("m_min"), fmt(co["m_min_kg"]), "kg", "corrected: lightest total mass"],
@@ -443,7 +453,8 @@ def _printed_equations() -> list:
         equation("e = norm(e_(xi 1))^2 + norm(e_(xi 2))^2 + norm(e_(eta 1))^2 + "
                  "norm(e_(eta 2))^2 + tilde(m)_L^2 / (gamma_1 (m_Q + m_L)) + "
                  "norm(tilde(d)_xi)^2 + norm(tilde(d)_eta)^2", "the error of Theorem 1 with "
-                 "the square of the mass error that $V = e slash 2$ requires (ERRATA).",
+                 "the square of the mass error that $V = e slash 2$ requires (Model and errata "
+                 "chapter).",
                  "Th. 1"),
         definitions([
             ("c_(1 i), k_(1 i)", "position backstepping gains, axis $i = x, y, z$ [1/s]"),
@@ -707,7 +718,7 @@ def chapter_loops(r):
                     "GM-: the gain reduction, GM+: the gain increase that destabilise; the delay "
                     "margin is the minimum over all gain crossovers ('at' the binding one); "
                     "look at min|1+L| and the disk margins, which hold for simultaneous gain "
-                    "and phase changes (disk GM in dB as control.disk_margins returns it).",
+                    "and phase changes (disk GM in dB, the gain change the disk allows).",
                     units=["", "dB", "dB", "deg", "s", "rad/s", "-", "-", "dB", "deg"],
                     size=7.5)
     blocks = [summary, margins]

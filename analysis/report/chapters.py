@@ -121,14 +121,29 @@ def _doc_params(cls) -> dict:
             if not nxt.startswith(" " * 8):
                 break
             desc.append(nxt.strip())
-        text = re.sub(r"``([^`]+)``", lambda mt: _LITERAL.get(mt.group(1), mt.group(1)),
-                      " ".join(desc))
-        text = re.sub(r":\w+:`([^`]+)`", r"\1", text)  # a Sphinx role: its target
-        first = re.split(r"\.\s+(?=[A-Z\"])", text)[0]  # the first sentence ("Eq. (13)" kept)
-        unit = re.search(r"\[([^\]]+)\]", first)
-        meaning = re.sub(r"\s*\[[^\]]+\]", "", first).rstrip(".")
-        for name in mt.group(1).split(","):
-            out[name.strip()] = (meaning, unit.group(1) if unit else "-")
+        text = " ".join(desc)
+        # a module reference is the toolkit's inside, not the reader's: dropped with its "of"
+        text = re.sub(r"\s*\((?::mod:`[^`]+`)\)|\s*(?:\bof\s+)?:mod:`[^`]+`", "", text)
+        text = re.sub(r":\w+:`([^`]+)`", r"\1", text)  # another Sphinx role: its target
+        first = re.split(r"\.\s+(?=[A-Z\"`])", text)[0]  # the first sentence ("Eq. (13)" kept)
+        # the unit: a bracket outside the literals (``[cable] model`` is a name, not a unit)
+        unit = re.search(r"\[([^\]]+)\]", re.sub(r"``[^`]+``", "", first))
+        if unit:
+            first = first.replace(unit.group(0), "")
+        first = re.sub(r"\s{2,}", " ", re.sub(r"\s+(?=[,;:.)])", "", first))
+        meaning = re.sub(r"``([^`]+)``", lambda mt: _LITERAL.get(mt.group(1), mt.group(1)),
+                         first).strip().rstrip(".")
+        names = [n.strip() for n in mt.group(1).split(",")]
+        units = unit.group(1).split(", ") if unit else []
+        pair = re.search(r"\(([\w]+(?:, [\w]+)+)\)", meaning)
+        symbols = pair.group(1).split(", ") if pair else []
+        for k, name in enumerate(names):  # one unit (and symbol) per name when listed per name
+            u = units[k] if len(units) == len(names) else (unit.group(1) if unit else "-")
+            own = meaning
+            if len(names) > 1 and len(symbols) == len(names):  # its own symbol of the pair
+                own = (meaning.replace(pair.group(0), symbols[k]) if k == 0 else
+                       f"As {names[0]}: the gains {symbols[k]}")
+            out[name] = (own, u)
     return out
 
 
@@ -255,7 +270,9 @@ def chapter_parameters(r):
     """
     p = r["params"]
     gain_units = {"c1": "1/s", "k1": "1/s", "c2": "1/s", "k2": "1/s", "k3": "1/s", "k4": "1/s",
-                  "gamma1": "Eq. (13)", "gamma2": "Eq. (13)"}
+                  "gamma1": "-", "gamma2": "-"}
+    #: the normalisation of a gain the paper gives without a unit
+    notes = {g: "; unitless in the paper (SI quantities)" for g in ("gamma1", "gamma2")}
 
     def rows(obj, cls, units=None, prefix=""):
         doc = _doc_params(cls)
@@ -270,7 +287,7 @@ def chapter_parameters(r):
             if units:
                 unit = units.get(k, unit)
             out.append([literal(prefix + k), _val(v) if v is not None else "V = w20",
-                        unit or "-", meaning or "-"])
+                        unit or "-", (meaning + notes.get(k, "")) or "-"])
         return out
 
     hdr = ["Name", "Value", "Unit", "Meaning"]
@@ -278,7 +295,7 @@ def chapter_parameters(r):
     return chapter(
         "Parameters",
         paragraph("The values every run of this report used, as read from the parameter "
-                  "classes (quadload.params) with the report's configuration applied."),
+                  "classes of the toolkit with the report's configuration applied."),
         table(hdr, rows(p["plant"], PlantParams), "Plant (Table 1; the payload of Scenario 1 is "
               "assumed, A1).", widths=w, align="llll"),
         table(hdr, rows(p["gains"], Gains, gain_units), "Controller and observer gains (Table 3), "
@@ -392,14 +409,14 @@ def chapter_model(r):
     blocks += [
         heading("Checks in this run"),
         table(["Check", "Value", "Unit"],
-              [["relative drift of E - U.xi over 10 s (RK4, dt = 1 ms)",
+              [["relative drift of E - U \u00b7 xi over 10 s (RK4, dt = 1 ms)",
                 f"{mo['max_drift']:.3e}", "-"],
                ["hover swing natural frequency sqrt(g (m_Q + m_L)/(m_Q l))",
                 f"{mo['swing_wn']:.5f}", "rad/s"]],
               "Model checks: the drift should be near round-off; the frequency is the "
               "closed form of the linearised hover swing.", widths=["1fr", "auto", "auto"]),
         figure(lambda: plots.fig_energy(mo), "Energy conservation. Look at the lower panel: "
-               "with constant thrust U the quantity E - U.xi stays constant to the drift shown; "
+               "with constant thrust U the quantity E - U \u00b7 xi stays constant to the drift shown; "
                "the printed C1(3,1) sign would make it grow.", "energy"),
     ]
     return chapter("Model and errata", *blocks)
@@ -521,12 +538,13 @@ def _error_table(n, j, run=None):
     hdr = ["Controller", "Axis", "Unit"] + (["Paper, Table 4"] if paper else []) + \
         ([f"Seed {j['seed']}", "Median", "5-95 % band", "Diverged seeds"] if many else
          ["The run", "Diverged"]) + ["Error envelope"]
-    spread = (f"median and 5-95 % band over {j['runs']} seeds, finished seeds only; "
-              if many else "one deterministic run (windless: no seed to vary); ")
+    spread = (f"median and 5-95 % band over {j['runs']} seeds, finished seeds only; the "
+              "diverged seeds are counted). A diverged seed is never a number"
+              if many else "one deterministic run: windless, no seed to vary). A diverged run is "
+                           "never a number")
     return table(hdr, rows,
                  f"Maximum |error| over the window {j['window_s'][0]:g}-{j['window_s'][1]:g} s"
-                 f" ({'side by side with the paper, ' if paper else ''}{spread}the diverged "
-                 "seeds are counted). A diverged seed is never a number. Error envelope: the "
+                 f" ({'side by side with the paper, ' if paper else ''}{spread}. Error envelope: the "
                  f"largest |e| in the last quarter of the window over that in its first quarter "
                  f"({'seed ' + str(j['seed']) if many else 'the run'}); above "
                  f"{histories.GROWTH:g} the run finished with a growing error.",
@@ -572,6 +590,7 @@ def _history_figures(n: int, run, extra=()) -> list:
     """Errors and swing over every seed of the chapter's runs (median and band), and the
     control effort against the rotor set's limits."""
     ns = len(run.seeds)
+    windy = run.scenario.wind is not None
     out = []
     if ns > 1:
         out += [figure(lambda: histories.fig_error_bands(run), f"Scenario {n}: tracking errors "
@@ -587,10 +606,12 @@ def _history_figures(n: int, run, extra=()) -> list:
     out.append(figure(lambda: histories.fig_swing_bands(run, extra), f"Scenario {n}: swing "
                       f"angles of every controller {over}" + (
                           ", with the swing-damping controller of the chapter Beyond the paper "
-                          "on the same seeds" if extra else "") + ".", f"s{n}-swing-bands"))
+                          + ("on the same seeds" if windy else "in the same windless run")
+                          if extra else "") + ".", f"s{n}-swing-bands"))
     lim = histories.rotor_limits(run.scenario.plant)
     out.append(figure(lambda: histories.fig_effort(run), f"Scenario {n}: thrust |U| and the "
-                      f"torques on seed {run.seeds[0]} against the limits of the rotor set (total "
+                      + (f"torques on seed {run.seeds[0]}" if windy else "torques in the one "
+                         "(windless) run") + " against the limits of the rotor set (total "
                       f"thrust up to {lim['thrust_N'][1]:g} N, roll and pitch torque "
                       f"{lim['torque_rp_Nm']:.3g} N m, yaw {lim['torque_yaw_Nm']:.3g} N m; "
                       f"enforced at the plant level 'rotors', this run: '{lim['level']}').",
@@ -720,7 +741,7 @@ def chapter_assumptions(r):
         paragraph("Where the paper is silent the toolkit makes a defensible, configurable "
                   "choice; these are the values this report used."),
         table(["Key", "Assumption", "Value used"], arows,
-              "Assumptions of the toolkit (quadload.params.ASSUMPTIONS).",
+              "Assumptions of the toolkit (its list of choices where the paper is silent).",
               widths=["auto", "1fr", "1fr"], align="lll", size=8),
         table(["Scenario", "Assumption"], srows, "Assumptions of the scenario files.",
               widths=["auto", "1fr"], align="ll", size=8) if srows else None,
@@ -728,8 +749,8 @@ def chapter_assumptions(r):
               "choices (Reproduction chapter).", widths=["auto", "1fr"], align="ll", size=8)
         if rrows else None,
         table(["Study choice", "Value used"], _study_rows(rp), "Choices of the reproduction "
-              "study where the paper is silent (configurable in "
-              "analysis.study.claims and analysis.study.experiment).",
+              "study where the paper is silent (configurable in the study's verdict rule and "
+              "experiment settings).",
               widths=["auto", "1fr"], align="ll",
               size=8) if rp.get("settings") else None,
         table(["Stage", "Time"], times, "Wall time of each stage of this report.",

@@ -16,6 +16,27 @@ import re
 
 from analysis.report.blocks import cell, paragraph, table, verdict_cell
 
+#: the controllers' names in the tables (the records key them by the command-line names)
+CONTROLLER_NAMES = {"designed": "designed", "ado": "ADO", "adoa": "ADOA", "smc": "SMC",
+                    "none": "no observer", "with_convergence": "with convergence term",
+                    "without_convergence": "without convergence term",
+                    "swing_damping": "swing damping"}
+
+
+def ctl_name(name: str) -> str:
+    """A controller's name in a table (ADO for ``ado``, no observer for ``none``).
+
+    Parameters
+    ----------
+    name : str
+        The controller's command-line name.
+
+    Returns
+    -------
+    str
+    """
+    return CONTROLLER_NAMES.get(name, name)
+
 __all__ = ["claim_label", "labels_by_id", "evidence_blocks", "causes_blocks", "tuning_blocks",
            "factorial_blocks", "table4_gap_blocks", "plain"]
 
@@ -85,8 +106,12 @@ def plain(text: str) -> str:
     -------
     >>> plain("Dryden filters ['u', 'v'] fail; k3[2] > M; ubar_form = 'proof'")
     'Dryden filters u, v fail; k3,z > M; ubar form proof'
+    >>> plain("mass law regressor is W + l a (ubar_form = 'proof')")
+    'mass law regressor is W + l a'
     """
-    t = re.sub(r"\[((?:'[^']*'(?:, )?)+)\]", lambda mt: mt.group(1).replace("'", ""), str(text))
+    # the controller field a condition names is the toolkit's inside: the condition says it
+    t = re.sub(r"\s*\(ubar_form = '\w+'\)", "", str(text))
+    t = re.sub(r"\[((?:'[^']*'(?:, )?)+)\]", lambda mt: mt.group(1).replace("'", ""), t)
     t = re.sub(r"(\w+) = '([^']*)'", lambda mt: f"{mt.group(1).replace('_', ' ')} "
                f"{mt.group(2).replace('_', ' ')}", t)
     t = re.sub(r"control '([\w ]+)'", lambda mt: "control " + mt.group(1).replace("_", " "), t)
@@ -155,7 +180,9 @@ def evidence_blocks(claims, verdict_of, caption: str, labels=None) -> list:
         parts = c["parts"]
         for k, p in enumerate(parts):
             head = [cell(labels[c["id"]], rowspan=len(parts))] if k == 0 else []
-            row = head + [plain(p["label"]), p["subject"], p.get("comparator") or "-",
+            row = head + [plain(p["label"]), ctl_name(p["subject"]),
+                          ", ".join(ctl_name(c) for c in p["comparator"].split(", "))
+                          if p.get("comparator") else "-",
                           _effect(p), _seeds(p), _part_outcome(p)]
             if k == 0:
                 v = verdict_of(c)
@@ -227,7 +254,14 @@ def causes_blocks(claims, labels, reading: str) -> list:
 
 
 def _gains(g: dict) -> str:
-    return ", ".join(f"{k.replace('_', ' ')} {v:g}" for k, v in g.items())
+    """A baseline's gains as symbols: smc_kappa1 -> kappa_1 (typeset κ₁), delta1 -> delta_1."""
+    def sym(k):
+        k = re.sub(r"^(?:smc|adoa|ado)_", "", k)
+        mt = re.fullmatch(r"(kappa|delta|eps)(\d)", k)
+        if mt:
+            return ("epsilon" if mt.group(1) == "eps" else mt.group(1)) + "_" + mt.group(2)
+        return k.replace("_", " ")
+    return ", ".join(f"{sym(k)} {v:g}" for k, v in g.items())
 
 
 def _kd(v: dict):
@@ -265,13 +299,14 @@ def tuning_blocks(vt: dict, labels: dict, reading: str) -> list:
     grows = []
     for k, g in vt["gains"].items():
         oc, ot = g["objective_configured"], g["objective_tuned"]
-        grows.append([k, f"Scenario {g['scenario']}", _gains(g["configured"]),
+        grows.append([ctl_name(k), f"Scenario {g['scenario']}", _gains(g["configured"]),
                       "diverged" if oc is None else f"{oc:.3g}", _gains(g["tuned"]),
                       "diverged" if ot is None else f"{ot:.3g}"])
     crows = []
     for row in vt["claims"]:
         a, b = row["as_configured"], row["as_tuned"]
-        crows.append([labels.get(row["id"], row["id"]), ", ".join(row["baselines"]),
+        crows.append([labels.get(row["id"], row["id"]),
+                      ", ".join(ctl_name(c) for c in row["baselines"]),
                       _kd(a), _kd(b), cell("flips", "bad") if row["flips"] else "no"])
     return [table(["Baseline", "Tuned on", "Gains as configured", "Objective", "Gains tuned",
                    "Objective"], grows,
@@ -303,23 +338,26 @@ def factorial_blocks(reading: dict, name: str) -> list:
     Returns
     -------
     list of blocks
-        The divergences table and its sentence, or one sentence saying none diverged.
+        The divergences table, or one sentence saying none diverged.
     """
     rows = []
     for n, fac in reading.get("factorial", {}).items():
         for c in fac["cells"]:
             for k, v in c["divergences"].items():
-                rows.append([f"Scenario {n}", c["label"], k, f"{v['diverged']} of {v['of']}",
+                # a windless cell's one run stands for every seed: counted once
+                count = (f"{1 if v['diverged'] else 0} of 1" if c["deterministic"]
+                         else f"{v['diverged']} of {v['of']}")
+                rows.append([f"Scenario {n}", c["label"], ctl_name(k), count,
                              str(v["first"]), "yes" if c["deterministic"] else "no"])
     if not rows:
         return [paragraph(f"No factorial control run of reading {name} diverged.")]
     return [table(["Scenario", "Control cell", "Controller", "Diverged", "First", "Windless"],
                   rows, f"Divergences in the factorial control runs of reading {name} "
-                  "(a windless cell is deterministic and runs once).",
+                  "(a windless cell is deterministic and runs once). A diverged control run "
+                  "counts against its subject on that seed (a windless cell's one run on every "
+                  "seed it stands for); the verdicts above include these seeds.",
                   widths=["auto", "1fr", "auto", "auto", "1fr", "auto"], align="lllrll",
-                  size=7),
-            paragraph("A diverged control run counts against its subject on that seed; the "
-                      "verdicts above include these seeds.")]
+                  size=7)]
 
 
 def table4_gap_blocks(reading: dict, paper: dict, name: str, axes, units) -> list:
@@ -356,7 +394,7 @@ def table4_gap_blocks(reading: dict, paper: dict, name: str, axes, units) -> lis
         for k, ax in enumerate(axes):
             v = row_r[ax]
             ratio = "diverged" if v is None else f"{v / prow[ax]:.2g}"
-            r = ([cell(ctrl, rowspan=len(axes))] if k == 0 else []) + [
+            r = ([cell(ctl_name(ctrl), rowspan=len(axes))] if k == 0 else []) + [
                 ax, units[ax], f"{prow[ax]:.3g}", "diverged" if v is None else f"{v:.3g}",
                 cell(ratio, None if v is None or 0.5 <= v / prow[ax] <= 2 else "partly")]
             for key in ("no_wind", "mass_fixed", "rate_form"):
@@ -367,11 +405,13 @@ def table4_gap_blocks(reading: dict, paper: dict, name: str, axes, units) -> lis
     if not rows:
         return []
     far = sum(1 for r in rows if isinstance(r[-4], dict))
+    div = sum(1 for r in rows if r[-4] == "diverged")
     return [table(["Controller", "Axis", "Unit", "Paper", name, "Ratio", "No wind",
                    "Mass fixed", "Other rate stage"], rows,
                   f"Table 4 under reading {name} against the paper (median over the seeds) and "
                   "the control runs: orange: outside 0.5-2x the paper.",
                   align="llcrrrrrr", size=7),
-            paragraph(f"{far} of {len(rows)} rows lie outside 0.5-2x the paper; a control run "
+            paragraph(f"{far} of {len(rows) - div} finished rows lie outside 0.5-2x the paper"
+                      + (f" ({div} diverged: no ratio)" if div else "") + "; a control run "
                       "that brings a row near the paper's value points at the factor it "
                       "toggles (the claims' causes come from the factorial control above).")]

@@ -55,7 +55,12 @@ LABELS = {
     "smc": "SMC",
     "swing_damping": "swing damping (beyond the paper)",
 }
-AXIS_LABELS = {"x": "x [m]", "y": "y [m]", "z": "z [m]", "psi": "psi [rad]"}
+AXIS_LABELS = {"x": "x [m]", "y": "y [m]", "z": "z [m]", "psi": r"$\psi$ [rad]"}
+#: an axis's error symbol in a plot's mathtext
+AXIS_TEX = {"x": "e_x", "y": "e_y", "z": "e_z", "psi": r"e_\psi"}
+#: an actuator channel's symbol in a plot's mathtext
+CHANNEL_TEX = {"U_x": "$U_x$", "U_y": "$U_y$", "U_z": "$U_z$", "tau_phi": r"$\tau_\phi$",
+               "tau_theta": r"$\tau_\theta$", "tau_psi": r"$\tau_\psi$"}
 
 
 def _rows(run, i):
@@ -128,10 +133,34 @@ def _legend_title(run):
     return f"{who}, thrust model {tm}"
 
 
-def _finish(fig, axs, run, title, legend_ax=None, ncol=1):
-    """Title, legend (on ``legend_ax``) and the time label, the same on every time plot."""
+def legend_below(fig, *axes, ncol=None, fontsize=7):
+    """One legend under the figure's axes (never over the data) of the lines of ``axes``.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        A figure with the constrained layout (it makes room for the legend).
+    *axes : matplotlib.axes.Axes
+        The axes whose labelled lines the legend lists (a label once).
+    ncol : int or None
+        Columns (default: up to 4 entries a row).
+    fontsize : float
+    """
+    seen = {}
+    for a in axes:
+        for h, lab in zip(*a.get_legend_handles_labels()):
+            seen.setdefault(lab, h)
+    if seen:
+        fig.legend(list(seen.values()), list(seen), loc="outside lower center",
+                   ncol=ncol or min(len(seen), 4), fontsize=fontsize, frameon=False)
+
+
+def _finish(fig, axs, run, title, legend_ax=None, ncol=None):
+    """Title, legend (of ``legend_ax``, under the axes) and the time label, the same on every
+    time plot."""
     axs = list(np.atleast_1d(axs).ravel())
-    (legend_ax or axs[0]).legend(ncol=ncol, loc="best")
+    legend_below(fig, *(np.atleast_1d(legend_ax) if legend_ax is not None else axs[:1]),
+                 ncol=ncol)
     axs[-1].set_xlabel("time t [s] (shaded: metric window)")
     axs[0].set_title(f"{title}, {_legend_title(run)}")
     return fig
@@ -149,8 +178,7 @@ def fig_wind(run: ScenarioRun):
     axs[1].set_ylabel("gust rate [rad/s]")
     for a in axs:
         shade_window(a, run)
-        a.legend(ncol=3, loc="upper right")
-    return _finish(fig, axs, run, "Dryden wind (Fig. 3)", legend_ax=axs[0], ncol=3)
+    return _finish(fig, axs, run, "Dryden wind (Fig. 3)", legend_ax=axs, ncol=6)
 
 
 def fig_tracking(run: ScenarioRun, title: str):
@@ -256,12 +284,12 @@ def fig_estimates(run: ScenarioRun, name="designed",
         axs[k].plot(t, dh[:, k], color=COLORS[name], lw=0.8, label=f"$\\hat d_{lab}$")
         mark_divergence(axs[k], run, name, t, dh[:, k])
         axs[k].set_ylabel(f"$d_{lab}$ [m/s$^2$]")
-        axs[k].legend(ncol=2, loc="upper right")
+        axs[k].legend(ncol=2, loc="best")
     axs[3].plot(t, ml[:, 0], color="k", lw=1, label="$m_L$")
     axs[3].plot(t, mh[:, 0], color=COLORS[name], lw=1, label="$\\hat m_L$")
     mark_divergence(axs[3], run, name, t, mh[:, 0])
     axs[3].set_ylabel("mass [kg]")
-    axs[3].legend(loc="upper right")
+    axs[3].legend(loc="best")
     for a in axs:
         shade_window(a, run)
     axs[-1].set_xlabel("time t [s] (shaded: metric window)")

@@ -14,7 +14,15 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.ticker import LogLocator, NullFormatter  # noqa: E402
 
-from analysis.report.figures import COLORS, LABELS, WIDTH, shade_window  # noqa: E402
+from analysis.report.evidence import ctl_name  # noqa: E402
+from analysis.report.figures import (  # noqa: E402
+    AXIS_TEX,
+    COLORS,
+    LABELS,
+    WIDTH,
+    legend_below,
+    shade_window,
+)
 
 __all__ = ["envelope_growth", "GROWTH", "seed_band", "fig_error_bands", "fig_swing_bands",
            "fig_effort", "rotor_limits", "fig_readings", "fig_ecdf", "error_psd",
@@ -95,7 +103,15 @@ def _band_plot(a, run, name, series, col):
     b = seed_band(run, name, series, col)
     c = COLORS.get(name, "k")
     nd = _diverged(run, name)
-    lab = LABELS.get(name, name) + (f" ({nd} seed(s) diverged, left out)" if nd else "")
+    lab = LABELS.get(name, name) + (f" ({nd} seed{'s' if nd != 1 else ''} diverged, left out)"
+                                    if nd else "")
+    if b is None and len(run.seeds) == 1:  # the one run: drawn up to its divergence
+        i = run.index(name)
+        n = run.result.valid_rows(i)
+        a.plot(run.result.t[:n], np.abs(run.result.series(series)[i, :n, col]), color=c,
+               lw=0.9, label=LABELS.get(name, name) + f" (diverged at t = "
+                                                      f"{run.result.t_end[i]:.2f} s)")
+        return
     if b is None:
         a.plot([], [], color=c, label=LABELS.get(name, name) + ": every seed diverged")
         return
@@ -127,9 +143,9 @@ def fig_error_bands(run, axes=("x", "y", "z", "psi")):
         for name in run.names:
             _band_plot(a, run, name, ser, k)
         a.set_yscale("log")
-        a.set_ylabel(f"|e_{ax}| [{unit}]")
+        a.set_ylabel(f"$|{AXIS_TEX[ax]}|$ [{unit}]")
         shade_window(a, run)
-    axs[0, 0].legend(fontsize=6.5, loc="lower right")
+    legend_below(fig, axs[0, 0], ncol=3)
     axs[-1, 0].set_xlabel("time t [s] (grey: metric window)")
     axs[0, 0].set_title(f"Tracking errors over {len(run.seeds)} seeds: median and 5-95 % band")
     return fig
@@ -158,7 +174,7 @@ def fig_swing_bands(run, extra=()):
                 _band_plot(a, rr, name, "q", col)
         a.set_ylabel(f"$|{sym}|$ [rad]")
         shade_window(a, run)
-    axs[0].legend(fontsize=6.5, loc="upper right")
+    legend_below(fig, axs[0], ncol=2)
     axs[-1].set_xlabel("time t [s] (grey: metric window)")
     axs[0].set_title(f"Swing angles over {len(run.seeds)} seeds: median and 5-95 % band"
                      if len(run.seeds) > 1 else "Swing angles, the one deterministic run")
@@ -233,10 +249,10 @@ def fig_effort(run):
     axs[0].set_ylabel("|U| [N]")
     for a in axs:
         shade_window(a, run)
-    axs[0].legend(fontsize=6.5, loc="lower right", ncol=2)
+    legend_below(fig, axs[0], ncol=3)
     axs[-1].set_xlabel("time t [s] (grey: metric window)")
-    axs[0].set_title(f"Thrust and torques, seed {run.seeds[0]}, against the rotor set's limits "
-                     "(dashed)")
+    who = f"seed {run.seeds[0]}" if run.scenario.wind is not None else "the one (windless) run"
+    axs[0].set_title(f"Thrust and torques, {who}, against the rotor set's limits (dashed)")
     return fig
 
 
@@ -283,9 +299,10 @@ def fig_readings(data, axes=("x", "y", "z", "psi")):
         if xd:
             a.plot(xd, [top * 2] * len(xd), "x", color=h.get_color(), ms=5)
     a.set_yscale("log")
-    a.set_xticks(range(len(rows)), [f"{c}\n{ax}" for c, ax in rows], fontsize=6)
+    a.set_xticks(range(len(rows)), [f"{ctl_name(c)}\n" + (r"$\psi$" if ax == "psi" else ax)
+                                    for c, ax in rows], fontsize=6)
     a.set_ylabel("reading / paper [-]")
-    a.legend(fontsize=6.5, ncol=len(names), loc="upper left")
+    legend_below(fig, a, ncol=len(names))
     a.set_title("Table 4 under each reading against the paper (grey: within 0.5-2x; x: the "
                 "median diverged)", fontsize=8)
     return fig
@@ -327,10 +344,10 @@ def fig_ecdf(run, axes=("x", "y", "z", "psi")):
             a.xaxis.set_major_locator(LogLocator(base=10, numticks=4))
         else:
             a.locator_params(axis="x", nbins=3)
-        a.set_xlabel(f"max |e_{ax}| [{unit}]", fontsize=7)
+        a.set_xlabel(f"max $|{AXIS_TEX[ax]}|$ [{unit}]", fontsize=7)
         a.tick_params(labelsize=6.5)
     axs[0].set_ylabel("fraction of seeds [-]", fontsize=7)
-    axs[0].legend(fontsize=5.5, loc="upper left")
+    legend_below(fig, axs[0], ncol=3)
     fig.suptitle(f"Distribution of the window's max |e| over {len(run.seeds)} seeds (ECDF)",
                  fontsize=8)
     return fig
@@ -406,11 +423,11 @@ def fig_error_psd(run, wind_to_error: dict, name: str = "designed"):
             a.text(0.5, 0.5, "window too short", ha="center", transform=a.transAxes)
             continue
         a.loglog(d["f_hz"], d["error"], color=COLORS.get(name, "k"), lw=0.9,
-                 label=f"measured, {d['seeds']} seed(s)")
+                 label=f"measured, {d['seeds']} seed" + ("s" if d["seeds"] != 1 else ""))
         a.loglog(d["f_hz"], d["predicted"], color="k", ls="--", lw=0.8,
                  label=r"$|G_{F\to e}|^2\,\Phi_F$ predicted")
         a.set_xlabel("frequency f [Hz]", fontsize=7)
-        a.set_title(f"e_{'xyz'[k]}", fontsize=8)
+        a.set_title(f"$e_{'xyz'[k]}$", fontsize=8)
         a.tick_params(labelsize=6.5)
     axs[0].set_ylabel("PSD of e [m$^2$/Hz]", fontsize=7)
     axs[0].legend(fontsize=6, loc="lower left")

@@ -23,7 +23,7 @@ from analysis.linear.loops import (  # noqa: E402
     loop_transfer,
     wind_to_error,
 )
-from analysis.report.figures import WIDTH, save_figure  # noqa: E402
+from analysis.report.figures import CHANNEL_TEX, WIDTH, save_figure  # noqa: E402
 from quadload.controllers import make_controller  # noqa: E402
 from quadload.io import ensure_writable_dir  # noqa: E402
 
@@ -78,16 +78,18 @@ def fig_bode(resp: dict, margins: dict):
             i = int(np.argmin(np.abs(w - wc)))
             am.plot([w[i]], [mag[i]], "o", mfc="none", color="#d62728", ms=5)
             ap.plot([w[i]], [ph[i]], "o", mfc="none", color="#d62728", ms=5)
+            # below right of the circle: the phase rises through it, so the curve is above there
             ap.annotate(f"PM {mg['phase_deg']:.0f}°", (w[i], ph[i]), fontsize=6,
-                        xytext=(3, 4), textcoords="offset points", color="#d62728")
+                        xytext=(5, -10), textcoords="offset points", color="#d62728")
         gl = mg.get("gain_lower_db")
         if wp and gl is not None and np.isfinite(gl):
             i = int(np.argmin(np.abs(w - wp)))
             am.plot([w[i]], [mag[i]], "s", mfc="none", color="#2ca02c", ms=5)
             ap.plot([w[i]], [ph[i]], "s", mfc="none", color="#2ca02c", ms=5)
-            am.annotate(f"GM− {gl:.1f} dB", (w[i], mag[i]), fontsize=6, xytext=(3, -9),
-                        textcoords="offset points", color="#2ca02c")
-        am.set_title(f"broken at {ch.replace('_', ' ')}", fontsize=8)
+            # below left of the square: |L| falls with frequency, so the curve is above there
+            am.annotate(f"GM− {gl:.1f} dB", (w[i], mag[i]), fontsize=6, xytext=(-5, -10),
+                        textcoords="offset points", color="#2ca02c", ha="right")
+        am.set_title(f"broken at {CHANNEL_TEX.get(ch, ch)}", fontsize=8)
         for a in (am, ap):
             a.tick_params(labelsize=6.5)
             a.grid(alpha=0.3, which="major")
@@ -138,7 +140,7 @@ def fig_nyquist(resp: dict, margins: dict, radius: float = 3.0):
         a.set_xlim(-radius, radius)
         a.set_ylim(-radius, radius)
         a.set_aspect("equal")
-        a.set_title(f"broken at {ch.replace('_', ' ')}", fontsize=8)
+        a.set_title(f"broken at {CHANNEL_TEX.get(ch, ch)}", fontsize=8)
         a.tick_params(labelsize=6.5)
         if k % 3 == 0:
             a.set_ylabel("Im L [-]", fontsize=7)

@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from analysis.linear.spectra import filter_psd, welch_psd  # noqa: E402
-from analysis.report.figures import COLORS, WIDTH, save_figure  # noqa: E402
+from analysis.report.figures import COLORS, WIDTH, legend_below, save_figure  # noqa: E402
 from quadload.params import WindParams  # noqa: E402
 from quadload.wind import COMPONENTS, generate, spectra  # noqa: E402
 
@@ -38,7 +38,7 @@ def fig_energy(m):
     axs[0].plot(m["t"], m["q"][:, 3], label=r"$\alpha$")
     axs[0].plot(m["t"], m["q"][:, 4], label=r"$\beta$")
     axs[0].set_ylabel("swing angle [rad]")
-    axs[0].legend(ncol=2, loc="upper right")
+    legend_below(fig, axs[0], ncol=2)
     axs[1].plot(m["t"], m["drift"], color="k", lw=0.8)
     axs[1].set_ylabel(r"$(E - U\cdot\xi)$ drift [-]")
     axs[1].set_xlabel("time t [s]")
@@ -266,24 +266,24 @@ def plot_wind(wind: WindParams, path, samples: int = 2**16, dt: float = 1e-2, se
     gp = filter_psd(wind, om, "paper")
     x = generate(wind, samples, dt, seed)
     fig, axs = plt.subplots(2, 3, figsize=(11, 6.5), constrained_layout=True)
-    units = {"u": "m^2/s^2/(rad/s)", "v": "m^2/s^2/(rad/s)", "w": "m^2/s^2/(rad/s)",
-             "p": "rad^2/s^2/(rad/s)", "q": "rad^2/s^2/(rad/s)", "r": "rad^2/s^2/(rad/s)"}
+    lin, ang = r"m$^2$ s$^{-2}$ per rad/s", r"rad$^2$ s$^{-2}$ per rad/s"
+    units = {"u": lin, "v": lin, "w": lin, "p": ang, "q": ang, "r": ang}
     for a, (i, k) in zip(axs.flat, enumerate(COMPONENTS)):
         w_, p_, nu = welch_psd(x[:, i], dt, min(samples, 2**12))
-        a.loglog(w_[1:], p_[1:], color="0.6", lw=0.8, label=f"Welch ({wind.form}, dt={dt:g} s)")
-        a.loglog(om, ph[k], "k", lw=1.5, label="Phi (Eq. 7, two-sided)")
-        a.loglog(om, ge[k], "--", color="#1f77b4", lw=1, label="|G|^2 exact")
-        a.loglog(om, gp[k], ":", color="#d62728", lw=1.2, label="|G|^2 paper")
+        a.loglog(w_[1:], p_[1:], color="0.6", lw=0.8, label=f"Welch ({wind.form}, dt = {dt:g} s)")
+        a.loglog(om, ph[k], "k", lw=1.5, label=r"$\Phi$ (Eq. 7, two-sided)")
+        a.loglog(om, ge[k], "--", color="#1f77b4", lw=1, label=r"$|G|^2$ exact")
+        a.loglog(om, gp[k], ":", color="#d62728", lw=1.2, label=r"$|G|^2$ paper")
         a.axvline(math.pi / dt, color="0.8", lw=0.8)
         a.set_title(k)
-        a.set_xlabel("omega [rad/s]")
-        a.set_ylabel(units[k])
+        a.set_xlabel(r"$\omega$ [rad/s]")
+        a.set_ylabel(rf"$\Phi_{k}$ [{units[k]}]")
         a.grid(alpha=0.3, which="both")
         lo = max(ph[k][ph[k] > 0].min(), ph[k].max() * 1e-8)
         a.set_ylim(lo, ph[k].max() * 10)
-    axs[0, 0].legend(fontsize=7)
-    fig.suptitle(f"Dryden PSD: h = {wind.altitude} m, w20 = {wind.w20} m/s, "
-                 f"V = {wind.airspeed_used} m/s, {wind.scales}")
+    legend_below(fig, axs[0, 0], ncol=4)
+    fig.suptitle(f"Dryden PSD: h = {wind.altitude:g} m, $u_0$ = {wind.w20:g} m/s (at 20 ft), "
+                 f"V = {wind.airspeed_used:g} m/s, {wind.scales.upper()}")
     if path is None:
         return fig
 

@@ -19,6 +19,7 @@ from analysis.report import histories
 from analysis.report.blocks import cell, chapter, figure, heading, m, paragraph, table, verdict_cell
 from analysis.report.evidence import (
     causes_blocks,
+    ctl_name,
     evidence_blocks,
     factorial_blocks,
     labels_by_id,
@@ -176,7 +177,7 @@ def chapter_reproduction(r):
     t4 = []
     for ctrl, prow in data["paper"]["table4"].items():
         for ax in AXES:
-            row = ([cell(ctrl, rowspan=len(AXES))] if ax == AXES[0] else []) + \
+            row = ([cell(ctl_name(ctrl), rowspan=len(AXES))] if ax == AXES[0] else []) + \
                 [m(AXIS_MATH[ax]), AXIS_UNIT[ax], f"{prow[ax]:.4g}"]
             row += [_t4_cell(data["readings"][n]["table4"].get(ctrl), ax) for n in names]
             t4.append(row)
@@ -188,7 +189,7 @@ def chapter_reproduction(r):
     blocks = [
         paragraph("Table 4 and the paper's claims under each reading of the paper's open "
                   "choices (the readings shipped with the toolkit). Every windy number rests "
-                  f"on the same {st['runs']} seed(s) from {st['seed']}, main and control runs "
+                  f"on the same {st['runs']} seeds from {st['seed']}, main and control runs "
                   "alike (a windless run is deterministic and runs once). The verdict rule: "
                   + rule_text(st.get("verdict_rule") or {}) + ". Causes come only from a "
                   "factorial control (each candidate factor toggled alone and in pairs on the "

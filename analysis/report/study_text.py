@@ -123,7 +123,8 @@ def factorial_lines(reading) -> list:
     for n, fac in reading.get("factorial", {}).items():
         for cell in fac["cells"]:
             if cell["divergences"]:
-                lines.append(f"S{n} control ({cell['label']}, {cell['seeds']} seed(s)"
+                lines.append(f"S{n} control ({cell['label']}, {cell['seeds']} seed"
+                             + ("s" if cell["seeds"] != 1 else "")
                              + (", deterministic" if cell["deterministic"] else "") + "): "
                              + "; ".join(f"{k} {v['diverged']}/{v['of']} diverged, first "
                                          f"{v['first']}" for k, v in cell["divergences"].items()))
@@ -210,7 +211,7 @@ def text_lines(data) -> list:
     list of str
     """
     lines = ["Table 4 (max |error| over 10-40 s, medians [5 %, 95 %] over "
-             f"{data['settings']['runs']} seed(s) from {data['settings']['seed']}):"]
+             f"{data['settings']['runs']} seeds from {data['settings']['seed']}):"]
     rule = data["settings"].get("verdict_rule", VERDICT_RULE)
     lines += table_lines(data) + ["", f"Verdicts ({rule_text(rule)}):"] + claim_lines(data)
     lines += [""] + sensitivity_lines(data) + [""]

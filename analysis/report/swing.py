@@ -301,14 +301,16 @@ def _certificate_part(ch: _Parts, certificate) -> None:
             rows.append([cr["label"], ax, _fmt(v["l1_bound"]), _fmt(v["bound"]),
                          _fmt(v["simulated_peak"]), _fmt(v["position_error_bound_m"]),
                          _fmt(v["position_error_simulated_m"]),
-                         "holds" if v["holds"] else "FAILS"])
+                         "HOLDS" if v["holds"] else "DOES NOT HOLD"])
     ch.tables.append({"section": CERT,
-                      "caption": "Peak bounds for swing_damping on simulated runs (|x|^2 of "
-                                 "the 5-state axis model; |e1| = position error)",
+                      "caption": "Peak bounds for the swing-damping controller on simulated "
+                                 "runs (|x|^2 of the 5-state axis model, a sum of squared "
+                                 "errors each in SI units (m, m/s, m/s^2, rad, rad/s), written "
+                                 "SI^2; |e1| = position error)",
                       "columns": [{"name": "run", "unit": ""}, {"name": "axis", "unit": ""},
-                                  {"name": "L1 bound", "unit": "-"},
-                                  {"name": "LMI bound", "unit": "-"},
-                                  {"name": "simulated peak", "unit": "-"},
+                                  {"name": "L1 bound", "unit": "SI^2"},
+                                  {"name": "LMI bound", "unit": "SI^2"},
+                                  {"name": "simulated peak", "unit": "SI^2"},
                                   {"name": "|e1| bound", "unit": "m"},
                                   {"name": "|e1| simulated", "unit": "m"},
                                   {"name": "verdict", "unit": ""}],
@@ -426,10 +428,10 @@ def fig_decay(decay: dict):
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.5, 3.2), constrained_layout=True)
-    ax.plot(decay["t"], decay["beta"], label=f"nonlinear ({decay['controller']})")
+    ax.plot(decay["t"], decay["beta"], label="nonlinear (swing damping)")
     ax.plot(decay["t"], decay["beta_linear"], "--", label="linearised loop")
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("beta [rad]")
+    ax.set_ylabel(r"$\beta$ [rad]")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return fig

@@ -198,7 +198,8 @@ def _fmt_stat(name, st, unit="") -> str:
     if st["finished"] > 1:
         out += f" [{st['p5']:.3g}, {st['p95']:.3g}]"
     if st["diverged"]:
-        out += f" ({st['diverged']} seed(s) diverged, first {st['diverged_at'][0]})"
+        out += (f" ({st['diverged']} seed{'s' if st['diverged'] != 1 else ''} diverged, first "
+                f"{st['diverged_at'][0]})")
     return out
 
 
@@ -381,9 +382,10 @@ def compare_part(label, a_name, a_runs, b_name, b_runs, metric, seeds, unit="",
         txt += f" (won: ratio below {threshold:g})"
     if eff["ratio"] is not None:
         txt += (f", ratio {eff['ratio']:.3g} [{eff['ci'][0]:.3g}, {eff['ci'][1]:.3g}] over "
-                f"{eff['pairs']} pair(s)")
+                f"{eff['pairs']} pair{'s' if eff['pairs'] != 1 else ''}")
     if cdiv:
-        txt += (f"; {len(cdiv)} seed(s) undecided: comparator diverged (first at "
+        txt += (f"; {len(cdiv)} seed{'s' if len(cdiv) != 1 else ''} undecided: comparator "
+                "diverged (first at "
                 f"{cdiv[0]['t_s']:.4g} s on seed {cdiv[0]['seed']})")
     out["text"] = txt
     return out
@@ -827,7 +829,7 @@ def claims_from_runsets(rs: RunSet, controls: dict | None = None) -> list:
     ctl = controls or {}
     n = rs.info.get("number")
     w = rs.info.get("window")
-    tag = (f"{len(rs.seeds)} seed(s)" + (f", window {w[0]:g}-{w[1]:g} s" if w else "")
+    tag = (f"{len(rs.seeds)} seed{'s' if len(rs.seeds) != 1 else ''}" + (f", window {w[0]:g}-{w[1]:g} s" if w else "")
            + (f", {rs.info['label']}" if rs.info.get("label") else ""))
     if n == 1 and rs.has("designed", "ado", "none"):
         return _claims_s1(rs, ctl, tag)
