@@ -431,8 +431,8 @@ def test_tuning_chapter_with_a_diverged_tuned_run_says_so(quick_report):
     t = next(b for b in ch["blocks"] if b["kind"] == "table"
              and b["header"] == ["Quantity", "Paper gains", "Tuned gains", "Unit"])
     sim = {row[0]: row[2] for row in t["rows"]}
-    for q in ("max |e_x|", "thrust peak", "max swing"):
-        assert _cell_text(sim[q]) == "diverged at 12.30 s (state not finite)", q
+    for q in ("max |e_x|", "thrust peak", "max swing"):  # labels as typeset (e_x: a subscript)
+        assert _cell_text(sim[typeset_text(q)]) == "diverged at 12.30 s (state not finite)", q
     assert sim["simulated peak e (window)"] == "n/a" and sim["run status"] == "diverged"
     fig = plots.fig_bounds(bad)
     heights = [p.get_height() for p in fig.axes[0].patches]

@@ -176,6 +176,7 @@ def certificate_verdict(premises: list) -> dict:
     first = min(bad, key=lambda p: (math.inf if p["t_fail"] is None else p["t_fail"]))
     tf = first["t_fail"]
     when = f"t = {tf:.4g} s" if tf is not None else "t unknown"
-    more = "" if len(bad) == 1 else f" (and {len(bad) - 1} more)"
+    n = len(bad) - 1
+    more = "" if n == 0 else f" (and {n} more premise{'s' if n > 1 else ''})"
     return {"certified": False, "text": f"not applicable: {first['name']} failed at {when}"
                                         + more}

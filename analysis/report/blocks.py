@@ -150,6 +150,7 @@ def typeset_text(text: str) -> str:
     t = re.sub(rf"(?<![\w.])({_NAMES})(\d)(?!\w)", lambda mt: f"{_GREEK[mt.group(1)]}{SUB}"
                f"{mt.group(2)}{END}", t)
     t = re.sub(r"(?<=\d) x (?=[\d(]|the\b)", " \u00d7 ", t)  # a product: 0.8 x, 9 x 9
+    t = re.sub(r"(?<=\d)x(?![\w\d])", "\u00d7", t)  # a factor: 2x, 6.6x
     t = t.replace(" <- ", " \u2190 ").replace(" -> ", " \u2192 ")
     return t.replace("sqrt(", "\u221a(").replace("<=", "\u2264").replace(">=", "\u2265")
 

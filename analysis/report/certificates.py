@@ -541,7 +541,7 @@ def chapter_tuning(r):
                       ", ".join(fmt(v, 3) for v in pv[k]),
                       ", ".join(fmt(v, 3) for v in g[k]), "1/s"])
     for k in ("gamma1", "gamma2"):
-        grows.append([k, fmt(pg[k]), fmt(pv[k]), fmt(g[k]), "Eq. (13)"])
+        grows.append([k, fmt(pg[k]), fmt(pv[k]), fmt(g[k]), "-"])
     sp, st = tu["simulation"]["paper"], tu["simulation"]["tuned"]
     af = tu["after_the_fact"]
     crow = [["2b/a (search's K, E)", fmt(tu["bound_paper"]), fmt(tu["bound_tuned"]), E_UNIT],
@@ -593,7 +593,8 @@ def chapter_tuning(r):
               align="llrrr"),
         table(["Gain", "Paper (Table 3)", "First LP vertex", "Tuned", "Unit"], grows,
               "Gains per axis: the paper's, the primary optimum (first LP vertex) and the tuned "
-              "gains after the secondary objective.", align="lllll", size=8),
+              "gains after the secondary objective (the mass-law gains of Eq. (13) unitless, as "
+              "in the paper: numbers with SI quantities).", align="lllll", size=8),
         paragraph(f"Secondary objective: {plain(tu['secondary_objective'])}. Tuned gains "
                   "satisfy the printed conditions: "
                   f"{'yes' if tu['conditions_satisfied'] else 'no'}; the "

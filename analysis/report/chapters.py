@@ -499,7 +499,11 @@ FIG_CAPTIONS = {
     "fig04_tracking": "Trajectory against the helix reference (paper Fig. 4); a cross marks "
                       "where a run diverged.",
     "fig05_disturbance_error": "Disturbance estimation error per axis (paper Fig. 5): the "
-                               "smaller the band in the shaded window, the better the observer.",
+                               "smaller the band in the shaded window, the better the observer. "
+                               "d is the wind's share only: in z the estimate also carries the "
+                               "payload weight the mass estimate misses (the equilibrium d_hat_z "
+                               "of the Loop analysis chapter), so the z error sits at that "
+                               "offset for both observers.",
     "fig04b_errors": "Tracking errors over time (Table 4); the table's maxima are taken in the "
                      "shaded window.",
     "fig06_mass_error": "Payload-mass estimation error (paper Fig. 6): look at whether it "

@@ -249,7 +249,7 @@ def fig_effort(run):
     axs[0].set_ylabel("|U| [N]")
     for a in axs:
         shade_window(a, run)
-    legend_below(fig, axs[0], ncol=3)
+    legend_below(fig, axs[0], ncol=2)
     axs[-1].set_xlabel("time t [s] (grey: metric window)")
     who = f"seed {run.seeds[0]}" if run.scenario.wind is not None else "the one (windless) run"
     axs[0].set_title(f"Thrust and torques, {who}, against the rotor set's limits (dashed)")
@@ -299,8 +299,9 @@ def fig_readings(data, axes=("x", "y", "z", "psi")):
         if xd:
             a.plot(xd, [top * 2] * len(xd), "x", color=h.get_color(), ms=5)
     a.set_yscale("log")
-    a.set_xticks(range(len(rows)), [f"{ctl_name(c)}\n" + (r"$\psi$" if ax == "psi" else ax)
-                                    for c, ax in rows], fontsize=6)
+    a.set_xticks(range(len(rows)), [ctl_name(c).replace(" ", "\n") + "\n" +
+                                    (r"$\psi$" if ax == "psi" else ax) for c, ax in rows],
+                 fontsize=6)
     a.set_ylabel("reading / paper [-]")
     legend_below(fig, a, ncol=len(names))
     a.set_title("Table 4 under each reading against the paper (grey: within 0.5-2x; x: the "

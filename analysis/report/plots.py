@@ -98,7 +98,12 @@ def fig_theorem(th):
     fig, ax = plt.subplots(figsize=(WIDTH, 3.2), constrained_layout=True)
     t = np.asarray(th["series"]["t"])
     e = np.asarray(th["series"]["e"])
-    ax.semilogy(t, e, color=COLORS["designed"], lw=0.9, label="e(t), designed, Scenario 3")
+    ax.semilogy(t, e, color=COLORS["designed"], lw=0.9,
+                label="e(t), designed, Scenario 3 (every 10th step)")
+    top = (th.get("empirical") or {}).get("max_e")
+    if top is not None and np.isfinite(top):  # the table's maximum, over every step
+        ax.axhline(top, color=COLORS["designed"], ls="-.", lw=0.7,
+                   label=f"max e = {top:.4g} over every step")
     a4 = th.get("assumptions", {}).get("4", {}).get("holds", True)
     for key, ls, color in (("printed", "--", "#d62728"), ("corrected", ":", "#8a5a00")):
         rd = th.get(key, {"bound": th.get("bound")} if key == "printed" else None)
@@ -109,7 +114,7 @@ def fig_theorem(th):
     ax.set_xlabel("time t [s]")
     ax.set_ylabel(r"e(t) [SI$^2$: sum of squared SI errors]")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(loc="center right")
+    legend_below(fig, ax, ncol=2)
     ax.set_title("Theorem 1: error along a run against the ultimate bound")
     return fig
 

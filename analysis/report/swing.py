@@ -386,6 +386,11 @@ def _scenarios_part(ch: _Parts, scenarios) -> None:
                       "rows": rows})
 
 
+#: the Monte Carlo's metrics as the table names them
+_METRIC_WORDS = {"max_error_m": "max position error", "max_swing_rad": "max swing",
+                 "rms_thrust_N": "RMS thrust"}
+
+
 def _montecarlo_part(ch: _Parts, montecarlo) -> None:
     """The Monte Carlo over payload, cable and wind."""
     rows = []
@@ -395,7 +400,7 @@ def _montecarlo_part(ch: _Parts, montecarlo) -> None:
         pc = st["percentiles"]
         for key, unit in (("max_error_m", "m"), ("max_swing_rad", "rad"),
                           ("rms_thrust_N", "N")):
-            rows.append([c, key[:-len(unit) - 1], unit]
+            rows.append([c, _METRIC_WORDS[key], unit]
                         + [_fmt(pc[key][p]) for p in ("p50", "p90", "p99", "max")]
                         + [f"{pc['finished']}/{st['completed']}"])
         for d in st["diverged_runs"]:
