@@ -138,8 +138,10 @@ def law_equations() -> list:
                    "printed $overline(U)$ of Eq. (13); $beta$ displaces the payload along x, "
                    "$alpha$ along y (Eq. 1); everything else is the paper's law"},
         {"section": LAW, "tag": "S1'",
-         "math": "beta_r = A arcsin(-a_x / norm(a + g e_3)), quad alpha_r = A op(\"atan2\")(-a_y, "
-                 "a_z + g), quad A = min(1 / (1 - l omega^2 / g), 2), quad "
+         # two lines: on one the equation ran into its tag
+         "math": "beta_r & = A arcsin(-a_x / norm(a + g e_3)), quad alpha_r = A "
+                 "op(\"atan2\")(-a_y, a_z + g), \\\n"
+                 "A & = min(1 / (1 - l omega^2 / g), 2), quad "
                  "omega^2 = norm(a_h)^2 / norm(v_h)^2",
          "reason": "the conical pendulum's periodic swing on the reference's osculating circle "
                    "(exact on the helix, zero at hover); its rates $rho = A omega^2 v_h / "
