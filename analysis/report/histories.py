@@ -236,7 +236,7 @@ def fig_effort(run):
         for k in range(3):
             axs[k + 1].plot(t, res.series("torque")[i, :n, k], color=c)
     axs[0].axhline(lim["thrust_N"][1], color="#d62728", ls="--", lw=0.8,
-                   label=f"rotor limit 4 x {lim['thrust_N'][1] / 4:g} N{note}")
+                   label=f"rotor limit 4 × {lim['thrust_N'][1] / 4:g} N{note}")
     for k, (sym, v) in enumerate(((r"\tau_\phi", lim["torque_rp_Nm"]),
                                   (r"\tau_\theta", lim["torque_rp_Nm"]),
                                   (r"\tau_\psi", lim["torque_yaw_Nm"]))):
