@@ -108,6 +108,8 @@ def plain(text: str) -> str:
     'Dryden filters u, v fail; k3,z > M; ubar form proof'
     >>> plain("mass law regressor is W + l a (ubar_form = 'proof')")
     'mass law regressor is W + l a'
+    >>> plain("control smc constant payload: with_convergence 1.5 m")
+    'control SMC constant payload: with convergence term 1.5 m'
     """
     # the controller field a condition names is the toolkit's inside: the condition says it
     t = re.sub(r"\s*\(ubar_form = '\w+'\)", "", str(text))
@@ -118,6 +120,9 @@ def plain(text: str) -> str:
     t = re.sub(r"\b([ck][1-4])\[([0-2])\]", _gain_axis, t)
     t = re.sub(r"([+-]?)\binf\b", lambda mt: mt.group(1) + "infinity", t)
     t = re.sub(r"\breadings '([^']*)'", lambda mt: f"readings {mt.group(1)}", t)
+    # a controller's command-line name as the tables name it ("none" is left: also a word)
+    t = re.sub(r"\b(with_convergence|without_convergence|smc|adoa|ado)\b",
+               lambda mt: CONTROLLER_NAMES[mt.group(1)], t)
     return t
 
 
