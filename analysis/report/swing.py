@@ -138,8 +138,10 @@ def law_equations() -> list:
                    "printed $overline(U)$ of Eq. (13); $beta$ displaces the payload along x, "
                    "$alpha$ along y (Eq. 1); everything else is the paper's law"},
         {"section": LAW, "tag": "S1'",
-         "math": "beta_r = A arcsin(-a_x / norm(a + g e_3)), quad alpha_r = A op(\"atan2\")(-a_y, "
-                 "a_z + g), quad A = min(1 / (1 - l omega^2 / g), 2), quad "
+         # two lines: on one the equation ran into its tag
+         "math": "beta_r & = A arcsin(-a_x / norm(a + g e_3)), quad alpha_r = A "
+                 "op(\"atan2\")(-a_y, a_z + g), \\\n"
+                 "A & = min(1 / (1 - l omega^2 / g), 2), quad "
                  "omega^2 = norm(a_h)^2 / norm(v_h)^2",
          "reason": "the conical pendulum's periodic swing on the reference's osculating circle "
                    "(exact on the helix, zero at hover); its rates $rho = A omega^2 v_h / "
@@ -301,14 +303,16 @@ def _certificate_part(ch: _Parts, certificate) -> None:
             rows.append([cr["label"], ax, _fmt(v["l1_bound"]), _fmt(v["bound"]),
                          _fmt(v["simulated_peak"]), _fmt(v["position_error_bound_m"]),
                          _fmt(v["position_error_simulated_m"]),
-                         "holds" if v["holds"] else "FAILS"])
+                         "HOLDS" if v["holds"] else "DOES NOT HOLD"])
     ch.tables.append({"section": CERT,
-                      "caption": "Peak bounds for swing_damping on simulated runs (|x|^2 of "
-                                 "the 5-state axis model; |e1| = position error)",
+                      "caption": "Peak bounds for the swing-damping controller on simulated "
+                                 "runs (|x|^2 of the 5-state axis model, a sum of squared "
+                                 "errors each in SI units (m, m/s, m/s^2, rad, rad/s), written "
+                                 "SI^2; |e1| = position error)",
                       "columns": [{"name": "run", "unit": ""}, {"name": "axis", "unit": ""},
-                                  {"name": "L1 bound", "unit": "-"},
-                                  {"name": "LMI bound", "unit": "-"},
-                                  {"name": "simulated peak", "unit": "-"},
+                                  {"name": "L1 bound", "unit": "SI^2"},
+                                  {"name": "LMI bound", "unit": "SI^2"},
+                                  {"name": "simulated peak", "unit": "SI^2"},
                                   {"name": "|e1| bound", "unit": "m"},
                                   {"name": "|e1| simulated", "unit": "m"},
                                   {"name": "verdict", "unit": ""}],
@@ -384,6 +388,11 @@ def _scenarios_part(ch: _Parts, scenarios) -> None:
                       "rows": rows})
 
 
+#: the Monte Carlo's metrics as the table names them
+_METRIC_WORDS = {"max_error_m": "max position error", "max_swing_rad": "max swing",
+                 "rms_thrust_N": "RMS thrust"}
+
+
 def _montecarlo_part(ch: _Parts, montecarlo) -> None:
     """The Monte Carlo over payload, cable and wind."""
     rows = []
@@ -393,7 +402,7 @@ def _montecarlo_part(ch: _Parts, montecarlo) -> None:
         pc = st["percentiles"]
         for key, unit in (("max_error_m", "m"), ("max_swing_rad", "rad"),
                           ("rms_thrust_N", "N")):
-            rows.append([c, key[:-len(unit) - 1], unit]
+            rows.append([c, _METRIC_WORDS[key], unit]
                         + [_fmt(pc[key][p]) for p in ("p50", "p90", "p99", "max")]
                         + [f"{pc['finished']}/{st['completed']}"])
         for d in st["diverged_runs"]:
@@ -426,10 +435,10 @@ def fig_decay(decay: dict):
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.5, 3.2), constrained_layout=True)
-    ax.plot(decay["t"], decay["beta"], label=f"nonlinear ({decay['controller']})")
+    ax.plot(decay["t"], decay["beta"], label="nonlinear (swing damping)")
     ax.plot(decay["t"], decay["beta_linear"], "--", label="linearised loop")
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("beta [rad]")
+    ax.set_ylabel(r"$\beta$ [rad]")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return fig
