@@ -69,7 +69,8 @@ def closed_loop_rhs(t, s, m_l, fw, P, traj, plant_p, ref, ds, aux):
 def rk4_advance(s, kk, ksum, tmp, st, dt, n):
     """After RK4 stage ``st``'s slope ``kk``: add it to the slope sum, in the order
     ``((k1 + 2 k2) + 2 k3) + k4`` of the textbook formula, and write the state the next stage
-    is evaluated at, or after the fourth stage the new state ``s + dt / 6 * ksum``.
+    is evaluated at, or after the fourth stage the new state ``s + dt / 6 * (ksum + k4)``
+    (the last sum is not stored: nothing reads it).
 
     The one source of the stage combination: :func:`rk4_step` calls it, the lane engine runs
     it in lanes.
@@ -97,8 +98,7 @@ def rk4_advance(s, kk, ksum, tmp, st, dt, n):
             tmp[i] = s[i] + 0.5 * dt * kk[i]
     elif st == 3:
         for i in range(n):
-            ksum[i] += kk[i]
-            tmp[i] = s[i] + dt / 6.0 * ksum[i]
+            tmp[i] = s[i] + dt / 6.0 * (ksum[i] + kk[i])
     elif st == 2:
         for i in range(n):
             ksum[i] += 2.0 * kk[i]
@@ -196,7 +196,8 @@ def settle(status, t_end, last, s, tmp, b, code, t_stop, n):
     """The end of a step for run ``b``, unless it has stopped: with ``code`` 0 its new state
     ``tmp`` becomes ``s``; else it stops with status ``code`` at ``t_stop``, its last finite
     state ``s`` recorded (``code`` 1 at the horizon, 2 or 3 from :func:`divergence`). The lane
-    engine runs this source in lanes (a stopped lane keeps its state: it is frozen).
+    engine runs this source in lanes (a stopped lane keeps its state: it is frozen); the state
+    is taken by a select, so the lanes' copies have no branch in the common case.
 
     Parameters
     ----------
@@ -219,15 +220,14 @@ def settle(status, t_end, last, s, tmp, b, code, t_stop, n):
     n : int
         Entries of the state.
     """
-    if status[b] == 0:
-        if code == 0:
-            for i in range(n):
-                s[i] = tmp[i]
-        else:
-            t_end[b] = t_stop
-            for i in range(n):
-                last[b, i] = s[i]
-            status[b] = int(code)
+    go = status[b] == 0 and code == 0
+    for i in range(n):
+        s[i] = tmp[i] if go else s[i]
+    if status[b] == 0 and code != 0:
+        t_end[b] = t_stop
+        for i in range(n):
+            last[b, i] = s[i]
+        status[b] = int(code)
 
 
 @kernel
