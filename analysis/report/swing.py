@@ -108,8 +108,13 @@ def fig_damping_map(lim: SwingLimits | None = None, gains: Gains | None = None):
     fig, axs = plt.subplots(1, 2, figsize=(9, 3.6), constrained_layout=True, sharey=True)
     for a, z, t in zip(axs, (zp, zs), ("paper's law", "swing damping")):
         c = a.contourf(ms, ls, z.T, levels=np.linspace(0, 0.8, 17), cmap="viridis")
-        a.contour(ms, ls, z.T, levels=[0.3], colors="w", linewidths=1.2)
-        a.set_title(f"{t}: worst pole damping (white: 0.3)")
+        lo, hi = float(np.nanmin(z)), float(np.nanmax(z))
+        if lo < 0.3 < hi:
+            a.contour(ms, ls, z.T, levels=[0.3], colors="w", linewidths=1.2)
+            where = "white: 0.3"
+        else:  # the 0.3 level is not crossed on the grid: say which side it is on
+            where = f"{'above' if lo >= 0.3 else 'below'} 0.3 everywhere: {lo:.2f}-{hi:.2f}"
+        a.set_title(f"{t}: worst pole damping ({where})", fontsize=9)
         a.set_xlabel("payload mass m_L [kg]")
     axs[0].set_ylabel("cable length l [m]")
     fig.colorbar(c, ax=axs, label="damping [-]")
