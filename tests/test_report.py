@@ -35,6 +35,12 @@ def quick_report(tmp_path_factory):
 _TEXTS = {}
 
 
+def _num(v, n=4):
+    """A record's number as the report prints it: ``n`` significant digits, e-notation as
+    a power of ten (``3.084e+08`` -> 3.084×10⁸)."""
+    return typeset_text(f"{v:.{n}g}")
+
+
 def _text(path):
     """The reader and the text of the PDF at ``path``, extracted once per file version (pypdf
     takes seconds for the report; most tests read the same quick report)."""
@@ -144,16 +150,17 @@ def test_report_numbers_match_the_commands_json(quick_report, capsys):
     for name in ("designed", "ado", "none"):
         c = js["controllers"][name]
         if c["status"] == "finished":
-            assert f"{c['max_abs_error']['x']:.4g}" in text, name
+            assert _num(c['max_abs_error']['x']) in text, name
         sp = c["spread"]["max_abs_error"]["y"]
-        assert f"{sp['median']:.4g}" in text and f"{sp['p5']:.3g} to {sp['p95']:.3g}" in text
+        assert _num(sp['median']) in text
+        assert _num(sp['p5'], 3) + " to " + _num(sp['p95'], 3) in text
     assert main(["wind", "--altitude", "4", "--w20", "10", "--json"]) == 0
     w = json.loads(capsys.readouterr().out)
     assert f"{w['sigma']['u']:.4f}" in text
     assert f"{w['filter_mismatch']['v']['max_db']:.4f}" in text
     assert f"{w['filter_mismatch']['w']['variance_ratio']:.4f}" in text
     th = results["theorem"]
-    assert f"{th['bound']:.4g}" in text and f"{th['M']:.4g}" in text
+    assert _num(th['bound']) in text and _num(th['M']) in text
 
 
 def test_failure_mid_report_leaves_no_file(tmp_path, quick_report):
@@ -270,7 +277,7 @@ def test_a_new_chapter_is_data_only(tmp_path, quick_report):
     r, text = _text(out)
     assert [o.title for o in r.outline if not isinstance(o, list)] == ["1 Extra chapter"]
     th = quick_report[2]["theorem"]
-    assert "Plugged in without a template edit." in text and f"{th['M']:.4g}" in text
+    assert "Plugged in without a template edit." in text and _num(th['M']) in text
     assert re.search(r"Table\s1:", text) and re.search(r"Figure\s1:", text) and "Why:" in text
 
 
@@ -376,8 +383,8 @@ def test_theorem_chapter_tables_lmi_and_corrected_errata(quick_report):
         lmi = next(t for t in tabs if t["header"][1:3] == ["L1 bound", "LMI bound"])
         ip = lmi["header"].index("Simulated peak")
         for row, (ax, v) in zip(lmi["rows"], th["lmi"]["axes"].items(), strict=True):
-            assert row[0] == typeset_text(ax) and row[ip] == f"{v['simulated_peak']:.4g}"
-            assert row[1] == f"{v['l1_bound']:.4g}"
+            assert row[0] == typeset_text(ax) and row[ip] == _num(v['simulated_peak'])
+            assert row[1] == _num(v['l1_bound'])
             assert _cell_text(row[-1]) == ("HOLDS" if v["holds"] else "DOES NOT HOLD")
     model = next(c for c in doc["chapters"] if c["title"] == "Model and errata")
     reasons = [b.get("reason", "") for b in model["blocks"] if b["kind"] == "equation"]
@@ -402,8 +409,8 @@ def test_loop_chapter_margins_frozen_time_points_and_body_thrust(quick_report):
     mt = next(b for b in base["blocks"] if b["kind"] == "table" and b["header"][1] == "GM-")
     assert mt["units"][1:5] == ["dB", "dB", "deg", "s"]
     for row, (ch, mg) in zip(mt["rows"], lp["margins"].items(), strict=True):
-        assert row[0] == typeset_text(ch) and row[4] == f"{mg['delay_s']:.4g}"
-        assert row[1] == (f"{mg['gain_lower_db']:.4g}" if mg["gain_lower_db"] > -1e300
+        assert row[0] == typeset_text(ch) and row[4] == _num(mg['delay_s'])
+        assert row[1] == (_num(mg['gain_lower_db']) if mg["gain_lower_db"] > -1e300
                           else "none")
     pts = [dict(lp["points"][0], label=f"helix t={t:g} s (frozen-time)") for t in (10, 20)]
     more = chapter_loops({**r, "loops": {**lp, "points": pts}, "loops_body": lp})
@@ -555,8 +562,8 @@ def test_every_number_of_the_summary_is_the_one_of_its_chapter_and_the_cli(quick
     assert main(["loops", "--json"]) == 0
     lj = json.loads(capsys.readouterr().out)
     ptext = " ".join(texts)
-    assert f"{lj['points'][0]['max_real_pole']:.4g}" in ptext
-    assert f"{lj['swing_mode']['closed_loop_damping']:.4g}" in ptext
+    assert _num(lj['points'][0]['max_real_pole']) in ptext
+    assert _num(lj['swing_mode']['closed_loop_damping']) in ptext
 
 
 def test_a_percentile_is_printed_only_when_the_draws_support_it():

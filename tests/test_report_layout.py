@@ -152,6 +152,8 @@ def test_check_pdf_reports_page_numbers(tmp_path):
     ("ascii", "k1,x <= k1_max = 2 (limit)"),
     ("ascii", "c2,phi >= 2 k1,x"),
     ("ascii", "observer error d_tilde_xi"),
+    ("ascii", "the printed bound 3.084e+08 against a peak of 348"),
+    ("ascii", "the estimate ends at 5.04e-05 kg"),
     ("internal", "the verdict of analysis.certificates.theorem1"),
     ("internal", "Assumptions of the toolkit (quadload.params.ASSUMPTIONS)"),
     ("internal", "the mass error that V = e/2 requires (ERRATA)"),
@@ -168,6 +170,7 @@ def test_the_second_reader_s_patterns_pass_what_a_reader_writes():
     lines = ["Quadrotor mass mQ and payload mL as subscripts (the typeset form).",
              "Field m_q as typed; swing_damping, drag_xi and rotors.k_thrust as typed.",
              "errors over [10, 40] s, interval [0.043, 0.091]; 20 seeds, 1 seed.",
+             "the printed bound 3.084\u00d710\u2078 against 5.04\u00d710\u207b\u2075 kg.",
              "The toolkit's parameter classes; Model and errata chapter; Eq. (13)."]
     p = _page(lambda pg: [_text(pg, X0 + 5, Y0 + 40 + 14 * k, s, 9)
                           for k, s in enumerate(lines)])

@@ -104,12 +104,19 @@ def _symbol(mt) -> str:
     return "_".join(_GREEK.get(p, p) for p in parts)
 
 
+def _power_of_ten(mt) -> str:
+    """``3.084e+08`` -> 3.084×10⁸, ``5e-05`` -> 5×10⁻⁵ (a number in Python's e-notation as a
+    reader writes it)."""
+    exp = ("-" if mt.group(2) == "-" else "") + mt.group(3)
+    return f"{mt.group(1)}\u00d710{exp.translate(_SUP)}"
+
+
 def typeset_text(text: str) -> str:
     """Plain-text maths as a reader reads it: exponents raised (``dt^(-1/2)`` -> dt⁻¹ᐟ²,
     ``m/s^3`` -> m/s³), Greek names as letters, ``d_tilde`` / ``d_dot`` / ``m_hat`` /
     ``U_bar`` accented (``d_xi_dot``: the dot on d), a one-letter symbol's subscript marked
     for the template to set (``m_Q``: :data:`SUB` ... :data:`END`), ``sqrt`` as √, ``<=`` /
-    ``>=`` as ≤ / ≥, ``0.8 x`` as 0.8 ×.
+    ``>=`` as ≤ / ≥, ``0.8 x`` as 0.8 ×, ``3.1e+08`` as 3.1×10⁸.
 
     Parameters
     ----------
@@ -125,6 +132,8 @@ def typeset_text(text: str) -> str:
     -------
     >>> typeset_text("|d| <= E grows like dt^-1/2; sigma^2 in m^2/s^2")
     '|d| ≤ E grows like dt⁻¹ᐟ²; σ² in m²/s²'
+    >>> typeset_text("bound 3.084e+08, error 5.04e-05 kg")
+    'bound 3.084×10⁸, error 5.04×10⁻⁵ kg'
     >>> typeset_text("d_tilde") == "d" + chr(0x303)
     True
     >>> typeset_text("m_Q + m_L") == f"m{SUB}Q{END} + m{SUB}L{END}"
@@ -152,6 +161,7 @@ def typeset_text(text: str) -> str:
     t = re.sub(r"(?<=\d) x (?=[\d(]|the\b)", " \u00d7 ", t)  # a product: 0.8 x, 9 x 9
     t = re.sub(r"(?<=\d)x(?![\w\d])", "\u00d7", t)  # a factor: 2x, 6.6x
     t = t.replace(" <- ", " \u2190 ").replace(" -> ", " \u2192 ")
+    t = re.sub(r"(?<![\w.])(\d+(?:\.\d+)?)e([+-]?)0*(\d+)(?![\w.])", _power_of_ten, t)
     return t.replace("sqrt(", "\u221a(").replace("<=", "\u2264").replace(">=", "\u2265")
 
 

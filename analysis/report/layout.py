@@ -14,7 +14,8 @@ defects it finds; :func:`check_pdf` runs them all over a PDF. The checks, as a r
 * ``repr``: a Python repr (``{'``, ``['``, ``array(``, ``np.float64``, ``None``, ``True``, a
   list of integers ``[1, 2, 3]``), a plural left to the reader (``seed(s)``);
 * ``ascii``: plain-text maths among typeset maths: a subscript written with an underscore
-  (``m_Q``), a caret, ``<=`` / ``->``, a Greek letter spelled out;
+  (``m_Q``), a caret, ``<=`` / ``->``, a Greek letter spelled out, a number in Python's
+  e-notation (``3.084e+08``);
 * ``caption``: a figure whose caption is not on its page, a table caption without its table;
 * ``sparse``: a page less than a third full that does not end a chapter, or less than
   :data:`NEARLY_EMPTY` full anywhere but at the end (a table's last row alone on a page).
@@ -64,11 +65,12 @@ PATTERNS = {
              r"<\w+ object at", r"\bNone\b(?! of)", r"\bTrue\b", r"\bFalse\b", r"\b\w+\[\d+\]",
              r"\w = '", r"\bnan\b", r"(?<![\w-])-?inf\b", r"\[\d+(?:, \d+){2,}\]",
              r"\w\(s\)"],
-    "ascii": [r"(?<![\w.])(?!(?:%s)\b)[A-Za-z\u0370-\u03ff][\u0300-\u036f]*_[A-Za-z0-9\u0370-\u03ff]"
-              r"{1,5}(?!\w)" % "|".join(TYPED), r"_(?:tilde|hat|dot|ddot|bar)(?![A-Za-z0-9])",
+    "ascii": [r"(?<![\w.])(?!(?:%s)\b)[A-Za-z\u0370-\u03ff][\u0300-\u036f]*_"
+              r"[A-Za-z0-9\u0370-\u03ff]{1,5}(?!\w)" % "|".join(TYPED),
+              r"_(?:tilde|hat|dot|ddot|bar)(?![A-Za-z0-9])",
               r"[\^\u2303]", r"<=|>=|<-|->",
               r"\b(?:alpha|beta|gamma|delta|eta|xi|rho|sigma|phi|theta|psi|tau|lambda|omega|"
-              r"kappa|zeta)\b"],
+              r"kappa|zeta)\b", r"(?<![\w.])\d+(?:\.\d+)?e[+-]?\d+(?![\w.])"],
 }
 
 
