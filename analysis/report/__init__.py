@@ -18,8 +18,8 @@ from analysis.certificates.summary import theorem_summary
 from analysis.design.tuning import Limits, tune_summary
 from analysis.linear.loops import loops_summary
 from analysis.report.beyond import stage_swing
-from analysis.report.certificates import short_verdict, theorem_verdicts
 from analysis.report.blocks import typeset_text
+from analysis.report.certificates import short_verdict, theorem_verdicts
 from analysis.report.chapters import CHAPTERS, ERRATA, claim_rows
 from analysis.report.stages import (
     apply_config,

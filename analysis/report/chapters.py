@@ -416,7 +416,8 @@ def chapter_model(r):
               "Model checks: the drift should be near round-off; the frequency is the "
               "closed form of the linearised hover swing.", widths=["1fr", "auto", "auto"]),
         figure(lambda: plots.fig_energy(mo), "Energy conservation. Look at the lower panel: "
-               "with constant thrust U the quantity E - U \u00b7 xi stays constant to the drift shown; "
+               "with constant thrust U the quantity E - U \u00b7 xi stays constant to the drift "
+               "shown; "
                "the printed C1(3,1) sign would make it grow.", "energy"),
     ]
     return chapter("Model and errata", *blocks)
@@ -548,7 +549,8 @@ def _error_table(n, j, run=None):
                            "never a number")
     return table(hdr, rows,
                  f"Maximum |error| over the window {j['window_s'][0]:g}-{j['window_s'][1]:g} s"
-                 f" ({'side by side with the paper, ' if paper else ''}{spread}. Error envelope: the "
+                 f" ({'side by side with the paper, ' if paper else ''}{spread}. "
+                 "Error envelope: the "
                  f"largest |e| in the last quarter of the window over that in its first quarter "
                  f"({'seed ' + str(j['seed']) if many else 'the run'}); above "
                  f"{histories.GROWTH:g} the run finished with a growing error.",

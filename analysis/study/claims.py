@@ -899,7 +899,8 @@ def claims_from_runsets(rs: RunSet, controls: dict | None = None) -> list:
     ctl = controls or {}
     n = rs.info.get("number")
     w = rs.info.get("window")
-    tag = (f"{len(rs.seeds)} seed{'s' if len(rs.seeds) != 1 else ''}" + (f", window {w[0]:g}-{w[1]:g} s" if w else "")
+    tag = (f"{len(rs.seeds)} seed{'s' if len(rs.seeds) != 1 else ''}"
+           + (f", window {w[0]:g}-{w[1]:g} s" if w else "")
            + (f", {rs.info['label']}" if rs.info.get("label") else ""))
     if n == 1 and rs.has("designed", "ado", "none"):
         return _claims_s1(rs, ctl, tag)
