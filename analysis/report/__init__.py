@@ -192,7 +192,7 @@ def build_report(out="reports/quadload-report.pdf", *, quick: bool = False, seed
         return out
 
     st("write", _write)
-    log(f"report written to {out} in {time.perf_counter() - T0:.1f} s")
+    log(f"  all stages done in {time.perf_counter() - T0:.1f} s")  # the caller names the file
     return out, st.results
 
 

@@ -48,7 +48,7 @@ from analysis.report.certificates import (
     theorem1_errata,
     theorem_verdicts,
 )
-from analysis.report.evidence import evidence_blocks, labels_by_id, plain
+from analysis.report.evidence import ctl_name, evidence_blocks, gain_symbol, labels_by_id, plain
 from analysis.report.figures import LABELS, figure_functions
 from analysis.report.reproduction import chapter_reproduction, reading_cell
 from analysis.study.claims import PAPER
@@ -689,15 +689,17 @@ def chapter_scenario(n: int):
 
 # ----------------------------------------------------------------------------- assumptions
 def _grids(grids) -> str:
-    """A tuning grid {baseline: {gain: [values]}} as text: "ado: delta1 1, 2, 5; smc: ..."."""
+    """A tuning grid {baseline: {gain: [values]}} as text: "ADO: delta_1 1, 2, 5; SMC: ..."
+    (the baselines' table names, the gains' symbols)."""
     if not isinstance(grids, dict):
         return str(grids)
     out = []
     for k, v in grids.items():
         if isinstance(v, dict):
-            out.append(f"{k}: " + "; ".join(f"{g} {_val(x)}" for g, x in v.items()))
+            out.append(f"{ctl_name(k)}: " + "; ".join(f"{gain_symbol(g)} {_val(x)}"
+                                                       for g, x in v.items()))
         else:
-            out.append(f"{k} {_val(v)}")
+            out.append(f"{ctl_name(k)} {_val(v)}")
     return "; ".join(out)
 
 

@@ -258,15 +258,29 @@ def causes_blocks(claims, labels, reading: str) -> list:
                       + (", ".join(named) if named else "none") + ".")]
 
 
+def gain_symbol(key: str) -> str:
+    """A baseline gain's field name as its symbol, for :func:`~analysis.report.blocks.
+    typeset_text`: ``smc_kappa1`` -> ``kappa_1`` (κ₁), ``delta1`` -> ``delta_1``.
+
+    Parameters
+    ----------
+    key : str
+        The gain's field name (as in a tuning grid).
+
+    Returns
+    -------
+    str
+    """
+    k = re.sub(r"^(?:smc|adoa|ado)_", "", key)
+    mt = re.fullmatch(r"(kappa|delta|eps)(\d)", k)
+    if mt:
+        return ("epsilon" if mt.group(1) == "eps" else mt.group(1)) + "_" + mt.group(2)
+    return k.replace("_", " ")
+
+
 def _gains(g: dict) -> str:
     """A baseline's gains as symbols: smc_kappa1 -> kappa_1 (typeset κ₁), delta1 -> delta_1."""
-    def sym(k):
-        k = re.sub(r"^(?:smc|adoa|ado)_", "", k)
-        mt = re.fullmatch(r"(kappa|delta|eps)(\d)", k)
-        if mt:
-            return ("epsilon" if mt.group(1) == "eps" else mt.group(1)) + "_" + mt.group(2)
-        return k.replace("_", " ")
-    return ", ".join(f"{sym(k)} {v:g}" for k, v in g.items())
+    return ", ".join(f"{gain_symbol(k)} {v:g}" for k, v in g.items())
 
 
 def _kd(v: dict):

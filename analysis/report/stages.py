@@ -128,7 +128,8 @@ def stage_scenarios(cfg: dict, seed: int, runs: int, t_final, log):
             t_final=t_final)
         out[n] = {"run": run, "json": js, "body_claims": check_claims(body),
                   "body_json": scenario_json(body), "swing_damping": sd}
-        log(f"  scenario {n}: {len(run.seeds)} seeds x {len(run.names)} controllers "
+        k_s = len(run.seeds)
+        log(f"  scenario {n}: {k_s} seed{'' if k_s == 1 else 's'} x {len(run.names)} controllers "
             f"({time.perf_counter() - t0:.1f} s)")
     return out
 
