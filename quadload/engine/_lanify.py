@@ -757,7 +757,8 @@ def lane_block(fn, lane_arrays, lane_scalars=(), *, lanes=8, uniform=None, math_
     if math_ns is None:
         math_ns = _lanemath
     py, gen, fdef, stmts = _flatten(fn, lane_arrays, lane_scalars, math_ns, bindings)
-    stmts = _unroll(stmts, gen.globals, py.__qualname__)
+    if not innermost:  # the lane loop innermost: short constant loops written out
+        stmts = _unroll(stmts, gen.globals, py.__qualname__)
     lanes_tf = _ToLanes(py.__qualname__, lane_arrays, lane_scalars, uniform, gen.globals)
     if innermost:
         try:
