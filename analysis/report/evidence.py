@@ -259,8 +259,9 @@ def causes_blocks(claims, labels, reading: str) -> list:
 
 
 def gain_symbol(key: str) -> str:
-    """A baseline gain's field name as its symbol, for :func:`~analysis.report.blocks.
-    typeset_text`: ``smc_kappa1`` -> ``kappa_1`` (κ₁), ``delta1`` -> ``delta_1``.
+    """A baseline gain's field name as its symbol, for
+    :func:`~analysis.report.blocks.typeset_text`: ``smc_kappa1`` -> ``kappa_1`` (κ₁),
+    ``delta1`` -> ``delta_1``.
 
     Parameters
     ----------
