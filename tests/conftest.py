@@ -37,9 +37,10 @@ def bang_bang_reached(A, B, w_max, k, n=20001):
 #: ``test_plant_levels`` and ``test_sampling`` compile the rigid, rotors and sampled kernels
 #: early, so that the other modules on those levels (last, in file order) load them from the
 #: disk cache instead of compiling them a second time on the other worker.
-HEAVY_FIRST = ("test_lane_cache", "test_reference", "test_lanes", "test_plant_levels",
-               "test_slack_cable_files", "test_slack_cable",
-               "test_user_controllers", "test_report", "test_sampling", "test_hygiene",
+HEAVY_FIRST = ("test_report", "test_lane_cache", "test_reference", "test_lanes",
+               "test_plant_levels", "test_slack_cable_files", "test_slack_cable",
+               "test_user_controllers", "test_findings", "test_sampling", "test_hygiene",
+               "test_study_records", "test_beyond_levels",
                "test_loops", "test_bounds", "test_dynamics", "test_montecarlo", "test_wind",
                "test_vecmath")
 
