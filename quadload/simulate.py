@@ -121,12 +121,17 @@ def _check_level(plant: PlantParams, dt: float, engine: str) -> Level:
     return level
 
 
-def _check_sampled_engine(plan, engine: str) -> None:
-    """Sampled or noisy runs take the scalar path: said once per process under lanes."""
+def _check_sampled_engine(plan, engine: str, cable: str = "rigid") -> None:
+    """Sampled or noisy runs and the taut/slack cable take the scalar path: each said once per
+    process under lanes."""
     if plan is not None and engine == "lanes" and "sampled" not in _LEVEL_WARNED:
         _LEVEL_WARNED.add("sampled")
         warnings.warn("sampled control and sensor noise run on the scalar path, not in lanes",
                       RuntimeWarning, stacklevel=3)
+    if cable != "rigid" and engine == "lanes" and "cable" not in _LEVEL_WARNED:
+        _LEVEL_WARNED.add("cable")
+        warnings.warn(f"the {cable} cable runs on the scalar path, not in lanes: the lane "
+                      "engine has the rigid cable only", RuntimeWarning, stacklevel=3)
 
 
 def _with_sampling_tail(P, plan, sensors, n_aux: int, seeds) -> np.ndarray:
@@ -509,7 +514,7 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
     q0a, qd0a, XC = _initial_states(ctrl_list, plant, reference, sched_list, q0, qd0, xc0)
     B = len(ctrl_list)
     level, plan = _check_level(plant, dt, engine), plan_sampling(control, sensors, dt, n_total)
-    _check_sampled_engine(plan, engine)
+    _check_sampled_engine(plan, engine, plant.cable)
     sched_t, sched_m = _schedules(sched_list)
     streams, WX, wind_args = _wind_of(wind, dt, seed_list)
     batch = _Batch(ctrl_list=ctrl_list, seed_list=seed_list, sched_list=sched_list, plant=plant,

@@ -221,3 +221,23 @@ def test_bad_cable_model_and_payload_velocity_are_refused():
     with pytest.raises(ValueError, match="payload_velocity=.*valid: 3 finite numbers"):
         simulate(make_controller("designed"), plant=PLANT, t_final=0.01,
                  payload_velocity=(0, 1))
+
+
+def test_lanes_asked_for_the_slack_cable_say_they_run_on_the_scalar_path(toss, monkeypatch):
+    import warnings
+
+    import quadload.simulate as sim
+
+    monkeypatch.setattr(sim, "_LEVEL_WARNED", set())
+    r, v = toss
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        lane = simulate(_open_loop((0.0, 0.0, M_Q * G)), plant=PLANT, wind=None, t_final=0.6,
+                        dt=DT, log_every=1, payload_velocity=(0.0, 0.0, v), engine="lanes")
+        simulate(_open_loop((0.0, 0.0, M_Q * G)), plant=PLANT, wind=None, t_final=0.1, dt=DT,
+                 payload_velocity=(0.0, 0.0, v), engine="lanes")
+    said = [str(w.message) for w in got if "cable" in str(w.message)]
+    assert len(said) == 1 and "scalar path" in said[0] and "taut_slack" in said[0]
+    # it is the scalar path's run, bit for bit
+    for f in ("status", "t_end", "last_state", "logs"):
+        assert np.array_equal(getattr(lane, f), getattr(r, f), equal_nan=True), f
