@@ -101,9 +101,16 @@ def _as_list(x, n):
     return [x] * n
 
 
+#: The fallbacks to the scalar path already said in this process (one warning each).
 _LEVEL_WARNED = set()
 
 
+def _say_scalar_path(engine: str, key: str, message: str) -> None:
+    """Under ``engine="lanes"``, warn once per process and ``key`` that a run takes the
+    scalar path (``message`` says what and why)."""
+    if engine == "lanes" and key not in _LEVEL_WARNED:
+        _LEVEL_WARNED.add(key)
+        warnings.warn(message, RuntimeWarning, stacklevel=4)
 
 
 def _check_level(plant: PlantParams, dt: float, engine: str) -> Level:
@@ -114,24 +121,20 @@ def _check_level(plant: PlantParams, dt: float, engine: str) -> Level:
     if level.name == "paper":
         return level
     check_step(plant, dt)
-    if engine == "lanes" and level.name not in _LEVEL_WARNED:
-        _LEVEL_WARNED.add(level.name)
-        warnings.warn(f"plant level {level.name!r} runs on the scalar path, not in lanes: the "
-                      "lane engine has the paper level only", RuntimeWarning, stacklevel=3)
+    _say_scalar_path(engine, level.name, f"plant level {level.name!r} runs on the scalar path, "
+                     "not in lanes: the lane engine has the paper level only")
     return level
 
 
-def _check_sampled_engine(plan, engine: str, cable: str = "rigid") -> None:
+def _check_lane_fallbacks(plan, engine: str, cable: str) -> None:
     """Sampled or noisy runs and the taut/slack cable take the scalar path: each said once per
     process under lanes."""
-    if plan is not None and engine == "lanes" and "sampled" not in _LEVEL_WARNED:
-        _LEVEL_WARNED.add("sampled")
-        warnings.warn("sampled control and sensor noise run on the scalar path, not in lanes",
-                      RuntimeWarning, stacklevel=3)
-    if cable != "rigid" and engine == "lanes" and "cable" not in _LEVEL_WARNED:
-        _LEVEL_WARNED.add("cable")
-        warnings.warn(f"the {cable} cable runs on the scalar path, not in lanes: the lane "
-                      "engine has the rigid cable only", RuntimeWarning, stacklevel=3)
+    if plan is not None:
+        _say_scalar_path(engine, "sampled", "sampled control and sensor noise run on the "
+                         "scalar path, not in lanes")
+    if cable != "rigid":
+        _say_scalar_path(engine, "cable", f"the {cable} cable runs on the scalar path, not in "
+                         "lanes: the lane engine has the rigid cable only")
 
 
 def _with_sampling_tail(P, plan, sensors, n_aux: int, seeds) -> np.ndarray:
@@ -514,7 +517,7 @@ def simulate(controllers, *, plant: PlantParams | None = None, wind: WindParams 
     q0a, qd0a, XC = _initial_states(ctrl_list, plant, reference, sched_list, q0, qd0, xc0)
     B = len(ctrl_list)
     level, plan = _check_level(plant, dt, engine), plan_sampling(control, sensors, dt, n_total)
-    _check_sampled_engine(plan, engine, plant.cable)
+    _check_lane_fallbacks(plan, engine, plant.cable)
     sched_t, sched_m = _schedules(sched_list)
     streams, WX, wind_args = _wind_of(wind, dt, seed_list)
     batch = _Batch(ctrl_list=ctrl_list, seed_list=seed_list, sched_list=sched_list, plant=plant,

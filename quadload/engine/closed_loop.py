@@ -330,8 +330,6 @@ def _work_offsets(n, n_aux):
     return o_reft, o_kk, o_ks, o_tmp, o_aux, o_auxt, o_fw, o_g, o_xn
 
 
-
-
 @kernel(inline=True)
 def held_mass(t, sched_t, sched_m, n_sched):
     """The payload mass at time ``t`` of a schedule (``n_sched`` times ``sched_t``, inf-padded;

@@ -58,9 +58,9 @@ import numpy as np
 
 from .. import _gencache
 from .._jit import HAVE_NUMBA, numba, prange
-from ..dynamics import N_PLANT_STATES, STATE_LAYOUT, pack_plant
+from ..dynamics import pack_plant
 from ..params import PlantParams
-from ..trajectory import REF_LAYOUT, REF_SIZE, Helix
+from ..trajectory import REF_SIZE, Helix
 from ..wind import draw_noise, filter_update
 from . import closed_loop
 from ._lanify import DEFAULT_FASTMATH, NotLanifiable, lane_block, uniform_plan
@@ -141,9 +141,6 @@ ZMM_ACTIVE = _wide_vectors()
 #: codes: faster code, a compile per set) or read them from lane 0 (one kernel per law).
 SPECIALISE = os.environ.get("QUADLOAD_LANES_SPECIALISE", "1") not in ("", "0")
 
-_S = STATE_LAYOUT.at
-_R = REF_LAYOUT.at
-_NPS = N_PLANT_STATES
 
 # names the templates read, bound per compiled kernel (:func:`lane_kernels`)
 RHS_BLOCK = None
